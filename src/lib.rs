@@ -1,0 +1,1 @@
+//! iivs: Immersion-and-Invariance adaptive visual servoing of URDF manipulators.
