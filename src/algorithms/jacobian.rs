@@ -1,0 +1,149 @@
+use nalgebra::Matrix6xX;
+
+use super::forward_kinematics_velocity;
+use super::kinematics::{carrier_twist, forward_kinematics};
+use crate::error::DynamicsError;
+use crate::multibody::{Data, Model};
+use crate::spatial::Motion;
+
+/// The frame a Jacobian's columns are expressed in (Pinocchio's meanings).
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Default)]
+pub enum ReferenceFrame {
+    /// Axes of the world, origin at the frame: `[d position / dq; d angle / dq]` in world axes.
+    #[default]
+    LocalWorldAligned,
+    /// Axes and origin of the frame itself.
+    Local,
+    /// Axes and origin of the world (spatial twist at the world origin).
+    World,
+}
+
+impl std::str::FromStr for ReferenceFrame {
+    type Err = String;
+    fn from_str(s: &str) -> Result<Self, String> {
+        match s {
+            "local_world_aligned" => Ok(Self::LocalWorldAligned),
+            "local" => Ok(Self::Local),
+            "world" => Ok(Self::World),
+            other => Err(format!(
+                "unknown reference frame '{other}' (local_world_aligned, local, world)"
+            )),
+        }
+    }
+}
+
+/// World joint subspaces `o_s` (the joint Jacobian at the world origin) at `q`.
+pub fn compute_joint_jacobians(
+    model: &Model,
+    data: &mut Data,
+    q: &[f64],
+) -> Result<(), DynamicsError> {
+    forward_kinematics(model, data, q)?;
+    for (i, joint) in model.joints.iter().enumerate() {
+        data.o_s[i] = data.o_m_i[i].act_motion(&joint.subspace());
+    }
+    Ok(())
+}
+
+fn frame_check(model: &Model, frame: usize) -> Result<(), DynamicsError> {
+    if frame < model.frames.len() {
+        Ok(())
+    } else {
+        Err(DynamicsError::FrameIndex(frame))
+    }
+}
+
+/// The 6 x nv Jacobian of frame `frame` at `q`, stored in `data.j` (columns of joints that do not
+/// move the frame are zero).
+pub fn frame_jacobian<'d>(
+    model: &Model,
+    data: &'d mut Data,
+    q: &[f64],
+    frame: usize,
+    rf: ReferenceFrame,
+) -> Result<&'d Matrix6xX<f64>, DynamicsError> {
+    frame_check(model, frame)?;
+    compute_joint_jacobians(model, data, q)?;
+    let fr = &model.frames[frame];
+    let o_m_f = super::frame_placement(model, data, frame)?;
+    data.o_m_f[frame] = o_m_f;
+    data.j.fill(0.0);
+    let mut j = fr.parent_joint;
+    while let Some(k) = j {
+        let col = express(&data.o_s[k], &o_m_f, rf);
+        data.j.column_mut(k).copy_from(&col.to_vector());
+        j = model.joints[k].parent;
+    }
+    Ok(&data.j)
+}
+
+/// A world-origin twist `m` expressed in `rf` for a frame at `o_m_f`.
+#[inline]
+fn express(m: &Motion, o_m_f: &crate::spatial::Se3, rf: ReferenceFrame) -> Motion {
+    match rf {
+        ReferenceFrame::World => *m,
+        ReferenceFrame::LocalWorldAligned => {
+            Motion::new(m.linear + m.angular.cross(&o_m_f.trans), m.angular)
+        }
+        ReferenceFrame::Local => o_m_f.act_inv_motion(m),
+    }
+}
+
+/// The time derivative of the frame Jacobian along `(q, v)`, stored in `data.jdot`; `data.j` holds
+/// the Jacobian itself in the same reference frame.
+pub fn frame_jacobian_time_variation<'d>(
+    model: &Model,
+    data: &'d mut Data,
+    q: &[f64],
+    v: &[f64],
+    frame: usize,
+    rf: ReferenceFrame,
+) -> Result<&'d Matrix6xX<f64>, DynamicsError> {
+    frame_check(model, frame)?;
+    forward_kinematics_velocity(model, data, q, v)?;
+    let fr = &model.frames[frame];
+    let o_m_f = super::frame_placement(model, data, frame)?;
+    data.o_m_f[frame] = o_m_f;
+    let p = o_m_f.trans;
+    // Frame twist at the world origin, and the velocity of its origin point.
+    let vf = carrier_twist(data, fr.parent_joint);
+    let pdot = vf.linear + vf.angular.cross(&p);
+    data.j.fill(0.0);
+    data.jdot.fill(0.0);
+    let mut j = fr.parent_joint;
+    while let Some(k) = j {
+        let s = data.o_s[k];
+        let sd = data.o_sdot[k];
+        let (col, dcol) = match rf {
+            ReferenceFrame::World => (s, sd),
+            ReferenceFrame::LocalWorldAligned => (
+                Motion::new(s.linear + s.angular.cross(&p), s.angular),
+                Motion::new(
+                    sd.linear + sd.angular.cross(&p) + s.angular.cross(&pdot),
+                    sd.angular,
+                ),
+            ),
+            ReferenceFrame::Local => {
+                // J_local = R^T J_lwa  =>  dJ_local = R^T (dJ_lwa - [w]x J_lwa), per 3-block.
+                let lwa = Motion::new(s.linear + s.angular.cross(&p), s.angular);
+                let dlwa = Motion::new(
+                    sd.linear + sd.angular.cross(&p) + s.angular.cross(&pdot),
+                    sd.angular,
+                );
+                let w = vf.angular;
+                let rt = o_m_f.rot.transpose();
+                (
+                    Motion::new(rt * lwa.linear, rt * lwa.angular),
+                    Motion::new(
+                        rt * (dlwa.linear - w.cross(&lwa.linear)),
+                        rt * (dlwa.angular - w.cross(&lwa.angular)),
+                    ),
+                )
+            }
+        };
+        data.j.column_mut(k).copy_from(&col.to_vector());
+        data.jdot.column_mut(k).copy_from(&dcol.to_vector());
+        j = model.joints[k].parent;
+    }
+    Ok(&data.jdot)
+}

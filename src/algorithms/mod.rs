@@ -1,0 +1,38 @@
+//! Rigid-body algorithms, free functions over `(&Model, &mut Data)` in Pinocchio's style.
+//!
+//! Inputs are joint-space slices of length `model.nv()` (one coordinate per joint); a wrong length
+//! is a [`DynamicsError::Dimension`], never a panic.
+
+mod aba;
+mod coriolis;
+mod crba;
+mod jacobian;
+mod kinematics;
+mod rnea;
+
+pub use aba::aba;
+pub use coriolis::coriolis_matrix;
+pub use crba::crba;
+pub use jacobian::{
+    compute_joint_jacobians, frame_jacobian, frame_jacobian_time_variation, ReferenceFrame,
+};
+pub use kinematics::{
+    forward_kinematics, forward_kinematics_velocity, frame_placement, update_frame_placements,
+};
+pub use rnea::{generalized_gravity, nonlinear_effects, rnea};
+
+use crate::error::DynamicsError;
+use crate::multibody::Model;
+
+#[inline]
+pub(crate) fn check_len(model: &Model, what: &'static str, x: &[f64]) -> Result<(), DynamicsError> {
+    if x.len() == model.nv() {
+        Ok(())
+    } else {
+        Err(DynamicsError::Dimension {
+            what,
+            expected: model.nv(),
+            got: x.len(),
+        })
+    }
+}

@@ -1,0 +1,81 @@
+use nalgebra::DVector;
+
+use super::{check_len, forward_kinematics};
+use crate::error::DynamicsError;
+use crate::multibody::{Data, Model};
+use crate::spatial::Motion;
+
+/// Recursive Newton-Euler: `tau = M(q) a + C(q, v) v + G(q)` (inverse dynamics).
+pub fn rnea<'d>(
+    model: &Model,
+    data: &'d mut Data,
+    q: &[f64],
+    v: &[f64],
+    a: &[f64],
+) -> Result<&'d DVector<f64>, DynamicsError> {
+    check_len(model, "v", v)?;
+    check_len(model, "a", a)?;
+    forward_kinematics(model, data, q)?;
+    rnea_passes(model, data, Some(v), Some(a));
+    Ok(&data.tau)
+}
+
+/// Nonlinear effects `C(q, v) v + G(q)`, stored in `data.nle`.
+pub fn nonlinear_effects<'d>(
+    model: &Model,
+    data: &'d mut Data,
+    q: &[f64],
+    v: &[f64],
+) -> Result<&'d DVector<f64>, DynamicsError> {
+    check_len(model, "v", v)?;
+    forward_kinematics(model, data, q)?;
+    rnea_passes(model, data, Some(v), None);
+    data.nle.copy_from(&data.tau);
+    Ok(&data.nle)
+}
+
+/// Generalized gravity `G(q)`, stored in `data.g`.
+pub fn generalized_gravity<'d>(
+    model: &Model,
+    data: &'d mut Data,
+    q: &[f64],
+) -> Result<&'d DVector<f64>, DynamicsError> {
+    forward_kinematics(model, data, q)?;
+    rnea_passes(model, data, None, None);
+    data.g.copy_from(&data.tau);
+    Ok(&data.g)
+}
+
+/// The two RNEA passes over the placements already in `data`; `None` stands for zero.
+/// Gravity enters as an upward acceleration of the base.
+pub(crate) fn rnea_passes(model: &Model, data: &mut Data, v: Option<&[f64]>, a: Option<&[f64]>) {
+    let a0 = Motion::new(-model.gravity, nalgebra::Vector3::zeros());
+    for (i, joint) in model.joints.iter().enumerate() {
+        let s = joint.subspace();
+        let (vp, ap) = match joint.parent {
+            Some(p) => (
+                data.li_m_i[i].act_inv_motion(&data.v[p]),
+                data.li_m_i[i].act_inv_motion(&data.a[p]),
+            ),
+            None => (Motion::zero(), data.li_m_i[i].act_inv_motion(&a0)),
+        };
+        let vj = v.map_or(Motion::zero(), |v| s.scale(v[i]));
+        let vi = vp + vj;
+        let mut ai = ap + vi.cross(&vj);
+        if let Some(a) = a {
+            ai += s.scale(a[i]);
+        }
+        let inertia = &model.inertias[i];
+        data.f[i] = inertia.mul_motion(&ai) + vi.cross_force(&inertia.mul_motion(&vi));
+        data.v[i] = vi;
+        data.a[i] = ai;
+    }
+    for i in (0..model.nv()).rev() {
+        let joint = &model.joints[i];
+        data.tau[i] = joint.subspace().dot(&data.f[i]);
+        if let Some(p) = joint.parent {
+            let fp = data.li_m_i[i].act_force(&data.f[i]);
+            data.f[p] += fp;
+        }
+    }
+}

@@ -1,0 +1,79 @@
+//! Typed errors of the dynamics core. Each names the element that was wrong.
+
+use std::path::PathBuf;
+
+/// A URDF that cannot become a [`crate::multibody::Model`].
+#[derive(Debug, thiserror::Error)]
+pub enum ModelError {
+    #[error("cannot read {path}: {source}")]
+    Io {
+        path: PathBuf,
+        source: std::io::Error,
+    },
+    #[error("{path}: {source}")]
+    InFile {
+        path: PathBuf,
+        source: Box<ModelError>,
+    },
+    #[error("malformed URDF: {0}")]
+    Parse(String),
+    #[error("URDF has no links")]
+    Empty,
+    #[error("duplicate {kind} name '{name}'")]
+    DuplicateName { kind: &'static str, name: String },
+    #[error("joint '{joint}': {role} link '{link}' does not exist")]
+    MissingLink {
+        joint: String,
+        role: &'static str,
+        link: String,
+    },
+    #[error("link '{link}' is the child of more than one joint ('{first}' and '{second}')")]
+    SeveralParents {
+        link: String,
+        first: String,
+        second: String,
+    },
+    #[error("URDF has more than one root link: {0:?}")]
+    MultipleRoots(Vec<String>),
+    #[error("URDF has no root link (every link is some joint's child): the joints form a cycle")]
+    NoRoot,
+    #[error("the joints form a cycle through link '{0}'")]
+    Cycle(String),
+    #[error("joint '{joint}' is of type '{kind}', which iivs does not support (fixed-base arms with revolute, continuous, prismatic and fixed joints only)")]
+    UnsupportedJoint { joint: String, kind: String },
+    #[error("joint '{0}' has a zero axis")]
+    ZeroAxis(String),
+    #[error("link '{link}' has negative mass {mass}")]
+    NegativeMass { link: String, mass: f64 },
+    #[error("link '{link}': inertia is not physical: {reason}")]
+    InvalidInertia { link: String, reason: String },
+    #[error("{element}: {field} is not a finite number ({value})")]
+    NonFinite {
+        element: String,
+        field: &'static str,
+        value: f64,
+    },
+    #[error("joint '{joint}': lower limit {lower} is above upper limit {upper}")]
+    InvertedLimits {
+        joint: String,
+        lower: f64,
+        upper: f64,
+    },
+}
+
+/// Bad arguments to an algorithm.
+#[derive(Debug, thiserror::Error, Clone, PartialEq)]
+pub enum DynamicsError {
+    #[error("{what} has length {got}, the model needs {expected}")]
+    Dimension {
+        what: &'static str,
+        expected: usize,
+        got: usize,
+    },
+    #[error("no frame named '{0}'")]
+    UnknownFrame(String),
+    #[error("frame index {0} is out of range")]
+    FrameIndex(usize),
+    #[error("{0} contains a non-finite number")]
+    NonFinite(&'static str),
+}

@@ -1,0 +1,9 @@
+//! The multibody model: an immutable kinematic tree built from URDF ([`Model`]) and the scratch
+//! buffers the algorithms write into ([`Data`]).
+
+mod data;
+mod model;
+mod urdf;
+
+pub use data::Data;
+pub use model::{Frame, Joint, JointKind, JointLimits, Model};

@@ -1,0 +1,187 @@
+use nalgebra::{Unit, Vector3};
+
+use crate::spatial::{Inertia, Motion, Se3};
+
+/// The kind of a moving joint. Each has one degree of freedom and one angle/position coordinate.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum JointKind {
+    /// Rotation about the axis, within limits.
+    Revolute,
+    /// Rotation about the axis, no limits (one angle coordinate, unlike Pinocchio's cos/sin pair).
+    Continuous,
+    /// Translation along the axis.
+    Prismatic,
+}
+
+impl JointKind {
+    pub fn as_str(&self) -> &'static str {
+        match self {
+            JointKind::Revolute => "revolute",
+            JointKind::Continuous => "continuous",
+            JointKind::Prismatic => "prismatic",
+        }
+    }
+
+    pub fn is_rotational(&self) -> bool {
+        !matches!(self, JointKind::Prismatic)
+    }
+}
+
+/// Position, effort and velocity limits of a joint (infinite where the URDF gives none).
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct JointLimits {
+    pub lower: f64,
+    pub upper: f64,
+    pub effort: f64,
+    pub velocity: f64,
+}
+
+/// A moving joint of the tree. Its frame is the body frame of the link it carries.
+#[derive(Clone, Debug)]
+pub struct Joint {
+    pub name: String,
+    pub kind: JointKind,
+    /// Unit axis in the joint frame.
+    pub axis: Unit<Vector3<f64>>,
+    /// The parent joint (`None`: the fixed base).
+    pub parent: Option<usize>,
+    /// Placement of this joint's frame in its parent joint's frame at q = 0.
+    pub placement: Se3,
+    pub limits: JointLimits,
+    /// The URDF link this joint moves (fixed descendants are merged into it).
+    pub child_link: String,
+    /// Name of the joint this one mimics in the URDF (loaded as an independent joint).
+    pub mimic: Option<String>,
+}
+
+impl Joint {
+    /// The motion subspace S (a unit twist in the joint frame).
+    #[inline]
+    pub fn subspace(&self) -> Motion {
+        match self.kind {
+            JointKind::Prismatic => Motion::new(self.axis.into_inner(), Vector3::zeros()),
+            _ => Motion::new(Vector3::zeros(), self.axis.into_inner()),
+        }
+    }
+
+    /// The joint's own motion at coordinate `q`.
+    #[inline]
+    pub fn transform(&self, q: f64) -> Se3 {
+        match self.kind {
+            JointKind::Prismatic => Se3::translation(self.axis.into_inner() * q),
+            _ => Se3::rotation(&self.axis, q),
+        }
+    }
+
+    /// Placement of the joint frame in the parent joint frame at coordinate `q`.
+    #[inline]
+    pub fn placement_at(&self, q: f64) -> Se3 {
+        self.placement.compose(&self.transform(q))
+    }
+}
+
+/// A named frame (every URDF link is one), rigidly attached to a joint's body or to the base.
+#[derive(Clone, Debug)]
+pub struct Frame {
+    pub name: String,
+    /// The joint whose body carries the frame (`None`: the fixed base).
+    pub parent_joint: Option<usize>,
+    /// Placement in the parent joint's frame.
+    pub placement: Se3,
+}
+
+/// An immutable kinematic tree. Joints are stored so that `parent < child`: forward passes run
+/// over increasing index, backward passes over decreasing index.
+#[derive(Clone, Debug)]
+pub struct Model {
+    pub name: String,
+    pub joints: Vec<Joint>,
+    /// The spatial inertia of each joint's body, in the joint frame (fixed children merged in).
+    pub inertias: Vec<Inertia>,
+    pub frames: Vec<Frame>,
+    /// Gravity in the world frame (default (0, 0, -9.81)).
+    pub gravity: Vector3<f64>,
+    /// The root link (the fixed base).
+    pub root_link: String,
+    /// Non-fatal findings of the loader (mimic joints, massless moving bodies, ...).
+    pub warnings: Vec<String>,
+    /// Mass attached to the fixed base (not part of the dynamics).
+    pub base_mass: f64,
+}
+
+impl Model {
+    /// Number of degrees of freedom (= number of coordinates: one per joint).
+    #[inline]
+    pub fn nv(&self) -> usize {
+        self.joints.len()
+    }
+
+    pub fn joint_id(&self, name: &str) -> Option<usize> {
+        self.joints.iter().position(|j| j.name == name)
+    }
+
+    pub fn frame_id(&self, name: &str) -> Option<usize> {
+        self.frames.iter().position(|f| f.name == name)
+    }
+
+    pub fn joint_names(&self) -> Vec<&str> {
+        self.joints.iter().map(|j| j.name.as_str()).collect()
+    }
+
+    /// Total mass of the moving bodies.
+    pub fn moving_mass(&self) -> f64 {
+        self.inertias.iter().map(|i| i.mass).sum()
+    }
+
+    /// Depth of a joint (1 for a joint on the base).
+    pub fn depth(&self, joint: usize) -> usize {
+        let mut d = 1;
+        let mut j = joint;
+        while let Some(p) = self.joints[j].parent {
+            d += 1;
+            j = p;
+        }
+        d
+    }
+
+    /// The default end-effector frame: the last link (in file order) carried by the deepest joint.
+    pub fn default_end_frame(&self) -> usize {
+        let deepest = (0..self.nv()).max_by_key(|&j| (self.depth(j), j));
+        let mut best = 0;
+        for (i, f) in self.frames.iter().enumerate() {
+            if f.parent_joint == deepest {
+                best = i;
+            }
+        }
+        best
+    }
+
+    /// Whether joint `ancestor` is `joint` or on its path to the base.
+    pub fn supports(&self, ancestor: usize, joint: usize) -> bool {
+        let mut j = Some(joint);
+        while let Some(k) = j {
+            if k == ancestor {
+                return true;
+            }
+            j = self.joints[k].parent;
+        }
+        false
+    }
+
+    /// A copy of the model with another gravity vector.
+    pub fn with_gravity(mut self, g: Vector3<f64>) -> Self {
+        self.gravity = g;
+        self
+    }
+
+    /// A copy with every body's mass and rotational inertia scaled by `factor(joint index)`
+    /// (used to build a plant that differs from the controller's nominal model).
+    pub fn with_scaled_inertias(mut self, factor: impl Fn(usize) -> f64) -> Self {
+        for (i, inertia) in self.inertias.iter_mut().enumerate() {
+            let k = factor(i);
+            inertia.mass *= k;
+            inertia.inertia *= k;
+        }
+        self
+    }
+}

@@ -1,0 +1,338 @@
+//! URDF -> [`Model`]: validation, depth-first joint ordering, merging of fixed joints.
+
+use std::collections::HashMap;
+use std::path::Path;
+
+use nalgebra::{Matrix3, SymmetricEigen, Unit, Vector3};
+
+use super::model::{Frame, Joint, JointKind, JointLimits, Model};
+use crate::error::ModelError;
+use crate::spatial::{Inertia, Se3};
+
+/// Relative tolerance of the inertia checks (positive semi-definite, triangle inequality).
+const INERTIA_TOL: f64 = 1e-9;
+
+impl Model {
+    /// Loads a URDF file. Meshes are never opened.
+    pub fn from_urdf_file(path: impl AsRef<Path>) -> Result<Model, ModelError> {
+        let path = path.as_ref();
+        let text = std::fs::read_to_string(path).map_err(|source| ModelError::Io {
+            path: path.to_path_buf(),
+            source,
+        })?;
+        Model::from_urdf_str(&text).map_err(|e| ModelError::InFile {
+            path: path.to_path_buf(),
+            source: Box::new(e),
+        })
+    }
+
+    /// Loads a URDF document from a string.
+    pub fn from_urdf_str(text: &str) -> Result<Model, ModelError> {
+        let robot = parse_robot(text)?;
+        Model::from_urdf_robot(&robot)
+    }
+
+    /// Builds the model from an already parsed `urdf_rs::Robot`.
+    pub fn from_urdf_robot(robot: &urdf_rs::Robot) -> Result<Model, ModelError> {
+        Builder::new(robot)?.build()
+    }
+}
+
+/// Parses with urdf-rs, turning its panics-free errors into [`ModelError::Parse`].
+pub(crate) fn parse_robot(text: &str) -> Result<urdf_rs::Robot, ModelError> {
+    // serde-xml-rs can panic on some malformed inputs; a library must not.
+    let parsed = std::panic::catch_unwind(|| urdf_rs::read_from_string(text));
+    match parsed {
+        Ok(Ok(robot)) => Ok(robot),
+        Ok(Err(e)) => Err(ModelError::Parse(e.to_string())),
+        Err(_) => Err(ModelError::Parse(
+            "the XML parser failed on this document".into(),
+        )),
+    }
+}
+
+fn finite(element: &str, field: &'static str, values: &[f64]) -> Result<(), ModelError> {
+    match values.iter().find(|v| !v.is_finite()) {
+        Some(&value) => Err(ModelError::NonFinite {
+            element: element.to_string(),
+            field,
+            value,
+        }),
+        None => Ok(()),
+    }
+}
+
+fn pose(element: &str, p: &urdf_rs::Pose) -> Result<Se3, ModelError> {
+    finite(element, "origin xyz", &p.xyz.0)?;
+    finite(element, "origin rpy", &p.rpy.0)?;
+    Ok(Se3::from_xyz_rpy(p.xyz.0, p.rpy.0))
+}
+
+fn link_inertia(link: &urdf_rs::Link) -> Result<Inertia, ModelError> {
+    let element = format!("link '{}'", link.name);
+    let i = &link.inertial;
+    let m = i.mass.value;
+    finite(&element, "mass", &[m])?;
+    let t = &i.inertia;
+    finite(
+        &element,
+        "inertia",
+        &[t.ixx, t.ixy, t.ixz, t.iyy, t.iyz, t.izz],
+    )?;
+    if m < 0.0 {
+        return Err(ModelError::NegativeMass {
+            link: link.name.clone(),
+            mass: m,
+        });
+    }
+    let inertia = Matrix3::new(
+        t.ixx, t.ixy, t.ixz, t.ixy, t.iyy, t.iyz, t.ixz, t.iyz, t.izz,
+    );
+    let scale = inertia.abs().max().max(f64::MIN_POSITIVE);
+    let eig = SymmetricEigen::new(inertia).eigenvalues;
+    let (a, b, c) = (eig[0], eig[1], eig[2]);
+    let bad = |reason: String| ModelError::InvalidInertia {
+        link: link.name.clone(),
+        reason,
+    };
+    if eig.min() < -INERTIA_TOL * scale {
+        return Err(bad(format!(
+            "not positive semi-definite (principal moments {a:.6e}, {b:.6e}, {c:.6e})"
+        )));
+    }
+    let tol = INERTIA_TOL * scale;
+    if a + b < c - tol || b + c < a - tol || a + c < b - tol {
+        return Err(bad(format!(
+            "principal moments {a:.6e}, {b:.6e}, {c:.6e} break the triangle inequality"
+        )));
+    }
+    let origin = pose(&element, &i.origin)?;
+    Ok(Inertia::new(m, Vector3::zeros(), inertia).transformed(&origin))
+}
+
+struct Builder<'a> {
+    robot: &'a urdf_rs::Robot,
+    link_index: HashMap<&'a str, usize>,
+    /// Joints whose parent is each link, in file order.
+    child_joints: Vec<Vec<usize>>,
+    model: Model,
+    visited: Vec<bool>,
+}
+
+impl<'a> Builder<'a> {
+    fn new(robot: &'a urdf_rs::Robot) -> Result<Self, ModelError> {
+        if robot.links.is_empty() {
+            return Err(ModelError::Empty);
+        }
+        let mut link_index = HashMap::new();
+        for (i, l) in robot.links.iter().enumerate() {
+            if link_index.insert(l.name.as_str(), i).is_some() {
+                return Err(ModelError::DuplicateName {
+                    kind: "link",
+                    name: l.name.clone(),
+                });
+            }
+        }
+        let mut joint_names = HashMap::new();
+        let mut parent_of: Vec<Option<usize>> = vec![None; robot.links.len()];
+        let mut child_joints = vec![Vec::new(); robot.links.len()];
+        for (ji, j) in robot.joints.iter().enumerate() {
+            if joint_names.insert(j.name.as_str(), ji).is_some() {
+                return Err(ModelError::DuplicateName {
+                    kind: "joint",
+                    name: j.name.clone(),
+                });
+            }
+            let find = |role: &'static str, link: &str| {
+                link_index
+                    .get(link)
+                    .copied()
+                    .ok_or_else(|| ModelError::MissingLink {
+                        joint: j.name.clone(),
+                        role,
+                        link: link.to_string(),
+                    })
+            };
+            let p = find("parent", &j.parent.link)?;
+            let c = find("child", &j.child.link)?;
+            if let Some(other) = parent_of[c] {
+                return Err(ModelError::SeveralParents {
+                    link: j.child.link.clone(),
+                    first: robot.joints[other].name.clone(),
+                    second: j.name.clone(),
+                });
+            }
+            parent_of[c] = Some(ji);
+            child_joints[p].push(ji);
+        }
+        let roots: Vec<usize> = (0..robot.links.len())
+            .filter(|&l| parent_of[l].is_none())
+            .collect();
+        let root = match roots.as_slice() {
+            [] => return Err(ModelError::NoRoot),
+            [r] => *r,
+            many => {
+                return Err(ModelError::MultipleRoots(
+                    many.iter().map(|&l| robot.links[l].name.clone()).collect(),
+                ))
+            }
+        };
+        let model = Model {
+            name: robot.name.clone(),
+            joints: Vec::new(),
+            inertias: Vec::new(),
+            frames: Vec::new(),
+            gravity: Vector3::new(0.0, 0.0, -9.81),
+            root_link: robot.links[root].name.clone(),
+            warnings: Vec::new(),
+            base_mass: 0.0,
+        };
+        let visited = vec![false; robot.links.len()];
+        Ok(Builder {
+            robot,
+            link_index,
+            child_joints,
+            model,
+            visited,
+        })
+    }
+
+    fn build(mut self) -> Result<Model, ModelError> {
+        let root = self.link_index[self.model.root_link.as_str()];
+        self.visit_link(root, None, Se3::identity())?;
+        // Explicit stack (no recursion): (joint, carrier of its parent link, parent link placement).
+        // Children are pushed in reverse so that they pop in file order: depth-first pre-order,
+        // and a moving joint gets its index only when reached, so `parent < child` holds.
+        let mut stack: Vec<(usize, Option<usize>, Se3)> = Vec::new();
+        let push_children =
+            |stack: &mut Vec<_>, b: &Self, link: usize, c: Option<usize>, x: Se3| {
+                stack.extend(b.child_joints[link].iter().rev().map(|&ji| (ji, c, x)));
+            };
+        push_children(&mut stack, &self, root, None, Se3::identity());
+        while let Some((ji, carrier, x)) = stack.pop() {
+            let (child, carrier, x) = self.child(ji, carrier, &x)?;
+            self.visit_link(child, carrier, x)?;
+            push_children(&mut stack, &self, child, carrier, x);
+        }
+        if let Some(l) = self.visited.iter().position(|v| !v) {
+            return Err(ModelError::Cycle(self.robot.links[l].name.clone()));
+        }
+        for (j, inertia) in self.model.inertias.iter().enumerate() {
+            if inertia.mass == 0.0 && inertia.inertia.norm() == 0.0 && !self.has_moving_child(j) {
+                let name = &self.model.joints[j].name;
+                self.model
+                    .warnings
+                    .push(format!("joint '{name}' moves a massless body"));
+            }
+        }
+        Ok(self.model)
+    }
+
+    /// Records link `link` as a frame on `carrier` and adds its inertia to the carrier's body.
+    fn visit_link(
+        &mut self,
+        link: usize,
+        carrier: Option<usize>,
+        x: Se3,
+    ) -> Result<(), ModelError> {
+        if std::mem::replace(&mut self.visited[link], true) {
+            return Err(ModelError::Cycle(self.robot.links[link].name.clone()));
+        }
+        let l = &self.robot.links[link];
+        let inertia = link_inertia(l)?.transformed(&x);
+        match carrier {
+            Some(j) => self.model.inertias[j] = self.model.inertias[j].combined(&inertia),
+            None => self.model.base_mass += inertia.mass,
+        }
+        self.model.frames.push(Frame {
+            name: l.name.clone(),
+            parent_joint: carrier,
+            placement: x,
+        });
+        Ok(())
+    }
+
+    fn has_moving_child(&self, j: usize) -> bool {
+        self.model.joints.iter().any(|c| c.parent == Some(j))
+    }
+
+    /// Visits joint `ji`: a moving joint is appended to the model; a fixed one folds its origin into
+    /// the placement. Returns the child link, its carrying joint and its placement there.
+    fn child(
+        &mut self,
+        ji: usize,
+        carrier: Option<usize>,
+        x: &Se3,
+    ) -> Result<(usize, Option<usize>, Se3), ModelError> {
+        let j = &self.robot.joints[ji];
+        let element = format!("joint '{}'", j.name);
+        let origin = x.compose(&pose(&element, &j.origin)?);
+        let child = self.link_index[j.child.link.as_str()];
+        let kind = match j.joint_type {
+            urdf_rs::JointType::Fixed => return Ok((child, carrier, origin)),
+            urdf_rs::JointType::Revolute => JointKind::Revolute,
+            urdf_rs::JointType::Continuous => JointKind::Continuous,
+            urdf_rs::JointType::Prismatic => JointKind::Prismatic,
+            ref other => {
+                return Err(ModelError::UnsupportedJoint {
+                    joint: j.name.clone(),
+                    kind: format!("{other:?}").to_lowercase(),
+                })
+            }
+        };
+        finite(&element, "axis", &j.axis.xyz.0)?;
+        let axis = Vector3::from(j.axis.xyz.0);
+        if axis.norm() < 1e-12 {
+            return Err(ModelError::ZeroAxis(j.name.clone()));
+        }
+        let lim = &j.limit;
+        finite(
+            &element,
+            "limit",
+            &[lim.lower, lim.upper, lim.effort, lim.velocity],
+        )?;
+        let positive_or_inf = |v: f64| if v > 0.0 { v } else { f64::INFINITY };
+        let limits = if kind == JointKind::Continuous || (lim.lower == 0.0 && lim.upper == 0.0) {
+            JointLimits {
+                lower: f64::NEG_INFINITY,
+                upper: f64::INFINITY,
+                effort: positive_or_inf(lim.effort),
+                velocity: positive_or_inf(lim.velocity),
+            }
+        } else {
+            if lim.lower > lim.upper {
+                return Err(ModelError::InvertedLimits {
+                    joint: j.name.clone(),
+                    lower: lim.lower,
+                    upper: lim.upper,
+                });
+            }
+            JointLimits {
+                lower: lim.lower,
+                upper: lim.upper,
+                effort: positive_or_inf(lim.effort),
+                velocity: positive_or_inf(lim.velocity),
+            }
+        };
+        let mimic = j.mimic.as_ref().map(|m| m.joint.clone());
+        if let Some(m) = &mimic {
+            self.model.warnings.push(format!(
+                "joint '{}' mimics '{m}' in the URDF; it is loaded as an independent joint",
+                j.name
+            ));
+        }
+        let index = self.model.joints.len();
+        self.model.joints.push(Joint {
+            name: j.name.clone(),
+            kind,
+            axis: Unit::new_normalize(axis),
+            parent: carrier,
+            placement: origin,
+            limits,
+            child_link: j.child.link.clone(),
+            mimic,
+        });
+        self.model.inertias.push(Inertia::zero());
+        Ok((child, Some(index), Se3::identity()))
+    }
+}

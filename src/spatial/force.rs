@@ -1,0 +1,81 @@
+use nalgebra::{Vector3, Vector6};
+
+/// A spatial force (wrench or momentum) `[linear; angular]`.
+#[derive(Clone, Copy, Debug, PartialEq, Default)]
+pub struct Force {
+    pub linear: Vector3<f64>,
+    pub angular: Vector3<f64>,
+}
+
+impl Force {
+    #[inline]
+    pub fn new(linear: Vector3<f64>, angular: Vector3<f64>) -> Self {
+        Self { linear, angular }
+    }
+
+    #[inline]
+    pub fn zero() -> Self {
+        Self {
+            linear: Vector3::zeros(),
+            angular: Vector3::zeros(),
+        }
+    }
+
+    #[inline]
+    pub fn to_vector(&self) -> Vector6<f64> {
+        Vector6::new(
+            self.linear.x,
+            self.linear.y,
+            self.linear.z,
+            self.angular.x,
+            self.angular.y,
+            self.angular.z,
+        )
+    }
+
+    #[inline]
+    pub fn from_vector(v: &Vector6<f64>) -> Self {
+        Self {
+            linear: Vector3::new(v[0], v[1], v[2]),
+            angular: Vector3::new(v[3], v[4], v[5]),
+        }
+    }
+
+    #[inline]
+    pub fn scale(&self, s: f64) -> Force {
+        Force {
+            linear: self.linear * s,
+            angular: self.angular * s,
+        }
+    }
+}
+
+impl std::ops::Add for Force {
+    type Output = Force;
+    #[inline]
+    fn add(self, o: Force) -> Force {
+        Force {
+            linear: self.linear + o.linear,
+            angular: self.angular + o.angular,
+        }
+    }
+}
+
+impl std::ops::Sub for Force {
+    type Output = Force;
+    #[inline]
+    fn sub(self, o: Force) -> Force {
+        Force {
+            linear: self.linear - o.linear,
+            angular: self.angular - o.angular,
+        }
+    }
+}
+
+impl std::ops::AddAssign for Force {
+    #[inline]
+    fn add_assign(&mut self, o: Force) {
+        self.linear += o.linear;
+        self.angular += o.angular;
+    }
+}

@@ -1,0 +1,22 @@
+//! Spatial algebra (Featherstone's 6-D vectors, in Pinocchio's conventions).
+//!
+//! Spatial vectors are ordered `[linear; angular]`. A [`Se3`] `aMb` maps coordinates of frame `b`
+//! into frame `a`: `p_a = R p_b + t`. `act` moves a quantity from `b` to `a`, `act_inv` back.
+
+mod force;
+mod inertia;
+mod motion;
+mod se3;
+
+pub use force::Force;
+pub use inertia::Inertia;
+pub use motion::Motion;
+pub use se3::Se3;
+
+use nalgebra::{Matrix3, Vector3};
+
+/// The skew-symmetric matrix `[v]x` with `[v]x w = v x w`.
+#[inline]
+pub fn skew(v: &Vector3<f64>) -> Matrix3<f64> {
+    Matrix3::new(0.0, -v.z, v.y, v.z, 0.0, -v.x, -v.y, v.x, 0.0)
+}

@@ -1,0 +1,68 @@
+//! Shared helpers of the integration tests: robot paths and Pinocchio reference data.
+#![allow(dead_code)]
+
+use std::path::PathBuf;
+
+use nalgebra::{DMatrix, DVector};
+use serde_json::Value;
+
+pub fn repo_path(rel: &str) -> PathBuf {
+    PathBuf::from(env!("CARGO_MANIFEST_DIR")).join(rel)
+}
+
+pub fn robot_path(name: &str) -> PathBuf {
+    repo_path(&format!("robots/{name}.urdf"))
+}
+
+pub fn load_reference(name: &str) -> Value {
+    let text = std::fs::read_to_string(repo_path(&format!("tests/data/{name}.json")))
+        .expect("reference data present");
+    serde_json::from_str(&text).expect("reference data is JSON")
+}
+
+pub fn vector(v: &Value) -> Vec<f64> {
+    v.as_array()
+        .expect("array")
+        .iter()
+        .map(|x| x.as_f64().expect("number"))
+        .collect()
+}
+
+pub fn matrix(v: &Value) -> DMatrix<f64> {
+    let rows: Vec<Vec<f64>> = v.as_array().expect("rows").iter().map(vector).collect();
+    let (r, c) = (rows.len(), rows.first().map_or(0, |x| x.len()));
+    DMatrix::from_fn(r, c, |i, j| rows[i][j])
+}
+
+/// Largest deviation, absolute where |reference| <= 1 and relative above.
+pub fn deviation(ours: &DMatrix<f64>, reference: &DMatrix<f64>) -> f64 {
+    assert_eq!(ours.shape(), reference.shape(), "shapes differ");
+    ours.iter()
+        .zip(reference.iter())
+        .map(|(a, b)| (a - b).abs() / b.abs().max(1.0))
+        .fold(0.0, f64::max)
+}
+
+pub fn dvec(x: &[f64]) -> DMatrix<f64> {
+    DMatrix::from_column_slice(x.len(), 1, x)
+}
+
+pub fn col(x: &DVector<f64>) -> DMatrix<f64> {
+    DMatrix::from_column_slice(x.len(), 1, x.as_slice())
+}
+
+/// A small deterministic generator (tests need no seeds from outside).
+pub struct Lcg(pub u64);
+
+impl Lcg {
+    pub fn uniform(&mut self, lo: f64, hi: f64) -> f64 {
+        self.0 = self
+            .0
+            .wrapping_mul(6364136223846793005)
+            .wrapping_add(1442695040888963407);
+        lo + (hi - lo) * ((self.0 >> 11) as f64 / (1u64 << 53) as f64)
+    }
+    pub fn vec(&mut self, n: usize, lo: f64, hi: f64) -> Vec<f64> {
+        (0..n).map(|_| self.uniform(lo, hi)).collect()
+    }
+}
