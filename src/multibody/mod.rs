@@ -3,7 +3,11 @@
 
 mod data;
 mod model;
+mod report;
 mod urdf;
 
 pub use data::Data;
 pub use model::{Frame, Joint, JointKind, JointLimits, Model};
+pub use report::{
+    evaluate_samples, summary, SampleError, SampleReport, SampleRequest, SampleResult,
+};

@@ -1,0 +1,17 @@
+use std::path::PathBuf;
+
+use iivs::Model;
+
+use super::CliResult;
+
+#[derive(clap::Args)]
+pub struct Args {
+    /// The URDF file.
+    urdf: PathBuf,
+}
+
+pub fn run(args: Args) -> CliResult {
+    let model = Model::from_urdf_file(&args.urdf)?;
+    print!("{}", iivs::multibody::summary(&model));
+    Ok(())
+}

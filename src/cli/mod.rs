@@ -1,0 +1,50 @@
+//! Argument parsing and dispatch. Each subcommand lives in its own file and only formats what the
+//! library computes.
+
+mod dynamics;
+mod inspect;
+
+use clap::{Parser, Subcommand};
+
+#[derive(Parser)]
+#[command(
+    name = "iivs",
+    version,
+    about = "I&I adaptive visual servoing of URDF manipulators"
+)]
+struct Cli {
+    #[command(subcommand)]
+    command: Command,
+}
+
+#[derive(Subcommand)]
+enum Command {
+    /// Summarise a URDF: joints in order (kind, axis, limits), links, total mass, warnings.
+    Inspect(inspect::Args),
+    /// Dynamics quantities at given states, as JSON (tau, M, C, g, J, Jdot, placement).
+    Dynamics(dynamics::Args),
+}
+
+/// Runs the command line; returns the process exit code. Errors go to stderr, never stdout.
+pub fn run() -> i32 {
+    let cli = Cli::parse();
+    let result = match cli.command {
+        Command::Inspect(a) => inspect::run(a),
+        Command::Dynamics(a) => dynamics::run(a),
+    };
+    match result {
+        Ok(()) => 0,
+        Err(e) => {
+            eprintln!("iivs: error: {e}");
+            let mut source = e.source();
+            while let Some(s) = source {
+                eprintln!("  caused by: {s}");
+                source = s.source();
+            }
+            1
+        }
+    }
+}
+
+/// The CLI's error type: any library error, with context.
+pub type CliResult = Result<(), Box<dyn std::error::Error>>;

@@ -1,0 +1,248 @@
+//! Human and machine-readable views of a model: the `inspect` summary and the `dynamics` samples.
+
+use std::fmt::Write;
+
+use serde::{Deserialize, Serialize};
+
+use super::Model;
+use crate::algorithms::{self, ReferenceFrame};
+use crate::error::DynamicsError;
+use crate::multibody::Data;
+
+/// A readable summary: joints in order with kind, axis and limits; links; total mass; warnings.
+pub fn summary(model: &Model) -> String {
+    let mut s = String::new();
+    let _ = writeln!(
+        s,
+        "robot '{}': {} moving joints, {} links, root '{}'",
+        model.name,
+        model.nv(),
+        model.frames.len(),
+        model.root_link
+    );
+    let _ = writeln!(
+        s,
+        "moving mass {:.4} kg (fixed to the base: {:.4} kg)",
+        model.moving_mass(),
+        model.base_mass
+    );
+    let _ = writeln!(s, "joints (depth-first order):");
+    for (i, j) in model.joints.iter().enumerate() {
+        let parent = j
+            .parent
+            .map_or("base".to_string(), |p| model.joints[p].name.clone());
+        let a = j.axis;
+        let l = &j.limits;
+        let _ = writeln!(
+            s,
+            "  {i:>2} {:<24} {:<10} axis ({:+.3}, {:+.3}, {:+.3})  q [{}, {}]  effort {}  velocity {}  parent {parent}  moves '{}'",
+            j.name, j.kind.as_str(), a.x, a.y, a.z, fmt_limit(l.lower), fmt_limit(l.upper), fmt_limit(l.effort), fmt_limit(l.velocity), j.child_link
+        );
+    }
+    let _ = writeln!(s, "links:");
+    for f in &model.frames {
+        let carrier = f
+            .parent_joint
+            .map_or("base".to_string(), |j| model.joints[j].name.clone());
+        let _ = writeln!(s, "  {:<24} on {carrier}", f.name);
+    }
+    let end = &model.frames[model.default_end_frame()].name;
+    let _ = writeln!(s, "default end link: {end}");
+    if model.warnings.is_empty() {
+        let _ = writeln!(s, "warnings: none");
+    } else {
+        let _ = writeln!(s, "warnings:");
+        for w in &model.warnings {
+            let _ = writeln!(s, "  - {w}");
+        }
+    }
+    s
+}
+
+fn fmt_limit(x: f64) -> String {
+    if x.is_finite() {
+        format!("{x}")
+    } else if x > 0.0 {
+        "inf".into()
+    } else {
+        "-inf".into()
+    }
+}
+
+/// The `iivs dynamics` input: states given per named joint.
+#[derive(Debug, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct SampleRequest {
+    pub joints: Vec<String>,
+    pub q: Vec<Vec<f64>>,
+    pub v: Vec<Vec<f64>>,
+    pub a: Vec<Vec<f64>>,
+}
+
+/// The `iivs dynamics` output, in the request's joint order.
+#[derive(Debug, Serialize)]
+pub struct SampleReport {
+    pub joints: Vec<String>,
+    pub link: String,
+    pub samples: Vec<SampleResult>,
+}
+
+#[derive(Debug, Serialize)]
+pub struct SampleResult {
+    pub tau: Vec<f64>,
+    #[serde(rename = "M")]
+    pub m: Vec<Vec<f64>>,
+    #[serde(rename = "C")]
+    pub c: Vec<Vec<f64>>,
+    pub g: Vec<f64>,
+    #[serde(rename = "J")]
+    pub j: Vec<Vec<f64>>,
+    #[serde(rename = "Jdot")]
+    pub jdot: Vec<Vec<f64>>,
+    pub position: [f64; 3],
+    pub rotation: [[f64; 3]; 3],
+}
+
+/// Why a samples request cannot be evaluated.
+#[derive(Debug, thiserror::Error)]
+pub enum SampleError {
+    #[error("joint '{0}' is not a moving joint of the model (moving joints: {1})")]
+    UnknownJoint(String, String),
+    #[error("joint '{0}' is listed twice")]
+    DuplicateJoint(String),
+    #[error(
+        "joints: {given} names given, the model has {expected} moving joints; missing: {missing}"
+    )]
+    MissingJoints {
+        given: usize,
+        expected: usize,
+        missing: String,
+    },
+    #[error("{field}[{index}] has {got} values, expected {expected} (one per listed joint)")]
+    Length {
+        field: &'static str,
+        index: usize,
+        got: usize,
+        expected: usize,
+    },
+    #[error("'q', 'v' and 'a' hold {q}, {v} and {a} samples: they must be equally many")]
+    Count { q: usize, v: usize, a: usize },
+    #[error("{field}[{index}] holds a non-finite number")]
+    NonFinite { field: &'static str, index: usize },
+    #[error("no link named '{0}'")]
+    UnknownLink(String),
+    #[error(transparent)]
+    Dynamics(#[from] DynamicsError),
+}
+
+/// Evaluates every quantity at each requested state; rows and columns follow `request.joints`.
+pub fn evaluate_samples(
+    model: &Model,
+    request: &SampleRequest,
+    link: Option<&str>,
+    rf: ReferenceFrame,
+) -> Result<SampleReport, SampleError> {
+    let names = model.joint_names().join(", ");
+    let mut perm = Vec::with_capacity(request.joints.len());
+    for name in &request.joints {
+        let id = model
+            .joint_id(name)
+            .ok_or_else(|| SampleError::UnknownJoint(name.clone(), names.clone()))?;
+        if perm.contains(&id) {
+            return Err(SampleError::DuplicateJoint(name.clone()));
+        }
+        perm.push(id);
+    }
+    if perm.len() != model.nv() {
+        let missing: Vec<&str> = model
+            .joints
+            .iter()
+            .enumerate()
+            .filter(|(i, _)| !perm.contains(i))
+            .map(|(_, j)| j.name.as_str())
+            .collect();
+        return Err(SampleError::MissingJoints {
+            given: perm.len(),
+            expected: model.nv(),
+            missing: missing.join(", "),
+        });
+    }
+    let (nq, nvs, na) = (request.q.len(), request.v.len(), request.a.len());
+    if nq != nvs || nq != na {
+        return Err(SampleError::Count {
+            q: nq,
+            v: nvs,
+            a: na,
+        });
+    }
+    let frame = match link {
+        Some(l) => model
+            .frame_id(l)
+            .ok_or_else(|| SampleError::UnknownLink(l.to_string()))?,
+        None => model.default_end_frame(),
+    };
+    let n = model.nv();
+    let to_model =
+        |field: &'static str, index: usize, x: &[f64]| -> Result<Vec<f64>, SampleError> {
+            if x.len() != n {
+                return Err(SampleError::Length {
+                    field,
+                    index,
+                    got: x.len(),
+                    expected: n,
+                });
+            }
+            if x.iter().any(|v| !v.is_finite()) {
+                return Err(SampleError::NonFinite { field, index });
+            }
+            let mut out = vec![0.0; n];
+            for (k, &i) in perm.iter().enumerate() {
+                out[i] = x[k];
+            }
+            Ok(out)
+        };
+    let mut data = Data::new(model);
+    let mut samples = Vec::with_capacity(nq);
+    for k in 0..nq {
+        let q = to_model("q", k, &request.q[k])?;
+        let v = to_model("v", k, &request.v[k])?;
+        let a = to_model("a", k, &request.a[k])?;
+        let tau = algorithms::rnea(model, &mut data, &q, &v, &a)?.clone();
+        let m = algorithms::crba(model, &mut data, &q)?.clone();
+        let c = algorithms::coriolis_matrix(model, &mut data, &q, &v)?.clone();
+        let g = algorithms::generalized_gravity(model, &mut data, &q)?.clone();
+        algorithms::frame_jacobian_time_variation(model, &mut data, &q, &v, frame, rf)?;
+        let placement = algorithms::frame_placement(model, &data, frame)?;
+        let pick = |x: &[f64]| perm.iter().map(|&i| x[i]).collect::<Vec<f64>>();
+        let square = |mat: &nalgebra::DMatrix<f64>| {
+            perm.iter()
+                .map(|&r| perm.iter().map(|&c| mat[(r, c)]).collect())
+                .collect()
+        };
+        let jac = |mat: &nalgebra::Matrix6xX<f64>| {
+            (0..6)
+                .map(|r| perm.iter().map(|&c| mat[(r, c)]).collect())
+                .collect()
+        };
+        let r = placement.rot;
+        samples.push(SampleResult {
+            tau: pick(tau.as_slice()),
+            m: square(&m),
+            c: square(&c),
+            g: pick(g.as_slice()),
+            j: jac(&data.j),
+            jdot: jac(&data.jdot),
+            position: [placement.trans.x, placement.trans.y, placement.trans.z],
+            rotation: [
+                [r[(0, 0)], r[(0, 1)], r[(0, 2)]],
+                [r[(1, 0)], r[(1, 1)], r[(1, 2)]],
+                [r[(2, 0)], r[(2, 1)], r[(2, 2)]],
+            ],
+        });
+    }
+    Ok(SampleReport {
+        joints: request.joints.clone(),
+        link: model.frames[frame].name.clone(),
+        samples,
+    })
+}
