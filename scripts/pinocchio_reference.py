@@ -192,6 +192,12 @@ def reference(robot, urdf_path, n_samples, seed, checks):
                          f"interval; q sampled in [-pi, pi]")
         if j["kind"] == "continuous":
             notes.append(f"joint {j['name']} is continuous: Pinocchio stores (cos q, sin q); 'q' holds the angle")
+        jid = model.getJointId(j["name"])
+        iv = model.joints[jid].idx_v
+        if model.damping[iv] != 0.0 or model.friction[iv] != 0.0:
+            notes.append(f"joint {j['name']}: URDF <dynamics> damping={model.damping[iv]} "
+                         f"friction={model.friction[iv]}; Pinocchio keeps them in the model but rnea, aba, "
+                         f"crba, nle and the Coriolis matrix ignore them, and so does this data")
         if "Unaligned" in j["shortname"]:
             notes.append(f"joint {j['name']}: axis not a positive unit axis, Pinocchio uses {j['shortname']}")
 
