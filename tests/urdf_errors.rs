@@ -1,0 +1,200 @@
+//! Bad URDFs get a typed error that names the element; nothing panics.
+
+use iivs::{Model, ModelError};
+
+fn arm(joint_extra: &str, link2_inertial: &str, joint_type: &str) -> String {
+    format!(
+        r#"<robot name="t">
+  <link name="base"/>
+  <link name="l1"><inertial><mass value="1"/><origin xyz="0.1 0 0"/>
+    <inertia ixx="0.01" ixy="0" ixz="0" iyy="0.01" iyz="0" izz="0.01"/></inertial></link>
+  <link name="l2">{link2_inertial}</link>
+  <joint name="j1" type="revolute"><parent link="base"/><child link="l1"/><axis xyz="0 0 1"/>
+    <limit lower="-1" upper="1" effort="1" velocity="1"/></joint>
+  <joint name="j2" type="{joint_type}"><parent link="l1"/><child link="l2"/><origin xyz="0.2 0 0"/>
+    {joint_extra}<limit lower="-1" upper="1" effort="1" velocity="1"/></joint>
+</robot>"#
+    )
+}
+
+const GOOD_INERTIAL: &str = r#"<inertial><mass value="1"/><inertia ixx="0.01" ixy="0" ixz="0" iyy="0.01" iyz="0" izz="0.01"/></inertial>"#;
+
+#[test]
+fn a_good_arm_loads_with_joints_in_depth_first_order() {
+    let m =
+        Model::from_urdf_str(&arm(r#"<axis xyz="0 0 1"/>"#, GOOD_INERTIAL, "revolute")).unwrap();
+    assert_eq!(m.joint_names(), ["j1", "j2"]);
+    assert_eq!(m.joints[1].parent, Some(0));
+    assert!(m.frame_id("l2").is_some());
+}
+
+#[test]
+fn depth_first_order_follows_file_order_of_children() {
+    // base -> a -> a1, base -> b: depth-first gives a, a1, b.
+    let urdf = r#"<robot name="t"><link name="base"/><link name="la"/><link name="la1"/><link name="lb"/>
+      <joint name="a" type="continuous"><parent link="base"/><child link="la"/></joint>
+      <joint name="b" type="prismatic"><parent link="base"/><child link="lb"/><limit lower="0" upper="1" effort="1" velocity="1"/></joint>
+      <joint name="a1" type="revolute"><parent link="la"/><child link="la1"/><limit lower="-1" upper="1" effort="1" velocity="1"/></joint>
+      </robot>"#;
+    let m = Model::from_urdf_str(urdf).unwrap();
+    assert_eq!(m.joint_names(), ["a", "a1", "b"]);
+    assert!(
+        m.joints[0].limits.lower.is_infinite(),
+        "continuous joints have no position limits"
+    );
+}
+
+fn err(text: &str) -> String {
+    match Model::from_urdf_str(text) {
+        Ok(_) => panic!("accepted a bad URDF:\n{text}"),
+        Err(e) => e.to_string(),
+    }
+}
+
+#[test]
+fn malformed_xml_is_a_parse_error() {
+    let text = arm("", GOOD_INERTIAL, "revolute");
+    let e = err(&text[..text.len() / 2]);
+    assert!(e.contains("malformed URDF"), "{e}");
+}
+
+#[test]
+fn missing_link_names_the_joint_and_link() {
+    let text = arm("", GOOD_INERTIAL, "revolute")
+        .replace(r#"<child link="l2"/>"#, r#"<child link="nowhere"/>"#);
+    let e = err(&text);
+    assert!(e.contains("j2") && e.contains("nowhere"), "{e}");
+}
+
+#[test]
+fn several_roots_are_listed() {
+    let text = arm("", GOOD_INERTIAL, "revolute").replace(
+        "<link name=\"base\"/>",
+        "<link name=\"base\"/><link name=\"stray\"/>",
+    );
+    let e = err(&text);
+    assert!(
+        e.contains("more than one root") && e.contains("stray"),
+        "{e}"
+    );
+}
+
+#[test]
+fn a_cycle_is_reported() {
+    let text = arm("", GOOD_INERTIAL, "revolute").replace(
+        "</robot>",
+        r#"<joint name="back" type="fixed"><parent link="l2"/><child link="base"/></joint></robot>"#,
+    );
+    let e = err(&text);
+    assert!(e.contains("cycle"), "{e}");
+}
+
+#[test]
+fn zero_axis_names_the_joint() {
+    let e = err(&arm(r#"<axis xyz="0 0 0"/>"#, GOOD_INERTIAL, "revolute"));
+    assert!(e.contains("j2") && e.contains("zero axis"), "{e}");
+}
+
+#[test]
+fn negative_mass_names_the_link() {
+    let e = err(&arm(
+        "",
+        &GOOD_INERTIAL.replace(r#"value="1""#, r#"value="-2""#),
+        "revolute",
+    ));
+    assert!(e.contains("l2") && e.contains("negative mass"), "{e}");
+}
+
+#[test]
+fn indefinite_inertia_is_rejected() {
+    let e = err(&arm(
+        "",
+        &GOOD_INERTIAL.replace(r#"ixx="0.01""#, r#"ixx="-0.5""#),
+        "revolute",
+    ));
+    assert!(
+        e.contains("l2") && e.contains("positive semi-definite"),
+        "{e}"
+    );
+}
+
+#[test]
+fn triangle_inequality_is_enforced() {
+    let e = err(&arm(
+        "",
+        &GOOD_INERTIAL.replace(r#"izz="0.01""#, r#"izz="0.05""#),
+        "revolute",
+    ));
+    assert!(e.contains("l2") && e.contains("triangle"), "{e}");
+}
+
+#[test]
+fn non_finite_numbers_are_rejected() {
+    for bad in ["NaN", "inf", "-inf"] {
+        let text = arm("", GOOD_INERTIAL, "revolute").replace(
+            r#"<origin xyz="0.2 0 0"/>"#,
+            &format!(r#"<origin xyz="{bad} 0 0"/>"#),
+        );
+        let e = err(&text);
+        assert!(e.contains("j2") && e.contains("finite"), "{bad}: {e}");
+        let e = err(&arm(
+            "",
+            &GOOD_INERTIAL.replace(r#"value="1""#, &format!(r#"value="{bad}""#)),
+            "revolute",
+        ));
+        assert!(e.contains("l2") && e.contains("finite"), "{bad}: {e}");
+    }
+}
+
+#[test]
+fn floating_and_planar_joints_are_refused_by_name() {
+    for kind in ["floating", "planar"] {
+        let e = err(&arm("", GOOD_INERTIAL, kind));
+        assert!(e.contains("j2") && e.contains(kind), "{e}");
+    }
+}
+
+#[test]
+fn links_without_inertial_and_absent_meshes_load() {
+    let text = arm(
+        "",
+        r#"<visual><geometry><mesh filename="package://nowhere/mesh.dae"/></geometry></visual>"#,
+        "revolute",
+    );
+    let m = Model::from_urdf_str(&text).unwrap();
+    assert_eq!(m.inertias[1].mass, 0.0);
+    assert!(m.warnings.iter().any(|w| w.contains("massless")));
+}
+
+#[test]
+fn file_errors_name_the_file() {
+    let e = Model::from_urdf_file("/nonexistent/robot.urdf").unwrap_err();
+    assert!(
+        matches!(e, ModelError::Io { .. }) && e.to_string().contains("/nonexistent/robot.urdf")
+    );
+    let dir = std::env::temp_dir().join(format!("iivs-urdf-{}.urdf", std::process::id()));
+    std::fs::write(
+        &dir,
+        arm(r#"<axis xyz="0 0 0"/>"#, GOOD_INERTIAL, "revolute"),
+    )
+    .unwrap();
+    let e = Model::from_urdf_file(&dir).unwrap_err().to_string();
+    std::fs::remove_file(&dir).ok();
+    assert!(e.contains(dir.to_str().unwrap()) && e.contains("j2"), "{e}");
+}
+
+#[test]
+fn mimic_joints_load_with_a_warning() {
+    let text = arm(
+        r#"<mimic joint="j1" multiplier="1"/>"#,
+        GOOD_INERTIAL,
+        "revolute",
+    );
+    let m = Model::from_urdf_str(&text).unwrap();
+    assert_eq!(m.nv(), 2);
+    assert!(
+        m.warnings.iter().any(|w| w.contains("mimics")),
+        "{:?}",
+        m.warnings
+    );
+}
