@@ -68,12 +68,12 @@ fn kinematic_law_paper_parameters_lyapunov_decreases() {
         (p.y_c - p.ystar_c).norm()
     };
     assert!(e0 > 5e-3, "the start must have a visible error, got {e0}");
-    let h = 1e-3;
+    let h = 2e-3;
     let mut t = 0.0;
     let mut v_prev = v_of(t, &x);
     let mut max_rate_err: f64 = 0.0;
-    for k in 0..100_000 {
-        if k % 997 == 0 {
+    for k in 0..50_000 {
+        if k % 499 == 0 {
             // (20) against a central difference of V along the trajectory.
             let d = 1e-4;
             let xp = lp.step(t, &x, d);

@@ -37,7 +37,12 @@
 //! order (kappa/lambda_f)^2 |Gamma^{-1}|, the Theta directions at |w_f|^2 |Gamma^{-1}|. When
 //! kappa/lambda_f is much larger than |w_f| the fast integral action hides the error that drives
 //! Theta-hat, which then converges very slowly; kappa of the order of lambda_f |w_f| (the size of
-//! the image signals) balances the two.
+//! the image signals) balances the two. On Section V's trajectory (|w_f| about 3e-3,
+//! lambda_f = 10) with Gamma scaled by 3e-3, kappa = 1 leaves |z| almost unchanged over 400 s
+//! (residual |e_c| about 5e-6), while kappa = 0.03 drives theta-hat to theta^* and e_c to 1e-12.
+//!
+//! The velocity plant (2) of the kinematic form has no bias term, so there b^* = 0 and the bias
+//! columns only add integral action.
 //!
 //! Without bias columns the last two entries of every [`Params`] are zero and stay zero.
 
