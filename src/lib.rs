@@ -4,12 +4,17 @@
 //! Layers, each knowing only the one below it:
 //! - [`spatial`]: 6-D spatial algebra (SE3, motions, forces, inertias);
 //! - [`multibody`]: the URDF-built [`multibody::Model`] and its scratch [`multibody::Data`];
-//! - [`algorithms`]: kinematics, Jacobians and their derivative, RNEA, CRBA, Coriolis, ABA.
+//! - [`algorithms`]: kinematics, Jacobians and their derivative, RNEA, CRBA, Coriolis, ABA;
+//! - [`vision`]: the uncalibrated camera y_c = K_p y + y_c0 of (1);
+//! - [`control`]: the I&I adaptive visual servo (Section II-A, (41)-(46)), the sliding-mode law
+//!   (Section IV) and the stability certificate.
 
 pub mod algorithms;
+pub mod control;
 pub mod error;
 pub mod multibody;
 pub mod spatial;
+pub mod vision;
 
 pub use error::{DynamicsError, ModelError};
 pub use multibody::{Data, Model};
