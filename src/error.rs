@@ -76,4 +76,8 @@ pub enum DynamicsError {
     FrameIndex(usize),
     #[error("{0} contains a non-finite number")]
     NonFinite(&'static str),
+    #[error("joint index {0} is out of range")]
+    JointIndex(usize),
+    #[error("joint '{0}' is listed more than once")]
+    DuplicateJoint(String),
 }

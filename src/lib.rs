@@ -4,12 +4,14 @@
 //! Layers, each knowing only the one below it:
 //! - [`spatial`]: 6-D spatial algebra (SE3, motions, forces, inertias);
 //! - [`multibody`]: the URDF-built [`multibody::Model`] and its scratch [`multibody::Data`];
-//! - [`algorithms`]: kinematics, Jacobians and their derivative, RNEA, CRBA, Coriolis, ABA.
+//! - [`algorithms`]: kinematics, Jacobians and their derivative, RNEA, CRBA, Coriolis, ABA;
+//! - [`task`]: the planar task space of (25) (H, D, W, J) and the uncertainty bound rho.
 
 pub mod algorithms;
 pub mod error;
 pub mod multibody;
 pub mod spatial;
+pub mod task;
 
 pub use error::{DynamicsError, ModelError};
 pub use multibody::{Data, Model};

@@ -55,7 +55,7 @@ pub fn coriolis_matrix<'d>(
 }
 
 /// `B = 1/2 [ (v x*) I - I (v x) + (I v) x-bar ]` for a body of world inertia `I` and twist `v`.
-fn body_coriolis(v: &Motion, inertia: &Matrix6<f64>) -> Matrix6<f64> {
+pub(crate) fn body_coriolis(v: &Motion, inertia: &Matrix6<f64>) -> Matrix6<f64> {
     let vx = v.cross_matrix();
     let vx_star = -vx.transpose();
     let h: Vector6<f64> = inertia * v.to_vector();

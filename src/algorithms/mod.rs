@@ -11,6 +11,7 @@ mod kinematics;
 mod rnea;
 
 pub use aba::aba;
+pub(crate) use coriolis::body_coriolis;
 pub use coriolis::coriolis_matrix;
 pub use crba::crba;
 pub use jacobian::{

@@ -3,7 +3,8 @@
 
 mod data;
 mod model;
+mod reduce;
 mod urdf;
 
 pub use data::Data;
-pub use model::{Frame, Joint, JointKind, JointLimits, Model};
+pub use model::{BodyPart, Frame, Joint, JointKind, JointLimits, Model};

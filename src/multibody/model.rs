@@ -80,6 +80,13 @@ impl Joint {
     }
 }
 
+/// One URDF link's share of a joint body: its name and its inertia in the joint frame.
+#[derive(Clone, Debug, PartialEq)]
+pub struct BodyPart {
+    pub link: String,
+    pub inertia: Inertia,
+}
+
 /// A named frame (every URDF link is one), rigidly attached to a joint's body or to the base.
 #[derive(Clone, Debug)]
 pub struct Frame {
@@ -98,6 +105,10 @@ pub struct Model {
     pub joints: Vec<Joint>,
     /// The spatial inertia of each joint's body, in the joint frame (fixed children merged in).
     pub inertias: Vec<Inertia>,
+    /// Per joint body, the URDF links merged into it, each link's inertia in the joint frame
+    /// (`inertias[j]` is their combination). Links with zero mass and inertia are left out.
+    /// Kept so that per-link parameter uncertainty can be bounded (see [`crate::task`]).
+    pub body_parts: Vec<Vec<BodyPart>>,
     pub frames: Vec<Frame>,
     /// Gravity in the world frame (default (0, 0, -9.81)).
     pub gravity: Vector3<f64>,
@@ -177,10 +188,36 @@ impl Model {
     /// A copy with every body's mass and rotational inertia scaled by `factor(joint index)`
     /// (used to build a plant that differs from the controller's nominal model).
     pub fn with_scaled_inertias(mut self, factor: impl Fn(usize) -> f64) -> Self {
-        for (i, inertia) in self.inertias.iter_mut().enumerate() {
+        for (i, (inertia, parts)) in self
+            .inertias
+            .iter_mut()
+            .zip(self.body_parts.iter_mut())
+            .enumerate()
+        {
             let k = factor(i);
             inertia.mass *= k;
             inertia.inertia *= k;
+            for part in parts {
+                part.inertia.mass *= k;
+                part.inertia.inertia *= k;
+            }
+        }
+        self
+    }
+
+    /// A copy with each URDF link's mass and rotational inertia (about its centre of mass, which
+    /// stays where it is) scaled by `factor(link name)`: all ten inertial parameters of the link
+    /// scale together. Joint bodies are recombined from their [`BodyPart`]s.
+    pub fn with_scaled_links(mut self, factor: impl Fn(&str) -> f64) -> Self {
+        for (inertia, parts) in self.inertias.iter_mut().zip(self.body_parts.iter_mut()) {
+            let mut total = Inertia::zero();
+            for part in parts.iter_mut() {
+                let k = factor(&part.link);
+                part.inertia.mass *= k;
+                part.inertia.inertia *= k;
+                total = total.combined(&part.inertia);
+            }
+            *inertia = total;
         }
         self
     }

@@ -5,7 +5,7 @@ use std::path::Path;
 
 use nalgebra::{Matrix3, SymmetricEigen, Unit, Vector3};
 
-use super::model::{Frame, Joint, JointKind, JointLimits, Model};
+use super::model::{BodyPart, Frame, Joint, JointKind, JointLimits, Model};
 use crate::error::ModelError;
 use crate::spatial::{Inertia, Se3};
 
@@ -181,6 +181,7 @@ impl<'a> Builder<'a> {
             name: robot.name.clone(),
             joints: Vec::new(),
             inertias: Vec::new(),
+            body_parts: Vec::new(),
             frames: Vec::new(),
             gravity: Vector3::new(0.0, 0.0, -9.81),
             root_link: robot.links[root].name.clone(),
@@ -241,7 +242,15 @@ impl<'a> Builder<'a> {
         let l = &self.robot.links[link];
         let inertia = link_inertia(l)?.transformed(&x);
         match carrier {
-            Some(j) => self.model.inertias[j] = self.model.inertias[j].combined(&inertia),
+            Some(j) => {
+                self.model.inertias[j] = self.model.inertias[j].combined(&inertia);
+                if inertia.mass != 0.0 || inertia.inertia.norm() != 0.0 {
+                    self.model.body_parts[j].push(BodyPart {
+                        link: l.name.clone(),
+                        inertia,
+                    });
+                }
+            }
             None => self.model.base_mass += inertia.mass,
         }
         self.model.frames.push(Frame {
@@ -333,6 +342,7 @@ impl<'a> Builder<'a> {
             mimic,
         });
         self.model.inertias.push(Inertia::zero());
+        self.model.body_parts.push(Vec::new());
         Ok((child, Some(index), Se3::identity()))
     }
 }

@@ -1,0 +1,108 @@
+//! The planar task space of (25): an arm whose end effector two of its joints drive in a plane,
+//! the other joints locked.
+//!
+//! - [`PlanarTask`]: built from any [`crate::Model`] and a [`PlanarTaskSpec`]; checks that the arm
+//!   is planar-projectable, owns the reduced two-joint model, and evaluates (into a
+//!   [`TaskWorkspace`], without allocating) the in-plane position `y`, the 2 x 2 Jacobian `J`, its
+//!   derivative, and the Cartesian model `H = J^-T M J^-1`, `D = J^-T (C - M J^-1 dJ/dt) J^-1`,
+//!   `W = J^-T G`, with `F = J^-T tau`.
+//! - [`uncertainty`]: the bound rho of (31)-(32) in the paper's form (70), from norm bounds, and
+//!   from bounds derived by sampling the URDF model ([`DerivedBounds`]).
+
+// Checks are written `!(x <= tol)` on purpose: a NaN fails them.
+#![allow(clippy::neg_cmp_op_on_partial_ord)]
+
+mod ik;
+mod planar;
+pub mod uncertainty;
+
+pub use planar::{
+    PlanarTask, PlanarTaskSpec, PlanarTolerances, SingularityMeasure, TaskPlane, TaskState,
+    TaskWorkspace,
+};
+pub use uncertainty::{
+    derive_bounds, BoundsSampling, DerivedBounds, DerivedBoundsOptions, NominalLaw, NormBounds,
+    Rho, RhoInputs,
+};
+
+use crate::error::DynamicsError;
+
+/// Why a planar task cannot be built or evaluated. Each variant carries the numbers.
+#[derive(Debug, Clone, PartialEq, thiserror::Error)]
+pub enum TaskError {
+    #[error("no link named '{0}' in the model")]
+    UnknownLink(String),
+    #[error("no joint named '{0}' in the model")]
+    UnknownJoint(String),
+    #[error("the two active joints must differ (both are '{0}')")]
+    SameJoint(String),
+    #[error("joint '{0}' is both active and locked")]
+    LockedActive(String),
+    #[error("joint '{joint}' does not move the end link '{end_link}'")]
+    NotMovedBy { joint: String, end_link: String },
+    #[error("not planar-projectable: the axes of '{first}' and '{second}' are {angle:.6e} rad from parallel at q = {q:?} (tolerance {tolerance:.1e})")]
+    AxesNotParallel {
+        first: String,
+        second: String,
+        angle: f64,
+        q: [f64; 2],
+        tolerance: f64,
+    },
+    #[error("not planar-projectable: prismatic joint '{joint}' moves {angle:.6e} rad out of the plane (tolerance {tolerance:.1e})")]
+    PrismaticNotInPlane {
+        joint: String,
+        angle: f64,
+        tolerance: f64,
+    },
+    #[error("not planar-projectable: the prismatic axes of '{first}' and '{second}' are {angle:.6e} rad from parallel: they span no plane")]
+    PrismaticAxesParallel {
+        first: String,
+        second: String,
+        angle: f64,
+    },
+    #[error(
+        "task plane axes are not orthonormal: |e1| = {e1_norm}, |e2| = {e2_norm}, e1.e2 = {dot}"
+    )]
+    InvalidPlane {
+        e1_norm: f64,
+        e2_norm: f64,
+        dot: f64,
+    },
+    #[error("not planar-projectable: the task plane's normal is {angle:.6e} rad from the joints' plane normal (tolerance {tolerance:.1e})")]
+    PlaneNotNormalToAxes { angle: f64, tolerance: f64 },
+    #[error("not planar-projectable: at q = {q:?} the end effector is {distance:.6e} m out of its plane (tolerance {tolerance:.1e})")]
+    LeavesPlane {
+        q: [f64; 2],
+        distance: f64,
+        tolerance: f64,
+    },
+    #[error("the Jacobian is singular over the whole sampled range (largest smallest singular value {max_sigma_min:.3e}, threshold {threshold:.1e})")]
+    DegenerateJacobian { max_sigma_min: f64, threshold: f64 },
+    #[error("singular Jacobian at q = {q:?}: {measure:?} = {value:.3e} below the threshold {threshold:.1e}")]
+    Singular {
+        q: [f64; 2],
+        measure: SingularityMeasure,
+        value: f64,
+        threshold: f64,
+    },
+    #[error("{0} contains a non-finite number")]
+    NonFinite(&'static str),
+    #[error("joint '{joint}' has no finite range to sample (limits {lower}..{upper})")]
+    UnboundedRange {
+        joint: String,
+        lower: f64,
+        upper: f64,
+    },
+    #[error("invalid option: {0}")]
+    InvalidOption(String),
+    #[error(
+        "inverse kinematics failed for target {target:?}: {reason} (residual {residual:.3e} m)"
+    )]
+    IkFailed {
+        target: [f64; 2],
+        residual: f64,
+        reason: String,
+    },
+    #[error(transparent)]
+    Dynamics(#[from] DynamicsError),
+}

@@ -1,0 +1,845 @@
+//! [`PlanarTask`]: the planar Cartesian model (25) of any URDF arm with two active joints.
+
+use nalgebra::{Matrix2, Matrix3x2, Matrix6, Matrix6x2, Vector2, Vector3, Vector6};
+
+use super::TaskError;
+use crate::algorithms::{
+    aba, body_coriolis, coriolis_matrix, crba, forward_kinematics, frame_jacobian_time_variation,
+    frame_placement, generalized_gravity, ReferenceFrame,
+};
+use crate::multibody::{Data, JointKind, Model};
+use crate::spatial::Motion;
+
+/// How nearness to a singular Jacobian is measured.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Default, serde::Serialize, serde::Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum SingularityMeasure {
+    /// `|det J|` (m^2 for two revolute joints; the quantity in the paper's (70)).
+    Determinant,
+    /// The smallest singular value of `J` (m/rad for revolute joints): `1 / |J^-1|`.
+    #[default]
+    SmallestSingularValue,
+}
+
+/// A task plane: an origin and two orthonormal in-plane axes, all in world coordinates.
+/// The in-plane coordinates of a world point `p` are `y = [e1 . (p - origin), e2 . (p - origin)]`;
+/// the plane's normal is `n = e1 x e2`.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct TaskPlane {
+    pub origin: Vector3<f64>,
+    pub e1: Vector3<f64>,
+    pub e2: Vector3<f64>,
+}
+
+impl TaskPlane {
+    pub fn normal(&self) -> Vector3<f64> {
+        self.e1.cross(&self.e2)
+    }
+}
+
+/// Tolerances of the planar-projectability checks.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct PlanarTolerances {
+    /// Largest angle (rad) between axes that must be parallel, or of an axis that must lie in
+    /// the plane out of it (default 1e-6).
+    pub angle: f64,
+    /// Largest distance (m) the end effector may move out of its plane over the sampled range
+    /// of the active joints (default 1e-6).
+    pub distance: f64,
+    /// Samples per active joint for the motion check (default 7, a 7 x 7 grid over the range).
+    pub samples: usize,
+}
+
+impl Default for PlanarTolerances {
+    fn default() -> Self {
+        Self {
+            angle: 1e-6,
+            distance: 1e-6,
+            samples: 7,
+        }
+    }
+}
+
+/// What a [`PlanarTask`] is built from.
+#[derive(Clone, Debug, PartialEq)]
+pub struct PlanarTaskSpec {
+    /// The URDF link whose origin is the controlled point `y`.
+    pub end_link: String,
+    /// The two active joints (any order given; the task orders them root first).
+    pub active: [String; 2],
+    /// Angles of locked joints; every joint neither active nor listed is locked at 0.
+    pub locked: Vec<(String, f64)>,
+    /// The task plane; `None`: the default plane (see [`PlanarTask::new`]).
+    pub plane: Option<TaskPlane>,
+    /// Below this value of `measure` the Jacobian counts as singular (default 1e-4).
+    pub singularity_threshold: f64,
+    pub singularity_measure: SingularityMeasure,
+    pub tolerances: PlanarTolerances,
+}
+
+impl PlanarTaskSpec {
+    /// A spec with every other joint locked at 0, the default plane and default thresholds.
+    pub fn new(end_link: &str, active: [&str; 2]) -> Self {
+        Self {
+            end_link: end_link.to_string(),
+            active: [active[0].to_string(), active[1].to_string()],
+            locked: Vec::new(),
+            plane: None,
+            singularity_threshold: 1e-4,
+            singularity_measure: SingularityMeasure::default(),
+            tolerances: PlanarTolerances::default(),
+        }
+    }
+
+    /// Adds a locked joint angle.
+    pub fn lock(mut self, joint: &str, angle: f64) -> Self {
+        self.locked.push((joint.to_string(), angle));
+        self
+    }
+
+    pub fn with_plane(mut self, plane: TaskPlane) -> Self {
+        self.plane = Some(plane);
+        self
+    }
+
+    pub fn with_singularity(mut self, measure: SingularityMeasure, threshold: f64) -> Self {
+        self.singularity_measure = measure;
+        self.singularity_threshold = threshold;
+        self
+    }
+}
+
+/// One URDF link of the reduced model at the current state: its carrier joint (0 or 1), its
+/// spatial inertia in world coordinates at the world origin and its Coriolis factor `B`
+/// (see [`crate::algorithms::coriolis_matrix`]). Used for the per-link uncertainty bound.
+#[derive(Clone, Debug, PartialEq)]
+pub struct BodyTerm {
+    pub link: String,
+    pub carrier: usize,
+    pub inertia: Matrix6<f64>,
+    pub coriolis: Matrix6<f64>,
+}
+
+/// Everything [`PlanarTask::evaluate`] computes at `(q, qd)`. Joint quantities are those of the
+/// two active joints of the full model with the rest locked; Cartesian ones follow (25).
+#[derive(Clone, Debug, PartialEq)]
+pub struct TaskState {
+    pub q: Vector2<f64>,
+    pub qd: Vector2<f64>,
+    /// World position of the end link.
+    pub position: Vector3<f64>,
+    /// In-plane coordinates of the end link and their rate `J qd`.
+    pub y: Vector2<f64>,
+    pub yd: Vector2<f64>,
+    /// `J = E^T J_linear` (LOCAL_WORLD_ALIGNED, `E = [e1 e2]`), its time derivative and inverse.
+    pub j: Matrix2<f64>,
+    pub jdot: Matrix2<f64>,
+    pub j_inv: Matrix2<f64>,
+    pub det_j: f64,
+    /// Singular values of `J` (`|J^-1| = 1 / sigma_min`).
+    pub sigma_min: f64,
+    pub sigma_max: f64,
+    /// Joint-space `M(q)`, `C(q, qd)` (with `dM/dt = C + C^T`) and `G(q)`.
+    pub m: Matrix2<f64>,
+    pub c: Matrix2<f64>,
+    pub g: Vector2<f64>,
+    /// The Cartesian model (25).
+    pub h: Matrix2<f64>,
+    pub d: Matrix2<f64>,
+    pub w: Vector2<f64>,
+    /// Per URDF link terms (sum to M, C, G; see [`TaskState::body_matrices`]).
+    pub bodies: Vec<BodyTerm>,
+    /// World joint subspaces (columns of the world-frame body Jacobians) and their rates.
+    pub o_s: Matrix6x2<f64>,
+    pub o_sdot: Matrix6x2<f64>,
+    /// Gravity as a spatial base acceleration `(-g, 0)`.
+    pub a_gravity: Vector6<f64>,
+}
+
+impl TaskState {
+    fn zeros(bodies: Vec<BodyTerm>) -> Self {
+        Self {
+            q: Vector2::zeros(),
+            qd: Vector2::zeros(),
+            position: Vector3::zeros(),
+            y: Vector2::zeros(),
+            yd: Vector2::zeros(),
+            j: Matrix2::zeros(),
+            jdot: Matrix2::zeros(),
+            j_inv: Matrix2::zeros(),
+            det_j: 0.0,
+            sigma_min: 0.0,
+            sigma_max: 0.0,
+            m: Matrix2::zeros(),
+            c: Matrix2::zeros(),
+            g: Vector2::zeros(),
+            h: Matrix2::zeros(),
+            d: Matrix2::zeros(),
+            w: Vector2::zeros(),
+            bodies,
+            o_s: Matrix6x2::zeros(),
+            o_sdot: Matrix6x2::zeros(),
+            a_gravity: Vector6::zeros(),
+        }
+    }
+
+    /// `tau = J^T F`.
+    #[inline]
+    pub fn force_to_torque(&self, f: &Vector2<f64>) -> Vector2<f64> {
+        self.j.tr_mul(f)
+    }
+
+    /// `F = J^-T tau`.
+    #[inline]
+    pub fn torque_to_force(&self, tau: &Vector2<f64>) -> Vector2<f64> {
+        self.j_inv.tr_mul(tau)
+    }
+
+    /// `|J^-1|` (spectral norm).
+    #[inline]
+    pub fn j_inv_norm(&self) -> f64 {
+        1.0 / self.sigma_min
+    }
+
+    /// The Cartesian acceleration `H^-1 (F - D yd - W)` of (25).
+    pub fn cartesian_acceleration(&self, f: &Vector2<f64>) -> Option<Vector2<f64>> {
+        self.h
+            .cholesky()
+            .map(|ch| ch.solve(&(f - self.d * self.yd - self.w)))
+    }
+
+    /// The contribution `(M_b, C_b, G_b)` of one link to `M`, `C(q, qd)`, `G`: with `J_b` its
+    /// world-frame body Jacobian (columns `o_s` of the joints carrying it), `I_b` its world
+    /// inertia and `B_b` its Coriolis factor, `M_b = J_b^T I_b J_b`,
+    /// `C_b = J_b^T (I_b dJ_b/dt + B_b J_b)`, `G_b = J_b^T I_b a_g`. All are linear in the link's
+    /// ten inertial parameters, and they sum over the links to `M`, `C`, `G`.
+    pub fn body_matrices(&self, body: &BodyTerm) -> (Matrix2<f64>, Matrix2<f64>, Vector2<f64>) {
+        let mut jb = self.o_s;
+        let mut jbd = self.o_sdot;
+        if body.carrier == 0 {
+            jb.column_mut(1).fill(0.0);
+            jbd.column_mut(1).fill(0.0);
+        }
+        let ij = body.inertia * jb;
+        let mb = jb.tr_mul(&ij);
+        let cb = jb.tr_mul(&(body.inertia * jbd + body.coriolis * jb));
+        let gb = jb.tr_mul(&(body.inertia * self.a_gravity));
+        (mb, cb, gb)
+    }
+}
+
+/// Scratch for one [`PlanarTask`]: a [`Data`] of the reduced model and the [`TaskState`].
+/// Create it once with [`PlanarTask::workspace`]; evaluation then allocates nothing.
+#[derive(Clone, Debug)]
+pub struct TaskWorkspace {
+    pub data: Data,
+    pub state: TaskState,
+}
+
+/// A planar task: the end link of an arm driven in a plane by two active joints, every other
+/// joint locked (see [`PlanarTask::new`]).
+#[derive(Clone, Debug)]
+pub struct PlanarTask {
+    /// The reduced two-joint model (locked joints fixed, bodies merged).
+    pub(crate) model: Model,
+    pub(crate) end_frame: usize,
+    pub(crate) end_link: String,
+    /// Active joint names, root first (the order of `q`).
+    pub(crate) active: [String; 2],
+    /// Full-model indices of the active joints, and the full configuration template.
+    pub(crate) active_full: [usize; 2],
+    pub(crate) q_full: Vec<f64>,
+    pub(crate) full_joint_names: Vec<String>,
+    pub(crate) plane: TaskPlane,
+    pub(crate) normal: Vector3<f64>,
+    /// Distance of the end effector's plane from `plane` along the normal.
+    pub(crate) offset: f64,
+    pub(crate) e: Matrix3x2<f64>,
+    pub(crate) measure: SingularityMeasure,
+    pub(crate) threshold: f64,
+    pub(crate) chain: k::SerialChain<f64>,
+    /// The two world axes k's IK matches (the third, closest to the normal, is implied).
+    pub(crate) ik_axes: [usize; 2],
+    pub(crate) robot_name: String,
+    pub(crate) locked: Vec<(String, f64)>,
+}
+
+/// The sampling range of a joint: its limits, cut to one turn for rotational joints.
+pub(crate) fn joint_range(model: &Model, j: usize) -> Result<(f64, f64), TaskError> {
+    let joint = &model.joints[j];
+    let (lo, hi) = (joint.limits.lower, joint.limits.upper);
+    if joint.kind.is_rotational() {
+        let (lo, hi) = (lo.max(-std::f64::consts::PI), hi.min(std::f64::consts::PI));
+        if lo <= hi {
+            return Ok((lo, hi));
+        }
+    } else if lo.is_finite() && hi.is_finite() {
+        return Ok((lo, hi));
+    }
+    Err(TaskError::UnboundedRange {
+        joint: joint.name.clone(),
+        lower: lo,
+        upper: hi,
+    })
+}
+
+/// Spectral norm and smallest singular value of a 2 x 2 matrix (closed form).
+pub(crate) fn singular_values(a: &Matrix2<f64>) -> (f64, f64) {
+    let s = a.norm_squared();
+    let det = a.determinant();
+    let disc = (s * s - 4.0 * det * det).max(0.0).sqrt();
+    let smax = ((s + disc) * 0.5).sqrt();
+    let smin = if smax > 0.0 { det.abs() / smax } else { 0.0 };
+    (smax, smin)
+}
+
+/// Angle between two lines (directions up to sign), in [0, pi/2].
+fn line_angle(a: &Vector3<f64>, b: &Vector3<f64>) -> f64 {
+    let c = a.cross(b).norm();
+    let d = a.dot(b).abs();
+    c.atan2(d)
+}
+
+impl PlanarTask {
+    /// Builds the task and checks that the arm is planar-projectable.
+    ///
+    /// Every joint that is not active is locked (at its angle in `spec.locked`, else 0) and the
+    /// reduced two-joint model is built ([`Model::locked`]). The checks, each failing with its
+    /// own [`TaskError`] carrying the numbers:
+    /// - both active joints move the end link;
+    /// - revolute/continuous active joints have parallel axes (within `tolerances.angle`), whose
+    ///   direction is the plane normal; a prismatic active joint's axis lies in the plane (two
+    ///   prismatic joints span it);
+    /// - a given plane has orthonormal axes and its normal is parallel to the joints' normal;
+    /// - over a grid of the active joints' range (limits, cut to one turn) the axes stay
+    ///   parallel and the end link stays in its plane (within `tolerances.distance`);
+    /// - the Jacobian is not singular over the whole grid.
+    ///
+    /// **Default plane.** With `n0` the joints' normal: `e1` is world X projected on the plane
+    /// and normalised (world Y instead if `|X . n0| > 0.9`); `e2` is the in-plane unit vector
+    /// orthogonal to `e1` whose world-Z component is positive (if it is zero: whose world-Y
+    /// component is positive, then X); the normal is `n = e1 x e2`; the origin is the foot of
+    /// the perpendicular from the world origin to the end effector's plane, so `y` are the
+    /// in-plane world coordinates of the end link: `y = [e1 . p, e2 . p]`. For a horizontal arm
+    /// this is `y = (x, y)` of the world, as in (64)-(65); for a vertical one, e.g. a plane
+    /// normal to world Y, `y = (x, z)`.
+    ///
+    /// With a given plane the end effector may move in a plane parallel to it; `y` are then the
+    /// coordinates of its projection and [`PlanarTask::plane_offset`] the distance.
+    pub fn new(model: &Model, spec: &PlanarTaskSpec) -> Result<PlanarTask, TaskError> {
+        let end_full = model
+            .frame_id(&spec.end_link)
+            .ok_or_else(|| TaskError::UnknownLink(spec.end_link.clone()))?;
+        let mut active_full = [0usize; 2];
+        for (slot, name) in active_full.iter_mut().zip(&spec.active) {
+            *slot = model
+                .joint_id(name)
+                .ok_or_else(|| TaskError::UnknownJoint(name.clone()))?;
+        }
+        if active_full[0] == active_full[1] {
+            return Err(TaskError::SameJoint(spec.active[0].clone()));
+        }
+        active_full.sort_unstable();
+        let mut q_full = vec![0.0; model.nv()];
+        for (name, angle) in &spec.locked {
+            let j = model
+                .joint_id(name)
+                .ok_or_else(|| TaskError::UnknownJoint(name.clone()))?;
+            if active_full.contains(&j) {
+                return Err(TaskError::LockedActive(name.clone()));
+            }
+            if !angle.is_finite() {
+                return Err(TaskError::NonFinite("locked joint angle"));
+            }
+            q_full[j] = *angle;
+        }
+        let locks: Vec<(usize, f64)> = (0..model.nv())
+            .filter(|j| !active_full.contains(j))
+            .map(|j| (j, q_full[j]))
+            .collect();
+        let reduced = model.locked(&locks)?;
+        let active = active_full.map(|j| model.joints[j].name.clone());
+        let end_frame = end_full; // frames keep their indices in the reduced model
+        let not_moved = |j: usize| TaskError::NotMovedBy {
+            joint: active[j].clone(),
+            end_link: spec.end_link.clone(),
+        };
+        match reduced.frames[end_frame].parent_joint {
+            Some(1) => {}
+            _ => return Err(not_moved(1)),
+        }
+        if reduced.joints[1].parent != Some(0) {
+            return Err(not_moved(0));
+        }
+        let tol = spec.tolerances;
+        if !(spec.singularity_threshold >= 0.0) {
+            return Err(TaskError::InvalidOption(format!(
+                "singularity threshold {} must be >= 0",
+                spec.singularity_threshold
+            )));
+        }
+        let ranges = [joint_range(&reduced, 0)?, joint_range(&reduced, 1)?];
+        let q_ref = ranges.map(|(lo, hi)| {
+            if lo <= 0.0 && 0.0 <= hi {
+                0.0
+            } else {
+                0.5 * (lo + hi)
+            }
+        });
+        let mut data = Data::new(&reduced);
+        let (n0, _) = joint_normal(&reduced, &mut data, &q_ref, &active, tol.angle)?;
+        forward_kinematics(&reduced, &mut data, &q_ref)?;
+        let p_ref = frame_placement(&reduced, &data, end_frame)?.trans;
+        let plane_given = spec.plane.is_some();
+        let plane = match spec.plane {
+            Some(p) => {
+                let (n1, n2, dot) = (p.e1.norm(), p.e2.norm(), p.e1.dot(&p.e2));
+                let ok = |x: f64| x.is_finite() && x.abs() <= 1e-9;
+                let finite_origin = p.origin.iter().all(|x| x.is_finite());
+                if !(ok(n1 - 1.0) && ok(n2 - 1.0) && ok(dot) && finite_origin) {
+                    return Err(TaskError::InvalidPlane {
+                        e1_norm: n1,
+                        e2_norm: n2,
+                        dot,
+                    });
+                }
+                let angle = line_angle(&p.normal(), &n0);
+                if angle > tol.angle {
+                    return Err(TaskError::PlaneNotNormalToAxes {
+                        angle,
+                        tolerance: tol.angle,
+                    });
+                }
+                p
+            }
+            None => default_plane(&n0, &p_ref),
+        };
+        let normal = plane.normal();
+        let e = Matrix3x2::from_columns(&[plane.e1, plane.e2]);
+        // Grid check: axes stay parallel, the end link stays in its plane, J is somewhere regular.
+        let ns = tol.samples.max(2);
+        let mut max_sigma_min: f64 = 0.0;
+        let d_ref = normal.dot(&p_ref);
+        let at = |k: usize, (lo, hi): (f64, f64)| lo + (hi - lo) * k as f64 / (ns - 1) as f64;
+        for a in 0..ns {
+            for b in 0..ns {
+                let q = [at(a, ranges[0]), at(b, ranges[1])];
+                joint_normal(&reduced, &mut data, &q, &active, tol.angle)?;
+                let jac = frame_jacobian_time_variation(
+                    &reduced,
+                    &mut data,
+                    &q,
+                    &[0.0, 0.0],
+                    end_frame,
+                    ReferenceFrame::LocalWorldAligned,
+                )?;
+                let jl = jac.fixed_slice::<3, 2>(0, 0).into_owned();
+                let p = data.o_m_f[end_frame].trans;
+                let distance = (normal.dot(&p) - d_ref).abs();
+                if !(distance <= tol.distance) {
+                    return Err(TaskError::LeavesPlane {
+                        q,
+                        distance,
+                        tolerance: tol.distance,
+                    });
+                }
+                let (_, smin) = singular_values(&(e.transpose() * jl));
+                max_sigma_min = max_sigma_min.max(smin);
+            }
+        }
+        let sigma_threshold = match spec.singularity_measure {
+            SingularityMeasure::SmallestSingularValue => spec.singularity_threshold,
+            SingularityMeasure::Determinant => spec.singularity_threshold.sqrt(),
+        };
+        if max_sigma_min <= sigma_threshold.max(1e-12) {
+            return Err(TaskError::DegenerateJacobian {
+                max_sigma_min,
+                threshold: sigma_threshold.max(1e-12),
+            });
+        }
+        let offset = if plane_given {
+            normal.dot(&(p_ref - plane.origin))
+        } else {
+            0.0
+        };
+        let chain = super::ik::k_chain(&reduced, end_frame);
+        let mut axes = [0usize, 1, 2];
+        axes.sort_by(|&a, &b| normal[a].abs().total_cmp(&normal[b].abs()));
+        let mut ik_axes = [axes[0], axes[1]];
+        ik_axes.sort_unstable();
+        let locked = (0..model.nv())
+            .filter(|j| !active_full.contains(j))
+            .map(|j| (model.joints[j].name.clone(), q_full[j]))
+            .collect();
+        Ok(PlanarTask {
+            model: reduced,
+            end_frame,
+            end_link: spec.end_link.clone(),
+            active,
+            active_full,
+            q_full,
+            full_joint_names: model.joints.iter().map(|j| j.name.clone()).collect(),
+            plane,
+            normal,
+            offset,
+            e,
+            measure: spec.singularity_measure,
+            threshold: spec.singularity_threshold,
+            chain,
+            ik_axes,
+            robot_name: model.name.clone(),
+            locked,
+        })
+    }
+
+    /// The reduced two-joint model (the plant's joint space).
+    pub fn model(&self) -> &Model {
+        &self.model
+    }
+
+    /// Active joint names in the order of `q` (root first).
+    pub fn active_joints(&self) -> &[String; 2] {
+        &self.active
+    }
+
+    /// Locked joints (name, angle), in the full model's order.
+    pub fn locked_joints(&self) -> &[(String, f64)] {
+        &self.locked
+    }
+
+    pub fn end_link(&self) -> &str {
+        &self.end_link
+    }
+
+    pub fn robot_name(&self) -> &str {
+        &self.robot_name
+    }
+
+    /// The task plane (default or given).
+    pub fn plane(&self) -> &TaskPlane {
+        &self.plane
+    }
+
+    /// Unit normal `e1 x e2` of the task plane.
+    pub fn normal(&self) -> Vector3<f64> {
+        self.normal
+    }
+
+    /// Signed distance of the end effector's plane from the task plane along the normal.
+    pub fn plane_offset(&self) -> f64 {
+        self.offset
+    }
+
+    pub fn singularity(&self) -> (SingularityMeasure, f64) {
+        (self.measure, self.threshold)
+    }
+
+    /// The sampling range of active joint `i` (limits, cut to one turn for rotational joints).
+    pub fn joint_range(&self, i: usize) -> Result<(f64, f64), TaskError> {
+        joint_range(&self.model, i)
+    }
+
+    /// A workspace for [`PlanarTask::evaluate`] (the one allocation).
+    pub fn workspace(&self) -> TaskWorkspace {
+        let bodies = self
+            .model
+            .body_parts
+            .iter()
+            .enumerate()
+            .flat_map(|(c, parts)| {
+                parts.iter().map(move |p| BodyTerm {
+                    link: p.link.clone(),
+                    carrier: c,
+                    inertia: Matrix6::zeros(),
+                    coriolis: Matrix6::zeros(),
+                })
+            })
+            .collect();
+        TaskWorkspace {
+            data: Data::new(&self.model),
+            state: TaskState::zeros(bodies),
+        }
+    }
+
+    /// The full model's configuration: locked joints at their angles, the active ones at `q`.
+    pub fn full_configuration(&self, q: &Vector2<f64>) -> Vec<f64> {
+        let mut full = self.q_full.clone();
+        full[self.active_full[0]] = q[0];
+        full[self.active_full[1]] = q[1];
+        full
+    }
+
+    /// Full-model indices of the active joints (order of `q`).
+    pub fn active_indices(&self) -> [usize; 2] {
+        self.active_full
+    }
+
+    /// Names of the full model's joints (the order of [`PlanarTask::full_configuration`]).
+    pub fn full_joint_names(&self) -> &[String] {
+        &self.full_joint_names
+    }
+
+    /// In-plane coordinates of a world point.
+    #[inline]
+    pub fn project(&self, p: &Vector3<f64>) -> Vector2<f64> {
+        self.e.tr_mul(&(p - self.plane.origin))
+    }
+
+    /// The world point of in-plane coordinates `y` on the end effector's plane.
+    #[inline]
+    pub fn lift(&self, y: &Vector2<f64>) -> Vector3<f64> {
+        self.plane.origin + self.e * y + self.normal * self.offset
+    }
+
+    /// Forward kinematics only: `y(q)`.
+    pub fn position(
+        &self,
+        ws: &mut TaskWorkspace,
+        q: &Vector2<f64>,
+    ) -> Result<Vector2<f64>, TaskError> {
+        if !q.iter().all(|x| x.is_finite()) {
+            return Err(TaskError::NonFinite("q"));
+        }
+        forward_kinematics(&self.model, &mut ws.data, q.as_slice())?;
+        let p = frame_placement(&self.model, &ws.data, self.end_frame)?.trans;
+        Ok(self.project(&p))
+    }
+
+    /// Everything at `(q, qd)`: `y`, `yd`, `J`, `dJ/dt`, `M`, `C`, `G` and `H`, `D`, `W` of (25).
+    /// Fails with [`TaskError::Singular`] when the configured measure of `J` is below the
+    /// threshold; never returns inf or NaN.
+    pub fn evaluate<'w>(
+        &self,
+        ws: &'w mut TaskWorkspace,
+        q: &Vector2<f64>,
+        qd: &Vector2<f64>,
+    ) -> Result<&'w TaskState, TaskError> {
+        self.kinematics(ws, q, qd)?;
+        let st = &ws.state;
+        let value = match self.measure {
+            SingularityMeasure::Determinant => st.det_j.abs(),
+            SingularityMeasure::SmallestSingularValue => st.sigma_min,
+        };
+        // The second test keeps 1/det finite whatever the configured threshold.
+        if !(value >= self.threshold) || !(st.sigma_min > 1e-150) || !st.det_j.is_normal() {
+            return Err(TaskError::Singular {
+                q: [q[0], q[1]],
+                measure: self.measure,
+                value,
+                threshold: self.threshold,
+            });
+        }
+        self.joint_dynamics(ws, q, qd)?;
+        let st = &mut ws.state;
+        let j = st.j;
+        let inv = Matrix2::new(j[(1, 1)], -j[(0, 1)], -j[(1, 0)], j[(0, 0)]) / st.det_j;
+        st.j_inv = inv;
+        let inv_t = inv.transpose();
+        st.h = inv_t * st.m * inv;
+        st.h = (st.h + st.h.transpose()) * 0.5;
+        st.d = inv_t * (st.c - st.m * inv * st.jdot) * inv;
+        st.w = inv_t * st.g;
+        Ok(&ws.state)
+    }
+
+    /// `y`, `yd`, `J`, `dJ/dt`, `det J` and singular values (no dynamics, no singularity check).
+    pub(crate) fn kinematics(
+        &self,
+        ws: &mut TaskWorkspace,
+        q: &Vector2<f64>,
+        qd: &Vector2<f64>,
+    ) -> Result<(), TaskError> {
+        if !q.iter().all(|x| x.is_finite()) {
+            return Err(TaskError::NonFinite("q"));
+        }
+        if !qd.iter().all(|x| x.is_finite()) {
+            return Err(TaskError::NonFinite("qd"));
+        }
+        let data = &mut ws.data;
+        frame_jacobian_time_variation(
+            &self.model,
+            data,
+            q.as_slice(),
+            qd.as_slice(),
+            self.end_frame,
+            ReferenceFrame::LocalWorldAligned,
+        )?;
+        let st = &mut ws.state;
+        st.q = *q;
+        st.qd = *qd;
+        st.position = data.o_m_f[self.end_frame].trans;
+        st.y = self.project(&st.position);
+        st.j = self.e.tr_mul(&data.j.fixed_slice::<3, 2>(0, 0));
+        st.jdot = self.e.tr_mul(&data.jdot.fixed_slice::<3, 2>(0, 0));
+        st.yd = st.j * qd;
+        st.det_j = st.j.determinant();
+        let (smax, smin) = singular_values(&st.j);
+        st.sigma_max = smax;
+        st.sigma_min = smin;
+        Ok(())
+    }
+
+    /// `M`, `C`, `G` and the per-link terms at `(q, qd)` (no Jacobian needed).
+    pub(crate) fn joint_dynamics(
+        &self,
+        ws: &mut TaskWorkspace,
+        q: &Vector2<f64>,
+        qd: &Vector2<f64>,
+    ) -> Result<(), TaskError> {
+        let (model, data) = (&self.model, &mut ws.data);
+        crba(model, data, q.as_slice())?;
+        generalized_gravity(model, data, q.as_slice())?;
+        // Last, so that o_m_i, o_v, o_s, o_sdot below are those of (q, qd).
+        coriolis_matrix(model, data, q.as_slice(), qd.as_slice())?;
+        let st = &mut ws.state;
+        for r in 0..2 {
+            for c in 0..2 {
+                st.m[(r, c)] = data.m[(r, c)];
+                st.c[(r, c)] = data.c[(r, c)];
+            }
+            st.g[r] = data.g[r];
+        }
+        for i in 0..2 {
+            st.o_s.set_column(i, &data.o_s[i].to_vector());
+            st.o_sdot.set_column(i, &data.o_sdot[i].to_vector());
+        }
+        st.a_gravity = Motion::new(-model.gravity, Vector3::zeros()).to_vector();
+        let mut k = 0;
+        for (c, parts) in model.body_parts.iter().enumerate() {
+            for part in parts {
+                let inertia = part.inertia.transformed(&data.o_m_i[c]).matrix();
+                let body = &mut st.bodies[k];
+                body.coriolis = body_coriolis(&data.o_v[c], &inertia);
+                body.inertia = inertia;
+                k += 1;
+            }
+        }
+        Ok(())
+    }
+
+    /// The plant: joint accelerations `qdd` of the reduced model under torques `tau` (ABA).
+    pub fn forward_dynamics(
+        &self,
+        ws: &mut TaskWorkspace,
+        q: &Vector2<f64>,
+        qd: &Vector2<f64>,
+        tau: &Vector2<f64>,
+    ) -> Result<Vector2<f64>, TaskError> {
+        for (x, what) in [(q, "q"), (qd, "qd"), (tau, "tau")] {
+            if !x.iter().all(|v| v.is_finite()) {
+                return Err(TaskError::NonFinite(what));
+            }
+        }
+        let ddq = aba(
+            &self.model,
+            &mut ws.data,
+            q.as_slice(),
+            qd.as_slice(),
+            tau.as_slice(),
+        )?;
+        Ok(Vector2::new(ddq[0], ddq[1]))
+    }
+
+    /// `tau = J^T F` at `q`.
+    pub fn force_to_torque(
+        &self,
+        ws: &mut TaskWorkspace,
+        q: &Vector2<f64>,
+        f: &Vector2<f64>,
+    ) -> Result<Vector2<f64>, TaskError> {
+        self.kinematics(ws, q, &Vector2::zeros())?;
+        Ok(ws.state.force_to_torque(f))
+    }
+
+    /// `F = J^-T tau` at `q` (fails near a singularity).
+    pub fn torque_to_force(
+        &self,
+        ws: &mut TaskWorkspace,
+        q: &Vector2<f64>,
+        tau: &Vector2<f64>,
+    ) -> Result<Vector2<f64>, TaskError> {
+        let st = self.evaluate(ws, q, &Vector2::zeros())?;
+        Ok(st.torque_to_force(tau))
+    }
+}
+
+/// The plane normal of the two active joints at `q` (world), checking the joint conditions.
+/// Returns the normal and whether it comes from a revolute axis.
+fn joint_normal(
+    model: &Model,
+    data: &mut Data,
+    q: &[f64; 2],
+    names: &[String; 2],
+    tol: f64,
+) -> Result<(Vector3<f64>, bool), TaskError> {
+    forward_kinematics(model, data, q)?;
+    let axis = |i: usize| data.o_m_i[i].rot * model.joints[i].axis.into_inner();
+    let (a0, a1) = (axis(0), axis(1));
+    let rot = |i: usize| model.joints[i].kind != JointKind::Prismatic;
+    match (rot(0), rot(1)) {
+        (true, true) => {
+            let angle = line_angle(&a0, &a1);
+            if !(angle <= tol) {
+                return Err(TaskError::AxesNotParallel {
+                    first: names[0].clone(),
+                    second: names[1].clone(),
+                    angle,
+                    q: *q,
+                    tolerance: tol,
+                });
+            }
+            Ok((a0, true))
+        }
+        (r0, r1) if r0 != r1 => {
+            let (n, p, pj) = if r0 { (a0, a1, 1) } else { (a1, a0, 0) };
+            let angle = std::f64::consts::FRAC_PI_2 - line_angle(&n, &p);
+            if !(angle <= tol) {
+                return Err(TaskError::PrismaticNotInPlane {
+                    joint: names[pj].clone(),
+                    angle,
+                    tolerance: tol,
+                });
+            }
+            Ok((n, true))
+        }
+        _ => {
+            let angle = line_angle(&a0, &a1);
+            if !(angle > tol) {
+                return Err(TaskError::PrismaticAxesParallel {
+                    first: names[0].clone(),
+                    second: names[1].clone(),
+                    angle,
+                });
+            }
+            Ok((a0.cross(&a1).normalize(), false))
+        }
+    }
+}
+
+/// The default plane for normal `n0` through the point `p` (see [`PlanarTask::new`]).
+fn default_plane(n0: &Vector3<f64>, p: &Vector3<f64>) -> TaskPlane {
+    let n0 = n0.normalize();
+    let x = Vector3::x();
+    let first = if n0.dot(&x).abs() <= 0.9 {
+        x
+    } else {
+        Vector3::y()
+    };
+    let e1 = (first - n0 * n0.dot(&first)).normalize();
+    let mut e2 = n0.cross(&e1);
+    let sign_of = |v: &Vector3<f64>| {
+        for k in [2, 1, 0] {
+            if v[k].abs() > 1e-12 {
+                return v[k].signum();
+            }
+        }
+        1.0
+    };
+    e2 *= sign_of(&e2);
+    let n = e1.cross(&e2);
+    TaskPlane {
+        origin: n * n.dot(p),
+        e1,
+        e2,
+    }
+}

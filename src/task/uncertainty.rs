@@ -1,0 +1,402 @@
+//! The uncertainty bound rho of (31)-(32):
+//! `rho >= |(H^ - H) ydd_r + (D^ - D) yd_r + (W^ - W)| + k_r`.
+//!
+//! # Where the bound comes from
+//!
+//! Let `w = J^-1 yd_r` and `a = J^-1 (ydd_r - dJ/dt w)` (the joint-space reference velocity and
+//! acceleration). Substituting `H`, `D`, `W` of (25),
+//!
+//! ```text
+//! H ydd_r + D yd_r + W = J^-T [ M a + C(q, qd) w + G ] =: J^-T tau(a, w),
+//! ```
+//!
+//! so every form below bounds a joint-space quantity and multiplies by `|J^-T| = |J^-1| =
+//! 1 / sigma_min(J)` (spectral norms throughout). The kinematics (`J`, `dJ/dt`) are known
+//! exactly; only the inertial parameters are uncertain.
+//!
+//! `tau(a, w)` is linear in the inertial parameters of each URDF link `b` (mass, first moment,
+//! rotational inertia): `tau = sum_b tau_b` with `tau_b = M_b a + C_b w + G_b`
+//! ([`super::TaskState::body_matrices`]). The plant's links are taken to be the nominal URDF's with
+//! every link's ten parameters scaled by one factor `k_b`, `|k_b - 1| <= f` (masses and
+//! inertias uncertain by the fraction `f`, geometry and centres of mass known). Then
+//!
+//! - nominal law `F^ = 0` (the paper's choice): the uncertainty is
+//!   `|J^-T sum_b k_b tau_b| <= |J^-T tau^| + f sum_b |J^-T tau^_b|`;
+//! - nominal law `F^ = H^ ydd_r + D^ yd_r + W^` of the URDF model: the uncertainty is
+//!   `|J^-T sum_b (1 - k_b) tau^_b| <= f sum_b |J^-T tau^_b|`.
+//!
+//! These are [`Rho::PerBody`], evaluated at run time from the nominal model's per-link terms:
+//! the tightest of the rigorous forms here.
+//!
+//! With norm bounds instead ([`Rho::NormBounds`]): `M^_b` are positive semi-definite, so
+//! `-f M^ <= sum_b (1 - k_b) M^_b <= f M^` and `sum_b k_b M^_b <= (1 + f) M^` in the Loewner
+//! order, whence `|sum_b (1 - k_b) M^_b| <= f |M^|` and `|sum_b k_b M^_b| <= (1 + f) |M^|`. `C`
+//! and `G` have no sign structure: their per-link sums are what can be bounded,
+//! `sum_b |C^_b(q, qd)| <= c |qd|`, `sum_b |G^_b| <= g`. With `|M^| <= m`:
+//!
+//! ```text
+//! rho = s |J^-1| ( m |a| + c |qd| |w| + g ) + k_r,     s = 1 + f  (F^ = 0),  s = f  (F^ nominal).
+//! ```
+//!
+//! With `f = 0` and `F^ = 0` this is (32) for an exactly known plant, and `m`, `c`, `g` are the
+//! plain bounds `|M| <= m`, `|C(q, qd)| <= c |qd|`, `|G| <= g`. Using `|a|` and `|w|` rather than
+//! `|J^-1|^2 |ydd_r|` and `|J^-1| (|J^-1| |dJ/dt| |yd_r|)` keeps the bound rigorous and tighter
+//! (`|a| <= |J^-1| (|ydd_r| + |dJ/dt| |J^-1| |yd_r|)`, `|w| <= |J^-1| |yd_r|`).
+//!
+//! [`derive_bounds`] computes `m`, `c`, `g` (and the per-link sums) from the URDF model by
+//! sampling the active joints' range, with a stated safety margin: form 3 ([`Rho::derived`]).
+//!
+//! The paper's own (70) ([`Rho::Paper70`]) is a heuristic with a constant `M-bar` chosen large
+//! enough; it is provided as written.
+
+use nalgebra::{Matrix2, Vector2};
+use rand::{Rng, SeedableRng};
+use serde::{Deserialize, Serialize};
+
+use super::planar::{singular_values, PlanarTask, TaskState};
+use super::TaskError;
+
+/// What rho needs at one instant: the nominal task state at `(q, qd)` (it carries `qd`, `J`,
+/// `dJ/dt` and the nominal model's per-link terms) and the reference `yd_r`, `ydd_r` of (28).
+#[derive(Clone, Copy, Debug)]
+pub struct RhoInputs<'a> {
+    pub state: &'a TaskState,
+    pub yd_r: Vector2<f64>,
+    pub ydd_r: Vector2<f64>,
+}
+
+impl RhoInputs<'_> {
+    /// `(a, w)`: `w = J^-1 yd_r`, `a = J^-1 (ydd_r - dJ/dt w)`.
+    pub fn joint_reference(&self) -> (Vector2<f64>, Vector2<f64>) {
+        let s = self.state;
+        let w = s.j_inv * self.yd_r;
+        let a = s.j_inv * (self.ydd_r - s.jdot * w);
+        (a, w)
+    }
+}
+
+/// The nominal law `F^` of (31).
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum NominalLaw {
+    /// `F^ = 0`, as in the paper's simulation.
+    Zero,
+    /// `F^ = H^ ydd_r + D^ yd_r + W^` of the nominal (URDF) model.
+    Model,
+}
+
+/// Norm bounds of the nominal model over the working range (see the module docs):
+/// `|M^(q)| <= m_max`, `sum_b |C^_b(q, qd)| <= c_max |qd|`, `sum_b |G^_b(q)| <= g_max`
+/// (for `F^ = 0` and an exactly known plant, the plain `|C|` and `|G|` suffice).
+#[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
+pub struct NormBounds {
+    pub m_max: f64,
+    pub c_max: f64,
+    pub g_max: f64,
+}
+
+/// The bound rho in one of its forms.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub enum Rho {
+    /// The paper's (70): `M-bar / |det J|^2 [ |ydd_r| + (1 + |det J|^-1) |qd| |yd_r| + k ]`.
+    Paper70 { m_bar: f64, k: f64 },
+    /// Form 2: `s |J^-1| (m |a| + c |qd| |w| + g) + k_r` with `s = 1 + fraction` (`F^ = 0`) or
+    /// `s = fraction` (`F^` nominal). Form 3 is this with derived bounds ([`Rho::derived`]).
+    NormBounds {
+        bounds: NormBounds,
+        law: NominalLaw,
+        fraction: f64,
+        k_r: f64,
+    },
+    /// Form 2 with per-link runtime terms (the tightest): `|J^-T tau^| + f sum_b |J^-T tau^_b|`
+    /// (`F^ = 0`) or `f sum_b |J^-T tau^_b|` (`F^` nominal), plus `k_r`.
+    PerBody {
+        law: NominalLaw,
+        fraction: f64,
+        k_r: f64,
+    },
+}
+
+/// The paper's (70) as a plain function.
+pub fn rho_paper70(m_bar: f64, k: f64, det_j: f64, ydd_r: f64, qd: f64, yd_r: f64) -> f64 {
+    let det = det_j.abs();
+    m_bar / (det * det) * (ydd_r + (1.0 + 1.0 / det) * qd * yd_r + k)
+}
+
+impl Rho {
+    /// Form 3: [`Rho::NormBounds`] with bounds derived from the URDF model, chosen for the law:
+    /// for `F^ = 0`, `(1 + f) |M^|`, `|C^| + f sum_b |C^_b|` and `|G^| + f sum_b |G^_b|` bound the
+    /// plant's `|M|`, `|C|`, `|G|`; for `F^` nominal the per-link sums are used.
+    pub fn derived(bounds: &DerivedBounds, law: NominalLaw, fraction: f64, k_r: f64) -> Rho {
+        let nb = match law {
+            NominalLaw::Zero => NormBounds {
+                m_max: bounds.m_max,
+                c_max: (bounds.c_max + fraction * bounds.c_sum_max) / (1.0 + fraction),
+                g_max: (bounds.g_max + fraction * bounds.g_sum_max) / (1.0 + fraction),
+            },
+            NominalLaw::Model => NormBounds {
+                m_max: bounds.m_max,
+                c_max: bounds.c_sum_max,
+                g_max: bounds.g_sum_max,
+            },
+        };
+        Rho::NormBounds {
+            bounds: nb,
+            law,
+            fraction,
+            k_r,
+        }
+    }
+
+    /// rho at one instant (`inputs.state` must come from the nominal task).
+    pub fn evaluate(&self, inputs: &RhoInputs) -> f64 {
+        let s = inputs.state;
+        match *self {
+            Rho::Paper70 { m_bar, k } => rho_paper70(
+                m_bar,
+                k,
+                s.det_j,
+                inputs.ydd_r.norm(),
+                s.qd.norm(),
+                inputs.yd_r.norm(),
+            ),
+            Rho::NormBounds {
+                bounds,
+                law,
+                fraction,
+                k_r,
+            } => {
+                let (a, w) = inputs.joint_reference();
+                let scale = match law {
+                    NominalLaw::Zero => 1.0 + fraction,
+                    NominalLaw::Model => fraction,
+                };
+                let inner =
+                    bounds.m_max * a.norm() + bounds.c_max * s.qd.norm() * w.norm() + bounds.g_max;
+                scale * s.j_inv_norm() * inner + k_r
+            }
+            Rho::PerBody { law, fraction, k_r } => {
+                let (a, w) = inputs.joint_reference();
+                let mut sum = 0.0;
+                for body in &s.bodies {
+                    let (mb, cb, gb) = s.body_matrices(body);
+                    sum += s.j_inv.tr_mul(&(mb * a + cb * w + gb)).norm();
+                }
+                let base = match law {
+                    NominalLaw::Zero => s.j_inv.tr_mul(&(s.m * a + s.c * w + s.g)).norm(),
+                    NominalLaw::Model => 0.0,
+                };
+                base + fraction * sum + k_r
+            }
+        }
+    }
+}
+
+/// The true model uncertainty of (32), `|(H^ - H) ydd_r + (D^ - D) yd_r + (W^ - W)|`, from the
+/// nominal state (`None`: `F^ = 0`) and the plant's state at the same `(q, qd)`.
+pub fn model_uncertainty(
+    nominal: Option<&TaskState>,
+    plant: &TaskState,
+    yd_r: &Vector2<f64>,
+    ydd_r: &Vector2<f64>,
+) -> f64 {
+    let true_part = plant.h * ydd_r + plant.d * yd_r + plant.w;
+    match nominal {
+        Some(n) => (n.h * ydd_r + n.d * yd_r + n.w - true_part).norm(),
+        None => true_part.norm(),
+    }
+}
+
+/// How [`derive_bounds`] samples the active joints' range.
+#[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum BoundsSampling {
+    /// A regular grid with `per_joint` points per joint (ends included).
+    Grid { per_joint: usize },
+    /// Uniform random configurations (deterministic for a seed).
+    Random { samples: usize, seed: u64 },
+}
+
+/// Options of [`derive_bounds`].
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct DerivedBoundsOptions {
+    pub sampling: BoundsSampling,
+    /// Every sampled maximum is multiplied by `1 + margin` (default 0.1), to cover the
+    /// configurations between samples.
+    pub margin: f64,
+    /// Sampling range per active joint; `None`: the joint limits cut to one turn.
+    pub range: Option<[[f64; 2]; 2]>,
+}
+
+impl Default for DerivedBoundsOptions {
+    fn default() -> Self {
+        Self {
+            sampling: BoundsSampling::Grid { per_joint: 61 },
+            margin: 0.1,
+            range: None,
+        }
+    }
+}
+
+/// Norm bounds of a planar task's joint-space dynamics derived from its URDF model (form 3 of
+/// rho), for `iivs bounds`. All values include the margin.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct DerivedBounds {
+    pub robot: String,
+    pub end_link: String,
+    pub active: [String; 2],
+    pub locked: Vec<(String, f64)>,
+    /// The sampled range per active joint.
+    pub range: [[f64; 2]; 2],
+    pub sampling: BoundsSampling,
+    pub samples: usize,
+    pub margin: f64,
+    /// `max |M(q)|` (largest eigenvalue) and, for information, `min` of the smallest one
+    /// (the latter divided by the margin factor).
+    pub m_max: f64,
+    pub m_min: f64,
+    /// `max sqrt(|C(q, e1)|^2 + |C(q, e2)|^2)`: `|C(q, qd)| <= c_max |qd|` for every `qd`.
+    pub c_max: f64,
+    /// `max |G(q)|`.
+    pub g_max: f64,
+    /// The same for the per-link sums: `sum_b |C_b(q, qd)| <= c_sum_max |qd|`,
+    /// `sum_b |G_b(q)| <= g_sum_max`.
+    pub c_sum_max: f64,
+    pub g_sum_max: f64,
+    /// Where the (unmargined) maxima of `|M|`, `C` and `|G|` were found.
+    pub argmax_m: [f64; 2],
+    pub argmax_c: [f64; 2],
+    pub argmax_g: [f64; 2],
+}
+
+impl DerivedBounds {
+    /// The plain bounds `|M| <= m_max`, `|C| <= c_max |qd|`, `|G| <= g_max`.
+    pub fn norm_bounds(&self) -> NormBounds {
+        NormBounds {
+            m_max: self.m_max,
+            c_max: self.c_max,
+            g_max: self.g_max,
+        }
+    }
+}
+
+/// Samples the active joints' range and returns the norm bounds of the task's joint-space
+/// dynamics, each multiplied by `1 + margin`.
+///
+/// `C(q, qd)` is linear in `qd`, so `|C(q, qd)| <= |qd| sqrt(|C(q, e1)|^2 + |C(q, e2)|^2)`
+/// (Cauchy-Schwarz over the two columns): the bound in `qd` is exact, only `q` is sampled.
+pub fn derive_bounds(
+    task: &PlanarTask,
+    options: &DerivedBoundsOptions,
+) -> Result<DerivedBounds, TaskError> {
+    if !(options.margin >= 0.0) {
+        return Err(TaskError::InvalidOption(format!(
+            "margin {} must be >= 0",
+            options.margin
+        )));
+    }
+    let range = match options.range {
+        Some(r) => {
+            if !r.iter().flatten().all(|x| x.is_finite()) || r[0][0] > r[0][1] || r[1][0] > r[1][1]
+            {
+                return Err(TaskError::InvalidOption(format!("bad range {r:?}")));
+            }
+            r
+        }
+        None => {
+            let (a, b) = (task.joint_range(0)?, task.joint_range(1)?);
+            [[a.0, a.1], [b.0, b.1]]
+        }
+    };
+    let configs: Vec<[f64; 2]> = match options.sampling {
+        BoundsSampling::Grid { per_joint } => {
+            if per_joint < 2 {
+                return Err(TaskError::InvalidOption(
+                    "grid needs >= 2 points per joint".into(),
+                ));
+            }
+            let at =
+                |k: usize, r: [f64; 2]| r[0] + (r[1] - r[0]) * k as f64 / (per_joint - 1) as f64;
+            (0..per_joint)
+                .flat_map(|a| (0..per_joint).map(move |b| [at(a, range[0]), at(b, range[1])]))
+                .collect()
+        }
+        BoundsSampling::Random { samples, seed } => {
+            if samples == 0 {
+                return Err(TaskError::InvalidOption(
+                    "random sampling needs >= 1 sample".into(),
+                ));
+            }
+            let mut rng = rand::rngs::SmallRng::seed_from_u64(seed);
+            (0..samples)
+                .map(|_| {
+                    [
+                        rng.gen_range(range[0][0]..=range[0][1]),
+                        rng.gen_range(range[1][0]..=range[1][1]),
+                    ]
+                })
+                .collect()
+        }
+    };
+    let mut ws = task.workspace();
+    let (mut m_max, mut m_min, mut c_max, mut g_max, mut cs_max, mut gs_max) =
+        (0.0f64, f64::INFINITY, 0.0f64, 0.0f64, 0.0f64, 0.0f64);
+    let (mut am, mut ac, mut ag) = ([0.0; 2], [0.0; 2], [0.0; 2]);
+    for q in &configs {
+        let q = Vector2::new(q[0], q[1]);
+        let mut c_cols = [0.0; 2];
+        let mut cs_cols = [0.0; 2];
+        for (i, e) in [Vector2::x(), Vector2::y()].iter().enumerate() {
+            task.joint_dynamics(&mut ws, &q, e)?;
+            let st = &ws.state;
+            c_cols[i] = singular_values(&st.c).0;
+            cs_cols[i] = st
+                .bodies
+                .iter()
+                .map(|b| singular_values(&st.body_matrices(b).1).0)
+                .sum();
+            if i == 0 {
+                let m: Matrix2<f64> = st.m;
+                let eig = m.symmetric_eigenvalues();
+                if eig.max() > m_max {
+                    m_max = eig.max();
+                    am = [q[0], q[1]];
+                }
+                m_min = m_min.min(eig.min());
+                let g = st.g.norm();
+                if g > g_max {
+                    g_max = g;
+                    ag = [q[0], q[1]];
+                }
+                let gs: f64 = st.bodies.iter().map(|b| st.body_matrices(b).2.norm()).sum();
+                gs_max = gs_max.max(gs);
+            }
+        }
+        let c = (c_cols[0].powi(2) + c_cols[1].powi(2)).sqrt();
+        if c > c_max {
+            c_max = c;
+            ac = [q[0], q[1]];
+        }
+        cs_max = cs_max.max((cs_cols[0].powi(2) + cs_cols[1].powi(2)).sqrt());
+    }
+    let k = 1.0 + options.margin;
+    Ok(DerivedBounds {
+        robot: task.robot_name().to_string(),
+        end_link: task.end_link().to_string(),
+        active: task.active_joints().clone(),
+        locked: task.locked_joints().to_vec(),
+        range,
+        sampling: options.sampling,
+        samples: configs.len(),
+        margin: options.margin,
+        m_max: m_max * k,
+        m_min: m_min / k,
+        c_max: c_max * k,
+        g_max: g_max * k,
+        c_sum_max: cs_max * k,
+        g_sum_max: gs_max * k,
+        argmax_m: am,
+        argmax_c: ac,
+        argmax_g: ag,
+    })
+}
