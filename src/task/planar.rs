@@ -4,8 +4,8 @@ use nalgebra::{Matrix2, Matrix3x2, Matrix6, Matrix6x2, Vector2, Vector3, Vector6
 
 use super::TaskError;
 use crate::algorithms::{
-    aba, body_coriolis, coriolis_matrix, crba, forward_kinematics, frame_jacobian_time_variation,
-    frame_placement, generalized_gravity, ReferenceFrame,
+    aba, body_coriolis, coriolis_matrix, crba, forward_kinematics, frame_jacobian,
+    frame_jacobian_time_variation, frame_placement, generalized_gravity, ReferenceFrame,
 };
 use crate::multibody::{Data, JointKind, Model};
 use crate::spatial::Motion;
@@ -283,14 +283,14 @@ pub(crate) fn joint_range(model: &Model, j: usize) -> Result<(f64, f64), TaskErr
     })
 }
 
-/// Spectral norm and smallest singular value of a 2 x 2 matrix (closed form).
-pub(crate) fn singular_values(a: &Matrix2<f64>) -> (f64, f64) {
-    let s = a.norm_squared();
-    let det = a.determinant();
-    let disc = (s * s - 4.0 * det * det).max(0.0).sqrt();
-    let smax = ((s + disc) * 0.5).sqrt();
-    let smin = if smax > 0.0 { det.abs() / smax } else { 0.0 };
-    (smax, smin)
+/// Spectral norm and smallest singular value of a 2 x 2 matrix, in the closed form
+/// `(sqrt((a + d)^2 + (c - b)^2) +- sqrt((a - d)^2 + (b + c)^2)) / 2`, which (unlike the
+/// eigenvalues of `A^T A`) loses no accuracy when the two are close.
+pub(crate) fn singular_values(m: &Matrix2<f64>) -> (f64, f64) {
+    let (a, b, c, d) = (m[(0, 0)], m[(0, 1)], m[(1, 0)], m[(1, 1)]);
+    let p = (a + d).hypot(c - b);
+    let r = (a - d).hypot(b + c);
+    (0.5 * (p + r), 0.5 * (p - r).abs())
 }
 
 /// Angle between two lines (directions up to sign), in [0, pi/2].
@@ -425,15 +425,14 @@ impl PlanarTask {
             for b in 0..ns {
                 let q = [at(a, ranges[0]), at(b, ranges[1])];
                 joint_normal(&reduced, &mut data, &q, &active, tol.angle)?;
-                let jac = frame_jacobian_time_variation(
+                frame_jacobian(
                     &reduced,
                     &mut data,
                     &q,
-                    &[0.0, 0.0],
                     end_frame,
                     ReferenceFrame::LocalWorldAligned,
                 )?;
-                let jl = jac.fixed_slice::<3, 2>(0, 0).into_owned();
+                let jl = data.j.fixed_slice::<3, 2>(0, 0).into_owned();
                 let p = data.o_m_f[end_frame].trans;
                 let distance = (normal.dot(&p) - d_ref).abs();
                 if !(distance <= tol.distance) {
@@ -629,7 +628,7 @@ impl PlanarTask {
                 threshold: self.threshold,
             });
         }
-        self.joint_dynamics(ws, q, qd)?;
+        self.joint_dynamics(ws, q, qd, true)?;
         let st = &mut ws.state;
         let j = st.j;
         let inv = Matrix2::new(j[(1, 1)], -j[(0, 1)], -j[(1, 0)], j[(0, 0)]) / st.det_j;
@@ -679,16 +678,20 @@ impl PlanarTask {
         Ok(())
     }
 
-    /// `M`, `C`, `G` and the per-link terms at `(q, qd)` (no Jacobian needed).
+    /// `M`, `C`, `G` and the per-link terms at `(q, qd)` (no Jacobian needed). With
+    /// `mass_and_gravity` false, `M` and `G` are left as they are (same `q`, another `qd`).
     pub(crate) fn joint_dynamics(
         &self,
         ws: &mut TaskWorkspace,
         q: &Vector2<f64>,
         qd: &Vector2<f64>,
+        mass_and_gravity: bool,
     ) -> Result<(), TaskError> {
         let (model, data) = (&self.model, &mut ws.data);
-        crba(model, data, q.as_slice())?;
-        generalized_gravity(model, data, q.as_slice())?;
+        if mass_and_gravity {
+            crba(model, data, q.as_slice())?;
+            generalized_gravity(model, data, q.as_slice())?;
+        }
         // Last, so that o_m_i, o_v, o_s, o_sdot below are those of (q, qd).
         coriolis_matrix(model, data, q.as_slice(), qd.as_slice())?;
         let st = &mut ws.state;
@@ -841,5 +844,55 @@ fn default_plane(n0: &Vector3<f64>, p: &Vector3<f64>) -> TaskPlane {
         origin: n * n.dot(p),
         e1,
         e2,
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn singular_values_match_nalgebra_svd() {
+        let mut x = 0.37f64;
+        let mut next = || {
+            x = (x * 7.31 + 0.123).fract();
+            4.0 * x - 2.0
+        };
+        for _ in 0..200 {
+            let m = Matrix2::new(next(), next(), next(), next());
+            let sv = m.svd(false, false).singular_values;
+            let (smax, smin) = singular_values(&m);
+            assert!((smax - sv.max()).abs() < 1e-14 * smax.max(1.0));
+            assert!((smin - sv.min()).abs() < 1e-14 * smax.max(1.0));
+        }
+        // Equal singular values (a rotation times 3): no loss of accuracy.
+        let r = Matrix2::new(0.6, -0.8, 0.8, 0.6) * 3.0;
+        let (smax, smin) = singular_values(&r);
+        assert!((smax - 3.0).abs() < 1e-15 && (smin - 3.0).abs() < 1e-15);
+    }
+
+    #[test]
+    fn default_plane_rule() {
+        let p = Vector3::new(0.3, -0.2, 0.5);
+        // Horizontal arm: e1 = X, e2 = Y (Z component zero, so the Y rule), n = +Z.
+        for n0 in [Vector3::z(), -Vector3::z()] {
+            let pl = default_plane(&n0, &p);
+            assert_eq!((pl.e1, pl.e2), (Vector3::x(), Vector3::y()));
+            assert!((pl.origin - Vector3::new(0.0, 0.0, 0.5)).norm() < 1e-15);
+        }
+        // Vertical plane normal to Y: e1 = X, e2 = +Z, n = -Y; y = (x, z).
+        let pl = default_plane(&Vector3::y(), &p);
+        assert!((pl.e1 - Vector3::x()).norm() < 1e-15 && (pl.e2 - Vector3::z()).norm() < 1e-15);
+        assert!((pl.normal() + Vector3::y()).norm() < 1e-15);
+        // Normal along X: X is the normal, so e1 = Y, e2 = Z.
+        let pl = default_plane(&Vector3::x(), &p);
+        assert!((pl.e1 - Vector3::y()).norm() < 1e-15 && (pl.e2 - Vector3::z()).norm() < 1e-15);
+        // Tilted: e1 is X projected, e2 has a positive Z component.
+        let n0 = Vector3::new(0.2, 0.5, 0.8).normalize();
+        let pl = default_plane(&n0, &p);
+        assert!(pl.e1.dot(&n0).abs() < 1e-15 && pl.e2.dot(&n0).abs() < 1e-15 && pl.e2.z > 0.0);
+        assert!(pl.e1.x > 0.0 && pl.e1.y.abs() < 1.0 && (pl.e1.norm() - 1.0).abs() < 1e-15);
+        let y = pl.e1.dot(&(p - pl.origin));
+        assert!((y - pl.e1.dot(&p)).abs() < 1e-15);
     }
 }

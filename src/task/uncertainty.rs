@@ -347,14 +347,15 @@ pub fn derive_bounds(
         let mut c_cols = [0.0; 2];
         let mut cs_cols = [0.0; 2];
         for (i, e) in [Vector2::x(), Vector2::y()].iter().enumerate() {
-            task.joint_dynamics(&mut ws, &q, e)?;
+            task.joint_dynamics(&mut ws, &q, e, i == 0)?;
             let st = &ws.state;
             c_cols[i] = singular_values(&st.c).0;
-            cs_cols[i] = st
-                .bodies
-                .iter()
-                .map(|b| singular_values(&st.body_matrices(b).1).0)
-                .sum();
+            let mut gs = 0.0;
+            for b in &st.bodies {
+                let (_, cb, gb) = st.body_matrices(b);
+                cs_cols[i] += singular_values(&cb).0;
+                gs += gb.norm();
+            }
             if i == 0 {
                 let m: Matrix2<f64> = st.m;
                 let eig = m.symmetric_eigenvalues();
@@ -368,7 +369,6 @@ pub fn derive_bounds(
                     g_max = g;
                     ag = [q[0], q[1]];
                 }
-                let gs: f64 = st.bodies.iter().map(|b| st.body_matrices(b).2.norm()).sum();
                 gs_max = gs_max.max(gs);
             }
         }
