@@ -24,7 +24,8 @@ fn isometry(x: &Se3) -> kna::Isometry3<f64> {
 
 /// The reduced model's chain root -> joint 0 -> joint 1 -> end link as a k serial chain.
 pub(crate) fn k_chain(model: &Model, end_frame: usize) -> k::SerialChain<f64> {
-    let mut parent: Option<k::Node<f64>> = None;
+    // k links a child to its parent weakly: every node must stay alive until the chain holds it.
+    let mut nodes: Vec<k::Node<f64>> = Vec::new();
     for joint in &model.joints[..2] {
         let axis = joint.axis;
         let joint_type = match joint.kind {
@@ -39,10 +40,10 @@ pub(crate) fn k_chain(model: &Model, end_frame: usize) -> k::SerialChain<f64> {
             .origin(isometry(&joint.placement))
             .limits(limits)
             .into_node();
-        if let Some(p) = &parent {
+        if let Some(p) = nodes.last() {
             node.set_parent(p);
         }
-        parent = Some(node);
+        nodes.push(node);
     }
     let frame = &model.frames[end_frame];
     let end = k::NodeBuilder::new()
@@ -50,10 +51,12 @@ pub(crate) fn k_chain(model: &Model, end_frame: usize) -> k::SerialChain<f64> {
         .joint_type(k::JointType::Fixed)
         .origin(isometry(&frame.placement))
         .into_node();
-    if let Some(p) = &parent {
+    if let Some(p) = nodes.last() {
         end.set_parent(p);
     }
-    k::SerialChain::from_end(&end)
+    let chain = k::SerialChain::from_end(&end);
+    drop(nodes);
+    chain
 }
 
 impl PlanarTask {
@@ -149,5 +152,43 @@ impl PlanarTask {
             }
         }
         Ok(q)
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::task::PlanarTaskSpec;
+
+    #[test]
+    fn k_chain_reproduces_the_reduced_kinematics_and_k_solves_alone() {
+        let path = concat!(env!("CARGO_MANIFEST_DIR"), "/robots/ur5.urdf");
+        let model = Model::from_urdf_file(path).unwrap();
+        let spec = PlanarTaskSpec::new("tool0", ["shoulder_lift_joint", "elbow_joint"]);
+        let task = PlanarTask::new(&model, &spec).unwrap();
+        assert_eq!(task.chain.dof(), 2);
+        let mut ws = task.workspace();
+        let q = Vector2::new(-0.9, 1.3);
+        task.chain.set_joint_positions(&[q[0], q[1]]).unwrap();
+        let pk = task.chain.end_transform().translation.vector;
+        let y = task.position(&mut ws, &q).unwrap();
+        assert!((task.project(&pk) - y).norm() < 1e-14);
+        // k's solver by itself reaches a target 0.1 rad away.
+        let target = task.lift(&task.position(&mut ws, &Vector2::new(-1.0, 1.4)).unwrap());
+        let solver = k::JacobianIkSolver::new(1e-12, f64::INFINITY, 1.0, 100);
+        let constraints = k::Constraints {
+            position_y: false,
+            rotation_x: false,
+            rotation_y: false,
+            rotation_z: false,
+            ..Default::default()
+        };
+        assert_eq!(task.ik_axes, [0, 2]);
+        let pose = kna::Isometry3::translation(target[0], target[1], target[2]);
+        solver
+            .solve_with_constraints(&task.chain, &pose, &constraints)
+            .unwrap();
+        let p = task.chain.end_transform().translation.vector;
+        assert!((p - target).norm() < 1e-11);
     }
 }
