@@ -3,11 +3,12 @@
 
 mod data;
 mod model;
+mod reduce;
 mod report;
 mod urdf;
 
 pub use data::Data;
-pub use model::{Frame, Joint, JointKind, JointLimits, Model};
+pub use model::{BodyPart, Frame, Joint, JointKind, JointLimits, Model};
 pub use report::{
     evaluate_samples, summary, SampleError, SampleReport, SampleRequest, SampleResult,
 };
