@@ -14,6 +14,7 @@ pub mod algorithms;
 pub mod control;
 pub mod error;
 pub mod multibody;
+pub mod sim;
 pub mod spatial;
 pub mod task;
 pub mod vision;

@@ -3,6 +3,7 @@
 
 mod dynamics;
 mod inspect;
+mod simulate;
 
 use clap::{Parser, Subcommand};
 
@@ -23,6 +24,9 @@ enum Command {
     Inspect(inspect::Args),
     /// Dynamics quantities at given states, as JSON (tau, M, C, g, J, Jdot, placement).
     Dynamics(dynamics::Args),
+    /// Run a scenario (default: the paper's Section V) and write trajectory.csv, summary.json
+    /// and the figures.
+    Simulate(simulate::Args),
 }
 
 /// Runs the command line; returns the process exit code. Errors go to stderr, never stdout.
@@ -31,6 +35,7 @@ pub fn run() -> i32 {
     let result = match cli.command {
         Command::Inspect(a) => inspect::run(a),
         Command::Dynamics(a) => dynamics::run(a),
+        Command::Simulate(a) => simulate::run(a),
     };
     match result {
         Ok(()) => 0,

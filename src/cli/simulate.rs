@@ -1,0 +1,109 @@
+use std::io::IsTerminal;
+use std::path::PathBuf;
+use std::sync::atomic::{AtomicBool, Ordering};
+use std::sync::Arc;
+
+use iivs::sim::{self, output, RunControl, Scenario};
+
+use super::CliResult;
+
+#[derive(clap::Args)]
+pub struct Args {
+    /// A TOML scenario (default: the embedded Section V scenario, scenarios/paper_section5.toml).
+    scenario: Option<PathBuf>,
+    /// Override a field: KEY=VALUE with a dotted key and a TOML value, e.g. robot.q0=[0.19,1.67].
+    #[arg(long = "set", value_name = "KEY=VALUE")]
+    sets: Vec<String>,
+    /// Output directory (default out/<scenario name>).
+    #[arg(long)]
+    out: Option<PathBuf>,
+    /// Do not draw the figures.
+    #[arg(long)]
+    no_figures: bool,
+}
+
+pub fn load_scenario(
+    path: Option<&PathBuf>,
+    sets: &[String],
+) -> Result<Scenario, sim::ScenarioError> {
+    match path {
+        Some(p) => Scenario::from_file(p, sets),
+        None => Scenario::parse(sim::DEFAULT_SCENARIO, "embedded default scenario", sets),
+    }
+}
+
+pub fn run(args: Args) -> CliResult {
+    let scenario = load_scenario(args.scenario.as_ref(), &args.sets)?;
+    let out = args
+        .out
+        .unwrap_or_else(|| PathBuf::from("out").join(&scenario.name));
+    let cancel = Arc::new(AtomicBool::new(false));
+    {
+        let c = cancel.clone();
+        // A second Ctrl-C kills at once; the first asks the run to stop and keep its results.
+        let _ = ctrlc::set_handler(move || {
+            if c.swap(true, Ordering::SeqCst) {
+                std::process::exit(130);
+            }
+        });
+    }
+    let tty = std::io::stderr().is_terminal();
+    let progress = |f: f64| {
+        let width = 40;
+        let n = ((f.clamp(0.0, 1.0)) * width as f64) as usize;
+        eprint!(
+            "\r  [{}{}] {:5.1}%",
+            "#".repeat(n),
+            " ".repeat(width - n),
+            100.0 * f
+        );
+    };
+    let control = RunControl {
+        progress: if tty { Some(&progress) } else { None },
+        cancel: Some(&cancel),
+    };
+    let outcome = sim::simulate(&scenario, &control)?;
+    if tty {
+        eprintln!("\r  [{}] 100.0%", "#".repeat(40));
+    }
+    let csv = output::write_csv(&out, &outcome.records)?;
+    let mut written = vec![csv];
+    if !args.no_figures {
+        written.extend(sim::figures::write_figures(
+            &out,
+            &scenario,
+            &outcome.records,
+        )?);
+    }
+    written.push(output::write_summary(&out, &outcome.summary)?);
+    let s = &outcome.summary;
+    println!(
+        "scenario {}: {:?} at t = {:.3} s ({} rows, {} steps, {:.3} s wall)",
+        s.scenario, s.status, s.t_end, s.rows, s.steps, s.wall_seconds
+    );
+    if let Some(m) = &s.message {
+        println!("  {m}");
+    }
+    println!(
+        "  |e_c|: final {:.3e}, peak {:.3e}, max over the last quarter {:.3e}, RMS {:.3e}",
+        s.final_ec_norm, s.peak_ec_norm, s.max_ec_norm_last_quarter, s.rms_ec
+    );
+    println!(
+        "  peak |tau| {:.3} N m; theta-hat {:?} (theta* {:?})",
+        s.peak_tau,
+        round4(&s.theta_final),
+        round4(&s.theta_star)
+    );
+    for p in written {
+        println!("  wrote {}", p.display());
+    }
+    if s.status == sim::Status::Completed {
+        Ok(())
+    } else {
+        Err(format!("the run ended {:?}", s.status).into())
+    }
+}
+
+fn round4(x: &[f64]) -> Vec<f64> {
+    x.iter().map(|v| (v * 1e4).round() / 1e4).collect()
+}

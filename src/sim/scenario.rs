@@ -1,0 +1,785 @@
+//! TOML scenarios: every number of the paper's experiments as a field. Unknown keys are errors;
+//! `--set KEY=VALUE` overrides any field before validation.
+
+use std::path::{Path, PathBuf};
+
+use serde::{Deserialize, Serialize};
+
+/// The embedded default scenario: the paper's Section V (`scenarios/paper_section5.toml`).
+pub const DEFAULT_SCENARIO: &str = include_str!("../../scenarios/paper_section5.toml");
+
+/// URDFs shipped inside the binary, found by file name when a path does not resolve.
+const BUILTIN_URDFS: [(&str, &str); 2] = [
+    (
+        "two_link_planar.urdf",
+        include_str!("../../robots/two_link_planar.urdf"),
+    ),
+    (
+        "zebra_zero.urdf",
+        include_str!("../../robots/zebra_zero.urdf"),
+    ),
+];
+
+/// Why a scenario cannot be used. Each names the key.
+#[derive(Debug, thiserror::Error)]
+pub enum ScenarioError {
+    #[error("cannot read scenario {path}: {source}")]
+    Io {
+        path: PathBuf,
+        source: std::io::Error,
+    },
+    #[error("{origin}: {message}")]
+    Toml { origin: String, message: String },
+    #[error("--set {0}: expected KEY=VALUE")]
+    SetSyntax(String),
+    #[error("--set {key}: {reason}")]
+    SetKey { key: String, reason: String },
+    #[error("{key}: {reason}")]
+    Invalid { key: String, reason: String },
+    #[error("robot.urdf: cannot find '{path}' (looked in {looked})")]
+    UrdfNotFound { path: String, looked: String },
+}
+
+pub(crate) fn invalid(key: &str, reason: impl Into<String>) -> ScenarioError {
+    ScenarioError::Invalid {
+        key: key.to_string(),
+        reason: reason.into(),
+    }
+}
+
+/// A whole scenario (see `scenarios/paper_section5.toml` for every field with its meaning).
+#[derive(Clone, Debug, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct Scenario {
+    pub name: String,
+    #[serde(default)]
+    pub description: String,
+    pub robot: RobotSection,
+    pub camera: CameraSection,
+    pub reference: ReferenceSection,
+    pub servo: ServoSection,
+    #[serde(default)]
+    pub robust: RobustSection,
+    #[serde(default)]
+    pub sim: SimSection,
+    #[serde(default)]
+    pub initial: InitialSection,
+    #[serde(default)]
+    pub faults: FaultSection,
+    /// Where the scenario came from (its directory resolves relative paths); not a TOML key.
+    #[serde(skip)]
+    pub origin: Option<PathBuf>,
+}
+
+#[derive(Clone, Debug, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct RobotSection {
+    /// The controller's (nominal) URDF.
+    pub urdf: String,
+    /// The controlled link (the marker).
+    pub link: String,
+    /// The two joints that move the link in the plane.
+    pub active_joints: [String; 2],
+    /// Angles of the other joints (every joint not listed is locked at 0).
+    #[serde(default)]
+    pub locked: std::collections::BTreeMap<String, f64>,
+    /// Start angles of the active joints (rad); alternatively `start_point`.
+    #[serde(default)]
+    pub q0: Option<[f64; 2]>,
+    /// Start position in the task plane, solved by inverse kinematics from `ik_seed`.
+    #[serde(default)]
+    pub start_point: Option<[f64; 2]>,
+    #[serde(default)]
+    pub ik_seed: Option<[f64; 2]>,
+    /// Start joint velocities (default 0).
+    #[serde(default)]
+    pub qd0: [f64; 2],
+    /// The plant's URDF (default: the nominal one), so the plant can differ from the model.
+    #[serde(default)]
+    pub plant_urdf: Option<String>,
+    /// Factor on every moving body's mass and inertia in the plant (default 1).
+    #[serde(default = "one")]
+    pub plant_mass_scale: f64,
+    /// Per-link factors on the plant's masses and inertias (applied after the uniform one).
+    #[serde(default)]
+    pub plant_link_scale: std::collections::BTreeMap<String, f64>,
+    /// Below this smallest singular value of J the run stops as singular.
+    #[serde(default = "default_singular")]
+    pub singularity_threshold: f64,
+    /// Saturate joint torques at the URDF effort limits (counted in the summary).
+    #[serde(default = "yes")]
+    pub torque_limits: bool,
+}
+
+#[derive(Clone, Debug, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct CameraSection {
+    /// K_p by (71): rotation phi (rad) and discrepancy h; or `kp` given as a matrix.
+    #[serde(default)]
+    pub phi: Option<f64>,
+    #[serde(default)]
+    pub h: Option<f64>,
+    #[serde(default)]
+    pub kp: Option<[[f64; 2]; 2]>,
+    /// The bias y_c0 of (1).
+    #[serde(default)]
+    pub yc0: [f64; 2],
+}
+
+#[derive(Clone, Debug, Serialize, Deserialize)]
+#[serde(deny_unknown_fields, tag = "kind", rename_all = "snake_case")]
+pub enum ReferenceSection {
+    /// (67)-(68) through the model (66).
+    Paper {
+        a: f64,
+        b: f64,
+        c: f64,
+        d: f64,
+        w_r: f64,
+        sigma: f64,
+        #[serde(default = "one")]
+        rate: f64,
+    },
+    /// An ellipse (a circle if the radii are equal) of angular rate omega, through (66).
+    Ellipse {
+        centre: [f64; 2],
+        radii: [f64; 2],
+        omega: f64,
+        #[serde(default)]
+        phase: f64,
+        #[serde(default = "one")]
+        rate: f64,
+    },
+}
+
+#[derive(Clone, Debug, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct ServoSection {
+    /// "cascade" (Section IV, (41)-(46)) or "kinematic" (Section II-A, (24)).
+    #[serde(default = "default_form")]
+    pub form: ServoForm,
+    /// Gamma of (13)-(15): a diagonal [g1, g2] or a full 2x2 matrix.
+    pub gamma: GammaField,
+    pub lambda_f: f64,
+    /// theta-hat(0) = row-major vec of Theta-hat(0).
+    pub theta0: [f64; 4],
+    /// Adapt two more bias columns (six parameters) for y_c0 != 0.
+    #[serde(default)]
+    pub bias_columns: bool,
+    #[serde(default)]
+    pub bias0: [f64; 2],
+    /// kappa, the bias-column entry (scale it to the signal size, see control::ii_servo).
+    #[serde(default = "one")]
+    pub bias_scale: f64,
+    /// Run even if Gamma fails condition (15) for the scenario's K_p (the theory then
+    /// guarantees nothing).
+    #[serde(default)]
+    pub allow_condition15_failure: bool,
+}
+
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum ServoForm {
+    Cascade,
+    Kinematic,
+}
+
+#[derive(Clone, Copy, Debug, Serialize, Deserialize)]
+#[serde(untagged)]
+pub enum GammaField {
+    Diagonal([f64; 2]),
+    Full([[f64; 2]; 2]),
+}
+
+#[derive(Clone, Debug, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct RobustSection {
+    /// lambda of the reference model (26) and of (28).
+    #[serde(default = "one")]
+    pub lambda: f64,
+    #[serde(default = "default_kd")]
+    pub k_d: [f64; 2],
+    /// Boundary layer width of (69).
+    #[serde(default = "default_epsilon")]
+    pub epsilon: f64,
+    /// "boundary_layer" (69), "tanh" or "sign".
+    #[serde(default = "default_smoothing")]
+    pub smoothing: String,
+    /// The nominal law F-hat: "zero" (the paper) or "model" (the nominal URDF's H, D, W).
+    #[serde(default = "default_nominal")]
+    pub nominal: String,
+    #[serde(default)]
+    pub rho: RhoSection,
+}
+
+impl Default for RobustSection {
+    fn default() -> Self {
+        Self {
+            lambda: 1.0,
+            k_d: default_kd(),
+            epsilon: default_epsilon(),
+            smoothing: default_smoothing(),
+            nominal: default_nominal(),
+            rho: RhoSection::default(),
+        }
+    }
+}
+
+#[derive(Clone, Debug, Serialize, Deserialize)]
+#[serde(deny_unknown_fields, tag = "form", rename_all = "snake_case")]
+pub enum RhoSection {
+    /// The paper's (70).
+    Paper70 {
+        m_bar: f64,
+        #[serde(default)]
+        k: f64,
+    },
+    /// (32) from given norm bounds |M| <= m_max, |C| <= c_max |qd|, |G| <= g_max.
+    NormBounds {
+        m_max: f64,
+        c_max: f64,
+        g_max: f64,
+        #[serde(default)]
+        fraction: f64,
+        #[serde(default = "default_kr")]
+        k_r: f64,
+    },
+    /// (32) with the bounds derived from the nominal URDF by sampling the joints' range.
+    Derived {
+        #[serde(default)]
+        fraction: f64,
+        #[serde(default = "default_kr")]
+        k_r: f64,
+        #[serde(default = "default_margin")]
+        margin: f64,
+        #[serde(default = "default_grid")]
+        grid: usize,
+    },
+    /// (32) with per-link runtime terms of the nominal model (the tightest bound).
+    PerBody {
+        #[serde(default)]
+        fraction: f64,
+        #[serde(default = "default_kr")]
+        k_r: f64,
+    },
+}
+
+impl Default for RhoSection {
+    fn default() -> Self {
+        RhoSection::Paper70 {
+            m_bar: 20.0,
+            k: 0.0,
+        }
+    }
+}
+
+#[derive(Clone, Debug, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct SimSection {
+    /// Simulated time (s).
+    #[serde(default = "default_duration")]
+    pub duration: f64,
+    /// Rows per second in trajectory.csv.
+    #[serde(default = "default_output_rate")]
+    pub output_rate: f64,
+    /// "rosenbrock23" (linearly implicit, error-controlled: for the stiff boundary layer),
+    /// "dopri5" (explicit, error-controlled) or "rk4" (fixed step `step`).
+    #[serde(default = "default_integrator")]
+    pub integrator: String,
+    #[serde(default = "default_rtol")]
+    pub rtol: f64,
+    #[serde(default = "default_atol")]
+    pub atol: f64,
+    #[serde(default = "default_max_step")]
+    pub max_step: f64,
+    /// Step of "rk4", and the integration sub-step of the sampled mode.
+    #[serde(default = "default_step")]
+    pub step: f64,
+    /// "continuous", or "sampled" (controller at `control_period` with zero-order hold).
+    #[serde(default = "default_mode")]
+    pub mode: String,
+    #[serde(default = "default_control_period")]
+    pub control_period: f64,
+    /// Camera frame period in the sampled mode (default: every control tick).
+    #[serde(default)]
+    pub camera_period: Option<f64>,
+    /// Stop as diverged when |e_c| exceeds this.
+    #[serde(default = "default_divergence")]
+    pub divergence_limit: f64,
+}
+
+impl Default for SimSection {
+    fn default() -> Self {
+        Self {
+            duration: default_duration(),
+            output_rate: default_output_rate(),
+            integrator: default_integrator(),
+            rtol: default_rtol(),
+            atol: default_atol(),
+            max_step: default_max_step(),
+            step: default_step(),
+            mode: default_mode(),
+            control_period: default_control_period(),
+            camera_period: None,
+            divergence_limit: default_divergence(),
+        }
+    }
+}
+
+/// Initial conditions; each default is design.md's (filters at the steady state of their input).
+#[derive(Clone, Debug, Default, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct InitialSection {
+    /// y*_c(0) (default r(0)).
+    pub ystar_c: Option<[f64; 2]>,
+    /// y_cf(0) (default y_c(0)/lambda_f).
+    pub y_cf: Option<[f64; 2]>,
+    /// y*_cf(0) (default y*_c(0)/lambda_f).
+    pub ystar_cf: Option<[f64; 2]>,
+    /// y_m(0) of (26) (default y(0)).
+    pub y_m: Option<[f64; 2]>,
+}
+
+/// Camera faults, for the sampled mode.
+#[derive(Clone, Debug, Default, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct FaultSection {
+    /// Probability that a frame is dropped.
+    #[serde(default)]
+    pub drop_probability: f64,
+    /// Blackouts [start, end] (s) during which no frame arrives.
+    #[serde(default)]
+    pub blackouts: Vec<[f64; 2]>,
+    /// Times at which the measurement is NaN (a failed centroid).
+    #[serde(default)]
+    pub nan_frames_at: Vec<f64>,
+    #[serde(default)]
+    pub seed: u64,
+}
+
+fn one() -> f64 {
+    1.0
+}
+fn yes() -> bool {
+    true
+}
+fn default_singular() -> f64 {
+    1e-3
+}
+fn default_form() -> ServoForm {
+    ServoForm::Cascade
+}
+fn default_kd() -> [f64; 2] {
+    [2.0, 2.0]
+}
+fn default_epsilon() -> f64 {
+    1e-2
+}
+fn default_smoothing() -> String {
+    "boundary_layer".into()
+}
+fn default_nominal() -> String {
+    "zero".into()
+}
+fn default_kr() -> f64 {
+    0.1
+}
+fn default_margin() -> f64 {
+    0.1
+}
+fn default_grid() -> usize {
+    41
+}
+fn default_duration() -> f64 {
+    200.0
+}
+fn default_output_rate() -> f64 {
+    100.0
+}
+fn default_integrator() -> String {
+    "rosenbrock23".into()
+}
+fn default_rtol() -> f64 {
+    1e-7
+}
+fn default_atol() -> f64 {
+    1e-9
+}
+fn default_max_step() -> f64 {
+    0.01
+}
+fn default_step() -> f64 {
+    1e-4
+}
+fn default_mode() -> String {
+    "continuous".into()
+}
+fn default_control_period() -> f64 {
+    1e-3
+}
+fn default_divergence() -> f64 {
+    1e3
+}
+
+impl Scenario {
+    /// The embedded Section V scenario.
+    pub fn default_scenario() -> Scenario {
+        Scenario::parse(DEFAULT_SCENARIO, "embedded default scenario", &[])
+            .expect("the embedded scenario is valid")
+    }
+
+    /// Reads a scenario file and applies `--set` overrides.
+    pub fn from_file(path: &Path, sets: &[String]) -> Result<Scenario, ScenarioError> {
+        let text = std::fs::read_to_string(path).map_err(|source| ScenarioError::Io {
+            path: path.to_path_buf(),
+            source,
+        })?;
+        let mut s = Scenario::parse(&text, &path.display().to_string(), sets)?;
+        s.origin = Some(path.to_path_buf());
+        Ok(s)
+    }
+
+    /// Parses TOML text, applies `KEY=VALUE` overrides (dotted keys, TOML values; a value that
+    /// is not TOML is taken as a string) and checks every field.
+    pub fn parse(text: &str, origin: &str, sets: &[String]) -> Result<Scenario, ScenarioError> {
+        let mut value: toml::Value = toml::from_str(text).map_err(|e| ScenarioError::Toml {
+            origin: origin.to_string(),
+            message: e.to_string(),
+        })?;
+        for set in sets {
+            apply_set(&mut value, set)?;
+        }
+        let scenario: Scenario =
+            value
+                .try_into()
+                .map_err(|e: toml::de::Error| ScenarioError::Toml {
+                    origin: if sets.is_empty() {
+                        origin.to_string()
+                    } else {
+                        format!("{origin} (after --set)")
+                    },
+                    message: e.to_string(),
+                })?;
+        scenario.validate()?;
+        Ok(scenario)
+    }
+
+    /// Range checks that serde cannot express; each error names the key.
+    pub fn validate(&self) -> Result<(), ScenarioError> {
+        let positive = |key: &str, x: f64| {
+            if x > 0.0 && x.is_finite() {
+                Ok(())
+            } else {
+                Err(invalid(
+                    key,
+                    format!("must be a finite number > 0, got {x}"),
+                ))
+            }
+        };
+        let finite = |key: &str, xs: &[f64]| {
+            if xs.iter().all(|x| x.is_finite()) {
+                Ok(())
+            } else {
+                Err(invalid(key, "must be finite"))
+            }
+        };
+        positive("sim.duration", self.sim.duration)?;
+        positive("sim.output_rate", self.sim.output_rate)?;
+        positive("sim.rtol", self.sim.rtol)?;
+        positive("sim.atol", self.sim.atol)?;
+        positive("sim.max_step", self.sim.max_step)?;
+        positive("sim.step", self.sim.step)?;
+        positive("sim.control_period", self.sim.control_period)?;
+        positive("sim.divergence_limit", self.sim.divergence_limit)?;
+        if let Some(p) = self.sim.camera_period {
+            positive("sim.camera_period", p)?;
+        }
+        if !matches!(
+            self.sim.integrator.as_str(),
+            "rosenbrock23" | "dopri5" | "rk4"
+        ) {
+            return Err(invalid(
+                "sim.integrator",
+                format!(
+                    "'{}' is not one of rosenbrock23, dopri5, rk4",
+                    self.sim.integrator
+                ),
+            ));
+        }
+        if !matches!(self.sim.mode.as_str(), "continuous" | "sampled") {
+            return Err(invalid(
+                "sim.mode",
+                format!("'{}' is not one of continuous, sampled", self.sim.mode),
+            ));
+        }
+        positive("servo.lambda_f", self.servo.lambda_f)?;
+        finite("servo.theta0", &self.servo.theta0)?;
+        finite("servo.bias0", &self.servo.bias0)?;
+        positive("servo.bias_scale", self.servo.bias_scale)?;
+        let g = self.gamma();
+        if !g.iter().all(|x| x.is_finite()) {
+            return Err(invalid("servo.gamma", "must be finite"));
+        }
+        if g.determinant().abs() < 1e-300 {
+            return Err(invalid(
+                "servo.gamma",
+                "is singular (the laws use its inverse)",
+            ));
+        }
+        positive("robust.lambda", self.robust.lambda)?;
+        positive("robust.epsilon", self.robust.epsilon)?;
+        positive("robust.k_d[0]", self.robust.k_d[0])?;
+        positive("robust.k_d[1]", self.robust.k_d[1])?;
+        if !matches!(
+            self.robust.smoothing.as_str(),
+            "boundary_layer" | "tanh" | "sign"
+        ) {
+            return Err(invalid(
+                "robust.smoothing",
+                format!(
+                    "'{}' is not one of boundary_layer, tanh, sign",
+                    self.robust.smoothing
+                ),
+            ));
+        }
+        if !matches!(self.robust.nominal.as_str(), "zero" | "model") {
+            return Err(invalid(
+                "robust.nominal",
+                format!("'{}' is not one of zero, model", self.robust.nominal),
+            ));
+        }
+        match &self.robust.rho {
+            RhoSection::Paper70 { m_bar, k } => {
+                positive("robust.rho.m_bar", *m_bar)?;
+                if !(*k >= 0.0) {
+                    return Err(invalid("robust.rho.k", "must be >= 0"));
+                }
+            }
+            RhoSection::NormBounds {
+                m_max,
+                c_max,
+                g_max,
+                fraction,
+                k_r,
+            } => {
+                for (key, x) in [
+                    ("robust.rho.m_max", m_max),
+                    ("robust.rho.c_max", c_max),
+                    ("robust.rho.g_max", g_max),
+                    ("robust.rho.fraction", fraction),
+                    ("robust.rho.k_r", k_r),
+                ] {
+                    if !(*x >= 0.0 && x.is_finite()) {
+                        return Err(invalid(
+                            key,
+                            format!("must be a finite number >= 0, got {x}"),
+                        ));
+                    }
+                }
+            }
+            RhoSection::Derived {
+                fraction,
+                k_r,
+                margin,
+                grid,
+            } => {
+                for (key, x) in [
+                    ("robust.rho.fraction", fraction),
+                    ("robust.rho.k_r", k_r),
+                    ("robust.rho.margin", margin),
+                ] {
+                    if !(*x >= 0.0 && x.is_finite()) {
+                        return Err(invalid(
+                            key,
+                            format!("must be a finite number >= 0, got {x}"),
+                        ));
+                    }
+                }
+                if *grid < 2 {
+                    return Err(invalid(
+                        "robust.rho.grid",
+                        "needs at least 2 points per joint",
+                    ));
+                }
+            }
+            RhoSection::PerBody { fraction, k_r } => {
+                for (key, x) in [("robust.rho.fraction", fraction), ("robust.rho.k_r", k_r)] {
+                    if !(*x >= 0.0 && x.is_finite()) {
+                        return Err(invalid(
+                            key,
+                            format!("must be a finite number >= 0, got {x}"),
+                        ));
+                    }
+                }
+            }
+        }
+        match (&self.camera.kp, self.camera.phi, self.camera.h) {
+            (Some(kp), None, None) => {
+                finite("camera.kp", &[kp[0][0], kp[0][1], kp[1][0], kp[1][1]])?
+            }
+            (None, Some(phi), Some(h)) => {
+                finite("camera.phi", &[phi]).and(finite("camera.h", &[h]))?
+            }
+            _ => {
+                return Err(invalid(
+                    "camera",
+                    "give either kp (a 2x2 matrix) or both phi and h of (71)",
+                ))
+            }
+        }
+        finite("camera.yc0", &self.camera.yc0)?;
+        match &self.reference {
+            ReferenceSection::Paper {
+                a,
+                b,
+                c,
+                d,
+                w_r,
+                sigma,
+                rate,
+            } => {
+                finite("reference", &[*a, *b, *c, *d, *w_r, *sigma])?;
+                positive("reference.rate", *rate)?;
+            }
+            ReferenceSection::Ellipse {
+                centre,
+                radii,
+                omega,
+                phase,
+                rate,
+            } => {
+                finite(
+                    "reference",
+                    &[centre[0], centre[1], radii[0], radii[1], *omega, *phase],
+                )?;
+                positive("reference.rate", *rate)?;
+            }
+        }
+        match (self.robot.q0, self.robot.start_point) {
+            (Some(q), None) => finite("robot.q0", &q)?,
+            (None, Some(p)) => finite("robot.start_point", &p)?,
+            (Some(_), Some(_)) => return Err(invalid("robot", "give q0 or start_point, not both")),
+            (None, None) => {
+                return Err(invalid(
+                    "robot",
+                    "a start is needed: q0 (angles) or start_point (in-plane position)",
+                ))
+            }
+        }
+        finite("robot.qd0", &self.robot.qd0)?;
+        positive("robot.plant_mass_scale", self.robot.plant_mass_scale)?;
+        for (link, k) in &self.robot.plant_link_scale {
+            positive(&format!("robot.plant_link_scale.{link}"), *k)?;
+        }
+        positive(
+            "robot.singularity_threshold",
+            self.robot.singularity_threshold,
+        )?;
+        for (j, q) in &self.robot.locked {
+            finite(&format!("robot.locked.{j}"), &[*q])?;
+        }
+        let f = &self.faults;
+        if !(0.0..=1.0).contains(&f.drop_probability) {
+            return Err(invalid("faults.drop_probability", "must lie in [0, 1]"));
+        }
+        for b in &f.blackouts {
+            if !(b[0] <= b[1]) {
+                return Err(invalid(
+                    "faults.blackouts",
+                    format!("[{}, {}] is not an interval", b[0], b[1]),
+                ));
+            }
+        }
+        Ok(())
+    }
+
+    /// Gamma as a matrix.
+    pub fn gamma(&self) -> nalgebra::Matrix2<f64> {
+        match self.servo.gamma {
+            GammaField::Diagonal([a, b]) => nalgebra::Matrix2::new(a, 0.0, 0.0, b),
+            GammaField::Full(m) => nalgebra::Matrix2::new(m[0][0], m[0][1], m[1][0], m[1][1]),
+        }
+    }
+
+    /// The directory relative paths are resolved against.
+    fn base_dir(&self) -> Option<PathBuf> {
+        self.origin
+            .as_ref()
+            .and_then(|p| p.parent().map(Path::to_path_buf))
+    }
+
+    /// Reads a URDF named by the scenario: absolute, else relative to the scenario's directory,
+    /// else to the working directory, else one of the URDFs shipped in the binary.
+    pub fn read_urdf(&self, path: &str) -> Result<String, ScenarioError> {
+        let p = Path::new(path);
+        let mut candidates = Vec::new();
+        if p.is_absolute() {
+            candidates.push(p.to_path_buf());
+        } else {
+            if let Some(dir) = self.base_dir() {
+                candidates.push(dir.join(p));
+            }
+            candidates.push(p.to_path_buf());
+        }
+        for c in &candidates {
+            if c.is_file() {
+                return std::fs::read_to_string(c).map_err(|source| ScenarioError::Io {
+                    path: c.clone(),
+                    source,
+                });
+            }
+        }
+        let file = p.file_name().and_then(|f| f.to_str()).unwrap_or("");
+        if let Some((_, text)) = BUILTIN_URDFS.iter().find(|(name, _)| *name == file) {
+            return Ok(text.to_string());
+        }
+        let looked = candidates
+            .iter()
+            .map(|c| c.display().to_string())
+            .collect::<Vec<_>>()
+            .join(", ");
+        Err(ScenarioError::UrdfNotFound {
+            path: path.to_string(),
+            looked: format!("{looked}, and the URDFs built into iivs"),
+        })
+    }
+}
+
+/// Applies one `KEY=VALUE` to a TOML document: the key is dotted; the value is parsed as TOML
+/// (so `[0.1, 2]`, `true`, `1e-3`, `"text"`), or taken as a bare string if that fails.
+fn apply_set(doc: &mut toml::Value, set: &str) -> Result<(), ScenarioError> {
+    let (key, raw) = set
+        .split_once('=')
+        .ok_or_else(|| ScenarioError::SetSyntax(set.to_string()))?;
+    let key = key.trim();
+    if key.is_empty() || key.split('.').any(str::is_empty) {
+        return Err(ScenarioError::SetSyntax(set.to_string()));
+    }
+    let value = parse_value(raw.trim());
+    let parts: Vec<&str> = key.split('.').collect();
+    let mut node = doc;
+    for (i, part) in parts.iter().enumerate() {
+        let table = node.as_table_mut().ok_or_else(|| ScenarioError::SetKey {
+            key: key.to_string(),
+            reason: format!("'{}' is not a table", parts[..i].join(".")),
+        })?;
+        if i + 1 == parts.len() {
+            table.insert(part.to_string(), value);
+            return Ok(());
+        }
+        node = table
+            .entry(part.to_string())
+            .or_insert_with(|| toml::Value::Table(toml::map::Map::new()));
+    }
+    Ok(())
+}
+
+fn parse_value(raw: &str) -> toml::Value {
+    let wrapped = format!("v = {raw}");
+    match toml::from_str::<toml::Table>(&wrapped) {
+        Ok(mut t) => t
+            .remove("v")
+            .unwrap_or(toml::Value::String(raw.to_string())),
+        Err(_) => toml::Value::String(raw.to_string()),
+    }
+}
