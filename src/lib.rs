@@ -8,12 +8,15 @@
 //! - [`task`]: the planar task space of (25) (H, D, W, J) and the uncertainty bound rho;
 //! - [`vision`]: the uncalibrated camera y_c = K_p y + y_c0 of (1);
 //! - [`control`]: the I&I adaptive visual servo (Section II-A, (41)-(46)), the sliding-mode law
-//!   (Section IV) and the stability certificate.
+//!   (Section IV) and the stability certificate;
+//! - [`plots`]: PNG figures of the paper (Figs. 1-5) and generic time-series plots, from a
+//!   [`plots::Records`] table (font embedded, no system dependencies).
 
 pub mod algorithms;
 pub mod control;
 pub mod error;
 pub mod multibody;
+pub mod plots;
 pub mod spatial;
 pub mod task;
 pub mod vision;
