@@ -73,6 +73,7 @@ pub fn run(args: Args) -> CliResult {
             &out,
             &scenario,
             &outcome.records,
+            Some(outcome.summary.theta_star.clone()),
         )?);
     }
     written.push(output::write_summary(&out, &outcome.summary)?);

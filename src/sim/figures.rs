@@ -1,14 +1,46 @@
-//! The figures of a run (placeholder until the plotting module lands: writes none).
+//! The figures of a run: the paper's Figs. 1-2 (Section V) or Figs. 3-5 (Section VI, pixels).
 
 use std::path::{Path, PathBuf};
 
-use super::{Records, Scenario};
+use super::Scenario;
+use crate::plots::{self, FigureOptions, PlotError};
+use crate::records::Records;
 
-/// Draws the scenario's figures into `dir`; returns the files written.
+/// Draws the scenario's figures into `dir` (created if needed); returns the files written.
+/// `theta_star` draws the ideal parameters as reference lines when the camera is known.
 pub fn write_figures(
-    _dir: &Path,
-    _scenario: &Scenario,
-    _records: &Records,
-) -> std::io::Result<Vec<PathBuf>> {
-    Ok(Vec::new())
+    dir: &Path,
+    scenario: &Scenario,
+    records: &Records,
+    theta_star: Option<Vec<f64>>,
+) -> Result<Vec<PathBuf>, PlotError> {
+    std::fs::create_dir_all(dir).map_err(|e| PlotError::Draw {
+        path: dir.to_path_buf(),
+        message: e.to_string(),
+    })?;
+    let pixels = scenario.camera.image_unit.as_deref() == Some("px");
+    let mut opts = if pixels {
+        FigureOptions::experiment()
+    } else {
+        FigureOptions::simulation()
+    };
+    opts.theta_star = theta_star;
+    let mut written = Vec::new();
+    let mut draw = |name: &str,
+                    f: fn(&Records, &Path, &FigureOptions) -> Result<(), PlotError>|
+     -> Result<(), PlotError> {
+        let path = dir.join(name);
+        f(records, &path, &opts)?;
+        written.push(path);
+        Ok(())
+    };
+    if pixels {
+        draw("fig3.png", plots::fig3)?;
+        draw("fig4.png", plots::fig4)?;
+        draw("fig5.png", plots::fig5)?;
+    } else {
+        draw("fig1.png", plots::fig1)?;
+        draw("fig2.png", plots::fig2)?;
+    }
+    Ok(written)
 }

@@ -9,11 +9,11 @@ pub mod figures;
 #[allow(clippy::needless_range_loop)]
 pub mod integrate;
 pub mod output;
-pub mod records;
+
 pub mod run;
 pub mod scenario;
 
+pub use crate::records::Records;
 pub use closed_loop::ClosedLoop;
-pub use records::Records;
 pub use run::{simulate, RunControl, SimOutcome, Status, Summary};
 pub use scenario::{Scenario, ScenarioError, DEFAULT_SCENARIO};

@@ -4,8 +4,8 @@
 use std::io::Write;
 use std::path::{Path, PathBuf};
 
-use super::records::Records;
 use super::run::Summary;
+use crate::records::Records;
 
 /// Writes `bytes` to `dir/name` atomically (temporary file, flush, rename).
 pub fn write_atomic(

@@ -11,8 +11,8 @@ use serde::Serialize;
 
 use super::closed_loop::{ClosedLoop, Held, LoopError, Signals, STATE_DIM};
 use super::integrate::{rk4_advance, Dopri5, Rosenbrock23, Stats, Tolerances};
-use super::records::Records;
 use super::scenario::{Scenario, ScenarioError};
+use crate::records::Records;
 
 /// How a run ended.
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize)]
@@ -382,7 +382,7 @@ fn summarize(
         .last()
         .map(|row| {
             (1..=np)
-                .map(|i| row[r.index(&format!("theta{i}")).unwrap()])
+                .map(|i| row[r.index_of(&format!("theta{i}")).unwrap()])
                 .collect()
         })
         .unwrap_or_default();

@@ -124,6 +124,9 @@ pub struct CameraSection {
     /// The bias y_c0 of (1).
     #[serde(default)]
     pub yc0: [f64; 2],
+    /// The unit of image coordinates in figures: "image units" (default) or "px".
+    #[serde(default)]
+    pub image_unit: Option<String>,
 }
 
 #[derive(Clone, Debug, Serialize, Deserialize)]
