@@ -7,6 +7,7 @@
 //! - [`algorithms`]: kinematics, Jacobians and their derivative, RNEA, CRBA, Coriolis, ABA.
 
 pub mod algorithms;
+pub mod bench;
 pub mod error;
 pub mod multibody;
 pub mod spatial;

@@ -1,6 +1,7 @@
 //! Argument parsing and dispatch. Each subcommand lives in its own file and only formats what the
 //! library computes.
 
+mod bench;
 mod dynamics;
 mod inspect;
 
@@ -23,6 +24,8 @@ enum Command {
     Inspect(inspect::Args),
     /// Dynamics quantities at given states, as JSON (tau, M, C, g, J, Jdot, placement).
     Dynamics(dynamics::Args),
+    /// Time the dynamics algorithms (ns per call, JSON), to compare with benches/pinocchio.
+    Bench(bench::Args),
 }
 
 /// Runs the command line; returns the process exit code. Errors go to stderr, never stdout.
@@ -31,6 +34,7 @@ pub fn run() -> i32 {
     let result = match cli.command {
         Command::Inspect(a) => inspect::run(a),
         Command::Dynamics(a) => dynamics::run(a),
+        Command::Bench(a) => bench::run(a),
     };
     match result {
         Ok(()) => 0,

@@ -1,0 +1,56 @@
+use std::path::PathBuf;
+
+use iivs::bench::{self, BenchOptions};
+use iivs::Model;
+
+use super::CliResult;
+
+#[derive(clap::Args)]
+pub struct Args {
+    /// The URDF file.
+    urdf: PathBuf,
+    /// The frame of frame_jacobian and jacobian_dot (default: the last link of the deepest chain).
+    #[arg(long)]
+    link: Option<String>,
+    /// Calls per timed repetition (states cycled through).
+    #[arg(long, default_value_t = BenchOptions::default().iters)]
+    iters: usize,
+    /// Timed repetitions per operation (the median is reported).
+    #[arg(long, default_value_t = BenchOptions::default().repetitions)]
+    reps: usize,
+    /// States CSV (header q_<joint>..., v_..., a_..., tau_...), e.g. benches/pinocchio/states_ur5.csv;
+    /// default: 1000 random states, seed 7.
+    #[arg(long)]
+    states: Option<PathBuf>,
+    /// Time only these operations (comma-separated, e.g. rnea,crba); the others are left out.
+    #[arg(long, value_delimiter = ',')]
+    only: Option<Vec<String>>,
+}
+
+pub fn run(args: Args) -> CliResult {
+    let model = Model::from_urdf_file(&args.urdf)?;
+    let frame = match &args.link {
+        Some(name) => model
+            .frame_id(name)
+            .ok_or_else(|| format!("{}: no link named '{name}'", args.urdf.display()))?,
+        None => model.default_end_frame(),
+    };
+    let states = match &args.states {
+        Some(path) => bench::read_states(&model, path)?,
+        None => bench::random_states(&model, bench::RANDOM_STATES, bench::RANDOM_SEED),
+    };
+    let opts = BenchOptions {
+        iters: args.iters,
+        repetitions: args.reps,
+    };
+    let report = bench::bench(
+        &model,
+        &args.urdf.display().to_string(),
+        frame,
+        &states,
+        &opts,
+        args.only.as_deref(),
+    )?;
+    println!("{}", serde_json::to_string(&report)?);
+    Ok(())
+}
