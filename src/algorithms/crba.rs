@@ -3,31 +3,39 @@ use nalgebra::DMatrix;
 use super::forward_kinematics;
 use crate::error::DynamicsError;
 use crate::multibody::{Data, Model};
+use crate::spatial::OriginInertia;
 
 /// Composite rigid-body algorithm: the joint-space mass matrix `M(q)`, full and symmetric.
+///
+/// Everything is expressed in the world frame: with `Ic_i` the composite inertia of the subtree
+/// of joint `i` (a plain sum of world-frame [`OriginInertia`]s) and `S_j` the world subspaces,
+/// `M_ji = S_j . (Ic_i S_i)` for every `j` on the path from `i` to the base, so no force is
+/// carried from frame to frame.
 pub fn crba<'d>(
     model: &Model,
     data: &'d mut Data,
     q: &[f64],
 ) -> Result<&'d DMatrix<f64>, DynamicsError> {
     forward_kinematics(model, data, q)?;
-    data.ycrb.copy_from_slice(&model.inertias);
+    for (i, joint) in model.joints.iter().enumerate() {
+        let o_m_i = &data.o_m_i[i];
+        data.o_s[i] = joint.world_subspace(o_m_i);
+        data.o_yc[i] = OriginInertia::from_inertia_in(&model.inertias[i], o_m_i);
+    }
     for i in (0..model.nv()).rev() {
-        let joint = &model.joints[i];
-        // F: the composite body's momentum when joint i moves at unit rate, carried to each ancestor.
-        let mut f = data.ycrb[i].mul_motion(&joint.subspace());
-        data.m[(i, i)] = joint.subspace().dot(&f);
+        // The composite body's momentum when joint i moves at unit rate.
+        let f = data.o_yc[i].mul_motion(&data.o_s[i]);
+        data.m[(i, i)] = data.o_s[i].dot(&f);
         let mut j = i;
         while let Some(p) = model.joints[j].parent {
-            f = data.li_m_i[j].act_force(&f);
-            let mji = model.joints[p].subspace().dot(&f);
+            let mji = data.o_s[p].dot(&f);
             data.m[(p, i)] = mji;
             data.m[(i, p)] = mji;
             j = p;
         }
-        if let Some(p) = joint.parent {
-            let child = data.ycrb[i].transformed(&data.li_m_i[i]);
-            data.ycrb[p] = data.ycrb[p].combined(&child);
+        if let Some(p) = model.joints[i].parent {
+            let child = data.o_yc[i];
+            data.o_yc[p] += child;
         }
     }
     Ok(&data.m)

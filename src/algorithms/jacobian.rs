@@ -1,7 +1,6 @@
 use nalgebra::Matrix6xX;
 
-use super::forward_kinematics_velocity;
-use super::kinematics::{carrier_twist, forward_kinematics};
+use super::kinematics::{carrier_twist, forward_kinematics, support_kinematics};
 use crate::error::DynamicsError;
 use crate::multibody::{Data, Model};
 use crate::spatial::Motion;
@@ -40,7 +39,7 @@ pub fn compute_joint_jacobians(
 ) -> Result<(), DynamicsError> {
     forward_kinematics(model, data, q)?;
     for (i, joint) in model.joints.iter().enumerate() {
-        data.o_s[i] = data.o_m_i[i].act_motion(&joint.subspace());
+        data.o_s[i] = joint.world_subspace(&data.o_m_i[i]);
     }
     Ok(())
 }
@@ -54,7 +53,8 @@ fn frame_check(model: &Model, frame: usize) -> Result<(), DynamicsError> {
 }
 
 /// The 6 x nv Jacobian of frame `frame` at `q`, stored in `data.j` (columns of joints that do not
-/// move the frame are zero).
+/// move the frame are zero). Only the joints that move the frame are visited: their placements
+/// and world subspaces `o_s` are updated, the other joints' are left as they were.
 pub fn frame_jacobian<'d>(
     model: &Model,
     data: &'d mut Data,
@@ -63,16 +63,14 @@ pub fn frame_jacobian<'d>(
     rf: ReferenceFrame,
 ) -> Result<&'d Matrix6xX<f64>, DynamicsError> {
     frame_check(model, frame)?;
-    compute_joint_jacobians(model, data, q)?;
     let fr = &model.frames[frame];
+    support_kinematics(model, data, q, None, fr.parent_joint)?;
     let o_m_f = super::frame_placement(model, data, frame)?;
     data.o_m_f[frame] = o_m_f;
     data.j.fill(0.0);
-    let mut j = fr.parent_joint;
-    while let Some(k) = j {
+    for &k in &data.path {
         let col = express(&data.o_s[k], &o_m_f, rf);
         data.j.column_mut(k).copy_from(&col.to_vector());
-        j = model.joints[k].parent;
     }
     Ok(&data.j)
 }
@@ -90,7 +88,8 @@ fn express(m: &Motion, o_m_f: &crate::spatial::Se3, rf: ReferenceFrame) -> Motio
 }
 
 /// The time derivative of the frame Jacobian along `(q, v)`, stored in `data.jdot`; `data.j` holds
-/// the Jacobian itself in the same reference frame.
+/// the Jacobian itself in the same reference frame. As for [`frame_jacobian`], only the joints
+/// that move the frame are visited (their placements, `o_s`, `o_v` and `o_sdot` are updated).
 pub fn frame_jacobian_time_variation<'d>(
     model: &Model,
     data: &'d mut Data,
@@ -100,8 +99,8 @@ pub fn frame_jacobian_time_variation<'d>(
     rf: ReferenceFrame,
 ) -> Result<&'d Matrix6xX<f64>, DynamicsError> {
     frame_check(model, frame)?;
-    forward_kinematics_velocity(model, data, q, v)?;
     let fr = &model.frames[frame];
+    support_kinematics(model, data, q, Some(v), fr.parent_joint)?;
     let o_m_f = super::frame_placement(model, data, frame)?;
     data.o_m_f[frame] = o_m_f;
     let p = o_m_f.trans;
@@ -110,8 +109,7 @@ pub fn frame_jacobian_time_variation<'d>(
     let pdot = vf.linear + vf.angular.cross(&p);
     data.j.fill(0.0);
     data.jdot.fill(0.0);
-    let mut j = fr.parent_joint;
-    while let Some(k) = j {
+    for &k in &data.path {
         let s = data.o_s[k];
         let sd = data.o_sdot[k];
         let (col, dcol) = match rf {
@@ -143,7 +141,6 @@ pub fn frame_jacobian_time_variation<'d>(
         };
         data.j.column_mut(k).copy_from(&col.to_vector());
         data.jdot.column_mut(k).copy_from(&dcol.to_vector());
-        j = model.joints[k].parent;
     }
     Ok(&data.jdot)
 }

@@ -6,15 +6,39 @@ use crate::spatial::{Motion, Se3};
 /// Joint placements `li_m_i` and `o_m_i` at configuration `q`.
 pub fn forward_kinematics(model: &Model, data: &mut Data, q: &[f64]) -> Result<(), DynamicsError> {
     check_len(model, "q", q)?;
-    for (i, joint) in model.joints.iter().enumerate() {
-        let li = joint.placement_at(q[i]);
-        data.o_m_i[i] = match joint.parent {
-            Some(p) => data.o_m_i[p].compose(&li),
-            None => li,
-        };
-        data.li_m_i[i] = li;
+    for i in 0..model.nv() {
+        placement_step(model, data, q, i);
     }
     Ok(())
+}
+
+/// The placements of joint `i`, its parent's being up to date.
+#[inline]
+fn placement_step(model: &Model, data: &mut Data, q: &[f64], i: usize) {
+    let joint = &model.joints[i];
+    let li = joint.placement_at(q[i]);
+    data.o_m_i[i] = match joint.parent {
+        Some(p) => data.o_m_i[p].compose(&li),
+        None => li,
+    };
+    data.li_m_i[i] = li;
+}
+
+/// World twists, subspaces and subspace derivatives of joint `i` (`o_v`, `o_s`, `o_sdot`), its
+/// placement and its parent's twist being up to date: `o_v_i = o_v_parent + o_s_i v_i` and
+/// `o_sdot_i = o_v_i x o_s_i` (the subspace moves with its body).
+#[inline]
+fn world_velocity_step(model: &Model, data: &mut Data, v: &[f64], i: usize) {
+    let joint = &model.joints[i];
+    let o_s = joint.world_subspace(&data.o_m_i[i]);
+    let vj = o_s.scale(v[i]);
+    let o_v = match joint.parent {
+        Some(p) => data.o_v[p] + vj,
+        None => vj,
+    };
+    data.o_s[i] = o_s;
+    data.o_v[i] = o_v;
+    data.o_sdot[i] = o_v.cross(&o_s);
 }
 
 /// Placements and body twists: `v` (joint frames) and `o_v` (world, at the world origin), and the
@@ -25,21 +49,64 @@ pub fn forward_kinematics_velocity(
     q: &[f64],
     v: &[f64],
 ) -> Result<(), DynamicsError> {
-    forward_kinematics(model, data, q)?;
-    check_len(model, "v", v)?;
-    for (i, joint) in model.joints.iter().enumerate() {
-        let s = joint.subspace();
-        let vi = match joint.parent {
-            Some(p) => data.li_m_i[i].act_inv_motion(&data.v[p]) + s.scale(v[i]),
-            None => s.scale(v[i]),
-        };
-        data.v[i] = vi;
-        let o_v = data.o_m_i[i].act_motion(&vi);
-        let o_s = data.o_m_i[i].act_motion(&s);
-        data.o_v[i] = o_v;
-        data.o_s[i] = o_s;
-        data.o_sdot[i] = o_v.cross(&o_s);
+    world_velocities(model, data, q, v)?;
+    for i in 0..model.nv() {
+        data.v[i] = data.o_m_i[i].act_inv_motion(&data.o_v[i]);
     }
+    Ok(())
+}
+
+/// [`forward_kinematics_velocity`] without the joint-frame twists `v`.
+pub(crate) fn world_velocities(
+    model: &Model,
+    data: &mut Data,
+    q: &[f64],
+    v: &[f64],
+) -> Result<(), DynamicsError> {
+    check_len(model, "v", v)?;
+    forward_kinematics(model, data, q)?;
+    for i in 0..model.nv() {
+        world_velocity_step(model, data, v, i);
+    }
+    Ok(())
+}
+
+/// Fills `data.path` with the joints that move `joint`'s body (it included), base first.
+fn collect_support(model: &Model, data: &mut Data, joint: Option<usize>) {
+    data.path.clear();
+    let mut j = joint;
+    while let Some(k) = j {
+        data.path.push(k);
+        j = model.joints[k].parent;
+    }
+    data.path.reverse();
+}
+
+/// Placements (and, given `v`, world twists, subspaces and their derivatives; without `v`, the
+/// world subspaces only) of the joints that move `joint`'s body, and of no other joint; the
+/// support is left in `data.path`.
+pub(crate) fn support_kinematics(
+    model: &Model,
+    data: &mut Data,
+    q: &[f64],
+    v: Option<&[f64]>,
+    joint: Option<usize>,
+) -> Result<(), DynamicsError> {
+    check_len(model, "q", q)?;
+    if let Some(v) = v {
+        check_len(model, "v", v)?;
+    }
+    collect_support(model, data, joint);
+    // The path vector is moved out and back, so no allocation happens.
+    let path = std::mem::take(&mut data.path);
+    for &i in &path {
+        placement_step(model, data, q, i);
+        match v {
+            Some(v) => world_velocity_step(model, data, v, i),
+            None => data.o_s[i] = model.joints[i].world_subspace(&data.o_m_i[i]),
+        }
+    }
+    data.path = path;
     Ok(())
 }
 

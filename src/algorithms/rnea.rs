@@ -3,7 +3,7 @@ use nalgebra::DVector;
 use super::{check_len, forward_kinematics};
 use crate::error::DynamicsError;
 use crate::multibody::{Data, Model};
-use crate::spatial::Motion;
+use crate::spatial::{Force, Motion};
 
 /// Recursive Newton-Euler: `tau = M(q) a + C(q, v) v + G(q)` (inverse dynamics).
 pub fn rnea<'d>(
@@ -35,14 +35,35 @@ pub fn nonlinear_effects<'d>(
 }
 
 /// Generalized gravity `G(q)`, stored in `data.g`.
+///
+/// Gravity's wrench on the subtree of joint `i` at the world origin depends only on the subtree's
+/// mass `m_i` and first moment `h_i = sum m_k c_k` (world frame, plain sums): with the base
+/// acceleration `a_g = -g`, `G_i = S_i . (m_i a_g, h_i x a_g)`.
 pub fn generalized_gravity<'d>(
     model: &Model,
     data: &'d mut Data,
     q: &[f64],
 ) -> Result<&'d DVector<f64>, DynamicsError> {
     forward_kinematics(model, data, q)?;
-    rnea_passes(model, data, None, None);
-    data.g.copy_from(&data.tau);
+    for (i, inertia) in model.inertias.iter().enumerate() {
+        data.subtree_mass[i] = inertia.mass;
+        data.subtree_moment[i] = data.o_m_i[i].act_point(&inertia.com) * inertia.mass;
+    }
+    let a_g = -model.gravity;
+    for i in (0..model.nv()).rev() {
+        let joint = &model.joints[i];
+        let s = joint.world_subspace(&data.o_m_i[i]);
+        let f = Force::new(
+            a_g * data.subtree_mass[i],
+            data.subtree_moment[i].cross(&a_g),
+        );
+        data.g[i] = s.dot(&f);
+        if let Some(p) = joint.parent {
+            data.subtree_mass[p] += data.subtree_mass[i];
+            let h = data.subtree_moment[i];
+            data.subtree_moment[p] += h;
+        }
+    }
     Ok(&data.g)
 }
 

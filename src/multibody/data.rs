@@ -1,7 +1,9 @@
 use nalgebra::{DMatrix, DVector, Matrix6, Matrix6xX, Vector6};
 
 use super::Model;
-use crate::spatial::{Force, Inertia, Motion, Se3};
+use nalgebra::Vector3;
+
+use crate::spatial::{Force, Motion, OriginInertia, Se3};
 
 /// Every buffer the algorithms write. Create one per model (and per thread) with [`Data::new`];
 /// after that no algorithm allocates.
@@ -41,8 +43,15 @@ pub struct Data {
     pub o_sdot: Vec<Motion>,
     /// World-frame body twists at the world origin.
     pub o_v: Vec<Motion>,
-    pub(crate) ycrb: Vec<Inertia>,
-    pub(crate) o_ic: Vec<Matrix6<f64>>,
+    /// World-frame (composite) inertias about the world origin (CRBA, Coriolis).
+    pub(crate) o_yc: Vec<OriginInertia>,
+    /// World-frame spatial accelerations (ABA).
+    pub(crate) o_a: Vec<Motion>,
+    /// Subtree masses and first moments in the world frame (generalized gravity).
+    pub(crate) subtree_mass: Vec<f64>,
+    pub(crate) subtree_moment: Vec<Vector3<f64>>,
+    /// The joints that move one frame, base first (capacity nv, so filling it never allocates).
+    pub(crate) path: Vec<usize>,
     pub(crate) o_bc: Vec<Matrix6<f64>>,
     pub(crate) ia: Vec<Matrix6<f64>>,
     pub(crate) pa: Vec<Vector6<f64>>,
@@ -74,8 +83,11 @@ impl Data {
             o_s: vec![Motion::zero(); n],
             o_sdot: vec![Motion::zero(); n],
             o_v: vec![Motion::zero(); n],
-            ycrb: vec![Inertia::zero(); n],
-            o_ic: vec![Matrix6::zeros(); n],
+            o_yc: vec![OriginInertia::zero(); n],
+            o_a: vec![Motion::zero(); n],
+            subtree_mass: vec![0.0; n],
+            subtree_moment: vec![Vector3::zeros(); n],
+            path: Vec::with_capacity(n),
             o_bc: vec![Matrix6::zeros(); n],
             ia: vec![Matrix6::zeros(); n],
             pa: vec![Vector6::zeros(); n],

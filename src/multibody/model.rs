@@ -64,6 +64,18 @@ impl Joint {
         }
     }
 
+    /// `Some((k, sign))` when the axis is `sign * e_k`, a coordinate axis of the joint frame (most
+    /// URDF axes are), which the algorithms exploit: a rotation about it mixes two columns of the
+    /// placement's rotation, and its world direction is a column of the joint's world rotation.
+    #[inline]
+    pub fn aligned_axis(&self) -> Option<(usize, f64)> {
+        let a = self.axis.as_ref();
+        (0..3).find_map(|k| {
+            let others_zero = a[(k + 1) % 3] == 0.0 && a[(k + 2) % 3] == 0.0;
+            (others_zero && a[k].abs() == 1.0).then_some((k, a[k]))
+        })
+    }
+
     /// The joint's own motion at coordinate `q`.
     #[inline]
     pub fn transform(&self, q: f64) -> Se3 {
@@ -73,10 +85,47 @@ impl Joint {
         }
     }
 
-    /// Placement of the joint frame in the parent joint frame at coordinate `q`.
+    /// Placement of the joint frame in the parent joint frame at coordinate `q`:
+    /// `placement * transform(q)`, computed without the general product where the structure
+    /// allows (a rotation about `sign * e_k` turns two columns of the placement's rotation, and
+    /// leaves its translation alone; a translation only moves the translation).
     #[inline]
     pub fn placement_at(&self, q: f64) -> Se3 {
-        self.placement.compose(&self.transform(q))
+        let p = &self.placement;
+        match (self.kind, self.aligned_axis()) {
+            (JointKind::Prismatic, _) => Se3 {
+                rot: p.rot,
+                trans: p.trans + p.rot * (self.axis.into_inner() * q),
+            },
+            (_, Some((k, sign))) => {
+                let (s, c) = (sign * q).sin_cos();
+                // R_k(q) maps e_i to c e_i + s e_j and e_j to -s e_i + c e_j ((k, i, j) cyclic).
+                let (i, j) = ((k + 1) % 3, (k + 2) % 3);
+                let (ci, cj) = (p.rot.column(i), p.rot.column(j));
+                let mut rot = p.rot;
+                rot.set_column(i, &(ci * c + cj * s));
+                rot.set_column(j, &(cj * c - ci * s));
+                Se3 {
+                    rot,
+                    trans: p.trans,
+                }
+            }
+            _ => p.compose(&self.transform(q)),
+        }
+    }
+
+    /// The motion subspace in world coordinates (a twist at the world origin) for the joint frame
+    /// placed at `o_m_i`: `o_m_i.act_motion(&self.subspace())`, with the structure exploited.
+    #[inline]
+    pub fn world_subspace(&self, o_m_i: &Se3) -> Motion {
+        let axis = match self.aligned_axis() {
+            Some((k, sign)) => o_m_i.rot.column(k) * sign,
+            None => o_m_i.rot * self.axis.as_ref(),
+        };
+        match self.kind {
+            JointKind::Prismatic => Motion::new(axis, Vector3::zeros()),
+            _ => Motion::new(o_m_i.trans.cross(&axis), axis),
+        }
     }
 }
 

@@ -6,11 +6,13 @@
 mod force;
 mod inertia;
 mod motion;
+mod origin_inertia;
 mod se3;
 
 pub use force::Force;
 pub use inertia::Inertia;
 pub use motion::Motion;
+pub use origin_inertia::OriginInertia;
 pub use se3::Se3;
 
 use nalgebra::{Matrix3, Vector3};

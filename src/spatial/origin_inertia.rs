@@ -1,0 +1,180 @@
+use nalgebra::{Matrix3, Matrix6, Vector3};
+
+use super::{skew, Force, Inertia, Motion, Se3};
+
+/// A spatial inertia in ten parameters about the origin of the frame it is expressed in: the mass
+/// `m`, the first moment `h = m c` and the rotational inertia `rot = I_c - m [c]x^2` about the
+/// origin. In this form the inertias of bodies expressed in one frame add parameter by parameter
+/// (no parallel-axis shift, no division by the mass), which is what the world-frame algorithms
+/// (CRBA, Coriolis, ABA) accumulate over subtrees.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct OriginInertia {
+    pub mass: f64,
+    pub h: Vector3<f64>,
+    pub rot: Matrix3<f64>,
+}
+
+impl Default for OriginInertia {
+    fn default() -> Self {
+        Self::zero()
+    }
+}
+
+impl OriginInertia {
+    #[inline]
+    pub fn zero() -> Self {
+        Self {
+            mass: 0.0,
+            h: Vector3::zeros(),
+            rot: Matrix3::zeros(),
+        }
+    }
+
+    /// The same inertia about the origin: `I_o = I_c + m (|c|^2 1 - c c^T)`.
+    #[inline]
+    pub fn from_inertia(i: &Inertia) -> Self {
+        let c = i.com;
+        let mut rot = i.inertia - c * c.transpose() * i.mass;
+        let d = i.mass * c.norm_squared();
+        for k in 0..3 {
+            rot[(k, k)] += d;
+        }
+        Self {
+            mass: i.mass,
+            h: c * i.mass,
+            rot,
+        }
+    }
+
+    /// The inertia `i` of a body (expressed in `b`) about the origin of the parent frame `a` of
+    /// `aMb`: `R I_c R^T + m (|c'|^2 1 - c' c'^T)` with `c' = R c + t`, in one step (what
+    /// `from_inertia(i).transformed(m)` gives, for fewer operations).
+    #[inline]
+    pub fn from_inertia_in(i: &Inertia, m: &Se3) -> Self {
+        let c = m.act_point(&i.com);
+        let mc = c * i.mass;
+        let d = mc.dot(&c);
+        let ri = m.rot * i.inertia;
+        let mut rot = Matrix3::zeros();
+        for a in 0..3 {
+            for b in a..3 {
+                let x = ri.row(a).dot(&m.rot.row(b)) - mc[a] * c[b];
+                rot[(a, b)] = x;
+                rot[(b, a)] = x;
+            }
+            rot[(a, a)] += d;
+        }
+        Self {
+            mass: i.mass,
+            h: mc,
+            rot,
+        }
+    }
+
+    /// The same inertia expressed in the parent frame `a` of `aMb` (`self` is in `b`).
+    ///
+    /// With `h_r = R h` and `u = h_r + m t / 2`, the rotational inertia about the new origin is
+    /// `R I_o R^T - (t u^T + u t^T) + 2 (u . t) 1` (the parallel-axis theorem, written in `h`).
+    #[inline]
+    pub fn transformed(&self, m: &Se3) -> Self {
+        let t = m.trans;
+        let h_r = m.rot * self.h;
+        let u = h_r + t * (0.5 * self.mass);
+        let d = 2.0 * u.dot(&t);
+        // R I_o R^T is symmetric: form R I_o, then only the upper triangle of (R I_o) R^T.
+        let ri = m.rot * self.rot;
+        let mut rot = Matrix3::zeros();
+        for a in 0..3 {
+            for b in a..3 {
+                let x = ri.row(a).dot(&m.rot.row(b)) - t[a] * u[b] - u[a] * t[b];
+                rot[(a, b)] = x;
+                rot[(b, a)] = x;
+            }
+            rot[(a, a)] += d;
+        }
+        Self {
+            mass: self.mass,
+            h: h_r + t * self.mass,
+            rot,
+        }
+    }
+
+    /// The momentum `(m v - h x w, I_o w + h x v)` of a body moving with twist `(v, w)`.
+    #[inline]
+    pub fn mul_motion(&self, m: &Motion) -> Force {
+        Force {
+            linear: m.linear * self.mass - self.h.cross(&m.angular),
+            angular: self.rot * m.angular + self.h.cross(&m.linear),
+        }
+    }
+
+    /// The 6x6 matrix `[[m 1, -[h]x], [[h]x, I_o]]`.
+    pub fn matrix(&self) -> Matrix6<f64> {
+        let hx = skew(&self.h);
+        let mut m = Matrix6::zeros();
+        for k in 0..3 {
+            m[(k, k)] = self.mass;
+        }
+        m.fixed_slice_mut::<3, 3>(0, 3).copy_from(&(-hx));
+        m.fixed_slice_mut::<3, 3>(3, 0).copy_from(&hx);
+        m.fixed_slice_mut::<3, 3>(3, 3).copy_from(&self.rot);
+        m
+    }
+}
+
+impl std::ops::AddAssign for OriginInertia {
+    #[inline]
+    fn add_assign(&mut self, o: OriginInertia) {
+        self.mass += o.mass;
+        self.h += o.h;
+        self.rot += o.rot;
+    }
+}
+
+impl std::ops::Add for OriginInertia {
+    type Output = OriginInertia;
+    #[inline]
+    fn add(mut self, o: OriginInertia) -> OriginInertia {
+        self += o;
+        self
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use nalgebra::Vector6;
+
+    fn body() -> Inertia {
+        let i = Matrix3::new(0.3, 0.01, -0.02, 0.01, 0.2, 0.03, -0.02, 0.03, 0.25);
+        Inertia::new(2.5, Vector3::new(0.1, -0.2, 0.3), i)
+    }
+
+    fn placement() -> Se3 {
+        Se3::from_xyz_rpy([0.4, -0.1, 0.7], [0.3, -0.5, 1.1])
+    }
+
+    #[test]
+    fn matches_the_com_form() {
+        let i = body();
+        let o = OriginInertia::from_inertia(&i);
+        assert!((o.matrix() - i.matrix()).abs().max() < 1e-14);
+        let x = placement();
+        let moved = o.transformed(&x).matrix();
+        assert!((moved - i.transformed(&x).matrix()).abs().max() < 1e-13);
+        let direct = OriginInertia::from_inertia_in(&i, &x).matrix();
+        assert!((direct - moved).abs().max() < 1e-13);
+        let v = Motion::from_vector(&Vector6::new(0.1, -0.4, 0.2, 0.7, -0.3, 0.5));
+        let f = o.mul_motion(&v).to_vector() - i.mul_motion(&v).to_vector();
+        assert!(f.abs().max() < 1e-14);
+    }
+
+    #[test]
+    fn sums_are_combined_bodies() {
+        let a = body();
+        let b = a.transformed(&placement());
+        let sum = OriginInertia::from_inertia(&a) + OriginInertia::from_inertia(&b);
+        let combined = a.combined(&b).matrix();
+        assert!((sum.matrix() - combined).abs().max() < 1e-13);
+    }
+}
