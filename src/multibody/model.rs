@@ -70,10 +70,17 @@ impl Joint {
     #[inline]
     pub fn aligned_axis(&self) -> Option<(usize, f64)> {
         let a = self.axis.as_ref();
-        (0..3).find_map(|k| {
-            let others_zero = a[(k + 1) % 3] == 0.0 && a[(k + 2) % 3] == 0.0;
-            (others_zero && a[k].abs() == 1.0).then_some((k, a[k]))
-        })
+        let (x, y, z) = (a.x, a.y, a.z);
+        let k = if y == 0.0 && z == 0.0 {
+            0
+        } else if x == 0.0 && z == 0.0 {
+            1
+        } else if x == 0.0 && y == 0.0 {
+            2
+        } else {
+            return None;
+        };
+        (a[k].abs() == 1.0).then_some((k, a[k]))
     }
 
     /// The joint's own motion at coordinate `q`.
