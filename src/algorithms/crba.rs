@@ -1,6 +1,7 @@
 use nalgebra::DMatrix;
 
-use super::forward_kinematics;
+use super::check_len;
+use super::kinematics::placement_step;
 use crate::error::DynamicsError;
 use crate::multibody::{Data, Model};
 use crate::spatial::OriginInertia;
@@ -16,8 +17,10 @@ pub fn crba<'d>(
     data: &'d mut Data,
     q: &[f64],
 ) -> Result<&'d DMatrix<f64>, DynamicsError> {
-    forward_kinematics(model, data, q)?;
+    check_len(model, "q", q)?;
+    // Forward kinematics fused with the world inertias and subspaces: one pass.
     for (i, joint) in model.joints.iter().enumerate() {
+        placement_step(model, data, q, i);
         let o_m_i = &data.o_m_i[i];
         data.o_s[i] = joint.world_subspace(o_m_i);
         data.o_yc[i] = OriginInertia::from_inertia_in(&model.inertias[i], o_m_i);

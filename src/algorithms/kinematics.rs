@@ -14,7 +14,7 @@ pub fn forward_kinematics(model: &Model, data: &mut Data, q: &[f64]) -> Result<(
 
 /// The placements of joint `i`, its parent's being up to date.
 #[inline]
-fn placement_step(model: &Model, data: &mut Data, q: &[f64], i: usize) {
+pub(crate) fn placement_step(model: &Model, data: &mut Data, q: &[f64], i: usize) {
     let joint = &model.joints[i];
     let li = joint.placement_at(q[i]);
     data.o_m_i[i] = match joint.parent {
