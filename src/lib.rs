@@ -14,6 +14,7 @@
 
 pub mod algorithms;
 pub mod control;
+pub mod bench;
 pub mod error;
 pub mod multibody;
 pub mod plots;

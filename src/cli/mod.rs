@@ -1,6 +1,7 @@
 //! Argument parsing and dispatch. Each subcommand lives in its own file and only formats what the
 //! library computes.
 
+mod bench;
 mod dynamics;
 mod inspect;
 mod simulate;
@@ -27,6 +28,8 @@ enum Command {
     /// Run a scenario (default: the paper's Section V) and write trajectory.csv, summary.json
     /// and the figures.
     Simulate(simulate::Args),
+    /// Time the dynamics algorithms (ns per call, JSON), to compare with benches/pinocchio.
+    Bench(bench::Args),
 }
 
 /// Runs the command line; returns the process exit code. Errors go to stderr, never stdout.
@@ -36,6 +39,7 @@ pub fn run() -> i32 {
         Command::Inspect(a) => inspect::run(a),
         Command::Dynamics(a) => dynamics::run(a),
         Command::Simulate(a) => simulate::run(a),
+        Command::Bench(a) => bench::run(a),
     };
     match result {
         Ok(()) => 0,

@@ -8,6 +8,7 @@ use crate::algorithms::{
     frame_jacobian_time_variation, frame_placement, generalized_gravity, ReferenceFrame,
 };
 use crate::multibody::{Data, JointKind, Model};
+use crate::spatial::OriginInertia;
 use crate::spatial::Motion;
 
 /// How nearness to a singular Jacobian is measured.
@@ -710,10 +711,10 @@ impl PlanarTask {
         let mut k = 0;
         for (c, parts) in model.body_parts.iter().enumerate() {
             for part in parts {
-                let inertia = part.inertia.transformed(&data.o_m_i[c]).matrix();
+                let inertia = OriginInertia::from_inertia_in(&part.inertia, &data.o_m_i[c]);
                 let body = &mut st.bodies[k];
                 body.coriolis = body_coriolis(&data.o_v[c], &inertia);
-                body.inertia = inertia;
+                body.inertia = inertia.matrix();
                 k += 1;
             }
         }
