@@ -13,8 +13,8 @@
 //!   [`plots::Records`] table (font embedded, no system dependencies).
 
 pub mod algorithms;
-pub mod control;
 pub mod bench;
+pub mod control;
 pub mod error;
 pub mod multibody;
 pub mod plots;

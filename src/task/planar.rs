@@ -8,8 +8,8 @@ use crate::algorithms::{
     frame_jacobian_time_variation, frame_placement, generalized_gravity, ReferenceFrame,
 };
 use crate::multibody::{Data, JointKind, Model};
-use crate::spatial::OriginInertia;
 use crate::spatial::Motion;
+use crate::spatial::OriginInertia;
 
 /// How nearness to a singular Jacobian is measured.
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Default, serde::Serialize, serde::Deserialize)]
