@@ -2,6 +2,8 @@
 //! library computes.
 
 mod bench;
+mod bounds;
+mod check;
 mod dynamics;
 mod inspect;
 mod simulate;
@@ -30,6 +32,12 @@ enum Command {
     Simulate(simulate::Args),
     /// Time the dynamics algorithms (ns per call, JSON), to compare with benches/pinocchio.
     Bench(bench::Args),
+    /// The stability certificate of a scenario: condition (15), alpha, delta, gamma of (59)-(62)
+    /// and the smallest eigenvalue of B of (55).
+    Check(check::Args),
+    /// Norm bounds |M| <= m_max, |C| <= c_max |qd|, |G| <= g_max of a planar task, derived from
+    /// its URDF by sampling (for rho of (32)); paste them into a scenario's [robust.rho].
+    Bounds(bounds::Args),
 }
 
 /// Runs the command line; returns the process exit code. Errors go to stderr, never stdout.
@@ -40,6 +48,8 @@ pub fn run() -> i32 {
         Command::Dynamics(a) => dynamics::run(a),
         Command::Simulate(a) => simulate::run(a),
         Command::Bench(a) => bench::run(a),
+        Command::Check(a) => check::run(a),
+        Command::Bounds(a) => bounds::run(a),
     };
     match result {
         Ok(()) => 0,

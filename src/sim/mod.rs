@@ -3,6 +3,7 @@
 // Checks are written `!(x > tol)` on purpose: a NaN fails them.
 #![allow(clippy::neg_cmp_op_on_partial_ord)]
 
+pub mod check;
 pub mod closed_loop;
 pub mod figures;
 // Index loops there read like the methods' formulas.

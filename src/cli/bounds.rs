@@ -1,0 +1,75 @@
+use std::path::PathBuf;
+
+use iivs::task::{derive_bounds, BoundsSampling, DerivedBoundsOptions, PlanarTask, PlanarTaskSpec};
+use iivs::Model;
+
+use super::simulate::load_scenario;
+use super::CliResult;
+
+#[derive(clap::Args)]
+pub struct Args {
+    /// A scenario (.toml: its robot section defines the task) or a URDF (then give --link and
+    /// --active).
+    input: PathBuf,
+    /// With a URDF: the controlled link.
+    #[arg(long)]
+    link: Option<String>,
+    /// With a URDF: the two active joints.
+    #[arg(long, num_args = 2, value_names = ["JOINT1", "JOINT2"])]
+    active: Option<Vec<String>>,
+    /// With a URDF: a locked joint, NAME=ANGLE (repeatable; others are locked at 0).
+    #[arg(long = "lock", value_name = "NAME=ANGLE")]
+    locks: Vec<String>,
+    /// Grid points per active joint over its limits (cut to one turn).
+    #[arg(long, default_value_t = 61)]
+    grid: usize,
+    /// Safety margin: every sampled maximum is multiplied by 1 + margin.
+    #[arg(long, default_value_t = 0.1)]
+    margin: f64,
+}
+
+pub fn run(args: Args) -> CliResult {
+    let is_scenario = args.input.extension().is_some_and(|e| e == "toml");
+    let (model, spec) = if is_scenario {
+        let s = load_scenario(Some(&args.input), &[])?;
+        let model = Model::from_urdf_str(&s.read_urdf(&s.robot.urdf)?)?;
+        let mut spec = PlanarTaskSpec::new(
+            &s.robot.link,
+            [&s.robot.active_joints[0], &s.robot.active_joints[1]],
+        );
+        for (j, q) in &s.robot.locked {
+            spec = spec.lock(j, *q);
+        }
+        (model, spec)
+    } else {
+        let model = Model::from_urdf_file(&args.input)?;
+        let link = args.link.clone().ok_or("with a URDF, give --link")?;
+        let active = args
+            .active
+            .clone()
+            .ok_or("with a URDF, give --active JOINT1 JOINT2")?;
+        let mut spec = PlanarTaskSpec::new(&link, [&active[0], &active[1]]);
+        for l in &args.locks {
+            let (name, angle) = l
+                .split_once('=')
+                .ok_or_else(|| format!("--lock {l}: expected NAME=ANGLE"))?;
+            let angle: f64 = angle
+                .trim()
+                .parse()
+                .map_err(|_| format!("--lock {l}: '{angle}' is not a number"))?;
+            spec = spec.lock(name.trim(), angle);
+        }
+        (model, spec)
+    };
+    let task = PlanarTask::new(&model, &spec)?;
+    let options = DerivedBoundsOptions {
+        sampling: BoundsSampling::Grid {
+            per_joint: args.grid,
+        },
+        margin: args.margin,
+        range: None,
+    };
+    let bounds = derive_bounds(&task, &options)?;
+    println!("{}", serde_json::to_string_pretty(&bounds)?);
+    Ok(())
+}

@@ -1,0 +1,81 @@
+use std::path::PathBuf;
+
+use iivs::sim::check::check;
+
+use super::simulate::load_scenario;
+use super::CliResult;
+
+#[derive(clap::Args)]
+pub struct Args {
+    /// A TOML scenario (default: the embedded Section V scenario).
+    scenario: Option<PathBuf>,
+    #[arg(long = "set", value_name = "KEY=VALUE")]
+    sets: Vec<String>,
+    /// Also check condition (15) over this range of phi of (71) (rad): --phi MIN MAX.
+    #[arg(long, num_args = 2, value_names = ["MIN", "MAX"], allow_negative_numbers = true)]
+    phi: Option<Vec<f64>>,
+    /// ... and of h of (71): --h MIN MAX (default: the scenario's h).
+    #[arg(long, num_args = 2, value_names = ["MIN", "MAX"])]
+    h: Option<Vec<f64>>,
+    /// Grid points per axis for the range check.
+    #[arg(long, default_value_t = 41)]
+    grid: usize,
+    /// Print the report as JSON.
+    #[arg(long)]
+    json: bool,
+}
+
+pub fn run(args: Args) -> CliResult {
+    let s = load_scenario(args.scenario.as_ref(), &args.sets)?;
+    let range = match (&args.phi, &args.h) {
+        (None, None) => None,
+        (phi, h) => {
+            let phi = phi
+                .clone()
+                .map(|v| [v[0], v[1]])
+                .unwrap_or_else(|| [s.camera.phi.unwrap_or(0.0); 2]);
+            let h = h
+                .clone()
+                .map(|v| [v[0], v[1]])
+                .unwrap_or_else(|| [s.camera.h.unwrap_or(1.0); 2]);
+            Some((phi, h, args.grid))
+        }
+    };
+    let r = check(&s, range)?;
+    if args.json {
+        println!("{}", serde_json::to_string_pretty(&r)?);
+    } else {
+        println!(
+            "scenario {}: K_p = {:?}, Gamma = {:?}",
+            r.scenario, r.kp, r.gamma
+        );
+        println!(
+            "  condition (15) K_p Gamma^T + Gamma K_p^T > 0: {} (smallest eigenvalue {:.4e})",
+            if r.condition15_holds {
+                "holds"
+            } else {
+                "FAILS"
+            },
+            r.condition15_min_eig
+        );
+        if let Some(g) = &r.range {
+            println!(
+                "  worst case over phi in [{}, {}], h in [{}, {}] ({}x{} grid): {} (smallest eigenvalue {:.4e} at phi = {:.4}, h = {:.4})",
+                g.phi_range[0], g.phi_range[1], g.h_range[0], g.h_range[1], g.grid, g.grid,
+                if g.holds { "holds" } else { "FAILS" }, g.min_eig, g.at_phi, g.at_h
+            );
+        }
+        match (&r.failure, r.alpha, r.delta, r.gamma_v, r.b_min_eig) {
+            (None, Some(a), Some(d), Some(g), Some(b)) => println!(
+                "  certificate (59)-(62): alpha = {a:.4e}, delta = {d:.4e}, gamma = {g:.4e}; B of (55) positive definite, smallest eigenvalue {b:.4e}"
+            ),
+            (Some(f), ..) => println!("  certificate: none: {f}"),
+            _ => {}
+        }
+    }
+    if r.passes() {
+        Ok(())
+    } else {
+        Err("the stability conditions do not all hold".into())
+    }
+}
