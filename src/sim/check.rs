@@ -44,7 +44,7 @@ impl CheckReport {
     pub fn passes(&self) -> bool {
         self.condition15_holds
             && self.failure.is_none()
-            && self.range.as_ref().is_none_or(|r| r.holds)
+            && !matches!(&self.range, Some(r) if !r.holds)
     }
 }
 
