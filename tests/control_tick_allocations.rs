@@ -1,0 +1,74 @@
+//! The control tick (task terms y, J, dJ/dt, H, D, W, rho, the I&I law, the sliding-mode law)
+//! makes no heap allocation: counted by a global allocator wrapping the system one.
+
+use std::alloc::{GlobalAlloc, Layout, System};
+use std::sync::atomic::{AtomicUsize, Ordering};
+
+use iivs::sim::{ClosedLoop, Scenario, DEFAULT_SCENARIO};
+
+struct Counting;
+
+static ALLOCATIONS: AtomicUsize = AtomicUsize::new(0);
+
+unsafe impl GlobalAlloc for Counting {
+    unsafe fn alloc(&self, layout: Layout) -> *mut u8 {
+        ALLOCATIONS.fetch_add(1, Ordering::SeqCst);
+        unsafe { System.alloc(layout) }
+    }
+    unsafe fn dealloc(&self, ptr: *mut u8, layout: Layout) {
+        unsafe { System.dealloc(ptr, layout) }
+    }
+    unsafe fn realloc(&self, ptr: *mut u8, layout: Layout, new_size: usize) -> *mut u8 {
+        ALLOCATIONS.fetch_add(1, Ordering::SeqCst);
+        unsafe { System.realloc(ptr, layout, new_size) }
+    }
+}
+
+#[global_allocator]
+static GLOBAL: Counting = Counting;
+
+/// The Section V controller on the Zebra Zero's shoulder and elbow (vertical plane, gravity).
+pub fn zebra_scenario(rho: &str) -> Scenario {
+    let sets: Vec<String> = [
+        "robot.urdf=\"robots/zebra_zero.urdf\"",
+        "robot.link=\"marker\"",
+        "robot.active_joints=[\"j2\",\"j3\"]",
+        "robot.q0=[0.6,-1.2]",
+        "robust.nominal=\"model\"",
+        rho,
+    ]
+    .iter()
+    .map(|s| s.to_string())
+    .collect();
+    Scenario::parse(DEFAULT_SCENARIO, "test", &sets).unwrap()
+}
+
+#[test]
+fn the_counter_sees_allocations() {
+    let before = ALLOCATIONS.load(Ordering::SeqCst);
+    let v = std::hint::black_box(vec![1.0f64; 16]);
+    assert!(ALLOCATIONS.load(Ordering::SeqCst) > before, "{}", v.len());
+}
+
+#[test]
+fn a_control_tick_allocates_nothing() {
+    for rho in ["robust.rho={form=\"paper70\",m_bar=20.0}", "robust.rho={form=\"per_body\",fraction=0.2}", "robust.rho={form=\"derived\",fraction=0.2}"] {
+        let s = zebra_scenario(rho);
+        let mut lp = ClosedLoop::new(&s).unwrap();
+        let x = lp.initial_state(&s).unwrap();
+        let y_c = lp.measure(&x).unwrap();
+        let mut dx = [0.0; iivs::sim::closed_loop::STATE_DIM];
+        // Warm up (first calls may size lazily-initialised buffers), then count.
+        lp.command(0.0, &x, &y_c).unwrap();
+        lp.derivatives(0.0, &x, &mut dx, None).unwrap();
+        let before = ALLOCATIONS.load(Ordering::SeqCst);
+        for k in 0..100 {
+            let t = k as f64 * 1e-3;
+            let (tau, _, _) = lp.command(t, &x, &y_c).unwrap();
+            assert!(tau.iter().all(|v| v.is_finite()));
+            lp.derivatives(t, &x, &mut dx, None).unwrap();
+        }
+        let after = ALLOCATIONS.load(Ordering::SeqCst);
+        assert_eq!(after - before, 0, "{rho}: {} heap allocations in 100 ticks", after - before);
+    }
+}
