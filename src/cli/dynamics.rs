@@ -29,6 +29,6 @@ pub fn run(args: Args) -> CliResult {
         .map_err(|e| format!("{}: not a samples file: {e}", args.samples.display()))?;
     let report = evaluate_samples(&model, &request, args.link.as_deref(), args.frame)
         .map_err(|e| format!("{}: {e}", args.samples.display()))?;
-    println!("{}", serde_json::to_string_pretty(&report)?);
+    super::emit(&format!("{}\n", serde_json::to_string_pretty(&report)?))?;
     Ok(())
 }

@@ -12,6 +12,6 @@ pub struct Args {
 
 pub fn run(args: Args) -> CliResult {
     let model = Model::from_urdf_file(&args.urdf)?;
-    print!("{}", iivs::multibody::summary(&model));
+    super::emit(&iivs::multibody::summary(&model))?;
     Ok(())
 }

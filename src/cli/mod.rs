@@ -51,5 +51,16 @@ pub fn run() -> i32 {
     }
 }
 
+/// Writes `text` to stdout. A closed stdout (`iivs inspect ... | head -1`) is not an error: the
+/// reader has what it wanted, so the rest is dropped quietly.
+pub fn emit(text: &str) -> std::io::Result<()> {
+    use std::io::Write;
+    let mut out = std::io::stdout().lock();
+    match out.write_all(text.as_bytes()).and_then(|_| out.flush()) {
+        Err(e) if e.kind() == std::io::ErrorKind::BrokenPipe => Ok(()),
+        other => other,
+    }
+}
+
 /// The CLI's error type: any library error, with context.
 pub type CliResult = Result<(), Box<dyn std::error::Error>>;

@@ -1,3 +1,4 @@
+use std::fmt::Write as _;
 use std::io::IsTerminal;
 use std::path::PathBuf;
 use std::sync::atomic::{AtomicBool, Ordering};
@@ -78,30 +79,42 @@ pub fn run(args: Args) -> CliResult {
     }
     written.push(output::write_summary(&out, &outcome.summary)?);
     let s = &outcome.summary;
-    println!(
+    // Built whole, then written once: a closed stdout cannot stop the run reporting its status.
+    let mut o = String::new();
+    writeln!(
+        o,
         "scenario {}: {:?} at t = {:.3} s ({} rows, {} steps, {:.3} s wall)",
         s.scenario, s.status, s.t_end, s.rows, s.steps, s.wall_seconds
-    );
+    )?;
     if let Some(m) = &s.message {
-        println!("  {m}");
+        writeln!(o, "  {m}")?;
     }
-    println!(
+    writeln!(
+        o,
         "  |e_c|: final {:.3e}, peak {:.3e}, max over the last quarter {:.3e}, RMS {:.3e}",
         s.final_ec_norm, s.peak_ec_norm, s.max_ec_norm_last_quarter, s.rms_ec
-    );
-    println!(
+    )?;
+    writeln!(
+        o,
         "  peak |tau| {:.3} N m; theta-hat {:?} (theta* {:?})",
         s.peak_tau,
         round4(&s.theta_final),
         round4(&s.theta_star)
-    );
+    )?;
     for p in written {
-        println!("  wrote {}", p.display());
+        writeln!(o, "  wrote {}", p.display())?;
     }
+    super::emit(&o)?;
     if s.status == sim::Status::Completed {
         Ok(())
     } else {
-        Err(format!("the run ended {:?}", s.status).into())
+        Err(format!(
+            "the run ended {:?}: {}; the partial results are in {}",
+            s.status,
+            s.message.as_deref().unwrap_or("no reason given"),
+            out.display()
+        )
+        .into())
     }
 }
 

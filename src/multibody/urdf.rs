@@ -38,17 +38,115 @@ impl Model {
     }
 }
 
-/// Parses with urdf-rs, turning its panics-free errors into [`ModelError::Parse`].
+/// Parses with urdf-rs, turning its errors (and panics) into [`ModelError::Parse`] that says
+/// where: the line and the element (`joint 'j2'`, or `<inertia>` when unnamed).
 pub(crate) fn parse_robot(text: &str) -> Result<urdf_rs::Robot, ModelError> {
     // serde-xml-rs can panic on some malformed inputs; a library must not.
     let parsed = std::panic::catch_unwind(|| urdf_rs::read_from_string(text));
-    match parsed {
-        Ok(Ok(robot)) => Ok(robot),
-        Ok(Err(e)) => Err(ModelError::Parse(e.to_string())),
-        Err(_) => Err(ModelError::Parse(
-            "the XML parser failed on this document".into(),
-        )),
+    let reason = match parsed {
+        Ok(Ok(robot)) => return Ok(robot),
+        Ok(Err(e)) => e.to_string(),
+        Err(_) => "the XML parser failed on this document".to_string(),
+    };
+    Err(ModelError::Parse(locate_parse_error(text, &reason)))
+}
+
+/// An element as an error message names it.
+fn element_label(tag: &str, name: Option<&str>) -> String {
+    match name {
+        Some(n) if tag == "link" || tag == "joint" || tag == "robot" => format!("{tag} '{n}'"),
+        Some(n) => format!("<{tag} name=\"{n}\">"),
+        None => format!("<{tag}>"),
     }
+}
+
+/// Where a document urdf-rs rejected is wrong. An XML syntax error is reported at its line and
+/// column, inside the innermost open element. A well-formed document is re-parsed one top-level
+/// element (link, joint, material, ...) at a time, so that the first element urdf-rs rejects on
+/// its own is named with its line.
+fn locate_parse_error(text: &str, reason: &str) -> String {
+    use xml::reader::{EventReader, XmlEvent};
+    // Byte offset of each line start, to cut top-level elements out of the text.
+    let line_starts: Vec<usize> = std::iter::once(0)
+        .chain(text.match_indices('\n').map(|(i, _)| i + 1))
+        .collect();
+    let offset = |row: u64, col: u64| -> usize {
+        let start = line_starts.get(row as usize).copied().unwrap_or(text.len());
+        text[start..]
+            .char_indices()
+            .nth(col as usize)
+            .map_or(text.len(), |(i, _)| start + i)
+    };
+    let mut reader = EventReader::new(text.as_bytes());
+    let mut open: Vec<String> = Vec::new();
+    // (label, line, start offset) of each top-level element, and where the root closes.
+    let mut top: Vec<(String, u64, usize)> = Vec::new();
+    let mut root_end = text.len();
+    let mut root_line = 1;
+    loop {
+        let pos = xml::common::Position::position(&reader);
+        match reader.next() {
+            Ok(XmlEvent::StartElement {
+                name, attributes, ..
+            }) => {
+                let n = attributes
+                    .iter()
+                    .find(|a| a.name.local_name == "name")
+                    .map(|a| a.value.as_str());
+                let label = element_label(&name.local_name, n);
+                if open.is_empty() {
+                    root_line = pos.row + 1;
+                } else if open.len() == 1 {
+                    top.push((label.clone(), pos.row + 1, offset(pos.row, pos.column)));
+                }
+                open.push(label);
+            }
+            Ok(XmlEvent::EndElement { .. }) => {
+                open.pop();
+                if open.is_empty() {
+                    root_end = offset(pos.row, pos.column);
+                }
+            }
+            Ok(XmlEvent::EndDocument) => break,
+            Ok(_) => {}
+            Err(e) => {
+                let p = xml::common::Position::position(&e);
+                // The innermost open elements, from the nearest named link or joint.
+                let from = open
+                    .iter()
+                    .rposition(|l| l.starts_with("link '") || l.starts_with("joint '"))
+                    .unwrap_or(open.len().saturating_sub(1));
+                let inside = if open.is_empty() {
+                    String::new()
+                } else {
+                    format!(", inside {}", open[from..].join(" > "))
+                };
+                return format!(
+                    "line {}, column {}{inside}: {}",
+                    p.row + 1,
+                    p.column + 1,
+                    e.msg()
+                );
+            }
+        }
+    }
+    if top.is_empty() && open.is_empty() && root_end == text.len() {
+        return format!("{reason} (the document has no <robot> element)");
+    }
+    for (i, (label, line, start)) in top.iter().enumerate() {
+        let end = top.get(i + 1).map_or(root_end, |t| t.2);
+        let one = format!(
+            "<robot name=\"r\">{}</robot>",
+            &text[*start..end.max(*start)]
+        );
+        let alone = std::panic::catch_unwind(|| urdf_rs::read_from_string(&one));
+        match alone {
+            Ok(Ok(_)) => {}
+            Ok(Err(e)) => return format!("{label} (line {line}): {e}"),
+            Err(_) => return format!("{label} (line {line}): the XML parser failed on it"),
+        }
+    }
+    format!("<robot> (line {root_line}): {reason}")
 }
 
 fn finite(element: &str, field: &'static str, values: &[f64]) -> Result<(), ModelError> {

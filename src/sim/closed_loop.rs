@@ -486,6 +486,9 @@ impl ClosedLoop {
                         tau[i] = tau[i].clamp(-l, l);
                         sig.saturated = true;
                     }
+                    if qd[i].abs() >= self.velocity_limit[i] {
+                        sig.saturated = true;
+                    }
                 }
                 sig.s = sl.s;
                 sig.rho = rho;
@@ -527,9 +530,17 @@ impl ClosedLoop {
         // (joint velocities equal to the command, so dy/dt = v up to saturation).
         match self.form {
             ServoForm::Cascade => {
-                let qdd = self
+                let mut qdd = self
                     .plant
                     .forward_dynamics(&mut self.plant_ws, &q, &qd, &command)?;
+                // The URDF velocity limit as a hard stop in the plant: at the limit, no further
+                // acceleration outwards.
+                for i in 0..2 {
+                    let l = self.velocity_limit[i];
+                    if (qd[i] >= l && qdd[i] > 0.0) || (qd[i] <= -l && qdd[i] < 0.0) {
+                        qdd[i] = 0.0;
+                    }
+                }
                 put(dx, Q, &qd);
                 put(dx, QD, &qdd);
             }

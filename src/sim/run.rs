@@ -173,8 +173,16 @@ pub fn simulate(s: &Scenario, control: &RunControl) -> Result<SimOutcome, Scenar
     };
 
     // The first row, at t = 0.
+    let sampled = s.sim.mode == "sampled";
     match lp.signals(0.0, &x) {
-        Ok(sig) => records.rows.push(row(0.0, &sig, np)),
+        Ok(sig) => {
+            // Continuous mode counts saturated rows (the CSV's `saturated` column); the sampled
+            // mode counts saturated controller ticks.
+            if !sampled {
+                saturated += sig.saturated as usize;
+            }
+            records.rows.push(row(0.0, &sig, np));
+        }
         Err(e) => {
             let (st, msg, sing) = fail(&e, 0.0);
             status = st;
@@ -182,7 +190,6 @@ pub fn simulate(s: &Scenario, control: &RunControl) -> Result<SimOutcome, Scenar
             singular = sing;
         }
     }
-    let sampled = s.sim.mode == "sampled";
     let tol = Tolerances {
         rtol: s.sim.rtol,
         atol: s.sim.atol,

@@ -1,0 +1,262 @@
+//! The binary on bad input and faults: errors on stderr with a non-zero exit code and nothing on
+//! stdout; a closed stdout is a quiet exit; a faulted or interrupted run keeps its results.
+
+use std::io::Read;
+use std::path::{Path, PathBuf};
+use std::process::{Command, Output, Stdio};
+
+fn iivs() -> Command {
+    let mut c = Command::new(env!("CARGO_BIN_EXE_iivs"));
+    c.current_dir(env!("CARGO_MANIFEST_DIR"));
+    c
+}
+
+fn tmp(name: &str) -> PathBuf {
+    let d = PathBuf::from(env!("CARGO_TARGET_TMPDIR"))
+        .join("cli_faults")
+        .join(name);
+    let _ = std::fs::remove_dir_all(&d);
+    std::fs::create_dir_all(&d).unwrap();
+    d
+}
+
+fn failed_cleanly(o: &Output, must_contain: &[&str]) {
+    let err = String::from_utf8_lossy(&o.stderr);
+    assert!(!o.status.success(), "exit code 0; stderr: {err}");
+    assert_eq!(o.status.code(), Some(1), "{err}");
+    assert!(
+        o.stdout.is_empty(),
+        "stdout: {}",
+        String::from_utf8_lossy(&o.stdout)
+    );
+    assert!(!err.contains("panicked"), "{err}");
+    assert!(err.starts_with("iivs: error: "), "{err}");
+    for m in must_contain {
+        assert!(err.contains(m), "'{err}' does not mention '{m}'");
+    }
+}
+
+fn dynamics(dir: &Path, samples: &str) -> Output {
+    let p = dir.join("samples.json");
+    std::fs::write(&p, samples).unwrap();
+    iivs()
+        .args(["dynamics", "robots/two_link_planar.urdf", "--samples"])
+        .arg(&p)
+        .output()
+        .unwrap()
+}
+
+#[test]
+fn dynamics_rejects_bad_samples_with_nothing_on_stdout() {
+    let d = tmp("dynamics");
+    let ok = dynamics(
+        &d,
+        r#"{"joints": ["joint1", "joint2"], "q": [[0.1, 0.2]], "v": [[0, 0]], "a": [[0, 0]]}"#,
+    );
+    assert!(
+        ok.status.success(),
+        "{}",
+        String::from_utf8_lossy(&ok.stderr)
+    );
+    // Wrong lengths.
+    let o = dynamics(
+        &d,
+        r#"{"joints": ["joint1", "joint2"], "q": [[0.1]], "v": [[0, 0]], "a": [[0, 0]]}"#,
+    );
+    failed_cleanly(&o, &["samples.json"]);
+    let o = dynamics(
+        &d,
+        r#"{"joints": ["joint1", "joint2"], "q": [[0.1, 0.2]], "v": [], "a": [[0, 0]]}"#,
+    );
+    failed_cleanly(&o, &["samples.json"]);
+    // Unknown joint names.
+    let o = dynamics(
+        &d,
+        r#"{"joints": ["joint1", "elbow"], "q": [[0.1, 0.2]], "v": [[0, 0]], "a": [[0, 0]]}"#,
+    );
+    failed_cleanly(&o, &["elbow"]);
+    // Non-numbers.
+    let o = dynamics(
+        &d,
+        r#"{"joints": ["joint1", "joint2"], "q": [["a", 0.2]], "v": [[0, 0]], "a": [[0, 0]]}"#,
+    );
+    failed_cleanly(&o, &["samples.json", "invalid type"]);
+    let o = dynamics(&d, "not json");
+    failed_cleanly(&o, &["not a samples file"]);
+    // A missing URDF.
+    let o = iivs()
+        .args(["dynamics", "robots/nope.urdf", "--samples", "x.json"])
+        .output()
+        .unwrap();
+    failed_cleanly(&o, &["robots/nope.urdf"]);
+}
+
+#[test]
+fn inspect_on_a_bad_urdf_names_the_file_and_the_element() {
+    let d = tmp("inspect");
+    let text = std::fs::read_to_string(
+        Path::new(env!("CARGO_MANIFEST_DIR")).join("robots/two_link_planar.urdf"),
+    )
+    .unwrap()
+    .replace("<mass value=\"5.0\"/>", "");
+    let p = d.join("broken.urdf");
+    std::fs::write(&p, text).unwrap();
+    let o = iivs().arg("inspect").arg(&p).output().unwrap();
+    failed_cleanly(&o, &["broken.urdf", "link 'link2'", "mass"]);
+}
+
+#[test]
+fn a_closed_stdout_is_a_quiet_exit() {
+    // Enough output (several pipe buffers) that the writer must meet the closed pipe.
+    let d = tmp("pipe");
+    let n = 400;
+    let rows = vec!["[0.1, 0.2]"; n].join(",");
+    let p = d.join("many.json");
+    std::fs::write(
+        &p,
+        format!(
+            r#"{{"joints": ["joint1", "joint2"], "q": [{rows}], "v": [{rows}], "a": [{rows}]}}"#
+        ),
+    )
+    .unwrap();
+    for args in [
+        vec![
+            "dynamics",
+            "robots/two_link_planar.urdf",
+            "--samples",
+            p.to_str().unwrap(),
+        ],
+        vec!["inspect", "robots/panda.urdf"],
+    ] {
+        let mut child = iivs()
+            .args(&args)
+            .stdout(Stdio::piped())
+            .stderr(Stdio::piped())
+            .spawn()
+            .unwrap();
+        drop(child.stdout.take());
+        let mut err = String::new();
+        child
+            .stderr
+            .take()
+            .unwrap()
+            .read_to_string(&mut err)
+            .unwrap();
+        let status = child.wait().unwrap();
+        assert!(!err.contains("panicked"), "{args:?}: {err}");
+        assert_eq!(status.code(), Some(0), "{args:?}: {err}");
+    }
+}
+
+#[test]
+fn bad_scenario_arguments_fail_before_simulating() {
+    let d = tmp("scenario");
+    for (set, needle) in [
+        ("servo.lambda_f=0", "servo.lambda_f"),
+        ("robust.epsilon=-1", "robust.epsilon"),
+        ("sim.duration=-1", "sim.duration"),
+        ("servo.gama=1", "gama"),
+        ("servo.lambda_f", "KEY=VALUE"),
+    ] {
+        let o = iivs()
+            .args(["simulate", "--no-figures", "--set", set, "--out"])
+            .arg(&d)
+            .output()
+            .unwrap();
+        failed_cleanly(&o, &[needle]);
+        assert!(
+            !d.join("trajectory.csv").exists(),
+            "{set}: nothing simulated"
+        );
+    }
+}
+
+fn summary(dir: &Path) -> serde_json::Value {
+    serde_json::from_str(&std::fs::read_to_string(dir.join("summary.json")).unwrap()).unwrap()
+}
+
+fn csv_rows(dir: &Path) -> usize {
+    std::fs::read_to_string(dir.join("trajectory.csv"))
+        .unwrap()
+        .lines()
+        .count()
+        - 1
+}
+
+#[test]
+fn a_singular_run_exits_1_and_keeps_csv_and_summary() {
+    let d = tmp("singular");
+    let o = iivs()
+        .args(["simulate", "--no-figures", "--out"])
+        .arg(&d)
+        .args([
+            "--set",
+            "reference.a=1",
+            "--set",
+            "reference.b=1",
+            "--set",
+            "reference.d=1",
+        ])
+        .args(["--set", "sim.duration=20"])
+        .output()
+        .unwrap();
+    let err = String::from_utf8_lossy(&o.stderr);
+    assert_eq!(o.status.code(), Some(1), "{err}");
+    assert!(
+        err.contains("Singular") && err.contains("partial results"),
+        "{err}"
+    );
+    let s = summary(&d);
+    assert_eq!(s["status"], "singular");
+    let at = &s["singular"];
+    assert!(at["t"].as_f64().unwrap() > 0.0);
+    assert_eq!(at["q"].as_array().unwrap().len(), 2);
+    assert!(at["value"].as_f64().unwrap() < 1e-3);
+    assert_eq!(s["rows"].as_u64().unwrap() as usize, csv_rows(&d));
+}
+
+#[test]
+#[cfg(unix)]
+fn ctrl_c_stops_a_long_run_and_keeps_partial_results() {
+    let d = tmp("interrupt");
+    let mut child = iivs()
+        .args([
+            "simulate",
+            "--no-figures",
+            "--set",
+            "sim.duration=5000",
+            "--out",
+        ])
+        .arg(&d)
+        .stdout(Stdio::null())
+        .stderr(Stdio::piped())
+        .spawn()
+        .unwrap();
+    std::thread::sleep(std::time::Duration::from_millis(1500));
+    let kill = Command::new("kill")
+        .args(["-INT", &child.id().to_string()])
+        .status()
+        .unwrap();
+    assert!(kill.success());
+    let mut err = String::new();
+    child
+        .stderr
+        .take()
+        .unwrap()
+        .read_to_string(&mut err)
+        .unwrap();
+    let status = child.wait().unwrap();
+    assert_eq!(status.code(), Some(1), "{err}");
+    let s = summary(&d);
+    assert_eq!(s["status"], "interrupted", "{err}");
+    let rows = s["rows"].as_u64().unwrap() as usize;
+    assert!(rows > 1, "partial results kept");
+    assert_eq!(rows, csv_rows(&d));
+    assert!(s["t_end"].as_f64().unwrap() < 5000.0);
+    let leftovers: Vec<_> = std::fs::read_dir(&d)
+        .unwrap()
+        .map(|e| e.unwrap().file_name().to_string_lossy().into_owned())
+        .filter(|n| n.contains("partial"))
+        .collect();
+    assert!(leftovers.is_empty(), "{leftovers:?}");
+}

@@ -1,0 +1,333 @@
+//! Bad scenarios are rejected before simulating, naming the key; faults during a run end it
+//! with a status and keep what was computed; camera faults are survived; limits saturate.
+
+use std::path::PathBuf;
+
+use iivs::sim::{output, simulate, RunControl, Scenario, SimOutcome, Status, DEFAULT_SCENARIO};
+
+fn parse(sets: &[&str]) -> Result<Scenario, String> {
+    let sets: Vec<String> = sets.iter().map(|s| s.to_string()).collect();
+    Scenario::parse(DEFAULT_SCENARIO, "test scenario", &sets).map_err(|e| e.to_string())
+}
+
+fn rejected(sets: &[&str], must_contain: &[&str]) {
+    let e = match parse(sets) {
+        Ok(s) => match simulate(&s, &RunControl::default()) {
+            Ok(_) => panic!("accepted {sets:?}"),
+            Err(e) => e.to_string(),
+        },
+        Err(e) => e,
+    };
+    for m in must_contain {
+        assert!(e.contains(m), "{sets:?}: '{e}' does not mention '{m}'");
+    }
+}
+
+fn run(sets: &[&str]) -> SimOutcome {
+    let s = parse(sets).unwrap();
+    simulate(&s, &RunControl::default()).unwrap()
+}
+
+/// The velocity-controlled arm sampled at the paper's 35 ms: fast and well-behaved.
+const SAMPLED: [&str; 4] = [
+    "servo.form=\"kinematic\"",
+    "sim.mode=\"sampled\"",
+    "sim.control_period=0.035",
+    "sim.step=0.005",
+];
+
+fn with(base: &[&str], more: &[&str]) -> Vec<String> {
+    base.iter().chain(more).map(|s| s.to_string()).collect()
+}
+
+fn run_owned(sets: &[String]) -> SimOutcome {
+    let refs: Vec<&str> = sets.iter().map(String::as_str).collect();
+    run(&refs)
+}
+
+fn ec_norm(o: &SimOutcome) -> Vec<(f64, f64)> {
+    let t = o.records.column("t").unwrap();
+    let e1 = o.records.column("ec1").unwrap();
+    let e2 = o.records.column("ec2").unwrap();
+    (0..t.len()).map(|i| (t[i], e1[i].hypot(e2[i]))).collect()
+}
+
+fn max_over(e: &[(f64, f64)], from: f64, to: f64) -> f64 {
+    e.iter()
+        .filter(|(t, _)| *t >= from && *t <= to)
+        .map(|(_, e)| *e)
+        .fold(0.0, f64::max)
+}
+
+#[test]
+fn bad_scenarios_are_rejected_naming_the_key_and_reason() {
+    rejected(&["servo.gama=1"], &["unknown field `gama`", "servo"]);
+    rejected(
+        &["servo.lambda_f=\"ten\""],
+        &["invalid type", "servo.lambda_f"],
+    );
+    rejected(&["servo.lambda_f=0"], &["servo.lambda_f", "> 0"]);
+    rejected(&["servo.lambda_f=-3"], &["servo.lambda_f", "> 0"]);
+    rejected(&["robust.epsilon=0"], &["robust.epsilon", "> 0"]);
+    rejected(&["robust.epsilon=-1e-2"], &["robust.epsilon"]);
+    rejected(&["servo.gamma=[0.0, 1e-2]"], &["servo.gamma", "singular"]);
+    rejected(
+        &["servo.gamma=[[1.0, 2.0], [2.0, 4.0]]"],
+        &["servo.gamma", "singular"],
+    );
+    rejected(&["sim.duration=-5"], &["sim.duration", "> 0"]);
+    rejected(&["sim.duration=nan"], &["sim.duration"]);
+    rejected(
+        &["robot.active_joints=[\"joint1\", \"elbow\"]"],
+        &["robot.active_joints", "elbow", "joint2"],
+    );
+    rejected(
+        &["robot.locked.joint9=0.1"],
+        &["robot.locked.joint9", "no such joint"],
+    );
+    rejected(
+        &["robot.q0=[0.19, 4.0]"],
+        &["robot.q0", "outside the joint's limits"],
+    );
+    rejected(&["sim.integrator=\"euler\""], &["sim.integrator", "euler"]);
+}
+
+#[test]
+fn a_locked_joint_outside_its_limits_is_rejected() {
+    // The Zebra Zero (built in): J2/J3 active, J1 locked beyond its +-3.14 limit.
+    rejected(
+        &[
+            "robot.urdf=\"zebra_zero.urdf\"",
+            "robot.link=\"marker\"",
+            "robot.active_joints=[\"j2\", \"j3\"]",
+            "robot.locked.j1=4.0",
+            "robot.q0=[0.5, -0.5]",
+        ],
+        &["robot.locked.j1", "4", "outside the joint's limits"],
+    );
+}
+
+#[test]
+fn missing_required_fields_are_named() {
+    let text = DEFAULT_SCENARIO.replace("lambda_f = 10.0", "");
+    let e = Scenario::parse(&text, "no_lambda.toml", &[])
+        .unwrap_err()
+        .to_string();
+    assert!(
+        e.contains("missing field `lambda_f`") && e.contains("no_lambda.toml"),
+        "{e}"
+    );
+    let text = DEFAULT_SCENARIO.replace("[camera]", "[kamera]");
+    let e = Scenario::parse(&text, "s.toml", &[])
+        .unwrap_err()
+        .to_string();
+    assert!(e.contains("kamera"), "{e}");
+}
+
+#[test]
+fn bad_set_arguments_are_named() {
+    rejected(&["servo.lambda_f"], &["--set servo.lambda_f", "KEY=VALUE"]);
+    rejected(&["=3"], &["KEY=VALUE"]);
+    rejected(&["servo..x=3"], &["KEY=VALUE"]);
+    rejected(&["name.x=3"], &["--set name.x", "'name' is not a table"]);
+    rejected(&["sim.duration=abc"], &["sim.duration", "invalid type"]);
+    rejected(&["sim.nope=1"], &["unknown field `nope`", "sim"]);
+}
+
+#[test]
+fn gamma_failing_condition_15_needs_the_explicit_flag() {
+    // K_p of (71) with phi = 0.5: a Gamma of mixed signs fails (15).
+    let bad = "servo.gamma=[[1e-2, 0.0], [0.0, -1e-2]]";
+    rejected(
+        &[bad, "sim.duration=0.05"],
+        &["servo.gamma", "condition (15)", "allow_condition15_failure"],
+    );
+    let o = run(&[
+        bad,
+        "sim.duration=0.05",
+        "servo.allow_condition15_failure=true",
+    ]);
+    assert!(o.summary.rows > 1);
+}
+
+#[test]
+fn a_singular_jacobian_stops_the_run_and_keeps_the_rows() {
+    // A reference far outside the arm's reach (0.41 m) stretches it out to q2 = 0.
+    let o = run(&[
+        "reference.a=1.0",
+        "reference.b=1.0",
+        "reference.d=1.0",
+        "sim.duration=20",
+    ]);
+    let s = &o.summary;
+    assert_eq!(s.status, Status::Singular, "{:?}", s.message);
+    let at = s.singular.as_ref().expect("summary.singular is set");
+    assert!(at.value < 1e-3 && at.value >= 0.0, "{}", at.value);
+    assert!(at.t > 0.0 && at.t < 20.0 && (at.t - s.t_end).abs() < 1e-12);
+    assert!(at.q[1].abs() < 0.1, "stretched out: {:?}", at.q);
+    assert_eq!(s.rows, o.records.len());
+    assert!(s.rows > 1, "the rows before the singularity are kept");
+    let t = o.records.column("t").unwrap();
+    assert!(t.iter().all(|&ti| ti <= at.t));
+    let msg = s.message.as_deref().unwrap();
+    assert!(msg.contains("singular Jacobian"), "{msg}");
+}
+
+#[test]
+fn divergence_beyond_the_limit_stops_the_run() {
+    // |e_c(0)| = 0.04 > the limit.
+    let o = run(&["sim.divergence_limit=1e-3", "sim.duration=5"]);
+    assert_eq!(o.summary.status, Status::Diverged);
+    assert!(o
+        .summary
+        .message
+        .as_deref()
+        .unwrap()
+        .contains("sim.divergence_limit"));
+    assert!(o.summary.t_end < 0.1);
+    assert_eq!(o.summary.rows, o.records.len());
+}
+
+#[test]
+fn tracking_recovers_after_a_half_second_camera_blackout() {
+    let base = run_owned(&with(&SAMPLED, &["sim.duration=8"]));
+    let dark = run_owned(&with(
+        &SAMPLED,
+        &["sim.duration=8", "faults.blackouts=[[3.0, 3.5]]"],
+    ));
+    assert_eq!(dark.summary.status, Status::Completed);
+    let frames = (0.5f64 / 0.035).floor() as usize;
+    let dropped = dark.summary.dropped_frames;
+    assert!(
+        (frames..=frames + 1).contains(&dropped),
+        "{dropped} frames lost"
+    );
+    let (eb, ed) = (ec_norm(&base), ec_norm(&dark));
+    // The blackout hurts ...
+    let during_base = max_over(&eb, 3.0, 3.6);
+    let during_dark = max_over(&ed, 3.0, 3.6);
+    assert!(
+        during_dark > 1.5 * during_base,
+        "{during_dark} vs {during_base}"
+    );
+    // ... and 2.5 s later the error is back to the fault-free run's.
+    let after_base = max_over(&eb, 6.0, 8.0);
+    let after_dark = max_over(&ed, 6.0, 8.0);
+    assert!(
+        after_dark < 1.2 * after_base + 1e-4,
+        "{after_dark} vs {after_base}"
+    );
+    for row in &dark.records.rows {
+        assert!(
+            row.iter().all(|v| v.is_finite()),
+            "filters stay finite: {row:?}"
+        );
+    }
+}
+
+#[test]
+fn dropped_and_non_finite_frames_are_held_over() {
+    let o = run_owned(&with(
+        &SAMPLED,
+        &[
+            "sim.duration=6",
+            "faults.drop_probability=0.3",
+            "faults.seed=7",
+            "faults.nan_frames_at=[1.0, 1.05, 2.0]",
+        ],
+    ));
+    let s = &o.summary;
+    assert_eq!(s.status, Status::Completed, "{:?}", s.message);
+    let ticks = (6.0f64 / 0.035) as usize;
+    assert!(
+        s.dropped_frames > ticks / 5 && s.dropped_frames < ticks / 2,
+        "{}",
+        s.dropped_frames
+    );
+    for row in &o.records.rows {
+        assert!(row.iter().all(|v| v.is_finite()), "{row:?}");
+    }
+    assert!(s.final_ec_norm < 5e-3, "{}", s.final_ec_norm);
+}
+
+fn low_limit_urdf(effort: f64, velocity: f64) -> String {
+    let text = std::fs::read_to_string(
+        PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("robots/two_link_planar.urdf"),
+    )
+    .unwrap()
+    .replace(
+        "effort=\"100\" velocity=\"10\"",
+        &format!("effort=\"{effort}\" velocity=\"{velocity}\""),
+    );
+    let dir = PathBuf::from(env!("CARGO_TARGET_TMPDIR")).join("sim_faults");
+    std::fs::create_dir_all(&dir).unwrap();
+    let p = dir.join(format!("two_link_e{effort}_v{velocity}.urdf"));
+    std::fs::write(&p, text).unwrap();
+    p.display().to_string()
+}
+
+#[test]
+fn torques_saturate_at_the_urdf_effort_limit_and_are_counted() {
+    let urdf = low_limit_urdf(5.0, 10.0);
+    let o = run(&[
+        &format!("robot.urdf=\"{urdf}\""),
+        "robot.torque_limits=true",
+        "sim.duration=1",
+    ]);
+    let r = &o.records;
+    let sat = r.column("saturated").unwrap();
+    let count = sat.iter().filter(|&&x| x == 1.0).count();
+    assert!(count > 0);
+    assert_eq!(o.summary.saturated_samples, count);
+    for c in ["tau1", "tau2"] {
+        assert!(r.column(c).unwrap().iter().all(|t| t.abs() <= 5.0 + 1e-12));
+    }
+    assert!(o.summary.peak_tau <= 5.0 + 1e-12);
+}
+
+#[test]
+fn joint_velocities_saturate_at_the_urdf_limit() {
+    let urdf = low_limit_urdf(100.0, 0.02);
+    for form in ["cascade", "kinematic"] {
+        let o = run(&[
+            &format!("robot.urdf=\"{urdf}\""),
+            &format!("servo.form=\"{form}\""),
+            "sim.duration=2",
+        ]);
+        let r = &o.records;
+        for c in ["qd1", "qd2"] {
+            let peak = r
+                .column(c)
+                .unwrap()
+                .iter()
+                .fold(0.0f64, |m, v| m.max(v.abs()));
+            assert!(peak <= 0.02 * 1.01, "{form}: |{c}| reached {peak}");
+        }
+        assert!(o.summary.saturated_samples > 0, "{form}");
+    }
+}
+
+#[test]
+fn a_failed_write_leaves_no_file_and_keeps_the_old_one() {
+    let dir = PathBuf::from(env!("CARGO_TARGET_TMPDIR")).join("atomic_write");
+    let _ = std::fs::remove_dir_all(&dir);
+    let failing = |w: &mut dyn std::io::Write| {
+        writeln!(w, "t,y1")?;
+        writeln!(w, "0,1")?;
+        Err(std::io::Error::other("disk full"))
+    };
+    assert!(output::write_atomic(&dir, "trajectory.csv", failing).is_err());
+    assert!(!dir.join("trajectory.csv").exists(), "no truncated file");
+    output::write_atomic(&dir, "trajectory.csv", |w| writeln!(w, "t,y1\n0,1\n1,2")).unwrap();
+    assert!(output::write_atomic(&dir, "trajectory.csv", failing).is_err());
+    assert_eq!(
+        std::fs::read_to_string(dir.join("trajectory.csv")).unwrap(),
+        "t,y1\n0,1\n1,2\n",
+        "the complete earlier file is untouched"
+    );
+    let names: Vec<_> = std::fs::read_dir(&dir)
+        .unwrap()
+        .map(|e| e.unwrap().file_name().to_string_lossy().into_owned())
+        .collect();
+    assert_eq!(names, ["trajectory.csv"], "no temporary left behind");
+}
