@@ -32,11 +32,17 @@ fn control_tick(c: &mut Criterion) {
         let x = lp.initial_state(&s).unwrap();
         let y_c = lp.measure(&x).unwrap();
         c.bench_function(&format!("control_tick/zebra_zero/{name}"), |b| {
-            b.iter(|| lp.command(black_box(0.5), black_box(&x), black_box(&y_c)).unwrap())
+            b.iter(|| {
+                lp.command(black_box(0.5), black_box(&x), black_box(&y_c))
+                    .unwrap()
+            })
         });
         let mut dx = [0.0; STATE_DIM];
         c.bench_function(&format!("closed_loop_derivative/zebra_zero/{name}"), |b| {
-            b.iter(|| lp.derivatives(black_box(0.5), black_box(&x), &mut dx, None).unwrap())
+            b.iter(|| {
+                lp.derivatives(black_box(0.5), black_box(&x), &mut dx, None)
+                    .unwrap()
+            })
         });
     }
 }

@@ -1,25 +1,37 @@
 //! The control tick (task terms y, J, dJ/dt, H, D, W, rho, the I&I law, the sliding-mode law)
-//! makes no heap allocation: counted by a global allocator wrapping the system one.
+//! makes no heap allocation: counted by a global allocator wrapping the system one, per thread
+//! (the test harness allocates on its own threads meanwhile).
 
 use std::alloc::{GlobalAlloc, Layout, System};
-use std::sync::atomic::{AtomicUsize, Ordering};
+use std::cell::Cell;
 
 use iivs::sim::{ClosedLoop, Scenario, DEFAULT_SCENARIO};
 
 struct Counting;
 
-static ALLOCATIONS: AtomicUsize = AtomicUsize::new(0);
+thread_local! {
+    static ALLOCATIONS: Cell<usize> = const { Cell::new(0) };
+}
+
+fn count() {
+    // try_with: no panic while the thread's locals are being torn down.
+    let _ = ALLOCATIONS.try_with(|c| c.set(c.get() + 1));
+}
+
+fn allocations() -> usize {
+    ALLOCATIONS.with(Cell::get)
+}
 
 unsafe impl GlobalAlloc for Counting {
     unsafe fn alloc(&self, layout: Layout) -> *mut u8 {
-        ALLOCATIONS.fetch_add(1, Ordering::SeqCst);
+        count();
         unsafe { System.alloc(layout) }
     }
     unsafe fn dealloc(&self, ptr: *mut u8, layout: Layout) {
         unsafe { System.dealloc(ptr, layout) }
     }
     unsafe fn realloc(&self, ptr: *mut u8, layout: Layout, new_size: usize) -> *mut u8 {
-        ALLOCATIONS.fetch_add(1, Ordering::SeqCst);
+        count();
         unsafe { System.realloc(ptr, layout, new_size) }
     }
 }
@@ -45,14 +57,18 @@ pub fn zebra_scenario(rho: &str) -> Scenario {
 
 #[test]
 fn the_counter_sees_allocations() {
-    let before = ALLOCATIONS.load(Ordering::SeqCst);
+    let before = allocations();
     let v = std::hint::black_box(vec![1.0f64; 16]);
-    assert!(ALLOCATIONS.load(Ordering::SeqCst) > before, "{}", v.len());
+    assert!(allocations() > before, "{}", v.len());
 }
 
 #[test]
 fn a_control_tick_allocates_nothing() {
-    for rho in ["robust.rho={form=\"paper70\",m_bar=20.0}", "robust.rho={form=\"per_body\",fraction=0.2}", "robust.rho={form=\"derived\",fraction=0.2}"] {
+    for rho in [
+        "robust.rho={form=\"paper70\",m_bar=20.0}",
+        "robust.rho={form=\"per_body\",fraction=0.2}",
+        "robust.rho={form=\"derived\",fraction=0.2}",
+    ] {
         let s = zebra_scenario(rho);
         let mut lp = ClosedLoop::new(&s).unwrap();
         let x = lp.initial_state(&s).unwrap();
@@ -61,14 +77,19 @@ fn a_control_tick_allocates_nothing() {
         // Warm up (first calls may size lazily-initialised buffers), then count.
         lp.command(0.0, &x, &y_c).unwrap();
         lp.derivatives(0.0, &x, &mut dx, None).unwrap();
-        let before = ALLOCATIONS.load(Ordering::SeqCst);
+        let before = allocations();
         for k in 0..100 {
             let t = k as f64 * 1e-3;
             let (tau, _, _) = lp.command(t, &x, &y_c).unwrap();
             assert!(tau.iter().all(|v| v.is_finite()));
             lp.derivatives(t, &x, &mut dx, None).unwrap();
         }
-        let after = ALLOCATIONS.load(Ordering::SeqCst);
-        assert_eq!(after - before, 0, "{rho}: {} heap allocations in 100 ticks", after - before);
+        let after = allocations();
+        assert_eq!(
+            after - before,
+            0,
+            "{rho}: {} heap allocations in 100 ticks",
+            after - before
+        );
     }
 }
