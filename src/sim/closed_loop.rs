@@ -207,6 +207,10 @@ impl ClosedLoop {
             ));
         }
         let camera = match (s.camera.kp, s.camera.phi, s.camera.h) {
+            (None, None, None) if s.camera.pinhole.is_some() => {
+                let (kp, yc0) = s.camera.pinhole.as_ref().expect("checked").kp_and_bias();
+                Camera::from_matrix(kp, yc0)
+            }
             (Some(kp), _, _) => Camera::from_matrix(
                 Matrix2::new(kp[0][0], kp[0][1], kp[1][0], kp[1][1]),
                 Vector2::from(s.camera.yc0),

@@ -25,6 +25,13 @@ pub fn write_figures(
         FigureOptions::simulation()
     };
     opts.theta_star = theta_star;
+    if let Some(e) = &scenario.experiment {
+        opts.command_unit = if e.cartesian_unit == 1e-3 {
+            "mm/s".into()
+        } else {
+            format!("{} m/s", e.cartesian_unit)
+        };
+    }
     let mut written = Vec::new();
     let mut draw = |name: &str,
                     f: fn(&Records, &Path, &FigureOptions) -> Result<(), PlotError>|

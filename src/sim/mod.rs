@@ -4,6 +4,7 @@
 #![allow(clippy::neg_cmp_op_on_partial_ord)]
 
 pub mod closed_loop;
+pub mod experiment;
 pub mod figures;
 // Index loops there read like the methods' formulas.
 #[allow(clippy::needless_range_loop)]

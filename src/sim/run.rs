@@ -75,7 +75,7 @@ pub struct RunControl<'a> {
     pub cancel: Option<&'a AtomicBool>,
 }
 
-fn columns(n_params: usize) -> Vec<String> {
+pub(crate) fn columns(n_params: usize) -> Vec<String> {
     let mut c: Vec<String> = [
         "t", "y1", "y2", "yc1", "yc2", "ycd1", "ycd2", "ec1", "ec2", "s1", "s2", "rho",
     ]
@@ -139,6 +139,9 @@ fn row(t: f64, s: &Signals, n_params: usize) -> Vec<f64> {
 /// prevent starting (bad URDF, joint pair not planar-projectable, ...); faults during the run
 /// end it with a status and keep the records.
 pub fn simulate(s: &Scenario, control: &RunControl) -> Result<SimOutcome, ScenarioError> {
+    if s.experiment.is_some() {
+        return super::experiment::run_experiment(s, control);
+    }
     let wall = Instant::now();
     let mut lp = ClosedLoop::new(s)?;
     let mut x = lp.initial_state(s)?;

@@ -66,6 +66,10 @@ pub struct Scenario {
     pub initial: InitialSection,
     #[serde(default)]
     pub faults: FaultSection,
+    /// Section VI: a velocity-controlled robot with a real camera's timing (see
+    /// [`super::experiment`]); when present, `simulate` runs that loop instead of the cascade.
+    #[serde(default)]
+    pub experiment: Option<super::experiment::ExperimentSection>,
     /// Where the scenario came from (its directory resolves relative paths); not a TOML key.
     #[serde(skip)]
     pub origin: Option<PathBuf>,
@@ -127,6 +131,9 @@ pub struct CameraSection {
     /// The unit of image coordinates in figures: "image units" (default) or "px".
     #[serde(default)]
     pub image_unit: Option<String>,
+    /// K_p and y_c0 from a pinhole camera parallel to the task plane (instead of kp or phi, h).
+    #[serde(default)]
+    pub pinhole: Option<super::experiment::PinholeSection>,
 }
 
 #[derive(Clone, Debug, Serialize, Deserialize)]
@@ -617,6 +624,16 @@ impl Scenario {
             }
         }
         match (&self.camera.kp, self.camera.phi, self.camera.h) {
+            (None, None, None) if self.camera.pinhole.is_some() => {
+                let p = self.camera.pinhole.as_ref().expect("checked");
+                p.validate()?;
+                if self.camera.yc0 != [0.0, 0.0] {
+                    return Err(invalid(
+                        "camera.yc0",
+                        "follows from camera.pinhole (principal point and axis point): leave it out",
+                    ));
+                }
+            }
             (Some(kp), None, None) => {
                 finite("camera.kp", &[kp[0][0], kp[0][1], kp[1][0], kp[1][1]])?
             }
@@ -626,7 +643,7 @@ impl Scenario {
             _ => {
                 return Err(invalid(
                     "camera",
-                    "give either kp (a 2x2 matrix) or both phi and h of (71)",
+                    "give one of kp (a 2x2 matrix), both phi and h of (71), or [camera.pinhole]",
                 ))
             }
         }
@@ -680,6 +697,9 @@ impl Scenario {
         )?;
         for (j, q) in &self.robot.locked {
             finite(&format!("robot.locked.{j}"), &[*q])?;
+        }
+        if let Some(e) = &self.experiment {
+            e.validate(self)?;
         }
         let f = &self.faults;
         if !(0.0..=1.0).contains(&f.drop_probability) {

@@ -1,0 +1,133 @@
+//! Every scenario shipped in scenarios/ runs (for 2 s) with bounded signals and a decreasing
+//! error, so that no scenario can rot; and scenarios that cannot run stop before simulating.
+
+use std::path::{Path, PathBuf};
+
+use iivs::sim::{simulate, RunControl, Scenario, Status};
+
+fn scenario_files() -> Vec<PathBuf> {
+    let dir = Path::new(env!("CARGO_MANIFEST_DIR")).join("scenarios");
+    let mut files: Vec<PathBuf> = std::fs::read_dir(&dir)
+        .expect("scenarios/ exists")
+        .map(|e| e.unwrap().path())
+        .filter(|p| p.extension().is_some_and(|x| x == "toml"))
+        .collect();
+    files.sort();
+    files
+}
+
+fn load(name: &str, sets: &[&str]) -> Scenario {
+    let path = Path::new(env!("CARGO_MANIFEST_DIR"))
+        .join("scenarios")
+        .join(name);
+    let sets: Vec<String> = sets.iter().map(|s| s.to_string()).collect();
+    Scenario::from_file(&path, &sets).unwrap()
+}
+
+#[test]
+fn every_scenario_runs_bounded_with_decreasing_error() {
+    let files = scenario_files();
+    assert!(files.len() >= 4, "scenarios found: {files:?}");
+    for path in files {
+        let s = Scenario::from_file(&path, &["sim.duration=2".into()])
+            .unwrap_or_else(|e| panic!("{}: {e}", path.display()));
+        let out = simulate(&s, &RunControl::default())
+            .unwrap_or_else(|e| panic!("{}: {e}", path.display()));
+        let sum = &out.summary;
+        assert_eq!(
+            sum.status,
+            Status::Completed,
+            "{}: {:?}",
+            path.display(),
+            sum.message
+        );
+        let r = &out.records;
+        assert!(r.len() > 100, "{}: {} rows", path.display(), r.len());
+        for row in &r.rows {
+            assert!(
+                row.iter().all(|x| x.is_finite()),
+                "{}: non-finite row {row:?}",
+                path.display()
+            );
+        }
+        let (t, e1, e2) = (
+            r.column("t").unwrap(),
+            r.column("ec1").unwrap(),
+            r.column("ec2").unwrap(),
+        );
+        let e: Vec<f64> = e1.iter().zip(&e2).map(|(a, b)| a.hypot(*b)).collect();
+        let peak = e.iter().copied().fold(0.0, f64::max);
+        let t_end = *t.last().unwrap();
+        let last = t
+            .iter()
+            .zip(&e)
+            .filter(|(t, _)| **t >= 0.75 * t_end)
+            .map(|(_, e)| *e)
+            .fold(0.0, f64::max);
+        assert!(
+            peak < s.sim.divergence_limit,
+            "{}: peak |e_c| {peak}",
+            path.display()
+        );
+        assert!(
+            last < 0.5 * peak.max(e[0]),
+            "{}: |e_c| over the last quarter {last} vs peak {peak}",
+            path.display()
+        );
+    }
+}
+
+#[test]
+fn a_joint_pair_that_is_not_planar_projectable_stops_before_simulating() {
+    let s = load(
+        "ur5_planar.toml",
+        &[
+            r#"robot.active_joints=["shoulder_pan_joint", "shoulder_lift_joint"]"#,
+            "robot.q0=[0.3, -1.0]",
+        ],
+    );
+    let err = match simulate(&s, &RunControl::default()) {
+        Err(e) => e.to_string(),
+        Ok(_) => panic!("simulated a non-planar pair"),
+    };
+    assert!(err.contains("not planar-projectable"), "{err}");
+    assert!(err.starts_with("robot"), "{err}");
+}
+
+#[test]
+fn experiment_settings_are_validated_by_key() {
+    let path = Path::new(env!("CARGO_MANIFEST_DIR")).join("scenarios/zebra_zero_section6.toml");
+    for (set, key) in [
+        ("experiment.servo_period=0", "experiment.servo_period"),
+        ("experiment.servo_period=0.1", "experiment.servo_period"),
+        ("experiment.backlash=[-0.01, 0]", "experiment.backlash[0]"),
+        (
+            "experiment.velocity_gain=[10, 0]",
+            "experiment.velocity_gain[1]",
+        ),
+        ("experiment.quantization=-1", "experiment.quantization"),
+        ("camera.pinhole.distance=0", "camera.pinhole.distance"),
+        ("camera.yc0=[1, 2]", "camera.yc0"),
+        ("servo.form=cascade", "servo.form"),
+    ] {
+        let err = Scenario::from_file(&path, &[set.to_string()]).unwrap_err();
+        assert!(err.to_string().starts_with(key), "{set}: {err}");
+    }
+    let err = Scenario::from_file(&path, &["experiment.colour=1".into()]).unwrap_err();
+    assert!(err.to_string().contains("colour"), "{err}");
+}
+
+#[test]
+fn backlash_makes_the_pixel_error_larger() {
+    let run = |b: f64| {
+        let s = load(
+            "zebra_zero_section6.toml",
+            &["sim.duration=8", &format!("experiment.backlash=[{b}, {b}]")],
+        );
+        let out = simulate(&s, &RunControl::default()).unwrap();
+        assert_eq!(out.summary.status, Status::Completed);
+        out.summary.max_ec_norm_last_quarter
+    };
+    let (clean, play) = (run(0.0), run(0.04));
+    assert!(play > clean, "backlash {play} px vs none {clean} px");
+}
