@@ -5,6 +5,7 @@
 
 pub mod check;
 pub mod closed_loop;
+pub mod experiment;
 pub mod figures;
 // Index loops there read like the methods' formulas.
 #[allow(clippy::needless_range_loop)]
