@@ -40,12 +40,6 @@ pub enum ControlError {
         /// The determinant found (near) zero.
         det: f64,
     },
-    /// (70) divides by |det J|: the Cartesian model (25) is invalid at a singular Jacobian.
-    #[error("det J = {det_j:e}: the Cartesian model (25) and rho of (70) need a nonsingular J")]
-    SingularJacobian {
-        /// The determinant given.
-        det_j: f64,
-    },
     /// Initial bias estimates were given but the bias columns are disabled.
     #[error("bias_hat0 is nonzero but bias_columns is false")]
     BiasWithoutColumns,
@@ -71,15 +65,6 @@ pub(crate) fn positive(name: &'static str, x: f64) -> Result<f64, ControlError> 
         Ok(x)
     } else {
         Err(ControlError::NotPositive { name, value: x })
-    }
-}
-
-pub(crate) fn nonnegative(name: &'static str, x: f64) -> Result<f64, ControlError> {
-    finite(name, x)?;
-    if x >= 0.0 {
-        Ok(x)
-    } else {
-        Err(ControlError::Negative { name, value: x })
     }
 }
 

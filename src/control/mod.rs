@@ -29,4 +29,4 @@ pub use ii_servo::{
 };
 pub use lyapunov::{m_matrix, v19, v19_rate, v50_filter_part};
 pub use reference::{DesiredSample, DesiredTrajectory, Ellipse, PaperReference, ReferenceSignal};
-pub use sliding_mode::{rho_paper70, ReferenceModel, RobustLaw, SlidingVariables, Smoothing};
+pub use sliding_mode::{ReferenceModel, RobustLaw, SlidingVariables, Smoothing};

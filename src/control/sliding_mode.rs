@@ -3,7 +3,7 @@
 
 use nalgebra::Vector2;
 
-use super::error::{all_finite, nonnegative, positive, ControlError};
+use super::error::{positive, ControlError};
 
 /// The end-effector reference model (26): dy_m/dt = -lambda y_m + v_r.
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -157,30 +157,6 @@ impl RobustLaw {
     }
 }
 
-/// rho of (70): M-bar / |det J|^2 [ |d^2y_r/dt^2| + (1 + |det J|^{-1}) |dq/dt| |dy_r/dt| + k ].
-///
-/// M-bar, the norms and k must be >= 0 and det J nonzero.
-pub fn rho_paper70(
-    m_bar: f64,
-    det_j: f64,
-    qdot_norm: f64,
-    ydot_r_norm: f64,
-    yddot_r_norm: f64,
-    k: f64,
-) -> Result<f64, ControlError> {
-    nonnegative("m_bar", m_bar)?;
-    nonnegative("qdot_norm", qdot_norm)?;
-    nonnegative("ydot_r_norm", ydot_r_norm)?;
-    nonnegative("yddot_r_norm", yddot_r_norm)?;
-    nonnegative("k", k)?;
-    all_finite("det_j", [det_j].iter())?;
-    let d = det_j.abs();
-    if d == 0.0 {
-        return Err(ControlError::SingularJacobian { det_j });
-    }
-    Ok(m_bar / (d * d) * (yddot_r_norm + (1.0 + 1.0 / d) * qdot_norm * ydot_r_norm + k))
-}
-
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -229,17 +205,5 @@ mod tests {
         assert_eq!(sign.switching(&Vector2::zeros()), Vector2::zeros());
         assert!(RobustLaw::new(Vector2::new(2.0, 0.0), 1e-2, Smoothing::Tanh).is_err());
         assert!(RobustLaw::new(Vector2::new(2.0, 1.0), -1.0, Smoothing::Tanh).is_err());
-    }
-
-    #[test]
-    fn rho_70_closed_form() {
-        let rho = rho_paper70(20.0, -0.04, 0.5, 0.1, 0.2, 0.0).unwrap();
-        let expect = 20.0 / 0.0016 * (0.2 + (1.0 + 25.0) * 0.5 * 0.1);
-        assert_relative_eq!(rho, expect, max_relative = 1e-14);
-        assert!(matches!(
-            rho_paper70(20.0, 0.0, 0.5, 0.1, 0.2, 0.0),
-            Err(ControlError::SingularJacobian { .. })
-        ));
-        assert!(rho_paper70(-1.0, 0.1, 0.5, 0.1, 0.2, 0.0).is_err());
     }
 }

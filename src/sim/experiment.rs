@@ -30,7 +30,8 @@ use rand::{Rng, SeedableRng};
 use serde::{Deserialize, Serialize};
 
 use super::closed_loop::ClosedLoop;
-use super::run::{columns, RunControl, SimOutcome, SingularAt, Status, Summary};
+use super::integrate::Stats;
+use super::run::{columns, summarize, RunControl, SimOutcome, SingularAt, Status};
 use super::scenario::{invalid, Scenario, ScenarioError, ServoForm};
 use crate::control::{IiState, Measurement};
 use crate::records::Records;
@@ -612,18 +613,25 @@ pub fn run_experiment(s: &Scenario, control: &RunControl) -> Result<SimOutcome, 
             }
         }
     }
+    let unit = s.experiment.as_ref().map_or(1.0, |e| e.cartesian_unit);
+    let stats = Stats {
+        accepted: servo_ticks,
+        rejected: 0,
+        evaluations,
+        min_step: h_servo,
+        max_step: h_servo,
+    };
     let summary = summarize(
         s,
         &lp,
         &records,
+        unit,
         status,
         message,
         singular,
         saturated,
         dropped,
-        servo_ticks,
-        evaluations,
-        h_servo,
+        &stats,
         t,
         wall.elapsed().as_secs_f64(),
     );
@@ -701,86 +709,6 @@ fn record(
     ]);
     records.rows.push(r);
     Some(e_c.norm())
-}
-
-#[allow(clippy::too_many_arguments)]
-fn summarize(
-    s: &Scenario,
-    lp: &ClosedLoop,
-    r: &Records,
-    status: Status,
-    message: Option<String>,
-    singular: Option<SingularAt>,
-    saturated: usize,
-    dropped: usize,
-    steps: u64,
-    evaluations: u64,
-    step: f64,
-    t_end: f64,
-    wall_seconds: f64,
-) -> Summary {
-    let col = |n: &str| r.column(n).unwrap_or_default();
-    let (t, e1, e2) = (col("t"), col("ec1"), col("ec2"));
-    let en: Vec<f64> = e1.iter().zip(&e2).map(|(a, b)| a.hypot(*b)).collect();
-    let max_last = t
-        .iter()
-        .zip(&en)
-        .filter(|(t, _)| **t >= 0.75 * s.sim.duration)
-        .map(|(_, e)| *e)
-        .fold(0.0, f64::max);
-    let rms = if en.is_empty() {
-        0.0
-    } else {
-        (en.iter().map(|e| e * e).sum::<f64>() / en.len() as f64).sqrt()
-    };
-    let peak_tau = col("tau1")
-        .iter()
-        .chain(col("tau2").iter())
-        .fold(0.0f64, |m, x| m.max(x.abs()));
-    let np = lp.n_params();
-    let theta_final: Vec<f64> = r
-        .rows
-        .last()
-        .map(|row| {
-            (1..=np)
-                .map(|i| row[r.index_of(&format!("theta{i}")).unwrap()])
-                .collect()
-        })
-        .unwrap_or_default();
-    let unit = s.experiment.as_ref().map_or(1.0, |e| e.cartesian_unit);
-    let theta_star: Vec<f64> = lp.theta_star().iter().map(|x| x / unit).collect();
-    let theta_error = theta_final
-        .iter()
-        .zip(&theta_star)
-        .map(|(a, b)| (a - b).powi(2))
-        .sum::<f64>()
-        .sqrt();
-    Summary {
-        scenario: s.name.clone(),
-        status,
-        message,
-        duration: s.sim.duration,
-        t_end,
-        rows: r.len(),
-        final_ec_norm: en.last().copied().unwrap_or(f64::NAN),
-        peak_ec_norm: en.iter().copied().fold(0.0, f64::max),
-        max_ec_norm_last_quarter: max_last,
-        rms_ec: rms,
-        peak_tau,
-        peak_rho: 0.0,
-        boundary_layer_entry: None,
-        theta_final,
-        theta_star,
-        theta_error,
-        saturated_samples: saturated,
-        dropped_frames: dropped,
-        singular,
-        steps,
-        rejected_steps: 0,
-        evaluations,
-        min_step: step,
-        wall_seconds,
-    }
 }
 
 #[cfg(test)]

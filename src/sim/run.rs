@@ -329,6 +329,7 @@ pub fn simulate(s: &Scenario, control: &RunControl) -> Result<SimOutcome, Scenar
         s,
         &lp,
         &records,
+        1.0,
         status,
         message,
         singular,
@@ -342,10 +343,14 @@ pub fn simulate(s: &Scenario, control: &RunControl) -> Result<SimOutcome, Scenar
 }
 
 #[allow(clippy::too_many_arguments)]
-fn summarize(
+/// The summary of a run from its records; `theta_unit` divides theta-hat's ideal (the
+/// experiment's commands are in `cartesian_unit`s, e.g. mm/s, so theta-hat is in mm/px).
+#[allow(clippy::too_many_arguments)]
+pub(crate) fn summarize(
     s: &Scenario,
     lp: &ClosedLoop,
     r: &Records,
+    theta_unit: f64,
     status: Status,
     message: Option<String>,
     singular: Option<SingularAt>,
@@ -396,7 +401,7 @@ fn summarize(
                 .collect()
         })
         .unwrap_or_default();
-    let theta_star = lp.theta_star();
+    let theta_star: Vec<f64> = lp.theta_star().iter().map(|x| x / theta_unit).collect();
     let theta_error = theta_final
         .iter()
         .zip(&theta_star)
