@@ -342,7 +342,6 @@ pub fn simulate(s: &Scenario, control: &RunControl) -> Result<SimOutcome, Scenar
     Ok(SimOutcome { records, summary })
 }
 
-#[allow(clippy::too_many_arguments)]
 /// The summary of a run from its records; `theta_unit` divides theta-hat's ideal (the
 /// experiment's commands are in `cartesian_unit`s, e.g. mm/s, so theta-hat is in mm/px).
 #[allow(clippy::too_many_arguments)]
