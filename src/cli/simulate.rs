@@ -48,8 +48,15 @@ pub fn run(args: Args) -> CliResult {
             }
         });
     }
+    // A progress bar on stderr, only on a terminal and only once a run has lasted a second.
     let tty = std::io::stderr().is_terminal();
+    let started = std::time::Instant::now();
+    let shown = std::cell::Cell::new(false);
     let progress = |f: f64| {
+        if started.elapsed().as_secs_f64() < 1.0 {
+            return;
+        }
+        shown.set(true);
         let width = 40;
         let n = ((f.clamp(0.0, 1.0)) * width as f64) as usize;
         eprint!(
@@ -64,7 +71,7 @@ pub fn run(args: Args) -> CliResult {
         cancel: Some(&cancel),
     };
     let outcome = sim::simulate(&scenario, &control)?;
-    if tty {
+    if shown.get() {
         eprintln!("\r  [{}] 100.0%", "#".repeat(40));
     }
     let csv = output::write_csv(&out, &outcome.records)?;
