@@ -345,9 +345,13 @@ impl ClosedLoop {
             Vector2::repeat(f64::INFINITY)
         };
         let velocity_limit = Vector2::new(limits(0).velocity, limits(1).velocity);
+        let mut nominal_ws = nominal.workspace();
+        nominal_ws.per_body_terms = matches!(rho, Rho::PerBody { .. });
+        let mut plant_ws = plant.workspace();
+        plant_ws.per_body_terms = false;
         Ok(ClosedLoop {
-            nominal_ws: nominal.workspace(),
-            plant_ws: plant.workspace(),
+            nominal_ws,
+            plant_ws,
             nominal,
             plant,
             camera,

@@ -235,6 +235,9 @@ impl TaskState {
 pub struct TaskWorkspace {
     pub data: Data,
     pub state: TaskState,
+    /// Whether [`PlanarTask::evaluate`] fills the per-link terms `state.bodies` (default true;
+    /// only the per-body rho needs them, and they cost about a third of an evaluation).
+    pub per_body_terms: bool,
 }
 
 /// A planar task: the end link of an arm driven in a plane by two active joints, every other
@@ -558,6 +561,7 @@ impl PlanarTask {
         TaskWorkspace {
             data: Data::new(&self.model),
             state: TaskState::zeros(bodies),
+            per_body_terms: true,
         }
     }
 
@@ -708,6 +712,9 @@ impl PlanarTask {
             st.o_sdot.set_column(i, &data.o_sdot[i].to_vector());
         }
         st.a_gravity = Motion::new(-model.gravity, Vector3::zeros()).to_vector();
+        if !ws.per_body_terms {
+            return Ok(());
+        }
         let mut k = 0;
         for (c, parts) in model.body_parts.iter().enumerate() {
             for part in parts {
