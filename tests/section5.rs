@@ -177,3 +177,32 @@ fn reported_figures_converge_under_tighter_tolerances() {
         assert!((x - y).abs() <= 0.01 * y.abs(), "{what}: {x} vs {y}");
     }
 }
+
+#[test]
+fn sampled_data_cascade_matches_the_continuous_loop() {
+    // The same controller code at a 1 ms period with zero-order hold. rho from the URDF-derived
+    // bounds: with (70)'s M-bar = 20 (rho/epsilon up to 1e8) a 1 ms hold is unstable.
+    let rho = "robust.rho={form=\"derived\",fraction=0.2}";
+    let (_, c) = run(DEFAULT_SCENARIO, &[rho, "sim.duration=10"]);
+    let (r, s) = run(
+        DEFAULT_SCENARIO,
+        &[
+            rho,
+            "sim.duration=10",
+            "sim.mode=\"sampled\"",
+            "sim.control_period=1e-3",
+            "sim.step=1e-4",
+        ],
+    );
+    assert_eq!(
+        (c.status, s.status),
+        (Status::Completed, Status::Completed),
+        "{:?}",
+        s.message
+    );
+    assert_eq!(r.len(), 1001);
+    // Measured: 2.2e-3 both ways at 20 s.
+    let (a, b) = (s.max_ec_norm_last_quarter, c.max_ec_norm_last_quarter);
+    assert!((a - b).abs() < 0.05 * b, "sampled {a} vs continuous {b}");
+    assert!(a < 0.1 * s.peak_ec_norm);
+}
