@@ -1,6 +1,6 @@
 //! Timing of the dynamics algorithms, the library half of `iivs bench`.
 //!
-//! [`bench`] times each operation over a fixed set of states cycled through (1000 random states
+//! [`bench()`] times each operation over a fixed set of states cycled through (1000 random states
 //! from a fixed seed, or the rows of a states CSV shared with the Pinocchio benchmark in
 //! `benches/pinocchio/`), after a warm-up, and reports the median time per call over several
 //! repetitions. The CLI only parses arguments and prints the [`BenchReport`].
