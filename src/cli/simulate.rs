@@ -74,8 +74,9 @@ pub fn run(args: Args) -> CliResult {
     if shown.get() {
         eprintln!("\r  [{}] 100.0%", "#".repeat(40));
     }
+    // The data first, the figures last: a figure that cannot be drawn loses no results.
     let csv = output::write_csv(&out, &outcome.records)?;
-    let mut written = vec![csv];
+    let mut written = vec![csv, output::write_summary(&out, &outcome.summary)?];
     if !args.no_figures {
         written.extend(sim::figures::write_figures(
             &out,
@@ -84,7 +85,6 @@ pub fn run(args: Args) -> CliResult {
             Some(outcome.summary.theta_star.clone()),
         )?);
     }
-    written.push(output::write_summary(&out, &outcome.summary)?);
     let s = &outcome.summary;
     // Built whole, then written once: a closed stdout cannot stop the run reporting its status.
     let mut o = String::new();
