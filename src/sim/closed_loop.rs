@@ -117,6 +117,15 @@ pub struct ClosedLoop {
     /// Effort and velocity limits of the plant's active joints (infinite when off).
     pub effort: Vector2<f64>,
     pub velocity_limit: Vector2<f64>,
+    /// (q, qd) at which `nominal_ws.state` is current: the integrator's Jacobian perturbs the
+    /// controller's states 14 times out of 18 at a fixed (q, qd), and the task terms are most of
+    /// an evaluation.
+    nominal_at: Option<[f64; 4]>,
+    /// (q, qd) at which the plant's `plant_m`, `plant_nle` are current: then the plant's
+    /// acceleration under any torque is one 2 x 2 solve, M qdd = tau - (C qd + G).
+    plant_at: Option<[f64; 4]>,
+    plant_m: Matrix2<f64>,
+    plant_nle: Vector2<f64>,
 }
 
 fn task_spec(s: &Scenario) -> PlanarTaskSpec {
@@ -364,6 +373,10 @@ impl ClosedLoop {
             form: s.servo.form,
             effort,
             velocity_limit,
+            nominal_at: None,
+            plant_at: None,
+            plant_m: Matrix2::identity(),
+            plant_nle: Vector2::zeros(),
         })
     }
 
@@ -433,7 +446,8 @@ impl ClosedLoop {
     ) -> Result<(Vector2<f64>, Vector2<f64>, Signals), LoopError> {
         let mut sig = Signals::default();
         let (q, qd) = (get(x, Q), get(x, QD));
-        let st = self.nominal.evaluate(&mut self.nominal_ws, &q, &qd)?;
+        self.evaluate_nominal(&q, &qd)?;
+        let st = &self.nominal_ws.state;
         let ystar = get(x, YSTAR);
         let desired = self.desired.eval(t, &ystar);
         let ii = ii_state(x);
@@ -509,8 +523,55 @@ impl ClosedLoop {
 
     /// The image measurement at state `x` (the true projection; faults are the runner's).
     pub fn measure(&mut self, x: &[f64]) -> Result<Vector2<f64>, LoopError> {
-        let y = self.nominal.position(&mut self.nominal_ws, &get(x, Q))?;
+        let q = get(x, Q);
+        let y = match self.nominal_at {
+            Some(k) if k[0] == q.x && k[1] == q.y => self.nominal_ws.state.y,
+            _ => self.nominal.position(&mut self.nominal_ws, &q)?,
+        };
         Ok(self.camera.project(&y))
+    }
+
+    /// Brings `nominal_ws.state` to `(q, qd)` unless it is there already.
+    fn evaluate_nominal(&mut self, q: &Vector2<f64>, qd: &Vector2<f64>) -> Result<(), LoopError> {
+        let key = [q.x, q.y, qd.x, qd.y];
+        if self.nominal_at != Some(key) {
+            self.nominal_at = None;
+            self.nominal.evaluate(&mut self.nominal_ws, q, qd)?;
+            self.nominal_at = Some(key);
+        }
+        Ok(())
+    }
+
+    /// The plant's joint accelerations under `tau`: M qdd = tau - (C qd + G) of the plant's
+    /// reduced model, with M and C qd + G cached per (q, qd).
+    fn plant_acceleration(
+        &mut self,
+        q: &Vector2<f64>,
+        qd: &Vector2<f64>,
+        tau: &Vector2<f64>,
+    ) -> Result<Vector2<f64>, LoopError> {
+        if !tau.iter().all(|v| v.is_finite()) {
+            return Err(LoopError::NonFinite);
+        }
+        let key = [q.x, q.y, qd.x, qd.y];
+        if self.plant_at != Some(key) {
+            self.plant_at = None;
+            let (model, data) = (self.plant.model(), &mut self.plant_ws.data);
+            let m = crate::algorithms::crba(model, data, q.as_slice()).map_err(TaskError::from)?;
+            self.plant_m = Matrix2::new(m[(0, 0)], m[(0, 1)], m[(1, 0)], m[(1, 1)]);
+            let h = crate::algorithms::nonlinear_effects(model, data, q.as_slice(), qd.as_slice())
+                .map_err(TaskError::from)?;
+            self.plant_nle = Vector2::new(h[0], h[1]);
+            self.plant_at = Some(key);
+        }
+        // M is symmetric positive definite: the 2 x 2 inverse by its adjugate.
+        let m = &self.plant_m;
+        let det = m[(0, 0)] * m[(1, 1)] - m[(0, 1)] * m[(1, 0)];
+        let r = tau - self.plant_nle;
+        Ok(Vector2::new(
+            m[(1, 1)] * r.x - m[(0, 1)] * r.y,
+            m[(0, 0)] * r.y - m[(1, 0)] * r.x,
+        ) / det)
     }
 
     /// dx/dt at `(t, x)`. Continuous mode (`held = None`): the controller sees the live
@@ -529,7 +590,8 @@ impl ClosedLoop {
         let (command, v, y_c) = match held {
             Some(h) => (h.command, h.v_r, h.y_c),
             None => {
-                let y_c = self.measure(x)?;
+                self.evaluate_nominal(&q, &qd)?;
+                let y_c = self.camera.project(&self.nominal_ws.state.y);
                 let (c, v, _) = self.command(t, x, &y_c)?;
                 (c, v, y_c)
             }
@@ -538,9 +600,7 @@ impl ClosedLoop {
         // (joint velocities equal to the command, so dy/dt = v up to saturation).
         match self.form {
             ServoForm::Cascade => {
-                let mut qdd = self
-                    .plant
-                    .forward_dynamics(&mut self.plant_ws, &q, &qd, &command)?;
+                let mut qdd = self.plant_acceleration(&q, &qd, &command)?;
                 // The URDF velocity limit as a hard stop in the plant: at the limit, no further
                 // acceleration outwards.
                 for i in 0..2 {
