@@ -32,7 +32,7 @@ use serde::{Deserialize, Serialize};
 use super::closed_loop::ClosedLoop;
 use super::integrate::Stats;
 use super::run::{columns, summarize, RunControl, SimOutcome, SingularAt, Status};
-use super::scenario::{invalid, Scenario, ScenarioError, ServoForm};
+use super::scenario::{invalid, non_negative, positive, Scenario, ScenarioError, ServoForm};
 use crate::control::{IiState, Measurement};
 use crate::records::Records;
 use crate::task::TaskError;
@@ -176,28 +176,6 @@ fn default_frame_rate() -> f64 {
 }
 fn default_quantization() -> f64 {
     1.0
-}
-
-fn positive(key: &str, x: f64) -> Result<(), ScenarioError> {
-    if x > 0.0 && x.is_finite() {
-        Ok(())
-    } else {
-        Err(invalid(
-            key,
-            format!("must be a finite number > 0, got {x}"),
-        ))
-    }
-}
-
-fn non_negative(key: &str, x: f64) -> Result<(), ScenarioError> {
-    if x >= 0.0 && x.is_finite() {
-        Ok(())
-    } else {
-        Err(invalid(
-            key,
-            format!("must be a finite number >= 0, got {x}"),
-        ))
-    }
 }
 
 impl ExperimentSection {

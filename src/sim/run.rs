@@ -204,7 +204,6 @@ pub fn simulate(s: &Scenario, control: &RunControl) -> Result<SimOutcome, Scenar
     let period = s.sim.control_period;
     let frame_period = s.sim.camera_period.unwrap_or(period);
     let mut next_frame = 0.0;
-    let mut held: Option<Held>;
     let mut last_y_c = lp.measure(&x).unwrap_or_else(|_| Vector2::zeros());
     let mut rng = rand::rngs::SmallRng::seed_from_u64(s.faults.seed);
 
@@ -241,24 +240,23 @@ pub fn simulate(s: &Scenario, control: &RunControl) -> Result<SimOutcome, Scenar
                         }
                     }
                 }
-                match lp.command(t, &x, &last_y_c) {
+                let held = match lp.command(t, &x, &last_y_c) {
                     Ok((command, v, sig)) => {
                         saturated += sig.saturated as usize;
-                        held = Some(Held {
+                        Held {
                             y_c: last_y_c,
                             command,
                             v_r: v,
-                        });
+                        }
                     }
                     Err(e) => {
                         r = Err(e);
                         break;
                     }
-                }
-                let t_next = (t + period).min(t_out.max(t + period));
-                let h = held;
+                };
+                let t_next = t + period;
                 let mut f =
-                    |tt: f64, xx: &[f64], dx: &mut [f64]| lp.derivatives(tt, xx, dx, h.as_ref());
+                    |tt: f64, xx: &[f64], dx: &mut [f64]| lp.derivatives(tt, xx, dx, Some(&held));
                 r = rk4_advance(
                     &mut t,
                     &mut x,

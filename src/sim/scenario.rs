@@ -47,6 +47,30 @@ pub(crate) fn invalid(key: &str, reason: impl Into<String>) -> ScenarioError {
     }
 }
 
+/// `key` must hold a finite number > 0.
+pub(crate) fn positive(key: &str, x: f64) -> Result<(), ScenarioError> {
+    if x > 0.0 && x.is_finite() {
+        Ok(())
+    } else {
+        Err(invalid(
+            key,
+            format!("must be a finite number > 0, got {x}"),
+        ))
+    }
+}
+
+/// `key` must hold a finite number >= 0.
+pub(crate) fn non_negative(key: &str, x: f64) -> Result<(), ScenarioError> {
+    if x >= 0.0 && x.is_finite() {
+        Ok(())
+    } else {
+        Err(invalid(
+            key,
+            format!("must be a finite number >= 0, got {x}"),
+        ))
+    }
+}
+
 /// A whole scenario (see `scenarios/paper_section5.toml` for every field with its meaning).
 #[derive(Clone, Debug, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
@@ -476,16 +500,6 @@ impl Scenario {
 
     /// Range checks that serde cannot express; each error names the key.
     pub fn validate(&self) -> Result<(), ScenarioError> {
-        let positive = |key: &str, x: f64| {
-            if x > 0.0 && x.is_finite() {
-                Ok(())
-            } else {
-                Err(invalid(
-                    key,
-                    format!("must be a finite number > 0, got {x}"),
-                ))
-            }
-        };
         let finite = |key: &str, xs: &[f64]| {
             if xs.iter().all(|x| x.is_finite()) {
                 Ok(())
@@ -579,12 +593,7 @@ impl Scenario {
                     ("robust.rho.fraction", fraction),
                     ("robust.rho.k_r", k_r),
                 ] {
-                    if !(*x >= 0.0 && x.is_finite()) {
-                        return Err(invalid(
-                            key,
-                            format!("must be a finite number >= 0, got {x}"),
-                        ));
-                    }
+                    non_negative(key, *x)?;
                 }
             }
             RhoSection::Derived {
@@ -598,12 +607,7 @@ impl Scenario {
                     ("robust.rho.k_r", k_r),
                     ("robust.rho.margin", margin),
                 ] {
-                    if !(*x >= 0.0 && x.is_finite()) {
-                        return Err(invalid(
-                            key,
-                            format!("must be a finite number >= 0, got {x}"),
-                        ));
-                    }
+                    non_negative(key, *x)?;
                 }
                 if *grid < 2 {
                     return Err(invalid(
@@ -614,12 +618,7 @@ impl Scenario {
             }
             RhoSection::PerBody { fraction, k_r } => {
                 for (key, x) in [("robust.rho.fraction", fraction), ("robust.rho.k_r", k_r)] {
-                    if !(*x >= 0.0 && x.is_finite()) {
-                        return Err(invalid(
-                            key,
-                            format!("must be a finite number >= 0, got {x}"),
-                        ));
-                    }
+                    non_negative(key, *x)?;
                 }
             }
         }
