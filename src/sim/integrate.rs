@@ -12,6 +12,26 @@ pub struct Stats {
     pub max_step: f64,
 }
 
+impl Stats {
+    /// Counts an accepted step of size `h`.
+    fn accept(&mut self, h: f64) {
+        self.accepted += 1;
+        self.min_step = self.min_step.min(h);
+        self.max_step = self.max_step.max(h);
+    }
+}
+
+/// The step an adaptive method tries from `t` towards `t_end` with proposed size `h`, and
+/// whether it lands on `t_end` (a step within rounding of the rest takes all of it).
+fn landing_step(h: f64, t: f64, t_end: f64) -> (f64, bool) {
+    let remaining = t_end - t;
+    if h >= remaining * (1.0 - 1e-12) {
+        (remaining, true)
+    } else {
+        (h, false)
+    }
+}
+
 /// Error-control settings of [`Dopri5`].
 #[derive(Clone, Copy, Debug)]
 pub struct Tolerances {
@@ -102,13 +122,7 @@ impl<const N: usize> Dopri5<N> {
     ) -> Result<(), E> {
         const MIN_H: f64 = 1e-14;
         while *t < t_end {
-            let remaining = t_end - *t;
-            let last = self.h >= remaining * (1.0 - 1e-12);
-            let h = if last {
-                remaining
-            } else {
-                self.h.min(remaining)
-            };
+            let (h, last) = landing_step(self.h, *t, t_end);
             if !self.fsal_valid {
                 f(*t, y, &mut self.k[0])?;
                 self.stats.evaluations += 1;
@@ -143,9 +157,7 @@ impl<const N: usize> Dopri5<N> {
                 y.copy_from_slice(&self.y_new);
                 self.k[0] = self.k[6];
                 self.fsal_valid = true;
-                self.stats.accepted += 1;
-                self.stats.min_step = self.stats.min_step.min(h);
-                self.stats.max_step = self.stats.max_step.max(h);
+                self.stats.accept(h);
                 let factor = if err == 0.0 {
                     5.0
                 } else {
@@ -374,9 +386,7 @@ impl<const N: usize> Rosenbrock23<N> {
         let mut f2 = [0.0; N];
         let mut tmp = [0.0; N];
         while *t < t_end {
-            let remaining = t_end - *t;
-            let last = self.h >= remaining * (1.0 - 1e-12);
-            let h = if last { remaining } else { self.h };
+            let (h, last) = landing_step(self.h, *t, t_end);
             if !self.f0_valid {
                 f(*t, y, &mut self.f0)?;
                 self.stats.evaluations += 1;
@@ -437,9 +447,7 @@ impl<const N: usize> Rosenbrock23<N> {
                 *y = y1;
                 self.f0 = f2;
                 self.jac_age += 1;
-                self.stats.accepted += 1;
-                self.stats.min_step = self.stats.min_step.min(h);
-                self.stats.max_step = self.stats.max_step.max(h);
+                self.stats.accept(h);
                 let factor = if err == 0.0 {
                     5.0
                 } else {
