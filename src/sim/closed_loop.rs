@@ -590,8 +590,7 @@ impl ClosedLoop {
         let (command, v, y_c) = match held {
             Some(h) => (h.command, h.v_r, h.y_c),
             None => {
-                self.evaluate_nominal(&q, &qd)?;
-                let y_c = self.camera.project(&self.nominal_ws.state.y);
+                let y_c = self.live_measurement(x)?;
                 let (c, v, _) = self.command(t, x, &y_c)?;
                 (c, v, y_c)
             }
@@ -641,8 +640,15 @@ impl ClosedLoop {
 
     /// Signals at `(t, x)` as the controller sees them (live measurement).
     pub fn signals(&mut self, t: f64, x: &[f64]) -> Result<Signals, LoopError> {
-        let y_c = self.measure(x)?;
+        let y_c = self.live_measurement(x)?;
         Ok(self.command(t, x, &y_c)?.2)
+    }
+
+    /// The continuous mode's measurement: the task terms at (q, qd), which the command needs
+    /// next anyway, and the projection of their y.
+    fn live_measurement(&mut self, x: &[f64]) -> Result<Vector2<f64>, LoopError> {
+        self.evaluate_nominal(&get(x, Q), &get(x, QD))?;
+        Ok(self.camera.project(&self.nominal_ws.state.y))
     }
 
     /// The number of adapted parameters (4, or 6 with bias columns).
