@@ -189,14 +189,8 @@ fn a_singular_run_exits_1_and_keeps_csv_and_summary() {
     let o = iivs()
         .args(["simulate", "--no-figures", "--out"])
         .arg(&d)
-        .args([
-            "--set",
-            "reference.a=1",
-            "--set",
-            "reference.b=1",
-            "--set",
-            "reference.d=1",
-        ])
+        // A reference outside the arm's reach.
+        .args(["--set", "reference.c=0.5"])
         .args(["--set", "sim.duration=20"])
         .output()
         .unwrap();

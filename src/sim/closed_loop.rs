@@ -27,6 +27,8 @@ const YSTAR: usize = 4;
 const YCF: usize = 6;
 const YSTARCF: usize = 8;
 const THETA: usize = 10;
+/// The two bias parameters of theta-hat (constant without bias columns).
+pub const THETA_BIAS: usize = THETA + 4;
 const YM: usize = 16;
 
 /// The reference signal r(t) of a scenario.
@@ -42,6 +44,38 @@ impl ReferenceSignal for Reference {
             Reference::Paper(r) => r.eval(t),
             Reference::Ellipse(r) => r.eval(t),
         }
+    }
+}
+
+type ReferenceSample = (Vector2<f64>, Vector2<f64>, Vector2<f64>);
+
+/// A [`Reference`] that keeps its last evaluation: the integrator's Jacobian evaluates the loop
+/// about 17 times at one `t`, and r(t) of (67)-(68) is four sines and cosines each time.
+#[derive(Clone, Debug)]
+pub struct CachedReference {
+    pub reference: Reference,
+    last: std::cell::Cell<Option<(f64, ReferenceSample)>>,
+}
+
+impl CachedReference {
+    pub fn new(reference: Reference) -> Self {
+        Self {
+            reference,
+            last: std::cell::Cell::new(None),
+        }
+    }
+}
+
+impl ReferenceSignal for CachedReference {
+    fn eval(&self, t: f64) -> ReferenceSample {
+        if let Some((tc, v)) = self.last.get() {
+            if tc == t {
+                return v;
+            }
+        }
+        let v = self.reference.eval(t);
+        self.last.set(Some((t, v)));
+        v
     }
 }
 
@@ -88,6 +122,8 @@ pub enum LoopError {
     NonFinite,
     #[error(transparent)]
     Task(TaskError),
+    #[error(transparent)]
+    StepUnderflow(#[from] super::rodas::StepUnderflow),
 }
 
 impl From<TaskError> for LoopError {
@@ -108,7 +144,7 @@ pub struct ClosedLoop {
     plant_ws: TaskWorkspace,
     pub camera: Camera,
     pub servo: IiServo,
-    pub desired: DesiredTrajectory<Reference>,
+    pub desired: DesiredTrajectory<CachedReference>,
     pub reference_model: ReferenceModel,
     pub law: RobustLaw,
     pub rho: Rho,
@@ -126,6 +162,8 @@ pub struct ClosedLoop {
     plant_at: Option<[f64; 4]>,
     plant_m: Matrix2<f64>,
     plant_nle: Vector2<f64>,
+    /// dv_r/dt of the last cascade command (for ds/dt in sliding coordinates).
+    last_v_r_dot: Vector2<f64>,
 }
 
 fn task_spec(s: &Scenario) -> PlanarTaskSpec {
@@ -289,7 +327,7 @@ impl ClosedLoop {
                 *rate,
             ),
         };
-        let desired = DesiredTrajectory::with_rate(reference, rate)
+        let desired = DesiredTrajectory::with_rate(CachedReference::new(reference), rate)
             .map_err(|e| model_error("reference.rate", e))?;
         let reference_model =
             ReferenceModel::new(s.robust.lambda).map_err(|e| model_error("robust.lambda", e))?;
@@ -356,6 +394,9 @@ impl ClosedLoop {
         let velocity_limit = Vector2::new(limits(0).velocity, limits(1).velocity);
         let mut nominal_ws = nominal.workspace();
         nominal_ws.per_body_terms = matches!(rho, Rho::PerBody { .. });
+        // rho of (70) and of the norm bounds read only kinematic terms; F^ = 0 reads none.
+        nominal_ws.dynamics_terms =
+            nominal_ws.per_body_terms || matches!(nominal_law, NominalLaw::Model);
         let mut plant_ws = plant.workspace();
         plant_ws.per_body_terms = false;
         Ok(ClosedLoop {
@@ -377,6 +418,7 @@ impl ClosedLoop {
             plant_at: None,
             plant_m: Matrix2::identity(),
             plant_nle: Vector2::zeros(),
+            last_v_r_dot: Vector2::zeros(),
         })
     }
 
@@ -487,6 +529,7 @@ impl ClosedLoop {
                     ystar_c_ddot: desired.y_ddot,
                 };
                 let v_r_dot = self.servo.output_rate(&ii, &m, &rates);
+                self.last_v_r_dot = v_r_dot;
                 let y_m = get(x, YM);
                 let sl = self
                     .reference_model
@@ -618,8 +661,9 @@ impl ClosedLoop {
         }
         // The desired trajectory (66) and the I&I filters and adaptation.
         let ystar = get(x, YSTAR);
-        put(dx, YSTAR, &self.desired.derivative(t, &ystar));
         let desired = self.desired.eval(t, &ystar);
+        // (66): dy*_c/dt is the sample's y_dot.
+        put(dx, YSTAR, &desired.y_dot);
         let m = Measurement {
             y_c,
             ystar_c: desired.y,
@@ -636,6 +680,87 @@ impl ClosedLoop {
         };
         put(dx, YM, &ym_dot);
         Ok(())
+    }
+
+    /// Whether continuous runs integrate in sliding coordinates (the cascade form; see
+    /// [`ClosedLoop::to_sliding`]).
+    pub fn uses_sliding_coordinates(&self) -> bool {
+        self.form == ServoForm::Cascade
+    }
+
+    /// The cascade's integration coordinates: the state with the joint velocities replaced by
+    /// the sliding variable s = dy/dt + lambda y - v_r of (28) (the reference model's y_m
+    /// cancels from s).
+    ///
+    /// Why: inside the boundary layer the law (69) makes s an almost algebraic variable, about
+    /// epsilon F / rho (1e-7 here against joint velocities of order 1), and the torque is rho /
+    /// epsilon times it. A tolerance on qd cannot see an error in s that is the whole torque; a
+    /// tolerance on s can, and the error of the slow motion stays measured by q and the filters.
+    pub fn to_sliding(&mut self, t: f64, x: &[f64]) -> Result<[f64; STATE_DIM], LoopError> {
+        let (q, qd) = (get(x, Q), get(x, QD));
+        let v_r = self.kinematics_and_servo(t, x, &q)?;
+        let st = &self.nominal_ws.state;
+        let s = st.j * qd + st.y * self.reference_model.lambda() - v_r;
+        let mut z = [0.0; STATE_DIM];
+        z.copy_from_slice(x);
+        put(&mut z, QD, &s);
+        Ok(z)
+    }
+
+    /// The state from sliding coordinates: qd = J^-1 (s - lambda y + v_r).
+    pub fn from_sliding(&mut self, t: f64, z: &[f64]) -> Result<[f64; STATE_DIM], LoopError> {
+        if !z.iter().all(|v| v.is_finite()) {
+            return Err(LoopError::NonFinite);
+        }
+        let q = get(z, Q);
+        let v_r = self.kinematics_and_servo(t, z, &q)?;
+        let st = &self.nominal_ws.state;
+        let qd = st.j_inv * (get(z, QD) - st.y * self.reference_model.lambda() + v_r);
+        let mut x = [0.0; STATE_DIM];
+        x.copy_from_slice(z);
+        put(&mut x, QD, &qd);
+        Ok(x)
+    }
+
+    /// dz/dt in sliding coordinates: that of the state, with ds/dt = J qdd + dJ/dt qd +
+    /// lambda dy/dt - dv_r/dt in place of qdd.
+    pub fn sliding_derivatives(
+        &mut self,
+        t: f64,
+        z: &[f64],
+        dz: &mut [f64],
+    ) -> Result<(), LoopError> {
+        let x = self.from_sliding(t, z)?;
+        self.derivatives(t, &x, dz, None)?;
+        let st = &self.nominal_ws.state;
+        let qdd = get(dz, QD);
+        let s_dot = st.j * qdd + st.jdot * st.qd + st.yd * self.reference_model.lambda()
+            - self.last_v_r_dot;
+        put(dz, QD, &s_dot);
+        Ok(())
+    }
+
+    /// v_r of the servo at `(t, x)`, leaving the task terms at `q` in `nominal_ws` (v_r reads
+    /// the measurement, never qd).
+    fn kinematics_and_servo(
+        &mut self,
+        t: f64,
+        x: &[f64],
+        q: &Vector2<f64>,
+    ) -> Result<Vector2<f64>, LoopError> {
+        let qd_any = match self.nominal_at {
+            Some(k) if k[0] == q.x && k[1] == q.y => Vector2::new(k[2], k[3]),
+            _ => Vector2::zeros(),
+        };
+        self.evaluate_nominal(q, &qd_any)?;
+        let y = self.nominal_ws.state.y;
+        let desired = self.desired.eval(t, &get(x, YSTAR));
+        let m = Measurement {
+            y_c: self.camera.project(&y),
+            ystar_c: desired.y,
+            ystar_c_dot: desired.y_dot,
+        };
+        Ok(self.servo.output(&ii_state(x), &m))
     }
 
     /// Signals at `(t, x)` as the controller sees them (live measurement).

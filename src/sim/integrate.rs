@@ -1,6 +1,6 @@
 //! Integrators, separate from the systems they integrate: Dormand-Prince 5(4) with error
-//! control (the default: it follows the stiff boundary layer (69) with the step it needs) and
-//! classical fixed-step RK4.
+//! control, Shampine's Rosenbrock 2(3) and classical fixed-step RK4; RODAS4, the default for the
+//! continuous closed loop, is in [`super::rodas`]. The adaptive ones step to each output time.
 
 /// Counters of one integration.
 #[derive(Clone, Copy, Debug, Default, serde::Serialize)]
@@ -13,8 +13,17 @@ pub struct Stats {
 }
 
 impl Stats {
+    /// Adds the counters of another integration (a restart of the same run).
+    pub fn merge(&mut self, o: &Stats) {
+        self.accepted += o.accepted;
+        self.rejected += o.rejected;
+        self.evaluations += o.evaluations;
+        self.min_step = self.min_step.min(o.min_step);
+        self.max_step = self.max_step.max(o.max_step);
+    }
+
     /// Counts an accepted step of size `h`.
-    fn accept(&mut self, h: f64) {
+    pub(super) fn accept(&mut self, h: f64) {
         self.accepted += 1;
         self.min_step = self.min_step.min(h);
         self.max_step = self.max_step.max(h);
@@ -477,14 +486,14 @@ impl<const N: usize> Rosenbrock23<N> {
 }
 
 /// LU factors with partial pivoting of a small fixed-size matrix (no allocation).
-struct Lu<const N: usize> {
+pub(super) struct Lu<const N: usize> {
     a: [[f64; N]; N],
     perm: [usize; N],
 }
 
 impl<const N: usize> Lu<N> {
     /// `None` when the matrix is singular to working precision.
-    fn new(m: &nalgebra::SMatrix<f64, N, N>) -> Option<Self> {
+    pub(super) fn new(m: &nalgebra::SMatrix<f64, N, N>) -> Option<Self> {
         let mut a = [[0.0; N]; N];
         for (i, row) in a.iter_mut().enumerate() {
             for (j, v) in row.iter_mut().enumerate() {
@@ -513,7 +522,7 @@ impl<const N: usize> Lu<N> {
         Some(Self { a, perm })
     }
 
-    fn solve(&self, b: &[f64; N]) -> [f64; N] {
+    pub(super) fn solve(&self, b: &[f64; N]) -> [f64; N] {
         let mut x = [0.0; N];
         for i in 0..N {
             x[i] = b[self.perm[i]];

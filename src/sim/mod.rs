@@ -5,12 +5,15 @@
 
 pub mod check;
 pub mod closed_loop;
+pub mod continuous;
 pub mod experiment;
 pub mod figures;
 // Index loops there read like the methods' formulas.
 #[allow(clippy::needless_range_loop)]
 pub mod integrate;
 pub mod output;
+#[allow(clippy::needless_range_loop)]
+pub mod rodas;
 
 pub mod run;
 pub mod scenario;

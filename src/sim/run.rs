@@ -9,8 +9,9 @@ use nalgebra::Vector2;
 use rand::{Rng, SeedableRng};
 use serde::Serialize;
 
-use super::closed_loop::{ClosedLoop, Held, LoopError, Signals, STATE_DIM};
-use super::integrate::{rk4_advance, Dopri5, Rosenbrock23, Stats, Tolerances};
+use super::closed_loop::{ClosedLoop, Held, LoopError, Signals, STATE_DIM, THETA_BIAS};
+use super::continuous::{Continuous, CoordinateSwitch, Coordinates};
+use super::integrate::{rk4_advance, Stats};
 use super::scenario::{Scenario, ScenarioError};
 use crate::records::Records;
 
@@ -60,6 +61,11 @@ pub struct Summary {
     pub evaluations: u64,
     pub min_step: f64,
     pub wall_seconds: f64,
+    /// The integrator and, for the continuous loop, the coordinates it ended in and when it
+    /// left sliding coordinates (see `sim.coordinates`).
+    pub integrator: String,
+    pub coordinates: Option<Coordinates>,
+    pub coordinate_switch: Option<CoordinateSwitch>,
 }
 
 /// The outcome of a run: records and summary, whatever the status.
@@ -193,13 +199,25 @@ pub fn simulate(s: &Scenario, control: &RunControl) -> Result<SimOutcome, Scenar
             singular = sing;
         }
     }
-    let tol = Tolerances {
-        rtol: s.sim.rtol,
-        atol: s.sim.atol,
-        max_step: s.sim.max_step,
-    };
-    let mut dopri = Dopri5::<STATE_DIM>::new(tol, 1e-5);
-    let mut rosen = Rosenbrock23::<STATE_DIM>::new(tol, 1e-5);
+    // The continuous loop's integrator (the cascade in sliding coordinates, see continuous.rs).
+    let mut frozen = [false; STATE_DIM];
+    if np == 4 {
+        // Without bias columns the two bias parameters are constant and nothing reads them.
+        frozen[THETA_BIAS] = true;
+        frozen[THETA_BIAS + 1] = true;
+    }
+    let mut cont = None;
+    if !sampled && status == Status::Completed {
+        match Continuous::new(&mut lp, &s.sim, frozen, 0.0, &x) {
+            Ok(c) => cont = Some(c),
+            Err(e) => {
+                let (st, msg, sing) = fail(&e, 0.0);
+                status = st;
+                message = Some(msg);
+                singular = sing;
+            }
+        }
+    }
     // Sampled-data state: the held command and measurement, the next camera frame.
     let period = s.sim.control_period;
     let frame_period = s.sim.camera_period.unwrap_or(period);
@@ -210,13 +228,18 @@ pub fn simulate(s: &Scenario, control: &RunControl) -> Result<SimOutcome, Scenar
     let mut k = 1;
     while status == Status::Completed && k <= n_out {
         let t_out = k as f64 * dt_out;
-        let step_result: Result<(), LoopError> = if !sampled {
-            let mut f = |tt: f64, xx: &[f64], dx: &mut [f64]| lp.derivatives(tt, xx, dx, None);
-            match s.sim.integrator.as_str() {
-                "rk4" => rk4_advance(&mut t, &mut x, t_out, s.sim.step, &mut stats, &mut f),
-                "dopri5" => dopri.advance(&mut t, &mut x, t_out, &mut f),
-                _ => rosen.advance(&mut t, &mut x, t_out, &mut f),
+        let step_result: Result<(), LoopError> = if let Some(c) = cont.as_mut() {
+            let mut r = c.advance(&mut lp, t_out);
+            if matches!(r, Err(LoopError::StepUnderflow(_))) && c.can_fall_back() {
+                let e = r.unwrap_err();
+                r = c
+                    .fall_back(&mut lp, t, &x, e.to_string())
+                    .and_then(|()| c.advance(&mut lp, t_out));
             }
+            r.map(|xn| {
+                x = xn;
+                t = t_out;
+            })
         } else {
             let mut r = Ok(());
             while t < t_out - 1e-12 && r.is_ok() {
@@ -286,6 +309,15 @@ pub fn simulate(s: &Scenario, control: &RunControl) -> Result<SimOutcome, Scenar
                     saturated += sig.saturated as usize;
                 }
                 records.rows.push(row(t, &sig, np));
+                if let Some(c) = cont.as_mut().filter(|c| sig.saturated && c.can_fall_back()) {
+                    let reason = "the command saturated (torque or velocity limit)".to_string();
+                    if let Err(e) = c.fall_back(&mut lp, t, &x, reason) {
+                        let (st, msg, sing) = fail(&e, t);
+                        status = st;
+                        message = Some(msg);
+                        singular = sing;
+                    }
+                }
                 let e = sig.e_c.norm();
                 if !e.is_finite() || e > s.sim.divergence_limit || !x.iter().all(|v| v.is_finite())
                 {
@@ -316,12 +348,8 @@ pub fn simulate(s: &Scenario, control: &RunControl) -> Result<SimOutcome, Scenar
         }
         k += 1;
     }
-    if !sampled {
-        match s.sim.integrator.as_str() {
-            "dopri5" => stats = dopri.stats,
-            "rosenbrock23" => stats = rosen.stats,
-            _ => {}
-        }
+    if let Some(c) = &cont {
+        stats = c.stats();
     }
     let summary = summarize(
         s,
@@ -337,6 +365,11 @@ pub fn simulate(s: &Scenario, control: &RunControl) -> Result<SimOutcome, Scenar
         t,
         wall.elapsed().as_secs_f64(),
     );
+    let mut summary = summary;
+    if let Some(c) = cont {
+        summary.coordinates = Some(c.coordinates);
+        summary.coordinate_switch = c.switch;
+    }
     Ok(SimOutcome { records, summary })
 }
 
@@ -434,5 +467,13 @@ pub(crate) fn summarize(
             0.0
         },
         wall_seconds,
+        // The sampled loop and the experiment step with fixed-step RK4 between ticks.
+        integrator: if s.experiment.is_some() || s.sim.mode == "sampled" {
+            "rk4".into()
+        } else {
+            s.sim.integrator.clone()
+        },
+        coordinates: None,
+        coordinate_switch: None,
     }
 }

@@ -316,10 +316,17 @@ pub struct SimSection {
     /// Rows per second in trajectory.csv.
     #[serde(default = "default_output_rate")]
     pub output_rate: f64,
-    /// "rosenbrock23" (linearly implicit, error-controlled: for the stiff boundary layer),
+    /// "rodas4" (the default: stiffly accurate Rosenbrock 4(3) with dense output, for the
+    /// stiff boundary layer), "rosenbrock23" (Rosenbrock 2(3), stepping to every output time),
     /// "dopri5" (explicit, error-controlled) or "rk4" (fixed step `step`).
     #[serde(default = "default_integrator")]
     pub integrator: String,
+    /// Integration coordinates of the continuous cascade: "sliding" (s of (28) in place of the
+    /// joint velocities: the tolerance then bounds the error of the boundary-layer torque),
+    /// "joint" (q, qd), or "auto" (the default: sliding, falling back to joint for the rest of
+    /// the run when the torque saturates or no step resolves the boundary layer).
+    #[serde(default = "default_coordinates")]
+    pub coordinates: String,
     #[serde(default = "default_rtol")]
     pub rtol: f64,
     #[serde(default = "default_atol")]
@@ -348,6 +355,7 @@ impl Default for SimSection {
             duration: default_duration(),
             output_rate: default_output_rate(),
             integrator: default_integrator(),
+            coordinates: default_coordinates(),
             rtol: default_rtol(),
             atol: default_atol(),
             max_step: default_max_step(),
@@ -431,7 +439,10 @@ fn default_output_rate() -> f64 {
     100.0
 }
 fn default_integrator() -> String {
-    "rosenbrock23".into()
+    "rodas4".into()
+}
+fn default_coordinates() -> String {
+    "auto".into()
 }
 fn default_rtol() -> f64 {
     1e-7
@@ -440,7 +451,7 @@ fn default_atol() -> f64 {
     1e-9
 }
 fn default_max_step() -> f64 {
-    0.01
+    0.05
 }
 fn default_step() -> f64 {
     1e-4
@@ -520,13 +531,22 @@ impl Scenario {
         }
         if !matches!(
             self.sim.integrator.as_str(),
-            "rosenbrock23" | "dopri5" | "rk4"
+            "rosenbrock23" | "rodas4" | "dopri5" | "rk4"
         ) {
             return Err(invalid(
                 "sim.integrator",
                 format!(
-                    "'{}' is not one of rosenbrock23, dopri5, rk4",
+                    "'{}' is not one of rosenbrock23, rodas4, dopri5, rk4",
                     self.sim.integrator
+                ),
+            ));
+        }
+        if !matches!(self.sim.coordinates.as_str(), "auto" | "sliding" | "joint") {
+            return Err(invalid(
+                "sim.coordinates",
+                format!(
+                    "'{}' is not one of auto, sliding, joint",
+                    self.sim.coordinates
                 ),
             ));
         }

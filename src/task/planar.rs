@@ -238,6 +238,10 @@ pub struct TaskWorkspace {
     /// Whether [`PlanarTask::evaluate`] fills the per-link terms `state.bodies` (default true;
     /// only the per-body rho needs them, and they cost about a third of an evaluation).
     pub per_body_terms: bool,
+    /// Whether [`PlanarTask::evaluate`] computes the dynamics `M`, `C`, `G`, `H`, `D`, `W` and the
+    /// per-link terms (default true). Off, they keep their last values: for a controller that
+    /// reads only `y`, `yd`, `J`, `dJ/dt` and `J^-1` (rho of (70) with `F^ = 0`).
+    pub dynamics_terms: bool,
 }
 
 /// A planar task: the end link of an arm driven in a plane by two active joints, every other
@@ -562,6 +566,7 @@ impl PlanarTask {
             data: Data::new(&self.model),
             state: TaskState::zeros(bodies),
             per_body_terms: true,
+            dynamics_terms: true,
         }
     }
 
@@ -633,11 +638,15 @@ impl PlanarTask {
                 threshold: self.threshold,
             });
         }
-        self.joint_dynamics(ws, q, qd, true)?;
         let st = &mut ws.state;
         let j = st.j;
         let inv = Matrix2::new(j[(1, 1)], -j[(0, 1)], -j[(1, 0)], j[(0, 0)]) / st.det_j;
         st.j_inv = inv;
+        if !ws.dynamics_terms {
+            return Ok(&ws.state);
+        }
+        self.joint_dynamics(ws, q, qd, true)?;
+        let st = &mut ws.state;
         let inv_t = inv.transpose();
         st.h = inv_t * st.m * inv;
         st.h = (st.h + st.h.transpose()) * 0.5;
