@@ -124,6 +124,10 @@ pub enum LoopError {
     Task(TaskError),
     #[error(transparent)]
     StepUnderflow(#[from] super::rodas::StepUnderflow),
+    /// The command saturated while the loop was integrated in sliding coordinates with
+    /// `leave_on_saturation` (a signal to continue in joint coordinates, not a fault).
+    #[error("the command saturated at a torque or velocity limit")]
+    SaturatedInSlidingCoordinates,
 }
 
 impl From<TaskError> for LoopError {
@@ -164,6 +168,8 @@ pub struct ClosedLoop {
     plant_nle: Vector2<f64>,
     /// dv_r/dt of the last cascade command (for ds/dt in sliding coordinates).
     last_v_r_dot: Vector2<f64>,
+    /// Whether the last command was clipped at a limit.
+    last_saturated: bool,
 }
 
 fn task_spec(s: &Scenario) -> PlanarTaskSpec {
@@ -419,6 +425,7 @@ impl ClosedLoop {
             plant_m: Matrix2::identity(),
             plant_nle: Vector2::zeros(),
             last_v_r_dot: Vector2::zeros(),
+            last_saturated: false,
         })
     }
 
@@ -555,6 +562,7 @@ impl ClosedLoop {
                         sig.saturated = true;
                     }
                 }
+                self.last_saturated = sig.saturated;
                 sig.s = sl.s;
                 sig.rho = rho;
                 sig.force = force;
@@ -723,15 +731,20 @@ impl ClosedLoop {
     }
 
     /// dz/dt in sliding coordinates: that of the state, with ds/dt = J qdd + dJ/dt qd +
-    /// lambda dy/dt - dv_r/dt in place of qdd.
+    /// lambda dy/dt - dv_r/dt in place of qdd. With `leave_on_saturation`, a command clipped at
+    /// a limit fails with [`LoopError::SaturatedInSlidingCoordinates`].
     pub fn sliding_derivatives(
         &mut self,
         t: f64,
         z: &[f64],
         dz: &mut [f64],
+        leave_on_saturation: bool,
     ) -> Result<(), LoopError> {
         let x = self.from_sliding(t, z)?;
         self.derivatives(t, &x, dz, None)?;
+        if leave_on_saturation && self.last_saturated {
+            return Err(LoopError::SaturatedInSlidingCoordinates);
+        }
         let st = &self.nominal_ws.state;
         let qdd = get(dz, QD);
         let s_dot = st.j * qdd + st.jdot * st.qd + st.yd * self.reference_model.lambda()

@@ -31,6 +31,7 @@ pub enum Coordinates {
 /// Why and when a run left sliding coordinates.
 #[derive(Clone, Debug, Serialize)]
 pub struct CoordinateSwitch {
+    /// The output sample the run continued from in joint coordinates.
     pub t: f64,
     pub reason: String,
 }
@@ -150,9 +151,15 @@ impl Continuous {
         s
     }
 
-    /// Whether a failure in sliding coordinates may be retried in joint coordinates.
-    pub fn can_fall_back(&self) -> bool {
-        self.fall_back && self.coordinates == Coordinates::Sliding
+    /// Whether `e`, met in sliding coordinates, is retried in joint coordinates: a step-size
+    /// underflow or a saturated command, with `sim.coordinates = "auto"`.
+    pub fn falls_back_on(&self, e: &LoopError) -> bool {
+        self.fall_back
+            && self.coordinates == Coordinates::Sliding
+            && matches!(
+                e,
+                LoopError::StepUnderflow(_) | LoopError::SaturatedInSlidingCoordinates
+            )
     }
 
     /// Leaves sliding coordinates for good, restarting at the output sample `(t, x)`.
@@ -175,9 +182,10 @@ impl Continuous {
         t_out: f64,
     ) -> Result<[f64; STATE_DIM], LoopError> {
         let sliding = self.coordinates == Coordinates::Sliding;
+        let leave = self.fall_back;
         let mut f = |t: f64, z: &[f64], dz: &mut [f64]| {
             if sliding {
-                lp.sliding_derivatives(t, z, dz)
+                lp.sliding_derivatives(t, z, dz, leave)
             } else {
                 lp.derivatives(t, z, dz, None)
             }

@@ -230,11 +230,14 @@ pub fn simulate(s: &Scenario, control: &RunControl) -> Result<SimOutcome, Scenar
         let t_out = k as f64 * dt_out;
         let step_result: Result<(), LoopError> = if let Some(c) = cont.as_mut() {
             let mut r = c.advance(&mut lp, t_out);
-            if matches!(r, Err(LoopError::StepUnderflow(_))) && c.can_fall_back() {
-                let e = r.unwrap_err();
-                r = c
-                    .fall_back(&mut lp, t, &x, e.to_string())
-                    .and_then(|()| c.advance(&mut lp, t_out));
+            if let Err(e) = r.as_ref().map(|_| ()) {
+                if c.falls_back_on(e) {
+                    // Continue from the last output sample in joint coordinates.
+                    let reason = e.to_string();
+                    r = c
+                        .fall_back(&mut lp, t, &x, reason)
+                        .and_then(|()| c.advance(&mut lp, t_out));
+                }
             }
             r.map(|xn| {
                 x = xn;
@@ -309,15 +312,7 @@ pub fn simulate(s: &Scenario, control: &RunControl) -> Result<SimOutcome, Scenar
                     saturated += sig.saturated as usize;
                 }
                 records.rows.push(row(t, &sig, np));
-                if let Some(c) = cont.as_mut().filter(|c| sig.saturated && c.can_fall_back()) {
-                    let reason = "the command saturated (torque or velocity limit)".to_string();
-                    if let Err(e) = c.fall_back(&mut lp, t, &x, reason) {
-                        let (st, msg, sing) = fail(&e, t);
-                        status = st;
-                        message = Some(msg);
-                        singular = sing;
-                    }
-                }
+
                 let e = sig.e_c.norm();
                 if !e.is_finite() || e > s.sim.divergence_limit || !x.iter().all(|v| v.is_finite())
                 {
