@@ -159,11 +159,26 @@ fn kinematic_law_on_a_velocity_controlled_arm_drives_the_error_down() {
 #[test]
 fn reported_figures_converge_under_tighter_tolerances() {
     // The README's check, shortened: rtol 1e-5 (the scenario's) against 1e-7.
-    let (_, a) = run(DEFAULT_SCENARIO, &["sim.duration=20"]);
-    let (_, b) = run(
+    let (ra, a) = run(DEFAULT_SCENARIO, &["sim.duration=20"]);
+    let (rb, b) = run(
         DEFAULT_SCENARIO,
         &["sim.duration=20", "sim.rtol=1e-7", "sim.atol=1e-10"],
     );
+    // The torque curve too, sample by sample, after the first 0.1 s (the samples before are
+    // the descent onto the boundary layer, where the torque is rho / epsilon ~ 1e8 times s).
+    let t = rb.column("t").unwrap();
+    for c in ["tau1", "tau2"] {
+        let (x, y) = (ra.column(c).unwrap(), rb.column(c).unwrap());
+        for (lo, hi) in [(0.1, 1.0), (1.0, 20.0)] {
+            let idx: Vec<usize> = (0..t.len()).filter(|&i| t[i] >= lo && t[i] <= hi).collect();
+            let peak = idx.iter().map(|&i| y[i].abs()).fold(0.0, f64::max);
+            let worst = idx.iter().map(|&i| (x[i] - y[i]).abs()).fold(0.0, f64::max);
+            assert!(
+                worst <= 0.01 * peak,
+                "{c} over [{lo}, {hi}] s: off by {worst:.3e}, peak {peak:.3e}"
+            );
+        }
+    }
     for (x, y, what) in [
         (a.final_ec_norm, b.final_ec_norm, "final |e_c|"),
         (
