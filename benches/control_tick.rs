@@ -29,18 +29,34 @@ fn control_tick(c: &mut Criterion) {
     ] {
         let s = zebra(rho);
         let mut lp = ClosedLoop::new(&s).unwrap();
-        let x = lp.initial_state(&s).unwrap();
-        let y_c = lp.measure(&x).unwrap();
+        let x0 = lp.initial_state(&s).unwrap();
+        // 64 states cycled through, each with its own (q, qd): the loop caches its task terms
+        // per (q, qd), and a tick at a repeated state would time the cache.
+        let states: Vec<_> = (0..64)
+            .map(|k| {
+                let mut x = x0;
+                x[0] += 2e-3 * k as f64;
+                x[1] -= 1e-3 * k as f64;
+                x[2] = 0.01 * k as f64;
+                x[3] = -0.02 * k as f64;
+                let y_c = lp.measure(&x).unwrap();
+                (x, y_c)
+            })
+            .collect();
+        let mut k = 0;
         c.bench_function(&format!("control_tick/zebra_zero/{name}"), |b| {
             b.iter(|| {
-                lp.command(black_box(0.5), black_box(&x), black_box(&y_c))
+                k = (k + 1) % states.len();
+                let (x, y_c) = &states[k];
+                lp.command(black_box(0.5), black_box(x), black_box(y_c))
                     .unwrap()
             })
         });
         let mut dx = [0.0; STATE_DIM];
         c.bench_function(&format!("closed_loop_derivative/zebra_zero/{name}"), |b| {
             b.iter(|| {
-                lp.derivatives(black_box(0.5), black_box(&x), &mut dx, None)
+                k = (k + 1) % states.len();
+                lp.derivatives(black_box(0.5), black_box(&states[k].0), &mut dx, None)
                     .unwrap()
             })
         });

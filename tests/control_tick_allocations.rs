@@ -73,16 +73,25 @@ fn a_control_tick_allocates_nothing() {
         let mut lp = ClosedLoop::new(&s).unwrap();
         let x = lp.initial_state(&s).unwrap();
         let y_c = lp.measure(&x).unwrap();
+        let z = lp.to_sliding(0.0, &x).unwrap();
         let mut dx = [0.0; iivs::sim::closed_loop::STATE_DIM];
         // Warm up (first calls may size lazily-initialised buffers), then count.
         lp.command(0.0, &x, &y_c).unwrap();
         lp.derivatives(0.0, &x, &mut dx, None).unwrap();
+        lp.sliding_derivatives(0.0, &z, &mut dx, false).unwrap();
         let before = allocations();
         for k in 0..100 {
+            // A new (q, qd) every tick, so that nothing comes from the loop's caches.
             let t = k as f64 * 1e-3;
-            let (tau, _, _) = lp.command(t, &x, &y_c).unwrap();
+            let mut xk = x;
+            xk[0] += 1e-3 * k as f64;
+            xk[3] += 1e-3 * k as f64;
+            let y_c = lp.measure(&xk).unwrap();
+            let (tau, _, _) = lp.command(t, &xk, &y_c).unwrap();
             assert!(tau.iter().all(|v| v.is_finite()));
-            lp.derivatives(t, &x, &mut dx, None).unwrap();
+            lp.derivatives(t, &xk, &mut dx, None).unwrap();
+            let z = lp.to_sliding(t, &xk).unwrap();
+            lp.sliding_derivatives(t, &z, &mut dx, false).unwrap();
         }
         let after = allocations();
         assert_eq!(

@@ -718,10 +718,13 @@ fn rho_forms_are_consistent() {
         .evaluate(&inputs),
         0.5
     );
-    // Per-link terms sum to M, C, G.
+    // Per-link terms sum to M, C, G; the matrix-free per-link torque is their product.
     let (mut m, mut c, mut g) = (Matrix2::zeros(), Matrix2::zeros(), Vector2::zeros());
+    let (a, w) = (Vector2::new(0.3, -1.1), Vector2::new(-0.4, 0.9));
     for b in &st.bodies {
         let (mb, cb, gb) = st.body_matrices(b);
+        let direct = st.body_torque(b, &a, &w);
+        assert!((direct - (mb * a + cb * w + gb)).norm() < 1e-12 * (1.0 + direct.norm()));
         m += mb;
         c += cb;
         g += gb;
@@ -736,6 +739,8 @@ fn rho_forms_are_consistent() {
     let (mut m, mut c, mut g) = (Matrix2::zeros(), Matrix2::zeros(), Vector2::zeros());
     for b in &st.bodies {
         let (mb, cb, gb) = st.body_matrices(b);
+        let direct = st.body_torque(b, &a, &w);
+        assert!((direct - (mb * a + cb * w + gb)).norm() < 1e-12 * (1.0 + direct.norm()));
         m += mb;
         c += cb;
         g += gb;

@@ -227,6 +227,22 @@ impl TaskState {
         let gb = jb.tr_mul(&(body.inertia * self.a_gravity));
         (mb, cb, gb)
     }
+
+    /// `M_b a + C_b w + G_b` of [`TaskState::body_matrices`] for joint accelerations `a` and
+    /// velocities `w`, without forming the matrices: `J_b^T (I_b (J_b a + dJ_b/dt w + a_g) +
+    /// B_b J_b w)` is two 6 x 6 products instead of six (the per-body rho reads only this).
+    pub fn body_torque(&self, body: &BodyTerm, a: &Vector2<f64>, w: &Vector2<f64>) -> Vector2<f64> {
+        let (s0, s1) = (self.o_s.column(0), self.o_s.column(1));
+        let (d0, d1) = (self.o_sdot.column(0), self.o_sdot.column(1));
+        let (mut acc, mut vel) = (s0 * a.x + d0 * w.x + self.a_gravity, s0 * w.x);
+        if body.carrier == 1 {
+            acc += s1 * a.y + d1 * w.y;
+            vel += s1 * w.y;
+        }
+        let f = body.inertia * acc + body.coriolis * vel;
+        let t1 = if body.carrier == 1 { s1.dot(&f) } else { 0.0 };
+        Vector2::new(s0.dot(&f), t1)
+    }
 }
 
 /// Scratch for one [`PlanarTask`]: a [`Data`] of the reduced model and the [`TaskState`].

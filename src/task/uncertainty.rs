@@ -179,8 +179,7 @@ impl Rho {
                 let (a, w) = inputs.joint_reference();
                 let mut sum = 0.0;
                 for body in &s.bodies {
-                    let (mb, cb, gb) = s.body_matrices(body);
-                    sum += s.j_inv.tr_mul(&(mb * a + cb * w + gb)).norm();
+                    sum += s.j_inv.tr_mul(&s.body_torque(body, &a, &w)).norm();
                 }
                 let base = match law {
                     NominalLaw::Zero => s.j_inv.tr_mul(&(s.m * a + s.c * w + s.g)).norm(),
