@@ -967,3 +967,40 @@ fn planar_projectability_verdicts() {
     }
     assert!(mismatches.is_empty(), "{mismatches:#?}");
 }
+
+#[test]
+fn kinematics_kept_per_q_match_a_full_evaluation() {
+    // With the dynamics off, evaluate keeps the terms of q and forms dJ/dt from the two partials
+    // dJ/dq_k: at every (q, qd) it must equal a fresh full evaluation, also after calls at
+    // other configurations through the same workspace.
+    let (_, t) = task("ur5", "tool0", ["shoulder_lift_joint", "elbow_joint"]);
+    let mut fast = t.workspace();
+    fast.dynamics_terms = false;
+    let mut full = t.workspace();
+    let mut rng = Lcg(7);
+    let mut q = Vector2::new(-0.7, 1.2);
+    for k in 0..40 {
+        if k % 4 == 0 {
+            q = Vector2::new(rng.uniform(-1.5, 0.0), rng.uniform(0.3, 2.5));
+        }
+        if k % 7 == 3 {
+            // Something else through the workspace at another q.
+            t.force_to_torque(&mut fast, &Vector2::new(0.1, 0.2), &Vector2::new(1.0, 0.0))
+                .unwrap();
+        }
+        let qd = Vector2::new(rng.uniform(-2.0, 2.0), rng.uniform(-2.0, 2.0));
+        let a = t.evaluate(&mut fast, &q, &qd).unwrap().clone();
+        let b = t.evaluate(&mut full, &q, &qd).unwrap();
+        assert_eq!(a.q, q);
+        assert_eq!(a.qd, qd);
+        assert!((a.y - b.y).norm() < 1e-15 && (a.yd - b.yd).norm() < 1e-14);
+        assert!(mat_dev(&a.j, &b.j) < 1e-15 && mat_dev(&a.j_inv, &b.j_inv) < 1e-12);
+        assert!(
+            mat_dev(&a.jdot, &b.jdot) < 1e-13,
+            "{k}: {} vs {}",
+            a.jdot,
+            b.jdot
+        );
+        assert_eq!((a.det_j, a.sigma_min), (b.det_j, b.sigma_min));
+    }
+}

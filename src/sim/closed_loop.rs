@@ -606,10 +606,15 @@ impl ClosedLoop {
         }
         let key = [q.x, q.y, qd.x, qd.y];
         if self.plant_at != Some(key) {
-            self.plant_at = None;
             let (model, data) = (self.plant.model(), &mut self.plant_ws.data);
-            let m = crate::algorithms::crba(model, data, q.as_slice()).map_err(TaskError::from)?;
-            self.plant_m = Matrix2::new(m[(0, 0)], m[(0, 1)], m[(1, 0)], m[(1, 1)]);
+            // M depends on q alone: the integrator's Jacobian moves qd at a fixed q.
+            if !matches!(self.plant_at, Some(k) if k[0] == q.x && k[1] == q.y) {
+                self.plant_at = None;
+                let m =
+                    crate::algorithms::crba(model, data, q.as_slice()).map_err(TaskError::from)?;
+                self.plant_m = Matrix2::new(m[(0, 0)], m[(0, 1)], m[(1, 0)], m[(1, 1)]);
+            }
+            self.plant_at = None;
             let h = crate::algorithms::nonlinear_effects(model, data, q.as_slice(), qd.as_slice())
                 .map_err(TaskError::from)?;
             self.plant_nle = Vector2::new(h[0], h[1]);

@@ -258,6 +258,11 @@ pub struct TaskWorkspace {
     /// per-link terms (default true). Off, they keep their last values: for a controller that
     /// reads only `y`, `yd`, `J`, `dJ/dt` and `J^-1` (rho of (70) with `F^ = 0`).
     pub dynamics_terms: bool,
+    /// The `q` at which the state's `y`, `J`, `J^-1`, singular values and `jdot_basis` are
+    /// current (kept only while `dynamics_terms` is off; see [`PlanarTask::evaluate`]).
+    kinematics_at: Option<[f64; 2]>,
+    /// `dJ/dq_1`, `dJ/dq_2` at `kinematics_at`: `dJ/dt = qd_1 dJ/dq_1 + qd_2 dJ/dq_2`.
+    jdot_basis: [Matrix2<f64>; 2],
 }
 
 /// A planar task: the end link of an arm driven in a plane by two active joints, every other
@@ -583,6 +588,8 @@ impl PlanarTask {
             state: TaskState::zeros(bodies),
             per_body_terms: true,
             dynamics_terms: true,
+            kinematics_at: None,
+            jdot_basis: [Matrix2::zeros(); 2],
         }
     }
 
@@ -639,7 +646,11 @@ impl PlanarTask {
         q: &Vector2<f64>,
         qd: &Vector2<f64>,
     ) -> Result<&'w TaskState, TaskError> {
-        self.kinematics(ws, q, qd)?;
+        if ws.dynamics_terms {
+            self.kinematics(ws, q, qd)?;
+        } else {
+            self.kinematics_per_q(ws, q, qd)?;
+        }
         let st = &ws.state;
         let value = match self.measure {
             SingularityMeasure::Determinant => st.det_j.abs(),
@@ -659,6 +670,7 @@ impl PlanarTask {
         let inv = Matrix2::new(j[(1, 1)], -j[(0, 1)], -j[(1, 0)], j[(0, 0)]) / st.det_j;
         st.j_inv = inv;
         if !ws.dynamics_terms {
+            ws.kinematics_at = Some([q.x, q.y]);
             return Ok(&ws.state);
         }
         self.joint_dynamics(ws, q, qd, true)?;
@@ -669,6 +681,31 @@ impl PlanarTask {
         st.d = inv_t * (st.c - st.m * inv * st.jdot) * inv;
         st.w = inv_t * st.g;
         Ok(&ws.state)
+    }
+
+    /// [`PlanarTask::kinematics`] with the terms of `q` alone kept between calls: at a `q` seen
+    /// last, only `yd = J qd` and `dJ/dt = qd_1 dJ/dq_1 + qd_2 dJ/dq_2` (dJ/dt is linear in qd)
+    /// are formed. A new `q` costs two passes, at unit velocities, for the two partials.
+    fn kinematics_per_q(
+        &self,
+        ws: &mut TaskWorkspace,
+        q: &Vector2<f64>,
+        qd: &Vector2<f64>,
+    ) -> Result<(), TaskError> {
+        if ws.kinematics_at != Some([q.x, q.y]) {
+            self.kinematics(ws, q, &Vector2::new(1.0, 0.0))?;
+            let a1 = ws.state.jdot;
+            self.kinematics(ws, q, &Vector2::new(0.0, 1.0))?;
+            ws.jdot_basis = [a1, ws.state.jdot];
+        }
+        if !qd.iter().all(|x| x.is_finite()) {
+            return Err(TaskError::NonFinite("qd"));
+        }
+        let st = &mut ws.state;
+        st.qd = *qd;
+        st.yd = st.j * qd;
+        st.jdot = ws.jdot_basis[0] * qd.x + ws.jdot_basis[1] * qd.y;
+        Ok(())
     }
 
     /// `y`, `yd`, `J`, `dJ/dt`, `det J` and singular values (no dynamics, no singularity check).
@@ -684,6 +721,8 @@ impl PlanarTask {
         if !qd.iter().all(|x| x.is_finite()) {
             return Err(TaskError::NonFinite("qd"));
         }
+        // The state is being rewritten: whatever it held for another q no longer holds.
+        ws.kinematics_at = None;
         let data = &mut ws.data;
         frame_jacobian_time_variation(
             &self.model,
