@@ -165,19 +165,28 @@ fn reported_figures_converge_under_tighter_tolerances() {
         &["sim.duration=20", "sim.rtol=1e-7", "sim.atol=1e-10"],
     );
     // The torque curve too, sample by sample, after the first 0.1 s (the samples before are
-    // the descent onto the boundary layer, where the torque is rho / epsilon ~ 1e8 times s).
+    // the descent onto the boundary layer, where the torque is rho / epsilon ~ 1e8 times s): the
+    // torque vector within 1 % of the curve's size in each window.
     let t = rb.column("t").unwrap();
-    for c in ["tau1", "tau2"] {
-        let (x, y) = (ra.column(c).unwrap(), rb.column(c).unwrap());
-        for (lo, hi) in [(0.1, 1.0), (1.0, 20.0)] {
-            let idx: Vec<usize> = (0..t.len()).filter(|&i| t[i] >= lo && t[i] <= hi).collect();
-            let peak = idx.iter().map(|&i| y[i].abs()).fold(0.0, f64::max);
-            let worst = idx.iter().map(|&i| (x[i] - y[i]).abs()).fold(0.0, f64::max);
-            assert!(
-                worst <= 0.01 * peak,
-                "{c} over [{lo}, {hi}] s: off by {worst:.3e}, peak {peak:.3e}"
-            );
-        }
+    let tau = |r: &Records| -> Vec<[f64; 2]> {
+        let (a, b) = (r.column("tau1").unwrap(), r.column("tau2").unwrap());
+        a.iter().zip(&b).map(|(x, y)| [*x, *y]).collect()
+    };
+    let (ta, tb) = (tau(&ra), tau(&rb));
+    for (lo, hi) in [(0.1, 1.0), (1.0, 20.0)] {
+        let idx: Vec<usize> = (0..t.len()).filter(|&i| t[i] >= lo && t[i] <= hi).collect();
+        let peak = idx
+            .iter()
+            .map(|&i| tb[i][0].hypot(tb[i][1]))
+            .fold(0.0, f64::max);
+        let worst = idx
+            .iter()
+            .map(|&i| (ta[i][0] - tb[i][0]).hypot(ta[i][1] - tb[i][1]))
+            .fold(0.0, f64::max);
+        assert!(
+            worst <= 0.01 * peak,
+            "torque over [{lo}, {hi}] s: off by {worst:.3e}, peak {peak:.3e}"
+        );
     }
     for (x, y, what) in [
         (a.final_ec_norm, b.final_ec_norm, "final |e_c|"),

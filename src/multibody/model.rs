@@ -105,7 +105,7 @@ impl Joint {
                 trans: p.trans + p.rot * (self.axis.into_inner() * q),
             },
             (_, Some((k, sign))) => {
-                let (s, c) = (sign * q).sin_cos();
+                let (s, c) = crate::spatial::trig::sin_cos(sign * q);
                 // R_k(q) maps e_i to c e_i + s e_j and e_j to -s e_i + c e_j ((k, i, j) cyclic).
                 let (i, j) = ((k + 1) % 3, (k + 2) % 3);
                 let (ci, cj) = (p.rot.column(i), p.rot.column(j));

@@ -8,6 +8,7 @@ mod inertia;
 mod motion;
 mod origin_inertia;
 mod se3;
+pub mod trig;
 
 pub use force::Force;
 pub use inertia::Inertia;
