@@ -49,7 +49,9 @@ impl OriginInertia {
     /// The inertia `i` of a body (expressed in `b`) about the origin of the parent frame `a` of
     /// `aMb`: `R I_c R^T + m (|c'|^2 1 - c' c'^T)` with `c' = R c + t`, in one step (what
     /// `from_inertia(i).transformed(m)` gives, for fewer operations).
-    #[inline]
+    // Always inlined: called out of line, CRBA waited on its 13-number result through the stack
+    // (measured: crba 712 -> 632 ns on UR5).
+    #[inline(always)]
     pub fn from_inertia_in(i: &Inertia, m: &Se3) -> Self {
         let c = m.act_point(&i.com);
         let mc = c * i.mass;
