@@ -96,6 +96,13 @@ pub fn run(args: Args) -> CliResult {
     if let Some(m) = &s.message {
         writeln!(o, "  {m}")?;
     }
+    if let Some(sw) = &s.coordinate_switch {
+        writeln!(
+            o,
+            "  {} in joint coordinates from t = {:.3} s ({}): torques inside the boundary layer are less accurate there",
+            s.integrator, sw.t, sw.reason
+        )?;
+    }
     writeln!(
         o,
         "  |e_c|: final {:.3e}, peak {:.3e}, max over the last quarter {:.3e}, RMS {:.3e}",
