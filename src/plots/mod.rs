@@ -289,12 +289,57 @@ pub fn fig1(records: &Records, path: &Path, opts: &FigureOptions) -> Result<(), 
         Some(t) => format!("Joint torques (t ≤ {t} s)"),
         None => "Joint torques".into(),
     });
+    let zoom = torque_zoom(records, &bottom);
     let title = title_or(opts, "Fig. 1. Simulation results: errors and torques");
     render(path, size(opts), &title, |area| {
         let parts = area.split_evenly((2, 1));
         panel::draw(&parts[0], &top)?;
-        panel::draw(&parts[1], &bottom)
+        match &zoom {
+            Some(z) => {
+                let halves = parts[1].split_evenly((1, 2));
+                panel::draw(&halves[0], &bottom)?;
+                panel::draw(&halves[1], z)
+            }
+            None => panel::draw(&parts[1], &bottom),
+        }
     })
+}
+
+/// The torques from 1 s after the start on, when the first second's peak (the descent onto the
+/// boundary layer: 179 N m against 0.07 N m after it in Section V) would flatten the rest of
+/// the curve to a line; `None` when the whole curve is readable on one scale.
+fn torque_zoom(records: &Records, full: &Panel) -> Option<Panel> {
+    let t = records.column("t")?;
+    let t0 = t.iter().copied().find(|v| v.is_finite())?;
+    let (lo, hi) = match full.x_range {
+        Some((_, b)) => (t0 + 1.0, b),
+        None => (
+            t0 + 1.0,
+            t.iter()
+                .copied()
+                .filter(|v| v.is_finite())
+                .fold(t0, f64::max),
+        ),
+    };
+    if hi <= lo + 1.0 {
+        return None;
+    }
+    let peak = |from: f64| {
+        full.curves
+            .iter()
+            .flat_map(|c| c.x.iter().zip(&c.y))
+            .filter(|(x, y)| **x >= from && **x <= hi && y.is_finite())
+            .fold(0.0f64, |m, (_, y)| m.max(y.abs()))
+    };
+    let (all, later) = (peak(t0), peak(lo));
+    if later.is_nan() || later <= 0.0 || later > 0.2 * all {
+        return None;
+    }
+    let mut z = Panel::new(full.x_label.clone(), full.y_label.clone());
+    z.curves = full.curves.clone();
+    z.x_range = Some((lo, hi));
+    z.caption = Some(format!("Joint torques, {lo:.0} s ≤ t ≤ {hi:.0} s"));
+    Some(z)
 }
 
 /// Fig. 2: camera-plane trajectory y_c (solid) and desired y*_c (dashed) (left); adaptive

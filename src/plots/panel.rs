@@ -10,6 +10,7 @@ use super::text::{measure, Align, Label};
 pub(crate) type Area<'a> = DrawingArea<BitMapBackend<'a>, Shift>;
 
 /// One curve: x and y of equal length; non-finite points break the line.
+#[derive(Clone)]
 pub(crate) struct Curve {
     pub label: Option<String>,
     pub x: Vec<f64>,

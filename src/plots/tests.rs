@@ -251,3 +251,23 @@ fn pretty_names() {
     assert_eq!(pretty_name("ycd2"), "y*_c2");
     assert_eq!(pretty_name("q1"), "q1");
 }
+
+#[test]
+fn fig1_adds_a_torque_zoom_only_when_a_start_peak_flattens_the_curve() {
+    // Smooth torques of one scale: one panel.
+    let r = synthetic(600, false);
+    let full = time_panel(&r, &["tau1", "tau2"], "τ (N m)".into(), Some(100.0));
+    assert!(torque_zoom(&r, &full).is_none());
+    // The same with a 1000 N m spike in the first sample (Section V's descent onto the layer).
+    let mut r = synthetic(600, false);
+    let i = r.index_of("tau1").unwrap();
+    r.rows[0][i] = 1000.0;
+    let full = time_panel(&r, &["tau1", "tau2"], "τ (N m)".into(), Some(100.0));
+    let z = torque_zoom(&r, &full).expect("a zoom panel");
+    assert_eq!(z.x_range, Some((1.0, 100.0)));
+    assert_eq!(z.curves.len(), 2);
+    let d = out_dir("torque_zoom");
+    fig1(&r, &d.join("fig1.png"), &FigureOptions::default()).unwrap();
+    assert_eq!(png_size(&d.join("fig1.png")), (1000, 700));
+    clean(&d);
+}
