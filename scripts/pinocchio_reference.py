@@ -32,7 +32,7 @@ import xml.etree.ElementTree as ET
 import numpy as np
 import pinocchio as pin
 
-ALL_ROBOTS = ["two_link_planar", "ur5", "panda", "double_pendulum", "zebra_zero"]
+ALL_ROBOTS = ["two_link_planar", "ur5", "panda", "double_pendulum", "zebra_zero", "mixed_joints"]
 GRAVITY = [0.0, 0.0, -9.81]
 
 
@@ -71,7 +71,7 @@ def pick_frame(robot, model, links):
         return "tool0" if has("tool0") else "ee_link"
     if robot == "panda":
         return "panda_hand" if has("panda_hand") else "panda_link8"
-    if robot == "zebra_zero":
+    if robot in ("zebra_zero", "mixed_joints"):
         return "tool"
     # default (double pendulum): the last link of the file
     return links[-1]

@@ -202,3 +202,11 @@ fn double_pendulum_matches_pinocchio() {
 fn zebra_zero_matches_pinocchio() {
     check_robot("zebra_zero");
 }
+
+#[test]
+fn every_joint_kind_matches_pinocchio() {
+    // robots/mixed_joints.urdf: continuous joints (one angle here, (cos, sin) in Pinocchio),
+    // revolute and prismatic joints about tilted axes, a fixed joint and a branch, whose joint
+    // order differs from Pinocchio's.
+    check_robot("mixed_joints");
+}
