@@ -69,6 +69,11 @@ fn bad_scenarios_are_rejected_naming_the_key_and_reason() {
     rejected(&["servo.lambda_f=0"], &["servo.lambda_f", "> 0"]);
     rejected(&["servo.lambda_f=-3"], &["servo.lambda_f", "> 0"]);
     rejected(&["robust.epsilon=0"], &["robust.epsilon", "> 0"]);
+    // The unsmoothed law with an error-controlled integrator would crawl, not run.
+    rejected(
+        &["robust.smoothing=\"sign\""],
+        &["robust.smoothing", "chatter", "rk4", "sampled"],
+    );
     rejected(&["robust.epsilon=-1e-2"], &["robust.epsilon"]);
     rejected(&["servo.gamma=[0.0, 1e-2]"], &["servo.gamma", "singular"]);
     rejected(

@@ -586,6 +586,24 @@ impl Scenario {
                 ),
             ));
         }
+        if self.robust.smoothing == "sign"
+            && self.servo.form == ServoForm::Cascade
+            && self.sim.mode == "continuous"
+            && self.sim.integrator != "rk4"
+        {
+            // Measured: no progress past a few milliseconds in a minute, with every adaptive
+            // method and in both coordinates.
+            return Err(invalid(
+                "robust.smoothing",
+                format!(
+                    "\"sign\" (the unsmoothed law (31)) makes the continuous loop chatter on s = 0, \
+                     where the error-controlled integrator '{}' cannot make progress; use \
+                     \"boundary_layer\" or \"tanh\", sim.integrator = \"rk4\" (fixed steps of \
+                     sim.step), or sim.mode = \"sampled\"",
+                    self.sim.integrator
+                ),
+            ));
+        }
         if !matches!(self.robust.nominal.as_str(), "zero" | "model") {
             return Err(invalid(
                 "robust.nominal",
