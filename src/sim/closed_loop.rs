@@ -575,9 +575,10 @@ impl ClosedLoop {
     /// The image measurement at state `x` (the true projection; faults are the runner's).
     pub fn measure(&mut self, x: &[f64]) -> Result<Vector2<f64>, LoopError> {
         let q = get(x, Q);
-        let y = match self.nominal_at {
-            Some(k) if k[0] == q.x && k[1] == q.y => self.nominal_ws.state.y,
-            _ => self.nominal.position(&mut self.nominal_ws, &q)?,
+        let y = if at_q(self.nominal_at, &q) {
+            self.nominal_ws.state.y
+        } else {
+            self.nominal.position(&mut self.nominal_ws, &q)?
         };
         Ok(self.camera.project(&y))
     }
@@ -608,13 +609,13 @@ impl ClosedLoop {
         if self.plant_at != Some(key) {
             let (model, data) = (self.plant.model(), &mut self.plant_ws.data);
             // M depends on q alone: the integrator's Jacobian moves qd at a fixed q.
-            if !matches!(self.plant_at, Some(k) if k[0] == q.x && k[1] == q.y) {
-                self.plant_at = None;
+            let same_q = at_q(self.plant_at, q);
+            self.plant_at = None;
+            if !same_q {
                 let m =
                     crate::algorithms::crba(model, data, q.as_slice()).map_err(TaskError::from)?;
                 self.plant_m = Matrix2::new(m[(0, 0)], m[(0, 1)], m[(1, 0)], m[(1, 1)]);
             }
-            self.plant_at = None;
             let h = crate::algorithms::nonlinear_effects(model, data, q.as_slice(), qd.as_slice())
                 .map_err(TaskError::from)?;
             self.plant_nle = Vector2::new(h[0], h[1]);
@@ -766,11 +767,13 @@ impl ClosedLoop {
         x: &[f64],
         q: &Vector2<f64>,
     ) -> Result<Vector2<f64>, LoopError> {
-        let qd_any = match self.nominal_at {
-            Some(k) if k[0] == q.x && k[1] == q.y => Vector2::new(k[2], k[3]),
-            _ => Vector2::zeros(),
-        };
-        self.evaluate_nominal(q, &qd_any)?;
+        if !at_q(self.nominal_at, q) {
+            // y, J and J^-1 depend on q alone: no dynamics here, the derivative that follows
+            // evaluates them at (q, qd).
+            self.nominal_at = None;
+            self.nominal
+                .evaluate_kinematics(&mut self.nominal_ws, q, &Vector2::zeros())?;
+        }
         let y = self.nominal_ws.state.y;
         let desired = self.desired.eval(t, &get(x, YSTAR));
         let m = Measurement {
@@ -809,6 +812,12 @@ impl ClosedLoop {
             Err(_) => self.camera.theta_star().as_slice().to_vec(),
         }
     }
+}
+
+/// Whether a (q, qd) cache key is at `q` (whatever its qd).
+#[inline]
+fn at_q(key: Option<[f64; 4]>, q: &Vector2<f64>) -> bool {
+    matches!(key, Some(k) if k[0] == q.x && k[1] == q.y)
 }
 
 #[inline]

@@ -646,6 +646,30 @@ impl PlanarTask {
         q: &Vector2<f64>,
         qd: &Vector2<f64>,
     ) -> Result<&'w TaskState, TaskError> {
+        self.evaluate_kinematics(ws, q, qd)?;
+        if !ws.dynamics_terms {
+            return Ok(&ws.state);
+        }
+        self.joint_dynamics(ws, q, qd, true)?;
+        let st = &mut ws.state;
+        let inv = st.j_inv;
+        let inv_t = inv.transpose();
+        st.h = inv_t * st.m * inv;
+        st.h = (st.h + st.h.transpose()) * 0.5;
+        st.d = inv_t * (st.c - st.m * inv * st.jdot) * inv;
+        st.w = inv_t * st.g;
+        Ok(&ws.state)
+    }
+
+    /// The kinematic part of [`PlanarTask::evaluate`]: `y`, `yd`, `J`, `dJ/dt`, `J^-1`, `det J`
+    /// and singular values at `(q, qd)`, with the same singularity check; the dynamics terms
+    /// keep their last values whatever `ws.dynamics_terms` says.
+    pub fn evaluate_kinematics<'w>(
+        &self,
+        ws: &'w mut TaskWorkspace,
+        q: &Vector2<f64>,
+        qd: &Vector2<f64>,
+    ) -> Result<&'w TaskState, TaskError> {
         if ws.dynamics_terms {
             self.kinematics(ws, q, qd)?;
         } else {
@@ -667,19 +691,10 @@ impl PlanarTask {
         }
         let st = &mut ws.state;
         let j = st.j;
-        let inv = Matrix2::new(j[(1, 1)], -j[(0, 1)], -j[(1, 0)], j[(0, 0)]) / st.det_j;
-        st.j_inv = inv;
+        st.j_inv = Matrix2::new(j[(1, 1)], -j[(0, 1)], -j[(1, 0)], j[(0, 0)]) / st.det_j;
         if !ws.dynamics_terms {
             ws.kinematics_at = Some([q.x, q.y]);
-            return Ok(&ws.state);
         }
-        self.joint_dynamics(ws, q, qd, true)?;
-        let st = &mut ws.state;
-        let inv_t = inv.transpose();
-        st.h = inv_t * st.m * inv;
-        st.h = (st.h + st.h.transpose()) * 0.5;
-        st.d = inv_t * (st.c - st.m * inv * st.jdot) * inv;
-        st.w = inv_t * st.g;
         Ok(&ws.state)
     }
 
