@@ -40,7 +40,7 @@ enum Method {
     Rodas4(Box<Rodas4<STATE_DIM>>),
     Rosenbrock23(Box<Rosenbrock23<STATE_DIM>>),
     Dopri5(Box<Dopri5<STATE_DIM>>),
-    Rk4 { step: f64 },
+    Rk4,
 }
 
 /// The continuous integration of one run.
@@ -84,7 +84,7 @@ impl Continuous {
             tol,
             rk4_step: sim.step,
             frozen,
-            method: Method::Rk4 { step: sim.step },
+            method: Method::Rk4,
             coordinates: if sliding {
                 Coordinates::Sliding
             } else {
@@ -118,9 +118,7 @@ impl Continuous {
         };
         let h0 = 1e-5;
         self.method = match self.name.as_str() {
-            "rk4" => Method::Rk4 {
-                step: self.rk4_step,
-            },
+            "rk4" => Method::Rk4,
             "dopri5" => Method::Dopri5(Box::new(Dopri5::new(self.tol, h0))),
             "rosenbrock23" => Method::Rosenbrock23(Box::new(Rosenbrock23::new(self.tol, h0))),
             _ => {
@@ -137,7 +135,7 @@ impl Continuous {
             Method::Rodas4(r) => r.stats,
             Method::Rosenbrock23(r) => r.stats,
             Method::Dopri5(d) => d.stats,
-            Method::Rk4 { .. } => Stats {
+            Method::Rk4 => Stats {
                 min_step: f64::INFINITY,
                 ..Stats::default()
             },
@@ -197,11 +195,11 @@ impl Continuous {
             }
             Method::Rosenbrock23(r) => r.advance(&mut self.t, &mut self.z, t_out, &mut f)?,
             Method::Dopri5(d) => d.advance(&mut self.t, &mut self.z, t_out, &mut f)?,
-            Method::Rk4 { step } => rk4_advance(
+            Method::Rk4 => rk4_advance(
                 &mut self.t,
                 &mut self.z,
                 t_out,
-                *step,
+                self.rk4_step,
                 &mut self.done,
                 &mut f,
             )?,

@@ -339,25 +339,14 @@ impl<const N: usize> Rosenbrock23<N> {
         }
     }
 
-    /// df/dx by forward differences around `(t, y)` (whose f is `self.f0`).
+    /// df/dx around `(t, y)` (whose f is `self.f0`), a fresh one.
     fn jacobian<E>(
         &mut self,
         t: f64,
         y: &[f64; N],
         f: &mut impl FnMut(f64, &[f64], &mut [f64]) -> Result<(), E>,
     ) -> Result<(), E> {
-        let mut yp = *y;
-        let mut fp = [0.0; N];
-        for j in 0..N {
-            let dy = 1e-7 * y[j].abs().max(1e-5);
-            yp[j] = y[j] + dy;
-            f(t, &yp, &mut fp)?;
-            for i in 0..N {
-                self.jac[(i, j)] = (fp[i] - self.f0[i]) / dy;
-            }
-            yp[j] = y[j];
-        }
-        self.stats.evaluations += N as u64;
+        self.stats.evaluations += fd_jacobian(t, y, &self.f0, &[false; N], &mut self.jac, f)?;
         self.jacobians += 1;
         self.jac_age = 0;
         Ok(())
@@ -371,12 +360,7 @@ impl<const N: usize> Rosenbrock23<N> {
         y: &[f64; N],
         f: &mut impl FnMut(f64, &[f64], &mut [f64]) -> Result<(), E>,
     ) -> Result<(), E> {
-        let mut fp = [0.0; N];
-        let dt = 1e-7 * t.abs().max(1e-3);
-        f(t + dt, y, &mut fp)?;
-        for i in 0..N {
-            self.dfdt[i] = (fp[i] - self.f0[i]) / dt;
-        }
+        fd_time_derivative(t, y, &self.f0, &mut self.dfdt, f)?;
         self.stats.evaluations += 1;
         Ok(())
     }
@@ -483,6 +467,54 @@ impl<const N: usize> Rosenbrock23<N> {
         }
         Ok(())
     }
+}
+
+/// df/dx by forward differences around `(t, y)`, whose f is `f0` (steps 1e-7 max(|y_j|, 1e-5)),
+/// into `jac`; the columns marked in `frozen` (states nothing depends on) are zero and cost no
+/// evaluation. Returns the evaluations made.
+pub(super) fn fd_jacobian<const N: usize, E>(
+    t: f64,
+    y: &[f64; N],
+    f0: &[f64; N],
+    frozen: &[bool; N],
+    jac: &mut nalgebra::SMatrix<f64, N, N>,
+    f: &mut impl FnMut(f64, &[f64], &mut [f64]) -> Result<(), E>,
+) -> Result<u64, E> {
+    let mut yp = *y;
+    let mut fp = [0.0; N];
+    let mut evaluations = 0;
+    for j in 0..N {
+        if frozen[j] {
+            jac.column_mut(j).fill(0.0);
+            continue;
+        }
+        let dy = 1e-7 * y[j].abs().max(1e-5);
+        yp[j] = y[j] + dy;
+        f(t, &yp, &mut fp)?;
+        evaluations += 1;
+        for i in 0..N {
+            jac[(i, j)] = (fp[i] - f0[i]) / dy;
+        }
+        yp[j] = y[j];
+    }
+    Ok(evaluations)
+}
+
+/// df/dt at `(t, y)`, whose f is `f0`, by a forward difference (step 1e-7 max(|t|, 1e-3)).
+pub(super) fn fd_time_derivative<const N: usize, E>(
+    t: f64,
+    y: &[f64; N],
+    f0: &[f64; N],
+    dfdt: &mut [f64; N],
+    f: &mut impl FnMut(f64, &[f64], &mut [f64]) -> Result<(), E>,
+) -> Result<(), E> {
+    let mut fp = [0.0; N];
+    let dt = 1e-7 * t.abs().max(1e-3);
+    f(t + dt, y, &mut fp)?;
+    for i in 0..N {
+        dfdt[i] = (fp[i] - f0[i]) / dt;
+    }
+    Ok(())
 }
 
 /// LU factors with partial pivoting of a small fixed-size matrix (no allocation).

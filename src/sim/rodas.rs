@@ -8,7 +8,7 @@
 //! follows the slow motion and the step grows to what the slow motion allows; the dense output
 //! lets the records be sampled at any rate without cutting steps at every output time.
 
-use super::integrate::{Lu, Stats, Tolerances};
+use super::integrate::{fd_jacobian, fd_time_derivative, Lu, Stats, Tolerances};
 
 /// The step size fell below 1e-13 s without an acceptable step (the solution is not smooth
 /// there at any resolution: a discontinuity, or a stiffness the linearisation misses).
@@ -126,10 +126,6 @@ pub struct Rodas4<const N: usize> {
     pub frozen: [bool; N],
     pub stats: Stats,
     pub jacobians: u64,
-    /// Accepted steps one Jacobian serves (1: a fresh one every step, as the method's order
-    /// assumes); a rejected step always gets a fresh one.
-    pub jacobian_reuse: u32,
-    jac_age: u32,
 }
 
 impl<const N: usize> Rodas4<N> {
@@ -153,8 +149,6 @@ impl<const N: usize> Rodas4<N> {
                 ..Stats::default()
             },
             jacobians: 0,
-            jacobian_reuse: 1,
-            jac_age: u32::MAX,
         }
     }
 
@@ -163,46 +157,16 @@ impl<const N: usize> Rodas4<N> {
         self.t
     }
 
-    /// Forward-difference Jacobian df/dx and time derivative df/dt at `(t, y)`.
+    /// A fresh df/dx and df/dt at the integrator's point (whose f is `self.f0`).
     fn linearise<E: From<StepUnderflow>>(
         &mut self,
         f: &mut impl FnMut(f64, &[f64], &mut [f64]) -> Result<(), E>,
     ) -> Result<(), E> {
-        let (t, y) = (self.t, self.y);
-        let mut yp = y;
-        let mut fp = [0.0; N];
-        for j in 0..N {
-            if self.frozen[j] {
-                for i in 0..N {
-                    self.jac[(i, j)] = 0.0;
-                }
-                continue;
-            }
-            let dy = 1e-7 * y[j].abs().max(1e-5);
-            yp[j] = y[j] + dy;
-            f(t, &yp, &mut fp)?;
-            self.stats.evaluations += 1;
-            for i in 0..N {
-                self.jac[(i, j)] = (fp[i] - self.f0[i]) / dy;
-            }
-            yp[j] = y[j];
-        }
-        self.jacobians += 1;
-        self.time_derivative(f)
-    }
-
-    /// df/dt at `(t, y)` by a forward difference.
-    fn time_derivative<E: From<StepUnderflow>>(
-        &mut self,
-        f: &mut impl FnMut(f64, &[f64], &mut [f64]) -> Result<(), E>,
-    ) -> Result<(), E> {
-        let mut fp = [0.0; N];
-        let dt = 1e-7 * self.t.abs().max(1e-3);
-        f(self.t + dt, &self.y, &mut fp)?;
+        self.stats.evaluations +=
+            fd_jacobian(self.t, &self.y, &self.f0, &self.frozen, &mut self.jac, f)?;
+        fd_time_derivative(self.t, &self.y, &self.f0, &mut self.dfdt, f)?;
         self.stats.evaluations += 1;
-        for i in 0..N {
-            self.dfdt[i] = (fp[i] - self.f0[i]) / dt;
-        }
+        self.jacobians += 1;
         Ok(())
     }
 
@@ -248,13 +212,10 @@ impl<const N: usize> Rodas4<N> {
             self.stats.evaluations += 1;
             self.f0_valid = true;
         }
-        if self.jac_age >= self.jacobian_reuse {
-            self.linearise(f)?;
-            self.jac_age = 0;
-        } else {
-            // df/dt at the new point, cheap next to df/dx and not reusable (see Rosenbrock23).
-            self.time_derivative(f)?;
-        }
+        // A fresh Jacobian every step, as the method's order assumes (reusing one for 2-8 steps
+        // was measured on Section V: 1.6-2.2 times the steps, and far worse torques). Retries
+        // after a rejection start from the same point and keep it.
+        self.linearise(f)?;
         let mut stage_failure: Option<E> = None;
         let mut u = [[0.0; N]; 6];
         let mut stage = [0.0; N];
@@ -337,7 +298,6 @@ impl<const N: usize> Rodas4<N> {
                 self.y = y1;
                 self.f0_valid = false;
                 self.stats.accept(h);
-                self.jac_age = self.jac_age.saturating_add(1);
                 let factor = if err == 0.0 {
                     6.0
                 } else {
@@ -358,10 +318,6 @@ impl<const N: usize> Rodas4<N> {
                 });
             }
             self.stats.rejected += 1;
-            if self.jac_age > 0 {
-                self.linearise(f)?;
-                self.jac_age = 0;
-            }
             let factor = if err.is_finite() {
                 (0.9 * err.powf(-0.25)).clamp(0.1, 0.5)
             } else {
