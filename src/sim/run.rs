@@ -312,7 +312,6 @@ pub fn simulate(s: &Scenario, control: &RunControl) -> Result<SimOutcome, Scenar
                     saturated += sig.saturated as usize;
                 }
                 records.rows.push(row(t, &sig, np));
-
                 let e = sig.e_c.norm();
                 if !e.is_finite() || e > s.sim.divergence_limit || !x.iter().all(|v| v.is_finite())
                 {
@@ -346,7 +345,7 @@ pub fn simulate(s: &Scenario, control: &RunControl) -> Result<SimOutcome, Scenar
     if let Some(c) = &cont {
         stats = c.stats();
     }
-    let summary = summarize(
+    let mut summary = summarize(
         s,
         &lp,
         &records,
@@ -360,7 +359,6 @@ pub fn simulate(s: &Scenario, control: &RunControl) -> Result<SimOutcome, Scenar
         t,
         wall.elapsed().as_secs_f64(),
     );
-    let mut summary = summary;
     if let Some(c) = cont {
         summary.coordinates = Some(c.coordinates);
         summary.coordinate_switch = c.switch;
