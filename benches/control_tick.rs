@@ -1,10 +1,14 @@
-//! One control tick of the cascade on the Zebra Zero (task terms, rho, the I&I law, the
-//! sliding-mode law: `ClosedLoop::command`) and one closed-loop derivative (the tick plus the
-//! plant's forward dynamics), for the target of issue 6: a tick at most half of Pinocchio's
-//! crba + coriolis + frame_jacobian + jacobian_dot on the same model.
+//! One control tick of the cascade controller object on the Zebra Zero (task terms, rho, the
+//! I&I law, the sliding-mode law: `Controller::output` of the continuous form, and the discrete
+//! `Controller::update` with the implicit law at 1 kHz) and one closed-loop derivative (the
+//! tick plus the camera and the plant's forward dynamics), for the target of issue 6: a tick
+//! at most half of Pinocchio's crba + coriolis + frame_jacobian + jacobian_dot on the same
+//! model.
 
 use criterion::{black_box, criterion_group, criterion_main, Criterion};
-use iivs::sim::{closed_loop::STATE_DIM, ClosedLoop, Scenario, DEFAULT_SCENARIO};
+use iivs::control::ControllerState;
+use iivs::sim::closed_loop::{CONTROLLER, STATE_DIM};
+use iivs::sim::{ClosedLoop, Scenario, DEFAULT_SCENARIO};
 
 fn zebra(rho: &str) -> Scenario {
     let sets: Vec<String> = [
@@ -39,16 +43,19 @@ fn control_tick(c: &mut Criterion) {
                 x[1] -= 1e-3 * k as f64;
                 x[2] = 0.01 * k as f64;
                 x[3] = -0.02 * k as f64;
-                let y_c = lp.measure(&x).unwrap();
-                (x, y_c)
+                let m = lp.measure(0.5, &x).unwrap();
+                (x, m)
             })
             .collect();
         let mut k = 0;
         c.bench_function(&format!("control_tick/zebra_zero/{name}"), |b| {
             b.iter(|| {
                 k = (k + 1) % states.len();
-                let (x, y_c) = &states[k];
-                lp.command(black_box(0.5), black_box(x), black_box(y_c))
+                let (x, m) = &states[k];
+                let c = ControllerState::from_slice(&x[CONTROLLER..]);
+                lp.controller
+                    .as_dyn()
+                    .output(black_box(&c), black_box(m))
                     .unwrap()
             })
         });
@@ -56,10 +63,32 @@ fn control_tick(c: &mut Criterion) {
         c.bench_function(&format!("closed_loop_derivative/zebra_zero/{name}"), |b| {
             b.iter(|| {
                 k = (k + 1) % states.len();
-                lp.derivatives(black_box(0.5), black_box(&states[k].0), &mut dx, None)
+                lp.derivatives(black_box(0.5), black_box(&states[k].0), &mut dx)
                     .unwrap()
             })
         });
+        // The discrete update of the implicit law: the controller advances its own states
+        // over 1 ms and solves the implicit inclusion.
+        let mut s = s.clone();
+        s.sim.mode = "sampled".into();
+        s.sim.control_period = 1e-3;
+        s.robust.smoothing = "implicit".into();
+        let mut lp = ClosedLoop::new(&s).unwrap();
+        lp.initial_state(&s).unwrap();
+        let mut tick = 0u64;
+        c.bench_function(
+            &format!("discrete_update_implicit/zebra_zero/{name}"),
+            |b| {
+                b.iter(|| {
+                    tick += 1;
+                    k = (k + 1) % states.len();
+                    let mut m = states[k].1;
+                    m.t = tick as f64 * 1e-3;
+                    m.frame = None;
+                    lp.controller.as_dyn().update(black_box(&m)).unwrap()
+                })
+            },
+        );
     }
 }
 

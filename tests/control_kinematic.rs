@@ -31,7 +31,7 @@ fn consistent_start(lp: &Loop<PaperReference>, e_cf0: Vector2<f64>) -> X {
     let mut c = lp.servo.initial_state(&ys0, &ys0);
     c.y_cf += e_cf0;
     // v_f depends on y_c only through the measurement's y_c, which (7) does not use.
-    let m = Measurement {
+    let m = ServoInput {
         y_c: ys0,
         ystar_c: ys0,
         ystar_c_dot: lp.traj.derivative(0.0, &ys0),

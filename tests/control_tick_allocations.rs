@@ -5,6 +5,8 @@
 use std::alloc::{GlobalAlloc, Layout, System};
 use std::cell::Cell;
 
+use iivs::control::{ControllerState, Measurement};
+use iivs::sim::closed_loop::CONTROLLER;
 use iivs::sim::{ClosedLoop, Scenario, DEFAULT_SCENARIO};
 
 struct Counting;
@@ -72,12 +74,23 @@ fn a_control_tick_allocates_nothing() {
         let s = zebra_scenario(rho);
         let mut lp = ClosedLoop::new(&s).unwrap();
         let x = lp.initial_state(&s).unwrap();
-        let y_c = lp.measure(&x).unwrap();
+        let m = lp.measure(0.0, &x).unwrap();
+        let c = ControllerState::from_slice(&x[CONTROLLER..]);
         let z = lp.to_sliding(0.0, &x).unwrap();
         let mut dx = [0.0; iivs::sim::closed_loop::STATE_DIM];
+        // The discrete form with the implicit law, on its own loop.
+        let mut sampled = s.clone();
+        sampled.sim.mode = "sampled".into();
+        sampled.robust.smoothing = "implicit".into();
+        let mut dl = ClosedLoop::new(&sampled).unwrap();
+        dl.initial_state(&sampled).unwrap();
         // Warm up (first calls may size lazily-initialised buffers), then count.
-        lp.command(0.0, &x, &y_c).unwrap();
-        lp.derivatives(0.0, &x, &mut dx, None).unwrap();
+        lp.controller.as_dyn().output(&c, &m).unwrap();
+        dl.controller
+            .as_dyn()
+            .update(&Measurement { t: 1e-3, ..m })
+            .unwrap();
+        lp.derivatives(0.0, &x, &mut dx).unwrap();
         lp.sliding_derivatives(0.0, &z, &mut dx, false).unwrap();
         let before = allocations();
         for k in 0..100 {
@@ -86,10 +99,18 @@ fn a_control_tick_allocates_nothing() {
             let mut xk = x;
             xk[0] += 1e-3 * k as f64;
             xk[3] += 1e-3 * k as f64;
-            let y_c = lp.measure(&xk).unwrap();
-            let (tau, _, _) = lp.command(t, &xk, &y_c).unwrap();
+            let m = lp.measure(t, &xk).unwrap();
+            let c = ControllerState::from_slice(&xk[CONTROLLER..]);
+            let tau = lp.controller.as_dyn().output(&c, &m).unwrap().value();
             assert!(tau.iter().all(|v| v.is_finite()));
-            lp.derivatives(t, &xk, &mut dx, None).unwrap();
+            let md = Measurement {
+                t: 2e-3 + t,
+                frame: if k % 30 == 0 { m.frame } else { None },
+                ..m
+            };
+            let tau = dl.controller.as_dyn().update(&md).unwrap().value();
+            assert!(tau.iter().all(|v| v.is_finite()));
+            lp.derivatives(t, &xk, &mut dx).unwrap();
             let z = lp.to_sliding(t, &xk).unwrap();
             lp.sliding_derivatives(t, &z, &mut dx, false).unwrap();
         }

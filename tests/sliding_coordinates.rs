@@ -79,7 +79,7 @@ fn check(file: &str) {
         let mut dz = [0.0; STATE_DIM];
         lp.sliding_derivatives(t, &z, &mut dz, false).unwrap();
         let mut dx = [0.0; STATE_DIM];
-        lp.derivatives(t, x, &mut dx, None).unwrap();
+        lp.derivatives(t, x, &mut dx).unwrap();
         for i in (0..STATE_DIM).filter(|i| !(2..4).contains(i)) {
             assert!(
                 (dz[i] - dx[i]).abs() <= 1e-12 * (1.0 + dx[i].abs()),

@@ -43,6 +43,13 @@ pub enum ControlError {
     /// Initial bias estimates were given but the bias columns are disabled.
     #[error("bias_hat0 is nonzero but bias_columns is false")]
     BiasWithoutColumns,
+    /// The servo's form does not match the controller (the cascade controller needs
+    /// `Form::Cascade`, the kinematic one `Form::Kinematic`).
+    #[error("the servo's form does not match the controller (cascade vs kinematic)")]
+    WrongForm,
+    /// The implicit sliding-mode law is a discrete-time law: it needs the sampling period.
+    #[error("the implicit sliding-mode law needs the sampling period (options.period)")]
+    ImplicitNeedsPeriod,
     /// A grid was requested with fewer than one point in a direction.
     #[error("grid `{name}` needs at least one point")]
     EmptyGrid {

@@ -145,9 +145,9 @@ impl IiState {
     }
 }
 
-/// The controller's inputs at one instant: y_c measured, y^*_c and dy^*_c/dt desired.
+/// The servo's inputs at one instant: y_c measured, y^*_c and dy^*_c/dt desired.
 #[derive(Debug, Clone, Copy, PartialEq)]
-pub struct Measurement {
+pub struct ServoInput {
     /// y_c, the measured image position (1).
     pub y_c: Vector2<f64>,
     /// y^*_c, the desired image position.
@@ -158,7 +158,7 @@ pub struct Measurement {
 
 /// Time derivatives of the inputs, needed for dv_r/dt ([`IiServo::output_rate`]).
 #[derive(Debug, Clone, Copy, PartialEq)]
-pub struct MeasurementRates {
+pub struct ServoInputRates {
     /// dy_c/dt = K_p dy/dt of the measured motion.
     pub y_c_dot: Vector2<f64>,
     /// d^2y^*_c/dt^2.
@@ -166,7 +166,7 @@ pub struct MeasurementRates {
 }
 
 /// The I&I adaptive visual servo (Sections II-A and IV-A), a continuous-time system with state
-/// [`IiState`], input [`Measurement`] and output v (24) or v_r (46).
+/// [`IiState`], input [`ServoInput`] and output v (24) or v_r (46).
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct IiServo {
     gamma_inv: Matrix2<f64>,
@@ -335,33 +335,33 @@ impl IiServo {
     }
 
     /// dy^*_cf/dt of (11), algebraic in the state.
-    fn ystar_cf_dot(&self, x: &IiState, m: &Measurement) -> Vector2<f64> {
+    fn ystar_cf_dot(&self, x: &IiState, m: &ServoInput) -> Vector2<f64> {
         m.ystar_c - x.ystar_cf * self.lambda_f
     }
 
     /// Filtered regressor input w_f = lambda_f e_cf - dy^*_cf/dt - lambda y_cf of (10)/(41).
-    pub fn w_f(&self, x: &IiState, m: &Measurement) -> Vector2<f64> {
+    pub fn w_f(&self, x: &IiState, m: &ServoInput) -> Vector2<f64> {
         x.e_cf() * self.lambda_f - self.ystar_cf_dot(x, m) - x.y_cf * self.lambda
     }
 
     /// Unfiltered regressor input w = lambda_f e_c - dy^*_c/dt - lambda y_c of (9)/(46), the
     /// input whose filter (8) is w_f.
-    pub fn w(&self, m: &Measurement) -> Vector2<f64> {
+    pub fn w(&self, m: &ServoInput) -> Vector2<f64> {
         (m.y_c - m.ystar_c) * self.lambda_f - m.ystar_c_dot - m.y_c * self.lambda
     }
 
     /// Psi_f of (10) (kinematic) or Psi-bar_f of (41) (cascade), built algebraically from the
     /// filtered states; bias block (kappa/lambda_f) I.
-    pub fn psi_f(&self, x: &IiState, m: &Measurement) -> Regressor {
+    pub fn psi_f(&self, x: &IiState, m: &ServoInput) -> Regressor {
         self.regressor_of(&self.w_f(x, m), 1.0 / self.lambda_f)
     }
 
     /// Psi of (9) (kinematic) or Psi-bar of (46) (cascade); bias block kappa I.
-    pub fn psi(&self, m: &Measurement) -> Regressor {
+    pub fn psi(&self, m: &ServoInput) -> Regressor {
         self.regressor_of(&self.w(m), 1.0)
     }
 
-    fn terms(&self, x: &IiState, m: &Measurement) -> Terms {
+    fn terms(&self, x: &IiState, m: &ServoInput) -> Terms {
         Terms {
             e_c: m.y_c - m.ystar_c,
             e_cf: x.e_cf(),
@@ -371,23 +371,23 @@ impl IiServo {
     }
 
     /// beta_1 = -Psi_f^T Gamma^{-1} e_cf of (14)/(42).
-    pub fn beta1(&self, x: &IiState, m: &Measurement) -> Params {
+    pub fn beta1(&self, x: &IiState, m: &ServoInput) -> Params {
         -self.psi_f(x, m).transpose() * (self.gamma_inv * x.e_cf())
     }
 
     /// z = theta-hat - theta^* + beta_1 of (16)/(44), for a known theta^* (analysis only).
-    pub fn z(&self, x: &IiState, m: &Measurement, theta_star: &Params) -> Params {
+    pub fn z(&self, x: &IiState, m: &ServoInput, theta_star: &Params) -> Params {
         x.theta_hat - theta_star + self.beta1(x, m)
     }
 
     /// The filtered control v_f = Psi_f (theta-hat + beta_1) of (7), or v_rf of (45).
-    pub fn filtered_output(&self, x: &IiState, m: &Measurement) -> Vector2<f64> {
+    pub fn filtered_output(&self, x: &IiState, m: &ServoInput) -> Vector2<f64> {
         self.psi_f(x, m) * (x.theta_hat + self.beta1(x, m))
     }
 
     /// The control: v of (24) (kinematic) or v_r of (46) (cascade),
     /// Psi (theta-hat - Psi_f^T Gamma^{-1} e_cf) - Psi_f Psi_f^T Gamma^{-1} e_c.
-    pub fn output(&self, x: &IiState, m: &Measurement) -> Vector2<f64> {
+    pub fn output(&self, x: &IiState, m: &ServoInput) -> Vector2<f64> {
         let t = self.terms(x, m);
         let a = x.theta_hat - t.psi_f.transpose() * (self.gamma_inv * t.e_cf);
         t.psi * a - t.psi_f * (t.psi_f.transpose() * (self.gamma_inv * t.e_c))
@@ -395,7 +395,7 @@ impl IiServo {
 
     /// Time derivatives of the controller state: (4), (11), and
     /// dtheta-hat/dt = -[2 lambda_f Psi_f - Psi]^T Gamma^{-1} e_cf of (13)/(43).
-    pub fn derivatives(&self, x: &IiState, m: &Measurement) -> IiState {
+    pub fn derivatives(&self, x: &IiState, m: &ServoInput) -> IiState {
         let t = self.terms(x, m);
         IiState {
             y_cf: m.y_c - x.y_cf * self.lambda_f,
@@ -410,7 +410,7 @@ impl IiServo {
     ///
     /// This is what d^2y_r/dt^2 in rho of (70) needs (via d^2y_m/dt^2 = -lambda dy_m/dt +
     /// dv_r/dt); no differencing of a sampled signal.
-    pub fn output_rate(&self, x: &IiState, m: &Measurement, r: &MeasurementRates) -> Vector2<f64> {
+    pub fn output_rate(&self, x: &IiState, m: &ServoInput, r: &ServoInputRates) -> Vector2<f64> {
         let t = self.terms(x, m);
         let gi = &self.gamma_inv;
         let (lf, l) = (self.lambda_f, self.lambda);

@@ -10,6 +10,12 @@ pub trait ReferenceSignal {
     fn eval(&self, t: f64) -> (Vector2<f64>, Vector2<f64>, Vector2<f64>);
 }
 
+impl<R: ReferenceSignal + ?Sized> ReferenceSignal for Box<R> {
+    fn eval(&self, t: f64) -> (Vector2<f64>, Vector2<f64>, Vector2<f64>) {
+        (**self).eval(t)
+    }
+}
+
 impl<R: ReferenceSignal + ?Sized> ReferenceSignal for &R {
     fn eval(&self, t: f64) -> (Vector2<f64>, Vector2<f64>, Vector2<f64>) {
         (**self).eval(t)
@@ -167,6 +173,17 @@ impl<R: ReferenceSignal> DesiredTrajectory<R> {
             reference,
             rate: positive("rate", rate)?,
         })
+    }
+
+    /// The same trajectory with its reference boxed, the form a controller object owns.
+    pub fn boxed(self) -> DesiredTrajectory<Box<dyn ReferenceSignal + Send>>
+    where
+        R: Send + 'static,
+    {
+        DesiredTrajectory {
+            reference: Box::new(self.reference),
+            rate: self.rate,
+        }
     }
 
     /// The reference signal r.

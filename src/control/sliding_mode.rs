@@ -85,6 +85,10 @@ pub enum Smoothing {
     Tanh,
     /// The unsmoothed unit vector s/|s| of (31) (0 at s = 0).
     Sign,
+    /// The implicit (backward-Euler) discretisation of the set-valued sign of (31) (see
+    /// [`super::implicit`]): a discrete-time law, used by a controller's `update` at its
+    /// sampling period. Its continuous-time form is [`Smoothing::Sign`].
+    Implicit,
 }
 
 /// The robust law (31)/(69): F = F-hat - rho sigma(s) - K_D s, K_D = diag(k_d1, k_d2) > 0.
@@ -140,7 +144,7 @@ impl RobustLaw {
         match self.smoothing {
             Smoothing::BoundaryLayer => s / (s.norm() + self.epsilon),
             Smoothing::Tanh => s.map(|si| (si / self.epsilon).tanh()),
-            Smoothing::Sign => {
+            Smoothing::Sign | Smoothing::Implicit => {
                 let n = s.norm();
                 if n > 0.0 {
                     s / n

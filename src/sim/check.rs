@@ -7,7 +7,6 @@ use super::scenario::{Scenario, ScenarioError};
 use crate::control::{
     condition15_min_eig, condition15_worst_over_grid, stability_certificate, CertificateOptions,
 };
-use crate::vision::Camera;
 
 /// The worst case of condition (15) over a (phi, h) range of K_p by (71).
 #[derive(Clone, Debug, Serialize)]
@@ -54,15 +53,7 @@ pub fn check(
     s: &Scenario,
     range: Option<([f64; 2], [f64; 2], usize)>,
 ) -> Result<CheckReport, ScenarioError> {
-    let camera = match (s.camera.kp, s.camera.phi, s.camera.h) {
-        (Some(kp), _, _) => Camera::from_matrix(
-            nalgebra::Matrix2::new(kp[0][0], kp[0][1], kp[1][0], kp[1][1]),
-            Vector2::zeros(),
-        ),
-        (None, Some(phi), Some(h)) => Camera::from_rotation_and_discrepancy(phi, h),
-        _ => unreachable!("validated"),
-    }
-    .map_err(|e| super::scenario::invalid("camera", e.to_string()))?;
+    let camera = super::closed_loop::scenario_camera(s)?;
     let kp = camera.kp();
     let g = s.gamma();
     let c15 = condition15_min_eig(&kp, &g);

@@ -185,7 +185,7 @@ impl Continuous {
             if sliding {
                 lp.sliding_derivatives(t, z, dz, leave)
             } else {
-                lp.derivatives(t, z, dz, None)
+                lp.derivatives(t, z, dz)
             }
         };
         match &mut self.method {

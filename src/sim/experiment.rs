@@ -9,8 +9,9 @@
 //! - the visual law (24) with the adaptation (13) runs every `visual_period` s on the newest
 //!   frame it has; its Cartesian command v goes through the nominal model's inverse Jacobian
 //!   (at the encoder angles) to joint velocity commands, clipped at the URDF velocity limits;
-//!   between ticks the controller's own states ((66), (4), (11), (13)) are integrated with the
-//!   measurement held (RK4, `controller_substeps` steps per tick);
+//!   between ticks the controller object integrates its own states ((66), (4), (11), (13))
+//!   with the measurement held (its discrete update; `controller_substeps` is no longer read:
+//!   the controller picks its substeps from its own rates);
 //! - a proportional joint-velocity loop, every `servo_period` s (the HCTL-1100's mode),
 //!   tau = K_v (qd_cmd - qd) (+ the nominal model's gravity if `gravity_compensation`),
 //!   clipped at the URDF effort limits, drives the plant (the plant URDF's dynamics with a
@@ -22,19 +23,17 @@
 //! camera sees): the link angle is the play operator of the motor angle, so at every reversal of
 //! a joint's motion the link stands still until the motor has crossed the band.
 
-use std::sync::atomic::Ordering;
 use std::time::Instant;
 
 use nalgebra::{Matrix2, Vector2};
 use rand::{Rng, SeedableRng};
 use serde::{Deserialize, Serialize};
 
-use super::closed_loop::ClosedLoop;
+use super::closed_loop::{ClosedLoop, LoopError, Signals};
 use super::integrate::Stats;
-use super::run::{columns, summarize, RunControl, SimOutcome, SingularAt, Status};
+use super::run::{columns, row, summarize, RunControl, RunLog, SimOutcome};
 use super::scenario::{invalid, non_negative, positive, Scenario, ScenarioError, ServoForm};
-use crate::control::{IiState, Measurement};
-use crate::records::Records;
+use crate::control::Measurement;
 use crate::task::TaskError;
 
 /// A pinhole camera whose image plane is parallel to the task plane (`[camera.pinhole]`), an
@@ -237,6 +236,7 @@ pub fn experiment_columns(n_params: usize) -> Vec<String> {
 #[derive(Clone, Copy)]
 struct Frame {
     available_at: f64,
+    captured_at: f64,
     y_c: Vector2<f64>,
 }
 
@@ -251,44 +251,319 @@ fn gaussian(rng: &mut rand::rngs::SmallRng) -> f64 {
     (-2.0 * u1.ln()).sqrt() * (std::f64::consts::TAU * u2).cos()
 }
 
-/// The controller's state between ticks: y^*_c of (66) and the I&I state.
-#[derive(Clone, Copy)]
-struct Controller {
-    ystar: Vector2<f64>,
-    ii: IiState,
-}
-
-impl Controller {
-    fn to_array(self) -> [f64; 12] {
-        let mut x = [0.0; 12];
-        x[0] = self.ystar.x;
-        x[1] = self.ystar.y;
-        x[2..12].copy_from_slice(self.ii.to_vector().as_slice());
-        x
-    }
-    fn from_array(x: &[f64; 12]) -> Self {
-        Self {
-            ystar: Vector2::new(x[0], x[1]),
-            ii: IiState::from_vector(&nalgebra::SVector::<f64, 10>::from_column_slice(&x[2..])),
+/// Runs a scenario with an `[experiment]` section (see the module docs). Same records, summary
+/// and statuses as [`super::simulate`]; the visual law is the [`crate::control::KinematicController`]
+/// object's discrete update, fed the encoder readings and the frames as they are delivered.
+pub fn run_experiment(s: &Scenario, control: &RunControl) -> Result<SimOutcome, ScenarioError> {
+    let wall = Instant::now();
+    let e = s
+        .experiment
+        .as_ref()
+        .ok_or_else(|| invalid("experiment", "missing"))?;
+    e.validate(s)?;
+    let mut lp = ClosedLoop::new(s)?;
+    let x0 = lp.initial_state(s)?;
+    let np = lp.n_params();
+    let mut log = RunLog::new(experiment_columns(np), s);
+    let mut world = World::new(&lp, e, s, &x0)?;
+    let n_visual = (s.sim.duration / e.visual_period).ceil() as usize;
+    let n_servo = ((e.visual_period / e.servo_period).round() as usize).max(1);
+    let h_servo = e.visual_period / n_servo as f64;
+    let dt_out = 1.0 / s.sim.output_rate;
+    let mut next_out = 0.0;
+    let mut t = 0.0;
+    let mut ticks = 0u64;
+    'outer: for k in 0..=n_visual {
+        t = k as f64 * e.visual_period;
+        // The visual law on the encoders and the newest delivered frame.
+        let m = world.reading(t);
+        let qd_cmd = match lp.controller.as_dyn().update(&m) {
+            Ok(c) => c.value(),
+            Err(err) => {
+                log.fail(&err.into(), t);
+                break;
+            }
+        };
+        let mut sat_now = lp.controller.diagnostics().saturated;
+        // The velocity loop and the plant over the tick (the last tick only writes its row).
+        let servo_ticks = if k == n_visual { 1 } else { n_servo };
+        for js in 0..servo_ticks {
+            let ts = t + js as f64 * h_servo;
+            if ts >= next_out - 1e-12 || k == n_visual {
+                next_out += dt_out;
+                match world.row(&mut lp, ts, &qd_cmd, sat_now) {
+                    Ok((r, err_norm)) => log.push(r, ts, err_norm),
+                    Err(err) => log.fail(&err, ts),
+                }
+                if !log.running() {
+                    break 'outer;
+                }
+            }
+            if k == n_visual {
+                break 'outer;
+            }
+            let step = world
+                .capture_frames(&mut lp, ts, &mut log)
+                .and_then(|()| world.servo_period(&mut lp, ts, h_servo, &qd_cmd));
+            match step {
+                Ok(sat) => sat_now |= sat,
+                Err(err) => {
+                    log.fail(&err, ts);
+                    break 'outer;
+                }
+            }
+            ticks += 1;
+        }
+        log.saturated += sat_now as usize;
+        log.poll(control, t, s.sim.duration);
+        if !log.running() {
+            break;
         }
     }
+    let stats = Stats {
+        accepted: ticks,
+        rejected: 0,
+        evaluations: world.evaluations,
+        min_step: h_servo,
+        max_step: h_servo,
+    };
+    let summary = summarize(
+        s,
+        &lp,
+        &log,
+        e.cartesian_unit,
+        &stats,
+        t,
+        wall.elapsed().as_secs_f64(),
+    );
+    Ok(SimOutcome {
+        records: log.records,
+        summary,
+    })
 }
 
-fn controller_rate(lp: &ClosedLoop, t: f64, x: &[f64; 12], y_c: &Vector2<f64>) -> [f64; 12] {
-    let c = Controller::from_array(x);
-    let desired = lp.desired.eval(t, &c.ystar);
-    let m = Measurement {
-        y_c: *y_c,
-        ystar_c: desired.y,
-        ystar_c_dot: desired.y_dot,
-    };
-    let d = lp.servo.derivatives(&c.ii, &m);
-    let ystar_dot = lp.desired.derivative(t, &c.ystar);
-    Controller {
-        ystar: ystar_dot,
-        ii: d,
+/// The simulated robot and camera of the experiment around the controller: motor and link
+/// angles (backlash between them), the velocity loop, and the frames on their way.
+struct World<'e> {
+    e: &'e ExperimentSection,
+    q_m: Vector2<f64>,
+    qd_m: Vector2<f64>,
+    q_link: Vector2<f64>,
+    tau: Vector2<f64>,
+    rotor: Matrix2<f64>,
+    plant_ws: crate::task::TaskWorkspace,
+    nominal_ws: crate::task::TaskWorkspace,
+    queue: std::collections::VecDeque<Frame>,
+    next_frame: usize,
+    /// The newest frame delivered to the controller: (image point, capture time, delivered).
+    latest: Option<(Vector2<f64>, f64)>,
+    rng: rand::rngs::SmallRng,
+    resolution: [f64; 2],
+    evaluations: u64,
+}
+
+impl<'e> World<'e> {
+    fn new(
+        lp: &ClosedLoop,
+        e: &'e ExperimentSection,
+        s: &Scenario,
+        x0: &[f64],
+    ) -> Result<Self, ScenarioError> {
+        let q = Vector2::new(x0[0], x0[1]);
+        let resolution = s
+            .camera
+            .pinhole
+            .as_ref()
+            .map(|p| p.resolution)
+            .unwrap_or([f64::INFINITY, f64::INFINITY]);
+        let mut nominal_ws = lp.nominal_task().workspace();
+        nominal_ws.per_body_terms = false;
+        let mut plant_ws = lp.plant.task.workspace();
+        plant_ws.per_body_terms = false;
+        Ok(Self {
+            e,
+            q_m: q,
+            qd_m: Vector2::new(x0[2], x0[3]),
+            q_link: q,
+            tau: Vector2::zeros(),
+            rotor: Matrix2::from_diagonal(&Vector2::from(e.rotor_inertia)),
+            plant_ws,
+            nominal_ws,
+            queue: Default::default(),
+            next_frame: 0,
+            latest: None,
+            rng: rand::rngs::SmallRng::seed_from_u64(e.seed),
+            resolution,
+            evaluations: 0,
+        })
     }
-    .to_array()
+
+    /// The controller's reading at a visual tick: the encoders (motor side) and the newest
+    /// frame delivered since the last tick, if any.
+    fn reading(&mut self, t: f64) -> Measurement {
+        let mut newest = None;
+        while let Some(f) = self.queue.front() {
+            if f.available_at <= t + 1e-12 {
+                newest = Some(*f);
+                self.queue.pop_front();
+            } else {
+                break;
+            }
+        }
+        let mut m = Measurement::joints(t, self.q_m, self.qd_m);
+        if let Some(f) = newest {
+            m = m.with_frame(f.y_c, f.captured_at);
+            self.latest = Some((f.y_c, f.captured_at));
+        }
+        m
+    }
+
+    /// The true image of the plant's link side.
+    fn true_image(
+        &mut self,
+        lp: &mut ClosedLoop,
+    ) -> Result<(Vector2<f64>, Vector2<f64>), LoopError> {
+        let y = lp.plant.task.position(&mut self.plant_ws, &self.q_link)?;
+        Ok((y, lp.sensor.camera.project(&y)))
+    }
+
+    /// Frames captured up to `ts`: noise, quantization, the image bounds, then the queue.
+    fn capture_frames(
+        &mut self,
+        lp: &mut ClosedLoop,
+        ts: f64,
+        log: &mut RunLog,
+    ) -> Result<(), LoopError> {
+        let frame_period = 1.0 / self.e.frame_rate;
+        let latency = self.e.latency_frames as f64 * frame_period;
+        while (self.next_frame as f64) * frame_period <= ts + 1e-12 {
+            let tc = self.next_frame as f64 * frame_period;
+            self.next_frame += 1;
+            let (_, mut yc) = self.true_image(lp)?;
+            if self.e.noise_std > 0.0 {
+                yc.x += self.e.noise_std * gaussian(&mut self.rng);
+                yc.y += self.e.noise_std * gaussian(&mut self.rng);
+            }
+            let qz = self.e.quantization;
+            if qz > 0.0 {
+                yc = yc.map(|u| (u / qz).round() * qz);
+            }
+            let r = self.resolution;
+            let inside = yc.x >= 0.0 && yc.x <= r[0] - 1.0 && yc.y >= 0.0 && yc.y <= r[1] - 1.0;
+            if inside && yc.iter().all(|u| u.is_finite()) {
+                self.queue.push_back(Frame {
+                    available_at: tc + latency,
+                    captured_at: tc,
+                    y_c: yc,
+                });
+            } else {
+                log.dropped += 1;
+            }
+        }
+        Ok(())
+    }
+
+    /// One period of the proportional velocity loop and the plant under it; returns whether
+    /// the torque saturated.
+    fn servo_period(
+        &mut self,
+        lp: &mut ClosedLoop,
+        ts: f64,
+        h_servo: f64,
+        qd_cmd: &Vector2<f64>,
+    ) -> Result<bool, LoopError> {
+        let e = self.e;
+        // On the encoders, i.e. the motor side.
+        self.tau = Vector2::from(e.velocity_gain).component_mul(&(qd_cmd - self.qd_m));
+        if e.gravity_compensation {
+            let st = lp
+                .nominal_task()
+                .evaluate(&mut self.nominal_ws, &self.q_m, &self.qd_m)?;
+            self.tau += st.g;
+        }
+        let mut saturated = false;
+        for i in 0..2 {
+            let l = lp.plant.effort[i];
+            if self.tau[i].abs() > l {
+                self.tau[i] = self.tau[i].clamp(-l, l);
+                saturated = true;
+            }
+        }
+        // (M + rotor) qdd = tau - C qd - G over one servo period.
+        let mut xp = [self.q_m.x, self.q_m.y, self.qd_m.x, self.qd_m.y];
+        let hp = h_servo / e.plant_substeps as f64;
+        let (tau, rotor) = (self.tau, self.rotor);
+        let (task, ws) = (&lp.plant.task, &mut self.plant_ws);
+        let mut evaluations = 0;
+        for j in 0..e.plant_substeps {
+            rk4(&mut xp, ts + j as f64 * hp, hp, |_, xx| {
+                let q = Vector2::new(xx[0], xx[1]);
+                let qd = Vector2::new(xx[2], xx[3]);
+                evaluations += 1;
+                let qdd = if rotor == Matrix2::zeros() {
+                    task.forward_dynamics(ws, &q, &qd, &tau)?
+                } else {
+                    let st = task.evaluate(ws, &q, &qd)?;
+                    let rhs = tau - st.c * qd - st.g;
+                    (st.m + rotor)
+                        .lu()
+                        .solve(&rhs)
+                        .ok_or(TaskError::NonFinite("qdd"))?
+                };
+                Ok([qd.x, qd.y, qdd.x, qdd.y])
+            })?;
+        }
+        self.evaluations += evaluations;
+        if !xp.iter().all(|u| u.is_finite()) {
+            return Err(LoopError::NonFinite);
+        }
+        self.q_m = Vector2::new(xp[0], xp[1]);
+        self.qd_m = Vector2::new(xp[2], xp[3]);
+        let backlash = Vector2::from(e.backlash);
+        for i in 0..2 {
+            self.q_link[i] = play(self.q_link[i], self.q_m[i], backlash[i]);
+        }
+        Ok(saturated)
+    }
+
+    /// One row: the truth (link-side image) beside the controller's diagnostics, then the
+    /// experiment's own columns. Returns it with the true |e_c|.
+    fn row(
+        &mut self,
+        lp: &mut ClosedLoop,
+        t: f64,
+        qd_cmd: &Vector2<f64>,
+        saturated: bool,
+    ) -> Result<(Vec<f64>, f64), LoopError> {
+        let (y, y_c) = self.true_image(lp)?;
+        let d = *lp.controller.diagnostics();
+        let st = lp
+            .plant
+            .task
+            .evaluate_kinematics(&mut self.plant_ws, &self.q_link, &self.qd_m)?;
+        let sig = Signals {
+            y,
+            y_c,
+            ystar_c: d.ystar_c,
+            e_c: y_c - d.ystar_c,
+            e_c_measured: d.e_c,
+            force: st.torque_to_force(&self.tau),
+            tau: self.tau,
+            v: d.v,
+            theta: d.theta_hat,
+            q: self.q_link,
+            qd: self.qd_m,
+            det_j: st.det_j,
+            saturated,
+            ..Signals::default()
+        };
+        let y_meas = self.latest.map_or(d.y_c, |(y, _)| y);
+        let mut r = row(t, &sig, lp.n_params());
+        r.extend_from_slice(&[
+            qd_cmd.x, qd_cmd.y, self.q_m.x, self.q_m.y, y_meas.x, y_meas.y,
+        ]);
+        Ok((r, sig.e_c.norm()))
+    }
 }
 
 fn rk4<const N: usize>(
@@ -312,381 +587,6 @@ fn rk4<const N: usize>(
         x[i] += h / 6.0 * (k1[i] + 2.0 * k2[i] + 2.0 * k3[i] + k4[i]);
     }
     Ok(())
-}
-
-/// Runs a scenario with an `[experiment]` section (see the module docs). Same records, summary
-/// and statuses as [`super::simulate`].
-pub fn run_experiment(s: &Scenario, control: &RunControl) -> Result<SimOutcome, ScenarioError> {
-    let wall = Instant::now();
-    let e = s
-        .experiment
-        .as_ref()
-        .ok_or_else(|| invalid("experiment", "missing"))?;
-    e.validate(s)?;
-    let mut lp = ClosedLoop::new(s)?;
-    let x0 = lp.initial_state(s)?;
-    let np = lp.n_params();
-    let mut records = Records::new(experiment_columns(np));
-    let mut nominal_ws = lp.nominal.workspace();
-    let mut plant_ws = lp.plant.workspace();
-    let resolution = s
-        .camera
-        .pinhole
-        .as_ref()
-        .map(|p| p.resolution)
-        .unwrap_or([f64::INFINITY, f64::INFINITY]);
-
-    // Plant state (motor side), link angles, controller state.
-    let mut q_m = Vector2::new(x0[0], x0[1]);
-    let mut qd_m = Vector2::new(x0[2], x0[3]);
-    let mut q_link = q_m;
-    let mut ctrl = Controller {
-        ystar: Vector2::new(x0[4], x0[5]),
-        ii: IiState {
-            y_cf: Vector2::new(x0[6], x0[7]),
-            ystar_cf: Vector2::new(x0[8], x0[9]),
-            theta_hat: nalgebra::SVector::<f64, 6>::from_column_slice(&x0[10..16]),
-        },
-    };
-    let rotor = Matrix2::from_diagonal(&Vector2::from(e.rotor_inertia));
-    let kv = Vector2::from(e.velocity_gain);
-    let backlash = Vector2::from(e.backlash);
-    let mut rng = rand::rngs::SmallRng::seed_from_u64(e.seed);
-
-    let frame_period = 1.0 / e.frame_rate;
-    let latency = e.latency_frames as f64 * frame_period;
-    let mut queue: std::collections::VecDeque<Frame> = Default::default();
-    let mut next_frame = 0usize;
-    let true_image = |lp: &mut ClosedLoop,
-                      ws: &mut crate::task::TaskWorkspace,
-                      q: &Vector2<f64>|
-     -> Result<(Vector2<f64>, Vector2<f64>), TaskError> {
-        let y = lp.nominal.position(ws, q)?;
-        Ok((y, lp.camera.project(&y)))
-    };
-    // Before the first frame arrives the controller uses the view at t = 0.
-    let mut y_meas = true_image(&mut lp, &mut nominal_ws, &q_link)
-        .map(|(_, yc)| yc)
-        .map_err(|err| invalid("robot", err.to_string()))?;
-
-    let mut status = Status::Completed;
-    let mut message = None;
-    let mut singular = None;
-    let mut saturated = 0usize;
-    let mut dropped = 0usize;
-    let mut servo_ticks = 0u64;
-    let mut evaluations = 0u64;
-    let mut last_progress = Instant::now();
-    let n_visual = (s.sim.duration / e.visual_period).ceil() as usize;
-    let n_servo = ((e.visual_period / e.servo_period).round() as usize).max(1);
-    let h_servo = e.visual_period / n_servo as f64;
-    let dt_out = 1.0 / s.sim.output_rate;
-    let mut next_out = 0.0;
-
-    let mut tau = Vector2::zeros();
-    let mut t = 0.0;
-
-    'outer: for k in 0..=n_visual {
-        t = k as f64 * e.visual_period;
-        // --- the visual law: newest delivered frame, command, through J^-1 of the nominal model.
-        while let Some(f) = queue.front() {
-            if f.available_at <= t + 1e-12 {
-                y_meas = f.y_c;
-                queue.pop_front();
-            } else {
-                break;
-            }
-        }
-        let desired = lp.desired.eval(t, &ctrl.ystar);
-        let m = Measurement {
-            y_c: y_meas,
-            ystar_c: desired.y,
-            ystar_c_dot: desired.y_dot,
-        };
-        let v = lp.servo.output(&ctrl.ii, &m);
-        let st = match lp.nominal.evaluate(&mut nominal_ws, &q_m, &qd_m) {
-            Ok(st) => st,
-            Err(err) => {
-                fail(&err, t, &mut status, &mut message, &mut singular);
-                break 'outer;
-            }
-        };
-        let mut qd_cmd = st.j_inv * (v * e.cartesian_unit);
-        let mut sat_now = false;
-        for i in 0..2 {
-            let l = lp.velocity_limit[i];
-            if qd_cmd[i].abs() > l {
-                qd_cmd[i] = qd_cmd[i].clamp(-l, l);
-                sat_now = true;
-            }
-        }
-        // --- the controller's own states over the tick, measurement held.
-        let mut xc = ctrl.to_array();
-        let hc = e.visual_period / e.controller_substeps as f64;
-        for j in 0..e.controller_substeps {
-            let tj = t + j as f64 * hc;
-            let _ = rk4(&mut xc, tj, hc, |tt, xx| {
-                Ok(controller_rate(&lp, tt, xx, &y_meas))
-            });
-        }
-        let ctrl_next = Controller::from_array(&xc);
-        if k == n_visual {
-            // Only the last row remains to be written.
-            record(
-                &mut lp,
-                &mut nominal_ws,
-                &mut records,
-                t,
-                &ctrl,
-                &q_link,
-                &q_m,
-                &qd_m,
-                &tau,
-                &v,
-                &qd_cmd,
-                &y_meas,
-                sat_now,
-                np,
-            );
-            break;
-        }
-        // --- the velocity loop and the plant over the tick.
-        for js in 0..n_servo {
-            let ts = t + js as f64 * h_servo;
-            // Output rows at the servo rate's resolution.
-            if ts >= next_out - 1e-12 {
-                let row_ok = record(
-                    &mut lp,
-                    &mut nominal_ws,
-                    &mut records,
-                    ts,
-                    &ctrl,
-                    &q_link,
-                    &q_m,
-                    &qd_m,
-                    &tau,
-                    &v,
-                    &qd_cmd,
-                    &y_meas,
-                    sat_now,
-                    np,
-                );
-                next_out += dt_out;
-                match row_ok {
-                    Some(err_norm) => {
-                        if !err_norm.is_finite() || err_norm > s.sim.divergence_limit {
-                            status = Status::Diverged;
-                            message = Some(format!(
-                                "t = {ts:.4} s: |e_c| = {err_norm:.3e} exceeds sim.divergence_limit = {}",
-                                s.sim.divergence_limit
-                            ));
-                            break 'outer;
-                        }
-                    }
-                    None => {
-                        status = Status::Diverged;
-                        message = Some(format!("t = {ts:.4} s: the marker left the model"));
-                        break 'outer;
-                    }
-                }
-            }
-            // Camera frames captured in this servo period.
-            while (next_frame as f64) * frame_period <= ts + 1e-12 {
-                let tc = next_frame as f64 * frame_period;
-                next_frame += 1;
-                let yc = match true_image(&mut lp, &mut nominal_ws, &q_link) {
-                    Ok((_, yc)) => yc,
-                    Err(err) => {
-                        fail(&err, ts, &mut status, &mut message, &mut singular);
-                        break 'outer;
-                    }
-                };
-                let mut yc = yc;
-                if e.noise_std > 0.0 {
-                    yc.x += e.noise_std * gaussian(&mut rng);
-                    yc.y += e.noise_std * gaussian(&mut rng);
-                }
-                if e.quantization > 0.0 {
-                    yc = yc.map(|u| (u / e.quantization).round() * e.quantization);
-                }
-                let inside = yc.x >= 0.0
-                    && yc.x <= resolution[0] - 1.0
-                    && yc.y >= 0.0
-                    && yc.y <= resolution[1] - 1.0;
-                if inside && yc.iter().all(|u| u.is_finite()) {
-                    queue.push_back(Frame {
-                        available_at: tc + latency,
-                        y_c: yc,
-                    });
-                } else {
-                    dropped += 1;
-                }
-            }
-            // The proportional velocity loop (on the encoders, i.e. the motor side).
-            tau = kv.component_mul(&(qd_cmd - qd_m));
-            if e.gravity_compensation {
-                match lp.nominal.evaluate(&mut nominal_ws, &q_m, &qd_m) {
-                    Ok(st) => tau += st.g,
-                    Err(err) => {
-                        fail(&err, ts, &mut status, &mut message, &mut singular);
-                        break 'outer;
-                    }
-                }
-            }
-            for i in 0..2 {
-                let l = lp.effort[i];
-                if tau[i].abs() > l {
-                    tau[i] = tau[i].clamp(-l, l);
-                    sat_now = true;
-                }
-            }
-            // The plant over one servo period: (M + rotor) qdd = tau - C qd - G.
-            let mut xp = [q_m.x, q_m.y, qd_m.x, qd_m.y];
-            let hp = h_servo / e.plant_substeps as f64;
-            for j in 0..e.plant_substeps {
-                let r = rk4(&mut xp, ts + j as f64 * hp, hp, |_, xx| {
-                    let q = Vector2::new(xx[0], xx[1]);
-                    let qd = Vector2::new(xx[2], xx[3]);
-                    evaluations += 1;
-                    let qdd = if e.rotor_inertia == [0.0, 0.0] {
-                        lp.plant.forward_dynamics(&mut plant_ws, &q, &qd, &tau)?
-                    } else {
-                        let st = lp.plant.evaluate(&mut plant_ws, &q, &qd)?;
-                        let rhs = tau - st.c * qd - st.g;
-                        (st.m + rotor)
-                            .lu()
-                            .solve(&rhs)
-                            .ok_or(TaskError::NonFinite("qdd"))?
-                    };
-                    Ok([qd.x, qd.y, qdd.x, qdd.y])
-                });
-                if let Err(err) = r {
-                    fail(&err, ts, &mut status, &mut message, &mut singular);
-                    break 'outer;
-                }
-            }
-            q_m = Vector2::new(xp[0], xp[1]);
-            qd_m = Vector2::new(xp[2], xp[3]);
-            for i in 0..2 {
-                q_link[i] = play(q_link[i], q_m[i], backlash[i]);
-            }
-            if !xp.iter().all(|u| u.is_finite()) {
-                status = Status::Diverged;
-                message = Some(format!("t = {ts:.4} s: non-finite plant state"));
-                break 'outer;
-            }
-            servo_ticks += 1;
-        }
-        saturated += sat_now as usize;
-        ctrl = ctrl_next;
-        if control.cancel.is_some_and(|c| c.load(Ordering::Relaxed)) {
-            status = Status::Interrupted;
-            message = Some(format!("interrupted at t = {t:.3} s"));
-            break;
-        }
-        if let Some(p) = control.progress {
-            if last_progress.elapsed().as_millis() >= 100 {
-                p(t / s.sim.duration);
-                last_progress = Instant::now();
-            }
-        }
-    }
-    let unit = s.experiment.as_ref().map_or(1.0, |e| e.cartesian_unit);
-    let stats = Stats {
-        accepted: servo_ticks,
-        rejected: 0,
-        evaluations,
-        min_step: h_servo,
-        max_step: h_servo,
-    };
-    let summary = summarize(
-        s,
-        &lp,
-        &records,
-        unit,
-        status,
-        message,
-        singular,
-        saturated,
-        dropped,
-        &stats,
-        t,
-        wall.elapsed().as_secs_f64(),
-    );
-    Ok(SimOutcome { records, summary })
-}
-
-fn fail(
-    err: &TaskError,
-    t: f64,
-    status: &mut Status,
-    message: &mut Option<String>,
-    singular: &mut Option<SingularAt>,
-) {
-    match err {
-        TaskError::Singular { q, value, .. } => {
-            *status = Status::Singular;
-            *singular = Some(SingularAt {
-                t,
-                q: *q,
-                value: *value,
-            });
-        }
-        _ => *status = Status::Diverged,
-    }
-    *message = Some(format!("t = {t:.4} s: {err}"));
-}
-
-/// Appends one row; returns |e_c| (None if the link's position cannot be evaluated).
-#[allow(clippy::too_many_arguments)]
-fn record(
-    lp: &mut ClosedLoop,
-    ws: &mut crate::task::TaskWorkspace,
-    records: &mut Records,
-    t: f64,
-    ctrl: &Controller,
-    q_link: &Vector2<f64>,
-    q_m: &Vector2<f64>,
-    qd_m: &Vector2<f64>,
-    tau: &Vector2<f64>,
-    v: &Vector2<f64>,
-    qd_cmd: &Vector2<f64>,
-    y_meas: &Vector2<f64>,
-    saturated: bool,
-    np: usize,
-) -> Option<f64> {
-    let st = lp.nominal.evaluate(ws, q_link, qd_m).ok()?;
-    let (y, det_j) = (st.y, st.det_j);
-    let force = st.torque_to_force(tau);
-    let y_c = lp.camera.project(&y);
-    let ystar = ctrl.ystar;
-    let e_c = y_c - ystar;
-    let mut r = vec![
-        t, y.x, y.y, y_c.x, y_c.y, ystar.x, ystar.y, e_c.x, e_c.y, 0.0, 0.0, 0.0,
-    ];
-    r.extend_from_slice(&ctrl.ii.theta_hat.as_slice()[..np]);
-    r.extend_from_slice(&[
-        tau.x,
-        tau.y,
-        q_link.x,
-        q_link.y,
-        qd_m.x,
-        qd_m.y,
-        force.x,
-        force.y,
-        v.x,
-        v.y,
-        det_j,
-        saturated as u8 as f64,
-        qd_cmd.x,
-        qd_cmd.y,
-        q_m.x,
-        q_m.y,
-        y_meas.x,
-        y_meas.y,
-    ]);
-    records.rows.push(r);
-    Some(e_c.norm())
 }
 
 #[cfg(test)]

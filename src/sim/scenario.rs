@@ -209,6 +209,36 @@ pub struct ServoSection {
     /// guarantees nothing).
     #[serde(default)]
     pub allow_condition15_failure: bool,
+    /// Where the cascade's controller takes dy_c/dt from (see `control::image_velocity`):
+    /// "model" (K-hat_p J qdot from theta-hat, the default), "frames" (a filtered derivative of
+    /// the measured image), "sensor" (the simulator's perfect image-velocity sensor, the
+    /// paper's continuous-time idealisation), or "auto" ("sensor" in the continuous mode,
+    /// "model" in the sampled mode).
+    #[serde(default = "default_image_velocity")]
+    pub image_velocity: String,
+    /// Bandwidth (rad/s) of the "frames" estimate.
+    #[serde(default = "default_image_velocity_cutoff")]
+    pub image_velocity_cutoff: f64,
+}
+
+fn default_image_velocity() -> String {
+    "model".into()
+}
+
+fn default_image_velocity_cutoff() -> f64 {
+    20.0
+}
+
+impl ServoSection {
+    /// The image-velocity source this scenario's controller uses ("auto" resolved by
+    /// `sim.mode`).
+    pub fn resolved_image_velocity(&self, mode: &str) -> &str {
+        match (self.image_velocity.as_str(), mode) {
+            ("auto", "sampled") => "model",
+            ("auto", _) => "sensor",
+            (v, _) => v,
+        }
+    }
 }
 
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize)]
@@ -236,7 +266,8 @@ pub struct RobustSection {
     /// Boundary layer width of (69).
     #[serde(default = "default_epsilon")]
     pub epsilon: f64,
-    /// "boundary_layer" (69), "tanh" or "sign".
+    /// "boundary_layer" (69), "tanh", "sign", or "implicit" (the implicit discretisation of
+    /// the sign of (31); sampled mode only).
     #[serde(default = "default_smoothing")]
     pub smoothing: String,
     /// The nominal law F-hat: "zero" (the paper) or "model" (the nominal URDF's H, D, W).
@@ -576,16 +607,43 @@ impl Scenario {
         positive("robust.k_d[1]", self.robust.k_d[1])?;
         if !matches!(
             self.robust.smoothing.as_str(),
-            "boundary_layer" | "tanh" | "sign"
+            "boundary_layer" | "tanh" | "sign" | "implicit"
         ) {
             return Err(invalid(
                 "robust.smoothing",
                 format!(
-                    "'{}' is not one of boundary_layer, tanh, sign",
+                    "'{}' is not one of boundary_layer, tanh, sign, implicit",
                     self.robust.smoothing
                 ),
             ));
         }
+        if self.robust.smoothing == "implicit"
+            && self.servo.form == ServoForm::Cascade
+            && self.sim.mode != "sampled"
+        {
+            return Err(invalid(
+                "robust.smoothing",
+                "\"implicit\" is the discrete-time law of a controller sampled at \
+                 sim.control_period: set sim.mode = \"sampled\" (the continuous-time limit of \
+                 the implicit law is the unsmoothed \"sign\")",
+            ));
+        }
+        if !matches!(
+            self.servo.image_velocity.as_str(),
+            "auto" | "model" | "frames" | "sensor"
+        ) {
+            return Err(invalid(
+                "servo.image_velocity",
+                format!(
+                    "'{}' is not one of auto, model, frames, sensor",
+                    self.servo.image_velocity
+                ),
+            ));
+        }
+        positive(
+            "servo.image_velocity_cutoff",
+            self.servo.image_velocity_cutoff,
+        )?;
         if self.robust.smoothing == "sign"
             && self.servo.form == ServoForm::Cascade
             && self.sim.mode == "continuous"

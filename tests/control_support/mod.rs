@@ -3,8 +3,8 @@
 #![allow(dead_code)]
 
 use iivs::control::{
-    DesiredTrajectory, IiServo, IiState, Measurement, MeasurementRates, PaperReference,
-    ReferenceSignal,
+    DesiredTrajectory, IiServo, IiState, PaperReference, ReferenceSignal, ServoInput,
+    ServoInputRates,
 };
 use nalgebra::{Matrix2, SVector, Vector2};
 
@@ -64,9 +64,9 @@ pub fn join(y_c: &Vector2<f64>, ystar_c: &Vector2<f64>, ctrl: &IiState) -> X {
 }
 
 impl<R: ReferenceSignal> Loop<R> {
-    pub fn measurement(&self, t: f64, x: &X) -> Measurement {
+    pub fn measurement(&self, t: f64, x: &X) -> ServoInput {
         let p = split(x);
-        Measurement {
+        ServoInput {
             y_c: p.y_c,
             ystar_c: p.ystar_c,
             ystar_c_dot: self.traj.derivative(t, &p.ystar_c),
@@ -81,11 +81,11 @@ impl<R: ReferenceSignal> Loop<R> {
         }
     }
 
-    pub fn rates(&self, t: f64, x: &X) -> MeasurementRates {
+    pub fn rates(&self, t: f64, x: &X) -> ServoInputRates {
         let p = split(x);
         let m = self.measurement(t, x);
         let u = self.servo.output(&p.ctrl, &m);
-        MeasurementRates {
+        ServoInputRates {
             y_c_dot: self.plant_rate(&p.y_c, &u),
             ystar_c_ddot: self.traj.eval(t, &p.ystar_c).y_ddot,
         }

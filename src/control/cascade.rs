@@ -1,0 +1,417 @@
+//! The cascade of Section IV as one controller object: the I&I visual servo (41)-(46) gives
+//! v_r, the reference model (26) and the sliding variable (28) turn it into a motion to follow,
+//! and the robust law (31) (smoothed by (69), tanh or sign, or discretised implicitly) gives the
+//! joint torques tau = J^T F through the nominal model.
+//!
+//! # Quick start
+//!
+//! ```
+//! use iivs::control::{CascadeController, CascadeOptions, Controller, Desired, Measurement,
+//!     DesiredTrajectory, PaperReference, Command};
+//! use iivs::task::PlanarTaskSpec;
+//! use nalgebra::Vector2;
+//!
+//! let model = iivs::Model::from_urdf_file(concat!(env!("CARGO_MANIFEST_DIR"),
+//!     "/robots/two_link_planar.urdf")).unwrap();
+//! let spec = PlanarTaskSpec::new("ee", ["joint1", "joint2"]);
+//! let desired: Desired = DesiredTrajectory::new(PaperReference::paper_section_v()).boxed();
+//! let options = CascadeOptions { period: Some(1e-3), ..CascadeOptions::paper_section_v() };
+//! let mut ctrl = CascadeController::new(&model, &spec, desired, options).unwrap();
+//! // First reading: encoders and the first frame.
+//! let (q, qd) = (Vector2::new(0.19, 1.67), Vector2::zeros());
+//! ctrl.reset(&Measurement::joints(0.0, q, qd).with_frame(Vector2::new(0.0, 0.0), 0.0)).unwrap();
+//! // Every millisecond: read the encoders (and a frame when one arrived), send the torques.
+//! let cmd = ctrl.update(&Measurement::joints(1e-3, q, qd)).unwrap();
+//! assert!(matches!(cmd, Command::Torque(_)));
+//! ```
+
+use nalgebra::{Matrix2, Vector2};
+
+use super::controller::{
+    Controller, ControllerError, ControllerState, Desired, Diagnostics, VisualCore,
+};
+use super::error::{positive, ControlError};
+use super::ii_servo::{Form, IiOptions, IiServo, ServoInputRates};
+use super::image_velocity::{camera_estimate, ImageVelocity};
+use super::implicit::implicit_switching;
+use super::measurement::{Command, Measurement};
+use super::sliding_mode::{ReferenceModel, RobustLaw, Smoothing};
+use crate::task::{
+    NominalLaw, PlanarTask, PlanarTaskSpec, Rho, RhoInputs, TaskState, TaskWorkspace,
+};
+use crate::Model;
+
+/// The parameters of a [`CascadeController`].
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct CascadeOptions {
+    /// The I&I servo; its form must be [`Form::Cascade`], whose lambda is also that of (26).
+    pub servo: IiOptions,
+    /// K_D, epsilon and the smoothing of (31)/(69); [`Smoothing::Implicit`] for the discrete
+    /// implicit law.
+    pub law: RobustLaw,
+    /// The bound rho of (32)/(70).
+    pub rho: Rho,
+    /// F-hat of (31): zero (the paper's Section V) or the nominal model's.
+    pub nominal: NominalLaw,
+    /// Where dy_c/dt comes from (see [`ImageVelocity`]).
+    pub image_velocity: ImageVelocity,
+    /// Torque limits of the two active joints (the command is clipped); infinite for none.
+    pub torque_limit: Vector2<f64>,
+    /// The sampling period of the discrete form (s). Required by [`Smoothing::Implicit`];
+    /// otherwise only used when given.
+    pub period: Option<f64>,
+}
+
+impl CascadeOptions {
+    /// Section V: the servo of [`IiOptions::paper_section_v`], K_D = diag(2, 2), epsilon =
+    /// 1e-2 with the boundary layer (69), rho of (70) with M-bar = 20, k = 0, F-hat = 0; the
+    /// image velocity from the camera estimate ([`ImageVelocity::Model`]); no torque limits.
+    pub fn paper_section_v() -> Self {
+        Self {
+            servo: IiOptions::paper_section_v(),
+            law: RobustLaw::paper_section_v(),
+            rho: Rho::Paper70 {
+                m_bar: 20.0,
+                k: 0.0,
+            },
+            nominal: NominalLaw::Zero,
+            image_velocity: ImageVelocity::Model,
+            torque_limit: Vector2::repeat(f64::INFINITY),
+            period: None,
+        }
+    }
+}
+
+/// The cascade controller of Section IV (see the module docs). Sees only [`Measurement`]s.
+#[derive(Debug)]
+pub struct CascadeController {
+    task: PlanarTask,
+    ws: TaskWorkspace,
+    /// (q, qd) at which `ws.state` is current.
+    at: Option<[f64; 4]>,
+    core: VisualCore,
+    reference_model: ReferenceModel,
+    law: RobustLaw,
+    rho: Rho,
+    nominal: NominalLaw,
+    torque_limit: Vector2<f64>,
+    period: Option<f64>,
+}
+
+impl CascadeController {
+    /// Builds the nominal planar task from `model` and `spec`, then the controller.
+    pub fn new(
+        model: &Model,
+        spec: &PlanarTaskSpec,
+        desired: Desired,
+        options: CascadeOptions,
+    ) -> Result<Self, ControllerError> {
+        let task = PlanarTask::new(model, spec)?;
+        Self::from_task(task, desired, options)
+    }
+
+    /// The controller on an existing nominal task.
+    pub fn from_task(
+        task: PlanarTask,
+        desired: Desired,
+        o: CascadeOptions,
+    ) -> Result<Self, ControllerError> {
+        let lambda = match o.servo.form {
+            Form::Cascade { lambda } => lambda,
+            Form::Kinematic => return Err(ControlError::WrongForm.into()),
+        };
+        let servo = IiServo::new(o.servo)?;
+        let reference_model = ReferenceModel::new(lambda)?;
+        for i in 0..2 {
+            if !(o.torque_limit[i] > 0.0) {
+                return Err(ControlError::NotPositive {
+                    name: "torque_limit",
+                    value: o.torque_limit[i],
+                }
+                .into());
+            }
+        }
+        if let Some(t) = o.period {
+            positive("period", t)?;
+        }
+        let implicit = o.law.smoothing() == Smoothing::Implicit;
+        if implicit && o.period.is_none() {
+            return Err(ControlError::ImplicitNeedsPeriod.into());
+        }
+        if let ImageVelocity::Frames { cutoff } = o.image_velocity {
+            positive("image_velocity cutoff", cutoff)?;
+        }
+        let mut ws = task.workspace();
+        ws.per_body_terms = matches!(o.rho, Rho::PerBody { .. });
+        // rho of (70) and of the norm bounds read only kinematic terms, F-hat = 0 reads none;
+        // the implicit law needs H-hat.
+        ws.dynamics_terms = ws.per_body_terms || o.nominal == NominalLaw::Model || implicit;
+        Ok(Self {
+            task,
+            ws,
+            at: None,
+            core: VisualCore::new(servo, desired, o.image_velocity),
+            reference_model,
+            law: o.law,
+            rho: o.rho,
+            nominal: o.nominal,
+            torque_limit: o.torque_limit,
+            period: o.period,
+        })
+    }
+
+    /// The nominal planar task the controller computes with.
+    pub fn task(&self) -> &PlanarTask {
+        &self.task
+    }
+
+    /// The I&I servo.
+    pub fn servo(&self) -> &IiServo {
+        &self.core.servo
+    }
+
+    /// The robust law.
+    pub fn law(&self) -> &RobustLaw {
+        &self.law
+    }
+
+    /// lambda of (26).
+    pub fn lambda(&self) -> f64 {
+        self.reference_model.lambda()
+    }
+
+    /// The image-velocity source.
+    pub fn image_velocity(&self) -> ImageVelocity {
+        self.core.image_velocity
+    }
+
+    /// The sampling period of the discrete form, if set.
+    pub fn period(&self) -> Option<f64> {
+        self.period
+    }
+
+    /// The nominal task state at (q, qd), evaluated once per distinct (q, qd).
+    fn evaluate(&mut self, q: &Vector2<f64>, qd: &Vector2<f64>) -> Result<(), ControllerError> {
+        let key = [q.x, q.y, qd.x, qd.y];
+        if self.at != Some(key) {
+            self.at = None;
+            self.task.evaluate(&mut self.ws, q, qd)?;
+            self.at = Some(key);
+        }
+        Ok(())
+    }
+
+    /// y, J and J^-1 at q (the kinematics only, unless the state is current at q already).
+    fn evaluate_q(&mut self, q: &Vector2<f64>) -> Result<(), ControllerError> {
+        if !matches!(self.at, Some(k) if k[0] == q.x && k[1] == q.y) {
+            self.at = None;
+            self.task
+                .evaluate_kinematics(&mut self.ws, q, &Vector2::zeros())?;
+        }
+        Ok(())
+    }
+
+    /// The image velocity the law uses.
+    fn y_c_dot(
+        &self,
+        x: &ControllerState,
+        m: &Measurement,
+        y_c: &Vector2<f64>,
+        discrete: bool,
+    ) -> Result<Vector2<f64>, ControllerError> {
+        match self.core.image_velocity {
+            ImageVelocity::Sensor => m.image_velocity.ok_or(ControllerError::NoImageVelocity),
+            ImageVelocity::Model => Ok(camera_estimate(&x.ii.theta_hat) * self.ws.state.yd),
+            ImageVelocity::Frames { cutoff } if !discrete => Ok((y_c - x.y_c_filter) * cutoff),
+            ImageVelocity::Frames { .. } => Ok(self.core.frames.estimate()),
+        }
+    }
+
+    /// The laws at state `x`, reading `m` and image point `y_c`: (46), (26), (28), rho, (31)
+    /// with the configured smoothing, or the implicit law over `period`.
+    fn law_at(
+        &mut self,
+        x: &ControllerState,
+        m: &Measurement,
+        y_c: &Vector2<f64>,
+        period: Option<f64>,
+    ) -> Result<Command, ControllerError> {
+        self.evaluate(&m.q, &m.qd)?;
+        let (input, d) = self.core.servo_input(m.t, x, y_c);
+        let servo = &self.core.servo;
+        let v_r = servo.output(&x.ii, &input);
+        let y_c_dot = self.y_c_dot(x, m, y_c, period.is_some())?;
+        let rates = ServoInputRates {
+            y_c_dot,
+            ystar_c_ddot: d.y_ddot,
+        };
+        let v_r_dot = servo.output_rate(&x.ii, &input, &rates);
+        let st = &self.ws.state;
+        let sl = self
+            .reference_model
+            .sliding(&st.y, &st.yd, &x.y_m, &v_r, &v_r_dot);
+        let rho = self.rho.evaluate(&RhoInputs {
+            state: st,
+            yd_r: sl.yr_dot,
+            ydd_r: sl.yr_ddot,
+        });
+        let f_hat = match self.nominal {
+            NominalLaw::Zero => Vector2::zeros(),
+            NominalLaw::Model => st.h * sl.yr_ddot + st.d * sl.yr_dot + st.w,
+        };
+        let force = match (self.law.smoothing(), period) {
+            (Smoothing::Implicit, Some(t)) => self.implicit_force(st, &f_hat, &sl.s, rho, t)?,
+            _ => self.law.force(&f_hat, &sl.s, rho),
+        };
+        let mut tau = st.force_to_torque(&force);
+        let mut saturated = false;
+        for i in 0..2 {
+            let l = self.torque_limit[i];
+            if tau[i].abs() > l {
+                tau[i] = tau[i].clamp(-l, l);
+                saturated = true;
+            }
+        }
+        self.core.diag = Diagnostics {
+            t: m.t,
+            y: st.y,
+            y_c: *y_c,
+            ystar_c: d.y,
+            e_c: y_c - d.y,
+            v: v_r,
+            y_c_dot,
+            s: sl.s,
+            rho,
+            force,
+            command: tau,
+            theta_hat: x.ii.theta_hat,
+            det_j: st.det_j,
+            saturated,
+        };
+        Ok(Command::Torque(tau))
+    }
+
+    /// F = F-hat + H-hat (s_next - s) / T with s_next of the implicit inclusion
+    /// (see [`super::implicit`]).
+    fn implicit_force(
+        &self,
+        st: &TaskState,
+        f_hat: &Vector2<f64>,
+        s: &Vector2<f64>,
+        rho: f64,
+        period: f64,
+    ) -> Result<Vector2<f64>, ControllerError> {
+        let h = st.h;
+        let a = (h + Matrix2::from_diagonal(&self.law.k_d()) * period) / period;
+        let indefinite = || ControllerError::IndefiniteInertia {
+            q: [st.q.x, st.q.y],
+        };
+        let sigma = a.try_inverse().ok_or_else(indefinite)? * (h * s) / period;
+        let (s_next, _) = implicit_switching(&a, &sigma, rho).ok_or_else(indefinite)?;
+        Ok(f_hat + h * (s_next - s) / period)
+    }
+
+    /// v_r of (46) at state `x`, time `t` and image point `y_c`.
+    fn v_r(&self, x: &ControllerState, t: f64, y_c: &Vector2<f64>) -> Vector2<f64> {
+        let (input, _) = self.core.servo_input(t, x, y_c);
+        self.core.servo.output(&x.ii, &input)
+    }
+
+    /// The sliding variable s = J qd + lambda y - v_r of (28) at state `x` and reading `m`
+    /// (y_m cancels from s). For simulators that integrate in sliding coordinates.
+    pub fn sliding_variable(
+        &mut self,
+        x: &ControllerState,
+        m: &Measurement,
+    ) -> Result<Vector2<f64>, ControllerError> {
+        let y_c = self.core.take_frame(m)?;
+        self.evaluate_q(&m.q)?;
+        let v_r = self.v_r(x, m.t, &y_c);
+        let st = &self.ws.state;
+        Ok(st.j * m.qd + st.y * self.lambda() - v_r)
+    }
+
+    /// The joint velocities for which the sliding variable is `s` at state `x`, time `t`,
+    /// joint angles `q` and image point `y_c`: qd = J^-1 (s - lambda y + v_r) (the inverse of
+    /// [`CascadeController::sliding_variable`]).
+    pub fn joint_velocity_for(
+        &mut self,
+        x: &ControllerState,
+        t: f64,
+        q: &Vector2<f64>,
+        y_c: &Vector2<f64>,
+        s: &Vector2<f64>,
+    ) -> Result<Vector2<f64>, ControllerError> {
+        self.evaluate_q(q)?;
+        let v_r = self.v_r(x, t, y_c);
+        let st = &self.ws.state;
+        Ok(st.j_inv * (s - st.y * self.lambda() + v_r))
+    }
+
+    /// ds/dt = J qdd + dJ/dt qd + lambda J qd - dv_r/dt along a motion with joint accelerations
+    /// `qdd` and image velocity `y_c_dot` (the true one, for a simulator's exact change of
+    /// coordinates), at state `x` and reading `m`.
+    pub fn sliding_rate(
+        &mut self,
+        x: &ControllerState,
+        m: &Measurement,
+        qdd: &Vector2<f64>,
+        y_c_dot: &Vector2<f64>,
+    ) -> Result<Vector2<f64>, ControllerError> {
+        let y_c = self.core.take_frame(m)?;
+        self.evaluate(&m.q, &m.qd)?;
+        let (input, d) = self.core.servo_input(m.t, x, &y_c);
+        let rates = ServoInputRates {
+            y_c_dot: *y_c_dot,
+            ystar_c_ddot: d.y_ddot,
+        };
+        let v_r_dot = self.core.servo.output_rate(&x.ii, &input, &rates);
+        let st = &self.ws.state;
+        Ok(st.j * qdd + st.jdot * m.qd + st.yd * self.lambda() - v_r_dot)
+    }
+}
+
+impl Controller for CascadeController {
+    fn reset(&mut self, m: &Measurement) -> Result<(), ControllerError> {
+        let y = self.task.position(&mut self.ws, &m.q)?;
+        self.at = None;
+        self.core.reset(m, &y)
+    }
+
+    fn update(&mut self, m: &Measurement) -> Result<Command, ControllerError> {
+        let y_c = self.core.advance(m, Some(self.lambda()))?;
+        let x = self.core.x;
+        let period = self.period.unwrap_or(0.0);
+        self.law_at(&x, m, &y_c, Some(period))
+    }
+
+    fn state(&self) -> &ControllerState {
+        &self.core.x
+    }
+
+    fn set_state(&mut self, x: ControllerState) {
+        self.core.x = x;
+    }
+
+    fn derivatives(
+        &mut self,
+        x: &ControllerState,
+        m: &Measurement,
+    ) -> Result<ControllerState, ControllerError> {
+        let y_c = self.core.take_frame(m)?;
+        Ok(self.core.derivatives(m.t, x, &y_c, Some(self.lambda())))
+    }
+
+    fn output(&mut self, x: &ControllerState, m: &Measurement) -> Result<Command, ControllerError> {
+        let y_c = self.core.take_frame(m)?;
+        self.law_at(x, m, &y_c, None)
+    }
+
+    fn diagnostics(&self) -> &Diagnostics {
+        &self.core.diag
+    }
+
+    fn n_params(&self) -> usize {
+        self.core.servo.n_params()
+    }
+}

@@ -1,0 +1,386 @@
+//! The controller as a system of its own (Drake's sense): a state, a discrete update for a loop
+//! at a sampling period, and the continuous-time form (state derivative and output) for a
+//! continuous simulator, from one implementation of the laws.
+//!
+//! A controller sees only [`Measurement`]s (joint angles and velocities, the image point when a
+//! frame arrives, time) and returns a [`Command`]. Its constructors take the nominal URDF model,
+//! the planar task and gains; none takes a camera, a K_p or a plant, so nothing a real robot
+//! would not give can reach the laws.
+
+use nalgebra::{SVector, Vector2};
+use thiserror::Error;
+
+use super::error::ControlError;
+use super::ii_servo::{IiServo, IiState, Params, ServoInput};
+use super::image_velocity::ImageVelocity;
+use super::measurement::{Command, Measurement};
+use super::reference::{DesiredSample, DesiredTrajectory, ReferenceSignal};
+use crate::task::TaskError;
+
+/// The desired trajectory a controller owns: (66) driven by any reference signal.
+pub type Desired = DesiredTrajectory<Box<dyn ReferenceSignal + Send>>;
+
+/// A controller's continuous state: y^*_c of (66), the I&I state (y_cf of (4), y^*_cf of (11),
+/// theta-hat of (13)/(43)), y_m of (26) (cascade only) and the image-velocity filter of
+/// [`ImageVelocity::Frames`] (constant otherwise).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct ControllerState {
+    /// y^*_c of (66).
+    pub ystar_c: Vector2<f64>,
+    /// The I&I filters and theta-hat.
+    pub ii: IiState,
+    /// y_m of (26); constant in the kinematic controller.
+    pub y_m: Vector2<f64>,
+    /// The state of the filtered derivative of y_c ([`ImageVelocity::Frames`]).
+    pub y_c_filter: Vector2<f64>,
+}
+
+impl ControllerState {
+    /// Number of scalar states.
+    pub const DIM: usize = 16;
+
+    /// [y^*_c; y_cf; y^*_cf; theta-hat (6); y_m; filter], for integrators.
+    pub fn to_array(&self) -> [f64; Self::DIM] {
+        let mut x = [0.0; Self::DIM];
+        x[0..2].copy_from_slice(self.ystar_c.as_slice());
+        x[2..12].copy_from_slice(self.ii.to_vector().as_slice());
+        x[12..14].copy_from_slice(self.y_m.as_slice());
+        x[14..16].copy_from_slice(self.y_c_filter.as_slice());
+        x
+    }
+
+    /// Inverse of [`ControllerState::to_array`]; `x` holds at least [`ControllerState::DIM`]
+    /// numbers.
+    pub fn from_slice(x: &[f64]) -> Self {
+        Self {
+            ystar_c: Vector2::new(x[0], x[1]),
+            ii: IiState::from_vector(&SVector::<f64, 10>::from_column_slice(&x[2..12])),
+            y_m: Vector2::new(x[12], x[13]),
+            y_c_filter: Vector2::new(x[14], x[15]),
+        }
+    }
+
+    /// Index of theta-hat's first bias parameter in [`ControllerState::to_array`].
+    pub const THETA_BIAS: usize = 2 + 4 + 4;
+    /// Index of y_m in [`ControllerState::to_array`].
+    pub const Y_M: usize = 12;
+    /// Index of the image-velocity filter in [`ControllerState::to_array`].
+    pub const FILTER: usize = 14;
+
+    fn axpy(&self, a: f64, d: &ControllerState) -> ControllerState {
+        let (x, dx) = (self.to_array(), d.to_array());
+        let mut y = [0.0; Self::DIM];
+        for i in 0..Self::DIM {
+            y[i] = x[i] + a * dx[i];
+        }
+        ControllerState::from_slice(&y)
+    }
+}
+
+/// What a controller computed at its last output or update: its view of the loop (measured,
+/// never true, quantities) for logging.
+#[derive(Debug, Clone, Copy, PartialEq, Default)]
+pub struct Diagnostics {
+    /// Time of the evaluation.
+    pub t: f64,
+    /// y of the nominal kinematics at the measured q.
+    pub y: Vector2<f64>,
+    /// The image point the law used (the last frame).
+    pub y_c: Vector2<f64>,
+    /// y^*_c.
+    pub ystar_c: Vector2<f64>,
+    /// The measured image error y_c - y^*_c.
+    pub e_c: Vector2<f64>,
+    /// v_r of (46) (cascade) or v of (24) (kinematic).
+    pub v: Vector2<f64>,
+    /// The image velocity the law used (cascade).
+    pub y_c_dot: Vector2<f64>,
+    /// s of (28) (cascade).
+    pub s: Vector2<f64>,
+    /// rho (cascade).
+    pub rho: f64,
+    /// The Cartesian force F of (31) (cascade).
+    pub force: Vector2<f64>,
+    /// The command sent (torques or joint velocities), after clipping.
+    pub command: Vector2<f64>,
+    /// theta-hat.
+    pub theta_hat: Params,
+    /// det J of the nominal kinematics.
+    pub det_j: f64,
+    /// Whether the command was clipped at a limit.
+    pub saturated: bool,
+}
+
+/// Why a controller could not produce a command.
+#[derive(Debug, Clone, Error)]
+pub enum ControllerError {
+    /// A parameter ruled out by the paper's assumptions.
+    #[error(transparent)]
+    Config(#[from] ControlError),
+    /// The nominal kinematics or dynamics failed (a singular Jacobian, ...).
+    #[error(transparent)]
+    Task(#[from] TaskError),
+    /// `update` or `output` before `reset`.
+    #[error("the controller has not been reset: call reset() with a first measurement")]
+    NotReset,
+    /// `reset` needs the first image.
+    #[error("reset() needs a measurement with a camera frame")]
+    NoFrame,
+    /// [`ImageVelocity::Sensor`] was chosen but the measurement carries no image velocity.
+    #[error("image_velocity = sensor, but the measurement has no image velocity (only a simulator's perfect sensor gives one)")]
+    NoImageVelocity,
+    /// Measurements must come in time order.
+    #[error("measurement at t = {t} is earlier than the previous one at t = {previous}")]
+    TimeReversed {
+        /// The new measurement's time.
+        t: f64,
+        /// The previous one's.
+        previous: f64,
+    },
+    /// A measurement held NaN or infinity.
+    #[error("non-finite measurement: {0}")]
+    NonFinite(&'static str),
+    /// The nominal H is not positive definite (the implicit law needs its metric).
+    #[error("the nominal task inertia H is not positive definite at q = {q:?}")]
+    IndefiniteInertia {
+        /// Where.
+        q: [f64; 2],
+    },
+}
+
+/// The interface every controller object offers.
+///
+/// Discrete use (a real loop at a fixed period): [`Controller::reset`] once with the first
+/// reading (it must carry a frame), then [`Controller::update`] at every tick. The controller
+/// integrates its own states over the period itself, with the previous reading held.
+///
+/// Continuous use (a simulator integrating plant and controller together):
+/// [`Controller::derivatives`] and [`Controller::output`] at any state the integrator asks for.
+pub trait Controller {
+    /// Sets the state to its default initial value for this first reading (design notes: y^*_c
+    /// = r(t), filters at the steady state of their inputs, y_m = y(q), theta-hat(0)).
+    fn reset(&mut self, m: &Measurement) -> Result<(), ControllerError>;
+    /// One tick: advance the state from the previous reading to `m.t`, fold in the new frame,
+    /// return the command to hold until the next tick.
+    fn update(&mut self, m: &Measurement) -> Result<Command, ControllerError>;
+    /// The current state.
+    fn state(&self) -> &ControllerState;
+    /// Replaces the state (initial conditions other than the defaults).
+    fn set_state(&mut self, x: ControllerState);
+    /// dx/dt of the continuous form at state `x` and reading `m`.
+    fn derivatives(
+        &mut self,
+        x: &ControllerState,
+        m: &Measurement,
+    ) -> Result<ControllerState, ControllerError>;
+    /// The command of the continuous form at state `x` and reading `m`.
+    fn output(&mut self, x: &ControllerState, m: &Measurement) -> Result<Command, ControllerError>;
+    /// What the last `output` or `update` computed.
+    fn diagnostics(&self) -> &Diagnostics;
+    /// The number of adapted parameters (4, or 6 with bias columns).
+    fn n_params(&self) -> usize;
+}
+
+/// The part both controllers share: the desired trajectory (66), the I&I servo, the image the
+/// law last received and the discrete-time bookkeeping.
+pub(crate) struct VisualCore {
+    pub servo: IiServo,
+    pub desired: Desired,
+    pub image_velocity: ImageVelocity,
+    pub x: ControllerState,
+    /// The last frame's image point (held between frames).
+    pub y_c: Option<Vector2<f64>>,
+    /// The previous reading of the discrete form (its input over the period that follows).
+    pub previous: Option<Measurement>,
+    pub frames: super::image_velocity::FrameDifferences,
+    pub diag: Diagnostics,
+}
+
+impl VisualCore {
+    pub fn new(servo: IiServo, desired: Desired, image_velocity: ImageVelocity) -> Self {
+        let x = ControllerState {
+            ystar_c: Vector2::zeros(),
+            ii: servo.initial_state(&Vector2::zeros(), &Vector2::zeros()),
+            y_m: Vector2::zeros(),
+            y_c_filter: Vector2::zeros(),
+        };
+        Self {
+            servo,
+            desired,
+            image_velocity,
+            x,
+            y_c: None,
+            previous: None,
+            frames: Default::default(),
+            diag: Diagnostics::default(),
+        }
+    }
+
+    /// Checks a reading and folds its frame into the held image point; returns the image
+    /// point the law uses.
+    pub fn take_frame(&mut self, m: &Measurement) -> Result<Vector2<f64>, ControllerError> {
+        check_finite(m)?;
+        if let Some(f) = m.frame {
+            self.y_c = Some(f.y_c);
+        }
+        self.y_c.ok_or(ControllerError::NoFrame)
+    }
+
+    /// The default initial state for a first reading at image point `y_c`, with y_m(0) = `y`.
+    pub fn reset(&mut self, m: &Measurement, y: &Vector2<f64>) -> Result<(), ControllerError> {
+        check_finite(m)?;
+        let f = m.frame.ok_or(ControllerError::NoFrame)?;
+        let ystar = self.desired.initial_state(m.t);
+        self.x = ControllerState {
+            ystar_c: ystar,
+            ii: self.servo.initial_state(&f.y_c, &ystar),
+            y_m: *y,
+            y_c_filter: f.y_c,
+        };
+        self.y_c = Some(f.y_c);
+        self.previous = Some(*m);
+        self.frames = Default::default();
+        if let ImageVelocity::Frames { cutoff } = self.image_velocity {
+            self.frames.push(&f.y_c, f.stamp, cutoff);
+        }
+        Ok(())
+    }
+
+    /// The servo's inputs at time `t`, state `x` and image point `y_c`.
+    pub fn servo_input(
+        &self,
+        t: f64,
+        x: &ControllerState,
+        y_c: &Vector2<f64>,
+    ) -> (ServoInput, DesiredSample) {
+        let d = self.desired.eval(t, &x.ystar_c);
+        (
+            ServoInput {
+                y_c: *y_c,
+                ystar_c: d.y,
+                ystar_c_dot: d.y_dot,
+            },
+            d,
+        )
+    }
+
+    /// dx/dt: (66), (4), (11), (13)/(43), the filter of [`ImageVelocity::Frames`], and (26)
+    /// when `lambda` (of the reference model) is given.
+    pub fn derivatives(
+        &self,
+        t: f64,
+        x: &ControllerState,
+        y_c: &Vector2<f64>,
+        lambda: Option<f64>,
+    ) -> ControllerState {
+        let (input, d) = self.servo_input(t, x, y_c);
+        let ii = self.servo.derivatives(&x.ii, &input);
+        let y_m = match lambda {
+            Some(l) => self.servo.output(&x.ii, &input) - x.y_m * l,
+            None => Vector2::zeros(),
+        };
+        let y_c_filter = match self.image_velocity {
+            ImageVelocity::Frames { cutoff } => (y_c - x.y_c_filter) * cutoff,
+            _ => Vector2::zeros(),
+        };
+        ControllerState {
+            ystar_c: d.y_dot,
+            ii,
+            y_m,
+            y_c_filter,
+        }
+    }
+
+    /// The fastest rate among the controller's own linear dynamics (for the substeps of the
+    /// discrete update).
+    fn fastest_rate(&self, lambda: Option<f64>) -> f64 {
+        let mut r = self.servo.lambda_f().max(self.desired.rate());
+        if let Some(l) = lambda {
+            r = r.max(l);
+        }
+        if let ImageVelocity::Frames { cutoff } = self.image_velocity {
+            r = r.max(cutoff);
+        }
+        r
+    }
+
+    /// The discrete update's first half: integrates the state from the previous reading to
+    /// `m.t` with that reading's image point held (RK4, steps of at most 0.25 / the fastest
+    /// rate), then folds in `m`'s frame. Returns the image point for the law.
+    pub fn advance(
+        &mut self,
+        m: &Measurement,
+        lambda: Option<f64>,
+    ) -> Result<Vector2<f64>, ControllerError> {
+        check_finite(m)?;
+        let prev = self.previous.ok_or(ControllerError::NotReset)?;
+        let dt = m.t - prev.t;
+        if !(dt >= 0.0) {
+            return Err(ControllerError::TimeReversed {
+                t: m.t,
+                previous: prev.t,
+            });
+        }
+        let y_held = self.y_c.ok_or(ControllerError::NotReset)?;
+        if dt > 0.0 {
+            let n = (dt * self.fastest_rate(lambda) / 0.25).ceil().max(1.0) as usize;
+            let h = dt / n as f64;
+            let mut x = self.x;
+            for k in 0..n {
+                let t = prev.t + k as f64 * h;
+                let k1 = self.derivatives(t, &x, &y_held, lambda);
+                let k2 = self.derivatives(t + 0.5 * h, &x.axpy(0.5 * h, &k1), &y_held, lambda);
+                let k3 = self.derivatives(t + 0.5 * h, &x.axpy(0.5 * h, &k2), &y_held, lambda);
+                let k4 = self.derivatives(t + h, &x.axpy(h, &k3), &y_held, lambda);
+                x = x
+                    .axpy(h / 6.0, &k1)
+                    .axpy(h / 3.0, &k2)
+                    .axpy(h / 3.0, &k3)
+                    .axpy(h / 6.0, &k4);
+            }
+            self.x = x;
+        }
+        if let (Some(f), ImageVelocity::Frames { cutoff }) = (m.frame, self.image_velocity) {
+            self.frames.push(&f.y_c, f.stamp, cutoff);
+        }
+        self.previous = Some(*m);
+        self.take_frame(m)
+    }
+}
+
+fn check_finite(m: &Measurement) -> Result<(), ControllerError> {
+    if !m.t.is_finite() {
+        return Err(ControllerError::NonFinite("t"));
+    }
+    if !m.q.iter().chain(m.qd.iter()).all(|v| v.is_finite()) {
+        return Err(ControllerError::NonFinite("q or qd"));
+    }
+    if let Some(f) = m.frame {
+        if !f.y_c.iter().all(|v| v.is_finite()) || !f.stamp.is_finite() {
+            return Err(ControllerError::NonFinite("frame"));
+        }
+    }
+    if let Some(v) = m.image_velocity {
+        if !v.iter().all(|v| v.is_finite()) {
+            return Err(ControllerError::NonFinite("image_velocity"));
+        }
+    }
+    Ok(())
+}
+
+impl std::fmt::Debug for VisualCore {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.debug_struct("VisualCore")
+            .field("servo", &self.servo)
+            .field("image_velocity", &self.image_velocity)
+            .field("x", &self.x)
+            .finish_non_exhaustive()
+    }
+}
+
+/// Controllers move between threads (one per run of a parallel sweep).
+#[allow(unused)]
+fn assert_send() {
+    fn is_send<T: Send>() {}
+    is_send::<VisualCore>();
+}

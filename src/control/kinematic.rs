@@ -1,0 +1,191 @@
+//! The kinematic law of Section II-A as a controller object for a velocity-controlled robot
+//! (the paper's Section VI): v of (24) with the adaptation (13), sent as joint velocity
+//! set-points J^-1(q) v through the nominal kinematics, clipped at the velocity limits.
+
+use nalgebra::Vector2;
+
+use super::controller::{
+    Controller, ControllerError, ControllerState, Desired, Diagnostics, VisualCore,
+};
+use super::error::{positive, ControlError};
+use super::ii_servo::{Form, IiOptions, IiServo};
+use super::image_velocity::ImageVelocity;
+use super::measurement::{Command, Measurement};
+use crate::task::{PlanarTask, PlanarTaskSpec, TaskWorkspace};
+use crate::Model;
+
+/// The parameters of a [`KinematicController`].
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct KinematicOptions {
+    /// The I&I servo; its form must be [`Form::Kinematic`].
+    pub servo: IiOptions,
+    /// Joint velocity limits (rad/s or m/s; the set-points are clipped); infinite for none.
+    pub velocity_limit: Vector2<f64>,
+    /// The law's Cartesian length unit in metres: v of (24) is in this unit per second (1e-3:
+    /// mm/s, so theta-hat is in mm per image unit). It sets the weight of the adaptation.
+    pub cartesian_unit: f64,
+}
+
+impl KinematicOptions {
+    /// Section VI's law: lambda_f = 20, Gamma^{-1} = diag(5e-4, 5e-4), v in mm/s, theta-hat(0)
+    /// as given; no velocity limits.
+    pub fn paper_section_vi(theta_hat0: nalgebra::Vector4<f64>) -> Self {
+        Self {
+            servo: IiOptions {
+                gamma: nalgebra::Matrix2::new(2e3, 0.0, 0.0, 2e3),
+                lambda_f: 20.0,
+                form: Form::Kinematic,
+                theta_hat0,
+                ..IiOptions::paper_section_v()
+            },
+            velocity_limit: Vector2::repeat(f64::INFINITY),
+            cartesian_unit: 1e-3,
+        }
+    }
+}
+
+/// The kinematic I&I controller (see the module docs). Sees only [`Measurement`]s.
+#[derive(Debug)]
+pub struct KinematicController {
+    task: PlanarTask,
+    ws: TaskWorkspace,
+    core: VisualCore,
+    velocity_limit: Vector2<f64>,
+    unit: f64,
+}
+
+impl KinematicController {
+    /// Builds the nominal planar task from `model` and `spec`, then the controller.
+    pub fn new(
+        model: &Model,
+        spec: &PlanarTaskSpec,
+        desired: Desired,
+        options: KinematicOptions,
+    ) -> Result<Self, ControllerError> {
+        Self::from_task(PlanarTask::new(model, spec)?, desired, options)
+    }
+
+    /// The controller on an existing nominal task.
+    pub fn from_task(
+        task: PlanarTask,
+        desired: Desired,
+        o: KinematicOptions,
+    ) -> Result<Self, ControllerError> {
+        if o.servo.form != Form::Kinematic {
+            return Err(ControlError::WrongForm.into());
+        }
+        let servo = IiServo::new(o.servo)?;
+        for i in 0..2 {
+            if !(o.velocity_limit[i] > 0.0) {
+                return Err(ControlError::NotPositive {
+                    name: "velocity_limit",
+                    value: o.velocity_limit[i],
+                }
+                .into());
+            }
+        }
+        let unit = positive("cartesian_unit", o.cartesian_unit)?;
+        let mut ws = task.workspace();
+        ws.per_body_terms = false;
+        ws.dynamics_terms = false;
+        Ok(Self {
+            task,
+            ws,
+            core: VisualCore::new(servo, desired, ImageVelocity::Model),
+            velocity_limit: o.velocity_limit,
+            unit,
+        })
+    }
+
+    /// The nominal planar task.
+    pub fn task(&self) -> &PlanarTask {
+        &self.task
+    }
+
+    /// The I&I servo.
+    pub fn servo(&self) -> &IiServo {
+        &self.core.servo
+    }
+
+    /// The Cartesian unit of v (m).
+    pub fn cartesian_unit(&self) -> f64 {
+        self.unit
+    }
+
+    fn law_at(
+        &mut self,
+        x: &ControllerState,
+        m: &Measurement,
+        y_c: &Vector2<f64>,
+    ) -> Result<Command, ControllerError> {
+        let (input, d) = self.core.servo_input(m.t, x, y_c);
+        let v = self.core.servo.output(&x.ii, &input);
+        let st = self.task.evaluate_kinematics(&mut self.ws, &m.q, &m.qd)?;
+        let mut qd_cmd = st.j_inv * (v * self.unit);
+        let mut saturated = false;
+        for i in 0..2 {
+            let l = self.velocity_limit[i];
+            if qd_cmd[i].abs() > l {
+                qd_cmd[i] = qd_cmd[i].clamp(-l, l);
+                saturated = true;
+            }
+        }
+        self.core.diag = Diagnostics {
+            t: m.t,
+            y: st.y,
+            y_c: *y_c,
+            ystar_c: d.y,
+            e_c: y_c - d.y,
+            v,
+            command: qd_cmd,
+            theta_hat: x.ii.theta_hat,
+            det_j: st.det_j,
+            saturated,
+            ..Diagnostics::default()
+        };
+        Ok(Command::JointVelocity(qd_cmd))
+    }
+}
+
+impl Controller for KinematicController {
+    fn reset(&mut self, m: &Measurement) -> Result<(), ControllerError> {
+        let y = self.task.position(&mut self.ws, &m.q)?;
+        self.core.reset(m, &y)
+    }
+
+    fn update(&mut self, m: &Measurement) -> Result<Command, ControllerError> {
+        let y_c = self.core.advance(m, None)?;
+        let x = self.core.x;
+        self.law_at(&x, m, &y_c)
+    }
+
+    fn state(&self) -> &ControllerState {
+        &self.core.x
+    }
+
+    fn set_state(&mut self, x: ControllerState) {
+        self.core.x = x;
+    }
+
+    fn derivatives(
+        &mut self,
+        x: &ControllerState,
+        m: &Measurement,
+    ) -> Result<ControllerState, ControllerError> {
+        let y_c = self.core.take_frame(m)?;
+        Ok(self.core.derivatives(m.t, x, &y_c, None))
+    }
+
+    fn output(&mut self, x: &ControllerState, m: &Measurement) -> Result<Command, ControllerError> {
+        let y_c = self.core.take_frame(m)?;
+        self.law_at(x, m, &y_c)
+    }
+
+    fn diagnostics(&self) -> &Diagnostics {
+        &self.core.diag
+    }
+
+    fn n_params(&self) -> usize {
+        self.core.servo.n_params()
+    }
+}
