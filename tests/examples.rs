@@ -29,3 +29,28 @@ fn six_dof_zebra_zero_tracks_in_pixels() {
         "{sum:?}"
     );
 }
+
+#[path = "../examples/robot_loop.rs"]
+mod robot_loop;
+
+/// The user's loop of examples/robot_loop.rs (1 kHz encoders, 30 Hz frames, the implicit law)
+/// tracks its ellipse on every arm it is tried on: last-quarter |e_c| below a tenth of the
+/// radius, after 30 s, with gravity in the plane for UR5, the Zebra Zero and Panda.
+#[test]
+fn robot_loop_tracks_on_four_arms() {
+    let root = env!("CARGO_MANIFEST_DIR");
+    for (urdf, link, active) in [
+        ("two_link_planar.urdf", "ee", ["joint1", "joint2"]),
+        ("ur5.urdf", "tool0", ["shoulder_lift_joint", "elbow_joint"]),
+        ("zebra_zero.urdf", "tool", ["j2", "j3"]),
+        ("panda.urdf", "panda_hand", ["panda_joint2", "panda_joint4"]),
+    ] {
+        let path = format!("{root}/robots/{urdf}");
+        let o = robot_loop::run(&path, link, active, &[], 30.0).unwrap();
+        assert_eq!(o.status, "completed", "{urdf}");
+        assert!(
+            o.max_ec_last_quarter < 0.1 * o.radius && o.final_ec < 0.1 * o.radius,
+            "{urdf}: {o:?}"
+        );
+    }
+}

@@ -1,0 +1,287 @@
+//! The loop a user writes for their own robot: read q and qdot at 1 kHz and an image point at
+//! 30 Hz, call the controller, send the torques. The library's plant (the URDF's dynamics, 20 %
+//! heavier than the model, gravity as the URDF says) and an uncalibrated camera (rotation
+//! 0.5 rad, scale 0.5, unknown to the controller) stand in for the robot and the camera.
+//!
+//! ```text
+//! cargo run --release --example robot_loop -- URDF --link LINK --active J1 J2 \
+//!     [--locked NAME=VALUE ...] [--seconds S]
+//! ```
+//!
+//! It picks a non-singular start within the joint limits (elbow bent), draws a desired ellipse
+//! in the image around the start point (radii a tenth of the arm's reach), uses rho from bounds
+//! derived from the URDF and the implicit sliding-mode law, and prints one JSON line:
+//! `{"status": ..., "final_ec": ..., "max_ec_last_quarter": ..., "radius": ...}` (image units).
+use iivs::control::*;
+use iivs::task::*;
+use iivs::vision::Camera;
+use iivs::Model;
+use nalgebra::{Matrix2, Vector2, Vector4};
+
+/// What the example measured.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Outcome {
+    pub status: String,
+    pub final_ec: f64,
+    pub max_ec_last_quarter: f64,
+    pub radius: f64,
+}
+
+/// The stand-in for the real robot: the plant's dynamics and the camera.
+struct World {
+    plant: PlanarTask,
+    ws: TaskWorkspace,
+    camera: Camera,
+    q: Vector2<f64>,
+    qd: Vector2<f64>,
+}
+
+impl World {
+    fn image(&mut self) -> Result<Vector2<f64>, TaskError> {
+        Ok(self
+            .camera
+            .project(&self.plant.position(&mut self.ws, &self.q)?))
+    }
+
+    /// One period with the torque held (RK4, four substeps).
+    fn step(&mut self, tau: &Vector2<f64>, period: f64) -> Result<(), TaskError> {
+        let h = period / 4.0;
+        for _ in 0..4 {
+            let (q, qd) = (self.q, self.qd);
+            let mut f = |q: Vector2<f64>, qd: Vector2<f64>| {
+                self.plant.forward_dynamics(&mut self.ws, &q, &qd, tau)
+            };
+            let a1 = f(q, qd)?;
+            let a2 = f(q + qd * (h / 2.0), qd + a1 * (h / 2.0))?;
+            let v2 = qd + a1 * (h / 2.0);
+            let a3 = f(q + v2 * (h / 2.0), qd + a2 * (h / 2.0))?;
+            let v3 = qd + a2 * (h / 2.0);
+            let a4 = f(q + v3 * h, qd + a3 * h)?;
+            let v4 = qd + a3 * h;
+            self.q += (qd + v2 * 2.0 + v3 * 2.0 + v4) * (h / 6.0);
+            self.qd += (a1 + a2 * 2.0 + a3 * 2.0 + a4) * (h / 6.0);
+        }
+        Ok(())
+    }
+}
+
+/// The joint range used for the search: the limits, or one turn for a continuous joint.
+fn range(task: &PlanarTask, i: usize) -> (f64, f64) {
+    use std::f64::consts::PI;
+    let (lo, hi) = task.joint_range(i).unwrap_or((-PI, PI));
+    (lo.max(-PI), hi.min(PI))
+}
+
+/// A start within the limits, away from them and from singularities (elbow bent): the grid
+/// point with the best conditioned J whose ellipse of `radius_of(q)` stays reachable.
+fn pick_start(task: &PlanarTask) -> Result<(Vector2<f64>, f64), Box<dyn std::error::Error>> {
+    let mut ws = task.workspace();
+    ws.dynamics_terms = false;
+    let (r0, r1) = (range(task, 0), range(task, 1));
+    let n = 24;
+    let at = |r: (f64, f64), k: usize| r.0 + (r.1 - r.0) * (0.15 + 0.7 * k as f64 / n as f64);
+    let mut reach: f64 = 0.0;
+    let mut candidates: Vec<(f64, Vector2<f64>)> = Vec::new();
+    for i in 0..=n {
+        for j in 0..=n {
+            let q = Vector2::new(at(r0, i), at(r1, j));
+            if let Ok(st) = task.evaluate_kinematics(&mut ws, &q, &Vector2::zeros()) {
+                reach = reach.max(st.j.column(0).norm());
+                candidates.push((st.sigma_min / st.sigma_max, q));
+            }
+        }
+    }
+    candidates.sort_by(|a, b| b.0.total_cmp(&a.0));
+    let radius = 0.1 * reach;
+    for (cond, q) in candidates.iter().take(50) {
+        let y0 = task.position(&mut ws, q)?;
+        let ok = (0..12).all(|k| {
+            let a = k as f64 * std::f64::consts::TAU / 12.0;
+            let target = y0 + Vector2::new(a.cos(), 0.75 * a.sin()) * (1.2 * radius);
+            task.inverse_kinematics(&target, q).is_ok_and(|qk| {
+                task.evaluate_kinematics(&mut ws, &qk, &Vector2::zeros())
+                    .is_ok_and(|st| st.sigma_min > 0.5 * cond * st.sigma_max)
+            })
+        });
+        if ok {
+            return Ok((*q, radius));
+        }
+    }
+    Err("no start configuration with room for the ellipse".into())
+}
+
+/// Sets up the task, the controller and the stand-in world, runs `seconds`, and reports.
+pub fn run(
+    urdf: &str,
+    link: &str,
+    active: [&str; 2],
+    locked: &[(String, f64)],
+    seconds: f64,
+) -> Result<Outcome, Box<dyn std::error::Error>> {
+    let model = Model::from_urdf_file(urdf)?;
+    let mut spec = PlanarTaskSpec::new(link, active);
+    for (name, q) in locked {
+        spec = spec.lock(name, *q);
+    }
+    let task = PlanarTask::new(&model, &spec)?;
+    let (q0, reach_radius) = pick_start(&task)?;
+    // Task-plane coordinates with their origin at the start point.
+    let mut plane = *task.plane();
+    plane.origin = task.lift(&task.position(&mut task.workspace(), &q0)?);
+    let task = PlanarTask::new(&model, &spec.clone().with_plane(plane))?;
+    let camera = Camera::from_matrix(
+        Matrix2::new(0.5f64.cos(), 0.5f64.sin(), -0.5f64.sin(), 0.5f64.cos()) * 0.5,
+        Vector2::zeros(),
+    )?;
+    let plant = PlanarTask::new(&model.with_scaled_links(|_| 1.2), &spec.with_plane(plane))?;
+    let mut world = World {
+        ws: plant.workspace(),
+        plant,
+        camera,
+        q: q0,
+        qd: Vector2::zeros(),
+    };
+    // The user's desired curve, drawn in the image around the first frame's point.
+    let first = world.image()?;
+    let radius = 0.5 * reach_radius;
+    let ellipse = Ellipse::new(first, Vector2::new(radius, 0.75 * radius), 0.5, 0.0)?;
+    let bounds = derive_bounds(&task, &DerivedBoundsOptions::default())?;
+    let options = CascadeOptions {
+        servo: IiOptions {
+            // The adaptation's natural scale: Gamma grows with the square of the image signals
+            // (and of the arm's size, which sets both here); measured best near 0.25 r^2.
+            gamma: Matrix2::identity() * (0.25 * radius * radius),
+            theta_hat0: Vector4::new(-1.0, 0.0, 0.0, -1.0),
+            ..IiOptions::paper_section_v()
+        },
+        law: RobustLaw::new(Vector2::new(5.0, 5.0), 1e-2, Smoothing::Implicit)?,
+        rho: Rho::derived(&bounds, NominalLaw::Model, 0.3, 0.1),
+        nominal: NominalLaw::Model,
+        period: Some(1e-3),
+        ..CascadeOptions::paper_section_v()
+    };
+    let ctrl =
+        CascadeController::from_task(task, DesiredTrajectory::new(ellipse).boxed(), options)?;
+    let errors = control_loop(ctrl, &mut world, seconds)?;
+    let last = errors.iter().filter(|(t, _)| *t >= 0.75 * seconds);
+    Ok(Outcome {
+        status: "completed".into(),
+        final_ec: errors.last().map_or(f64::NAN, |e| e.1),
+        max_ec_last_quarter: last.map(|e| e.1).fold(0.0, f64::max),
+        radius,
+    })
+}
+
+/// The user's part: 1 kHz encoders, 30 Hz frames, one controller call per tick. Returns the
+/// true image error at every tick (the stand-in world knows it; a real loop would not).
+fn control_loop(
+    mut ctrl: CascadeController,
+    world: &mut World,
+    seconds: f64,
+) -> Result<Vec<(f64, f64)>, Box<dyn std::error::Error>> {
+    let (period, frame_period) = (1e-3, 1.0 / 30.0);
+    let n = (seconds / period).round() as usize;
+    let mut errors = Vec::with_capacity(n);
+    let mut next_frame = 0.0;
+    for k in 0..=n {
+        let t = k as f64 * period;
+        let mut m = Measurement::joints(t, world.q, world.qd); // read the encoders
+        if t >= next_frame - 1e-9 {
+            m = m.with_frame(world.image()?, t); // a new camera frame
+            next_frame += frame_period;
+        }
+        if k == 0 {
+            ctrl.reset(&m)?;
+        }
+        let tau = ctrl.update(&m)?.value(); // the controller's one call
+        errors.push((t, (world.image()? - ctrl.diagnostics().ystar_c).norm()));
+        world.step(&tau, period)?; // send the torques; the robot moves for one period
+    }
+    Ok(errors)
+}
+
+/// The command line.
+#[allow(dead_code)]
+struct Args {
+    urdf: String,
+    link: String,
+    active: [String; 2],
+    locked: Vec<(String, f64)>,
+    seconds: f64,
+}
+
+#[allow(dead_code)]
+fn parse() -> Result<Args, String> {
+    let usage =
+        "usage: robot_loop URDF --link LINK --active J1 J2 [--locked NAME=VALUE ...] [--seconds S]";
+    let args: Vec<String> = std::env::args().skip(1).collect();
+    let (mut urdf, mut link, mut active, mut locked, mut seconds) =
+        (None, None, None, Vec::new(), 30.0f64);
+    let mut i = 0;
+    while i < args.len() {
+        let value = |k: usize| {
+            args.get(k)
+                .cloned()
+                .ok_or(format!("{} needs a value; {usage}", args[i]))
+        };
+        match args[i].as_str() {
+            "--link" => link = Some(value(i + 1)?),
+            "--active" => {
+                active = Some([value(i + 1)?, value(i + 2)?]);
+                i += 1;
+            }
+            "--locked" => {
+                let v = value(i + 1)?;
+                let (name, q) = v
+                    .split_once('=')
+                    .ok_or(format!("--locked {v}: want NAME=VALUE"))?;
+                let q = q.parse().map_err(|e| format!("--locked {v}: {e}"))?;
+                locked.push((name.to_string(), q));
+            }
+            "--seconds" => {
+                seconds = value(i + 1)?
+                    .parse()
+                    .map_err(|e| format!("--seconds: {e}"))?
+            }
+            a if urdf.is_none() && !a.starts_with("--") => {
+                urdf = Some(a.to_string());
+                i += 1;
+                continue;
+            }
+            a => return Err(format!("unexpected argument '{a}'; {usage}")),
+        }
+        i += 2;
+    }
+    match (urdf, link, active) {
+        (Some(urdf), Some(link), Some(active)) if seconds > 0.0 && seconds.is_finite() => {
+            Ok(Args {
+                urdf,
+                link,
+                active,
+                locked,
+                seconds,
+            })
+        }
+        _ => Err(usage.to_string()),
+    }
+}
+
+#[allow(dead_code)]
+fn main() {
+    let a = match parse() {
+        Ok(a) => a,
+        Err(e) => {
+            eprintln!("{e}");
+            std::process::exit(2);
+        }
+    };
+    let active = [a.active[0].as_str(), a.active[1].as_str()];
+    let line = match run(&a.urdf, &a.link, active, &a.locked, a.seconds) {
+        Ok(o) => format!(
+            "{{\"status\": \"{}\", \"final_ec\": {:e}, \"max_ec_last_quarter\": {:e}, \"radius\": {:e}}}",
+            o.status, o.final_ec, o.max_ec_last_quarter, o.radius
+        ),
+        Err(e) => format!("{{\"status\": \"failed\", \"error\": {:?}}}", e.to_string()),
+    };
+    println!("{line}");
+}

@@ -1,0 +1,317 @@
+//! The controller objects of `iivs::control` as a user sees them: measurements in, commands
+//! out, nothing else.
+//! - The discrete update converges to the continuous-time law as the period shrinks (one
+//!   implementation of the laws, two forms).
+//! - Commands are identical for two true cameras that produce the same measurements: a
+//!   controller that read the truth (the true K_p, say) would tell them apart.
+//! - src/control does not import src/sim.
+
+use std::path::Path;
+
+use iivs::control::*;
+use iivs::sim::{simulate, RunControl, Scenario, DEFAULT_SCENARIO};
+use iivs::task::{PlanarTask, PlanarTaskSpec};
+use iivs::vision::Camera;
+use nalgebra::Vector2;
+
+fn two_link() -> (iivs::Model, PlanarTaskSpec) {
+    let path = concat!(env!("CARGO_MANIFEST_DIR"), "/robots/two_link_planar.urdf");
+    (
+        iivs::Model::from_urdf_file(path).unwrap(),
+        PlanarTaskSpec::new("ee", ["joint1", "joint2"]),
+    )
+}
+
+/// A prescribed motion (not a closed loop: the same signals for every period) and its image
+/// through a camera the controller never sees.
+struct Signals {
+    task: PlanarTask,
+    ws: iivs::task::TaskWorkspace,
+    camera: Camera,
+}
+
+impl Signals {
+    fn new() -> Self {
+        let (model, spec) = two_link();
+        let task = PlanarTask::new(&model, &spec).unwrap();
+        Self {
+            ws: task.workspace(),
+            task,
+            camera: Camera::from_rotation_and_discrepancy(0.5, 0.5).unwrap(),
+        }
+    }
+
+    fn at(&mut self, t: f64) -> Measurement {
+        let q = Vector2::new(0.19 + 0.05 * (2.0 * t).sin(), 1.67 + 0.03 * (3.0 * t).cos());
+        let qd = Vector2::new(0.1 * (2.0 * t).cos(), -0.09 * (3.0 * t).sin());
+        let y = self.task.position(&mut self.ws, &q).unwrap();
+        Measurement::joints(t, q, qd).with_frame(self.camera.project(&y), t)
+    }
+}
+
+fn controller(period: Option<f64>) -> CascadeController {
+    let (model, spec) = two_link();
+    let desired = DesiredTrajectory::new(PaperReference::paper_section_v()).boxed();
+    let options = CascadeOptions {
+        period,
+        ..CascadeOptions::paper_section_v()
+    };
+    CascadeController::new(&model, &spec, desired, options).unwrap()
+}
+
+/// The continuous form along the prescribed signals to `t_end` (RK4, 1e-4 s steps): the state
+/// and the output there.
+fn continuous(t_end: f64) -> (ControllerState, Diagnostics) {
+    let mut sig = Signals::new();
+    let mut c = controller(None);
+    c.reset(&sig.at(0.0)).unwrap();
+    let mut x = c.state().to_array();
+    let h = 1e-4;
+    let n = (t_end / h).round() as usize;
+    let mut f = |c: &mut CascadeController, t: f64, x: &[f64; 16]| {
+        let m = sig.at(t);
+        c.derivatives(&ControllerState::from_slice(x), &m)
+            .unwrap()
+            .to_array()
+    };
+    let axpy = |x: &[f64; 16], k: &[f64; 16], a: f64| {
+        let mut y = *x;
+        y.iter_mut().zip(k).for_each(|(y, k)| *y += a * k);
+        y
+    };
+    for i in 0..n {
+        let t = i as f64 * h;
+        let k1 = f(&mut c, t, &x);
+        let k2 = f(&mut c, t + h / 2.0, &axpy(&x, &k1, h / 2.0));
+        let k3 = f(&mut c, t + h / 2.0, &axpy(&x, &k2, h / 2.0));
+        let k4 = f(&mut c, t + h, &axpy(&x, &k3, h));
+        for j in 0..16 {
+            x[j] += h / 6.0 * (k1[j] + 2.0 * k2[j] + 2.0 * k3[j] + k4[j]);
+        }
+    }
+    let xs = ControllerState::from_slice(&x);
+    c.output(&xs, &Signals::new().at(t_end)).unwrap();
+    (xs, *c.diagnostics())
+}
+
+/// The discrete form at `period`, a frame at every tick, to `t_end`.
+fn discrete(period: f64, t_end: f64) -> (ControllerState, Diagnostics) {
+    let mut sig = Signals::new();
+    let mut c = controller(Some(period));
+    c.reset(&sig.at(0.0)).unwrap();
+    let n = (t_end / period).round() as usize;
+    for k in 0..=n {
+        c.update(&sig.at(k as f64 * period)).unwrap();
+    }
+    (*c.state(), *c.diagnostics())
+}
+
+fn distance(a: &ControllerState, b: &ControllerState) -> f64 {
+    let (a, b) = (a.to_array(), b.to_array());
+    a.iter()
+        .zip(&b)
+        .map(|(x, y)| (x - y).powi(2))
+        .sum::<f64>()
+        .sqrt()
+}
+
+#[test]
+fn the_discrete_update_converges_to_the_continuous_law() {
+    let t_end = 1.0;
+    let (xc, dc) = continuous(t_end);
+    let mut errors = Vec::new();
+    for period in [0.02, 0.01, 0.005, 0.0025] {
+        let (xd, dd) = discrete(period, t_end);
+        let state = distance(&xd, &xc);
+        let v_r = (dd.v - dc.v).norm();
+        let force = (dd.force - dc.force).norm();
+        errors.push((period, state, v_r, force));
+    }
+    // First order (the input is held over each period): halving T halves the error, in the
+    // state, in v_r of (46) and in the force of (69).
+    for w in errors.windows(2) {
+        let (a, b) = (w[0], w[1]);
+        for (name, ea, eb) in [("state", a.1, b.1), ("v_r", a.2, b.2), ("force", a.3, b.3)] {
+            let ratio = ea / eb;
+            assert!(
+                (1.6..2.6).contains(&ratio),
+                "{name}: error {ea:.3e} at T = {} vs {eb:.3e} at T = {}: ratio {ratio}",
+                a.0,
+                b.0
+            );
+        }
+    }
+    let last = errors.last().unwrap();
+    assert!(last.2 < 1e-3 * dc.v.norm(), "{errors:?}");
+    assert!(last.3 < 1e-2 * dc.force.norm(), "{errors:?}");
+}
+
+#[test]
+fn reset_and_update_refuse_what_a_loop_must_not_do() {
+    let mut sig = Signals::new();
+    let mut c = controller(Some(1e-3));
+    let no_frame = Measurement::joints(0.0, Vector2::new(0.19, 1.67), Vector2::zeros());
+    assert!(matches!(
+        c.update(&no_frame),
+        Err(ControllerError::NotReset)
+    ));
+    assert!(matches!(c.reset(&no_frame), Err(ControllerError::NoFrame)));
+    c.reset(&sig.at(0.5)).unwrap();
+    assert!(matches!(
+        c.update(&sig.at(0.4)),
+        Err(ControllerError::TimeReversed { .. })
+    ));
+    let mut nan = sig.at(0.6);
+    nan.qd.x = f64::NAN;
+    assert!(matches!(c.update(&nan), Err(ControllerError::NonFinite(_))));
+    // A sensor-fed image velocity without the sensor's reading is an error, not a zero.
+    let (model, spec) = two_link();
+    let desired = DesiredTrajectory::new(PaperReference::paper_section_v()).boxed();
+    let options = CascadeOptions {
+        image_velocity: ImageVelocity::Sensor,
+        ..CascadeOptions::paper_section_v()
+    };
+    let mut s = CascadeController::new(&model, &spec, desired, options).unwrap();
+    s.reset(&sig.at(0.0)).unwrap();
+    let x = *s.state();
+    assert!(matches!(
+        s.output(&x, &sig.at(0.0)),
+        Err(ControllerError::NoImageVelocity)
+    ));
+    // The implicit law is discrete: it needs the period.
+    let desired = DesiredTrajectory::new(PaperReference::paper_section_v()).boxed();
+    let options = CascadeOptions {
+        law: RobustLaw::new(Vector2::new(2.0, 2.0), 1e-2, Smoothing::Implicit).unwrap(),
+        ..CascadeOptions::paper_section_v()
+    };
+    assert!(CascadeController::new(&model, &spec, desired, options).is_err());
+}
+
+/// The two-link arm's URDF with the whole robot turned by `alpha` about the world z axis (the
+/// plane's normal; no gravity in the plane): the same joint dynamics, every task-plane point
+/// rotated by R(alpha).
+fn turned_urdf(alpha: f64) -> std::path::PathBuf {
+    let root = Path::new(env!("CARGO_MANIFEST_DIR"));
+    let text = std::fs::read_to_string(root.join("robots/two_link_planar.urdf")).unwrap();
+    let (s, c) = alpha.sin_cos();
+    let (x, y) = (c * -0.2 - s * -0.2, s * -0.2 + c * -0.2);
+    let turned = text.replace(
+        "<origin xyz=\"-0.2 -0.2 0\" rpy=\"0 0 0\"/>",
+        &format!("<origin xyz=\"{x:.17} {y:.17} 0\" rpy=\"0 0 {alpha:.17}\"/>"),
+    );
+    assert_ne!(turned, text);
+    let dir = Path::new(env!("CARGO_TARGET_TMPDIR")).join("controller_objects");
+    std::fs::create_dir_all(&dir).unwrap();
+    let p = dir.join("two_link_turned.urdf");
+    std::fs::write(&p, turned).unwrap();
+    p
+}
+
+fn run(kp: [[f64; 2]; 2], plant_urdf: Option<&Path>, mode: &str) -> Vec<Vec<f64>> {
+    let text = DEFAULT_SCENARIO.replace(
+        "phi = 0.5\nh = 0.5",
+        &format!(
+            "kp = [[{:.17}, {:.17}], [{:.17}, {:.17}]]",
+            kp[0][0], kp[0][1], kp[1][0], kp[1][1]
+        ),
+    );
+    assert_ne!(text, DEFAULT_SCENARIO);
+    let mut s = Scenario::parse(&text, "test", &[]).unwrap();
+    s.origin = Some(Path::new(env!("CARGO_MANIFEST_DIR")).join("scenarios/x.toml"));
+    s.robot.plant_urdf = plant_urdf.map(|p| p.display().to_string());
+    // Condition (15) is the truth's business (checked by the simulator, never by the controller).
+    s.servo.allow_condition15_failure = true;
+    s.sim.duration = 1.0;
+    s.sim.mode = mode.into();
+    if mode == "sampled" {
+        s.sim.control_period = 1e-3;
+        s.robust.smoothing = "implicit".into();
+    } else {
+        // Tight, so that the adaptive steps' rounding-level differences stay small; the
+        // torque is rho/epsilon (1e5) times s, so they still show at 1e-5 of it.
+        s.sim.rtol = 1e-9;
+        s.sim.atol = 1e-12;
+    }
+    s.validate().unwrap();
+    let out = simulate(&s, &RunControl::default()).unwrap();
+    assert_eq!(out.summary.status, iivs::sim::Status::Completed);
+    let cols = ["tau1", "tau2", "ec1", "ec2", "theta1", "theta4"];
+    let idx: Vec<usize> = cols
+        .iter()
+        .map(|c| out.records.index_of(c).unwrap())
+        .collect();
+    out.records
+        .rows
+        .iter()
+        .map(|r| idx.iter().map(|&i| r[i]).collect())
+        .collect()
+}
+
+fn max_difference(a: &[Vec<f64>], b: &[Vec<f64>]) -> (f64, f64) {
+    assert_eq!(a.len(), b.len());
+    let mut d: f64 = 0.0;
+    let mut size: f64 = 0.0;
+    for (ra, rb) in a.iter().zip(b) {
+        for (x, y) in ra.iter().zip(rb) {
+            d = d.max((x - y).abs());
+            size = size.max(x.abs());
+        }
+    }
+    (d, size)
+}
+
+#[test]
+fn commands_are_the_same_for_two_cameras_that_see_the_same() {
+    // Camera A on the two-link arm; camera B = K_A R(-alpha) on the arm turned by alpha: every
+    // image, every encoder reading (and the perfect image-velocity sensor's reading) is the
+    // same, K_p is not.
+    let cam = Camera::from_rotation_and_discrepancy(0.5, 0.5).unwrap();
+    let ka = cam.kp();
+    let alpha: f64 = 0.3;
+    let r_inv = nalgebra::Matrix2::new(alpha.cos(), alpha.sin(), -alpha.sin(), alpha.cos());
+    let kb = ka * r_inv;
+    let arr = |k: nalgebra::Matrix2<f64>| [[k[(0, 0)], k[(0, 1)]], [k[(1, 0)], k[(1, 1)]]];
+    let turned = turned_urdf(alpha);
+    for mode in ["sampled", "continuous"] {
+        let a = run(arr(ka), None, mode);
+        let b = run(arr(kb), Some(&turned), mode);
+        let (d, size) = max_difference(&a, &b);
+        let tol = if mode == "sampled" { 1e-9 } else { 1e-4 };
+        assert!(
+            d <= tol * size,
+            "{mode}: commands differ by {d:.3e} (size {size:.3e})"
+        );
+        // The comparison can fail: camera B on the unturned arm sees differently.
+        let c = run(arr(kb), None, mode);
+        let (d, size) = max_difference(&a, &c);
+        assert!(
+            d > 1e-3 * size,
+            "{mode}: a different view changed nothing ({d:.3e})"
+        );
+    }
+}
+
+#[test]
+fn control_does_not_import_the_simulator() {
+    let dir = Path::new(env!("CARGO_MANIFEST_DIR")).join("src/control");
+    let mut checked = 0;
+    for entry in std::fs::read_dir(&dir).unwrap() {
+        let path = entry.unwrap().path();
+        let text = std::fs::read_to_string(&path).unwrap();
+        for pattern in [
+            "crate::sim",
+            "super::super::sim",
+            "iivs::sim",
+            "crate::plots",
+            "crate::cli",
+        ] {
+            assert!(
+                !text.contains(pattern),
+                "{} imports {pattern}",
+                path.display()
+            );
+        }
+        checked += 1;
+    }
+    assert!(checked >= 8, "{checked} files");
+}
