@@ -230,3 +230,77 @@ fn sampled_data_cascade_matches_the_continuous_loop() {
     assert!((a - b).abs() < 0.05 * b, "sampled {a} vs continuous {b}");
     assert!(a < 0.1 * s.peak_ec_norm);
 }
+
+/// The largest change of either torque between consecutive rows after `t0`.
+fn torque_step_after(r: &Records, t0: f64) -> f64 {
+    let t = r.column("t").unwrap();
+    let (a, b) = (r.column("tau1").unwrap(), r.column("tau2").unwrap());
+    (1..t.len())
+        .filter(|&i| t[i - 1] >= t0)
+        .map(|i| (a[i] - a[i - 1]).abs().max((b[i] - b[i - 1]).abs()))
+        .fold(0.0, f64::max)
+}
+
+#[test]
+fn implicit_law_runs_the_papers_rho_digitally() {
+    // rho of (70) (M-bar = 20: rho/epsilon up to 1e8): the explicit boundary layer (69) is
+    // refused at 1 ms, with the number that says why; the implicit law runs at 1 ms and 10 ms,
+    // chattering-free, and tracks as well as the continuous loop.
+    let short = "sim.duration=20";
+    let scenario = Scenario::parse(
+        DEFAULT_SCENARIO,
+        "test",
+        &[
+            short.into(),
+            "sim.mode=\"sampled\"".into(),
+            "sim.control_period=1e-3".into(),
+        ],
+    )
+    .unwrap();
+    let err = simulate(&scenario, &RunControl::default())
+        .err()
+        .expect("refused");
+    let msg = err.to_string();
+    assert!(
+        msg.contains("unstable") && msg.contains("implicit"),
+        "{msg}"
+    );
+    let (rc, c) = run(DEFAULT_SCENARIO, &[short]);
+    for (period, rate) in [("1e-3", "1000"), ("1e-2", "100")] {
+        let (r, s) = run(
+            DEFAULT_SCENARIO,
+            &[
+                short,
+                "sim.mode=\"sampled\"",
+                "robust.smoothing=\"implicit\"",
+                &format!("sim.control_period={period}"),
+                &format!("sim.output_rate={rate}"),
+            ],
+        );
+        assert_eq!(s.status, Status::Completed, "{period}: {:?}", s.message);
+        assert_eq!(s.image_velocity, "model");
+        let (a, b) = (s.max_ec_norm_last_quarter, c.max_ec_norm_last_quarter);
+        assert!(
+            a < 1.5 * b,
+            "T = {period}: last quarter {a} vs continuous {b}"
+        );
+        // After 1 s the torque changes by less than 0.1 N m per sample (measured: 8e-5 at
+        // 1 ms, 6e-4 at 10 ms), and follows the continuous loop's curve (about 0.07 N m).
+        let step = torque_step_after(&r, 1.0);
+        assert!(step < 0.1, "T = {period}: torque step {step}");
+        let peak = |r: &Records| {
+            let t = r.column("t").unwrap();
+            let a = r.column("tau1").unwrap();
+            t.iter()
+                .zip(&a)
+                .filter(|(t, _)| **t >= 1.0)
+                .map(|(_, a)| a.abs())
+                .fold(0.0, f64::max)
+        };
+        let (pa, pb) = (peak(&r), peak(&rc));
+        assert!(
+            (pa - pb).abs() < 0.05 * pb,
+            "T = {period}: |tau1| after 1 s {pa} vs {pb}"
+        );
+    }
+}

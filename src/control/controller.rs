@@ -194,6 +194,8 @@ pub(crate) struct VisualCore {
     pub previous: Option<Measurement>,
     pub frames: super::image_velocity::FrameDifferences,
     pub diag: Diagnostics,
+    /// At least this many RK4 steps per discrete update.
+    pub min_substeps: usize,
 }
 
 impl VisualCore {
@@ -213,6 +215,7 @@ impl VisualCore {
             previous: None,
             frames: Default::default(),
             diag: Diagnostics::default(),
+            min_substeps: 1,
         }
     }
 
@@ -323,7 +326,8 @@ impl VisualCore {
         }
         let y_held = self.y_c.ok_or(ControllerError::NotReset)?;
         if dt > 0.0 {
-            let n = (dt * self.fastest_rate(lambda) / 0.25).ceil().max(1.0) as usize;
+            let n =
+                ((dt * self.fastest_rate(lambda) / 0.25).ceil() as usize).max(self.min_substeps);
             let h = dt / n as f64;
             let mut x = self.x;
             for k in 0..n {

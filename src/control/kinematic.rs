@@ -102,6 +102,13 @@ impl KinematicController {
         &self.task
     }
 
+    /// Takes at least `n` RK4 steps (n >= 1) over each discrete update for the controller's own
+    /// states (by default the count follows from its rates: steps of at most 0.25 / the
+    /// fastest of lambda_f, lambda, the desired trajectory's rate and the filter's cutoff).
+    pub fn set_update_substeps(&mut self, n: usize) {
+        self.core.min_substeps = n.max(1);
+    }
+
     /// The I&I servo.
     pub fn servo(&self) -> &IiServo {
         &self.core.servo

@@ -10,8 +10,8 @@
 //!   frame it has; its Cartesian command v goes through the nominal model's inverse Jacobian
 //!   (at the encoder angles) to joint velocity commands, clipped at the URDF velocity limits;
 //!   between ticks the controller object integrates its own states ((66), (4), (11), (13))
-//!   with the measurement held (its discrete update; `controller_substeps` is no longer read:
-//!   the controller picks its substeps from its own rates);
+//!   with the measurement held (its discrete update, at least `controller_substeps` RK4 steps
+//!   per tick);
 //! - a proportional joint-velocity loop, every `servo_period` s (the HCTL-1100's mode),
 //!   tau = K_v (qd_cmd - qd) (+ the nominal model's gravity if `gravity_compensation`),
 //!   clipped at the URDF effort limits, drives the plant (the plant URDF's dynamics with a
@@ -265,6 +265,9 @@ pub fn run_experiment(s: &Scenario, control: &RunControl) -> Result<SimOutcome, 
     let x0 = lp.initial_state(s)?;
     let np = lp.n_params();
     let mut log = RunLog::new(experiment_columns(np), s);
+    if let super::closed_loop::AnyController::Kinematic(c) = &mut lp.controller {
+        c.set_update_substeps(e.controller_substeps);
+    }
     let mut world = World::new(&lp, e, s, &x0)?;
     let n_visual = (s.sim.duration / e.visual_period).ceil() as usize;
     let n_servo = ((e.visual_period / e.servo_period).round() as usize).max(1);

@@ -368,7 +368,9 @@ fn run_sampled(
         min_step: f64::INFINITY,
         ..Stats::default()
     };
-    let (mut next_frame, mut next_out, mut t) = (0.0, 0.0, 0.0);
+    // Frames are counted, not accumulated: a sum of periods drifts off the tick times and
+    // would skip a frame now and then.
+    let (mut next_frame, mut next_out, mut t) = (0usize, 0.0, 0.0);
     for k in 0..=n_ticks {
         t = k as f64 * period;
         let m = match sampled_measurement(s, lp, &x, t, &mut next_frame, frame_period, &mut rng) {
@@ -422,7 +424,7 @@ fn sampled_measurement(
     lp: &mut ClosedLoop,
     x: &[f64; STATE_DIM],
     t: f64,
-    next_frame: &mut f64,
+    next_frame: &mut usize,
     frame_period: f64,
     rng: &mut rand::rngs::SmallRng,
 ) -> Result<(Measurement, bool), LoopError> {
@@ -432,8 +434,10 @@ fn sampled_measurement(
         ..live
     };
     let mut lost = false;
-    if t >= *next_frame - 1e-12 {
-        *next_frame += frame_period;
+    if t >= *next_frame as f64 * frame_period - 1e-9 * frame_period {
+        while *next_frame as f64 * frame_period <= t + 1e-9 * frame_period {
+            *next_frame += 1;
+        }
         let f = &s.faults;
         let dropped = rng.gen::<f64>() < f.drop_probability
             || f.blackouts.iter().any(|b| t >= b[0] && t < b[1]);
