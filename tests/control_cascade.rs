@@ -114,9 +114,8 @@ fn output_rate_matches_finite_difference() {
 /// Gamma^{-1}, theta-hat -> theta^*; with the paper's Gamma the error shrinks but slowly.
 #[test]
 fn cascade_law_tracks_on_ideal_cascade_plant() {
-    let ts = camera(Vector2::zeros())
-        .theta_star_with_bias(1.0, 1.0)
-        .unwrap();
+    let cam = camera(Vector2::zeros());
+    let ts = iivs::control::ideal_parameters(&cam.kp(), &cam.yc0(), 1.0, 1.0).unwrap();
     let lp = cascade_loop(1e-3, false, Vector2::zeros());
     let mut x = start(&lp, Vector2::new(0.01, -0.01));
     let h = 1e-2;
@@ -183,7 +182,11 @@ fn bias_columns_remove_the_steady_error() {
     let (rms6, x6) = tail_rms(&six, 300.0, period);
     assert!(rms4 > 1e-3, "four parameters: rms {rms4}");
     assert!(rms6 < 1e-8, "six parameters: rms {rms6}");
-    let ideal = camera(yc0).theta_star_with_bias(1.0, kappa).unwrap();
+    let ideal = {
+        let c = camera(yc0);
+        iivs::control::ideal_parameters(&c.kp(), &c.yc0(), 1.0, kappa)
+    }
+    .unwrap();
     let th = split(&x6).ctrl.theta_hat;
     assert!((th - ideal).norm() < 1e-6, "theta-hat {th} vs {ideal}");
 }
@@ -193,7 +196,11 @@ fn bias_columns_remove_the_steady_error() {
 #[test]
 fn ideal_six_parameters_track_biased_plant_exactly() {
     let yc0 = Vector2::new(0.05, -0.03);
-    let ideal = camera(yc0).theta_star_with_bias(1.0, 1.0).unwrap();
+    let ideal = {
+        let c = camera(yc0);
+        iivs::control::ideal_parameters(&c.kp(), &c.yc0(), 1.0, 1.0)
+    }
+    .unwrap();
     let mut o = IiOptions::paper_section_v();
     o.bias_columns = true;
     o.theta_hat0 = ideal.fixed_rows::<4>(0).into_owned();

@@ -103,9 +103,18 @@ pub fn run(args: Args) -> CliResult {
             s.integrator, sw.t, sw.reason
         )?;
     }
+    let source = match s.image_velocity.as_str() {
+        "sensor" => "a perfect image-velocity sensor (the paper's idealisation)",
+        "model" => "the controller's estimate K-hat_p J qdot",
+        "frames" => "a filtered derivative of the frames",
+        _ => "",
+    };
+    if !source.is_empty() {
+        writeln!(o, "  dy_c/dt from {source}")?;
+    }
     writeln!(
         o,
-        "  |e_c|: final {:.3e}, peak {:.3e}, max over the last quarter {:.3e}, RMS {:.3e}",
+        "  true |e_c|: final {:.3e}, peak {:.3e}, max over the last quarter {:.3e}, RMS {:.3e}",
         s.final_ec_norm, s.peak_ec_norm, s.max_ec_norm_last_quarter, s.rms_ec
     )?;
     writeln!(

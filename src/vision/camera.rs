@@ -1,6 +1,6 @@
 //! The camera/workspace transformation y_c = K_p y + y_c0 of (1).
 
-use nalgebra::{Matrix2, SVector, Vector2, Vector4};
+use nalgebra::{Matrix2, Vector2, Vector4};
 use thiserror::Error;
 
 /// Errors of the camera model.
@@ -108,18 +108,6 @@ impl Camera {
     pub fn theta_star(&self) -> Vector4<f64> {
         let t = -self.kp_inverse();
         Vector4::new(t[(0, 0)], t[(0, 1)], t[(1, 0)], t[(1, 1)])
-    }
-
-    /// The ideal six-vector of the bias-augmented cascade law: theta^* of (6) followed by
-    /// -lambda K_p^{-1} y_c0 / kappa (see [`crate::control::ideal_parameters`]).
-    ///
-    /// Fails if `lambda` is not finite or `bias_scale` (kappa) is not > 0.
-    pub fn theta_star_with_bias(
-        &self,
-        lambda: f64,
-        bias_scale: f64,
-    ) -> Result<SVector<f64, 6>, crate::control::ControlError> {
-        crate::control::ideal_parameters(&self.kp, &self.yc0, lambda, bias_scale)
     }
 }
 
