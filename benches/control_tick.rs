@@ -70,9 +70,9 @@ fn control_tick(c: &mut Criterion) {
         // The discrete update of the implicit law: the controller advances its own states
         // over 1 ms and solves the implicit inclusion.
         let mut s = s.clone();
-        s.sim.mode = "sampled".into();
+        s.sim.mode = iivs::sim::scenario::Mode::Sampled;
         s.sim.control_period = 1e-3;
-        s.robust.smoothing = "implicit".into();
+        s.robust.smoothing = iivs::sim::scenario::SmoothingChoice::Implicit;
         let mut lp = ClosedLoop::new(&s).unwrap();
         lp.initial_state(&s).unwrap();
         let mut tick = 0u64;

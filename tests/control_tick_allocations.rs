@@ -80,8 +80,8 @@ fn a_control_tick_allocates_nothing() {
         let mut dx = [0.0; iivs::sim::closed_loop::STATE_DIM];
         // The discrete form with the implicit law, on its own loop.
         let mut sampled = s.clone();
-        sampled.sim.mode = "sampled".into();
-        sampled.robust.smoothing = "implicit".into();
+        sampled.sim.mode = iivs::sim::scenario::Mode::Sampled;
+        sampled.robust.smoothing = iivs::sim::scenario::SmoothingChoice::Implicit;
         let mut dl = ClosedLoop::new(&sampled).unwrap();
         dl.initial_state(&sampled).unwrap();
         // Warm up (first calls may size lazily-initialised buffers), then count.

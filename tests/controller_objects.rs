@@ -222,10 +222,10 @@ fn run(kp: [[f64; 2]; 2], plant_urdf: Option<&Path>, mode: &str) -> Vec<Vec<f64>
     // Condition (15) is the truth's business (checked by the simulator, never by the controller).
     s.servo.allow_condition15_failure = true;
     s.sim.duration = 1.0;
-    s.sim.mode = mode.into();
     if mode == "sampled" {
+        s.sim.mode = iivs::sim::scenario::Mode::Sampled;
         s.sim.control_period = 1e-3;
-        s.robust.smoothing = "implicit".into();
+        s.robust.smoothing = iivs::sim::scenario::SmoothingChoice::Implicit;
     } else {
         // Tight, so that the adaptive steps' rounding-level differences stay small; the
         // torque is rho/epsilon (1e5) times s, so they still show at 1e-5 of it.

@@ -156,7 +156,7 @@ fn a_saturating_command_moves_the_run_to_joint_coordinates() {
     assert!(sw.reason.contains("saturated"), "{}", sw.reason);
     // Forced sliding coordinates never switch.
     let mut forced = s.clone();
-    forced.sim.coordinates = "sliding".into();
+    forced.sim.coordinates = iivs::sim::scenario::CoordinatesChoice::Sliding;
     forced.sim.duration = 0.05;
     let sum = simulate(&forced, &RunControl::default()).unwrap().summary;
     assert_eq!(sum.coordinates, Some(Coordinates::Sliding));

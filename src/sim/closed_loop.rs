@@ -9,7 +9,10 @@
 
 use nalgebra::{Matrix2, Vector2};
 
-use super::scenario::{invalid, ReferenceSection, RhoSection, Scenario, ScenarioError, ServoForm};
+use super::scenario::{
+    invalid, ImageVelocityChoice, NominalChoice, ReferenceSection, RhoSection, Scenario,
+    ScenarioError, ServoForm, SmoothingChoice,
+};
 use crate::control::{
     condition15_min_eig, CascadeController, CascadeOptions, Command, Controller, ControllerError,
     ControllerState, Desired, DesiredTrajectory, Diagnostics, Ellipse, Form, IiOptions,
@@ -160,7 +163,7 @@ pub enum LoopError {
     #[error("controller: {0}")]
     Controller(ControllerError),
     #[error(transparent)]
-    StepUnderflow(#[from] super::rodas::StepUnderflow),
+    StepUnderflow(#[from] super::integrate::StepUnderflow),
     /// The command saturated while the loop was integrated in sliding coordinates with
     /// `leave_on_saturation` (a signal to continue in joint coordinates, not a fault).
     #[error("the command saturated at a torque or velocity limit")]
@@ -572,25 +575,24 @@ pub fn cascade_options(
     s: &Scenario,
     nominal: &PlanarTask,
 ) -> Result<CascadeOptions, ScenarioError> {
-    let smoothing = match s.robust.smoothing.as_str() {
-        "tanh" => Smoothing::Tanh,
-        "sign" => Smoothing::Sign,
-        "implicit" => Smoothing::Implicit,
-        _ => Smoothing::BoundaryLayer,
+    let smoothing = match s.robust.smoothing {
+        SmoothingChoice::Tanh => Smoothing::Tanh,
+        SmoothingChoice::Sign => Smoothing::Sign,
+        SmoothingChoice::Implicit => Smoothing::Implicit,
+        SmoothingChoice::BoundaryLayer => Smoothing::BoundaryLayer,
     };
     let law = RobustLaw::new(Vector2::from(s.robust.k_d), s.robust.epsilon, smoothing)
         .map_err(|e| model_error("robust", e))?;
-    let nominal_law = if s.robust.nominal == "model" {
-        NominalLaw::Model
-    } else {
-        NominalLaw::Zero
+    let nominal_law = match s.robust.nominal {
+        NominalChoice::Model => NominalLaw::Model,
+        NominalChoice::Zero => NominalLaw::Zero,
     };
-    let image_velocity = match s.servo.resolved_image_velocity(&s.sim.mode) {
-        "sensor" => ImageVelocity::Sensor,
-        "frames" => ImageVelocity::Frames {
+    let image_velocity = match s.servo.resolved_image_velocity(s.sim.mode) {
+        ImageVelocityChoice::Sensor => ImageVelocity::Sensor,
+        ImageVelocityChoice::Frames => ImageVelocity::Frames {
             cutoff: s.servo.image_velocity_cutoff,
         },
-        _ => ImageVelocity::Model,
+        ImageVelocityChoice::Model | ImageVelocityChoice::Auto => ImageVelocity::Model,
     };
     let torque_limit = if s.robot.torque_limits {
         let l = |i: usize| nominal.model().joints[i].limits.effort;
@@ -610,7 +612,7 @@ pub fn cascade_options(
         nominal: nominal_law,
         image_velocity,
         torque_limit,
-        period: (s.sim.mode == "sampled").then_some(s.sim.control_period),
+        period: s.sim.mode.is_sampled().then_some(s.sim.control_period),
     })
 }
 
@@ -662,7 +664,7 @@ impl ClosedLoop {
             }
         };
         let velocity = s.servo.form == ServoForm::Cascade
-            && s.servo.resolved_image_velocity(&s.sim.mode) == "sensor";
+            && s.servo.resolved_image_velocity(s.sim.mode) == ImageVelocityChoice::Sensor;
         Ok(ClosedLoop {
             plant: Plant::new(plant, s.robot.torque_limits),
             sensor: CameraSensor { camera, velocity },
@@ -944,7 +946,7 @@ impl ClosedLoop {
             frozen[CONTROLLER + ControllerState::Y_M + 1] = true;
         }
         let frames = self.form == ServoForm::Cascade
-            && s.servo.resolved_image_velocity(&s.sim.mode) == "frames";
+            && s.servo.resolved_image_velocity(s.sim.mode) == ImageVelocityChoice::Frames;
         if !frames {
             frozen[CONTROLLER + ControllerState::FILTER] = true;
             frozen[CONTROLLER + ControllerState::FILTER + 1] = true;

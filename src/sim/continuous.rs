@@ -14,9 +14,8 @@
 use serde::Serialize;
 
 use super::closed_loop::{ClosedLoop, LoopError, STATE_DIM};
-use super::integrate::{rk4_advance, Dopri5, Rosenbrock23, Stats, Tolerances};
-use super::rodas::Rodas4;
-use super::scenario::SimSection;
+use super::integrate::{Integrator, IntegratorKind, Method, Stats, Tolerances};
+use super::scenario::{CoordinatesChoice, SimSection};
 
 /// The state coordinates the integrator works in.
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize)]
@@ -36,34 +35,26 @@ pub struct CoordinateSwitch {
     pub reason: String,
 }
 
-enum Method {
-    Rodas4(Box<Rodas4<STATE_DIM>>),
-    Rosenbrock23(Box<Rosenbrock23<STATE_DIM>>),
-    Dopri5(Box<Dopri5<STATE_DIM>>),
-    Rk4,
-}
-
 /// The continuous integration of one run.
 pub struct Continuous {
-    name: String,
+    kind: IntegratorKind,
     tol: Tolerances,
     rk4_step: f64,
     frozen: [bool; STATE_DIM],
-    method: Method,
+    method: Method<STATE_DIM>,
     pub coordinates: Coordinates,
     /// Whether leaving sliding coordinates is allowed ("auto").
     fall_back: bool,
     pub switch: Option<CoordinateSwitch>,
     t: f64,
     z: [f64; STATE_DIM],
-    /// Counters of the integrators already discarded, and of RK4.
+    /// Counters of the integrators already discarded.
     done: Stats,
 }
 
 impl Continuous {
-    /// Starts at `(t, x)` with the scenario's integrator (`sim.integrator`: "rodas4",
-    /// "rosenbrock23", "dopri5", "rk4") in its coordinates (`sim.coordinates`: "auto",
-    /// "sliding" or "joint"); sliding coordinates apply to the cascade only. `frozen` marks
+    /// Starts at `(t, x)` with the scenario's integrator (`sim.integrator`) in its coordinates
+    /// (`sim.coordinates`); sliding coordinates apply to the cascade only. `frozen` marks
     /// states that nothing reads and that never change.
     pub fn new(
         lp: &mut ClosedLoop,
@@ -72,25 +63,24 @@ impl Continuous {
         t: f64,
         x: &[f64; STATE_DIM],
     ) -> Result<Self, LoopError> {
-        let coordinates = sim.coordinates.as_str();
         let tol = Tolerances {
             rtol: sim.rtol,
             atol: sim.atol,
             max_step: sim.max_step,
         };
-        let sliding = coordinates != "joint" && lp.uses_sliding_coordinates();
+        let sliding = sim.coordinates != CoordinatesChoice::Joint && lp.uses_sliding_coordinates();
         let mut c = Continuous {
-            name: sim.integrator.clone(),
+            kind: sim.integrator,
             tol,
             rk4_step: sim.step,
             frozen,
-            method: Method::Rk4,
+            method: Method::new(sim.integrator, t, x, tol, 1e-5, sim.step, frozen),
             coordinates: if sliding {
                 Coordinates::Sliding
             } else {
                 Coordinates::Joint
             },
-            fall_back: coordinates == "auto",
+            fall_back: sim.coordinates == CoordinatesChoice::Auto,
             switch: None,
             t,
             z: *x,
@@ -100,6 +90,10 @@ impl Continuous {
             },
         };
         c.restart(lp, t, x)?;
+        c.done = Stats {
+            min_step: f64::INFINITY,
+            ..Stats::default()
+        };
         Ok(c)
     }
 
@@ -110,42 +104,28 @@ impl Continuous {
         t: f64,
         x: &[f64; STATE_DIM],
     ) -> Result<(), LoopError> {
-        self.done.merge(&self.method_stats());
+        self.done.merge(&self.method.stats());
         self.t = t;
         self.z = match self.coordinates {
             Coordinates::Sliding => lp.to_sliding(t, x)?,
             Coordinates::Joint => *x,
         };
-        let h0 = 1e-5;
-        self.method = match self.name.as_str() {
-            "rk4" => Method::Rk4,
-            "dopri5" => Method::Dopri5(Box::new(Dopri5::new(self.tol, h0))),
-            "rosenbrock23" => Method::Rosenbrock23(Box::new(Rosenbrock23::new(self.tol, h0))),
-            _ => {
-                let mut r = Rodas4::new(t, self.z, self.tol, h0);
-                r.frozen = self.frozen;
-                Method::Rodas4(Box::new(r))
-            }
-        };
+        self.method = Method::new(
+            self.kind,
+            t,
+            &self.z,
+            self.tol,
+            1e-5,
+            self.rk4_step,
+            self.frozen,
+        );
         Ok(())
-    }
-
-    fn method_stats(&self) -> Stats {
-        match &self.method {
-            Method::Rodas4(r) => r.stats,
-            Method::Rosenbrock23(r) => r.stats,
-            Method::Dopri5(d) => d.stats,
-            Method::Rk4 => Stats {
-                min_step: f64::INFINITY,
-                ..Stats::default()
-            },
-        }
     }
 
     /// Counters over the whole run.
     pub fn stats(&self) -> Stats {
         let mut s = self.done;
-        s.merge(&self.method_stats());
+        s.merge(&self.method.stats());
         s
     }
 
@@ -188,22 +168,8 @@ impl Continuous {
                 lp.derivatives(t, z, dz)
             }
         };
-        match &mut self.method {
-            Method::Rodas4(r) => {
-                r.advance_to(t_out, &mut self.z, &mut f)?;
-                self.t = t_out;
-            }
-            Method::Rosenbrock23(r) => r.advance(&mut self.t, &mut self.z, t_out, &mut f)?,
-            Method::Dopri5(d) => d.advance(&mut self.t, &mut self.z, t_out, &mut f)?,
-            Method::Rk4 => rk4_advance(
-                &mut self.t,
-                &mut self.z,
-                t_out,
-                self.rk4_step,
-                &mut self.done,
-                &mut f,
-            )?,
-        }
+        self.method.advance_to(t_out, &mut self.z, &mut f)?;
+        self.t = t_out;
         if sliding {
             lp.from_sliding(self.t, &self.z)
         } else {

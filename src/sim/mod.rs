@@ -12,8 +12,6 @@ pub mod figures;
 #[allow(clippy::needless_range_loop)]
 pub mod integrate;
 pub mod output;
-#[allow(clippy::needless_range_loop)]
-pub mod rodas;
 
 pub mod run;
 pub mod scenario;

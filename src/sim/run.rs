@@ -13,7 +13,7 @@ use serde::Serialize;
 use super::closed_loop::{ClosedLoop, LoopError, Signals, STATE_DIM};
 use super::continuous::{Continuous, CoordinateSwitch, Coordinates};
 use super::integrate::{rk4_advance, Stats};
-use super::scenario::{invalid, Scenario, ScenarioError, ServoForm};
+use super::scenario::{invalid, Scenario, ScenarioError, ServoForm, SmoothingChoice};
 use crate::control::{Command, Frame, Measurement};
 use crate::records::Records;
 
@@ -236,7 +236,7 @@ pub fn simulate(s: &Scenario, control: &RunControl) -> Result<SimOutcome, Scenar
     let mut lp = ClosedLoop::new(s)?;
     let x = lp.initial_state(s)?;
     let mut log = RunLog::new(columns(lp.n_params()), s);
-    let (stats, t, cont) = if s.sim.mode == "sampled" {
+    let (stats, t, cont) = if s.sim.mode.is_sampled() {
         let (stats, t) = run_sampled(s, &mut lp, x, &mut log, control)?;
         (stats, t, None)
     } else {
@@ -323,7 +323,10 @@ fn check_explicit_sampling(
     q0: &Vector2<f64>,
 ) -> Result<(), ScenarioError> {
     if s.servo.form != ServoForm::Cascade
-        || !matches!(s.robust.smoothing.as_str(), "boundary_layer" | "tanh")
+        || !matches!(
+            s.robust.smoothing,
+            SmoothingChoice::BoundaryLayer | SmoothingChoice::Tanh
+        )
     {
         return Ok(());
     }
@@ -340,7 +343,8 @@ fn check_explicit_sampling(
                  T (rho/epsilon + k_d) / lambda_min(H) = {number:.3e} at t = 0 (rho = {rho0:.3e}, \
                  lambda_min(H) = {h_min:.3e}) must be below 2; use robust.smoothing = \"implicit\" \
                  (stable at any period), a shorter period, or a larger robust.epsilon",
-                s.robust.smoothing, s.sim.control_period
+                s.robust.smoothing.name(),
+                s.sim.control_period
             ),
         ));
     }
@@ -549,7 +553,7 @@ pub(crate) fn summarize(
         .sum::<f64>()
         .sqrt();
     let image_velocity = match lp.form {
-        ServoForm::Cascade => s.servo.resolved_image_velocity(&s.sim.mode).to_string(),
+        ServoForm::Cascade => s.servo.resolved_image_velocity(s.sim.mode).name().into(),
         ServoForm::Kinematic => "none".into(),
     };
     Summary {
@@ -582,10 +586,10 @@ pub(crate) fn summarize(
         },
         wall_seconds,
         // The sampled loop and the experiment step the plant with fixed-step RK4 between ticks.
-        integrator: if s.experiment.is_some() || s.sim.mode == "sampled" {
+        integrator: if s.experiment.is_some() || s.sim.mode.is_sampled() {
             "rk4".into()
         } else {
-            s.sim.integrator.clone()
+            s.sim.integrator.name().into()
         },
         coordinates: None,
         coordinate_switch: None,

@@ -5,6 +5,8 @@ use std::path::{Path, PathBuf};
 
 use serde::{Deserialize, Serialize};
 
+pub use super::integrate::IntegratorKind;
+
 /// The embedded default scenario: the paper's Section V (`scenarios/paper_section5.toml`).
 pub const DEFAULT_SCENARIO: &str = include_str!("../../scenarios/paper_section5.toml");
 
@@ -186,6 +188,94 @@ pub enum ReferenceSection {
     },
 }
 
+/// Declares a scenario option: a serde enum in snake_case (serde rejects unknown values with
+/// the allowed names), its default and its name in scenario files.
+macro_rules! choice {
+    ($(#[$doc:meta])* $name:ident { $($(#[$vdoc:meta])* $variant:ident = $text:literal),+ $(,)? } default $default:ident) => {
+        $(#[$doc])*
+        #[derive(Clone, Copy, Debug, PartialEq, Eq, Default, Serialize, Deserialize)]
+        #[serde(rename_all = "snake_case")]
+        pub enum $name {
+            $($(#[$vdoc])* $variant,)+
+        }
+
+        impl $name {
+            /// The name in scenario files.
+            pub fn name(&self) -> &'static str {
+                match self {
+                    $($name::$variant => $text,)+
+                }
+            }
+        }
+    };
+}
+
+choice! {
+    /// `sim.mode`: the continuous loop, or the controller's discrete update at
+    /// `sim.control_period` with zero-order hold.
+    Mode { #[default] Continuous = "continuous", Sampled = "sampled" } default Continuous
+}
+
+choice! {
+    /// `sim.coordinates`: the continuous cascade's integration coordinates.
+    CoordinatesChoice {
+        /// Sliding, falling back to joint coordinates when the torque saturates or no step
+        /// resolves the boundary layer.
+        #[default]
+        Auto = "auto",
+        /// s of (28) in place of the joint velocities.
+        Sliding = "sliding",
+        /// (q, qd).
+        Joint = "joint",
+    } default Auto
+}
+
+choice! {
+    /// `robust.smoothing`: how s/|s| of (31) is smoothed or discretised.
+    SmoothingChoice {
+        /// (69).
+        #[default]
+        BoundaryLayer = "boundary_layer",
+        Tanh = "tanh",
+        /// The unsmoothed (31).
+        Sign = "sign",
+        /// The implicit discretisation (sampled mode only).
+        Implicit = "implicit",
+    } default BoundaryLayer
+}
+
+choice! {
+    /// `robust.nominal`: the nominal law F-hat of (31).
+    NominalChoice {
+        /// F-hat = 0 (the paper's Section V).
+        #[default]
+        Zero = "zero",
+        /// The nominal URDF's H-hat ydd_r + D-hat yd_r + W-hat.
+        Model = "model",
+    } default Zero
+}
+
+choice! {
+    /// `servo.image_velocity`: where the cascade's controller takes dy_c/dt from.
+    ImageVelocityChoice {
+        /// "sensor" in the continuous mode, "model" in the sampled mode.
+        Auto = "auto",
+        /// K-hat_p J qdot from theta-hat (the default).
+        #[default]
+        Model = "model",
+        /// A filtered derivative of the frames.
+        Frames = "frames",
+        /// The simulator's perfect image-velocity sensor.
+        Sensor = "sensor",
+    } default Model
+}
+
+impl Mode {
+    pub fn is_sampled(&self) -> bool {
+        *self == Mode::Sampled
+    }
+}
+
 #[derive(Clone, Debug, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
 pub struct ServoSection {
@@ -214,15 +304,11 @@ pub struct ServoSection {
     /// the measured image), "sensor" (the simulator's perfect image-velocity sensor, the
     /// paper's continuous-time idealisation), or "auto" ("sensor" in the continuous mode,
     /// "model" in the sampled mode).
-    #[serde(default = "default_image_velocity")]
-    pub image_velocity: String,
+    #[serde(default)]
+    pub image_velocity: ImageVelocityChoice,
     /// Bandwidth (rad/s) of the "frames" estimate.
     #[serde(default = "default_image_velocity_cutoff")]
     pub image_velocity_cutoff: f64,
-}
-
-fn default_image_velocity() -> String {
-    "model".into()
 }
 
 fn default_image_velocity_cutoff() -> f64 {
@@ -232,10 +318,10 @@ fn default_image_velocity_cutoff() -> f64 {
 impl ServoSection {
     /// The image-velocity source this scenario's controller uses ("auto" resolved by
     /// `sim.mode`).
-    pub fn resolved_image_velocity(&self, mode: &str) -> &str {
-        match (self.image_velocity.as_str(), mode) {
-            ("auto", "sampled") => "model",
-            ("auto", _) => "sensor",
+    pub fn resolved_image_velocity(&self, mode: Mode) -> ImageVelocityChoice {
+        match (self.image_velocity, mode) {
+            (ImageVelocityChoice::Auto, Mode::Sampled) => ImageVelocityChoice::Model,
+            (ImageVelocityChoice::Auto, Mode::Continuous) => ImageVelocityChoice::Sensor,
             (v, _) => v,
         }
     }
@@ -268,11 +354,11 @@ pub struct RobustSection {
     pub epsilon: f64,
     /// "boundary_layer" (69), "tanh", "sign", or "implicit" (the implicit discretisation of
     /// the sign of (31); sampled mode only).
-    #[serde(default = "default_smoothing")]
-    pub smoothing: String,
+    #[serde(default)]
+    pub smoothing: SmoothingChoice,
     /// The nominal law F-hat: "zero" (the paper) or "model" (the nominal URDF's H, D, W).
-    #[serde(default = "default_nominal")]
-    pub nominal: String,
+    #[serde(default)]
+    pub nominal: NominalChoice,
     #[serde(default)]
     pub rho: RhoSection,
 }
@@ -283,8 +369,8 @@ impl Default for RobustSection {
             lambda: 1.0,
             k_d: default_kd(),
             epsilon: default_epsilon(),
-            smoothing: default_smoothing(),
-            nominal: default_nominal(),
+            smoothing: SmoothingChoice::default(),
+            nominal: NominalChoice::default(),
             rho: RhoSection::default(),
         }
     }
@@ -350,14 +436,14 @@ pub struct SimSection {
     /// "rodas4" (the default: stiffly accurate Rosenbrock 4(3) with dense output, for the
     /// stiff boundary layer), "rosenbrock23" (Rosenbrock 2(3), stepping to every output time),
     /// "dopri5" (explicit, error-controlled) or "rk4" (fixed step `step`).
-    #[serde(default = "default_integrator")]
-    pub integrator: String,
+    #[serde(default)]
+    pub integrator: IntegratorKind,
     /// Integration coordinates of the continuous cascade: "sliding" (s of (28) in place of the
     /// joint velocities: the tolerance then bounds the error of the boundary-layer torque),
     /// "joint" (q, qd), or "auto" (the default: sliding, falling back to joint for the rest of
     /// the run when the torque saturates or no step resolves the boundary layer).
-    #[serde(default = "default_coordinates")]
-    pub coordinates: String,
+    #[serde(default)]
+    pub coordinates: CoordinatesChoice,
     #[serde(default = "default_rtol")]
     pub rtol: f64,
     #[serde(default = "default_atol")]
@@ -368,8 +454,8 @@ pub struct SimSection {
     #[serde(default = "default_step")]
     pub step: f64,
     /// "continuous", or "sampled" (controller at `control_period` with zero-order hold).
-    #[serde(default = "default_mode")]
-    pub mode: String,
+    #[serde(default)]
+    pub mode: Mode,
     #[serde(default = "default_control_period")]
     pub control_period: f64,
     /// Camera frame period in the sampled mode (default: every control tick).
@@ -385,13 +471,13 @@ impl Default for SimSection {
         Self {
             duration: default_duration(),
             output_rate: default_output_rate(),
-            integrator: default_integrator(),
-            coordinates: default_coordinates(),
+            integrator: IntegratorKind::default(),
+            coordinates: CoordinatesChoice::default(),
             rtol: default_rtol(),
             atol: default_atol(),
             max_step: default_max_step(),
             step: default_step(),
-            mode: default_mode(),
+            mode: Mode::default(),
             control_period: default_control_period(),
             camera_period: None,
             divergence_limit: default_divergence(),
@@ -448,12 +534,6 @@ fn default_kd() -> [f64; 2] {
 fn default_epsilon() -> f64 {
     1e-2
 }
-fn default_smoothing() -> String {
-    "boundary_layer".into()
-}
-fn default_nominal() -> String {
-    "zero".into()
-}
 fn default_kr() -> f64 {
     0.1
 }
@@ -469,12 +549,6 @@ fn default_duration() -> f64 {
 fn default_output_rate() -> f64 {
     100.0
 }
-fn default_integrator() -> String {
-    "rodas4".into()
-}
-fn default_coordinates() -> String {
-    "auto".into()
-}
 fn default_rtol() -> f64 {
     1e-7
 }
@@ -486,9 +560,6 @@ fn default_max_step() -> f64 {
 }
 fn default_step() -> f64 {
     1e-4
-}
-fn default_mode() -> String {
-    "continuous".into()
 }
 fn default_control_period() -> f64 {
     1e-3
@@ -560,33 +631,6 @@ impl Scenario {
         if let Some(p) = self.sim.camera_period {
             positive("sim.camera_period", p)?;
         }
-        if !matches!(
-            self.sim.integrator.as_str(),
-            "rosenbrock23" | "rodas4" | "dopri5" | "rk4"
-        ) {
-            return Err(invalid(
-                "sim.integrator",
-                format!(
-                    "'{}' is not one of rosenbrock23, rodas4, dopri5, rk4",
-                    self.sim.integrator
-                ),
-            ));
-        }
-        if !matches!(self.sim.coordinates.as_str(), "auto" | "sliding" | "joint") {
-            return Err(invalid(
-                "sim.coordinates",
-                format!(
-                    "'{}' is not one of auto, sliding, joint",
-                    self.sim.coordinates
-                ),
-            ));
-        }
-        if !matches!(self.sim.mode.as_str(), "continuous" | "sampled") {
-            return Err(invalid(
-                "sim.mode",
-                format!("'{}' is not one of continuous, sampled", self.sim.mode),
-            ));
-        }
         positive("servo.lambda_f", self.servo.lambda_f)?;
         finite("servo.theta0", &self.servo.theta0)?;
         finite("servo.bias0", &self.servo.bias0)?;
@@ -605,21 +649,9 @@ impl Scenario {
         positive("robust.epsilon", self.robust.epsilon)?;
         positive("robust.k_d[0]", self.robust.k_d[0])?;
         positive("robust.k_d[1]", self.robust.k_d[1])?;
-        if !matches!(
-            self.robust.smoothing.as_str(),
-            "boundary_layer" | "tanh" | "sign" | "implicit"
-        ) {
-            return Err(invalid(
-                "robust.smoothing",
-                format!(
-                    "'{}' is not one of boundary_layer, tanh, sign, implicit",
-                    self.robust.smoothing
-                ),
-            ));
-        }
-        if self.robust.smoothing == "implicit"
+        if self.robust.smoothing == SmoothingChoice::Implicit
             && self.servo.form == ServoForm::Cascade
-            && self.sim.mode != "sampled"
+            && self.sim.mode != Mode::Sampled
         {
             return Err(invalid(
                 "robust.smoothing",
@@ -628,26 +660,14 @@ impl Scenario {
                  the implicit law is the unsmoothed \"sign\")",
             ));
         }
-        if !matches!(
-            self.servo.image_velocity.as_str(),
-            "auto" | "model" | "frames" | "sensor"
-        ) {
-            return Err(invalid(
-                "servo.image_velocity",
-                format!(
-                    "'{}' is not one of auto, model, frames, sensor",
-                    self.servo.image_velocity
-                ),
-            ));
-        }
         positive(
             "servo.image_velocity_cutoff",
             self.servo.image_velocity_cutoff,
         )?;
-        if self.robust.smoothing == "sign"
+        if self.robust.smoothing == SmoothingChoice::Sign
             && self.servo.form == ServoForm::Cascade
-            && self.sim.mode == "continuous"
-            && self.sim.integrator != "rk4"
+            && self.sim.mode == Mode::Continuous
+            && self.sim.integrator != IntegratorKind::Rk4
         {
             // Measured: no progress past a few milliseconds in a minute, with every adaptive
             // method and in both coordinates.
@@ -658,14 +678,8 @@ impl Scenario {
                      where the error-controlled integrator '{}' cannot make progress; use \
                      \"boundary_layer\" or \"tanh\", sim.integrator = \"rk4\" (fixed steps of \
                      sim.step), or sim.mode = \"sampled\"",
-                    self.sim.integrator
+                    self.sim.integrator.name()
                 ),
-            ));
-        }
-        if !matches!(self.robust.nominal.as_str(), "zero" | "model") {
-            return Err(invalid(
-                "robust.nominal",
-                format!("'{}' is not one of zero, model", self.robust.nominal),
             ));
         }
         match &self.robust.rho {

@@ -8,7 +8,7 @@
 //! follows the slow motion and the step grows to what the slow motion allows; the dense output
 //! lets the records be sampled at any rate without cutting steps at every output time.
 
-use super::integrate::{fd_jacobian, fd_time_derivative, Lu, Stats, Tolerances};
+use super::{fd_jacobian, fd_time_derivative, Integrator, Lu, Stats, Tolerances};
 
 /// The step size fell below 1e-13 s without an acceptable step (the solution is not smooth
 /// there at any resolution: a discontinuity, or a stiffness the linearisation misses).
@@ -170,22 +170,6 @@ impl<const N: usize> Rodas4<N> {
         Ok(())
     }
 
-    /// Takes accepted steps until the integrator's time reaches `t_end` (it may pass it by up
-    /// to one step), then writes the continuous solution at `t_end` to `out`. A failure of `f`
-    /// is returned with the integrator at its last accepted step.
-    pub fn advance_to<E: From<StepUnderflow>>(
-        &mut self,
-        t_end: f64,
-        out: &mut [f64; N],
-        f: &mut impl FnMut(f64, &[f64], &mut [f64]) -> Result<(), E>,
-    ) -> Result<(), E> {
-        while self.t < t_end * (1.0 - 1e-15) - 1e-300 {
-            self.step(f)?;
-        }
-        self.interpolate(t_end, out);
-        Ok(())
-    }
-
     /// The continuous solution at `t` within the last accepted step (its end when no step was
     /// taken yet).
     pub fn interpolate(&self, t: f64, out: &mut [f64; N]) {
@@ -325,6 +309,28 @@ impl<const N: usize> Rodas4<N> {
             };
             self.h = h * factor;
         }
+    }
+}
+
+impl<const N: usize> Integrator<N> for Rodas4<N> {
+    /// Takes accepted steps until the integrator's time reaches `t_end` (it may pass it by up
+    /// to one step), then writes the continuous solution at `t_end` to `out`. A failure of `f`
+    /// is returned with the integrator at its last accepted step.
+    fn advance_to<E: From<StepUnderflow>>(
+        &mut self,
+        t_end: f64,
+        out: &mut [f64; N],
+        f: &mut impl FnMut(f64, &[f64], &mut [f64]) -> Result<(), E>,
+    ) -> Result<(), E> {
+        while self.t < t_end * (1.0 - 1e-15) - 1e-300 {
+            self.step(f)?;
+        }
+        self.interpolate(t_end, out);
+        Ok(())
+    }
+
+    fn stats(&self) -> Stats {
+        self.stats
     }
 }
 
