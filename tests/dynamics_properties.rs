@@ -249,10 +249,10 @@ fn kinematics_agree_with_k() {
                 let Some(id) = model.joint_id(&joint_name) else {
                     continue;
                 };
-                let t = node.world_transform().unwrap();
+                let (tk, rk) = common::k_oracle::pose(&node.world_transform().unwrap());
                 let ours = &data.o_m_i[id];
-                let dp = (t.translation.vector - ours.trans).amax();
-                let dr = (t.rotation.to_rotation_matrix().matrix() - ours.rot).amax();
+                let dp = (tk - ours.trans).amax();
+                let dr = (rk - ours.rot).amax();
                 assert!(
                     dp < 1e-12 && dr < 1e-12,
                     "{name} joint {joint_name}: k differs by {dp:e}, {dr:e}"

@@ -3,7 +3,7 @@
 
 mod common;
 
-use common::{robot_path, Lcg};
+use common::{k_oracle, robot_path, Lcg};
 use iivs::algorithms::{coriolis_matrix, crba, generalized_gravity};
 use iivs::task::uncertainty::{model_uncertainty, rho_paper70};
 use iivs::task::{
@@ -476,6 +476,103 @@ fn inverse_kinematics_round_trip() {
     ));
 }
 
+/// IK on every planar pair of every robot in robots/ (the pairs `PlanarTask::new` accepts, for
+/// the deepest frame and the tool frames the other tests use): targets are the positions of
+/// random in-limit configurations away from singularities; seeds are random in-limit
+/// configurations unrelated to them or, every other case, the true configuration disturbed.
+#[test]
+fn inverse_kinematics_on_every_planar_pair_of_every_robot() {
+    let mut rng = Lcg(18);
+    let mut robots: Vec<_> = std::fs::read_dir(common::repo_path("robots"))
+        .unwrap()
+        .map(|e| e.unwrap().path())
+        .filter(|p| p.extension().is_some_and(|x| x == "urdf"))
+        .collect();
+    robots.sort();
+    let mut solved = 0;
+    for path in robots {
+        let m = Model::from_urdf_file(&path).unwrap();
+        let mut ends = vec![m.frames[m.default_end_frame()].name.clone()];
+        for tool in ["tool0", "panda_hand_tcp", "marker", "tool"] {
+            if m.frame_id(tool).is_some() && !ends.iter().any(|e| e == tool) {
+                ends.push(tool.to_string());
+            }
+        }
+        let mut pairs = vec![];
+        for end in &ends {
+            for a in 0..m.nv() {
+                for b in a + 1..m.nv() {
+                    let pair = [m.joints[a].name.as_str(), m.joints[b].name.as_str()];
+                    if let Ok(t) = PlanarTask::new(&m, &PlanarTaskSpec::new(end, pair)) {
+                        solved += ik_on_random_targets(&t, &mut rng, 12);
+                        pairs.push(format!("{end}: {} + {}", pair[0], pair[1]));
+                    }
+                }
+            }
+        }
+        println!("{}: {} planar pairs {pairs:?}", m.name, pairs.len());
+        if ["ur5", "panda", "zebra_zero"].contains(&m.name.as_str()) {
+            assert!(pairs.len() >= 3, "{}: only {pairs:?}", m.name);
+        }
+    }
+    assert!(solved >= 200, "{solved} targets solved");
+}
+
+/// Solves `n` reachable, regular targets of `t` and checks each solution; returns `n`.
+fn ik_on_random_targets(t: &PlanarTask, rng: &mut Lcg, n: usize) -> usize {
+    let what = format!(
+        "{} {} {:?}",
+        t.robot_name(),
+        t.end_link(),
+        t.active_joints()
+    );
+    let (lo, hi): (Vec<f64>, Vec<f64>) = (0..2)
+        .map(|i| t.joint_range(i).unwrap_or((-1.0, 1.0)))
+        .unzip();
+    let random_q =
+        |rng: &mut Lcg| Vector2::new(rng.uniform(lo[0], hi[0]), rng.uniform(lo[1], hi[1]));
+    let mut ws = t.workspace();
+    let (mut cases, mut worst) = (0, 0.0f64);
+    for _ in 0..50 * n {
+        let q_true = random_q(rng);
+        let Ok(st) = t.evaluate_kinematics(&mut ws, &q_true, &Vector2::zeros()) else {
+            continue;
+        };
+        // Away from singularities: J's condition number below 100.
+        if st.sigma_min < 0.01 * st.sigma_max {
+            continue;
+        }
+        let target = st.y;
+        let seed = if cases % 2 == 0 {
+            random_q(rng)
+        } else {
+            q_true + Vector2::new(rng.uniform(-0.2, 0.2), rng.uniform(-0.2, 0.2))
+        };
+        let q = t
+            .inverse_kinematics(&target, &seed)
+            .unwrap_or_else(|e| panic!("{what}: target {target:?} from seed {seed:?}: {e}"));
+        for i in 0..2 {
+            let l = t.model().joints[i].limits;
+            assert!(
+                l.lower <= q[i] && q[i] <= l.upper,
+                "{what}: q = {q:?} outside the limits of joint {i}"
+            );
+        }
+        let err = (t.position(&mut ws, &q).unwrap() - target).norm();
+        assert!(err <= 1e-9, "{what}: residual {err:e} at q = {q:?}");
+        worst = worst.max(err);
+        cases += 1;
+        if cases == n {
+            println!("{what}: {n} targets, worst residual {worst:.1e} m");
+            return n;
+        }
+    }
+    panic!(
+        "{what}: only {cases} regular configurations in {} draws",
+        50 * n
+    );
+}
+
 #[test]
 fn k_agrees_with_our_kinematics_on_the_same_urdf() {
     use iivs::algorithms::{frame_jacobian, ReferenceFrame};
@@ -502,7 +599,7 @@ fn k_agrees_with_our_kinematics_on_the_same_urdf() {
                 .collect();
             let qk: Vec<f64> = names.iter().map(|n| q[full.joint_id(n).unwrap()]).collect();
             serial.set_joint_positions(&qk).unwrap();
-            let pk = serial.end_transform().translation.vector;
+            let pk = k_oracle::vector3(&serial.end_transform().translation.vector);
             let jk = k::jacobian(&serial);
             let jo = frame_jacobian(&full, &mut data, &q, fid, ReferenceFrame::LocalWorldAligned)
                 .unwrap()

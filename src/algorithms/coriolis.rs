@@ -71,11 +71,11 @@ pub(crate) fn body_coriolis(v: &Motion, inertia: &OriginInertia) -> Matrix6<f64>
     let a21: Matrix3<f64> = vx * inertia.mass + wh;
     let a22: Matrix3<f64> = wx * inertia.rot - vx * hx;
     let mut b = Matrix6::zeros();
-    b.fixed_slice_mut::<3, 3>(0, 3)
+    b.fixed_view_mut::<3, 3>(0, 3)
         .copy_from(&((a12 + a21.transpose() - klx) * 0.5));
-    b.fixed_slice_mut::<3, 3>(3, 0)
+    b.fixed_view_mut::<3, 3>(3, 0)
         .copy_from(&((a21 + a12.transpose() - klx) * 0.5));
-    b.fixed_slice_mut::<3, 3>(3, 3)
+    b.fixed_view_mut::<3, 3>(3, 3)
         .copy_from(&((a22 + a22.transpose() - kax) * 0.5));
     b
 }

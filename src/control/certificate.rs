@@ -187,7 +187,7 @@ fn put<const R: usize, const C: usize, const N: usize>(
     j: usize,
     blk: &SMatrix<f64, R, C>,
 ) {
-    b.fixed_slice_mut::<R, C>(2 * i, 2 * j).copy_from(blk);
+    b.fixed_view_mut::<R, C>(2 * i, 2 * j).copy_from(blk);
 }
 
 /// B_23 of (55) for the chosen cross term.
@@ -291,7 +291,7 @@ pub fn stability_certificate(
         )
     };
     let b0 = b_at(0.0, 0.0)?;
-    let a: SMatrix<f64, 4, 4> = b0.fixed_slice::<4, 4>(0, 0).into_owned();
+    let a: SMatrix<f64, 4, 4> = b0.fixed_view::<4, 4>(0, 0).into_owned();
     let ea = min_eig4(&a);
     if ea <= 0.0 {
         return Err(CertificateError::NotPositiveDefinite {
@@ -303,10 +303,10 @@ pub fn stability_certificate(
         .try_inverse()
         .ok_or(CertificateError::Singular { stage: "A of (59)" })?;
     // (61): lambda_f delta > lambda_max{C A^{-1} C^T}, C the third block row left of the diagonal.
-    let c: SMatrix<f64, 2, 4> = b0.fixed_slice::<2, 4>(4, 0).into_owned();
+    let c: SMatrix<f64, 2, 4> = b0.fixed_view::<2, 4>(4, 0).into_owned();
     let delta = margin * max_eig2(&(c * a_inv * c.transpose())) / lambda_f;
     let b1 = b_at(delta, 0.0)?;
-    let b11: SMatrix<f64, 6, 6> = b1.fixed_slice::<6, 6>(0, 0).into_owned();
+    let b11: SMatrix<f64, 6, 6> = b1.fixed_view::<6, 6>(0, 0).into_owned();
     let e11 = min_eig6(&b11);
     if e11 <= 0.0 {
         return Err(CertificateError::NotPositiveDefinite {
@@ -318,7 +318,7 @@ pub fn stability_certificate(
         stage: "B_11 of (60)",
     })?;
     // (62): gamma lambda_min(K_D) > lambda_max{D B_11^{-1} D^T}, D = [0 0 -delta/2 I].
-    let d: SMatrix<f64, 2, 6> = b1.fixed_slice::<2, 6>(6, 0).into_owned();
+    let d: SMatrix<f64, 2, 6> = b1.fixed_view::<2, 6>(6, 0).into_owned();
     let gamma_v = margin * max_eig2(&(d * b11_inv * d.transpose())) / k_d.min();
     let b = b_at(delta, gamma_v)?;
     let min_eig_b = min_eig8(&b);

@@ -77,11 +77,11 @@ impl Inertia {
         let c = skew(&self.com);
         let mc = c * self.mass;
         let mut m = Matrix6::zeros();
-        m.fixed_slice_mut::<3, 3>(0, 0)
+        m.fixed_view_mut::<3, 3>(0, 0)
             .copy_from(&(Matrix3::identity() * self.mass));
-        m.fixed_slice_mut::<3, 3>(0, 3).copy_from(&(-mc));
-        m.fixed_slice_mut::<3, 3>(3, 0).copy_from(&mc);
-        m.fixed_slice_mut::<3, 3>(3, 3)
+        m.fixed_view_mut::<3, 3>(0, 3).copy_from(&(-mc));
+        m.fixed_view_mut::<3, 3>(3, 0).copy_from(&mc);
+        m.fixed_view_mut::<3, 3>(3, 3)
             .copy_from(&(self.inertia - c * mc));
         m
     }

@@ -79,9 +79,9 @@ impl Motion {
     pub fn cross_matrix(&self) -> Matrix6<f64> {
         let mut x = Matrix6::zeros();
         let w = skew(&self.angular);
-        x.fixed_slice_mut::<3, 3>(0, 0).copy_from(&w);
-        x.fixed_slice_mut::<3, 3>(3, 3).copy_from(&w);
-        x.fixed_slice_mut::<3, 3>(0, 3)
+        x.fixed_view_mut::<3, 3>(0, 0).copy_from(&w);
+        x.fixed_view_mut::<3, 3>(3, 3).copy_from(&w);
+        x.fixed_view_mut::<3, 3>(0, 3)
             .copy_from(&skew(&self.linear));
         x
     }

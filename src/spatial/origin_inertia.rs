@@ -117,9 +117,9 @@ impl OriginInertia {
         for k in 0..3 {
             m[(k, k)] = self.mass;
         }
-        m.fixed_slice_mut::<3, 3>(0, 3).copy_from(&(-hx));
-        m.fixed_slice_mut::<3, 3>(3, 0).copy_from(&hx);
-        m.fixed_slice_mut::<3, 3>(3, 3).copy_from(&self.rot);
+        m.fixed_view_mut::<3, 3>(0, 3).copy_from(&(-hx));
+        m.fixed_view_mut::<3, 3>(3, 0).copy_from(&hx);
+        m.fixed_view_mut::<3, 3>(3, 3).copy_from(&self.rot);
         m
     }
 }

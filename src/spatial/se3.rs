@@ -124,9 +124,9 @@ impl Se3 {
     /// The 6x6 matrix of `act_motion`: `[[R, [t]x R], [0, R]]`.
     pub fn motion_matrix(&self) -> Matrix6<f64> {
         let mut x = Matrix6::zeros();
-        x.fixed_slice_mut::<3, 3>(0, 0).copy_from(&self.rot);
-        x.fixed_slice_mut::<3, 3>(3, 3).copy_from(&self.rot);
-        x.fixed_slice_mut::<3, 3>(0, 3)
+        x.fixed_view_mut::<3, 3>(0, 0).copy_from(&self.rot);
+        x.fixed_view_mut::<3, 3>(3, 3).copy_from(&self.rot);
+        x.fixed_view_mut::<3, 3>(0, 3)
             .copy_from(&(skew(&self.trans) * self.rot));
         x
     }
@@ -134,9 +134,9 @@ impl Se3 {
     /// The 6x6 matrix of `act_force`: `[[R, 0], [[t]x R, R]]` (the inverse transpose of the motion one).
     pub fn force_matrix(&self) -> Matrix6<f64> {
         let mut x = Matrix6::zeros();
-        x.fixed_slice_mut::<3, 3>(0, 0).copy_from(&self.rot);
-        x.fixed_slice_mut::<3, 3>(3, 3).copy_from(&self.rot);
-        x.fixed_slice_mut::<3, 3>(3, 0)
+        x.fixed_view_mut::<3, 3>(0, 0).copy_from(&self.rot);
+        x.fixed_view_mut::<3, 3>(3, 3).copy_from(&self.rot);
+        x.fixed_view_mut::<3, 3>(3, 0)
             .copy_from(&(skew(&self.trans) * self.rot));
         x
     }

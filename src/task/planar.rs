@@ -286,9 +286,6 @@ pub struct PlanarTask {
     pub(crate) e: Matrix3x2<f64>,
     pub(crate) measure: SingularityMeasure,
     pub(crate) threshold: f64,
-    pub(crate) chain: k::SerialChain<f64>,
-    /// The two world axes k's IK matches (the third, closest to the normal, is implied).
-    pub(crate) ik_axes: [usize; 2],
     pub(crate) robot_name: String,
     pub(crate) locked: Vec<(String, f64)>,
 }
@@ -461,7 +458,7 @@ impl PlanarTask {
                     end_frame,
                     ReferenceFrame::LocalWorldAligned,
                 )?;
-                let jl = data.j.fixed_slice::<3, 2>(0, 0).into_owned();
+                let jl = data.j.fixed_view::<3, 2>(0, 0).into_owned();
                 let p = data.o_m_f[end_frame].trans;
                 let distance = (normal.dot(&p) - d_ref).abs();
                 if !(distance <= tol.distance) {
@@ -490,11 +487,6 @@ impl PlanarTask {
         } else {
             0.0
         };
-        let chain = super::ik::k_chain(&reduced, end_frame);
-        let mut axes = [0usize, 1, 2];
-        axes.sort_by(|&a, &b| normal[a].abs().total_cmp(&normal[b].abs()));
-        let mut ik_axes = [axes[0], axes[1]];
-        ik_axes.sort_unstable();
         let locked = (0..model.nv())
             .filter(|j| !active_full.contains(j))
             .map(|j| (model.joints[j].name.clone(), q_full[j]))
@@ -513,8 +505,6 @@ impl PlanarTask {
             e,
             measure: spec.singularity_measure,
             threshold: spec.singularity_threshold,
-            chain,
-            ik_axes,
             robot_name: model.name.clone(),
             locked,
         })
@@ -752,8 +742,8 @@ impl PlanarTask {
         st.qd = *qd;
         st.position = data.o_m_f[self.end_frame].trans;
         st.y = self.project(&st.position);
-        st.j = self.e.tr_mul(&data.j.fixed_slice::<3, 2>(0, 0));
-        st.jdot = self.e.tr_mul(&data.jdot.fixed_slice::<3, 2>(0, 0));
+        st.j = self.e.tr_mul(&data.j.fixed_view::<3, 2>(0, 0));
+        st.jdot = self.e.tr_mul(&data.jdot.fixed_view::<3, 2>(0, 0));
         st.yd = st.j * qd;
         st.det_j = st.j.determinant();
         let (smax, smin) = singular_values(&st.j);

@@ -66,3 +66,26 @@ impl Lcg {
         (0..n).map(|_| self.uniform(lo, hi)).collect()
     }
 }
+
+/// The `k` crate, the tests' independent kinematics oracle, is built on nalgebra 0.30, not on
+/// the nalgebra of iivs's API: its vectors and matrices cross over through slices, as a user on
+/// another nalgebra version converts ours.
+pub mod k_oracle {
+    use nalgebra::{Matrix3, Vector3};
+
+    pub fn vector3(v: &k::nalgebra::Vector3<f64>) -> Vector3<f64> {
+        Vector3::from_column_slice(v.as_slice())
+    }
+
+    pub fn matrix3(m: &k::nalgebra::Matrix3<f64>) -> Matrix3<f64> {
+        Matrix3::from_column_slice(m.as_slice())
+    }
+
+    /// World translation and rotation matrix of a k pose.
+    pub fn pose(t: &k::nalgebra::Isometry3<f64>) -> (Vector3<f64>, Matrix3<f64>) {
+        (
+            vector3(&t.translation.vector),
+            matrix3(t.rotation.to_rotation_matrix().matrix()),
+        )
+    }
+}
