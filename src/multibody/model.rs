@@ -107,11 +107,18 @@ impl Joint {
             (_, Some((k, sign))) => {
                 let (s, c) = crate::spatial::trig::sin_cos(sign * q);
                 // R_k(q) maps e_i to c e_i + s e_j and e_j to -s e_i + c e_j ((k, i, j) cyclic).
-                let (i, j) = ((k + 1) % 3, (k + 2) % 3);
-                let (ci, cj) = (p.rot.column(i), p.rot.column(j));
                 let mut rot = p.rot;
-                rot.set_column(i, &(ci * c + cj * s));
-                rot.set_column(j, &(cj * c - ci * s));
+                let mut turn = |i: usize, j: usize| {
+                    let (ci, cj) = (p.rot.column(i), p.rot.column(j));
+                    rot.set_column(i, &(ci * c + cj * s));
+                    rot.set_column(j, &(cj * c - ci * s));
+                };
+                // One branch per axis, so that each has constant column indices.
+                match k {
+                    0 => turn(1, 2),
+                    1 => turn(2, 0),
+                    _ => turn(0, 1),
+                }
                 Se3 {
                     rot,
                     trans: p.trans,
@@ -123,7 +130,9 @@ impl Joint {
 
     /// The motion subspace in world coordinates (a twist at the world origin) for the joint frame
     /// placed at `o_m_i`: `o_m_i.act_motion(&self.subspace())`, with the structure exploited.
-    #[inline]
+    // Always inlined: with nalgebra 0.35 the compiler otherwise calls it out of line in ABA
+    // (measured: aba 8919 -> 8135 instructions per call on UR5).
+    #[inline(always)]
     pub fn world_subspace(&self, o_m_i: &Se3) -> Motion {
         let axis = match self.aligned_axis() {
             Some((k, sign)) => o_m_i.rot.column(k) * sign,

@@ -111,6 +111,8 @@ impl OriginInertia {
     }
 
     /// The 6x6 matrix `[[m 1, -[h]x], [[h]x, I_o]]`.
+    // Inlined: called out of line, ABA copies the 288-byte result through memcpy.
+    #[inline]
     pub fn matrix(&self) -> Matrix6<f64> {
         let hx = skew(&self.h);
         let mut m = Matrix6::zeros();
