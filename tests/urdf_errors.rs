@@ -44,6 +44,25 @@ fn depth_first_order_follows_file_order_of_children() {
     );
 }
 
+#[test]
+fn urdf_1_2_omitted_limits_are_no_limits() {
+    // URDF 1.2: an omitted position, effort or velocity limit means none (infinite).
+    let text = arm("", GOOD_INERTIAL, "revolute")
+        .replace(r#"<robot name="t">"#, r#"<robot name="t" version="1.2">"#)
+        .replace(
+            r#"<origin xyz="0.2 0 0"/>
+    <limit lower="-1" upper="1" effort="1" velocity="1"/>"#,
+            r#"<origin xyz="0.2 0 0"/>
+    <limit lower="-1"/>"#,
+        );
+    let m = Model::from_urdf_str(&text).unwrap();
+    let l = m.joints[1].limits;
+    assert_eq!((l.lower, l.upper), (-1.0, f64::INFINITY), "{text}");
+    assert!(l.effort.is_infinite() && l.velocity.is_infinite());
+    let e = err(&text.replace(r#"<limit lower="-1"/>"#, r#"<limit lower="inf"/>"#));
+    assert!(e.contains("j2") && e.contains("finite"), "{e}");
+}
+
 fn err(text: &str) -> String {
     match Model::from_urdf_str(text) {
         Ok(_) => panic!("accepted a bad URDF:\n{text}"),

@@ -393,10 +393,18 @@ impl<'a> Builder<'a> {
             return Err(ModelError::ZeroAxis(j.name.clone()));
         }
         let lim = &j.limit;
+        // In URDF 1.2 an omitted limit is no limit: urdf-rs gives -inf / inf for it. Any other
+        // non-finite value (NaN, a lower limit of +inf, ...) is an error.
+        let unbounded = |v: f64, inf: f64| if v == inf { 0.0 } else { v };
         finite(
             &element,
             "limit",
-            &[lim.lower, lim.upper, lim.effort, lim.velocity],
+            &[
+                unbounded(lim.lower, f64::NEG_INFINITY),
+                unbounded(lim.upper, f64::INFINITY),
+                unbounded(lim.effort, f64::INFINITY),
+                unbounded(lim.velocity, f64::INFINITY),
+            ],
         )?;
         let positive_or_inf = |v: f64| if v > 0.0 { v } else { f64::INFINITY };
         let limits = if kind == JointKind::Continuous || (lim.lower == 0.0 && lim.upper == 0.0) {
