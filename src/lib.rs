@@ -11,11 +11,16 @@
 //!   (Section IV) and the stability certificate;
 //! - [`plots`]: PNG figures of the paper (Figs. 1-5) and generic time-series plots, from a
 //!   [`plots::Records`] table (font embedded, no system dependencies).
+//!
+//! With the cargo feature `k`, the module `k_chain` converts a model or a planar task to the
+//! `k` crate's chains.
 
 pub mod algorithms;
 pub mod bench;
 pub mod control;
 pub mod error;
+#[cfg(feature = "k")]
+pub mod k_chain;
 pub mod multibody;
 pub mod plots;
 pub mod records;
@@ -23,6 +28,11 @@ pub mod sim;
 pub mod spatial;
 pub mod task;
 pub mod vision;
+
+/// The nalgebra of this crate's API (0.35) and the urdf-rs that [`Model::from_urdf_robot`] takes
+/// (0.10), for callers that want exactly these versions.
+pub use nalgebra;
+pub use urdf_rs;
 
 pub use error::{DynamicsError, ModelError};
 pub use multibody::{Data, Model};
