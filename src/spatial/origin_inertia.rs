@@ -111,15 +111,17 @@ impl OriginInertia {
     }
 
     /// The 6x6 matrix `[[m 1, -[h]x], [[h]x, I_o]]`.
+    // Inlined: called out of line, ABA copies the 288-byte result through memcpy.
+    #[inline]
     pub fn matrix(&self) -> Matrix6<f64> {
         let hx = skew(&self.h);
         let mut m = Matrix6::zeros();
         for k in 0..3 {
             m[(k, k)] = self.mass;
         }
-        m.fixed_slice_mut::<3, 3>(0, 3).copy_from(&(-hx));
-        m.fixed_slice_mut::<3, 3>(3, 0).copy_from(&hx);
-        m.fixed_slice_mut::<3, 3>(3, 3).copy_from(&self.rot);
+        m.fixed_view_mut::<3, 3>(0, 3).copy_from(&(-hx));
+        m.fixed_view_mut::<3, 3>(3, 0).copy_from(&hx);
+        m.fixed_view_mut::<3, 3>(3, 3).copy_from(&self.rot);
         m
     }
 }
