@@ -3,7 +3,7 @@
 //! proportional joint-velocity loop every 0.52 ms, a pinhole camera 1 m in front at 30 frames/s
 //! with one frame of latency. `cargo run --release --example six_dof_zebra_zero [SECONDS]
 //! [BACKLASH_RAD]` (default 3 s, no backlash); scenarios/zebra_zero_section6.toml is the same.
-use iivs::sim::experiment::{ExperimentSection, PinholeSection};
+use iivs::sim::scenario::{ExperimentSection, PinholeSection};
 use iivs::sim::scenario::{GammaField, ReferenceSection, ServoForm};
 use iivs::sim::{simulate, RunControl, Scenario, Summary};
 

@@ -6,7 +6,7 @@
 use std::path::Path;
 
 use iivs::sim::closed_loop::STATE_DIM;
-use iivs::sim::continuous::Coordinates;
+use iivs::sim::Coordinates;
 use iivs::sim::{simulate, ClosedLoop, RunControl, Scenario};
 
 fn scenario(file: &str) -> Scenario {

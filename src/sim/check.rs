@@ -53,7 +53,7 @@ pub fn check(
     s: &Scenario,
     range: Option<([f64; 2], [f64; 2], usize)>,
 ) -> Result<CheckReport, ScenarioError> {
-    let camera = super::closed_loop::scenario_camera(s)?;
+    let camera = super::build::scenario_camera(s)?;
     let kp = camera.kp();
     let g = s.gamma();
     let c15 = condition15_min_eig(&kp, &g);

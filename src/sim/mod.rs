@@ -1,22 +1,27 @@
-//! The closed-loop simulator: scenarios, the assembled loop, integrators, runs and their files.
+//! The closed-loop simulator, in the order the data goes through it:
+//! [`scenario`] (parse and validate) -> [`build`] (the runtime parts) -> [`drive`] (the
+//! continuous, sampled and Section VI loops) -> [`log`] (records, status, summary) ->
+//! [`output`], [`figures`]. [`closed_loop`] holds the parts (plant, camera sensor, controller)
+//! and [`integrate`] the ODE methods; neither knows the scenario.
 
 // Checks are written `!(x > tol)` on purpose: a NaN fails them.
 #![allow(clippy::neg_cmp_op_on_partial_ord)]
 
+pub mod build;
 pub mod check;
 pub mod closed_loop;
-pub mod continuous;
-pub mod experiment;
+pub mod drive;
 pub mod figures;
 // Index loops there read like the methods' formulas.
 #[allow(clippy::needless_range_loop)]
 pub mod integrate;
 pub mod output;
 
-pub mod run;
+pub mod log;
 pub mod scenario;
 
 pub use crate::records::Records;
 pub use closed_loop::ClosedLoop;
-pub use run::{simulate, RunControl, SimOutcome, Status, Summary};
+pub use drive::simulate;
+pub use log::{CoordinateSwitch, Coordinates, RunControl, SimOutcome, Status, Summary};
 pub use scenario::{Scenario, ScenarioError, DEFAULT_SCENARIO};

@@ -4,7 +4,7 @@
 use std::io::Write;
 use std::path::{Path, PathBuf};
 
-use super::run::Summary;
+use super::log::Summary;
 use crate::records::Records;
 
 /// Writes `bytes` to `dir/name` atomically (temporary file, flush, rename).

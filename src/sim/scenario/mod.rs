@@ -6,19 +6,22 @@ use std::path::{Path, PathBuf};
 use serde::{Deserialize, Serialize};
 
 pub use super::integrate::IntegratorKind;
+pub use experiment::{ExperimentSection, PinholeSection};
+
+mod experiment;
 
 /// The embedded default scenario: the paper's Section V (`scenarios/paper_section5.toml`).
-pub const DEFAULT_SCENARIO: &str = include_str!("../../scenarios/paper_section5.toml");
+pub const DEFAULT_SCENARIO: &str = include_str!("../../../scenarios/paper_section5.toml");
 
 /// URDFs shipped inside the binary, found by file name when a path does not resolve.
 const BUILTIN_URDFS: [(&str, &str); 2] = [
     (
         "two_link_planar.urdf",
-        include_str!("../../robots/two_link_planar.urdf"),
+        include_str!("../../../robots/two_link_planar.urdf"),
     ),
     (
         "zebra_zero.urdf",
-        include_str!("../../robots/zebra_zero.urdf"),
+        include_str!("../../../robots/zebra_zero.urdf"),
     ),
 ];
 
@@ -95,7 +98,7 @@ pub struct Scenario {
     /// Section VI: a velocity-controlled robot with a real camera's timing (see
     /// [`super::experiment`]); when present, `simulate` runs that loop instead of the cascade.
     #[serde(default)]
-    pub experiment: Option<super::experiment::ExperimentSection>,
+    pub experiment: Option<ExperimentSection>,
     /// Where the scenario came from (its directory resolves relative paths); not a TOML key.
     #[serde(skip)]
     pub origin: Option<PathBuf>,
@@ -159,7 +162,7 @@ pub struct CameraSection {
     pub image_unit: Option<String>,
     /// K_p and y_c0 from a pinhole camera parallel to the task plane (instead of kp or phi, h).
     #[serde(default)]
-    pub pinhole: Option<super::experiment::PinholeSection>,
+    pub pinhole: Option<PinholeSection>,
 }
 
 #[derive(Clone, Debug, Serialize, Deserialize)]

@@ -11,29 +11,11 @@
 //! 1e-13 s resolves the layer. Joint coordinates measure the error of qd, which is smooth
 //! through both, so the run continues there from the last output sample.
 
-use serde::Serialize;
+use super::super::log::{row, CoordinateSwitch, Coordinates, RunControl, RunLog};
 
-use super::closed_loop::{ClosedLoop, LoopError, STATE_DIM};
-use super::integrate::{Integrator, IntegratorKind, Method, Stats, Tolerances};
-use super::scenario::{CoordinatesChoice, SimSection};
-
-/// The state coordinates the integrator works in.
-#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize)]
-#[serde(rename_all = "snake_case")]
-pub enum Coordinates {
-    /// s of (28) in place of the joint velocities (cascade only).
-    Sliding,
-    /// The loop's own state (q, qd, ...).
-    Joint,
-}
-
-/// Why and when a run left sliding coordinates.
-#[derive(Clone, Debug, Serialize)]
-pub struct CoordinateSwitch {
-    /// The output sample the run continued from in joint coordinates.
-    pub t: f64,
-    pub reason: String,
-}
+use super::super::closed_loop::{ClosedLoop, LoopError, STATE_DIM};
+use super::super::integrate::{Integrator, IntegratorKind, Method, Stats, Tolerances};
+use super::super::scenario::{CoordinatesChoice, Scenario, SimSection};
 
 /// The continuous integration of one run.
 pub struct Continuous {
@@ -176,4 +158,63 @@ impl Continuous {
             Ok(self.z)
         }
     }
+}
+
+/// The continuous driver: plant and controller integrated together (the cascade in sliding
+/// coordinates, see continuous.rs), rows at `sim.output_rate`.
+pub(super) fn run(
+    s: &Scenario,
+    lp: &mut ClosedLoop,
+    mut x: [f64; STATE_DIM],
+    log: &mut RunLog,
+    control: &RunControl,
+) -> (Stats, f64, Option<Continuous>) {
+    let np = lp.n_params();
+    let dt_out = 1.0 / s.sim.output_rate;
+    let n_out = (s.sim.duration * s.sim.output_rate).round() as usize;
+    let mut t = 0.0;
+    let record = |lp: &mut ClosedLoop, log: &mut RunLog, t: f64, x: &[f64]| match lp.signals(t, x) {
+        Ok(sig) => {
+            log.saturated += sig.saturated as usize;
+            log.push(row(t, &sig, np), t, sig.e_c.norm());
+        }
+        Err(e) => log.fail(&e, t),
+    };
+    record(lp, log, 0.0, &x);
+    let mut cont = None;
+    if log.running() {
+        match Continuous::new(lp, &s.sim, lp.frozen_states(s), 0.0, &x) {
+            Ok(c) => cont = Some(c),
+            Err(e) => log.fail(&e, 0.0),
+        }
+    }
+    let Some(c) = cont.as_mut() else {
+        return (Stats::default(), t, None);
+    };
+    for k in 1..=n_out {
+        if !log.running() {
+            break;
+        }
+        let t_out = k as f64 * dt_out;
+        let mut r = c.advance(lp, t_out);
+        if let Err(e) = &r {
+            if c.falls_back_on(e) {
+                // Continue from the last output sample in joint coordinates.
+                let reason = e.to_string();
+                r = c
+                    .fall_back(lp, t, &x, reason)
+                    .and_then(|()| c.advance(lp, t_out));
+            }
+        }
+        match r {
+            Ok(xn) => {
+                x = xn;
+                t = t_out;
+                record(lp, log, t, &x);
+            }
+            Err(e) => log.fail(&e, t),
+        }
+        log.poll(control, t, s.sim.duration);
+    }
+    (c.stats(), t, cont)
 }

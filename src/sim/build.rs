@@ -1,0 +1,425 @@
+//! The one place that turns a validated [`Scenario`] into runtime objects: the nominal and
+//! plant models, the camera sensor, the desired trajectory, rho, the controller object, the
+//! assembled [`ClosedLoop`] and its initial state. `iivs simulate`, `iivs check` and
+//! `iivs bounds` all go through it.
+
+use nalgebra::{Matrix2, Vector2};
+
+use super::closed_loop::{
+    AnyController, CachedReference, CameraSensor, ClosedLoop, LoopState, Plant, Reference,
+    CONTROLLER, STATE_DIM, THETA_BIAS,
+};
+use super::scenario::{
+    invalid, ImageVelocityChoice, NominalChoice, ReferenceSection, RhoSection, Scenario,
+    ScenarioError, ServoForm, SmoothingChoice,
+};
+use crate::control::{
+    condition15_min_eig, CascadeController, CascadeOptions, ControllerState, Desired,
+    DesiredTrajectory, Ellipse, Form, IiOptions, ImageVelocity, KinematicController,
+    KinematicOptions, PaperReference, RobustLaw, Smoothing,
+};
+use crate::task::{
+    derive_bounds, BoundsSampling, DerivedBoundsOptions, NominalLaw, NormBounds, PlanarTask,
+    PlanarTaskSpec, Rho, SingularityMeasure,
+};
+use crate::vision::Camera;
+use crate::Model;
+
+pub fn task_spec(s: &Scenario) -> PlanarTaskSpec {
+    let mut spec = PlanarTaskSpec::new(
+        &s.robot.link,
+        [&s.robot.active_joints[0], &s.robot.active_joints[1]],
+    )
+    .with_singularity(
+        SingularityMeasure::SmallestSingularValue,
+        s.robot.singularity_threshold,
+    );
+    for (j, q) in &s.robot.locked {
+        spec = spec.lock(j, *q);
+    }
+    spec
+}
+
+fn model_error(key: &str, e: impl std::fmt::Display) -> ScenarioError {
+    invalid(key, e.to_string())
+}
+
+/// The scenario's true camera (K_p given, by (71), or a pinhole).
+pub fn scenario_camera(s: &Scenario) -> Result<Camera, ScenarioError> {
+    match (s.camera.kp, s.camera.phi, s.camera.h, &s.camera.pinhole) {
+        (Some(kp), _, _, _) => Camera::from_matrix(
+            Matrix2::new(kp[0][0], kp[0][1], kp[1][0], kp[1][1]),
+            Vector2::from(s.camera.yc0),
+        ),
+        (None, Some(phi), Some(h), _) => Camera::from_rotation_and_discrepancy(phi, h)
+            .and_then(|c| c.with_bias(Vector2::from(s.camera.yc0))),
+        (None, _, _, Some(p)) => {
+            let (kp, yc0) = p.kp_and_bias();
+            Camera::from_matrix(kp, yc0)
+        }
+        _ => return Err(invalid("camera", "give kp, phi and h, or [camera.pinhole]")),
+    }
+    .map_err(|e| model_error("camera", e))
+}
+
+/// The nominal and plant models of a scenario (the plant's URDF, mass scales applied).
+fn models(s: &Scenario) -> Result<(Model, Model), ScenarioError> {
+    let urdf = s.read_urdf(&s.robot.urdf)?;
+    let model = Model::from_urdf_str(&urdf)
+        .map_err(|e| model_error("robot.urdf", format!("{}: {e}", s.robot.urdf)))?;
+    let plant_model = match &s.robot.plant_urdf {
+        Some(p) => {
+            let text = s.read_urdf(p)?;
+            Model::from_urdf_str(&text)
+                .map_err(|e| model_error("robot.plant_urdf", format!("{p}: {e}")))?
+        }
+        None => model.clone(),
+    };
+    for link in s.robot.plant_link_scale.keys() {
+        if plant_model.frame_id(link).is_none() {
+            return Err(invalid(
+                &format!("robot.plant_link_scale.{link}"),
+                "no such link in the plant URDF",
+            ));
+        }
+    }
+    let scale = s.robot.plant_mass_scale;
+    let per_link = s.robot.plant_link_scale.clone();
+    let plant_model = plant_model
+        .with_scaled_links(move |link| scale * per_link.get(link).copied().unwrap_or(1.0));
+    check_joints(s, &model)?;
+    Ok((model, plant_model))
+}
+
+fn check_joints(s: &Scenario, model: &Model) -> Result<(), ScenarioError> {
+    for name in s.robot.locked.keys() {
+        let Some(j) = model.joint_id(name) else {
+            return Err(invalid(
+                &format!("robot.locked.{name}"),
+                "no such joint in the URDF",
+            ));
+        };
+        let lim = model.joints[j].limits;
+        let q = s.robot.locked[name];
+        if q < lim.lower || q > lim.upper {
+            return Err(invalid(
+                &format!("robot.locked.{name}"),
+                format!(
+                    "{q} is outside the joint's limits [{}, {}]",
+                    lim.lower, lim.upper
+                ),
+            ));
+        }
+    }
+    for name in &s.robot.active_joints {
+        if model.joint_id(name).is_none() {
+            return Err(invalid(
+                "robot.active_joints",
+                format!(
+                    "no joint named '{name}' in the URDF (joints: {})",
+                    model.joint_names().join(", ")
+                ),
+            ));
+        }
+    }
+    Ok(())
+}
+
+/// The desired trajectory (66) of the scenario's `[reference]`.
+pub fn scenario_desired(s: &Scenario) -> Result<Desired, ScenarioError> {
+    let (reference, rate) = match &s.reference {
+        ReferenceSection::Paper {
+            a,
+            b,
+            c,
+            d,
+            w_r,
+            sigma,
+            rate,
+        } => (
+            Reference::Paper(
+                PaperReference::new(*a, *b, *c, *d, *w_r, *sigma)
+                    .map_err(|e| model_error("reference", e))?,
+            ),
+            *rate,
+        ),
+        ReferenceSection::Ellipse {
+            centre,
+            radii,
+            omega,
+            phase,
+            rate,
+        } => (
+            Reference::Ellipse(
+                Ellipse::new(
+                    Vector2::from(*centre),
+                    Vector2::from(*radii),
+                    *omega,
+                    *phase,
+                )
+                .map_err(|e| model_error("reference", e))?,
+            ),
+            *rate,
+        ),
+    };
+    Ok(
+        DesiredTrajectory::with_rate(CachedReference::new(reference), rate)
+            .map_err(|e| model_error("reference.rate", e))?
+            .boxed(),
+    )
+}
+
+/// The I&I options of the scenario's `[servo]` for the given form.
+pub fn servo_options(s: &Scenario, form: Form) -> IiOptions {
+    let t0 = &s.servo.theta0;
+    IiOptions {
+        gamma: s.gamma(),
+        lambda_f: s.servo.lambda_f,
+        form,
+        theta_hat0: nalgebra::Vector4::new(t0[0], t0[1], t0[2], t0[3]),
+        bias_columns: s.servo.bias_columns,
+        bias_hat0: Vector2::from(s.servo.bias0),
+        bias_scale: s.servo.bias_scale,
+    }
+}
+
+/// rho of the scenario's `[robust.rho]` on the nominal task.
+fn scenario_rho(s: &Scenario, nominal: &PlanarTask, law: NominalLaw) -> Result<Rho, ScenarioError> {
+    Ok(match &s.robust.rho {
+        RhoSection::Paper70 { m_bar, k } => Rho::Paper70 {
+            m_bar: *m_bar,
+            k: *k,
+        },
+        RhoSection::NormBounds {
+            m_max,
+            c_max,
+            g_max,
+            fraction,
+            k_r,
+        } => Rho::NormBounds {
+            bounds: NormBounds {
+                m_max: *m_max,
+                c_max: *c_max,
+                g_max: *g_max,
+            },
+            law,
+            fraction: *fraction,
+            k_r: *k_r,
+        },
+        RhoSection::Derived {
+            fraction,
+            k_r,
+            margin,
+            grid,
+        } => {
+            let options = DerivedBoundsOptions {
+                sampling: BoundsSampling::Grid { per_joint: *grid },
+                margin: *margin,
+                range: None,
+            };
+            let bounds =
+                derive_bounds(nominal, &options).map_err(|e| model_error("robust.rho", e))?;
+            Rho::derived(&bounds, law, *fraction, *k_r)
+        }
+        RhoSection::PerBody { fraction, k_r } => Rho::PerBody {
+            law,
+            fraction: *fraction,
+            k_r: *k_r,
+        },
+    })
+}
+
+/// The cascade controller's options from the scenario's `[servo]` and `[robust]` sections.
+pub fn cascade_options(
+    s: &Scenario,
+    nominal: &PlanarTask,
+) -> Result<CascadeOptions, ScenarioError> {
+    let smoothing = match s.robust.smoothing {
+        SmoothingChoice::Tanh => Smoothing::Tanh,
+        SmoothingChoice::Sign => Smoothing::Sign,
+        SmoothingChoice::Implicit => Smoothing::Implicit,
+        SmoothingChoice::BoundaryLayer => Smoothing::BoundaryLayer,
+    };
+    let law = RobustLaw::new(Vector2::from(s.robust.k_d), s.robust.epsilon, smoothing)
+        .map_err(|e| model_error("robust", e))?;
+    let nominal_law = match s.robust.nominal {
+        NominalChoice::Model => NominalLaw::Model,
+        NominalChoice::Zero => NominalLaw::Zero,
+    };
+    let image_velocity = match s.servo.resolved_image_velocity(s.sim.mode) {
+        ImageVelocityChoice::Sensor => ImageVelocity::Sensor,
+        ImageVelocityChoice::Frames => ImageVelocity::Frames {
+            cutoff: s.servo.image_velocity_cutoff,
+        },
+        ImageVelocityChoice::Model | ImageVelocityChoice::Auto => ImageVelocity::Model,
+    };
+    let torque_limit = if s.robot.torque_limits {
+        let l = |i: usize| nominal.model().joints[i].limits.effort;
+        Vector2::new(l(0), l(1))
+    } else {
+        Vector2::repeat(f64::INFINITY)
+    };
+    Ok(CascadeOptions {
+        servo: servo_options(
+            s,
+            Form::Cascade {
+                lambda: s.robust.lambda,
+            },
+        ),
+        law,
+        rho: scenario_rho(s, nominal, nominal_law)?,
+        nominal: nominal_law,
+        image_velocity,
+        torque_limit,
+        period: s.sim.mode.is_sampled().then_some(s.sim.control_period),
+    })
+}
+
+impl ClosedLoop {
+    /// Builds every part from a validated scenario; fails before any simulation on a URDF or
+    /// joint pair that is not planar-projectable, a singular camera, or a Gamma that fails (15).
+    pub fn new(s: &Scenario) -> Result<ClosedLoop, ScenarioError> {
+        let (model, plant_model) = models(s)?;
+        let spec = task_spec(s);
+        let nominal = PlanarTask::new(&model, &spec).map_err(|e| model_error("robot", e))?;
+        let plant =
+            PlanarTask::new(&plant_model, &spec).map_err(|e| model_error("robot.plant_urdf", e))?;
+        if nominal.active_joints() != &s.robot.active_joints {
+            // The task orders its joints root first; the scenario's q0 is in the task's order.
+            return Err(invalid(
+                "robot.active_joints",
+                format!("list them root first: {:?}", nominal.active_joints()),
+            ));
+        }
+        let camera = scenario_camera(s)?;
+        let c15 = condition15_min_eig(&camera.kp(), &s.gamma());
+        if (c15 <= 0.0 || c15.is_nan()) && !s.servo.allow_condition15_failure {
+            return Err(invalid(
+                "servo.gamma",
+                format!("fails condition (15) K_p Gamma^T + Gamma K_p^T > 0 for this camera (smallest eigenvalue {c15:.3e}); set servo.allow_condition15_failure = true to run anyway"),
+            ));
+        }
+        let desired = scenario_desired(s)?;
+        let controller = match s.servo.form {
+            ServoForm::Cascade => {
+                let options = cascade_options(s, &nominal)?;
+                AnyController::Cascade(Box::new(
+                    CascadeController::from_task(nominal, desired, options)
+                        .map_err(|e| model_error("servo", e))?,
+                ))
+            }
+            ServoForm::Kinematic => {
+                let limits = |i: usize| plant.model().joints[i].limits.velocity;
+                let unit = s.experiment.as_ref().map_or(1.0, |e| e.cartesian_unit);
+                let options = KinematicOptions {
+                    servo: servo_options(s, Form::Kinematic),
+                    velocity_limit: Vector2::new(limits(0), limits(1)),
+                    cartesian_unit: unit,
+                };
+                AnyController::Kinematic(Box::new(
+                    KinematicController::from_task(nominal, desired, options)
+                        .map_err(|e| model_error("servo", e))?,
+                ))
+            }
+        };
+        let velocity = s.servo.form == ServoForm::Cascade
+            && s.servo.resolved_image_velocity(s.sim.mode) == ImageVelocityChoice::Sensor;
+        Ok(ClosedLoop::from_parts(
+            Plant::new(plant, s.robot.torque_limits),
+            CameraSensor { camera, velocity },
+            controller,
+        ))
+    }
+
+    /// The start configuration: `robot.q0`, or the nominal model's inverse kinematics of
+    /// `robot.start_point`, checked against the plant's joint limits.
+    pub fn start_configuration(&self, s: &Scenario) -> Result<Vector2<f64>, ScenarioError> {
+        let q0 = match (s.robot.q0, s.robot.start_point) {
+            (Some(q), _) => Vector2::from(q),
+            (None, Some(p)) => {
+                let seed = Vector2::from(s.robot.ik_seed.unwrap_or([0.3, 1.2]));
+                let nominal = match &self.controller {
+                    AnyController::Cascade(c) => c.task(),
+                    AnyController::Kinematic(c) => c.task(),
+                };
+                nominal
+                    .inverse_kinematics(&Vector2::from(p), &seed)
+                    .map_err(|e| model_error("robot.start_point", e))?
+            }
+            _ => return Err(invalid("robot", "give q0 or start_point")),
+        };
+        for i in 0..2 {
+            let lim = self.plant.task.model().joints[i].limits;
+            if q0[i] < lim.lower || q0[i] > lim.upper {
+                return Err(invalid(
+                    "robot.q0",
+                    format!(
+                        "{} = {} is outside the joint's limits [{}, {}]",
+                        s.robot.active_joints[i], q0[i], lim.lower, lim.upper
+                    ),
+                ));
+            }
+        }
+        Ok(q0)
+    }
+
+    /// The initial state of design.md: the controller reset on the first reading (y*_c(0) =
+    /// r(0); filters at the steady state of their inputs; y_m(0) = y(0); theta-hat(0)), with
+    /// the scenario's `[initial]` overrides.
+    pub fn initial_state(&mut self, s: &Scenario) -> Result<[f64; STATE_DIM], ScenarioError> {
+        let q0 = self.start_configuration(s)?;
+        let qd0 = Vector2::from(s.robot.qd0);
+        let x = LoopState {
+            q: q0,
+            qd: qd0,
+            controller: *self.controller.as_dyn().state(),
+        }
+        .to_array();
+        let m = self
+            .measure(0.0, &x)
+            .map_err(|e| model_error("robot.q0", e))?;
+        let ctrl = self.controller.as_dyn();
+        ctrl.reset(&m).map_err(|e| model_error("robot.q0", e))?;
+        let mut c = *ctrl.state();
+        if let Some(v) = s.initial.ystar_c {
+            c.ystar_c = Vector2::from(v);
+        }
+        if let Some(v) = s.initial.y_cf {
+            c.ii.y_cf = Vector2::from(v);
+        }
+        if let Some(v) = s.initial.ystar_cf {
+            c.ii.ystar_cf = Vector2::from(v);
+        }
+        if let Some(v) = s.initial.y_m {
+            c.y_m = Vector2::from(v);
+        }
+        ctrl.set_state(c);
+        Ok(LoopState {
+            controller: c,
+            ..LoopState::from_slice(&x)
+        }
+        .to_array())
+    }
+
+    /// States that never change in this loop (for the integrator's Jacobian): the bias
+    /// parameters without bias columns, y_m of the kinematic law, the image-velocity filter
+    /// unless the controller uses it.
+    pub fn frozen_states(&self, s: &Scenario) -> [bool; STATE_DIM] {
+        let mut frozen = [false; STATE_DIM];
+        if self.n_params() == 4 {
+            frozen[THETA_BIAS] = true;
+            frozen[THETA_BIAS + 1] = true;
+        }
+        if !self.is_cascade() {
+            frozen[CONTROLLER + ControllerState::Y_M] = true;
+            frozen[CONTROLLER + ControllerState::Y_M + 1] = true;
+        }
+        let frames = self.is_cascade()
+            && s.servo.resolved_image_velocity(s.sim.mode) == ImageVelocityChoice::Frames;
+        if !frames {
+            frozen[CONTROLLER + ControllerState::FILTER] = true;
+            frozen[CONTROLLER + ControllerState::FILTER + 1] = true;
+        }
+        frozen
+    }
+}

@@ -1,0 +1,45 @@
+//! The drivers: each runs one kind of loop over the same parts (plant, camera sensor,
+//! controller object, built by [`super::build`]) into the same [`RunLog`].
+//! - [`continuous`]: plant and controller integrated together in continuous time;
+//! - [`sampled`]: the controller's discrete update at a period, the plant integrated between
+//!   ticks with the command held;
+//! - [`experiment`]: the Section VI set-up (camera latency, velocity loop, backlash).
+
+use std::time::Instant;
+
+use super::closed_loop::ClosedLoop;
+use super::log::{columns, summarize, RunControl, RunLog, SimOutcome};
+use super::scenario::{Scenario, ScenarioError};
+
+pub mod continuous;
+pub mod experiment;
+pub mod sampled;
+
+/// Runs a validated scenario to its end (or to the first fault). Errors are only those that
+/// prevent starting (bad URDF, joint pair not planar-projectable, an explicit sampled law
+/// unstable at its period, ...); faults during the run end it with a status and keep the
+/// records.
+pub fn simulate(s: &Scenario, control: &RunControl) -> Result<SimOutcome, ScenarioError> {
+    if s.experiment.is_some() {
+        return experiment::run_experiment(s, control);
+    }
+    let wall = Instant::now();
+    let mut lp = ClosedLoop::new(s)?;
+    let x = lp.initial_state(s)?;
+    let mut log = RunLog::new(columns(lp.n_params()), s);
+    let (stats, t, cont) = if s.sim.mode.is_sampled() {
+        let (stats, t) = sampled::run(s, &mut lp, x, &mut log, control)?;
+        (stats, t, None)
+    } else {
+        continuous::run(s, &mut lp, x, &mut log, control)
+    };
+    let mut summary = summarize(s, &lp, &log, 1.0, &stats, t, wall.elapsed().as_secs_f64());
+    if let Some(c) = cont {
+        summary.coordinates = Some(c.coordinates);
+        summary.coordinate_switch = c.switch;
+    }
+    Ok(SimOutcome {
+        records: log.records,
+        summary,
+    })
+}

@@ -1,0 +1,192 @@
+//! The sampled driver: the controller's discrete update at `sim.control_period`, the plant
+//! integrated between ticks with the command held, camera frames at `sim.camera_period` subject
+//! to the scenario's faults.
+
+use nalgebra::Vector2;
+use rand::{Rng, SeedableRng};
+
+use super::super::closed_loop::{ClosedLoop, LoopError, STATE_DIM};
+use super::super::integrate::{rk4_advance, Stats};
+use super::super::log::{row, RunControl, RunLog};
+use super::super::scenario::{invalid, Scenario, ScenarioError, ServoForm, SmoothingChoice};
+use crate::control::{Command, Frame, Measurement};
+
+/// Refuses a sampled cascade whose explicit law is unstable at its period: inside the layer
+/// the boundary layer (69) and tanh are a gain rho / epsilon + k_d on s, and the sampled loop
+/// s_next = (1 - T gain / lambda(H)) s needs T (rho/epsilon + k_d) / lambda_min(H) < 2, with
+/// H the plant's task inertia and rho the controller's at the first tick.
+fn check_explicit_sampling(
+    s: &Scenario,
+    lp: &mut ClosedLoop,
+    rho0: f64,
+    q0: &Vector2<f64>,
+) -> Result<(), ScenarioError> {
+    if s.servo.form != ServoForm::Cascade
+        || !matches!(
+            s.robust.smoothing,
+            SmoothingChoice::BoundaryLayer | SmoothingChoice::Tanh
+        )
+    {
+        return Ok(());
+    }
+    let Ok(h_min) = lp.plant.task_inertia_min_eig(q0) else {
+        return Ok(());
+    };
+    let k_d = s.robust.k_d[0].max(s.robust.k_d[1]);
+    let number = s.sim.control_period * (rho0 / s.robust.epsilon + k_d) / h_min;
+    if number >= 2.0 {
+        return Err(invalid(
+            "robust.smoothing",
+            format!(
+                "the explicit law \"{}\" is unstable sampled at sim.control_period = {} s: \
+                 T (rho/epsilon + k_d) / lambda_min(H) = {number:.3e} at t = 0 (rho = {rho0:.3e}, \
+                 lambda_min(H) = {h_min:.3e}) must be below 2; use robust.smoothing = \"implicit\" \
+                 (stable at any period), a shorter period, or a larger robust.epsilon",
+                s.robust.smoothing.name(),
+                s.sim.control_period
+            ),
+        ));
+    }
+    Ok(())
+}
+
+/// The sampled driver: at every tick of `sim.control_period` the sensors are read (a camera
+/// frame when one is due, subject to the scenario's faults), the controller's discrete update
+/// returns a command, and the plant alone is integrated over the period with the command held
+/// (RK4, steps of `sim.step`). Rows at the first tick at or after each output sample.
+pub(super) fn run(
+    s: &Scenario,
+    lp: &mut ClosedLoop,
+    mut x: [f64; STATE_DIM],
+    log: &mut RunLog,
+    control: &RunControl,
+) -> Result<(Stats, f64), ScenarioError> {
+    let np = lp.n_params();
+    let period = s.sim.control_period;
+    let frame_period = s.sim.camera_period.unwrap_or(period);
+    let dt_out = 1.0 / s.sim.output_rate;
+    let n_ticks = (s.sim.duration / period).round() as usize;
+    let mut rng = rand::rngs::SmallRng::seed_from_u64(s.faults.seed);
+    let mut stats = Stats {
+        min_step: f64::INFINITY,
+        ..Stats::default()
+    };
+    // Frames are counted, not accumulated: a sum of periods drifts off the tick times and
+    // would skip a frame now and then.
+    let (mut next_frame, mut next_out, mut t) = (0usize, 0.0, 0.0);
+    for k in 0..=n_ticks {
+        t = k as f64 * period;
+        let m = match sampled_measurement(s, lp, &x, t, &mut next_frame, frame_period, &mut rng) {
+            Ok((m, lost)) => {
+                log.dropped += lost as usize;
+                m
+            }
+            Err(e) => {
+                log.fail(&e, t);
+                break;
+            }
+        };
+        let command = match lp.controller.as_dyn().update(&m) {
+            Ok(c) => c,
+            Err(e) => {
+                log.fail(&e.into(), t);
+                break;
+            }
+        };
+        if k == 0 {
+            let rho0 = lp.controller.diagnostics().rho;
+            check_explicit_sampling(s, lp, rho0, &m.q)?;
+        }
+        log.saturated += lp.controller.diagnostics().saturated as usize;
+        let ctrl = lp.controller.as_dyn().state().to_array();
+        x[4..].copy_from_slice(&ctrl);
+        if t >= next_out - 1e-9 * period {
+            next_out += dt_out;
+            match lp.record_signals(&x, &command, false) {
+                Ok(sig) => log.push(row(t, &sig, np), t, sig.e_c.norm()),
+                Err(e) => log.fail(&e, t),
+            }
+        }
+        log.poll(control, t, s.sim.duration);
+        if k == n_ticks || !log.running() {
+            break;
+        }
+        if let Err(e) = hold(lp, &mut x, t, period, s.sim.step, &command, &mut stats) {
+            log.fail(&e, t);
+            break;
+        }
+    }
+    Ok((stats, t))
+}
+
+/// One tick's reading: encoders always; a frame when one is due and survives the faults
+/// (dropped with `drop_probability`, in a blackout, or NaN); the perfect image-velocity sensor
+/// if the scenario uses it. Returns the reading and whether a due frame was lost.
+fn sampled_measurement(
+    s: &Scenario,
+    lp: &mut ClosedLoop,
+    x: &[f64; STATE_DIM],
+    t: f64,
+    next_frame: &mut usize,
+    frame_period: f64,
+    rng: &mut rand::rngs::SmallRng,
+) -> Result<(Measurement, bool), LoopError> {
+    let live = lp.measure(t, x)?;
+    let mut m = Measurement {
+        frame: None,
+        ..live
+    };
+    let mut lost = false;
+    if t >= *next_frame as f64 * frame_period - 1e-9 * frame_period {
+        while *next_frame as f64 * frame_period <= t + 1e-9 * frame_period {
+            *next_frame += 1;
+        }
+        let f = &s.faults;
+        let dropped = rng.gen::<f64>() < f.drop_probability
+            || f.blackouts.iter().any(|b| t >= b[0] && t < b[1]);
+        let nan = f
+            .nan_frames_at
+            .iter()
+            .any(|&tf| (tf - t).abs() < 0.5 * frame_period);
+        if dropped || nan {
+            lost = true;
+        } else {
+            m.frame = live.frame.map(|fr| Frame { stamp: t, ..fr });
+        }
+    }
+    // The first reading must carry the view at t = 0 (the controller was reset with it).
+    if t == 0.0 {
+        m.frame = live.frame;
+    }
+    Ok((m, lost))
+}
+
+/// The plant over one period with the command held (the controller's state is its own).
+fn hold(
+    lp: &mut ClosedLoop,
+    x: &mut [f64; STATE_DIM],
+    t0: f64,
+    period: f64,
+    step: f64,
+    command: &Command,
+    stats: &mut Stats,
+) -> Result<(), LoopError> {
+    let mut xp = [x[0], x[1], x[2], x[3]];
+    let mut t = t0;
+    let mut f = |_: f64, xx: &[f64], dx: &mut [f64]| -> Result<(), LoopError> {
+        if !xx.iter().all(|v| v.is_finite()) {
+            return Err(LoopError::NonFinite);
+        }
+        lp.plant.derivatives(xx, command, dx).map(|_| ())
+    };
+    rk4_advance(
+        &mut t,
+        &mut xp,
+        t0 + period,
+        step.min(period),
+        stats,
+        &mut f,
+    )?;
+    x[..4].copy_from_slice(&xp);
+    Ok(())
+}

@@ -1,0 +1,344 @@
+//! The run log every driver writes into: the records, how the run ended (status, message,
+//! where it stopped), the counters, the divergence, cancellation and progress checks, and the
+//! summary made from them.
+
+use std::sync::atomic::{AtomicBool, Ordering};
+use std::time::Instant;
+
+use serde::Serialize;
+
+use super::closed_loop::{ClosedLoop, LoopError, Signals};
+use super::integrate::Stats;
+use super::scenario::Scenario;
+use crate::records::Records;
+
+/// The state coordinates the integrator works in.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize)]
+#[serde(rename_all = "snake_case")]
+pub enum Coordinates {
+    /// s of (28) in place of the joint velocities (cascade only).
+    Sliding,
+    /// The loop's own state (q, qd, ...).
+    Joint,
+}
+
+/// Why and when a run left sliding coordinates.
+#[derive(Clone, Debug, Serialize)]
+pub struct CoordinateSwitch {
+    /// The output sample the run continued from in joint coordinates.
+    pub t: f64,
+    pub reason: String,
+}
+
+/// How a run ended.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize)]
+#[serde(rename_all = "snake_case")]
+pub enum Status {
+    Completed,
+    Singular,
+    Diverged,
+    Interrupted,
+}
+
+/// Where a singular run stopped.
+#[derive(Clone, Debug, Serialize)]
+pub struct SingularAt {
+    pub t: f64,
+    pub q: [f64; 2],
+    pub value: f64,
+}
+
+/// The run's summary (written as summary.json).
+#[derive(Clone, Debug, Serialize)]
+pub struct Summary {
+    pub scenario: String,
+    pub status: Status,
+    pub message: Option<String>,
+    pub duration: f64,
+    pub t_end: f64,
+    pub rows: usize,
+    /// The true image error |y_c - y*_c| (the camera on the plant), not the measured one.
+    pub final_ec_norm: f64,
+    pub peak_ec_norm: f64,
+    pub max_ec_norm_last_quarter: f64,
+    pub rms_ec: f64,
+    pub peak_tau: f64,
+    pub peak_rho: f64,
+    /// First time after which |s| stays below epsilon to the end of the run (cascade only).
+    pub boundary_layer_entry: Option<f64>,
+    pub theta_final: Vec<f64>,
+    pub theta_star: Vec<f64>,
+    pub theta_error: f64,
+    pub saturated_samples: usize,
+    pub dropped_frames: usize,
+    pub singular: Option<SingularAt>,
+    pub steps: u64,
+    pub rejected_steps: u64,
+    pub evaluations: u64,
+    pub min_step: f64,
+    pub wall_seconds: f64,
+    /// The integrator and, for the continuous loop, the coordinates it ended in and when it
+    /// left sliding coordinates (see `sim.coordinates`).
+    pub integrator: String,
+    pub coordinates: Option<Coordinates>,
+    pub coordinate_switch: Option<CoordinateSwitch>,
+    /// Where the controller took dy_c/dt from: "sensor", "model" or "frames" (cascade), or
+    /// "none" (the kinematic law needs none).
+    pub image_velocity: String,
+}
+
+/// The outcome of a run: records and summary, whatever the status.
+pub struct SimOutcome {
+    pub records: Records,
+    pub summary: Summary,
+}
+
+/// Hooks of a run: a progress callback (fraction done) and a cancellation flag.
+#[derive(Default)]
+pub struct RunControl<'a> {
+    pub progress: Option<&'a dyn Fn(f64)>,
+    pub cancel: Option<&'a AtomicBool>,
+}
+
+pub fn columns(n_params: usize) -> Vec<String> {
+    let mut c: Vec<String> = [
+        "t", "y1", "y2", "yc1", "yc2", "ycd1", "ycd2", "ec1", "ec2", "s1", "s2", "rho",
+    ]
+    .iter()
+    .map(|s| s.to_string())
+    .collect();
+    c.extend((1..=n_params).map(|i| format!("theta{i}")));
+    for name in [
+        "tau1",
+        "tau2",
+        "q1",
+        "q2",
+        "qd1",
+        "qd2",
+        "F1",
+        "F2",
+        "v1",
+        "v2",
+        "det_j",
+        "saturated",
+        "ecm1",
+        "ecm2",
+    ] {
+        c.push(name.to_string());
+    }
+    c
+}
+
+pub fn row(t: f64, s: &Signals, n_params: usize) -> Vec<f64> {
+    let mut r = vec![
+        t,
+        s.y.x,
+        s.y.y,
+        s.y_c.x,
+        s.y_c.y,
+        s.ystar_c.x,
+        s.ystar_c.y,
+        s.e_c.x,
+        s.e_c.y,
+        s.s.x,
+        s.s.y,
+        s.rho,
+    ];
+    r.extend_from_slice(&s.theta.as_slice()[..n_params]);
+    r.extend_from_slice(&[
+        s.tau.x,
+        s.tau.y,
+        s.q.x,
+        s.q.y,
+        s.qd.x,
+        s.qd.y,
+        s.force.x,
+        s.force.y,
+        s.v.x,
+        s.v.y,
+        s.det_j,
+        s.saturated as u8 as f64,
+        s.e_c_measured.x,
+        s.e_c_measured.y,
+    ]);
+    r
+}
+
+/// What every driver records: the rows, how the run ended and the counters.
+pub struct RunLog {
+    pub records: Records,
+    pub status: Status,
+    pub message: Option<String>,
+    pub singular: Option<SingularAt>,
+    pub saturated: usize,
+    pub dropped: usize,
+    divergence_limit: f64,
+    last_progress: Instant,
+}
+
+impl RunLog {
+    pub fn new(columns: Vec<String>, s: &Scenario) -> Self {
+        Self {
+            records: Records::new(columns),
+            status: Status::Completed,
+            message: None,
+            singular: None,
+            saturated: 0,
+            dropped: 0,
+            divergence_limit: s.sim.divergence_limit,
+            last_progress: Instant::now(),
+        }
+    }
+
+    pub fn running(&self) -> bool {
+        self.status == Status::Completed
+    }
+
+    /// Ends the run on a fault at time `t`.
+    pub fn fail(&mut self, e: &LoopError, t: f64) {
+        self.message = Some(format!("t = {t:.4} s: {e}"));
+        self.status = match e {
+            LoopError::Singular { q, value } => {
+                self.singular = Some(SingularAt {
+                    t,
+                    q: *q,
+                    value: *value,
+                });
+                Status::Singular
+            }
+            _ => Status::Diverged,
+        };
+    }
+
+    /// Appends a row, ending the run if the true image error has diverged.
+    pub fn push(&mut self, row: Vec<f64>, t: f64, e_c: f64) {
+        self.records.rows.push(row);
+        if !e_c.is_finite() || e_c > self.divergence_limit {
+            self.status = Status::Diverged;
+            self.message = Some(format!(
+                "t = {t:.4} s: |e_c| = {e_c:.3e} exceeds sim.divergence_limit = {}",
+                self.divergence_limit
+            ));
+        }
+    }
+
+    /// Honours the cancellation flag and reports progress (at most every 100 ms).
+    pub fn poll(&mut self, control: &RunControl, t: f64, duration: f64) {
+        if control.cancel.is_some_and(|c| c.load(Ordering::Relaxed)) && self.running() {
+            self.status = Status::Interrupted;
+            self.message = Some(format!("interrupted at t = {t:.3} s"));
+        }
+        if let Some(p) = control.progress {
+            if self.last_progress.elapsed().as_millis() >= 100 {
+                p(t / duration);
+                self.last_progress = Instant::now();
+            }
+        }
+    }
+}
+
+/// The summary of a run from its log; `theta_unit` divides theta-hat's ideal (the
+/// experiment's commands are in `cartesian_unit`s, e.g. mm/s, so theta-hat is in mm/px).
+pub fn summarize(
+    s: &Scenario,
+    lp: &ClosedLoop,
+    log: &RunLog,
+    theta_unit: f64,
+    stats: &Stats,
+    t_end: f64,
+    wall_seconds: f64,
+) -> Summary {
+    let r = &log.records;
+    let col = |n: &str| r.column(n).unwrap_or_default();
+    let (t, e1, e2) = (col("t"), col("ec1"), col("ec2"));
+    let en: Vec<f64> = e1.iter().zip(&e2).map(|(a, b)| a.hypot(*b)).collect();
+    let last_quarter = 0.75 * s.sim.duration;
+    let max_last = t
+        .iter()
+        .zip(&en)
+        .filter(|(t, _)| **t >= last_quarter)
+        .map(|(_, e)| *e)
+        .fold(0.0, f64::max);
+    let rms = if en.is_empty() {
+        0.0
+    } else {
+        (en.iter().map(|e| e * e).sum::<f64>() / en.len() as f64).sqrt()
+    };
+    let peak_tau = col("tau1")
+        .iter()
+        .chain(col("tau2").iter())
+        .fold(0.0f64, |m, x| m.max(x.abs()));
+    let peak_rho = col("rho").iter().fold(0.0f64, |m, x| m.max(*x));
+    let (s1, s2) = (col("s1"), col("s2"));
+    let eps = s.robust.epsilon;
+    let mut entry = None;
+    if lp.is_cascade() {
+        for i in (0..s1.len()).rev() {
+            if s1[i].hypot(s2[i]) > eps {
+                break;
+            }
+            entry = Some(t[i]);
+        }
+    }
+    let np = lp.n_params();
+    let theta_final: Vec<f64> = r
+        .rows
+        .last()
+        .map(|row| {
+            (1..=np)
+                .map(|i| row[r.index_of(&format!("theta{i}")).unwrap()])
+                .collect()
+        })
+        .unwrap_or_default();
+    let theta_star: Vec<f64> = lp.theta_star().iter().map(|x| x / theta_unit).collect();
+    let theta_error = theta_final
+        .iter()
+        .zip(&theta_star)
+        .map(|(a, b)| (a - b).powi(2))
+        .sum::<f64>()
+        .sqrt();
+    let image_velocity = if lp.is_cascade() {
+        s.servo.resolved_image_velocity(s.sim.mode).name().into()
+    } else {
+        "none".into()
+    };
+    Summary {
+        scenario: s.name.clone(),
+        status: log.status,
+        message: log.message.clone(),
+        duration: s.sim.duration,
+        t_end,
+        rows: r.len(),
+        final_ec_norm: en.last().copied().unwrap_or(f64::NAN),
+        peak_ec_norm: en.iter().copied().fold(0.0, f64::max),
+        max_ec_norm_last_quarter: max_last,
+        rms_ec: rms,
+        peak_tau,
+        peak_rho,
+        boundary_layer_entry: entry,
+        theta_final,
+        theta_star,
+        theta_error,
+        saturated_samples: log.saturated,
+        dropped_frames: log.dropped,
+        singular: log.singular.clone(),
+        steps: stats.accepted,
+        rejected_steps: stats.rejected,
+        evaluations: stats.evaluations,
+        min_step: if stats.min_step.is_finite() {
+            stats.min_step
+        } else {
+            0.0
+        },
+        wall_seconds,
+        // The sampled loop and the experiment step the plant with fixed-step RK4 between ticks.
+        integrator: if s.experiment.is_some() || s.sim.mode.is_sampled() {
+            "rk4".into()
+        } else {
+            s.sim.integrator.name().into()
+        },
+        coordinates: None,
+        coordinate_switch: None,
+        image_velocity,
+    }
+}
