@@ -133,3 +133,41 @@ fn backlash_makes_the_pixel_error_larger() {
     let (clean, play) = (run(0.0), run(0.04));
     assert!(play > clean, "backlash {play} px vs none {clean} px");
 }
+
+/// `iivs check`, `iivs bounds` and `iivs simulate` on every shipped scenario: no panic (a
+/// panic exits with 101), and each either succeeds or says why in one `iivs: error:` line.
+#[test]
+fn the_cli_commands_run_on_every_scenario() {
+    let out_dir = Path::new(env!("CARGO_TARGET_TMPDIR")).join("all_scenarios_cli");
+    for path in scenario_files() {
+        let p = path.display().to_string();
+        let out = out_dir.join(path.file_stem().unwrap());
+        let runs: [Vec<String>; 3] = [
+            vec!["check".into(), p.clone()],
+            vec!["bounds".into(), p.clone(), "--grid".into(), "9".into()],
+            vec![
+                "simulate".into(),
+                p.clone(),
+                "--set".into(),
+                "sim.duration=0.5".into(),
+                "--no-figures".into(),
+                "--out".into(),
+                out.display().to_string(),
+            ],
+        ];
+        for args in runs {
+            let o = std::process::Command::new(env!("CARGO_BIN_EXE_iivs"))
+                .args(&args)
+                .output()
+                .unwrap();
+            let stderr = String::from_utf8_lossy(&o.stderr);
+            assert!(
+                o.status.code() == Some(0)
+                    || (o.status.code() == Some(1) && stderr.contains("iivs: error:")),
+                "iivs {args:?}: exit {:?}\n{stderr}",
+                o.status.code()
+            );
+            assert!(!stderr.contains("panicked"), "iivs {args:?}: {stderr}");
+        }
+    }
+}

@@ -30,17 +30,9 @@ pub struct Args {
 
 pub fn run(args: Args) -> CliResult {
     let is_scenario = args.input.extension().is_some_and(|e| e == "toml");
-    let (model, spec) = if is_scenario {
+    let task = if is_scenario {
         let s = load_scenario(Some(&args.input), &[])?;
-        let model = Model::from_urdf_str(&s.read_urdf(&s.robot.urdf)?)?;
-        let mut spec = PlanarTaskSpec::new(
-            &s.robot.link,
-            [&s.robot.active_joints[0], &s.robot.active_joints[1]],
-        );
-        for (j, q) in &s.robot.locked {
-            spec = spec.lock(j, *q);
-        }
-        (model, spec)
+        iivs::sim::build::nominal_task(&s)?
     } else {
         let model = Model::from_urdf_file(&args.input)?;
         let link = args.link.clone().ok_or("with a URDF, give --link")?;
@@ -59,9 +51,8 @@ pub fn run(args: Args) -> CliResult {
                 .map_err(|_| format!("--lock {l}: '{angle}' is not a number"))?;
             spec = spec.lock(name.trim(), angle);
         }
-        (model, spec)
+        PlanarTask::new(&model, &spec)?
     };
-    let task = PlanarTask::new(&model, &spec)?;
     let options = DerivedBoundsOptions {
         sampling: BoundsSampling::Grid {
             per_joint: args.grid,

@@ -38,33 +38,16 @@ pub fn run(args: Args) -> CliResult {
     let out = args
         .out
         .unwrap_or_else(|| PathBuf::from("out").join(&scenario.name));
-    let cancel = Arc::new(AtomicBool::new(false));
-    {
-        let c = cancel.clone();
-        // A second Ctrl-C kills at once; the first asks the run to stop and keep its results.
-        let _ = ctrlc::set_handler(move || {
-            if c.swap(true, Ordering::SeqCst) {
-                std::process::exit(130);
-            }
-        });
-    }
+    let cancel = cancel_on_ctrl_c();
     // A progress bar on stderr, only on a terminal and only once a run has lasted a second.
     let tty = std::io::stderr().is_terminal();
     let started = std::time::Instant::now();
     let shown = std::cell::Cell::new(false);
     let progress = |f: f64| {
-        if started.elapsed().as_secs_f64() < 1.0 {
-            return;
+        if started.elapsed().as_secs_f64() >= 1.0 {
+            shown.set(true);
+            draw_progress(f);
         }
-        shown.set(true);
-        let width = 40;
-        let n = ((f.clamp(0.0, 1.0)) * width as f64) as usize;
-        eprint!(
-            "\r  [{}{}] {:5.1}%",
-            "#".repeat(n),
-            " ".repeat(width - n),
-            100.0 * f
-        );
     };
     let control = RunControl {
         progress: if tty { Some(&progress) } else { None },
@@ -72,7 +55,8 @@ pub fn run(args: Args) -> CliResult {
     };
     let outcome = sim::simulate(&scenario, &control)?;
     if shown.get() {
-        eprintln!("\r  [{}] 100.0%", "#".repeat(40));
+        draw_progress(1.0);
+        eprintln!();
     }
     // The data first, the figures last: a figure that cannot be drawn loses no results.
     let csv = output::write_csv(&out, &outcome.records)?;
@@ -87,6 +71,50 @@ pub fn run(args: Args) -> CliResult {
     }
     let s = &outcome.summary;
     // Built whole, then written once: a closed stdout cannot stop the run reporting its status.
+    let mut o = report(s)?;
+    for p in written {
+        writeln!(o, "  wrote {}", p.display())?;
+    }
+    super::emit(&o)?;
+    if s.status == sim::Status::Completed {
+        Ok(())
+    } else {
+        Err(format!(
+            "the run ended {:?}: {}; the partial results are in {}",
+            s.status,
+            s.message.as_deref().unwrap_or("no reason given"),
+            out.display()
+        )
+        .into())
+    }
+}
+
+/// A flag the first Ctrl-C sets (the run stops and keeps its results); a second exits at once.
+fn cancel_on_ctrl_c() -> Arc<AtomicBool> {
+    let cancel = Arc::new(AtomicBool::new(false));
+    let c = cancel.clone();
+    let _ = ctrlc::set_handler(move || {
+        if c.swap(true, Ordering::SeqCst) {
+            std::process::exit(130);
+        }
+    });
+    cancel
+}
+
+/// The progress bar at fraction `f`, redrawn in place on stderr.
+fn draw_progress(f: f64) {
+    let width = 40;
+    let n = ((f.clamp(0.0, 1.0)) * width as f64) as usize;
+    eprint!(
+        "\r  [{}{}] {:5.1}%",
+        "#".repeat(n),
+        " ".repeat(width - n),
+        100.0 * f
+    );
+}
+
+/// The run's summary in a few lines.
+fn report(s: &sim::Summary) -> Result<String, std::fmt::Error> {
     let mut o = String::new();
     writeln!(
         o,
@@ -124,21 +152,7 @@ pub fn run(args: Args) -> CliResult {
         round4(&s.theta_final),
         round4(&s.theta_star)
     )?;
-    for p in written {
-        writeln!(o, "  wrote {}", p.display())?;
-    }
-    super::emit(&o)?;
-    if s.status == sim::Status::Completed {
-        Ok(())
-    } else {
-        Err(format!(
-            "the run ended {:?}: {}; the partial results are in {}",
-            s.status,
-            s.message.as_deref().unwrap_or("no reason given"),
-            out.display()
-        )
-        .into())
-    }
+    Ok(o)
 }
 
 fn round4(x: &[f64]) -> Vec<f64> {

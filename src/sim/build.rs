@@ -125,6 +125,12 @@ fn check_joints(s: &Scenario, model: &Model) -> Result<(), ScenarioError> {
     Ok(())
 }
 
+/// The scenario's nominal planar task (the controller's model), as `iivs bounds` sees it.
+pub fn nominal_task(s: &Scenario) -> Result<PlanarTask, ScenarioError> {
+    let (model, _) = models(s)?;
+    PlanarTask::new(&model, &task_spec(s)).map_err(|e| model_error("robot", e))
+}
+
 /// The desired trajectory (66) of the scenario's `[reference]`.
 pub fn scenario_desired(s: &Scenario) -> Result<Desired, ScenarioError> {
     let (reference, rate) = match &s.reference {

@@ -172,13 +172,23 @@ pub struct RunLog {
     pub singular: Option<SingularAt>,
     pub saturated: usize,
     pub dropped: usize,
+    /// The integrators' counters.
+    pub stats: Stats,
+    /// The time the run reached.
+    pub t_end: f64,
+    /// When the run started (for the wall time).
+    pub started: Instant,
     divergence_limit: f64,
     last_progress: Instant,
 }
 
 impl RunLog {
-    pub fn new(columns: Vec<String>, s: &Scenario) -> Self {
+    /// An empty log for a run of `s` that started at `started`.
+    pub fn new(columns: Vec<String>, s: &Scenario, started: Instant) -> Self {
         Self {
+            stats: Stats::default(),
+            t_end: 0.0,
+            started,
             records: Records::new(columns),
             status: Status::Completed,
             message: None,
@@ -237,22 +247,13 @@ impl RunLog {
     }
 }
 
-/// The summary of a run from its log; `theta_unit` divides theta-hat's ideal (the
-/// experiment's commands are in `cartesian_unit`s, e.g. mm/s, so theta-hat is in mm/px).
-pub fn summarize(
-    s: &Scenario,
-    lp: &ClosedLoop,
-    log: &RunLog,
-    theta_unit: f64,
-    stats: &Stats,
-    t_end: f64,
-    wall_seconds: f64,
-) -> Summary {
-    let r = &log.records;
+/// The image-error figures of a run's records: (final, peak, last-quarter max, RMS) of the true
+/// |e_c|.
+fn error_figures(r: &Records, duration: f64) -> (f64, f64, f64, f64) {
     let col = |n: &str| r.column(n).unwrap_or_default();
     let (t, e1, e2) = (col("t"), col("ec1"), col("ec2"));
     let en: Vec<f64> = e1.iter().zip(&e2).map(|(a, b)| a.hypot(*b)).collect();
-    let last_quarter = 0.75 * s.sim.duration;
+    let last_quarter = 0.75 * duration;
     let max_last = t
         .iter()
         .zip(&en)
@@ -264,32 +265,47 @@ pub fn summarize(
     } else {
         (en.iter().map(|e| e * e).sum::<f64>() / en.len() as f64).sqrt()
     };
+    let last = en.last().copied().unwrap_or(f64::NAN);
+    (last, en.iter().copied().fold(0.0, f64::max), max_last, rms)
+}
+
+/// The first row time after which |s| stays within `epsilon` to the end.
+fn boundary_layer_entry(r: &Records, epsilon: f64) -> Option<f64> {
+    let col = |n: &str| r.column(n).unwrap_or_default();
+    let (t, s1, s2) = (col("t"), col("s1"), col("s2"));
+    let mut entry = None;
+    for i in (0..s1.len()).rev() {
+        if s1[i].hypot(s2[i]) > epsilon {
+            break;
+        }
+        entry = Some(t[i]);
+    }
+    entry
+}
+
+/// theta-hat in the last row.
+fn final_theta(r: &Records, n_params: usize) -> Vec<f64> {
+    r.rows
+        .last()
+        .map(|row| {
+            (1..=n_params)
+                .map(|i| row[r.index_of(&format!("theta{i}")).unwrap()])
+                .collect()
+        })
+        .unwrap_or_default()
+}
+
+/// The summary of a run from its log; `theta_unit` divides theta-hat's ideal (the
+/// experiment's commands are in `cartesian_unit`s, e.g. mm/s, so theta-hat is in mm/px).
+pub fn summarize(s: &Scenario, lp: &ClosedLoop, log: &RunLog, theta_unit: f64) -> Summary {
+    let r = &log.records;
+    let col = |n: &str| r.column(n).unwrap_or_default();
+    let (final_ec, peak_ec, max_last, rms) = error_figures(r, s.sim.duration);
     let peak_tau = col("tau1")
         .iter()
         .chain(col("tau2").iter())
         .fold(0.0f64, |m, x| m.max(x.abs()));
-    let peak_rho = col("rho").iter().fold(0.0f64, |m, x| m.max(*x));
-    let (s1, s2) = (col("s1"), col("s2"));
-    let eps = s.robust.epsilon;
-    let mut entry = None;
-    if lp.is_cascade() {
-        for i in (0..s1.len()).rev() {
-            if s1[i].hypot(s2[i]) > eps {
-                break;
-            }
-            entry = Some(t[i]);
-        }
-    }
-    let np = lp.n_params();
-    let theta_final: Vec<f64> = r
-        .rows
-        .last()
-        .map(|row| {
-            (1..=np)
-                .map(|i| row[r.index_of(&format!("theta{i}")).unwrap()])
-                .collect()
-        })
-        .unwrap_or_default();
+    let theta_final = final_theta(r, lp.n_params());
     let theta_star: Vec<f64> = lp.theta_star().iter().map(|x| x / theta_unit).collect();
     let theta_error = theta_final
         .iter()
@@ -298,24 +314,28 @@ pub fn summarize(
         .sum::<f64>()
         .sqrt();
     let image_velocity = if lp.is_cascade() {
-        s.servo.resolved_image_velocity(s.sim.mode).name().into()
+        s.servo.resolved_image_velocity(s.sim.mode).name()
     } else {
-        "none".into()
+        "none"
     };
+    let stats = &log.stats;
     Summary {
         scenario: s.name.clone(),
         status: log.status,
         message: log.message.clone(),
         duration: s.sim.duration,
-        t_end,
+        t_end: log.t_end,
         rows: r.len(),
-        final_ec_norm: en.last().copied().unwrap_or(f64::NAN),
-        peak_ec_norm: en.iter().copied().fold(0.0, f64::max),
+        final_ec_norm: final_ec,
+        peak_ec_norm: peak_ec,
         max_ec_norm_last_quarter: max_last,
         rms_ec: rms,
         peak_tau,
-        peak_rho,
-        boundary_layer_entry: entry,
+        peak_rho: col("rho").iter().fold(0.0f64, |m, x| m.max(*x)),
+        boundary_layer_entry: lp
+            .is_cascade()
+            .then(|| boundary_layer_entry(r, s.robust.epsilon))
+            .flatten(),
         theta_final,
         theta_star,
         theta_error,
@@ -330,7 +350,7 @@ pub fn summarize(
         } else {
             0.0
         },
-        wall_seconds,
+        wall_seconds: log.started.elapsed().as_secs_f64(),
         // The sampled loop and the experiment step the plant with fixed-step RK4 between ticks.
         integrator: if s.experiment.is_some() || s.sim.mode.is_sampled() {
             "rk4".into()
@@ -339,6 +359,6 @@ pub fn summarize(
         },
         coordinates: None,
         coordinate_switch: None,
-        image_velocity,
+        image_velocity: image_velocity.into(),
     }
 }

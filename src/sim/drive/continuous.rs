@@ -168,7 +168,7 @@ pub(super) fn run(
     mut x: [f64; STATE_DIM],
     log: &mut RunLog,
     control: &RunControl,
-) -> (Stats, f64, Option<Continuous>) {
+) -> Option<Continuous> {
     let np = lp.n_params();
     let dt_out = 1.0 / s.sim.output_rate;
     let n_out = (s.sim.duration * s.sim.output_rate).round() as usize;
@@ -188,9 +188,7 @@ pub(super) fn run(
             Err(e) => log.fail(&e, 0.0),
         }
     }
-    let Some(c) = cont.as_mut() else {
-        return (Stats::default(), t, None);
-    };
+    let c = cont.as_mut()?;
     for k in 1..=n_out {
         if !log.running() {
             break;
@@ -216,5 +214,7 @@ pub(super) fn run(
         }
         log.poll(control, t, s.sim.duration);
     }
-    (c.stats(), t, cont)
+    log.stats = c.stats();
+    log.t_end = t;
+    cont
 }

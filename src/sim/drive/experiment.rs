@@ -77,19 +77,15 @@ pub fn run_experiment(s: &Scenario, control: &RunControl) -> Result<SimOutcome, 
     let mut lp = ClosedLoop::new(s)?;
     let x0 = lp.initial_state(s)?;
     let np = lp.n_params();
-    let mut log = RunLog::new(experiment_columns(np), s);
+    let mut log = RunLog::new(experiment_columns(np), s, wall);
     if let super::super::closed_loop::AnyController::Kinematic(c) = &mut lp.controller {
         c.set_update_substeps(e.controller_substeps);
     }
     let mut world = World::new(&lp, e, s, &x0)?;
     let n_visual = (s.sim.duration / e.visual_period).ceil() as usize;
-    let n_servo = ((e.visual_period / e.servo_period).round() as usize).max(1);
-    let h_servo = e.visual_period / n_servo as f64;
-    let dt_out = 1.0 / s.sim.output_rate;
-    let mut next_out = 0.0;
+    let mut clock = Clock::new(e, s.sim.output_rate);
     let mut t = 0.0;
-    let mut ticks = 0u64;
-    'outer: for k in 0..=n_visual {
+    for k in 0..=n_visual {
         t = k as f64 * e.visual_period;
         // The visual law on the encoders and the newest delivered frame.
         let m = world.reading(t);
@@ -100,62 +96,91 @@ pub fn run_experiment(s: &Scenario, control: &RunControl) -> Result<SimOutcome, 
                 break;
             }
         };
-        let mut sat_now = lp.controller.diagnostics().saturated;
-        // The velocity loop and the plant over the tick (the last tick only writes its row).
-        let servo_ticks = if k == n_visual { 1 } else { n_servo };
-        for js in 0..servo_ticks {
-            let ts = t + js as f64 * h_servo;
-            if ts >= next_out - 1e-12 || k == n_visual {
-                next_out += dt_out;
-                match world.row(&mut lp, ts, &qd_cmd, sat_now) {
-                    Ok((r, err_norm)) => log.push(r, ts, err_norm),
-                    Err(err) => log.fail(&err, ts),
-                }
-                if !log.running() {
-                    break 'outer;
-                }
-            }
-            if k == n_visual {
-                break 'outer;
-            }
-            let step = world
-                .capture_frames(&mut lp, ts, &mut log)
-                .and_then(|()| world.servo_period(&mut lp, ts, h_servo, &qd_cmd));
-            match step {
-                Ok(sat) => sat_now |= sat,
-                Err(err) => {
-                    log.fail(&err, ts);
-                    break 'outer;
-                }
-            }
-            ticks += 1;
+        let last = k == n_visual;
+        if !clock.visual_period(&mut lp, &mut world, &mut log, t, &qd_cmd, last) || last {
+            break;
         }
-        log.saturated += sat_now as usize;
         log.poll(control, t, s.sim.duration);
         if !log.running() {
             break;
         }
     }
-    let stats = Stats {
-        accepted: ticks,
+    log.t_end = t;
+    log.stats = Stats {
+        accepted: clock.ticks,
         rejected: 0,
         evaluations: world.evaluations,
-        min_step: h_servo,
-        max_step: h_servo,
+        min_step: clock.h_servo,
+        max_step: clock.h_servo,
     };
-    let summary = summarize(
-        s,
-        &lp,
-        &log,
-        e.cartesian_unit,
-        &stats,
-        t,
-        wall.elapsed().as_secs_f64(),
-    );
+    let summary = summarize(s, &lp, &log, e.cartesian_unit);
     Ok(SimOutcome {
         records: log.records,
         summary,
     })
+}
+
+/// The servo ticks within a visual period and the output schedule.
+struct Clock {
+    n_servo: usize,
+    h_servo: f64,
+    dt_out: f64,
+    next_out: f64,
+    ticks: u64,
+}
+
+impl Clock {
+    fn new(e: &ExperimentSection, output_rate: f64) -> Self {
+        let n_servo = ((e.visual_period / e.servo_period).round() as usize).max(1);
+        Self {
+            n_servo,
+            h_servo: e.visual_period / n_servo as f64,
+            dt_out: 1.0 / output_rate,
+            next_out: 0.0,
+            ticks: 0,
+        }
+    }
+
+    /// The velocity loop and the plant over one visual period from `t` under `qd_cmd`, rows at
+    /// the output rate (the `last` period only writes its row). Returns whether the run goes
+    /// on.
+    fn visual_period(
+        &mut self,
+        lp: &mut ClosedLoop,
+        world: &mut World,
+        log: &mut RunLog,
+        t: f64,
+        qd_cmd: &Vector2<f64>,
+        last: bool,
+    ) -> bool {
+        let mut saturated = lp.controller.diagnostics().saturated;
+        for js in 0..(if last { 1 } else { self.n_servo }) {
+            let ts = t + js as f64 * self.h_servo;
+            if ts >= self.next_out - 1e-12 || last {
+                self.next_out += self.dt_out;
+                match world.row(lp, ts, qd_cmd, saturated) {
+                    Ok((r, err_norm)) => log.push(r, ts, err_norm),
+                    Err(err) => log.fail(&err, ts),
+                }
+                if !log.running() || last {
+                    return false;
+                }
+            }
+            let step = world
+                .capture_frames(lp, ts, log)
+                .and_then(|()| world.servo_period(lp, ts, self.h_servo, qd_cmd));
+            match step {
+                Ok(sat) => saturated |= sat,
+                Err(err) => {
+                    log.fail(&err, ts);
+                    return false;
+                }
+            }
+            self.ticks += 1;
+        }
+        log.saturated += saturated as usize;
+        true
+    }
 }
 
 /// The simulated robot and camera of the experiment around the controller: motor and link

@@ -26,14 +26,14 @@ pub fn simulate(s: &Scenario, control: &RunControl) -> Result<SimOutcome, Scenar
     let wall = Instant::now();
     let mut lp = ClosedLoop::new(s)?;
     let x = lp.initial_state(s)?;
-    let mut log = RunLog::new(columns(lp.n_params()), s);
-    let (stats, t, cont) = if s.sim.mode.is_sampled() {
-        let (stats, t) = sampled::run(s, &mut lp, x, &mut log, control)?;
-        (stats, t, None)
+    let mut log = RunLog::new(columns(lp.n_params()), s, wall);
+    let cont = if s.sim.mode.is_sampled() {
+        sampled::run(s, &mut lp, x, &mut log, control)?;
+        None
     } else {
         continuous::run(s, &mut lp, x, &mut log, control)
     };
-    let mut summary = summarize(s, &lp, &log, 1.0, &stats, t, wall.elapsed().as_secs_f64());
+    let mut summary = summarize(s, &lp, &log, 1.0);
     if let Some(c) = cont {
         summary.coordinates = Some(c.coordinates);
         summary.coordinate_switch = c.switch;

@@ -60,7 +60,7 @@ pub(super) fn run(
     mut x: [f64; STATE_DIM],
     log: &mut RunLog,
     control: &RunControl,
-) -> Result<(Stats, f64), ScenarioError> {
+) -> Result<(), ScenarioError> {
     let np = lp.n_params();
     let period = s.sim.control_period;
     let frame_period = s.sim.camera_period.unwrap_or(period);
@@ -116,7 +116,9 @@ pub(super) fn run(
             break;
         }
     }
-    Ok((stats, t))
+    log.stats = stats;
+    log.t_end = t;
+    Ok(())
 }
 
 /// One tick's reading: encoders always; a frame when one is due and survives the faults

@@ -9,6 +9,7 @@ pub use super::integrate::IntegratorKind;
 pub use experiment::{ExperimentSection, PinholeSection};
 
 mod experiment;
+mod validate;
 
 /// The embedded default scenario: the paper's Section V (`scenarios/paper_section5.toml`).
 pub const DEFAULT_SCENARIO: &str = include_str!("../../../scenarios/paper_section5.toml");
@@ -65,6 +66,15 @@ pub(crate) fn positive(key: &str, x: f64) -> Result<(), ScenarioError> {
 }
 
 /// `key` must hold a finite number >= 0.
+/// Every number of `xs` finite.
+pub(crate) fn finite(key: &str, xs: &[f64]) -> Result<(), ScenarioError> {
+    if xs.iter().all(|x| x.is_finite()) {
+        Ok(())
+    } else {
+        Err(invalid(key, "must be finite"))
+    }
+}
+
 pub(crate) fn non_negative(key: &str, x: f64) -> Result<(), ScenarioError> {
     if x >= 0.0 && x.is_finite() {
         Ok(())
@@ -612,220 +622,6 @@ impl Scenario {
                 })?;
         scenario.validate()?;
         Ok(scenario)
-    }
-
-    /// Range checks that serde cannot express; each error names the key.
-    pub fn validate(&self) -> Result<(), ScenarioError> {
-        let finite = |key: &str, xs: &[f64]| {
-            if xs.iter().all(|x| x.is_finite()) {
-                Ok(())
-            } else {
-                Err(invalid(key, "must be finite"))
-            }
-        };
-        positive("sim.duration", self.sim.duration)?;
-        positive("sim.output_rate", self.sim.output_rate)?;
-        positive("sim.rtol", self.sim.rtol)?;
-        positive("sim.atol", self.sim.atol)?;
-        positive("sim.max_step", self.sim.max_step)?;
-        positive("sim.step", self.sim.step)?;
-        positive("sim.control_period", self.sim.control_period)?;
-        positive("sim.divergence_limit", self.sim.divergence_limit)?;
-        if let Some(p) = self.sim.camera_period {
-            positive("sim.camera_period", p)?;
-        }
-        positive("servo.lambda_f", self.servo.lambda_f)?;
-        finite("servo.theta0", &self.servo.theta0)?;
-        finite("servo.bias0", &self.servo.bias0)?;
-        positive("servo.bias_scale", self.servo.bias_scale)?;
-        let g = self.gamma();
-        if !g.iter().all(|x| x.is_finite()) {
-            return Err(invalid("servo.gamma", "must be finite"));
-        }
-        if g.determinant().abs() < 1e-300 {
-            return Err(invalid(
-                "servo.gamma",
-                "is singular (the laws use its inverse)",
-            ));
-        }
-        positive("robust.lambda", self.robust.lambda)?;
-        positive("robust.epsilon", self.robust.epsilon)?;
-        positive("robust.k_d[0]", self.robust.k_d[0])?;
-        positive("robust.k_d[1]", self.robust.k_d[1])?;
-        if self.robust.smoothing == SmoothingChoice::Implicit
-            && self.servo.form == ServoForm::Cascade
-            && self.sim.mode != Mode::Sampled
-        {
-            return Err(invalid(
-                "robust.smoothing",
-                "\"implicit\" is the discrete-time law of a controller sampled at \
-                 sim.control_period: set sim.mode = \"sampled\" (the continuous-time limit of \
-                 the implicit law is the unsmoothed \"sign\")",
-            ));
-        }
-        positive(
-            "servo.image_velocity_cutoff",
-            self.servo.image_velocity_cutoff,
-        )?;
-        if self.robust.smoothing == SmoothingChoice::Sign
-            && self.servo.form == ServoForm::Cascade
-            && self.sim.mode == Mode::Continuous
-            && self.sim.integrator != IntegratorKind::Rk4
-        {
-            // Measured: no progress past a few milliseconds in a minute, with every adaptive
-            // method and in both coordinates.
-            return Err(invalid(
-                "robust.smoothing",
-                format!(
-                    "\"sign\" (the unsmoothed law (31)) makes the continuous loop chatter on s = 0, \
-                     where the error-controlled integrator '{}' cannot make progress; use \
-                     \"boundary_layer\" or \"tanh\", sim.integrator = \"rk4\" (fixed steps of \
-                     sim.step), or sim.mode = \"sampled\"",
-                    self.sim.integrator.name()
-                ),
-            ));
-        }
-        match &self.robust.rho {
-            RhoSection::Paper70 { m_bar, k } => {
-                positive("robust.rho.m_bar", *m_bar)?;
-                if !(*k >= 0.0) {
-                    return Err(invalid("robust.rho.k", "must be >= 0"));
-                }
-            }
-            RhoSection::NormBounds {
-                m_max,
-                c_max,
-                g_max,
-                fraction,
-                k_r,
-            } => {
-                for (key, x) in [
-                    ("robust.rho.m_max", m_max),
-                    ("robust.rho.c_max", c_max),
-                    ("robust.rho.g_max", g_max),
-                    ("robust.rho.fraction", fraction),
-                    ("robust.rho.k_r", k_r),
-                ] {
-                    non_negative(key, *x)?;
-                }
-            }
-            RhoSection::Derived {
-                fraction,
-                k_r,
-                margin,
-                grid,
-            } => {
-                for (key, x) in [
-                    ("robust.rho.fraction", fraction),
-                    ("robust.rho.k_r", k_r),
-                    ("robust.rho.margin", margin),
-                ] {
-                    non_negative(key, *x)?;
-                }
-                if *grid < 2 {
-                    return Err(invalid(
-                        "robust.rho.grid",
-                        "needs at least 2 points per joint",
-                    ));
-                }
-            }
-            RhoSection::PerBody { fraction, k_r } => {
-                for (key, x) in [("robust.rho.fraction", fraction), ("robust.rho.k_r", k_r)] {
-                    non_negative(key, *x)?;
-                }
-            }
-        }
-        match (&self.camera.kp, self.camera.phi, self.camera.h) {
-            (None, None, None) if self.camera.pinhole.is_some() => {
-                let p = self.camera.pinhole.as_ref().expect("checked");
-                p.validate()?;
-                if self.camera.yc0 != [0.0, 0.0] {
-                    return Err(invalid(
-                        "camera.yc0",
-                        "follows from camera.pinhole (principal point and axis point): leave it out",
-                    ));
-                }
-            }
-            (Some(kp), None, None) => {
-                finite("camera.kp", &[kp[0][0], kp[0][1], kp[1][0], kp[1][1]])?
-            }
-            (None, Some(phi), Some(h)) => {
-                finite("camera.phi", &[phi]).and(finite("camera.h", &[h]))?
-            }
-            _ => {
-                return Err(invalid(
-                    "camera",
-                    "give one of kp (a 2x2 matrix), both phi and h of (71), or [camera.pinhole]",
-                ))
-            }
-        }
-        finite("camera.yc0", &self.camera.yc0)?;
-        match &self.reference {
-            ReferenceSection::Paper {
-                a,
-                b,
-                c,
-                d,
-                w_r,
-                sigma,
-                rate,
-            } => {
-                finite("reference", &[*a, *b, *c, *d, *w_r, *sigma])?;
-                positive("reference.rate", *rate)?;
-            }
-            ReferenceSection::Ellipse {
-                centre,
-                radii,
-                omega,
-                phase,
-                rate,
-            } => {
-                finite(
-                    "reference",
-                    &[centre[0], centre[1], radii[0], radii[1], *omega, *phase],
-                )?;
-                positive("reference.rate", *rate)?;
-            }
-        }
-        match (self.robot.q0, self.robot.start_point) {
-            (Some(q), None) => finite("robot.q0", &q)?,
-            (None, Some(p)) => finite("robot.start_point", &p)?,
-            (Some(_), Some(_)) => return Err(invalid("robot", "give q0 or start_point, not both")),
-            (None, None) => {
-                return Err(invalid(
-                    "robot",
-                    "a start is needed: q0 (angles) or start_point (in-plane position)",
-                ))
-            }
-        }
-        finite("robot.qd0", &self.robot.qd0)?;
-        positive("robot.plant_mass_scale", self.robot.plant_mass_scale)?;
-        for (link, k) in &self.robot.plant_link_scale {
-            positive(&format!("robot.plant_link_scale.{link}"), *k)?;
-        }
-        positive(
-            "robot.singularity_threshold",
-            self.robot.singularity_threshold,
-        )?;
-        for (j, q) in &self.robot.locked {
-            finite(&format!("robot.locked.{j}"), &[*q])?;
-        }
-        if let Some(e) = &self.experiment {
-            e.validate(self)?;
-        }
-        let f = &self.faults;
-        if !(0.0..=1.0).contains(&f.drop_probability) {
-            return Err(invalid("faults.drop_probability", "must lie in [0, 1]"));
-        }
-        for b in &f.blackouts {
-            if !(b[0] <= b[1]) {
-                return Err(invalid(
-                    "faults.blackouts",
-                    format!("[{}, {}] is not an interval", b[0], b[1]),
-                ));
-            }
-        }
-        Ok(())
     }
 
     /// Gamma as a matrix.

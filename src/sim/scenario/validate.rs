@@ -1,0 +1,269 @@
+//! The range checks of a scenario that serde cannot express; each error names its key.
+
+use super::{
+    finite, invalid, non_negative, positive, IntegratorKind, Mode, ReferenceSection, RhoSection,
+    Scenario, ScenarioError, ServoForm, SmoothingChoice,
+};
+
+impl Scenario {
+    /// Range checks that serde cannot express, section by section; each error names the key.
+    pub fn validate(&self) -> Result<(), ScenarioError> {
+        self.validate_sim()?;
+        self.validate_servo()?;
+        self.validate_robust()?;
+        self.validate_law_and_mode()?;
+        self.validate_rho()?;
+        self.validate_camera()?;
+        self.validate_reference()?;
+        self.validate_robot()?;
+        if let Some(e) = &self.experiment {
+            e.validate(self)?;
+        }
+        self.validate_faults()
+    }
+
+    /// `[sim]`: durations, rates, tolerances and steps > 0.
+    fn validate_sim(&self) -> Result<(), ScenarioError> {
+        positive("sim.duration", self.sim.duration)?;
+        positive("sim.output_rate", self.sim.output_rate)?;
+        positive("sim.rtol", self.sim.rtol)?;
+        positive("sim.atol", self.sim.atol)?;
+        positive("sim.max_step", self.sim.max_step)?;
+        positive("sim.step", self.sim.step)?;
+        positive("sim.control_period", self.sim.control_period)?;
+        positive("sim.divergence_limit", self.sim.divergence_limit)?;
+        if let Some(p) = self.sim.camera_period {
+            positive("sim.camera_period", p)?;
+        }
+        Ok(())
+    }
+
+    /// `[servo]`: lambda_f > 0, finite theta-hat(0) and bias, a nonsingular Gamma.
+    fn validate_servo(&self) -> Result<(), ScenarioError> {
+        positive("servo.lambda_f", self.servo.lambda_f)?;
+        finite("servo.theta0", &self.servo.theta0)?;
+        finite("servo.bias0", &self.servo.bias0)?;
+        positive("servo.bias_scale", self.servo.bias_scale)?;
+        let g = self.gamma();
+        if !g.iter().all(|x| x.is_finite()) {
+            return Err(invalid("servo.gamma", "must be finite"));
+        }
+        if g.determinant().abs() < 1e-300 {
+            return Err(invalid(
+                "servo.gamma",
+                "is singular (the laws use its inverse)",
+            ));
+        }
+        Ok(())
+    }
+
+    /// `[robust]`: lambda, epsilon, K_D > 0.
+    fn validate_robust(&self) -> Result<(), ScenarioError> {
+        positive("robust.lambda", self.robust.lambda)?;
+        positive("robust.epsilon", self.robust.epsilon)?;
+        positive("robust.k_d[0]", self.robust.k_d[0])?;
+        positive("robust.k_d[1]", self.robust.k_d[1])?;
+        Ok(())
+    }
+
+    /// The law against the mode: the implicit law is discrete, the unsmoothed sign chatters
+    /// under an error-controlled integrator.
+    fn validate_law_and_mode(&self) -> Result<(), ScenarioError> {
+        if self.robust.smoothing == SmoothingChoice::Implicit
+            && self.servo.form == ServoForm::Cascade
+            && self.sim.mode != Mode::Sampled
+        {
+            return Err(invalid(
+                "robust.smoothing",
+                "\"implicit\" is the discrete-time law of a controller sampled at \
+                 sim.control_period: set sim.mode = \"sampled\" (the continuous-time limit of \
+                 the implicit law is the unsmoothed \"sign\")",
+            ));
+        }
+        positive(
+            "servo.image_velocity_cutoff",
+            self.servo.image_velocity_cutoff,
+        )?;
+        if self.robust.smoothing == SmoothingChoice::Sign
+            && self.servo.form == ServoForm::Cascade
+            && self.sim.mode == Mode::Continuous
+            && self.sim.integrator != IntegratorKind::Rk4
+        {
+            // Measured: no progress past a few milliseconds in a minute, with every adaptive
+            // method and in both coordinates.
+            return Err(invalid(
+                "robust.smoothing",
+                format!(
+                    "\"sign\" (the unsmoothed law (31)) makes the continuous loop chatter on s = 0, \
+                     where the error-controlled integrator '{}' cannot make progress; use \
+                     \"boundary_layer\" or \"tanh\", sim.integrator = \"rk4\" (fixed steps of \
+                     sim.step), or sim.mode = \"sampled\"",
+                    self.sim.integrator.name()
+                ),
+            ));
+        }
+        Ok(())
+    }
+
+    /// `[robust.rho]`: the bound's constants.
+    fn validate_rho(&self) -> Result<(), ScenarioError> {
+        match &self.robust.rho {
+            RhoSection::Paper70 { m_bar, k } => {
+                positive("robust.rho.m_bar", *m_bar)?;
+                if !(*k >= 0.0) {
+                    return Err(invalid("robust.rho.k", "must be >= 0"));
+                }
+            }
+            RhoSection::NormBounds {
+                m_max,
+                c_max,
+                g_max,
+                fraction,
+                k_r,
+            } => {
+                for (key, x) in [
+                    ("robust.rho.m_max", m_max),
+                    ("robust.rho.c_max", c_max),
+                    ("robust.rho.g_max", g_max),
+                    ("robust.rho.fraction", fraction),
+                    ("robust.rho.k_r", k_r),
+                ] {
+                    non_negative(key, *x)?;
+                }
+            }
+            RhoSection::Derived {
+                fraction,
+                k_r,
+                margin,
+                grid,
+            } => {
+                for (key, x) in [
+                    ("robust.rho.fraction", fraction),
+                    ("robust.rho.k_r", k_r),
+                    ("robust.rho.margin", margin),
+                ] {
+                    non_negative(key, *x)?;
+                }
+                if *grid < 2 {
+                    return Err(invalid(
+                        "robust.rho.grid",
+                        "needs at least 2 points per joint",
+                    ));
+                }
+            }
+            RhoSection::PerBody { fraction, k_r } => {
+                for (key, x) in [("robust.rho.fraction", fraction), ("robust.rho.k_r", k_r)] {
+                    non_negative(key, *x)?;
+                }
+            }
+        }
+        Ok(())
+    }
+
+    /// `[camera]`: exactly one of kp, (phi, h) of (71), or a pinhole; finite numbers.
+    fn validate_camera(&self) -> Result<(), ScenarioError> {
+        match (&self.camera.kp, self.camera.phi, self.camera.h) {
+            (None, None, None) if self.camera.pinhole.is_some() => {
+                let p = self.camera.pinhole.as_ref().expect("checked");
+                p.validate()?;
+                if self.camera.yc0 != [0.0, 0.0] {
+                    return Err(invalid(
+                        "camera.yc0",
+                        "follows from camera.pinhole (principal point and axis point): leave it out",
+                    ));
+                }
+            }
+            (Some(kp), None, None) => {
+                finite("camera.kp", &[kp[0][0], kp[0][1], kp[1][0], kp[1][1]])?
+            }
+            (None, Some(phi), Some(h)) => {
+                finite("camera.phi", &[phi]).and(finite("camera.h", &[h]))?
+            }
+            _ => {
+                return Err(invalid(
+                    "camera",
+                    "give one of kp (a 2x2 matrix), both phi and h of (71), or [camera.pinhole]",
+                ))
+            }
+        }
+        finite("camera.yc0", &self.camera.yc0)?;
+        Ok(())
+    }
+
+    /// `[reference]`: finite constants, a positive rate of (66).
+    fn validate_reference(&self) -> Result<(), ScenarioError> {
+        match &self.reference {
+            ReferenceSection::Paper {
+                a,
+                b,
+                c,
+                d,
+                w_r,
+                sigma,
+                rate,
+            } => {
+                finite("reference", &[*a, *b, *c, *d, *w_r, *sigma])?;
+                positive("reference.rate", *rate)?;
+            }
+            ReferenceSection::Ellipse {
+                centre,
+                radii,
+                omega,
+                phase,
+                rate,
+            } => {
+                finite(
+                    "reference",
+                    &[centre[0], centre[1], radii[0], radii[1], *omega, *phase],
+                )?;
+                positive("reference.rate", *rate)?;
+            }
+        }
+        Ok(())
+    }
+
+    /// `[robot]`: one start (q0 or start_point), finite values, positive scales.
+    fn validate_robot(&self) -> Result<(), ScenarioError> {
+        match (self.robot.q0, self.robot.start_point) {
+            (Some(q), None) => finite("robot.q0", &q)?,
+            (None, Some(p)) => finite("robot.start_point", &p)?,
+            (Some(_), Some(_)) => return Err(invalid("robot", "give q0 or start_point, not both")),
+            (None, None) => {
+                return Err(invalid(
+                    "robot",
+                    "a start is needed: q0 (angles) or start_point (in-plane position)",
+                ))
+            }
+        }
+        finite("robot.qd0", &self.robot.qd0)?;
+        positive("robot.plant_mass_scale", self.robot.plant_mass_scale)?;
+        for (link, k) in &self.robot.plant_link_scale {
+            positive(&format!("robot.plant_link_scale.{link}"), *k)?;
+        }
+        positive(
+            "robot.singularity_threshold",
+            self.robot.singularity_threshold,
+        )?;
+        for (j, q) in &self.robot.locked {
+            finite(&format!("robot.locked.{j}"), &[*q])?;
+        }
+        Ok(())
+    }
+
+    /// `[faults]`: a probability and intervals.
+    fn validate_faults(&self) -> Result<(), ScenarioError> {
+        let f = &self.faults;
+        if !(0.0..=1.0).contains(&f.drop_probability) {
+            return Err(invalid("faults.drop_probability", "must lie in [0, 1]"));
+        }
+        for b in &f.blackouts {
+            if !(b[0] <= b[1]) {
+                return Err(invalid(
+                    "faults.blackouts",
+                    format!("[{}, {}] is not an interval", b[0], b[1]),
+                ));
+            }
+        }
+        Ok(())
+    }
+}
