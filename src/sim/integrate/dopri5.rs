@@ -142,28 +142,4 @@ impl<const N: usize> Dopri5<N> {
     }
 }
 
-impl<const N: usize> Dopri5<N> {
-    /// The same integrator starting at `t0` (for [`Integrator::advance_to`]).
-    pub fn starting_at(mut self, t0: f64) -> Self {
-        self.t = t0;
-        self
-    }
-}
-
-impl<const N: usize> Integrator<N> for Dopri5<N> {
-    fn advance_to<E: From<StepUnderflow>>(
-        &mut self,
-        t_end: f64,
-        y: &mut [f64; N],
-        f: &mut impl FnMut(f64, &[f64], &mut [f64]) -> Result<(), E>,
-    ) -> Result<(), E> {
-        let mut t = self.t;
-        let r = self.advance(&mut t, y, t_end, f);
-        self.t = t;
-        r
-    }
-
-    fn stats(&self) -> Stats {
-        self.stats
-    }
-}
+super::stepping_integrator!(Dopri5);

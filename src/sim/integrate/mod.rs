@@ -4,6 +4,39 @@
 //! classical fixed-step RK4 ([`rk4`]), all behind the [`Integrator`] interface; [`Method`] is
 //! the one place that chooses among them by [`IntegratorKind`].
 
+/// The [`Integrator`] interface of a method whose inherent `advance(&mut t, y, t_end, f)`
+/// takes the time from its caller: the time is kept in the method's field `t`.
+macro_rules! stepping_integrator {
+    ($name:ident) => {
+        impl<const N: usize> $name<N> {
+            /// The same integrator starting at `t0` (for [`Integrator::advance_to`]).
+            pub fn starting_at(mut self, t0: f64) -> Self {
+                self.t = t0;
+                self
+            }
+        }
+
+        impl<const N: usize> Integrator<N> for $name<N> {
+            fn advance_to<E: From<StepUnderflow>>(
+                &mut self,
+                t_end: f64,
+                y: &mut [f64; N],
+                f: &mut impl FnMut(f64, &[f64], &mut [f64]) -> Result<(), E>,
+            ) -> Result<(), E> {
+                let mut t = self.t;
+                let r = self.advance(&mut t, y, t_end, f);
+                self.t = t;
+                r
+            }
+
+            fn stats(&self) -> Stats {
+                self.stats
+            }
+        }
+    };
+}
+pub(crate) use stepping_integrator;
+
 pub mod dopri5;
 pub mod rk4;
 pub mod rodas4;
