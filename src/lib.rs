@@ -1,16 +1,20 @@
 //! iivs: Immersion-and-Invariance adaptive visual servoing of URDF manipulators with uncertain
 //! dynamics.
 //!
-//! Layers, each knowing only the one below it:
+//! Layers, in order; each uses only the ones listed before it:
 //! - [`spatial`]: 6-D spatial algebra (SE3, motions, forces, inertias);
 //! - [`multibody`]: the URDF-built [`multibody::Model`] and its scratch [`multibody::Data`];
 //! - [`algorithms`]: kinematics, Jacobians and their derivative, RNEA, CRBA, Coriolis, ABA;
 //! - [`task`]: the planar task space of (25) (H, D, W, J) and the uncertainty bound rho;
 //! - [`vision`]: the uncalibrated camera y_c = K_p y + y_c0 of (1);
-//! - [`control`]: the I&I adaptive visual servo (Section II-A, (41)-(46)), the sliding-mode law
-//!   (Section IV) and the stability certificate;
+//! - [`control`]: the controller objects ([`control::CascadeController`],
+//!   [`control::KinematicController`]: measurements in, commands out), the I&I adaptive visual
+//!   servo (Section II-A, (41)-(46)), the sliding-mode law (Section IV) and its implicit
+//!   discretisation, and the stability certificate;
 //! - [`plots`]: PNG figures of the paper (Figs. 1-5) and generic time-series plots, from a
-//!   [`plots::Records`] table (font embedded, no system dependencies).
+//!   [`plots::Records`] table (font embedded, no system dependencies);
+//! - [`sim`]: TOML scenarios, parsed, built into parts (plant, camera sensor, controller) and
+//!   driven (continuous, sampled, Section VI), with CSV/JSON/PNG output.
 //!
 //! With the cargo feature `k`, the module `k_chain` converts a model or a planar task to the
 //! `k` crate's chains.

@@ -106,7 +106,7 @@ pub struct Scenario {
     #[serde(default)]
     pub faults: FaultSection,
     /// Section VI: a velocity-controlled robot with a real camera's timing (see
-    /// [`super::experiment`]); when present, `simulate` runs that loop instead of the cascade.
+    /// [`crate::sim::drive::experiment`]); when present, `simulate` runs that loop instead of the cascade.
     #[serde(default)]
     pub experiment: Option<ExperimentSection>,
     /// Where the scenario came from (its directory resolves relative paths); not a TOML key.
