@@ -60,7 +60,7 @@ pub fn setup(duration: f64, backlash: f64) -> Scenario {
         cartesian_unit: 1e-3,
     });
     s.sim.duration = duration;
-    s.sim.divergence_limit = 300.0;
+    s.sim.divergence_limit = Some(300.0);
     s
 }
 

@@ -23,6 +23,7 @@ pub mod algorithms;
 pub mod bench;
 pub mod control;
 pub mod error;
+pub mod files;
 #[cfg(feature = "k")]
 pub mod k_chain;
 pub mod multibody;

@@ -66,9 +66,10 @@ fn every_scenario_runs_bounded_with_decreasing_error() {
             .filter(|(t, _)| **t >= 0.75 * t_end)
             .map(|(_, e)| *e)
             .fold(0.0, f64::max);
-        assert!(
-            peak < s.sim.divergence_limit,
-            "{}: peak |e_c| {peak}",
+        assert_ne!(
+            sum.verdict,
+            iivs::sim::Verdict::Failed,
+            "{}",
             path.display()
         );
         assert!(

@@ -28,11 +28,13 @@ fn run(sets: &[&str]) -> SimOutcome {
     simulate(&s, &RunControl::default()).unwrap()
 }
 
-/// The velocity-controlled arm sampled at the paper's 35 ms: fast and well-behaved.
-const SAMPLED: [&str; 4] = [
+/// The velocity-controlled arm sampled at 40 ms (about the paper's 35 ms, on a grid that
+/// divides the runs' durations): fast and well-behaved. A row every tick.
+const SAMPLED: [&str; 5] = [
     "servo.form=\"kinematic\"",
     "sim.mode=\"sampled\"",
-    "sim.control_period=0.035",
+    "sim.control_period=0.04",
+    "sim.output_rate=25",
     "sim.step=0.005",
 ];
 
@@ -196,7 +198,7 @@ fn tracking_recovers_after_a_half_second_camera_blackout() {
         &["sim.duration=8", "faults.blackouts=[[3.0, 3.5]]"],
     ));
     assert_eq!(dark.summary.status, Status::Completed);
-    let frames = (0.5f64 / 0.035).floor() as usize;
+    let frames = (0.5f64 / 0.04).round() as usize;
     let dropped = dark.summary.dropped_frames;
     assert!(
         (frames..=frames + 1).contains(&dropped),

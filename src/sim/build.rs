@@ -6,8 +6,8 @@
 use nalgebra::{Matrix2, Vector2};
 
 use super::closed_loop::{
-    AnyController, CachedReference, CameraSensor, ClosedLoop, LoopState, Plant, Reference,
-    CONTROLLER, STATE_DIM, THETA_BIAS,
+    AnyController, CachedReference, CameraSensor, ClosedLoop, LoopState, ModelFiles, Plant,
+    Reference, CONTROLLER, STATE_DIM, THETA_BIAS,
 };
 use super::scenario::{
     invalid, ImageVelocityChoice, NominalChoice, ReferenceSection, RhoSection, Scenario,
@@ -62,16 +62,26 @@ pub fn scenario_camera(s: &Scenario) -> Result<Camera, ScenarioError> {
     .map_err(|e| model_error("camera", e))
 }
 
-/// The nominal and plant models of a scenario (the plant's URDF, mass scales applied).
-fn models(s: &Scenario) -> Result<(Model, Model), ScenarioError> {
-    let urdf = s.read_urdf(&s.robot.urdf)?;
-    let model = Model::from_urdf_str(&urdf)
-        .map_err(|e| model_error("robot.urdf", format!("{}: {e}", s.robot.urdf)))?;
+/// The nominal and plant models of a scenario (the plant's URDF, mass scales applied), and
+/// which files they came from.
+fn models(s: &Scenario) -> Result<(Model, Model, ModelFiles), ScenarioError> {
+    let urdf = s.read_urdf("robot.urdf", &s.robot.urdf)?;
+    let model = Model::from_urdf_str(&urdf.text)
+        .map_err(|e| model_error("robot.urdf", format!("{}: {e}", urdf.origin)))?;
+    let mut files = ModelFiles {
+        urdf: urdf.origin,
+        urdf_fnv1a64: urdf.fnv1a64,
+        plant_urdf: None,
+        plant_urdf_fnv1a64: None,
+    };
     let plant_model = match &s.robot.plant_urdf {
         Some(p) => {
-            let text = s.read_urdf(p)?;
-            Model::from_urdf_str(&text)
-                .map_err(|e| model_error("robot.plant_urdf", format!("{p}: {e}")))?
+            let src = s.read_urdf("robot.plant_urdf", p)?;
+            let m = Model::from_urdf_str(&src.text)
+                .map_err(|e| model_error("robot.plant_urdf", format!("{}: {e}", src.origin)))?;
+            files.plant_urdf = Some(src.origin);
+            files.plant_urdf_fnv1a64 = Some(src.fnv1a64);
+            m
         }
         None => model.clone(),
     };
@@ -88,7 +98,7 @@ fn models(s: &Scenario) -> Result<(Model, Model), ScenarioError> {
     let plant_model = plant_model
         .with_scaled_links(move |link| scale * per_link.get(link).copied().unwrap_or(1.0));
     check_joints(s, &model)?;
-    Ok((model, plant_model))
+    Ok((model, plant_model, files))
 }
 
 fn check_joints(s: &Scenario, model: &Model) -> Result<(), ScenarioError> {
@@ -127,7 +137,7 @@ fn check_joints(s: &Scenario, model: &Model) -> Result<(), ScenarioError> {
 
 /// The scenario's nominal planar task (the controller's model), as `iivs bounds` sees it.
 pub fn nominal_task(s: &Scenario) -> Result<PlanarTask, ScenarioError> {
-    let (model, _) = models(s)?;
+    let (model, _, _) = models(s)?;
     PlanarTask::new(&model, &task_spec(s)).map_err(|e| model_error("robot", e))
 }
 
@@ -285,7 +295,7 @@ impl ClosedLoop {
     /// Builds every part from a validated scenario; fails before any simulation on a URDF or
     /// joint pair that is not planar-projectable, a singular camera, or a Gamma that fails (15).
     pub fn new(s: &Scenario) -> Result<ClosedLoop, ScenarioError> {
-        let (model, plant_model) = models(s)?;
+        let (model, plant_model, files) = models(s)?;
         let spec = task_spec(s);
         let nominal = PlanarTask::new(&model, &spec).map_err(|e| model_error("robot", e))?;
         let plant =
@@ -330,11 +340,13 @@ impl ClosedLoop {
         };
         let velocity = s.servo.form == ServoForm::Cascade
             && s.servo.resolved_image_velocity(s.sim.mode) == ImageVelocityChoice::Sensor;
-        Ok(ClosedLoop::from_parts(
+        let mut lp = ClosedLoop::from_parts(
             Plant::new(plant, s.robot.torque_limits),
             CameraSensor { camera, velocity },
             controller,
-        ))
+        );
+        lp.files = files;
+        Ok(lp)
     }
 
     /// The start configuration: `robot.q0`, or the nominal model's inverse kinematics of

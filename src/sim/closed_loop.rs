@@ -184,6 +184,14 @@ pub enum LoopError {
     Controller(ControllerError),
     #[error(transparent)]
     StepUnderflow(#[from] super::integrate::StepUnderflow),
+    /// Ctrl-C (the run's cancellation flag) during an integration.
+    #[error("interrupted at t = {t:.4} s")]
+    Interrupted { t: f64 },
+    /// The evaluation budget ran out before the run's end: the integrator's steps became too
+    /// small to progress (a tiny sim.max_step, a stiff layer far beyond what the tolerances
+    /// resolve).
+    #[error("stalled at t = {t:.4} s: {evaluations} closed-loop evaluations (sim.max_evaluations) were spent before the end")]
+    Stalled { t: f64, evaluations: u64 },
     /// The command saturated while the loop was integrated in sliding coordinates with
     /// `leave_on_saturation` (a signal to continue in joint coordinates, not a fault).
     #[error("the command saturated at a torque or velocity limit")]
@@ -374,11 +382,23 @@ pub struct CameraSensor {
     pub velocity: bool,
 }
 
+/// Which URDF files the models came from (absolute paths, or `built-in:NAME`) and their
+/// FNV-1a 64 fingerprints: the run's record of what it simulated.
+#[derive(Clone, Debug, Default, serde::Serialize)]
+pub struct ModelFiles {
+    pub urdf: String,
+    pub urdf_fnv1a64: String,
+    pub plant_urdf: Option<String>,
+    pub plant_urdf_fnv1a64: Option<String>,
+}
+
 /// The assembled closed loop of a scenario.
 pub struct ClosedLoop {
     pub plant: Plant,
     pub sensor: CameraSensor,
     pub controller: AnyController,
+    /// Where the models came from.
+    pub files: ModelFiles,
     /// The last measurement handed to the controller.
     last_measurement: Option<Measurement>,
     /// Whether the last command was clipped at a limit.
@@ -392,6 +412,7 @@ impl ClosedLoop {
             plant,
             sensor,
             controller,
+            files: ModelFiles::default(),
             last_measurement: None,
             last_saturated: false,
         }

@@ -38,6 +38,8 @@ pub enum Status {
     Singular,
     Diverged,
     Interrupted,
+    /// The evaluation budget ran out before the end (`sim.max_evaluations`).
+    Stalled,
 }
 
 /// Where a singular run stopped.
@@ -46,6 +48,18 @@ pub struct SingularAt {
     pub t: f64,
     pub q: [f64; 2],
     pub value: f64,
+}
+
+/// Whether a run did what it was for (see [`Summary::verdict`]).
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize)]
+#[serde(rename_all = "snake_case")]
+pub enum Verdict {
+    /// Completed, last-quarter max |e_c| within the tolerance, at most half the rows saturated.
+    Tracked,
+    /// Completed, but the error or the saturation says it did not track.
+    NotTracking,
+    /// Did not complete (see `status`).
+    Failed,
 }
 
 /// The run's summary (written as summary.json).
@@ -57,7 +71,17 @@ pub struct Summary {
     pub duration: f64,
     pub t_end: f64,
     pub rows: usize,
+    /// Tracked / not tracking / failed: `status` says whether the run ended; this says whether
+    /// it worked, against `tracking_tolerance` and `saturated_fraction`.
+    pub verdict: Verdict,
+    /// The tolerance the verdict used (image units; `sim.tracking_tolerance` or a tenth of the
+    /// desired curve's extent).
+    pub tracking_tolerance: f64,
+    /// The fraction of rows (continuous) or controller ticks (sampled) that saturated.
+    pub saturated_fraction: f64,
     /// The true image error |y_c - y*_c| (the camera on the plant), not the measured one.
+    /// `max_ec_norm_last_quarter` is over the last quarter of the time simulated (t >= 0.75
+    /// t_end), also for a run that stopped early.
     pub final_ec_norm: f64,
     pub peak_ec_norm: f64,
     pub max_ec_norm_last_quarter: f64,
@@ -85,6 +109,9 @@ pub struct Summary {
     /// Where the controller took dy_c/dt from: "sensor", "model" or "frames" (cascade), or
     /// "none" (the kinematic law needs none).
     pub image_velocity: String,
+    /// The URDF files used (absolute paths or `built-in:NAME`) with their FNV-1a 64
+    /// fingerprints.
+    pub model_files: super::closed_loop::ModelFiles,
 }
 
 /// The outcome of a run: records and summary, whatever the status.
@@ -178,7 +205,8 @@ pub struct RunLog {
     pub t_end: f64,
     /// When the run started (for the wall time).
     pub started: Instant,
-    divergence_limit: f64,
+    /// `sim.divergence_limit`, or 1000 times the image's scale once the first row is in.
+    divergence_limit: Option<f64>,
     last_progress: Instant,
 }
 
@@ -216,18 +244,25 @@ impl RunLog {
                 });
                 Status::Singular
             }
+            LoopError::Interrupted { .. } => Status::Interrupted,
+            LoopError::Stalled { .. } => Status::Stalled,
             _ => Status::Diverged,
         };
     }
 
     /// Appends a row, ending the run if the true image error has diverged.
-    pub fn push(&mut self, row: Vec<f64>, t: f64, e_c: f64) {
+    pub fn push(&mut self, row: Vec<f64>, t: f64, sig: &Signals) {
         self.records.rows.push(row);
-        if !e_c.is_finite() || e_c > self.divergence_limit {
+        let e_c = sig.e_c.norm();
+        let limit = *self.divergence_limit.get_or_insert_with(|| {
+            let scale = sig.y_c.norm().max(sig.ystar_c.norm()).max(e_c);
+            1e3 * if scale > 0.0 { scale } else { 1.0 }
+        });
+        if !e_c.is_finite() || e_c > limit {
             self.status = Status::Diverged;
             self.message = Some(format!(
-                "t = {t:.4} s: |e_c| = {e_c:.3e} exceeds sim.divergence_limit = {}",
-                self.divergence_limit
+                "t = {t:.4} s: |e_c| = {e_c:.3e} exceeds the divergence limit {limit:.3e} \
+                 (sim.divergence_limit)"
             ));
         }
     }
@@ -249,24 +284,51 @@ impl RunLog {
 
 /// The image-error figures of a run's records: (final, peak, last-quarter max, RMS) of the true
 /// |e_c|.
-fn error_figures(r: &Records, duration: f64) -> (f64, f64, f64, f64) {
+fn error_figures(r: &Records) -> (f64, f64, f64, f64) {
     let col = |n: &str| r.column(n).unwrap_or_default();
     let (t, e1, e2) = (col("t"), col("ec1"), col("ec2"));
     let en: Vec<f64> = e1.iter().zip(&e2).map(|(a, b)| a.hypot(*b)).collect();
-    let last_quarter = 0.75 * duration;
+    let last_quarter = 0.75 * t.last().copied().unwrap_or(0.0);
     let max_last = t
         .iter()
         .zip(&en)
         .filter(|(t, _)| **t >= last_quarter)
         .map(|(_, e)| *e)
-        .fold(0.0, f64::max);
+        .fold(0.0, nan_max);
     let rms = if en.is_empty() {
         0.0
     } else {
         (en.iter().map(|e| e * e).sum::<f64>() / en.len() as f64).sqrt()
     };
     let last = en.last().copied().unwrap_or(f64::NAN);
-    (last, en.iter().copied().fold(0.0, f64::max), max_last, rms)
+    (last, en.iter().copied().fold(0.0, nan_max), max_last, rms)
+}
+
+/// max that keeps a NaN (f64::max drops it: a NaN torque would read as 0).
+fn nan_max(a: f64, b: f64) -> f64 {
+    if a.is_nan() || b.is_nan() {
+        f64::NAN
+    } else {
+        a.max(b)
+    }
+}
+
+/// A tenth of the diagonal of the box that holds y*_c over the run.
+fn default_tolerance(r: &Records) -> f64 {
+    let col = |n: &str| r.column(n).unwrap_or_default();
+    let extent = |c: Vec<f64>| {
+        let (lo, hi) = c
+            .iter()
+            .fold((f64::INFINITY, f64::NEG_INFINITY), |(l, h), x| {
+                (l.min(*x), h.max(*x))
+            });
+        if hi >= lo {
+            hi - lo
+        } else {
+            0.0
+        }
+    };
+    0.1 * extent(col("ycd1")).hypot(extent(col("ycd2")))
 }
 
 /// The first row time after which |s| stays within `epsilon` to the end.
@@ -300,11 +362,28 @@ fn final_theta(r: &Records, n_params: usize) -> Vec<f64> {
 pub fn summarize(s: &Scenario, lp: &ClosedLoop, log: &RunLog, theta_unit: f64) -> Summary {
     let r = &log.records;
     let col = |n: &str| r.column(n).unwrap_or_default();
-    let (final_ec, peak_ec, max_last, rms) = error_figures(r, s.sim.duration);
+    let (final_ec, peak_ec, max_last, rms) = error_figures(r);
     let peak_tau = col("tau1")
         .iter()
         .chain(col("tau2").iter())
-        .fold(0.0f64, |m, x| m.max(x.abs()));
+        .fold(0.0f64, |m, x| nan_max(m, x.abs()));
+    let tolerance = s
+        .sim
+        .tracking_tolerance
+        .unwrap_or_else(|| default_tolerance(r));
+    let counted = if s.sim.mode.is_sampled() && s.experiment.is_none() {
+        (s.sim.duration / s.sim.control_period).round() + 1.0
+    } else {
+        r.len() as f64
+    };
+    let saturated_fraction = log.saturated as f64 / counted.max(1.0);
+    let verdict = if log.status != Status::Completed {
+        Verdict::Failed
+    } else if max_last <= tolerance && saturated_fraction <= 0.5 {
+        Verdict::Tracked
+    } else {
+        Verdict::NotTracking
+    };
     let theta_final = final_theta(r, lp.n_params());
     let theta_star: Vec<f64> = lp.theta_star().iter().map(|x| x / theta_unit).collect();
     let theta_error = theta_final
@@ -322,6 +401,9 @@ pub fn summarize(s: &Scenario, lp: &ClosedLoop, log: &RunLog, theta_unit: f64) -
     Summary {
         scenario: s.name.clone(),
         status: log.status,
+        verdict,
+        tracking_tolerance: tolerance,
+        saturated_fraction,
         message: log.message.clone(),
         duration: s.sim.duration,
         t_end: log.t_end,
@@ -331,7 +413,7 @@ pub fn summarize(s: &Scenario, lp: &ClosedLoop, log: &RunLog, theta_unit: f64) -
         max_ec_norm_last_quarter: max_last,
         rms_ec: rms,
         peak_tau,
-        peak_rho: col("rho").iter().fold(0.0f64, |m, x| m.max(*x)),
+        peak_rho: col("rho").iter().fold(0.0f64, |m, x| nan_max(m, *x)),
         boundary_layer_entry: lp
             .is_cascade()
             .then(|| boundary_layer_entry(r, s.robust.epsilon))
@@ -360,5 +442,6 @@ pub fn summarize(s: &Scenario, lp: &ClosedLoop, log: &RunLog, theta_unit: f64) -
         coordinates: None,
         coordinate_switch: None,
         image_velocity: image_velocity.into(),
+        model_files: lp.files.clone(),
     }
 }

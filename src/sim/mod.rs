@@ -23,5 +23,5 @@ pub mod scenario;
 pub use crate::records::Records;
 pub use closed_loop::ClosedLoop;
 pub use drive::simulate;
-pub use log::{CoordinateSwitch, Coordinates, RunControl, SimOutcome, Status, Summary};
+pub use log::{CoordinateSwitch, Coordinates, RunControl, SimOutcome, Status, Summary, Verdict};
 pub use scenario::{Scenario, ScenarioError, DEFAULT_SCENARIO};

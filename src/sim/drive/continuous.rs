@@ -136,14 +136,18 @@ impl Continuous {
     }
 
     /// Integrates to `t_out` and returns the loop's state there (joint coordinates).
+    /// Every evaluation checks `guard` (Ctrl-C and the evaluation budget), so no output
+    /// interval can hold a run longer than one evaluation after it is cancelled.
     pub fn advance(
         &mut self,
         lp: &mut ClosedLoop,
         t_out: f64,
+        guard: &mut Guard,
     ) -> Result<[f64; STATE_DIM], LoopError> {
         let sliding = self.coordinates == Coordinates::Sliding;
         let leave = self.fall_back;
         let mut f = |t: f64, z: &[f64], dz: &mut [f64]| {
+            guard.check(t)?;
             if sliding {
                 lp.sliding_derivatives(t, z, dz, leave)
             } else {
@@ -157,6 +161,41 @@ impl Continuous {
         } else {
             Ok(self.z)
         }
+    }
+}
+
+/// What bounds a continuous run's time: the cancellation flag and a budget of closed-loop
+/// evaluations (`sim.max_evaluations`), both checked at every evaluation.
+pub struct Guard<'a> {
+    cancel: Option<&'a std::sync::atomic::AtomicBool>,
+    evaluations: u64,
+    budget: u64,
+}
+
+impl<'a> Guard<'a> {
+    pub fn new(control: &RunControl<'a>, budget: u64) -> Self {
+        Self {
+            cancel: control.cancel,
+            evaluations: 0,
+            budget,
+        }
+    }
+
+    fn check(&mut self, t: f64) -> Result<(), LoopError> {
+        self.evaluations += 1;
+        if self
+            .cancel
+            .is_some_and(|c| c.load(std::sync::atomic::Ordering::Relaxed))
+        {
+            return Err(LoopError::Interrupted { t });
+        }
+        if self.evaluations > self.budget {
+            return Err(LoopError::Stalled {
+                t,
+                evaluations: self.budget,
+            });
+        }
+        Ok(())
     }
 }
 
@@ -176,7 +215,7 @@ pub(super) fn run(
     let record = |lp: &mut ClosedLoop, log: &mut RunLog, t: f64, x: &[f64]| match lp.signals(t, x) {
         Ok(sig) => {
             log.saturated += sig.saturated as usize;
-            log.push(row(t, &sig, np), t, sig.e_c.norm());
+            log.push(row(t, &sig, np), t, &sig);
         }
         Err(e) => log.fail(&e, t),
     };
@@ -189,19 +228,20 @@ pub(super) fn run(
         }
     }
     let c = cont.as_mut()?;
+    let mut guard = Guard::new(control, s.sim.max_evaluations);
     for k in 1..=n_out {
         if !log.running() {
             break;
         }
         let t_out = k as f64 * dt_out;
-        let mut r = c.advance(lp, t_out);
+        let mut r = c.advance(lp, t_out, &mut guard);
         if let Err(e) = &r {
             if c.falls_back_on(e) {
                 // Continue from the last output sample in joint coordinates.
                 let reason = e.to_string();
                 r = c
                     .fall_back(lp, t, &x, reason)
-                    .and_then(|()| c.advance(lp, t_out));
+                    .and_then(|()| c.advance(lp, t_out, &mut guard));
             }
         }
         match r {

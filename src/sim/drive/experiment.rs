@@ -105,7 +105,8 @@ pub fn run_experiment(s: &Scenario, control: &RunControl) -> Result<SimOutcome, 
             break;
         }
     }
-    log.t_end = t;
+    // The run reached its last row (the last visual tick writes one row and stops).
+    log.t_end = log.records.rows.last().map_or(t, |r| r[0]);
     log.stats = Stats {
         accepted: clock.ticks,
         rejected: 0,
@@ -159,7 +160,7 @@ impl Clock {
             if ts >= self.next_out - 1e-12 || last {
                 self.next_out += self.dt_out;
                 match world.row(lp, ts, qd_cmd, saturated) {
-                    Ok((r, err_norm)) => log.push(r, ts, err_norm),
+                    Ok((r, sig)) => log.push(r, ts, &sig),
                     Err(err) => log.fail(&err, ts),
                 }
                 if !log.running() || last {
@@ -368,14 +369,14 @@ impl<'e> World<'e> {
     }
 
     /// One row: the truth (link-side image) beside the controller's diagnostics, then the
-    /// experiment's own columns. Returns it with the true |e_c|.
+    /// experiment's own columns. Returns it with its signals.
     fn row(
         &mut self,
         lp: &mut ClosedLoop,
         t: f64,
         qd_cmd: &Vector2<f64>,
         saturated: bool,
-    ) -> Result<(Vec<f64>, f64), LoopError> {
+    ) -> Result<(Vec<f64>, Signals), LoopError> {
         let (y, y_c) = self.true_image(lp)?;
         let d = *lp.controller.diagnostics();
         let st = lp
@@ -403,7 +404,7 @@ impl<'e> World<'e> {
         r.extend_from_slice(&[
             qd_cmd.x, qd_cmd.y, self.q_m.x, self.q_m.y, y_meas.x, y_meas.y,
         ]);
-        Ok((r, sig.e_c.norm()))
+        Ok((r, sig))
     }
 }
 

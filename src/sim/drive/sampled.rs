@@ -5,7 +5,7 @@
 use nalgebra::Vector2;
 use rand::{Rng, SeedableRng};
 
-use super::super::closed_loop::{ClosedLoop, LoopError, STATE_DIM};
+use super::super::closed_loop::{ClosedLoop, LoopError, LoopState, STATE_DIM};
 use super::super::integrate::{rk4_advance, Stats};
 use super::super::log::{row, RunControl, RunLog};
 use super::super::scenario::{invalid, Scenario, ScenarioError, ServoForm, SmoothingChoice};
@@ -64,7 +64,8 @@ pub(super) fn run(
     let np = lp.n_params();
     let period = s.sim.control_period;
     let frame_period = s.sim.camera_period.unwrap_or(period);
-    let dt_out = 1.0 / s.sim.output_rate;
+    // Whole numbers (checked by the scenario): rows fall on the output grid, ticks on theirs.
+    let per_row = (1.0 / (s.sim.output_rate * period)).round().max(1.0) as usize;
     let n_ticks = (s.sim.duration / period).round() as usize;
     let mut rng = rand::rngs::SmallRng::seed_from_u64(s.faults.seed);
     let mut stats = Stats {
@@ -73,7 +74,7 @@ pub(super) fn run(
     };
     // Frames are counted, not accumulated: a sum of periods drifts off the tick times and
     // would skip a frame now and then.
-    let (mut next_frame, mut next_out, mut t) = (0usize, 0.0, 0.0);
+    let (mut next_frame, mut t) = (0usize, 0.0);
     for k in 0..=n_ticks {
         t = k as f64 * period;
         let m = match sampled_measurement(s, lp, &x, t, &mut next_frame, frame_period, &mut rng) {
@@ -98,12 +99,14 @@ pub(super) fn run(
             check_explicit_sampling(s, lp, rho0, &m.q)?;
         }
         log.saturated += lp.controller.diagnostics().saturated as usize;
-        let ctrl = lp.controller.as_dyn().state().to_array();
-        x[4..].copy_from_slice(&ctrl);
-        if t >= next_out - 1e-9 * period {
-            next_out += dt_out;
+        x = LoopState {
+            controller: *lp.controller.as_dyn().state(),
+            ..LoopState::from_slice(&x)
+        }
+        .to_array();
+        if k % per_row == 0 {
             match lp.record_signals(&x, &command, false) {
-                Ok(sig) => log.push(row(t, &sig, np), t, sig.e_c.norm()),
+                Ok(sig) => log.push(row(t, &sig, np), t, &sig),
                 Err(e) => log.fail(&e, t),
             }
         }
@@ -173,7 +176,8 @@ fn hold(
     command: &Command,
     stats: &mut Stats,
 ) -> Result<(), LoopError> {
-    let mut xp = [x[0], x[1], x[2], x[3]];
+    let ls = LoopState::from_slice(x);
+    let mut xp = [ls.q.x, ls.q.y, ls.qd.x, ls.qd.y];
     let mut t = t0;
     let mut f = |_: f64, xx: &[f64], dx: &mut [f64]| -> Result<(), LoopError> {
         if !xx.iter().all(|v| v.is_finite()) {
@@ -189,6 +193,11 @@ fn hold(
         stats,
         &mut f,
     )?;
-    x[..4].copy_from_slice(&xp);
+    *x = LoopState {
+        q: Vector2::new(xp[0], xp[1]),
+        qd: Vector2::new(xp[2], xp[3]),
+        ..ls
+    }
+    .to_array();
     Ok(())
 }

@@ -42,8 +42,18 @@ pub enum ScenarioError {
     SetKey { key: String, reason: String },
     #[error("{key}: {reason}")]
     Invalid { key: String, reason: String },
-    #[error("robot.urdf: cannot find '{path}' (looked in {looked})")]
-    UrdfNotFound { path: String, looked: String },
+    #[error("{key}: cannot find '{path}' (looked in {looked})")]
+    UrdfNotFound {
+        key: String,
+        path: String,
+        looked: String,
+    },
+    #[error("{key}: cannot read {path}: {source}")]
+    UrdfIo {
+        key: String,
+        path: PathBuf,
+        source: std::io::Error,
+    },
 }
 
 pub(crate) fn invalid(key: &str, reason: impl Into<String>) -> ScenarioError {
@@ -474,9 +484,19 @@ pub struct SimSection {
     /// Camera frame period in the sampled mode (default: every control tick).
     #[serde(default)]
     pub camera_period: Option<f64>,
-    /// Stop as diverged when |e_c| exceeds this.
-    #[serde(default = "default_divergence")]
-    pub divergence_limit: f64,
+    /// The most closed-loop evaluations a continuous run may spend (it ends "stalled" then).
+    #[serde(default = "default_max_evaluations")]
+    pub max_evaluations: u64,
+    /// Stop as diverged when |e_c| exceeds this (image units). Default: 1000 times the image's
+    /// scale at the start, the largest of |y_c(0)|, |y*_c(0)| and |e_c(0)|, so that it means
+    /// the same in metres and in pixels.
+    #[serde(default)]
+    pub divergence_limit: Option<f64>,
+    /// The verdict's tolerance: a completed run "tracked" if its last-quarter max |e_c| is at
+    /// most this (image units) and at most half its rows saturated. Default: a tenth of the
+    /// desired curve's extent (the diagonal of the box that holds y*_c over the run).
+    #[serde(default)]
+    pub tracking_tolerance: Option<f64>,
 }
 
 impl Default for SimSection {
@@ -493,7 +513,9 @@ impl Default for SimSection {
             mode: Mode::default(),
             control_period: default_control_period(),
             camera_period: None,
-            divergence_limit: default_divergence(),
+            divergence_limit: None,
+            tracking_tolerance: None,
+            max_evaluations: default_max_evaluations(),
         }
     }
 }
@@ -577,8 +599,8 @@ fn default_step() -> f64 {
 fn default_control_period() -> f64 {
     1e-3
 }
-fn default_divergence() -> f64 {
-    1e3
+fn default_max_evaluations() -> u64 {
+    50_000_000
 }
 
 impl Scenario {
@@ -590,10 +612,12 @@ impl Scenario {
 
     /// Reads a scenario file and applies `--set` overrides.
     pub fn from_file(path: &Path, sets: &[String]) -> Result<Scenario, ScenarioError> {
-        let text = std::fs::read_to_string(path).map_err(|source| ScenarioError::Io {
-            path: path.to_path_buf(),
-            source,
-        })?;
+        let text = crate::files::read_text_limited(path, crate::files::MAX_INPUT_BYTES).map_err(
+            |source| ScenarioError::Io {
+                path: path.to_path_buf(),
+                source,
+            },
+        )?;
         let mut s = Scenario::parse(&text, &path.display().to_string(), sets)?;
         s.origin = Some(path.to_path_buf());
         Ok(s)
@@ -639,9 +663,13 @@ impl Scenario {
             .and_then(|p| p.parent().map(Path::to_path_buf))
     }
 
-    /// Reads a URDF named by the scenario: absolute, else relative to the scenario's directory,
-    /// else to the working directory, else one of the URDFs shipped in the binary.
-    pub fn read_urdf(&self, path: &str) -> Result<String, ScenarioError> {
+    /// Reads a URDF named by the scenario's `key` (robot.urdf, robot.plant_urdf): absolute,
+    /// else relative to the scenario's directory, else to the working directory. One of the
+    /// URDFs built into the binary is used only for a bare file name (`zebra_zero.urdf`), or
+    /// for the embedded default scenario's own `../robots/NAME` when no such file is there: a
+    /// path that names a
+    /// directory and does not exist is an error naming it, never a silent substitute.
+    pub fn read_urdf(&self, key: &str, path: &str) -> Result<UrdfSource, ScenarioError> {
         let p = Path::new(path);
         let mut candidates = Vec::new();
         if p.is_absolute() {
@@ -653,26 +681,64 @@ impl Scenario {
             candidates.push(p.to_path_buf());
         }
         for c in &candidates {
-            if c.is_file() {
-                return std::fs::read_to_string(c).map_err(|source| ScenarioError::Io {
-                    path: c.clone(),
-                    source,
-                });
+            if c.exists() {
+                let text = crate::files::read_text_limited(c, crate::files::MAX_INPUT_BYTES)
+                    .map_err(|source| ScenarioError::UrdfIo {
+                        key: key.into(),
+                        path: c.clone(),
+                        source,
+                    })?;
+                let shown = std::fs::canonicalize(c).unwrap_or_else(|_| c.clone());
+                return Ok(UrdfSource::new(shown.display().to_string(), text));
             }
         }
+        let bare = p.parent().map_or(true, |d| d.as_os_str().is_empty());
         let file = p.file_name().and_then(|f| f.to_str()).unwrap_or("");
-        if let Some((_, text)) = BUILTIN_URDFS.iter().find(|(name, _)| *name == file) {
-            return Ok(text.to_string());
+        // The embedded default scenario names its URDF as in scenarios/ ("../robots/...").
+        let embedded = self.origin.is_none() && path.starts_with("../robots/");
+        if bare || embedded {
+            if let Some((name, text)) = BUILTIN_URDFS.iter().find(|(name, _)| *name == file) {
+                return Ok(UrdfSource::new(
+                    format!("built-in:{name}"),
+                    text.to_string(),
+                ));
+            }
         }
         let looked = candidates
             .iter()
             .map(|c| c.display().to_string())
             .collect::<Vec<_>>()
             .join(", ");
+        let builtin = if bare {
+            ", and the URDFs built into iivs"
+        } else {
+            ""
+        };
         Err(ScenarioError::UrdfNotFound {
+            key: key.into(),
             path: path.to_string(),
-            looked: format!("{looked}, and the URDFs built into iivs"),
+            looked: format!("{looked}{builtin}"),
         })
+    }
+}
+
+/// A URDF's text and where it came from, for the run's record.
+#[derive(Clone, Debug)]
+pub struct UrdfSource {
+    /// The absolute path read, or `built-in:NAME`.
+    pub origin: String,
+    /// FNV-1a 64 of the text ([`crate::files::fnv1a64`]).
+    pub fnv1a64: String,
+    pub text: String,
+}
+
+impl UrdfSource {
+    fn new(origin: String, text: String) -> Self {
+        Self {
+            origin,
+            fnv1a64: crate::files::fnv1a64(&text),
+            text,
+        }
     }
 }
 

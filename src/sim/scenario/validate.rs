@@ -9,6 +9,7 @@ impl Scenario {
     /// Range checks that serde cannot express, section by section; each error names the key.
     pub fn validate(&self) -> Result<(), ScenarioError> {
         self.validate_sim()?;
+        self.validate_costs()?;
         self.validate_servo()?;
         self.validate_robust()?;
         self.validate_law_and_mode()?;
@@ -31,9 +32,116 @@ impl Scenario {
         positive("sim.max_step", self.sim.max_step)?;
         positive("sim.step", self.sim.step)?;
         positive("sim.control_period", self.sim.control_period)?;
-        positive("sim.divergence_limit", self.sim.divergence_limit)?;
+        if let Some(d) = self.sim.divergence_limit {
+            positive("sim.divergence_limit", d)?;
+        }
+        if let Some(d) = self.sim.tracking_tolerance {
+            positive("sim.tracking_tolerance", d)?;
+        }
         if let Some(p) = self.sim.camera_period {
             positive("sim.camera_period", p)?;
+        }
+        Ok(())
+    }
+
+    /// Refuses a run whose cost is absurd before it starts, with the number and the limit: rows
+    /// held in memory, steps a fixed-step method or a step cap implies, controller ticks,
+    /// camera frames, rho's grid; and a duration that is not a whole number of output periods
+    /// (or, sampled, of control periods).
+    fn validate_costs(&self) -> Result<(), ScenarioError> {
+        let sim = &self.sim;
+        let d = sim.duration;
+        let cap = |key: &str, what: &str, n: f64, limit: f64| {
+            if n > limit {
+                Err(invalid(
+                    key,
+                    format!("{what} = {n:.3e}, more than the {limit:.0e} a run may take"),
+                ))
+            } else {
+                Ok(())
+            }
+        };
+        let whole = |key: &str, what: &str, n: f64| {
+            if n < 1.0 - 1e-9 || (n - n.round()).abs() > 1e-6 * n.max(1.0) {
+                Err(invalid(
+                    key,
+                    format!("{what} = {n} must be a whole number >= 1"),
+                ))
+            } else {
+                Ok(())
+            }
+        };
+        cap(
+            "sim.output_rate",
+            "rows (sim.duration * sim.output_rate)",
+            d * sim.output_rate,
+            2e6,
+        )?;
+        whole(
+            "sim.output_rate",
+            "sim.duration * sim.output_rate",
+            d * sim.output_rate,
+        )?;
+        cap(
+            "sim.max_step",
+            "steps of at most sim.max_step over sim.duration",
+            d / sim.max_step,
+            1e9,
+        )?;
+        if sim.integrator == IntegratorKind::Rk4 || sim.mode == Mode::Sampled {
+            cap(
+                "sim.step",
+                "RK4 steps (sim.duration / sim.step)",
+                d / sim.step,
+                1e9,
+            )?;
+        }
+        if sim.mode == Mode::Sampled {
+            cap(
+                "sim.control_period",
+                "controller ticks",
+                d / sim.control_period,
+                1e8,
+            )?;
+            whole(
+                "sim.control_period",
+                "sim.duration / sim.control_period",
+                d / sim.control_period,
+            )?;
+            let per_row = 1.0 / (sim.output_rate * sim.control_period);
+            whole(
+                "sim.output_rate",
+                "control ticks per output row (1 / (sim.output_rate * sim.control_period))",
+                per_row,
+            )?;
+            if let Some(p) = sim.camera_period {
+                cap("sim.camera_period", "camera frames", d / p, 1e8)?;
+            }
+        }
+        if let Some(e) = &self.experiment {
+            cap(
+                "experiment.frame_rate",
+                "camera frames",
+                d * e.frame_rate,
+                1e8,
+            )?;
+            let servo = d / e.servo_period * e.plant_substeps as f64;
+            cap("experiment.servo_period", "plant steps", servo, 1e9)?;
+            let ctrl = d / e.visual_period * e.controller_substeps as f64;
+            cap(
+                "experiment.controller_substeps",
+                "controller steps",
+                ctrl,
+                1e9,
+            )?;
+        }
+        if let RhoSection::Derived { grid, .. } = &self.robust.rho {
+            cap(
+                "robust.rho.grid",
+                "grid points",
+                (*grid as f64).powi(2),
+                4e6,
+            )?;
         }
         Ok(())
     }

@@ -1,0 +1,58 @@
+//! Reading input files with a size limit: a URDF, a scenario or a samples file is text of at
+//! most a few megabytes, and `/dev/zero` or a mistyped multi-gigabyte path must fail with a
+//! message, not exhaust memory.
+
+use std::io::Read;
+use std::path::Path;
+
+/// The largest input file read (64 MiB).
+pub const MAX_INPUT_BYTES: u64 = 64 << 20;
+
+/// The file's text, refusing more than `limit` bytes (an `InvalidData` error that gives the
+/// limit) and non-UTF-8 content.
+pub fn read_text_limited(path: &Path, limit: u64) -> std::io::Result<String> {
+    let file = std::fs::File::open(path)?;
+    let mut bytes = Vec::new();
+    file.take(limit + 1).read_to_end(&mut bytes)?;
+    if bytes.len() as u64 > limit {
+        return Err(std::io::Error::new(
+            std::io::ErrorKind::InvalidData,
+            format!("larger than the {} MiB an input file may have", limit >> 20),
+        ));
+    }
+    String::from_utf8(bytes)
+        .map_err(|e| std::io::Error::new(std::io::ErrorKind::InvalidData, e.utf8_error()))
+}
+
+/// FNV-1a, 64 bits, as 16 hex digits: a fingerprint of the file a run used (not a
+/// cryptographic hash).
+pub fn fnv1a64(text: &str) -> String {
+    let mut h: u64 = 0xcbf2_9ce4_8422_2325;
+    for b in text.bytes() {
+        h ^= b as u64;
+        h = h.wrapping_mul(0x0000_0100_0000_01b3);
+    }
+    format!("{h:016x}")
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn limits_and_fingerprints() {
+        // FNV-1a's published test vectors.
+        assert_eq!(fnv1a64(""), "cbf29ce484222325");
+        assert_eq!(fnv1a64("a"), "af63dc4c8601ec8c");
+        let dir = std::env::temp_dir().join(format!("iivs-files-{}", std::process::id()));
+        std::fs::create_dir_all(&dir).unwrap();
+        let p = dir.join("big.txt");
+        std::fs::write(&p, "x".repeat(2000)).unwrap();
+        assert!(read_text_limited(&p, 1000).is_err());
+        assert_eq!(read_text_limited(&p, 2000).unwrap().len(), 2000);
+        std::fs::remove_dir_all(&dir).unwrap();
+        if Path::new("/dev/zero").exists() {
+            assert!(read_text_limited(Path::new("/dev/zero"), 1 << 20).is_err());
+        }
+    }
+}

@@ -1,0 +1,240 @@
+//! Every run ends in bounded time and memory, and its status tells the truth (issue 13): one
+//! test per class of defect, through the binary where the behaviour is the binary's.
+
+use std::path::{Path, PathBuf};
+use std::process::Command;
+use std::sync::atomic::{AtomicBool, Ordering};
+use std::time::{Duration, Instant};
+
+use iivs::sim::{simulate, RunControl, Scenario, Status, Verdict, DEFAULT_SCENARIO};
+
+fn iivs() -> Command {
+    Command::new(env!("CARGO_BIN_EXE_iivs"))
+}
+
+fn tmp(name: &str) -> PathBuf {
+    let d = Path::new(env!("CARGO_TARGET_TMPDIR"))
+        .join("reliability")
+        .join(name);
+    let _ = std::fs::remove_dir_all(&d);
+    std::fs::create_dir_all(&d).unwrap();
+    d
+}
+
+fn scenario(sets: &[&str]) -> Result<Scenario, String> {
+    let sets: Vec<String> = sets.iter().map(|s| s.to_string()).collect();
+    Scenario::parse(DEFAULT_SCENARIO, "test", &sets).map_err(|e| e.to_string())
+}
+
+#[test]
+fn a_missing_urdf_path_is_an_error_naming_it_never_a_built_in_substitute() {
+    let o = iivs()
+        .args([
+            "simulate",
+            "--set",
+            "robot.urdf=\"/typo/dir/zebra_zero.urdf\"",
+        ])
+        .output()
+        .unwrap();
+    let err = String::from_utf8_lossy(&o.stderr);
+    assert_eq!(o.status.code(), Some(1), "{err}");
+    assert!(
+        err.contains("robot.urdf") && err.contains("/typo/dir/zebra_zero.urdf"),
+        "{err}"
+    );
+    // The summary records the file actually used and its fingerprint.
+    let root = Path::new(env!("CARGO_MANIFEST_DIR"));
+    let file = root.join("scenarios/ur5_planar.toml");
+    let s = Scenario::from_file(&file, &["sim.duration=0.2".into()]).unwrap();
+    let sum = simulate(&s, &RunControl::default()).unwrap().summary;
+    let urdf = std::fs::canonicalize(root.join("robots/ur5.urdf")).unwrap();
+    assert_eq!(sum.model_files.urdf, urdf.display().to_string());
+    let text = std::fs::read_to_string(&urdf).unwrap();
+    assert_eq!(sum.model_files.urdf_fnv1a64, iivs::files::fnv1a64(&text));
+}
+
+#[test]
+fn the_first_ctrl_c_ends_a_stiff_run_within_a_second_with_its_rows() {
+    // epsilon = 1e-10 makes rho/epsilon about 1e13: the integrator crawls. One SIGINT ends it.
+    let out = tmp("ctrl_c");
+    let mut child = iivs()
+        .args([
+            "simulate",
+            "--set",
+            "robust.epsilon=1e-10",
+            "--no-figures",
+            "--out",
+        ])
+        .arg(&out)
+        .spawn()
+        .unwrap();
+    std::thread::sleep(Duration::from_millis(1500));
+    let sent = Instant::now();
+    let kill = Command::new("kill")
+        .args(["-INT", &child.id().to_string()])
+        .status()
+        .unwrap();
+    assert!(kill.success());
+    let status = loop {
+        if let Some(s) = child.try_wait().unwrap() {
+            break s;
+        }
+        assert!(
+            sent.elapsed() < Duration::from_secs(5),
+            "still running 5 s after Ctrl-C"
+        );
+        std::thread::sleep(Duration::from_millis(20));
+    };
+    assert!(
+        sent.elapsed() < Duration::from_secs(2),
+        "{:?}",
+        sent.elapsed()
+    );
+    assert_eq!(status.code(), Some(1));
+    let summary = std::fs::read_to_string(out.join("summary.json")).unwrap();
+    assert!(summary.contains("\"status\": \"interrupted\""), "{summary}");
+    assert!(out.join("trajectory.csv").exists());
+}
+
+#[test]
+fn a_run_that_cannot_progress_stops_stalled_and_cancellation_is_checked_inside_steps() {
+    let s = scenario(&["sim.max_evaluations=2000"]).unwrap();
+    let sum = simulate(&s, &RunControl::default()).unwrap().summary;
+    assert_eq!(sum.status, Status::Stalled, "{:?}", sum.message);
+    assert_eq!(sum.verdict, Verdict::Failed);
+    assert!(sum.message.unwrap().contains("sim.max_evaluations"));
+    // A flag set before the run: it stops at the first evaluation, not the first output row.
+    let cancel = AtomicBool::new(true);
+    let control = RunControl {
+        cancel: Some(&cancel),
+        ..RunControl::default()
+    };
+    let s = scenario(&["robust.epsilon=1e-10"]).unwrap();
+    let started = Instant::now();
+    let sum = simulate(&s, &control).unwrap().summary;
+    assert_eq!(sum.status, Status::Interrupted);
+    assert!(started.elapsed() < Duration::from_secs(2));
+    cancel.store(false, Ordering::Relaxed);
+}
+
+#[test]
+fn inputs_whose_cost_is_absurd_are_refused_with_the_number_and_the_limit() {
+    for (set, key) in [
+        ("sim.output_rate=1e7", "sim.output_rate"),
+        ("sim.max_step=1e-12", "sim.max_step"),
+        (
+            "robust.rho={form=\"derived\",grid=100000}",
+            "robust.rho.grid",
+        ),
+        ("sim.duration=1e-9", "sim.output_rate"),
+    ] {
+        let e = scenario(&[set])
+            .err()
+            .unwrap_or_else(|| panic!("{set} accepted"));
+        assert!(e.contains(key) && e.contains("e"), "{set}: {e}");
+    }
+    let e = scenario(&["sim.mode=\"sampled\"", "sim.control_period=1e-12"]).unwrap_err();
+    assert!(e.contains("controller ticks") && e.contains("1e8"), "{e}");
+    // Input files are read with a size limit: /dev/zero is refused, not read forever.
+    if Path::new("/dev/zero").exists() {
+        let o = iivs().args(["simulate", "/dev/zero"]).output().unwrap();
+        let err = String::from_utf8_lossy(&o.stderr);
+        assert_eq!(o.status.code(), Some(1), "{err}");
+        assert!(err.contains("/dev/zero") && err.contains("MiB"), "{err}");
+    }
+}
+
+#[test]
+fn sampled_rows_lie_on_the_output_grid_and_end_at_the_duration() {
+    // A period that does not divide the output period is refused ...
+    let e = scenario(&["sim.mode=\"sampled\"", "sim.control_period=0.3"]).unwrap_err();
+    assert!(
+        e.contains("sim.control_period") || e.contains("sim.output_rate"),
+        "{e}"
+    );
+    // ... and an accepted one writes rows on the grid, strictly increasing, to the end.
+    let s = scenario(&[
+        "sim.mode=\"sampled\"",
+        "robust.smoothing=\"implicit\"",
+        "sim.control_period=2e-3",
+        "sim.output_rate=50",
+        "sim.duration=30",
+    ])
+    .unwrap();
+    let out = simulate(&s, &RunControl::default()).unwrap();
+    let t = out.records.column("t").unwrap();
+    assert_eq!(t.len(), 1501);
+    for (k, tk) in t.iter().enumerate() {
+        assert!((tk - k as f64 / 50.0).abs() < 1e-9, "row {k} at t = {tk}");
+    }
+    assert_eq!(*t.last().unwrap(), 30.0);
+}
+
+#[test]
+fn the_verdict_says_whether_a_run_tracked() {
+    let quick = ["sim.duration=20"];
+    let ok = simulate(&scenario(&quick).unwrap(), &RunControl::default())
+        .unwrap()
+        .summary;
+    assert_eq!(
+        (ok.status, ok.verdict),
+        (Status::Completed, Verdict::Tracked)
+    );
+    assert!(ok.max_ec_norm_last_quarter <= ok.tracking_tolerance);
+    // The same run against a tolerance it does not meet: completed, but not tracking.
+    let strict = simulate(
+        &scenario(&["sim.duration=20", "sim.tracking_tolerance=1e-6"]).unwrap(),
+        &RunControl::default(),
+    )
+    .unwrap()
+    .summary;
+    assert_eq!(
+        (strict.status, strict.verdict),
+        (Status::Completed, Verdict::NotTracking)
+    );
+    // A run that stops early reports its last quarter, not zero.
+    let early = simulate(
+        &scenario(&["sim.max_evaluations=20000"]).unwrap(),
+        &RunControl::default(),
+    )
+    .unwrap()
+    .summary;
+    assert_eq!(early.status, Status::Stalled);
+    assert!(early.t_end < 0.75 * early.duration);
+    assert!(early.max_ec_norm_last_quarter > 0.0, "{early:?}");
+}
+
+#[test]
+fn the_divergence_limit_scales_with_the_image_units() {
+    use iivs::sim::closed_loop::Signals;
+    use iivs::sim::log::RunLog;
+    use nalgebra::Vector2;
+    // In pixels: the image at (320, 240) px, 10 px off the curve. The default limit is 1000
+    // times the image's scale at the first row (400 px), not a fixed 1000.
+    let s = scenario(&[]).unwrap();
+    let mut log = RunLog::new(vec!["t".into()], &s, Instant::now());
+    let sig = |e: f64| Signals {
+        y_c: Vector2::new(320.0, 240.0),
+        ystar_c: Vector2::new(320.0 - e, 240.0),
+        e_c: Vector2::new(e, 0.0),
+        ..Signals::default()
+    };
+    log.push(vec![0.0], 0.0, &sig(10.0));
+    log.push(vec![1.0], 1.0, &sig(5e4)); // a fixed limit of 1000 px would stop here
+    assert_eq!(log.status, Status::Completed);
+    log.push(vec![2.0], 2.0, &sig(5e5));
+    assert_eq!(log.status, Status::Diverged);
+    assert!(
+        log.message.as_ref().unwrap().contains("4.000e5"),
+        "{:?}",
+        log.message
+    );
+    // In metres (Section V's 0.04 image units at the start) the same rule gives 40.
+    let sum = simulate(
+        &scenario(&["sim.duration=1"]).unwrap(),
+        &RunControl::default(),
+    )
+    .unwrap()
+    .summary;
+    assert_eq!(sum.status, Status::Completed);
+}
