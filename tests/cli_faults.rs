@@ -254,3 +254,30 @@ fn ctrl_c_stops_a_long_run_and_keeps_partial_results() {
         .collect();
     assert!(leftovers.is_empty(), "{leftovers:?}");
 }
+
+/// A reader that closes the pipe at once (`iivs check | true`): every command exits quietly,
+/// as `inspect` does, instead of panicking on "failed printing to stdout".
+#[test]
+fn a_closed_pipe_ends_every_command_quietly() {
+    let root = env!("CARGO_MANIFEST_DIR");
+    let ur5 = format!("{root}/robots/ur5.urdf");
+    let scenario = format!("{root}/scenarios/ur5_planar.toml");
+    for args in [
+        vec!["check"],
+        vec!["bounds", scenario.as_str(), "--grid", "5"],
+        vec!["bench", ur5.as_str(), "--iters", "200", "--reps", "2"],
+        vec!["inspect", ur5.as_str()],
+    ] {
+        let mut child = iivs()
+            .args(&args)
+            .stdout(std::process::Stdio::piped())
+            .stderr(std::process::Stdio::piped())
+            .spawn()
+            .unwrap();
+        drop(child.stdout.take());
+        let out = child.wait_with_output().unwrap();
+        let err = String::from_utf8_lossy(&out.stderr);
+        assert!(!err.contains("panicked"), "{args:?}: {err}");
+        assert_eq!(out.status.code(), Some(0), "{args:?}: {err}");
+    }
+}

@@ -238,3 +238,53 @@ fn the_divergence_limit_scales_with_the_image_units() {
     .summary;
     assert_eq!(sum.status, Status::Completed);
 }
+
+#[test]
+fn the_output_directory_is_checked_first_and_holds_one_run() {
+    // A file where the directory should be: refused before simulating, naming the path.
+    let dir = tmp("output");
+    let file = dir.join("not_a_dir");
+    std::fs::write(&file, "x").unwrap();
+    let started = Instant::now();
+    let o = iivs()
+        .args(["simulate", "--out"])
+        .arg(&file)
+        .output()
+        .unwrap();
+    let err = String::from_utf8_lossy(&o.stderr);
+    assert_eq!(o.status.code(), Some(1), "{err}");
+    assert!(err.contains(&file.display().to_string()), "{err}");
+    assert!(
+        started.elapsed() < Duration::from_secs(5),
+        "it simulated first"
+    );
+    // An earlier run's figures do not stay beside a new run's data.
+    let out = dir.join("run");
+    std::fs::create_dir_all(&out).unwrap();
+    std::fs::write(out.join("fig1.png"), "old").unwrap();
+    std::fs::write(out.join(".trajectory.csv.partial-1"), "old").unwrap();
+    let o = iivs()
+        .args([
+            "simulate",
+            "--set",
+            "sim.duration=0.5",
+            "--no-figures",
+            "--out",
+        ])
+        .arg(&out)
+        .output()
+        .unwrap();
+    assert_eq!(o.status.code(), Some(0));
+    assert!(String::from_utf8_lossy(&o.stdout).contains("removed an earlier run's"));
+    let mut names: Vec<String> = std::fs::read_dir(&out)
+        .unwrap()
+        .map(|e| e.unwrap().file_name().to_string_lossy().into_owned())
+        .collect();
+    names.sort();
+    assert_eq!(names, ["summary.json", "trajectory.csv"]);
+    // A scenario name is a folder name, never a path.
+    for bad in ["../../x", "/abs", "a/b", ".hidden", ""] {
+        let e = scenario(&[&format!("name=\"{bad}\"")]).unwrap_err();
+        assert!(e.starts_with("name:"), "{bad}: {e}");
+    }
+}

@@ -51,6 +51,6 @@ pub fn run(args: Args) -> CliResult {
         &opts,
         args.only.as_deref(),
     )?;
-    println!("{}", serde_json::to_string(&report)?);
+    super::emit(&format!("{}\n", serde_json::to_string(&report)?))?;
     Ok(())
 }

@@ -61,6 +61,6 @@ pub fn run(args: Args) -> CliResult {
         range: None,
     };
     let bounds = derive_bounds(&task, &options)?;
-    println!("{}", serde_json::to_string_pretty(&bounds)?);
+    super::emit(&format!("{}\n", serde_json::to_string_pretty(&bounds)?))?;
     Ok(())
 }

@@ -1,3 +1,4 @@
+use std::fmt::Write as _;
 use std::path::PathBuf;
 
 use iivs::sim::check::check;
@@ -42,14 +43,18 @@ pub fn run(args: Args) -> CliResult {
         }
     };
     let r = check(&s, range)?;
+    // Built whole, then written once: a closed pipe ends the command quietly.
+    let mut o = String::new();
     if args.json {
-        println!("{}", serde_json::to_string_pretty(&r)?);
+        writeln!(o, "{}", serde_json::to_string_pretty(&r)?)?;
     } else {
-        println!(
+        writeln!(
+            o,
             "scenario {}: K_p = {:?}, Gamma = {:?}",
             r.scenario, r.kp, r.gamma
-        );
-        println!(
+        )?;
+        writeln!(
+            o,
             "  condition (15) K_p Gamma^T + Gamma K_p^T > 0: {} (smallest eigenvalue {:.4e})",
             if r.condition15_holds {
                 "holds"
@@ -57,22 +62,25 @@ pub fn run(args: Args) -> CliResult {
                 "FAILS"
             },
             r.condition15_min_eig
-        );
+        )?;
         if let Some(g) = &r.range {
-            println!(
+            writeln!(
+            o,
                 "  worst case over phi in [{}, {}], h in [{}, {}] ({}x{} grid): {} (smallest eigenvalue {:.4e} at phi = {:.4}, h = {:.4})",
                 g.phi_range[0], g.phi_range[1], g.h_range[0], g.h_range[1], g.grid, g.grid,
                 if g.holds { "holds" } else { "FAILS" }, g.min_eig, g.at_phi, g.at_h
-            );
+            )?;
         }
         match (&r.failure, r.alpha, r.delta, r.gamma_v, r.b_min_eig) {
-            (None, Some(a), Some(d), Some(g), Some(b)) => println!(
+            (None, Some(a), Some(d), Some(g), Some(b)) => writeln!(
+                o,
                 "  certificate (59)-(62): alpha = {a:.4e}, delta = {d:.4e}, gamma = {g:.4e}; B of (55) positive definite, smallest eigenvalue {b:.4e}"
-            ),
-            (Some(f), ..) => println!("  certificate: none: {f}"),
+            )?,
+            (Some(f), ..) => writeln!(o, "  certificate: none: {f}")?,
             _ => {}
         }
     }
+    super::emit(&o)?;
     if r.passes() {
         Ok(())
     } else {

@@ -38,6 +38,9 @@ pub fn run(args: Args) -> CliResult {
     let out = args
         .out
         .unwrap_or_else(|| PathBuf::from("out").join(&scenario.name));
+    // The directory is checked (and an earlier run's files removed) before simulating: a long
+    // run never ends on "File exists".
+    let removed = output::prepare_run_dir(&out)?;
     let cancel = cancel_on_ctrl_c();
     // A progress bar on stderr, only on a terminal and only once a run has lasted a second.
     let tty = std::io::stderr().is_terminal();
@@ -72,6 +75,9 @@ pub fn run(args: Args) -> CliResult {
     let s = &outcome.summary;
     // Built whole, then written once: a closed stdout cannot stop the run reporting its status.
     let mut o = report(s)?;
+    if !removed.is_empty() {
+        writeln!(o, "  removed an earlier run's {}", removed.join(", "))?;
+    }
     for p in written {
         writeln!(o, "  wrote {}", p.display())?;
     }

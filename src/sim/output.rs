@@ -7,13 +7,48 @@ use std::path::{Path, PathBuf};
 use super::log::Summary;
 use crate::records::Records;
 
-/// Writes `bytes` to `dir/name` atomically (temporary file, flush, rename).
+/// An I/O error that names its path.
+fn at(path: &Path, e: std::io::Error) -> std::io::Error {
+    std::io::Error::new(e.kind(), format!("{}: {e}", path.display()))
+}
+
+/// Whether a file name is one a run writes (its data, its figures, their temporary names).
+fn is_run_file(name: &str) -> bool {
+    name == "trajectory.csv"
+        || name == "summary.json"
+        || (name.starts_with("fig") && name.ends_with(".png"))
+        || (name.starts_with('.') && name.contains(".partial-"))
+}
+
+/// Makes `dir` ready for a run before it starts: created if missing, a directory, writable
+/// (a probe file is written and removed), and cleared of an earlier run's files (so that a
+/// directory never mixes two runs). Returns the names removed. Errors name the path.
+pub fn prepare_run_dir(dir: &Path) -> std::io::Result<Vec<String>> {
+    std::fs::create_dir_all(dir).map_err(|e| at(dir, e))?;
+    let probe = dir.join(format!(".iivs-probe-{}", std::process::id()));
+    std::fs::write(&probe, b"").map_err(|e| at(dir, e))?;
+    std::fs::remove_file(&probe).map_err(|e| at(&probe, e))?;
+    let mut removed = Vec::new();
+    for entry in std::fs::read_dir(dir).map_err(|e| at(dir, e))? {
+        let entry = entry.map_err(|e| at(dir, e))?;
+        let name = entry.file_name().to_string_lossy().into_owned();
+        if is_run_file(&name) && entry.path().is_file() {
+            std::fs::remove_file(entry.path()).map_err(|e| at(&entry.path(), e))?;
+            removed.push(name);
+        }
+    }
+    removed.sort();
+    Ok(removed)
+}
+
+/// Writes `bytes` to `dir/name` atomically (temporary file, flush, rename); errors name the
+/// file.
 pub fn write_atomic(
     dir: &Path,
     name: &str,
     write: impl FnOnce(&mut dyn Write) -> std::io::Result<()>,
 ) -> std::io::Result<PathBuf> {
-    std::fs::create_dir_all(dir)?;
+    std::fs::create_dir_all(dir).map_err(|e| at(dir, e))?;
     let path = dir.join(name);
     let tmp = dir.join(format!(".{name}.partial-{}", std::process::id()));
     let result = (|| {
@@ -27,7 +62,7 @@ pub fn write_atomic(
     if result.is_err() {
         let _ = std::fs::remove_file(&tmp);
     }
-    result.map(|_| path)
+    result.map(|_| path.clone()).map_err(|e| at(&path, e))
 }
 
 /// trajectory.csv: a header, then one row per output sample (full precision).

@@ -8,6 +8,7 @@ use super::{
 impl Scenario {
     /// Range checks that serde cannot express, section by section; each error names the key.
     pub fn validate(&self) -> Result<(), ScenarioError> {
+        self.validate_name()?;
         self.validate_sim()?;
         self.validate_costs()?;
         self.validate_servo()?;
@@ -42,6 +43,29 @@ impl Scenario {
             positive("sim.camera_period", p)?;
         }
         Ok(())
+    }
+
+    /// `name` becomes the default output folder out/NAME: letters, digits, `_`, `-` and `.`,
+    /// not starting with `.` (no path can escape out/).
+    fn validate_name(&self) -> Result<(), ScenarioError> {
+        let ok = !self.name.is_empty()
+            && self.name.len() <= 100
+            && !self.name.starts_with('.')
+            && self
+                .name
+                .chars()
+                .all(|c| c.is_ascii_alphanumeric() || matches!(c, '_' | '-' | '.'));
+        if ok {
+            Ok(())
+        } else {
+            Err(invalid(
+                "name",
+                format!(
+                    "'{}' is used as a folder name: use letters, digits, '_', '-' and '.' (not first), at most 100",
+                    self.name.escape_debug()
+                ),
+            ))
+        }
     }
 
     /// Refuses a run whose cost is absurd before it starts, with the number and the limit: rows
