@@ -20,6 +20,8 @@ pub fn setup(duration: f64, backlash: f64) -> Scenario {
     s.robot.ik_seed = Some([0.5, -1.2]);
     s.robot.plant_mass_scale = 1.1;
     s.robot.torque_limits = true;
+    // As scenarios/zebra_zero_section6.toml: the curve takes j3 past its estimated limit.
+    s.robot.position_limits = iivs::sim::scenario::PositionLimits::Ignore;
     s.camera.phi = None;
     s.camera.h = None;
     s.camera.image_unit = Some("px".into());

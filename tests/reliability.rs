@@ -288,3 +288,33 @@ fn the_output_directory_is_checked_first_and_holds_one_run() {
         assert!(e.starts_with("name:"), "{bad}: {e}");
     }
 }
+
+#[test]
+fn joint_position_limits_stop_the_run_or_are_counted() {
+    // Driven from q1 = 3.1 rad the arm leaves joint1's [-pi, pi] within a tenth of a second.
+    let s = scenario(&["robot.q0=[3.1,1.67]", "sim.duration=20"]).unwrap();
+    let sum = simulate(&s, &RunControl::default()).unwrap().summary;
+    assert_eq!(sum.status, Status::JointLimit, "{:?}", sum.message);
+    assert!(sum.message.unwrap().contains("joint1"));
+    assert!(sum.t_end < 1.0);
+    // "ignore": the run goes on, and the summary counts the rows outside the limits.
+    let s = scenario(&[
+        "robot.q0=[3.1,1.67]",
+        "sim.duration=2",
+        "robot.position_limits=\"ignore\"",
+    ])
+    .unwrap();
+    let sum = simulate(&s, &RunControl::default()).unwrap().summary;
+    assert_ne!(sum.status, Status::JointLimit);
+    assert!(sum.joint_limit_rows > 0, "{sum:?}");
+    // A start velocity above the URDF's limit is refused.
+    let s = scenario(&["robot.qd0=[20,0]"]).unwrap();
+    let e = simulate(&s, &RunControl::default())
+        .err()
+        .unwrap()
+        .to_string();
+    assert!(
+        e.contains("robot.qd0") && e.contains("velocity limit"),
+        "{e}"
+    );
+}

@@ -387,6 +387,18 @@ impl ClosedLoop {
     pub fn initial_state(&mut self, s: &Scenario) -> Result<[f64; STATE_DIM], ScenarioError> {
         let q0 = self.start_configuration(s)?;
         let qd0 = Vector2::from(s.robot.qd0);
+        for i in 0..2 {
+            let l = self.plant.velocity_limit[i];
+            if qd0[i].abs() > l {
+                return Err(invalid(
+                    "robot.qd0",
+                    format!(
+                        "{} = {} is above the joint's velocity limit {l}",
+                        s.robot.active_joints[i], qd0[i]
+                    ),
+                ));
+            }
+        }
         let x = LoopState {
             q: q0,
             qd: qd0,

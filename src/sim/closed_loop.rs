@@ -184,6 +184,14 @@ pub enum LoopError {
     Controller(ControllerError),
     #[error(transparent)]
     StepUnderflow(#[from] super::integrate::StepUnderflow),
+    /// An active joint left the URDF's position range (`robot.position_limits = "stop"`).
+    #[error("joint '{joint}' at {q:.4} is outside its limits [{lower}, {upper}]")]
+    JointLimit {
+        joint: String,
+        q: f64,
+        lower: f64,
+        upper: f64,
+    },
     /// Ctrl-C (the run's cancellation flag) during an integration.
     #[error("interrupted at t = {t:.4} s")]
     Interrupted { t: f64 },
@@ -321,6 +329,20 @@ impl Plant {
             }
         }
         Ok(qdd)
+    }
+
+    /// The first active joint outside its URDF position limits at `q`, if any.
+    pub fn position_violation(&self, q: &Vector2<f64>) -> Option<LoopError> {
+        (0..2).find_map(|i| {
+            let joint = &self.task.model().joints[i];
+            let l = joint.limits;
+            (q[i] < l.lower || q[i] > l.upper).then(|| LoopError::JointLimit {
+                joint: joint.name.clone(),
+                q: q[i],
+                lower: l.lower,
+                upper: l.upper,
+            })
+        })
     }
 
     /// The smallest eigenvalue of the plant's task inertia H at q (at rest).

@@ -40,6 +40,8 @@ pub enum Status {
     Interrupted,
     /// The evaluation budget ran out before the end (`sim.max_evaluations`).
     Stalled,
+    /// An active joint left its URDF position range (`robot.position_limits = "stop"`).
+    JointLimit,
 }
 
 /// Where a singular run stopped.
@@ -77,6 +79,8 @@ pub struct Summary {
     /// The tolerance the verdict used (image units; `sim.tracking_tolerance` or a tenth of the
     /// desired curve's extent).
     pub tracking_tolerance: f64,
+    /// Rows with an active joint outside its URDF position limits.
+    pub joint_limit_rows: usize,
     /// The fraction of rows (continuous) or controller ticks (sampled) that saturated.
     pub saturated_fraction: f64,
     /// The true image error |y_c - y*_c| (the camera on the plant), not the measured one.
@@ -199,6 +203,10 @@ pub struct RunLog {
     pub singular: Option<SingularAt>,
     pub saturated: usize,
     pub dropped: usize,
+    /// Rows with an active joint outside its URDF position limits.
+    pub joint_limit_rows: usize,
+    /// `robot.position_limits = "stop"`.
+    stop_at_limits: bool,
     /// The integrators' counters.
     pub stats: Stats,
     /// The time the run reached.
@@ -215,6 +223,8 @@ impl RunLog {
     pub fn new(columns: Vec<String>, s: &Scenario, started: Instant) -> Self {
         Self {
             stats: Stats::default(),
+            joint_limit_rows: 0,
+            stop_at_limits: s.robot.position_limits == super::scenario::PositionLimits::Stop,
             t_end: 0.0,
             started,
             records: Records::new(columns),
@@ -246,8 +256,21 @@ impl RunLog {
             }
             LoopError::Interrupted { .. } => Status::Interrupted,
             LoopError::Stalled { .. } => Status::Stalled,
+            LoopError::JointLimit { .. } => Status::JointLimit,
             _ => Status::Diverged,
         };
+    }
+
+    /// Appends a row, ending the run if the true image error has diverged or (with
+    /// `robot.position_limits = "stop"`) `limit` says a joint left its range.
+    pub fn push_checked(&mut self, row: Vec<f64>, t: f64, sig: &Signals, limit: Option<LoopError>) {
+        self.push(row, t, sig);
+        if let Some(e) = limit {
+            self.joint_limit_rows += 1;
+            if self.stop_at_limits && self.running() {
+                self.fail(&e, t);
+            }
+        }
     }
 
     /// Appends a row, ending the run if the true image error has diverged.
@@ -404,6 +427,7 @@ pub fn summarize(s: &Scenario, lp: &ClosedLoop, log: &RunLog, theta_unit: f64) -
         verdict,
         tracking_tolerance: tolerance,
         saturated_fraction,
+        joint_limit_rows: log.joint_limit_rows,
         message: log.message.clone(),
         duration: s.sim.duration,
         t_end: log.t_end,

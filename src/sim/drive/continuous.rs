@@ -215,7 +215,12 @@ pub(super) fn run(
     let record = |lp: &mut ClosedLoop, log: &mut RunLog, t: f64, x: &[f64]| match lp.signals(t, x) {
         Ok(sig) => {
             log.saturated += sig.saturated as usize;
-            log.push(row(t, &sig, np), t, &sig);
+            log.push_checked(
+                row(t, &sig, np),
+                t,
+                &sig,
+                lp.plant.position_violation(&sig.q),
+            );
         }
         Err(e) => log.fail(&e, t),
     };

@@ -160,7 +160,10 @@ impl Clock {
             if ts >= self.next_out - 1e-12 || last {
                 self.next_out += self.dt_out;
                 match world.row(lp, ts, qd_cmd, saturated) {
-                    Ok((r, sig)) => log.push(r, ts, &sig),
+                    Ok((r, sig)) => {
+                        let limit = lp.plant.position_violation(&world.q_m);
+                        log.push_checked(r, ts, &sig, limit)
+                    }
                     Err(err) => log.fail(&err, ts),
                 }
                 if !log.running() || last {

@@ -106,7 +106,10 @@ pub(super) fn run(
         .to_array();
         if k % per_row == 0 {
             match lp.record_signals(&x, &command, false) {
-                Ok(sig) => log.push(row(t, &sig, np), t, &sig),
+                Ok(sig) => {
+                    let limit = lp.plant.position_violation(&sig.q);
+                    log.push_checked(row(t, &sig, np), t, &sig, limit)
+                }
                 Err(e) => log.fail(&e, t),
             }
         }

@@ -162,6 +162,10 @@ pub struct RobotSection {
     /// Saturate joint torques at the URDF effort limits (counted in the summary).
     #[serde(default = "yes")]
     pub torque_limits: bool,
+    /// The URDF's position limits: "stop" (the run ends "joint_limit", the default) or
+    /// "ignore" (counted in `joint_limit_rows`).
+    #[serde(default)]
+    pub position_limits: PositionLimits,
 }
 
 #[derive(Clone, Debug, Serialize, Deserialize)]
@@ -231,6 +235,17 @@ macro_rules! choice {
             }
         }
     };
+}
+
+choice! {
+    /// `robot.position_limits`: what the URDF's joint position limits mean for the plant.
+    PositionLimits {
+        /// The run ends with status "joint_limit" when an active joint leaves its range.
+        #[default]
+        Stop = "stop",
+        /// The limits are not applied (the summary still counts the rows outside them).
+        Ignore = "ignore",
+    } default Stop
 }
 
 choice! {
