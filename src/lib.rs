@@ -4,7 +4,8 @@
 //! Layers, each knowing only the one below it:
 //! - [`spatial`]: 6-D spatial algebra (SE3, motions, forces, inertias);
 //! - [`multibody`]: the URDF-built [`multibody::Model`] and its scratch [`multibody::Data`];
-//! - [`algorithms`]: kinematics, Jacobians and their derivative, RNEA, CRBA, Coriolis, ABA;
+//! - [`algorithms`]: kinematics, Jacobians and their derivative, RNEA, CRBA, Coriolis, ABA, and
+//!   the `iivs dynamics` report over them;
 //! - [`task`]: the planar task space of (25) (H, D, W, J) and the uncertainty bound rho;
 //! - [`vision`]: the uncalibrated camera y_c = K_p y + y_c0 of (1);
 //! - [`control`]: the I&I adaptive visual servo (Section II-A, (41)-(46)), the sliding-mode law

@@ -1,4 +1,5 @@
-//! Rigid-body algorithms, free functions over `(&Model, &mut Data)` in Pinocchio's style.
+//! Rigid-body algorithms, free functions over `(&Model, &mut Data)` in Pinocchio's style, and
+//! the `iivs dynamics` report built on them ([`evaluate_samples`]).
 //!
 //! Inputs are joint-space slices of length `model.nv()` (one coordinate per joint); a wrong length
 //! is a [`DynamicsError::Dimension`], never a panic.
@@ -8,6 +9,7 @@ mod coriolis;
 mod crba;
 mod jacobian;
 mod kinematics;
+mod report;
 mod rnea;
 
 pub use aba::aba;
@@ -20,6 +22,7 @@ pub use jacobian::{
 pub use kinematics::{
     forward_kinematics, forward_kinematics_velocity, frame_placement, update_frame_placements,
 };
+pub use report::{evaluate_samples, SampleError, SampleReport, SampleRequest, SampleResult};
 pub use rnea::{generalized_gravity, nonlinear_effects, rnea};
 
 use crate::error::DynamicsError;

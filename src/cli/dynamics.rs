@@ -1,7 +1,6 @@
 use std::path::PathBuf;
 
-use iivs::algorithms::ReferenceFrame;
-use iivs::multibody::{evaluate_samples, SampleRequest};
+use iivs::algorithms::{evaluate_samples, ReferenceFrame, SampleRequest};
 use iivs::Model;
 
 use super::CliResult;

@@ -4,11 +4,9 @@
 mod data;
 mod model;
 mod reduce;
-mod report;
+mod summary;
 mod urdf;
 
 pub use data::Data;
 pub use model::{BodyPart, Frame, Joint, JointKind, JointLimits, Model};
-pub use report::{
-    evaluate_samples, summary, SampleError, SampleReport, SampleRequest, SampleResult,
-};
+pub use summary::summary;
