@@ -80,31 +80,7 @@ pub fn evaluate_samples(
     link: Option<&str>,
     rf: ReferenceFrame,
 ) -> Result<SampleReport, SampleError> {
-    let names = model.joint_names().join(", ");
-    let mut perm = Vec::with_capacity(request.joints.len());
-    for name in &request.joints {
-        let id = model
-            .joint_id(name)
-            .ok_or_else(|| SampleError::UnknownJoint(name.clone(), names.clone()))?;
-        if perm.contains(&id) {
-            return Err(SampleError::DuplicateJoint(name.clone()));
-        }
-        perm.push(id);
-    }
-    if perm.len() != model.nv() {
-        let missing: Vec<&str> = model
-            .joints
-            .iter()
-            .enumerate()
-            .filter(|(i, _)| !perm.contains(i))
-            .map(|(_, j)| j.name.as_str())
-            .collect();
-        return Err(SampleError::MissingJoints {
-            given: perm.len(),
-            expected: model.nv(),
-            missing: missing.join(", "),
-        });
-    }
+    let order = JointOrder::of_request(model, &request.joints)?;
     let (nq, nvs, na) = (request.q.len(), request.v.len(), request.a.len());
     if nq != nvs || nq != na {
         return Err(SampleError::Count {
@@ -119,68 +95,133 @@ pub fn evaluate_samples(
             .ok_or_else(|| SampleError::UnknownLink(l.to_string()))?,
         None => model.default_end_frame(),
     };
-    let n = model.nv();
-    let to_model =
-        |field: &'static str, index: usize, x: &[f64]| -> Result<Vec<f64>, SampleError> {
-            if x.len() != n {
-                return Err(SampleError::Length {
-                    field,
-                    index,
-                    got: x.len(),
-                    expected: n,
-                });
-            }
-            if x.iter().any(|v| !v.is_finite()) {
-                return Err(SampleError::NonFinite { field, index });
-            }
-            let mut out = vec![0.0; n];
-            for (k, &i) in perm.iter().enumerate() {
-                out[i] = x[k];
-            }
-            Ok(out)
-        };
     let mut data = Data::new(model);
     let mut samples = Vec::with_capacity(nq);
     for k in 0..nq {
-        let q = to_model("q", k, &request.q[k])?;
-        let v = to_model("v", k, &request.v[k])?;
-        let a = to_model("a", k, &request.a[k])?;
-        let tau = algorithms::rnea(model, &mut data, &q, &v, &a)?.clone();
-        let m = algorithms::crba(model, &mut data, &q)?.clone();
-        let c = algorithms::coriolis_matrix(model, &mut data, &q, &v)?.clone();
-        let g = algorithms::generalized_gravity(model, &mut data, &q)?.clone();
-        algorithms::frame_jacobian_time_variation(model, &mut data, &q, &v, frame, rf)?;
-        let placement = algorithms::frame_placement(model, &data, frame)?;
-        let pick = |x: &[f64]| perm.iter().map(|&i| x[i]).collect::<Vec<f64>>();
-        let square = |mat: &nalgebra::DMatrix<f64>| {
-            perm.iter()
-                .map(|&r| perm.iter().map(|&c| mat[(r, c)]).collect())
-                .collect()
-        };
-        let jac = |mat: &nalgebra::Matrix6xX<f64>| {
-            (0..6)
-                .map(|r| perm.iter().map(|&c| mat[(r, c)]).collect())
-                .collect()
-        };
-        let r = placement.rot;
-        samples.push(SampleResult {
-            tau: pick(tau.as_slice()),
-            m: square(&m),
-            c: square(&c),
-            g: pick(g.as_slice()),
-            j: jac(&data.j),
-            jdot: jac(&data.jdot),
-            position: [placement.trans.x, placement.trans.y, placement.trans.z],
-            rotation: [
-                [r[(0, 0)], r[(0, 1)], r[(0, 2)]],
-                [r[(1, 0)], r[(1, 1)], r[(1, 2)]],
-                [r[(2, 0)], r[(2, 1)], r[(2, 2)]],
-            ],
-        });
+        samples.push(evaluate_sample(
+            model, &mut data, &order, frame, rf, request, k,
+        )?);
     }
     Ok(SampleReport {
         joints: request.joints.clone(),
         link: model.frames[frame].name.clone(),
         samples,
     })
+}
+
+/// The quantities at the `k`-th requested state, in the request's joint order.
+fn evaluate_sample(
+    model: &Model,
+    data: &mut Data,
+    order: &JointOrder,
+    frame: usize,
+    rf: ReferenceFrame,
+    request: &SampleRequest,
+    k: usize,
+) -> Result<SampleResult, SampleError> {
+    let q = order.to_model("q", k, &request.q[k])?;
+    let v = order.to_model("v", k, &request.v[k])?;
+    let a = order.to_model("a", k, &request.a[k])?;
+    let tau = algorithms::rnea(model, data, &q, &v, &a)?.clone();
+    let m = algorithms::crba(model, data, &q)?.clone();
+    let c = algorithms::coriolis_matrix(model, data, &q, &v)?.clone();
+    let g = algorithms::generalized_gravity(model, data, &q)?.clone();
+    algorithms::frame_jacobian_time_variation(model, data, &q, &v, frame, rf)?;
+    let placement = algorithms::frame_placement(model, data, frame)?;
+    let r = placement.rot;
+    Ok(SampleResult {
+        tau: order.pick(tau.as_slice()),
+        m: order.square(&m),
+        c: order.square(&c),
+        g: order.pick(g.as_slice()),
+        j: order.jacobian(&data.j),
+        jdot: order.jacobian(&data.jdot),
+        position: [placement.trans.x, placement.trans.y, placement.trans.z],
+        rotation: [
+            [r[(0, 0)], r[(0, 1)], r[(0, 2)]],
+            [r[(1, 0)], r[(1, 1)], r[(1, 2)]],
+            [r[(2, 0)], r[(2, 1)], r[(2, 2)]],
+        ],
+    })
+}
+
+/// The request's joint order: entry `k` is the model index of the `k`-th listed joint; every
+/// moving joint of the model is listed exactly once.
+struct JointOrder(Vec<usize>);
+
+impl JointOrder {
+    fn of_request(model: &Model, joints: &[String]) -> Result<Self, SampleError> {
+        let names = model.joint_names().join(", ");
+        let mut perm = Vec::with_capacity(joints.len());
+        for name in joints {
+            let id = model
+                .joint_id(name)
+                .ok_or_else(|| SampleError::UnknownJoint(name.clone(), names.clone()))?;
+            if perm.contains(&id) {
+                return Err(SampleError::DuplicateJoint(name.clone()));
+            }
+            perm.push(id);
+        }
+        if perm.len() != model.nv() {
+            let missing: Vec<&str> = model
+                .joints
+                .iter()
+                .enumerate()
+                .filter(|(i, _)| !perm.contains(i))
+                .map(|(_, j)| j.name.as_str())
+                .collect();
+            return Err(SampleError::MissingJoints {
+                given: perm.len(),
+                expected: model.nv(),
+                missing: missing.join(", "),
+            });
+        }
+        Ok(Self(perm))
+    }
+
+    /// A request vector (`field[index]`, one value per listed joint) in the model's order.
+    fn to_model(
+        &self,
+        field: &'static str,
+        index: usize,
+        x: &[f64],
+    ) -> Result<Vec<f64>, SampleError> {
+        let n = self.0.len();
+        if x.len() != n {
+            return Err(SampleError::Length {
+                field,
+                index,
+                got: x.len(),
+                expected: n,
+            });
+        }
+        if x.iter().any(|v| !v.is_finite()) {
+            return Err(SampleError::NonFinite { field, index });
+        }
+        let mut out = vec![0.0; n];
+        for (k, &i) in self.0.iter().enumerate() {
+            out[i] = x[k];
+        }
+        Ok(out)
+    }
+
+    /// A model-ordered vector in the request's order.
+    fn pick(&self, x: &[f64]) -> Vec<f64> {
+        self.0.iter().map(|&i| x[i]).collect()
+    }
+
+    /// A model-ordered square matrix with rows and columns in the request's order.
+    fn square(&self, mat: &nalgebra::DMatrix<f64>) -> Vec<Vec<f64>> {
+        self.0
+            .iter()
+            .map(|&r| self.0.iter().map(|&c| mat[(r, c)]).collect())
+            .collect()
+    }
+
+    /// A 6 x nv Jacobian with columns in the request's order.
+    fn jacobian(&self, mat: &nalgebra::Matrix6xX<f64>) -> Vec<Vec<f64>> {
+        (0..6)
+            .map(|r| self.0.iter().map(|&c| mat[(r, c)]).collect())
+            .collect()
+    }
 }
