@@ -65,76 +65,116 @@ fn element_label(tag: &str, name: Option<&str>) -> String {
 /// element (link, joint, material, ...) at a time, so that the first element urdf-rs rejects on
 /// its own is named with its line.
 fn locate_parse_error(text: &str, reason: &str) -> String {
-    use xml::reader::{EventReader, XmlEvent};
-    // Byte offset of each line start, to cut top-level elements out of the text.
-    let line_starts: Vec<usize> = std::iter::once(0)
-        .chain(text.match_indices('\n').map(|(i, _)| i + 1))
-        .collect();
-    let offset = |row: u64, col: u64| -> usize {
-        let start = line_starts.get(row as usize).copied().unwrap_or(text.len());
-        text[start..]
-            .char_indices()
-            .nth(col as usize)
-            .map_or(text.len(), |(i, _)| start + i)
+    let outline = match Outline::read(text) {
+        Ok(outline) => outline,
+        Err(syntax) => return syntax,
     };
-    let mut reader = EventReader::new(text.as_bytes());
-    let mut open: Vec<String> = Vec::new();
-    // (label, line, start offset) of each top-level element, and where the root closes.
-    let mut top: Vec<(String, u64, usize)> = Vec::new();
-    let mut root_end = text.len();
-    let mut root_line = 1;
-    loop {
-        let pos = xml::common::Position::position(&reader);
-        match reader.next() {
-            Ok(XmlEvent::StartElement {
-                name, attributes, ..
-            }) => {
-                let n = attributes
-                    .iter()
-                    .find(|a| a.name.local_name == "name")
-                    .map(|a| a.value.as_str());
-                let label = element_label(&name.local_name, n);
-                if open.is_empty() {
-                    root_line = pos.row + 1;
-                } else if open.len() == 1 {
-                    top.push((label.clone(), pos.row + 1, offset(pos.row, pos.column)));
-                }
-                open.push(label);
-            }
-            Ok(XmlEvent::EndElement { .. }) => {
-                open.pop();
-                if open.is_empty() {
-                    root_end = offset(pos.row, pos.column);
-                }
-            }
-            Ok(XmlEvent::EndDocument) => break,
-            Ok(_) => {}
-            Err(e) => {
-                let p = xml::common::Position::position(&e);
-                // The innermost open elements, from the nearest named link or joint.
-                let from = open
-                    .iter()
-                    .rposition(|l| l.starts_with("link '") || l.starts_with("joint '"))
-                    .unwrap_or(open.len().saturating_sub(1));
-                let inside = if open.is_empty() {
-                    String::new()
-                } else {
-                    format!(", inside {}", open[from..].join(" > "))
-                };
-                return format!(
-                    "line {}, column {}{inside}: {}",
-                    p.row + 1,
-                    p.column + 1,
-                    e.msg()
-                );
-            }
-        }
-    }
-    if top.is_empty() && open.is_empty() && root_end == text.len() {
+    if outline.top.is_empty() && outline.all_closed && outline.root_end == text.len() {
         return format!("{reason} (the document has no <robot> element)");
     }
+    if let Some(rejected) = first_rejected_element(text, &outline) {
+        return rejected;
+    }
+    format!("<robot> (line {}): {reason}", outline.root_line)
+}
+
+/// A well-formed document as the XML reader sees it: its top-level elements and its root.
+struct Outline {
+    /// (label, line, start offset) of each top-level element.
+    top: Vec<(String, u64, usize)>,
+    /// Where the root element closes (the end of the text when it does not).
+    root_end: usize,
+    /// The line of the root element's start.
+    root_line: u64,
+    /// Whether every element opened was closed.
+    all_closed: bool,
+}
+
+impl Outline {
+    /// Reads `text` through; an XML syntax error is returned as the message that locates it.
+    fn read(text: &str) -> Result<Outline, String> {
+        use xml::reader::{EventReader, XmlEvent};
+        // Byte offset of each line start, to cut top-level elements out of the text.
+        let line_starts: Vec<usize> = std::iter::once(0)
+            .chain(text.match_indices('\n').map(|(i, _)| i + 1))
+            .collect();
+        let offset = |row: u64, col: u64| -> usize {
+            let start = line_starts.get(row as usize).copied().unwrap_or(text.len());
+            text[start..]
+                .char_indices()
+                .nth(col as usize)
+                .map_or(text.len(), |(i, _)| start + i)
+        };
+        let mut reader = EventReader::new(text.as_bytes());
+        let mut open: Vec<String> = Vec::new();
+        let mut outline = Outline {
+            top: Vec::new(),
+            root_end: text.len(),
+            root_line: 1,
+            all_closed: false,
+        };
+        loop {
+            let pos = xml::common::Position::position(&reader);
+            match reader.next() {
+                Ok(XmlEvent::StartElement {
+                    name, attributes, ..
+                }) => {
+                    let n = attributes
+                        .iter()
+                        .find(|a| a.name.local_name == "name")
+                        .map(|a| a.value.as_str());
+                    let label = element_label(&name.local_name, n);
+                    if open.is_empty() {
+                        outline.root_line = pos.row + 1;
+                    } else if open.len() == 1 {
+                        let start = offset(pos.row, pos.column);
+                        outline.top.push((label.clone(), pos.row + 1, start));
+                    }
+                    open.push(label);
+                }
+                Ok(XmlEvent::EndElement { .. }) => {
+                    open.pop();
+                    if open.is_empty() {
+                        outline.root_end = offset(pos.row, pos.column);
+                    }
+                }
+                Ok(XmlEvent::EndDocument) => break,
+                Ok(_) => {}
+                Err(e) => return Err(syntax_error(&open, &e)),
+            }
+        }
+        outline.all_closed = open.is_empty();
+        Ok(outline)
+    }
+}
+
+/// An XML syntax error at its line and column, inside the innermost open elements (from the
+/// nearest named link or joint).
+fn syntax_error(open: &[String], e: &xml::reader::Error) -> String {
+    let p = xml::common::Position::position(e);
+    let from = open
+        .iter()
+        .rposition(|l| l.starts_with("link '") || l.starts_with("joint '"))
+        .unwrap_or(open.len().saturating_sub(1));
+    let inside = if open.is_empty() {
+        String::new()
+    } else {
+        format!(", inside {}", open[from..].join(" > "))
+    };
+    format!(
+        "line {}, column {}{inside}: {}",
+        p.row + 1,
+        p.column + 1,
+        e.msg()
+    )
+}
+
+/// Re-parses each top-level element alone in a `<robot>`; the first one urdf-rs rejects, named
+/// with its line and the reason.
+fn first_rejected_element(text: &str, outline: &Outline) -> Option<String> {
+    let top = &outline.top;
     for (i, (label, line, start)) in top.iter().enumerate() {
-        let end = top.get(i + 1).map_or(root_end, |t| t.2);
+        let end = top.get(i + 1).map_or(outline.root_end, |t| t.2);
         let one = format!(
             "<robot name=\"r\">{}</robot>",
             &text[*start..end.max(*start)]
@@ -142,11 +182,15 @@ fn locate_parse_error(text: &str, reason: &str) -> String {
         let alone = std::panic::catch_unwind(|| urdf_rs::read_from_string(&one));
         match alone {
             Ok(Ok(_)) => {}
-            Ok(Err(e)) => return format!("{label} (line {line}): {e}"),
-            Err(_) => return format!("{label} (line {line}): the XML parser failed on it"),
+            Ok(Err(e)) => return Some(format!("{label} (line {line}): {e}")),
+            Err(_) => {
+                return Some(format!(
+                    "{label} (line {line}): the XML parser failed on it"
+                ))
+            }
         }
     }
-    format!("<robot> (line {root_line}): {reason}")
+    None
 }
 
 fn finite(element: &str, field: &'static str, values: &[f64]) -> Result<(), ModelError> {
@@ -375,60 +419,11 @@ impl<'a> Builder<'a> {
         let element = format!("joint '{}'", j.name);
         let origin = x.compose(&pose(&element, &j.origin)?);
         let child = self.link_index[j.child.link.as_str()];
-        let kind = match j.joint_type {
-            urdf_rs::JointType::Fixed => return Ok((child, carrier, origin)),
-            urdf_rs::JointType::Revolute => JointKind::Revolute,
-            urdf_rs::JointType::Continuous => JointKind::Continuous,
-            urdf_rs::JointType::Prismatic => JointKind::Prismatic,
-            ref other => {
-                return Err(ModelError::UnsupportedJoint {
-                    joint: j.name.clone(),
-                    kind: format!("{other:?}").to_lowercase(),
-                })
-            }
+        let Some(kind) = moving_kind(j)? else {
+            return Ok((child, carrier, origin));
         };
-        finite(&element, "axis", &j.axis.xyz.0)?;
-        let axis = Vector3::from(j.axis.xyz.0);
-        if axis.norm() < 1e-12 {
-            return Err(ModelError::ZeroAxis(j.name.clone()));
-        }
-        let lim = &j.limit;
-        // In URDF 1.2 an omitted limit is no limit: urdf-rs gives -inf / inf for it. Any other
-        // non-finite value (NaN, a lower limit of +inf, ...) is an error.
-        let unbounded = |v: f64, inf: f64| if v == inf { 0.0 } else { v };
-        finite(
-            &element,
-            "limit",
-            &[
-                unbounded(lim.lower, f64::NEG_INFINITY),
-                unbounded(lim.upper, f64::INFINITY),
-                unbounded(lim.effort, f64::INFINITY),
-                unbounded(lim.velocity, f64::INFINITY),
-            ],
-        )?;
-        let positive_or_inf = |v: f64| if v > 0.0 { v } else { f64::INFINITY };
-        let limits = if kind == JointKind::Continuous || (lim.lower == 0.0 && lim.upper == 0.0) {
-            JointLimits {
-                lower: f64::NEG_INFINITY,
-                upper: f64::INFINITY,
-                effort: positive_or_inf(lim.effort),
-                velocity: positive_or_inf(lim.velocity),
-            }
-        } else {
-            if lim.lower > lim.upper {
-                return Err(ModelError::InvertedLimits {
-                    joint: j.name.clone(),
-                    lower: lim.lower,
-                    upper: lim.upper,
-                });
-            }
-            JointLimits {
-                lower: lim.lower,
-                upper: lim.upper,
-                effort: positive_or_inf(lim.effort),
-                velocity: positive_or_inf(lim.velocity),
-            }
-        };
+        let axis = joint_axis(&element, j)?;
+        let limits = joint_limits(&element, j, kind)?;
         let mimic = j.mimic.as_ref().map(|m| m.joint.clone());
         if let Some(m) = &mimic {
             self.model.warnings.push(format!(
@@ -451,4 +446,73 @@ impl<'a> Builder<'a> {
         self.model.body_parts.push(Vec::new());
         Ok((child, Some(index), Se3::identity()))
     }
+}
+
+/// The kind of a moving joint; `None` for a fixed joint.
+fn moving_kind(j: &urdf_rs::Joint) -> Result<Option<JointKind>, ModelError> {
+    match j.joint_type {
+        urdf_rs::JointType::Fixed => Ok(None),
+        urdf_rs::JointType::Revolute => Ok(Some(JointKind::Revolute)),
+        urdf_rs::JointType::Continuous => Ok(Some(JointKind::Continuous)),
+        urdf_rs::JointType::Prismatic => Ok(Some(JointKind::Prismatic)),
+        ref other => Err(ModelError::UnsupportedJoint {
+            joint: j.name.clone(),
+            kind: format!("{other:?}").to_lowercase(),
+        }),
+    }
+}
+
+/// A moving joint's axis: finite and not zero (normalised where the joint is built).
+fn joint_axis(element: &str, j: &urdf_rs::Joint) -> Result<Vector3<f64>, ModelError> {
+    finite(element, "axis", &j.axis.xyz.0)?;
+    let axis = Vector3::from(j.axis.xyz.0);
+    if axis.norm() < 1e-12 {
+        return Err(ModelError::ZeroAxis(j.name.clone()));
+    }
+    Ok(axis)
+}
+
+/// A moving joint's limits: a continuous joint, or one with lower = upper = 0, has no position
+/// limits; an effort or velocity limit that is not positive is no limit.
+fn joint_limits(
+    element: &str,
+    j: &urdf_rs::Joint,
+    kind: JointKind,
+) -> Result<JointLimits, ModelError> {
+    let lim = &j.limit;
+    // In URDF 1.2 an omitted limit is no limit: urdf-rs gives -inf / inf for it. Any other
+    // non-finite value (NaN, a lower limit of +inf, ...) is an error.
+    let unbounded = |v: f64, inf: f64| if v == inf { 0.0 } else { v };
+    finite(
+        element,
+        "limit",
+        &[
+            unbounded(lim.lower, f64::NEG_INFINITY),
+            unbounded(lim.upper, f64::INFINITY),
+            unbounded(lim.effort, f64::INFINITY),
+            unbounded(lim.velocity, f64::INFINITY),
+        ],
+    )?;
+    let positive_or_inf = |v: f64| if v > 0.0 { v } else { f64::INFINITY };
+    if kind == JointKind::Continuous || (lim.lower == 0.0 && lim.upper == 0.0) {
+        return Ok(JointLimits {
+            lower: f64::NEG_INFINITY,
+            upper: f64::INFINITY,
+            effort: positive_or_inf(lim.effort),
+            velocity: positive_or_inf(lim.velocity),
+        });
+    }
+    if lim.lower > lim.upper {
+        return Err(ModelError::InvertedLimits {
+            joint: j.name.clone(),
+            lower: lim.lower,
+            upper: lim.upper,
+        });
+    }
+    Ok(JointLimits {
+        lower: lim.lower,
+        upper: lim.upper,
+        effort: positive_or_inf(lim.effort),
+        velocity: positive_or_inf(lim.velocity),
+    })
 }
