@@ -326,6 +326,149 @@ fn line_angle(a: &Vector3<f64>, b: &Vector3<f64>) -> f64 {
     c.atan2(d)
 }
 
+/// The active joints of the full model (sorted, root first) and its configuration with every
+/// locked joint at its angle in `spec.locked` (others at 0).
+fn select_joints(
+    model: &Model,
+    spec: &PlanarTaskSpec,
+) -> Result<([usize; 2], Vec<f64>), TaskError> {
+    let mut active_full = [0usize; 2];
+    for (slot, name) in active_full.iter_mut().zip(&spec.active) {
+        *slot = model
+            .joint_id(name)
+            .ok_or_else(|| TaskError::UnknownJoint(name.clone()))?;
+    }
+    if active_full[0] == active_full[1] {
+        return Err(TaskError::SameJoint(spec.active[0].clone()));
+    }
+    active_full.sort_unstable();
+    let mut q_full = vec![0.0; model.nv()];
+    for (name, angle) in &spec.locked {
+        let j = model
+            .joint_id(name)
+            .ok_or_else(|| TaskError::UnknownJoint(name.clone()))?;
+        if active_full.contains(&j) {
+            return Err(TaskError::LockedActive(name.clone()));
+        }
+        if !angle.is_finite() {
+            return Err(TaskError::NonFinite("locked joint angle"));
+        }
+        q_full[j] = *angle;
+    }
+    Ok((active_full, q_full))
+}
+
+/// Both active joints of the reduced model move the end link: it is carried by joint 1, whose
+/// parent is joint 0.
+fn check_moved(
+    reduced: &Model,
+    end_frame: usize,
+    active: &[String; 2],
+    end_link: &str,
+) -> Result<(), TaskError> {
+    let not_moved = |j: usize| TaskError::NotMovedBy {
+        joint: active[j].clone(),
+        end_link: end_link.to_string(),
+    };
+    match reduced.frames[end_frame].parent_joint {
+        Some(1) => {}
+        _ => return Err(not_moved(1)),
+    }
+    if reduced.joints[1].parent != Some(0) {
+        return Err(not_moved(0));
+    }
+    Ok(())
+}
+
+/// A given plane: orthonormal axes, a finite origin and a normal parallel to the joints' normal
+/// `n0` (within `angle_tol`).
+fn checked_plane(p: TaskPlane, n0: &Vector3<f64>, angle_tol: f64) -> Result<TaskPlane, TaskError> {
+    let (n1, n2, dot) = (p.e1.norm(), p.e2.norm(), p.e1.dot(&p.e2));
+    let ok = |x: f64| x.is_finite() && x.abs() <= 1e-9;
+    let finite_origin = p.origin.iter().all(|x| x.is_finite());
+    if !(ok(n1 - 1.0) && ok(n2 - 1.0) && ok(dot) && finite_origin) {
+        return Err(TaskError::InvalidPlane {
+            e1_norm: n1,
+            e2_norm: n2,
+            dot,
+        });
+    }
+    let angle = line_angle(&p.normal(), n0);
+    if angle > angle_tol {
+        return Err(TaskError::PlaneNotNormalToAxes {
+            angle,
+            tolerance: angle_tol,
+        });
+    }
+    Ok(p)
+}
+
+/// The Jacobian is regular somewhere on the grid: the largest smallest singular value found
+/// exceeds the threshold (as a singular value; at least 1e-12).
+fn check_regular(max_sigma_min: f64, spec: &PlanarTaskSpec) -> Result<(), TaskError> {
+    let sigma_threshold = match spec.singularity_measure {
+        SingularityMeasure::SmallestSingularValue => spec.singularity_threshold,
+        SingularityMeasure::Determinant => spec.singularity_threshold.sqrt(),
+    };
+    if max_sigma_min <= sigma_threshold.max(1e-12) {
+        return Err(TaskError::DegenerateJacobian {
+            max_sigma_min,
+            threshold: sigma_threshold.max(1e-12),
+        });
+    }
+    Ok(())
+}
+
+/// The motion check of [`PlanarTask::new`] over a grid of the active joints' range, for the
+/// reduced model, its end frame and the task plane (`normal`, the end link's offset `d_ref`
+/// along it, in-plane axes `e`).
+struct GridCheck<'a> {
+    model: &'a Model,
+    active: &'a [String; 2],
+    end_frame: usize,
+    normal: Vector3<f64>,
+    d_ref: f64,
+    e: Matrix3x2<f64>,
+    tol: PlanarTolerances,
+}
+
+impl GridCheck<'_> {
+    /// Over `tol.samples`^2 points (at least 2 x 2) of `ranges`: the axes stay parallel and the
+    /// end link stays in its plane; returns the largest smallest singular value of `J` met.
+    fn max_sigma_min(&self, data: &mut Data, ranges: [(f64, f64); 2]) -> Result<f64, TaskError> {
+        let (model, tol) = (self.model, &self.tol);
+        let ns = tol.samples.max(2);
+        let mut max_sigma_min: f64 = 0.0;
+        let at = |k: usize, (lo, hi): (f64, f64)| lo + (hi - lo) * k as f64 / (ns - 1) as f64;
+        for a in 0..ns {
+            for b in 0..ns {
+                let q = [at(a, ranges[0]), at(b, ranges[1])];
+                joint_normal(model, data, &q, self.active, tol.angle)?;
+                frame_jacobian(
+                    model,
+                    data,
+                    &q,
+                    self.end_frame,
+                    ReferenceFrame::LocalWorldAligned,
+                )?;
+                let jl = data.j.fixed_view::<3, 2>(0, 0).into_owned();
+                let p = data.o_m_f[self.end_frame].trans;
+                let distance = (self.normal.dot(&p) - self.d_ref).abs();
+                if !(distance <= tol.distance) {
+                    return Err(TaskError::LeavesPlane {
+                        q,
+                        distance,
+                        tolerance: tol.distance,
+                    });
+                }
+                let (_, smin) = singular_values(&(self.e.transpose() * jl));
+                max_sigma_min = max_sigma_min.max(smin);
+            }
+        }
+        Ok(max_sigma_min)
+    }
+}
+
 impl PlanarTask {
     /// Builds the task and checks that the arm is planar-projectable.
     ///
@@ -353,50 +496,18 @@ impl PlanarTask {
     /// With a given plane the end effector may move in a plane parallel to it; `y` are then the
     /// coordinates of its projection and [`PlanarTask::plane_offset`] the distance.
     pub fn new(model: &Model, spec: &PlanarTaskSpec) -> Result<PlanarTask, TaskError> {
-        let end_full = model
+        // Frames keep their indices in the reduced model.
+        let end_frame = model
             .frame_id(&spec.end_link)
             .ok_or_else(|| TaskError::UnknownLink(spec.end_link.clone()))?;
-        let mut active_full = [0usize; 2];
-        for (slot, name) in active_full.iter_mut().zip(&spec.active) {
-            *slot = model
-                .joint_id(name)
-                .ok_or_else(|| TaskError::UnknownJoint(name.clone()))?;
-        }
-        if active_full[0] == active_full[1] {
-            return Err(TaskError::SameJoint(spec.active[0].clone()));
-        }
-        active_full.sort_unstable();
-        let mut q_full = vec![0.0; model.nv()];
-        for (name, angle) in &spec.locked {
-            let j = model
-                .joint_id(name)
-                .ok_or_else(|| TaskError::UnknownJoint(name.clone()))?;
-            if active_full.contains(&j) {
-                return Err(TaskError::LockedActive(name.clone()));
-            }
-            if !angle.is_finite() {
-                return Err(TaskError::NonFinite("locked joint angle"));
-            }
-            q_full[j] = *angle;
-        }
+        let (active_full, q_full) = select_joints(model, spec)?;
         let locks: Vec<(usize, f64)> = (0..model.nv())
             .filter(|j| !active_full.contains(j))
             .map(|j| (j, q_full[j]))
             .collect();
         let reduced = model.locked(&locks)?;
         let active = active_full.map(|j| model.joints[j].name.clone());
-        let end_frame = end_full; // frames keep their indices in the reduced model
-        let not_moved = |j: usize| TaskError::NotMovedBy {
-            joint: active[j].clone(),
-            end_link: spec.end_link.clone(),
-        };
-        match reduced.frames[end_frame].parent_joint {
-            Some(1) => {}
-            _ => return Err(not_moved(1)),
-        }
-        if reduced.joints[1].parent != Some(0) {
-            return Err(not_moved(0));
-        }
+        check_moved(&reduced, end_frame, &active, &spec.end_link)?;
         let tol = spec.tolerances;
         if !(spec.singularity_threshold >= 0.0) {
             return Err(TaskError::InvalidOption(format!(
@@ -416,73 +527,24 @@ impl PlanarTask {
         let (n0, _) = joint_normal(&reduced, &mut data, &q_ref, &active, tol.angle)?;
         forward_kinematics(&reduced, &mut data, &q_ref)?;
         let p_ref = frame_placement(&reduced, &data, end_frame)?.trans;
-        let plane_given = spec.plane.is_some();
         let plane = match spec.plane {
-            Some(p) => {
-                let (n1, n2, dot) = (p.e1.norm(), p.e2.norm(), p.e1.dot(&p.e2));
-                let ok = |x: f64| x.is_finite() && x.abs() <= 1e-9;
-                let finite_origin = p.origin.iter().all(|x| x.is_finite());
-                if !(ok(n1 - 1.0) && ok(n2 - 1.0) && ok(dot) && finite_origin) {
-                    return Err(TaskError::InvalidPlane {
-                        e1_norm: n1,
-                        e2_norm: n2,
-                        dot,
-                    });
-                }
-                let angle = line_angle(&p.normal(), &n0);
-                if angle > tol.angle {
-                    return Err(TaskError::PlaneNotNormalToAxes {
-                        angle,
-                        tolerance: tol.angle,
-                    });
-                }
-                p
-            }
+            Some(p) => checked_plane(p, &n0, tol.angle)?,
             None => default_plane(&n0, &p_ref),
         };
         let normal = plane.normal();
         let e = Matrix3x2::from_columns(&[plane.e1, plane.e2]);
-        // Grid check: axes stay parallel, the end link stays in its plane, J is somewhere regular.
-        let ns = tol.samples.max(2);
-        let mut max_sigma_min: f64 = 0.0;
-        let d_ref = normal.dot(&p_ref);
-        let at = |k: usize, (lo, hi): (f64, f64)| lo + (hi - lo) * k as f64 / (ns - 1) as f64;
-        for a in 0..ns {
-            for b in 0..ns {
-                let q = [at(a, ranges[0]), at(b, ranges[1])];
-                joint_normal(&reduced, &mut data, &q, &active, tol.angle)?;
-                frame_jacobian(
-                    &reduced,
-                    &mut data,
-                    &q,
-                    end_frame,
-                    ReferenceFrame::LocalWorldAligned,
-                )?;
-                let jl = data.j.fixed_view::<3, 2>(0, 0).into_owned();
-                let p = data.o_m_f[end_frame].trans;
-                let distance = (normal.dot(&p) - d_ref).abs();
-                if !(distance <= tol.distance) {
-                    return Err(TaskError::LeavesPlane {
-                        q,
-                        distance,
-                        tolerance: tol.distance,
-                    });
-                }
-                let (_, smin) = singular_values(&(e.transpose() * jl));
-                max_sigma_min = max_sigma_min.max(smin);
-            }
-        }
-        let sigma_threshold = match spec.singularity_measure {
-            SingularityMeasure::SmallestSingularValue => spec.singularity_threshold,
-            SingularityMeasure::Determinant => spec.singularity_threshold.sqrt(),
+        let grid = GridCheck {
+            model: &reduced,
+            active: &active,
+            end_frame,
+            normal,
+            d_ref: normal.dot(&p_ref),
+            e,
+            tol,
         };
-        if max_sigma_min <= sigma_threshold.max(1e-12) {
-            return Err(TaskError::DegenerateJacobian {
-                max_sigma_min,
-                threshold: sigma_threshold.max(1e-12),
-            });
-        }
-        let offset = if plane_given {
+        let max_sigma_min = grid.max_sigma_min(&mut data, ranges)?;
+        check_regular(max_sigma_min, spec)?;
+        let offset = if spec.plane.is_some() {
             normal.dot(&(p_ref - plane.origin))
         } else {
             0.0
