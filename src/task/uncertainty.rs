@@ -53,7 +53,7 @@ use nalgebra::{Matrix2, Vector2};
 use rand::{Rng, SeedableRng};
 use serde::{Deserialize, Serialize};
 
-use super::planar::{singular_values, PlanarTask, TaskState};
+use super::planar::{singular_values, PlanarTask, TaskState, TaskWorkspace};
 use super::TaskError;
 
 /// What rho needs at one instant: the nominal task state at `(q, qd)` (it carries `qd`, `J`,
@@ -294,89 +294,12 @@ pub fn derive_bounds(
             options.margin
         )));
     }
-    let range = match options.range {
-        Some(r) => {
-            if !r.iter().flatten().all(|x| x.is_finite()) || r[0][0] > r[0][1] || r[1][0] > r[1][1]
-            {
-                return Err(TaskError::InvalidOption(format!("bad range {r:?}")));
-            }
-            r
-        }
-        None => {
-            let (a, b) = (task.joint_range(0)?, task.joint_range(1)?);
-            [[a.0, a.1], [b.0, b.1]]
-        }
-    };
-    let configs: Vec<[f64; 2]> = match options.sampling {
-        BoundsSampling::Grid { per_joint } => {
-            if per_joint < 2 {
-                return Err(TaskError::InvalidOption(
-                    "grid needs >= 2 points per joint".into(),
-                ));
-            }
-            let at =
-                |k: usize, r: [f64; 2]| r[0] + (r[1] - r[0]) * k as f64 / (per_joint - 1) as f64;
-            (0..per_joint)
-                .flat_map(|a| (0..per_joint).map(move |b| [at(a, range[0]), at(b, range[1])]))
-                .collect()
-        }
-        BoundsSampling::Random { samples, seed } => {
-            if samples == 0 {
-                return Err(TaskError::InvalidOption(
-                    "random sampling needs >= 1 sample".into(),
-                ));
-            }
-            let mut rng = rand::rngs::SmallRng::seed_from_u64(seed);
-            (0..samples)
-                .map(|_| {
-                    [
-                        rng.gen_range(range[0][0]..=range[0][1]),
-                        rng.gen_range(range[1][0]..=range[1][1]),
-                    ]
-                })
-                .collect()
-        }
-    };
+    let range = sampled_range(task, options.range)?;
+    let configs = sample_configurations(options.sampling, range)?;
     let mut ws = task.workspace();
-    let (mut m_max, mut m_min, mut c_max, mut g_max, mut cs_max, mut gs_max) =
-        (0.0f64, f64::INFINITY, 0.0f64, 0.0f64, 0.0f64, 0.0f64);
-    let (mut am, mut ac, mut ag) = ([0.0; 2], [0.0; 2], [0.0; 2]);
+    let mut ext = Extremes::new();
     for q in &configs {
-        let q = Vector2::new(q[0], q[1]);
-        let mut c_cols = [0.0; 2];
-        let mut cs_cols = [0.0; 2];
-        for (i, e) in [Vector2::x(), Vector2::y()].iter().enumerate() {
-            task.joint_dynamics(&mut ws, &q, e, i == 0)?;
-            let st = &ws.state;
-            c_cols[i] = singular_values(&st.c).0;
-            let mut gs = 0.0;
-            for b in &st.bodies {
-                let (_, cb, gb) = st.body_matrices(b);
-                cs_cols[i] += singular_values(&cb).0;
-                gs += gb.norm();
-            }
-            if i == 0 {
-                let m: Matrix2<f64> = st.m;
-                let eig = m.symmetric_eigenvalues();
-                if eig.max() > m_max {
-                    m_max = eig.max();
-                    am = [q[0], q[1]];
-                }
-                m_min = m_min.min(eig.min());
-                let g = st.g.norm();
-                if g > g_max {
-                    g_max = g;
-                    ag = [q[0], q[1]];
-                }
-                gs_max = gs_max.max(gs);
-            }
-        }
-        let c = (c_cols[0].powi(2) + c_cols[1].powi(2)).sqrt();
-        if c > c_max {
-            c_max = c;
-            ac = [q[0], q[1]];
-        }
-        cs_max = cs_max.max((cs_cols[0].powi(2) + cs_cols[1].powi(2)).sqrt());
+        ext.sample(task, &mut ws, q)?;
     }
     let k = 1.0 + options.margin;
     Ok(DerivedBounds {
@@ -388,14 +311,156 @@ pub fn derive_bounds(
         sampling: options.sampling,
         samples: configs.len(),
         margin: options.margin,
-        m_max: m_max * k,
-        m_min: m_min / k,
-        c_max: c_max * k,
-        g_max: g_max * k,
-        c_sum_max: cs_max * k,
-        g_sum_max: gs_max * k,
-        argmax_m: am,
-        argmax_c: ac,
-        argmax_g: ag,
+        m_max: ext.m_max * k,
+        m_min: ext.m_min / k,
+        c_max: ext.c_max * k,
+        g_max: ext.g_max * k,
+        c_sum_max: ext.cs_max * k,
+        g_sum_max: ext.gs_max * k,
+        argmax_m: ext.argmax_m,
+        argmax_c: ext.argmax_c,
+        argmax_g: ext.argmax_g,
     })
+}
+
+/// The sampled range of the active joints: the given one (finite, lower <= upper), else the
+/// joints' ranges (limits, cut to one turn).
+fn sampled_range(
+    task: &PlanarTask,
+    given: Option<[[f64; 2]; 2]>,
+) -> Result<[[f64; 2]; 2], TaskError> {
+    match given {
+        Some(r) => {
+            if !r.iter().flatten().all(|x| x.is_finite()) || r[0][0] > r[0][1] || r[1][0] > r[1][1]
+            {
+                return Err(TaskError::InvalidOption(format!("bad range {r:?}")));
+            }
+            Ok(r)
+        }
+        None => {
+            let (a, b) = (task.joint_range(0)?, task.joint_range(1)?);
+            Ok([[a.0, a.1], [b.0, b.1]])
+        }
+    }
+}
+
+/// The configurations sampled over `range`: a grid (row by row of the first joint) or seeded
+/// uniform random draws.
+fn sample_configurations(
+    sampling: BoundsSampling,
+    range: [[f64; 2]; 2],
+) -> Result<Vec<[f64; 2]>, TaskError> {
+    match sampling {
+        BoundsSampling::Grid { per_joint } => {
+            if per_joint < 2 {
+                return Err(TaskError::InvalidOption(
+                    "grid needs >= 2 points per joint".into(),
+                ));
+            }
+            let at =
+                |k: usize, r: [f64; 2]| r[0] + (r[1] - r[0]) * k as f64 / (per_joint - 1) as f64;
+            Ok((0..per_joint)
+                .flat_map(|a| (0..per_joint).map(move |b| [at(a, range[0]), at(b, range[1])]))
+                .collect())
+        }
+        BoundsSampling::Random { samples, seed } => {
+            if samples == 0 {
+                return Err(TaskError::InvalidOption(
+                    "random sampling needs >= 1 sample".into(),
+                ));
+            }
+            let mut rng = rand::rngs::SmallRng::seed_from_u64(seed);
+            Ok((0..samples)
+                .map(|_| {
+                    [
+                        rng.gen_range(range[0][0]..=range[0][1]),
+                        rng.gen_range(range[1][0]..=range[1][1]),
+                    ]
+                })
+                .collect())
+        }
+    }
+}
+
+/// The extremes of the sampled norms (before the margin) and where the maxima occur.
+struct Extremes {
+    m_max: f64,
+    m_min: f64,
+    c_max: f64,
+    g_max: f64,
+    /// Of the per-link sums `sum_b |C_b(q, .)|` and `sum_b |G_b|`.
+    cs_max: f64,
+    gs_max: f64,
+    argmax_m: [f64; 2],
+    argmax_c: [f64; 2],
+    argmax_g: [f64; 2],
+}
+
+impl Extremes {
+    fn new() -> Self {
+        Self {
+            m_max: 0.0,
+            m_min: f64::INFINITY,
+            c_max: 0.0,
+            g_max: 0.0,
+            cs_max: 0.0,
+            gs_max: 0.0,
+            argmax_m: [0.0; 2],
+            argmax_c: [0.0; 2],
+            argmax_g: [0.0; 2],
+        }
+    }
+
+    /// Evaluates the dynamics at `q` with `qd = e1`, then `e2` (the two columns of `C`), and
+    /// takes in the norms; `M` and `G` come from the first evaluation.
+    fn sample(
+        &mut self,
+        task: &PlanarTask,
+        ws: &mut TaskWorkspace,
+        q: &[f64; 2],
+    ) -> Result<(), TaskError> {
+        let q = Vector2::new(q[0], q[1]);
+        let mut c_cols = [0.0; 2];
+        let mut cs_cols = [0.0; 2];
+        for (i, e) in [Vector2::x(), Vector2::y()].iter().enumerate() {
+            task.joint_dynamics(ws, &q, e, i == 0)?;
+            let st = &ws.state;
+            c_cols[i] = singular_values(&st.c).0;
+            let mut gs = 0.0;
+            for b in &st.bodies {
+                let (_, cb, gb) = st.body_matrices(b);
+                cs_cols[i] += singular_values(&cb).0;
+                gs += gb.norm();
+            }
+            if i == 0 {
+                self.take_mass_and_gravity(st, &q, gs);
+            }
+        }
+        let c = (c_cols[0].powi(2) + c_cols[1].powi(2)).sqrt();
+        if c > self.c_max {
+            self.c_max = c;
+            self.argmax_c = [q[0], q[1]];
+        }
+        self.cs_max = self
+            .cs_max
+            .max((cs_cols[0].powi(2) + cs_cols[1].powi(2)).sqrt());
+        Ok(())
+    }
+
+    /// The extremes of `M`'s eigenvalues, `|G|` and the per-link sum `gs = sum_b |G_b|` at `q`.
+    fn take_mass_and_gravity(&mut self, st: &TaskState, q: &Vector2<f64>, gs: f64) {
+        let m: Matrix2<f64> = st.m;
+        let eig = m.symmetric_eigenvalues();
+        if eig.max() > self.m_max {
+            self.m_max = eig.max();
+            self.argmax_m = [q[0], q[1]];
+        }
+        self.m_min = self.m_min.min(eig.min());
+        let g = st.g.norm();
+        if g > self.g_max {
+            self.g_max = g;
+            self.argmax_g = [q[0], q[1]];
+        }
+        self.gs_max = self.gs_max.max(gs);
+    }
 }
