@@ -1,6 +1,7 @@
 //! One chart (axes, curves, legend, notes) drawn on a region of a bitmap. Every figure is a few
 //! of these.
 
+use plotters::coord::types::RangedCoordf64;
 use plotters::coord::Shift;
 use plotters::prelude::*;
 
@@ -141,59 +142,18 @@ fn padded((lo, hi): (f64, f64), pad: f64) -> (f64, f64) {
     (lo - pad * span, hi + pad * span)
 }
 
+/// The chart of a panel: f64 data coordinates on both axes.
+type Chart<'a, 'b> =
+    ChartContext<'a, BitMapBackend<'b>, Cartesian2d<RangedCoordf64, RangedCoordf64>>;
+
+/// A legend line: the name, and the dash and style of its sample.
+type LegendEntry = (String, Dash, ShapeStyle);
+
 pub(crate) fn draw(area: &Area<'_>, p: &Panel) -> Result<(), String> {
-    let area = match &p.caption {
-        Some(c) => {
-            let (top, rest) = area.split_vertically(CAPTION_H);
-            let w = top.dim_in_pixel().0 as i32;
-            top.draw(
-                &Label::new((w / 2, CAPTION_H as i32 / 2 + 2), c.as_str(), 20.0)
-                    .align(Align::Centre),
-            )
-            .map_err(|e| e.to_string())?;
-            rest
-        }
-        None => area.clone(),
-    };
+    let area = with_caption(area, p.caption.as_deref())?;
     let sign = if p.y_down { -1.0 } else { 1.0 };
-
-    // x range: fixed, or the data's; curves are clipped to it.
-    let data_x = bounds(p.curves.iter().flat_map(|c| c.x.iter()));
-    let (x0, x1) = match p.x_range {
-        Some((a, b)) if a.is_finite() && b.is_finite() && b > a => (a, b),
-        _ => data_x.map(|r| padded(r, 0.0)).unwrap_or((0.0, 1.0)),
-    };
-    let in_x = |x: f64| x >= x0 && x <= x1;
-    let ys = p.curves.iter().flat_map(|c| {
-        c.x.iter()
-            .zip(&c.y)
-            .filter(|(x, _)| in_x(**x))
-            .map(|(_, y)| sign * *y)
-    });
-    let hl: Vec<f64> = p.hlines.iter().map(|h| sign * h.y).collect();
-    let ys: Vec<f64> = ys.chain(hl.iter().copied()).collect();
-    let (mut y0, mut y1) = bounds(ys.iter())
-        .map(|r| padded(r, 0.06))
-        .unwrap_or((-1.0, 1.0));
-    let (mut x0, mut x1) = (x0, x1);
-
-    if p.equal_aspect {
-        let (w, h) = area.dim_in_pixel();
-        let pw = w
-            .saturating_sub(MARGIN_LEFT + MARGIN_RIGHT + Y_LABEL_AREA)
-            .max(1) as f64;
-        let ph = h
-            .saturating_sub(MARGIN_TOP + MARGIN_BOTTOM + X_LABEL_AREA)
-            .max(1) as f64;
-        let (xs, yss) = ((x1 - x0) / pw, (y1 - y0) / ph);
-        let s = xs.max(yss);
-        let (cx, cy) = ((x0 + x1) / 2.0, (y0 + y1) / 2.0);
-        x0 = cx - s * pw / 2.0;
-        x1 = cx + s * pw / 2.0;
-        y0 = cy - s * ph / 2.0;
-        y1 = cy + s * ph / 2.0;
-    }
-
+    let r = Ranges::of(&area, p, sign);
+    let ((x0, x1), (y0, y1)) = (r.x, r.y);
     let mut chart = ChartBuilder::on(&area)
         .margin_top(MARGIN_TOP)
         .margin_bottom(MARGIN_BOTTOM)
@@ -203,9 +163,103 @@ pub(crate) fn draw(area: &Area<'_>, p: &Panel) -> Result<(), String> {
         .y_label_area_size(Y_LABEL_AREA)
         .build_cartesian_2d(x0..x1, y0..y1)
         .map_err(|e| e.to_string())?;
+    draw_mesh(&mut chart, &r, p.y_down)?;
+    draw_axis_names(&area, &chart, p)?;
+    let legend = draw_lines(&mut chart, p, &r, sign)?;
+    let plot = chart.plotting_area().strip_coord_spec();
+    let at = match p.legend_at {
+        Corner::Auto => auto_corner(&chart, &plot, p, &legend, &r, sign),
+        c => c,
+    };
+    draw_legend(&plot, &legend, at)?;
+    draw_notes(&plot, &p.notes)
+}
 
-    let fx = tick_formatter(x1 - x0, false);
-    let fy = tick_formatter(y1 - y0, p.y_down);
+/// Draws the caption (if any) across the top and returns the area below it.
+fn with_caption<'a>(area: &Area<'a>, caption: Option<&str>) -> Result<Area<'a>, String> {
+    match caption {
+        Some(c) => {
+            let (top, rest) = area.split_vertically(CAPTION_H);
+            let w = top.dim_in_pixel().0 as i32;
+            top.draw(&Label::new((w / 2, CAPTION_H as i32 / 2 + 2), c, 20.0).align(Align::Centre))
+                .map_err(|e| e.to_string())?;
+            Ok(rest)
+        }
+        None => Ok(area.clone()),
+    }
+}
+
+/// The axes' ranges of a panel and the x window its curves are clipped to.
+struct Ranges {
+    /// The fixed x range, or the data's; curves and the y range are taken inside it.
+    clip: (f64, f64),
+    x: (f64, f64),
+    y: (f64, f64),
+}
+
+impl Ranges {
+    /// `sign` is -1 for a panel drawn y downwards (its y values are negated).
+    fn of(area: &Area<'_>, p: &Panel, sign: f64) -> Ranges {
+        let data_x = bounds(p.curves.iter().flat_map(|c| c.x.iter()));
+        let (x0, x1) = match p.x_range {
+            Some((a, b)) if a.is_finite() && b.is_finite() && b > a => (a, b),
+            _ => data_x.map(|r| padded(r, 0.0)).unwrap_or((0.0, 1.0)),
+        };
+        let in_x = |x: f64| x >= x0 && x <= x1;
+        let ys = p.curves.iter().flat_map(|c| {
+            c.x.iter()
+                .zip(&c.y)
+                .filter(|(x, _)| in_x(**x))
+                .map(|(_, y)| sign * *y)
+        });
+        let hl: Vec<f64> = p.hlines.iter().map(|h| sign * h.y).collect();
+        let ys: Vec<f64> = ys.chain(hl.iter().copied()).collect();
+        let (y0, y1) = bounds(ys.iter())
+            .map(|r| padded(r, 0.06))
+            .unwrap_or((-1.0, 1.0));
+        let (x, y) = if p.equal_aspect {
+            equal_aspect(area.dim_in_pixel(), (x0, x1), (y0, y1))
+        } else {
+            ((x0, x1), (y0, y1))
+        };
+        Ranges {
+            clip: (x0, x1),
+            x,
+            y,
+        }
+    }
+
+    fn in_x(&self, x: f64) -> bool {
+        x >= self.clip.0 && x <= self.clip.1
+    }
+}
+
+/// Widens the x or the y range about its centre so that both axes have the same data units per
+/// pixel of the plotting area (an area of `w` x `h` pixels with the margins and label areas).
+fn equal_aspect(
+    (w, h): (u32, u32),
+    (x0, x1): (f64, f64),
+    (y0, y1): (f64, f64),
+) -> ((f64, f64), (f64, f64)) {
+    let pw = w
+        .saturating_sub(MARGIN_LEFT + MARGIN_RIGHT + Y_LABEL_AREA)
+        .max(1) as f64;
+    let ph = h
+        .saturating_sub(MARGIN_TOP + MARGIN_BOTTOM + X_LABEL_AREA)
+        .max(1) as f64;
+    let (xs, yss) = ((x1 - x0) / pw, (y1 - y0) / ph);
+    let s = xs.max(yss);
+    let (cx, cy) = ((x0 + x1) / 2.0, (y0 + y1) / 2.0);
+    (
+        (cx - s * pw / 2.0, cx + s * pw / 2.0),
+        (cy - s * ph / 2.0, cy + s * ph / 2.0),
+    )
+}
+
+/// The grid, the axes and their tick labels.
+fn draw_mesh(chart: &mut Chart<'_, '_>, r: &Ranges, y_down: bool) -> Result<(), String> {
+    let fx = tick_formatter(r.x.1 - r.x.0, false);
+    let fy = tick_formatter(r.y.1 - r.y.0, y_down);
     chart
         .configure_mesh()
         .max_light_lines(4)
@@ -218,9 +272,11 @@ pub(crate) fn draw(area: &Area<'_>, p: &Panel) -> Result<(), String> {
         .light_line_style(RGBColor(238, 238, 238).stroke_width(1))
         .axis_style(BLACK.stroke_width(1))
         .draw()
-        .map_err(|e| e.to_string())?;
+        .map_err(|e| e.to_string())
+}
 
-    // Axis names, centred on the axes.
+/// Axis names, centred on the axes.
+fn draw_axis_names(area: &Area<'_>, chart: &Chart<'_, '_>, p: &Panel) -> Result<(), String> {
     let (xr, yr) = chart.plotting_area().get_pixel_range();
     let base = area.get_base_pixel();
     let (_, h) = area.dim_in_pixel();
@@ -245,9 +301,19 @@ pub(crate) fn draw(area: &Area<'_>, p: &Panel) -> Result<(), String> {
         .align(Align::Centre)
         .vertical(),
     )
-    .map_err(|e| e.to_string())?;
+    .map_err(|e| e.to_string())
+}
 
-    let mut legend: Vec<(String, Dash, ShapeStyle)> = Vec::new();
+/// The reference lines, then the curves (clipped to the x window); returns the legend entries,
+/// curves first and reference lines after.
+fn draw_lines(
+    chart: &mut Chart<'_, '_>,
+    p: &Panel,
+    r: &Ranges,
+    sign: f64,
+) -> Result<Vec<LegendEntry>, String> {
+    let mut legend: Vec<LegendEntry> = Vec::new();
+    let (x0, x1) = r.x;
     for h in &p.hlines {
         let style = h.colour.mix(0.55).stroke_width(1);
         chart
@@ -261,13 +327,12 @@ pub(crate) fn draw(area: &Area<'_>, p: &Panel) -> Result<(), String> {
             legend.push((l.clone(), Dash::Solid, style));
         }
     }
-
     for c in &p.curves {
         let style = c.colour.stroke_width(c.width);
         let runs: Vec<Vec<(f64, f64)>> = c
             .runs()
             .into_iter()
-            .flat_map(|run| clip_x(run, in_x))
+            .flat_map(|run| clip_x(run, |x| r.in_x(x)))
             .map(|run| run.into_iter().map(|(x, y)| (x, sign * y)).collect())
             .collect();
         let dash = c.dash;
@@ -278,51 +343,56 @@ pub(crate) fn draw(area: &Area<'_>, p: &Panel) -> Result<(), String> {
             legend.push((l.clone(), dash, style));
         }
     }
-    // Curves first in the legend, reference lines after.
     legend.rotate_left(p.hlines.iter().filter(|h| h.label.is_some()).count());
+    Ok(legend)
+}
 
-    let plot = chart.plotting_area().strip_coord_spec();
-    let at = match p.legend_at {
-        Corner::Auto => {
-            // Curve points in plot pixels, thinned to a few thousand.
-            let origin = chart.plotting_area().get_base_pixel();
-            let mut pts: Vec<(i32, i32)> = Vec::new();
-            for c in &p.curves {
-                let step = (c.x.len() / 3000).max(1);
-                for (x, y) in c.x.iter().zip(&c.y).step_by(step) {
-                    if x.is_finite() && y.is_finite() && in_x(*x) {
-                        let b = chart.backend_coord(&(*x, sign * *y));
-                        pts.push((b.0 - origin.0, b.1 - origin.1));
-                    }
-                }
+/// The corner whose legend box covers the fewest curve points (ties: upper right first).
+fn auto_corner(
+    chart: &Chart<'_, '_>,
+    plot: &Area<'_>,
+    p: &Panel,
+    legend: &[LegendEntry],
+    r: &Ranges,
+    sign: f64,
+) -> Corner {
+    // Curve points in plot pixels, thinned to a few thousand.
+    let origin = chart.plotting_area().get_base_pixel();
+    let mut pts: Vec<(i32, i32)> = Vec::new();
+    for c in &p.curves {
+        let step = (c.x.len() / 3000).max(1);
+        for (x, y) in c.x.iter().zip(&c.y).step_by(step) {
+            if x.is_finite() && y.is_finite() && r.in_x(*x) {
+                let b = chart.backend_coord(&(*x, sign * *y));
+                pts.push((b.0 - origin.0, b.1 - origin.1));
             }
-            let dim = plot.dim_in_pixel();
-            let (w, h) = legend_size(&legend);
-            [
-                Corner::UpperRight,
-                Corner::UpperLeft,
-                Corner::LowerRight,
-                Corner::LowerLeft,
-            ]
-            .into_iter()
-            .min_by_key(|&c| {
-                let (x, y) = legend_origin(c, (w, h), dim);
-                pts.iter()
-                    .filter(|p| p.0 >= x && p.0 <= x + w && p.1 >= y && p.1 <= y + h)
-                    .count()
-            })
-            .unwrap_or(Corner::UpperRight)
         }
-        c => c,
-    };
-    draw_legend(&plot, &legend, at)?;
-    if !p.notes.is_empty() {
-        for (i, n) in p.notes.iter().enumerate() {
-            plot.draw(
-                &Label::new((10, 16 + 21 * i as i32), n.as_str(), 16.0).colour(RGBColor(190, 0, 0)),
-            )
-            .map_err(|e| e.to_string())?;
-        }
+    }
+    let dim = plot.dim_in_pixel();
+    let (w, h) = legend_size(legend);
+    [
+        Corner::UpperRight,
+        Corner::UpperLeft,
+        Corner::LowerRight,
+        Corner::LowerLeft,
+    ]
+    .into_iter()
+    .min_by_key(|&c| {
+        let (x, y) = legend_origin(c, (w, h), dim);
+        pts.iter()
+            .filter(|p| p.0 >= x && p.0 <= x + w && p.1 >= y && p.1 <= y + h)
+            .count()
+    })
+    .unwrap_or(Corner::UpperRight)
+}
+
+/// The notes in red, one a line, at the top left of the axes.
+fn draw_notes(plot: &Area<'_>, notes: &[String]) -> Result<(), String> {
+    for (i, n) in notes.iter().enumerate() {
+        plot.draw(
+            &Label::new((10, 16 + 21 * i as i32), n.as_str(), 16.0).colour(RGBColor(190, 0, 0)),
+        )
+        .map_err(|e| e.to_string())?;
     }
     Ok(())
 }
@@ -333,7 +403,7 @@ const PAD: i32 = 9;
 const SAMPLE: i32 = 36;
 
 /// Pixel size of the legend box.
-fn legend_size(entries: &[(String, Dash, ShapeStyle)]) -> (i32, i32) {
+fn legend_size(entries: &[LegendEntry]) -> (i32, i32) {
     let text_w = entries
         .iter()
         .map(|(l, _, _)| measure(l, LEGEND_SIZE).0)
@@ -360,11 +430,7 @@ fn legend_origin(at: Corner, (w, h): (i32, i32), (pw, ph): (u32, u32)) -> (i32, 
 }
 
 /// A boxed legend in a corner of the axes: a 36 px sample of each line, then its name.
-fn draw_legend(
-    plot: &Area<'_>,
-    entries: &[(String, Dash, ShapeStyle)],
-    at: Corner,
-) -> Result<(), String> {
+fn draw_legend(plot: &Area<'_>, entries: &[LegendEntry], at: Corner) -> Result<(), String> {
     if entries.is_empty() {
         return Ok(());
     }
