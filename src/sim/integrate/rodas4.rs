@@ -202,92 +202,19 @@ impl<const N: usize> Rodas4<N> {
         self.linearise(f)?;
         let mut stage_failure: Option<E> = None;
         let mut u = [[0.0; N]; 6];
-        let mut stage = [0.0; N];
-        let mut fs = [0.0; N];
         loop {
             let h = self.h;
-            let mut w = -self.jac;
-            for i in 0..N {
-                w[(i, i)] += 1.0 / (h * GAMMA);
-            }
-            let lu = Lu::new(&w);
-            let mut failed: Option<E> = None;
-            let mut ok = lu.is_some();
-            if let Some(lu) = &lu {
-                for s in 0..6 {
-                    if s == 0 {
-                        fs = self.f0;
-                    } else {
-                        for i in 0..N {
-                            let mut acc = self.y[i];
-                            for j in 0..s {
-                                acc += A[s][j] * u[j][i];
-                            }
-                            stage[i] = acc;
-                        }
-                        if let Err(e) = f(self.t + C[s] * h, &stage, &mut fs) {
-                            failed = Some(e);
-                            ok = false;
-                            break;
-                        }
-                        self.stats.evaluations += 1;
-                    }
-                    let mut rhs = fs;
-                    for i in 0..N {
-                        let mut acc = rhs[i] + h * D[s] * self.dfdt[i];
-                        for j in 0..s {
-                            acc += CC[s][j] / h * u[j][i];
-                        }
-                        rhs[i] = acc;
-                    }
-                    u[s] = lu.solve(&rhs);
-                    if !u[s].iter().all(|v| v.is_finite()) {
-                        ok = false;
-                        break;
-                    }
-                }
-            }
-            let mut err = f64::INFINITY;
-            let mut y1 = [0.0; N];
-            if ok {
-                // y1 = the stage-6 argument plus u_6; u_6 itself is the error estimate.
-                let mut acc = 0.0;
-                for i in 0..N {
-                    let mut v = self.y[i];
-                    for j in 0..5 {
-                        v += A[5][j] * u[j][i];
-                    }
-                    y1[i] = v + u[5][i];
-                    let sc = self.tol.atol + self.tol.rtol * self.y[i].abs().max(y1[i].abs());
-                    acc += (u[5][i] / sc).powi(2);
-                }
-                err = (acc / N as f64).sqrt();
-                if !err.is_finite() {
-                    err = f64::INFINITY;
-                }
-            }
+            let (ok, failed) = match self.stages(h, &mut u, f) {
+                Ok(ok) => (ok, None),
+                Err(e) => (false, Some(e)),
+            };
+            let (y1, err) = if ok {
+                self.solution_and_error(&u)
+            } else {
+                ([0.0; N], f64::INFINITY)
+            };
             if err <= 1.0 {
-                self.t_prev = self.t;
-                self.y_prev = self.y;
-                for i in 0..N {
-                    let (mut a, mut b) = (0.0, 0.0);
-                    for j in 0..5 {
-                        a += H1[j] * u[j][i];
-                        b += H2[j] * u[j][i];
-                    }
-                    self.g1[i] = a;
-                    self.g2[i] = b;
-                }
-                self.t += h;
-                self.y = y1;
-                self.f0_valid = false;
-                self.stats.accept(h);
-                let factor = if err == 0.0 {
-                    6.0
-                } else {
-                    (0.9 * err.powf(-0.25)).clamp(0.2, 6.0)
-                };
-                self.h = (h * factor).min(self.tol.max_step);
+                self.accept(h, err, &u, y1);
                 return Ok(());
             }
             if failed.is_some() {
@@ -301,14 +228,115 @@ impl<const N: usize> Rodas4<N> {
                     None => StepUnderflow { t: self.t, h }.into(),
                 });
             }
-            self.stats.rejected += 1;
-            let factor = if err.is_finite() {
-                (0.9 * err.powf(-0.25)).clamp(0.1, 0.5)
-            } else {
-                0.25
-            };
-            self.h = h * factor;
+            self.reject(h, err);
         }
+    }
+
+    /// The six stages `u` of a trial step of size `h` from the integrator's point:
+    /// `W u_s = f(t + c_s h, y + sum_j a_sj u_j) + sum_j (C_sj / h) u_j + h d_s df/dt`.
+    /// `Ok(false)` when `W` is singular or a stage is not finite; a failure of `f` is returned.
+    fn stages<E>(
+        &mut self,
+        h: f64,
+        u: &mut [[f64; N]; 6],
+        f: &mut impl FnMut(f64, &[f64], &mut [f64]) -> Result<(), E>,
+    ) -> Result<bool, E> {
+        let mut w = -self.jac;
+        for i in 0..N {
+            w[(i, i)] += 1.0 / (h * GAMMA);
+        }
+        let Some(lu) = Lu::new(&w) else {
+            return Ok(false);
+        };
+        let mut stage = [0.0; N];
+        let mut fs = [0.0; N];
+        for s in 0..6 {
+            if s == 0 {
+                fs = self.f0;
+            } else {
+                for i in 0..N {
+                    let mut acc = self.y[i];
+                    for j in 0..s {
+                        acc += A[s][j] * u[j][i];
+                    }
+                    stage[i] = acc;
+                }
+                f(self.t + C[s] * h, &stage, &mut fs)?;
+                self.stats.evaluations += 1;
+            }
+            let mut rhs = fs;
+            for i in 0..N {
+                let mut acc = rhs[i] + h * D[s] * self.dfdt[i];
+                for j in 0..s {
+                    acc += CC[s][j] / h * u[j][i];
+                }
+                rhs[i] = acc;
+            }
+            u[s] = lu.solve(&rhs);
+            if !u[s].iter().all(|v| v.is_finite()) {
+                return Ok(false);
+            }
+        }
+        Ok(true)
+    }
+
+    /// The solution at the end of the trial step (the stage-6 argument plus `u_6`) and the
+    /// scaled RMS norm of `u_6`, which is the error estimate (infinite when not finite).
+    fn solution_and_error(&self, u: &[[f64; N]; 6]) -> ([f64; N], f64) {
+        let mut y1 = [0.0; N];
+        let mut acc = 0.0;
+        for i in 0..N {
+            let mut v = self.y[i];
+            for j in 0..5 {
+                v += A[5][j] * u[j][i];
+            }
+            y1[i] = v + u[5][i];
+            let sc = self.tol.atol + self.tol.rtol * self.y[i].abs().max(y1[i].abs());
+            acc += (u[5][i] / sc).powi(2);
+        }
+        let mut err = (acc / N as f64).sqrt();
+        if !err.is_finite() {
+            err = f64::INFINITY;
+        }
+        (y1, err)
+    }
+
+    /// Takes the trial step of size `h` (error `err`, stages `u`, solution `y1`): keeps the
+    /// dense-output data of the step, moves to its end and grows the next step.
+    fn accept(&mut self, h: f64, err: f64, u: &[[f64; N]; 6], y1: [f64; N]) {
+        self.t_prev = self.t;
+        self.y_prev = self.y;
+        for i in 0..N {
+            let (mut a, mut b) = (0.0, 0.0);
+            for j in 0..5 {
+                a += H1[j] * u[j][i];
+                b += H2[j] * u[j][i];
+            }
+            self.g1[i] = a;
+            self.g2[i] = b;
+        }
+        self.t += h;
+        self.y = y1;
+        self.f0_valid = false;
+        self.stats.accept(h);
+        let factor = if err == 0.0 {
+            6.0
+        } else {
+            (0.9 * err.powf(-0.25)).clamp(0.2, 6.0)
+        };
+        self.h = (h * factor).min(self.tol.max_step);
+    }
+
+    /// Rejects the trial step of size `h` (error `err`, infinite after a failed stage): the
+    /// retry is smaller.
+    fn reject(&mut self, h: f64, err: f64) {
+        self.stats.rejected += 1;
+        let factor = if err.is_finite() {
+            (0.9 * err.powf(-0.25)).clamp(0.1, 0.5)
+        } else {
+            0.25
+        };
+        self.h = h * factor;
     }
 }
 
