@@ -380,16 +380,9 @@ fn final_theta(r: &Records, n_params: usize) -> Vec<f64> {
         .unwrap_or_default()
 }
 
-/// The summary of a run from its log; `theta_unit` divides theta-hat's ideal (the
-/// experiment's commands are in `cartesian_unit`s, e.g. mm/s, so theta-hat is in mm/px).
-pub fn summarize(s: &Scenario, lp: &ClosedLoop, log: &RunLog, theta_unit: f64) -> Summary {
+/// The verdict, the tolerance it used and the saturated fraction.
+fn judge(s: &Scenario, log: &RunLog, max_last: f64) -> (Verdict, f64, f64) {
     let r = &log.records;
-    let col = |n: &str| r.column(n).unwrap_or_default();
-    let (final_ec, peak_ec, max_last, rms) = error_figures(r);
-    let peak_tau = col("tau1")
-        .iter()
-        .chain(col("tau2").iter())
-        .fold(0.0f64, |m, x| nan_max(m, x.abs()));
     let tolerance = s
         .sim
         .tracking_tolerance
@@ -407,6 +400,20 @@ pub fn summarize(s: &Scenario, lp: &ClosedLoop, log: &RunLog, theta_unit: f64) -
     } else {
         Verdict::NotTracking
     };
+    (verdict, tolerance, saturated_fraction)
+}
+
+/// The summary of a run from its log; `theta_unit` divides theta-hat's ideal (the
+/// experiment's commands are in `cartesian_unit`s, e.g. mm/s, so theta-hat is in mm/px).
+pub fn summarize(s: &Scenario, lp: &ClosedLoop, log: &RunLog, theta_unit: f64) -> Summary {
+    let r = &log.records;
+    let col = |n: &str| r.column(n).unwrap_or_default();
+    let (final_ec, peak_ec, max_last, rms) = error_figures(r);
+    let peak_tau = col("tau1")
+        .iter()
+        .chain(col("tau2").iter())
+        .fold(0.0f64, |m, x| nan_max(m, x.abs()));
+    let (verdict, tolerance, saturated_fraction) = judge(s, log, max_last);
     let theta_final = final_theta(r, lp.n_params());
     let theta_star: Vec<f64> = lp.theta_star().iter().map(|x| x / theta_unit).collect();
     let theta_error = theta_final

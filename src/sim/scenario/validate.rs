@@ -75,26 +75,6 @@ impl Scenario {
     fn validate_costs(&self) -> Result<(), ScenarioError> {
         let sim = &self.sim;
         let d = sim.duration;
-        let cap = |key: &str, what: &str, n: f64, limit: f64| {
-            if n > limit {
-                Err(invalid(
-                    key,
-                    format!("{what} = {n:.3e}, more than the {limit:.0e} a run may take"),
-                ))
-            } else {
-                Ok(())
-            }
-        };
-        let whole = |key: &str, what: &str, n: f64| {
-            if n < 1.0 - 1e-9 || (n - n.round()).abs() > 1e-6 * n.max(1.0) {
-                Err(invalid(
-                    key,
-                    format!("{what} = {n} must be a whole number >= 1"),
-                ))
-            } else {
-                Ok(())
-            }
-        };
         cap(
             "sim.output_rate",
             "rows (sim.duration * sim.output_rate)",
@@ -120,6 +100,22 @@ impl Scenario {
                 1e9,
             )?;
         }
+        self.validate_sampled_costs()?;
+        if let RhoSection::Derived { grid, .. } = &self.robust.rho {
+            cap(
+                "robust.rho.grid",
+                "grid points",
+                (*grid as f64).powi(2),
+                4e6,
+            )?;
+        }
+        Ok(())
+    }
+
+    /// The sampled mode's and the experiment's costs, and whole numbers of periods.
+    fn validate_sampled_costs(&self) -> Result<(), ScenarioError> {
+        let sim = &self.sim;
+        let d = sim.duration;
         if sim.mode == Mode::Sampled {
             cap(
                 "sim.control_period",
@@ -157,14 +153,6 @@ impl Scenario {
                 "controller steps",
                 ctrl,
                 1e9,
-            )?;
-        }
-        if let RhoSection::Derived { grid, .. } = &self.robust.rho {
-            cap(
-                "robust.rho.grid",
-                "grid points",
-                (*grid as f64).powi(2),
-                4e6,
             )?;
         }
         Ok(())
@@ -396,6 +384,30 @@ impl Scenario {
                 ));
             }
         }
+        Ok(())
+    }
+}
+
+/// Refuses `n` above `limit`, naming both.
+fn cap(key: &str, what: &str, n: f64, limit: f64) -> Result<(), ScenarioError> {
+    if n > limit {
+        Err(invalid(
+            key,
+            format!("{what} = {n:.3e}, more than the {limit:.0e} a run may take"),
+        ))
+    } else {
+        Ok(())
+    }
+}
+
+/// Refuses an `n` that is not a whole number >= 1.
+fn whole(key: &str, what: &str, n: f64) -> Result<(), ScenarioError> {
+    if n < 1.0 - 1e-9 || (n - n.round()).abs() > 1e-6 * n.max(1.0) {
+        Err(invalid(
+            key,
+            format!("{what} = {n} must be a whole number >= 1"),
+        ))
+    } else {
         Ok(())
     }
 }
