@@ -129,7 +129,7 @@ pub fn random_states(model: &Model, n: usize, seed: u64) -> Vec<BenchState> {
 /// Reads a states CSV: a header `q_<joint>,..., v_<joint>,..., a_<joint>,..., tau_<joint>,...`
 /// (any joint order; columns are matched to the model's joints by name), then one state per row.
 pub fn read_states(model: &Model, path: &Path) -> Result<Vec<BenchState>, String> {
-    let text = std::fs::read_to_string(path)
+    let text = crate::files::read_text_limited(path, crate::files::MAX_INPUT_BYTES)
         .map_err(|e| format!("cannot read {}: {e}", path.display()))?;
     parse_states(model, &text).map_err(|e| format!("{}: {e}", path.display()))
 }

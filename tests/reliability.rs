@@ -318,3 +318,86 @@ fn joint_position_limits_stop_the_run_or_are_counted() {
         "{e}"
     );
 }
+
+#[test]
+fn urdfs_that_must_be_refused_are_refused_and_a_huge_axis_is_a_direction() {
+    // 30 000 nested elements: a clear error, not a stack overflow.
+    let deep = format!(
+        "<robot name=\"r\">{}{}</robot>",
+        "<a>".repeat(30_000),
+        "</a>".repeat(30_000)
+    );
+    let e = iivs::Model::from_urdf_str(&deep).unwrap_err().to_string();
+    assert!(e.contains("nest"), "{e}");
+    // A root element other than <robot>.
+    let e = iivs::Model::from_urdf_str(
+        "<?xml version=\"1.0\"?><robit name=\"r\"><link name=\"a\"/></robit>",
+    )
+    .unwrap_err()
+    .to_string();
+    assert!(e.contains("<robit>"), "{e}");
+    // An axis of 1e308 components is a direction, not a zero vector.
+    let path = Path::new(env!("CARGO_MANIFEST_DIR")).join("robots/two_link_planar.urdf");
+    let text = std::fs::read_to_string(path).unwrap();
+    let huge = text.replacen("<axis xyz=\"0 0 1\"/>", "<axis xyz=\"0 0 1e308\"/>", 1);
+    assert_ne!(huge, text);
+    let a = iivs::Model::from_urdf_str(&text).unwrap();
+    let b = iivs::Model::from_urdf_str(&huge).unwrap();
+    assert_eq!(a.joints[0].axis, b.joints[0].axis);
+}
+
+#[test]
+fn dynamics_refuses_non_finite_results_and_oversized_requests() {
+    let root = env!("CARGO_MANIFEST_DIR");
+    let dir = tmp("dynamics");
+    let samples: serde_json::Value = serde_json::from_str(
+        &std::fs::read_to_string(format!("{root}/examples/ur5_samples.json")).unwrap(),
+    )
+    .unwrap();
+    let mut big = samples.clone();
+    big["v"][0][0] = serde_json::json!(1e300);
+    let p = dir.join("big.json");
+    std::fs::write(&p, big.to_string()).unwrap();
+    let o = iivs()
+        .args([
+            "dynamics",
+            &format!("{root}/robots/ur5.urdf"),
+            "--link",
+            "tool0",
+            "--samples",
+        ])
+        .arg(&p)
+        .output()
+        .unwrap();
+    let err = String::from_utf8_lossy(&o.stderr);
+    assert_eq!(o.status.code(), Some(1), "{err}");
+    assert!(
+        err.contains("sample 0") && err.contains("not finite"),
+        "{err}"
+    );
+    assert!(o.stdout.is_empty());
+    // 200 000 samples: refused with the count and the limit, before evaluating.
+    let n = 200_000;
+    let row = samples["q"][0].clone();
+    let many = serde_json::json!({
+        "joints": samples["joints"],
+        "q": vec![row.clone(); n],
+        "v": vec![row.clone(); n],
+        "a": vec![row; n],
+    });
+    let p = dir.join("many.json");
+    std::fs::write(&p, many.to_string()).unwrap();
+    let o = iivs()
+        .args([
+            "dynamics",
+            &format!("{root}/robots/ur5.urdf"),
+            "--link",
+            "tool0",
+            "--samples",
+        ])
+        .arg(&p)
+        .output()
+        .unwrap();
+    let err = String::from_utf8_lossy(&o.stderr);
+    assert!(err.contains("200000") && err.contains("100000"), "{err}");
+}

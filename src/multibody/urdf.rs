@@ -16,10 +16,12 @@ impl Model {
     /// Loads a URDF file. Meshes are never opened.
     pub fn from_urdf_file(path: impl AsRef<Path>) -> Result<Model, ModelError> {
         let path = path.as_ref();
-        let text = std::fs::read_to_string(path).map_err(|source| ModelError::Io {
-            path: path.to_path_buf(),
-            source,
-        })?;
+        let text = crate::files::read_text_limited(path, crate::files::MAX_INPUT_BYTES).map_err(
+            |source| ModelError::Io {
+                path: path.to_path_buf(),
+                source,
+            },
+        )?;
         Model::from_urdf_str(&text).map_err(|e| ModelError::InFile {
             path: path.to_path_buf(),
             source: Box::new(e),
@@ -41,6 +43,7 @@ impl Model {
 /// Parses with urdf-rs, turning its errors (and panics) into [`ModelError::Parse`] that says
 /// where: the line and the element (`joint 'j2'`, or `<inertia>` when unnamed).
 pub(crate) fn parse_robot(text: &str) -> Result<urdf_rs::Robot, ModelError> {
+    check_outline(text)?;
     // serde-xml-rs can panic on some malformed inputs; a library must not.
     let parsed = std::panic::catch_unwind(|| urdf_rs::read_from_string(text));
     let reason = match parsed {
@@ -49,6 +52,65 @@ pub(crate) fn parse_robot(text: &str) -> Result<urdf_rs::Robot, ModelError> {
         Err(_) => "the XML parser failed on this document".to_string(),
     };
     Err(ModelError::Parse(locate_parse_error(text, &reason)))
+}
+
+/// The deepest element nesting a URDF may have: real robots nest three or four levels; the
+/// parser recurses per level, so an adversarial document must not reach it.
+const MAX_DEPTH: usize = 64;
+
+/// Before parsing: the root element is `<robot>`, and elements nest at most [`MAX_DEPTH`]
+/// deep (a quick scan of the tags, skipping comments, CDATA, declarations and instructions).
+fn check_outline(text: &str) -> Result<(), ModelError> {
+    let (mut depth, mut root, mut rest) = (0usize, None::<(String, usize)>, text);
+    let line_of = |rest: &str| text[..text.len() - rest.len()].matches('\n').count() + 1;
+    while let Some(i) = rest.find('<') {
+        rest = &rest[i..];
+        let skip = [
+            ("<!--", "-->"),
+            ("<![CDATA[", "]]>"),
+            ("<?", "?>"),
+            ("<!", ">"),
+        ]
+        .iter()
+        .find(|(open, _)| rest.starts_with(open));
+        if let Some((_, close)) = skip {
+            let Some(end) = rest.find(close) else { break };
+            rest = &rest[end + close.len()..];
+            continue;
+        }
+        let end = rest.find('>').unwrap_or(rest.len());
+        let tag = &rest[1..end];
+        if tag.starts_with('/') {
+            depth = depth.saturating_sub(1);
+        } else if !tag.ends_with('/') {
+            if depth == 0 && root.is_none() {
+                let name = tag.split_whitespace().next().unwrap_or("").to_string();
+                root = Some((name, line_of(rest)));
+            }
+            depth += 1;
+            if depth > MAX_DEPTH {
+                return Err(ModelError::Parse(format!(
+                    "line {}: elements nest more than {MAX_DEPTH} levels deep",
+                    line_of(rest)
+                )));
+            }
+        } else if depth == 0 && root.is_none() {
+            let name = tag.split_whitespace().next().unwrap_or("");
+            root = Some((name.trim_end_matches('/').to_string(), line_of(rest)));
+        }
+        rest = &rest[end.min(rest.len())..];
+        if rest.len() > 1 {
+            rest = &rest[1..];
+        } else {
+            break;
+        }
+    }
+    match root {
+        Some((name, line)) if name != "robot" => Err(ModelError::Parse(format!(
+            "line {line}: the root element is <{name}>, not <robot>"
+        ))),
+        _ => Ok(()),
+    }
 }
 
 /// An element as an error message names it.
@@ -466,10 +528,13 @@ fn moving_kind(j: &urdf_rs::Joint) -> Result<Option<JointKind>, ModelError> {
 fn joint_axis(element: &str, j: &urdf_rs::Joint) -> Result<Vector3<f64>, ModelError> {
     finite(element, "axis", &j.axis.xyz.0)?;
     let axis = Vector3::from(j.axis.xyz.0);
-    if axis.norm() < 1e-12 {
+    // Scaled by its largest component first: (1e308, 1e308, 0) has an infinite norm, and
+    // normalising it directly would give zero.
+    let big = axis.amax();
+    if big.is_nan() || big <= 0.0 || (axis / big).norm() * big < 1e-12 {
         return Err(ModelError::ZeroAxis(j.name.clone()));
     }
-    Ok(axis)
+    Ok(axis / big)
 }
 
 /// A moving joint's limits: a continuous joint, or one with lower = upper = 0, has no position
