@@ -17,6 +17,31 @@
 //! - [`sim`]: TOML scenarios, parsed, built into parts (plant, camera sensor, controller) and
 //!   driven (continuous, sampled, Section VI), with CSV/JSON/PNG output.
 //!
+//! # Quick start
+//!
+//! Load a URDF, take the planar task of two of its joints, and ask for the task-space model
+//! H, D, W of (25) at a state; then run the paper's Section V scenario:
+//!
+//! ```
+//! use iivs::task::{PlanarTask, PlanarTaskSpec};
+//! use nalgebra::Vector2;
+//!
+//! let urdf = concat!(env!("CARGO_MANIFEST_DIR"), "/robots/two_link_planar.urdf");
+//! let model = iivs::Model::from_urdf_file(urdf).unwrap();
+//! let task = PlanarTask::new(&model, &PlanarTaskSpec::new("ee", ["joint1", "joint2"])).unwrap();
+//! let mut ws = task.workspace();
+//! let st = task.evaluate(&mut ws, &Vector2::new(0.19, 1.67), &Vector2::new(0.1, 0.0)).unwrap();
+//! assert!(st.h.symmetric_eigenvalues().min() > 0.0); // H of (25) is positive definite
+//!
+//! let mut s = iivs::sim::Scenario::default_scenario(); // Section V
+//! s.sim.duration = 1.0;
+//! let out = iivs::sim::simulate(&s, &iivs::sim::RunControl::default()).unwrap();
+//! assert_eq!(out.summary.status, iivs::sim::Status::Completed);
+//! ```
+//!
+//! A controller for your own robot loop: [`control::CascadeController`] (see its module's
+//! example, and `examples/robot_loop.rs`).
+//!
 //! With the cargo feature `k`, the module `k_chain` converts a model or a planar task to the
 //! `k` crate's chains.
 

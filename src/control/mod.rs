@@ -6,7 +6,7 @@
 //! - [`lyapunov`]: V of (19) and (50), M of (21);
 //! - [`certificate`]: condition (15) and the stability certificate of Section IV-B, (55)-(62);
 //! - [`sliding_mode`]: the reference model (26), the sliding variable (28), the robust law (31)/(69)
-//!   and the bound rho of (70).
+//!   with rho of (32)/(70) computed by [`crate::task::Rho`].
 //!
 //!
 //! The controller objects a user instantiates and steps with measurements only:

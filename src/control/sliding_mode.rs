@@ -1,5 +1,6 @@
 //! The robust motion controller of Sections III-IV: the reference model (26), the sliding
-//! variable (28), the robust law (31) with its smoothings (69), and the bound rho of (70).
+//! variable (28), and the robust law (31) with its smoothings (69); the bound rho of (32)/(70)
+//! is [`crate::task::Rho`].
 
 use nalgebra::Vector2;
 
