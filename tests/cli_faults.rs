@@ -281,3 +281,47 @@ fn a_closed_pipe_ends_every_command_quietly() {
         assert_eq!(out.status.code(), Some(0), "{args:?}: {err}");
     }
 }
+
+/// Flags that make no sense are refused, not silently reinterpreted.
+#[test]
+fn nonsensical_flags_are_refused_with_their_reason() {
+    let root = env!("CARGO_MANIFEST_DIR");
+    let ur5 = format!("{root}/robots/ur5.urdf");
+    let scenario = format!("{root}/scenarios/ur5_planar.toml");
+    for (args, says) in [
+        (vec!["check", "--phi", "1", "0"], "--phi"),
+        (vec!["check", "--phi", "0", "1", "--grid", "1"], "--grid"),
+        (vec!["bench", ur5.as_str(), "--iters", "0"], "--iters"),
+        (
+            vec!["bounds", scenario.as_str(), "--link", "tool0"],
+            "URDF only",
+        ),
+    ] {
+        let o = iivs().args(&args).output().unwrap();
+        let err = String::from_utf8_lossy(&o.stderr);
+        assert_eq!(o.status.code(), Some(1), "{args:?}: {err}");
+        assert!(err.contains(says), "{args:?}: {err}");
+    }
+    // Negative numbers are read as numbers for --h as for --phi.
+    let o = iivs()
+        .args(["check", "--phi", "-0.2", "0.2", "--h", "0.5", "1.5"])
+        .output()
+        .unwrap();
+    assert_eq!(
+        o.status.code(),
+        Some(0),
+        "{}",
+        String::from_utf8_lossy(&o.stderr)
+    );
+    // A scalar Gamma is Gamma = g I.
+    let o = iivs()
+        .args(["check", "--set", "servo.gamma=0.01", "--json"])
+        .output()
+        .unwrap();
+    let out = String::from_utf8_lossy(&o.stdout);
+    assert!(
+        out.contains("0.01"),
+        "{out} {}",
+        String::from_utf8_lossy(&o.stderr)
+    );
+}

@@ -39,6 +39,9 @@ pub fn run(args: Args) -> CliResult {
         Some(path) => bench::read_states(&model, path)?,
         None => bench::random_states(&model, bench::RANDOM_STATES, bench::RANDOM_SEED),
     };
+    if args.iters == 0 || args.reps == 0 {
+        return Err("--iters and --reps must be at least 1".into());
+    }
     let opts = BenchOptions {
         iters: args.iters,
         repetitions: args.reps,

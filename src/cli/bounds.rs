@@ -31,6 +31,9 @@ pub struct Args {
 pub fn run(args: Args) -> CliResult {
     let is_scenario = args.input.extension().is_some_and(|e| e == "toml");
     let task = if is_scenario {
+        if args.link.is_some() || args.active.is_some() || !args.locks.is_empty() {
+            return Err("with a scenario, the task is its [robot] section: --link, --active and --lock apply to a URDF only".into());
+        }
         let s = load_scenario(Some(&args.input), &[])?;
         iivs::sim::build::nominal_task(&s)?
     } else {

@@ -16,7 +16,7 @@ pub struct Args {
     #[arg(long, num_args = 2, value_names = ["MIN", "MAX"], allow_negative_numbers = true)]
     phi: Option<Vec<f64>>,
     /// ... and of h of (71): --h MIN MAX (default: the scenario's h).
-    #[arg(long, num_args = 2, value_names = ["MIN", "MAX"])]
+    #[arg(long, num_args = 2, value_names = ["MIN", "MAX"], allow_negative_numbers = true)]
     h: Option<Vec<f64>>,
     /// Grid points per axis for the range check.
     #[arg(long, default_value_t = 41)]
@@ -28,6 +28,24 @@ pub struct Args {
 
 pub fn run(args: Args) -> CliResult {
     let s = load_scenario(args.scenario.as_ref(), &args.sets)?;
+    for (flag, r) in [("--phi", &args.phi), ("--h", &args.h)] {
+        if let Some(v) = r {
+            if v[0] > v[1] || v.iter().any(|x| !x.is_finite()) {
+                return Err(format!(
+                    "{flag} {} {}: MIN must not exceed MAX, both finite",
+                    v[0], v[1]
+                )
+                .into());
+            }
+        }
+    }
+    if (args.phi.is_some() || args.h.is_some()) && args.grid < 2 {
+        return Err(format!(
+            "--grid {}: a range check needs at least 2 points per axis",
+            args.grid
+        )
+        .into());
+    }
     let range = match (&args.phi, &args.h) {
         (None, None) => None,
         (phi, h) => {

@@ -174,8 +174,12 @@ pub struct Signals {
 /// Why a derivative could not be evaluated.
 #[derive(Debug, Clone, thiserror::Error)]
 pub enum LoopError {
-    #[error("singular Jacobian at q = {q:?}: {value:.3e} below the threshold")]
-    Singular { q: [f64; 2], value: f64 },
+    #[error("singular Jacobian at q = {q:?}: {value:.3e} below the threshold {threshold:.1e} (robot.singularity_threshold)")]
+    Singular {
+        q: [f64; 2],
+        value: f64,
+        threshold: f64,
+    },
     #[error("non-finite state")]
     NonFinite,
     #[error(transparent)]
@@ -209,7 +213,16 @@ pub enum LoopError {
 impl From<TaskError> for LoopError {
     fn from(e: TaskError) -> Self {
         match e {
-            TaskError::Singular { q, value, .. } => LoopError::Singular { q, value },
+            TaskError::Singular {
+                q,
+                value,
+                threshold,
+                ..
+            } => LoopError::Singular {
+                q,
+                value,
+                threshold,
+            },
             TaskError::NonFinite(_) => LoopError::NonFinite,
             other => LoopError::Task(other),
         }

@@ -246,7 +246,7 @@ impl RunLog {
     pub fn fail(&mut self, e: &LoopError, t: f64) {
         self.message = Some(format!("t = {t:.4} s: {e}"));
         self.status = match e {
-            LoopError::Singular { q, value } => {
+            LoopError::Singular { q, value, .. } => {
                 self.singular = Some(SingularAt {
                     t,
                     q: *q,

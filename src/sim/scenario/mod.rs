@@ -375,6 +375,8 @@ pub enum ServoForm {
 #[derive(Clone, Copy, Debug, Serialize, Deserialize)]
 #[serde(untagged)]
 pub enum GammaField {
+    /// Gamma = g I.
+    Scalar(f64),
     Diagonal([f64; 2]),
     Full([[f64; 2]; 2]),
 }
@@ -666,6 +668,7 @@ impl Scenario {
     /// Gamma as a matrix.
     pub fn gamma(&self) -> nalgebra::Matrix2<f64> {
         match self.servo.gamma {
+            GammaField::Scalar(g) => nalgebra::Matrix2::new(g, 0.0, 0.0, g),
             GammaField::Diagonal([a, b]) => nalgebra::Matrix2::new(a, 0.0, 0.0, b),
             GammaField::Full(m) => nalgebra::Matrix2::new(m[0][0], m[0][1], m[1][0], m[1][1]),
         }
