@@ -401,3 +401,42 @@ fn dynamics_refuses_non_finite_results_and_oversized_requests() {
     let err = String::from_utf8_lossy(&o.stderr);
     assert!(err.contains("200000") && err.contains("100000"), "{err}");
 }
+
+#[test]
+fn rounded_urdf_rotations_are_planar_and_a_refusal_names_the_key_that_relaxes_it() {
+    let root = Path::new(env!("CARGO_MANIFEST_DIR"));
+    let text = std::fs::read_to_string(root.join("robots/two_link_planar.urdf")).unwrap();
+    let dir = tmp("planar");
+    let tilted = |tilt: f64| {
+        // joint2's axis tilted by `tilt` rad (as a rotation rounded in a real URDF would be).
+        let mut t = text.clone();
+        let k = t.rfind("<axis xyz=\"0 0 1\"/>").unwrap();
+        t.replace_range(
+            k..k + "<axis xyz=\"0 0 1\"/>".len(),
+            &format!("<axis xyz=\"0 {tilt:e} 1\"/>"),
+        );
+        let p = dir.join(format!("tilt_{tilt:e}.urdf"));
+        std::fs::write(&p, t).unwrap();
+        p.display().to_string()
+    };
+    // 7e-6 rad (what rounding pi/2 to 1.5708 in two joints gives): planar by default.
+    let p = tilted(7e-6);
+    let s = scenario(&[&format!("robot.urdf=\"{p}\""), "sim.duration=0.2"]).unwrap();
+    assert!(simulate(&s, &RunControl::default()).is_ok());
+    // 1e-3 rad: refused, naming the key; with the key set, accepted.
+    let p = tilted(1e-3);
+    let s = scenario(&[&format!("robot.urdf=\"{p}\""), "sim.duration=0.2"]).unwrap();
+    let e = simulate(&s, &RunControl::default())
+        .err()
+        .unwrap()
+        .to_string();
+    assert!(e.contains("robot.planar_angle_tolerance"), "{e}");
+    let s = scenario(&[
+        &format!("robot.urdf=\"{p}\""),
+        "sim.duration=0.2",
+        "robot.planar_angle_tolerance=2e-3",
+        "robot.planar_distance_tolerance=1e-3",
+    ])
+    .unwrap();
+    assert!(simulate(&s, &RunControl::default()).is_ok());
+}

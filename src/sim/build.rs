@@ -37,11 +37,24 @@ pub fn task_spec(s: &Scenario) -> PlanarTaskSpec {
     for (j, q) in &s.robot.locked {
         spec = spec.lock(j, *q);
     }
+    if let Some(a) = s.robot.planar_angle_tolerance {
+        spec.tolerances.angle = a;
+    }
+    if let Some(d) = s.robot.planar_distance_tolerance {
+        spec.tolerances.distance = d;
+    }
     spec
 }
 
 fn model_error(key: &str, e: impl std::fmt::Display) -> ScenarioError {
-    invalid(key, e.to_string())
+    let text = e.to_string();
+    // A planarity refusal says which key relaxes it.
+    let hint = if text.contains("not planar-projectable") {
+        " (relax with robot.planar_angle_tolerance or robot.planar_distance_tolerance)"
+    } else {
+        ""
+    };
+    invalid(key, format!("{text}{hint}"))
 }
 
 /// The scenario's true camera (K_p given, by (71), or a pinhole).

@@ -42,10 +42,11 @@ impl TaskPlane {
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct PlanarTolerances {
     /// Largest angle (rad) between axes that must be parallel, or of an axis that must lie in
-    /// the plane out of it (default 1e-6).
+    /// the plane out of it (default 1e-4: real URDFs round their rotations, 1.5708 for pi/2, to
+    /// about 4e-6 rad a joint).
     pub angle: f64,
     /// Largest distance (m) the end effector may move out of its plane over the sampled range
-    /// of the active joints (default 1e-6).
+    /// of the active joints (default 1e-4).
     pub distance: f64,
     /// Samples per active joint for the motion check (default 7, a 7 x 7 grid over the range).
     pub samples: usize,
@@ -54,8 +55,8 @@ pub struct PlanarTolerances {
 impl Default for PlanarTolerances {
     fn default() -> Self {
         Self {
-            angle: 1e-6,
-            distance: 1e-6,
+            angle: 1e-4,
+            distance: 1e-4,
             samples: 7,
         }
     }

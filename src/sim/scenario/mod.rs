@@ -162,6 +162,13 @@ pub struct RobotSection {
     /// Saturate joint torques at the URDF effort limits (counted in the summary).
     #[serde(default = "yes")]
     pub torque_limits: bool,
+    /// Largest angle (rad) between the active axes, or of an axis out of the plane, that
+    /// still counts as planar (default 1e-4).
+    #[serde(default)]
+    pub planar_angle_tolerance: Option<f64>,
+    /// Largest out-of-plane motion (m) of the end link over the joints' range (default 1e-4).
+    #[serde(default)]
+    pub planar_distance_tolerance: Option<f64>,
     /// The URDF's position limits: "stop" (the run ends "joint_limit", the default) or
     /// "ignore" (counted in `joint_limit_rows`).
     #[serde(default)]

@@ -356,6 +356,20 @@ impl Scenario {
             }
         }
         finite("robot.qd0", &self.robot.qd0)?;
+        for (key, t) in [
+            (
+                "robot.planar_angle_tolerance",
+                self.robot.planar_angle_tolerance,
+            ),
+            (
+                "robot.planar_distance_tolerance",
+                self.robot.planar_distance_tolerance,
+            ),
+        ] {
+            if let Some(t) = t {
+                positive(key, t)?;
+            }
+        }
         positive("robot.plant_mass_scale", self.robot.plant_mass_scale)?;
         for (link, k) in &self.robot.plant_link_scale {
             positive(&format!("robot.plant_link_scale.{link}"), *k)?;
