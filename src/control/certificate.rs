@@ -251,19 +251,7 @@ pub fn stability_certificate(
     k_d: &Vector2<f64>,
     opts: CertificateOptions,
 ) -> Result<Certificate, CertificateError> {
-    all_finite("kp", kp.iter())?;
-    all_finite("gamma", gamma.iter())?;
-    positive("lambda_f", lambda_f)?;
-    positive("k_d[0]", k_d.x)?;
-    positive("k_d[1]", k_d.y)?;
-    let margin = finite("margin", opts.margin)?;
-    if margin <= 1.0 {
-        return Err(ControlError::NotPositive {
-            name: "margin - 1",
-            value: margin - 1.0,
-        }
-        .into());
-    }
+    let margin = check_certificate_inputs(kp, gamma, lambda_f, k_d, &opts)?;
     let c15 = condition15_min_eig(kp, gamma);
     if c15 <= 0.0 {
         return Err(CertificateError::Condition15 { min_eig: c15 });
@@ -290,36 +278,8 @@ pub fn stability_certificate(
             opts.cross_term,
         )
     };
-    let b0 = b_at(0.0, 0.0)?;
-    let a: SMatrix<f64, 4, 4> = b0.fixed_view::<4, 4>(0, 0).into_owned();
-    let ea = min_eig4(&a);
-    if ea <= 0.0 {
-        return Err(CertificateError::NotPositiveDefinite {
-            stage: "A of (59)",
-            min_eig: ea,
-        });
-    }
-    let a_inv = a
-        .try_inverse()
-        .ok_or(CertificateError::Singular { stage: "A of (59)" })?;
-    // (61): lambda_f delta > lambda_max{C A^{-1} C^T}, C the third block row left of the diagonal.
-    let c: SMatrix<f64, 2, 4> = b0.fixed_view::<2, 4>(4, 0).into_owned();
-    let delta = margin * max_eig2(&(c * a_inv * c.transpose())) / lambda_f;
-    let b1 = b_at(delta, 0.0)?;
-    let b11: SMatrix<f64, 6, 6> = b1.fixed_view::<6, 6>(0, 0).into_owned();
-    let e11 = min_eig6(&b11);
-    if e11 <= 0.0 {
-        return Err(CertificateError::NotPositiveDefinite {
-            stage: "B_11 of (60)",
-            min_eig: e11,
-        });
-    }
-    let b11_inv = b11.try_inverse().ok_or(CertificateError::Singular {
-        stage: "B_11 of (60)",
-    })?;
-    // (62): gamma lambda_min(K_D) > lambda_max{D B_11^{-1} D^T}, D = [0 0 -delta/2 I].
-    let d: SMatrix<f64, 2, 6> = b1.fixed_view::<2, 6>(6, 0).into_owned();
-    let gamma_v = margin * max_eig2(&(d * b11_inv * d.transpose())) / k_d.min();
+    let delta = choose_delta(&b_at(0.0, 0.0)?, lambda_f, margin)?;
+    let gamma_v = choose_gamma(&b_at(delta, 0.0)?, k_d, margin)?;
     let b = b_at(delta, gamma_v)?;
     let min_eig_b = min_eig8(&b);
     if min_eig_b <= 0.0 {
@@ -336,6 +296,76 @@ pub fn stability_certificate(
         min_eig_b,
         b,
     })
+}
+
+/// The inputs of [`stability_certificate`] checked; returns the margin (> 1).
+fn check_certificate_inputs(
+    kp: &Matrix2<f64>,
+    gamma: &Matrix2<f64>,
+    lambda_f: f64,
+    k_d: &Vector2<f64>,
+    opts: &CertificateOptions,
+) -> Result<f64, CertificateError> {
+    all_finite("kp", kp.iter())?;
+    all_finite("gamma", gamma.iter())?;
+    positive("lambda_f", lambda_f)?;
+    positive("k_d[0]", k_d.x)?;
+    positive("k_d[1]", k_d.y)?;
+    let margin = finite("margin", opts.margin)?;
+    if margin <= 1.0 {
+        return Err(ControlError::NotPositive {
+            name: "margin - 1",
+            value: margin - 1.0,
+        }
+        .into());
+    }
+    Ok(margin)
+}
+
+/// delta of (61) from B of (55) built with delta = gamma = 0: lambda_f delta >
+/// lambda_max{C A^{-1} C^T}, C the third block row left of the diagonal, times the margin.
+fn choose_delta(
+    b0: &SMatrix<f64, 8, 8>,
+    lambda_f: f64,
+    margin: f64,
+) -> Result<f64, CertificateError> {
+    let a: SMatrix<f64, 4, 4> = b0.fixed_view::<4, 4>(0, 0).into_owned();
+    let ea = min_eig4(&a);
+    if ea <= 0.0 {
+        return Err(CertificateError::NotPositiveDefinite {
+            stage: "A of (59)",
+            min_eig: ea,
+        });
+    }
+    let a_inv = a
+        .try_inverse()
+        .ok_or(CertificateError::Singular { stage: "A of (59)" })?;
+    // (61): lambda_f delta > lambda_max{C A^{-1} C^T}, C the third block row left of the diagonal.
+    let c: SMatrix<f64, 2, 4> = b0.fixed_view::<2, 4>(4, 0).into_owned();
+    Ok(margin * max_eig2(&(c * a_inv * c.transpose())) / lambda_f)
+}
+
+/// gamma of (62) from B of (55) built with the chosen delta and gamma = 0: gamma
+/// lambda_min(K_D) > lambda_max{D B_11^{-1} D^T}, D = [0 0 -delta/2 I], times the margin.
+fn choose_gamma(
+    b1: &SMatrix<f64, 8, 8>,
+    k_d: &Vector2<f64>,
+    margin: f64,
+) -> Result<f64, CertificateError> {
+    let b11: SMatrix<f64, 6, 6> = b1.fixed_view::<6, 6>(0, 0).into_owned();
+    let e11 = min_eig6(&b11);
+    if e11 <= 0.0 {
+        return Err(CertificateError::NotPositiveDefinite {
+            stage: "B_11 of (60)",
+            min_eig: e11,
+        });
+    }
+    let b11_inv = b11.try_inverse().ok_or(CertificateError::Singular {
+        stage: "B_11 of (60)",
+    })?;
+    // (62): gamma lambda_min(K_D) > lambda_max{D B_11^{-1} D^T}, D = [0 0 -delta/2 I].
+    let d: SMatrix<f64, 2, 6> = b1.fixed_view::<2, 6>(6, 0).into_owned();
+    Ok(margin * max_eig2(&(d * b11_inv * d.transpose())) / k_d.min())
 }
 
 /// eta of (54) assembled from its blocks, for checking (53) in tests and diagnostics.
