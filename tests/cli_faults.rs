@@ -325,3 +325,14 @@ fn nonsensical_flags_are_refused_with_their_reason() {
         String::from_utf8_lossy(&o.stderr)
     );
 }
+
+#[test]
+fn a_missing_file_says_its_cause_once() {
+    let o = iivs()
+        .args(["simulate", "/nonexistent/x.toml"])
+        .output()
+        .unwrap();
+    let err = String::from_utf8_lossy(&o.stderr);
+    assert_eq!(o.status.code(), Some(1));
+    assert_eq!(err.matches("No such file").count(), 1, "{err}");
+}

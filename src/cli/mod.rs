@@ -54,10 +54,17 @@ pub fn run() -> i32 {
     match result {
         Ok(()) => 0,
         Err(e) => {
-            eprintln!("iivs: error: {e}");
+            let top = e.to_string();
+            eprintln!("iivs: error: {top}");
+            // A cause already spelled out in the message above is not repeated.
+            let mut shown = top;
             let mut source = e.source();
             while let Some(s) = source {
-                eprintln!("  caused by: {s}");
+                let text = s.to_string();
+                if !shown.contains(&text) {
+                    eprintln!("  caused by: {text}");
+                    shown.push_str(&text);
+                }
                 source = s.source();
             }
             1
