@@ -486,6 +486,14 @@ impl<'a> Builder<'a> {
         };
         let axis = joint_axis(&element, j)?;
         let limits = joint_limits(&element, j, kind)?;
+        for (what, v) in [("effort", j.limit.effort), ("velocity", j.limit.velocity)] {
+            if v <= 0.0 {
+                self.model.warnings.push(format!(
+                    "joint '{}': a {what} limit of {v} in the URDF is read as no {what} limit",
+                    j.name
+                ));
+            }
+        }
         let mimic = j.mimic.as_ref().map(|m| m.joint.clone());
         if let Some(m) = &mimic {
             self.model.warnings.push(format!(
