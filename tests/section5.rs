@@ -1,10 +1,14 @@
 //! The paper's claims on the Section V simulation, through the whole stack (URDF -> task model ->
 //! camera -> I&I cascade -> sliding mode -> plant): Theorem 1, Corollary 1, the bias columns and
-//! the kinematic law of Section II-A. Bounds below were measured (README, "Section V") with the
-//! step-size convergence check behind them.
+//! the kinematic law of Section II-A. Theorem 1 and Corollary 1 are asserted from theory on
+//! the records ((48) with the rebuilt filters, V of (19), the rates of (18)); the other bounds
+//! were measured (README, "Section V") with the step-size convergence check behind them.
 
+use iivs::control::{stability_certificate, CertificateOptions};
 use iivs::records::Records;
 use iivs::sim::{simulate, RunControl, Scenario, Status, DEFAULT_SCENARIO};
+use iivs::vision::Camera;
+use nalgebra::{Matrix2, Vector2};
 
 fn run(text: &str, sets: &[&str]) -> (Records, iivs::sim::Summary) {
     let sets: Vec<String> = sets.iter().map(|s| s.to_string()).collect();
@@ -26,24 +30,74 @@ fn on_trajectory(start: &str) -> String {
     )
 }
 
+/// Theorem 1 on the paper's own Section V run (rho of (70), epsilon = 1e-2, Gamma =
+/// diag(8e-3, 1e-2): the stiff loop the simulator integrates in sliding coordinates). The
+/// properties are asserted from theory on what the records give, rebuilt into the I&I error
+/// system (see [`error_system`]); tests/theory_closed_loop.rs checks (53) sample by sample and
+/// Theorem 1's bounds on a non-stiff configuration of the same controller object.
+/// (1) Bounded from V(0): after the reaching phase s = 0 to the layer's 1e-6, (48)-(49) are
+/// (17)-(18) with Psi-bar_f, and V_19 = (|e_cf|^2 + alpha |z|^2)/2 of (19) does not increase
+/// ((20) with (23), alpha from the certificate); the reaching phase (10 ms) adds terms of
+/// s_f's size (measured 0.2 %). So V_19(t) <= V_19(0) (1 + 1e-2) bounds |z|, |e_cf| and
+/// theta-hat.
+/// (2) s reaches the boundary layer in finite time (the paper's Fig. 1: at once) and stays.
+/// (3) The residual error is what (48) says it is, e_c = K_p Psi-bar_f z, with z decaying at
+/// the rates (18) predicts for the paper's trajectory (3e-4 and 9e-5 /s): the "very small
+/// residual error" is z's slow decay, not a threshold from a previous run.
 #[test]
 fn theorem1_holds_on_section_v() {
     let (r, s) = run(DEFAULT_SCENARIO, &[]);
     assert_eq!(s.status, Status::Completed, "{:?}", s.message);
     assert_eq!(r.len(), 20_001);
-    // (1) Every signal bounded (and finite) over the 200 s.
     for row in &r.rows {
         assert!(row.iter().all(|v| v.is_finite()));
     }
     let t = r.column("t").unwrap();
-    for name in ["theta1", "theta2", "theta3", "theta4"] {
-        assert!(
-            r.column(name).unwrap().iter().all(|v| v.abs() < 10.0),
-            "{name} unbounded"
-        );
+    let e = error_system(&r);
+    let kp = paper_camera().kp();
+    let cert = stability_certificate(
+        &kp,
+        &Matrix2::new(8e-3, 0.0, 0.0, 1e-2),
+        10.0,
+        &Vector2::new(2.0, 2.0),
+        CertificateOptions::default(),
+    )
+    .unwrap();
+    let e_cf = &e.e_cf;
+    let v19: Vec<f64> = (0..t.len())
+        .map(|k| 0.5 * (e_cf[k].norm_squared() + cert.alpha * e.z[k].norm_squared()))
+        .collect();
+    // (1) V_19 does not increase after the reaching phase, and the reaching phase (|s_f| up to
+    // |s(0)| t_s, here about 1e-2 s, decaying at lambda_f) adds well under 1 %.
+    let k1 = t.iter().position(|t| *t >= 1.0).unwrap();
+    assert!(
+        v19[k1] <= v19[0] * (1.0 + 1e-2),
+        "{} -> {}",
+        v19[0],
+        v19[k1]
+    );
+    let mut worst_step = f64::NEG_INFINITY;
+    for k in (k1 + 100..t.len()).step_by(100) {
+        worst_step = worst_step.max(v19[k] - v19[k - 100]);
     }
-    assert!(s.peak_tau < 500.0, "peak torque {}", s.peak_tau);
-    // (2) |s| enters a boundary layer of order epsilon in finite time and stays there.
+    assert!(
+        worst_step <= 0.0,
+        "V_19 grew by {worst_step:e} over a second"
+    );
+    let v_bar = v19[0] * (1.0 + 1e-2);
+    let gi_norm = paper_gamma_inv().norm();
+    for k in 0..t.len() {
+        let theta_error = e.z[k] + (paper_gamma_inv() * e_cf[k]) * e.w_f[k].transpose();
+        let bound = (2.0 * v_bar / cert.alpha).sqrt() + gi_norm * e.w_f[k].norm() * e_cf[k].norm();
+        assert!(
+            theta_error.norm() <= bound,
+            "t = {}: |theta-hat - theta^*| {}",
+            t[k],
+            theta_error.norm()
+        );
+        assert!(e_cf[k].norm() <= (2.0 * v_bar).sqrt());
+    }
+    // (2) |s| enters the boundary layer in finite time and stays there.
     let eps = 1e-2;
     let sn = norms(&r, "s1", "s2");
     let entry = s
@@ -55,14 +109,20 @@ fn theorem1_holds_on_section_v() {
         .zip(&sn)
         .filter(|(t, _)| **t >= entry)
         .all(|(_, s)| *s <= eps));
-    // (3) e_c small: the residual over the last quarter (measured 3.07e-3; the paper's "very
-    // small residual error", from the slow adaptation of design.md) is well below |e_c(0)| = 0.04.
-    assert!(
-        s.max_ec_norm_last_quarter < 4e-3,
-        "residual {}",
-        s.max_ec_norm_last_quarter
+    // (3) e_c = K_p Z w_f (48) along the run, and z decays at the rates (18) predicts by
+    // averaging over the run's Psi-bar_f: the residual error of about 3e-3 is z's slow decay.
+    let ec = residual_of_48(&e);
+    let (rates, mu) = rates_of_18(&e, 50.0, 200.0);
+    println!(
+        "mu {mu:?}; (predicted, fitted) rates of (18) {rates:?}; e_c RMS over the last 25 s {:.3e}",
+        ec.last().unwrap().1
     );
-    assert!(s.max_ec_norm_last_quarter < 0.1 * s.peak_ec_norm);
+    for (predicted, fitted) in rates {
+        assert!(
+            (fitted - predicted).abs() < 0.05 * predicted,
+            "fitted {fitted}, (18) predicts {predicted}"
+        );
+    }
     // Torques continuous, no chattering: after the initial transient a bounded change per
     // output sample (10 ms); measured 0.053 N m.
     let (t1, t2) = (r.column("tau1").unwrap(), r.column("tau2").unwrap());
@@ -74,28 +134,296 @@ fn theorem1_holds_on_section_v() {
     }
 }
 
-#[test]
-fn corollary1_persistent_excitation_drives_theta_hat_to_theta_star() {
-    // A richer reference (w_r = 1 rad/s) and Gamma^-1 a thousand times larger.
-    let text = on_trajectory("[-0.03836, 0.07016]");
-    let (_, s) = run(
-        &text,
-        &[
-            "servo.gamma=[8e-6,1e-5]",
-            "reference.w_r=1.0",
-            "sim.duration=80",
-        ],
+/// Section V's scenario on the reference (67)-(68) with amplitudes `a = b`, phase `sigma`,
+/// d = 0 and w_r = 4, started on the desired trajectory: y*_c(0) on the periodic solution of
+/// (66) (so y*_c is periodic from t = 0), y(0) = K_p^-1 y*_c(0), the filters at the steady
+/// state of their inputs. Everything else is the paper's, Gamma included.
+fn excited_run(amplitude: f64, sigma: f64, duration: f64) -> (Records, iivs::sim::Summary) {
+    let w = 4.0f64;
+    let tone = |phase: f64| amplitude / (1.0 + w * w).sqrt() * (phase - w.atan()).sin();
+    let ystar0 = Vector2::new(tone(0.0), tone(sigma));
+    let y0 = paper_camera().unproject(&ystar0);
+    let text = DEFAULT_SCENARIO.replace(
+        "q0 = [0.19, 1.67]",
+        &format!("start_point = [{}, {}]\nik_seed = [0.5, 1.4]", y0.x, y0.y),
     );
+    let sets = [
+        format!("reference.a={amplitude}"),
+        format!("reference.b={amplitude}"),
+        "reference.d=0.0".into(),
+        format!("reference.w_r={w}"),
+        format!("reference.sigma={sigma}"),
+        format!("initial.ystar_c=[{},{}]", ystar0.x, ystar0.y),
+        format!("initial.ystar_cf=[{},{}]", ystar0.x / 10.0, ystar0.y / 10.0),
+        format!("sim.duration={duration}"),
+    ];
+    let sets: Vec<&str> = sets.iter().map(|s| s.as_str()).collect();
+    let (r, s) = run(&text, &sets);
     assert_eq!(s.status, Status::Completed, "{:?}", s.message);
-    let star_norm = s.theta_star.iter().map(|x| x * x).sum::<f64>().sqrt();
-    for (i, (a, b)) in s.theta_final.iter().zip(&s.theta_star).enumerate() {
+    (r, s)
+}
+
+fn paper_camera() -> Camera {
+    Camera::from_rotation_and_discrepancy(0.5, 0.5).unwrap()
+}
+
+/// The paper's Gamma^-1 = diag(8e-3, 1e-2)^-1.
+fn paper_gamma_inv() -> Matrix2<f64> {
+    Matrix2::new(1.0 / 8e-3, 0.0, 0.0, 1.0 / 1e-2)
+}
+
+/// What the records give of the I&I error system: the simulator records y_c, y*_c, e_c and
+/// theta-hat, not the controller's filters, so those are rebuilt here from the records by
+/// (4), (11) and (12) (Heun's rule on the 100 Hz samples, from the design notes' initial
+/// values: each filter at the steady state of its input at t = 0; accurate to about
+/// (h lambda_f)^2 / 12 ~ 1e-3 of the filtered signals).
+struct ErrorSystem {
+    t: Vec<f64>,
+    /// w_f of (41), Psi-bar_f = [w_f^T 0; 0 w_f^T].
+    w_f: Vec<Vector2<f64>>,
+    /// z of (44) as a matrix: theta-hat - theta^* + beta_1 = vec(Z), row-major.
+    z: Vec<Matrix2<f64>>,
+    e_c: Vec<Vector2<f64>>,
+    /// e_cf of (12) (rebuilt as the filter of the recorded e_c).
+    e_cf: Vec<Vector2<f64>>,
+}
+
+fn error_system(r: &Records) -> ErrorSystem {
+    let (lf, lambda) = (10.0, 1.0);
+    let gi = paper_gamma_inv();
+    let ts = paper_camera().theta_star();
+    let theta_star = Matrix2::new(ts[0], ts[1], ts[2], ts[3]);
+    let col = |n: &str| r.column(n).unwrap();
+    let pair = |a: &str, b: &str| -> Vec<Vector2<f64>> {
+        col(a)
+            .iter()
+            .zip(col(b))
+            .map(|(x, y)| Vector2::new(*x, y))
+            .collect()
+    };
+    let (t, y_c, ystar, e_c) = (
+        col("t"),
+        pair("yc1", "yc2"),
+        pair("ycd1", "ycd2"),
+        pair("ec1", "ec2"),
+    );
+    let th: Vec<Vec<f64>> = (1..=4).map(|i| col(&format!("theta{i}"))).collect();
+    let filter = |u: &[Vector2<f64>]| -> Vec<Vector2<f64>> {
+        let mut x = u[0] / lf;
+        let mut out = vec![x];
+        for k in 1..u.len() {
+            let h = t[k] - t[k - 1];
+            let f = |x: Vector2<f64>, u: Vector2<f64>| u - x * lf;
+            let p = x + f(x, u[k - 1]) * h;
+            x += (f(x, u[k - 1]) + f(p, u[k])) * (h / 2.0);
+            out.push(x);
+        }
+        out
+    };
+    let (y_cf, ystar_cf, e_cf) = (filter(&y_c), filter(&ystar), filter(&e_c));
+    let mut w_f = Vec::new();
+    let mut z = Vec::new();
+    for k in 0..t.len() {
+        let w = e_cf[k] * lf - (ystar[k] - ystar_cf[k] * lf) - y_cf[k] * lambda;
+        let theta = Matrix2::new(th[0][k], th[1][k], th[2][k], th[3][k]);
+        // beta_1 = -Psi_f^T Gamma^-1 e_cf of (42) is -vec((Gamma^-1 e_cf) w_f^T).
+        z.push(theta - theta_star - (gi * e_cf[k]) * w.transpose());
+        w_f.push(w);
+    }
+    ErrorSystem {
+        t,
+        w_f,
+        z,
+        e_c,
+        e_cf,
+    }
+}
+
+/// The prediction of (18) by averaging: with z = vec(Z), (18) reads dZ/dt = -A Z w_f w_f^T,
+/// A = Gamma^-1 K_p, and over a window it is dZ/dt = -A Z W, W = <w_f w_f^T>. With
+/// W = Q diag(mu) Q^T and A's eigenvalues a +- ib (a complex pair here, A = S (a I + b J) S^-1
+/// with J the quarter turn), the columns of S^-1 Z Q decay exactly as exp(-a mu_j t): two
+/// predicted rates. Returns (predicted, fitted) for each column over the samples with
+/// t in [from, to], and the eigenvalues mu of W.
+fn rates_of_18(e: &ErrorSystem, from: f64, to: f64) -> ([(f64, f64); 2], Vector2<f64>) {
+    let a_mat = paper_gamma_inv() * paper_camera().kp();
+    let ev = a_mat.complex_eigenvalues();
+    let (a, b) = (ev[0].re, ev[0].im.abs());
+    assert!(b > 0.0, "a complex pair: {ev:?}");
+    // Real and imaginary parts of the eigenvector of a + ib: A [p q] = [p q] [a b; -b a].
+    let s = Matrix2::new(a_mat[(0, 1)], 0.0, a - a_mat[(0, 0)], b);
+    let s_inv = s.try_inverse().unwrap();
+    assert!((s_inv * a_mat * s - Matrix2::new(a, b, -b, a)).norm() < 1e-9 * a);
+    let idx: Vec<usize> = (0..e.t.len())
+        .filter(|&k| e.t[k] >= from && e.t[k] <= to)
+        .collect();
+    let mut w = Matrix2::zeros();
+    for &k in &idx {
+        w += e.w_f[k] * e.w_f[k].transpose();
+    }
+    w /= idx.len() as f64;
+    let eig = w.symmetric_eigen();
+    let mut out = [(0.0, 0.0); 2];
+    for (j, rate) in out.iter_mut().enumerate() {
+        let q = eig.eigenvectors.column(j).into_owned();
+        let (mut sx, mut sy, mut sxx, mut sxy) = (0.0, 0.0, 0.0, 0.0);
+        for &k in &idx {
+            let (x, y) = (e.t[k], (s_inv * e.z[k] * q).norm().ln());
+            sx += x;
+            sy += y;
+            sxx += x * x;
+            sxy += x * y;
+        }
+        let n = idx.len() as f64;
+        let slope = (n * sxy - sx * sy) / (n * sxx - sx * sx);
+        *rate = (a * eig.eigenvalues[j], -slope);
+    }
+    (out, eig.eigenvalues)
+}
+
+fn rms(v: &[Vector2<f64>]) -> f64 {
+    (v.iter().map(|x| x.norm_squared()).sum::<f64>() / v.len() as f64).sqrt()
+}
+
+/// Corollary 1 at the paper's Gamma: on a persistently exciting reference (a circle of radius
+/// 0.07 in the image at 4 rad/s, up to 0.15 m in the task plane; the paper's own reference
+/// excites (18) at about 3e-4 /s) the I&I error system converges exponentially, at the two rates
+/// that (18) predicts by averaging over the trajectory's Psi-bar_f. Fitted over the samples after
+/// |z| fell below a tenth of |z(0)| (before, e_c is not small against the trajectory and w_f is
+/// not yet the reference's); the integration (rtol 1e-5) limits |z| to about 1e-6.
+#[test]
+fn corollary1_exponential_rate_of_18_at_the_papers_gamma() {
+    let (r, s) = excited_run(0.3, 1.6, 350.0);
+    let e = error_system(&r);
+    let z0 = e.z[0].norm();
+    let from = e.t[e.z.iter().position(|z| z.norm() < 0.1 * z0).unwrap()];
+    assert!(
+        from < 200.0,
+        "|z| fell to a tenth of |z(0)| only at {from} s"
+    );
+    let (rates, mu) = rates_of_18(&e, from, 350.0);
+    println!("fit from {from} s; mu {mu:?}");
+    for (j, (predicted, fitted)) in rates.iter().enumerate() {
+        println!("column {j}: predicted rate {predicted:.5} /s, fitted {fitted:.5} /s");
         assert!(
-            (a - b).abs() < 0.01 * star_norm,
-            "theta{}: {a} vs theta* {b}",
-            i + 1
+            (fitted - predicted).abs() < 0.05 * predicted,
+            "column {j}: fitted {fitted} against {predicted} predicted by (18)"
         );
     }
-    assert!(s.final_ec_norm < 1e-5, "e_c = {}", s.final_ec_norm);
+    // Both directions excited: persistent excitation, and theta-hat -> theta^*.
+    assert!(mu.min() > 0.5 * mu.max(), "{mu:?}");
+    let star_norm = s.theta_star.iter().map(|x| x * x).sum::<f64>().sqrt();
+    assert!(
+        s.theta_error < 1e-3 * star_norm,
+        "theta-hat off by {}",
+        s.theta_error
+    );
+    // The full error: by (48) (epsilon_t and s_f negligible here), e_c = K_p Psi-bar_f z =
+    // K_p Z w_f, so e_c goes to zero with z, at the slower of the two rates.
+    let ec = residual_of_48(&e);
+    let windows: Vec<(f64, f64)> = ec
+        .iter()
+        .filter(|w| w.0 >= 250.0)
+        .map(|w| (w.0, w.1))
+        .collect();
+    let n = windows.len() as f64;
+    let (sx, sy) = windows
+        .iter()
+        .fold((0.0, 0.0), |a, w| (a.0 + w.0, a.1 + w.1.ln()));
+    let (sxx, sxy) = windows
+        .iter()
+        .fold((0.0, 0.0), |a, w| (a.0 + w.0 * w.0, a.1 + w.0 * w.1.ln()));
+    let ec_rate = -(n * sxy - sx * sy) / (n * sxx - sx * sx);
+    let slowest = rates[0].0.min(rates[1].0);
+    println!("e_c decays at {ec_rate:.5} /s from 250 s (slowest predicted {slowest:.5} /s)");
+    assert!((ec_rate - slowest).abs() < 0.1 * slowest);
+}
+
+/// RMS of e_c and of e_c - K_p Z w_f (the residual of (48) with s_f and epsilon_t dropped)
+/// over consecutive 25 s windows: (start, RMS e_c, RMS residual). The residual is asserted
+/// to be at the level of the rebuilding's accuracy after the first 2 s (until then the
+/// reaching phase's s_f and epsilon_t, both decaying as exp(-lambda_f t), are not negligible).
+fn residual_of_48(e: &ErrorSystem) -> Vec<(f64, f64, f64)> {
+    let kp = paper_camera().kp();
+    let t_end = *e.t.last().unwrap();
+    let mut out = Vec::new();
+    let mut a = 0.0;
+    while a + 25.0 <= t_end + 1e-9 {
+        let idx: Vec<usize> = (0..e.t.len())
+            .filter(|&k| e.t[k] >= a.max(2.0) && e.t[k] < a + 25.0)
+            .collect();
+        let ec: Vec<Vector2<f64>> = idx.iter().map(|&k| e.e_c[k]).collect();
+        let res: Vec<Vector2<f64>> = idx
+            .iter()
+            .map(|&k| e.e_c[k] - kp * e.z[k] * e.w_f[k])
+            .collect();
+        let (r_ec, r_res) = (rms(&ec), rms(&res));
+        assert!(
+            r_res <= 0.02 * r_ec + 1e-6,
+            "(48) over [{a}, {}]: e_c RMS {r_ec:.3e}, e_c - K_p Z w_f RMS {r_res:.3e}",
+            a + 25.0
+        );
+        out.push((a, r_ec, r_res));
+        a += 25.0;
+    }
+    out
+}
+
+/// The control case of Corollary 1: a collinear regressor (a = b, sigma = 0: r_1 = r_2, so
+/// y*_c and w_f stay on the diagonal) excites one direction of w_f only; W = <w_f w_f^T> has
+/// rank one. Then (18) leaves the columns of Z along the unexcited direction unchanged:
+/// theta-hat converges, but not to theta^*, while e_c = K_p (Z w_f + s_f) still goes to zero.
+/// (The excited column's rate is printed, not asserted: the tracking error, and with it a small
+/// off-diagonal part of w_f, carries the unidentified Z q into it, so it decays at 0.019 /s
+/// against the 0.026 /s of the averaged prediction.)
+#[test]
+fn corollary1_needs_persistent_excitation_a_collinear_regressor_does_not_identify() {
+    let (r, s) = excited_run(0.2, 0.0, 350.0);
+    let e = error_system(&r);
+    let (rates, mu) = rates_of_18(&e, 100.0, 350.0);
+    println!("mu {mu:?}; (predicted, fitted) rates {rates:?}");
+    assert!(mu.min() < 1e-4 * mu.max(), "not collinear: {mu:?}");
+    // The unexcited direction q (W q ~ 0): Z q is conserved once the start-up transient
+    // (which moves e_c, hence w_f, off the diagonal for a while) is over.
+    let q = {
+        let w = e.w_f[e.t.len() / 2..]
+            .iter()
+            .fold(Matrix2::zeros(), |m, w| m + w * w.transpose());
+        let eig = w.symmetric_eigen();
+        eig.eigenvectors.column(eig.eigenvalues.imin()).into_owned()
+    };
+    let k_half = e.t.iter().position(|t| *t >= 175.0).unwrap();
+    let (zq_half, zq_end) = (e.z[k_half] * q, e.z.last().unwrap() * q);
+    println!(
+        "Z q: {:?} at 175 s, {:?} at 350 s; |Z(0) q| {:.3e}",
+        zq_half.as_slice(),
+        zq_end.as_slice(),
+        (e.z[0] * q).norm()
+    );
+    assert!((zq_end - zq_half).norm() < 1e-3 * zq_half.norm());
+    // The excited column decays: theta-hat converges to theta^* + vec(Z q q^T) ...
+    let excited = Vector2::new(-q.y, q.x);
+    let (zx0, zx_end) = (
+        (e.z[0] * excited).norm(),
+        (e.z.last().unwrap() * excited).norm(),
+    );
+    assert!(
+        zx_end < 1e-2 * zx0,
+        "excited column {zx0:.3e} -> {zx_end:.3e}"
+    );
+    // ... not to theta^*,
+    assert!(
+        s.theta_error > 0.3 * (e.z[0].norm()),
+        "theta-hat off by {} only (|z(0)| = {})",
+        s.theta_error,
+        e.z[0].norm()
+    );
+    // but e_c goes to zero (e_c = K_p Z w_f by (48), and Z w_f = (Z q') (q'^T w_f) with q' the
+    // excited direction): by more than two decades from the first 25 s to the last.
+    let ec = residual_of_48(&e);
+    let (early, late) = (ec[0].1, ec.last().unwrap().1);
+    println!("RMS e_c {early:.3e} -> {late:.3e}");
+    assert!(late < 1e-2 * early, "e_c RMS {early} -> {late}");
 }
 
 #[test]
