@@ -98,9 +98,11 @@ fn certificate_for_paper_parameters() {
         &paper_gamma(),
         10.0,
         &k_d,
-        1e-9,
-        1.0,
-        1.0,
+        BWeights {
+            alpha: 1e-9,
+            delta: 1.0,
+            gamma: 1.0,
+        },
         CrossTerm::Derived,
     )
     .unwrap();
@@ -153,8 +155,32 @@ fn b_of_55_reproduces_the_lyapunov_derivative() {
     let gamma = paper_gamma() * 0.1;
     let (lf, lambda, alpha, delta, gv) = (10.0, 1.0, 0.7, 1.3, 2.1);
     let k_d = Vector2::new(2.0, 3.0);
-    let b_d = b_matrix(&kp, &gamma, lf, &k_d, alpha, delta, gv, CrossTerm::Derived).unwrap();
-    let b_p = b_matrix(&kp, &gamma, lf, &k_d, alpha, delta, gv, CrossTerm::Paper55).unwrap();
+    let b_d = b_matrix(
+        &kp,
+        &gamma,
+        lf,
+        &k_d,
+        BWeights {
+            alpha,
+            delta,
+            gamma: gv,
+        },
+        CrossTerm::Derived,
+    )
+    .unwrap();
+    let b_p = b_matrix(
+        &kp,
+        &gamma,
+        lf,
+        &k_d,
+        BWeights {
+            alpha,
+            delta,
+            gamma: gv,
+        },
+        CrossTerm::Paper55,
+    )
+    .unwrap();
     let mut o = IiOptions::paper_section_v();
     o.gamma = gamma;
     let servo = IiServo::new(o).unwrap();
@@ -294,9 +320,11 @@ fn the_right_hand_factor_of_61_holds_minus_kp_over_2() {
         &paper_gamma(),
         lf,
         &k_d,
-        alpha,
-        0.0,
-        0.0,
+        BWeights {
+            alpha,
+            delta: 0.0,
+            gamma: 0.0,
+        },
         CrossTerm::Paper55,
     )
     .unwrap();
@@ -325,9 +353,11 @@ fn the_right_hand_factor_of_61_holds_minus_kp_over_2() {
             &paper_gamma(),
             lf,
             &k_d,
-            alpha,
-            delta,
-            0.0,
+            BWeights {
+                alpha,
+                delta,
+                gamma: 0.0,
+            },
             CrossTerm::Paper55,
         )
         .unwrap();
@@ -409,7 +439,7 @@ proptest! {
         let r = stability_certificate(&kp, &g, lf, &k_d, opts);
         prop_assert_eq!(r.is_ok(), c15 > 0.0, "{:?}", r);
         let Ok(cert) = r else { return Ok(()); };
-        let b = b_matrix(&kp, &g, lf, &k_d, cert.alpha, cert.delta, cert.gamma, cross).unwrap();
+        let b = b_matrix(&kp, &g, lf, &k_d, BWeights { alpha: cert.alpha, delta: cert.delta, gamma: cert.gamma }, cross).unwrap();
         prop_assert_eq!(b, cert.b);
         prop_assert!(b.cholesky().is_some());
         let eig = b.symmetric_eigenvalues().min();
@@ -448,7 +478,7 @@ proptest! {
         // Weights around the Schur bounds: alpha first, then delta, then gamma.
         let p59 = (kp * m.try_inverse().unwrap() * kp.transpose()).symmetric_eigenvalues().max();
         let alpha = 10f64.powf(scales[0]) * p59 / (4.0 * lf);
-        let b0 = b_matrix(&kp, &g, lf, &k_d, alpha, 0.0, 0.0, cross).unwrap();
+        let b0 = b_matrix(&kp, &g, lf, &k_d, BWeights { alpha, delta: 0.0, gamma: 0.0 }, cross).unwrap();
         let (a, c, _, _) = blocks(&b0);
         let a_schur = m * alpha - kp.transpose() * kp / (4.0 * lf);
         let a_ok = sym_min(&a_schur);
@@ -460,26 +490,26 @@ proptest! {
         }
         if a_ok <= 0.0 {
             // B > 0 needs its leading block A > 0.
-            let b = b_matrix(&kp, &g, lf, &k_d, alpha, 1.0, 1.0, cross).unwrap();
+            let b = b_matrix(&kp, &g, lf, &k_d, BWeights { alpha, delta: 1.0, gamma: 1.0 }, cross).unwrap();
             prop_assert!(b.cholesky().is_none());
             return Ok(());
         }
         let p61 = (c * a.try_inverse().unwrap() * c.transpose()).symmetric_eigenvalues().max();
         let delta = 10f64.powf(scales[1]) * p61 / lf;
-        let b1 = b_matrix(&kp, &g, lf, &k_d, alpha, delta, 0.0, cross).unwrap();
+        let b1 = b_matrix(&kp, &g, lf, &k_d, BWeights { alpha, delta, gamma: 0.0 }, cross).unwrap();
         let (_, _, b11, d) = blocks(&b1);
         let b11_ok = lf * delta - p61;
         prop_assume!(b11_ok.abs() > 1e-9 * p61);
         prop_assert_eq!(b11.cholesky().is_some(), b11_ok > 0.0);
         if b11_ok <= 0.0 {
-            let b = b_matrix(&kp, &g, lf, &k_d, alpha, delta, 1e6, cross).unwrap();
+            let b = b_matrix(&kp, &g, lf, &k_d, BWeights { alpha, delta, gamma: 1e6 }, cross).unwrap();
             prop_assert!(b.cholesky().is_none());
             return Ok(());
         }
         let dbd = d * b11.try_inverse().unwrap() * d.transpose();
         let p62 = dbd.symmetric_eigenvalues().max();
         let gamma_v = 10f64.powf(scales[2]) * p62 / k_d.min();
-        let b = b_matrix(&kp, &g, lf, &k_d, alpha, delta, gamma_v, cross).unwrap();
+        let b = b_matrix(&kp, &g, lf, &k_d, BWeights { alpha, delta, gamma: gamma_v }, cross).unwrap();
         let last_ok = sym_min(&(Matrix2::from_diagonal(&k_d) * gamma_v - dbd));
         prop_assume!(last_ok.abs() > 1e-9 * p62);
         prop_assert_eq!(b.cholesky().is_some(), last_ok > 0.0);

@@ -19,7 +19,7 @@
 
 mod theory_support;
 
-use iivs::control::{b_matrix, Certificate, CrossTerm, PaperReference};
+use iivs::control::{b_matrix, BWeights, Certificate, CrossTerm, PaperReference};
 use nalgebra::{SMatrix, SVector, Vector2};
 use theory_support::*;
 
@@ -123,9 +123,11 @@ impl Bs {
             &rig.config.options.servo.gamma,
             rig.lambda_f(),
             &rig.k_d(),
-            cert.alpha,
-            cert.delta,
-            cert.gamma,
+            BWeights {
+                alpha: cert.alpha,
+                delta: cert.delta,
+                gamma: cert.gamma,
+            },
             CrossTerm::Paper55,
         )
         .unwrap();

@@ -203,21 +203,34 @@ fn cross_block(
     }
 }
 
+/// The weights alpha, delta, gamma of V in (50).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct BWeights {
+    /// alpha of (50), on |z|^2.
+    pub alpha: f64,
+    /// delta of (50), on |s_f|^2.
+    pub delta: f64,
+    /// gamma of (50), on V_r of (29).
+    pub gamma: f64,
+}
+
 /// The 8x8 B of (55) acting on eta = [e_cf; z_psi; s_f; s] (54), symmetric, with the given
-/// weights of (50). `gamma` is the adaptation Gamma, `gamma_v` the weight gamma of (50).
+/// weights of (50). `gamma` is the adaptation Gamma.
 ///
 /// Returns an error if Gamma is singular.
-#[allow(clippy::too_many_arguments)]
 pub fn b_matrix(
     kp: &Matrix2<f64>,
     gamma: &Matrix2<f64>,
     lambda_f: f64,
     k_d: &Vector2<f64>,
-    alpha: f64,
-    delta: f64,
-    gamma_v: f64,
+    weights: BWeights,
     cross: CrossTerm,
 ) -> Result<SMatrix<f64, 8, 8>, ControlError> {
+    let BWeights {
+        alpha,
+        delta,
+        gamma: gamma_v,
+    } = weights;
     let gi = gamma.try_inverse().ok_or(ControlError::SingularGamma {
         det: gamma.determinant(),
     })?;
@@ -272,9 +285,11 @@ pub fn stability_certificate(
             gamma,
             lambda_f,
             k_d,
-            alpha,
-            delta,
-            gamma_v,
+            BWeights {
+                alpha,
+                delta,
+                gamma: gamma_v,
+            },
             opts.cross_term,
         )
     };

@@ -40,7 +40,7 @@ pub mod sliding_mode;
 pub use cascade::{CascadeController, CascadeOptions};
 pub use certificate::{
     b_matrix, condition15_min_eig, condition15_worst_over_grid, eta, stability_certificate,
-    Certificate, CertificateError, CertificateOptions, CrossTerm, GridWorst,
+    BWeights, Certificate, CertificateError, CertificateOptions, CrossTerm, GridWorst,
 };
 pub use controller::{Controller, ControllerError, ControllerState, Desired, Diagnostics};
 pub use error::ControlError;
