@@ -336,3 +336,21 @@ fn a_missing_file_says_its_cause_once() {
     assert_eq!(o.status.code(), Some(1));
     assert_eq!(err.matches("No such file").count(), 1, "{err}");
 }
+
+/// `iivs inspect` gives world axes at the zero pose and the joint pairs that form a planar task.
+#[test]
+fn inspect_lists_world_axes_and_planar_pairs() {
+    let urdf = concat!(env!("CARGO_MANIFEST_DIR"), "/robots/zebra_zero.urdf");
+    let o = iivs().args(["inspect", urdf]).output().unwrap();
+    let out = String::from_utf8_lossy(&o.stdout);
+    assert_eq!(o.status.code(), Some(0));
+    assert!(out.contains("world axes at the zero pose"), "{out}");
+    // j3's axis is -y in the world (the URDF's own frame says so too, at q = 0).
+    let j3 = out
+        .lines()
+        .find(|l| l.contains(" j3 ") && l.contains("(+0.000, -1.000"))
+        .is_some();
+    assert!(j3, "{out}");
+    assert!(out.contains("j2 + j3: plane normal"), "{out}");
+    assert!(!out.contains("j1 + j2:"), "{out}");
+}

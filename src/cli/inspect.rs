@@ -1,6 +1,8 @@
+use std::fmt::Write as _;
 use std::path::PathBuf;
 
-use iivs::Model;
+use iivs::task::{PlanarTask, PlanarTaskSpec};
+use iivs::{Data, Model};
 
 use super::CliResult;
 
@@ -12,6 +14,57 @@ pub struct Args {
 
 pub fn run(args: Args) -> CliResult {
     let model = Model::from_urdf_file(&args.urdf)?;
-    super::emit(&iivs::multibody::summary(&model))?;
+    let mut o = iivs::multibody::summary(&model);
+    world_axes(&model, &mut o)?;
+    planar_pairs(&model, &mut o)?;
+    super::emit(&o)?;
+    Ok(())
+}
+
+/// Each joint's axis in world coordinates at q = 0 (the summary above gives it in the joint's
+/// own frame).
+fn world_axes(model: &Model, o: &mut String) -> std::fmt::Result {
+    let mut data = Data::new(model);
+    let q = vec![0.0; model.nv()];
+    if iivs::algorithms::forward_kinematics(model, &mut data, &q).is_err() {
+        return Ok(());
+    }
+    writeln!(o, "world axes at the zero pose (q = 0):")?;
+    for (i, j) in model.joints.iter().enumerate() {
+        let a = data.o_m_i[i].rot * j.axis.into_inner();
+        writeln!(
+            o,
+            "  {i:>2} {:<24} ({:+.3}, {:+.3}, {:+.3})",
+            j.name, a.x, a.y, a.z
+        )?;
+    }
+    Ok(())
+}
+
+/// The joint pairs that drive the default end link in a plane with the other joints at 0:
+/// the pairs a planar task (and a scenario's `robot.active_joints`) can use.
+fn planar_pairs(model: &Model, o: &mut String) -> std::fmt::Result {
+    let end = &model.frames[model.default_end_frame()].name;
+    let names = model.joint_names();
+    let mut found = Vec::new();
+    for a in 0..names.len() {
+        for b in a + 1..names.len() {
+            let spec = PlanarTaskSpec::new(end, [names[a], names[b]]);
+            if let Ok(task) = PlanarTask::new(model, &spec) {
+                found.push((task.active_joints().clone(), task.normal()));
+            }
+        }
+    }
+    writeln!(o, "planar pairs for end link '{end}' (other joints at 0):")?;
+    if found.is_empty() {
+        writeln!(o, "  none")?;
+    }
+    for ([a, b], n) in found {
+        writeln!(
+            o,
+            "  {a} + {b}: plane normal ({:+.3}, {:+.3}, {:+.3})",
+            n.x, n.y, n.z
+        )?;
+    }
     Ok(())
 }
