@@ -440,3 +440,23 @@ fn rounded_urdf_rotations_are_planar_and_a_refusal_names_the_key_that_relaxes_it
     .unwrap();
     assert!(simulate(&s, &RunControl::default()).is_ok());
 }
+
+#[test]
+fn a_start_near_a_singularity_is_run_but_warned_about() {
+    let s = scenario(&["robot.q0=[0.19,0.05]", "sim.duration=0.5"]).unwrap();
+    let sum = simulate(&s, &RunControl::default()).unwrap().summary;
+    assert!(
+        sum.warnings
+            .iter()
+            .any(|w| w.contains("near a singularity")),
+        "{:?}",
+        sum.warnings
+    );
+    let ok = simulate(
+        &scenario(&["sim.duration=0.5"]).unwrap(),
+        &RunControl::default(),
+    )
+    .unwrap()
+    .summary;
+    assert!(ok.warnings.is_empty(), "{:?}", ok.warnings);
+}

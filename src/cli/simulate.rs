@@ -130,6 +130,9 @@ fn report(s: &sim::Summary) -> Result<String, std::fmt::Error> {
     if let Some(m) = &s.message {
         writeln!(o, "  {m}")?;
     }
+    for w in &s.warnings {
+        writeln!(o, "  warning: {w}")?;
+    }
     if let Some(sw) = &s.coordinate_switch {
         writeln!(
             o,

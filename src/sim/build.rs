@@ -305,6 +305,23 @@ pub fn cascade_options(
 }
 
 impl ClosedLoop {
+    /// A start whose J is badly conditioned (the elbow nearly straight or folded) runs, but the
+    /// summary says so: sigma_min / sigma_max below 0.05.
+    fn warn_if_near_singular(&mut self, s: &Scenario, q0: &Vector2<f64>) {
+        let task = self.nominal_task();
+        let mut ws = task.workspace();
+        ws.dynamics_terms = false;
+        if let Ok(st) = task.evaluate_kinematics(&mut ws, q0, &Vector2::zeros()) {
+            let ratio = st.sigma_min / st.sigma_max;
+            if ratio < 0.05 {
+                self.warnings.push(format!(
+                    "robot: the start q = [{:.4}, {:.4}] is near a singularity (sigma_min / sigma_max of J = {ratio:.2e}; {} and {} nearly aligned): expect large commands",
+                    q0.x, q0.y, s.robot.active_joints[0], s.robot.active_joints[1]
+                ));
+            }
+        }
+    }
+
     /// Builds every part from a validated scenario; fails before any simulation on a URDF or
     /// joint pair that is not planar-projectable, a singular camera, or a Gamma that fails (15).
     pub fn new(s: &Scenario) -> Result<ClosedLoop, ScenarioError> {
@@ -359,6 +376,11 @@ impl ClosedLoop {
             controller,
         );
         lp.files = files;
+        lp.warnings = model
+            .warnings
+            .iter()
+            .map(|w| format!("robot.urdf: {w}"))
+            .collect();
         Ok(lp)
     }
 
@@ -399,6 +421,7 @@ impl ClosedLoop {
     /// the scenario's `[initial]` overrides.
     pub fn initial_state(&mut self, s: &Scenario) -> Result<[f64; STATE_DIM], ScenarioError> {
         let q0 = self.start_configuration(s)?;
+        self.warn_if_near_singular(s, &q0);
         let qd0 = Vector2::from(s.robot.qd0);
         for i in 0..2 {
             let l = self.plant.velocity_limit[i];

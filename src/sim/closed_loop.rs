@@ -434,6 +434,9 @@ pub struct ClosedLoop {
     pub controller: AnyController,
     /// Where the models came from.
     pub files: ModelFiles,
+    /// What the build noticed and a user should know (the URDFs' warnings, a start near a
+    /// singularity).
+    pub warnings: Vec<String>,
     /// The last measurement handed to the controller.
     last_measurement: Option<Measurement>,
     /// Whether the last command was clipped at a limit.
@@ -448,6 +451,7 @@ impl ClosedLoop {
             sensor,
             controller,
             files: ModelFiles::default(),
+            warnings: Vec::new(),
             last_measurement: None,
             last_saturated: false,
         }

@@ -116,6 +116,8 @@ pub struct Summary {
     /// The URDF files used (absolute paths or `built-in:NAME`) with their FNV-1a 64
     /// fingerprints.
     pub model_files: super::closed_loop::ModelFiles,
+    /// What the build noticed (the URDFs' warnings, a start near a singularity).
+    pub warnings: Vec<String>,
 }
 
 /// The outcome of a run: records and summary, whatever the status.
@@ -474,5 +476,6 @@ pub fn summarize(s: &Scenario, lp: &ClosedLoop, log: &RunLog, theta_unit: f64) -
         coordinate_switch: None,
         image_velocity: image_velocity.into(),
         model_files: lp.files.clone(),
+        warnings: lp.warnings.clone(),
     }
 }
