@@ -161,7 +161,11 @@ impl Clock {
                 self.next_out += self.dt_out;
                 match world.row(lp, ts, qd_cmd, saturated) {
                     Ok((r, sig)) => {
-                        let limit = lp.plant.position_violation(&world.q_m);
+                        // Motor side (the encoders) or link side (behind the backlash).
+                        let limit = lp
+                            .plant
+                            .position_violation(&world.q_m)
+                            .or_else(|| lp.plant.position_violation(&world.q_link));
                         log.push_checked(r, ts, &sig, limit)
                     }
                     Err(err) => log.fail(&err, ts),
