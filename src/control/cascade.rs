@@ -34,7 +34,7 @@ use super::error::{positive, ControlError};
 use super::ii_servo::{Form, IiOptions, IiServo, ServoInputRates};
 use super::image_velocity::{camera_estimate, ImageVelocity};
 use super::implicit::implicit_switching;
-use super::measurement::{Command, Measurement};
+use super::measurement::{clip, Command, Measurement};
 use super::sliding_mode::{ReferenceModel, RobustLaw, Smoothing};
 use crate::task::{
     NominalLaw, PlanarTask, PlanarTaskSpec, Rho, RhoInputs, TaskState, TaskWorkspace,
@@ -270,15 +270,7 @@ impl CascadeController {
             (Smoothing::Implicit, Some(t)) => self.implicit_force(st, &f_hat, &sl.s, rho, t)?,
             _ => self.law.force(&f_hat, &sl.s, rho),
         };
-        let mut tau = st.force_to_torque(&force);
-        let mut saturated = false;
-        for i in 0..2 {
-            let l = self.torque_limit[i];
-            if tau[i].abs() > l {
-                tau[i] = tau[i].clamp(-l, l);
-                saturated = true;
-            }
-        }
+        let (tau, saturated) = clip(&st.force_to_torque(&force), &self.torque_limit);
         self.core.diag = Diagnostics {
             t: m.t,
             y: st.y,

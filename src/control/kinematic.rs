@@ -10,7 +10,7 @@ use super::controller::{
 use super::error::{positive, ControlError};
 use super::ii_servo::{Form, IiOptions, IiServo};
 use super::image_velocity::ImageVelocity;
-use super::measurement::{Command, Measurement};
+use super::measurement::{clip, Command, Measurement};
 use crate::task::{PlanarTask, PlanarTaskSpec, TaskWorkspace};
 use crate::Model;
 
@@ -128,15 +128,7 @@ impl KinematicController {
         let (input, d) = self.core.servo_input(m.t, x, y_c);
         let v = self.core.servo.output(&x.ii, &input);
         let st = self.task.evaluate_kinematics(&mut self.ws, &m.q, &m.qd)?;
-        let mut qd_cmd = st.j_inv * (v * self.unit);
-        let mut saturated = false;
-        for i in 0..2 {
-            let l = self.velocity_limit[i];
-            if qd_cmd[i].abs() > l {
-                qd_cmd[i] = qd_cmd[i].clamp(-l, l);
-                saturated = true;
-            }
-        }
+        let (qd_cmd, saturated) = clip(&(st.j_inv * (v * self.unit)), &self.velocity_limit);
         self.core.diag = Diagnostics {
             t: m.t,
             y: st.y,

@@ -74,3 +74,18 @@ impl Command {
         }
     }
 }
+
+/// `v` with each entry clipped at +-`limit` (an infinite limit clips nothing), and whether any
+/// entry was.
+pub fn clip(v: &Vector2<f64>, limit: &Vector2<f64>) -> (Vector2<f64>, bool) {
+    let mut out = *v;
+    let mut clipped = false;
+    for i in 0..2 {
+        let l = limit[i];
+        if out[i].abs() > l {
+            out[i] = out[i].clamp(-l, l);
+            clipped = true;
+        }
+    }
+    (out, clipped)
+}

@@ -10,8 +10,8 @@
 use nalgebra::{Matrix2, Vector2};
 
 use crate::control::{
-    CascadeController, Command, Controller, ControllerError, ControllerState, Diagnostics, Ellipse,
-    KinematicController, Measurement, PaperReference, ReferenceSignal,
+    clip, CascadeController, Command, Controller, ControllerError, ControllerState, Diagnostics,
+    Ellipse, KinematicController, Measurement, PaperReference, ReferenceSignal,
 };
 use crate::task::{PlanarTask, TaskError, TaskWorkspace};
 use crate::vision::Camera;
@@ -365,8 +365,25 @@ impl Plant {
         Ok(nalgebra::SymmetricEigen::new(st.h).eigenvalues.min())
     }
 
+    /// The command as the plant applies it, clipped at the URDF's effort (torques) or velocity
+    /// limits (set-points), and whether it saturated (for torques, also a joint at its velocity
+    /// limit).
+    pub fn applied(&self, command: &Command, qd: &Vector2<f64>) -> (Command, bool) {
+        match command {
+            Command::Torque(tau) => {
+                let (t, clipped) = clip(tau, &self.effort);
+                let at_speed = (0..2).any(|i| qd[i].abs() >= self.velocity_limit[i]);
+                (Command::Torque(t), clipped || at_speed)
+            }
+            Command::JointVelocity(v) => {
+                let (v, clipped) = clip(v, &self.velocity_limit);
+                (Command::JointVelocity(v), clipped)
+            }
+        }
+    }
+
     /// The plant's state derivative under a held command: [qd; qdd] for torques,
-    /// [qd_cmd clipped; 0] for a velocity-controlled robot.
+    /// [qd_cmd clipped; 0] for a velocity-controlled robot. Returns whether it saturated.
     pub fn derivatives(
         &mut self,
         x: &[f64],
@@ -374,38 +391,19 @@ impl Plant {
         dx: &mut [f64],
     ) -> Result<bool, LoopError> {
         let (q, qd) = (get(x, Q), get(x, QD));
-        match command {
+        let (applied, saturated) = self.applied(command, &qd);
+        match applied {
             Command::Torque(tau) => {
-                let mut t = *tau;
-                let mut saturated = false;
-                for i in 0..2 {
-                    let l = self.effort[i];
-                    if t[i].abs() > l {
-                        t[i] = t[i].clamp(-l, l);
-                        saturated = true;
-                    }
-                    saturated |= qd[i].abs() >= self.velocity_limit[i];
-                }
-                let qdd = self.acceleration(&q, &qd, &t)?;
+                let qdd = self.acceleration(&q, &qd, &tau)?;
                 put(dx, Q, &qd);
                 put(dx, QD, &qdd);
-                Ok(saturated)
             }
             Command::JointVelocity(v) => {
-                let mut v = *v;
-                let mut saturated = false;
-                for i in 0..2 {
-                    let l = self.velocity_limit[i];
-                    if v[i].abs() > l {
-                        v[i] = v[i].clamp(-l, l);
-                        saturated = true;
-                    }
-                }
                 put(dx, Q, &v);
                 put(dx, QD, &Vector2::zeros());
-                Ok(saturated)
             }
         }
+        Ok(saturated)
     }
 }
 
@@ -578,8 +576,7 @@ impl ClosedLoop {
         let c = ControllerState::from_slice(&x[CONTROLLER..]);
         let ctrl = self.controller.as_dyn();
         let command = ctrl.output(&c, &m)?;
-        let mut dx = [0.0; STATE_DIM];
-        let saturated = self.plant.derivatives(x, &command, &mut dx)?;
+        let (_, saturated) = self.plant.applied(&command, &m.qd);
         self.record_signals(x, &command, saturated)
     }
 
@@ -595,19 +592,9 @@ impl ClosedLoop {
         let (y, _) = self.plant.end_effector(&q, &qd)?;
         let y_c = self.sensor.camera.project(&y);
         let d = *self.controller.diagnostics();
-        let tau = match command {
-            Command::Torque(t) => {
-                let e = self.plant.effort;
-                Vector2::new(t.x.clamp(-e.x, e.x), t.y.clamp(-e.y, e.y))
-            }
-            Command::JointVelocity(_) => Vector2::zeros(),
-        };
-        let qd_shown = match command {
-            Command::Torque(_) => qd,
-            Command::JointVelocity(v) => {
-                let l = self.plant.velocity_limit;
-                Vector2::new(v.x.clamp(-l.x, l.x), v.y.clamp(-l.y, l.y))
-            }
+        let (tau, qd_shown) = match self.plant.applied(command, &qd).0 {
+            Command::Torque(t) => (t, qd),
+            Command::JointVelocity(v) => (Vector2::zeros(), v),
         };
         Ok(Signals {
             y,

@@ -32,7 +32,7 @@ use super::super::closed_loop::{ClosedLoop, LoopError, Signals};
 use super::super::integrate::Stats;
 use super::super::log::{columns, row, summarize, RunControl, RunLog, SimOutcome};
 use super::super::scenario::{invalid, ExperimentSection, Scenario, ScenarioError};
-use crate::control::Measurement;
+use crate::control::{clip, Measurement};
 use crate::task::TaskError;
 
 /// The columns of `simulate`'s records followed by the experiment's own: the joint velocity
@@ -330,14 +330,8 @@ impl<'e> World<'e> {
                 .evaluate(&mut self.nominal_ws, &self.q_m, &self.qd_m)?;
             self.tau += st.g;
         }
-        let mut saturated = false;
-        for i in 0..2 {
-            let l = lp.plant.effort[i];
-            if self.tau[i].abs() > l {
-                self.tau[i] = self.tau[i].clamp(-l, l);
-                saturated = true;
-            }
-        }
+        let (tau, saturated) = clip(&self.tau, &lp.plant.effort);
+        self.tau = tau;
         // (M + rotor) qdd = tau - C qd - G over one servo period.
         let mut xp = [self.q_m.x, self.q_m.y, self.qd_m.x, self.qd_m.y];
         let hp = h_servo / e.plant_substeps as f64;
