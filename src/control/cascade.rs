@@ -235,19 +235,20 @@ impl CascadeController {
     }
 
     /// The laws at state `x`, reading `m` and image point `y_c`: (46), (26), (28), rho, (31)
-    /// with the configured smoothing, or the implicit law over `period`.
+    /// with the configured smoothing; in the `discrete` form, the implicit law over the
+    /// sampling period (which the constructor requires with it).
     fn law_at(
         &mut self,
         x: &ControllerState,
         m: &Measurement,
         y_c: &Vector2<f64>,
-        period: Option<f64>,
+        discrete: bool,
     ) -> Result<Command, ControllerError> {
         self.evaluate(&m.q, &m.qd)?;
         let (input, d) = self.core.servo_input(m.t, x, y_c);
         let servo = &self.core.servo;
         let v_r = servo.output(&x.ii, &input);
-        let y_c_dot = self.y_c_dot(x, m, y_c, period.is_some())?;
+        let y_c_dot = self.y_c_dot(x, m, y_c, discrete)?;
         let rates = ServoInputRates {
             y_c_dot,
             ystar_c_ddot: d.y_ddot,
@@ -266,7 +267,8 @@ impl CascadeController {
             NominalLaw::Zero => Vector2::zeros(),
             NominalLaw::Model => st.h * sl.yr_ddot + st.d * sl.yr_dot + st.w,
         };
-        let force = match (self.law.smoothing(), period) {
+        let implicit_period = self.period.filter(|_| discrete);
+        let force = match (self.law.smoothing(), implicit_period) {
             (Smoothing::Implicit, Some(t)) => self.implicit_force(st, &f_hat, &sl.s, rho, t)?,
             _ => self.law.force(&f_hat, &sl.s, rho),
         };
@@ -380,8 +382,7 @@ impl Controller for CascadeController {
     fn update(&mut self, m: &Measurement) -> Result<Command, ControllerError> {
         let y_c = self.core.advance(m, Some(self.lambda()))?;
         let x = self.core.x;
-        let period = self.period.unwrap_or(0.0);
-        self.law_at(&x, m, &y_c, Some(period))
+        self.law_at(&x, m, &y_c, true)
     }
 
     fn state(&self) -> &ControllerState {
@@ -403,7 +404,7 @@ impl Controller for CascadeController {
 
     fn output(&mut self, x: &ControllerState, m: &Measurement) -> Result<Command, ControllerError> {
         let y_c = self.core.take_frame(m)?;
-        self.law_at(x, m, &y_c, None)
+        self.law_at(x, m, &y_c, false)
     }
 
     fn diagnostics(&self) -> &Diagnostics {
