@@ -212,7 +212,14 @@ fn the_divergence_limit_scales_with_the_image_units() {
     // In pixels: the image at (320, 240) px, 10 px off the curve. The default limit is 1000
     // times the image's scale at the first row (400 px), not a fixed 1000.
     let s = scenario(&[]).unwrap();
-    let mut log = RunLog::new(vec!["t".into()], &s, Instant::now());
+    let mut log = RunLog::new(
+        vec!["t".into()],
+        0,
+        &s,
+        Instant::now(),
+        iivs::sim::Rows::in_memory(),
+    )
+    .unwrap();
     let sig = |e: f64| Signals {
         y_c: Vector2::new(320.0, 240.0),
         ystar_c: Vector2::new(320.0 - e, 240.0),
@@ -307,6 +314,21 @@ fn joint_position_limits_stop_the_run_or_are_counted() {
     let sum = simulate(&s, &RunControl::default()).unwrap().summary;
     assert_ne!(sum.status, Status::JointLimit);
     assert!(sum.joint_limit_rows > 0, "{sum:?}");
+    // "end_stop": rigid stops hold the joint at pi against torques of 1e9 N m; the controller
+    // then folds the arm until the Jacobian is singular, and says so.
+    let s = scenario(&[
+        "robot.q0=[3.1,1.67]",
+        "sim.duration=20",
+        "robot.position_limits=\"end_stop\"",
+    ])
+    .unwrap();
+    let out = simulate(&s, &RunControl::default()).unwrap();
+    let sum = &out.summary;
+    assert_ne!(sum.status, Status::JointLimit);
+    assert!(sum.peak_tau > 1e6 && sum.joint_limit_rows > 0, "{sum:?}");
+    let q1 = out.records.column("q1").unwrap();
+    let max_q1 = q1.iter().copied().fold(f64::MIN, f64::max);
+    assert!(max_q1 < std::f64::consts::PI + 0.01, "{max_q1}");
     // A start velocity above the URDF's limit is refused.
     let s = scenario(&["robot.qd0=[20,0]"]).unwrap();
     let e = simulate(&s, &RunControl::default())
@@ -459,4 +481,160 @@ fn a_start_near_a_singularity_is_run_but_warned_about() {
     .unwrap()
     .summary;
     assert!(ok.warnings.is_empty(), "{:?}", ok.warnings);
+}
+
+/// A sink that collects the rows, or fails after `fail_after` of them.
+struct Collect {
+    columns: Vec<String>,
+    rows: Vec<Vec<f64>>,
+    fail_after: Option<usize>,
+}
+
+impl iivs::sim::RowSink for Collect {
+    fn begin(&mut self, columns: &[String]) -> std::io::Result<()> {
+        self.columns = columns.to_vec();
+        Ok(())
+    }
+    fn row(&mut self, row: &[f64]) -> std::io::Result<()> {
+        if self.fail_after == Some(self.rows.len()) {
+            return Err(std::io::Error::other("no space left on device"));
+        }
+        self.rows.push(row.to_vec());
+        Ok(())
+    }
+}
+
+#[test]
+fn rows_streamed_to_a_sink_give_the_same_summary_without_being_held() {
+    use iivs::sim::{simulate_with, KeepRows, Rows};
+    let s = scenario(&["sim.duration=8", "sim.output_rate=500"]).unwrap();
+    let whole = simulate(&s, &RunControl::default()).unwrap();
+    for keep in [KeepRows::None, KeepRows::AtMost(300)] {
+        let mut sink = Collect {
+            columns: vec![],
+            rows: vec![],
+            fail_after: None,
+        };
+        let rows = Rows {
+            keep,
+            sink: Some(&mut sink),
+        };
+        let streamed = simulate_with(&s, &RunControl::default(), rows).unwrap();
+        // The sink saw every row, the summary's figures are those of every row.
+        assert_eq!(sink.columns, whole.records.columns);
+        assert_eq!(sink.rows, whole.records.rows);
+        let (a, b) = (&whole.summary, &streamed.summary);
+        assert_eq!(a.rows, b.rows);
+        assert_eq!(a.rows, 4001);
+        for (x, y) in [
+            (a.final_ec_norm, b.final_ec_norm),
+            (a.peak_ec_norm, b.peak_ec_norm),
+            (a.max_ec_norm_last_quarter, b.max_ec_norm_last_quarter),
+            (a.rms_ec, b.rms_ec),
+            (a.peak_tau, b.peak_tau),
+            (a.peak_rho, b.peak_rho),
+            (a.t_end, b.t_end),
+            (a.tracking_tolerance, b.tracking_tolerance),
+        ] {
+            assert_eq!(x, y);
+        }
+        assert_eq!(a.theta_final, b.theta_final);
+        assert_eq!(a.boundary_layer_entry, b.boundary_layer_entry);
+        // What stayed in memory: nothing, or evenly spaced rows of the whole run.
+        let kept = &streamed.records.rows;
+        match keep {
+            KeepRows::None => assert!(kept.is_empty()),
+            _ => {
+                assert!(kept.len() <= 300 && kept.len() >= 150, "{}", kept.len());
+                let stride = 4001_usize.div_ceil(kept.len());
+                for (i, r) in kept.iter().enumerate() {
+                    assert_eq!(r, &whole.records.rows[i * stride]);
+                }
+            }
+        }
+    }
+}
+
+#[test]
+fn a_failed_write_ends_the_run_with_its_status_and_memory_is_capped() {
+    use iivs::sim::{simulate_with, KeepRows, Rows};
+    let s = scenario(&["sim.duration=4"]).unwrap();
+    let mut sink = Collect {
+        columns: vec![],
+        rows: vec![],
+        fail_after: Some(100),
+    };
+    let rows = Rows {
+        keep: KeepRows::None,
+        sink: Some(&mut sink),
+    };
+    let sum = simulate_with(&s, &RunControl::default(), rows)
+        .unwrap()
+        .summary;
+    assert_eq!(sum.status, Status::OutputFailed);
+    assert_eq!(sum.verdict, Verdict::Failed);
+    assert!(
+        sum.message.as_deref().unwrap().contains("no space left"),
+        "{:?}",
+        sum.message
+    );
+    assert_eq!(sink.rows.len(), 100);
+    assert!(
+        sum.rows <= 101 && sum.t_end < 4.0,
+        "{} {}",
+        sum.rows,
+        sum.t_end
+    );
+    // Four million rows fit the CLI's stream, not a run that keeps them all in memory.
+    let big = scenario(&["sim.output_rate=20000"]).unwrap();
+    let e = simulate(&big, &RunControl::default())
+        .err()
+        .unwrap()
+        .to_string();
+    assert!(e.contains("4.000e6") && e.contains("in memory"), "{e}");
+}
+
+#[test]
+fn the_cli_streams_long_runs_to_disk_and_draws_figures_from_a_thinned_copy() {
+    // 160 001 rows: more than the figures' 100 000, all of them in trajectory.csv.
+    let out = tmp("stream");
+    let o = iivs()
+        .args([
+            "simulate",
+            "--set",
+            "sim.duration=16",
+            "--set",
+            "sim.output_rate=10000",
+            "--out",
+        ])
+        .arg(&out)
+        .output()
+        .unwrap();
+    assert_eq!(
+        o.status.code(),
+        Some(0),
+        "{}",
+        String::from_utf8_lossy(&o.stderr)
+    );
+    let csv = std::fs::read_to_string(out.join("trajectory.csv")).unwrap();
+    let lines: Vec<&str> = csv.lines().collect();
+    assert_eq!(lines.len(), 160_002);
+    assert!(lines[0].starts_with("t,y1,y2,"));
+    let t_last: f64 = lines[160_001].split(',').next().unwrap().parse().unwrap();
+    assert!((t_last - 16.0).abs() < 1e-9, "{t_last}");
+    let summary: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(out.join("summary.json")).unwrap()).unwrap();
+    assert_eq!(summary["rows"], 160_001);
+    assert!(out.join("fig1.png").exists() && out.join("fig2.png").exists());
+    let leftovers: Vec<_> = std::fs::read_dir(&out)
+        .unwrap()
+        .filter(|e| {
+            e.as_ref()
+                .unwrap()
+                .file_name()
+                .to_string_lossy()
+                .contains("partial")
+        })
+        .collect();
+    assert!(leftovers.is_empty());
 }

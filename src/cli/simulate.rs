@@ -33,6 +33,10 @@ pub fn load_scenario(
     }
 }
 
+/// The most rows the figures are drawn from (evenly spaced over the run); far more than a
+/// figure's width in pixels.
+const FIGURE_ROWS: usize = 100_000;
+
 pub fn run(args: Args) -> CliResult {
     let scenario = load_scenario(args.scenario.as_ref(), &args.sets)?;
     let out = args
@@ -56,13 +60,19 @@ pub fn run(args: Args) -> CliResult {
         progress: if tty { Some(&progress) } else { None },
         cancel: Some(&cancel),
     };
-    let outcome = sim::simulate(&scenario, &control)?;
+    // The rows go to disk as they are made; enough of them stay in memory for the figures.
+    let mut stream = output::CsvStream::create(&out)?;
+    let rows = sim::Rows {
+        keep: sim::KeepRows::AtMost(FIGURE_ROWS),
+        sink: Some(&mut stream),
+    };
+    let outcome = sim::simulate_with(&scenario, &control, rows)?;
     if shown.get() {
         draw_progress(1.0);
         eprintln!();
     }
     // The data first, the figures last: a figure that cannot be drawn loses no results.
-    let csv = output::write_csv(&out, &outcome.records)?;
+    let csv = stream.finish()?;
     let mut written = vec![csv, output::write_summary(&out, &outcome.summary)?];
     if !args.no_figures {
         written.extend(sim::figures::write_figures(

@@ -6,12 +6,12 @@
 use nalgebra::{Matrix2, Vector2};
 
 use super::closed_loop::{
-    AnyController, CachedReference, CameraSensor, ClosedLoop, LoopState, ModelFiles, Plant,
-    Reference, CONTROLLER, STATE_DIM, THETA_BIAS,
+    AnyController, CachedReference, CameraSensor, ClosedLoop, EndStop, LoopState, ModelFiles,
+    Plant, Reference, CONTROLLER, STATE_DIM, THETA_BIAS,
 };
 use super::scenario::{
-    invalid, ImageVelocityChoice, NominalChoice, ReferenceSection, RhoSection, Scenario,
-    ScenarioError, ServoForm, SmoothingChoice,
+    invalid, ImageVelocityChoice, NominalChoice, PositionLimits, ReferenceSection, RhoSection,
+    Scenario, ScenarioError, ServoForm, SmoothingChoice,
 };
 use crate::control::{
     condition15_min_eig, CascadeController, CascadeOptions, ControllerState, Desired,
@@ -422,6 +422,9 @@ impl ClosedLoop {
     pub fn initial_state(&mut self, s: &Scenario) -> Result<[f64; STATE_DIM], ScenarioError> {
         let q0 = self.start_configuration(s)?;
         self.warn_if_near_singular(s, &q0);
+        if s.robot.position_limits == PositionLimits::EndStop {
+            self.plant.end_stop = Some(EndStop::new(&self.plant));
+        }
         let qd0 = Vector2::from(s.robot.qd0);
         for i in 0..2 {
             let l = self.plant.velocity_limit[i];

@@ -240,6 +240,113 @@ impl From<ControllerError> for LoopError {
 }
 
 /// The plant: the plant URDF's reduced model on the two active joints, with its limits.
+/// Rigid end stops at each active joint's URDF position limits
+/// (`robot.position_limits = "end_stop"`), as unilateral constraints: a joint at or beyond a limit
+/// that moves or accelerates into it is given the acceleration `-2 lambda qd - lambda^2 delta`
+/// (`delta` its depth beyond the limit: the contact absorbs the velocity and returns the joint to
+/// the limit, critically damped, in about 1/lambda), the other joint the acceleration the
+/// dynamics then give it, and the stop the reaction torque this takes, which it exerts only while
+/// that torque pushes out; otherwise the joint is released. No motor torque overcomes the stop.
+/// A velocity-controlled robot's joint gets no velocity into a stop it is at.
+#[derive(Clone, Copy, Debug)]
+pub struct EndStop {
+    lower: Vector2<f64>,
+    upper: Vector2<f64>,
+}
+
+impl EndStop {
+    /// lambda / (2 pi): the contact settles in about 1/lambda = 3 ms.
+    pub const FREQUENCY_HZ: f64 = 50.0;
+
+    /// The stops of the plant's active joints.
+    pub fn new(plant: &Plant) -> Self {
+        let limit = |i: usize| plant.task.model().joints[i].limits;
+        Self {
+            lower: Vector2::new(limit(0).lower, limit(1).lower),
+            upper: Vector2::new(limit(0).upper, limit(1).upper),
+        }
+    }
+
+    /// The side of the stop joint `i` is at or beyond (+1 upper, -1 lower) and its depth.
+    fn contact(&self, i: usize, q: f64) -> Option<(f64, f64)> {
+        if q >= self.upper[i] {
+            Some((1.0, q - self.upper[i]))
+        } else if q <= self.lower[i] {
+            Some((-1.0, q - self.lower[i]))
+        } else {
+            None
+        }
+    }
+
+    /// The joint accelerations with the stops, given M, r = tau - (C qd + G) and the
+    /// accelerations without them (M qdd_free = r); `free` itself when no stop acts.
+    pub fn acceleration(
+        &self,
+        m: &Matrix2<f64>,
+        r: &Vector2<f64>,
+        q: &Vector2<f64>,
+        qd: &Vector2<f64>,
+        free: Vector2<f64>,
+    ) -> Vector2<f64> {
+        let lambda = std::f64::consts::TAU * Self::FREQUENCY_HZ;
+        let mut fixed = [None; 2];
+        for (i, f) in fixed.iter_mut().enumerate() {
+            if let Some((side, depth)) = self.contact(i, q[i]) {
+                if side * qd[i] > 0.0 || side * free[i] > 0.0 {
+                    *f = Some((side, -2.0 * lambda * qd[i] - lambda * lambda * depth));
+                }
+            }
+        }
+        if fixed == [None, None] {
+            return free;
+        }
+        let mut qdd = constrained(m, r, &fixed);
+        // A stop only pushes: release one whose reaction would pull the joint into it.
+        let reaction = m * qdd - r;
+        for (i, f) in fixed.iter_mut().enumerate() {
+            if f.is_some_and(|(side, _)| side * reaction[i] > 0.0) {
+                *f = None;
+            }
+        }
+        qdd = constrained(m, r, &fixed);
+        qdd
+    }
+
+    /// Whether a joint is at or beyond one of its stops.
+    pub fn at_a_stop(&self, q: &Vector2<f64>) -> bool {
+        (0..2).any(|i| self.contact(i, q[i]).is_some())
+    }
+
+    /// A joint-velocity command with no component into a stop the joint is at or beyond.
+    pub fn velocity(&self, q: &Vector2<f64>, v: &Vector2<f64>) -> Vector2<f64> {
+        Vector2::from_fn(|i, _| match self.contact(i, q[i]) {
+            Some((side, _)) if side * v[i] > 0.0 => 0.0,
+            _ => v[i],
+        })
+    }
+}
+
+/// Solves M qdd = r + reaction for qdd, with `fixed[i] = Some((_, a))` prescribing qdd_i = a
+/// (the reaction acts on those joints only).
+fn constrained(
+    m: &Matrix2<f64>,
+    r: &Vector2<f64>,
+    fixed: &[Option<(f64, f64)>; 2],
+) -> Vector2<f64> {
+    match (fixed[0].map(|f| f.1), fixed[1].map(|f| f.1)) {
+        (Some(a), Some(b)) => Vector2::new(a, b),
+        (Some(a), None) => Vector2::new(a, (r.y - m[(1, 0)] * a) / m[(1, 1)]),
+        (None, Some(b)) => Vector2::new((r.x - m[(0, 1)] * b) / m[(0, 0)], b),
+        (None, None) => {
+            let det = m[(0, 0)] * m[(1, 1)] - m[(0, 1)] * m[(1, 0)];
+            Vector2::new(
+                m[(1, 1)] * r.x - m[(0, 1)] * r.y,
+                m[(0, 0)] * r.y - m[(1, 0)] * r.x,
+            ) / det
+        }
+    }
+}
+
 pub struct Plant {
     pub task: PlanarTask,
     /// For the dynamics (M, C qd + G).
@@ -256,6 +363,8 @@ pub struct Plant {
     nle: Vector2<f64>,
     /// (q, qd) at which `view_ws.state` is current.
     view_at: Option<[f64; 4]>,
+    /// End stops at the position limits (`robot.position_limits = "end_stop"`).
+    pub end_stop: Option<EndStop>,
 }
 
 impl Plant {
@@ -282,6 +391,7 @@ impl Plant {
             m: Matrix2::identity(),
             nle: Vector2::zeros(),
             view_at: None,
+            end_stop: None,
         }
     }
 
@@ -301,7 +411,7 @@ impl Plant {
     }
 
     /// The joint accelerations under `tau`, M qdd = tau - (C qd + G), with M and C qd + G cached
-    /// per (q, qd), and the URDF velocity limit as a hard stop.
+    /// per (q, qd), the end stops when they are on, and the URDF velocity limit as a hard stop.
     pub fn acceleration(
         &mut self,
         q: &Vector2<f64>,
@@ -328,13 +438,11 @@ impl Plant {
             self.at = Some(key);
         }
         // M is symmetric positive definite: the 2 x 2 inverse by its adjugate.
-        let m = &self.m;
-        let det = m[(0, 0)] * m[(1, 1)] - m[(0, 1)] * m[(1, 0)];
         let r = tau - self.nle;
-        let mut qdd = Vector2::new(
-            m[(1, 1)] * r.x - m[(0, 1)] * r.y,
-            m[(0, 0)] * r.y - m[(1, 0)] * r.x,
-        ) / det;
+        let mut qdd = constrained(&self.m, &r, &[None, None]);
+        if let Some(stop) = &self.end_stop {
+            qdd = stop.acceleration(&self.m, &r, q, qd, qdd);
+        }
         for i in 0..2 {
             let l = self.velocity_limit[i];
             if (qd[i] >= l && qdd[i] > 0.0) || (qd[i] <= -l && qdd[i] < 0.0) {
@@ -399,6 +507,7 @@ impl Plant {
                 put(dx, QD, &qdd);
             }
             Command::JointVelocity(v) => {
+                let v = self.end_stop.map_or(v, |e| e.velocity(&q, &v));
                 put(dx, Q, &v);
                 put(dx, QD, &Vector2::zeros());
             }
@@ -652,4 +761,48 @@ fn get(x: &[f64], i: usize) -> Vector2<f64> {
 fn put(x: &mut [f64], i: usize, v: &Vector2<f64>) {
     x[i] = v.x;
     x[i + 1] = v.y;
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn stop() -> EndStop {
+        EndStop {
+            lower: Vector2::new(-1.0, -2.0),
+            upper: Vector2::new(1.0, 2.0),
+        }
+    }
+
+    /// At a stop and pushed into it, the joint gets the contact's acceleration, the reaction acts
+    /// on that joint alone and pushes out; pulled away from the stop, the joint is free.
+    #[test]
+    fn an_end_stop_pushes_only_and_only_on_its_joint() {
+        let m = Matrix2::new(2.0, 0.7, 0.7, 1.0);
+        let (q, qd) = (Vector2::new(1.001, 0.3), Vector2::new(0.5, -0.2));
+        let lambda = std::f64::consts::TAU * EndStop::FREQUENCY_HZ;
+        for r in [Vector2::new(5.0, 1.0), Vector2::new(-0.1, 3.0)] {
+            let free = m.lu().solve(&r).unwrap();
+            let qdd = stop().acceleration(&m, &r, &q, &qd, free);
+            let reaction = m * qdd - r;
+            assert!((qdd.x - (-2.0 * lambda * 0.5 - lambda * lambda * 0.001)).abs() < 1e-9);
+            assert!(reaction.y.abs() < 1e-12 && reaction.x < 0.0, "{reaction}");
+        }
+        // Moving out, pulled out: free.
+        let (qd, r) = (Vector2::new(-0.5, 0.0), Vector2::new(-5.0, 0.0));
+        let free = m.lu().solve(&r).unwrap();
+        assert_eq!(stop().acceleration(&m, &r, &q, &qd, free), free);
+        // Inside the limits nothing acts; at the lower stop the sign is mirrored.
+        let q_in = Vector2::new(0.0, 0.0);
+        assert_eq!(stop().acceleration(&m, &r, &q_in, &qd, free), free);
+        let q_low = Vector2::new(-1.0, 0.0);
+        let qdd = stop().acceleration(&m, &r, &q_low, &qd, free);
+        let reaction = m * qdd - r;
+        assert!(reaction.x > 0.0 && reaction.y.abs() < 1e-12);
+        // A velocity command into a stop loses that component only.
+        let v = stop().velocity(&Vector2::new(1.0, -2.0), &Vector2::new(3.0, -1.0));
+        assert_eq!(v, Vector2::zeros());
+        let v = stop().velocity(&Vector2::new(1.0, 0.0), &Vector2::new(-3.0, 1.0));
+        assert_eq!(v, Vector2::new(-3.0, 1.0));
+    }
 }

@@ -9,7 +9,8 @@ use serde::Serialize;
 
 use super::closed_loop::{ClosedLoop, LoopError, Signals};
 use super::integrate::Stats;
-use super::scenario::Scenario;
+use super::scenario::{Scenario, ScenarioError};
+use super::tally::Tally;
 use crate::records::Records;
 
 /// The state coordinates the integrator works in.
@@ -42,6 +43,9 @@ pub enum Status {
     Stalled,
     /// An active joint left its URDF position range (`robot.position_limits = "stop"`).
     JointLimit,
+    /// The rows could not be written (the disk is full, the file was removed, ...); the rows
+    /// before the failure are kept.
+    OutputFailed,
 }
 
 /// Where a singular run stopped.
@@ -126,6 +130,46 @@ pub struct SimOutcome {
     pub summary: Summary,
 }
 
+/// Which of a run's rows stay in memory (every row reaches the summary's figures and the
+/// [`RowSink`] whatever this says).
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum KeepRows {
+    /// Every row (at most [`MAX_ROWS_IN_MEMORY`]).
+    All,
+    /// Evenly spaced rows, at most this many (enough for figures of a run streamed to disk).
+    AtMost(usize),
+    /// None (a sweep needs only the summary).
+    None,
+}
+
+/// The most rows a run may hold in memory ([`KeepRows::All`]): about 0.5 GB of Section V rows.
+pub const MAX_ROWS_IN_MEMORY: f64 = 2e6;
+
+/// Where a run's rows are written as they are made (a CSV file, for example), so a long run
+/// needs no memory for them. An error ends the run with [`Status::OutputFailed`].
+pub trait RowSink {
+    /// Called once, before the first row, with the column names.
+    fn begin(&mut self, columns: &[String]) -> std::io::Result<()>;
+    /// One row, in time order.
+    fn row(&mut self, row: &[f64]) -> std::io::Result<()>;
+}
+
+/// What happens to a run's rows: how many stay in memory and where they are streamed.
+pub struct Rows<'a> {
+    pub keep: KeepRows,
+    pub sink: Option<&'a mut dyn RowSink>,
+}
+
+impl Rows<'_> {
+    /// Every row in memory, none streamed (what [`super::simulate`] does).
+    pub fn in_memory() -> Self {
+        Self {
+            keep: KeepRows::All,
+            sink: None,
+        }
+    }
+}
+
 /// Hooks of a run: a progress callback (fraction done) and a cancellation flag.
 #[derive(Default)]
 pub struct RunControl<'a> {
@@ -198,8 +242,11 @@ pub fn row(t: f64, s: &Signals, n_params: usize) -> Vec<f64> {
 }
 
 /// What every driver records: the rows, how the run ended and the counters.
-pub struct RunLog {
+pub struct RunLog<'a> {
+    /// The rows kept in memory (see [`KeepRows`]).
     pub records: Records,
+    /// The summary's figures over every row.
+    pub tally: Tally,
     pub status: Status,
     pub message: Option<String>,
     pub singular: Option<SingularAt>,
@@ -218,12 +265,40 @@ pub struct RunLog {
     /// `sim.divergence_limit`, or 1000 times the image's scale once the first row is in.
     divergence_limit: Option<f64>,
     last_progress: Instant,
+    keep: KeepRows,
+    /// Under [`KeepRows::AtMost`], every `stride`-th row is kept.
+    stride: usize,
+    sink: Option<&'a mut dyn RowSink>,
 }
 
-impl RunLog {
-    /// An empty log for a run of `s` that started at `started`.
-    pub fn new(columns: Vec<String>, s: &Scenario, started: Instant) -> Self {
-        Self {
+impl<'a> RunLog<'a> {
+    /// An empty log for a run of `s` that started at `started`, its rows going where `rows`
+    /// says. Errors if the sink cannot start, or if [`KeepRows::All`] would hold more than
+    /// [`MAX_ROWS_IN_MEMORY`].
+    pub fn new(
+        columns: Vec<String>,
+        n_params: usize,
+        s: &Scenario,
+        started: Instant,
+        rows: Rows<'a>,
+    ) -> Result<Self, ScenarioError> {
+        let expected = s.sim.duration * s.sim.output_rate;
+        if rows.keep == KeepRows::All && expected > MAX_ROWS_IN_MEMORY {
+            return Err(ScenarioError::Invalid {
+                key: "sim.output_rate".into(),
+                reason: format!(
+                    "rows (sim.duration * sim.output_rate) = {expected:.3e}, more than the \
+                     {MAX_ROWS_IN_MEMORY:.0e} a run may hold in memory (the CLI streams them to \
+                     disk and may take more)"
+                ),
+            });
+        }
+        let mut sink = rows.sink;
+        if let Some(k) = sink.as_deref_mut() {
+            k.begin(&columns).map_err(ScenarioError::Output)?;
+        }
+        Ok(Self {
+            tally: Tally::new(&columns, n_params, s.robust.epsilon),
             stats: Stats::default(),
             joint_limit_rows: 0,
             stop_at_limits: s.robot.position_limits == super::scenario::PositionLimits::Stop,
@@ -237,6 +312,45 @@ impl RunLog {
             dropped: 0,
             divergence_limit: s.sim.divergence_limit,
             last_progress: Instant::now(),
+            keep: rows.keep,
+            stride: 1,
+            sink,
+        })
+    }
+
+    /// Rows made so far (kept or not).
+    pub fn rows(&self) -> usize {
+        self.tally.rows()
+    }
+
+    /// Hands a row to the tally and the sink, and keeps it if [`KeepRows`] says so.
+    fn take(&mut self, row: Vec<f64>, t: f64) {
+        let index = self.tally.rows();
+        self.tally.push(&row);
+        if let Some(k) = self.sink.as_deref_mut() {
+            if let Err(e) = k.row(&row) {
+                self.sink = None;
+                self.status = Status::OutputFailed;
+                self.message = Some(format!("t = {t:.4} s: writing the rows failed: {e}"));
+            }
+        }
+        match self.keep {
+            KeepRows::All => self.records.rows.push(row),
+            KeepRows::None => {}
+            KeepRows::AtMost(cap) => {
+                if index % self.stride == 0 {
+                    self.records.rows.push(row);
+                    if self.records.rows.len() > cap.max(2) {
+                        // Keep every other kept row: the rows kept stay evenly spaced.
+                        let mut i = 0;
+                        self.records.rows.retain(|_| {
+                            i += 1;
+                            i % 2 == 1
+                        });
+                        self.stride *= 2;
+                    }
+                }
+            }
         }
     }
 
@@ -277,7 +391,10 @@ impl RunLog {
 
     /// Appends a row, ending the run if the true image error has diverged.
     pub fn push(&mut self, row: Vec<f64>, t: f64, sig: &Signals) {
-        self.records.rows.push(row);
+        self.take(row, t);
+        if !self.running() {
+            return;
+        }
         let e_c = sig.e_c.norm();
         let limit = *self.divergence_limit.get_or_insert_with(|| {
             let scale = sig.y_c.norm().max(sig.ystar_c.norm()).max(e_c);
@@ -307,92 +424,16 @@ impl RunLog {
     }
 }
 
-/// The image-error figures of a run's records: (final, peak, last-quarter max, RMS) of the true
-/// |e_c|.
-fn error_figures(r: &Records) -> (f64, f64, f64, f64) {
-    let col = |n: &str| r.column(n).unwrap_or_default();
-    let (t, e1, e2) = (col("t"), col("ec1"), col("ec2"));
-    let en: Vec<f64> = e1.iter().zip(&e2).map(|(a, b)| a.hypot(*b)).collect();
-    let last_quarter = 0.75 * t.last().copied().unwrap_or(0.0);
-    let max_last = t
-        .iter()
-        .zip(&en)
-        .filter(|(t, _)| **t >= last_quarter)
-        .map(|(_, e)| *e)
-        .fold(0.0, nan_max);
-    let rms = if en.is_empty() {
-        0.0
-    } else {
-        (en.iter().map(|e| e * e).sum::<f64>() / en.len() as f64).sqrt()
-    };
-    let last = en.last().copied().unwrap_or(f64::NAN);
-    (last, en.iter().copied().fold(0.0, nan_max), max_last, rms)
-}
-
-/// max that keeps a NaN (f64::max drops it: a NaN torque would read as 0).
-fn nan_max(a: f64, b: f64) -> f64 {
-    if a.is_nan() || b.is_nan() {
-        f64::NAN
-    } else {
-        a.max(b)
-    }
-}
-
-/// A tenth of the diagonal of the box that holds y*_c over the run.
-fn default_tolerance(r: &Records) -> f64 {
-    let col = |n: &str| r.column(n).unwrap_or_default();
-    let extent = |c: Vec<f64>| {
-        let (lo, hi) = c
-            .iter()
-            .fold((f64::INFINITY, f64::NEG_INFINITY), |(l, h), x| {
-                (l.min(*x), h.max(*x))
-            });
-        if hi >= lo {
-            hi - lo
-        } else {
-            0.0
-        }
-    };
-    0.1 * extent(col("ycd1")).hypot(extent(col("ycd2")))
-}
-
-/// The first row time after which |s| stays within `epsilon` to the end.
-fn boundary_layer_entry(r: &Records, epsilon: f64) -> Option<f64> {
-    let col = |n: &str| r.column(n).unwrap_or_default();
-    let (t, s1, s2) = (col("t"), col("s1"), col("s2"));
-    let mut entry = None;
-    for i in (0..s1.len()).rev() {
-        if s1[i].hypot(s2[i]) > epsilon {
-            break;
-        }
-        entry = Some(t[i]);
-    }
-    entry
-}
-
-/// theta-hat in the last row.
-fn final_theta(r: &Records, n_params: usize) -> Vec<f64> {
-    r.rows
-        .last()
-        .map(|row| {
-            (1..=n_params)
-                .map(|i| row[r.index_of(&format!("theta{i}")).unwrap()])
-                .collect()
-        })
-        .unwrap_or_default()
-}
-
 /// The verdict, the tolerance it used and the saturated fraction.
 fn judge(s: &Scenario, log: &RunLog, max_last: f64) -> (Verdict, f64, f64) {
-    let r = &log.records;
     let tolerance = s
         .sim
         .tracking_tolerance
-        .unwrap_or_else(|| default_tolerance(r));
+        .unwrap_or_else(|| 0.1 * log.tally.desired_extent());
     let counted = if s.sim.mode.is_sampled() && s.experiment.is_none() {
         (s.sim.duration / s.sim.control_period).round() + 1.0
     } else {
-        r.len() as f64
+        log.rows() as f64
     };
     let saturated_fraction = log.saturated as f64 / counted.max(1.0);
     let verdict = if log.status != Status::Completed {
@@ -408,15 +449,10 @@ fn judge(s: &Scenario, log: &RunLog, max_last: f64) -> (Verdict, f64, f64) {
 /// The summary of a run from its log; `theta_unit` divides theta-hat's ideal (the
 /// experiment's commands are in `cartesian_unit`s, e.g. mm/s, so theta-hat is in mm/px).
 pub fn summarize(s: &Scenario, lp: &ClosedLoop, log: &RunLog, theta_unit: f64) -> Summary {
-    let r = &log.records;
-    let col = |n: &str| r.column(n).unwrap_or_default();
-    let (final_ec, peak_ec, max_last, rms) = error_figures(r);
-    let peak_tau = col("tau1")
-        .iter()
-        .chain(col("tau2").iter())
-        .fold(0.0f64, |m, x| nan_max(m, x.abs()));
+    let tally = &log.tally;
+    let (final_ec, peak_ec, max_last, rms) = tally.error_figures();
     let (verdict, tolerance, saturated_fraction) = judge(s, log, max_last);
-    let theta_final = final_theta(r, lp.n_params());
+    let theta_final = tally.final_theta().to_vec();
     let theta_star: Vec<f64> = lp.theta_star().iter().map(|x| x / theta_unit).collect();
     let theta_error = theta_final
         .iter()
@@ -440,16 +476,16 @@ pub fn summarize(s: &Scenario, lp: &ClosedLoop, log: &RunLog, theta_unit: f64) -
         message: log.message.clone(),
         duration: s.sim.duration,
         t_end: log.t_end,
-        rows: r.len(),
+        rows: log.rows(),
         final_ec_norm: final_ec,
         peak_ec_norm: peak_ec,
         max_ec_norm_last_quarter: max_last,
         rms_ec: rms,
-        peak_tau,
-        peak_rho: col("rho").iter().fold(0.0f64, |m, x| nan_max(m, *x)),
+        peak_tau: tally.peak_tau(),
+        peak_rho: tally.peak_rho(),
         boundary_layer_entry: lp
             .is_cascade()
-            .then(|| boundary_layer_entry(r, s.robust.epsilon))
+            .then(|| tally.boundary_layer_entry())
             .flatten(),
         theta_final,
         theta_star,

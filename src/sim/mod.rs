@@ -19,9 +19,13 @@ pub mod output;
 
 pub mod log;
 pub mod scenario;
+pub mod tally;
 
 pub use crate::records::Records;
 pub use closed_loop::ClosedLoop;
-pub use drive::simulate;
-pub use log::{CoordinateSwitch, Coordinates, RunControl, SimOutcome, Status, Summary, Verdict};
+pub use drive::{simulate, simulate_with};
+pub use log::{
+    CoordinateSwitch, Coordinates, KeepRows, RowSink, Rows, RunControl, SimOutcome, Status,
+    Summary, Verdict,
+};
 pub use scenario::{Scenario, ScenarioError, DEFAULT_SCENARIO};

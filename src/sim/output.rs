@@ -4,7 +4,7 @@
 use std::io::Write;
 use std::path::{Path, PathBuf};
 
-use super::log::Summary;
+use super::log::{RowSink, Summary};
 use crate::records::Records;
 
 /// An I/O error that names its path.
@@ -65,23 +65,98 @@ pub fn write_atomic(
     result.map(|_| path.clone()).map_err(|e| at(&path, e))
 }
 
+/// One CSV line of a row (full precision, `{:e}`), without the newline.
+fn csv_line(line: &mut String, row: &[f64]) {
+    use std::fmt::Write as _;
+    line.clear();
+    for (i, v) in row.iter().enumerate() {
+        if i > 0 {
+            line.push(',');
+        }
+        let _ = write!(line, "{v:e}");
+    }
+}
+
 /// trajectory.csv: a header, then one row per output sample (full precision).
 pub fn write_csv(dir: &Path, records: &Records) -> std::io::Result<PathBuf> {
     write_atomic(dir, "trajectory.csv", |w| {
         writeln!(w, "{}", records.columns.join(","))?;
         let mut line = String::new();
         for row in &records.rows {
-            line.clear();
-            for (i, v) in row.iter().enumerate() {
-                if i > 0 {
-                    line.push(',');
-                }
-                line.push_str(&format!("{v:e}"));
-            }
+            csv_line(&mut line, row);
             writeln!(w, "{line}")?;
         }
         Ok(())
     })
+}
+
+/// trajectory.csv written while the run goes (a [`RowSink`]): the rows go to a temporary file
+/// in the directory, which [`CsvStream::finish`] renames to `trajectory.csv` whatever the run's
+/// status, so a long run holds no rows in memory and an interrupted one keeps those it made.
+/// Dropped unfinished (the run could not start), the temporary file is removed.
+pub struct CsvStream {
+    dir: PathBuf,
+    tmp: PathBuf,
+    w: Option<std::io::BufWriter<std::fs::File>>,
+    line: String,
+}
+
+impl CsvStream {
+    /// Creates the temporary file in `dir` (which must exist).
+    pub fn create(dir: &Path) -> std::io::Result<Self> {
+        let tmp = dir.join(format!(".trajectory.csv.partial-{}", std::process::id()));
+        let file = std::fs::File::create(&tmp).map_err(|e| at(&tmp, e))?;
+        Ok(Self {
+            dir: dir.to_path_buf(),
+            tmp,
+            w: Some(std::io::BufWriter::with_capacity(1 << 16, file)),
+            line: String::new(),
+        })
+    }
+
+    /// Flushes the rows to disk and renames the file to `trajectory.csv`; returns its path.
+    pub fn finish(mut self) -> std::io::Result<PathBuf> {
+        let path = self.dir.join("trajectory.csv");
+        let w = self.w.take().ok_or_else(|| {
+            std::io::Error::other("an earlier write failed; the rows are incomplete")
+        });
+        let result = w.and_then(|mut w| {
+            w.flush()?;
+            w.into_inner().map_err(|e| e.into_error())?.sync_all()?;
+            std::fs::rename(&self.tmp, &path)
+        });
+        result.map(|_| path.clone()).map_err(|e| at(&path, e))
+    }
+
+    /// Writes one line, naming the file in an error.
+    fn write_line(&mut self, line: impl FnOnce(&mut String)) -> std::io::Result<()> {
+        let Self {
+            tmp, w, line: buf, ..
+        } = self;
+        let w = w
+            .as_mut()
+            .ok_or_else(|| std::io::Error::other("an earlier write failed"))?;
+        line(buf);
+        writeln!(w, "{buf}").map_err(|e| at(tmp, e))
+    }
+}
+
+impl RowSink for CsvStream {
+    fn begin(&mut self, columns: &[String]) -> std::io::Result<()> {
+        self.write_line(|l| *l = columns.join(","))
+    }
+
+    fn row(&mut self, row: &[f64]) -> std::io::Result<()> {
+        self.write_line(|l| csv_line(l, row))
+    }
+}
+
+impl Drop for CsvStream {
+    fn drop(&mut self) {
+        if self.w.is_some() || self.tmp.exists() {
+            let _ = std::fs::remove_file(&self.tmp);
+        }
+    }
 }
 
 /// summary.json.

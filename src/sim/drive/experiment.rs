@@ -30,7 +30,7 @@ use rand::{Rng, SeedableRng};
 
 use super::super::closed_loop::{ClosedLoop, LoopError, Signals};
 use super::super::integrate::Stats;
-use super::super::log::{columns, row, summarize, RunControl, RunLog, SimOutcome};
+use super::super::log::{columns, row, summarize, Rows, RunControl, RunLog, SimOutcome};
 use super::super::scenario::{invalid, ExperimentSection, Scenario, ScenarioError};
 use crate::control::{clip, Measurement};
 use crate::task::TaskError;
@@ -67,7 +67,11 @@ fn gaussian(rng: &mut rand::rngs::SmallRng) -> f64 {
 /// Runs a scenario with an `[experiment]` section (see the module docs). Same records, summary
 /// and statuses as [`super::simulate`]; the visual law is the [`crate::control::KinematicController`]
 /// object's discrete update, fed the encoder readings and the frames as they are delivered.
-pub fn run_experiment(s: &Scenario, control: &RunControl) -> Result<SimOutcome, ScenarioError> {
+pub fn run_experiment(
+    s: &Scenario,
+    control: &RunControl,
+    rows: Rows,
+) -> Result<SimOutcome, ScenarioError> {
     let wall = Instant::now();
     let e = s
         .experiment
@@ -77,7 +81,7 @@ pub fn run_experiment(s: &Scenario, control: &RunControl) -> Result<SimOutcome, 
     let mut lp = ClosedLoop::new(s)?;
     let x0 = lp.initial_state(s)?;
     let np = lp.n_params();
-    let mut log = RunLog::new(experiment_columns(np), s, wall);
+    let mut log = RunLog::new(experiment_columns(np), np, s, wall, rows)?;
     if let super::super::closed_loop::AnyController::Kinematic(c) = &mut lp.controller {
         c.set_update_substeps(e.controller_substeps);
     }
@@ -106,7 +110,7 @@ pub fn run_experiment(s: &Scenario, control: &RunControl) -> Result<SimOutcome, 
         }
     }
     // The run reached its last row (the last visual tick writes one row and stops).
-    log.t_end = log.records.rows.last().map_or(t, |r| r[0]);
+    log.t_end = log.tally.last_t().unwrap_or(t);
     log.stats = Stats {
         accepted: clock.ticks,
         rejected: 0,
@@ -335,15 +339,21 @@ impl<'e> World<'e> {
         // (M + rotor) qdd = tau - C qd - G over one servo period.
         let mut xp = [self.q_m.x, self.q_m.y, self.qd_m.x, self.qd_m.y];
         let hp = h_servo / e.plant_substeps as f64;
-        let (tau, rotor) = (self.tau, self.rotor);
+        let (tau_motor, rotor, stop) = (self.tau, self.rotor, lp.plant.end_stop);
         let (task, ws) = (&lp.plant.task, &mut self.plant_ws);
         let mut evaluations = 0;
         for j in 0..e.plant_substeps {
             rk4(&mut xp, ts + j as f64 * hp, hp, |_, xx| {
                 let q = Vector2::new(xx[0], xx[1]);
                 let qd = Vector2::new(xx[2], xx[3]);
+                let tau = tau_motor;
                 evaluations += 1;
-                let qdd = if rotor == Matrix2::zeros() {
+                let qdd = if let Some(stop) = stop.filter(|e| e.at_a_stop(&q)) {
+                    let st = task.evaluate(ws, &q, &qd)?;
+                    let (m, r) = (st.m + rotor, tau - st.c * qd - st.g);
+                    let free = m.lu().solve(&r).ok_or(TaskError::NonFinite("qdd"))?;
+                    stop.acceleration(&m, &r, &q, &qd, free)
+                } else if rotor == Matrix2::zeros() {
                     task.forward_dynamics(ws, &q, &qd, &tau)?
                 } else {
                     let st = task.evaluate(ws, &q, &qd)?;

@@ -8,7 +8,7 @@
 use std::time::Instant;
 
 use super::closed_loop::ClosedLoop;
-use super::log::{columns, summarize, RunControl, RunLog, SimOutcome};
+use super::log::{columns, summarize, Rows, RunControl, RunLog, SimOutcome};
 use super::scenario::{Scenario, ScenarioError};
 
 pub mod continuous;
@@ -18,15 +18,27 @@ pub mod sampled;
 /// Runs a validated scenario to its end (or to the first fault). Errors are only those that
 /// prevent starting (bad URDF, joint pair not planar-projectable, an explicit sampled law
 /// unstable at its period, ...); faults during the run end it with a status and keep the
-/// records.
+/// records. Every row is kept in memory (at most [`super::log::MAX_ROWS_IN_MEMORY`]).
 pub fn simulate(s: &Scenario, control: &RunControl) -> Result<SimOutcome, ScenarioError> {
+    simulate_with(s, control, Rows::in_memory())
+}
+
+/// [`simulate`], with the rows going where `rows` says: streamed to a [`super::RowSink`] as
+/// they are made and kept in memory all, thinned or not at all. The summary's figures are over
+/// every row whatever is kept.
+pub fn simulate_with(
+    s: &Scenario,
+    control: &RunControl,
+    rows: Rows,
+) -> Result<SimOutcome, ScenarioError> {
     if s.experiment.is_some() {
-        return experiment::run_experiment(s, control);
+        return experiment::run_experiment(s, control, rows);
     }
     let wall = Instant::now();
     let mut lp = ClosedLoop::new(s)?;
     let x = lp.initial_state(s)?;
-    let mut log = RunLog::new(columns(lp.n_params()), s, wall);
+    let np = lp.n_params();
+    let mut log = RunLog::new(columns(np), np, s, wall, rows)?;
     let cont = if s.sim.mode.is_sampled() {
         sampled::run(s, &mut lp, x, &mut log, control)?;
         None

@@ -54,6 +54,8 @@ pub enum ScenarioError {
         path: PathBuf,
         source: std::io::Error,
     },
+    #[error("cannot write the run's rows: {0}")]
+    Output(std::io::Error),
 }
 
 pub(crate) fn invalid(key: &str, reason: impl Into<String>) -> ScenarioError {
@@ -169,8 +171,9 @@ pub struct RobotSection {
     /// Largest out-of-plane motion (m) of the end link over the joints' range (default 1e-4).
     #[serde(default)]
     pub planar_distance_tolerance: Option<f64>,
-    /// The URDF's position limits: "stop" (the run ends "joint_limit", the default) or
-    /// "ignore" (counted in `joint_limit_rows`).
+    /// The URDF's position limits: "stop" (the run ends "joint_limit", the default),
+    /// "end_stop" (the plant meets stiff end stops there and the run goes on) or "ignore"; rows
+    /// beyond a limit are counted in `joint_limit_rows` either way.
     #[serde(default)]
     pub position_limits: PositionLimits,
 }
@@ -250,6 +253,9 @@ choice! {
         /// The run ends with status "joint_limit" when an active joint leaves its range.
         #[default]
         Stop = "stop",
+        /// The plant meets a stiff, critically damped end stop at each limit and the run goes on
+        /// (see `sim::closed_loop::EndStop`); the summary counts the rows beyond the limits.
+        EndStop = "end_stop",
         /// The limits are not applied (the summary still counts the rows outside them).
         Ignore = "ignore",
     } default Stop

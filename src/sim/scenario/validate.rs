@@ -79,7 +79,7 @@ impl Scenario {
             "sim.output_rate",
             "rows (sim.duration * sim.output_rate)",
             d * sim.output_rate,
-            2e6,
+            MAX_ROWS,
         )?;
         whole(
             "sim.output_rate",
@@ -403,6 +403,10 @@ impl Scenario {
 }
 
 /// Refuses `n` above `limit`, naming both.
+/// The most rows a run may write (streamed to disk, about 8 GB of CSV); a run that keeps its
+/// rows in memory may hold fewer ([`crate::sim::log::MAX_ROWS_IN_MEMORY`]).
+pub const MAX_ROWS: f64 = 2e7;
+
 fn cap(key: &str, what: &str, n: f64, limit: f64) -> Result<(), ScenarioError> {
     if n > limit {
         Err(invalid(
