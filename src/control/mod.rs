@@ -5,8 +5,8 @@
 //!   ((41)-(46)) forms, optionally with two bias columns;
 //! - [`lyapunov`]: V of (19) and (50), M of (21);
 //! - [`certificate`]: condition (15) and the stability certificate of Section IV-B, (55)-(62);
-//! - [`sliding_mode`]: the reference model (26), the sliding variable (28), the robust law (31)/(69)
-//!   with rho of (32)/(70) computed by [`crate::task::Rho`].
+//! - [`sliding_mode`]: the reference model (26), the sliding variable (28), the robust law (31)/(69);
+//!   rho of (32)/(70) is computed by [`crate::task::Rho`], in the task layer.
 //!
 //!
 //! The controller objects a user instantiates and steps with measurements only:
@@ -20,6 +20,40 @@
 //!
 //! The laws themselves ([`IiServo`], [`RobustLaw`], ...) are continuous-time building blocks
 //! with a state, `derivatives` and `output`; the controller objects compose them.
+//!
+//! # Quick start
+//!
+//! The cascade of Section V on the two-link arm, stepped as a real loop would step it: the
+//! encoders every millisecond, a camera frame when one arrives, torques out. The controller is
+//! built from the nominal model and the desired image trajectory only; the camera it never sees.
+//!
+//! ```
+//! use iivs::control::{CascadeController, CascadeOptions, Controller, DesiredTrajectory, Measurement};
+//! use iivs::control::{PaperReference, RobustLaw, Smoothing};
+//! use iivs::task::{PlanarTask, PlanarTaskSpec};
+//! use nalgebra::Vector2;
+//!
+//! let urdf = concat!(env!("CARGO_MANIFEST_DIR"), "/robots/two_link_planar.urdf");
+//! let model = iivs::Model::from_urdf_file(urdf).unwrap();
+//! let task = PlanarTask::new(&model, &PlanarTaskSpec::new("ee", ["joint1", "joint2"])).unwrap();
+//! let options = CascadeOptions {
+//!     // The implicit switching law of the digital loop, at its period.
+//!     law: RobustLaw::new(Vector2::new(5.0, 5.0), 0.01, Smoothing::Implicit).unwrap(),
+//!     period: Some(1e-3),
+//!     ..CascadeOptions::paper_section_v()
+//! };
+//! let desired = DesiredTrajectory::new(PaperReference::paper_section_v()).boxed();
+//! let mut ctrl = CascadeController::from_task(task, desired, options).unwrap();
+//!
+//! let (q, qd) = (Vector2::new(0.19, 1.67), Vector2::zeros()); // read from the encoders
+//! let y_c = Vector2::new(0.61, 0.52); // the image point of the frame that just arrived
+//! let m = Measurement::joints(0.0, q, qd).with_frame(y_c, 0.0);
+//! ctrl.reset(&m).unwrap();
+//! let tau = ctrl.update(&m).unwrap().value(); // send these torques for the next period
+//! assert!(tau.iter().all(|t| t.is_finite()));
+//! ```
+//!
+//! `examples/robot_loop.rs` is the whole loop on any URDF arm.
 
 // Checks are written `!(x > tol)` on purpose: a NaN fails them.
 #![allow(clippy::neg_cmp_op_on_partial_ord)]
