@@ -86,6 +86,10 @@ pub struct IiOptions {
     pub bias_hat0: Vector2<f64>,
     /// kappa > 0, the entry of the unfiltered bias columns (see the module docs); 1 by default.
     pub bias_scale: f64,
+    /// Adapt theta-hat by I&I (true, the paper's law). False turns the estimator off: theta-hat
+    /// stays at theta-hat(0) and the law is the certainty-equivalent v = Psi theta-hat, without
+    /// the beta_1 terms of (24)/(46) (the calibrated and non-adaptive baselines).
+    pub adaptation: bool,
 }
 
 impl IiOptions {
@@ -100,6 +104,7 @@ impl IiOptions {
             bias_columns: false,
             bias_hat0: Vector2::zeros(),
             bias_scale: 1.0,
+            adaptation: true,
         }
     }
 }
@@ -175,6 +180,7 @@ pub struct IiServo {
     bias_columns: bool,
     bias_scale: f64,
     theta_hat0: Params,
+    adaptation: bool,
 }
 
 /// Everything the law evaluates from (state, input), shared by output, derivatives and rate.
@@ -259,7 +265,13 @@ impl IiServo {
             bias_columns: opts.bias_columns,
             bias_scale,
             theta_hat0: Params::from([t[0], t[1], t[2], t[3], b.x, b.y]),
+            adaptation: opts.adaptation,
         })
+    }
+
+    /// Whether theta-hat is adapted (see [`IiOptions::adaptation`]).
+    pub fn adapts(&self) -> bool {
+        self.adaptation
     }
 
     /// Gamma^{-1}.
@@ -389,6 +401,9 @@ impl IiServo {
     /// Psi (theta-hat - Psi_f^T Gamma^{-1} e_cf) - Psi_f Psi_f^T Gamma^{-1} e_c.
     pub fn output(&self, x: &IiState, m: &ServoInput) -> Vector2<f64> {
         let t = self.terms(x, m);
+        if !self.adaptation {
+            return t.psi * x.theta_hat;
+        }
         let a = x.theta_hat - t.psi_f.transpose() * (self.gamma_inv * t.e_cf);
         t.psi * a - t.psi_f * (t.psi_f.transpose() * (self.gamma_inv * t.e_c))
     }
@@ -397,11 +412,15 @@ impl IiServo {
     /// dtheta-hat/dt = -[2 lambda_f Psi_f - Psi]^T Gamma^{-1} e_cf of (13)/(43).
     pub fn derivatives(&self, x: &IiState, m: &ServoInput) -> IiState {
         let t = self.terms(x, m);
+        let theta_hat = if self.adaptation {
+            -(t.psi_f * (2.0 * self.lambda_f) - t.psi).transpose() * (self.gamma_inv * t.e_cf)
+        } else {
+            Params::zeros()
+        };
         IiState {
             y_cf: m.y_c - x.y_cf * self.lambda_f,
             ystar_cf: self.ystar_cf_dot(x, m),
-            theta_hat: -(t.psi_f * (2.0 * self.lambda_f) - t.psi).transpose()
-                * (self.gamma_inv * t.e_cf),
+            theta_hat,
         }
     }
 
@@ -419,6 +438,9 @@ impl IiServo {
         // (8): dPsi_f/dt = -lambda_f Psi_f + Psi; dPsi/dt from dw/dt (bias blocks are constant).
         let w_dot = e_c_dot * lf - r.ystar_c_ddot - r.y_c_dot * l;
         let psi_dot = self.regressor_of(&w_dot, 0.0);
+        if !self.adaptation {
+            return psi_dot * x.theta_hat;
+        }
         let psi_f_dot = t.psi_f * (-lf) + t.psi;
         let theta_dot = self.derivatives(x, m).theta_hat;
         // v = Psi a - Psi_f b, a = theta-hat - Psi_f^T G e_cf, b = Psi_f^T G e_c.

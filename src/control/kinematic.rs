@@ -24,6 +24,9 @@ pub struct KinematicOptions {
     /// The law's Cartesian length unit in metres: v of (24) is in this unit per second (1e-3:
     /// mm/s, so theta-hat is in mm per image unit). It sets the weight of the adaptation.
     pub cartesian_unit: f64,
+    /// Map v to joint velocities through J^-1 at the configuration of `reset` instead of the
+    /// current one (the constant image Jacobian of classical IBVS).
+    pub constant_jacobian: bool,
 }
 
 impl KinematicOptions {
@@ -40,6 +43,7 @@ impl KinematicOptions {
             },
             velocity_limit: Vector2::repeat(f64::INFINITY),
             cartesian_unit: 1e-3,
+            constant_jacobian: false,
         }
     }
 }
@@ -52,6 +56,9 @@ pub struct KinematicController {
     core: VisualCore,
     velocity_limit: Vector2<f64>,
     unit: f64,
+    constant_jacobian: bool,
+    /// J^-1 at the reset configuration (with `constant_jacobian`).
+    j_inv_at_reset: Option<nalgebra::Matrix2<f64>>,
 }
 
 impl KinematicController {
@@ -94,6 +101,8 @@ impl KinematicController {
             core: VisualCore::new(servo, desired, ImageVelocity::Model),
             velocity_limit: o.velocity_limit,
             unit,
+            constant_jacobian: o.constant_jacobian,
+            j_inv_at_reset: None,
         })
     }
 
@@ -128,7 +137,8 @@ impl KinematicController {
         let (input, d) = self.core.servo_input(m.t, x, y_c);
         let v = self.core.servo.output(&x.ii, &input);
         let st = self.task.evaluate_kinematics(&mut self.ws, &m.q, &m.qd)?;
-        let (qd_cmd, saturated) = clip(&(st.j_inv * (v * self.unit)), &self.velocity_limit);
+        let j_inv = self.j_inv_at_reset.unwrap_or(st.j_inv);
+        let (qd_cmd, saturated) = clip(&(j_inv * (v * self.unit)), &self.velocity_limit);
         self.core.diag = Diagnostics {
             t: m.t,
             y: st.y,
@@ -149,6 +159,15 @@ impl KinematicController {
 impl Controller for KinematicController {
     fn reset(&mut self, m: &Measurement) -> Result<(), ControllerError> {
         let y = self.task.position(&mut self.ws, &m.q)?;
+        self.j_inv_at_reset = if self.constant_jacobian {
+            Some(
+                self.task
+                    .evaluate_kinematics(&mut self.ws, &m.q, &m.qd)?
+                    .j_inv,
+            )
+        } else {
+            None
+        };
         self.core.reset(m, &y)
     }
 

@@ -15,6 +15,8 @@
 //!   for a loop at a sampling period, and the continuous-time `derivatives` / `output` for a
 //!   simulator, from one implementation of the laws;
 //! - [`Measurement`] (time, q, qdot, a [`Frame`] when one arrived) in, [`Command`] out;
+//! - [`VelocityLoop`]: a kinematic law's set-points through a PD velocity loop on a
+//!   torque-driven robot (the kinematic-only and IBVS baselines);
 //! - [`image_velocity`]: dy_c/dt estimated from what the controller has;
 //! - [`implicit`]: the implicit discretisation of the switching term for the digital loop.
 //!
@@ -70,6 +72,7 @@ pub mod lyapunov;
 pub mod measurement;
 pub mod reference;
 pub mod sliding_mode;
+pub mod velocity_loop;
 
 pub use cascade::{CascadeController, CascadeOptions};
 pub use certificate::{
@@ -89,3 +92,4 @@ pub use lyapunov::{m_matrix, v19, v19_rate, v50_filter_part};
 pub use measurement::{clip, Command, Frame, Measurement};
 pub use reference::{DesiredSample, DesiredTrajectory, Ellipse, PaperReference, ReferenceSignal};
 pub use sliding_mode::{ReferenceModel, RobustLaw, SlidingVariables, Smoothing};
+pub use velocity_loop::VelocityLoop;

@@ -15,8 +15,8 @@ use super::scenario::{
 };
 use crate::control::{
     condition15_min_eig, CascadeController, CascadeOptions, ControllerState, Desired,
-    DesiredTrajectory, Ellipse, Form, IiOptions, ImageVelocity, KinematicController,
-    KinematicOptions, PaperReference, RobustLaw, Smoothing,
+    DesiredTrajectory, Ellipse, Form, IiOptions, IiServo, ImageVelocity, KinematicController,
+    KinematicOptions, PaperReference, RobustLaw, Smoothing, VelocityLoop,
 };
 use crate::task::{
     derive_bounds, BoundsSampling, DerivedBoundsOptions, NominalLaw, NormBounds, PlanarTask,
@@ -209,6 +209,50 @@ pub fn servo_options(s: &Scenario, form: Form) -> IiOptions {
         bias_columns: s.servo.bias_columns,
         bias_hat0: Vector2::from(s.servo.bias0),
         bias_scale: s.servo.bias_scale,
+        adaptation: s.servo.form.adapts(),
+    }
+}
+
+/// The controller object of `servo.form` on the nominal task. Only the calibrated baseline is
+/// handed something of the truth: theta^* of the true `camera`, as its fixed theta.
+fn scenario_controller(
+    s: &Scenario,
+    nominal: PlanarTask,
+    plant: &PlanarTask,
+    camera: &Camera,
+) -> Result<AnyController, ScenarioError> {
+    let desired = scenario_desired(s)?;
+    let form = s.servo.form;
+    if form.is_cascade() {
+        let mut options = cascade_options(s, &nominal)?;
+        if form == ServoForm::Calibrated {
+            let servo = IiServo::new(options.servo).map_err(|e| model_error("servo", e))?;
+            let star = servo
+                .ideal_parameters(&camera.kp(), &camera.yc0())
+                .map_err(|e| model_error("camera", e))?;
+            options.servo.theta_hat0 = nalgebra::Vector4::new(star[0], star[1], star[2], star[3]);
+            options.servo.bias_hat0 = Vector2::new(star[4], star[5]);
+        }
+        let c = CascadeController::from_task(nominal, desired, options)
+            .map_err(|e| model_error("servo", e))?;
+        return Ok(AnyController::Cascade(Box::new(c)));
+    }
+    let limits = |i: usize| plant.model().joints[i].limits.velocity;
+    let unit = s.experiment.as_ref().map_or(1.0, |e| e.cartesian_unit);
+    let options = KinematicOptions {
+        servo: servo_options(s, Form::Kinematic),
+        velocity_limit: Vector2::new(limits(0), limits(1)),
+        cartesian_unit: unit,
+        constant_jacobian: form == ServoForm::Ibvs,
+    };
+    let c = KinematicController::from_task(nominal, desired, options)
+        .map_err(|e| model_error("servo", e))?;
+    if form.has_velocity_loop() && s.experiment.is_none() {
+        let l = VelocityLoop::new(c, s.servo.velocity_bandwidth)
+            .map_err(|e| model_error("servo.velocity_bandwidth", e))?;
+        Ok(AnyController::VelocityLoop(Box::new(l)))
+    } else {
+        Ok(AnyController::Kinematic(Box::new(c)))
     }
 }
 
@@ -339,36 +383,17 @@ impl ClosedLoop {
         }
         let camera = scenario_camera(s)?;
         let c15 = condition15_min_eig(&camera.kp(), &s.gamma());
-        if (c15 <= 0.0 || c15.is_nan()) && !s.servo.allow_condition15_failure {
+        if (c15 <= 0.0 || c15.is_nan())
+            && s.servo.form.adapts()
+            && !s.servo.allow_condition15_failure
+        {
             return Err(invalid(
                 "servo.gamma",
                 format!("fails condition (15) K_p Gamma^T + Gamma K_p^T > 0 for this camera (smallest eigenvalue {c15:.3e}); set servo.allow_condition15_failure = true to run anyway"),
             ));
         }
-        let desired = scenario_desired(s)?;
-        let controller = match s.servo.form {
-            ServoForm::Cascade => {
-                let options = cascade_options(s, &nominal)?;
-                AnyController::Cascade(Box::new(
-                    CascadeController::from_task(nominal, desired, options)
-                        .map_err(|e| model_error("servo", e))?,
-                ))
-            }
-            ServoForm::Kinematic => {
-                let limits = |i: usize| plant.model().joints[i].limits.velocity;
-                let unit = s.experiment.as_ref().map_or(1.0, |e| e.cartesian_unit);
-                let options = KinematicOptions {
-                    servo: servo_options(s, Form::Kinematic),
-                    velocity_limit: Vector2::new(limits(0), limits(1)),
-                    cartesian_unit: unit,
-                };
-                AnyController::Kinematic(Box::new(
-                    KinematicController::from_task(nominal, desired, options)
-                        .map_err(|e| model_error("servo", e))?,
-                ))
-            }
-        };
-        let velocity = s.servo.form == ServoForm::Cascade
+        let controller = scenario_controller(s, nominal, &plant, &camera)?;
+        let velocity = s.servo.form.is_cascade()
             && s.servo.resolved_image_velocity(s.sim.mode) == ImageVelocityChoice::Sensor;
         let mut lp = ClosedLoop::from_parts(
             Plant::new(plant, s.robot.torque_limits),
@@ -394,6 +419,7 @@ impl ClosedLoop {
                 let nominal = match &self.controller {
                     AnyController::Cascade(c) => c.task(),
                     AnyController::Kinematic(c) => c.task(),
+                    AnyController::VelocityLoop(c) => c.inner().task(),
                 };
                 nominal
                     .inverse_kinematics(&Vector2::from(p), &seed)

@@ -11,7 +11,7 @@ use nalgebra::{Matrix2, Vector2};
 
 use crate::control::{
     clip, CascadeController, Command, Controller, ControllerError, ControllerState, Diagnostics,
-    Ellipse, KinematicController, Measurement, PaperReference, ReferenceSignal,
+    Ellipse, KinematicController, Measurement, PaperReference, ReferenceSignal, VelocityLoop,
 };
 use crate::task::{PlanarTask, TaskError, TaskWorkspace};
 use crate::vision::Camera;
@@ -107,6 +107,8 @@ impl ReferenceSignal for CachedReference {
 pub enum AnyController {
     Cascade(Box<CascadeController>),
     Kinematic(Box<KinematicController>),
+    /// A kinematic law through a PD velocity loop (torques).
+    VelocityLoop(Box<VelocityLoop>),
 }
 
 impl AnyController {
@@ -115,6 +117,7 @@ impl AnyController {
         match self {
             AnyController::Cascade(c) => c.as_mut(),
             AnyController::Kinematic(c) => c.as_mut(),
+            AnyController::VelocityLoop(c) => c.as_mut(),
         }
     }
 
@@ -123,6 +126,7 @@ impl AnyController {
         match self {
             AnyController::Cascade(c) => c.diagnostics(),
             AnyController::Kinematic(c) => c.diagnostics(),
+            AnyController::VelocityLoop(c) => c.diagnostics(),
         }
     }
 
@@ -131,6 +135,7 @@ impl AnyController {
         match self {
             AnyController::Cascade(c) => c.n_params(),
             AnyController::Kinematic(c) => c.n_params(),
+            AnyController::VelocityLoop(c) => c.n_params(),
         }
     }
 
@@ -138,6 +143,7 @@ impl AnyController {
         match self {
             AnyController::Cascade(c) => c.servo(),
             AnyController::Kinematic(c) => c.servo(),
+            AnyController::VelocityLoop(c) => c.inner().servo(),
         }
     }
 }
@@ -614,7 +620,7 @@ impl ClosedLoop {
     fn cascade(&mut self) -> &mut CascadeController {
         match &mut self.controller {
             AnyController::Cascade(c) => c,
-            AnyController::Kinematic(_) => unreachable!("sliding coordinates are the cascade's"),
+            _ => unreachable!("sliding coordinates are the cascade's"),
         }
     }
 
@@ -734,6 +740,7 @@ impl ClosedLoop {
         match &self.controller {
             AnyController::Cascade(c) => c.task(),
             AnyController::Kinematic(c) => c.task(),
+            AnyController::VelocityLoop(c) => c.inner().task(),
         }
     }
 

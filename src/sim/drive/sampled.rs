@@ -8,7 +8,7 @@ use rand::{Rng, SeedableRng};
 use super::super::closed_loop::{ClosedLoop, LoopError, LoopState, STATE_DIM};
 use super::super::integrate::{rk4_advance, Stats};
 use super::super::log::{row, RunControl, RunLog};
-use super::super::scenario::{invalid, Scenario, ScenarioError, ServoForm, SmoothingChoice};
+use super::super::scenario::{invalid, Scenario, ScenarioError, SmoothingChoice};
 use crate::control::{Command, Frame, Measurement};
 
 /// Refuses a sampled cascade whose explicit law is unstable at its period: inside the layer
@@ -21,7 +21,7 @@ fn check_explicit_sampling(
     rho0: f64,
     q0: &Vector2<f64>,
 ) -> Result<(), ScenarioError> {
-    if s.servo.form != ServoForm::Cascade
+    if !s.servo.form.is_cascade()
         || !matches!(
             s.robust.smoothing,
             SmoothingChoice::BoundaryLayer | SmoothingChoice::Tanh

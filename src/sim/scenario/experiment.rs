@@ -181,10 +181,10 @@ impl ExperimentSection {
         non_negative("experiment.quantization", self.quantization)?;
         non_negative("experiment.noise_std", self.noise_std)?;
         positive("experiment.cartesian_unit", self.cartesian_unit)?;
-        if s.servo.form != ServoForm::Kinematic {
+        if !matches!(s.servo.form, ServoForm::Kinematic | ServoForm::Ibvs) {
             return Err(invalid(
                 "servo.form",
-                "an [experiment] runs the velocity-controlled robot of Section VI: set servo.form = \"kinematic\"",
+                "an [experiment] runs the velocity-controlled robot of Section VI: set servo.form = \"kinematic\" (or the \"ibvs\" baseline)",
             ));
         }
         Ok(())

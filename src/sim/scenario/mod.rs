@@ -330,9 +330,14 @@ impl Mode {
 #[derive(Clone, Debug, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
 pub struct ServoSection {
-    /// "cascade" (Section IV, (41)-(46)) or "kinematic" (Section II-A, (24)).
+    /// "cascade" (Section IV, (41)-(46)) or "kinematic" (Section II-A, (24)), or a baseline:
+    /// "calibrated", "fixed", "kinematic_pd", "ibvs" (see [`ServoForm`]).
     #[serde(default = "default_form")]
     pub form: ServoForm,
+    /// The bandwidth (rad/s) of the PD joint-velocity loop of "kinematic_pd" and "ibvs":
+    /// tau = K_v (qdot_cmd - qdot) + G-hat(q), K_v = bandwidth * diag(M-hat(q(0))).
+    #[serde(default = "default_velocity_bandwidth")]
+    pub velocity_bandwidth: f64,
     /// Gamma of (13)-(15): a diagonal [g1, g2] or a full 2x2 matrix.
     pub gamma: GammaField,
     pub lambda_f: f64,
@@ -366,6 +371,10 @@ fn default_image_velocity_cutoff() -> f64 {
     20.0
 }
 
+fn default_velocity_bandwidth() -> f64 {
+    50.0
+}
+
 impl ServoSection {
     /// The image-velocity source this scenario's controller uses ("auto" resolved by
     /// `sim.mode`).
@@ -381,8 +390,46 @@ impl ServoSection {
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize)]
 #[serde(rename_all = "snake_case")]
 pub enum ServoForm {
+    /// The paper's cascade (41)-(46): I&I servo, sliding-mode torques.
     Cascade,
+    /// The paper's kinematic law (24) on a velocity-controlled robot.
     Kinematic,
+    /// Baseline: the cascade with I&I off and theta fixed at the true theta^* (the simulator
+    /// hands it over; the best any calibration could do).
+    Calibrated,
+    /// Baseline: the cascade with I&I off and theta fixed at theta-hat(0) (uncalibrated,
+    /// non-adaptive).
+    Fixed,
+    /// Baseline: the kinematic law (24) through J^-1 into a PD joint-velocity loop on the
+    /// torque-driven plant (a velocity-resolved law that ignores the dynamics).
+    KinematicPd,
+    /// Baseline: classical image-based visual servoing with a constant image Jacobian
+    /// K-hat_p J(q(0)), K-hat_p = -Theta-hat(0)^-1: qdot = (K-hat_p J(q(0)))^-1 (dy*_c/dt -
+    /// lambda_f e_c), through the same velocity loop on the torque-driven plant (directly on a
+    /// velocity-controlled robot in the `[experiment]`).
+    Ibvs,
+}
+
+impl ServoForm {
+    /// Forms built on the cascade controller (torques from the sliding-mode law).
+    pub fn is_cascade(self) -> bool {
+        matches!(self, Self::Cascade | Self::Calibrated | Self::Fixed)
+    }
+
+    /// Forms built on the kinematic controller (joint-velocity set-points).
+    pub fn is_kinematic(self) -> bool {
+        !self.is_cascade()
+    }
+
+    /// Whether theta-hat is adapted.
+    pub fn adapts(self) -> bool {
+        matches!(self, Self::Cascade | Self::Kinematic | Self::KinematicPd)
+    }
+
+    /// Forms whose velocity set-points a PD loop turns into torques (outside the experiment).
+    pub fn has_velocity_loop(self) -> bool {
+        matches!(self, Self::KinematicPd | Self::Ibvs)
+    }
 }
 
 #[derive(Clone, Copy, Debug, Serialize, Deserialize)]

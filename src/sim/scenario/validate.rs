@@ -2,7 +2,7 @@
 
 use super::{
     finite, invalid, non_negative, positive, IntegratorKind, Mode, ReferenceSection, RhoSection,
-    Scenario, ScenarioError, ServoForm, SmoothingChoice,
+    Scenario, ScenarioError, SmoothingChoice,
 };
 
 impl Scenario {
@@ -190,7 +190,7 @@ impl Scenario {
     /// under an error-controlled integrator.
     fn validate_law_and_mode(&self) -> Result<(), ScenarioError> {
         if self.robust.smoothing == SmoothingChoice::Implicit
-            && self.servo.form == ServoForm::Cascade
+            && self.servo.form.is_cascade()
             && self.sim.mode != Mode::Sampled
         {
             return Err(invalid(
@@ -205,7 +205,7 @@ impl Scenario {
             self.servo.image_velocity_cutoff,
         )?;
         if self.robust.smoothing == SmoothingChoice::Sign
-            && self.servo.form == ServoForm::Cascade
+            && self.servo.form.is_cascade()
             && self.sim.mode == Mode::Continuous
             && self.sim.integrator != IntegratorKind::Rk4
         {

@@ -1,0 +1,104 @@
+//! A joint-velocity law on a torque-driven robot: the set-points of a [`KinematicController`]
+//! tracked by a PD velocity loop with the nominal gravity, tau = K_v (qdot_cmd - qdot) +
+//! G-hat(q), K_v = bandwidth * diag(M-hat(q(0))). It ignores the rest of the dynamics (inertia
+//! coupling, Coriolis): the kinematic-only and IBVS baselines a cascade is measured against.
+
+use nalgebra::{Matrix2, Vector2};
+
+use super::controller::{Controller, ControllerError, ControllerState, Diagnostics};
+use super::error::{positive, ControlError};
+use super::kinematic::KinematicController;
+use super::measurement::{Command, Measurement};
+use crate::task::TaskWorkspace;
+
+/// A [`KinematicController`] behind a PD joint-velocity loop (see the module docs).
+#[derive(Debug)]
+pub struct VelocityLoop {
+    inner: KinematicController,
+    ws: TaskWorkspace,
+    bandwidth: f64,
+    /// K_v, set by `reset` from M-hat at the first reading.
+    kv: Option<Matrix2<f64>>,
+    diag: Diagnostics,
+}
+
+impl VelocityLoop {
+    /// The loop around `inner` with the given bandwidth (rad/s, > 0).
+    pub fn new(inner: KinematicController, bandwidth: f64) -> Result<Self, ControlError> {
+        let bandwidth = positive("velocity_bandwidth", bandwidth)?;
+        let mut ws = inner.task().workspace();
+        ws.per_body_terms = false;
+        Ok(Self {
+            inner,
+            ws,
+            bandwidth,
+            kv: None,
+            diag: Diagnostics::default(),
+        })
+    }
+
+    /// The velocity law inside the loop.
+    pub fn inner(&self) -> &KinematicController {
+        &self.inner
+    }
+
+    /// The torques that track the inner law's joint-velocity command at reading `m`.
+    fn torques(&mut self, command: Command, m: &Measurement) -> Result<Command, ControllerError> {
+        let kv = self.kv.ok_or(ControllerError::NotReset)?;
+        let qd_cmd = command.value();
+        let st = self.inner.task().evaluate(&mut self.ws, &m.q, &m.qd)?;
+        let tau = kv * (qd_cmd - m.qd) + st.g;
+        self.diag = Diagnostics {
+            command: tau,
+            ..*self.inner.diagnostics()
+        };
+        Ok(Command::Torque(tau))
+    }
+}
+
+impl Controller for VelocityLoop {
+    fn reset(&mut self, m: &Measurement) -> Result<(), ControllerError> {
+        self.inner.reset(m)?;
+        let st = self
+            .inner
+            .task()
+            .evaluate(&mut self.ws, &m.q, &Vector2::zeros())?;
+        let d = Vector2::new(st.m[(0, 0)], st.m[(1, 1)]) * self.bandwidth;
+        self.kv = Some(Matrix2::from_diagonal(&d));
+        Ok(())
+    }
+
+    fn update(&mut self, m: &Measurement) -> Result<Command, ControllerError> {
+        let c = self.inner.update(m)?;
+        self.torques(c, m)
+    }
+
+    fn state(&self) -> &ControllerState {
+        self.inner.state()
+    }
+
+    fn set_state(&mut self, x: ControllerState) {
+        self.inner.set_state(x)
+    }
+
+    fn derivatives(
+        &mut self,
+        x: &ControllerState,
+        m: &Measurement,
+    ) -> Result<ControllerState, ControllerError> {
+        self.inner.derivatives(x, m)
+    }
+
+    fn output(&mut self, x: &ControllerState, m: &Measurement) -> Result<Command, ControllerError> {
+        let c = self.inner.output(x, m)?;
+        self.torques(c, m)
+    }
+
+    fn diagnostics(&self) -> &Diagnostics {
+        &self.diag
+    }
+
+    fn n_params(&self) -> usize {
+        self.inner.n_params()
+    }
+}
