@@ -57,6 +57,7 @@ pub mod plots;
 pub mod records;
 pub mod sim;
 pub mod spatial;
+pub mod sweep;
 pub mod task;
 pub mod vision;
 

@@ -99,7 +99,10 @@ fn a_baseline_that_cannot_run_is_refused_with_a_reason() {
     assert!(e.contains("velocity_bandwidth"), "{e}");
     let e = run(&["servo.form=\"simplex\""]).unwrap_err();
     assert!(e.contains("calibrated") && e.contains("ibvs"), "{e}");
-    let section6 = concat!(env!("CARGO_MANIFEST_DIR"), "/scenarios/zebra_zero_section6.toml");
+    let section6 = concat!(
+        env!("CARGO_MANIFEST_DIR"),
+        "/scenarios/zebra_zero_section6.toml"
+    );
     for f in ["calibrated", "fixed", "kinematic_pd", "cascade"] {
         let sets = vec![format!("servo.form=\"{f}\"")];
         let e = Scenario::from_file(std::path::Path::new(section6), &sets)
@@ -107,6 +110,9 @@ fn a_baseline_that_cannot_run_is_refused_with_a_reason() {
             .and_then(|s| simulate(&s, &RunControl::default()).map_err(|e| e.to_string()))
             .err()
             .unwrap_or_default();
-        assert!(e.contains("servo.form") && e.contains("velocity-controlled"), "{f}: {e}");
+        assert!(
+            e.contains("servo.form") && e.contains("velocity-controlled"),
+            "{f}: {e}"
+        );
     }
 }

@@ -7,6 +7,7 @@ mod check;
 mod dynamics;
 mod inspect;
 mod simulate;
+mod sweep;
 
 use clap::{Parser, Subcommand};
 
@@ -38,6 +39,11 @@ enum Command {
     /// Norm bounds |M| <= m_max, |C| <= c_max |qd|, |G| <= g_max of a planar task, derived from
     /// its URDF by sampling (for rho of (32)); paste them into a scenario's [robust.rho].
     Bounds(bounds::Args),
+    /// Many simulations of a scenario in parallel with keys varied over grids or random draws:
+    /// sweep.csv (one row per run), sweep.json, sweep.png.
+    Sweep(sweep::Args),
+    /// Check and concatenate the shards of a sweep (`iivs sweep --shard I/N`) in order.
+    SweepMerge(sweep::MergeArgs),
 }
 
 /// Runs the command line; returns the process exit code. Errors go to stderr, never stdout.
@@ -50,6 +56,8 @@ pub fn run() -> i32 {
         Command::Bench(a) => bench::run(a),
         Command::Check(a) => check::run(a),
         Command::Bounds(a) => bounds::run(a),
+        Command::Sweep(a) => sweep::run(a),
+        Command::SweepMerge(a) => sweep::run_merge(a),
     };
     match result {
         Ok(()) => 0,

@@ -106,7 +106,7 @@ pub fn run(args: Args) -> CliResult {
 }
 
 /// A flag the first Ctrl-C sets (the run stops and keeps its results); a second exits at once.
-fn cancel_on_ctrl_c() -> Arc<AtomicBool> {
+pub fn cancel_on_ctrl_c() -> Arc<AtomicBool> {
     let cancel = Arc::new(AtomicBool::new(false));
     let c = cancel.clone();
     let _ = ctrlc::set_handler(move || {

@@ -14,6 +14,7 @@
 mod panel;
 
 mod style;
+pub mod sweep;
 mod text;
 
 use std::path::{Path, PathBuf};

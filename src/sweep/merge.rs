@@ -1,0 +1,109 @@
+//! Merging the shards of a sweep: every shard 1..N present, finished and of the same sweep,
+//! then their rows concatenated in shard order, which is the unsharded sweep's CSV.
+
+use std::path::{Path, PathBuf};
+
+use super::SweepManifest;
+
+/// A shard folder's manifest and CSV text.
+pub struct ShardFiles {
+    pub dir: PathBuf,
+    pub manifest: SweepManifest,
+    pub csv: String,
+}
+
+/// Reads `dir/sweep.json` and `dir/sweep.csv`.
+pub fn read_shard(dir: &Path) -> Result<ShardFiles, String> {
+    let read = |name: &str| {
+        let p = dir.join(name);
+        crate::files::read_text_limited(&p, 1 << 30).map_err(|e| format!("{}: {e}", p.display()))
+    };
+    let manifest: SweepManifest = serde_json::from_str(&read("sweep.json")?)
+        .map_err(|e| format!("{}: {e}", dir.join("sweep.json").display()))?;
+    Ok(ShardFiles {
+        dir: dir.to_path_buf(),
+        manifest,
+        csv: read("sweep.csv")?,
+    })
+}
+
+/// Checks that `shards` are all the shards of one sweep, each complete, and returns the
+/// merged manifest and CSV. Errors name the missing, failed, duplicated or foreign shards.
+pub fn merge(shards: &[ShardFiles]) -> Result<(SweepManifest, String), String> {
+    let first = shards.first().ok_or("no shard folders given")?;
+    let m0 = &first.manifest;
+    let n = m0.shard.count;
+    let mut by_index: Vec<Option<&ShardFiles>> = vec![None; n];
+    let mut problems = Vec::new();
+    for s in shards {
+        let m = &s.manifest;
+        if m.spec != m0.spec || m.fingerprint != m0.fingerprint || m.shard.count != n {
+            problems.push(format!(
+                "{} is shard {}/{} of another sweep (spec, scenario or shard count differ from {})",
+                s.dir.display(),
+                m.shard.index,
+                m.shard.count,
+                first.dir.display()
+            ));
+            continue;
+        }
+        match &mut by_index[m.shard.index - 1] {
+            Some(other) => problems.push(format!(
+                "shard {} appears twice: {} and {}",
+                m.shard.index,
+                other.dir.display(),
+                s.dir.display()
+            )),
+            slot => *slot = Some(s),
+        }
+    }
+    let missing: Vec<String> = (1..=n)
+        .filter(|i| by_index[i - 1].is_none())
+        .map(|i| i.to_string())
+        .collect();
+    if !missing.is_empty() {
+        problems.push(format!("missing shards: {} (of {n})", missing.join(", ")));
+    }
+    for s in by_index.iter().flatten() {
+        let m = &s.manifest;
+        if !m.complete {
+            problems.push(format!(
+                "shard {} ({}) did not finish: {} of {} runs; rerun it",
+                m.shard.index,
+                s.dir.display(),
+                m.rows,
+                m.runs[1] - m.runs[0]
+            ));
+        }
+    }
+    if !problems.is_empty() {
+        return Err(problems.join("\n"));
+    }
+    let mut csv = String::new();
+    let mut merged = m0.clone();
+    merged.statuses.clear();
+    merged.rows = 0;
+    merged.wall_seconds = 0.0;
+    for (i, s) in by_index.iter().flatten().enumerate() {
+        let mut lines = s.csv.lines();
+        let header = lines.next().unwrap_or_default();
+        if i == 0 {
+            csv.push_str(header);
+            csv.push('\n');
+        }
+        for l in lines {
+            csv.push_str(l);
+            csv.push('\n');
+        }
+        merged.rows += s.manifest.rows;
+        merged.wall_seconds += s.manifest.wall_seconds;
+        for (k, v) in &s.manifest.statuses {
+            *merged.statuses.entry(k.clone()).or_insert(0) += v;
+        }
+    }
+    merged.shard = super::Shard::whole();
+    merged.runs = [0, m0.total_runs];
+    merged.complete = merged.rows == m0.total_runs;
+    merged.runs_per_second = merged.rows as f64 / merged.wall_seconds.max(1e-9);
+    Ok((merged, csv))
+}

@@ -1,0 +1,196 @@
+//! Sweeps (issue 14): deterministic whatever the thread count, shards that concatenate to the
+//! whole, failed runs kept as rows, and the CLI's merge that names what is missing.
+
+use std::path::{Path, PathBuf};
+use std::process::Command;
+
+use iivs::sweep::{csv, run_sweep, BaseScenario, Shard, SweepOptions, SweepRow, SweepSpec, Vary};
+
+fn spec(samples: usize) -> SweepSpec {
+    SweepSpec::new(
+        vec![
+            Vary::parse("camera.phi=[-1.5, 0.0, 0.6]").unwrap(),
+            Vary::parse("camera.h=uniform(0.2, 2.0)").unwrap(),
+            Vary::parse("robot.plant_mass_scale=uniform(0.5, 2)").unwrap(),
+        ],
+        samples,
+        42,
+    )
+    .unwrap()
+}
+
+fn base() -> BaseScenario {
+    BaseScenario::embedded(vec!["sim.duration=2".into(), "sim.output_rate=10".into()])
+}
+
+/// The rows without their wall times (the only column that may differ between runs).
+fn timeless(rows: &[SweepRow]) -> Vec<SweepRow> {
+    rows.iter()
+        .map(|r| SweepRow {
+            wall_seconds: 0.0,
+            ..r.clone()
+        })
+        .collect()
+}
+
+fn csv_text(spec: &SweepSpec, rows: &[SweepRow]) -> String {
+    csv::to_string(spec, &timeless(rows))
+}
+
+#[test]
+fn the_same_seed_gives_the_same_csv_with_one_and_two_threads_and_shards_concatenate() {
+    let spec = spec(3);
+    let run = |threads, shard| {
+        let opts = SweepOptions {
+            threads: Some(threads),
+            ..SweepOptions::default()
+        };
+        run_sweep(&base(), &spec, shard, &opts)
+    };
+    let one = run(1, Shard::whole());
+    let two = run(2, Shard::whole());
+    assert_eq!(one.rows.len(), 9);
+    assert!(one.complete && two.complete);
+    assert_eq!(csv_text(&spec, &one.rows), csv_text(&spec, &two.rows));
+    // Three shards, concatenated in order, are the whole sweep.
+    let mut joined = Vec::new();
+    for index in 1..=3 {
+        joined.extend(run(2, Shard { index, count: 3 }).rows);
+    }
+    assert_eq!(csv_text(&spec, &joined), csv_text(&spec, &one.rows));
+    // A refused run (condition (15) fails at phi = -1.5 for small h) is a row with its reason.
+    let refused: Vec<&SweepRow> = one.rows.iter().filter(|r| r.status == "refused").collect();
+    assert!(!refused.is_empty());
+    assert!(refused.iter().all(|r| r.message.contains("condition (15)")));
+    assert!(refused.iter().all(|r| r.condition15 == Some(false)));
+    let completed = one.rows.iter().filter(|r| r.status == "completed").count();
+    assert!(completed >= 3, "{:?}", one.rows);
+    // The draws are what the seed says: another seed moves them.
+    let other = SweepSpec {
+        seed: 43,
+        ..spec.clone()
+    };
+    assert_ne!(other.values(4), spec.values(4));
+}
+
+fn iivs() -> Command {
+    Command::new(env!("CARGO_BIN_EXE_iivs"))
+}
+
+fn tmp(name: &str) -> PathBuf {
+    let d = Path::new(env!("CARGO_TARGET_TMPDIR"))
+        .join("sweep")
+        .join(name);
+    let _ = std::fs::remove_dir_all(&d);
+    std::fs::create_dir_all(&d).unwrap();
+    d
+}
+
+/// The CSV without its wall_seconds column.
+fn without_wall(path: &Path) -> Vec<Vec<String>> {
+    let text = std::fs::read_to_string(path).unwrap();
+    let recs = csv::records(&text);
+    let col = recs[0].iter().position(|c| c == "wall_seconds").unwrap();
+    recs.into_iter()
+        .map(|mut r| {
+            r.remove(col);
+            r
+        })
+        .collect()
+}
+
+#[test]
+fn sharded_cli_runs_merge_to_the_unsharded_sweep_and_merge_names_what_is_missing() {
+    let dir = tmp("cli");
+    let args = |out: &Path, shard: Option<&str>| {
+        let mut c = iivs();
+        c.args([
+            "sweep",
+            "--vary",
+            "camera.phi=-0.4:0.4:3",
+            "--vary",
+            "camera.h=uniform(0.5,2)",
+            "--samples",
+            "2",
+            "--seed",
+            "5",
+            "--set",
+            "sim.duration=1",
+            "--no-figure",
+            "--out",
+        ]);
+        c.arg(out);
+        if let Some(s) = shard {
+            c.args(["--shard", s]);
+        }
+        let o = c.output().unwrap();
+        assert_eq!(
+            o.status.code(),
+            Some(0),
+            "{}",
+            String::from_utf8_lossy(&o.stderr)
+        );
+    };
+    args(&dir.join("whole"), None);
+    for i in 1..=4 {
+        args(&dir.join(format!("s{i}")), Some(&format!("{i}/4")));
+    }
+    let merge = |shards: &[&str]| {
+        let mut c = iivs();
+        c.args(["sweep-merge", "--no-figure", "--out"])
+            .arg(dir.join("merged"));
+        for s in shards {
+            c.arg(dir.join(s));
+        }
+        c.output().unwrap()
+    };
+    let o = merge(&["s3", "s1", "s4", "s2"]);
+    assert_eq!(
+        o.status.code(),
+        Some(0),
+        "{}",
+        String::from_utf8_lossy(&o.stderr)
+    );
+    let whole = without_wall(&dir.join("whole/sweep.csv"));
+    assert_eq!(whole.len(), 7);
+    assert_eq!(without_wall(&dir.join("merged/sweep.csv")), whole);
+    // A missing shard and an unfinished one are named.
+    let o = merge(&["s1", "s2", "s4"]);
+    let err = String::from_utf8_lossy(&o.stderr);
+    assert_eq!(o.status.code(), Some(1));
+    assert!(err.contains("missing shards: 3 (of 4)"), "{err}");
+    let manifest = dir.join("s2/sweep.json");
+    let text = std::fs::read_to_string(&manifest).unwrap();
+    std::fs::write(
+        &manifest,
+        text.replace("\"complete\": true", "\"complete\": false"),
+    )
+    .unwrap();
+    let o = merge(&["s1", "s2", "s3", "s4"]);
+    let err = String::from_utf8_lossy(&o.stderr);
+    assert!(
+        err.contains("shard 2") && err.contains("did not finish"),
+        "{err}"
+    );
+}
+
+#[test]
+fn bad_sweep_specifications_are_refused_before_running() {
+    for (args, want) in [
+        (vec!["--vary", "camera.phi=1:0"], "lo:hi:n"),
+        (vec!["--vary", "camera.phii=0:1:3"], "camera"),
+        (
+            vec!["--vary", "camera.phi=0:1:3", "--shard", "5/4"],
+            "--shard",
+        ),
+        (
+            vec!["--vary", "camera.phi=0:1:3", "--threads", "0"],
+            "--threads",
+        ),
+    ] {
+        let o = iivs().arg("sweep").args(&args).output().unwrap();
+        let err = String::from_utf8_lossy(&o.stderr);
+        assert_eq!(o.status.code(), Some(1), "{args:?}");
+        assert!(err.contains(want), "{args:?}: {err}");
+    }
+}
