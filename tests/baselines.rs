@@ -116,3 +116,29 @@ fn a_baseline_that_cannot_run_is_refused_with_a_reason() {
         );
     }
 }
+
+/// The approach phase (issue 14): the Zebra Zero cascade started 0.06 image units off its curve
+/// runs into the straight-arm singularity within a second; starting the desired trajectory at
+/// the measured point (servo.desired_start = "measured") lets (66) bring it onto the curve.
+#[test]
+fn starting_the_desired_trajectory_at_the_measurement_survives_a_far_start() {
+    let path = concat!(
+        env!("CARGO_MANIFEST_DIR"),
+        "/scenarios/zebra_zero_cascade.toml"
+    );
+    let run = |start: &str| {
+        let sets = vec![
+            "robot.start_point=[0.40,0.50]".to_string(),
+            "sim.duration=30".into(),
+            format!("servo.desired_start=\"{start}\""),
+        ];
+        let s = Scenario::from_file(std::path::Path::new(path), &sets).unwrap();
+        simulate(&s, &RunControl::default()).unwrap().summary
+    };
+    let plain = run("reference");
+    assert_eq!(plain.status, Status::Singular, "{plain:?}");
+    assert!(plain.t_end < 1.0);
+    let remedied = run("measured");
+    assert_eq!(remedied.verdict, Verdict::Tracked, "{remedied:?}");
+    assert!(remedied.max_ec_norm_last_quarter < 2e-3);
+}

@@ -172,6 +172,14 @@ impl CascadeController {
         self.core.min_substeps = n.max(1);
     }
 
+    /// Starts the desired trajectory at the first frame's image point, y^*_c(0) = y_c(0),
+    /// instead of r(0): e_c(0) = 0, and (66) brings y^*_c onto the curve at its rate. A remedy
+    /// for a large initial image error, which the laws otherwise meet at full gain (true from
+    /// the next `reset`).
+    pub fn start_desired_at_measurement(&mut self, on: bool) {
+        self.core.start_at_measurement = on;
+    }
+
     /// The I&I servo.
     pub fn servo(&self) -> &IiServo {
         &self.core.servo

@@ -196,6 +196,8 @@ pub(crate) struct VisualCore {
     pub diag: Diagnostics,
     /// At least this many RK4 steps per discrete update.
     pub min_substeps: usize,
+    /// y^*_c(0) = the first frame's y_c instead of r(0) (see `start_desired_at_measurement`).
+    pub start_at_measurement: bool,
 }
 
 impl VisualCore {
@@ -216,6 +218,7 @@ impl VisualCore {
             frames: Default::default(),
             diag: Diagnostics::default(),
             min_substeps: 1,
+            start_at_measurement: false,
         }
     }
 
@@ -233,7 +236,11 @@ impl VisualCore {
     pub fn reset(&mut self, m: &Measurement, y: &Vector2<f64>) -> Result<(), ControllerError> {
         check_finite(m)?;
         let f = m.frame.ok_or(ControllerError::NoFrame)?;
-        let ystar = self.desired.initial_state(m.t);
+        let ystar = if self.start_at_measurement {
+            f.y_c
+        } else {
+            self.desired.initial_state(m.t)
+        };
         self.x = ControllerState {
             ystar_c: ystar,
             ii: self.servo.initial_state(&f.y_c, &ystar),

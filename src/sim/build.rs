@@ -10,8 +10,8 @@ use super::closed_loop::{
     Plant, Reference, CONTROLLER, STATE_DIM, THETA_BIAS,
 };
 use super::scenario::{
-    invalid, ImageVelocityChoice, NominalChoice, PositionLimits, ReferenceSection, RhoSection,
-    Scenario, ScenarioError, ServoForm, SmoothingChoice,
+    invalid, DesiredStart, ImageVelocityChoice, NominalChoice, PositionLimits, ReferenceSection,
+    RhoSection, Scenario, ScenarioError, ServoForm, SmoothingChoice,
 };
 use crate::control::{
     condition15_min_eig, CascadeController, CascadeOptions, ControllerState, Desired,
@@ -223,6 +223,7 @@ fn scenario_controller(
 ) -> Result<AnyController, ScenarioError> {
     let desired = scenario_desired(s)?;
     let form = s.servo.form;
+    let measured = s.servo.desired_start == DesiredStart::Measured;
     if form.is_cascade() {
         let mut options = cascade_options(s, &nominal)?;
         if form == ServoForm::Calibrated {
@@ -233,8 +234,9 @@ fn scenario_controller(
             options.servo.theta_hat0 = nalgebra::Vector4::new(star[0], star[1], star[2], star[3]);
             options.servo.bias_hat0 = Vector2::new(star[4], star[5]);
         }
-        let c = CascadeController::from_task(nominal, desired, options)
+        let mut c = CascadeController::from_task(nominal, desired, options)
             .map_err(|e| model_error("servo", e))?;
+        c.start_desired_at_measurement(measured);
         return Ok(AnyController::Cascade(Box::new(c)));
     }
     let limits = |i: usize| plant.model().joints[i].limits.velocity;
@@ -245,8 +247,9 @@ fn scenario_controller(
         cartesian_unit: unit,
         constant_jacobian: form == ServoForm::Ibvs,
     };
-    let c = KinematicController::from_task(nominal, desired, options)
+    let mut c = KinematicController::from_task(nominal, desired, options)
         .map_err(|e| model_error("servo", e))?;
+    c.start_desired_at_measurement(measured);
     if form.has_velocity_loop() && s.experiment.is_none() {
         let l = VelocityLoop::new(c, s.servo.velocity_bandwidth)
             .map_err(|e| model_error("servo.velocity_bandwidth", e))?;

@@ -248,13 +248,25 @@ macro_rules! choice {
 }
 
 choice! {
+    /// `servo.desired_start`: where the desired trajectory y^*_c of (66) starts.
+    DesiredStart {
+        /// y^*_c(0) = r(0), on the curve (the paper's).
+        #[default]
+        Reference = "reference",
+        /// y^*_c(0) = the first frame's y_c: no initial error; (66) brings y^*_c onto the curve
+        /// at `reference.rate`.
+        Measured = "measured",
+    } default Reference
+}
+
+choice! {
     /// `robot.position_limits`: what the URDF's joint position limits mean for the plant.
     PositionLimits {
         /// The run ends with status "joint_limit" when an active joint leaves its range.
         #[default]
         Stop = "stop",
-        /// The plant meets a stiff, critically damped end stop at each limit and the run goes on
-        /// (see `sim::closed_loop::EndStop`); the summary counts the rows beyond the limits.
+        /// The plant meets rigid end stops at the limits and the run goes on (see
+        /// `sim::closed_loop::EndStop`); the summary counts the rows beyond the limits.
         EndStop = "end_stop",
         /// The limits are not applied (the summary still counts the rows outside them).
         Ignore = "ignore",
@@ -365,6 +377,10 @@ pub struct ServoSection {
     /// Bandwidth (rad/s) of the "frames" estimate.
     #[serde(default = "default_image_velocity_cutoff")]
     pub image_velocity_cutoff: f64,
+    /// "reference" (y^*_c(0) = r(0), the default) or "measured" (y^*_c(0) = y_c(0), a remedy
+    /// for a start far from the curve).
+    #[serde(default)]
+    pub desired_start: DesiredStart,
 }
 
 fn default_image_velocity_cutoff() -> f64 {
