@@ -15,7 +15,9 @@
 //! - [`plots`]: PNG figures of the paper (Figs. 1-5) and generic time-series plots, from a
 //!   [`plots::Records`] table (font embedded, no system dependencies);
 //! - [`sim`]: TOML scenarios, parsed, built into parts (plant, camera sensor, controller) and
-//!   driven (continuous, sampled, Section VI), with CSV/JSON/PNG output.
+//!   driven (continuous, sampled, Section VI), with CSV/JSON/PNG output;
+//! - [`sweep`]: many runs of a scenario in parallel with keys varied over grids or seeded draws,
+//!   sharded for batch schedulers, one row per run.
 //!
 //! # Quick start
 //!
