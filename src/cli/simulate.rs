@@ -63,7 +63,11 @@ pub fn run(args: Args) -> CliResult {
     }
     // The data first, the figures last: a figure that cannot be drawn loses no results.
     let csv = output::write_csv(&out, &outcome.records)?;
-    let mut written = vec![csv, output::write_summary(&out, &outcome.summary)?];
+    let mut written = vec![
+        csv,
+        output::write_summary(&out, &outcome.summary)?,
+        output::write_scenario(&out, &scenario, &outcome.summary.model_files)?,
+    ];
     if !args.no_figures {
         written.extend(sim::figures::write_figures(
             &out,

@@ -4,7 +4,9 @@
 use std::io::Write;
 use std::path::{Path, PathBuf};
 
+use super::closed_loop::ModelFiles;
 use super::log::Summary;
+use super::Scenario;
 use crate::records::Records;
 
 /// An I/O error that names its path.
@@ -12,10 +14,13 @@ fn at(path: &Path, e: std::io::Error) -> std::io::Error {
     std::io::Error::new(e.kind(), format!("{}: {e}", path.display()))
 }
 
-/// Whether a file name is one a run writes (its data, its figures, their temporary names).
+/// Whether a file name is one a run writes (its data, its scenario, its figures and animation,
+/// their temporary names).
 fn is_run_file(name: &str) -> bool {
     name == "trajectory.csv"
         || name == "summary.json"
+        || name == "scenario.toml"
+        || name == "animation.gif"
         || (name.starts_with("fig") && name.ends_with(".png"))
         || (name.starts_with('.') && name.contains(".partial-"))
 }
@@ -89,5 +94,37 @@ pub fn write_summary(dir: &Path, summary: &Summary) -> std::io::Result<PathBuf> 
     write_atomic(dir, "summary.json", |w| {
         serde_json::to_writer_pretty(&mut *w, summary).map_err(std::io::Error::other)?;
         writeln!(w)
+    })
+}
+
+/// scenario.toml: the scenario as it ran (every `--set` applied), with `robot.urdf` and
+/// `robot.plant_urdf` replaced by the files actually read (`files`: absolute paths, or the bare
+/// name of a built-in URDF), so that the file reads back on its own from the run's directory:
+/// `iivs simulate DIR/scenario.toml` repeats the run and `iivs animate DIR` draws it.
+pub fn write_scenario(
+    dir: &Path,
+    scenario: &Scenario,
+    files: &ModelFiles,
+) -> std::io::Result<PathBuf> {
+    let resolved = |origin: &str| {
+        origin
+            .strip_prefix("built-in:")
+            .unwrap_or(origin)
+            .to_string()
+    };
+    let mut s = scenario.clone();
+    if !files.urdf.is_empty() {
+        s.robot.urdf = resolved(&files.urdf);
+    }
+    if let Some(p) = &files.plant_urdf {
+        s.robot.plant_urdf = Some(resolved(p));
+    }
+    let text = toml::to_string(&s).map_err(std::io::Error::other)?;
+    write_atomic(dir, "scenario.toml", |w| {
+        writeln!(
+            w,
+            "# The scenario of this run as it ran (overrides applied, URDF paths resolved)."
+        )?;
+        w.write_all(text.as_bytes())
     })
 }
