@@ -57,6 +57,37 @@ impl Records {
                 .collect(),
         )
     }
+
+    /// Reads a table in the form `trajectory.csv` is written in: a header of names, then one
+    /// row of numbers a line (Rust's float syntax, `NaN` and `inf` included). A row of another
+    /// length or a value that is not a number is an error naming its line (1-based).
+    pub fn from_csv(text: &str) -> Result<Self, String> {
+        let mut lines = text
+            .lines()
+            .enumerate()
+            .filter(|(_, l)| !l.trim().is_empty());
+        let Some((_, header)) = lines.next() else {
+            return Err("empty file: no header line".into());
+        };
+        let mut r = Records::new(header.split(',').map(str::trim));
+        for (i, line) in lines {
+            let row: Vec<f64> = line
+                .split(',')
+                .map(|v| v.trim().parse::<f64>())
+                .collect::<Result<_, _>>()
+                .map_err(|e| format!("line {}: {e}", i + 1))?;
+            if row.len() != r.columns.len() {
+                return Err(format!(
+                    "line {}: {} values for {} columns",
+                    i + 1,
+                    row.len(),
+                    r.columns.len()
+                ));
+            }
+            r.rows.push(row);
+        }
+        Ok(r)
+    }
 }
 
 #[cfg(test)]
@@ -75,5 +106,21 @@ mod tests {
         assert!(x[1].is_nan());
         assert!(r.column("y").is_none());
         assert!(r.has("x") && !r.has("y"));
+    }
+
+    #[test]
+    fn csv_reads_back_and_names_bad_lines() {
+        let r = Records::from_csv("t,x\n0e0,1.5e-3\n1e0,NaN\n").unwrap();
+        assert_eq!(r.columns, vec!["t", "x"]);
+        assert_eq!(r.len(), 2);
+        assert_eq!(r.rows[0], vec![0.0, 1.5e-3]);
+        assert!(r.rows[1][1].is_nan());
+        assert!(Records::from_csv("").unwrap_err().contains("header"));
+        assert!(Records::from_csv("t,x\n0,1\n2\n")
+            .unwrap_err()
+            .starts_with("line 3"));
+        assert!(Records::from_csv("t,x\n0,abc\n")
+            .unwrap_err()
+            .starts_with("line 2"));
     }
 }

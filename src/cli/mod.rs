@@ -1,6 +1,7 @@
 //! Argument parsing and dispatch. Each subcommand lives in its own file and only formats what the
 //! library computes.
 
+mod animate;
 mod bench;
 mod bounds;
 mod check;
@@ -30,6 +31,9 @@ enum Command {
     /// Run a scenario (default: the paper's Section V) and write trajectory.csv, summary.json
     /// and the figures.
     Simulate(simulate::Args),
+    /// Draw a finished run's folder as animation.gif: the arm in its task plane and the camera
+    /// image, frame by frame.
+    Animate(animate::Args),
     /// Time the dynamics algorithms (ns per call, JSON), to compare with benches/pinocchio.
     Bench(bench::Args),
     /// The stability certificate of a scenario: condition (15), alpha, delta, gamma of (59)-(62)
@@ -48,6 +52,7 @@ pub fn run() -> i32 {
         Command::Dynamics(a) => dynamics::run(a),
         Command::Simulate(a) => simulate::run(a),
         Command::Bench(a) => bench::run(a),
+        Command::Animate(a) => animate::run(a),
         Command::Check(a) => check::run(a),
         Command::Bounds(a) => bounds::run(a),
     };
@@ -85,3 +90,15 @@ pub fn emit(text: &str) -> std::io::Result<()> {
 
 /// The CLI's error type: any library error, with context.
 pub type CliResult = Result<(), Box<dyn std::error::Error>>;
+
+/// The progress bar at fraction `f`, redrawn in place on stderr.
+pub(crate) fn draw_progress(f: f64) {
+    let width = 40;
+    let n = ((f.clamp(0.0, 1.0)) * width as f64) as usize;
+    eprint!(
+        "\r  [{}{}] {:5.1}%",
+        "#".repeat(n),
+        " ".repeat(width - n),
+        100.0 * f
+    );
+}

@@ -21,6 +21,9 @@ pub struct Args {
     /// Do not draw the figures.
     #[arg(long)]
     no_figures: bool,
+    /// Also draw animation.gif (as `iivs animate OUT` with its defaults), after the figures.
+    #[arg(long)]
+    animate: bool,
 }
 
 pub fn load_scenario(
@@ -49,7 +52,7 @@ pub fn run(args: Args) -> CliResult {
     let progress = |f: f64| {
         if started.elapsed().as_secs_f64() >= 1.0 {
             shown.set(true);
-            draw_progress(f);
+            super::draw_progress(f);
         }
     };
     let control = RunControl {
@@ -58,7 +61,7 @@ pub fn run(args: Args) -> CliResult {
     };
     let outcome = sim::simulate(&scenario, &control)?;
     if shown.get() {
-        draw_progress(1.0);
+        super::draw_progress(1.0);
         eprintln!();
     }
     // The data first, the figures last: a figure that cannot be drawn loses no results.
@@ -76,6 +79,11 @@ pub fn run(args: Args) -> CliResult {
             Some(outcome.summary.theta_star.clone()),
         )?);
     }
+    let animation = if args.animate {
+        super::animate::animate(&out, &iivs::plots::animation::AnimationOptions::default())?
+    } else {
+        String::new()
+    };
     let s = &outcome.summary;
     // Built whole, then written once: a closed stdout cannot stop the run reporting its status.
     let mut o = report(s)?;
@@ -85,6 +93,7 @@ pub fn run(args: Args) -> CliResult {
     for p in written {
         writeln!(o, "  wrote {}", p.display())?;
     }
+    o.push_str(&animation);
     super::emit(&o)?;
     if s.status == sim::Status::Completed {
         Ok(())
@@ -109,18 +118,6 @@ fn cancel_on_ctrl_c() -> Arc<AtomicBool> {
         }
     });
     cancel
-}
-
-/// The progress bar at fraction `f`, redrawn in place on stderr.
-fn draw_progress(f: f64) {
-    let width = 40;
-    let n = ((f.clamp(0.0, 1.0)) * width as f64) as usize;
-    eprint!(
-        "\r  [{}{}] {:5.1}%",
-        "#".repeat(n),
-        " ".repeat(width - n),
-        100.0 * f
-    );
 }
 
 /// The run's summary in a few lines.

@@ -79,6 +79,9 @@ pub(crate) struct Panel {
     /// Plot y downwards (image convention): curves are drawn negated and ticks relabelled.
     pub y_down: bool,
     pub legend_at: Corner,
+    /// Points the axes must hold and the automatic legend avoids, not drawn (the extent of what
+    /// an animation draws over the panel later).
+    pub include: Vec<(f64, f64)>,
 }
 
 /// Where the legend box sits inside the axes.
@@ -106,6 +109,7 @@ impl Panel {
             equal_aspect: false,
             y_down: false,
             legend_at: Corner::Auto,
+            include: Vec::new(),
         }
     }
 
@@ -149,7 +153,15 @@ type Chart<'a, 'b> =
 /// A legend line: the name, and the dash and style of its sample.
 type LegendEntry = (String, Dash, ShapeStyle);
 
+/// The data-to-pixel mapping of a drawn panel's axes (absolute pixels of the bitmap).
+pub(crate) type PixelMap = Cartesian2d<RangedCoordf64, RangedCoordf64>;
+
 pub(crate) fn draw(area: &Area<'_>, p: &Panel) -> Result<(), String> {
+    draw_mapped(area, p).map(|_| ())
+}
+
+/// [`draw`], returning the mapping of the panel's axes so that more can be drawn over them.
+pub(crate) fn draw_mapped(area: &Area<'_>, p: &Panel) -> Result<PixelMap, String> {
     let area = with_caption(area, p.caption.as_deref())?;
     let sign = if p.y_down { -1.0 } else { 1.0 };
     let r = Ranges::of(&area, p, sign);
@@ -172,7 +184,8 @@ pub(crate) fn draw(area: &Area<'_>, p: &Panel) -> Result<(), String> {
         c => c,
     };
     draw_legend(&plot, &legend, at)?;
-    draw_notes(&plot, &p.notes)
+    draw_notes(&plot, &p.notes)?;
+    Ok(chart.as_coord_spec().clone())
 }
 
 /// Draws the caption (if any) across the top and returns the area below it.
@@ -200,7 +213,12 @@ struct Ranges {
 impl Ranges {
     /// `sign` is -1 for a panel drawn y downwards (its y values are negated).
     fn of(area: &Area<'_>, p: &Panel, sign: f64) -> Ranges {
-        let data_x = bounds(p.curves.iter().flat_map(|c| c.x.iter()));
+        let data_x = bounds(
+            p.curves
+                .iter()
+                .flat_map(|c| c.x.iter())
+                .chain(p.include.iter().map(|(x, _)| x)),
+        );
         let (x0, x1) = match p.x_range {
             Some((a, b)) if a.is_finite() && b.is_finite() && b > a => (a, b),
             _ => data_x.map(|r| padded(r, 0.0)).unwrap_or((0.0, 1.0)),
@@ -213,7 +231,12 @@ impl Ranges {
                 .map(|(_, y)| sign * *y)
         });
         let hl: Vec<f64> = p.hlines.iter().map(|h| sign * h.y).collect();
-        let ys: Vec<f64> = ys.chain(hl.iter().copied()).collect();
+        let extra = p
+            .include
+            .iter()
+            .filter(|(x, _)| in_x(*x))
+            .map(|(_, y)| sign * *y);
+        let ys: Vec<f64> = ys.chain(hl.iter().copied()).chain(extra).collect();
         let (y0, y1) = bounds(ys.iter())
             .map(|r| padded(r, 0.06))
             .unwrap_or((-1.0, 1.0));
@@ -359,6 +382,12 @@ fn auto_corner(
     // Curve points in plot pixels, thinned to a few thousand.
     let origin = chart.plotting_area().get_base_pixel();
     let mut pts: Vec<(i32, i32)> = Vec::new();
+    for &(x, y) in &p.include {
+        if x.is_finite() && y.is_finite() && r.in_x(x) {
+            let b = chart.backend_coord(&(x, sign * y));
+            pts.push((b.0 - origin.0, b.1 - origin.1));
+        }
+    }
     for c in &p.curves {
         let step = (c.x.len() / 3000).max(1);
         for (x, y) in c.x.iter().zip(&c.y).step_by(step) {

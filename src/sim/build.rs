@@ -11,7 +11,7 @@ use super::closed_loop::{
 };
 use super::scenario::{
     invalid, ImageVelocityChoice, NominalChoice, ReferenceSection, RhoSection, Scenario,
-    ScenarioError, ServoForm, SmoothingChoice,
+    ScenarioError, ServoForm, SmoothingChoice, UrdfSource,
 };
 use crate::control::{
     condition15_min_eig, CascadeController, CascadeOptions, ControllerState, Desired,
@@ -152,6 +152,21 @@ fn check_joints(s: &Scenario, model: &Model) -> Result<(), ScenarioError> {
 pub fn nominal_task(s: &Scenario) -> Result<PlanarTask, ScenarioError> {
     let (model, _, _) = models(s)?;
     PlanarTask::new(&model, &task_spec(s)).map_err(|e| model_error("robot", e))
+}
+
+/// The plant's planar task (the plant's URDF, or the nominal one when the scenario names none:
+/// the arm the camera sees move) and that URDF, for drawing the arm (`iivs animate`). The mass
+/// scales are left out: they change no kinematics.
+pub fn plant_task(s: &Scenario) -> Result<(PlanarTask, UrdfSource), ScenarioError> {
+    let (key, path) = match &s.robot.plant_urdf {
+        Some(p) => ("robot.plant_urdf", p),
+        None => ("robot.urdf", &s.robot.urdf),
+    };
+    let src = s.read_urdf(key, path)?;
+    let model = Model::from_urdf_str(&src.text)
+        .map_err(|e| model_error(key, format!("{}: {e}", src.origin)))?;
+    let task = PlanarTask::new(&model, &task_spec(s)).map_err(|e| model_error("robot", e))?;
+    Ok((task, src))
 }
 
 /// The desired trajectory (66) of the scenario's `[reference]`.

@@ -1,12 +1,14 @@
 //! The closed-loop simulator, in the order the data goes through it:
 //! [`scenario`] (parse and validate) -> [`build`] (the runtime parts) -> [`drive`] (the
 //! continuous, sampled and Section VI loops) -> [`log`] (records, status, summary) ->
-//! [`output`], [`figures`]. [`closed_loop`] holds the parts (plant, camera sensor, controller)
-//! and [`integrate`] the ODE methods; neither knows the scenario.
+//! [`output`], [`figures`] and [`animate`] (a run's folder drawn as an animated GIF).
+//! [`closed_loop`] holds the parts (plant, camera sensor, controller) and [`integrate`] the ODE
+//! methods; neither knows the scenario.
 
 // Checks are written `!(x > tol)` on purpose: a NaN fails them.
 #![allow(clippy::neg_cmp_op_on_partial_ord)]
 
+pub mod animate;
 pub mod build;
 pub mod check;
 pub mod closed_loop;

@@ -1,0 +1,207 @@
+//! `iivs animate`: a finished run's folder (`trajectory.csv`, `summary.json` and the
+//! `scenario.toml` it ran) drawn as `animation.gif` by [`crate::plots::animation`]. A run that
+//! stopped early (singular, diverged, interrupted, ...) is drawn up to its last row, with how
+//! it ended on the last frame.
+
+use std::path::{Path, PathBuf};
+
+use super::build::plant_task;
+use super::output::write_atomic;
+use super::{Scenario, ScenarioError};
+use crate::files::{read_text_limited, MAX_INPUT_BYTES};
+use crate::plots::animation::{
+    check, write_animation, AnimationError, AnimationInput, AnimationOptions, AnimationReport,
+    Skeleton,
+};
+use crate::records::Records;
+
+/// The largest trajectory.csv read (a run of 2e6 rows, the most a scenario may ask for).
+const MAX_TRAJECTORY_BYTES: u64 = 1 << 30;
+
+/// Why a run folder could not be animated. Every variant names the path.
+#[derive(Debug, thiserror::Error)]
+pub enum AnimateError {
+    /// The folder does not exist or is not a directory.
+    #[error("{}: no such directory (give the output folder of an `iivs simulate` run)", .0.display())]
+    NoFolder(PathBuf),
+    /// A file the animation needs is not in the folder.
+    #[error("{}: not found ({hint})", .path.display())]
+    Missing { path: PathBuf, hint: &'static str },
+    /// A file could not be read or makes no sense.
+    #[error("{}: {message}", .path.display())]
+    Bad { path: PathBuf, message: String },
+    /// The recorded scenario does not build (e.g. its URDF is gone).
+    #[error("{}: {source}", .path.display())]
+    Scenario {
+        path: PathBuf,
+        source: ScenarioError,
+    },
+    /// The options, the data or the drawing.
+    #[error("{0}")]
+    Animation(#[from] AnimationError),
+    /// Writing animation.gif.
+    #[error("{0}")]
+    Io(#[from] std::io::Error),
+}
+
+/// What `iivs animate` reads from a run's folder.
+pub struct RunFolder {
+    pub records: Records,
+    pub scenario: Scenario,
+    /// The summary's `scenario`, `status`, `t_end` and `message`.
+    pub name: String,
+    pub status: String,
+    pub t_end: f64,
+    pub message: Option<String>,
+    /// The URDF fingerprint the run recorded for the arm drawn (plant or nominal).
+    pub urdf_fnv1a64: Option<String>,
+}
+
+fn read(path: &Path, limit: u64, hint: &'static str) -> Result<String, AnimateError> {
+    read_text_limited(path, limit).map_err(|e| match e.kind() {
+        std::io::ErrorKind::NotFound => AnimateError::Missing {
+            path: path.to_path_buf(),
+            hint,
+        },
+        _ => AnimateError::Bad {
+            path: path.to_path_buf(),
+            message: e.to_string(),
+        },
+    })
+}
+
+/// Reads a run's folder.
+pub fn read_run(dir: &Path) -> Result<RunFolder, AnimateError> {
+    if !dir.is_dir() {
+        return Err(AnimateError::NoFolder(dir.to_path_buf()));
+    }
+    let csv_path = dir.join("trajectory.csv");
+    let csv = read(
+        &csv_path,
+        MAX_TRAJECTORY_BYTES,
+        "is this a run's output folder?",
+    )?;
+    let records = Records::from_csv(&csv).map_err(|message| AnimateError::Bad {
+        path: csv_path.clone(),
+        message,
+    })?;
+    let sum_path = dir.join("summary.json");
+    let text = read(&sum_path, MAX_INPUT_BYTES, "is this a run's output folder?")?;
+    let bad = |message: String| AnimateError::Bad {
+        path: sum_path.clone(),
+        message,
+    };
+    let v: serde_json::Value = serde_json::from_str(&text).map_err(|e| bad(e.to_string()))?;
+    let field = |k: &str| v.get(k).and_then(|x| x.as_str()).map(str::to_string);
+    let status = field("status").ok_or_else(|| bad("no \"status\"".into()))?;
+    let scen_path = dir.join("scenario.toml");
+    read(
+        &scen_path,
+        MAX_INPUT_BYTES,
+        "written by `iivs simulate` since it records the scenario: run it again",
+    )?;
+    let scenario =
+        Scenario::from_file(&scen_path, &[]).map_err(|source| AnimateError::Scenario {
+            path: scen_path.clone(),
+            source,
+        })?;
+    let files = v.get("model_files");
+    let print = |k: &str| {
+        files
+            .and_then(|f| f.get(k))
+            .and_then(|x| x.as_str())
+            .map(str::to_string)
+    };
+    Ok(RunFolder {
+        records,
+        name: field("scenario").unwrap_or_else(|| scenario.name.clone()),
+        t_end: v.get("t_end").and_then(|x| x.as_f64()).unwrap_or(f64::NAN),
+        message: field("message"),
+        urdf_fnv1a64: print("plant_urdf_fnv1a64").or_else(|| print("urdf_fnv1a64")),
+        scenario,
+        status,
+    })
+}
+
+/// What [`animate_run`] made.
+pub struct Animated {
+    pub path: PathBuf,
+    pub report: AnimationReport,
+    /// E.g. the URDF changed since the run.
+    pub warnings: Vec<String>,
+    /// What the last frame says about how the run ended (`None`: it completed).
+    pub end_note: Option<String>,
+}
+
+/// Draws `dir/animation.gif` from the run in `dir`. `opts` gives the size, rate, speed and
+/// window; its title, image unit and end note are set from the run (the scenario's name and
+/// unit; how the run ended when it did not complete).
+pub fn animate_run(
+    dir: &Path,
+    opts: &AnimationOptions,
+    progress: Option<&dyn Fn(f64)>,
+) -> Result<Animated, AnimateError> {
+    opts.validate()?;
+    let run = read_run(dir)?;
+    let scen_path = dir.join("scenario.toml");
+    let (task, urdf) = plant_task(&run.scenario).map_err(|source| AnimateError::Scenario {
+        path: scen_path.clone(),
+        source,
+    })?;
+    let mut warnings = Vec::new();
+    if run
+        .urdf_fnv1a64
+        .as_ref()
+        .is_some_and(|f| *f != urdf.fnv1a64)
+    {
+        warnings.push(format!(
+            "{} changed since the run (its fingerprint differs from summary.json's): the arm is drawn from the file as it is now",
+            urdf.origin
+        ));
+    }
+    let robot = urdf_rs::read_from_string(&urdf.text).map_err(|e| AnimateError::Bad {
+        path: PathBuf::from(&urdf.origin),
+        message: e.to_string(),
+    })?;
+    let skeleton = Skeleton::from_urdf(&robot, &task).map_err(|message| AnimateError::Bad {
+        path: PathBuf::from(&urdf.origin),
+        message,
+    })?;
+    let mut o = opts.clone();
+    o.title = run.name.clone();
+    o.image_unit = run
+        .scenario
+        .camera
+        .image_unit
+        .clone()
+        .unwrap_or_else(|| "image units".into());
+    o.end_note = (run.status != "completed").then(|| {
+        format!(
+            "the run ended {} at t = {:.3} s",
+            run.status.replace('_', " "),
+            run.t_end
+        )
+    });
+    check(&run.records, &o).map_err(|e| AnimateError::Bad {
+        path: dir.join("trajectory.csv"),
+        message: e.to_string(),
+    })?;
+    let input = AnimationInput {
+        task: &task,
+        skeleton: &skeleton,
+        records: &run.records,
+    };
+    let mut report = None;
+    let path = write_atomic(dir, "animation.gif", |w| {
+        let r = write_animation(w, &input, &o, progress).map_err(std::io::Error::other)?;
+        report = Some(r);
+        Ok(())
+    })?;
+    let report = report.ok_or_else(|| std::io::Error::other("no animation was written"))?;
+    Ok(Animated {
+        path,
+        report,
+        warnings,
+        end_note: o.end_note,
+    })
+}
