@@ -353,3 +353,53 @@ fn bad_input_is_refused_with_a_message() {
     assert!(!dir.join("animation.gif").exists());
     std::fs::remove_dir_all(&dir).unwrap();
 }
+
+#[test]
+fn joints_are_coloured_when_their_command_saturates_or_they_leave_their_limits() {
+    // Section VI on the Zebra Zero: camera frames in the first 0.2 s saturate the velocity
+    // command, and
+    // the elbow (j3) passes its estimated lower limit of -1.6 rad from t = 5.53 s
+    // (scenarios/zebra_zero_section6.toml: robot.position_limits = "ignore"). Few of those
+    // rows are a frame's own row.
+    let s = scenario("zebra_zero_section6.toml", &["sim.duration=6"]);
+    let (dir, out) = run_folder("events", &s);
+    let a = animate(
+        &dir,
+        &AnimationOptions {
+            width: 640,
+            height: 320,
+            ..Default::default()
+        },
+    );
+    let d = decode(&a.path);
+    let col = |n: &str| out.records.column(n).unwrap();
+    let (sat, q2) = (col("saturated"), col("q2"));
+    let count = |k: usize, colour: [u8; 3]| centroid(&d, k, colour, (0, 320)).1;
+    let (red, orange) = ([200, 30, 30], [225, 120, 0]);
+    let reds: Vec<usize> = (0..d.frames.len()).map(|k| count(k, red)).collect();
+    let oranges: Vec<usize> = (0..d.frames.len()).map(|k| count(k, orange)).collect();
+    // The legend's samples are there in every frame; a coloured joint adds a disc.
+    let (r0, o0) = (*reds.iter().min().unwrap(), *oranges.iter().min().unwrap());
+    let (mut n_out, mut n_sat) = (0, 0);
+    let rows = &a.report.rows;
+    for (k, &row) in rows.iter().enumerate() {
+        // Events of every row since the previous frame's are shown.
+        let since = if k == 0 { 0 } else { rows[k - 1] + 1 };
+        let outside = q2[since..=row].iter().any(|&q| q < -1.6);
+        let saturated = sat[since..=row].iter().any(|&v| v >= 0.5) && !outside;
+        assert_eq!(reds[k] > r0 + 40, outside, "frame {k}: {} red px", reds[k]);
+        assert_eq!(
+            oranges[k] > o0 + 40,
+            saturated,
+            "frame {k}: {} orange px",
+            oranges[k]
+        );
+        n_out += outside as usize;
+        n_sat += saturated as usize;
+    }
+    assert!(
+        n_out > 5 && n_sat >= 1,
+        "{n_out} frames outside, {n_sat} saturated"
+    );
+    std::fs::remove_dir_all(&dir).unwrap();
+}

@@ -197,7 +197,8 @@ impl<'a> Scene<'a> {
         let pose = self.poser.pose(self.series.q(f.row));
         let root = BitMapBackend::with_buffer(&mut self.frame, size).into_drawing_area();
         if let Some(pose) = pose {
-            let events = joint_events(&self.poser, self.series, f.row);
+            let since = k.checked_sub(1).map_or(f.row, |j| self.frames[j].row + 1);
+            let events = joint_events(&self.poser, self.series, since.min(f.row)..=f.row);
             draw_arm(&root, &self.arm, self.input, &pose, events)?;
         }
         draw_camera(&root, &self.cam, self.series, (trail_from, f.row))?;
@@ -307,10 +308,18 @@ fn stroke(root: &Root<'_>, pts: Vec<(i32, i32)>, style: ShapeStyle) -> Result<()
     }
 }
 
-/// Per active joint: whether its command saturated, whether it is outside its limits.
-fn joint_events(poser: &Poser<'_>, s: &Series, row: usize) -> [(bool, bool); 2] {
-    let q = s.q(row);
-    [0, 1].map(|i| (s.saturated[row], poser.outside_limits(i, q[i])))
+/// Per active joint: whether the command saturated, whether the joint was outside its limits,
+/// in some row of `rows` (the rows since the previous frame: no event falls between frames).
+fn joint_events(
+    poser: &Poser<'_>,
+    s: &Series,
+    rows: std::ops::RangeInclusive<usize>,
+) -> [(bool, bool); 2] {
+    let saturated = s.saturated[rows.clone()].contains(&true);
+    [0, 1].map(|i| {
+        let outside = rows.clone().any(|k| poser.outside_limits(i, s.q[i][k]));
+        (saturated, outside)
+    })
 }
 
 /// Links as segments, joints as circles (coloured by `events`), the base and the end marker.
