@@ -241,7 +241,7 @@ fn background(
     let mut arm = Panel::new("y1 (m)", "y2 (m)")
         .caption(format!("{} in the task plane", input.task.robot_name()));
     arm.equal_aspect = true;
-    arm.include = reach;
+    arm.include = padded(reach);
     let window = first..=last;
     let events = [
         ("end-effector path", colour(0), true),
@@ -273,7 +273,8 @@ fn background(
     let (x, y) = none();
     cam.curves
         .push(Curve::new("y_c measured, recent trail", x, y).styled(colour(1), Dash::Solid));
-    cam.include = window.map(|k| (s.yc[0][k], s.yc[1][k])).collect();
+    let points = window.flat_map(|k| [(s.yc[0][k], s.yc[1][k]), (s.ycd[0][k], s.ycd[1][k])]);
+    cam.include = padded(points.collect());
     let arm_map = panel::draw_mapped(&parts[0], &arm)?;
     let cam_map = panel::draw_mapped(&parts[1], &cam)?;
     root.present().map_err(|e| e.to_string())?;
@@ -291,6 +292,30 @@ fn outside_limits(
         let q = s.q(k);
         poser.outside_limits(0, q[0]) || poser.outside_limits(1, q[1])
     })
+}
+
+/// `points` and the corners of their box widened by 4 % of its size on each side, so that
+/// markers at the edge of the data are not cut by the axes.
+fn padded(mut points: Vec<(f64, f64)>) -> Vec<(f64, f64)> {
+    let finite = points.iter().filter(|p| p.0.is_finite() && p.1.is_finite());
+    let (lo, hi) = finite.fold(
+        (
+            (f64::INFINITY, f64::INFINITY),
+            (f64::NEG_INFINITY, f64::NEG_INFINITY),
+        ),
+        |(lo, hi), p| {
+            (
+                (lo.0.min(p.0), lo.1.min(p.1)),
+                (hi.0.max(p.0), hi.1.max(p.1)),
+            )
+        },
+    );
+    if lo.0 <= hi.0 {
+        let m = 0.04 * (hi.0 - lo.0).max(hi.1 - lo.1);
+        points.push((lo.0 - m, lo.1 - m));
+        points.push((hi.0 + m, hi.1 + m));
+    }
+    points
 }
 
 type Root<'b> = DrawingArea<BitMapBackend<'b>, plotters::coord::Shift>;
