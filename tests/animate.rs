@@ -304,6 +304,28 @@ fn simulate_animate_writes_the_gif_after_the_figures_and_animate_redraws_it() {
     let g = decode(&gif);
     assert_eq!((g.size, g.frames.len()), ((400, 300), 6));
     assert_eq!(g.delays[0], 10);
+    // A run that ends singular still gets its animation, up to where it stopped.
+    let o = iivs(&[
+        "simulate",
+        "--set",
+        "reference.c=0.5",
+        "--set",
+        "sim.duration=20",
+        "--out",
+        d,
+        "--no-figures",
+        "--animate",
+    ]);
+    assert_eq!(o.status.code(), Some(1));
+    let text = String::from_utf8_lossy(&o.stdout);
+    assert!(
+        text.contains("Singular") && text.contains("animation.gif"),
+        "{text}"
+    );
+    assert!(
+        decode(&gif).frames.len() >= 5,
+        "singular at t = 0.33 s: 8 frames"
+    );
     std::fs::remove_dir_all(&dir).unwrap();
 }
 

@@ -26,14 +26,26 @@ pub enum AnimateError {
     NoFolder(PathBuf),
     /// A file the animation needs is not in the folder.
     #[error("{}: not found ({hint})", .path.display())]
-    Missing { path: PathBuf, hint: &'static str },
+    Missing {
+        /// The file looked for.
+        path: PathBuf,
+        /// What to do about it.
+        hint: &'static str,
+    },
     /// A file could not be read or makes no sense.
     #[error("{}: {message}", .path.display())]
-    Bad { path: PathBuf, message: String },
+    Bad {
+        /// The file.
+        path: PathBuf,
+        /// What is wrong with it.
+        message: String,
+    },
     /// The recorded scenario does not build (e.g. its URDF is gone).
     #[error("{}: {source}", .path.display())]
     Scenario {
+        /// scenario.toml.
         path: PathBuf,
+        /// Why it does not build.
         source: ScenarioError,
     },
     /// The options, the data or the drawing.
@@ -46,12 +58,17 @@ pub enum AnimateError {
 
 /// What `iivs animate` reads from a run's folder.
 pub struct RunFolder {
+    /// trajectory.csv.
     pub records: Records,
+    /// scenario.toml.
     pub scenario: Scenario,
-    /// The summary's `scenario`, `status`, `t_end` and `message`.
+    /// The summary's `scenario` (the scenario's name).
     pub name: String,
+    /// The summary's `status` ("completed", "singular", ...).
     pub status: String,
+    /// The summary's `t_end`: the time the run reached.
     pub t_end: f64,
+    /// The summary's `message` (why it stopped).
     pub message: Option<String>,
     /// The URDF fingerprint the run recorded for the arm drawn (plant or nominal).
     pub urdf_fnv1a64: Option<String>,
@@ -125,7 +142,9 @@ pub fn read_run(dir: &Path) -> Result<RunFolder, AnimateError> {
 
 /// What [`animate_run`] made.
 pub struct Animated {
+    /// `DIR/animation.gif`.
     pub path: PathBuf,
+    /// Its frames, times and panels.
     pub report: AnimationReport,
     /// E.g. the URDF changed since the run.
     pub warnings: Vec<String>,

@@ -5,8 +5,7 @@
 //! measured point and its recent trail; the time, the playback speed and |e_c| in the header.
 //!
 //! Frames are drawn on the figures' bitmap with their panels, font and colours, mapped to one
-//! fixed palette and written as the rectangle that changed since the frame before
-//! ([`encode`]). Playback: a constant `speed` (simulated seconds per second), or by default
+//! fixed palette and written as the rectangle that changed since the frame before. Playback: a constant `speed` (simulated seconds per second), or by default
 //! the first [`REALTIME_SPAN`] s at 1x and the rest at the smallest of 2x, 5x, 10x, 20x, ...
 //! that plays it within [`REALTIME_SPAN`] s. The last frame is held [`HOLD_CS`] hundredths of
 //! a second and shows [`AnimationOptions::end_note`] (how a run that stopped early ended).
@@ -36,8 +35,9 @@ pub const MAX_FRAMES: usize = 20_000;
 /// How an animation looks and plays.
 #[derive(Debug, Clone, PartialEq)]
 pub struct AnimationOptions {
-    /// Frame size in pixels (default 960 x 480).
+    /// Frame width in pixels (default 960).
     pub width: u32,
+    /// Frame height in pixels (default 480).
     pub height: u32,
     /// Frames per second (default 20; GIF delays are whole hundredths of a second, so the
     /// played rate is 100 / round(100 / fps)).
@@ -45,8 +45,9 @@ pub struct AnimationOptions {
     /// Simulated seconds per second of playback; `None`: 1x for the first
     /// [`REALTIME_SPAN`] s, then faster (see the module's documentation).
     pub speed: Option<f64>,
-    /// The simulated time window; `None`: from the first row, to the last.
+    /// Start of the simulated time window (s); `None`: the first row.
     pub from: Option<f64>,
+    /// End of the simulated time window (s); `None`: the last row.
     pub to: Option<f64>,
     /// The header's title.
     pub title: String,
@@ -126,11 +127,13 @@ pub enum AnimationError {
 /// The data-to-pixel mapping of a panel of the animation.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct PlaneView {
-    /// Data ranges of the axes.
+    /// Data range of the horizontal axis.
     pub x: (f64, f64),
+    /// Data range of the vertical axis.
     pub y: (f64, f64),
-    /// The pixels (columns, rows) the ends of the ranges fall on.
+    /// The pixel columns the ends of `x` fall on.
     pub px: (f64, f64),
+    /// The pixel rows the ends of `y` fall on (the first below the second).
     pub py: (f64, f64),
 }
 
@@ -148,23 +151,30 @@ impl PlaneView {
 pub struct AnimationReport {
     /// Number of frames.
     pub frames: usize,
+    /// Frame width in pixels.
     pub width: u32,
+    /// Frame height in pixels.
     pub height: u32,
-    /// Simulated time of each frame, and the row of the records it shows.
+    /// Simulated time of each frame.
     pub times: Vec<f64>,
+    /// The row of the records each frame shows (the last at or before its time).
     pub rows: Vec<usize>,
     /// The GIF delay of each frame (hundredths of a second; the last is the hold).
     pub delays: Vec<u16>,
-    /// The arm's panel (task-plane metres) and the camera's (image units or pixels).
+    /// The arm's panel (task-plane coordinates, m).
     pub arm_view: PlaneView,
+    /// The camera's panel (image units or pixels).
     pub camera_view: PlaneView,
 }
 
 /// What is animated: the planar task of the plant (its model posed at the run's `q`), the
 /// URDF's link tree over it and the run's records.
 pub struct AnimationInput<'a> {
+    /// The plant's planar task: its model is posed, its plane projects.
     pub task: &'a PlanarTask,
+    /// The URDF's link tree over the task model's frames.
     pub skeleton: &'a Skeleton,
+    /// The run's rows (see the module's documentation for the columns read).
     pub records: &'a Records,
 }
 
@@ -226,9 +236,9 @@ pub fn write_animation(
 /// One frame: its simulated time, the row it shows and the playback speed there.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub(crate) struct FrameAt {
-    pub t: f64,
-    pub row: usize,
-    pub speed: f64,
+    pub(crate) t: f64,
+    pub(crate) row: usize,
+    pub(crate) speed: f64,
 }
 
 /// The frames of a run whose row times are `t` (increasing).

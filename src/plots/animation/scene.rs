@@ -50,7 +50,7 @@ pub(crate) const COLOURS: &[RGBColor] = &[
 
 /// The columns an animation reads.
 pub(crate) struct Series {
-    pub t: Vec<f64>,
+    pub(crate) t: Vec<f64>,
     q: [Vec<f64>; 2],
     yc: [Vec<f64>; 2],
     ycd: [Vec<f64>; 2],
