@@ -262,6 +262,7 @@ fn the_output_directory_is_checked_first_and_holds_one_run() {
     let out = dir.join("run");
     std::fs::create_dir_all(&out).unwrap();
     std::fs::write(out.join("fig1.png"), "old").unwrap();
+    std::fs::write(out.join("animation.gif"), "old").unwrap();
     std::fs::write(out.join(".trajectory.csv.partial-1"), "old").unwrap();
     let o = iivs()
         .args([
@@ -281,7 +282,7 @@ fn the_output_directory_is_checked_first_and_holds_one_run() {
         .map(|e| e.unwrap().file_name().to_string_lossy().into_owned())
         .collect();
     names.sort();
-    assert_eq!(names, ["summary.json", "trajectory.csv"]);
+    assert_eq!(names, ["scenario.toml", "summary.json", "trajectory.csv"]);
     // A scenario name is a folder name, never a path.
     for bad in ["../../x", "/abs", "a/b", ".hidden", ""] {
         let e = scenario(&[&format!("name=\"{bad}\"")]).unwrap_err();

@@ -28,8 +28,8 @@ enum Command {
     Inspect(inspect::Args),
     /// Dynamics quantities at given states, as JSON (tau, M, C, g, J, Jdot, placement).
     Dynamics(dynamics::Args),
-    /// Run a scenario (default: the paper's Section V) and write trajectory.csv, summary.json
-    /// and the figures.
+    /// Run a scenario (default: the paper's Section V) and write trajectory.csv, summary.json,
+    /// scenario.toml (the scenario as it ran) and the figures.
     Simulate(simulate::Args),
     /// Draw a finished run's folder as animation.gif: the arm in its task plane and the camera
     /// image, frame by frame.

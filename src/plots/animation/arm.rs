@@ -30,7 +30,7 @@ pub struct Bone {
     pub child: usize,
     /// Active, locked or fixed.
     pub role: JointRole,
-    /// A fixed joint between links fixed to the root (where the arm is mounted: drawn thin).
+    /// A fixed joint between links fixed to the root (where the arm is mounted; not drawn).
     pub mount: bool,
 }
 

@@ -358,11 +358,12 @@ fn draw_arm(
     let px = |f: usize| map.translate(&(pose[f].x, pose[f].y));
     let err = |e: plotters::drawing::DrawingAreaErrorKind<_>| e.to_string();
     let sk = input.skeleton;
-    for b in &sk.bones {
+    // The mounting (fixed joints between links fixed to the root, e.g. world -> base) is no
+    // link of the arm: the base square marks where the arm starts.
+    for b in sk.bones.iter().filter(|b| !b.mount) {
         let (a, c) = (px(b.parent), px(b.child));
-        let width = if b.mount { 1 } else { 5 };
         if a != c {
-            root.draw(&PathElement::new(vec![a, c], LINK.stroke_width(width)))
+            root.draw(&PathElement::new(vec![a, c], LINK.stroke_width(5)))
                 .map_err(err)?;
         }
     }
