@@ -425,3 +425,25 @@ fn joints_are_coloured_when_their_command_saturates_or_they_leave_their_limits()
     );
     std::fs::remove_dir_all(&dir).unwrap();
 }
+
+#[test]
+fn a_run_that_diverged_at_its_first_row_is_one_held_frame_with_its_status() {
+    // |e_c(0)| = 0.04 is above the limit: the run ends at its first row (tests/sim_faults.rs).
+    let s = Scenario::parse(
+        iivs::sim::DEFAULT_SCENARIO,
+        "test",
+        &["sim.divergence_limit=1e-3".into(), "sim.duration=5".into()],
+    )
+    .unwrap();
+    let (dir, out) = run_folder("diverged", &s);
+    assert_eq!(out.summary.status, Status::Diverged);
+    assert_eq!(out.records.len(), 1);
+    let a = animate(&dir, &AnimationOptions::default());
+    assert!(a.end_note.as_deref().unwrap().contains("diverged"));
+    assert_eq!((a.report.frames, a.report.delays.clone()), (1, vec![300]));
+    let d = decode(&a.path);
+    assert_eq!(d.frames.len(), 1);
+    let (_, n) = centroid(&d, 0, END_MARKER, (0, 480));
+    assert!(n > 30, "the arm is drawn: {n} marker pixels");
+    std::fs::remove_dir_all(&dir).unwrap();
+}
