@@ -217,8 +217,8 @@ fn a_run_that_went_singular_animates_to_where_it_stopped_and_says_so() {
     let a = animate(
         &dir,
         &AnimationOptions {
-            width: 480,
-            height: 240,
+            width: 640,
+            height: 320,
             speed: Some(5.0),
             ..Default::default()
         },
@@ -240,7 +240,7 @@ fn a_run_that_went_singular_animates_to_where_it_stopped_and_says_so() {
         d.frames[k]
             .iter()
             .enumerate()
-            .filter(|(i, px)| **px == red && i / 480 < 36 && (120..360).contains(&(i % 480)))
+            .filter(|(i, px)| **px == red && i / 640 < 36 && (160..480).contains(&(i % 640)))
             .count()
     };
     let last = d.frames.len() - 1;
@@ -298,11 +298,11 @@ fn simulate_animate_writes_the_gif_after_the_figures_and_animate_redraws_it() {
     );
     assert_eq!(decode(&gif).frames.len(), 21);
     let o = iivs(&[
-        "animate", d, "--fps", "10", "--size", "400x300", "--from", "0.5",
+        "animate", d, "--fps", "10", "--size", "700x350", "--from", "0.5",
     ]);
     assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
     let g = decode(&gif);
-    assert_eq!((g.size, g.frames.len()), ((400, 300), 6));
+    assert_eq!((g.size, g.frames.len()), ((700, 350), 6));
     assert_eq!(g.delays[0], 10);
     // A run that ends singular still gets its animation, up to where it stopped.
     let o = iivs(&[
@@ -349,7 +349,7 @@ fn bad_input_is_refused_with_a_message() {
     fails_with(&iivs(&["animate", d]), &["trajectory.csv", "line 2"]);
     for (flag, value) in [
         ("--size", "big"),
-        ("--size", "10x10"),
+        ("--size", "600x400"),
         ("--fps", "0"),
         ("--speed", "-2"),
     ] {

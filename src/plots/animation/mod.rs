@@ -77,9 +77,10 @@ impl AnimationOptions {
     /// Checks sizes, rates and the window; the message names the option.
     pub fn validate(&self) -> Result<(), AnimationError> {
         let bad = |m: String| Err(AnimationError::Options(m));
-        if !(320..=4096).contains(&self.width) || !(200..=4096).contains(&self.height) {
+        // Below 640 x 320 the axes' labels and legends no longer fit their panels.
+        if !(640..=4096).contains(&self.width) || !(320..=4096).contains(&self.height) {
             return bad(format!(
-                "--size {}x{}: width must be 320..=4096 and height 200..=4096 px",
+                "--size {}x{}: width must be 640..=4096 and height 320..=4096 px",
                 self.width, self.height
             ));
         }

@@ -272,7 +272,7 @@ fn background(
         .push(Curve::new("y*_c desired", d1, d2).styled(colour(0), Dash::Dashed));
     let (x, y) = none();
     cam.curves
-        .push(Curve::new("y_c measured, recent trail", x, y).styled(colour(1), Dash::Solid));
+        .push(Curve::new("y_c measured", x, y).styled(colour(1), Dash::Solid));
     let points = window.flat_map(|k| [(s.yc[0][k], s.yc[1][k]), (s.ycd[0][k], s.ycd[1][k])]);
     cam.include = padded(points.collect());
     let arm_map = panel::draw_mapped(&parts[0], &arm)?;
