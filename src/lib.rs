@@ -13,7 +13,8 @@
 //!   servo (Section II-A, (41)-(46)), the sliding-mode law (Section IV) and its implicit
 //!   discretisation, and the stability certificate;
 //! - [`plots`]: PNG figures of the paper (Figs. 1-5) and generic time-series plots, from a
-//!   [`plots::Records`] table (font embedded, no system dependencies);
+//!   [`plots::Records`] table (font embedded, no system dependencies), and the animated GIF of
+//!   a run ([`plots::animation`]);
 //! - [`sim`]: TOML scenarios, parsed, built into parts (plant, camera sensor, controller) and
 //!   driven (continuous, sampled, Section VI), with CSV/JSON/PNG output.
 //!

@@ -1,4 +1,5 @@
-//! Figures of the paper (Figs. 1-5) and generic time-series plots, drawn as PNG files.
+//! Figures of the paper (Figs. 1-5) and generic time-series plots, drawn as PNG files; and
+//! [`animation`], a run drawn frame by frame as an animated GIF.
 //!
 //! Every function reads a [`Records`] table by column name, writes one PNG and returns
 //! [`PlotError`] naming the file on failure. Bad data never panics: non-finite samples break the
