@@ -1,6 +1,7 @@
 //! Argument parsing and dispatch. Each subcommand lives in its own file and only formats what the
 //! library computes.
 
+mod animate;
 mod bench;
 mod bounds;
 mod check;
@@ -28,9 +29,12 @@ enum Command {
     Inspect(inspect::Args),
     /// Dynamics quantities at given states, as JSON (tau, M, C, g, J, Jdot, placement).
     Dynamics(dynamics::Args),
-    /// Run a scenario (default: the paper's Section V) and write trajectory.csv, summary.json
-    /// and the figures.
+    /// Run a scenario (default: the paper's Section V) and write trajectory.csv, summary.json,
+    /// scenario.toml (the scenario as it ran) and the figures.
     Simulate(simulate::Args),
+    /// Draw a finished run's folder as animation.gif: the arm in its task plane and the camera
+    /// image, frame by frame.
+    Animate(animate::Args),
     /// Time the dynamics algorithms (ns per call, JSON), to compare with benches/pinocchio.
     Bench(bench::Args),
     /// The stability certificate of a scenario: condition (15), alpha, delta, gamma of (59)-(62)
@@ -54,6 +58,7 @@ pub fn run() -> i32 {
         Command::Dynamics(a) => dynamics::run(a),
         Command::Simulate(a) => simulate::run(a),
         Command::Bench(a) => bench::run(a),
+        Command::Animate(a) => animate::run(a),
         Command::Check(a) => check::run(a),
         Command::Bounds(a) => bounds::run(a),
         Command::Sweep(a) => sweep::run(a),
@@ -93,3 +98,15 @@ pub fn emit(text: &str) -> std::io::Result<()> {
 
 /// The CLI's error type: any library error, with context.
 pub type CliResult = Result<(), Box<dyn std::error::Error>>;
+
+/// The progress bar at fraction `f`, redrawn in place on stderr.
+pub(crate) fn draw_progress(f: f64) {
+    let width = 40;
+    let n = ((f.clamp(0.0, 1.0)) * width as f64) as usize;
+    eprint!(
+        "\r  [{}{}] {:5.1}%",
+        "#".repeat(n),
+        " ".repeat(width - n),
+        100.0 * f
+    );
+}
