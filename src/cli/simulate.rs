@@ -27,10 +27,7 @@ pub fn load_scenario(
     path: Option<&PathBuf>,
     sets: &[String],
 ) -> Result<Scenario, sim::ScenarioError> {
-    match path {
-        Some(p) => Scenario::from_file(p, sets),
-        None => Scenario::parse(sim::DEFAULT_SCENARIO, "embedded default scenario", sets),
-    }
+    Scenario::load(path.map(PathBuf::as_path), sets)
 }
 
 pub fn run(args: Args) -> CliResult {

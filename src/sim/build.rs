@@ -156,7 +156,13 @@ pub fn nominal_task(s: &Scenario) -> Result<PlanarTask, ScenarioError> {
 
 /// The desired trajectory (66) of the scenario's `[reference]`.
 pub fn scenario_desired(s: &Scenario) -> Result<Desired, ScenarioError> {
-    let (reference, rate) = match &s.reference {
+    desired_trajectory(&s.reference)
+}
+
+/// The desired trajectory (66) driven by the reference of a `[reference]` section (errors name
+/// the `reference` keys).
+pub fn desired_trajectory(section: &ReferenceSection) -> Result<Desired, ScenarioError> {
+    let (reference, rate) = match section {
         ReferenceSection::Paper {
             a,
             b,

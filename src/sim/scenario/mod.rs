@@ -634,6 +634,16 @@ impl Scenario {
             .expect("the embedded scenario is valid")
     }
 
+    /// The scenario `iivs simulate [PATH] --set ...` runs: the file at `path` (see
+    /// [`Scenario::from_file`]), or the embedded Section V scenario when `path` is `None`, with
+    /// the `KEY=VALUE` overrides applied before validation.
+    pub fn load(path: Option<&Path>, sets: &[String]) -> Result<Scenario, ScenarioError> {
+        match path {
+            Some(p) => Scenario::from_file(p, sets),
+            None => Scenario::parse(DEFAULT_SCENARIO, "embedded default scenario", sets),
+        }
+    }
+
     /// Reads a scenario file and applies `--set` overrides.
     pub fn from_file(path: &Path, sets: &[String]) -> Result<Scenario, ScenarioError> {
         let text = crate::files::read_text_limited(path, crate::files::MAX_INPUT_BYTES).map_err(

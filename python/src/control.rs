@@ -1,0 +1,475 @@
+//! The controller objects, stepped from Python: `Measurement` in, a command (torques or joint
+//! velocities) out.
+
+use std::sync::{Mutex, MutexGuard, PoisonError};
+
+use iivs::control::{
+    CascadeController, CascadeOptions, Controller, ControllerState, Desired, DesiredTrajectory,
+    Form, IiOptions, ImageVelocity, KinematicController, KinematicOptions, Measurement,
+    PaperReference, RobustLaw, Smoothing,
+};
+use iivs::nalgebra::{Matrix2, Vector2, Vector4};
+use iivs::sim::closed_loop::AnyController;
+use iivs::sim::scenario::ReferenceSection;
+use iivs::sim::ClosedLoop;
+use iivs::task::{derive_bounds, DerivedBoundsOptions, NominalLaw, PlanarTask, Rho};
+use numpy::PyArray1;
+use pyo3::prelude::*;
+use pyo3::types::PyDict;
+
+use crate::arrays::{vec2, vector_out, Arg};
+use crate::errors;
+use crate::simulate::{load_scenario, toml_value};
+use crate::task::PyPlanarTask;
+
+/// One reading of the sensors: time t (s), the two active joints' angles q and velocities qd
+/// (the task's order, root first), and, when a camera frame arrived, its image point y_c and
+/// capture time stamp (default t). image_velocity is a simulator's perfect dy_c/dt sensor, read
+/// only by image_velocity="sensor".
+#[pyclass(frozen, name = "Measurement", module = "iivs")]
+#[derive(Clone)]
+pub struct PyMeasurement {
+    pub inner: Measurement,
+}
+
+#[pymethods]
+impl PyMeasurement {
+    #[new]
+    #[pyo3(signature = (t, q, qd, y_c=None, stamp=None, image_velocity=None))]
+    fn new(
+        t: f64,
+        q: &Bound<'_, PyAny>,
+        qd: &Bound<'_, PyAny>,
+        y_c: Option<&Bound<'_, PyAny>>,
+        stamp: Option<f64>,
+        image_velocity: Option<&Bound<'_, PyAny>>,
+    ) -> PyResult<Self> {
+        let mut m = Measurement::joints(t, vec2(q, "q")?, vec2(qd, "qd")?);
+        if let Some(y) = y_c {
+            m = m.with_frame(vec2(y, "y_c")?, stamp.unwrap_or(t));
+        } else if stamp.is_some() {
+            return Err(errors::value("stamp given without a frame (y_c)"));
+        }
+        if let Some(v) = image_velocity {
+            m = m.with_image_velocity(vec2(v, "image_velocity")?);
+        }
+        Ok(Self { inner: m })
+    }
+
+    #[getter]
+    fn t(&self) -> f64 {
+        self.inner.t
+    }
+    #[getter]
+    fn q<'py>(&self, py: Python<'py>) -> Bound<'py, PyArray1<f64>> {
+        vector_out(py, self.inner.q.as_slice())
+    }
+    #[getter]
+    fn qd<'py>(&self, py: Python<'py>) -> Bound<'py, PyArray1<f64>> {
+        vector_out(py, self.inner.qd.as_slice())
+    }
+    /// The frame's image point, or None.
+    #[getter]
+    fn y_c<'py>(&self, py: Python<'py>) -> Option<Bound<'py, PyArray1<f64>>> {
+        self.inner.frame.map(|f| vector_out(py, f.y_c.as_slice()))
+    }
+    /// The frame's capture time, or None.
+    #[getter]
+    fn stamp(&self) -> Option<f64> {
+        self.inner.frame.map(|f| f.stamp)
+    }
+
+    fn __repr__(&self) -> String {
+        let m = &self.inner;
+        let frame = m.frame.map_or(String::new(), |f| {
+            format!(", y_c=[{}, {}], stamp={}", f.y_c[0], f.y_c[1], f.stamp)
+        });
+        format!(
+            "iivs.Measurement(t={}, q=[{}, {}], qd=[{}, {}]{frame})",
+            m.t, m.q[0], m.q[1], m.qd[0], m.qd[1]
+        )
+    }
+}
+
+/// The desired trajectory: None for the paper's reference (67)-(68), else a dict with the keys
+/// of a scenario's [reference] table ({"kind": "ellipse", "centre": ..., "radii": ...,
+/// "omega": ..., "phase": ..., "rate": ...} or {"kind": "paper", "a": ..., ...}).
+fn desired(reference: Option<&Bound<'_, PyAny>>) -> PyResult<Desired> {
+    let Some(r) = reference else {
+        return Ok(DesiredTrajectory::new(PaperReference::paper_section_v()).boxed());
+    };
+    let section: ReferenceSection = toml_value(r)?
+        .try_into()
+        .map_err(|e: toml::de::Error| errors::value(format!("reference: {e}")))?;
+    iivs::sim::build::desired_trajectory(&section).map_err(errors::scenario)
+}
+
+/// Gamma: two numbers (a diagonal) or a 2 x 2 array.
+fn gamma(g: &Bound<'_, PyAny>) -> PyResult<Matrix2<f64>> {
+    let a = Arg::new(g, "gamma")?;
+    match a.shape().as_slice() {
+        [2] => {
+            let d = a.data();
+            Ok(Matrix2::new(d[0], 0.0, 0.0, d[1]))
+        }
+        _ => {
+            let m = a.matrix_of(2, 2)?;
+            Ok(Matrix2::new(m[0], m[1], m[2], m[3]))
+        }
+    }
+}
+
+fn vec4(x: &Bound<'_, PyAny>, what: &'static str) -> PyResult<Vector4<f64>> {
+    let a = Arg::new(x, what)?;
+    let v = a.vector_of(4)?;
+    Ok(Vector4::new(v[0], v[1], v[2], v[3]))
+}
+
+fn limit(x: Option<&Bound<'_, PyAny>>, what: &'static str) -> PyResult<Vector2<f64>> {
+    match x {
+        Some(l) => vec2(l, what),
+        None => Ok(Vector2::repeat(f64::INFINITY)),
+    }
+}
+
+fn diagnostics<'py>(py: Python<'py>, c: &dyn Controller) -> PyResult<Bound<'py, PyDict>> {
+    let d = c.diagnostics();
+    let out = PyDict::new(py);
+    out.set_item("t", d.t)?;
+    for (k, v) in [
+        ("y", d.y),
+        ("y_c", d.y_c),
+        ("ystar_c", d.ystar_c),
+        ("e_c", d.e_c),
+        ("v", d.v),
+        ("y_c_dot", d.y_c_dot),
+        ("s", d.s),
+        ("force", d.force),
+        ("command", d.command),
+    ] {
+        out.set_item(k, vector_out(py, v.as_slice()))?;
+    }
+    out.set_item("rho", d.rho)?;
+    out.set_item(
+        "theta_hat",
+        vector_out(py, &d.theta_hat.as_slice()[..c.n_params()]),
+    )?;
+    out.set_item("det_J", d.det_j)?;
+    out.set_item("saturated", d.saturated)?;
+    Ok(out)
+}
+
+/// The methods both controllers share, over the `Controller` interface.
+macro_rules! controller_class {
+    ($ty:ident, $inner:ty, $kind:literal, { $($extra:tt)* }) => {
+        impl $ty {
+            fn wrap(c: Box<$inner>) -> Self {
+                Self { inner: Mutex::new(c) }
+            }
+
+            /// The controller (the lock is never contended: a `&mut self` borrow holds it).
+            fn get(&self) -> MutexGuard<'_, Box<$inner>> {
+                self.inner.lock().unwrap_or_else(PoisonError::into_inner)
+            }
+
+            fn get_mut(&mut self) -> &mut $inner {
+                self.inner.get_mut().unwrap_or_else(PoisonError::into_inner)
+            }
+        }
+
+        #[pymethods]
+        impl $ty {
+            $($extra)*
+
+            /// Sets the state to its defaults for this first reading, which must carry a frame
+            /// (y*_c = r(t), filters at the steady state of their inputs, theta-hat(0)).
+            fn reset(&mut self, measurement: &PyMeasurement) -> PyResult<()> {
+                self.get_mut()
+                    .reset(&measurement.inner)
+                    .map_err(errors::controller)
+            }
+
+            /// One tick: advances the controller's own states from the previous reading to
+            /// measurement.t (the previous reading held), folds in a new frame, and returns the
+            #[doc = concat!("command to hold until the next tick: ", $kind, ".")]
+            fn update<'py>(
+                &mut self,
+                py: Python<'py>,
+                measurement: &PyMeasurement,
+            ) -> PyResult<Bound<'py, PyArray1<f64>>> {
+                let c = self
+                    .get_mut()
+                    .update(&measurement.inner)
+                    .map_err(errors::controller)?;
+                Ok(vector_out(py, c.value().as_slice()))
+            }
+
+            /// What the last update computed: t, y, y_c, ystar_c, e_c (measured image error),
+            /// v, y_c_dot, s, rho, force, command, theta_hat, det_J, saturated.
+            fn diagnostics<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyDict>> {
+                diagnostics(py, &**self.get())
+            }
+
+            /// The controller's 16 states: [y*_c (2), y_cf (2), y*_cf (2), theta-hat (6),
+            /// y_m (2), image-velocity filter (2)].
+            #[getter]
+            fn state<'py>(&self, py: Python<'py>) -> Bound<'py, PyArray1<f64>> {
+                vector_out(py, &self.get().state().to_array())
+            }
+
+            #[setter]
+            fn set_state(&mut self, x: &Bound<'_, PyAny>) -> PyResult<()> {
+                let a = Arg::new(x, "state")?;
+                let v = a.vector_of(ControllerState::DIM)?;
+                self.get_mut().set_state(ControllerState::from_slice(&v));
+                Ok(())
+            }
+
+            /// The number of adapted parameters (4, or 6 with bias columns).
+            #[getter]
+            fn n_params(&self) -> usize {
+                self.get().n_params()
+            }
+
+            /// What update() returns: "torque" or "joint_velocity".
+            #[getter]
+            fn command_kind(&self) -> &'static str {
+                $kind
+            }
+
+            /// The nominal planar task the controller computes with (a copy).
+            #[getter]
+            fn task(&self) -> PyPlanarTask {
+                PyPlanarTask::wrap(self.get().task().clone())
+            }
+
+            /// Takes at least n RK4 steps over each update for the controller's own states.
+            fn set_update_substeps(&mut self, n: usize) {
+                self.get_mut().set_update_substeps(n);
+            }
+        }
+    };
+}
+
+/// The cascade of Section IV: the I&I visual servo (41)-(46), the reference model (26), the
+/// sliding variable (28) and the robust law (31)/(69); update() returns the two joint torques.
+#[pyclass(name = "CascadeController", module = "iivs")]
+pub struct PyCascade {
+    inner: Mutex<Box<CascadeController>>,
+}
+
+controller_class!(PyCascade, CascadeController, "torque", {
+    /// CascadeController(task, reference=None, *, period=None, gamma=(8e-3, 1e-2),
+    ///     lambda_f=10.0, lambda_=1.0, theta_hat0=(-1.5, 0.001, -0.008, -2.5), k_d=(2.0, 2.0),
+    ///     epsilon=1e-2, smoothing="boundary_layer", rho="paper70", m_bar=20.0, k=0.0,
+    ///     fraction=0.3, k_r=0.1, nominal="zero", image_velocity="model", cutoff=50.0,
+    ///     torque_limit=None)
+    ///
+    /// Defaults are Section V's. `reference`: None (the paper's (67)-(68)) or a dict of a
+    /// scenario's [reference] keys. `period`: the sampling period of update() (required by
+    /// smoothing="implicit"). `smoothing`: "boundary_layer" (69), "tanh", "sign" or "implicit".
+    /// `rho`: "paper70" (70) with m_bar and k, or "derived" (bounds sampled from the task's
+    /// URDF model) with fraction and k_r. `nominal`: F-hat of (31), "zero" or "model".
+    /// `image_velocity`: "model" (K-hat_p J qdot), "frames" (filtered frame differences at
+    /// `cutoff` rad/s) or "sensor". `torque_limit`: two numbers (the command is clipped).
+    #[new]
+    #[pyo3(signature = (task, reference=None, *, period=None, gamma=None, lambda_f=10.0,
+                        lambda_=1.0, theta_hat0=None, k_d=None, epsilon=1e-2,
+                        smoothing="boundary_layer", rho="paper70", m_bar=20.0, k=0.0,
+                        fraction=0.3, k_r=0.1, nominal="zero", image_velocity="model",
+                        cutoff=50.0, torque_limit=None))]
+    #[allow(clippy::too_many_arguments)]
+    fn new(
+        task: &PyPlanarTask,
+        reference: Option<&Bound<'_, PyAny>>,
+        period: Option<f64>,
+        gamma: Option<&Bound<'_, PyAny>>,
+        lambda_f: f64,
+        lambda_: f64,
+        theta_hat0: Option<&Bound<'_, PyAny>>,
+        k_d: Option<&Bound<'_, PyAny>>,
+        epsilon: f64,
+        smoothing: &str,
+        rho: &str,
+        m_bar: f64,
+        k: f64,
+        fraction: f64,
+        k_r: f64,
+        nominal: &str,
+        image_velocity: &str,
+        cutoff: f64,
+        torque_limit: Option<&Bound<'_, PyAny>>,
+    ) -> PyResult<Self> {
+        let base = IiOptions::paper_section_v();
+        let servo = IiOptions {
+            gamma: match gamma {
+                Some(g) => self::gamma(g)?,
+                None => base.gamma,
+            },
+            lambda_f,
+            form: Form::Cascade { lambda: lambda_ },
+            theta_hat0: match theta_hat0 {
+                Some(t) => vec4(t, "theta_hat0")?,
+                None => base.theta_hat0,
+            },
+            ..base
+        };
+        let smoothing = match smoothing {
+            "boundary_layer" => Smoothing::BoundaryLayer,
+            "tanh" => Smoothing::Tanh,
+            "sign" => Smoothing::Sign,
+            "implicit" => Smoothing::Implicit,
+            other => {
+                return Err(errors::value(format!(
+                    "unknown smoothing '{other}' (boundary_layer, tanh, sign, implicit)"
+                )))
+            }
+        };
+        let k_d = match k_d {
+            Some(x) => vec2(x, "k_d")?,
+            None => Vector2::new(2.0, 2.0),
+        };
+        let law =
+            RobustLaw::new(k_d, epsilon, smoothing).map_err(|e| errors::controller(e.into()))?;
+        let nominal = match nominal {
+            "zero" => NominalLaw::Zero,
+            "model" => NominalLaw::Model,
+            other => {
+                return Err(errors::value(format!(
+                    "unknown nominal '{other}' (zero, model)"
+                )))
+            }
+        };
+        let task: PlanarTask = task.task.clone();
+        let rho = match rho {
+            "paper70" => Rho::Paper70 { m_bar, k },
+            "derived" => {
+                let bounds =
+                    derive_bounds(&task, &DerivedBoundsOptions::default()).map_err(errors::task)?;
+                Rho::derived(&bounds, nominal, fraction, k_r)
+            }
+            other => {
+                return Err(errors::value(format!(
+                    "unknown rho '{other}' (paper70, derived)"
+                )))
+            }
+        };
+        let image_velocity = match image_velocity {
+            "model" => ImageVelocity::Model,
+            "frames" => ImageVelocity::Frames { cutoff },
+            "sensor" => ImageVelocity::Sensor,
+            other => {
+                return Err(errors::value(format!(
+                    "unknown image_velocity '{other}' (model, frames, sensor)"
+                )))
+            }
+        };
+        let options = CascadeOptions {
+            servo,
+            law,
+            rho,
+            nominal,
+            image_velocity,
+            torque_limit: limit(torque_limit, "torque_limit")?,
+            period,
+        };
+        let c = CascadeController::from_task(task, desired(reference)?, options)
+            .map_err(errors::controller)?;
+        Ok(Self::wrap(Box::new(c)))
+    }
+
+    /// The cascade controller exactly as `simulate(scenario, overrides)` builds it (the
+    /// scenario's servo.form must be "cascade"). Not yet reset.
+    #[staticmethod]
+    #[pyo3(signature = (scenario=None, overrides=None))]
+    fn from_scenario(
+        scenario: Option<&Bound<'_, PyAny>>,
+        overrides: Option<&Bound<'_, PyDict>>,
+    ) -> PyResult<Self> {
+        match scenario_controller(scenario, overrides)? {
+            AnyController::Cascade(c) => Ok(Self::wrap(c)),
+            AnyController::Kinematic(_) => Err(errors::value(
+                "the scenario's servo.form is 'kinematic': use KinematicController.from_scenario",
+            )),
+        }
+    }
+
+    /// The sampling period of update(), if set.
+    #[getter]
+    fn period(&self) -> Option<f64> {
+        self.get().period()
+    }
+});
+
+/// The kinematic I&I controller of Section II-A and VI; update() returns joint velocity
+/// set-points for a velocity-controlled robot.
+#[pyclass(name = "KinematicController", module = "iivs")]
+pub struct PyKinematic {
+    inner: Mutex<Box<KinematicController>>,
+}
+
+controller_class!(PyKinematic, KinematicController, "joint_velocity", {
+    /// KinematicController(task, reference=None, *, gamma=(2e3, 2e3), lambda_f=20.0,
+    ///     theta_hat0=(-1.5, 0.001, -0.008, -2.5), velocity_limit=None, cartesian_unit=1e-3)
+    ///
+    /// Defaults are Section VI's law (v in mm/s). `reference` as for CascadeController.
+    #[new]
+    #[pyo3(signature = (task, reference=None, *, gamma=None, lambda_f=20.0, theta_hat0=None,
+                        velocity_limit=None, cartesian_unit=1e-3))]
+    fn new(
+        task: &PyPlanarTask,
+        reference: Option<&Bound<'_, PyAny>>,
+        gamma: Option<&Bound<'_, PyAny>>,
+        lambda_f: f64,
+        theta_hat0: Option<&Bound<'_, PyAny>>,
+        velocity_limit: Option<&Bound<'_, PyAny>>,
+        cartesian_unit: f64,
+    ) -> PyResult<Self> {
+        let theta = match theta_hat0 {
+            Some(t) => vec4(t, "theta_hat0")?,
+            None => IiOptions::paper_section_v().theta_hat0,
+        };
+        let mut o = KinematicOptions::paper_section_vi(theta);
+        if let Some(g) = gamma {
+            o.servo.gamma = self::gamma(g)?;
+        }
+        o.servo.lambda_f = lambda_f;
+        o.velocity_limit = limit(velocity_limit, "velocity_limit")?;
+        o.cartesian_unit = cartesian_unit;
+        let c = KinematicController::from_task(task.task.clone(), desired(reference)?, o)
+            .map_err(errors::controller)?;
+        Ok(Self::wrap(Box::new(c)))
+    }
+
+    /// The kinematic controller exactly as `simulate(scenario, overrides)` builds it (the
+    /// scenario's servo.form must be "kinematic"). Not yet reset.
+    #[staticmethod]
+    #[pyo3(signature = (scenario=None, overrides=None))]
+    fn from_scenario(
+        scenario: Option<&Bound<'_, PyAny>>,
+        overrides: Option<&Bound<'_, PyDict>>,
+    ) -> PyResult<Self> {
+        match scenario_controller(scenario, overrides)? {
+            AnyController::Kinematic(c) => Ok(Self::wrap(c)),
+            AnyController::Cascade(_) => Err(errors::value(
+                "the scenario's servo.form is 'cascade': use CascadeController.from_scenario",
+            )),
+        }
+    }
+});
+
+fn scenario_controller(
+    scenario: Option<&Bound<'_, PyAny>>,
+    overrides: Option<&Bound<'_, PyDict>>,
+) -> PyResult<AnyController> {
+    let s = load_scenario(scenario, overrides)?;
+    let lp = ClosedLoop::new(&s).map_err(errors::scenario)?;
+    Ok(lp.controller)
+}
+
+pub fn register(m: &Bound<'_, PyModule>) -> PyResult<()> {
+    m.add_class::<PyMeasurement>()?;
+    m.add_class::<PyCascade>()?;
+    m.add_class::<PyKinematic>()?;
+    Ok(())
+}
