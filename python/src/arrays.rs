@@ -5,7 +5,8 @@ use std::borrow::Cow;
 
 use iivs::nalgebra::{Dim, Matrix, RawStorage, Vector2};
 use numpy::ndarray::{Array2, ArrayD, IxDyn};
-use numpy::{AllowTypeChange, IntoPyArray, PyArray1, PyArray2, PyArrayDyn, PyArrayLikeDyn};
+use numpy::prelude::*;
+use numpy::{AllowTypeChange, PyArray1, PyArray2, PyArrayDyn, PyArrayLikeDyn, PyUntypedArray};
 use pyo3::prelude::*;
 
 use crate::errors;
@@ -18,6 +19,14 @@ pub struct Arg<'py> {
 
 impl<'py> Arg<'py> {
     pub fn new(x: &Bound<'py, PyAny>, what: &'static str) -> PyResult<Self> {
+        // numpy would cast complex to float, dropping the imaginary part (with a warning only).
+        if let Ok(a) = x.cast::<PyUntypedArray>() {
+            if a.dtype().kind() == b'c' {
+                return Err(errors::value(format!(
+                    "{what} must be real: got a complex array"
+                )));
+            }
+        }
         let array = x.extract().map_err(|e: PyErr| {
             errors::value(format!(
                 "{what} must be an array of numbers (float64): {}",

@@ -1,0 +1,168 @@
+"""Controllers stepped from a Python loop: the user's loop of examples/robot_loop.rs, written in
+Python, tracks on the two-link arm; from_scenario gives the simulator's controller."""
+
+import math
+
+import numpy as np
+import pytest
+
+import iivs
+from conftest import urdf
+
+PERIOD, FRAME_PERIOD = 1e-3, 1.0 / 30.0
+
+
+class World:
+    """The stand-in for the robot and the camera: the URDF's dynamics 20 % heavier than the
+    controller's model, and a camera rotated 0.5 rad and scaled 0.5 (unknown to it)."""
+
+    def __init__(self, model, q0):
+        self.plant = iivs.PlanarTask(model.with_scaled_links(1.2), "ee", ["joint1", "joint2"])
+        c, s = math.cos(0.5), math.sin(0.5)
+        self.camera = iivs.Camera(0.5 * np.array([[c, s], [-s, c]]))
+        self.q, self.qd = np.array(q0, float), np.zeros(2)
+
+    def image(self):
+        return self.camera.project(self.plant.position(self.q))
+
+    def step(self, tau, period):
+        """One period with the torque held (RK4, four substeps)."""
+        h = period / 4
+        f = lambda q, qd: self.plant.forward_dynamics(q, qd, tau)
+        for _ in range(4):
+            q, qd = self.q, self.qd
+            a1 = f(q, qd)
+            v2 = qd + a1 * h / 2
+            a2 = f(q + qd * h / 2, v2)
+            v3 = qd + a2 * h / 2
+            a3 = f(q + v2 * h / 2, v3)
+            v4 = qd + a3 * h
+            a4 = f(q + v3 * h, v4)
+            self.q = q + (qd + 2 * v2 + 2 * v3 + v4) * h / 6
+            self.qd = qd + (a1 + 2 * a2 + 2 * a3 + a4) * h / 6
+
+
+def run_loop(ctrl, world, seconds, control=True):
+    """1 kHz encoders, 30 Hz frames; returns (t, true |y_c - y*_c|) per tick."""
+    errors, next_frame = [], 0.0
+    for k in range(int(round(seconds / PERIOD)) + 1):
+        t = k * PERIOD
+        frame = t >= next_frame - 1e-9
+        m = iivs.Measurement(t, world.q, world.qd, y_c=world.image() if frame else None)
+        if frame:
+            next_frame += FRAME_PERIOD
+        if k == 0:
+            ctrl.reset(m)
+        tau = ctrl.update(m)
+        errors.append((t, np.linalg.norm(world.image() - ctrl.diagnostics()["ystar_c"])))
+        world.step(tau if control else np.zeros(2), PERIOD)
+    return np.array(errors)
+
+
+def make_controller(model, q0):
+    task = iivs.PlanarTask(model, "ee", ["joint1", "joint2"])
+    world = World(model, q0)
+    # |first column of J| is the end effector's distance from the first joint's axis: the
+    # desired ellipse's radius is a twentieth of it, as in examples/robot_loop.rs.
+    radius = 0.05 * np.linalg.norm(task.evaluate(q0, [0.0, 0.0])["J"][:, 0])
+    centre = world.image()
+    reference = {"kind": "ellipse", "centre": centre.tolist(), "radii": [radius, 0.75 * radius],
+                 "omega": 0.5, "phase": 0.0}
+    ctrl = iivs.CascadeController(
+        task, reference, period=PERIOD, gamma=np.eye(2) * 0.25 * radius**2,
+        theta_hat0=[-1.0, 0.0, 0.0, -1.0], k_d=[5.0, 5.0], epsilon=1e-2, smoothing="implicit",
+        rho="derived", fraction=0.3, k_r=0.1, nominal="model")
+    return ctrl, world, radius
+
+
+def test_python_loop_tracks_on_the_two_link_arm():
+    model = iivs.Model.from_urdf(urdf("two_link_planar"))
+    q0, seconds = [0.4, 1.4], 12.0
+    ctrl, world, radius = make_controller(model, q0)
+    assert ctrl.command_kind == "torque" and ctrl.period == PERIOD
+    e = run_loop(ctrl, world, seconds)
+    last = e[e[:, 0] >= 0.75 * seconds, 1]
+    assert last.max() < 0.1 * radius, (last.max(), radius)
+    assert e[-1, 1] < 0.1 * radius
+    d = ctrl.diagnostics()
+    assert d["t"] == pytest.approx(seconds) and np.all(np.isfinite(d["theta_hat"]))
+    assert len(d["theta_hat"]) == ctrl.n_params == 4
+    # Without the torques the same world does not follow the ellipse: the bound is not vacuous.
+    idle, world0, _ = make_controller(model, q0)
+    e0 = run_loop(idle, world0, 4.0, control=False)
+    assert e0[e0[:, 0] >= 3.0, 1].max() > 0.3 * radius
+
+
+def step_both(a, b, n=50):
+    """Steps two controllers with the same readings; returns the largest command difference."""
+    cam = iivs.Camera.from_rotation_and_discrepancy(0.5, 0.5)
+    task = a.task
+    worst = 0.0
+    for k in range(n):
+        t = 1e-3 * k
+        q = np.array([0.19 + 0.3 * t, 1.67 - 0.2 * t])
+        qd = np.array([0.3, -0.2])
+        y_c = cam.project(task.position(q))
+        m = iivs.Measurement(t, q, qd, y_c=y_c, image_velocity=cam.project_velocity(
+            task.evaluate(q, qd)["yd"]))
+        if k == 0:
+            a.reset(m)
+            b.reset(m)
+        ua, ub = a.update(m), b.update(m)
+        assert np.all(np.isfinite(ua))
+        worst = max(worst, float(np.max(np.abs(ua - ub))))
+    return worst
+
+
+def test_from_scenario_is_the_constructor_with_the_scenarios_numbers():
+    """The Section V scenario's controller is the constructor's defaults (Section V, with the
+    perfect image-velocity sensor of the continuous scenario); an override reaches it."""
+    model = iivs.Model.from_urdf(urdf("two_link_planar"))
+    task = iivs.PlanarTask(model, "ee", ["joint1", "joint2"])
+    ctrl = iivs.CascadeController.from_scenario()
+    assert ctrl.command_kind == "torque" and ctrl.n_params == 4 and ctrl.period is None
+    assert step_both(ctrl, iivs.CascadeController(task, image_velocity="sensor")) == 0.0
+    tuned = iivs.CascadeController.from_scenario(overrides={"robust.k_d": [3.0, 3.0]})
+    assert step_both(tuned, iivs.CascadeController(task, image_velocity="sensor", k_d=[3, 3])) == 0.0
+    assert step_both(tuned, iivs.CascadeController(task, image_velocity="sensor")) > 1e-6
+    state = ctrl.state
+    ctrl.state = state + 1.0  # the setter takes the 16 numbers
+    np.testing.assert_array_equal(ctrl.state, state + 1.0)
+    with pytest.raises(ValueError, match="state has length 3"):
+        ctrl.state = [1.0, 2.0, 3.0]
+
+
+def test_kinematic_controller_commands_joint_velocities():
+    model = iivs.Model.from_urdf(urdf("two_link_planar"))
+    task = iivs.PlanarTask(model, "ee", ["joint1", "joint2"])
+    ctrl = iivs.KinematicController(task, velocity_limit=[0.5, 0.5])
+    assert ctrl.command_kind == "joint_velocity"
+    q = np.array([0.4, 1.4])
+    y_c = iivs.Camera.from_rotation_and_discrepancy(0.5, 0.5).project(task.position(q))
+    ctrl.reset(iivs.Measurement(0.0, q, [0, 0], y_c=y_c))
+    v = ctrl.update(iivs.Measurement(1e-3, q, [0, 0]))
+    assert v.shape == (2,) and np.all(np.abs(v) <= 0.5)
+    with pytest.raises(ValueError, match="cascade"):
+        iivs.KinematicController.from_scenario()
+
+
+def test_controller_errors_are_exceptions():
+    model = iivs.Model.from_urdf(urdf("two_link_planar"))
+    task = iivs.PlanarTask(model, "ee", ["joint1", "joint2"])
+    ctrl = iivs.CascadeController(task)
+    q = [0.4, 1.4]
+    with pytest.raises(iivs.ControllerError, match="not been reset"):
+        ctrl.update(iivs.Measurement(0.0, q, [0, 0]))
+    with pytest.raises(iivs.ControllerError, match="camera frame"):
+        ctrl.reset(iivs.Measurement(0.0, q, [0, 0]))
+    ctrl.reset(iivs.Measurement(1.0, q, [0, 0], y_c=[0.0, 0.0]))
+    with pytest.raises(iivs.ControllerError, match="earlier than the previous"):
+        ctrl.update(iivs.Measurement(0.5, q, [0, 0]))
+    with pytest.raises(iivs.ControllerError, match="period"):
+        iivs.CascadeController(task, smoothing="implicit")
+    with pytest.raises(ValueError, match="smoothing"):
+        iivs.CascadeController(task, smoothing="fuzzy")
+    with pytest.raises(ValueError, match="reference"):
+        iivs.CascadeController(task, {"kind": "spiral"})
+    with pytest.raises(ValueError, match="q has length 3"):
+        iivs.Measurement(0.0, [1, 2, 3], [0, 0])
