@@ -56,14 +56,17 @@ impl PyMeasurement {
         Ok(Self { inner: m })
     }
 
+    /// Time (s).
     #[getter]
     fn t(&self) -> f64 {
         self.inner.t
     }
+    /// Angles of the two active joints.
     #[getter]
     fn q<'py>(&self, py: Python<'py>) -> Bound<'py, PyArray1<f64>> {
         vector_out(py, self.inner.q.as_slice())
     }
+    /// Velocities of the two active joints.
     #[getter]
     fn qd<'py>(&self, py: Python<'py>) -> Bound<'py, PyArray1<f64>> {
         vector_out(py, self.inner.qd.as_slice())
