@@ -92,3 +92,23 @@ def test_scenario_errors_carry_the_message(tmp_path):
     bad = SECTION5.read_text().replace("[robot]", "[robot\n")
     with pytest.raises(iivs.ScenarioError, match="scenario text"):
         iivs.simulate(bad)
+
+
+def test_ctrl_c_stops_a_long_run():
+    """simulate() releases the GIL, yet a Ctrl-C (SIGINT) stops a long run within a fraction of
+    a second as KeyboardInterrupt."""
+    import os
+    import signal
+    import threading
+    import time
+
+    long_run = {"sim.duration": 2e4, "sim.output_rate": 50.0}  # about 30 s of wall time
+    timer = threading.Timer(0.3, lambda: os.kill(os.getpid(), signal.SIGINT))
+    started = time.perf_counter()
+    timer.start()
+    try:
+        with pytest.raises(KeyboardInterrupt, match="interrupted"):
+            iivs.simulate(overrides=long_run)
+    finally:
+        timer.cancel()
+    assert time.perf_counter() - started < 3.0
