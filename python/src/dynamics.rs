@@ -56,12 +56,11 @@ pub fn frame_index(model: &Model, frame: &Bound<'_, PyAny>) -> PyResult<usize> {
     let i: i64 = frame
         .extract()
         .map_err(|_| errors::value("frame must be a link name (str) or a frame index (int)"))?;
-    if i < 0 || i as usize >= model.frames.len() {
-        return Err(errors::dynamics(DynamicsError::FrameIndex(
-            i.max(0) as usize
-        )));
+    match usize::try_from(i) {
+        Ok(f) if f < model.frames.len() => Ok(f),
+        Ok(f) => Err(errors::dynamics(DynamicsError::FrameIndex(f))),
+        Err(_) => Err(errors::value(format!("frame index {i} is out of range"))),
     }
-    Ok(i as usize)
 }
 
 fn reference_frame(rf: &str) -> PyResult<ReferenceFrame> {

@@ -57,6 +57,8 @@ def test_unknown_names_and_indices(ur5):
         iivs.frame_jacobian(m, d, q, "hand")
     with pytest.raises(ValueError, match="frame index 99 is out of range"):
         iivs.frame_placement(m, d, 99)
+    with pytest.raises(ValueError, match="frame index -1 is out of range"):
+        iivs.frame_jacobian(m, d, q, -1)
     with pytest.raises(ValueError, match="unknown reference frame 'body'"):
         iivs.frame_jacobian(m, d, q, "tool0", "body")
     with pytest.raises(ValueError, match="no joint named 'elbow' in the model"):
