@@ -30,10 +30,7 @@ pub fn load_scenario(
     path: Option<&PathBuf>,
     sets: &[String],
 ) -> Result<Scenario, sim::ScenarioError> {
-    match path {
-        Some(p) => Scenario::from_file(p, sets),
-        None => Scenario::parse(sim::DEFAULT_SCENARIO, "embedded default scenario", sets),
-    }
+    Scenario::load(path.map(PathBuf::as_path), sets)
 }
 
 /// The most rows the figures are drawn from (evenly spaced over the run); far more than a

@@ -171,7 +171,13 @@ pub fn plant_task(s: &Scenario) -> Result<(PlanarTask, UrdfSource), ScenarioErro
 
 /// The desired trajectory (66) of the scenario's `[reference]`.
 pub fn scenario_desired(s: &Scenario) -> Result<Desired, ScenarioError> {
-    let (reference, rate) = match &s.reference {
+    desired_trajectory(&s.reference)
+}
+
+/// The desired trajectory (66) driven by the reference of a `[reference]` section (errors name
+/// the `reference` keys).
+pub fn desired_trajectory(section: &ReferenceSection) -> Result<Desired, ScenarioError> {
+    let (reference, rate) = match section {
         ReferenceSection::Paper {
             a,
             b,
