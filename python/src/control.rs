@@ -391,8 +391,9 @@ controller_class!(PyCascade, CascadeController, "torque", {
     ) -> PyResult<Self> {
         match scenario_controller(scenario, overrides)? {
             AnyController::Cascade(c) => Ok(Self::wrap(c)),
-            AnyController::Kinematic(_) => Err(errors::value(
-                "the scenario's servo.form is 'kinematic': use KinematicController.from_scenario",
+            _ => Err(errors::value(
+                "the scenario's servo.form is not a cascade form (cascade, calibrated, fixed): \
+                 use KinematicController.from_scenario for kinematic or ibvs",
             )),
         }
     }
@@ -454,8 +455,12 @@ controller_class!(PyKinematic, KinematicController, "joint_velocity", {
     ) -> PyResult<Self> {
         match scenario_controller(scenario, overrides)? {
             AnyController::Kinematic(c) => Ok(Self::wrap(c)),
+            AnyController::VelocityLoop(_) => Err(errors::value(
+                "the scenario's servo.form runs a velocity loop on a torque plant \
+                 (kinematic_pd, ibvs outside an [experiment]): not available from Python yet",
+            )),
             AnyController::Cascade(_) => Err(errors::value(
-                "the scenario's servo.form is 'cascade': use CascadeController.from_scenario",
+                "the scenario's servo.form is a cascade form: use CascadeController.from_scenario",
             )),
         }
     }
