@@ -15,7 +15,7 @@ iters=200
 out="$(mktemp /tmp/iivs-callgrind.XXXXXX)"
 line=""
 for op in fk rnea crba nle gravity coriolis aba frame_jacobian jacobian_dot; do
-  valgrind --tool=callgrind --callgrind-out-file="$out" --toggle-collect='*time_op*' \
+  valgrind --tool=callgrind --callgrind-out-file="$out" --toggle-collect='*bench::time_op' \
     "$exe" bench "$urdf" --iters "$iters" --reps 1 --only "$op" "$@" >/dev/null 2>&1
   ir="$(callgrind_annotate "$out" 2>/dev/null | awk '/PROGRAM TOTALS/ {gsub(",", "", $1); print $1}')"
   line="$line $op=$((ir / (2 * iters)))"

@@ -13,6 +13,9 @@ const PIO2_A: f64 = 1.5707963267341256;
 const PIO2_B: f64 = 6.077100506506192e-11;
 const PIO2_C: f64 = 2.0222662487959506e-21;
 
+/// 1.5 * 2^52: adding it to |y| < 2^51 rounds y to an integer held in the low mantissa bits.
+const ROUND_MAGIC: f64 = 6755399441055744.0;
+
 /// sin r = r + r^3 (S1 + r^2 (S2 + ... r^2 S6)) on [-pi/4, pi/4].
 const S: [f64; 6] = [
     -0.16666666666666632,
@@ -40,7 +43,12 @@ pub fn sin_cos(x: f64) -> (f64, f64) {
     if x.is_nan() || x.abs() > 1e5 {
         return x.sin_cos();
     }
-    let k = (x * std::f64::consts::FRAC_2_PI).round();
+    // k = x / (pi/2) rounded to the nearest integer (ties to even) by the 1.5 * 2^52 trick, exact
+    // for |x / (pi/2)| < 2^51: adding the constant leaves no fraction bits, and its low mantissa
+    // bits hold k in two's complement. (`f64::round` is a library call without SSE4.1.)
+    let t = x * std::f64::consts::FRAC_2_PI + ROUND_MAGIC;
+    let quadrant = t.to_bits();
+    let k = t - ROUND_MAGIC;
     let r = ((x - k * PIO2_A) - k * PIO2_B) - k * PIO2_C;
     let z = r * r;
     let sp = S[0] + z * (S[1] + z * (S[2] + z * (S[3] + z * (S[4] + z * S[5]))));
@@ -51,12 +59,19 @@ pub fn sin_cos(x: f64) -> (f64, f64) {
     let hz = 0.5 * z;
     let w = 1.0 - hz;
     let c = w + (((1.0 - w) - hz) + z * z * cp);
-    match (k as i64) & 3 {
-        0 => (s, c),
-        1 => (c, -s),
-        2 => (-s, -c),
-        _ => (-c, s),
-    }
+    // (sin x, cos x) = (s, c), (c, -s), (-s, -c) or (-c, s) for k = 0, 1, 2, 3 (mod 4), chosen
+    // without branches (random joint angles would mispredict them): swap for odd k, then flip
+    // the sign bit of sin when bit 1 of k is set, and of cos when bit 1 of k + 1 is.
+    let swap = 0u64.wrapping_sub(quadrant & 1);
+    let (sb, cb) = (s.to_bits(), c.to_bits());
+    let sin = (sb & !swap) | (cb & swap);
+    let cos = (cb & !swap) | (sb & swap);
+    let sin_flip = (quadrant & 2) << 62;
+    let cos_flip = (quadrant.wrapping_add(1) & 2) << 62;
+    (
+        f64::from_bits(sin ^ sin_flip),
+        f64::from_bits(cos ^ cos_flip),
+    )
 }
 
 #[cfg(test)]
