@@ -78,6 +78,9 @@ def median(side, robot):
     runs = [json.load(open(os.path.join(results, f"{side}_{robot}_{r}.json")))["ns_per_call"]
             for r in range(1, rounds + 1)]
     return {op: statistics.median(run[op] for run in runs) for op in ops}
+cpu = json.load(open(os.path.join(results, f"iivs_{robots[0]}_1.json"))).get("cpu", {})
+print(f"CPU: {cpu.get('model', 'unknown')}; SIMD flags: {' '.join(cpu.get('simd', []))}; "
+      f"iivs built for: {' '.join(cpu.get('compiled_for', []))}")
 print(f"ns per call, median of {rounds} rounds (each the median of its repetitions)\n")
 print("| robot | side | " + " | ".join(ops) + " |")
 print("|---|---|" + "---:|" * len(ops))

@@ -51,12 +51,82 @@ pub struct NsPerCall {
     pub jacobian_dot: Option<f64>,
 }
 
-/// What `iivs bench` prints: `{"urdf": ..., "nv": N, "ns_per_call": {...}}`.
+/// What `iivs bench` prints: `{"urdf": ..., "nv": N, "ns_per_call": {...}, "cpu": {...}}`.
 #[derive(Clone, Debug, Serialize, PartialEq)]
 pub struct BenchReport {
     pub urdf: String,
     pub nv: usize,
     pub ns_per_call: NsPerCall,
+    /// The machine the timings were taken on.
+    pub cpu: CpuInfo,
+}
+
+/// The CPU a benchmark ran on (from `/proc/cpuinfo`, first processor), and the SIMD extensions
+/// the binary itself was compiled for (the plain release build: `sse2` only on x86-64).
+#[derive(Clone, Debug, Default, Serialize, PartialEq)]
+pub struct CpuInfo {
+    /// `model name` (empty where `/proc/cpuinfo` is not available).
+    pub model: String,
+    /// `flags`, as listed.
+    pub flags: Vec<String>,
+    /// The SIMD flags among them (sse*, ssse3, avx*, fma, ...), for a quick look.
+    pub simd: Vec<String>,
+    /// The SIMD target features enabled at compile time.
+    pub compiled_for: Vec<String>,
+}
+
+/// Whether a `/proc/cpuinfo` flag names a SIMD extension.
+fn is_simd_flag(flag: &str) -> bool {
+    ["sse", "ssse3", "avx", "fma", "neon", "asimd", "sve"]
+        .iter()
+        .any(|p| flag.starts_with(p))
+}
+
+/// [`CpuInfo`] from the text of `/proc/cpuinfo` (the first processor's block).
+pub fn parse_cpuinfo(text: &str) -> CpuInfo {
+    let field = |name: &str| {
+        text.lines()
+            .take_while(|l| !l.trim().is_empty())
+            .find_map(|l| {
+                let (k, v) = l.split_once(':')?;
+                (k.trim() == name).then(|| v.trim().to_string())
+            })
+    };
+    let flags: Vec<String> = field("flags")
+        .or_else(|| field("Features"))
+        .unwrap_or_default()
+        .split_whitespace()
+        .map(str::to_string)
+        .collect();
+    CpuInfo {
+        model: field("model name").unwrap_or_default(),
+        simd: flags.iter().filter(|f| is_simd_flag(f)).cloned().collect(),
+        flags,
+        compiled_for: compiled_simd(),
+    }
+}
+
+/// The CPU this process runs on.
+pub fn cpu_info() -> CpuInfo {
+    let text = std::fs::read_to_string("/proc/cpuinfo").unwrap_or_default();
+    parse_cpuinfo(&text)
+}
+
+fn compiled_simd() -> Vec<String> {
+    let features = [
+        ("sse2", cfg!(target_feature = "sse2")),
+        ("sse4.1", cfg!(target_feature = "sse4.1")),
+        ("avx", cfg!(target_feature = "avx")),
+        ("avx2", cfg!(target_feature = "avx2")),
+        ("fma", cfg!(target_feature = "fma")),
+        ("avx512f", cfg!(target_feature = "avx512f")),
+        ("neon", cfg!(target_feature = "neon")),
+    ];
+    features
+        .iter()
+        .filter(|(_, on)| *on)
+        .map(|(name, _)| name.to_string())
+        .collect()
 }
 
 /// How long and how often to time.
@@ -299,6 +369,7 @@ pub fn bench(
         urdf: urdf.to_string(),
         nv: model.nv(),
         ns_per_call,
+        cpu: cpu_info(),
     })
 }
 
@@ -335,6 +406,27 @@ mod tests {
     }
 
     #[test]
+    fn cpuinfo_gives_model_and_flags() {
+        let text = "processor\t: 0\nmodel name\t: Intel(R) Xeon(R) CPU @ 2.60GHz\n\
+                    flags\t\t: fpu sse sse2 ssse3 fma avx avx2 avx512f bmi2\n\nprocessor\t: 1\n\
+                    model name\t: other\n";
+        let cpu = parse_cpuinfo(text);
+        assert_eq!(cpu.model, "Intel(R) Xeon(R) CPU @ 2.60GHz");
+        assert_eq!(cpu.flags.len(), 9);
+        assert_eq!(
+            cpu.simd,
+            ["sse", "sse2", "ssse3", "fma", "avx", "avx2", "avx512f"]
+        );
+        assert_eq!(
+            parse_cpuinfo(""),
+            CpuInfo {
+                compiled_for: compiled_simd(),
+                ..CpuInfo::default()
+            }
+        );
+    }
+
+    #[test]
     fn report_has_every_operation() {
         let m = model();
         let states = random_states(&m, 3, 1);
@@ -346,6 +438,7 @@ mod tests {
         let json = serde_json::to_value(&r).unwrap();
         assert_eq!(json["nv"], 6);
         assert_eq!(json["ns_per_call"].as_object().unwrap().len(), 9);
+        assert!(json["cpu"]["flags"].is_array() && json["cpu"]["model"].is_string());
         let only = ["crba".to_string()];
         let r = bench(&m, "", 0, &states, &opts, Some(&only)).unwrap();
         assert!(r.ns_per_call.crba.is_some() && r.ns_per_call.rnea.is_none());

@@ -54,6 +54,17 @@ pub fn run(args: Args) -> CliResult {
         &opts,
         args.only.as_deref(),
     )?;
+    let cpu = &report.cpu;
+    eprintln!(
+        "iivs bench: CPU {} (SIMD: {}); this binary uses {}",
+        if cpu.model.is_empty() {
+            "unknown"
+        } else {
+            &cpu.model
+        },
+        cpu.simd.join(" "),
+        cpu.compiled_for.join(" ")
+    );
     super::emit(&format!("{}\n", serde_json::to_string(&report)?))?;
     Ok(())
 }
