@@ -1,6 +1,6 @@
 use nalgebra::{DMatrix, Matrix3, Matrix6};
 
-use super::kinematics::world_velocities;
+use super::kinematics::{world_velocities, world_velocities_at_placements};
 use crate::error::DynamicsError;
 use crate::multibody::{Data, Model};
 use crate::spatial::{skew, Force, Motion, OriginInertia};
@@ -20,6 +20,24 @@ pub fn coriolis_matrix<'d>(
     v: &[f64],
 ) -> Result<&'d DMatrix<f64>, DynamicsError> {
     world_velocities(model, data, q, v)?;
+    coriolis_passes(model, data);
+    Ok(&data.c)
+}
+
+/// [`coriolis_matrix`] at the placements already in `data` (the last forward kinematics, or
+/// [`crate::algorithms::crba`]'s): one forward kinematics fewer after the mass matrix.
+pub(crate) fn coriolis_matrix_at_placements<'d>(
+    model: &Model,
+    data: &'d mut Data,
+    v: &[f64],
+) -> Result<&'d DMatrix<f64>, DynamicsError> {
+    world_velocities_at_placements(model, data, v)?;
+    coriolis_passes(model, data);
+    Ok(&data.c)
+}
+
+/// The two passes of [`coriolis_matrix`] over the world placements and twists in `data`.
+fn coriolis_passes(model: &Model, data: &mut Data) {
     let n = model.nv();
     for i in 0..n {
         let inertia = OriginInertia::from_inertia_in(&model.inertias[i], &data.o_m_i[i]);
@@ -51,7 +69,6 @@ pub fn coriolis_matrix<'d>(
             data.o_bc[p] += bc;
         }
     }
-    Ok(&data.c)
 }
 
 /// `B = 1/2 [ (v x*) I - I (v x) + (I v) x-bar ]` for a body of world inertia `I` and twist `v`,

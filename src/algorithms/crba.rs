@@ -11,7 +11,8 @@ use crate::spatial::OriginInertia;
 /// Everything is expressed in the world frame: with `Ic_i` the composite inertia of the subtree
 /// of joint `i` (a plain sum of world-frame [`OriginInertia`]s) and `S_j` the world subspaces,
 /// `M_ji = S_j . (Ic_i S_i)` for every `j` on the path from `i` to the base, so no force is
-/// carried from frame to frame.
+/// carried from frame to frame. The placements `data.li_m_i` and `data.o_m_i` are left at `q`
+/// (the forward kinematics is fused into the first pass), and the world subspaces `data.o_s`.
 pub fn crba<'d>(
     model: &Model,
     data: &'d mut Data,

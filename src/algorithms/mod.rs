@@ -15,6 +15,7 @@ mod rnea;
 pub use aba::aba;
 pub(crate) use coriolis::body_coriolis;
 pub use coriolis::coriolis_matrix;
+pub(crate) use coriolis::coriolis_matrix_at_placements;
 pub use crba::crba;
 pub use jacobian::{
     compute_joint_jacobians, frame_jacobian, frame_jacobian_time_variation, ReferenceFrame,
@@ -24,6 +25,7 @@ pub use kinematics::{
 };
 pub use report::{evaluate_samples, SampleError, SampleReport, SampleRequest, SampleResult};
 pub use rnea::{generalized_gravity, nonlinear_effects, rnea};
+pub(crate) use rnea::{gravity_at_placements, nonlinear_effects_at_placements};
 
 use crate::error::DynamicsError;
 use crate::multibody::Model;

@@ -34,6 +34,20 @@ pub fn nonlinear_effects<'d>(
     Ok(&data.nle)
 }
 
+/// [`nonlinear_effects`] at the joint placements `data.li_m_i` already in `data`, as the last
+/// [`forward_kinematics`] or [`crate::algorithms::crba`] left them: one forward kinematics
+/// fewer when both `M(q)` and `C(q, v) v + G(q)` are wanted at the same `q`.
+pub(crate) fn nonlinear_effects_at_placements<'d>(
+    model: &Model,
+    data: &'d mut Data,
+    v: &[f64],
+) -> Result<&'d DVector<f64>, DynamicsError> {
+    check_len(model, "v", v)?;
+    rnea_passes(model, data, Some(v), None);
+    data.nle.copy_from(&data.tau);
+    Ok(&data.nle)
+}
+
 /// Generalized gravity `G(q)`, stored in `data.g`.
 ///
 /// Gravity's wrench on the subtree of joint `i` at the world origin depends only on the subtree's
@@ -45,6 +59,12 @@ pub fn generalized_gravity<'d>(
     q: &[f64],
 ) -> Result<&'d DVector<f64>, DynamicsError> {
     forward_kinematics(model, data, q)?;
+    gravity_at_placements(model, data);
+    Ok(&data.g)
+}
+
+/// [`generalized_gravity`] at the world placements `data.o_m_i` already in `data`.
+pub(crate) fn gravity_at_placements(model: &Model, data: &mut Data) {
     for (i, inertia) in model.inertias.iter().enumerate() {
         data.subtree_mass[i] = inertia.mass;
         data.subtree_moment[i] = data.o_m_i[i].act_point(&inertia.com) * inertia.mass;
@@ -64,7 +84,6 @@ pub fn generalized_gravity<'d>(
             data.subtree_moment[p] += h;
         }
     }
-    Ok(&data.g)
 }
 
 /// The two RNEA passes over the placements already in `data`; `None` stands for zero.

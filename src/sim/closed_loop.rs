@@ -322,7 +322,9 @@ impl Plant {
                     crate::algorithms::crba(model, data, q.as_slice()).map_err(TaskError::from)?;
                 self.m = Matrix2::new(m[(0, 0)], m[(0, 1)], m[(1, 0)], m[(1, 1)]);
             }
-            let h = crate::algorithms::nonlinear_effects(model, data, q.as_slice(), qd.as_slice())
+            // At q, data holds the placements of the crba above or of the last call's (same q,
+            // and nothing else writes this workspace without clearing `at`).
+            let h = crate::algorithms::nonlinear_effects_at_placements(model, data, qd.as_slice())
                 .map_err(TaskError::from)?;
             self.nle = Vector2::new(h[0], h[1]);
             self.at = Some(key);

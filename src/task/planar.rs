@@ -4,8 +4,9 @@ use nalgebra::{Matrix2, Matrix3x2, Matrix6, Matrix6x2, Vector2, Vector3, Vector6
 
 use super::TaskError;
 use crate::algorithms::{
-    aba, body_coriolis, coriolis_matrix, crba, forward_kinematics, frame_jacobian,
-    frame_jacobian_time_variation, frame_placement, generalized_gravity, ReferenceFrame,
+    aba, body_coriolis, coriolis_matrix, coriolis_matrix_at_placements, crba, forward_kinematics,
+    frame_jacobian, frame_jacobian_time_variation, frame_placement, generalized_gravity,
+    gravity_at_placements, nonlinear_effects, ReferenceFrame,
 };
 use crate::multibody::{Data, JointKind, Model};
 use crate::spatial::Motion;
@@ -826,11 +827,14 @@ impl PlanarTask {
     ) -> Result<(), TaskError> {
         let (model, data) = (&self.model, &mut ws.data);
         if mass_and_gravity {
+            // One forward kinematics for the three: crba leaves the placements at q.
             crba(model, data, q.as_slice())?;
-            generalized_gravity(model, data, q.as_slice())?;
+            gravity_at_placements(model, data);
+            coriolis_matrix_at_placements(model, data, qd.as_slice())?;
+        } else {
+            coriolis_matrix(model, data, q.as_slice(), qd.as_slice())?;
         }
-        // Last, so that o_m_i, o_v, o_s, o_sdot below are those of (q, qd).
-        coriolis_matrix(model, data, q.as_slice(), qd.as_slice())?;
+        // The Coriolis matrix last, so that o_m_i, o_v, o_s, o_sdot below are those of (q, qd).
         let st = &mut ws.state;
         for r in 0..2 {
             for c in 0..2 {
@@ -881,6 +885,46 @@ impl PlanarTask {
             tau.as_slice(),
         )?;
         Ok(Vector2::new(ddq[0], ddq[1]))
+    }
+
+    /// The plant with reflected rotor inertia: `qdd` with `(M(q) + rotor) qdd = tau - (C(q, qd) qd
+    /// + G(q))`, from CRBA and RNEA alone (no Jacobian or task-space term is formed, so a
+    /// kinematic singularity of the task is no concern here). A zero `rotor` is
+    /// [`PlanarTask::forward_dynamics`].
+    pub fn forward_dynamics_with_rotor(
+        &self,
+        ws: &mut TaskWorkspace,
+        q: &Vector2<f64>,
+        qd: &Vector2<f64>,
+        tau: &Vector2<f64>,
+        rotor: &Matrix2<f64>,
+    ) -> Result<Vector2<f64>, TaskError> {
+        if *rotor == Matrix2::zeros() {
+            return self.forward_dynamics(ws, q, qd, tau);
+        }
+        for (x, what) in [(q, "q"), (qd, "qd"), (tau, "tau")] {
+            if !x.iter().all(|v| v.is_finite()) {
+                return Err(TaskError::NonFinite(what));
+            }
+        }
+        let m = crba(&self.model, &mut ws.data, q.as_slice())?;
+        let m = Matrix2::new(m[(0, 0)], m[(0, 1)], m[(1, 0)], m[(1, 1)]) + rotor;
+        let h = nonlinear_effects(&self.model, &mut ws.data, q.as_slice(), qd.as_slice())?;
+        let rhs = tau - Vector2::new(h[0], h[1]);
+        m.lu().solve(&rhs).ok_or(TaskError::NonFinite("qdd"))
+    }
+
+    /// The generalized gravity `G(q)` of the reduced model alone.
+    pub fn gravity(
+        &self,
+        ws: &mut TaskWorkspace,
+        q: &Vector2<f64>,
+    ) -> Result<Vector2<f64>, TaskError> {
+        if !q.iter().all(|v| v.is_finite()) {
+            return Err(TaskError::NonFinite("q"));
+        }
+        let g = generalized_gravity(&self.model, &mut ws.data, q.as_slice())?;
+        Ok(Vector2::new(g[0], g[1]))
     }
 
     /// `tau = J^T F` at `q`.

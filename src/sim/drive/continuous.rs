@@ -54,9 +54,9 @@ impl Continuous {
         let mut c = Continuous {
             kind: sim.integrator,
             tol,
-            rk4_step: sim.step,
+            rk4_step: sim.rk4_step(),
             frozen,
-            method: Method::new(sim.integrator, t, x, tol, 1e-5, sim.step, frozen),
+            method: Method::new(sim.integrator, t, x, tol, 1e-5, sim.rk4_step(), frozen),
             coordinates: if sliding {
                 Coordinates::Sliding
             } else {

@@ -325,10 +325,7 @@ impl<'e> World<'e> {
         // On the encoders, i.e. the motor side.
         self.tau = Vector2::from(e.velocity_gain).component_mul(&(qd_cmd - self.qd_m));
         if e.gravity_compensation {
-            let st = lp
-                .nominal_task()
-                .evaluate(&mut self.nominal_ws, &self.q_m, &self.qd_m)?;
-            self.tau += st.g;
+            self.tau += lp.nominal_task().gravity(&mut self.nominal_ws, &self.q_m)?;
         }
         let (tau, saturated) = clip(&self.tau, &lp.plant.effort);
         self.tau = tau;
@@ -343,16 +340,7 @@ impl<'e> World<'e> {
                 let q = Vector2::new(xx[0], xx[1]);
                 let qd = Vector2::new(xx[2], xx[3]);
                 evaluations += 1;
-                let qdd = if rotor == Matrix2::zeros() {
-                    task.forward_dynamics(ws, &q, &qd, &tau)?
-                } else {
-                    let st = task.evaluate(ws, &q, &qd)?;
-                    let rhs = tau - st.c * qd - st.g;
-                    (st.m + rotor)
-                        .lu()
-                        .solve(&rhs)
-                        .ok_or(TaskError::NonFinite("qdd"))?
-                };
+                let qdd = task.forward_dynamics_with_rotor(ws, &q, &qd, &tau, &rotor)?;
                 Ok([qd.x, qd.y, qdd.x, qdd.y])
             })?;
         }

@@ -53,7 +53,7 @@ fn check_explicit_sampling(
 /// The sampled driver: at every tick of `sim.control_period` the sensors are read (a camera
 /// frame when one is due, subject to the scenario's faults), the controller's discrete update
 /// returns a command, and the plant alone is integrated over the period with the command held
-/// (RK4, steps of `sim.step`). Rows at the first tick at or after each output sample.
+/// (RK4, steps of `sim.step`, default one per tick). Rows at the first tick at or after each output sample.
 pub(super) fn run(
     s: &Scenario,
     lp: &mut ClosedLoop,
@@ -117,7 +117,15 @@ pub(super) fn run(
         if k == n_ticks || !log.running() {
             break;
         }
-        if let Err(e) = hold(lp, &mut x, t, period, s.sim.step, &command, &mut stats) {
+        if let Err(e) = hold(
+            lp,
+            &mut x,
+            t,
+            period,
+            s.sim.hold_step(),
+            &command,
+            &mut stats,
+        ) {
             log.fail(&e, t);
             break;
         }

@@ -497,9 +497,12 @@ pub struct SimSection {
     pub atol: f64,
     #[serde(default = "default_max_step")]
     pub max_step: f64,
-    /// Step of "rk4", and the integration sub-step of the sampled mode.
-    #[serde(default = "default_step")]
-    pub step: f64,
+    /// Step of "rk4" (default 1e-4 s), and the integration sub-step of the sampled mode (default:
+    /// the control period, one RK4 step of the plant alone per tick; the plant under a held
+    /// command is smooth: at 1 ms the Section V figures agree with 0.1 ms sub-steps to 1e-10).
+    /// Read it through [`SimSection::rk4_step`] and [`SimSection::hold_step`].
+    #[serde(default)]
+    pub step: Option<f64>,
     /// "continuous", or "sampled" (controller at `control_period` with zero-order hold).
     #[serde(default)]
     pub mode: Mode,
@@ -533,7 +536,7 @@ impl Default for SimSection {
             rtol: default_rtol(),
             atol: default_atol(),
             max_step: default_max_step(),
-            step: default_step(),
+            step: None,
             mode: Mode::default(),
             control_period: default_control_period(),
             camera_period: None,
@@ -617,8 +620,22 @@ fn default_atol() -> f64 {
 fn default_max_step() -> f64 {
     0.05
 }
-fn default_step() -> f64 {
-    1e-4
+/// The default of `sim.step` for "rk4".
+pub const DEFAULT_RK4_STEP: f64 = 1e-4;
+
+impl SimSection {
+    /// The step of the "rk4" integrator: `sim.step`, default [`DEFAULT_RK4_STEP`].
+    pub fn rk4_step(&self) -> f64 {
+        self.step.unwrap_or(DEFAULT_RK4_STEP)
+    }
+
+    /// The sampled mode's integration sub-step between ticks: `sim.step`, default the control
+    /// period (never longer than it).
+    pub fn hold_step(&self) -> f64 {
+        self.step
+            .unwrap_or(self.control_period)
+            .min(self.control_period)
+    }
 }
 fn default_control_period() -> f64 {
     1e-3

@@ -31,7 +31,9 @@ impl Scenario {
         positive("sim.rtol", self.sim.rtol)?;
         positive("sim.atol", self.sim.atol)?;
         positive("sim.max_step", self.sim.max_step)?;
-        positive("sim.step", self.sim.step)?;
+        if let Some(step) = self.sim.step {
+            positive("sim.step", step)?;
+        }
         positive("sim.control_period", self.sim.control_period)?;
         if let Some(d) = self.sim.divergence_limit {
             positive("sim.divergence_limit", d)?;
@@ -92,15 +94,20 @@ impl Scenario {
             d / sim.max_step,
             1e9,
         )?;
-        if sim.integrator == IntegratorKind::Rk4 || sim.mode == Mode::Sampled {
+        // Ticks first: the sampled sub-step defaults to the period, whose cost they name.
+        self.validate_sampled_costs()?;
+        let step = match sim.mode {
+            Mode::Sampled => Some(sim.hold_step()),
+            _ => (sim.integrator == IntegratorKind::Rk4).then(|| sim.rk4_step()),
+        };
+        if let Some(step) = step {
             cap(
                 "sim.step",
                 "RK4 steps (sim.duration / sim.step)",
-                d / sim.step,
+                d / step,
                 1e9,
             )?;
         }
-        self.validate_sampled_costs()?;
         if let RhoSection::Derived { grid, .. } = &self.robust.rho {
             cap(
                 "robust.rho.grid",
