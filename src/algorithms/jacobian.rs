@@ -67,7 +67,7 @@ pub fn frame_jacobian<'d>(
     support_kinematics(model, data, q, None, fr.parent_joint)?;
     let o_m_f = super::frame_placement(model, data, frame)?;
     data.o_m_f[frame] = o_m_f;
-    data.j.fill(0.0);
+    data.j.as_mut_slice().fill(0.0);
     for &k in &data.path {
         let col = express(&data.o_s[k], &o_m_f, rf);
         data.j.column_mut(k).copy_from(&col.to_vector());
@@ -107,8 +107,8 @@ pub fn frame_jacobian_time_variation<'d>(
     // Frame twist at the world origin, and the velocity of its origin point.
     let vf = carrier_twist(data, fr.parent_joint);
     let pdot = vf.linear + vf.angular.cross(&p);
-    data.j.fill(0.0);
-    data.jdot.fill(0.0);
+    data.j.as_mut_slice().fill(0.0);
+    data.jdot.as_mut_slice().fill(0.0);
     for &k in &data.path {
         let s = data.o_s[k];
         let sd = data.o_sdot[k];

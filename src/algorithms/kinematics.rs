@@ -13,7 +13,9 @@ pub fn forward_kinematics(model: &Model, data: &mut Data, q: &[f64]) -> Result<(
 }
 
 /// The placements of joint `i`, its parent's being up to date.
-#[inline]
+// Always inlined: out of line, every caller's loop paid a call with four saved registers and
+// the placements' round trip through the stack per joint.
+#[inline(always)]
 pub(crate) fn placement_step(model: &Model, data: &mut Data, q: &[f64], i: usize) {
     let joint = &model.joints[i];
     let li = joint.placement_at(q[i]);

@@ -96,7 +96,9 @@ impl Joint {
     /// `placement * transform(q)`, computed without the general product where the structure
     /// allows (a rotation about `sign * e_k` turns two columns of the placement's rotation, and
     /// leaves its translation alone; a translation only moves the translation).
-    #[inline]
+    // Always inlined: the Jacobians' support kinematics called it out of line once
+    // placement_step was inlined there.
+    #[inline(always)]
     pub fn placement_at(&self, q: f64) -> Se3 {
         let p = &self.placement;
         match (self.kind, self.aligned_axis()) {
