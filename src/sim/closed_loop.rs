@@ -254,8 +254,10 @@ pub struct Plant {
     at: Option<[f64; 4]>,
     m: Matrix2<f64>,
     nle: Vector2<f64>,
-    /// (q, qd) at which `view_ws.state` is current.
+    /// (q, qd) at which `view` is current.
     view_at: Option<[f64; 4]>,
+    /// The end effector's (y, yd) at `view_at`.
+    view: (Vector2<f64>, Vector2<f64>),
 }
 
 impl Plant {
@@ -282,6 +284,7 @@ impl Plant {
             m: Matrix2::identity(),
             nle: Vector2::zeros(),
             view_at: None,
+            view: (Vector2::zeros(), Vector2::zeros()),
         }
     }
 
@@ -294,10 +297,10 @@ impl Plant {
         let key = [q.x, q.y, qd.x, qd.y];
         if self.view_at != Some(key) {
             self.view_at = None;
-            self.task.evaluate_kinematics(&mut self.view_ws, q, qd)?;
+            self.view = self.task.position_velocity(&mut self.view_ws, q, qd)?;
             self.view_at = Some(key);
         }
-        Ok((self.view_ws.state.y, self.view_ws.state.yd))
+        Ok(self.view)
     }
 
     /// The joint accelerations under `tau`, M qdd = tau - (C qd + G), with M and C qd + G cached

@@ -914,6 +914,28 @@ impl PlanarTask {
         m.lu().solve(&rhs).ok_or(TaskError::NonFinite("qdd"))
     }
 
+    /// The task-plane position `y` and velocity `yd = J qd` of the end frame at `(q, qd)`, and
+    /// nothing else: one frame Jacobian (no dJ/dt, no singular values, no singularity check), what
+    /// a sensor on the plant reads. The values equal [`PlanarTask::evaluate_kinematics`]'s.
+    pub fn position_velocity(
+        &self,
+        ws: &mut TaskWorkspace,
+        q: &Vector2<f64>,
+        qd: &Vector2<f64>,
+    ) -> Result<(Vector2<f64>, Vector2<f64>), TaskError> {
+        for (x, what) in [(q, "q"), (qd, "qd")] {
+            if !x.iter().all(|v| v.is_finite()) {
+                return Err(TaskError::NonFinite(what));
+            }
+        }
+        let data = &mut ws.data;
+        let lwa = ReferenceFrame::LocalWorldAligned;
+        frame_jacobian(&self.model, data, q.as_slice(), self.end_frame, lwa)?;
+        let y = self.project(&data.o_m_f[self.end_frame].trans);
+        let j = self.e.tr_mul(&data.j.fixed_view::<3, 2>(0, 0));
+        Ok((y, j * qd))
+    }
+
     /// The generalized gravity `G(q)` of the reduced model alone.
     pub fn gravity(
         &self,
