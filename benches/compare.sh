@@ -66,7 +66,7 @@ for robot in "${robots[@]}"; do
     "$here/pinocchio/build/bench" "$here/pinocchio/build/model_$robot.txt" \
       "benches/pinocchio/states_$robot.csv" >"$results/pin_${robot}_$r.json"
     "$iivs" bench "$urdf" "${link_args[@]}" --states "benches/pinocchio/states_$robot.csv" \
-      >"$results/iivs_${robot}_$r.json"
+      >"$results/iivs_${robot}_$r.json" 2>>"$results/iivs_stderr.txt"
   done
 done
 

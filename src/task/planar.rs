@@ -6,7 +6,7 @@ use super::TaskError;
 use crate::algorithms::{
     aba, body_coriolis, coriolis_matrix, coriolis_matrix_at_placements, crba, forward_kinematics,
     frame_jacobian, frame_jacobian_time_variation, frame_placement, generalized_gravity,
-    gravity_at_placements, nonlinear_effects, ReferenceFrame,
+    gravity_at_placements, nonlinear_effects_at_placements, ReferenceFrame,
 };
 use crate::multibody::{Data, JointKind, Model};
 use crate::spatial::Motion;
@@ -909,7 +909,8 @@ impl PlanarTask {
         }
         let m = crba(&self.model, &mut ws.data, q.as_slice())?;
         let m = Matrix2::new(m[(0, 0)], m[(0, 1)], m[(1, 0)], m[(1, 1)]) + rotor;
-        let h = nonlinear_effects(&self.model, &mut ws.data, q.as_slice(), qd.as_slice())?;
+        // At the placements crba left: one forward kinematics for both.
+        let h = nonlinear_effects_at_placements(&self.model, &mut ws.data, qd.as_slice())?;
         let rhs = tau - Vector2::new(h[0], h[1]);
         m.lu().solve(&rhs).ok_or(TaskError::NonFinite("qdd"))
     }
