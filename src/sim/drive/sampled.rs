@@ -53,7 +53,8 @@ fn check_explicit_sampling(
 /// The sampled driver: at every tick of `sim.control_period` the sensors are read (a camera
 /// frame when one is due, subject to the scenario's faults), the controller's discrete update
 /// returns a command, and the plant alone is integrated over the period with the command held
-/// (RK4, steps of `sim.step`, default one per tick). Rows at the first tick at or after each output sample.
+/// (RK4, steps of `sim.step`, by default one per tick). Rows at the first tick at or after each
+/// output sample.
 pub(super) fn run(
     s: &Scenario,
     lp: &mut ClosedLoop,
@@ -62,7 +63,7 @@ pub(super) fn run(
     control: &RunControl,
 ) -> Result<(), ScenarioError> {
     let np = lp.n_params();
-    let period = s.sim.control_period;
+    let (period, step) = (s.sim.control_period, s.sim.hold_step());
     let frame_period = s.sim.camera_period.unwrap_or(period);
     // Whole numbers (checked by the scenario): rows fall on the output grid, ticks on theirs.
     let per_row = (1.0 / (s.sim.output_rate * period)).round().max(1.0) as usize;
@@ -117,15 +118,7 @@ pub(super) fn run(
         if k == n_ticks || !log.running() {
             break;
         }
-        if let Err(e) = hold(
-            lp,
-            &mut x,
-            t,
-            period,
-            s.sim.hold_step(),
-            &command,
-            &mut stats,
-        ) {
+        if let Err(e) = hold(lp, &mut x, t, period, step, &command, &mut stats) {
             log.fail(&e, t);
             break;
         }
