@@ -66,7 +66,7 @@ for robot in "${robots[@]}"; do
     "$here/pinocchio/build/bench" "$here/pinocchio/build/model_$robot.txt" \
       "benches/pinocchio/states_$robot.csv" >"$results/pin_${robot}_$r.json"
     "$iivs" bench "$urdf" "${link_args[@]}" --states "benches/pinocchio/states_$robot.csv" \
-      >"$results/iivs_${robot}_$r.json"
+      >"$results/iivs_${robot}_$r.json" 2>>"$results/iivs_stderr.txt"
   done
 done
 
@@ -78,6 +78,9 @@ def median(side, robot):
     runs = [json.load(open(os.path.join(results, f"{side}_{robot}_{r}.json")))["ns_per_call"]
             for r in range(1, rounds + 1)]
     return {op: statistics.median(run[op] for run in runs) for op in ops}
+cpu = json.load(open(os.path.join(results, f"iivs_{robots[0]}_1.json"))).get("cpu", {})
+print(f"CPU: {cpu.get('model', 'unknown')}; SIMD flags: {' '.join(cpu.get('simd', []))}; "
+      f"iivs built for: {' '.join(cpu.get('compiled_for', []))}")
 print(f"ns per call, median of {rounds} rounds (each the median of its repetitions)\n")
 print("| robot | side | " + " | ".join(ops) + " |")
 print("|---|---|" + "---:|" * len(ops))

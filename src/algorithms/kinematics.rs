@@ -13,7 +13,9 @@ pub fn forward_kinematics(model: &Model, data: &mut Data, q: &[f64]) -> Result<(
 }
 
 /// The placements of joint `i`, its parent's being up to date.
-#[inline]
+// Always inlined: out of line, every caller's loop paid a call with four saved registers and
+// the placements' round trip through the stack per joint.
+#[inline(always)]
 pub(crate) fn placement_step(model: &Model, data: &mut Data, q: &[f64], i: usize) {
     let joint = &model.joints[i];
     let li = joint.placement_at(q[i]);
@@ -65,6 +67,16 @@ pub(crate) fn world_velocities(
 ) -> Result<(), DynamicsError> {
     check_len(model, "v", v)?;
     forward_kinematics(model, data, q)?;
+    world_velocities_at_placements(model, data, v)
+}
+
+/// [`world_velocities`] at the placements already in `data` (the last forward kinematics).
+pub(crate) fn world_velocities_at_placements(
+    model: &Model,
+    data: &mut Data,
+    v: &[f64],
+) -> Result<(), DynamicsError> {
+    check_len(model, "v", v)?;
     for i in 0..model.nv() {
         world_velocity_step(model, data, v, i);
     }

@@ -264,6 +264,10 @@ impl EndStop {
     /// lambda / (2 pi): the contact settles in about 1/lambda = 3 ms.
     pub const FREQUENCY_HZ: f64 = 50.0;
 
+    /// The longest default RK4 step on a plant with stops (a quarter of RK4's stability limit
+    /// 2.78 / (2 lambda) on the contact's fastest rate, rounded down).
+    pub const MAX_RK4_STEP: f64 = 1e-3;
+
     /// The stops of the plant's active joints.
     pub fn new(plant: &Plant) -> Self {
         let limit = |i: usize| plant.task.model().joints[i].limits;
@@ -367,10 +371,12 @@ pub struct Plant {
     at: Option<[f64; 4]>,
     m: Matrix2<f64>,
     nle: Vector2<f64>,
-    /// (q, qd) at which `view_ws.state` is current.
+    /// (q, qd) at which `view` is current.
     view_at: Option<[f64; 4]>,
     /// End stops at the position limits (`robot.position_limits = "end_stop"`).
     pub end_stop: Option<EndStop>,
+    /// The end effector's (y, yd) at `view_at`.
+    view: (Vector2<f64>, Vector2<f64>),
 }
 
 impl Plant {
@@ -398,6 +404,7 @@ impl Plant {
             nle: Vector2::zeros(),
             view_at: None,
             end_stop: None,
+            view: (Vector2::zeros(), Vector2::zeros()),
         }
     }
 
@@ -410,10 +417,10 @@ impl Plant {
         let key = [q.x, q.y, qd.x, qd.y];
         if self.view_at != Some(key) {
             self.view_at = None;
-            self.task.evaluate_kinematics(&mut self.view_ws, q, qd)?;
+            self.view = self.task.position_velocity(&mut self.view_ws, q, qd)?;
             self.view_at = Some(key);
         }
-        Ok((self.view_ws.state.y, self.view_ws.state.yd))
+        Ok(self.view)
     }
 
     /// The joint accelerations under `tau`, M qdd = tau - (C qd + G), with M and C qd + G cached
@@ -438,7 +445,9 @@ impl Plant {
                     crate::algorithms::crba(model, data, q.as_slice()).map_err(TaskError::from)?;
                 self.m = Matrix2::new(m[(0, 0)], m[(0, 1)], m[(1, 0)], m[(1, 1)]);
             }
-            let h = crate::algorithms::nonlinear_effects(model, data, q.as_slice(), qd.as_slice())
+            // At q, data holds the placements of the crba above or of the last call's (same q,
+            // and nothing else writes this workspace without clearing `at`).
+            let h = crate::algorithms::nonlinear_effects_at_placements(model, data, qd.as_slice())
                 .map_err(TaskError::from)?;
             self.nle = Vector2::new(h[0], h[1]);
             self.at = Some(key);

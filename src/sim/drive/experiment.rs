@@ -329,10 +329,7 @@ impl<'e> World<'e> {
         // On the encoders, i.e. the motor side.
         self.tau = Vector2::from(e.velocity_gain).component_mul(&(qd_cmd - self.qd_m));
         if e.gravity_compensation {
-            let st = lp
-                .nominal_task()
-                .evaluate(&mut self.nominal_ws, &self.q_m, &self.qd_m)?;
-            self.tau += st.g;
+            self.tau += lp.nominal_task().gravity(&mut self.nominal_ws, &self.q_m)?;
         }
         let (tau, saturated) = clip(&self.tau, &lp.plant.effort);
         self.tau = tau;
@@ -353,15 +350,8 @@ impl<'e> World<'e> {
                     let (m, r) = (st.m + rotor, tau - st.c * qd - st.g);
                     let free = m.lu().solve(&r).ok_or(TaskError::NonFinite("qdd"))?;
                     stop.acceleration(&m, &r, &q, &qd, free)
-                } else if rotor == Matrix2::zeros() {
-                    task.forward_dynamics(ws, &q, &qd, &tau)?
                 } else {
-                    let st = task.evaluate(ws, &q, &qd)?;
-                    let rhs = tau - st.c * qd - st.g;
-                    (st.m + rotor)
-                        .lu()
-                        .solve(&rhs)
-                        .ok_or(TaskError::NonFinite("qdd"))?
+                    task.forward_dynamics_with_rotor(ws, &q, &qd, &tau, &rotor)?
                 };
                 Ok([qd.x, qd.y, qdd.x, qdd.y])
             })?;

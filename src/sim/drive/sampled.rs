@@ -5,7 +5,7 @@
 use nalgebra::Vector2;
 use rand::{Rng, SeedableRng};
 
-use super::super::closed_loop::{ClosedLoop, LoopError, LoopState, STATE_DIM};
+use super::super::closed_loop::{ClosedLoop, EndStop, LoopError, LoopState, STATE_DIM};
 use super::super::integrate::{rk4_advance, Stats};
 use super::super::log::{row, RunControl, RunLog};
 use super::super::scenario::{invalid, Scenario, ScenarioError, SmoothingChoice};
@@ -53,7 +53,8 @@ fn check_explicit_sampling(
 /// The sampled driver: at every tick of `sim.control_period` the sensors are read (a camera
 /// frame when one is due, subject to the scenario's faults), the controller's discrete update
 /// returns a command, and the plant alone is integrated over the period with the command held
-/// (RK4, steps of `sim.step`). Rows at the first tick at or after each output sample.
+/// (RK4, steps of `sim.step`, by default one per tick). Rows at the first tick at or after each
+/// output sample.
 pub(super) fn run(
     s: &Scenario,
     lp: &mut ClosedLoop,
@@ -62,7 +63,11 @@ pub(super) fn run(
     control: &RunControl,
 ) -> Result<(), ScenarioError> {
     let np = lp.n_params();
-    let period = s.sim.control_period;
+    let (period, mut step) = (s.sim.control_period, s.sim.hold_step());
+    if lp.plant.end_stop.is_some() && s.sim.step.is_none() {
+        // RK4 is stable on the stops' contact (rate 2 lambda) for steps under 2.78 / (2 lambda).
+        step = step.min(EndStop::MAX_RK4_STEP);
+    }
     let frame_period = s.sim.camera_period.unwrap_or(period);
     // Whole numbers (checked by the scenario): rows fall on the output grid, ticks on theirs.
     let per_row = (1.0 / (s.sim.output_rate * period)).round().max(1.0) as usize;
@@ -117,7 +122,7 @@ pub(super) fn run(
         if k == n_ticks || !log.running() {
             break;
         }
-        if let Err(e) = hold(lp, &mut x, t, period, s.sim.step, &command, &mut stats) {
+        if let Err(e) = hold(lp, &mut x, t, period, step, &command, &mut stats) {
             log.fail(&e, t);
             break;
         }
