@@ -70,15 +70,17 @@ pub fn write_atomic(
     result.map(|_| path.clone()).map_err(|e| at(&path, e))
 }
 
-/// One CSV line of a row (full precision, `{:e}`), without the newline.
+/// One CSV line of a row (shortest round-trip decimal of each number, by ryu: a tenth of the
+/// cost of `{:e}` formatting, which otherwise dominates a sampled run's wall time), without the
+/// newline.
 fn csv_line(line: &mut String, row: &[f64]) {
-    use std::fmt::Write as _;
+    let mut buf = ryu::Buffer::new();
     line.clear();
     for (i, v) in row.iter().enumerate() {
         if i > 0 {
             line.push(',');
         }
-        let _ = write!(line, "{v:e}");
+        line.push_str(buf.format(*v));
     }
 }
 
