@@ -159,6 +159,14 @@ fn sharded_cli_runs_merge_to_the_unsharded_sweep_and_merge_names_what_is_missing
     let err = String::from_utf8_lossy(&o.stderr);
     assert_eq!(o.status.code(), Some(1));
     assert!(err.contains("missing shards: 3 (of 4)"), "{err}");
+    assert!(err.contains("shards to rerun: 3\n"), "{err}");
+    // A folder without a manifest (a task that failed before writing) is named, not fatal.
+    std::fs::create_dir_all(dir.join("s3_failed")).unwrap();
+    let o = merge(&["s1", "s2", "s3_failed", "s4"]);
+    let err = String::from_utf8_lossy(&o.stderr);
+    assert_eq!(o.status.code(), Some(1));
+    assert!(err.contains("s3_failed"), "{err}");
+    assert!(err.contains("shards to rerun: 3\n"), "{err}");
     let manifest = dir.join("s2/sweep.json");
     let text = std::fs::read_to_string(&manifest).unwrap();
     std::fs::write(
@@ -172,6 +180,7 @@ fn sharded_cli_runs_merge_to_the_unsharded_sweep_and_merge_names_what_is_missing
         err.contains("shard 2") && err.contains("did not finish"),
         "{err}"
     );
+    assert!(err.contains("shards to rerun: 2\n"), "{err}");
 }
 
 #[test]

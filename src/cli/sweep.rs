@@ -171,18 +171,12 @@ fn report(m: &SweepManifest, written: &[PathBuf], cancelled: bool) -> CliResult 
 }
 
 pub fn run_merge(args: MergeArgs) -> CliResult {
-    let shards = args
-        .shards
-        .iter()
-        .map(|d| merge::read_shard(d))
-        .collect::<Result<Vec<_>, _>>()?;
-    let (manifest, csv) = merge::merge(&shards)?;
+    let (manifest, csv, count) = merge::merge_dirs(&args.shards)?;
     std::fs::create_dir_all(&args.out).map_err(|e| format!("{}: {e}", args.out.display()))?;
     let spec = manifest.spec.clone();
     let title = format!(
         "sweep: {} runs (merged from {} shards)",
-        manifest.rows,
-        shards.len()
+        manifest.rows, count
     );
     let written = write_sweep(&args.out, &manifest, &csv, &spec, !args.no_figure, &title)?;
     report(&manifest, &written, false)

@@ -1,5 +1,9 @@
 //! Merging the shards of a sweep: every shard 1..N present, finished and of the same sweep,
 //! then their rows concatenated in shard order, which is the unsharded sweep's CSV.
+//!
+//! When shards are missing or unfinished, the error ends with a line
+//! `shards to rerun: 3,5-7` (job-array syntax, as for `sbatch --array=`), which
+//! `scripts/slurm/merge` turns into the command that reruns just those tasks.
 
 use std::path::{Path, PathBuf};
 
@@ -27,17 +31,67 @@ pub fn read_shard(dir: &Path) -> Result<ShardFiles, String> {
     })
 }
 
+/// Reads every folder of `dirs` and merges them: a folder without a readable manifest or CSV
+/// is one more problem named in the error (its shard then counts as missing), not the end of
+/// the check.
+pub fn merge_dirs(dirs: &[PathBuf]) -> Result<(SweepManifest, String, usize), String> {
+    let mut shards = Vec::new();
+    let mut problems = Vec::new();
+    for d in dirs {
+        match read_shard(d) {
+            Ok(s) => shards.push(s),
+            Err(e) => problems.push(format!("unreadable shard folder: {e}")),
+        }
+    }
+    if shards.is_empty() && !dirs.is_empty() {
+        problems.push("no shard folder has a readable sweep.json and sweep.csv".into());
+        return Err(problems.join("\n"));
+    }
+    let n = shards.len();
+    check_and_merge(&shards, problems).map(|(m, csv)| (m, csv, n))
+}
+
 /// Checks that `shards` are all the shards of one sweep, each complete, and returns the
 /// merged manifest and CSV. Errors name the missing, failed, duplicated or foreign shards.
 pub fn merge(shards: &[ShardFiles]) -> Result<(SweepManifest, String), String> {
+    check_and_merge(shards, Vec::new())
+}
+
+/// Shard numbers in job-array syntax: consecutive ones as ranges, `1-3,5`.
+pub fn array_ranges(indices: &[usize]) -> String {
+    let mut out: Vec<String> = Vec::new();
+    let mut i = 0;
+    while i < indices.len() {
+        let mut j = i;
+        while j + 1 < indices.len() && indices[j + 1] == indices[j] + 1 {
+            j += 1;
+        }
+        out.push(if j > i {
+            format!("{}-{}", indices[i], indices[j])
+        } else {
+            indices[i].to_string()
+        });
+        i = j + 1;
+    }
+    out.join(",")
+}
+
+fn check_and_merge(
+    shards: &[ShardFiles],
+    mut problems: Vec<String>,
+) -> Result<(SweepManifest, String), String> {
     let first = shards.first().ok_or("no shard folders given")?;
     let m0 = &first.manifest;
     let n = m0.shard.count;
     let mut by_index: Vec<Option<&ShardFiles>> = vec![None; n];
-    let mut problems = Vec::new();
+    let mut rerun = Vec::new();
     for s in shards {
         let m = &s.manifest;
-        if m.spec != m0.spec || m.fingerprint != m0.fingerprint || m.shard.count != n {
+        if m.spec != m0.spec
+            || m.fingerprint != m0.fingerprint
+            || m.shard.count != n
+            || !(1..=n).contains(&m.shard.index)
+        {
             problems.push(format!(
                 "{} is shard {}/{} of another sweep (spec, scenario or shard count differ from {})",
                 s.dir.display(),
@@ -57,16 +111,16 @@ pub fn merge(shards: &[ShardFiles]) -> Result<(SweepManifest, String), String> {
             slot => *slot = Some(s),
         }
     }
-    let missing: Vec<String> = (1..=n)
-        .filter(|i| by_index[i - 1].is_none())
-        .map(|i| i.to_string())
-        .collect();
+    let missing: Vec<usize> = (1..=n).filter(|i| by_index[i - 1].is_none()).collect();
     if !missing.is_empty() {
-        problems.push(format!("missing shards: {} (of {n})", missing.join(", ")));
+        let list: Vec<String> = missing.iter().map(|i| i.to_string()).collect();
+        problems.push(format!("missing shards: {} (of {n})", list.join(", ")));
     }
+    rerun.extend(&missing);
     for s in by_index.iter().flatten() {
         let m = &s.manifest;
         if !m.complete {
+            rerun.push(m.shard.index);
             problems.push(format!(
                 "shard {} ({}) did not finish: {} of {} runs; rerun it",
                 m.shard.index,
@@ -77,6 +131,10 @@ pub fn merge(shards: &[ShardFiles]) -> Result<(SweepManifest, String), String> {
         }
     }
     if !problems.is_empty() {
+        rerun.sort_unstable();
+        if !rerun.is_empty() {
+            problems.push(format!("shards to rerun: {}", array_ranges(&rerun)));
+        }
         return Err(problems.join("\n"));
     }
     let mut csv = String::new();
@@ -106,4 +164,16 @@ pub fn merge(shards: &[ShardFiles]) -> Result<(SweepManifest, String), String> {
     merged.complete = merged.rows == m0.total_runs;
     merged.runs_per_second = merged.rows as f64 / merged.wall_seconds.max(1e-9);
     Ok((merged, csv))
+}
+
+#[cfg(test)]
+mod tests {
+    use super::array_ranges;
+
+    #[test]
+    fn shard_lists_use_job_array_ranges() {
+        assert_eq!(array_ranges(&[]), "");
+        assert_eq!(array_ranges(&[3]), "3");
+        assert_eq!(array_ranges(&[1, 2, 3, 5, 7, 8]), "1-3,5,7-8");
+    }
 }
