@@ -12,14 +12,15 @@
 #   SWEEP_DIR  the sweep's folder. Task I writes SWEEP_DIR/shard_I/ (sweep.csv, sweep.json, the
 #              iivs output in task.log, one line of status in task.status) and SWEEP_DIR/sweep.args
 #              (what was submitted, which scripts/slurm/merge reads to print a rerun command).
-#              A relative SWEEP_DIR is taken from the submission folder.
+#              A relative SWEEP_DIR (and any relative path among the sweep arguments) is
+#              taken from the job's folder: the submission folder, unless sbatch --chdir.
 #   N          the shard count. The array must cover 1..N; N is not read from the array so that a
 #              rerun of some tasks only (sbatch --array=3 ... with the same arguments) runs the
 #              same shards.
 #   the rest   handed to `iivs sweep` as they are: a scenario file, --vary, --samples, --seed,
 #              --set, --no-figure, --threads. Not --shard or --out: this script sets them.
 # Environment
-#   IIVS       the iivs binary (default: target/release/iivs of the submission folder if it is
+#   IIVS       the iivs binary (default: target/release/iivs of the job's folder if it is
 #              there, else iivs on PATH)
 # Threads per task: --threads if given, else SLURM_CPUS_PER_TASK (sbatch -c), else 1.
 #
@@ -53,7 +54,7 @@ for a in "$@"; do
     esac
 done
 
-submit_dir=${SLURM_SUBMIT_DIR:-$PWD}
+submit_dir=$PWD # the job's folder: the submission folder unless sbatch was given --chdir
 [[ "$SWEEP_DIR" == /* ]] || SWEEP_DIR=$submit_dir/$SWEEP_DIR
 if [[ -z "${IIVS:-}" ]]; then
     if [[ -x "$submit_dir/target/release/iivs" ]]; then
