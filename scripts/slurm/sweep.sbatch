@@ -56,6 +56,7 @@ done
 
 submit_dir=$PWD # the job's folder: the submission folder unless sbatch was given --chdir
 [[ "$SWEEP_DIR" == /* ]] || SWEEP_DIR=$submit_dir/$SWEEP_DIR
+SWEEP_DIR=$(realpath -m -- "$SWEEP_DIR") || die "cannot resolve SWEEP_DIR $SWEEP_DIR"
 if [[ -z "${IIVS:-}" ]]; then
     if [[ -x "$submit_dir/target/release/iivs" ]]; then
         IIVS=$submit_dir/target/release/iivs
