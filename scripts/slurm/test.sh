@@ -1,7 +1,8 @@
 #!/usr/bin/env bash
 # End-to-end test of scripts/slurm/{sweep.sbatch,merge} on a one-node Slurm started here:
 #
-#   scripts/slurm/test.sh          # as root; IIVS=/path/to/iivs to test another binary
+#   scripts/slurm/test.sh          # as root; builds target/debug/iivs (cargo build) and tests it
+#   IIVS=/path/to/iivs scripts/slurm/test.sh     # tests that binary (CI: the one cargo test built)
 #
 # It installs slurm-wlm and munge with apt-get if they are missing, then, all under one temporary
 # folder: a munge key and munged on its own socket, a slurm.conf for this host (one node, two CPUs,
