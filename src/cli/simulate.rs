@@ -21,16 +21,16 @@ pub struct Args {
     /// Do not draw the figures.
     #[arg(long)]
     no_figures: bool,
+    /// Also draw animation.gif (as `iivs animate OUT` with its defaults), after the figures.
+    #[arg(long)]
+    animate: bool,
 }
 
 pub fn load_scenario(
     path: Option<&PathBuf>,
     sets: &[String],
 ) -> Result<Scenario, sim::ScenarioError> {
-    match path {
-        Some(p) => Scenario::from_file(p, sets),
-        None => Scenario::parse(sim::DEFAULT_SCENARIO, "embedded default scenario", sets),
-    }
+    Scenario::load(path.map(PathBuf::as_path), sets)
 }
 
 /// The most rows the figures are drawn from (evenly spaced over the run); far more than a
@@ -53,7 +53,7 @@ pub fn run(args: Args) -> CliResult {
     let progress = |f: f64| {
         if started.elapsed().as_secs_f64() >= 1.0 {
             shown.set(true);
-            draw_progress(f);
+            super::draw_progress(f);
         }
     };
     let control = RunControl {
@@ -68,12 +68,16 @@ pub fn run(args: Args) -> CliResult {
     };
     let outcome = sim::simulate_with(&scenario, &control, rows)?;
     if shown.get() {
-        draw_progress(1.0);
+        super::draw_progress(1.0);
         eprintln!();
     }
     // The data first, the figures last: a figure that cannot be drawn loses no results.
     let csv = stream.finish()?;
-    let mut written = vec![csv, output::write_summary(&out, &outcome.summary)?];
+    let mut written = vec![
+        csv,
+        output::write_summary(&out, &outcome.summary)?,
+        output::write_scenario(&out, &scenario, &outcome.summary.model_files)?,
+    ];
     if !args.no_figures {
         written.extend(sim::figures::write_figures(
             &out,
@@ -82,6 +86,11 @@ pub fn run(args: Args) -> CliResult {
             Some(outcome.summary.theta_star.clone()),
         )?);
     }
+    let animation = if args.animate {
+        super::animate::animate(&out, &iivs::plots::animation::AnimationOptions::default())?
+    } else {
+        String::new()
+    };
     let s = &outcome.summary;
     // Built whole, then written once: a closed stdout cannot stop the run reporting its status.
     let mut o = report(s)?;
@@ -91,6 +100,7 @@ pub fn run(args: Args) -> CliResult {
     for p in written {
         writeln!(o, "  wrote {}", p.display())?;
     }
+    o.push_str(&animation);
     super::emit(&o)?;
     if s.status == sim::Status::Completed {
         Ok(())
@@ -115,18 +125,6 @@ pub fn cancel_on_ctrl_c() -> Arc<AtomicBool> {
         }
     });
     cancel
-}
-
-/// The progress bar at fraction `f`, redrawn in place on stderr.
-fn draw_progress(f: f64) {
-    let width = 40;
-    let n = ((f.clamp(0.0, 1.0)) * width as f64) as usize;
-    eprint!(
-        "\r  [{}{}] {:5.1}%",
-        "#".repeat(n),
-        " ".repeat(width - n),
-        100.0 * f
-    );
 }
 
 /// The run's summary in a few lines.

@@ -1,4 +1,5 @@
-//! Figures of the paper (Figs. 1-5) and generic time-series plots, drawn as PNG files.
+//! Figures of the paper (Figs. 1-5) and generic time-series plots, drawn as PNG files; and
+//! [`animation`], a run drawn frame by frame as an animated GIF.
 //!
 //! Every function reads a [`Records`] table by column name, writes one PNG and returns
 //! [`PlotError`] naming the file on failure. Bad data never panics: non-finite samples break the
@@ -11,6 +12,7 @@
 //! Column names read: `t`; `ec1, ec2`; `tau1, tau2`; `yc1, yc2`; `ycd1, ycd2`;
 //! `theta1..theta4` (and `theta5, theta6` when present); `v1, v2` or else `vr1, vr2`.
 
+pub mod animation;
 mod panel;
 
 mod style;

@@ -10,8 +10,8 @@ use super::closed_loop::{
     Plant, Reference, CONTROLLER, STATE_DIM, THETA_BIAS,
 };
 use super::scenario::{
-    invalid, ImageVelocityChoice, NominalChoice, PositionLimits, ReferenceSection, RhoSection,
-    Scenario, ScenarioError, ServoForm, SmoothingChoice,
+    invalid, DesiredStart, ImageVelocityChoice, NominalChoice, PositionLimits, ReferenceSection,
+    RhoSection, Scenario, ScenarioError, ServoForm, SmoothingChoice, UrdfSource,
 };
 use crate::control::{
     condition15_min_eig, CascadeController, CascadeOptions, ControllerState, Desired,
@@ -154,9 +154,30 @@ pub fn nominal_task(s: &Scenario) -> Result<PlanarTask, ScenarioError> {
     PlanarTask::new(&model, &task_spec(s)).map_err(|e| model_error("robot", e))
 }
 
+/// The plant's planar task (the plant's URDF, or the nominal one when the scenario names none:
+/// the arm the camera sees move) and that URDF, for drawing the arm (`iivs animate`). The mass
+/// scales are left out: they change no kinematics.
+pub fn plant_task(s: &Scenario) -> Result<(PlanarTask, UrdfSource), ScenarioError> {
+    let (key, path) = match &s.robot.plant_urdf {
+        Some(p) => ("robot.plant_urdf", p),
+        None => ("robot.urdf", &s.robot.urdf),
+    };
+    let src = s.read_urdf(key, path)?;
+    let model = Model::from_urdf_str(&src.text)
+        .map_err(|e| model_error(key, format!("{}: {e}", src.origin)))?;
+    let task = PlanarTask::new(&model, &task_spec(s)).map_err(|e| model_error("robot", e))?;
+    Ok((task, src))
+}
+
 /// The desired trajectory (66) of the scenario's `[reference]`.
 pub fn scenario_desired(s: &Scenario) -> Result<Desired, ScenarioError> {
-    let (reference, rate) = match &s.reference {
+    desired_trajectory(&s.reference)
+}
+
+/// The desired trajectory (66) driven by the reference of a `[reference]` section (errors name
+/// the `reference` keys).
+pub fn desired_trajectory(section: &ReferenceSection) -> Result<Desired, ScenarioError> {
+    let (reference, rate) = match section {
         ReferenceSection::Paper {
             a,
             b,
@@ -223,6 +244,7 @@ fn scenario_controller(
 ) -> Result<AnyController, ScenarioError> {
     let desired = scenario_desired(s)?;
     let form = s.servo.form;
+    let measured = s.servo.desired_start == DesiredStart::Measured;
     if form.is_cascade() {
         let mut options = cascade_options(s, &nominal)?;
         if form == ServoForm::Calibrated {
@@ -233,8 +255,9 @@ fn scenario_controller(
             options.servo.theta_hat0 = nalgebra::Vector4::new(star[0], star[1], star[2], star[3]);
             options.servo.bias_hat0 = Vector2::new(star[4], star[5]);
         }
-        let c = CascadeController::from_task(nominal, desired, options)
+        let mut c = CascadeController::from_task(nominal, desired, options)
             .map_err(|e| model_error("servo", e))?;
+        c.start_desired_at_measurement(measured);
         return Ok(AnyController::Cascade(Box::new(c)));
     }
     let limits = |i: usize| plant.model().joints[i].limits.velocity;
@@ -245,8 +268,9 @@ fn scenario_controller(
         cartesian_unit: unit,
         constant_jacobian: form == ServoForm::Ibvs,
     };
-    let c = KinematicController::from_task(nominal, desired, options)
+    let mut c = KinematicController::from_task(nominal, desired, options)
         .map_err(|e| model_error("servo", e))?;
+    c.start_desired_at_measurement(measured);
     if form.has_velocity_loop() && s.experiment.is_none() {
         let l = VelocityLoop::new(c, s.servo.velocity_bandwidth)
             .map_err(|e| model_error("servo.velocity_bandwidth", e))?;
