@@ -203,3 +203,50 @@ fn bad_sweep_specifications_are_refused_before_running() {
         assert!(err.contains(want), "{args:?}: {err}");
     }
 }
+
+/// The PNG's width and height, from its IHDR chunk.
+fn png_size(path: &Path) -> (u32, u32) {
+    let b = std::fs::read(path).unwrap();
+    assert_eq!(&b[1..4], b"PNG", "{} is not a PNG", path.display());
+    let be = |i: usize| u32::from_be_bytes([b[i], b[i + 1], b[i + 2], b[i + 3]]);
+    (be(16), be(20))
+}
+
+#[test]
+fn a_sweep_draws_its_figure_for_a_grid_and_for_random_draws() {
+    let dir = tmp("figure");
+    for (name, extra) in [
+        ("heat", vec!["--vary", "camera.h=[0.5,1.0]"]),
+        (
+            "scatter",
+            vec!["--vary", "camera.h=uniform(0.5,1)", "--samples", "2"],
+        ),
+    ] {
+        let out = dir.join(name);
+        let o = iivs()
+            .args([
+                "sweep",
+                "--vary",
+                "camera.phi=-0.2:0.2:2",
+                "--set",
+                "sim.duration=1",
+            ])
+            .args(&extra)
+            .arg("--out")
+            .arg(&out)
+            .output()
+            .unwrap();
+        assert_eq!(
+            o.status.code(),
+            Some(0),
+            "{}",
+            String::from_utf8_lossy(&o.stderr)
+        );
+        assert_eq!(png_size(&out.join("sweep.png")), (1000, 760), "{name}");
+        let m: serde_json::Value =
+            serde_json::from_str(&std::fs::read_to_string(out.join("sweep.json")).unwrap())
+                .unwrap();
+        assert_eq!(m["rows"], 4);
+        assert_eq!(m["complete"], true);
+    }
+}
