@@ -105,9 +105,21 @@ pub fn run(args: Args) -> CliResult {
     bar.finish();
     let manifest = SweepManifest::new(&base, &spec, shard, &outcome);
     let csv = sweep::csv::to_string(&spec, &outcome.rows);
-    let title = format!("sweep of {name}: {} runs", outcome.rows.len());
+    let title = title_of(&name, outcome.rows.len(), &args.sets);
     let written = write_sweep(&out, &manifest, &csv, &spec, !args.no_figure, &title)?;
     report(&manifest, &written, cancel.load(Ordering::Relaxed))
+}
+
+/// The figure's title: the scenario, the runs and the common overrides (shortened to fit).
+fn title_of(name: &str, runs: usize, sets: &[String]) -> String {
+    let mut t = format!("sweep of {name}: {runs} runs");
+    if !sets.is_empty() {
+        let all = sets.join(", ");
+        let shown: String = all.chars().take(70).collect();
+        let more = if shown.len() < all.len() { "..." } else { "" };
+        t.push_str(&format!(" ({shown}{more})"));
+    }
+    t
 }
 
 /// Writes sweep.csv, sweep.json and (optionally) sweep.png; returns the paths.

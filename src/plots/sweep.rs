@@ -252,7 +252,12 @@ fn colour_bar(area: &Area, (lo, hi): (f64, f64), label: &str) -> Result<(), Stri
         area.draw(&Label::new((38, y), format!("1e{v:.1}"), 13.0))
             .map_err(|e| e.to_string())?;
     }
-    area.draw(&Label::new((22, top - 30), label, 12.0).align(Align::Centre))
-        .map_err(|e| e.to_string())?;
+    // The label on two lines over the bar (its area is narrow), split at its comma.
+    let (first, second) = label.split_once(", ").unwrap_or((label, ""));
+    for (k, line) in [first, second].iter().enumerate() {
+        let y = top - 38 + 15 * k as i32;
+        area.draw(&Label::new((10, y), *line, 12.0))
+            .map_err(|e| e.to_string())?;
+    }
     Ok(())
 }
