@@ -78,11 +78,7 @@ impl BaseScenario {
     /// The FNV-1a 64 fingerprint of the text and the common overrides (shards of one sweep
     /// share it).
     pub fn fingerprint(&self) -> String {
-        let mut h: u64 = 0xcbf2_9ce4_8422_2325;
-        for b in self.text.bytes().chain(self.sets.join("\n").bytes()) {
-            h = (h ^ b as u64).wrapping_mul(0x0100_0000_01b3);
-        }
-        format!("{h:016x}")
+        crate::files::fnv1a64(&format!("{}{}", self.text, self.sets.join("\n")))
     }
 }
 
