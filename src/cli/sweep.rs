@@ -8,7 +8,9 @@ use std::sync::{Arc, Mutex};
 use std::time::Instant;
 
 use iivs::sim::{output, ScenarioError};
-use iivs::sweep::{self, merge, BaseScenario, Shard, SweepManifest, SweepOptions, SweepSpec, Vary};
+use iivs::sweep::{
+    self, merge, BaseScenario, Shard, SweepManifest, SweepOptions, SweepRow, SweepSpec, Vary,
+};
 
 use super::CliResult;
 
@@ -106,7 +108,8 @@ pub fn run(args: Args) -> CliResult {
     let manifest = SweepManifest::new(&base, &spec, shard, &outcome);
     let csv = sweep::csv::to_string(&spec, &outcome.rows);
     let title = title_of(&name, outcome.rows.len(), &args.sets);
-    let written = write_sweep(&out, &manifest, &csv, &spec, !args.no_figure, &title)?;
+    let figure = (!args.no_figure).then_some((outcome.rows.as_slice(), title.as_str()));
+    let written = write_sweep(&out, &manifest, &csv, &spec, figure)?;
     report(&manifest, &written, cancel.load(Ordering::Relaxed))
 }
 
@@ -122,14 +125,13 @@ fn title_of(name: &str, runs: usize, sets: &[String]) -> String {
     t
 }
 
-/// Writes sweep.csv, sweep.json and (optionally) sweep.png; returns the paths.
+/// Writes sweep.csv, sweep.json and, given its rows and title, sweep.png; returns the paths.
 fn write_sweep(
     out: &Path,
     manifest: &SweepManifest,
     csv: &str,
     spec: &SweepSpec,
-    figure: bool,
-    title: &str,
+    figure: Option<(&[SweepRow], &str)>,
 ) -> Result<Vec<PathBuf>, Box<dyn std::error::Error>> {
     let mut written = vec![output::write_atomic(out, "sweep.csv", |w| {
         w.write_all(csv.as_bytes())
@@ -138,10 +140,9 @@ fn write_sweep(
         serde_json::to_writer_pretty(&mut *w, manifest).map_err(std::io::Error::other)?;
         writeln!(w)
     })?);
-    if figure && manifest.rows > 0 {
-        let rows = sweep::csv::parse_rows(csv, spec.vary.len())?;
+    if let Some((rows, title)) = figure.filter(|(rows, _)| !rows.is_empty()) {
         let path = out.join("sweep.png");
-        sweep::figure(&path, spec, &rows, title)?;
+        sweep::figure(&path, spec, rows, title)?;
         written.push(path);
     }
     Ok(written)
@@ -190,7 +191,14 @@ pub fn run_merge(args: MergeArgs) -> CliResult {
         "sweep: {} runs (merged from {} shards)",
         manifest.rows, count
     );
-    let written = write_sweep(&args.out, &manifest, &csv, &spec, !args.no_figure, &title)?;
+    // The merged rows exist only as the shards' CSV text: read back for the figure.
+    let rows = if args.no_figure {
+        Vec::new()
+    } else {
+        sweep::csv::parse_rows(&csv, spec.vary.len())?
+    };
+    let figure = (!args.no_figure).then_some((rows.as_slice(), title.as_str()));
+    let written = write_sweep(&args.out, &manifest, &csv, &spec, figure)?;
     report(&manifest, &written, false)
 }
 
