@@ -147,7 +147,7 @@ fn padded((lo, hi): (f64, f64), pad: f64) -> (f64, f64) {
 }
 
 /// The chart of a panel: f64 data coordinates on both axes.
-type Chart<'a, 'b> =
+pub(crate) type Chart<'a, 'b> =
     ChartContext<'a, BitMapBackend<'b>, Cartesian2d<RangedCoordf64, RangedCoordf64>>;
 
 /// A legend line: the name, and the dash and style of its sample.

@@ -5,6 +5,7 @@ use std::path::Path;
 
 use plotters::prelude::*;
 
+use super::panel::Chart;
 use super::style::{ensure_font, FAMILY};
 use super::text::{Align, Label};
 use super::PlotError;
@@ -56,12 +57,14 @@ fn status_mark(status: &str) -> (RGBColor, &'static str) {
     }
 }
 
+/// log10 of a completed run's residual (None for a run drawn by its status instead).
+fn log_residual(p: &SweepPoint) -> Option<f64> {
+    (p.status == "completed" && p.z > 0.0 && p.z.is_finite()).then(|| p.z.log10())
+}
+
 /// The log10 range of the finite, positive residuals.
 fn log_range(points: &[SweepPoint]) -> (f64, f64) {
-    let logs = points
-        .iter()
-        .filter(|p| p.status == "completed" && p.z > 0.0 && p.z.is_finite())
-        .map(|p| p.z.log10());
+    let logs = points.iter().filter_map(log_residual);
     let (lo, hi) = logs.fold((f64::INFINITY, f64::NEG_INFINITY), |(l, h), v| {
         (l.min(v), h.max(v))
     });
@@ -140,6 +143,27 @@ fn grid_tick(values: &[f64], v: f64) -> String {
     format!("{}", (x * 1e6).round() / 1e6)
 }
 
+/// The chart both kinds of figure draw on.
+fn chart_on<'a, 'b>(
+    area: &'a Area<'b>,
+    x: std::ops::Range<f64>,
+    y: std::ops::Range<f64>,
+) -> Result<Chart<'a, 'b>, String> {
+    ChartBuilder::on(area)
+        .margin(10)
+        .x_label_area_size(50)
+        .y_label_area_size(70)
+        .build_cartesian_2d(x, y)
+        .map_err(|e| e.to_string())
+}
+
+/// A run without a residual: its status letter at `at` (backend pixels, hence on `abs`).
+fn mark(abs: &Area, at: (i32, i32), status: &str, size: f32) -> Result<(), String> {
+    let (c, letter) = status_mark(status);
+    abs.draw(&Label::new(at, letter, size).align(Align::Centre).colour(c))
+        .map_err(|e| e.to_string())
+}
+
 fn heat_map(
     area: &Area,
     abs: &Area,
@@ -152,12 +176,7 @@ fn heat_map(
     let (ys, _) = axis(points.iter().filter_map(|p| p.y));
     let index = |v: &[f64], x: f64| v.iter().position(|g| *g == x).unwrap_or(0) as f64;
     let (nx, ny) = (xs.len() as f64, ys.len() as f64);
-    let mut chart = ChartBuilder::on(area)
-        .margin(10)
-        .x_label_area_size(50)
-        .y_label_area_size(70)
-        .build_cartesian_2d(-0.5..nx - 0.5, -0.5..ny - 0.5)
-        .map_err(|e| e.to_string())?;
+    let mut chart = chart_on(area, -0.5..nx - 0.5, -0.5..ny - 0.5)?;
     let (fx, fy) = (|v: &f64| grid_tick(&xs, *v), |v: &f64| grid_tick(&ys, *v));
     chart
         .configure_mesh()
@@ -175,16 +194,14 @@ fn heat_map(
     for p in points {
         let (i, j) = (index(&xs, p.x), index(&ys, p.y.unwrap_or(f64::NAN)));
         let rect = [(i - 0.5, j - 0.5), (i + 0.5, j + 0.5)];
-        if p.status == "completed" && p.z > 0.0 && p.z.is_finite() {
-            let c = ramp((p.z.log10() - lo) / (hi - lo));
-            chart
-                .draw_series(std::iter::once(Rectangle::new(rect, c.filled())))
-                .map_err(|e| e.to_string())?;
-        } else {
-            let (c, letter) = status_mark(&p.status);
-            let at = chart.backend_coord(&(i, j));
-            abs.draw(&Label::new(at, letter, 14.0).align(Align::Centre).colour(c))
-                .map_err(|e| e.to_string())?;
+        match log_residual(p) {
+            Some(v) => {
+                let c = ramp((v - lo) / (hi - lo));
+                chart
+                    .draw_series(std::iter::once(Rectangle::new(rect, c.filled())))
+                    .map_err(|e| e.to_string())?;
+            }
+            None => mark(abs, chart.backend_coord(&(i, j)), &p.status, 14.0)?,
         }
     }
     Ok(())
@@ -205,12 +222,7 @@ fn scatter(
     };
     let pad = 0.08 * (hi - lo);
     let (y0, y1) = (lo - pad, hi + 2.0 * pad);
-    let mut chart = ChartBuilder::on(area)
-        .margin(10)
-        .x_label_area_size(50)
-        .y_label_area_size(70)
-        .build_cartesian_2d(x0..x1, y0..y1)
-        .map_err(|e| e.to_string())?;
+    let mut chart = chart_on(area, x0..x1, y0..y1)?;
     chart
         .configure_mesh()
         .x_desc(labels.0)
@@ -220,18 +232,20 @@ fn scatter(
         .draw()
         .map_err(|e| e.to_string())?;
     for p in points {
-        if p.status == "completed" && p.z > 0.0 && p.z.is_finite() {
-            let v = p.z.log10();
-            let c = ramp((v - lo) / (hi - lo));
-            chart
-                .draw_series(std::iter::once(Circle::new((p.x, v), 3, c.filled())))
-                .map_err(|e| e.to_string())?;
-        } else {
+        match log_residual(p) {
+            Some(v) => {
+                let c = ramp((v - lo) / (hi - lo));
+                chart
+                    .draw_series(std::iter::once(Circle::new((p.x, v), 3, c.filled())))
+                    .map_err(|e| e.to_string())?;
+            }
             // Runs without a residual sit along the top, marked by their status.
-            let (c, letter) = status_mark(&p.status);
-            let at = chart.backend_coord(&(p.x, hi + 1.3 * pad));
-            abs.draw(&Label::new(at, letter, 12.0).align(Align::Centre).colour(c))
-                .map_err(|e| e.to_string())?;
+            None => mark(
+                abs,
+                chart.backend_coord(&(p.x, hi + 1.3 * pad)),
+                &p.status,
+                12.0,
+            )?,
         }
     }
     Ok(())
