@@ -5,19 +5,16 @@ use std::io::Read;
 use std::path::{Path, PathBuf};
 use std::process::{Command, Output, Stdio};
 
+mod common;
+
 fn iivs() -> Command {
-    let mut c = Command::new(env!("CARGO_BIN_EXE_iivs"));
+    let mut c = common::iivs();
     c.current_dir(env!("CARGO_MANIFEST_DIR"));
     c
 }
 
 fn tmp(name: &str) -> PathBuf {
-    let d = PathBuf::from(env!("CARGO_TARGET_TMPDIR"))
-        .join("cli_faults")
-        .join(name);
-    let _ = std::fs::remove_dir_all(&d);
-    std::fs::create_dir_all(&d).unwrap();
-    d
+    common::scratch_dir("cli_faults", name)
 }
 
 fn failed_cleanly(o: &Output, must_contain: &[&str]) {

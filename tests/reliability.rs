@@ -3,22 +3,16 @@
 
 use std::path::{Path, PathBuf};
 use std::process::Command;
+
+mod common;
+use common::iivs;
 use std::sync::atomic::{AtomicBool, Ordering};
 use std::time::{Duration, Instant};
 
 use iivs::sim::{simulate, RunControl, Scenario, Status, Verdict, DEFAULT_SCENARIO};
 
-fn iivs() -> Command {
-    Command::new(env!("CARGO_BIN_EXE_iivs"))
-}
-
 fn tmp(name: &str) -> PathBuf {
-    let d = Path::new(env!("CARGO_TARGET_TMPDIR"))
-        .join("reliability")
-        .join(name);
-    let _ = std::fs::remove_dir_all(&d);
-    std::fs::create_dir_all(&d).unwrap();
-    d
+    common::scratch_dir("reliability", name)
 }
 
 fn scenario(sets: &[&str]) -> Result<Scenario, String> {

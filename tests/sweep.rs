@@ -2,7 +2,9 @@
 //! whole, failed runs kept as rows, and the CLI's merge that names what is missing.
 
 use std::path::{Path, PathBuf};
-use std::process::Command;
+
+mod common;
+use common::iivs;
 
 use iivs::sweep::{csv, run_sweep, BaseScenario, Shard, SweepOptions, SweepRow, SweepSpec, Vary};
 
@@ -73,17 +75,8 @@ fn the_same_seed_gives_the_same_csv_with_one_and_two_threads_and_shards_concaten
     assert_ne!(other.values(4), spec.values(4));
 }
 
-fn iivs() -> Command {
-    Command::new(env!("CARGO_BIN_EXE_iivs"))
-}
-
 fn tmp(name: &str) -> PathBuf {
-    let d = Path::new(env!("CARGO_TARGET_TMPDIR"))
-        .join("sweep")
-        .join(name);
-    let _ = std::fs::remove_dir_all(&d);
-    std::fs::create_dir_all(&d).unwrap();
-    d
+    common::scratch_dir("sweep", name)
 }
 
 /// The CSV without its wall_seconds column.

@@ -1,4 +1,5 @@
-//! Shared helpers of the integration tests: robot paths and Pinocchio reference data.
+//! Shared helpers of the integration tests: robot paths, Pinocchio reference data, the binary
+//! and scratch folders.
 #![allow(dead_code)]
 
 use std::path::PathBuf;
@@ -88,4 +89,19 @@ pub mod k_oracle {
             matrix3(t.rotation.to_rotation_matrix().matrix()),
         )
     }
+}
+
+/// The `iivs` binary of this build.
+pub fn iivs() -> std::process::Command {
+    std::process::Command::new(env!("CARGO_BIN_EXE_iivs"))
+}
+
+/// A fresh, empty folder `group/name` under the build's temporary directory.
+pub fn scratch_dir(group: &str, name: &str) -> PathBuf {
+    let d = PathBuf::from(env!("CARGO_TARGET_TMPDIR"))
+        .join(group)
+        .join(name);
+    let _ = std::fs::remove_dir_all(&d);
+    std::fs::create_dir_all(&d).unwrap();
+    d
 }
