@@ -101,10 +101,15 @@ pub type CliResult = Result<(), Box<dyn std::error::Error>>;
 
 /// The progress bar at fraction `f`, redrawn in place on stderr.
 pub(crate) fn draw_progress(f: f64) {
+    draw_progress_with(f, "");
+}
+
+/// [`draw_progress`] followed by `detail` (counts, rate, ETA).
+pub(crate) fn draw_progress_with(f: f64, detail: &str) {
     let width = 40;
     let n = ((f.clamp(0.0, 1.0)) * width as f64) as usize;
     eprint!(
-        "\r  [{}{}] {:5.1}%",
+        "\r  [{}{}] {:5.1}%{detail}",
         "#".repeat(n),
         " ".repeat(width - n),
         100.0 * f

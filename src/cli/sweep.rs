@@ -232,13 +232,9 @@ impl Progress {
         let elapsed = self.started.elapsed().as_secs_f64();
         let rate = done as f64 / elapsed.max(1e-9);
         let eta = (total - done.min(total)) as f64 / rate.max(1e-9);
-        let width = 30;
-        let n = (done * width) / total.max(1);
-        eprint!(
-            "\r  [{}{}] {done}/{total} runs, {rate:.1} runs/s, ETA {:.0} s   ",
-            "#".repeat(n),
-            " ".repeat(width - n),
-            eta
+        super::draw_progress_with(
+            done as f64 / total.max(1) as f64,
+            &format!(", {done}/{total} runs, {rate:.1} runs/s, ETA {eta:.0} s   "),
         );
     }
 
