@@ -35,7 +35,7 @@ impl Positions {
 }
 
 /// max that keeps a NaN (f64::max drops it: a NaN torque would read as 0).
-pub(crate) fn nan_max(a: f64, b: f64) -> f64 {
+fn nan_max(a: f64, b: f64) -> f64 {
     if a.is_nan() || b.is_nan() {
         f64::NAN
     } else {
