@@ -24,7 +24,7 @@ fn isometry(x: &Se3) -> kna::Isometry3<f64> {
 /// A moving joint as a k node: same name, axis, placement in its parent and limits (none where
 /// either is infinite, as for a continuous joint).
 fn joint_node(joint: &Joint) -> k::Node<f64> {
-    let axis = kna::Unit::new_normalize(kna::Vector3::from_column_slice(joint.axis.as_slice()));
+    let axis = kna::Unit::new_normalize(kna::Vector3::from_column_slice(joint.axis().as_slice()));
     let joint_type = match joint.kind {
         JointKind::Prismatic => k::JointType::Linear { axis },
         _ => k::JointType::Rotational { axis },

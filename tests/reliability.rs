@@ -360,7 +360,7 @@ fn urdfs_that_must_be_refused_are_refused_and_a_huge_axis_is_a_direction() {
     assert_ne!(huge, text);
     let a = iivs::Model::from_urdf_str(&text).unwrap();
     let b = iivs::Model::from_urdf_str(&huge).unwrap();
-    assert_eq!(a.joints[0].axis, b.joints[0].axis);
+    assert_eq!(a.joints[0].axis(), b.joints[0].axis());
 }
 
 #[test]

@@ -26,15 +26,18 @@ pub fn crba<'d>(
         data.o_s[i] = joint.world_subspace(o_m_i);
         data.o_yc[i] = OriginInertia::from_inertia_in(&model.inertias[i], o_m_i);
     }
-    for i in (0..model.nv()).rev() {
+    let nv = model.nv();
+    // Column-major nv x nv: (r, c) at r + c nv (a slice, not the matrix's two-index checks).
+    let m = data.m.as_mut_slice();
+    for i in (0..nv).rev() {
         // The composite body's momentum when joint i moves at unit rate.
         let f = data.o_yc[i].mul_motion(&data.o_s[i]);
-        data.m[(i, i)] = data.o_s[i].dot(&f);
+        m[i + i * nv] = data.o_s[i].dot(&f);
         let mut j = i;
         while let Some(p) = model.joints[j].parent {
             let mji = data.o_s[p].dot(&f);
-            data.m[(p, i)] = mji;
-            data.m[(i, p)] = mji;
+            m[p + i * nv] = mji;
+            m[i + p * nv] = mji;
             j = p;
         }
         if let Some(p) = model.joints[i].parent {

@@ -31,7 +31,7 @@ fn world_axes(model: &Model, o: &mut String) -> std::fmt::Result {
     }
     writeln!(o, "world axes at the zero pose (q = 0):")?;
     for (i, j) in model.joints.iter().enumerate() {
-        let a = data.o_m_i[i].rot * j.axis.into_inner();
+        let a = data.o_m_i[i].rot * j.axis().into_inner();
         writeln!(
             o,
             "  {i:>2} {:<24} ({:+.3}, {:+.3}, {:+.3})",

@@ -36,13 +36,26 @@ pub struct JointLimits {
     pub velocity: f64,
 }
 
+impl JointLimits {
+    /// No limit of any kind.
+    pub const UNLIMITED: JointLimits = JointLimits {
+        lower: f64::NEG_INFINITY,
+        upper: f64::INFINITY,
+        effort: f64::INFINITY,
+        velocity: f64::INFINITY,
+    };
+}
+
 /// A moving joint of the tree. Its frame is the body frame of the link it carries.
 #[derive(Clone, Debug)]
 pub struct Joint {
     pub name: String,
     pub kind: JointKind,
-    /// Unit axis in the joint frame.
-    pub axis: Unit<Vector3<f64>>,
+    /// Unit axis in the joint frame (read with [`Joint::axis`]; private so that the
+    /// classification below, which every algorithm reads per joint and call, cannot go stale).
+    axis: Unit<Vector3<f64>>,
+    /// `Some((k, sign))` when `axis` is `sign * e_k` (see [`Joint::aligned_axis`]).
+    aligned: Option<(usize, f64)>,
     /// The parent joint (`None`: the fixed base).
     pub parent: Option<usize>,
     /// Placement of this joint's frame in its parent joint's frame at q = 0.
@@ -55,6 +68,35 @@ pub struct Joint {
 }
 
 impl Joint {
+    /// A joint of `kind` about (or along) `axis`, which is normalised; an axis with no direction
+    /// (zero or not finite) is the loader's to refuse, and gives a joint that moves nothing useful.
+    pub fn new(
+        name: impl Into<String>,
+        kind: JointKind,
+        axis: Vector3<f64>,
+        parent: Option<usize>,
+        placement: Se3,
+    ) -> Self {
+        let axis = Unit::new_normalize(axis);
+        Self {
+            name: name.into(),
+            kind,
+            aligned: classify_axis(&axis),
+            axis,
+            parent,
+            placement,
+            limits: JointLimits::UNLIMITED,
+            child_link: String::new(),
+            mimic: None,
+        }
+    }
+
+    /// The unit axis in the joint frame.
+    #[inline]
+    pub fn axis(&self) -> &Unit<Vector3<f64>> {
+        &self.axis
+    }
+
     /// The motion subspace S (a unit twist in the joint frame).
     #[inline]
     pub fn subspace(&self) -> Motion {
@@ -67,20 +109,11 @@ impl Joint {
     /// `Some((k, sign))` when the axis is `sign * e_k`, a coordinate axis of the joint frame (most
     /// URDF axes are), which the algorithms exploit: a rotation about it mixes two columns of the
     /// placement's rotation, and its world direction is a column of the joint's world rotation.
+    // Cached at construction: testing the components on every call cost about 30 instructions
+    // per joint in each algorithm (two calls per joint in CRBA).
     #[inline]
     pub fn aligned_axis(&self) -> Option<(usize, f64)> {
-        let a = self.axis.as_ref();
-        let (x, y, z) = (a.x, a.y, a.z);
-        let k = if y == 0.0 && z == 0.0 {
-            0
-        } else if x == 0.0 && z == 0.0 {
-            1
-        } else if x == 0.0 && y == 0.0 {
-            2
-        } else {
-            return None;
-        };
-        (a[k].abs() == 1.0).then_some((k, a[k]))
+        self.aligned
     }
 
     /// The joint's own motion at coordinate `q`.
@@ -145,6 +178,21 @@ impl Joint {
             _ => Motion::new(o_m_i.trans.cross(&axis), axis),
         }
     }
+}
+
+/// `Some((k, sign))` when the unit axis `a` is exactly `sign * e_k`.
+fn classify_axis(a: &Unit<Vector3<f64>>) -> Option<(usize, f64)> {
+    let (x, y, z) = (a.x, a.y, a.z);
+    let k = if y == 0.0 && z == 0.0 {
+        0
+    } else if x == 0.0 && z == 0.0 {
+        1
+    } else if x == 0.0 && y == 0.0 {
+        2
+    } else {
+        return None;
+    };
+    (a[k].abs() == 1.0).then_some((k, a[k]))
 }
 
 /// One URDF link's share of a joint body: its name and its inertia in the joint frame.

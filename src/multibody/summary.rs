@@ -26,7 +26,7 @@ pub fn summary(model: &Model) -> String {
         let parent = j
             .parent
             .map_or("base".to_string(), |p| model.joints[p].name.clone());
-        let a = j.axis;
+        let a = *j.axis();
         let l = &j.limits;
         let _ = writeln!(
             s,

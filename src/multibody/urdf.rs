@@ -3,7 +3,7 @@
 use std::collections::HashMap;
 use std::path::Path;
 
-use nalgebra::{Matrix3, SymmetricEigen, Unit, Vector3};
+use nalgebra::{Matrix3, SymmetricEigen, Vector3};
 
 use super::model::{BodyPart, Frame, Joint, JointKind, JointLimits, Model};
 use crate::error::ModelError;
@@ -502,16 +502,11 @@ impl<'a> Builder<'a> {
             ));
         }
         let index = self.model.joints.len();
-        self.model.joints.push(Joint {
-            name: j.name.clone(),
-            kind,
-            axis: Unit::new_normalize(axis),
-            parent: carrier,
-            placement: origin,
-            limits,
-            child_link: j.child.link.clone(),
-            mimic,
-        });
+        let mut joint = Joint::new(j.name.clone(), kind, axis, carrier, origin);
+        joint.limits = limits;
+        joint.child_link = j.child.link.clone();
+        joint.mimic = mimic;
+        self.model.joints.push(joint);
         self.model.inertias.push(Inertia::zero());
         self.model.body_parts.push(Vec::new());
         Ok((child, Some(index), Se3::identity()))

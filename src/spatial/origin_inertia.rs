@@ -56,7 +56,7 @@ impl OriginInertia {
         let c = m.act_point(&i.com);
         let mc = c * i.mass;
         let d = mc.dot(&c);
-        let ri = m.rot * i.inertia;
+        let ri = rotated_columns(&m.rot, &i.inertia);
         let mut rot = Matrix3::zeros();
         for a in 0..3 {
             for b in a..3 {
@@ -126,6 +126,21 @@ impl OriginInertia {
     }
 }
 
+/// `R I` for a symmetric `I`: with `I` diagonal (most URDF inertias: their off-diagonal terms
+/// are zero), `R` with its columns scaled, 9 products instead of 27.
+#[inline(always)]
+fn rotated_columns(r: &Matrix3<f64>, i: &Matrix3<f64>) -> Matrix3<f64> {
+    if i[(0, 1)] == 0.0 && i[(0, 2)] == 0.0 && i[(1, 2)] == 0.0 {
+        let mut ri = *r;
+        for k in 0..3 {
+            ri.column_mut(k).scale_mut(i[(k, k)]);
+        }
+        ri
+    } else {
+        r * i
+    }
+}
+
 impl std::ops::AddAssign for OriginInertia {
     #[inline]
     fn add_assign(&mut self, o: OriginInertia) {
@@ -171,6 +186,20 @@ mod tests {
         let v = Motion::from_vector(&Vector6::new(0.1, -0.4, 0.2, 0.7, -0.3, 0.5));
         let f = o.mul_motion(&v).to_vector() - i.mul_motion(&v).to_vector();
         assert!(f.abs().max() < 1e-14);
+    }
+
+    #[test]
+    fn a_diagonal_inertia_takes_the_short_path_to_the_same_result() {
+        let i = Inertia::new(
+            1.7,
+            Vector3::new(-0.2, 0.05, 0.4),
+            Matrix3::from_diagonal(&Vector3::new(0.3, 0.2, 0.1)),
+        );
+        let x = placement();
+        let direct = OriginInertia::from_inertia_in(&i, &x).matrix();
+        let moved = OriginInertia::from_inertia(&i).transformed(&x).matrix();
+        assert!((direct - moved).abs().max() < 1e-14);
+        assert!((direct - i.transformed(&x).matrix()).abs().max() < 1e-14);
     }
 
     #[test]

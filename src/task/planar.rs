@@ -983,7 +983,7 @@ fn joint_normal(
     tol: f64,
 ) -> Result<(Vector3<f64>, bool), TaskError> {
     forward_kinematics(model, data, q)?;
-    let axis = |i: usize| data.o_m_i[i].rot * model.joints[i].axis.into_inner();
+    let axis = |i: usize| data.o_m_i[i].rot * model.joints[i].axis().into_inner();
     let (a0, a1) = (axis(0), axis(1));
     let rot = |i: usize| model.joints[i].kind != JointKind::Prismatic;
     match (rot(0), rot(1)) {
