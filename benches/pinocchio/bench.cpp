@@ -271,6 +271,17 @@ double time_ns(const F& f, const std::vector<State>& states, int reps, double mi
   return per_call[per_call.size() / 2];
 }
 
+// Makes `calls` calls of f, cycling through the states, and nothing else: with --count, the
+// one function callgrind counts (benches/callgrind.sh --pinocchio toggles collection on it).
+template <class F>
+__attribute__((noinline)) void counted_calls(const F& f, const std::vector<State>& states, std::size_t calls) {
+  std::size_t k = 0;
+  for (std::size_t i = 0; i < calls; ++i) {
+    f(states[k]);
+    if (++k == states.size()) k = 0;
+  }
+}
+
 std::string json_str(const std::string& s) {
   std::string out = "\"";
   for (char c : s) {
@@ -289,10 +300,14 @@ int main(int argc, char** argv) {
   }
   int reps = 15;
   double min_ms = 20.0;
+  std::string count_op;  // --count OP: make --calls N calls of OP only, untimed (for callgrind)
+  std::size_t count_calls = 400;
   for (int i = 3; i < argc; ++i) {
     const std::string a = argv[i];
     if (a == "--reps" && i + 1 < argc) reps = std::atoi(argv[++i]);
     else if (a == "--min-ms" && i + 1 < argc) min_ms = std::atof(argv[++i]);
+    else if (a == "--count" && i + 1 < argc) count_op = argv[++i];
+    else if (a == "--calls" && i + 1 < argc) count_calls = std::strtoul(argv[++i], nullptr, 10);
     else fail("unknown argument " + a);
   }
 
@@ -314,6 +329,10 @@ int main(int argc, char** argv) {
   bool first = true;
   // Times one algorithm; the lambda is a template argument, so the call is inlined.
   auto record = [&](const char* name, const auto& f) {
+    if (!count_op.empty()) {
+      if (count_op == name) counted_calls(f, states, count_calls);
+      return;
+    }
     double best = 0.0;
     const double ns = time_ns(f, states, reps, min_ms, &best);
     // keep the results observable
@@ -339,6 +358,10 @@ int main(int argc, char** argv) {
     pin::getFrameJacobianTimeVariation(m, d, fid, pin::LOCAL_WORLD_ALIGNED, dJ);
   });
 
+  if (!count_op.empty()) {
+    std::cout << "{\"counted\": " << json_str(count_op) << ", \"calls\": " << count_calls << "}" << std::endl;
+    return 0;
+  }
   std::cout << "{\"urdf\": " << json_str(L.urdf) << ", \"robot\": " << json_str(L.robot)
             << ", \"link\": " << json_str(L.link) << ", \"nq\": " << m.nq << ", \"nv\": " << m.nv
             << ", \"pinocchio_version\": " << json_str(PINOCCHIO_VERSION) << ", \"states\": " << json_str(argv[2])

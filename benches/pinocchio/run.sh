@@ -42,31 +42,14 @@ robot="$(basename "$urdf" .urdf)"
 build="$here/build"
 mkdir -p "$build"
 
-# The cmeel prefix holds the headers of pin, cmeel-eigen and cmeel-boost.
-prefix="$("$PYTHON" -c 'import cmeel, os; print(os.path.join(os.path.dirname(os.path.dirname(cmeel.__file__)), "cmeel.prefix"))' 2>/dev/null || true)"
-if [[ -z "$prefix" || ! -d "$prefix/include/pinocchio" ]]; then
-  prefix="$("$PYTHON" -c 'import sysconfig, os; print(os.path.join(sysconfig.get_paths()["purelib"], "cmeel.prefix"))')"
-fi
-for d in pinocchio eigen3/Eigen boost; do
-  [[ -e "$prefix/include/$d" ]] || { echo "run.sh: $prefix/include/$d not found (pip install pin cmeel-eigen)" >&2; exit 1; }
-done
-
 # 1. model + states
 cd "$repo"
 "$PYTHON" "$here/export_model.py" "$urdf" "${link_args[@]}" \
   --model-out "$build/model_$robot.txt" --states-out "$here/states_$robot.csv"
 
-# 2. compile (header-only; the defines are those Pinocchio's CMake config exports)
+# 2. compile (once; see compile.sh)
 exe="$build/bench"
-if [[ ! -x "$exe" || "$here/bench.cpp" -nt "$exe" ]]; then
-  echo "run.sh: compiling bench.cpp" >&2
-  "$CXX" -std=c++17 -O3 -march=native -DNDEBUG \
-    -DBOOST_MPL_LIMIT_LIST_SIZE=30 -DBOOST_MPL_LIMIT_VECTOR_SIZE=30 \
-    -DBOOST_MPL_CFG_NO_PREPROCESSED_HEADERS -DBOOST_FUSION_INVOKE_MAX_ARITY=12 \
-    -isystem "$prefix/include" -isystem "$prefix/include/eigen3" \
-    "$here/bench.cpp" -o "$exe.tmp"
-  mv "$exe.tmp" "$exe"
-fi
+PYTHON="$PYTHON" CXX="$CXX" "$here/compile.sh" native "$exe"
 
 # 3. run (states path relative to the repository, as the Rust side names it)
 "$exe" "$build/model_$robot.txt" "benches/pinocchio/states_$robot.csv" "${bench_args[@]}" \
