@@ -29,7 +29,9 @@ pub(crate) fn placement_step(model: &Model, data: &mut Data, q: &[f64], i: usize
 /// World twists, subspaces and subspace derivatives of joint `i` (`o_v`, `o_s`, `o_sdot`), its
 /// placement and its parent's twist being up to date: `o_v_i = o_v_parent + o_s_i v_i` and
 /// `o_sdot_i = o_v_i x o_s_i` (the subspace moves with its body).
-#[inline]
+// Always inlined: once the joint axis was cached, the compiler called it out of line from the
+// Jacobians' support kinematics (jacobian_dot on Panda: 4588 -> 4815 instructions).
+#[inline(always)]
 fn world_velocity_step(model: &Model, data: &mut Data, v: &[f64], i: usize) {
     let joint = &model.joints[i];
     let o_s = joint.world_subspace(&data.o_m_i[i]);
