@@ -68,8 +68,9 @@ pub struct Joint {
 }
 
 impl Joint {
-    /// A joint of `kind` about (or along) `axis`, which is normalised; an axis with no direction
-    /// (zero or not finite) is the loader's to refuse, and gives a joint that moves nothing useful.
+    /// A joint of `kind` about (or along) `axis`, normalised here, with no limits, no child link
+    /// name and no mimic (set those fields after). `axis` must be finite and non-zero: the URDF
+    /// loader refuses any other before it builds a joint, and a zero axis here gives NaN.
     pub fn new(
         name: impl Into<String>,
         kind: JointKind,
