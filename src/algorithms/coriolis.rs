@@ -1,9 +1,9 @@
-use nalgebra::{DMatrix, Matrix3, Matrix6};
+use nalgebra::DMatrix;
 
 use super::kinematics::{world_velocities, world_velocities_at_placements};
 use crate::error::DynamicsError;
 use crate::multibody::{Data, Model};
-use crate::spatial::{skew, Force, Motion, OriginInertia};
+use crate::spatial::{BodyCoriolis, Motion, OriginInertia};
 
 /// The Coriolis matrix `C(q, v)` with `C v` the Coriolis and centrifugal torques and
 /// `dM/dt = C + C^T` (so `dM/dt - 2C` is skew-symmetric, the property used after (30)).
@@ -42,25 +42,25 @@ fn coriolis_passes(model: &Model, data: &mut Data) {
     for i in 0..n {
         let inertia = OriginInertia::from_inertia_in(&model.inertias[i], &data.o_m_i[i]);
         data.o_yc[i] = inertia;
-        data.o_bc[i] = body_coriolis(&data.o_v[i], &inertia);
+        data.o_bc[i] = BodyCoriolis::new(&data.o_v[i], &inertia);
     }
+    // Column-major n x n: (r, c) at r + c n.
+    let c = data.c.as_mut_slice();
     for i in (0..n).rev() {
         let s_i = data.o_s[i];
-        let sd_i = data.o_sdot[i];
-        let s_iv = s_i.to_vector();
         let ic = &data.o_yc[i];
         let bc = &data.o_bc[i];
         // Row i against ancestors j (and j = i): C_ji = S_j . (Ic_i Sdot_i + Bc_i S_i),
-        // C_ij = (Ic_i S_i) . Sdot_j + (Bc_i^T S_i) . S_j.
-        let f1 = ic.mul_motion(&sd_i) + Force::from_vector(&(bc * s_iv));
+        // C_ij = (Ic_i S_i) . Sdot_j + (Bc_i^T S_i) . S_j (whose linear half is zero).
+        let f1 = ic.mul_motion(&data.o_sdot[i]) + bc.mul_motion(&s_i);
         let f2 = ic.mul_motion(&s_i);
-        let f3 = Force::from_vector(&bc.tr_mul(&s_iv));
-        data.c[(i, i)] = s_i.dot(&f1);
+        let f3 = bc.tr_mul_angular(&s_i);
+        c[i + i * n] = s_i.dot(&f1);
         let mut j = i;
         while let Some(p) = model.joints[j].parent {
             let (s_p, sd_p) = (&data.o_s[p], &data.o_sdot[p]);
-            data.c[(p, i)] = s_p.dot(&f1);
-            data.c[(i, p)] = sd_p.dot(&f2) + s_p.dot(&f3);
+            c[p + i * n] = s_p.dot(&f1);
+            c[i + p * n] = sd_p.dot(&f2) + s_p.angular.dot(&f3);
             j = p;
         }
         if let Some(p) = model.joints[i].parent {
@@ -71,28 +71,9 @@ fn coriolis_passes(model: &Model, data: &mut Data) {
     }
 }
 
-/// `B = 1/2 [ (v x*) I - I (v x) + (I v) x-bar ]` for a body of world inertia `I` and twist `v`,
-/// by 3x3 blocks. `I` is symmetric and `(v x*) = -(v x)^T`, so `(v x*) I - I (v x) = A + A^T`
-/// with `A = (v x*) I`; with `I = [[m 1, -H], [H, I_o]]` (`H = [h]x`) and `v = (v, w)`,
-/// `V = [v]x`, `W = [w]x`: `A = [[m W, -W H], [m V + W H, W I_o - V H]]`, whose upper left block
-/// is skew and drops out of `A + A^T`. With the momentum `(k_l, k_a) = I v`,
-/// `(I v) x-bar = [[0, -[k_l]x], [-[k_l]x, -[k_a]x]]`.
-pub(crate) fn body_coriolis(v: &Motion, inertia: &OriginInertia) -> Matrix6<f64> {
-    let vx = skew(&v.linear);
-    let wx = skew(&v.angular);
-    let hx = skew(&inertia.h);
-    let k = inertia.mul_motion(v);
-    let (klx, kax) = (skew(&k.linear), skew(&k.angular));
-    let wh = wx * hx;
-    let a12: Matrix3<f64> = -wh;
-    let a21: Matrix3<f64> = vx * inertia.mass + wh;
-    let a22: Matrix3<f64> = wx * inertia.rot - vx * hx;
-    let mut b = Matrix6::zeros();
-    b.fixed_view_mut::<3, 3>(0, 3)
-        .copy_from(&((a12 + a21.transpose() - klx) * 0.5));
-    b.fixed_view_mut::<3, 3>(3, 0)
-        .copy_from(&((a21 + a12.transpose() - klx) * 0.5));
-    b.fixed_view_mut::<3, 3>(3, 3)
-        .copy_from(&((a22 + a22.transpose() - kax) * 0.5));
-    b
+/// The Coriolis factor `B` of a body of world inertia `inertia` moving with twist `v`
+/// ([`BodyCoriolis`]).
+#[inline]
+pub(crate) fn body_coriolis(v: &Motion, inertia: &OriginInertia) -> BodyCoriolis {
+    BodyCoriolis::new(v, inertia)
 }

@@ -99,6 +99,8 @@ fn collect_support(model: &Model, data: &mut Data, joint: Option<usize>) {
 /// Placements (and, given `v`, world twists, subspaces and their derivatives; without `v`, the
 /// world subspaces only) of the joints that move `joint`'s body, and of no other joint; the
 /// support is left in `data.path`.
+// Always inlined: each caller passes `v` as a constant, so the per-joint branch on it folds away.
+#[inline(always)]
 pub(crate) fn support_kinematics(
     model: &Model,
     data: &mut Data,

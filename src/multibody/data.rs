@@ -3,7 +3,7 @@ use nalgebra::{DMatrix, DVector, Matrix6, Matrix6xX, Vector6};
 use super::Model;
 use nalgebra::Vector3;
 
-use crate::spatial::{Force, Motion, OriginInertia, Se3};
+use crate::spatial::{BodyCoriolis, Force, Motion, OriginInertia, Se3};
 
 /// Every buffer the algorithms write. Create one per model (and per thread) with [`Data::new`];
 /// after that no algorithm allocates.
@@ -52,7 +52,8 @@ pub struct Data {
     pub(crate) subtree_moment: Vec<Vector3<f64>>,
     /// The joints that move one frame, base first (capacity nv, so filling it never allocates).
     pub(crate) path: Vec<usize>,
-    pub(crate) o_bc: Vec<Matrix6<f64>>,
+    /// Composite Coriolis factors of the subtrees (Coriolis matrix).
+    pub(crate) o_bc: Vec<BodyCoriolis>,
     pub(crate) ia: Vec<Matrix6<f64>>,
     pub(crate) pa: Vec<Vector6<f64>>,
     pub(crate) u: Vec<Vector6<f64>>,
@@ -88,7 +89,7 @@ impl Data {
             subtree_mass: vec![0.0; n],
             subtree_moment: vec![Vector3::zeros(); n],
             path: Vec::with_capacity(n),
-            o_bc: vec![Matrix6::zeros(); n],
+            o_bc: vec![BodyCoriolis::zero(); n],
             ia: vec![Matrix6::zeros(); n],
             pa: vec![Vector6::zeros(); n],
             u: vec![Vector6::zeros(); n],

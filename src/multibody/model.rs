@@ -1,4 +1,4 @@
-use nalgebra::{Unit, Vector3};
+use nalgebra::{Matrix3, Unit, Vector3};
 
 use crate::spatial::{Inertia, Motion, Se3};
 
@@ -143,18 +143,16 @@ impl Joint {
             (_, Some((k, sign))) => {
                 let (s, c) = crate::spatial::trig::sin_cos(sign * q);
                 // R_k(q) maps e_i to c e_i + s e_j and e_j to -s e_i + c e_j ((k, i, j) cyclic).
-                let mut rot = p.rot;
-                let mut turn = |i: usize, j: usize| {
-                    let (ci, cj) = (p.rot.column(i), p.rot.column(j));
-                    rot.set_column(i, &(ci * c + cj * s));
-                    rot.set_column(j, &(cj * c - ci * s));
+                // Each arm builds the matrix by value from constant columns: written through
+                // `set_column(i, ..)`, the three arms were merged into one with computed offsets
+                // and the rotation made a round trip through the stack.
+                let r = &p.rot;
+                let (p0, p1, p2) = (r.column(0), r.column(1), r.column(2));
+                let rot = match k {
+                    0 => Matrix3::from_columns(&[p0.into(), p1 * c + p2 * s, p2 * c - p1 * s]),
+                    1 => Matrix3::from_columns(&[p0 * c - p2 * s, p1.into(), p2 * c + p0 * s]),
+                    _ => Matrix3::from_columns(&[p0 * c + p1 * s, p1 * c - p0 * s, p2.into()]),
                 };
-                // One branch per axis, so that each has constant column indices.
-                match k {
-                    0 => turn(1, 2),
-                    1 => turn(2, 0),
-                    _ => turn(0, 1),
-                }
                 Se3 {
                     rot,
                     trans: p.trans,

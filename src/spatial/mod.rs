@@ -3,6 +3,7 @@
 //! Spatial vectors are ordered `[linear; angular]`. A [`Se3`] `aMb` maps coordinates of frame `b`
 //! into frame `a`: `p_a = R p_b + t`. `act` moves a quantity from `b` to `a`, `act_inv` back.
 
+mod body_coriolis;
 mod force;
 mod inertia;
 mod motion;
@@ -10,6 +11,7 @@ mod origin_inertia;
 mod se3;
 pub mod trig;
 
+pub use body_coriolis::BodyCoriolis;
 pub use force::Force;
 pub use inertia::Inertia;
 pub use motion::Motion;

@@ -856,7 +856,7 @@ impl PlanarTask {
             for part in parts {
                 let inertia = OriginInertia::from_inertia_in(&part.inertia, &data.o_m_i[c]);
                 let body = &mut st.bodies[k];
-                body.coriolis = body_coriolis(&data.o_v[c], &inertia);
+                body.coriolis = body_coriolis(&data.o_v[c], &inertia).matrix();
                 body.inertia = inertia.matrix();
                 k += 1;
             }
