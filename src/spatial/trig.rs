@@ -8,6 +8,8 @@
 //! fdlibm kernels' coefficients). Beyond |x| = 1e5 rad, or for non-finite x, the C library's
 //! full-range reduction is used instead.
 
+use wide::f64x2;
+
 /// pi/2 in three parts: PIO2_A + PIO2_B + PIO2_C = pi/2 to about 1e-40.
 const PIO2_A: f64 = 1.5707963267341256;
 const PIO2_B: f64 = 6.077100506506192e-11;
@@ -51,28 +53,53 @@ pub fn sin_cos(x: f64) -> (f64, f64) {
     let k = t - ROUND_MAGIC;
     let r = ((x - k * PIO2_A) - k * PIO2_B) - k * PIO2_C;
     let z = r * r;
-    let sp = S[0] + z * (S[1] + z * (S[2] + z * (S[3] + z * (S[4] + z * S[5]))));
+    // Both polynomials at once, lane 0 sin's and lane 1 cos's (the same operations in the same
+    // order as one at a time, so the same bits).
+    let zz = f64x2::new([z, z]);
+    let mut p = SC[5];
+    for coefficients in SC[..5].iter().rev() {
+        p = p * zz + *coefficients;
+    }
+    let [sp, cp] = p.to_array();
     let s = r + r * z * sp;
-    let cp = C[0] + z * (C[1] + z * (C[2] + z * (C[3] + z * (C[4] + z * C[5]))));
     // 1 - z/2 + z^2 cp, with the rounding of 1 - z/2 recovered (fdlibm's trick) so that cos
     // keeps its last bits near r = pi/4.
     let hz = 0.5 * z;
     let w = 1.0 - hz;
     let c = w + (((1.0 - w) - hz) + z * z * cp);
-    // (sin x, cos x) = (s, c), (c, -s), (-s, -c) or (-c, s) for k = 0, 1, 2, 3 (mod 4), chosen
-    // without branches (random joint angles would mispredict them): swap for odd k, then flip
-    // the sign bit of sin when bit 1 of k is set, and of cos when bit 1 of k + 1 is.
-    let swap = 0u64.wrapping_sub(quadrant & 1);
-    let (sb, cb) = (s.to_bits(), c.to_bits());
-    let sin = (sb & !swap) | (cb & swap);
-    let cos = (cb & !swap) | (sb & swap);
-    let sin_flip = (quadrant & 2) << 62;
-    let cos_flip = (quadrant.wrapping_add(1) & 2) << 62;
-    (
-        f64::from_bits(sin ^ sin_flip),
-        f64::from_bits(cos ^ cos_flip),
-    )
+    // (sin x, cos x) = (s, c), (c, -s), (-s, -c) or (-c, s) for k = 0, 1, 2, 3 (mod 4): a sum
+    // of s and c weighted by 0 and +-1 from a table, without branches (random joint angles would
+    // mispredict them). Products by 0 and 1 are exact, so the result is s, c or their negation.
+    let quadrant = (quadrant & 3) as usize;
+    let sc = f64x2::new([s, s]) * FROM_S[quadrant] + f64x2::new([c, c]) * FROM_C[quadrant];
+    let [sin, cos] = sc.to_array();
+    (sin, cos)
 }
+
+/// `(S_i, C_i)`, the two polynomials' coefficients side by side.
+const SC: [f64x2; 6] = {
+    let mut sc = [f64x2::new([0.0, 0.0]); 6];
+    let mut i = 0;
+    while i < 6 {
+        sc[i] = f64x2::new([S[i], C[i]]);
+        i += 1;
+    }
+    sc
+};
+
+/// Per quadrant `k mod 4`, the weights of `s` and of `c` in `(sin x, cos x)`.
+const FROM_S: [f64x2; 4] = [
+    f64x2::new([1.0, 0.0]),
+    f64x2::new([0.0, -1.0]),
+    f64x2::new([-1.0, 0.0]),
+    f64x2::new([0.0, 1.0]),
+];
+const FROM_C: [f64x2; 4] = [
+    f64x2::new([0.0, 1.0]),
+    f64x2::new([1.0, 0.0]),
+    f64x2::new([0.0, -1.0]),
+    f64x2::new([-1.0, 0.0]),
+];
 
 #[cfg(test)]
 mod tests {
