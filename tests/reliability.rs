@@ -321,9 +321,19 @@ fn joint_position_limits_stop_the_run_or_are_counted() {
     let sum = &out.summary;
     assert_ne!(sum.status, Status::JointLimit);
     assert!(sum.peak_tau > 1e6 && sum.joint_limit_rows > 0, "{sum:?}");
+    // In contact the joint follows -2 lambda qd - lambda^2 delta (critically damped), so from an
+    // impact at speed v it goes at most v / (lambda e) past the stop (0.02 rad at 20 rad/s).
     let q1 = out.records.column("q1").unwrap();
     let max_q1 = q1.iter().copied().fold(f64::MIN, f64::max);
-    assert!(max_q1 < std::f64::consts::PI + 0.01, "{max_q1}");
+    let impact = out.records.column("qd1").unwrap();
+    let v_max = impact.iter().fold(0.0f64, |m, v| m.max(v.abs()));
+    let lambda = std::f64::consts::TAU * iivs::sim::closed_loop::EndStop::FREQUENCY_HZ;
+    let depth_bound = v_max / (lambda * std::f64::consts::E);
+    let depth = max_q1 - std::f64::consts::PI;
+    assert!(
+        depth > 0.0 && depth < 1.1 * depth_bound,
+        "{depth} against {depth_bound}"
+    );
     // A start velocity above the URDF's limit is refused.
     let s = scenario(&["robot.qd0=[20,0]"]).unwrap();
     let e = simulate(&s, &RunControl::default())

@@ -1,7 +1,7 @@
 use nalgebra::DMatrix;
 
 use super::check_len;
-use super::kinematics::placement_step;
+use super::kinematics::placement_of;
 use crate::error::DynamicsError;
 use crate::multibody::{Data, Model};
 use crate::spatial::OriginInertia;
@@ -19,30 +19,40 @@ pub fn crba<'d>(
     q: &[f64],
 ) -> Result<&'d DMatrix<f64>, DynamicsError> {
     check_len(model, "q", q)?;
-    // Forward kinematics fused with the world inertias and subspaces: one pass.
-    for (i, joint) in model.joints.iter().enumerate() {
-        placement_step(model, data, q, i);
-        let o_m_i = &data.o_m_i[i];
-        data.o_s[i] = joint.world_subspace(o_m_i);
-        data.o_yc[i] = OriginInertia::from_inertia_in(&model.inertias[i], o_m_i);
-    }
     let nv = model.nv();
+    // Every per-joint array sliced to nv once, so that indexing by a joint below needs no check
+    // of its own (only parent indices are checked).
+    let (joints, inertias) = (&model.joints[..nv], &model.inertias[..nv]);
+    let o_m_i = &mut data.o_m_i[..nv];
+    let li_m_i = &mut data.li_m_i[..nv];
+    let o_s = &mut data.o_s[..nv];
+    let o_yc = &mut data.o_yc[..nv];
+    // Forward kinematics fused with the world inertias and subspaces: one pass.
+    for i in 0..nv {
+        let joint = &joints[i];
+        let (li, o) = placement_of(joint, q[i], o_m_i);
+        o_m_i[i] = o;
+        li_m_i[i] = li;
+        let o = &o_m_i[i];
+        o_s[i] = joint.world_subspace(o);
+        o_yc[i] = OriginInertia::from_inertia_in(&inertias[i], o);
+    }
     // Column-major nv x nv: (r, c) at r + c nv (a slice, not the matrix's two-index checks).
-    let m = data.m.as_mut_slice();
+    let m = &mut data.m.as_mut_slice()[..nv * nv];
     for i in (0..nv).rev() {
         // The composite body's momentum when joint i moves at unit rate.
-        let f = data.o_yc[i].mul_motion(&data.o_s[i]);
-        m[i + i * nv] = data.o_s[i].dot(&f);
+        let f = o_yc[i].mul_motion(&o_s[i]);
+        m[i + i * nv] = o_s[i].dot(&f);
         let mut j = i;
-        while let Some(p) = model.joints[j].parent {
-            let mji = data.o_s[p].dot(&f);
+        while let Some(p) = joints[j].parent {
+            let mji = o_s[p].dot(&f);
             m[p + i * nv] = mji;
             m[i + p * nv] = mji;
             j = p;
         }
-        if let Some(p) = model.joints[i].parent {
-            let child = data.o_yc[i];
-            data.o_yc[p] += child;
+        if let Some(p) = joints[i].parent {
+            let child = o_yc[i];
+            o_yc[p] += child;
         }
     }
     Ok(&data.m)

@@ -1,13 +1,19 @@
 use super::check_len;
 use crate::error::DynamicsError;
-use crate::multibody::{Data, Model};
+use crate::multibody::{Data, Joint, Model};
 use crate::spatial::{Motion, Se3};
 
 /// Joint placements `li_m_i` and `o_m_i` at configuration `q`.
 pub fn forward_kinematics(model: &Model, data: &mut Data, q: &[f64]) -> Result<(), DynamicsError> {
     check_len(model, "q", q)?;
-    for i in 0..model.nv() {
-        placement_step(model, data, q, i);
+    let n = model.nv();
+    // Sliced to n once: indexing by the joint below needs no check of its own.
+    let joints = &model.joints[..n];
+    let (li_m_i, o_m_i) = (&mut data.li_m_i[..n], &mut data.o_m_i[..n]);
+    for i in 0..n {
+        let (li, o) = placement_of(&joints[i], q[i], o_m_i);
+        o_m_i[i] = o;
+        li_m_i[i] = li;
     }
     Ok(())
 }
@@ -17,13 +23,21 @@ pub fn forward_kinematics(model: &Model, data: &mut Data, q: &[f64]) -> Result<(
 // the placements' round trip through the stack per joint.
 #[inline(always)]
 pub(crate) fn placement_step(model: &Model, data: &mut Data, q: &[f64], i: usize) {
-    let joint = &model.joints[i];
-    let li = joint.placement_at(q[i]);
-    data.o_m_i[i] = match joint.parent {
-        Some(p) => data.o_m_i[p].compose(&li),
+    let (li, o) = placement_of(&model.joints[i], q[i], &data.o_m_i);
+    data.o_m_i[i] = o;
+    data.li_m_i[i] = li;
+}
+
+/// The placements `(li_m_i, o_m_i)` of `joint` at coordinate `q`, its parent's world placement
+/// being in `o_m_i`.
+#[inline(always)]
+pub(crate) fn placement_of(joint: &Joint, q: f64, o_m_i: &[Se3]) -> (Se3, Se3) {
+    let li = joint.placement_at(q);
+    let o = match joint.parent {
+        Some(p) => o_m_i[p].compose(&li),
         None => li,
     };
-    data.li_m_i[i] = li;
+    (li, o)
 }
 
 /// World twists, subspaces and subspace derivatives of joint `i` (`o_v`, `o_s`, `o_sdot`), its

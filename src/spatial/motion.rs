@@ -1,4 +1,5 @@
 use nalgebra::{Matrix6, Vector3, Vector6};
+use wide::f64x2;
 
 use super::{skew, Force};
 
@@ -70,9 +71,16 @@ impl Motion {
     }
 
     /// The power pairing `self . f`.
+    // In two lanes, three products each (the mass matrix's and the Coriolis matrix's entries
+    // are such pairings: CRBA on UR5, N -> M instructions per call).
     #[inline]
     pub fn dot(&self, f: &Force) -> f64 {
-        self.linear.dot(&f.linear) + self.angular.dot(&f.angular)
+        let (l, a, fl, fa) = (&self.linear, &self.angular, &f.linear, &f.angular);
+        let lanes = f64x2::new([l.x, l.y]) * f64x2::new([fl.x, fl.y])
+            + f64x2::new([l.z, a.x]) * f64x2::new([fl.z, fa.x])
+            + f64x2::new([a.y, a.z]) * f64x2::new([fa.y, fa.z]);
+        let [even, odd] = lanes.to_array();
+        even + odd
     }
 
     /// The 6x6 matrix of `m -> self x m`.
