@@ -57,6 +57,9 @@ pub struct BenchReport {
     pub urdf: String,
     pub nv: usize,
     pub ns_per_call: NsPerCall,
+    /// The fastest repetition of each operation: on a shared machine, whose interference only
+    /// ever slows a repetition down, the steadier figure.
+    pub ns_per_call_min: NsPerCall,
     /// The machine the timings were taken on.
     pub cpu: CpuInfo,
 }
@@ -279,7 +282,7 @@ fn time_op(
     opts: &BenchOptions,
     data: &mut Data,
     mut f: impl FnMut(&mut Data, &BenchState),
-) -> Option<f64> {
+) -> Option<[f64; 2]> {
     if only.is_some_and(|o| !o.iter().any(|x| x == name)) {
         return None;
     }
@@ -299,8 +302,8 @@ fn time_op(
     run(data);
     let mut per_call: Vec<f64> = (0..opts.repetitions.max(1)).map(|_| run(data)).collect();
     per_call.sort_by(f64::total_cmp);
-    let ns = per_call[per_call.len() / 2];
-    Some((ns * 10.0).round() / 10.0)
+    let tenth = |ns: f64| (ns * 10.0).round() / 10.0;
+    Some([tenth(per_call[per_call.len() / 2]), tenth(per_call[0])])
 }
 
 /// Times every operation on `model` over `states` (only those named in `only`, if given);
@@ -335,40 +338,55 @@ pub fn bench(
     algorithms::aba(model, &mut data, &s.q, &s.v, &s.tau).map_err(|e| e.to_string())?;
     let lwa = ReferenceFrame::LocalWorldAligned;
     let d = &mut data;
-    let ns_per_call = NsPerCall {
-        fk: time_op(only, "fk", states, opts, d, |d, s| {
+    let timed = [
+        time_op(only, "fk", states, opts, d, |d, s| {
             let _ = algorithms::forward_kinematics(model, d, &s.q);
         }),
-        rnea: time_op(only, "rnea", states, opts, d, |d, s| {
+        time_op(only, "rnea", states, opts, d, |d, s| {
             let _ = black_box(algorithms::rnea(model, d, &s.q, &s.v, &s.a).is_ok());
         }),
-        crba: time_op(only, "crba", states, opts, d, |d, s| {
+        time_op(only, "crba", states, opts, d, |d, s| {
             let _ = black_box(algorithms::crba(model, d, &s.q).is_ok());
         }),
-        nle: time_op(only, "nle", states, opts, d, |d, s| {
+        time_op(only, "nle", states, opts, d, |d, s| {
             let _ = black_box(algorithms::nonlinear_effects(model, d, &s.q, &s.v).is_ok());
         }),
-        gravity: time_op(only, "gravity", states, opts, d, |d, s| {
+        time_op(only, "gravity", states, opts, d, |d, s| {
             let _ = black_box(algorithms::generalized_gravity(model, d, &s.q).is_ok());
         }),
-        coriolis: time_op(only, "coriolis", states, opts, d, |d, s| {
+        time_op(only, "coriolis", states, opts, d, |d, s| {
             let _ = black_box(algorithms::coriolis_matrix(model, d, &s.q, &s.v).is_ok());
         }),
-        aba: time_op(only, "aba", states, opts, d, |d, s| {
+        time_op(only, "aba", states, opts, d, |d, s| {
             let _ = black_box(algorithms::aba(model, d, &s.q, &s.v, &s.tau).is_ok());
         }),
-        frame_jacobian: time_op(only, "frame_jacobian", states, opts, d, |d, s| {
+        time_op(only, "frame_jacobian", states, opts, d, |d, s| {
             let _ = black_box(algorithms::frame_jacobian(model, d, &s.q, frame, lwa).is_ok());
         }),
-        jacobian_dot: time_op(only, "jacobian_dot", states, opts, d, |d, s| {
+        time_op(only, "jacobian_dot", states, opts, d, |d, s| {
             let r = algorithms::frame_jacobian_time_variation(model, d, &s.q, &s.v, frame, lwa);
             let _ = black_box(r.is_ok());
         }),
+    ];
+    let pick = |k: usize| {
+        let at = |op: usize| timed[op].map(|t| t[k]);
+        NsPerCall {
+            fk: at(0),
+            rnea: at(1),
+            crba: at(2),
+            nle: at(3),
+            gravity: at(4),
+            coriolis: at(5),
+            aba: at(6),
+            frame_jacobian: at(7),
+            jacobian_dot: at(8),
+        }
     };
     Ok(BenchReport {
         urdf: urdf.to_string(),
         nv: model.nv(),
-        ns_per_call,
+        ns_per_call: pick(0),
+        ns_per_call_min: pick(1),
         cpu: cpu_info(),
     })
 }

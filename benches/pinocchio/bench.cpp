@@ -1,7 +1,7 @@
 // Timing of Pinocchio's dynamics algorithms, the reference the iivs benchmarks are
 // compared with.
 //
-//   bench MODEL_TXT STATES_CSV [--reps N] [--min-ms T]
+//   bench MODEL_TXT STATES_CSV [--reps N] [--min-ms T] [--only OP]
 //
 // MODEL_TXT is written by export_model.py (the model, rebuilt here with
 // Model::addJoint / appendBodyToJoint / addFrame, so no URDF parser and no
@@ -295,18 +295,20 @@ std::string json_str(const std::string& s) {
 
 int main(int argc, char** argv) {
   if (argc < 3) {
-    std::cerr << "usage: bench MODEL_TXT STATES_CSV [--reps N] [--min-ms T]" << std::endl;
+    std::cerr << "usage: bench MODEL_TXT STATES_CSV [--reps N] [--min-ms T] [--only OP]" << std::endl;
     return 2;
   }
   int reps = 15;
   double min_ms = 20.0;
   std::string count_op;  // --count OP: make --calls N calls of OP only, untimed (for callgrind)
+  std::string only_op;   // --only OP: time OP alone (benches/compare.sh alternates op by op)
   std::size_t count_calls = 400;
   for (int i = 3; i < argc; ++i) {
     const std::string a = argv[i];
     if (a == "--reps" && i + 1 < argc) reps = std::atoi(argv[++i]);
     else if (a == "--min-ms" && i + 1 < argc) min_ms = std::atof(argv[++i]);
     else if (a == "--count" && i + 1 < argc) count_op = argv[++i];
+    else if (a == "--only" && i + 1 < argc) only_op = argv[++i];
     else if (a == "--calls" && i + 1 < argc) count_calls = std::strtoul(argv[++i], nullptr, 10);
     else fail("unknown argument " + a);
   }
@@ -333,6 +335,7 @@ int main(int argc, char** argv) {
       if (count_op == name) counted_calls(f, states, count_calls);
       return;
     }
+    if (!only_op.empty() && only_op != name) return;
     double best = 0.0;
     const double ns = time_ns(f, states, reps, min_ms, &best);
     // keep the results observable

@@ -2,7 +2,7 @@ use nalgebra::DVector;
 
 use super::{check_len, forward_kinematics};
 use crate::error::DynamicsError;
-use crate::multibody::{Data, Model};
+use crate::multibody::{Data, JointKind, Model};
 use crate::spatial::{Force, Motion};
 
 /// Recursive Newton-Euler: `tau = M(q) a + C(q, v) v + G(q)` (inverse dynamics).
@@ -91,7 +91,6 @@ pub(crate) fn gravity_at_placements(model: &Model, data: &mut Data) {
 pub(crate) fn rnea_passes(model: &Model, data: &mut Data, v: Option<&[f64]>, a: Option<&[f64]>) {
     let a0 = Motion::new(-model.gravity, nalgebra::Vector3::zeros());
     for (i, joint) in model.joints.iter().enumerate() {
-        let s = joint.subspace();
         let (vp, ap) = match joint.parent {
             Some(p) => (
                 data.li_m_i[i].act_inv_motion(&data.v[p]),
@@ -99,12 +98,27 @@ pub(crate) fn rnea_passes(model: &Model, data: &mut Data, v: Option<&[f64]>, a: 
             ),
             None => (Motion::zero(), data.li_m_i[i].act_inv_motion(&a0)),
         };
-        let vj = v.map_or(Motion::zero(), |v| s.scale(v[i]));
-        let vi = vp + vj;
-        let mut ai = ap + vi.cross(&vj);
-        if let Some(a) = a {
-            ai += s.scale(a[i]);
-        }
+        let qd = v.map_or(0.0, |v| v[i]);
+        let qdd = a.map_or(0.0, |a| a[i]);
+        let axis = joint.axis().into_inner();
+        // v_i = v_p + S qd, a_i = a_p + v_i x S qd + S qdd, with S's zero half left out.
+        let (vi, ai) = match joint.kind {
+            JointKind::Prismatic => {
+                let (vj, aj) = (axis * qd, axis * qdd);
+                let vi = Motion::new(vp.linear + vj, vp.angular);
+                let bias = vi.angular.cross(&vj);
+                (vi, Motion::new(ap.linear + bias + aj, ap.angular))
+            }
+            _ => {
+                let (wj, wdj) = (axis * qd, axis * qdd);
+                let vi = Motion::new(vp.linear, vp.angular + wj);
+                let bias = Motion::new(vi.linear.cross(&wj), vi.angular.cross(&wj));
+                (
+                    vi,
+                    Motion::new(ap.linear + bias.linear, ap.angular + bias.angular + wdj),
+                )
+            }
+        };
         let inertia = &model.inertias[i];
         data.f[i] = inertia.mul_motion(&ai) + vi.cross_force(&inertia.mul_motion(&vi));
         data.v[i] = vi;
@@ -112,7 +126,12 @@ pub(crate) fn rnea_passes(model: &Model, data: &mut Data, v: Option<&[f64]>, a: 
     }
     for i in (0..model.nv()).rev() {
         let joint = &model.joints[i];
-        data.tau[i] = joint.subspace().dot(&data.f[i]);
+        let f = &data.f[i];
+        // S . f, S being a unit twist with one zero half.
+        data.tau[i] = match joint.kind {
+            JointKind::Prismatic => joint.axis().dot(&f.linear),
+            _ => joint.axis().dot(&f.angular),
+        };
         if let Some(p) = joint.parent {
             let fp = data.li_m_i[i].act_force(&data.f[i]);
             data.f[p] += fp;
