@@ -1,5 +1,7 @@
 use nalgebra::{Matrix3, Matrix6, Vector3};
 
+use wide::f64x2;
+
 use super::{skew, Force, Inertia, Motion, Se3};
 
 /// A spatial inertia in ten parameters about the origin of the frame it is expressed in: the mass
@@ -57,15 +59,27 @@ impl OriginInertia {
         let mc = c * i.mass;
         let d = mc.dot(&c);
         let ri = rotated_columns(&m.rot, &i.inertia);
-        let mut rot = Matrix3::zeros();
-        for a in 0..3 {
-            for b in a..3 {
-                let x = ri.row(a).dot(&m.rot.row(b)) - mc[a] * c[b];
-                rot[(a, b)] = x;
-                rot[(b, a)] = x;
-            }
-            rot[(a, a)] += d;
+        // The six entries (a, b) = sum_k (R I)[a, k] R[b, k] - mc[a] c[b] of the symmetric
+        // result in three lane pairs, (00, 11), (01, 02) and (12, 22), each a product of
+        // neighbouring entries of the k-th columns of R I and R.
+        let (u, r) = (ri.as_slice(), m.rot.as_slice());
+        let (mut d0, mut d1, mut d2) = (f64x2::ZERO, f64x2::ZERO, f64x2::ZERO);
+        for k in 0..3 {
+            let j = 3 * k;
+            d0 += pair(u, j) * pair(r, j);
+            d1 += f64x2::splat(u[j]) * pair(r, j + 1);
+            d2 += pair(u, j + 1) * f64x2::splat(r[j + 2]);
         }
+        let (h, cs) = (mc.as_slice(), c.as_slice());
+        let [r00, r11] = (d0 - pair(h, 0) * pair(cs, 0)).to_array();
+        let [r01, r02] = (d1 - f64x2::splat(h[0]) * pair(cs, 1)).to_array();
+        let [r12, r22] = (d2 - pair(h, 1) * f64x2::splat(cs[2])).to_array();
+        #[rustfmt::skip]
+        let rot = Matrix3::new(
+            r00 + d, r01,     r02,
+            r01,     r11 + d, r12,
+            r02,     r12,     r22 + d,
+        );
         Self {
             mass: i.mass,
             h: mc,
@@ -139,6 +153,12 @@ fn rotated_columns(r: &Matrix3<f64>, i: &Matrix3<f64>) -> Matrix3<f64> {
     } else {
         r * i
     }
+}
+
+/// Entries `i` and `i + 1` of a slice as one two-lane value.
+#[inline(always)]
+fn pair(s: &[f64], i: usize) -> f64x2 {
+    f64x2::new([s[i], s[i + 1]])
 }
 
 impl std::ops::AddAssign for OriginInertia {
