@@ -19,9 +19,16 @@ pub use origin_inertia::OriginInertia;
 pub use se3::Se3;
 
 use nalgebra::{Matrix3, Vector3};
+use wide::f64x2;
 
 /// The skew-symmetric matrix `[v]x` with `[v]x w = v x w`.
 #[inline]
 pub fn skew(v: &Vector3<f64>) -> Matrix3<f64> {
     Matrix3::new(0.0, -v.z, v.y, v.z, 0.0, -v.x, -v.y, v.x, 0.0)
+}
+
+/// Entries `i` and `i + 1` of a slice as one two-lane value (the kernels' loads).
+#[inline(always)]
+pub(crate) fn pair(s: &[f64], i: usize) -> f64x2 {
+    f64x2::new([s[i], s[i + 1]])
 }

@@ -2,7 +2,7 @@ use nalgebra::{Matrix3, Matrix6, Vector3};
 
 use wide::f64x2;
 
-use super::{skew, Force, Inertia, Motion, Se3};
+use super::{pair, skew, Force, Inertia, Motion, Se3};
 
 /// A spatial inertia in ten parameters about the origin of the frame it is expressed in: the mass
 /// `m`, the first moment `h = m c` and the rotational inertia `rot = I_c - m [c]x^2` about the
@@ -153,12 +153,6 @@ fn rotated_columns(r: &Matrix3<f64>, i: &Matrix3<f64>) -> Matrix3<f64> {
     } else {
         r * i
     }
-}
-
-/// Entries `i` and `i + 1` of a slice as one two-lane value.
-#[inline(always)]
-fn pair(s: &[f64], i: usize) -> f64x2 {
-    f64x2::new([s[i], s[i + 1]])
 }
 
 impl std::ops::AddAssign for OriginInertia {

@@ -2,7 +2,7 @@ use nalgebra::{Matrix3, Matrix6, Rotation3, Unit, Vector3};
 
 use wide::f64x2;
 
-use super::{skew, Force, Motion};
+use super::{pair, skew, Force, Motion};
 
 /// A rigid transform `aMb` (rotation `rot`, translation `trans`): `p_a = rot * p_b + trans`.
 #[derive(Clone, Copy, Debug, PartialEq)]
@@ -158,10 +158,4 @@ impl Se3 {
             .copy_from(&(skew(&self.trans) * self.rot));
         x
     }
-}
-
-/// Entries `i` and `i + 1` of a slice as one two-lane value.
-#[inline(always)]
-fn pair(s: &[f64], i: usize) -> f64x2 {
-    f64x2::new([s[i], s[i + 1]])
 }
