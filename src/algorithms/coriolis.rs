@@ -3,7 +3,7 @@ use nalgebra::DMatrix;
 use super::kinematics::{world_velocities, world_velocities_at_placements};
 use crate::error::DynamicsError;
 use crate::multibody::{Data, Model};
-use crate::spatial::{BodyCoriolis, Motion, OriginInertia};
+use crate::spatial::{BodyCoriolis, OriginInertia};
 
 /// The Coriolis matrix `C(q, v)` with `C v` the Coriolis and centrifugal torques and
 /// `dM/dt = C + C^T` (so `dM/dt - 2C` is skew-symmetric, the property used after (30)).
@@ -69,11 +69,4 @@ fn coriolis_passes(model: &Model, data: &mut Data) {
             data.o_bc[p] += bc;
         }
     }
-}
-
-/// The Coriolis factor `B` of a body of world inertia `inertia` moving with twist `v`
-/// ([`BodyCoriolis`]).
-#[inline]
-pub(crate) fn body_coriolis(v: &Motion, inertia: &OriginInertia) -> BodyCoriolis {
-    BodyCoriolis::new(v, inertia)
 }

@@ -13,7 +13,6 @@ mod report;
 mod rnea;
 
 pub use aba::aba;
-pub(crate) use coriolis::body_coriolis;
 pub use coriolis::coriolis_matrix;
 pub(crate) use coriolis::coriolis_matrix_at_placements;
 pub use crba::crba;

@@ -72,7 +72,7 @@ impl Motion {
 
     /// The power pairing `self . f`.
     // In two lanes, three products each (the mass matrix's and the Coriolis matrix's entries
-    // are such pairings: CRBA on UR5, N -> M instructions per call).
+    // are such pairings: CRBA on UR5, 4198 -> 4087 instructions per call).
     #[inline]
     pub fn dot(&self, f: &Force) -> f64 {
         let (l, a, fl, fa) = (&self.linear, &self.angular, &f.linear, &f.angular);

@@ -4,13 +4,13 @@ use nalgebra::{Matrix2, Matrix3x2, Matrix6, Matrix6x2, Vector2, Vector3, Vector6
 
 use super::TaskError;
 use crate::algorithms::{
-    aba, body_coriolis, coriolis_matrix, coriolis_matrix_at_placements, crba, forward_kinematics,
-    frame_jacobian, frame_jacobian_time_variation, frame_placement, generalized_gravity,
-    gravity_at_placements, nonlinear_effects_at_placements, ReferenceFrame,
+    aba, coriolis_matrix, coriolis_matrix_at_placements, crba, forward_kinematics, frame_jacobian,
+    frame_jacobian_time_variation, frame_placement, generalized_gravity, gravity_at_placements,
+    nonlinear_effects_at_placements, ReferenceFrame,
 };
 use crate::multibody::{Data, JointKind, Model};
 use crate::spatial::Motion;
-use crate::spatial::OriginInertia;
+use crate::spatial::{BodyCoriolis, OriginInertia};
 
 /// How nearness to a singular Jacobian is measured.
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Default, serde::Serialize, serde::Deserialize)]
@@ -856,7 +856,7 @@ impl PlanarTask {
             for part in parts {
                 let inertia = OriginInertia::from_inertia_in(&part.inertia, &data.o_m_i[c]);
                 let body = &mut st.bodies[k];
-                body.coriolis = body_coriolis(&data.o_v[c], &inertia).matrix();
+                body.coriolis = BodyCoriolis::new(&data.o_v[c], &inertia).matrix();
                 body.inertia = inertia.matrix();
                 k += 1;
             }
