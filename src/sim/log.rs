@@ -150,8 +150,14 @@ pub const MAX_ROWS_IN_MEMORY: f64 = 2e6;
 pub trait RowSink {
     /// Called once, before the first row, with the column names.
     fn begin(&mut self, columns: &[String]) -> std::io::Result<()>;
-    /// One row, in time order.
+    /// One row, in time order. A sink that writes in the background may report here the
+    /// error of an earlier row.
     fn row(&mut self, row: &[f64]) -> std::io::Result<()>;
+    /// Called once when the run is over, before its summary: every row handed over is written
+    /// by the time this returns (or its error is returned).
+    fn end(&mut self) -> std::io::Result<()> {
+        Ok(())
+    }
 }
 
 /// What happens to a run's rows: how many stay in memory and where they are streamed.
@@ -176,6 +182,9 @@ pub struct RunControl<'a> {
     pub progress: Option<&'a dyn Fn(f64)>,
     pub cancel: Option<&'a AtomicBool>,
 }
+
+/// A row's numbers other than theta-hat's (see [`columns`]).
+const ROW_WIDTH_WITHOUT_THETA: usize = 26;
 
 pub fn columns(n_params: usize) -> Vec<String> {
     let mut c: Vec<String> = [
@@ -207,7 +216,9 @@ pub fn columns(n_params: usize) -> Vec<String> {
 }
 
 pub fn row(t: f64, s: &Signals, n_params: usize) -> Vec<f64> {
-    let mut r = vec![
+    // One allocation of the row's final size (growing it took three).
+    let mut r = Vec::with_capacity(ROW_WIDTH_WITHOUT_THETA + n_params);
+    r.extend_from_slice(&[
         t,
         s.y.x,
         s.y.y,
@@ -220,7 +231,7 @@ pub fn row(t: f64, s: &Signals, n_params: usize) -> Vec<f64> {
         s.s.x,
         s.s.y,
         s.rho,
-    ];
+    ]);
     r.extend_from_slice(&s.theta.as_slice()[..n_params]);
     r.extend_from_slice(&[
         s.tau.x,
@@ -329,9 +340,7 @@ impl<'a> RunLog<'a> {
         self.tally.push(&row);
         if let Some(k) = self.sink.as_deref_mut() {
             if let Err(e) = k.row(&row) {
-                self.sink = None;
-                self.status = Status::OutputFailed;
-                self.message = Some(format!("t = {t:.4} s: writing the rows failed: {e}"));
+                self.output_failed(t, e);
             }
         }
         match self.keep {
@@ -352,6 +361,32 @@ impl<'a> RunLog<'a> {
                 }
             }
         }
+    }
+
+    /// Ends the run on a sink's error, found at time `t` (the sink's message may name an
+    /// earlier row).
+    fn output_failed(&mut self, t: f64, e: std::io::Error) {
+        self.sink = None;
+        let what = format!("t = {t:.4} s: writing the rows failed: {e}");
+        if self.running() {
+            self.status = Status::OutputFailed;
+            self.message = Some(what);
+        } else {
+            // The run had already ended for another reason: that stays its status.
+            let before = self.message.take().unwrap_or_default();
+            self.message = Some(format!("{before}; then {what}"));
+        }
+    }
+
+    /// Lets the sink write out every row it was handed ([`RowSink::end`]); the drivers call
+    /// this once, after the last row.
+    pub fn end_rows(&mut self) {
+        if let Some(k) = self.sink.as_deref_mut() {
+            if let Err(e) = k.end() {
+                self.output_failed(self.t_end, e);
+            }
+        }
+        self.sink = None;
     }
 
     pub fn running(&self) -> bool {

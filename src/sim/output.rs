@@ -97,70 +97,252 @@ pub fn write_csv(dir: &Path, records: &Records) -> std::io::Result<PathBuf> {
     })
 }
 
-/// trajectory.csv written while the run goes (a [`RowSink`]): the rows go to a temporary file
-/// in the directory, which [`CsvStream::finish`] renames to `trajectory.csv` whatever the run's
-/// status, so a long run holds no rows in memory and an interrupted one keeps those it made.
-/// Dropped unfinished (the run could not start), the temporary file is removed.
-pub struct CsvStream {
-    dir: PathBuf,
-    tmp: PathBuf,
-    w: Option<std::io::BufWriter<std::fs::File>>,
-    line: String,
+/// Rows per batch handed to the writer thread (a channel operation per batch, not per row).
+const BATCH_ROWS: usize = 256;
+/// Batches queued between the run and the writer thread: the memory a stream holds is
+/// bounded (about 4 x 256 rows) whatever the run's length, and a run that outpaces the disk
+/// waits for it.
+const BATCHES_QUEUED: usize = 4;
+
+/// What the run hands the writer thread.
+enum Chunk {
+    Header(String),
+    /// Rows of `width` numbers each, back to back.
+    Rows {
+        data: Vec<f64>,
+        width: usize,
+    },
 }
 
-impl CsvStream {
-    /// Creates the temporary file in `dir` (which must exist).
-    pub fn create(dir: &Path) -> std::io::Result<Self> {
-        let tmp = dir.join(format!(".trajectory.csv.partial-{}", std::process::id()));
-        let file = std::fs::File::create(&tmp).map_err(|e| at(&tmp, e))?;
+/// The run's end of a writer thread.
+struct Writer<W> {
+    chunks: std::sync::mpsc::SyncSender<Chunk>,
+    /// Emptied batch buffers coming back for reuse (no allocation per batch).
+    spare: std::sync::mpsc::Receiver<Vec<f64>>,
+    thread: std::thread::JoinHandle<std::io::Result<W>>,
+}
+
+/// CSV lines formatted and written by a thread of their own, in the order they were given,
+/// through a bounded queue of batches. The first write error stops the thread; the next call
+/// returns it (naming `path` and the time, the first number, of the row that failed).
+struct BackgroundCsv<W> {
+    /// None once the writer has stopped (an error, or [`BackgroundCsv::end`]).
+    writer: Option<Writer<W>>,
+    /// The output after [`BackgroundCsv::end`], every line written and flushed.
+    written: Option<W>,
+    batch: Vec<f64>,
+    width: usize,
+}
+
+impl<W: Write + Send + 'static> BackgroundCsv<W> {
+    fn start(out: W, path: &Path) -> std::io::Result<Self> {
+        let (chunks, queued) = std::sync::mpsc::sync_channel(BATCHES_QUEUED);
+        let (give_back, spare) = std::sync::mpsc::sync_channel(BATCHES_QUEUED + 1);
+        let named = path.to_path_buf();
+        let thread = std::thread::Builder::new()
+            .name("iivs-csv".into())
+            .spawn(move || write_chunks(out, &named, queued, give_back))
+            .map_err(|e| at(path, e))?;
         Ok(Self {
-            dir: dir.to_path_buf(),
-            tmp,
-            w: Some(std::io::BufWriter::with_capacity(1 << 16, file)),
-            line: String::new(),
+            writer: Some(Writer {
+                chunks,
+                spare,
+                thread,
+            }),
+            written: None,
+            batch: Vec::new(),
+            width: 0,
         })
     }
 
-    /// Flushes the rows to disk and renames the file to `trajectory.csv`; returns its path.
+    fn header(&mut self, columns: &[String]) -> std::io::Result<()> {
+        self.width = columns.len();
+        self.send(Chunk::Header(columns.join(",")))
+    }
+
+    fn row(&mut self, row: &[f64]) -> std::io::Result<()> {
+        if self.writer.is_none() {
+            return Err(std::io::Error::other(if self.written.is_some() {
+                "a row after the end"
+            } else {
+                "an earlier write failed"
+            }));
+        }
+        if row.len() != self.width {
+            // Rows of another width go in a batch of their own.
+            self.send_batch()?;
+            self.width = row.len();
+        }
+        self.batch.extend_from_slice(row);
+        if self.batch.len() >= BATCH_ROWS * self.width.max(1) {
+            self.send_batch()?;
+        }
+        Ok(())
+    }
+
+    /// Hands over the last rows and waits until the thread has written and flushed them.
+    fn end(&mut self) -> std::io::Result<()> {
+        if self.written.is_none() {
+            self.send_batch()?;
+            self.written = Some(self.stop()?);
+        }
+        Ok(())
+    }
+
+    /// The output, every line written ([`BackgroundCsv::end`] first).
+    fn into_inner(mut self) -> std::io::Result<W> {
+        self.end()?;
+        self.written
+            .take()
+            .ok_or_else(|| std::io::Error::other("an earlier write failed"))
+    }
+
+    /// Hands a chunk to the thread; if it has stopped, returns its error.
+    fn send(&mut self, chunk: Chunk) -> std::io::Result<()> {
+        let w = self
+            .writer
+            .as_ref()
+            .ok_or_else(|| std::io::Error::other("an earlier write failed"))?;
+        if w.chunks.send(chunk).is_ok() {
+            return Ok(());
+        }
+        self.stop()
+            .and_then(|_| Err(std::io::Error::other("the CSV writer stopped early")))
+    }
+
+    /// Hands over the rows gathered so far (none: nothing to do).
+    fn send_batch(&mut self) -> std::io::Result<()> {
+        if self.batch.is_empty() {
+            return Ok(());
+        }
+        let spare = self.writer.as_ref().and_then(|w| w.spare.try_recv().ok());
+        let mut next = spare.unwrap_or_else(|| Vec::with_capacity(BATCH_ROWS * self.width.max(1)));
+        next.clear();
+        let data = std::mem::replace(&mut self.batch, next);
+        let width = self.width;
+        self.send(Chunk::Rows { data, width })
+    }
+
+    /// Closes the queue and waits for the thread: the output, or the thread's error.
+    fn stop(&mut self) -> std::io::Result<W> {
+        let w = self
+            .writer
+            .take()
+            .ok_or_else(|| std::io::Error::other("an earlier write failed"))?;
+        drop(w.chunks);
+        w.thread
+            .join()
+            .unwrap_or_else(|_| Err(std::io::Error::other("the CSV writer thread panicked")))
+    }
+}
+
+impl<W> Drop for BackgroundCsv<W> {
+    fn drop(&mut self) {
+        if let Some(w) = self.writer.take() {
+            drop(w.chunks);
+            let _ = w.thread.join();
+        }
+    }
+}
+
+/// The writer thread: formats and writes the chunks in the order they come until the queue
+/// closes, then flushes. The first error ends it.
+fn write_chunks<W: Write>(
+    mut out: W,
+    path: &Path,
+    queued: std::sync::mpsc::Receiver<Chunk>,
+    give_back: std::sync::mpsc::SyncSender<Vec<f64>>,
+) -> std::io::Result<W> {
+    let mut line = String::new();
+    for chunk in queued {
+        match chunk {
+            Chunk::Header(h) => writeln!(out, "{h}").map_err(|e| at(path, e))?,
+            Chunk::Rows { data, width } => {
+                for row in data.chunks(width.max(1)) {
+                    csv_line(&mut line, row);
+                    writeln!(out, "{line}").map_err(|e| {
+                        let t = row.first().copied().unwrap_or(f64::NAN);
+                        let e = std::io::Error::new(e.kind(), format!("the row at t = {t}: {e}"));
+                        at(path, e)
+                    })?;
+                }
+                // A full return queue only means the run has buffers enough.
+                let _ = give_back.try_send(data);
+            }
+        }
+    }
+    out.flush().map_err(|e| at(path, e))?;
+    Ok(out)
+}
+
+/// trajectory.csv written while the run goes (a [`RowSink`]): the rows go to a temporary file
+/// in the directory, which [`CsvStream::finish`] renames to `trajectory.csv` whatever the run's
+/// status, so a long run holds no rows in memory and an interrupted one keeps those it made.
+/// The numbers are formatted and written by a thread of the stream's own, so the run's loop
+/// only copies them (formatting a Section V row costs about as much as a controller tick);
+/// a write error is reported by the next [`RowSink::row`] or by [`RowSink::end`]. Dropped
+/// unfinished (the run could not start), the temporary file is removed.
+pub struct CsvStream {
+    dir: PathBuf,
+    tmp: PathBuf,
+    rows: Option<BackgroundCsv<std::io::BufWriter<std::fs::File>>>,
+}
+
+impl CsvStream {
+    /// Creates the temporary file in `dir` (which must exist) and starts the writer thread.
+    pub fn create(dir: &Path) -> std::io::Result<Self> {
+        let tmp = dir.join(format!(".trajectory.csv.partial-{}", std::process::id()));
+        let file = std::fs::File::create(&tmp).map_err(|e| at(&tmp, e))?;
+        let rows = BackgroundCsv::start(std::io::BufWriter::with_capacity(1 << 16, file), &tmp);
+        Ok(Self {
+            dir: dir.to_path_buf(),
+            rows: Some(rows?),
+            tmp,
+        })
+    }
+
+    /// Writes out every row, flushes them to disk and renames the file to `trajectory.csv`;
+    /// returns its path.
     pub fn finish(mut self) -> std::io::Result<PathBuf> {
         let path = self.dir.join("trajectory.csv");
-        let w = self.w.take().ok_or_else(|| {
-            std::io::Error::other("an earlier write failed; the rows are incomplete")
-        });
-        let result = w.and_then(|mut w| {
-            w.flush()?;
+        let rows = self.rows.take();
+        let result = (|| {
+            let rows = rows.ok_or_else(|| std::io::Error::other("the stream was finished"))?;
+            let w = rows.into_inner()?;
             w.into_inner().map_err(|e| e.into_error())?.sync_all()?;
             std::fs::rename(&self.tmp, &path)
-        });
+        })();
         result.map(|_| path.clone()).map_err(|e| at(&path, e))
     }
 
-    /// Writes one line, naming the file in an error.
-    fn write_line(&mut self, line: impl FnOnce(&mut String)) -> std::io::Result<()> {
-        let Self {
-            tmp, w, line: buf, ..
-        } = self;
-        let w = w
+    fn background(
+        &mut self,
+    ) -> std::io::Result<&mut BackgroundCsv<std::io::BufWriter<std::fs::File>>> {
+        self.rows
             .as_mut()
-            .ok_or_else(|| std::io::Error::other("an earlier write failed"))?;
-        line(buf);
-        writeln!(w, "{buf}").map_err(|e| at(tmp, e))
+            .ok_or_else(|| std::io::Error::other("the stream was finished"))
     }
 }
 
 impl RowSink for CsvStream {
     fn begin(&mut self, columns: &[String]) -> std::io::Result<()> {
-        self.write_line(|l| *l = columns.join(","))
+        self.background()?.header(columns)
     }
 
     fn row(&mut self, row: &[f64]) -> std::io::Result<()> {
-        self.write_line(|l| csv_line(l, row))
+        self.background()?.row(row)
+    }
+
+    fn end(&mut self) -> std::io::Result<()> {
+        self.background()?.end()
     }
 }
 
 impl Drop for CsvStream {
     fn drop(&mut self) {
-        if self.w.is_some() || self.tmp.exists() {
+        // The thread stops first (dropping it joins it), then the file goes.
+        self.rows = None;
+        if self.tmp.exists() {
             let _ = std::fs::remove_file(&self.tmp);
         }
     }
@@ -204,4 +386,147 @@ pub fn write_scenario(
         )?;
         w.write_all(text.as_bytes())
     })
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// The lines `csv_line` makes for `rows`, one after the other on this thread.
+    fn sequential(header: &str, rows: &[Vec<f64>]) -> String {
+        let mut text = format!("{header}\n");
+        let mut line = String::new();
+        for r in rows {
+            csv_line(&mut line, r);
+            text.push_str(&line);
+            text.push('\n');
+        }
+        text
+    }
+
+    #[test]
+    fn background_rows_keep_their_order_across_batches_and_widths() {
+        // Enough rows for several batches, then rows of another width (and back).
+        let mut rows: Vec<Vec<f64>> = (0..3 * BATCH_ROWS + 17)
+            .map(|i| (0..5).map(|j| i as f64 * 0.1 + j as f64 / 3.0).collect())
+            .collect();
+        rows.extend((0..5).map(|i| vec![1e300 * i as f64, -0.0, f64::NAN]));
+        rows.push(vec![7.0; 5]);
+        let columns: Vec<String> = ["t", "a", "b", "c", "d"].map(String::from).to_vec();
+        let mut w = BackgroundCsv::start(Vec::new(), Path::new("mem")).unwrap();
+        w.header(&columns).unwrap();
+        for r in &rows {
+            w.row(r).unwrap();
+        }
+        let text = String::from_utf8(w.into_inner().unwrap()).unwrap();
+        assert_eq!(text, sequential("t,a,b,c,d", &rows));
+    }
+
+    /// Takes `room` bytes, then fails as a full disk does.
+    struct FullAfter {
+        room: usize,
+    }
+
+    impl Write for FullAfter {
+        fn write(&mut self, buf: &[u8]) -> std::io::Result<usize> {
+            if self.room == 0 {
+                return Err(std::io::Error::new(
+                    std::io::ErrorKind::StorageFull,
+                    "no space left on device",
+                ));
+            }
+            let n = buf.len().min(self.room);
+            self.room -= n;
+            Ok(n)
+        }
+        fn flush(&mut self) -> std::io::Result<()> {
+            Ok(())
+        }
+    }
+
+    #[test]
+    fn a_failed_write_is_reported_with_the_file_and_the_row_and_stays_failed() {
+        let mut w = BackgroundCsv::start(FullAfter { room: 50_000 }, Path::new("x.csv")).unwrap();
+        w.header(&["t".to_string(), "v".to_string()]).unwrap();
+        // 50 kB hold about 2500 rows "t,v": the error must surface while rows are given.
+        let mut failed = None;
+        for i in 0..100_000 {
+            let t = i as f64 * 1e-3;
+            if let Err(e) = w.row(&[t, 1.0 / 3.0]) {
+                failed = Some((i, e));
+                break;
+            }
+        }
+        let (i, e) = failed.expect("the error reached the run");
+        let text = e.to_string();
+        assert_eq!(e.kind(), std::io::ErrorKind::StorageFull, "{text}");
+        assert!(
+            text.contains("x.csv") && text.contains("no space left"),
+            "{text}"
+        );
+        // The row named is one that was handed over before the error surfaced.
+        let t: f64 = text
+            .split("the row at t = ")
+            .nth(1)
+            .unwrap()
+            .split(':')
+            .next()
+            .unwrap()
+            .parse()
+            .unwrap();
+        assert!(
+            t <= i as f64 * 1e-3 && t > 1.0,
+            "{text} (surfaced at row {i})"
+        );
+        assert!(w.row(&[0.0, 0.0]).is_err());
+        assert!(w.end().is_err());
+        assert!(w.into_inner().is_err());
+    }
+
+    #[test]
+    fn a_write_failing_in_the_last_rows_is_reported_by_end() {
+        // Room for the header and a few rows, fewer than one batch.
+        let mut w = BackgroundCsv::start(FullAfter { room: 40 }, Path::new("y.csv")).unwrap();
+        w.header(&["t".to_string()]).unwrap();
+        for i in 0..20 {
+            w.row(&[i as f64]).unwrap();
+        }
+        let e = w.end().unwrap_err().to_string();
+        assert!(e.contains("y.csv") && e.contains("no space left"), "{e}");
+    }
+
+    #[test]
+    fn a_stream_renames_its_file_when_finished_and_removes_it_when_dropped() {
+        let dir = std::env::temp_dir().join(format!("iivs-csvstream-{}", std::process::id()));
+        std::fs::create_dir_all(&dir).unwrap();
+        let columns = ["t".to_string(), "x".to_string()];
+        let mut s = CsvStream::create(&dir).unwrap();
+        s.begin(&columns).unwrap();
+        let rows: Vec<Vec<f64>> = (0..1000).map(|i| vec![i as f64, 0.5 * i as f64]).collect();
+        for r in &rows {
+            s.row(r).unwrap();
+        }
+        s.end().unwrap();
+        let path = s.finish().unwrap();
+        assert_eq!(
+            std::fs::read_to_string(&path).unwrap(),
+            sequential("t,x", &rows)
+        );
+        let partial = |d: &Path| {
+            std::fs::read_dir(d).unwrap().any(|e| {
+                e.unwrap()
+                    .file_name()
+                    .to_string_lossy()
+                    .contains(".partial-")
+            })
+        };
+        assert!(!partial(&dir));
+        let mut s = CsvStream::create(&dir).unwrap();
+        s.begin(&columns).unwrap();
+        s.row(&[1.0, 2.0]).unwrap();
+        assert!(partial(&dir));
+        drop(s);
+        assert!(!partial(&dir));
+        std::fs::remove_dir_all(&dir).unwrap();
+    }
 }

@@ -118,6 +118,7 @@ pub fn run_experiment(
         min_step: clock.h_servo,
         max_step: clock.h_servo,
     };
+    log.end_rows();
     let summary = summarize(s, &lp, &log, e.cartesian_unit);
     Ok(SimOutcome {
         records: log.records,

@@ -45,6 +45,7 @@ pub fn simulate_with(
     } else {
         continuous::run(s, &mut lp, x, &mut log, control)
     };
+    log.end_rows();
     let mut summary = summarize(s, &lp, &log, 1.0);
     if let Some(c) = cont {
         summary.coordinates = Some(c.coordinates);
