@@ -96,6 +96,34 @@ fn check_robot(name: &str) {
                 &dvec(&vector(&s["nle"])),
             ),
         );
+        // The fused pair, from a workspace another state left behind.
+        algorithms::rnea(&model, &mut data, &v, &a, &q).unwrap();
+        let (m2, nle2) = algorithms::crba_and_nonlinear_effects(&model, &mut data, &q, &v).unwrap();
+        record(
+            "M (fused)",
+            deviation(&square_to_ref(&perm, m2), &matrix(&s["M"])),
+        );
+        record(
+            "nle (fused)",
+            deviation(
+                &vec_to_ref(&perm, nle2.as_slice()),
+                &dvec(&vector(&s["nle"])),
+            ),
+        );
+        algorithms::rnea(&model, &mut data, &v, &a, &q).unwrap();
+        let t = algorithms::mass_coriolis_gravity(&model, &mut data, &q, &v).unwrap();
+        record(
+            "M (with C)",
+            deviation(&square_to_ref(&perm, t.m), &matrix(&s["M"])),
+        );
+        record(
+            "C (with M)",
+            deviation(&square_to_ref(&perm, t.c), &matrix(&s["C"])),
+        );
+        record(
+            "g (with M)",
+            deviation(&vec_to_ref(&perm, t.g.as_slice()), &dvec(&vector(&s["g"]))),
+        );
         let ddq = algorithms::aba(&model, &mut data, &q, &v, &tau_aba)
             .unwrap()
             .clone();

@@ -1,10 +1,10 @@
-use nalgebra::DMatrix;
+use nalgebra::{DMatrix, DVector};
 
 use super::check_len;
 use super::kinematics::placement_of;
 use crate::error::DynamicsError;
 use crate::multibody::{Data, Model};
-use crate::spatial::OriginInertia;
+use crate::spatial::{Motion, OriginInertia};
 
 /// Composite rigid-body algorithm: the joint-space mass matrix `M(q)`, full and symmetric.
 ///
@@ -19,6 +19,36 @@ pub fn crba<'d>(
     q: &[f64],
 ) -> Result<&'d DMatrix<f64>, DynamicsError> {
     check_len(model, "q", q)?;
+    mass_matrix_passes::<false>(model, data, q, &[]);
+    Ok(&data.m)
+}
+
+/// [`crba`] and the nonlinear effects `h = C(q, v) v + G(q)` (in `data.nle`) in the same two
+/// passes: what forward dynamics `M qdd = tau - h` needs.
+///
+/// The bias is Newton-Euler in the world frame, on crba's world inertias `Y_i` and subspaces
+/// `S_i`: `v_i = v_p + S_i qd_i`, `a_i = a_p + v_i x S_i qd_i` (gravity as the base's upward
+/// acceleration), `f_i = Y_i a_i + v_i x* Y_i v_i`, summed toward the base as they are (every
+/// force is about the world origin), `h_i = S_i . f_i`. Against [`crba`] then
+/// [`super::nonlinear_effects`] it saves the frame-to-frame transforms of the local RNEA and a
+/// forward kinematics. Leaves what [`crba`] leaves, and the world twists in `data.o_v`.
+pub fn crba_and_nonlinear_effects<'d>(
+    model: &Model,
+    data: &'d mut Data,
+    q: &[f64],
+    v: &[f64],
+) -> Result<(&'d DMatrix<f64>, &'d DVector<f64>), DynamicsError> {
+    check_len(model, "q", q)?;
+    check_len(model, "v", v)?;
+    mass_matrix_passes::<true>(model, data, q, v);
+    let data: &'d Data = data;
+    Ok((&data.m, &data.nle))
+}
+
+/// CRBA's two passes; with `BIAS`, the world-frame Newton-Euler of
+/// [`crba_and_nonlinear_effects`] at velocity `v` alongside (a constant, so that [`crba`]'s own
+/// code carries none of it).
+fn mass_matrix_passes<const BIAS: bool>(model: &Model, data: &mut Data, q: &[f64], v: &[f64]) {
     let nv = model.nv();
     // Every per-joint array sliced to nv once, so that indexing by a joint below needs no check
     // of its own (only parent indices are checked).
@@ -27,6 +57,11 @@ pub fn crba<'d>(
     let li_m_i = &mut data.li_m_i[..nv];
     let o_s = &mut data.o_s[..nv];
     let o_yc = &mut data.o_yc[..nv];
+    // Empty without the bias: crba pays for no slicing it does not use.
+    let n_bias = if BIAS { nv } else { 0 };
+    let (o_v, o_a) = (&mut data.o_v[..n_bias], &mut data.o_a[..n_bias]);
+    let o_f = &mut data.o_f[..n_bias];
+    let a0 = Motion::new(-model.gravity, nalgebra::Vector3::zeros());
     // Forward kinematics fused with the world inertias and subspaces: one pass.
     for i in 0..nv {
         let joint = &joints[i];
@@ -36,9 +71,22 @@ pub fn crba<'d>(
         let o = &o_m_i[i];
         o_s[i] = joint.world_subspace(o);
         o_yc[i] = OriginInertia::from_inertia_in(&inertias[i], o);
+        if BIAS {
+            let vj = o_s[i].scale(v[i]);
+            let (vp, ap) = joint
+                .parent
+                .map_or((Motion::zero(), a0), |p| (o_v[p], o_a[p]));
+            let vi = vp + vj;
+            let ai = ap + vi.cross(&vj);
+            let y = &o_yc[i];
+            o_f[i] = y.mul_motion(&ai) + vi.cross_force(&y.mul_motion(&vi));
+            o_v[i] = vi;
+            o_a[i] = ai;
+        }
     }
     // Column-major nv x nv: (r, c) at r + c nv (a slice, not the matrix's two-index checks).
     let m = &mut data.m.as_mut_slice()[..nv * nv];
+    let nle = &mut data.nle.as_mut_slice()[..n_bias];
     for i in (0..nv).rev() {
         // The composite body's momentum when joint i moves at unit rate.
         let f = o_yc[i].mul_motion(&o_s[i]);
@@ -50,10 +98,16 @@ pub fn crba<'d>(
             m[i + p * nv] = mji;
             j = p;
         }
+        if BIAS {
+            nle[i] = o_s[i].dot(&o_f[i]);
+        }
         if let Some(p) = joints[i].parent {
             let child = o_yc[i];
             o_yc[p] += child;
+            if BIAS {
+                let fi = o_f[i];
+                o_f[p] += fi;
+            }
         }
     }
-    Ok(&data.m)
 }

@@ -87,7 +87,7 @@ pub(crate) fn world_velocities(
 }
 
 /// [`world_velocities`] at the placements already in `data` (the last forward kinematics).
-pub(crate) fn world_velocities_at_placements(
+fn world_velocities_at_placements(
     model: &Model,
     data: &mut Data,
     v: &[f64],

@@ -13,9 +13,8 @@ mod report;
 mod rnea;
 
 pub use aba::aba;
-pub use coriolis::coriolis_matrix;
-pub(crate) use coriolis::coriolis_matrix_at_placements;
-pub use crba::crba;
+pub use coriolis::{coriolis_matrix, mass_coriolis_gravity, MassCoriolisGravity};
+pub use crba::{crba, crba_and_nonlinear_effects};
 pub use jacobian::{
     compute_joint_jacobians, frame_jacobian, frame_jacobian_time_variation, ReferenceFrame,
 };
@@ -23,8 +22,8 @@ pub use kinematics::{
     forward_kinematics, forward_kinematics_velocity, frame_placement, update_frame_placements,
 };
 pub use report::{evaluate_samples, SampleError, SampleReport, SampleRequest, SampleResult};
+pub(crate) use rnea::nonlinear_effects_at_placements;
 pub use rnea::{generalized_gravity, nonlinear_effects, rnea};
-pub(crate) use rnea::{gravity_at_placements, nonlinear_effects_at_placements};
 
 use crate::error::DynamicsError;
 use crate::multibody::Model;

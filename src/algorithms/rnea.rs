@@ -64,7 +64,7 @@ pub fn generalized_gravity<'d>(
 }
 
 /// [`generalized_gravity`] at the world placements `data.o_m_i` already in `data`.
-pub(crate) fn gravity_at_placements(model: &Model, data: &mut Data) {
+fn gravity_at_placements(model: &Model, data: &mut Data) {
     for (i, inertia) in model.inertias.iter().enumerate() {
         data.subtree_mass[i] = inertia.mass;
         data.subtree_moment[i] = data.o_m_i[i].act_point(&inertia.com) * inertia.mass;

@@ -45,8 +45,11 @@ pub struct Data {
     pub o_v: Vec<Motion>,
     /// World-frame (composite) inertias about the world origin (CRBA, Coriolis).
     pub(crate) o_yc: Vec<OriginInertia>,
-    /// World-frame spatial accelerations (ABA).
+    /// World-frame spatial accelerations (ABA, [`crate::algorithms::crba_and_nonlinear_effects`]).
     pub(crate) o_a: Vec<Motion>,
+    /// World-frame body forces about the world origin
+    /// ([`crate::algorithms::crba_and_nonlinear_effects`]).
+    pub(crate) o_f: Vec<Force>,
     /// Subtree masses and first moments in the world frame (generalized gravity).
     pub(crate) subtree_mass: Vec<f64>,
     pub(crate) subtree_moment: Vec<Vector3<f64>>,
@@ -86,6 +89,7 @@ impl Data {
             o_v: vec![Motion::zero(); n],
             o_yc: vec![OriginInertia::zero(); n],
             o_a: vec![Motion::zero(); n],
+            o_f: vec![Force::zero(); n],
             subtree_mass: vec![0.0; n],
             subtree_moment: vec![Vector3::zeros(); n],
             path: Vec::with_capacity(n),

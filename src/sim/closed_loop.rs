@@ -440,15 +440,22 @@ impl Plant {
             // M depends on q alone: the integrator's Jacobian moves qd at a fixed q.
             let same_q = matches!(self.at, Some(k) if k[0] == q.x && k[1] == q.y);
             self.at = None;
-            if !same_q {
-                let m =
-                    crate::algorithms::crba(model, data, q.as_slice()).map_err(TaskError::from)?;
-                self.m = Matrix2::new(m[(0, 0)], m[(0, 1)], m[(1, 0)], m[(1, 1)]);
-            }
-            // At q, data holds the placements of the crba above or of the last call's (same q,
-            // and nothing else writes this workspace without clearing `at`).
-            let h = crate::algorithms::nonlinear_effects_at_placements(model, data, qd.as_slice())
+            let h = if same_q {
+                // data holds the placements of the last call's (same q, and nothing else
+                // writes this workspace without clearing `at`).
+                crate::algorithms::nonlinear_effects_at_placements(model, data, qd.as_slice())
+                    .map_err(TaskError::from)?
+            } else {
+                let (m, h) = crate::algorithms::crba_and_nonlinear_effects(
+                    model,
+                    data,
+                    q.as_slice(),
+                    qd.as_slice(),
+                )
                 .map_err(TaskError::from)?;
+                self.m = Matrix2::new(m[(0, 0)], m[(0, 1)], m[(1, 0)], m[(1, 1)]);
+                h
+            };
             self.nle = Vector2::new(h[0], h[1]);
             self.at = Some(key);
         }

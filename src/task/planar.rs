@@ -4,9 +4,9 @@ use nalgebra::{Matrix2, Matrix3x2, Matrix6, Matrix6x2, Vector2, Vector3, Vector6
 
 use super::TaskError;
 use crate::algorithms::{
-    aba, coriolis_matrix, coriolis_matrix_at_placements, crba, forward_kinematics, frame_jacobian,
-    frame_jacobian_time_variation, frame_placement, generalized_gravity, gravity_at_placements,
-    nonlinear_effects_at_placements, ReferenceFrame,
+    aba, coriolis_matrix, crba_and_nonlinear_effects, forward_kinematics, frame_jacobian,
+    frame_jacobian_time_variation, frame_placement, generalized_gravity, mass_coriolis_gravity,
+    ReferenceFrame,
 };
 use crate::multibody::{Data, JointKind, Model};
 use crate::spatial::Motion;
@@ -827,10 +827,8 @@ impl PlanarTask {
     ) -> Result<(), TaskError> {
         let (model, data) = (&self.model, &mut ws.data);
         if mass_and_gravity {
-            // One forward kinematics for the three: crba leaves the placements at q.
-            crba(model, data, q.as_slice())?;
-            gravity_at_placements(model, data);
-            coriolis_matrix_at_placements(model, data, qd.as_slice())?;
+            // The three from one forward kinematics and one pass.
+            mass_coriolis_gravity(model, data, q.as_slice(), qd.as_slice())?;
         } else {
             coriolis_matrix(model, data, q.as_slice(), qd.as_slice())?;
         }
@@ -907,10 +905,9 @@ impl PlanarTask {
                 return Err(TaskError::NonFinite(what));
             }
         }
-        let m = crba(&self.model, &mut ws.data, q.as_slice())?;
+        let (m, h) =
+            crba_and_nonlinear_effects(&self.model, &mut ws.data, q.as_slice(), qd.as_slice())?;
         let m = Matrix2::new(m[(0, 0)], m[(0, 1)], m[(1, 0)], m[(1, 1)]) + rotor;
-        // At the placements crba left: one forward kinematics for both.
-        let h = nonlinear_effects_at_placements(&self.model, &mut ws.data, qd.as_slice())?;
         let rhs = tau - Vector2::new(h[0], h[1]);
         m.lu().solve(&rhs).ok_or(TaskError::NonFinite("qdd"))
     }
