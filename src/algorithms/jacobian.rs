@@ -1,6 +1,6 @@
 use nalgebra::Matrix6xX;
 
-use super::kinematics::{carrier_twist, forward_kinematics, support_kinematics};
+use super::kinematics::{carrier_twist, collect_support, forward_kinematics, support_kinematics};
 use crate::error::DynamicsError;
 use crate::multibody::{Data, Model};
 use crate::spatial::Motion;
@@ -99,8 +99,33 @@ pub fn frame_jacobian_time_variation<'d>(
     rf: ReferenceFrame,
 ) -> Result<&'d Matrix6xX<f64>, DynamicsError> {
     frame_check(model, frame)?;
+    support_kinematics(model, data, q, Some(v), model.frames[frame].parent_joint)?;
+    time_variation_columns(model, data, frame, rf)
+}
+
+/// [`frame_jacobian_time_variation`] at the placements, world subspaces and their derivatives
+/// already in `data` for every joint (as [`crate::algorithms::mass_coriolis_gravity`] leaves
+/// them at `(q, v)`): one forward kinematics fewer after the task's dynamics terms.
+pub(crate) fn frame_jacobian_time_variation_at_velocities<'d>(
+    model: &Model,
+    data: &'d mut Data,
+    frame: usize,
+    rf: ReferenceFrame,
+) -> Result<&'d Matrix6xX<f64>, DynamicsError> {
+    frame_check(model, frame)?;
+    collect_support(model, data, model.frames[frame].parent_joint);
+    time_variation_columns(model, data, frame, rf)
+}
+
+/// The Jacobian and its derivative from the support's placements, `o_s`, `o_sdot` and `o_v`
+/// (the support in `data.path`).
+fn time_variation_columns<'d>(
+    model: &Model,
+    data: &'d mut Data,
+    frame: usize,
+    rf: ReferenceFrame,
+) -> Result<&'d Matrix6xX<f64>, DynamicsError> {
     let fr = &model.frames[frame];
-    support_kinematics(model, data, q, Some(v), fr.parent_joint)?;
     let o_m_f = super::frame_placement(model, data, frame)?;
     data.o_m_f[frame] = o_m_f;
     let p = o_m_f.trans;

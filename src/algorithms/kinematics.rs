@@ -100,7 +100,7 @@ fn world_velocities_at_placements(
 }
 
 /// Fills `data.path` with the joints that move `joint`'s body (it included), base first.
-fn collect_support(model: &Model, data: &mut Data, joint: Option<usize>) {
+pub(crate) fn collect_support(model: &Model, data: &mut Data, joint: Option<usize>) {
     data.path.clear();
     let mut j = joint;
     while let Some(k) = j {

@@ -15,6 +15,7 @@ mod rnea;
 pub use aba::aba;
 pub use coriolis::{coriolis_matrix, mass_coriolis_gravity, MassCoriolisGravity};
 pub use crba::{crba, crba_and_nonlinear_effects};
+pub(crate) use jacobian::frame_jacobian_time_variation_at_velocities;
 pub use jacobian::{
     compute_joint_jacobians, frame_jacobian, frame_jacobian_time_variation, ReferenceFrame,
 };

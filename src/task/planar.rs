@@ -5,8 +5,8 @@ use nalgebra::{Matrix2, Matrix3x2, Matrix6, Matrix6x2, Vector2, Vector3, Vector6
 use super::TaskError;
 use crate::algorithms::{
     aba, coriolis_matrix, crba_and_nonlinear_effects, forward_kinematics, frame_jacobian,
-    frame_jacobian_time_variation, frame_placement, generalized_gravity, mass_coriolis_gravity,
-    ReferenceFrame,
+    frame_jacobian_time_variation, frame_jacobian_time_variation_at_velocities, frame_placement,
+    generalized_gravity, mass_coriolis_gravity, ReferenceFrame,
 };
 use crate::multibody::{Data, JointKind, Model};
 use crate::spatial::Motion;
@@ -309,6 +309,17 @@ pub(crate) fn joint_range(model: &Model, j: usize) -> Result<(f64, f64), TaskErr
         lower: lo,
         upper: hi,
     })
+}
+
+/// `q` and `qd` finite, or which is not.
+fn check_finite(q: &Vector2<f64>, qd: &Vector2<f64>) -> Result<(), TaskError> {
+    if !q.iter().all(|x| x.is_finite()) {
+        return Err(TaskError::NonFinite("q"));
+    }
+    if !qd.iter().all(|x| x.is_finite()) {
+        return Err(TaskError::NonFinite("qd"));
+    }
+    Ok(())
 }
 
 /// Spectral norm and smallest singular value of a 2 x 2 matrix, in the closed form
@@ -700,11 +711,22 @@ impl PlanarTask {
         q: &Vector2<f64>,
         qd: &Vector2<f64>,
     ) -> Result<&'w TaskState, TaskError> {
-        self.evaluate_kinematics(ws, q, qd)?;
         if !ws.dynamics_terms {
-            return Ok(&ws.state);
+            return self.evaluate_kinematics(ws, q, qd);
         }
+        check_finite(q, qd)?;
+        // The dynamics first: the Jacobian and dJ/dt then come from the placements, subspaces
+        // and their derivatives they leave (one forward kinematics for all).
         self.joint_dynamics(ws, q, qd, true)?;
+        ws.kinematics_at = None;
+        frame_jacobian_time_variation_at_velocities(
+            &self.model,
+            &mut ws.data,
+            self.end_frame,
+            ReferenceFrame::LocalWorldAligned,
+        )?;
+        self.fill_kinematics(ws, q, qd);
+        self.check_singular_and_invert(ws, q)?;
         let st = &mut ws.state;
         let inv = st.j_inv;
         let inv_t = inv.transpose();
@@ -729,6 +751,20 @@ impl PlanarTask {
         } else {
             self.kinematics_per_q(ws, q, qd)?;
         }
+        self.check_singular_and_invert(ws, q)?;
+        if !ws.dynamics_terms {
+            ws.kinematics_at = Some([q.x, q.y]);
+        }
+        Ok(&ws.state)
+    }
+
+    /// The singularity check of [`PlanarTask::evaluate`] on the kinematics in `ws`, then
+    /// `J^-1`.
+    fn check_singular_and_invert(
+        &self,
+        ws: &mut TaskWorkspace,
+        q: &Vector2<f64>,
+    ) -> Result<(), TaskError> {
         let st = &ws.state;
         let value = match self.measure {
             SingularityMeasure::Determinant => st.det_j.abs(),
@@ -746,10 +782,7 @@ impl PlanarTask {
         let st = &mut ws.state;
         let j = st.j;
         st.j_inv = Matrix2::new(j[(1, 1)], -j[(0, 1)], -j[(1, 0)], j[(0, 0)]) / st.det_j;
-        if !ws.dynamics_terms {
-            ws.kinematics_at = Some([q.x, q.y]);
-        }
-        Ok(&ws.state)
+        Ok(())
     }
 
     /// [`PlanarTask::kinematics`] with the terms of `q` alone kept between calls: at a `q` seen
@@ -784,23 +817,25 @@ impl PlanarTask {
         q: &Vector2<f64>,
         qd: &Vector2<f64>,
     ) -> Result<(), TaskError> {
-        if !q.iter().all(|x| x.is_finite()) {
-            return Err(TaskError::NonFinite("q"));
-        }
-        if !qd.iter().all(|x| x.is_finite()) {
-            return Err(TaskError::NonFinite("qd"));
-        }
+        check_finite(q, qd)?;
         // The state is being rewritten: whatever it held for another q no longer holds.
         ws.kinematics_at = None;
-        let data = &mut ws.data;
         frame_jacobian_time_variation(
             &self.model,
-            data,
+            &mut ws.data,
             q.as_slice(),
             qd.as_slice(),
             self.end_frame,
             ReferenceFrame::LocalWorldAligned,
         )?;
+        self.fill_kinematics(ws, q, qd);
+        Ok(())
+    }
+
+    /// The task-space kinematics in the state from the frame placement, `data.j` and
+    /// `data.jdot` just computed at `(q, qd)`.
+    fn fill_kinematics(&self, ws: &mut TaskWorkspace, q: &Vector2<f64>, qd: &Vector2<f64>) {
+        let data = &ws.data;
         let st = &mut ws.state;
         st.q = *q;
         st.qd = *qd;
@@ -813,7 +848,6 @@ impl PlanarTask {
         let (smax, smin) = singular_values(&st.j);
         st.sigma_max = smax;
         st.sigma_min = smin;
-        Ok(())
     }
 
     /// `M`, `C`, `G` and the per-link terms at `(q, qd)` (no Jacobian needed). With
