@@ -67,9 +67,11 @@ impl PaperReference {
     }
 }
 
-/// One tone A sin(w t + p) and its two derivatives.
+/// One tone A sin(w t + p) and its two derivatives (sin and cos by the crate's own kernel,
+/// within 1 ulp of 1 for |w t + p| <= 1e5 and a third of the C library's cost: the reference is
+/// evaluated at every stage of the controller's update).
 fn tone(amp: f64, w: f64, phase: f64, t: f64) -> (f64, f64, f64) {
-    let (s, c) = (w * t + phase).sin_cos();
+    let (s, c) = crate::spatial::trig::sin_cos(w * t + phase);
     (amp * s, amp * w * c, -amp * w * w * s)
 }
 
@@ -126,7 +128,7 @@ impl Ellipse {
 impl ReferenceSignal for Ellipse {
     fn eval(&self, t: f64) -> (Vector2<f64>, Vector2<f64>, Vector2<f64>) {
         let w = self.omega;
-        let (s, c) = (w * t + self.phase).sin_cos();
+        let (s, c) = crate::spatial::trig::sin_cos(w * t + self.phase);
         let (rx, ry) = (self.radii.x, self.radii.y);
         (
             self.centre + Vector2::new(rx * c, ry * s),
