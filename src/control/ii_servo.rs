@@ -187,8 +187,50 @@ pub struct IiServo {
 struct Terms {
     e_c: Vector2<f64>,
     e_cf: Vector2<f64>,
-    psi: Regressor,
-    psi_f: Regressor,
+    psi: Sparse,
+    psi_f: Sparse,
+}
+
+/// A [`Regressor`] `[w^T 0 0 c 0; 0 0 w^T 0 c]` held as its three numbers: the law's products
+/// with it skip the six zeros (the products and sums of the 2 x 6 matrix's that are not zero,
+/// in its order, so the same values; `sparse_products_match_the_matrix` checks it).
+#[derive(Clone, Copy, Debug, PartialEq)]
+struct Sparse {
+    w: Vector2<f64>,
+    c: f64,
+}
+
+impl Sparse {
+    /// `Psi p`.
+    fn mul(&self, p: &Params) -> Vector2<f64> {
+        let (w, c) = (&self.w, self.c);
+        Vector2::new(
+            w.x * p[0] + w.y * p[1] + c * p[4],
+            w.x * p[2] + w.y * p[3] + c * p[5],
+        )
+    }
+
+    /// `Psi^T g`.
+    fn tr_mul(&self, g: &Vector2<f64>) -> Params {
+        let (w, c) = (&self.w, self.c);
+        Params::new(w.x * g.x, w.y * g.x, w.x * g.y, w.y * g.y, c * g.x, c * g.y)
+    }
+
+    /// `a Psi + b Psi'`, entry by entry.
+    fn combine(&self, a: f64, other: &Sparse, b: f64) -> Sparse {
+        Sparse {
+            w: self.w * a + other.w * b,
+            c: self.c * a + other.c * b,
+        }
+    }
+
+    fn matrix(&self) -> Regressor {
+        let (w, c) = (&self.w, self.c);
+        Regressor::new(
+            w.x, w.y, 0.0, 0.0, c, 0.0, //
+            0.0, 0.0, w.x, w.y, 0.0, c,
+        )
+    }
 }
 
 /// The ideal parameters of the (optionally bias-augmented) law: theta^* = vec(-K_p^{-1}) of (6),
@@ -334,16 +376,13 @@ impl IiServo {
     }
 
     /// Psi of (9) for input w, with bias-column entry kappa c: [w^T 0 0 kc 0; 0 0 w^T 0 kc].
-    fn regressor_of(&self, w: &Vector2<f64>, c: f64) -> Regressor {
+    fn regressor_of(&self, w: &Vector2<f64>, c: f64) -> Sparse {
         let c = if self.bias_columns {
             c * self.bias_scale
         } else {
             0.0
         };
-        Regressor::new(
-            w.x, w.y, 0.0, 0.0, c, 0.0, //
-            0.0, 0.0, w.x, w.y, 0.0, c,
-        )
+        Sparse { w: *w, c }
     }
 
     /// dy^*_cf/dt of (11), algebraic in the state.
@@ -365,26 +404,30 @@ impl IiServo {
     /// Psi_f of (10) (kinematic) or Psi-bar_f of (41) (cascade), built algebraically from the
     /// filtered states; bias block (kappa/lambda_f) I.
     pub fn psi_f(&self, x: &IiState, m: &ServoInput) -> Regressor {
+        self.sparse_psi_f(x, m).matrix()
+    }
+
+    fn sparse_psi_f(&self, x: &IiState, m: &ServoInput) -> Sparse {
         self.regressor_of(&self.w_f(x, m), 1.0 / self.lambda_f)
     }
 
     /// Psi of (9) (kinematic) or Psi-bar of (46) (cascade); bias block kappa I.
     pub fn psi(&self, m: &ServoInput) -> Regressor {
-        self.regressor_of(&self.w(m), 1.0)
+        self.regressor_of(&self.w(m), 1.0).matrix()
     }
 
     fn terms(&self, x: &IiState, m: &ServoInput) -> Terms {
         Terms {
             e_c: m.y_c - m.ystar_c,
             e_cf: x.e_cf(),
-            psi: self.psi(m),
-            psi_f: self.psi_f(x, m),
+            psi: self.regressor_of(&self.w(m), 1.0),
+            psi_f: self.sparse_psi_f(x, m),
         }
     }
 
     /// beta_1 = -Psi_f^T Gamma^{-1} e_cf of (14)/(42).
     pub fn beta1(&self, x: &IiState, m: &ServoInput) -> Params {
-        -self.psi_f(x, m).transpose() * (self.gamma_inv * x.e_cf())
+        -self.sparse_psi_f(x, m).tr_mul(&(self.gamma_inv * x.e_cf()))
     }
 
     /// z = theta-hat - theta^* + beta_1 of (16)/(44), for a known theta^* (analysis only).
@@ -394,7 +437,8 @@ impl IiServo {
 
     /// The filtered control v_f = Psi_f (theta-hat + beta_1) of (7), or v_rf of (45).
     pub fn filtered_output(&self, x: &IiState, m: &ServoInput) -> Vector2<f64> {
-        self.psi_f(x, m) * (x.theta_hat + self.beta1(x, m))
+        self.sparse_psi_f(x, m)
+            .mul(&(x.theta_hat + self.beta1(x, m)))
     }
 
     /// The control: v of (24) (kinematic) or v_r of (46) (cascade),
@@ -402,10 +446,10 @@ impl IiServo {
     pub fn output(&self, x: &IiState, m: &ServoInput) -> Vector2<f64> {
         let t = self.terms(x, m);
         if !self.adaptation {
-            return t.psi * x.theta_hat;
+            return t.psi.mul(&x.theta_hat);
         }
-        let a = x.theta_hat - t.psi_f.transpose() * (self.gamma_inv * t.e_cf);
-        t.psi * a - t.psi_f * (t.psi_f.transpose() * (self.gamma_inv * t.e_c))
+        let a = x.theta_hat - t.psi_f.tr_mul(&(self.gamma_inv * t.e_cf));
+        t.psi.mul(&a) - t.psi_f.mul(&t.psi_f.tr_mul(&(self.gamma_inv * t.e_c)))
     }
 
     /// Time derivatives of the controller state: (4), (11), and
@@ -413,7 +457,9 @@ impl IiServo {
     pub fn derivatives(&self, x: &IiState, m: &ServoInput) -> IiState {
         let t = self.terms(x, m);
         let theta_hat = if self.adaptation {
-            -(t.psi_f * (2.0 * self.lambda_f) - t.psi).transpose() * (self.gamma_inv * t.e_cf)
+            -t.psi_f
+                .combine(2.0 * self.lambda_f, &t.psi, -1.0)
+                .tr_mul(&(self.gamma_inv * t.e_cf))
         } else {
             Params::zeros()
         };
@@ -439,17 +485,53 @@ impl IiServo {
         let w_dot = e_c_dot * lf - r.ystar_c_ddot - r.y_c_dot * l;
         let psi_dot = self.regressor_of(&w_dot, 0.0);
         if !self.adaptation {
-            return psi_dot * x.theta_hat;
+            return psi_dot.mul(&x.theta_hat);
         }
-        let psi_f_dot = t.psi_f * (-lf) + t.psi;
+        let psi_f_dot = t.psi_f.combine(-lf, &t.psi, 1.0);
         let theta_dot = self.derivatives(x, m).theta_hat;
         // v = Psi a - Psi_f b, a = theta-hat - Psi_f^T G e_cf, b = Psi_f^T G e_c.
         let g_f = gi * t.e_cf;
         let g = gi * t.e_c;
-        let a = x.theta_hat - t.psi_f.transpose() * g_f;
-        let a_dot = theta_dot - psi_f_dot.transpose() * g_f - t.psi_f.transpose() * (gi * e_cf_dot);
-        let b = t.psi_f.transpose() * g;
-        let b_dot = psi_f_dot.transpose() * g + t.psi_f.transpose() * (gi * e_c_dot);
-        psi_dot * a + t.psi * a_dot - psi_f_dot * b - t.psi_f * b_dot
+        let a = x.theta_hat - t.psi_f.tr_mul(&g_f);
+        let a_dot = theta_dot - psi_f_dot.tr_mul(&g_f) - t.psi_f.tr_mul(&(gi * e_cf_dot));
+        let b = t.psi_f.tr_mul(&g);
+        let b_dot = psi_f_dot.tr_mul(&g) + t.psi_f.tr_mul(&(gi * e_c_dot));
+        psi_dot.mul(&a) + t.psi.mul(&a_dot) - psi_f_dot.mul(&b) - t.psi_f.mul(&b_dot)
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn sparse_products_match_the_matrix() {
+        // Assorted magnitudes and signs, zeros included (the bias entry off).
+        let mut seed = 0x9e37_79b9_7f4a_7c15_u64;
+        let mut next = || {
+            seed ^= seed << 13;
+            seed ^= seed >> 7;
+            seed ^= seed << 17;
+            let u = (seed >> 11) as f64 / (1u64 << 53) as f64;
+            (u - 0.5) * 10f64.powi((seed % 7) as i32 - 3)
+        };
+        for k in 0..500 {
+            let c = if k % 3 == 0 { 0.0 } else { next() };
+            let a = Sparse {
+                w: Vector2::new(next(), next()),
+                c,
+            };
+            let b = Sparse {
+                w: Vector2::new(next(), next()),
+                c: next(),
+            };
+            let p = Params::from_fn(|_, _| next());
+            let g = Vector2::new(next(), next());
+            let (s, t) = (next(), next());
+            let m = a.matrix();
+            assert_eq!(a.mul(&p), m * p);
+            assert_eq!(a.tr_mul(&g), m.transpose() * g);
+            assert_eq!(a.combine(s, &b, t).matrix(), m * s + b.matrix() * t);
+        }
     }
 }
