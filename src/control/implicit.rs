@@ -32,15 +32,21 @@ pub fn implicit_switching(
         return None;
     }
     let sym = (a + a.transpose()) * 0.5;
-    let eig = SymmetricEigen::new(sym);
-    let (l0, l1) = (eig.eigenvalues[0], eig.eigenvalues[1]);
-    if !(l0 > 0.0 && l1 > 0.0) {
+    // Positive definite (Sylvester) before anything else; the eigenvectors only outside the
+    // ball, where the root is sought (inside, the common case of a tracking loop, they cost
+    // more than the rest of the solve).
+    if !(sym[(0, 0)] > 0.0 && sym.determinant() > 0.0) {
         return None;
     }
     let b = sym * sigma;
     let nb = b.norm();
     if nb <= rho {
         return Some((Vector2::zeros(), b));
+    }
+    let eig = SymmetricEigen::new(sym);
+    let (l0, l1) = (eig.eigenvalues[0], eig.eigenvalues[1]);
+    if !(l0 > 0.0 && l1 > 0.0) {
+        return None;
     }
     // In A's eigenbasis, h(mu)^2 = sum_i (mu c_i / (l_i + mu))^2 rises from 0 to |b|^2.
     let c = eig.eigenvectors.transpose() * b;
@@ -131,5 +137,21 @@ mod tests {
             implicit_switching(&Matrix2::new(1.0, 0.0, 0.0, -1.0), &Vector2::x(), 1.0).is_none()
         );
         assert!(implicit_switching(&Matrix2::identity(), &Vector2::x(), f64::NAN).is_none());
+        // Refused inside the ball too (where no root is sought), definite of the wrong sign and
+        // semi-definite included.
+        for a in [
+            Matrix2::new(1.0, 0.0, 0.0, -1.0),
+            Matrix2::new(-1.0, 0.0, 0.0, -2.0),
+            Matrix2::new(1.0, 1.0, 1.0, 1.0),
+            Matrix2::new(1.0, 3.0, -1.0, 1.0 + 1e-9),
+        ] {
+            let sym = (a + a.transpose()) * 0.5;
+            let definite = SymmetricEigen::new(sym)
+                .eigenvalues
+                .iter()
+                .all(|&l| l > 0.0);
+            let solved = implicit_switching(&a, &Vector2::new(1e-3, 2e-3), 10.0);
+            assert_eq!(solved.is_some(), definite, "{a}");
+        }
     }
 }
