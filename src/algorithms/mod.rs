@@ -23,7 +23,6 @@ pub use kinematics::{
     forward_kinematics, forward_kinematics_velocity, frame_placement, update_frame_placements,
 };
 pub use report::{evaluate_samples, SampleError, SampleReport, SampleRequest, SampleResult};
-pub(crate) use rnea::nonlinear_effects_at_placements;
 pub use rnea::{generalized_gravity, nonlinear_effects, rnea};
 
 use crate::error::DynamicsError;

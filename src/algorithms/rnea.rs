@@ -34,20 +34,6 @@ pub fn nonlinear_effects<'d>(
     Ok(&data.nle)
 }
 
-/// [`nonlinear_effects`] at the joint placements `data.li_m_i` already in `data`, as the last
-/// [`forward_kinematics`] or [`crate::algorithms::crba`] left them: one forward kinematics
-/// fewer when both `M(q)` and `C(q, v) v + G(q)` are wanted at the same `q`.
-pub(crate) fn nonlinear_effects_at_placements<'d>(
-    model: &Model,
-    data: &'d mut Data,
-    v: &[f64],
-) -> Result<&'d DVector<f64>, DynamicsError> {
-    check_len(model, "v", v)?;
-    rnea_passes(model, data, Some(v), None);
-    data.nle.copy_from(&data.tau);
-    Ok(&data.nle)
-}
-
 /// Generalized gravity `G(q)`, stored in `data.g`.
 ///
 /// Gravity's wrench on the subtree of joint `i` at the world origin depends only on the subtree's

@@ -359,24 +359,20 @@ fn constrained(
 
 pub struct Plant {
     pub task: PlanarTask,
-    /// For the dynamics (M, C qd + G).
+    /// For the dynamics (M, C qd + G) and the end effector's position and velocity.
     ws: TaskWorkspace,
-    /// For the camera's view (y, J at q).
+    /// For the end effector's position alone (y at q, [`Plant::end_effector_position`]).
     view_ws: TaskWorkspace,
     /// Effort and velocity limits of the active joints (infinite when off).
     pub effort: Vector2<f64>,
     pub velocity_limit: Vector2<f64>,
-    /// (q, qd) at which `m`, `nle` are current: then the acceleration under any torque is one
-    /// 2 x 2 solve, M qdd = tau - (C qd + G).
+    /// (q, qd) at which `m`, `nle` and `ws`'s placements and world twists are current: then the
+    /// acceleration under any torque is one 2 x 2 solve, M qdd = tau - (C qd + G).
     at: Option<[f64; 4]>,
     m: Matrix2<f64>,
     nle: Vector2<f64>,
-    /// (q, qd) at which `view` is current.
-    view_at: Option<[f64; 4]>,
     /// End stops at the position limits (`robot.position_limits = "end_stop"`).
     pub end_stop: Option<EndStop>,
-    /// The end effector's (y, yd) at `view_at`.
-    view: (Vector2<f64>, Vector2<f64>),
 }
 
 impl Plant {
@@ -402,25 +398,50 @@ impl Plant {
             at: None,
             m: Matrix2::identity(),
             nle: Vector2::zeros(),
-            view_at: None,
             end_stop: None,
-            view: (Vector2::zeros(), Vector2::zeros()),
         }
     }
 
-    /// The end effector's position and velocity in the task plane at (q, qd).
+    /// The end effector's position and velocity in the task plane at (q, qd), from the
+    /// placements and world twists of the dynamics at (q, qd) (computed here if they are not
+    /// current: the integrator's next evaluation is at the state a sensor reads, so they are
+    /// computed once for both).
     pub fn end_effector(
         &mut self,
         q: &Vector2<f64>,
         qd: &Vector2<f64>,
     ) -> Result<(Vector2<f64>, Vector2<f64>), LoopError> {
+        self.update_dynamics(q, qd)?;
+        Ok(self.task.position_velocity_at_velocities(&self.ws)?)
+    }
+
+    /// The end effector's position in the task plane at q alone (a forward kinematics, the
+    /// dynamics left as they are).
+    pub fn end_effector_position(&mut self, q: &Vector2<f64>) -> Result<Vector2<f64>, LoopError> {
+        Ok(self.task.position(&mut self.view_ws, q)?)
+    }
+
+    /// M and C qd + G at (q, qd), and the placements and world twists in `ws`, unless they are
+    /// current already.
+    fn update_dynamics(&mut self, q: &Vector2<f64>, qd: &Vector2<f64>) -> Result<(), LoopError> {
         let key = [q.x, q.y, qd.x, qd.y];
-        if self.view_at != Some(key) {
-            self.view_at = None;
-            self.view = self.task.position_velocity(&mut self.view_ws, q, qd)?;
-            self.view_at = Some(key);
+        if self.at == Some(key) {
+            return Ok(());
         }
-        Ok(self.view)
+        for (x, what) in [(q, "q"), (qd, "qd")] {
+            if !x.iter().all(|v| v.is_finite()) {
+                return Err(TaskError::NonFinite(what).into());
+            }
+        }
+        self.at = None;
+        let (model, data) = (self.task.model(), &mut self.ws.data);
+        let (m, h) =
+            crate::algorithms::crba_and_nonlinear_effects(model, data, q.as_slice(), qd.as_slice())
+                .map_err(TaskError::from)?;
+        self.m = Matrix2::new(m[(0, 0)], m[(0, 1)], m[(1, 0)], m[(1, 1)]);
+        self.nle = Vector2::new(h[0], h[1]);
+        self.at = Some(key);
+        Ok(())
     }
 
     /// The joint accelerations under `tau`, M qdd = tau - (C qd + G), with M and C qd + G cached
@@ -434,31 +455,7 @@ impl Plant {
         if !tau.iter().all(|v| v.is_finite()) {
             return Err(LoopError::NonFinite);
         }
-        let key = [q.x, q.y, qd.x, qd.y];
-        if self.at != Some(key) {
-            let (model, data) = (self.task.model(), &mut self.ws.data);
-            // M depends on q alone: the integrator's Jacobian moves qd at a fixed q.
-            let same_q = matches!(self.at, Some(k) if k[0] == q.x && k[1] == q.y);
-            self.at = None;
-            let h = if same_q {
-                // data holds the placements of the last call's (same q, and nothing else
-                // writes this workspace without clearing `at`).
-                crate::algorithms::nonlinear_effects_at_placements(model, data, qd.as_slice())
-                    .map_err(TaskError::from)?
-            } else {
-                let (m, h) = crate::algorithms::crba_and_nonlinear_effects(
-                    model,
-                    data,
-                    q.as_slice(),
-                    qd.as_slice(),
-                )
-                .map_err(TaskError::from)?;
-                self.m = Matrix2::new(m[(0, 0)], m[(0, 1)], m[(1, 0)], m[(1, 1)]);
-                h
-            };
-            self.nle = Vector2::new(h[0], h[1]);
-            self.at = Some(key);
-        }
+        self.update_dynamics(q, qd)?;
         // M is symmetric positive definite: the 2 x 2 inverse by its adjugate.
         let r = tau - self.nle;
         let mut qdd = constrained(&self.m, &r, &[None, None]);
@@ -609,7 +606,7 @@ impl ClosedLoop {
 
     /// The true image point at `x`.
     pub fn true_image(&mut self, x: &[f64]) -> Result<Vector2<f64>, LoopError> {
-        let (y, _) = self.plant.end_effector(&get(x, Q), &Vector2::zeros())?;
+        let y = self.plant.end_effector_position(&get(x, Q))?;
         Ok(self.sensor.camera.project(&y))
     }
 

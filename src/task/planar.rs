@@ -968,6 +968,23 @@ impl PlanarTask {
         Ok((y, j * qd))
     }
 
+    /// [`PlanarTask::position_velocity`] from the placements and world twists already in `ws`
+    /// at `(q, qd)` (as [`crate::algorithms::crba_and_nonlinear_effects`] leaves them): the
+    /// end frame's origin moves at `v + w x p` with `(v, w)` its carrier's world twist, so no
+    /// Jacobian is formed. Equal to [`PlanarTask::position_velocity`] to rounding.
+    pub(crate) fn position_velocity_at_velocities(
+        &self,
+        ws: &TaskWorkspace,
+    ) -> Result<(Vector2<f64>, Vector2<f64>), TaskError> {
+        let data = &ws.data;
+        let p = frame_placement(&self.model, data, self.end_frame)?.trans;
+        let twist = self.model.frames[self.end_frame]
+            .parent_joint
+            .map_or(Motion::zero(), |j| data.o_v[j]);
+        let velocity = twist.linear + twist.angular.cross(&p);
+        Ok((self.project(&p), self.e.tr_mul(&velocity)))
+    }
+
     /// The generalized gravity `G(q)` of the reduced model alone.
     pub fn gravity(
         &self,
@@ -1088,6 +1105,40 @@ fn default_plane(n0: &Vector3<f64>, p: &Vector3<f64>) -> TaskPlane {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn the_sensor_view_from_the_dynamics_matches_the_jacobian() {
+        for (robot, end, pair) in [
+            ("two_link_planar", "ee", ["joint1", "joint2"]),
+            ("ur5", "tool0", ["shoulder_lift_joint", "elbow_joint"]),
+            ("panda", "panda_hand_tcp", ["panda_joint2", "panda_joint4"]),
+        ] {
+            let path = format!("{}/robots/{robot}.urdf", env!("CARGO_MANIFEST_DIR"));
+            let model = Model::from_urdf_file(path).unwrap();
+            let task = PlanarTask::new(&model, &PlanarTaskSpec::new(end, pair)).unwrap();
+            let (mut a, mut b) = (task.workspace(), task.workspace());
+            let mut x = 0.61f64;
+            for _ in 0..50 {
+                let mut next = || {
+                    x = (x * 7.31 + 0.123).fract();
+                    4.0 * x - 2.0
+                };
+                let (q, qd) = (Vector2::new(next(), next()), Vector2::new(next(), next()));
+                let (y, yd) = task.position_velocity(&mut a, &q, &qd).unwrap();
+                crba_and_nonlinear_effects(task.model(), &mut b.data, q.as_slice(), qd.as_slice())
+                    .unwrap();
+                let (y2, yd2) = task.position_velocity_at_velocities(&b).unwrap();
+                assert!(
+                    (y - y2).norm() <= 1e-15 * (1.0 + y.norm()),
+                    "{robot}: {y} {y2}"
+                );
+                assert!(
+                    (yd - yd2).norm() <= 1e-14 * (1.0 + yd.norm()),
+                    "{robot}: {yd} {yd2}"
+                );
+            }
+        }
+    }
 
     #[test]
     fn singular_values_match_nalgebra_svd() {
