@@ -100,8 +100,9 @@ pub fn write_csv(dir: &Path, records: &Records) -> std::io::Result<PathBuf> {
 /// Rows per batch handed to the writer thread (a channel operation per batch, not per row).
 const BATCH_ROWS: usize = 256;
 /// Batches queued between the run and the writer thread: the memory a stream holds is
-/// bounded (about 4 x 256 rows) whatever the run's length, and a run that outpaces the disk
-/// waits for it.
+/// bounded whatever the run's length (the queued batches, the one being filled, the one being
+/// written and the spares coming back: at most 2 x 4 + 3 batches, under 1 MB for Section V's 31
+/// columns), and a run that outpaces the disk waits for it.
 const BATCHES_QUEUED: usize = 4;
 
 /// What the run hands the writer thread.
