@@ -6,7 +6,7 @@ mod common;
 use common::*;
 use iivs::algorithms::{self, ReferenceFrame};
 use iivs::{Data, Model};
-use nalgebra::DMatrix;
+use nalgebra::{DMatrix, DVector};
 
 const TOL: f64 = 1e-9;
 
@@ -63,77 +63,35 @@ fn check_robot(name: &str) {
         let a = to_ours(&perm, &vector(&s["a"]));
         let tau_aba = to_ours(&perm, &vector(&s["tau_aba"]));
 
-        let tau = algorithms::rnea(&model, &mut data, &q, &v, &a)
-            .unwrap()
-            .clone();
-        record(
-            "tau",
-            deviation(
-                &vec_to_ref(&perm, tau.as_slice()),
-                &dvec(&vector(&s["tau"])),
-            ),
-        );
-        let m = algorithms::crba(&model, &mut data, &q).unwrap().clone();
-        record("M", deviation(&square_to_ref(&perm, &m), &matrix(&s["M"])));
-        let c = algorithms::coriolis_matrix(&model, &mut data, &q, &v)
-            .unwrap()
-            .clone();
-        record("C", deviation(&square_to_ref(&perm, &c), &matrix(&s["C"])));
-        let g = algorithms::generalized_gravity(&model, &mut data, &q)
-            .unwrap()
-            .clone();
-        record(
-            "g",
-            deviation(&vec_to_ref(&perm, g.as_slice()), &dvec(&vector(&s["g"]))),
-        );
-        let nle = algorithms::nonlinear_effects(&model, &mut data, &q, &v)
-            .unwrap()
-            .clone();
-        record(
-            "nle",
-            deviation(
-                &vec_to_ref(&perm, nle.as_slice()),
-                &dvec(&vector(&s["nle"])),
-            ),
-        );
+        // Deviations from the sample's entry `key`, in Pinocchio's joint order.
+        let vec_dev = |x: &DVector<f64>, key: &str| {
+            deviation(&vec_to_ref(&perm, x.as_slice()), &dvec(&vector(&s[key])))
+        };
+        let square_dev =
+            |m: &DMatrix<f64>, key: &str| deviation(&square_to_ref(&perm, m), &matrix(&s[key]));
+
+        let tau = algorithms::rnea(&model, &mut data, &q, &v, &a).unwrap();
+        record("tau", vec_dev(tau, "tau"));
+        let m = algorithms::crba(&model, &mut data, &q).unwrap();
+        record("M", square_dev(m, "M"));
+        let c = algorithms::coriolis_matrix(&model, &mut data, &q, &v).unwrap();
+        record("C", square_dev(c, "C"));
+        let g = algorithms::generalized_gravity(&model, &mut data, &q).unwrap();
+        record("g", vec_dev(g, "g"));
+        let nle = algorithms::nonlinear_effects(&model, &mut data, &q, &v).unwrap();
+        record("nle", vec_dev(nle, "nle"));
         // The fused pair, from a workspace another state left behind.
         algorithms::rnea(&model, &mut data, &v, &a, &q).unwrap();
         let (m2, nle2) = algorithms::crba_and_nonlinear_effects(&model, &mut data, &q, &v).unwrap();
-        record(
-            "M (fused)",
-            deviation(&square_to_ref(&perm, m2), &matrix(&s["M"])),
-        );
-        record(
-            "nle (fused)",
-            deviation(
-                &vec_to_ref(&perm, nle2.as_slice()),
-                &dvec(&vector(&s["nle"])),
-            ),
-        );
+        record("M (fused)", square_dev(m2, "M"));
+        record("nle (fused)", vec_dev(nle2, "nle"));
         algorithms::rnea(&model, &mut data, &v, &a, &q).unwrap();
         let t = algorithms::mass_coriolis_gravity(&model, &mut data, &q, &v).unwrap();
-        record(
-            "M (with C)",
-            deviation(&square_to_ref(&perm, t.m), &matrix(&s["M"])),
-        );
-        record(
-            "C (with M)",
-            deviation(&square_to_ref(&perm, t.c), &matrix(&s["C"])),
-        );
-        record(
-            "g (with M)",
-            deviation(&vec_to_ref(&perm, t.g.as_slice()), &dvec(&vector(&s["g"]))),
-        );
-        let ddq = algorithms::aba(&model, &mut data, &q, &v, &tau_aba)
-            .unwrap()
-            .clone();
-        record(
-            "ddq",
-            deviation(
-                &vec_to_ref(&perm, ddq.as_slice()),
-                &dvec(&vector(&s["ddq"])),
-            ),
-        );
+        record("M (with C)", square_dev(t.m, "M"));
+        record("C (with M)", square_dev(t.c, "C"));
+        record("g (with M)", vec_dev(t.g, "g"));
+        let ddq = algorithms::aba(&model, &mut data, &q, &v, &tau_aba).unwrap();
+        record("ddq", vec_dev(ddq, "ddq"));
 
         for (key, dkey, rf) in [
             ("J", "Jdot", ReferenceFrame::LocalWorldAligned),

@@ -1,6 +1,4 @@
-use nalgebra::DMatrix;
-
-use nalgebra::DVector;
+use nalgebra::{DMatrix, DVector};
 
 use super::kinematics::world_velocities;
 use crate::error::DynamicsError;

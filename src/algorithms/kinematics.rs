@@ -83,16 +83,6 @@ pub(crate) fn world_velocities(
 ) -> Result<(), DynamicsError> {
     check_len(model, "v", v)?;
     forward_kinematics(model, data, q)?;
-    world_velocities_at_placements(model, data, v)
-}
-
-/// [`world_velocities`] at the placements already in `data` (the last forward kinematics).
-fn world_velocities_at_placements(
-    model: &Model,
-    data: &mut Data,
-    v: &[f64],
-) -> Result<(), DynamicsError> {
-    check_len(model, "v", v)?;
     for i in 0..model.nv() {
         world_velocity_step(model, data, v, i);
     }

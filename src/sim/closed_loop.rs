@@ -428,11 +428,7 @@ impl Plant {
         if self.at == Some(key) {
             return Ok(());
         }
-        for (x, what) in [(q, "q"), (qd, "qd")] {
-            if !x.iter().all(|v| v.is_finite()) {
-                return Err(TaskError::NonFinite(what).into());
-            }
-        }
+        crate::task::check_finite(&[(q, "q"), (qd, "qd")])?;
         self.at = None;
         let (model, data) = (self.task.model(), &mut self.ws.data);
         let (m, h) =

@@ -16,6 +16,7 @@ mod ik;
 mod planar;
 pub mod uncertainty;
 
+pub(crate) use planar::check_finite;
 pub use planar::{
     PlanarTask, PlanarTaskSpec, PlanarTolerances, SingularityMeasure, TaskPlane, TaskState,
     TaskWorkspace,

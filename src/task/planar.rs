@@ -311,15 +311,12 @@ pub(crate) fn joint_range(model: &Model, j: usize) -> Result<(f64, f64), TaskErr
     })
 }
 
-/// `q` and `qd` finite, or which is not.
-fn check_finite(q: &Vector2<f64>, qd: &Vector2<f64>) -> Result<(), TaskError> {
-    if !q.iter().all(|x| x.is_finite()) {
-        return Err(TaskError::NonFinite("q"));
+/// Every named vector finite, or the name of the first that is not.
+pub(crate) fn check_finite(named: &[(&Vector2<f64>, &'static str)]) -> Result<(), TaskError> {
+    match named.iter().find(|(x, _)| !x.iter().all(|v| v.is_finite())) {
+        Some((_, what)) => Err(TaskError::NonFinite(what)),
+        None => Ok(()),
     }
-    if !qd.iter().all(|x| x.is_finite()) {
-        return Err(TaskError::NonFinite("qd"));
-    }
-    Ok(())
 }
 
 /// Spectral norm and smallest singular value of a 2 x 2 matrix, in the closed form
@@ -694,9 +691,7 @@ impl PlanarTask {
         ws: &mut TaskWorkspace,
         q: &Vector2<f64>,
     ) -> Result<Vector2<f64>, TaskError> {
-        if !q.iter().all(|x| x.is_finite()) {
-            return Err(TaskError::NonFinite("q"));
-        }
+        check_finite(&[(q, "q")])?;
         forward_kinematics(&self.model, &mut ws.data, q.as_slice())?;
         let p = frame_placement(&self.model, &ws.data, self.end_frame)?.trans;
         Ok(self.project(&p))
@@ -714,7 +709,7 @@ impl PlanarTask {
         if !ws.dynamics_terms {
             return self.evaluate_kinematics(ws, q, qd);
         }
-        check_finite(q, qd)?;
+        check_finite(&[(q, "q"), (qd, "qd")])?;
         // The dynamics first: the Jacobian and dJ/dt then come from the placements, subspaces
         // and their derivatives they leave (one forward kinematics for all).
         self.joint_dynamics(ws, q, qd, true)?;
@@ -800,9 +795,7 @@ impl PlanarTask {
             self.kinematics(ws, q, &Vector2::new(0.0, 1.0))?;
             ws.jdot_basis = [a1, ws.state.jdot];
         }
-        if !qd.iter().all(|x| x.is_finite()) {
-            return Err(TaskError::NonFinite("qd"));
-        }
+        check_finite(&[(qd, "qd")])?;
         let st = &mut ws.state;
         st.qd = *qd;
         st.yd = st.j * qd;
@@ -817,7 +810,7 @@ impl PlanarTask {
         q: &Vector2<f64>,
         qd: &Vector2<f64>,
     ) -> Result<(), TaskError> {
-        check_finite(q, qd)?;
+        check_finite(&[(q, "q"), (qd, "qd")])?;
         // The state is being rewritten: whatever it held for another q no longer holds.
         ws.kinematics_at = None;
         frame_jacobian_time_variation(
@@ -904,11 +897,7 @@ impl PlanarTask {
         qd: &Vector2<f64>,
         tau: &Vector2<f64>,
     ) -> Result<Vector2<f64>, TaskError> {
-        for (x, what) in [(q, "q"), (qd, "qd"), (tau, "tau")] {
-            if !x.iter().all(|v| v.is_finite()) {
-                return Err(TaskError::NonFinite(what));
-            }
-        }
+        check_finite(&[(q, "q"), (qd, "qd"), (tau, "tau")])?;
         let ddq = aba(
             &self.model,
             &mut ws.data,
@@ -934,11 +923,7 @@ impl PlanarTask {
         if *rotor == Matrix2::zeros() {
             return self.forward_dynamics(ws, q, qd, tau);
         }
-        for (x, what) in [(q, "q"), (qd, "qd"), (tau, "tau")] {
-            if !x.iter().all(|v| v.is_finite()) {
-                return Err(TaskError::NonFinite(what));
-            }
-        }
+        check_finite(&[(q, "q"), (qd, "qd"), (tau, "tau")])?;
         let (m, h) =
             crba_and_nonlinear_effects(&self.model, &mut ws.data, q.as_slice(), qd.as_slice())?;
         let m = Matrix2::new(m[(0, 0)], m[(0, 1)], m[(1, 0)], m[(1, 1)]) + rotor;
@@ -955,11 +940,7 @@ impl PlanarTask {
         q: &Vector2<f64>,
         qd: &Vector2<f64>,
     ) -> Result<(Vector2<f64>, Vector2<f64>), TaskError> {
-        for (x, what) in [(q, "q"), (qd, "qd")] {
-            if !x.iter().all(|v| v.is_finite()) {
-                return Err(TaskError::NonFinite(what));
-            }
-        }
+        check_finite(&[(q, "q"), (qd, "qd")])?;
         let data = &mut ws.data;
         let lwa = ReferenceFrame::LocalWorldAligned;
         frame_jacobian(&self.model, data, q.as_slice(), self.end_frame, lwa)?;
@@ -991,9 +972,7 @@ impl PlanarTask {
         ws: &mut TaskWorkspace,
         q: &Vector2<f64>,
     ) -> Result<Vector2<f64>, TaskError> {
-        if !q.iter().all(|v| v.is_finite()) {
-            return Err(TaskError::NonFinite("q"));
-        }
+        check_finite(&[(q, "q")])?;
         let g = generalized_gravity(&self.model, &mut ws.data, q.as_slice())?;
         Ok(Vector2::new(g[0], g[1]))
     }
