@@ -11,8 +11,10 @@ use crate::spatial::{Motion, OriginInertia};
 /// Everything is expressed in the world frame: with `Ic_i` the composite inertia of the subtree
 /// of joint `i` (a plain sum of world-frame [`OriginInertia`]s) and `S_j` the world subspaces,
 /// `M_ji = S_j . (Ic_i S_i)` for every `j` on the path from `i` to the base, so no force is
-/// carried from frame to frame. The placements `data.li_m_i` and `data.o_m_i` are left at `q`
-/// (the forward kinematics is fused into the first pass), and the world subspaces `data.o_s`.
+/// carried from frame to frame. The world placements `data.o_m_i` are left at `q` (the forward
+/// kinematics is fused into the first pass), and the world subspaces `data.o_s`; the
+/// parent-relative placements `data.li_m_i` are not written (nothing here needs them, and
+/// storing them cost a sixth of the first pass's stores).
 pub fn crba<'d>(
     model: &Model,
     data: &'d mut Data,
@@ -54,7 +56,6 @@ fn mass_matrix_passes<const BIAS: bool>(model: &Model, data: &mut Data, q: &[f64
     // of its own (only parent indices are checked).
     let (joints, inertias) = (&model.joints[..nv], &model.inertias[..nv]);
     let o_m_i = &mut data.o_m_i[..nv];
-    let li_m_i = &mut data.li_m_i[..nv];
     let o_s = &mut data.o_s[..nv];
     let o_yc = &mut data.o_yc[..nv];
     // Empty without the bias: crba pays for no slicing it does not use.
@@ -65,9 +66,8 @@ fn mass_matrix_passes<const BIAS: bool>(model: &Model, data: &mut Data, q: &[f64
     // Forward kinematics fused with the world inertias and subspaces: one pass.
     for i in 0..nv {
         let joint = &joints[i];
-        let (li, o) = placement_of(joint, q[i], o_m_i);
+        let (_, o) = placement_of(joint, q[i], o_m_i);
         o_m_i[i] = o;
-        li_m_i[i] = li;
         let o = &o_m_i[i];
         o_s[i] = joint.world_subspace(o);
         o_yc[i] = OriginInertia::from_inertia_in(&inertias[i], o);
