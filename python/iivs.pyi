@@ -285,6 +285,24 @@ class KinematicController(_Controller):
         scenario: Scenario = None, overrides: Mapping[str, Any] | None = None
     ) -> KinematicController: ...
 
+class VelocityLoopController(_Controller):
+    """A kinematic law on a torque-driven robot: KinematicController's joint-velocity
+    set-points through tau = K_v (qdot_cmd - qdot) + G-hat(q), K_v = velocity_bandwidth
+    diag(M-hat(q(0))) (set by reset): torques. The scenarios' "kinematic_pd" and "ibvs"."""
+
+    def __init__(
+        self, task: PlanarTask, reference: Mapping[str, Any] | None = None, *,
+        velocity_bandwidth: float = 50.0, gamma: ArrayLike | None = None,
+        lambda_f: float = 20.0, theta_hat0: ArrayLike | None = None,
+        velocity_limit: ArrayLike | None = None, cartesian_unit: float = 1e-3,
+    ) -> None: ...
+    @staticmethod
+    def from_scenario(
+        scenario: Scenario = None, overrides: Mapping[str, Any] | None = None
+    ) -> VelocityLoopController: ...
+    @property
+    def velocity_bandwidth(self) -> float: ...
+
 def simulate(
     scenario: Scenario = None, overrides: Mapping[str, Any] | None = None
 ) -> tuple[dict[str, Any], dict[str, Vector]]:

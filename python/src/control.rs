@@ -6,7 +6,7 @@ use std::sync::{Mutex, MutexGuard, PoisonError};
 use iivs::control::{
     CascadeController, CascadeOptions, Controller, ControllerState, Desired, DesiredTrajectory,
     Form, IiOptions, ImageVelocity, KinematicController, KinematicOptions, Measurement,
-    PaperReference, RobustLaw, Smoothing,
+    PaperReference, RobustLaw, Smoothing, VelocityLoop,
 };
 use iivs::nalgebra::{Matrix2, Vector2, Vector4};
 use iivs::sim::closed_loop::AnyController;
@@ -429,19 +429,15 @@ controller_class!(PyKinematic, KinematicController, "joint_velocity", {
         velocity_limit: Option<&Bound<'_, PyAny>>,
         cartesian_unit: f64,
     ) -> PyResult<Self> {
-        let theta = match theta_hat0 {
-            Some(t) => vec4(t, "theta_hat0")?,
-            None => IiOptions::paper_section_v().theta_hat0,
-        };
-        let mut o = KinematicOptions::paper_section_vi(theta);
-        if let Some(g) = gamma {
-            o.servo.gamma = self::gamma(g)?;
+        let c = KinematicArgs {
+            reference,
+            gamma,
+            lambda_f,
+            theta_hat0,
+            velocity_limit,
+            cartesian_unit,
         }
-        o.servo.lambda_f = lambda_f;
-        o.velocity_limit = limit(velocity_limit, "velocity_limit")?;
-        o.cartesian_unit = cartesian_unit;
-        let c = KinematicController::from_task(task.task.clone(), desired(reference)?, o)
-            .map_err(errors::controller)?;
+        .build(task)?;
         Ok(Self::wrap(Box::new(c)))
     }
 
@@ -457,12 +453,113 @@ controller_class!(PyKinematic, KinematicController, "joint_velocity", {
             AnyController::Kinematic(c) => Ok(Self::wrap(c)),
             AnyController::VelocityLoop(_) => Err(errors::value(
                 "the scenario's servo.form runs a velocity loop on a torque plant \
-                 (kinematic_pd, ibvs outside an [experiment]): not available from Python yet",
+                 (kinematic_pd, ibvs outside an [experiment]): use \
+                 VelocityLoopController.from_scenario",
             )),
             AnyController::Cascade(_) => Err(errors::value(
                 "the scenario's servo.form is a cascade form: use CascadeController.from_scenario",
             )),
         }
+    }
+});
+
+/// VelocityLoopController's and KinematicController's shared keyword arguments.
+struct KinematicArgs<'a, 'py> {
+    reference: Option<&'a Bound<'py, PyAny>>,
+    gamma: Option<&'a Bound<'py, PyAny>>,
+    lambda_f: f64,
+    theta_hat0: Option<&'a Bound<'py, PyAny>>,
+    velocity_limit: Option<&'a Bound<'py, PyAny>>,
+    cartesian_unit: f64,
+}
+
+impl KinematicArgs<'_, '_> {
+    fn build(self, task: &PyPlanarTask) -> PyResult<KinematicController> {
+        let theta = match self.theta_hat0 {
+            Some(t) => vec4(t, "theta_hat0")?,
+            None => IiOptions::paper_section_v().theta_hat0,
+        };
+        let mut o = KinematicOptions::paper_section_vi(theta);
+        if let Some(g) = self.gamma {
+            o.servo.gamma = gamma(g)?;
+        }
+        o.servo.lambda_f = self.lambda_f;
+        o.velocity_limit = limit(self.velocity_limit, "velocity_limit")?;
+        o.cartesian_unit = self.cartesian_unit;
+        KinematicController::from_task(task.task.clone(), desired(self.reference)?, o)
+            .map_err(errors::controller)
+    }
+}
+
+/// A kinematic law on a torque-driven robot: KinematicController's joint-velocity set-points
+/// tracked by a PD loop with the nominal gravity, tau = K_v (qdot_cmd - qdot) + G-hat(q),
+/// K_v = bandwidth * diag(M-hat(q(0))) (set by reset); update() returns the joint torques.
+/// The baseline of the scenarios' "kinematic_pd" and "ibvs" forms.
+#[pyclass(name = "VelocityLoopController", module = "iivs")]
+pub struct PyVelocityLoop {
+    inner: Mutex<Box<VelocityLoop>>,
+}
+
+controller_class!(PyVelocityLoop, VelocityLoop, "torque", {
+    /// VelocityLoopController(task, reference=None, *, velocity_bandwidth=50.0, gamma=(2e3, 2e3),
+    ///     lambda_f=20.0, theta_hat0=(-1.5, 0.001, -0.008, -2.5), velocity_limit=None,
+    ///     cartesian_unit=1e-3)
+    ///
+    /// The inner law takes KinematicController's arguments; `velocity_bandwidth` (rad/s, > 0,
+    /// the scenario's servo.velocity_bandwidth) is the loop's.
+    #[new]
+    #[pyo3(signature = (task, reference=None, *, velocity_bandwidth=50.0, gamma=None, lambda_f=20.0,
+                        theta_hat0=None, velocity_limit=None, cartesian_unit=1e-3))]
+    #[allow(clippy::too_many_arguments)]
+    fn new(
+        task: &PyPlanarTask,
+        reference: Option<&Bound<'_, PyAny>>,
+        velocity_bandwidth: f64,
+        gamma: Option<&Bound<'_, PyAny>>,
+        lambda_f: f64,
+        theta_hat0: Option<&Bound<'_, PyAny>>,
+        velocity_limit: Option<&Bound<'_, PyAny>>,
+        cartesian_unit: f64,
+    ) -> PyResult<Self> {
+        let inner = KinematicArgs {
+            reference,
+            gamma,
+            lambda_f,
+            theta_hat0,
+            velocity_limit,
+            cartesian_unit,
+        }
+        .build(task)?;
+        let c = VelocityLoop::new(inner, velocity_bandwidth)
+            .map_err(|e| errors::value(e.to_string()))?;
+        Ok(Self::wrap(Box::new(c)))
+    }
+
+    /// The velocity-loop controller exactly as `simulate(scenario, overrides)` builds it (the
+    /// scenario's servo.form must be "kinematic_pd", or "ibvs" on a torque plant). Not yet
+    /// reset.
+    #[staticmethod]
+    #[pyo3(signature = (scenario=None, overrides=None))]
+    fn from_scenario(
+        scenario: Option<&Bound<'_, PyAny>>,
+        overrides: Option<&Bound<'_, PyDict>>,
+    ) -> PyResult<Self> {
+        match scenario_controller(scenario, overrides)? {
+            AnyController::VelocityLoop(c) => Ok(Self::wrap(c)),
+            AnyController::Kinematic(_) => Err(errors::value(
+                "the scenario's servo.form commands joint velocities (kinematic, or ibvs in an \
+                 [experiment]): use KinematicController.from_scenario",
+            )),
+            AnyController::Cascade(_) => Err(errors::value(
+                "the scenario's servo.form is a cascade form: use CascadeController.from_scenario",
+            )),
+        }
+    }
+
+    /// The loop's bandwidth (rad/s).
+    #[getter]
+    fn velocity_bandwidth(&self) -> f64 {
+        self.get().bandwidth()
     }
 });
 
@@ -479,5 +576,6 @@ pub fn register(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_class::<PyMeasurement>()?;
     m.add_class::<PyCascade>()?;
     m.add_class::<PyKinematic>()?;
+    m.add_class::<PyVelocityLoop>()?;
     Ok(())
 }

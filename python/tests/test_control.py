@@ -146,6 +146,59 @@ def test_kinematic_controller_commands_joint_velocities():
         iivs.KinematicController.from_scenario()
 
 
+def loop_torques_follow_the_inner_law(loop, inner, bandwidth, n=40):
+    """Steps a VelocityLoopController and a KinematicController built alike with the same
+    readings; asserts tau = K_v (qdot_cmd - qdot) + G-hat(q) with K_v = bandwidth diag(M-hat(q0))
+    from the task's own M and G, and returns how many torques were checked."""
+    cam = iivs.Camera.from_rotation_and_discrepancy(0.5, 0.5)
+    task = loop.task
+    q0 = np.array([0.19, 1.67])
+    kv = bandwidth * np.diag(np.diag(task.evaluate(q0, [0.0, 0.0])["M"]))
+    for k in range(n):
+        t = PERIOD * k
+        q = q0 + np.array([0.3, -0.2]) * t
+        qd = np.array([0.3, -0.2])
+        m = iivs.Measurement(t, q, qd, y_c=cam.project(task.position(q)) if k % 33 == 0 else None)
+        if k == 0:
+            loop.reset(m)
+            inner.reset(m)
+            continue
+        tau, v = loop.update(m), inner.update(m)
+        g = task.evaluate(q, qd)["G"]
+        np.testing.assert_allclose(tau, kv @ (v - qd) + g, rtol=1e-12, atol=1e-12)
+        assert loop.diagnostics()["command"] == pytest.approx(tau, abs=0.0)
+    return n - 1
+
+
+def test_velocity_loop_controller_is_the_kinematic_law_through_a_pd_loop():
+    model = iivs.Model.from_urdf(urdf("two_link_planar"))
+    task = iivs.PlanarTask(model, "ee", ["joint1", "joint2"])
+    loop = iivs.VelocityLoopController(task, velocity_bandwidth=20.0, lambda_f=15.0)
+    assert loop.command_kind == "torque" and loop.velocity_bandwidth == 20.0 and loop.n_params == 4
+    inner = iivs.KinematicController(task, lambda_f=15.0)
+    assert loop_torques_follow_the_inner_law(loop, inner, 20.0) == 39
+    with pytest.raises(ValueError, match="velocity_bandwidth"):
+        iivs.VelocityLoopController(task, velocity_bandwidth=0.0)
+    with pytest.raises(iivs.ControllerError, match="not been reset"):
+        iivs.VelocityLoopController(task).update(iivs.Measurement(0.0, [0.4, 1.4], [0, 0]))
+
+
+def test_velocity_loop_from_scenario_is_the_simulators_kinematic_pd():
+    """kinematic_pd from the Section V scenario: the scenario's bandwidth, and the torques of
+    the same scenario's kinematic law (form "kinematic") through the loop."""
+    loop = iivs.VelocityLoopController.from_scenario(
+        overrides={"servo.form": "kinematic_pd", "servo.velocity_bandwidth": 30.0})
+    inner = iivs.KinematicController.from_scenario(overrides={"servo.form": "kinematic"})
+    assert loop.velocity_bandwidth == 30.0
+    assert loop_torques_follow_the_inner_law(loop, inner, 30.0) == 39
+    with pytest.raises(ValueError, match="VelocityLoopController.from_scenario"):
+        iivs.KinematicController.from_scenario(overrides={"servo.form": "kinematic_pd"})
+    with pytest.raises(ValueError, match="KinematicController.from_scenario"):
+        iivs.VelocityLoopController.from_scenario(overrides={"servo.form": "kinematic"})
+    with pytest.raises(ValueError, match="CascadeController.from_scenario"):
+        iivs.VelocityLoopController.from_scenario()
+
+
 def test_controller_errors_are_exceptions():
     model = iivs.Model.from_urdf(urdf("two_link_planar"))
     task = iivs.PlanarTask(model, "ee", ["joint1", "joint2"])

@@ -42,6 +42,26 @@ impl VelocityLoop {
         &self.inner
     }
 
+    /// The nominal planar task both the inner law and the loop's G-hat and M-hat come from.
+    pub fn task(&self) -> &crate::task::PlanarTask {
+        self.inner.task()
+    }
+
+    /// The bandwidth of the loop (rad/s).
+    pub fn bandwidth(&self) -> f64 {
+        self.bandwidth
+    }
+
+    /// K_v, set by `reset` (`None` before it).
+    pub fn gain(&self) -> Option<Matrix2<f64>> {
+        self.kv
+    }
+
+    /// See [`KinematicController::set_update_substeps`].
+    pub fn set_update_substeps(&mut self, n: usize) {
+        self.inner.set_update_substeps(n);
+    }
+
     /// The torques that track the inner law's joint-velocity command at reading `m`.
     fn torques(&mut self, command: Command, m: &Measurement) -> Result<Command, ControllerError> {
         let kv = self.kv.ok_or(ControllerError::NotReset)?;
