@@ -62,31 +62,45 @@ impl Records {
     /// row of numbers a line (Rust's float syntax, `NaN` and `inf` included). A row of another
     /// length or a value that is not a number is an error naming its line (1-based).
     pub fn from_csv(text: &str) -> Result<Self, String> {
-        let mut lines = text
-            .lines()
-            .enumerate()
-            .filter(|(_, l)| !l.trim().is_empty());
-        let Some((_, header)) = lines.next() else {
-            return Err("empty file: no header line".into());
-        };
-        let mut r = Records::new(header.split(',').map(str::trim));
-        for (i, line) in lines {
+        Self::from_csv_reader(text.as_bytes())
+    }
+
+    /// [`Records::from_csv`] a line at a time from `reader`, so that only the table is held,
+    /// never the file's text as well. A read error or a line that is not UTF-8 is an error
+    /// naming its line.
+    pub fn from_csv_reader(reader: impl std::io::BufRead) -> Result<Self, String> {
+        let mut r: Option<Records> = None;
+        let mut line = String::new();
+        let mut reader = reader;
+        for number in 1.. {
+            line.clear();
+            match reader.read_line(&mut line) {
+                Ok(0) => break,
+                Ok(_) => {}
+                Err(e) => return Err(format!("line {number}: {e}")),
+            }
+            if line.trim().is_empty() {
+                continue;
+            }
+            let Some(table) = r.as_mut() else {
+                r = Some(Records::new(line.split(',').map(str::trim)));
+                continue;
+            };
             let row: Vec<f64> = line
                 .split(',')
                 .map(|v| v.trim().parse::<f64>())
                 .collect::<Result<_, _>>()
-                .map_err(|e| format!("line {}: {e}", i + 1))?;
-            if row.len() != r.columns.len() {
+                .map_err(|e| format!("line {number}: {e}"))?;
+            if row.len() != table.columns.len() {
                 return Err(format!(
-                    "line {}: {} values for {} columns",
-                    i + 1,
+                    "line {number}: {} values for {} columns",
                     row.len(),
-                    r.columns.len()
+                    table.columns.len()
                 ));
             }
-            r.rows.push(row);
+            table.rows.push(row);
         }
-        Ok(r)
+        r.ok_or_else(|| "empty file: no header line".into())
     }
 }
 
@@ -122,5 +136,49 @@ mod tests {
         assert!(Records::from_csv("t,x\n0,abc\n")
             .unwrap_err()
             .starts_with("line 2"));
+    }
+
+    /// A reader that yields `text` in pieces of `chunk` bytes, then ends or fails.
+    struct Pieces<'a> {
+        text: &'a [u8],
+        chunk: usize,
+        fail: bool,
+    }
+
+    impl std::io::Read for Pieces<'_> {
+        fn read(&mut self, buf: &mut [u8]) -> std::io::Result<usize> {
+            if self.text.is_empty() && self.fail {
+                return Err(std::io::Error::other("disk gone"));
+            }
+            let n = self.chunk.min(buf.len()).min(self.text.len());
+            buf[..n].copy_from_slice(&self.text[..n]);
+            self.text = &self.text[n..];
+            Ok(n)
+        }
+    }
+
+    #[test]
+    fn the_reader_gives_the_texts_table_and_names_the_line_it_failed_on() {
+        let text = "t, x\r\n\n0,1.5\r\n1,-2e-3\n\n2,inf\n";
+        let whole = Records::from_csv(text).unwrap();
+        assert_eq!(whole.columns, vec!["t", "x"]);
+        assert_eq!(
+            whole.rows,
+            vec![vec![0.0, 1.5], vec![1.0, -2e-3], vec![2.0, f64::INFINITY]]
+        );
+        for chunk in [1, 3, 64] {
+            let pieces = |fail| {
+                let text = text.as_bytes();
+                std::io::BufReader::with_capacity(4, Pieces { text, chunk, fail })
+            };
+            assert_eq!(Records::from_csv_reader(pieces(false)).unwrap(), whole);
+            // Every line is read before the reader fails, on the line after the last.
+            let e = Records::from_csv_reader(pieces(true)).unwrap_err();
+            assert_eq!(e, "line 7: disk gone", "chunk {chunk}");
+        }
+        let bad = b"t,x\n0,1\n\xff,2\n";
+        assert!(Records::from_csv_reader(&bad[..])
+            .unwrap_err()
+            .starts_with("line 3:"));
     }
 }

@@ -347,6 +347,13 @@ fn bad_input_is_refused_with_a_message() {
     );
     std::fs::write(dir.join("trajectory.csv"), "t,q1\n0,x\n").unwrap();
     fails_with(&iivs(&["animate", d]), &["trajectory.csv", "line 2"]);
+    // Over the 1 GiB limit (a sparse file: refused by its size, before any of it is read).
+    let huge = std::fs::File::create(dir.join("trajectory.csv")).unwrap();
+    huge.set_len((1 << 30) + 1).unwrap();
+    fails_with(
+        &iivs(&["animate", d]),
+        &["trajectory.csv", "larger than the 1024 MiB"],
+    );
     for (flag, value) in [
         ("--size", "big"),
         ("--size", "600x400"),

@@ -3,6 +3,7 @@
 //! stopped early (singular, diverged, interrupted, ...) is drawn up to its last row, with how
 //! it ended on the last frame.
 
+use std::io::Read;
 use std::path::{Path, PathBuf};
 
 use super::build::plant_task;
@@ -75,7 +76,11 @@ pub struct RunFolder {
 }
 
 fn read(path: &Path, limit: u64, hint: &'static str) -> Result<String, AnimateError> {
-    read_text_limited(path, limit).map_err(|e| match e.kind() {
+    read_text_limited(path, limit).map_err(|e| io_error(path, e, hint))
+}
+
+fn io_error(path: &Path, e: std::io::Error, hint: &'static str) -> AnimateError {
+    match e.kind() {
         std::io::ErrorKind::NotFound => AnimateError::Missing {
             path: path.to_path_buf(),
             hint,
@@ -84,7 +89,28 @@ fn read(path: &Path, limit: u64, hint: &'static str) -> Result<String, AnimateEr
             path: path.to_path_buf(),
             message: e.to_string(),
         },
-    })
+    }
+}
+
+/// trajectory.csv parsed a line at a time (the table is held, not the file's text as well),
+/// refusing a file of more than [`MAX_TRAJECTORY_BYTES`].
+fn read_trajectory(path: &Path) -> Result<Records, AnimateError> {
+    let hint = "is this a run's output folder?";
+    let file = std::fs::File::open(path).map_err(|e| io_error(path, e, hint))?;
+    let bad = |message: String| AnimateError::Bad {
+        path: path.to_path_buf(),
+        message,
+    };
+    let size = file.metadata().map_err(|e| io_error(path, e, hint))?.len();
+    if size > MAX_TRAJECTORY_BYTES {
+        return Err(bad(format!(
+            "{size} bytes, larger than the {} MiB a trajectory may have",
+            MAX_TRAJECTORY_BYTES >> 20
+        )));
+    }
+    // The limit again while reading, should the file grow meanwhile.
+    let reader = std::io::BufReader::new(file.take(MAX_TRAJECTORY_BYTES));
+    Records::from_csv_reader(reader).map_err(bad)
 }
 
 /// Reads a run's folder.
@@ -92,16 +118,7 @@ pub fn read_run(dir: &Path) -> Result<RunFolder, AnimateError> {
     if !dir.is_dir() {
         return Err(AnimateError::NoFolder(dir.to_path_buf()));
     }
-    let csv_path = dir.join("trajectory.csv");
-    let csv = read(
-        &csv_path,
-        MAX_TRAJECTORY_BYTES,
-        "is this a run's output folder?",
-    )?;
-    let records = Records::from_csv(&csv).map_err(|message| AnimateError::Bad {
-        path: csv_path.clone(),
-        message,
-    })?;
+    let records = read_trajectory(&dir.join("trajectory.csv"))?;
     let sum_path = dir.join("summary.json");
     let text = read(&sum_path, MAX_INPUT_BYTES, "is this a run's output folder?")?;
     let bad = |message: String| AnimateError::Bad {
