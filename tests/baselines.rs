@@ -47,20 +47,17 @@ fn the_calibrated_cascade_tracks_exactly_and_holds_theta_star() {
     assert!(cal.max_ec_norm_last_quarter < 1e-5);
 }
 
-/// The non-adaptive baselines keep theta-hat(0): their estimate never moves (to rounding: its
-/// derivative is exactly zero, but RODAS4's pivoted LU may mix those rows with the others, which
-/// has moved it by one unit in the last place), while the adaptive laws' does; all of them track
-/// Section V's slow curve (K_p Theta-hat(0) is close enough to -I that the fixed loops are
-/// stable).
+/// The non-adaptive baselines keep theta-hat(0) bit for bit (its derivative is exactly zero,
+/// and RODAS4's LU pivots such rows on themselves), while the adaptive laws' moves; all of them
+/// track Section V's slow curve (K_p Theta-hat(0) is close enough to -I that the fixed loops
+/// are stable).
 #[test]
 fn fixed_kinematic_pd_and_ibvs_track_the_paper_curve() {
     let theta0 = [-1.5, 0.001, -0.008, -2.5];
     for name in ["fixed", "ibvs"] {
         let s = form(name, &[]);
         assert_eq!(s.verdict, Verdict::Tracked, "{name}: {s:?}");
-        for (a, b) in s.theta_final.iter().zip(theta0) {
-            assert!((a - b).abs() <= 1e-14, "{name}: {a} against {b}");
-        }
+        assert_eq!(s.theta_final[..4], theta0, "{name}");
     }
     for name in ["kinematic_pd", "cascade"] {
         let s = form(name, &[]);

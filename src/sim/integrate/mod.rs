@@ -249,6 +249,12 @@ pub(crate) fn fd_time_derivative<const N: usize, E>(
 }
 
 /// LU factors with partial pivoting of a small fixed-size matrix (no allocation).
+///
+/// A row whose only nonzero is its diagonal (in a Rosenbrock matrix `1/(gamma h) - df/dy`: a
+/// state whose derivative depends on no state, such as the estimate of a non-adaptive law) is
+/// always its own column's pivot: it then stays as it is, and the solution's entry is exactly
+/// `b_i / a_ii`, where the largest-entry pivot could have mixed it with other rows by a rounding
+/// (a zero derivative moved such a state by one unit in the last place).
 pub(crate) struct Lu<const N: usize> {
     a: [[f64; N]; N],
     perm: [usize; N],
@@ -267,8 +273,16 @@ impl<const N: usize> Lu<N> {
         for (i, p) in perm.iter_mut().enumerate() {
             *p = i;
         }
+        let decoupled: [bool; N] =
+            std::array::from_fn(|i| (0..N).all(|j| j == i || a[i][j] == 0.0));
         for k in 0..N {
-            let p = (k..N).max_by(|&x, &y| a[x][k].abs().total_cmp(&a[y][k].abs()))?;
+            // The decoupled row k: never an earlier pivot (its entry in every other column is
+            // zero), nor changed by an earlier step (its multipliers were zero).
+            let own = decoupled[k]
+                .then(|| (k..N).find(|&r| perm[r] == k))
+                .flatten();
+            let largest = || (k..N).max_by(|&x, &y| a[x][k].abs().total_cmp(&a[y][k].abs()));
+            let p = own.or_else(largest)?;
             if !(a[p][k].abs() > 1e-300) {
                 return None;
             }
@@ -306,6 +320,31 @@ impl<const N: usize> Lu<N> {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn a_decoupled_row_solves_exactly_whatever_the_pivots() {
+        let mut worst = 0.0f64;
+        for seed in 0..20u32 {
+            // Entries in [-5, 5], a dominant diagonal; row 3 only its diagonal (0.3), while
+            // column 3 has larger entries elsewhere, which the largest-entry pivot would take.
+            let mut a = nalgebra::SMatrix::<f64, 6, 6>::from_fn(|i, j| {
+                let x = ((seed * 37 + i as u32 * 11 + j as u32 * 5) as f64 * 0.618).fract();
+                10.0 * x - 5.0 + if i == j { 20.0 } else { 0.0 }
+            });
+            for j in 0..6 {
+                a[(3, j)] = if j == 3 { 0.3 } else { 0.0 };
+            }
+            let lu = Lu::new(&a).unwrap();
+            for b3 in [0.0, 0.7, -1e-9] {
+                let b = [1.0, -2.0, 0.5, b3, 3.0, -0.25];
+                let x = lu.solve(&b);
+                assert_eq!(x[3], b3 / 0.3, "seed {seed}, b3 {b3}");
+                let r = a * nalgebra::SVector::<f64, 6>::from(x) - nalgebra::SVector::from(b);
+                worst = worst.max(r.amax());
+            }
+        }
+        assert!(worst < 1e-12, "residual {worst}");
+    }
 
     /// y' = -y + sin t has y = (sin t - cos t)/2 + (y0 + 1/2) e^-t.
     fn exact(t: f64) -> f64 {
