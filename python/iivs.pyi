@@ -278,7 +278,7 @@ class KinematicController(_Controller):
         self, task: PlanarTask, reference: Mapping[str, Any] | None = None, *,
         gamma: ArrayLike | None = None, lambda_f: float = 20.0,
         theta_hat0: ArrayLike | None = None, velocity_limit: ArrayLike | None = None,
-        cartesian_unit: float = 1e-3,
+        cartesian_unit: float = 1e-3, constant_jacobian: bool = False,
     ) -> None: ...
     @staticmethod
     def from_scenario(
@@ -295,6 +295,7 @@ class VelocityLoopController(_Controller):
         velocity_bandwidth: float = 50.0, gamma: ArrayLike | None = None,
         lambda_f: float = 20.0, theta_hat0: ArrayLike | None = None,
         velocity_limit: ArrayLike | None = None, cartesian_unit: float = 1e-3,
+        constant_jacobian: bool = False,
     ) -> None: ...
     @staticmethod
     def from_scenario(

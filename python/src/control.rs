@@ -414,12 +414,16 @@ pub struct PyKinematic {
 
 controller_class!(PyKinematic, KinematicController, "joint_velocity", {
     /// KinematicController(task, reference=None, *, gamma=(2e3, 2e3), lambda_f=20.0,
-    ///     theta_hat0=(-1.5, 0.001, -0.008, -2.5), velocity_limit=None, cartesian_unit=1e-3)
+    ///     theta_hat0=(-1.5, 0.001, -0.008, -2.5), velocity_limit=None, cartesian_unit=1e-3,
+    ///     constant_jacobian=False)
     ///
     /// Defaults are Section VI's law (v in mm/s). `reference` as for CascadeController.
+    /// `constant_jacobian`: map v to joint velocities through J^-1 at the configuration of
+    /// reset (classical IBVS's constant image Jacobian) instead of the current one.
     #[new]
     #[pyo3(signature = (task, reference=None, *, gamma=None, lambda_f=20.0, theta_hat0=None,
-                        velocity_limit=None, cartesian_unit=1e-3))]
+                        velocity_limit=None, cartesian_unit=1e-3, constant_jacobian=false))]
+    #[allow(clippy::too_many_arguments)]
     fn new(
         task: &PyPlanarTask,
         reference: Option<&Bound<'_, PyAny>>,
@@ -428,6 +432,7 @@ controller_class!(PyKinematic, KinematicController, "joint_velocity", {
         theta_hat0: Option<&Bound<'_, PyAny>>,
         velocity_limit: Option<&Bound<'_, PyAny>>,
         cartesian_unit: f64,
+        constant_jacobian: bool,
     ) -> PyResult<Self> {
         let c = KinematicArgs {
             reference,
@@ -436,6 +441,7 @@ controller_class!(PyKinematic, KinematicController, "joint_velocity", {
             theta_hat0,
             velocity_limit,
             cartesian_unit,
+            constant_jacobian,
         }
         .build(task)?;
         Ok(Self::wrap(Box::new(c)))
@@ -471,6 +477,7 @@ struct KinematicArgs<'a, 'py> {
     theta_hat0: Option<&'a Bound<'py, PyAny>>,
     velocity_limit: Option<&'a Bound<'py, PyAny>>,
     cartesian_unit: f64,
+    constant_jacobian: bool,
 }
 
 impl KinematicArgs<'_, '_> {
@@ -486,6 +493,7 @@ impl KinematicArgs<'_, '_> {
         o.servo.lambda_f = self.lambda_f;
         o.velocity_limit = limit(self.velocity_limit, "velocity_limit")?;
         o.cartesian_unit = self.cartesian_unit;
+        o.constant_jacobian = self.constant_jacobian;
         KinematicController::from_task(task.task.clone(), desired(self.reference)?, o)
             .map_err(errors::controller)
     }
@@ -503,13 +511,14 @@ pub struct PyVelocityLoop {
 controller_class!(PyVelocityLoop, VelocityLoop, "torque", {
     /// VelocityLoopController(task, reference=None, *, velocity_bandwidth=50.0, gamma=(2e3, 2e3),
     ///     lambda_f=20.0, theta_hat0=(-1.5, 0.001, -0.008, -2.5), velocity_limit=None,
-    ///     cartesian_unit=1e-3)
+    ///     cartesian_unit=1e-3, constant_jacobian=False)
     ///
     /// The inner law takes KinematicController's arguments; `velocity_bandwidth` (rad/s, > 0,
     /// the scenario's servo.velocity_bandwidth) is the loop's.
     #[new]
     #[pyo3(signature = (task, reference=None, *, velocity_bandwidth=50.0, gamma=None, lambda_f=20.0,
-                        theta_hat0=None, velocity_limit=None, cartesian_unit=1e-3))]
+                        theta_hat0=None, velocity_limit=None, cartesian_unit=1e-3,
+                        constant_jacobian=false))]
     #[allow(clippy::too_many_arguments)]
     fn new(
         task: &PyPlanarTask,
@@ -520,6 +529,7 @@ controller_class!(PyVelocityLoop, VelocityLoop, "torque", {
         theta_hat0: Option<&Bound<'_, PyAny>>,
         velocity_limit: Option<&Bound<'_, PyAny>>,
         cartesian_unit: f64,
+        constant_jacobian: bool,
     ) -> PyResult<Self> {
         let inner = KinematicArgs {
             reference,
@@ -528,6 +538,7 @@ controller_class!(PyVelocityLoop, VelocityLoop, "torque", {
             theta_hat0,
             velocity_limit,
             cartesian_unit,
+            constant_jacobian,
         }
         .build(task)?;
         let c = VelocityLoop::new(inner, velocity_bandwidth)

@@ -199,6 +199,33 @@ def test_velocity_loop_from_scenario_is_the_simulators_kinematic_pd():
         iivs.VelocityLoopController.from_scenario()
 
 
+def test_a_constant_jacobian_maps_the_same_v_through_the_reset_configuration():
+    """IBVS's constant image Jacobian: J(q0) qdot_ibvs = J(q) qdot_kinematic for the same law
+    stepped with the same readings (the image drives both laws' states, not the Jacobian)."""
+    model = iivs.Model.from_urdf(urdf("two_link_planar"))
+    task = iivs.PlanarTask(model, "ee", ["joint1", "joint2"])
+    ibvs = iivs.KinematicController(task, constant_jacobian=True)
+    kin = iivs.KinematicController(task)
+    cam = iivs.Camera.from_rotation_and_discrepancy(0.5, 0.5)
+    q0 = np.array([0.4, 1.4])
+    j0 = task.evaluate(q0, [0.0, 0.0])["J"]
+    moved = 0.0
+    for k in range(30):
+        q = q0 + np.array([0.02, -0.03]) * k
+        m = iivs.Measurement(PERIOD * k, q, [0.0, 0.0], y_c=cam.project(task.position(q)))
+        if k == 0:
+            ibvs.reset(m)
+            kin.reset(m)
+            continue
+        a, b = ibvs.update(m), kin.update(m)
+        j = task.evaluate(q, [0.0, 0.0])["J"]
+        np.testing.assert_allclose(j0 @ a, j @ b, rtol=1e-9, atol=1e-12)
+        moved = max(moved, float(np.max(np.abs(a - b))))
+    assert moved > 1e-6  # the two maps differ away from q0
+    loop = iivs.VelocityLoopController.from_scenario(overrides={"servo.form": "ibvs"})
+    assert loop.command_kind == "torque"
+
+
 def test_controller_errors_are_exceptions():
     model = iivs.Model.from_urdf(urdf("two_link_planar"))
     task = iivs.PlanarTask(model, "ee", ["joint1", "joint2"])
