@@ -164,7 +164,7 @@ fn diagnostics<'py>(py: Python<'py>, c: &dyn Controller) -> PyResult<Bound<'py, 
 
 /// The methods both controllers share, over the `Controller` interface.
 macro_rules! controller_class {
-    ($ty:ident, $inner:ty, $kind:literal, { $($extra:tt)* }) => {
+    ($ty:ident, $inner:ty, $variant:ident, $kind:literal, { $($extra:tt)* }) => {
         impl $ty {
             fn wrap(c: Box<$inner>) -> Self {
                 Self { inner: Mutex::new(c) }
@@ -183,6 +183,21 @@ macro_rules! controller_class {
         #[pymethods]
         impl $ty {
             $($extra)*
+
+            /// The controller exactly as `simulate(scenario, overrides)` builds it, for a
+            /// scenario whose servo.form this class runs (otherwise a ValueError names the class
+            /// that does). Not yet reset.
+            #[staticmethod]
+            #[pyo3(signature = (scenario=None, overrides=None))]
+            fn from_scenario(
+                scenario: Option<&Bound<'_, PyAny>>,
+                overrides: Option<&Bound<'_, PyDict>>,
+            ) -> PyResult<Self> {
+                match scenario_controller(scenario, overrides)? {
+                    AnyController::$variant(c) => Ok(Self::wrap(c)),
+                    other => Err(use_instead(&other)),
+                }
+            }
 
             /// Sets the state to its defaults for this first reading, which must carry a frame
             /// (y*_c = r(t), filters at the steady state of their inputs, theta-hat(0)).
@@ -261,7 +276,7 @@ pub struct PyCascade {
     inner: Mutex<Box<CascadeController>>,
 }
 
-controller_class!(PyCascade, CascadeController, "torque", {
+controller_class!(PyCascade, CascadeController, Cascade, "torque", {
     /// CascadeController(task, reference=None, *, period=None, gamma=(8e-3, 1e-2),
     ///     lambda_f=10.0, lambda_=1.0, theta_hat0=(-1.5, 0.001, -0.008, -2.5), k_d=(2.0, 2.0),
     ///     epsilon=1e-2, smoothing="boundary_layer", rho="paper70", m_bar=20.0, k=0.0,
@@ -381,23 +396,6 @@ controller_class!(PyCascade, CascadeController, "torque", {
         Ok(Self::wrap(Box::new(c)))
     }
 
-    /// The cascade controller exactly as `simulate(scenario, overrides)` builds it (the
-    /// scenario's servo.form must be "cascade"). Not yet reset.
-    #[staticmethod]
-    #[pyo3(signature = (scenario=None, overrides=None))]
-    fn from_scenario(
-        scenario: Option<&Bound<'_, PyAny>>,
-        overrides: Option<&Bound<'_, PyDict>>,
-    ) -> PyResult<Self> {
-        match scenario_controller(scenario, overrides)? {
-            AnyController::Cascade(c) => Ok(Self::wrap(c)),
-            _ => Err(errors::value(
-                "the scenario's servo.form is not a cascade form (cascade, calibrated, fixed): \
-                 use KinematicController.from_scenario for kinematic or ibvs",
-            )),
-        }
-    }
-
     /// The sampling period of update(), if set.
     #[getter]
     fn period(&self) -> Option<f64> {
@@ -412,62 +410,47 @@ pub struct PyKinematic {
     inner: Mutex<Box<KinematicController>>,
 }
 
-controller_class!(PyKinematic, KinematicController, "joint_velocity", {
-    /// KinematicController(task, reference=None, *, gamma=(2e3, 2e3), lambda_f=20.0,
-    ///     theta_hat0=(-1.5, 0.001, -0.008, -2.5), velocity_limit=None, cartesian_unit=1e-3,
-    ///     constant_jacobian=False)
-    ///
-    /// Defaults are Section VI's law (v in mm/s). `reference` as for CascadeController.
-    /// `constant_jacobian`: map v to joint velocities through J^-1 at the configuration of
-    /// reset (classical IBVS's constant image Jacobian) instead of the current one.
-    #[new]
-    #[pyo3(signature = (task, reference=None, *, gamma=None, lambda_f=20.0, theta_hat0=None,
+controller_class!(
+    PyKinematic,
+    KinematicController,
+    Kinematic,
+    "joint_velocity",
+    {
+        /// KinematicController(task, reference=None, *, gamma=(2e3, 2e3), lambda_f=20.0,
+        ///     theta_hat0=(-1.5, 0.001, -0.008, -2.5), velocity_limit=None, cartesian_unit=1e-3,
+        ///     constant_jacobian=False)
+        ///
+        /// Defaults are Section VI's law (v in mm/s). `reference` as for CascadeController.
+        /// `constant_jacobian`: map v to joint velocities through J^-1 at the configuration of
+        /// reset (classical IBVS's constant image Jacobian) instead of the current one.
+        #[new]
+        #[pyo3(signature = (task, reference=None, *, gamma=None, lambda_f=20.0, theta_hat0=None,
                         velocity_limit=None, cartesian_unit=1e-3, constant_jacobian=false))]
-    #[allow(clippy::too_many_arguments)]
-    fn new(
-        task: &PyPlanarTask,
-        reference: Option<&Bound<'_, PyAny>>,
-        gamma: Option<&Bound<'_, PyAny>>,
-        lambda_f: f64,
-        theta_hat0: Option<&Bound<'_, PyAny>>,
-        velocity_limit: Option<&Bound<'_, PyAny>>,
-        cartesian_unit: f64,
-        constant_jacobian: bool,
-    ) -> PyResult<Self> {
-        let c = KinematicArgs {
-            reference,
-            gamma,
-            lambda_f,
-            theta_hat0,
-            velocity_limit,
-            cartesian_unit,
-            constant_jacobian,
-        }
-        .build(task)?;
-        Ok(Self::wrap(Box::new(c)))
-    }
-
-    /// The kinematic controller exactly as `simulate(scenario, overrides)` builds it (the
-    /// scenario's servo.form must be "kinematic"). Not yet reset.
-    #[staticmethod]
-    #[pyo3(signature = (scenario=None, overrides=None))]
-    fn from_scenario(
-        scenario: Option<&Bound<'_, PyAny>>,
-        overrides: Option<&Bound<'_, PyDict>>,
-    ) -> PyResult<Self> {
-        match scenario_controller(scenario, overrides)? {
-            AnyController::Kinematic(c) => Ok(Self::wrap(c)),
-            AnyController::VelocityLoop(_) => Err(errors::value(
-                "the scenario's servo.form runs a velocity loop on a torque plant \
-                 (kinematic_pd, ibvs outside an [experiment]): use \
-                 VelocityLoopController.from_scenario",
-            )),
-            AnyController::Cascade(_) => Err(errors::value(
-                "the scenario's servo.form is a cascade form: use CascadeController.from_scenario",
-            )),
+        #[allow(clippy::too_many_arguments)]
+        fn new(
+            task: &PyPlanarTask,
+            reference: Option<&Bound<'_, PyAny>>,
+            gamma: Option<&Bound<'_, PyAny>>,
+            lambda_f: f64,
+            theta_hat0: Option<&Bound<'_, PyAny>>,
+            velocity_limit: Option<&Bound<'_, PyAny>>,
+            cartesian_unit: f64,
+            constant_jacobian: bool,
+        ) -> PyResult<Self> {
+            let c = KinematicArgs {
+                reference,
+                gamma,
+                lambda_f,
+                theta_hat0,
+                velocity_limit,
+                cartesian_unit,
+                constant_jacobian,
+            }
+            .build(task)?;
+            Ok(Self::wrap(Box::new(c)))
         }
     }
-});
+);
 
 /// VelocityLoopController's and KinematicController's shared keyword arguments.
 struct KinematicArgs<'a, 'py> {
@@ -508,7 +491,7 @@ pub struct PyVelocityLoop {
     inner: Mutex<Box<VelocityLoop>>,
 }
 
-controller_class!(PyVelocityLoop, VelocityLoop, "torque", {
+controller_class!(PyVelocityLoop, VelocityLoop, VelocityLoop, "torque", {
     /// VelocityLoopController(task, reference=None, *, velocity_bandwidth=50.0, gamma=(2e3, 2e3),
     ///     lambda_f=20.0, theta_hat0=(-1.5, 0.001, -0.008, -2.5), velocity_limit=None,
     ///     cartesian_unit=1e-3, constant_jacobian=False)
@@ -546,33 +529,33 @@ controller_class!(PyVelocityLoop, VelocityLoop, "torque", {
         Ok(Self::wrap(Box::new(c)))
     }
 
-    /// The velocity-loop controller exactly as `simulate(scenario, overrides)` builds it (the
-    /// scenario's servo.form must be "kinematic_pd", or "ibvs" on a torque plant). Not yet
-    /// reset.
-    #[staticmethod]
-    #[pyo3(signature = (scenario=None, overrides=None))]
-    fn from_scenario(
-        scenario: Option<&Bound<'_, PyAny>>,
-        overrides: Option<&Bound<'_, PyDict>>,
-    ) -> PyResult<Self> {
-        match scenario_controller(scenario, overrides)? {
-            AnyController::VelocityLoop(c) => Ok(Self::wrap(c)),
-            AnyController::Kinematic(_) => Err(errors::value(
-                "the scenario's servo.form commands joint velocities (kinematic, or ibvs in an \
-                 [experiment]): use KinematicController.from_scenario",
-            )),
-            AnyController::Cascade(_) => Err(errors::value(
-                "the scenario's servo.form is a cascade form: use CascadeController.from_scenario",
-            )),
-        }
-    }
-
     /// The loop's bandwidth (rad/s).
     #[getter]
     fn velocity_bandwidth(&self) -> f64 {
         self.get().bandwidth()
     }
 });
+
+/// Why a scenario's controller is not the class asked for, naming the class that builds it.
+fn use_instead(c: &AnyController) -> PyErr {
+    let (gives, class) = match c {
+        AnyController::Cascade(_) => (
+            "a cascade form (cascade, calibrated, fixed)",
+            "CascadeController",
+        ),
+        AnyController::Kinematic(_) => (
+            "joint-velocity commands (kinematic, or ibvs in an [experiment])",
+            "KinematicController",
+        ),
+        AnyController::VelocityLoop(_) => (
+            "a velocity loop on a torque plant (kinematic_pd, or ibvs outside an [experiment])",
+            "VelocityLoopController",
+        ),
+    };
+    errors::value(format!(
+        "the scenario's servo.form is {gives}: use {class}.from_scenario"
+    ))
+}
 
 fn scenario_controller(
     scenario: Option<&Bound<'_, PyAny>>,
