@@ -68,10 +68,9 @@ impl Records {
     /// [`Records::from_csv`] a line at a time from `reader`, so that only the table is held,
     /// never the file's text as well. A read error or a line that is not UTF-8 is an error
     /// naming its line.
-    pub fn from_csv_reader(reader: impl std::io::BufRead) -> Result<Self, String> {
+    pub fn from_csv_reader(mut reader: impl std::io::BufRead) -> Result<Self, String> {
         let mut r: Option<Records> = None;
         let mut line = String::new();
-        let mut reader = reader;
         for number in 1.. {
             line.clear();
             match reader.read_line(&mut line) {

@@ -52,11 +52,6 @@ impl VelocityLoop {
         self.bandwidth
     }
 
-    /// K_v, set by `reset` (`None` before it).
-    pub fn gain(&self) -> Option<Matrix2<f64>> {
-        self.kv
-    }
-
     /// See [`KinematicController::set_update_substeps`].
     pub fn set_update_substeps(&mut self, n: usize) {
         self.inner.set_update_substeps(n);

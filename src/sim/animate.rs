@@ -19,6 +19,9 @@ use crate::records::Records;
 /// The largest trajectory.csv read (a run of 2e6 rows, the most a scenario may ask for).
 const MAX_TRAJECTORY_BYTES: u64 = 1 << 30;
 
+/// What to check when trajectory.csv or summary.json is missing.
+const RUN_FOLDER_HINT: &str = "is this a run's output folder?";
+
 /// Why a run folder could not be animated. Every variant names the path.
 #[derive(Debug, thiserror::Error)]
 pub enum AnimateError {
@@ -95,7 +98,7 @@ fn io_error(path: &Path, e: std::io::Error, hint: &'static str) -> AnimateError 
 /// trajectory.csv parsed a line at a time (the table is held, not the file's text as well),
 /// refusing a file of more than [`MAX_TRAJECTORY_BYTES`].
 fn read_trajectory(path: &Path) -> Result<Records, AnimateError> {
-    let hint = "is this a run's output folder?";
+    let hint = RUN_FOLDER_HINT;
     let file = std::fs::File::open(path).map_err(|e| io_error(path, e, hint))?;
     let bad = |message: String| AnimateError::Bad {
         path: path.to_path_buf(),
@@ -120,7 +123,7 @@ pub fn read_run(dir: &Path) -> Result<RunFolder, AnimateError> {
     }
     let records = read_trajectory(&dir.join("trajectory.csv"))?;
     let sum_path = dir.join("summary.json");
-    let text = read(&sum_path, MAX_INPUT_BYTES, "is this a run's output folder?")?;
+    let text = read(&sum_path, MAX_INPUT_BYTES, RUN_FOLDER_HINT)?;
     let bad = |message: String| AnimateError::Bad {
         path: sum_path.clone(),
         message,
