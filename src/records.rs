@@ -68,8 +68,18 @@ impl Records {
     /// [`Records::from_csv`] a line at a time from `reader`, so that only the table is held,
     /// never the file's text as well. A read error or a line that is not UTF-8 is an error
     /// naming its line.
-    pub fn from_csv_reader(mut reader: impl std::io::BufRead) -> Result<Self, String> {
-        let mut r: Option<Records> = None;
+    pub fn from_csv_reader(reader: impl std::io::BufRead) -> Result<Self, String> {
+        Self::from_csv_reader_keeping(reader, |_| true)
+    }
+
+    /// [`Records::from_csv_reader`] keeping only the columns whose names `keep` accepts (in the
+    /// file's order): a reader that needs a few signals of a long run holds only those. Every
+    /// row is still checked whole (its length, every value a number).
+    pub fn from_csv_reader_keeping(
+        mut reader: impl std::io::BufRead,
+        keep: impl Fn(&str) -> bool,
+    ) -> Result<Self, String> {
+        let mut r: Option<(Records, Vec<bool>, usize)> = None;
         let mut line = String::new();
         for number in 1.. {
             line.clear();
@@ -81,25 +91,36 @@ impl Records {
             if line.trim().is_empty() {
                 continue;
             }
-            let Some(table) = r.as_mut() else {
-                r = Some(Records::new(line.split(',').map(str::trim)));
+            let Some((table, kept, width)) = r.as_mut() else {
+                let names: Vec<&str> = line.split(',').map(str::trim).collect();
+                let kept: Vec<bool> = names.iter().map(|n| keep(n)).collect();
+                let chosen = names.iter().zip(&kept).filter(|(_, k)| **k);
+                let table = Records::new(chosen.map(|(n, _)| *n));
+                r = Some((table, kept, names.len()));
                 continue;
             };
-            let row: Vec<f64> = line
+            let mut row = Vec::with_capacity(table.columns.len());
+            let mut values = 0;
+            for (v, k) in line
                 .split(',')
-                .map(|v| v.trim().parse::<f64>())
-                .collect::<Result<_, _>>()
-                .map_err(|e| format!("line {number}: {e}"))?;
-            if row.len() != table.columns.len() {
+                .zip(kept.iter().chain(std::iter::repeat(&false)))
+            {
+                let x = v.trim().parse::<f64>();
+                let x = x.map_err(|e| format!("line {number}: {e}"))?;
+                if *k {
+                    row.push(x);
+                }
+                values += 1;
+            }
+            if values != *width {
                 return Err(format!(
-                    "line {number}: {} values for {} columns",
-                    row.len(),
-                    table.columns.len()
+                    "line {number}: {values} values for {width} columns"
                 ));
             }
             table.rows.push(row);
         }
-        r.ok_or_else(|| "empty file: no header line".into())
+        r.map(|(table, _, _)| table)
+            .ok_or_else(|| "empty file: no header line".into())
     }
 }
 
@@ -179,5 +200,25 @@ mod tests {
         assert!(Records::from_csv_reader(&bad[..])
             .unwrap_err()
             .starts_with("line 3:"));
+    }
+
+    #[test]
+    fn a_kept_subset_is_the_whole_tables_columns_and_rows_are_still_checked_whole() {
+        let text = "t,x,y,z\n0,1,2,3\n1,4,5,6\n";
+        let whole = Records::from_csv(text).unwrap();
+        let keep = |n: &str| n == "t" || n == "z";
+        let some = Records::from_csv_reader_keeping(text.as_bytes(), keep).unwrap();
+        assert_eq!(some.columns, vec!["t", "z"]);
+        assert_eq!(some.column("z"), whole.column("z"));
+        assert_eq!(some.column("t"), whole.column("t"));
+        // A bad value in a column not kept, and a short or long row, are still errors.
+        let read = |t: &str| Records::from_csv_reader_keeping(t.as_bytes(), keep).unwrap_err();
+        assert!(read("t,x,y,z\n0,abc,2,3\n").starts_with("line 2"));
+        assert_eq!(read("t,x,y,z\n0,1,2\n"), "line 2: 3 values for 4 columns");
+        assert_eq!(
+            read("t,x,y,z\n0,1,2,3,4\n"),
+            "line 2: 5 values for 4 columns"
+        );
+        assert!(read("").contains("header"));
     }
 }

@@ -12,7 +12,7 @@ use super::{Scenario, ScenarioError};
 use crate::files::{read_text_limited, MAX_INPUT_BYTES};
 use crate::plots::animation::{
     check, write_animation, AnimationError, AnimationInput, AnimationOptions, AnimationReport,
-    Skeleton,
+    Skeleton, COLUMNS_READ,
 };
 use crate::records::Records;
 
@@ -62,7 +62,7 @@ pub enum AnimateError {
 
 /// What `iivs animate` reads from a run's folder.
 pub struct RunFolder {
-    /// trajectory.csv.
+    /// trajectory.csv's columns that the animation draws ([`COLUMNS_READ`]).
     pub records: Records,
     /// scenario.toml.
     pub scenario: Scenario,
@@ -95,8 +95,9 @@ fn io_error(path: &Path, e: std::io::Error, hint: &'static str) -> AnimateError 
     }
 }
 
-/// trajectory.csv parsed a line at a time (the table is held, not the file's text as well),
-/// refusing a file of more than [`MAX_TRAJECTORY_BYTES`].
+/// trajectory.csv parsed a line at a time, holding only the columns the animation draws
+/// ([`COLUMNS_READ`]; not the file's text, nor the other signals), refusing a file of more than
+/// [`MAX_TRAJECTORY_BYTES`].
 fn read_trajectory(path: &Path) -> Result<Records, AnimateError> {
     let hint = RUN_FOLDER_HINT;
     let file = std::fs::File::open(path).map_err(|e| io_error(path, e, hint))?;
@@ -113,7 +114,7 @@ fn read_trajectory(path: &Path) -> Result<Records, AnimateError> {
     }
     // The limit again while reading, should the file grow meanwhile.
     let reader = std::io::BufReader::new(file.take(MAX_TRAJECTORY_BYTES));
-    Records::from_csv_reader(reader).map_err(bad)
+    Records::from_csv_reader_keeping(reader, |name| COLUMNS_READ.contains(&name)).map_err(bad)
 }
 
 /// Reads a run's folder.

@@ -19,6 +19,7 @@ mod scene;
 use std::io::Write;
 
 pub use arm::{Bone, JointRole, Skeleton};
+pub use scene::COLUMNS_READ;
 
 use crate::records::Records;
 use crate::task::PlanarTask;

@@ -48,6 +48,20 @@ pub(crate) const COLOURS: &[RGBColor] = &[
     RGBColor(238, 238, 238),
 ];
 
+/// The trajectory columns an animation reads, required first (the others are optional).
+pub const COLUMNS_READ: [&str; 10] = [
+    "t",
+    "q1",
+    "q2",
+    "yc1",
+    "yc2",
+    "ycd1",
+    "ycd2",
+    "ec1",
+    "ec2",
+    "saturated",
+];
+
 /// The columns an animation reads.
 pub(crate) struct Series {
     pub(crate) t: Vec<f64>,
@@ -60,8 +74,9 @@ pub(crate) struct Series {
 
 impl Series {
     pub(crate) fn of(r: &Records) -> Result<Series, AnimationError> {
-        let missing: Vec<&str> = ["t", "q1", "q2", "yc1", "yc2", "ycd1", "ycd2"]
-            .into_iter()
+        let missing: Vec<&str> = COLUMNS_READ[..7]
+            .iter()
+            .copied()
             .filter(|c| !r.has(c))
             .collect();
         if !missing.is_empty() {
