@@ -84,7 +84,7 @@ fn coriolis_passes<const MASS: bool>(model: &Model, data: &mut Data) {
         c[i + i * n] = s_i.dot(&f1);
         if MASS {
             m[i + i * n] = s_i.dot(&f2);
-            g[i] = s_i.dot(&Force::new(a_g * ic.mass, ic.h.cross(&a_g)));
+            g[i] = s_i.dot(&Force::holding_up(ic.mass, &ic.h, &a_g));
         }
         let mut j = i;
         while let Some(p) = model.joints[j].parent {

@@ -59,10 +59,7 @@ fn gravity_at_placements(model: &Model, data: &mut Data) {
     for i in (0..model.nv()).rev() {
         let joint = &model.joints[i];
         let s = joint.world_subspace(&data.o_m_i[i]);
-        let f = Force::new(
-            a_g * data.subtree_mass[i],
-            data.subtree_moment[i].cross(&a_g),
-        );
+        let f = Force::holding_up(data.subtree_mass[i], &data.subtree_moment[i], &a_g);
         data.g[i] = s.dot(&f);
         if let Some(p) = joint.parent {
             data.subtree_mass[p] += data.subtree_mass[i];

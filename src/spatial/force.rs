@@ -13,6 +13,17 @@ impl Force {
         Self { linear, angular }
     }
 
+    /// The wrench about the origin that holds a body (or a subtree) of mass `mass` and first
+    /// moment `moment` (`sum m_k c_k`) against gravity, given as the base's upward acceleration
+    /// `a_g = -g`: `(mass a_g, moment x a_g)`, what generalized gravity pairs with each subspace.
+    #[inline]
+    pub fn holding_up(mass: f64, moment: &Vector3<f64>, a_g: &Vector3<f64>) -> Self {
+        Self {
+            linear: a_g * mass,
+            angular: moment.cross(a_g),
+        }
+    }
+
     #[inline]
     pub fn zero() -> Self {
         Self {
