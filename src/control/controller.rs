@@ -14,7 +14,7 @@ use super::error::ControlError;
 use super::ii_servo::{IiServo, IiState, Params, ServoInput};
 use super::image_velocity::ImageVelocity;
 use super::measurement::{Command, Measurement};
-use super::reference::{DesiredSample, DesiredTrajectory, ReferenceSignal};
+use super::reference::{DesiredSample, DesiredTrajectory, ReferenceAt, ReferenceSignal};
 use crate::task::TaskError;
 
 /// The desired trajectory a controller owns: (66) driven by any reference signal.
@@ -198,6 +198,9 @@ pub(crate) struct VisualCore {
     pub min_substeps: usize,
     /// y^*_c(0) = the first frame's y_c instead of r(0) (see `start_desired_at_measurement`).
     pub start_at_measurement: bool,
+    /// The reference at the end of the last discrete update's integration (the next one starts
+    /// there, usually at the same time to the bit).
+    last_reference: Option<ReferenceAt>,
 }
 
 impl VisualCore {
@@ -219,6 +222,7 @@ impl VisualCore {
             diag: Diagnostics::default(),
             min_substeps: 1,
             start_at_measurement: false,
+            last_reference: None,
         }
     }
 
@@ -249,6 +253,7 @@ impl VisualCore {
         };
         self.y_c = Some(f.y_c);
         self.previous = Some(*m);
+        self.last_reference = None;
         self.frames = Default::default();
         if let ImageVelocity::Frames { cutoff } = self.image_velocity {
             self.frames.push(&f.y_c, f.stamp, cutoff);
@@ -263,7 +268,17 @@ impl VisualCore {
         x: &ControllerState,
         y_c: &Vector2<f64>,
     ) -> (ServoInput, DesiredSample) {
-        let d = self.desired.eval(t, &x.ystar_c);
+        self.servo_input_at(&self.desired.reference_at(t), x, y_c)
+    }
+
+    /// [`VisualCore::servo_input`] with the reference already evaluated at its time.
+    fn servo_input_at(
+        &self,
+        reference: &ReferenceAt,
+        x: &ControllerState,
+        y_c: &Vector2<f64>,
+    ) -> (ServoInput, DesiredSample) {
+        let d = self.desired.sample(reference, &x.ystar_c);
         (
             ServoInput {
                 y_c: *y_c,
@@ -283,7 +298,18 @@ impl VisualCore {
         y_c: &Vector2<f64>,
         lambda: Option<f64>,
     ) -> ControllerState {
-        let (input, d) = self.servo_input(t, x, y_c);
+        self.derivatives_at(&self.desired.reference_at(t), x, y_c, lambda)
+    }
+
+    /// [`VisualCore::derivatives`] with the reference already evaluated at its time.
+    fn derivatives_at(
+        &self,
+        reference: &ReferenceAt,
+        x: &ControllerState,
+        y_c: &Vector2<f64>,
+        lambda: Option<f64>,
+    ) -> ControllerState {
+        let (input, d) = self.servo_input_at(reference, x, y_c);
         let ii = self.servo.derivatives(&x.ii, &input);
         let y_m = match lambda {
             Some(l) => self.servo.output(&x.ii, &input) - x.y_m * l,
@@ -337,12 +363,28 @@ impl VisualCore {
                 ((dt * self.fastest_rate(lambda) / 0.25).ceil() as usize).max(self.min_substeps);
             let h = dt / n as f64;
             let mut x = self.x;
+            // The reference once per distinct time: a step's midpoint serves two stages, its
+            // end the next step's start (and the next tick's, through `last_reference`) when
+            // the two times are equal to the bit, as they are unless rounding splits them.
+            let mut start = match self.last_reference {
+                Some(r) if r.t == prev.t => r,
+                _ => self.desired.reference_at(prev.t),
+            };
             for k in 0..n {
                 let t = prev.t + k as f64 * h;
-                let k1 = self.derivatives(t, &x, &y_held, lambda);
-                let k2 = self.derivatives(t + 0.5 * h, &x.axpy(0.5 * h, &k1), &y_held, lambda);
-                let k3 = self.derivatives(t + 0.5 * h, &x.axpy(0.5 * h, &k2), &y_held, lambda);
-                let k4 = self.derivatives(t + h, &x.axpy(h, &k3), &y_held, lambda);
+                if start.t != t {
+                    start = self.desired.reference_at(t);
+                }
+                let mid = self.desired.reference_at(t + 0.5 * h);
+                let end = self.desired.reference_at(t + h);
+                let f = |r: &ReferenceAt, x: &ControllerState| {
+                    self.derivatives_at(r, x, &y_held, lambda)
+                };
+                let k1 = f(&start, &x);
+                let k2 = f(&mid, &x.axpy(0.5 * h, &k1));
+                let k3 = f(&mid, &x.axpy(0.5 * h, &k2));
+                let k4 = f(&end, &x.axpy(h, &k3));
+                start = end;
                 x = x
                     .axpy(h / 6.0, &k1)
                     .axpy(h / 3.0, &k2)
@@ -350,6 +392,7 @@ impl VisualCore {
                     .axpy(h / 6.0, &k4);
             }
             self.x = x;
+            self.last_reference = Some(start);
         }
         if let (Some(f), ImageVelocity::Frames { cutoff }) = (m.frame, self.image_velocity) {
             self.frames.push(&f.y_c, f.stamp, cutoff);

@@ -90,6 +90,8 @@ pub use implicit::implicit_switching;
 pub use kinematic::{KinematicController, KinematicOptions};
 pub use lyapunov::{m_matrix, v19, v19_rate, v50_filter_part};
 pub use measurement::{clip, Command, Frame, Measurement};
-pub use reference::{DesiredSample, DesiredTrajectory, Ellipse, PaperReference, ReferenceSignal};
+pub use reference::{
+    DesiredSample, DesiredTrajectory, Ellipse, PaperReference, ReferenceAt, ReferenceSignal,
+};
 pub use sliding_mode::{ReferenceModel, RobustLaw, SlidingVariables, Smoothing};
 pub use velocity_loop::VelocityLoop;

@@ -149,6 +149,14 @@ pub struct DesiredSample {
     pub y_ddot: Vector2<f64>,
 }
 
+/// The reference r and dr/dt at time `t` (see [`DesiredTrajectory::reference_at`]).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct ReferenceAt {
+    pub t: f64,
+    pub r: Vector2<f64>,
+    pub r_dot: Vector2<f64>,
+}
+
 /// The desired-trajectory model (66), generalised to a rate k > 0:
 /// dy^*_c/dt = k (r - y^*_c); the paper's (66) is k = 1.
 ///
@@ -210,7 +218,19 @@ impl<R: ReferenceSignal> DesiredTrajectory<R> {
 
     /// y^*_c, dy^*_c/dt and d^2y^*_c/dt^2 = k (dr/dt - dy^*_c/dt) at time `t` and state `y_star`.
     pub fn eval(&self, t: f64, y_star: &Vector2<f64>) -> DesiredSample {
+        self.sample(&self.reference_at(t), y_star)
+    }
+
+    /// r and dr/dt at time `t`: what [`DesiredTrajectory::sample`] needs of the reference, for
+    /// callers that use one time at several states (the stages of an integration step).
+    pub fn reference_at(&self, t: f64) -> ReferenceAt {
         let (r, r_dot, _) = self.reference.eval(t);
+        ReferenceAt { t, r, r_dot }
+    }
+
+    /// [`DesiredTrajectory::eval`] at the reference's time and state `y_star`.
+    pub fn sample(&self, reference: &ReferenceAt, y_star: &Vector2<f64>) -> DesiredSample {
+        let ReferenceAt { r, r_dot, .. } = *reference;
         let y_dot = (r - y_star) * self.rate;
         DesiredSample {
             y: *y_star,
