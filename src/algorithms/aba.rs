@@ -1,9 +1,10 @@
 use nalgebra::{DVector, Vector3};
 
+use super::crba::world_inertias;
 use super::{check_len, forward_kinematics};
 use crate::error::DynamicsError;
 use crate::multibody::{Data, Model};
-use crate::spatial::{Motion, OriginInertia};
+use crate::spatial::Motion;
 
 /// Articulated-body algorithm: joint accelerations `ddq` with `M ddq + C v + G = tau`
 /// (forward dynamics), in O(n), stored in `data.ddq`.
@@ -23,6 +24,7 @@ pub fn aba<'d>(
     check_len(model, "tau", tau)?;
     forward_kinematics(model, data, q)?;
     let n = model.nv();
+    world_inertias(&model.inertias, &data.o_m_i, &mut data.o_yc[..n]);
     // Pass 1: twists, velocity-product accelerations c = v x (S qdot) and bias forces.
     for (i, joint) in model.joints.iter().enumerate() {
         let o_s = joint.world_subspace(&data.o_m_i[i]);
@@ -34,7 +36,7 @@ pub fn aba<'d>(
         data.o_s[i] = o_s;
         data.o_v[i] = o_v;
         data.c_bias[i] = o_v.cross(&vj);
-        let inertia = OriginInertia::from_inertia_in(&model.inertias[i], &data.o_m_i[i]);
+        let inertia = &data.o_yc[i];
         data.ia[i] = inertia.matrix();
         data.pa[i] = o_v.cross_force(&inertia.mul_motion(&o_v)).to_vector();
     }

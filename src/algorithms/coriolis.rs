@@ -1,9 +1,10 @@
 use nalgebra::{DMatrix, DVector};
 
+use super::crba::world_inertias;
 use super::kinematics::world_velocities;
 use crate::error::DynamicsError;
 use crate::multibody::{Data, Model};
-use crate::spatial::{BodyCoriolis, Force, OriginInertia};
+use crate::spatial::{BodyCoriolis, Force};
 
 /// The Coriolis matrix `C(q, v)` with `C v` the Coriolis and centrifugal torques and
 /// `dM/dt = C + C^T` (so `dM/dt - 2C` is skew-symmetric, the property used after (30)).
@@ -61,10 +62,9 @@ pub struct MassCoriolisGravity<'d> {
 /// alone carries none of it).
 fn coriolis_passes<const MASS: bool>(model: &Model, data: &mut Data) {
     let n = model.nv();
+    world_inertias(&model.inertias, &data.o_m_i, &mut data.o_yc[..n]);
     for i in 0..n {
-        let inertia = OriginInertia::from_inertia_in(&model.inertias[i], &data.o_m_i[i]);
-        data.o_yc[i] = inertia;
-        data.o_bc[i] = BodyCoriolis::new(&data.o_v[i], &inertia);
+        data.o_bc[i] = BodyCoriolis::new(&data.o_v[i], &data.o_yc[i]);
     }
     let a_g = -model.gravity;
     // Column-major n x n: (r, c) at r + c n.

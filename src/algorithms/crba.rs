@@ -4,7 +4,7 @@ use super::check_len;
 use super::kinematics::placement_of;
 use crate::error::DynamicsError;
 use crate::multibody::{Data, Model};
-use crate::spatial::{Motion, OriginInertia};
+use crate::spatial::{Inertia, Motion, OriginInertia, Se3};
 
 /// Composite rigid-body algorithm: the joint-space mass matrix `M(q)`, full and symmetric.
 ///
@@ -70,7 +70,6 @@ fn mass_matrix_passes<const BIAS: bool>(model: &Model, data: &mut Data, q: &[f64
         o_m_i[i] = o;
         let o = &o_m_i[i];
         o_s[i] = joint.world_subspace(o);
-        o_yc[i] = OriginInertia::from_inertia_in(&inertias[i], o);
         if BIAS {
             let vj = o_s[i].scale(v[i]);
             let (vp, ap) = joint
@@ -78,10 +77,15 @@ fn mass_matrix_passes<const BIAS: bool>(model: &Model, data: &mut Data, q: &[f64
                 .map_or((Motion::zero(), a0), |p| (o_v[p], o_a[p]));
             let vi = vp + vj;
             let ai = ap + vi.cross(&vj);
-            let y = &o_yc[i];
-            o_f[i] = y.mul_motion(&ai) + vi.cross_force(&y.mul_motion(&vi));
             o_v[i] = vi;
             o_a[i] = ai;
+        }
+    }
+    world_inertias(inertias, o_m_i, o_yc);
+    if BIAS {
+        for i in 0..nv {
+            let (y, vi, ai) = (&o_yc[i], &o_v[i], &o_a[i]);
+            o_f[i] = y.mul_motion(ai) + vi.cross_force(&y.mul_motion(vi));
         }
     }
     // Column-major nv x nv: (r, c) at r + c nv (a slice, not the matrix's two-index checks).
@@ -109,5 +113,25 @@ fn mass_matrix_passes<const BIAS: bool>(model: &Model, data: &mut Data, q: &[f64
                 o_f[p] += fi;
             }
         }
+    }
+}
+
+/// The bodies' inertias about the world origin at their world placements `o_m_i`, into `out`
+/// (all three sliced alike), two bodies at a time: each is independent of the others, so the
+/// two-lane kernel [`OriginInertia::from_inertias_in`] takes one body per lane.
+#[inline(always)]
+pub(crate) fn world_inertias(inertias: &[Inertia], o_m_i: &[Se3], out: &mut [OriginInertia]) {
+    let n = out.len();
+    let (inertias, o_m_i) = (&inertias[..n], &o_m_i[..n]);
+    let mut pairs = out.chunks_exact_mut(2);
+    for (k, pair) in (&mut pairs).enumerate() {
+        let (a, b) = (2 * k, 2 * k + 1);
+        let two = [&inertias[a], &inertias[b]];
+        let [ya, yb] = OriginInertia::from_inertias_in(two, [&o_m_i[a], &o_m_i[b]]);
+        pair[0] = ya;
+        pair[1] = yb;
+    }
+    if let [last] = pairs.into_remainder() {
+        *last = OriginInertia::from_inertia_in(&inertias[n - 1], &o_m_i[n - 1]);
     }
 }

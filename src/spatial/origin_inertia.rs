@@ -87,6 +87,55 @@ impl OriginInertia {
         }
     }
 
+    /// [`OriginInertia::from_inertia_in`] of two bodies at once, one per SIMD lane: every
+    /// operation of the scalar formula is one two-lane operation, with no shuffles inside it
+    /// (the one-body form pairs entries of one matrix and shuffles to line them up).
+    #[inline(always)]
+    pub fn from_inertias_in(i: [&Inertia; 2], m: [&Se3; 2]) -> [Self; 2] {
+        let lanes = |a: f64, b: f64| f64x2::new([a, b]);
+        let (r0, r1) = (m[0].rot.as_slice(), m[1].rot.as_slice());
+        // Column-major: r[a + 3 k] is R[a, k].
+        let r: [f64x2; 9] = std::array::from_fn(|k| lanes(r0[k], r1[k]));
+        let t: [f64x2; 3] = std::array::from_fn(|a| lanes(m[0].trans[a], m[1].trans[a]));
+        let com: [f64x2; 3] = std::array::from_fn(|a| lanes(i[0].com[a], i[1].com[a]));
+        let mass = lanes(i[0].mass, i[1].mass);
+        let c: [f64x2; 3] =
+            std::array::from_fn(|a| r[a] * com[0] + r[a + 3] * com[1] + r[a + 6] * com[2] + t[a]);
+        let mc = c.map(|x| x * mass);
+        let d = mc[0] * c[0] + mc[1] * c[1] + mc[2] * c[2];
+        // (R I)[a, k], I symmetric: R's columns scaled when both are diagonal.
+        let inertia = |k: usize, l: usize| lanes(i[0].inertia[(k, l)], i[1].inertia[(k, l)]);
+        let ri: [f64x2; 9] = if is_diagonal(&i[0].inertia) && is_diagonal(&i[1].inertia) {
+            std::array::from_fn(|n| r[n] * inertia(n / 3, n / 3))
+        } else {
+            std::array::from_fn(|n| {
+                let (a, k) = (n % 3, n / 3);
+                r[a] * inertia(0, k) + r[a + 3] * inertia(1, k) + r[a + 6] * inertia(2, k)
+            })
+        };
+        let entry = |a: usize, b: usize| {
+            ri[a] * r[b] + ri[a + 3] * r[b + 3] + ri[a + 6] * r[b + 6] - mc[a] * c[b]
+        };
+        let (r00, r11, r22) = (entry(0, 0) + d, entry(1, 1) + d, entry(2, 2) + d);
+        let (r01, r02, r12) = (entry(0, 1), entry(0, 2), entry(1, 2));
+        let pick = |x: f64x2, j: usize| x.to_array()[j];
+        std::array::from_fn(|j| {
+            let [e00, e11, e22] = [r00, r11, r22].map(|x| pick(x, j));
+            let [e01, e02, e12] = [r01, r02, r12].map(|x| pick(x, j));
+            #[rustfmt::skip]
+            let rot = Matrix3::new(
+                e00, e01, e02,
+                e01, e11, e12,
+                e02, e12, e22,
+            );
+            Self {
+                mass: i[j].mass,
+                h: Vector3::from(mc.map(|x| pick(x, j))),
+                rot,
+            }
+        })
+    }
+
     /// The same inertia expressed in the parent frame `a` of `aMb` (`self` is in `b`).
     ///
     /// With `h_r = R h` and `u = h_r + m t / 2`, the rotational inertia about the new origin is
@@ -144,7 +193,7 @@ impl OriginInertia {
 /// are zero), `R` with its columns scaled, 9 products instead of 27.
 #[inline(always)]
 fn rotated_columns(r: &Matrix3<f64>, i: &Matrix3<f64>) -> Matrix3<f64> {
-    if i[(0, 1)] == 0.0 && i[(0, 2)] == 0.0 && i[(1, 2)] == 0.0 {
+    if is_diagonal(i) {
         let mut ri = *r;
         for k in 0..3 {
             ri.column_mut(k).scale_mut(i[(k, k)]);
@@ -153,6 +202,12 @@ fn rotated_columns(r: &Matrix3<f64>, i: &Matrix3<f64>) -> Matrix3<f64> {
     } else {
         r * i
     }
+}
+
+/// Whether a symmetric matrix's off-diagonal entries are zero.
+#[inline(always)]
+fn is_diagonal(i: &Matrix3<f64>) -> bool {
+    i[(0, 1)] == 0.0 && i[(0, 2)] == 0.0 && i[(1, 2)] == 0.0
 }
 
 impl std::ops::AddAssign for OriginInertia {
@@ -214,6 +269,31 @@ mod tests {
         let moved = OriginInertia::from_inertia(&i).transformed(&x).matrix();
         assert!((direct - moved).abs().max() < 1e-14);
         assert!((direct - i.transformed(&x).matrix()).abs().max() < 1e-14);
+    }
+
+    #[test]
+    fn two_bodies_in_two_lanes_are_each_bodys_one_lane_result_to_the_bit() {
+        let general = body();
+        let diagonal = Inertia::new(
+            0.9,
+            Vector3::new(0.02, 0.3, -0.1),
+            Matrix3::from_diagonal(&Vector3::new(0.05, 0.07, 0.02)),
+        );
+        let (x, y) = (
+            placement(),
+            Se3::from_xyz_rpy([-0.2, 0.5, 0.1], [1.2, 0.4, -2.0]),
+        );
+        // Both diagonal (the short path), both general, and one of each (the general path).
+        for (a, b) in [
+            (diagonal, diagonal),
+            (general, general),
+            (diagonal, general),
+            (general, diagonal),
+        ] {
+            let [ya, yb] = OriginInertia::from_inertias_in([&a, &b], [&x, &y]);
+            assert_eq!(ya, OriginInertia::from_inertia_in(&a, &x));
+            assert_eq!(yb, OriginInertia::from_inertia_in(&b, &y));
+        }
     }
 
     #[test]
