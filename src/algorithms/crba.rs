@@ -3,7 +3,7 @@ use nalgebra::{DMatrix, DVector};
 use super::check_len;
 use super::kinematics::placement_of;
 use crate::error::DynamicsError;
-use crate::multibody::{Data, Model};
+use crate::multibody::{Data, Joint, Model};
 use crate::spatial::{Inertia, Motion, OriginInertia, Se3};
 
 /// Composite rigid-body algorithm: the joint-space mass matrix `M(q)`, full and symmetric.
@@ -88,20 +88,10 @@ fn mass_matrix_passes<const BIAS: bool>(model: &Model, data: &mut Data, q: &[f64
             o_f[i] = y.mul_motion(ai) + vi.cross_force(&y.mul_motion(vi));
         }
     }
-    // Column-major nv x nv: (r, c) at r + c nv (a slice, not the matrix's two-index checks).
-    let m = &mut data.m.as_mut_slice()[..nv * nv];
+    // Composite inertias (and, with the bias, composite forces), leaves to base: a child's
+    // index is above its parent's, so each is complete when it is added to its parent.
     let nle = &mut data.nle.as_mut_slice()[..n_bias];
     for i in (0..nv).rev() {
-        // The composite body's momentum when joint i moves at unit rate.
-        let f = o_yc[i].mul_motion(&o_s[i]);
-        m[i + i * nv] = o_s[i].dot(&f);
-        let mut j = i;
-        while let Some(p) = joints[j].parent {
-            let mji = o_s[p].dot(&f);
-            m[p + i * nv] = mji;
-            m[i + p * nv] = mji;
-            j = p;
-        }
         if BIAS {
             nle[i] = o_s[i].dot(&o_f[i]);
         }
@@ -113,6 +103,51 @@ fn mass_matrix_passes<const BIAS: bool>(model: &Model, data: &mut Data, q: &[f64
                 o_f[p] += fi;
             }
         }
+    }
+    mass_matrix_columns(joints, o_s, o_yc, &mut data.m.as_mut_slice()[..nv * nv]);
+}
+
+/// `M_ji = S_j . (Ic_i S_i)` for every joint `i` and each `j` on its path to the base, both
+/// halves of the symmetric matrix `m` (column-major, nv x nv). A joint whose child is the next
+/// joint takes that child along in the second SIMD lane: the two share every ancestor, so
+/// each ancestor's subspace is paired with both momenta at once.
+#[inline(always)]
+fn mass_matrix_columns(joints: &[Joint], o_s: &[Motion], o_yc: &[OriginInertia], m: &mut [f64]) {
+    let nv = joints.len();
+    let (o_s, o_yc) = (&o_s[..nv], &o_yc[..nv]);
+    let mut put = |r: usize, c: usize, x: f64| {
+        m[r + c * nv] = x;
+        m[c + r * nv] = x;
+    };
+    let mut i = 0;
+    while i < nv {
+        let paired = i + 1 < nv && joints[i + 1].parent == Some(i);
+        if !paired {
+            // The composite body's momentum when joint i moves at unit rate.
+            let f = o_yc[i].mul_motion(&o_s[i]);
+            put(i, i, o_s[i].dot(&f));
+            let mut j = i;
+            while let Some(p) = joints[j].parent {
+                put(p, i, o_s[p].dot(&f));
+                j = p;
+            }
+            i += 1;
+            continue;
+        }
+        let k = i + 1;
+        let f = OriginInertia::mul_motions([&o_yc[i], &o_yc[k]], [&o_s[i], &o_s[k]]);
+        let [m_ii, m_ik] = f.dot_with(&o_s[i]);
+        put(i, i, m_ii);
+        put(i, k, m_ik);
+        put(k, k, f.dot_with(&o_s[k])[1]);
+        let mut j = i;
+        while let Some(p) = joints[j].parent {
+            let [m_pi, m_pk] = f.dot_with(&o_s[p]);
+            put(p, i, m_pi);
+            put(p, k, m_pk);
+            j = p;
+        }
+        i += 2;
     }
 }
 

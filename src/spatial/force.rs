@@ -1,4 +1,7 @@
 use nalgebra::{Vector3, Vector6};
+use wide::f64x2;
+
+use super::Motion;
 
 /// A spatial force (wrench or momentum) `[linear; angular]`.
 #[derive(Clone, Copy, Debug, PartialEq, Default)]
@@ -58,6 +61,28 @@ impl Force {
             linear: self.linear * s,
             angular: self.angular * s,
         }
+    }
+}
+
+/// Two forces, one per SIMD lane: each component holds both (from
+/// [`super::OriginInertia::mul_motions`]), for pairing both with one motion at once.
+#[derive(Clone, Copy, Debug)]
+pub struct ForcePair {
+    pub linear: [f64x2; 3],
+    pub angular: [f64x2; 3],
+}
+
+impl ForcePair {
+    /// `[s . f_0, s . f_1]`, each summed in the order of [`Motion::dot`] (so bit for bit its
+    /// result).
+    #[inline(always)]
+    pub fn dot_with(&self, s: &Motion) -> [f64; 2] {
+        let (l, a) = (&self.linear, &self.angular);
+        let (sl, sa) = (&s.linear, &s.angular);
+        let splat = f64x2::splat;
+        let even = splat(sl.x) * l[0] + splat(sl.z) * l[2] + splat(sa.y) * a[1];
+        let odd = splat(sl.y) * l[1] + splat(sa.x) * a[0] + splat(sa.z) * a[2];
+        (even + odd).to_array()
     }
 }
 

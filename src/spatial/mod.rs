@@ -12,7 +12,7 @@ mod se3;
 pub mod trig;
 
 pub use body_coriolis::BodyCoriolis;
-pub use force::Force;
+pub use force::{Force, ForcePair};
 pub use inertia::Inertia;
 pub use motion::Motion;
 pub use origin_inertia::OriginInertia;
@@ -31,4 +31,22 @@ pub fn skew(v: &Vector3<f64>) -> Matrix3<f64> {
 #[inline(always)]
 pub(crate) fn pair(s: &[f64], i: usize) -> f64x2 {
     f64x2::new([s[i], s[i + 1]])
+}
+
+/// `[f(0), f(1)]`, `[f(0), f(1), f(2)]` and `[f(0), .., f(8)]` written out: the two-lane
+/// kernels build their lanes with these, because `std::array::from_fn` was left out of line
+/// once a caller grew (crba on Panda: 5666 -> 6673 instructions per call).
+#[inline(always)]
+pub(crate) fn array2<T>(f: impl Fn(usize) -> T) -> [T; 2] {
+    [f(0), f(1)]
+}
+
+#[inline(always)]
+pub(crate) fn array3<T>(f: impl Fn(usize) -> T) -> [T; 3] {
+    [f(0), f(1), f(2)]
+}
+
+#[inline(always)]
+pub(crate) fn array9<T>(f: impl Fn(usize) -> T) -> [T; 9] {
+    [f(0), f(1), f(2), f(3), f(4), f(5), f(6), f(7), f(8)]
 }

@@ -2,7 +2,7 @@ use nalgebra::{Matrix3, Matrix6, Vector3};
 
 use wide::f64x2;
 
-use super::{pair, skew, Force, Inertia, Motion, Se3};
+use super::{array2, array3, array9, pair, skew, Force, ForcePair, Inertia, Motion, Se3};
 
 /// A spatial inertia in ten parameters about the origin of the frame it is expressed in: the mass
 /// `m`, the first moment `h = m c` and the rotational inertia `rot = I_c - m [c]x^2` about the
@@ -95,20 +95,20 @@ impl OriginInertia {
         let lanes = |a: f64, b: f64| f64x2::new([a, b]);
         let (r0, r1) = (m[0].rot.as_slice(), m[1].rot.as_slice());
         // Column-major: r[a + 3 k] is R[a, k].
-        let r: [f64x2; 9] = std::array::from_fn(|k| lanes(r0[k], r1[k]));
-        let t: [f64x2; 3] = std::array::from_fn(|a| lanes(m[0].trans[a], m[1].trans[a]));
-        let com: [f64x2; 3] = std::array::from_fn(|a| lanes(i[0].com[a], i[1].com[a]));
+        let r: [f64x2; 9] = array9(|k| lanes(r0[k], r1[k]));
+        let t: [f64x2; 3] = array3(|a| lanes(m[0].trans[a], m[1].trans[a]));
+        let com: [f64x2; 3] = array3(|a| lanes(i[0].com[a], i[1].com[a]));
         let mass = lanes(i[0].mass, i[1].mass);
         let c: [f64x2; 3] =
-            std::array::from_fn(|a| r[a] * com[0] + r[a + 3] * com[1] + r[a + 6] * com[2] + t[a]);
+            array3(|a| r[a] * com[0] + r[a + 3] * com[1] + r[a + 6] * com[2] + t[a]);
         let mc = c.map(|x| x * mass);
         let d = mc[0] * c[0] + mc[1] * c[1] + mc[2] * c[2];
         // (R I)[a, k], I symmetric: R's columns scaled when both are diagonal.
         let inertia = |k: usize, l: usize| lanes(i[0].inertia[(k, l)], i[1].inertia[(k, l)]);
         let ri: [f64x2; 9] = if is_diagonal(&i[0].inertia) && is_diagonal(&i[1].inertia) {
-            std::array::from_fn(|n| r[n] * inertia(n / 3, n / 3))
+            array9(|n| r[n] * inertia(n / 3, n / 3))
         } else {
-            std::array::from_fn(|n| {
+            array9(|n| {
                 let (a, k) = (n % 3, n / 3);
                 r[a] * inertia(0, k) + r[a + 3] * inertia(1, k) + r[a + 6] * inertia(2, k)
             })
@@ -119,7 +119,7 @@ impl OriginInertia {
         let (r00, r11, r22) = (entry(0, 0) + d, entry(1, 1) + d, entry(2, 2) + d);
         let (r01, r02, r12) = (entry(0, 1), entry(0, 2), entry(1, 2));
         let pick = |x: f64x2, j: usize| x.to_array()[j];
-        std::array::from_fn(|j| {
+        array2(|j| {
             let [e00, e11, e22] = [r00, r11, r22].map(|x| pick(x, j));
             let [e01, e02, e12] = [r01, r02, r12].map(|x| pick(x, j));
             #[rustfmt::skip]
@@ -170,6 +170,33 @@ impl OriginInertia {
         Force {
             linear: m.linear * self.mass - self.h.cross(&m.angular),
             angular: self.rot * m.angular + self.h.cross(&m.linear),
+        }
+    }
+
+    /// [`OriginInertia::mul_motion`] of two inertias and two motions at once, one per lane,
+    /// in the same order of operations (so each lane is bit for bit the one-body result).
+    #[inline(always)]
+    pub fn mul_motions(y: [&Self; 2], s: [&Motion; 2]) -> ForcePair {
+        let lanes = |a: f64, b: f64| f64x2::new([a, b]);
+        let lin: [f64x2; 3] = array3(|a| lanes(s[0].linear[a], s[1].linear[a]));
+        let ang: [f64x2; 3] = array3(|a| lanes(s[0].angular[a], s[1].angular[a]));
+        let h: [f64x2; 3] = array3(|a| lanes(y[0].h[a], y[1].h[a]));
+        let mass = lanes(y[0].mass, y[1].mass);
+        let rot = |a: usize, b: usize| lanes(y[0].rot[(a, b)], y[1].rot[(a, b)]);
+        // h x u, as nalgebra's cross orders it.
+        let cross = |u: &[f64x2; 3]| {
+            [
+                h[1] * u[2] - h[2] * u[1],
+                h[2] * u[0] - h[0] * u[2],
+                h[0] * u[1] - h[1] * u[0],
+            ]
+        };
+        let (hw, hv) = (cross(&ang), cross(&lin));
+        ForcePair {
+            linear: array3(|a| lin[a] * mass - hw[a]),
+            angular: array3(|a| {
+                rot(a, 0) * ang[0] + rot(a, 1) * ang[1] + rot(a, 2) * ang[2] + hv[a]
+            }),
         }
     }
 
@@ -293,6 +320,29 @@ mod tests {
             let [ya, yb] = OriginInertia::from_inertias_in([&a, &b], [&x, &y]);
             assert_eq!(ya, OriginInertia::from_inertia_in(&a, &x));
             assert_eq!(yb, OriginInertia::from_inertia_in(&b, &y));
+        }
+    }
+
+    #[test]
+    fn two_momenta_in_two_lanes_are_each_ones_to_the_bit() {
+        let (a, b) = (body(), body().transformed(&placement()));
+        let (ya, yb) = (
+            OriginInertia::from_inertia(&a),
+            OriginInertia::from_inertia(&b),
+        );
+        let u = Motion::from_vector(&Vector6::new(0.1, -0.4, 0.2, 0.7, -0.3, 0.5));
+        let w = Motion::from_vector(&Vector6::new(-1.3, 0.2, 0.9, -0.1, 0.6, 2.2));
+        let two = OriginInertia::mul_motions([&ya, &yb], [&u, &w]);
+        let (fu, fw) = (ya.mul_motion(&u), yb.mul_motion(&w));
+        for (k, s) in [
+            u,
+            w,
+            Motion::from_vector(&Vector6::new(3.0, -2.0, 1.0, 0.5, 0.25, -4.0)),
+        ]
+        .iter()
+        .enumerate()
+        {
+            assert_eq!(two.dot_with(s), [s.dot(&fu), s.dot(&fw)], "motion {k}");
         }
     }
 
