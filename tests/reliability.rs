@@ -199,6 +199,26 @@ fn the_verdict_says_whether_a_run_tracked() {
 }
 
 #[test]
+fn a_fixed_target_is_tracked_once_the_error_has_fallen_a_thousandfold() {
+    // r(t) constant: the desired curve has no extent, so the tolerance comes from the error.
+    let fixed = ["reference.w_r=0", "reference.sigma=0", "sim.duration=10"];
+    let s = simulate(&scenario(&fixed).unwrap(), &RunControl::default())
+        .unwrap()
+        .summary;
+    assert_eq!(
+        (s.status, s.verdict),
+        (Status::Completed, Verdict::Tracked),
+        "{s:?}"
+    );
+    let thousandth = 1e-3 * s.peak_ec_norm;
+    assert!(
+        (s.tracking_tolerance - thousandth).abs() <= 1e-12 * thousandth,
+        "{s:?}"
+    );
+    assert!(s.max_ec_norm_last_quarter <= s.tracking_tolerance, "{s:?}");
+}
+
+#[test]
 fn the_divergence_limit_scales_with_the_image_units() {
     use iivs::sim::closed_loop::Signals;
     use iivs::sim::log::RunLog;

@@ -81,7 +81,7 @@ pub struct Summary {
     /// it worked, against `tracking_tolerance` and `saturated_fraction`.
     pub verdict: Verdict,
     /// The tolerance the verdict used (image units; `sim.tracking_tolerance` or a tenth of the
-    /// desired curve's extent).
+    /// desired curve's extent, at least a thousandth of the peak |e_c|).
     pub tracking_tolerance: f64,
     /// Rows with an active joint outside its URDF position limits.
     pub joint_limit_rows: usize,
@@ -464,7 +464,7 @@ fn judge(s: &Scenario, log: &RunLog, max_last: f64) -> (Verdict, f64, f64) {
     let tolerance = s
         .sim
         .tracking_tolerance
-        .unwrap_or_else(|| 0.1 * log.tally.desired_extent());
+        .unwrap_or_else(|| log.tally.default_tolerance());
     let counted = if s.sim.mode.is_sampled() && s.experiment.is_none() {
         (s.sim.duration / s.sim.control_period).round() + 1.0
     } else {

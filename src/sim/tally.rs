@@ -198,6 +198,13 @@ impl Tally {
         side(self.desired_box[0]).hypot(side(self.desired_box[1]))
     }
 
+    /// The verdict's default tolerance: a tenth of [`Tally::desired_extent`], but at least a
+    /// thousandth of the peak |e_c|, so that a fixed target (a desired curve of no extent, a
+    /// regulation task) is "tracked" once the error has fallen a thousandfold, not never.
+    pub fn default_tolerance(&self) -> f64 {
+        0.1 * self.desired_extent().max(1e-2 * self.peak_ec)
+    }
+
     /// The first row time after which |s| stays within epsilon to the last row.
     pub fn boundary_layer_entry(&self) -> Option<f64> {
         self.inside_since

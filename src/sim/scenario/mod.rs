@@ -590,7 +590,8 @@ pub struct SimSection {
     pub divergence_limit: Option<f64>,
     /// The verdict's tolerance: a completed run "tracked" if its last-quarter max |e_c| is at
     /// most this (image units) and at most half its rows saturated. Default: a tenth of the
-    /// desired curve's extent (the diagonal of the box that holds y*_c over the run).
+    /// desired curve's extent (the diagonal of the box that holds y*_c over the run), and at
+    /// least a thousandth of the peak |e_c| (for a fixed target, whose extent is zero).
     #[serde(default)]
     pub tracking_tolerance: Option<f64>,
 }
