@@ -191,6 +191,27 @@ fn divergence_beyond_the_limit_stops_the_run() {
 }
 
 #[test]
+fn a_fixed_rk4_step_past_the_explicit_laws_bound_ends_the_run_as_diverged() {
+    // rho grows from 9e2 to 2e6 within the first 0.1 ms, so the check at t = 0 alone passes;
+    // at 1e-6 s the loop's numbers then stay bounded but far from the true loop's (torques of
+    // 2e5 N m against RODAS4's 19).
+    let o = run(&[
+        "sim.integrator=\"rk4\"",
+        "sim.step=1e-6",
+        "sim.duration=0.2",
+    ]);
+    let message = o.summary.message.as_deref().unwrap_or_default();
+    assert_eq!(o.summary.status, Status::Diverged, "{message}");
+    for part in ["unstable integrated by RK4", "sim.step", "rodas4"] {
+        assert!(message.contains(part), "{part}: {message}");
+    }
+    assert!(o.summary.t_end <= 0.02, "{:?}", o.summary);
+    // The default integrator on the same loop completes.
+    let rodas = run(&["sim.duration=0.2"]);
+    assert_eq!(rodas.summary.status, Status::Completed);
+}
+
+#[test]
 fn tracking_recovers_after_a_half_second_camera_blackout() {
     let base = run_owned(&with(&SAMPLED, &["sim.duration=8"]));
     let dark = run_owned(&with(

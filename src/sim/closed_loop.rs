@@ -214,6 +214,10 @@ pub enum LoopError {
     /// `leave_on_saturation` (a signal to continue in joint coordinates, not a fault).
     #[error("the command saturated at a torque or velocity limit")]
     SaturatedInSlidingCoordinates,
+    /// A fixed step past the explicit law's stability bound: the numbers no longer follow the
+    /// loop's solution, even where they stay bounded (see `drive::stiffness`).
+    #[error("{0}")]
+    UnstableStep(String),
 }
 
 impl From<TaskError> for LoopError {

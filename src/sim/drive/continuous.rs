@@ -13,9 +13,10 @@
 
 use super::super::log::{row, CoordinateSwitch, Coordinates, RunControl, RunLog};
 
-use super::super::closed_loop::{ClosedLoop, LoopError, STATE_DIM};
+use super::super::closed_loop::{ClosedLoop, LoopError, LoopState, STATE_DIM};
 use super::super::integrate::{Integrator, IntegratorKind, Method, Stats, Tolerances};
 use super::super::scenario::{CoordinatesChoice, Scenario, SimSection};
+use super::stiffness::{unstable_step, FixedStep, RK4_REAL_STABILITY};
 
 /// The continuous integration of one run.
 pub struct Continuous {
@@ -225,6 +226,23 @@ pub(super) fn run(
         Err(e) => log.fail(&e, t),
     };
     record(lp, log, 0.0, &x);
+    let rk4 = FixedStep {
+        key: "sim.step",
+        value: s.sim.rk4_step(),
+        limit: RK4_REAL_STABILITY,
+        what: "integrated by RK4",
+    };
+    let fixed_step = s.sim.integrator == IntegratorKind::Rk4;
+    // After each recorded sample (whose signals left the controller's rho at that state).
+    let check_step = |lp: &mut ClosedLoop, log: &mut RunLog, t: f64, x: &[f64]| {
+        if fixed_step && log.running() {
+            let q = LoopState::from_slice(x).q;
+            if let Some(why) = unstable_step(s, lp, &q, &rk4) {
+                log.fail(&LoopError::UnstableStep(why), t);
+            }
+        }
+    };
+    check_step(lp, log, 0.0, &x);
     let mut cont = None;
     if log.running() {
         match Continuous::new(lp, &s.sim, lp.frozen_states(s), 0.0, &x) {
@@ -254,6 +272,7 @@ pub(super) fn run(
                 x = xn;
                 t = t_out;
                 record(lp, log, t, &x);
+                check_step(lp, log, t, &x);
             }
             Err(e) => log.fail(&e, t),
         }

@@ -14,6 +14,7 @@ use super::scenario::{Scenario, ScenarioError};
 pub mod continuous;
 pub mod experiment;
 pub mod sampled;
+mod stiffness;
 
 /// Runs a validated scenario to its end (or to the first fault). Errors are only those that
 /// prevent starting (bad URDF, joint pair not planar-projectable, an explicit sampled law

@@ -8,47 +8,9 @@ use rand::{Rng, SeedableRng};
 use super::super::closed_loop::{ClosedLoop, EndStop, LoopError, LoopState, STATE_DIM};
 use super::super::integrate::{rk4_advance, Stats};
 use super::super::log::{row, RunControl, RunLog};
-use super::super::scenario::{invalid, Scenario, ScenarioError, SmoothingChoice};
+use super::super::scenario::{Scenario, ScenarioError};
+use super::stiffness::{check_explicit_step, FixedStep};
 use crate::control::{Command, Frame, Measurement};
-
-/// Refuses a sampled cascade whose explicit law is unstable at its period: inside the layer
-/// the boundary layer (69) and tanh are a gain rho / epsilon + k_d on s, and the sampled loop
-/// s_next = (1 - T gain / lambda(H)) s needs T (rho/epsilon + k_d) / lambda_min(H) < 2, with
-/// H the plant's task inertia and rho the controller's at the first tick.
-fn check_explicit_sampling(
-    s: &Scenario,
-    lp: &mut ClosedLoop,
-    rho0: f64,
-    q0: &Vector2<f64>,
-) -> Result<(), ScenarioError> {
-    if !s.servo.form.is_cascade()
-        || !matches!(
-            s.robust.smoothing,
-            SmoothingChoice::BoundaryLayer | SmoothingChoice::Tanh
-        )
-    {
-        return Ok(());
-    }
-    let Ok(h_min) = lp.plant.task_inertia_min_eig(q0) else {
-        return Ok(());
-    };
-    let k_d = s.robust.k_d[0].max(s.robust.k_d[1]);
-    let number = s.sim.control_period * (rho0 / s.robust.epsilon + k_d) / h_min;
-    if number >= 2.0 {
-        return Err(invalid(
-            "robust.smoothing",
-            format!(
-                "the explicit law \"{}\" is unstable sampled at sim.control_period = {} s: \
-                 T (rho/epsilon + k_d) / lambda_min(H) = {number:.3e} at t = 0 (rho = {rho0:.3e}, \
-                 lambda_min(H) = {h_min:.3e}) must be below 2; use robust.smoothing = \"implicit\" \
-                 (stable at any period), a shorter period, or a larger robust.epsilon",
-                s.robust.smoothing.name(),
-                s.sim.control_period
-            ),
-        ));
-    }
-    Ok(())
-}
 
 /// The sampled driver: at every tick of `sim.control_period` the sensors are read (a camera
 /// frame when one is due, subject to the scenario's faults), the controller's discrete update
@@ -100,8 +62,13 @@ pub(super) fn run(
             }
         };
         if k == 0 {
-            let rho0 = lp.controller.diagnostics().rho;
-            check_explicit_sampling(s, lp, rho0, &m.q)?;
+            let step = FixedStep {
+                key: "sim.control_period",
+                value: s.sim.control_period,
+                limit: 2.0,
+                what: "sampled",
+            };
+            check_explicit_step(s, lp, &m.q, &step)?;
         }
         log.saturated += lp.controller.diagnostics().saturated as usize;
         x = LoopState {
