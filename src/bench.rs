@@ -154,6 +154,11 @@ pub const OPERATIONS: [&str; 9] = [
     "jacobian_dot",
 ];
 
+/// The most calls per timed repetition `iivs bench --iters` takes (50 times the default).
+pub const MAX_ITERS: usize = 1_000_000;
+/// The most timed repetitions `iivs bench --reps` takes.
+pub const MAX_REPETITIONS: usize = 1_000;
+
 impl Default for BenchOptions {
     fn default() -> Self {
         Self {

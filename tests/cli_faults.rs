@@ -323,6 +323,69 @@ fn nonsensical_flags_are_refused_with_their_reason() {
     );
 }
 
+/// The command's output, or a panic (the child killed) if it runs longer than `secs`.
+fn output_within(mut c: Command, secs: u64) -> Output {
+    let mut child = c
+        .stdout(Stdio::piped())
+        .stderr(Stdio::piped())
+        .spawn()
+        .unwrap();
+    let started = std::time::Instant::now();
+    while child.try_wait().unwrap().is_none() {
+        if started.elapsed().as_secs() >= secs {
+            child.kill().unwrap();
+            child.wait().unwrap();
+            panic!("{c:?} still running after {secs} s");
+        }
+        std::thread::sleep(std::time::Duration::from_millis(20));
+    }
+    child.wait_with_output().unwrap()
+}
+
+/// Sizes that would run for hours or exhaust memory are refused at once, naming the flag, the
+/// limit and what was asked for.
+#[test]
+fn sizes_beyond_their_caps_are_refused_up_front() {
+    let root = env!("CARGO_MANIFEST_DIR");
+    let ur5 = format!("{root}/robots/ur5.urdf");
+    let huge = "18446744073709551615";
+    let bounds = [
+        "bounds",
+        ur5.as_str(),
+        "--link",
+        "tool0",
+        "--active",
+        "shoulder_lift_joint",
+        "elbow_joint",
+    ];
+    for (args, says) in [
+        (
+            [&bounds[..], &["--grid", "100000"]].concat(),
+            ["--grid 100000", "1.000e10", "4e6"],
+        ),
+        (
+            vec!["check", "--phi", "0", "1", "--grid", "100000"],
+            ["--grid 100000", "1.000e10", "4e6"],
+        ),
+        (
+            vec!["bench", ur5.as_str(), "--iters", huge],
+            ["--iters", huge, "1000000"],
+        ),
+        (
+            vec!["bench", ur5.as_str(), "--reps", "5000"],
+            ["--reps", "5000", "1000"],
+        ),
+        (
+            vec!["sweep", "--vary", "camera.phi=0:1:3", "--threads", "100000"],
+            ["--threads", "100000", "1024"],
+        ),
+    ] {
+        let mut c = iivs();
+        c.args(&args);
+        failed_cleanly(&output_within(c, 10), &says);
+    }
+}
+
 #[test]
 fn a_missing_file_says_its_cause_once() {
     let o = iivs()

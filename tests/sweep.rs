@@ -197,6 +197,21 @@ fn bad_sweep_specifications_are_refused_before_running() {
     }
 }
 
+/// More threads than runs: only as many threads as runs are started, and the summary says so.
+#[test]
+fn a_sweep_starts_no_more_threads_than_runs() {
+    let out = tmp("threads");
+    let o = iivs()
+        .args(["sweep", "--vary", "camera.phi=0:1:3", "--threads", "1000"])
+        .args(["--set", "sim.duration=0.2", "--no-figure", "--out"])
+        .arg(&out)
+        .output()
+        .unwrap();
+    let text = String::from_utf8_lossy(&o.stdout);
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    assert!(text.contains("on 3 threads"), "{text}");
+}
+
 /// The PNG's width and height, from its IHDR chunk.
 fn png_size(path: &Path) -> (u32, u32) {
     let b = std::fs::read(path).unwrap();

@@ -12,10 +12,10 @@ pub struct Args {
     /// The frame of frame_jacobian and jacobian_dot (default: the last link of the deepest chain).
     #[arg(long)]
     link: Option<String>,
-    /// Calls per timed repetition (states cycled through).
+    /// Calls per timed repetition (states cycled through); at most 1000000.
     #[arg(long, default_value_t = BenchOptions::default().iters)]
     iters: usize,
-    /// Timed repetitions per operation (the median is reported).
+    /// Timed repetitions per operation (the median is reported); at most 1000.
     #[arg(long, default_value_t = BenchOptions::default().repetitions)]
     reps: usize,
     /// States CSV (header q_<joint>..., v_..., a_..., tau_...), e.g. benches/pinocchio/states_ur5.csv;
@@ -27,7 +27,24 @@ pub struct Args {
     only: Option<Vec<String>>,
 }
 
+/// Refuses no calls or repetitions, and more than a bench may take.
+fn refuse_bad_counts(args: &Args) -> CliResult {
+    if args.iters == 0 || args.reps == 0 {
+        return Err("--iters and --reps must be at least 1".into());
+    }
+    for (flag, n, limit) in [
+        ("--iters", args.iters, bench::MAX_ITERS),
+        ("--reps", args.reps, bench::MAX_REPETITIONS),
+    ] {
+        if n > limit {
+            return Err(format!("{flag} {n}: more than the {limit} a bench may take").into());
+        }
+    }
+    Ok(())
+}
+
 pub fn run(args: Args) -> CliResult {
+    refuse_bad_counts(&args)?;
     let model = Model::from_urdf_file(&args.urdf)?;
     let frame = match &args.link {
         Some(name) => model
@@ -39,9 +56,6 @@ pub fn run(args: Args) -> CliResult {
         Some(path) => bench::read_states(&model, path)?,
         None => bench::random_states(&model, bench::RANDOM_STATES, bench::RANDOM_SEED),
     };
-    if args.iters == 0 || args.reps == 0 {
-        return Err("--iters and --reps must be at least 1".into());
-    }
     let opts = BenchOptions {
         iters: args.iters,
         repetitions: args.reps,

@@ -1,5 +1,6 @@
 use std::path::PathBuf;
 
+use iivs::sim::scenario::grid_too_large;
 use iivs::task::{derive_bounds, BoundsSampling, DerivedBoundsOptions, PlanarTask, PlanarTaskSpec};
 use iivs::Model;
 
@@ -20,7 +21,8 @@ pub struct Args {
     /// With a URDF: a locked joint, NAME=ANGLE (repeatable; others are locked at 0).
     #[arg(long = "lock", value_name = "NAME=ANGLE")]
     locks: Vec<String>,
-    /// Grid points per active joint over its limits (cut to one turn).
+    /// Grid points per active joint over its limits (cut to one turn); at most 2000 (the
+    /// 4e6-point cap of a scenario's robust.rho.grid).
     #[arg(long, default_value_t = 61)]
     grid: usize,
     /// Safety margin: every sampled maximum is multiplied by 1 + margin.
@@ -29,6 +31,9 @@ pub struct Args {
 }
 
 pub fn run(args: Args) -> CliResult {
+    if let Some(why) = grid_too_large(args.grid) {
+        return Err(format!("--grid {}: {why}", args.grid).into());
+    }
     let is_scenario = args.input.extension().is_some_and(|e| e == "toml");
     let task = if is_scenario {
         if args.link.is_some() || args.active.is_some() || !args.locks.is_empty() {

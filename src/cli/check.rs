@@ -2,6 +2,7 @@ use std::fmt::Write as _;
 use std::path::PathBuf;
 
 use iivs::sim::check::check;
+use iivs::sim::scenario::grid_too_large;
 
 use super::simulate::load_scenario;
 use super::CliResult;
@@ -18,7 +19,8 @@ pub struct Args {
     /// ... and of h of (71): --h MIN MAX (default: the scenario's h).
     #[arg(long, num_args = 2, value_names = ["MIN", "MAX"], allow_negative_numbers = true)]
     h: Option<Vec<f64>>,
-    /// Grid points per axis for the range check.
+    /// Grid points per axis for the range check; at most 2000 (4e6 points, the cap of a
+    /// scenario's robust.rho.grid).
     #[arg(long, default_value_t = 41)]
     grid: usize,
     /// Print the report as JSON.
@@ -26,8 +28,8 @@ pub struct Args {
     json: bool,
 }
 
-pub fn run(args: Args) -> CliResult {
-    let s = load_scenario(args.scenario.as_ref(), &args.sets)?;
+/// Refuses an empty or non-finite range and a grid too small or too large, before any work.
+fn refuse_bad_flags(args: &Args) -> CliResult {
     for (flag, r) in [("--phi", &args.phi), ("--h", &args.h)] {
         if let Some(v) = r {
             if v[0] > v[1] || v.iter().any(|x| !x.is_finite()) {
@@ -39,6 +41,9 @@ pub fn run(args: Args) -> CliResult {
             }
         }
     }
+    if let Some(why) = grid_too_large(args.grid) {
+        return Err(format!("--grid {}: {why}", args.grid).into());
+    }
     if (args.phi.is_some() || args.h.is_some()) && args.grid < 2 {
         return Err(format!(
             "--grid {}: a range check needs at least 2 points per axis",
@@ -46,6 +51,12 @@ pub fn run(args: Args) -> CliResult {
         )
         .into());
     }
+    Ok(())
+}
+
+pub fn run(args: Args) -> CliResult {
+    refuse_bad_flags(&args)?;
+    let s = load_scenario(args.scenario.as_ref(), &args.sets)?;
     let range = match (&args.phi, &args.h) {
         (None, None) => None,
         (phi, h) => {

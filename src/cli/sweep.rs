@@ -31,7 +31,8 @@ pub struct Args {
     /// Run the I-th of N disjoint parts (I from 1); their CSVs concatenate to the whole.
     #[arg(long, value_name = "I/N")]
     shard: Option<String>,
-    /// Worker threads (default: all cores).
+    /// Worker threads (default: all cores; at most 1024, and no more than the shard's runs are
+    /// started).
     #[arg(long)]
     threads: Option<usize>,
     /// Override a field of every run: KEY=VALUE, as for simulate.
@@ -81,8 +82,16 @@ fn prepare(args: &Args) -> Result<(BaseScenario, SweepSpec, Shard), Box<dyn std:
         Some(s) => Shard::parse(s)?,
         None => Shard::whole(),
     };
-    if args.threads == Some(0) {
-        return Err("--threads must be at least 1".into());
+    match args.threads {
+        Some(0) => return Err("--threads must be at least 1".into()),
+        Some(n) if n > sweep::MAX_THREADS => {
+            return Err(format!(
+                "--threads {n}: more than the {} a sweep may take",
+                sweep::MAX_THREADS
+            )
+            .into())
+        }
+        _ => {}
     }
     Ok((base, spec, shard))
 }

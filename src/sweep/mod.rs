@@ -136,7 +136,8 @@ impl SweepRow {
 /// Threads, cancellation and progress of [`run_sweep`].
 #[derive(Default)]
 pub struct SweepOptions<'a> {
-    /// Worker threads (default: all cores).
+    /// Worker threads (default: all cores); no more than the shard's runs and [`MAX_THREADS`]
+    /// are started.
     pub threads: Option<usize>,
     /// Set it to stop: runs not started are skipped, runs under way stop and are dropped.
     pub cancel: Option<&'a AtomicBool>,
@@ -237,6 +238,20 @@ fn summary_row(
     }
 }
 
+/// The most worker threads a sweep takes (`iivs sweep --threads` refuses more).
+pub const MAX_THREADS: usize = 1024;
+
+/// The pool's threads: those asked for (at most [`MAX_THREADS`]), else every core, and never
+/// more than the runs; 0 is rayon's default (`RAYON_NUM_THREADS`, else every core).
+fn pool_threads(asked: Option<usize>, runs: usize) -> usize {
+    let cores = std::thread::available_parallelism().map_or(1, |n| n.get());
+    match asked {
+        Some(n) => n.min(MAX_THREADS).min(runs).max(1),
+        None if runs >= cores => 0,
+        None => runs.max(1),
+    }
+}
+
 /// Runs the shard's runs of `spec` on `base` in parallel; rows in run order.
 pub fn run_sweep(
     base: &BaseScenario,
@@ -270,7 +285,7 @@ pub fn run_sweep(
             .collect::<Vec<_>>()
     };
     let pool = rayon::ThreadPoolBuilder::new()
-        .num_threads(opts.threads.unwrap_or(0))
+        .num_threads(pool_threads(opts.threads, planned))
         .build();
     let (rows, threads) = match pool {
         Ok(pool) => (pool.install(work), pool.current_num_threads()),

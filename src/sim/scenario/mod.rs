@@ -58,6 +58,20 @@ pub enum ScenarioError {
     Output(std::io::Error),
 }
 
+/// The most points a grid over two axes may hold: `robust.rho.grid` squared, and the CLI's
+/// `iivs bounds --grid` and `iivs check --grid` squared.
+pub const MAX_GRID_POINTS: f64 = 4e6;
+
+/// Why `n` of `what` is refused (more than `limit`), if it is.
+pub fn too_many(what: &str, n: f64, limit: f64) -> Option<String> {
+    (n > limit).then(|| format!("{what} = {n:.3e}, more than the {limit:.0e} a run may take"))
+}
+
+/// Why a grid of `per_axis` points on each of two axes is refused, if it is.
+pub fn grid_too_large(per_axis: usize) -> Option<String> {
+    too_many("grid points", (per_axis as f64).powi(2), MAX_GRID_POINTS)
+}
+
 pub(crate) fn invalid(key: &str, reason: impl Into<String>) -> ScenarioError {
     ScenarioError::Invalid {
         key: key.to_string(),

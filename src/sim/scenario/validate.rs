@@ -1,8 +1,8 @@
 //! The range checks of a scenario that serde cannot express; each error names its key.
 
 use super::{
-    finite, invalid, non_negative, positive, IntegratorKind, Mode, ReferenceSection, RhoSection,
-    Scenario, ScenarioError, SmoothingChoice,
+    finite, grid_too_large, invalid, non_negative, positive, too_many, IntegratorKind, Mode,
+    ReferenceSection, RhoSection, Scenario, ScenarioError, SmoothingChoice,
 };
 
 impl Scenario {
@@ -109,12 +109,9 @@ impl Scenario {
             )?;
         }
         if let RhoSection::Derived { grid, .. } = &self.robust.rho {
-            cap(
-                "robust.rho.grid",
-                "grid points",
-                (*grid as f64).powi(2),
-                4e6,
-            )?;
+            if let Some(why) = grid_too_large(*grid) {
+                return Err(invalid("robust.rho.grid", why));
+            }
         }
         Ok(())
     }
@@ -415,13 +412,9 @@ impl Scenario {
 pub const MAX_ROWS: f64 = 2e7;
 
 fn cap(key: &str, what: &str, n: f64, limit: f64) -> Result<(), ScenarioError> {
-    if n > limit {
-        Err(invalid(
-            key,
-            format!("{what} = {n:.3e}, more than the {limit:.0e} a run may take"),
-        ))
-    } else {
-        Ok(())
+    match too_many(what, n, limit) {
+        Some(why) => Err(invalid(key, why)),
+        None => Ok(()),
     }
 }
 
