@@ -209,7 +209,20 @@ fn a_singular_run_exits_1_and_keeps_csv_and_summary() {
 #[test]
 #[cfg(unix)]
 fn ctrl_c_stops_a_long_run_and_keeps_partial_results() {
-    let d = tmp("interrupt");
+    a_signal_stops_a_long_run_and_keeps_partial_results("INT", "interrupt");
+}
+
+/// Slurm's time limit sends SIGTERM: the run ends as on Ctrl-C, not with only a hidden
+/// partial file.
+#[test]
+#[cfg(unix)]
+fn sigterm_stops_a_long_run_as_ctrl_c_does() {
+    a_signal_stops_a_long_run_and_keeps_partial_results("TERM", "sigterm");
+}
+
+#[cfg(unix)]
+fn a_signal_stops_a_long_run_and_keeps_partial_results(signal: &str, dir: &str) {
+    let d = tmp(dir);
     let mut child = iivs()
         .args([
             "simulate",
@@ -225,7 +238,7 @@ fn ctrl_c_stops_a_long_run_and_keeps_partial_results() {
         .unwrap();
     std::thread::sleep(std::time::Duration::from_millis(1500));
     let kill = Command::new("kill")
-        .args(["-INT", &child.id().to_string()])
+        .args([&format!("-{signal}"), &child.id().to_string()])
         .status()
         .unwrap();
     assert!(kill.success());

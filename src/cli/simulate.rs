@@ -115,7 +115,8 @@ pub fn run(args: Args) -> CliResult {
     }
 }
 
-/// A flag the first Ctrl-C sets (the run stops and keeps its results); a second exits at once.
+/// A flag the first Ctrl-C (SIGINT), SIGTERM or SIGHUP sets (the run stops and keeps its
+/// results); a second exits at once.
 pub fn cancel_on_ctrl_c() -> Arc<AtomicBool> {
     let cancel = Arc::new(AtomicBool::new(false));
     let c = cancel.clone();
