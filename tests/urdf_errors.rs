@@ -217,3 +217,91 @@ fn mimic_joints_load_with_a_warning() {
         m.warnings
     );
 }
+
+/// A root whose inertia is the legged robots' placeholder (all six entries 1e-6: moments 3e-6, 0,
+/// 0), and a base-fixed antenna that is not even positive semi-definite (TIAGo's).
+#[test]
+fn bad_inertia_on_the_fixed_base_is_a_warning() {
+    let text = arm("", GOOD_INERTIAL, "revolute").replace(
+        r#"<link name="base"/>"#,
+        r#"<link name="base"><inertial><mass value="1e-6"/>
+    <inertia ixx="1e-6" ixy="1e-6" ixz="1e-6" iyy="1e-6" iyz="1e-6" izz="1e-6"/></inertial></link>
+  <link name="antenna"><inertial><mass value="1e-6"/>
+    <inertia ixx="3.5e-8" ixy="0" ixz="0" iyy="3.5e-8" iyz="0" izz="-3.5e-8"/></inertial></link>
+  <joint name="fix" type="fixed"><parent link="base"/><child link="antenna"/></joint>"#,
+    );
+    let m = Model::from_urdf_str(&text).unwrap();
+    assert_eq!(m.nv(), 2);
+    let on_base = |link: &str, what: &str| {
+        m.warnings.iter().any(|w| {
+            w.contains(&format!("link '{link}'"))
+                && w.contains(what)
+                && w.contains("fixed to the base")
+        })
+    };
+    assert!(on_base("base", "triangle"), "{:?}", m.warnings);
+    assert!(
+        on_base("antenna", "positive semi-definite"),
+        "{:?}",
+        m.warnings
+    );
+}
+
+/// A placeholder inertia on a small link fixed to a moving one: the body is physical, so the
+/// link is a warning; the same link alone on its joint is refused.
+#[test]
+fn a_link_breaking_the_triangle_inequality_is_judged_with_its_body() {
+    let placeholder = r#"<inertial><mass value="0.05"/><inertia ixx="0.001" ixy="0" ixz="0" iyy="0.001" iyz="0" izz="0.01"/></inertial>"#;
+    let text = arm("", GOOD_INERTIAL, "revolute").replace(
+        "</robot>",
+        &format!(
+            r#"<link name="tip">{placeholder}</link>
+  <joint name="tip_fix" type="fixed"><parent link="l2"/><child link="tip"/></joint>
+</robot>"#
+        ),
+    );
+    let m = Model::from_urdf_str(&text).unwrap();
+    assert!(
+        m.warnings
+            .iter()
+            .any(|w| w.contains("link 'tip'") && w.contains("triangle") && w.contains("'j2'")),
+        "{:?}",
+        m.warnings
+    );
+    let e = err(&arm("", placeholder, "revolute"));
+    assert!(e.contains("l2") && e.contains("triangle"), "{e}");
+}
+
+/// Round-off in a point-like link's inertia (iCub's `-5.42101e-20` = `-2^-64`) is no defect.
+#[test]
+fn float_noise_in_a_point_like_inertia_is_round_off() {
+    let noisy = r#"<inertial><mass value="0.5"/><origin xyz="0 0 0.03"/><inertia ixx="-5.42101e-20" ixy="0" ixz="0" iyy="-5.42101e-20" iyz="0" izz="0"/></inertial>"#;
+    let m = Model::from_urdf_str(&arm("", noisy, "revolute")).unwrap();
+    assert!(m.warnings.is_empty(), "{:?}", m.warnings);
+}
+
+/// `<texture />` without `filename` (iCub, Romeo) is ignored, and errors after it keep their line.
+#[test]
+fn a_texture_without_filename_loads_and_lines_stay_right() {
+    let visual = r#"<visual><geometry><box size="1 1 1"/></geometry>
+    <material name="metal">
+      <texture />
+      <color rgba="0 0 0 1"/></material></visual>"#;
+    let text = arm("", GOOD_INERTIAL, "revolute")
+        .replace(r#"<link name="l2">"#, &format!(r#"<link name="l2">{visual}"#))
+        .replace(
+            "<robot name=\"t\">",
+            "<robot name=\"t\">\n  <material name=\"grey\"><texture/><color rgba=\"1 1 1 1\"/></material>",
+        );
+    let m = Model::from_urdf_str(&text).unwrap();
+    assert!(m.warnings.is_empty(), "{:?}", m.warnings);
+    // A link urdf-rs rejects (a mass without value), below the textures: named at its start.
+    let bad = text.replace(r#"<mass value="1"/><inertia"#, r#"<mass/><inertia"#);
+    let line = bad
+        .lines()
+        .position(|l| l.contains(r#"<link name="l2">"#))
+        .unwrap()
+        + 1;
+    let e = err(&bad);
+    assert!(e.contains(&format!("link 'l2' (line {line})")), "{e}");
+}

@@ -1,5 +1,6 @@
 //! URDF -> [`Model`]: validation, depth-first joint ordering, merging of fixed joints.
 
+use std::borrow::Cow;
 use std::collections::HashMap;
 use std::path::Path;
 
@@ -9,7 +10,8 @@ use super::model::{BodyPart, Frame, Joint, JointKind, JointLimits, Model};
 use crate::error::ModelError;
 use crate::spatial::{Inertia, Se3};
 
-/// Relative tolerance of the inertia checks (positive semi-definite, triangle inequality).
+/// Relative tolerance of the inertia checks (positive semi-definite, triangle inequality); the
+/// scale it is relative to is in [`inertia_defect`].
 const INERTIA_TOL: f64 = 1e-9;
 
 impl Model {
@@ -29,6 +31,16 @@ impl Model {
     }
 
     /// Loads a URDF document from a string.
+    ///
+    /// Inertias: non-finite numbers are refused. A link on the fixed base (the root, or fixed to
+    /// it through fixed joints only) never enters the dynamics, so a negative mass or a
+    /// non-physical inertia there is only a warning in [`Model::warnings`]. On a moving body, a
+    /// link with negative mass or an inertia that is not positive semi-definite is refused; the
+    /// triangle inequality of the principal moments is required of the body (its links merged
+    /// through fixed joints), and a link that breaks it alone inside a physical body is a warning.
+    /// Violations within 1e-9 of the inertia's scale (its largest entry, or `m |c|^2` about the
+    /// carrying joint's frame if larger) are round-off. `<texture>` elements without `filename`
+    /// (visual only) are ignored.
     pub fn from_urdf_str(text: &str) -> Result<Model, ModelError> {
         let robot = parse_robot(text)?;
         Model::from_urdf_robot(&robot)
@@ -44,6 +56,7 @@ impl Model {
 /// where: the line and the element (`joint 'j2'`, or `<inertia>` when unnamed).
 pub(crate) fn parse_robot(text: &str) -> Result<urdf_rs::Robot, ModelError> {
     check_outline(text)?;
+    let text = &*without_empty_textures(text);
     // serde-xml-rs can panic on some malformed inputs; a library must not.
     let parsed = std::panic::catch_unwind(|| urdf_rs::read_from_string(text));
     let reason = match parsed {
@@ -52,6 +65,113 @@ pub(crate) fn parse_robot(text: &str) -> Result<urdf_rs::Robot, ModelError> {
         Err(_) => "the XML parser failed on this document".to_string(),
     };
     Err(ModelError::Parse(locate_parse_error(text, &reason)))
+}
+
+/// `text` with every `<texture>` of a `<material>` that has no `filename` blanked out: each of
+/// its characters but line breaks turned into a space, so that every other element keeps its
+/// line and column for error messages. urdf-rs requires the attribute; urdfdom (hence Pinocchio)
+/// does not, and exported models (iCub, Romeo) write `<texture />`. Materials are visual only,
+/// which iivs does not read, so nothing is lost and nothing is warned about. A document the XML
+/// reader rejects is returned as it is, for the parse to report.
+fn without_empty_textures(text: &str) -> Cow<'_, str> {
+    use xml::reader::{EventReader, XmlEvent};
+    if !text.contains("texture") {
+        return Cow::Borrowed(text);
+    }
+    let lines = LineStarts::new(text);
+    let mut reader = EventReader::new(text.as_bytes());
+    let mut open: Vec<String> = Vec::new();
+    // The texture being blanked: (depth, start offset); and the byte ranges to blank.
+    let mut pending: Option<(usize, usize)> = None;
+    let mut blank: Vec<(usize, usize)> = Vec::new();
+    loop {
+        let event = reader.next();
+        let at = lines.offset(xml::common::Position::position(&reader));
+        match event {
+            Ok(XmlEvent::StartElement {
+                name, attributes, ..
+            }) => {
+                let empty = name.local_name == "texture"
+                    && open.last().is_some_and(|p| p == "material")
+                    && !attributes.iter().any(|a| a.name.local_name == "filename");
+                if empty && pending.is_none() {
+                    pending = Some((open.len(), at));
+                }
+                open.push(name.local_name);
+            }
+            Ok(XmlEvent::EndElement { .. }) => {
+                open.pop();
+                if let Some((_, start)) = pending.filter(|&(depth, _)| depth == open.len()) {
+                    // `at` is where this element's end tag (or its self-closing start tag) begins.
+                    blank.push((start, tag_end(text, at)));
+                    pending = None;
+                }
+            }
+            Ok(XmlEvent::EndDocument) => break,
+            Ok(_) => {}
+            Err(_) => return Cow::Borrowed(text),
+        }
+    }
+    if blank.is_empty() {
+        return Cow::Borrowed(text);
+    }
+    let mut out = String::with_capacity(text.len());
+    let mut from = 0;
+    for (start, end) in blank {
+        out.push_str(&text[from..start]);
+        out.extend(
+            text[start..end]
+                .chars()
+                .map(|c| if c == '\n' || c == '\r' { c } else { ' ' }),
+        );
+        from = end;
+    }
+    out.push_str(&text[from..]);
+    Cow::Owned(out)
+}
+
+/// The offset just past the `>` that closes the tag starting at `start` (quoted attribute values
+/// may hold `>`); the end of the text if it does not close.
+fn tag_end(text: &str, start: usize) -> usize {
+    let mut quote = None;
+    for (i, c) in text[start..].char_indices() {
+        match (quote, c) {
+            (None, '"' | '\'') => quote = Some(c),
+            (Some(q), _) if c == q => quote = None,
+            (None, '>') => return start + i + 1,
+            _ => {}
+        }
+    }
+    text.len()
+}
+
+/// Byte offsets of line starts, to turn the XML reader's positions (row, column in characters,
+/// both from 0) into offsets in the text.
+struct LineStarts<'a> {
+    text: &'a str,
+    starts: Vec<usize>,
+}
+
+impl<'a> LineStarts<'a> {
+    fn new(text: &'a str) -> Self {
+        let starts = std::iter::once(0)
+            .chain(text.match_indices('\n').map(|(i, _)| i + 1))
+            .collect();
+        LineStarts { text, starts }
+    }
+
+    fn offset(&self, p: xml::common::TextPosition) -> usize {
+        let text = self.text;
+        let start = self
+            .starts
+            .get(p.row as usize)
+            .copied()
+            .unwrap_or(text.len());
+        text[start..]
+            .char_indices()
+            .nth(p.column as usize)
+            .map_or(text.len(), |(i, _)| start + i)
+    }
 }
 
 /// The deepest element nesting a URDF may have: real robots nest three or four levels; the
@@ -156,17 +276,8 @@ impl Outline {
     /// Reads `text` through; an XML syntax error is returned as the message that locates it.
     fn read(text: &str) -> Result<Outline, String> {
         use xml::reader::{EventReader, XmlEvent};
-        // Byte offset of each line start, to cut top-level elements out of the text.
-        let line_starts: Vec<usize> = std::iter::once(0)
-            .chain(text.match_indices('\n').map(|(i, _)| i + 1))
-            .collect();
-        let offset = |row: u64, col: u64| -> usize {
-            let start = line_starts.get(row as usize).copied().unwrap_or(text.len());
-            text[start..]
-                .char_indices()
-                .nth(col as usize)
-                .map_or(text.len(), |(i, _)| start + i)
-        };
+        // To cut top-level elements out of the text.
+        let lines = LineStarts::new(text);
         let mut reader = EventReader::new(text.as_bytes());
         let mut open: Vec<String> = Vec::new();
         let mut outline = Outline {
@@ -176,8 +287,10 @@ impl Outline {
             all_closed: false,
         };
         loop {
+            let event = reader.next();
+            // After an event, the reader's position is where that event starts.
             let pos = xml::common::Position::position(&reader);
-            match reader.next() {
+            match event {
                 Ok(XmlEvent::StartElement {
                     name, attributes, ..
                 }) => {
@@ -189,7 +302,7 @@ impl Outline {
                     if open.is_empty() {
                         outline.root_line = pos.row + 1;
                     } else if open.len() == 1 {
-                        let start = offset(pos.row, pos.column);
+                        let start = lines.offset(pos);
                         outline.top.push((label.clone(), pos.row + 1, start));
                     }
                     open.push(label);
@@ -197,7 +310,7 @@ impl Outline {
                 Ok(XmlEvent::EndElement { .. }) => {
                     open.pop();
                     if open.is_empty() {
-                        outline.root_end = offset(pos.row, pos.column);
+                        outline.root_end = lines.offset(pos);
                     }
                 }
                 Ok(XmlEvent::EndDocument) => break,
@@ -272,6 +385,8 @@ fn pose(element: &str, p: &urdf_rs::Pose) -> Result<Se3, ModelError> {
     Ok(Se3::from_xyz_rpy(p.xyz.0, p.rpy.0))
 }
 
+/// A link's inertial as the file gives it, in the link frame. Only finiteness is checked here;
+/// what is physical depends on where the link ends up (see [`Builder::visit_link`]).
 fn link_inertia(link: &urdf_rs::Link) -> Result<Inertia, ModelError> {
     let element = format!("link '{}'", link.name);
     let i = &link.inertial;
@@ -283,35 +398,63 @@ fn link_inertia(link: &urdf_rs::Link) -> Result<Inertia, ModelError> {
         "inertia",
         &[t.ixx, t.ixy, t.ixz, t.iyy, t.iyz, t.izz],
     )?;
-    if m < 0.0 {
-        return Err(ModelError::NegativeMass {
-            link: link.name.clone(),
-            mass: m,
-        });
-    }
     let inertia = Matrix3::new(
         t.ixx, t.ixy, t.ixz, t.ixy, t.iyy, t.iyz, t.ixz, t.iyz, t.izz,
     );
-    let scale = inertia.abs().max().max(f64::MIN_POSITIVE);
-    let eig = SymmetricEigen::new(inertia).eigenvalues;
-    let (a, b, c) = (eig[0], eig[1], eig[2]);
-    let bad = |reason: String| ModelError::InvalidInertia {
-        link: link.name.clone(),
-        reason,
-    };
-    if eig.min() < -INERTIA_TOL * scale {
-        return Err(bad(format!(
-            "not positive semi-definite (principal moments {a:.6e}, {b:.6e}, {c:.6e})"
-        )));
-    }
-    let tol = INERTIA_TOL * scale;
-    if a + b < c - tol || b + c < a - tol || a + c < b - tol {
-        return Err(bad(format!(
-            "principal moments {a:.6e}, {b:.6e}, {c:.6e} break the triangle inequality"
-        )));
-    }
     let origin = pose(&element, &i.origin)?;
     Ok(Inertia::new(m, Vector3::zeros(), inertia).transformed(&origin))
+}
+
+/// How a rotational inertia about the centre of mass fails to be physical.
+#[derive(Clone, Copy, Debug, PartialEq)]
+enum Defect {
+    /// A principal moment is negative: the spatial inertia is indefinite.
+    NotPositiveSemiDefinite([f64; 3]),
+    /// Positive semi-definite, but one principal moment exceeds the sum of the other two: no
+    /// distribution of non-negative mass has it, though the dynamics stay well posed.
+    Triangle([f64; 3]),
+}
+
+impl std::fmt::Display for Defect {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        match self {
+            Defect::NotPositiveSemiDefinite([a, b, c]) => write!(
+                f,
+                "not positive semi-definite (principal moments {a:.6e}, {b:.6e}, {c:.6e})"
+            ),
+            Defect::Triangle([a, b, c]) => write!(
+                f,
+                "principal moments {a:.6e}, {b:.6e}, {c:.6e} break the triangle inequality"
+            ),
+        }
+    }
+}
+
+/// Checks the rotational inertia of `i` (a link or a body, in the frame of the joint that
+/// carries it). Deviations up to [`INERTIA_TOL`] of the inertia's scale are round-off: the
+/// scale is the larger of its largest entry and `m |c|^2`, the parallel-axis term its mass adds
+/// about that frame, i.e. the size of what it contributes to the mass matrix. (Exported CAD
+/// inertias of point-like links hold float noise such as `-5.42101e-20` = `-2^-64`, which only
+/// the second term recognizes as round-off.)
+fn inertia_defect(i: &Inertia) -> Option<Defect> {
+    let scale = i
+        .inertia
+        .abs()
+        .max()
+        .max(i.mass * i.com.norm_squared())
+        .max(f64::MIN_POSITIVE);
+    let tol = INERTIA_TOL * scale;
+    let eig = SymmetricEigen::new(i.inertia).eigenvalues;
+    let mut moments = [eig[0], eig[1], eig[2]];
+    moments.sort_by(f64::total_cmp);
+    let [a, b, c] = moments;
+    if a < -tol {
+        return Some(Defect::NotPositiveSemiDefinite(moments));
+    }
+    if a + b < c - tol {
+        return Some(Defect::Triangle(moments));
+    }
+    None
 }
 
 struct Builder<'a> {
@@ -321,6 +464,9 @@ struct Builder<'a> {
     child_joints: Vec<Vec<usize>>,
     model: Model,
     visited: Vec<bool>,
+    /// Links of moving bodies whose own inertia breaks the triangle inequality: (carrying joint,
+    /// link, defect). Decided once the body is complete (see [`Builder::check_bodies`]).
+    triangle_parts: Vec<(usize, String, Defect)>,
 }
 
 impl<'a> Builder<'a> {
@@ -399,6 +545,7 @@ impl<'a> Builder<'a> {
             child_joints,
             model,
             visited,
+            triangle_parts: Vec::new(),
         })
     }
 
@@ -422,6 +569,7 @@ impl<'a> Builder<'a> {
         if let Some(l) = self.visited.iter().position(|v| !v) {
             return Err(ModelError::Cycle(self.robot.links[l].name.clone()));
         }
+        self.check_bodies()?;
         for (j, inertia) in self.model.inertias.iter().enumerate() {
             if inertia.mass == 0.0 && inertia.inertia.norm() == 0.0 && !self.has_moving_child(j) {
                 let name = &self.model.joints[j].name;
@@ -434,6 +582,18 @@ impl<'a> Builder<'a> {
     }
 
     /// Records link `link` as a frame on `carrier` and adds its inertia to the carrier's body.
+    ///
+    /// The inertia checks, by where the link ends up:
+    /// - on the fixed base (the root, or fixed to it through fixed joints only), its inertia never
+    ///   enters the dynamics (it only counts in `base_mass`): a negative mass or a non-physical
+    ///   inertia is a warning, not an error;
+    /// - on a moving body, a negative mass or an inertia that is not positive semi-definite (beyond
+    ///   round-off, see [`inertia_defect`]) is refused: every link's own spatial inertia must be
+    ///   positive semi-definite (the per-link terms of [`crate::task`] rely on it). A link that is
+    ///   positive semi-definite but breaks the triangle inequality is judged with its body (see
+    ///   [`Builder::check_bodies`]).
+    ///
+    /// Non-finite numbers are refused wherever they are.
     fn visit_link(
         &mut self,
         link: usize,
@@ -447,6 +607,24 @@ impl<'a> Builder<'a> {
         let inertia = link_inertia(l)?.transformed(&x);
         match carrier {
             Some(j) => {
+                if inertia.mass < 0.0 {
+                    return Err(ModelError::NegativeMass {
+                        link: l.name.clone(),
+                        mass: inertia.mass,
+                    });
+                }
+                match inertia_defect(&inertia) {
+                    Some(d @ Defect::NotPositiveSemiDefinite(_)) => {
+                        return Err(ModelError::InvalidInertia {
+                            link: l.name.clone(),
+                            reason: d.to_string(),
+                        })
+                    }
+                    Some(d @ Defect::Triangle(_)) => {
+                        self.triangle_parts.push((j, l.name.clone(), d));
+                    }
+                    None => {}
+                }
                 self.model.inertias[j] = self.model.inertias[j].combined(&inertia);
                 if inertia.mass != 0.0 || inertia.inertia.norm() != 0.0 {
                     self.model.body_parts[j].push(BodyPart {
@@ -455,13 +633,72 @@ impl<'a> Builder<'a> {
                     });
                 }
             }
-            None => self.model.base_mass += inertia.mass,
+            None => {
+                let problem = if inertia.mass < 0.0 {
+                    Some(format!("negative mass {}", inertia.mass))
+                } else {
+                    inertia_defect(&inertia).map(|d| format!("inertia is not physical: {d}"))
+                };
+                if let Some(problem) = problem {
+                    self.model.warnings.push(format!(
+                        "link '{}': {problem}; loaded anyway: the link is fixed to the base, so its \
+                         inertia never enters the dynamics",
+                        l.name
+                    ));
+                }
+                self.model.base_mass += inertia.mass;
+            }
         }
         self.model.frames.push(Frame {
             name: l.name.clone(),
             parent_joint: carrier,
             placement: x,
         });
+        Ok(())
+    }
+
+    /// The triangle inequality, on the bodies that have a link breaking it. What enters the
+    /// dynamics is a body's inertia: all its links merged through fixed joints. A body whose
+    /// merged inertia satisfies the inequality (within round-off, see [`inertia_defect`]) is a
+    /// physical rigid body, and the links that break it alone (typically placeholder inertias of
+    /// small sensors or tips fixed to a larger link) are warnings; a body that breaks it is
+    /// refused, named by its first such link.
+    fn check_bodies(&mut self) -> Result<(), ModelError> {
+        for (j, link, defect) in std::mem::take(&mut self.triangle_parts) {
+            let joint = &self.model.joints[j].name;
+            let parts = &self.model.body_parts[j];
+            match inertia_defect(&self.model.inertias[j]) {
+                Some(body) => {
+                    let reason = if parts.len() <= 1 {
+                        defect.to_string()
+                    } else {
+                        format!(
+                            "{defect}, and so does the body of joint '{joint}' it is fixed to \
+                             (merged inertia: {body})"
+                        )
+                    };
+                    return Err(ModelError::InvalidInertia { link, reason });
+                }
+                None => {
+                    let others: Vec<&str> = parts
+                        .iter()
+                        .map(|p| p.link.as_str())
+                        .filter(|&p| p != link)
+                        .collect();
+                    let with = match others.as_slice() {
+                        [] => String::new(),
+                        [one] => format!(", with '{one}',"),
+                        [first, rest @ ..] => {
+                            format!(", with '{first}' and {} other links,", rest.len())
+                        }
+                    };
+                    self.model.warnings.push(format!(
+                        "link '{link}': {defect}; loaded, as the body of joint '{joint}' it is \
+                         fixed to{with} satisfies it"
+                    ));
+                }
+            }
+        }
         Ok(())
     }
 
