@@ -1,6 +1,5 @@
 use std::path::PathBuf;
 
-use iivs::sim::scenario::grid_too_large;
 use iivs::task::{derive_bounds, BoundsSampling, DerivedBoundsOptions, PlanarTask, PlanarTaskSpec};
 use iivs::Model;
 
@@ -31,9 +30,7 @@ pub struct Args {
 }
 
 pub fn run(args: Args) -> CliResult {
-    if let Some(why) = grid_too_large(args.grid) {
-        return Err(format!("--grid {}: {why}", args.grid).into());
-    }
+    super::refuse_large_grid(args.grid)?;
     let is_scenario = args.input.extension().is_some_and(|e| e == "toml");
     let task = if is_scenario {
         if args.link.is_some() || args.active.is_some() || !args.locks.is_empty() {

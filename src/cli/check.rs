@@ -2,7 +2,6 @@ use std::fmt::Write as _;
 use std::path::PathBuf;
 
 use iivs::sim::check::check;
-use iivs::sim::scenario::grid_too_large;
 
 use super::simulate::load_scenario;
 use super::CliResult;
@@ -41,9 +40,7 @@ fn refuse_bad_flags(args: &Args) -> CliResult {
             }
         }
     }
-    if let Some(why) = grid_too_large(args.grid) {
-        return Err(format!("--grid {}: {why}", args.grid).into());
-    }
+    super::refuse_large_grid(args.grid)?;
     if (args.phi.is_some() || args.h.is_some()) && args.grid < 2 {
         return Err(format!(
             "--grid {}: a range check needs at least 2 points per axis",

@@ -99,6 +99,14 @@ pub fn emit(text: &str) -> std::io::Result<()> {
 /// The CLI's error type: any library error, with context.
 pub type CliResult = Result<(), Box<dyn std::error::Error>>;
 
+/// Refuses a `--grid` of more points over two axes than a scenario's `robust.rho.grid` may take.
+fn refuse_large_grid(grid: usize) -> CliResult {
+    match iivs::sim::scenario::grid_too_large(grid) {
+        Some(why) => Err(format!("--grid {grid}: {why}").into()),
+        None => Ok(()),
+    }
+}
+
 /// The progress bar at fraction `f`, redrawn in place on stderr.
 pub(crate) fn draw_progress(f: f64) {
     draw_progress_with(f, "");
