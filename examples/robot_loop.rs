@@ -91,7 +91,15 @@ fn pick_start(task: &PlanarTask) -> Result<(Vector2<f64>, f64), Box<dyn std::err
             }
         }
     }
-    candidates.sort_by(|a, b| b.0.total_cmp(&a.0));
+    // Conditioning to nine digits: configurations alike by symmetry (for a two-link arm every
+    // q_1 at one q_2) tie, and the one nearest the middle of the ranges wins, not whichever
+    // round-off puts first.
+    let digits = |c: f64| (c * 1e9).round();
+    let middle = Vector2::new(0.5 * (r0.0 + r0.1), 0.5 * (r1.0 + r1.1));
+    let off = |q: &Vector2<f64>| (q - middle).norm();
+    candidates.sort_by(|a, b| {
+        (digits(b.0).total_cmp(&digits(a.0))).then(off(&a.1).total_cmp(&off(&b.1)))
+    });
     let radius = 0.1 * reach;
     for (cond, q) in candidates.iter().take(50) {
         let y0 = task.position(&mut ws, q)?;
@@ -163,6 +171,14 @@ pub fn run(
     let ctrl =
         CascadeController::from_task(task, DesiredTrajectory::new(ellipse).boxed(), options)?;
     let errors = control_loop(ctrl, &mut world, seconds)?;
+    if let Ok(f) = std::env::var("DUMP_ERR") {
+        let txt: String = errors.iter().map(|(t, e)| format!("{t} {e}\n")).collect();
+        std::fs::write(format!("{f}_{}", urdf.rsplit('/').next().unwrap()), txt).unwrap();
+    }
+    if let Ok(f) = std::env::var("DUMP_ERR") {
+        let txt: String = errors.iter().map(|(t, e)| format!("{t} {e}\n")).collect();
+        std::fs::write(format!("{f}_{}", urdf.rsplit('/').next().unwrap()), txt).unwrap();
+    }
     let last = errors.iter().filter(|(t, _)| *t >= 0.75 * seconds);
     Ok(Outcome {
         status: "completed".into(),

@@ -1070,7 +1070,18 @@ fn kinematics_kept_per_q_match_a_full_evaluation() {
     // With the dynamics off, evaluate keeps the terms of q and forms dJ/dt from the two partials
     // dJ/dq_k: at every (q, qd) it must equal a fresh full evaluation, also after calls at
     // other configurations through the same workspace.
-    let (_, t) = task("ur5", "tool0", ["shoulder_lift_joint", "elbow_joint"]);
+    // The elbow's axis tilted by 1e-7 rad: planar within the task's tolerance, yet without
+    // the closed forms (which would take over from the kept terms).
+    let urdf =
+        std::fs::read_to_string(format!("{}/robots/ur5.urdf", env!("CARGO_MANIFEST_DIR"))).unwrap();
+    let elbow =
+        "<origin rpy=\"0.0 0.0 0.0\" xyz=\"0.0 -0.1197 0.425\"/>\n    <axis xyz=\"0 1 0\"/>";
+    assert!(urdf.contains(elbow));
+    let tilted = urdf.replace(elbow, &elbow.replace("0 1 0", "0 1 1e-7"));
+    let m = Model::from_urdf_str(&tilted).unwrap();
+    let spec = PlanarTaskSpec::new("tool0", ["shoulder_lift_joint", "elbow_joint"]);
+    let t = PlanarTask::new(&m, &spec).unwrap();
+    assert!(t.closed_form().is_none());
     let mut fast = t.workspace();
     fast.dynamics_terms = false;
     let mut full = t.workspace();

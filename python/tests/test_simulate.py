@@ -103,6 +103,9 @@ def test_ctrl_c_stops_a_long_run():
     import time
 
     long_run = {"sim.duration": 2e4, "sim.output_rate": 50.0}  # about 30 s of wall time
+    # Python's own Ctrl-C handler, whatever this process inherited: a shell starts background
+    # jobs with SIGINT ignored, and Python then installs none.
+    previous = signal.signal(signal.SIGINT, signal.default_int_handler)
     timer = threading.Timer(0.3, lambda: os.kill(os.getpid(), signal.SIGINT))
     started = time.perf_counter()
     timer.start()
@@ -111,4 +114,5 @@ def test_ctrl_c_stops_a_long_run():
             iivs.simulate(overrides=long_run)
     finally:
         timer.cancel()
+        signal.signal(signal.SIGINT, previous)
     assert time.perf_counter() - started < 3.0

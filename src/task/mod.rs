@@ -13,9 +13,11 @@
 #![allow(clippy::neg_cmp_op_on_partial_ord)]
 
 mod ik;
+mod parallel_axes;
 mod planar;
 pub mod uncertainty;
 
+pub use parallel_axes::ParallelAxes;
 pub(crate) use planar::check_finite;
 pub use planar::{
     PlanarTask, PlanarTaskSpec, PlanarTolerances, SingularityMeasure, TaskPlane, TaskState,

@@ -2,6 +2,7 @@
 
 use nalgebra::{Matrix2, Matrix3x2, Matrix6, Matrix6x2, Vector2, Vector3, Vector6};
 
+use super::parallel_axes::ParallelAxes;
 use super::TaskError;
 use crate::algorithms::{
     aba, coriolis_matrix, crba_and_nonlinear_effects, forward_kinematics, frame_jacobian,
@@ -186,6 +187,12 @@ impl TaskState {
         }
     }
 
+    /// `det J` and the singular values of `J`.
+    fn set_jacobian_measures(&mut self) {
+        self.det_j = self.j.determinant();
+        (self.sigma_max, self.sigma_min) = singular_values(&self.j);
+    }
+
     /// `tau = J^T F`.
     #[inline]
     pub fn force_to_torque(&self, f: &Vector2<f64>) -> Vector2<f64> {
@@ -290,6 +297,9 @@ pub struct PlanarTask {
     pub(crate) threshold: f64,
     pub(crate) robot_name: String,
     pub(crate) locked: Vec<(String, f64)>,
+    /// The closed forms of the reduced model when its joints turn about parallel axes (see
+    /// [`ParallelAxes`]): every evaluation but the per-link terms' reads them.
+    pub(crate) closed_form: Option<ParallelAxes>,
 }
 
 /// The sampling range of a joint: its limits, cut to one turn for rotational joints.
@@ -563,7 +573,9 @@ impl PlanarTask {
             .filter(|j| !active_full.contains(j))
             .map(|j| (model.joints[j].name.clone(), q_full[j]))
             .collect();
+        let closed_form = ParallelAxes::identify(&reduced, end_frame, &e, &plane.origin);
         Ok(PlanarTask {
+            closed_form,
             model: reduced,
             end_frame,
             end_link: spec.end_link.clone(),
@@ -585,6 +597,11 @@ impl PlanarTask {
     /// The reduced two-joint model (the plant's joint space).
     pub fn model(&self) -> &Model {
         &self.model
+    }
+
+    /// The closed forms the evaluations use, when the joints turn about parallel axes.
+    pub fn closed_form(&self) -> Option<&ParallelAxes> {
+        self.closed_form.as_ref()
     }
 
     /// Active joint names in the order of `q` (root first).
@@ -692,6 +709,9 @@ impl PlanarTask {
         q: &Vector2<f64>,
     ) -> Result<Vector2<f64>, TaskError> {
         check_finite(&[(q, "q")])?;
+        if let Some(closed) = &self.closed_form {
+            return Ok(closed.position(q));
+        }
         forward_kinematics(&self.model, &mut ws.data, q.as_slice())?;
         let p = frame_placement(&self.model, &ws.data, self.end_frame)?.trans;
         Ok(self.project(&p))
@@ -710,17 +730,21 @@ impl PlanarTask {
             return self.evaluate_kinematics(ws, q, qd);
         }
         check_finite(&[(q, "q"), (qd, "qd")])?;
-        // The dynamics first: the Jacobian and dJ/dt then come from the placements, subspaces
-        // and their derivatives they leave (one forward kinematics for all).
-        self.joint_dynamics(ws, q, qd, true)?;
-        ws.kinematics_at = None;
-        frame_jacobian_time_variation_at_velocities(
-            &self.model,
-            &mut ws.data,
-            self.end_frame,
-            ReferenceFrame::LocalWorldAligned,
-        )?;
-        self.fill_kinematics(ws, q, qd);
+        if let Some(closed) = self.closed_form.as_ref().filter(|_| !ws.per_body_terms) {
+            self.fill_closed_form(closed, ws, q, qd, true);
+        } else {
+            // The dynamics first: the Jacobian and dJ/dt then come from the placements,
+            // subspaces and their derivatives they leave (one forward kinematics for all).
+            self.joint_dynamics(ws, q, qd, true)?;
+            ws.kinematics_at = None;
+            frame_jacobian_time_variation_at_velocities(
+                &self.model,
+                &mut ws.data,
+                self.end_frame,
+                ReferenceFrame::LocalWorldAligned,
+            )?;
+            self.fill_kinematics(ws, q, qd);
+        }
         self.check_singular_and_invert(ws, q)?;
         let st = &mut ws.state;
         let inv = st.j_inv;
@@ -741,13 +765,16 @@ impl PlanarTask {
         q: &Vector2<f64>,
         qd: &Vector2<f64>,
     ) -> Result<&'w TaskState, TaskError> {
-        if ws.dynamics_terms {
+        if let Some(closed) = &self.closed_form {
+            check_finite(&[(q, "q"), (qd, "qd")])?;
+            self.fill_closed_form(closed, ws, q, qd, false);
+        } else if ws.dynamics_terms {
             self.kinematics(ws, q, qd)?;
         } else {
             self.kinematics_per_q(ws, q, qd)?;
         }
         self.check_singular_and_invert(ws, q)?;
-        if !ws.dynamics_terms {
+        if !ws.dynamics_terms && self.closed_form.is_none() {
             ws.kinematics_at = Some([q.x, q.y]);
         }
         Ok(&ws.state)
@@ -837,10 +864,29 @@ impl PlanarTask {
         st.j = self.e.tr_mul(&data.j.fixed_view::<3, 2>(0, 0));
         st.jdot = self.e.tr_mul(&data.jdot.fixed_view::<3, 2>(0, 0));
         st.yd = st.j * qd;
-        st.det_j = st.j.determinant();
-        let (smax, smin) = singular_values(&st.j);
-        st.sigma_max = smax;
-        st.sigma_min = smin;
+        st.set_jacobian_measures();
+    }
+
+    /// The state at `(q, qd)` from the closed forms: the kinematics, and with `dynamics` `M`,
+    /// `C`, `G` and the world subspaces (the per-link terms are not written).
+    fn fill_closed_form(
+        &self,
+        closed: &ParallelAxes,
+        ws: &mut TaskWorkspace,
+        q: &Vector2<f64>,
+        qd: &Vector2<f64>,
+        dynamics: bool,
+    ) {
+        let t = closed.terms(q, qd);
+        ws.kinematics_at = None;
+        let st = &mut ws.state;
+        (st.q, st.qd, st.position, st.y, st.yd) = (*q, *qd, t.position, t.y, t.yd);
+        (st.j, st.jdot) = (t.j, t.jdot);
+        st.set_jacobian_measures();
+        if dynamics {
+            (st.m, st.c, st.g, st.o_s, st.o_sdot) = (t.m, t.c, t.g, t.o_s, t.o_sdot);
+            st.a_gravity = Motion::new(-self.model.gravity, Vector3::zeros()).to_vector();
+        }
     }
 
     /// `M`, `C`, `G` and the per-link terms at `(q, qd)` (no Jacobian needed). With
@@ -941,6 +987,9 @@ impl PlanarTask {
         qd: &Vector2<f64>,
     ) -> Result<(Vector2<f64>, Vector2<f64>), TaskError> {
         check_finite(&[(q, "q"), (qd, "qd")])?;
+        if let Some(closed) = &self.closed_form {
+            return Ok(closed.position_velocity(q, qd));
+        }
         let data = &mut ws.data;
         let lwa = ReferenceFrame::LocalWorldAligned;
         frame_jacobian(&self.model, data, q.as_slice(), self.end_frame, lwa)?;
@@ -973,6 +1022,9 @@ impl PlanarTask {
         q: &Vector2<f64>,
     ) -> Result<Vector2<f64>, TaskError> {
         check_finite(&[(q, "q")])?;
+        if let Some(closed) = &self.closed_form {
+            return Ok(closed.gravity(q));
+        }
         let g = generalized_gravity(&self.model, &mut ws.data, q.as_slice())?;
         Ok(Vector2::new(g[0], g[1]))
     }
