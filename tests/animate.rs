@@ -454,3 +454,40 @@ fn a_run_that_diverged_at_its_first_row_is_one_held_frame_with_its_status() {
     assert!(n > 30, "the arm is drawn: {n} marker pixels");
     std::fs::remove_dir_all(&dir).unwrap();
 }
+
+/// animate reads the URDF as simulate does: a `<texture>` without `filename` (which urdf-rs
+/// alone refuses) animates too.
+#[test]
+fn animate_accepts_every_urdf_that_simulate_accepts() {
+    let dir = scratch("texture");
+    let urdf = std::fs::read_to_string(
+        Path::new(env!("CARGO_MANIFEST_DIR")).join("robots/two_link_planar.urdf"),
+    )
+    .unwrap()
+    .replace(
+        "<robot name=\"two_link_planar\">",
+        "<robot name=\"two_link_planar\">\n  <material name=\"m\"><texture/></material>",
+    );
+    let path = dir.join("textured.urdf");
+    std::fs::write(&path, urdf).unwrap();
+    let run = dir.join("run");
+    let (urdf_set, out) = (
+        format!("robot.urdf={}", path.display()),
+        run.to_str().unwrap(),
+    );
+    let o = iivs(&[
+        "simulate",
+        "--set",
+        &urdf_set,
+        "--set",
+        "sim.duration=0.3",
+        "--no-figures",
+        "--out",
+        out,
+    ]);
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    let o = iivs(&["animate", out, "--size", "640x320", "--fps", "5"]);
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    assert!(run.join("animation.gif").exists());
+    std::fs::remove_dir_all(&dir).unwrap();
+}

@@ -199,7 +199,8 @@ pub fn animate_run(
             urdf.origin
         ));
     }
-    let robot = urdf_rs::read_from_string(&urdf.text).map_err(|e| AnimateError::Bad {
+    // The loader's parse, so animate accepts every URDF that simulate does.
+    let robot = crate::multibody::parse_robot(&urdf.text).map_err(|e| AnimateError::Bad {
         path: PathBuf::from(&urdf.origin),
         message: e.to_string(),
     })?;
