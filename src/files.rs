@@ -24,6 +24,19 @@ pub fn read_text_limited(path: &Path, limit: u64) -> std::io::Result<String> {
         .map_err(|e| std::io::Error::new(std::io::ErrorKind::InvalidData, e.utf8_error()))
 }
 
+/// Creates `dir` and its missing parents. When a file stands where a directory must be, the
+/// error says which path is a file ("File exists" or "Not a directory" alone does not).
+pub fn create_dir(dir: &Path) -> std::io::Result<()> {
+    std::fs::create_dir_all(dir).map_err(|e| {
+        let why = match dir.ancestors().find(|a| a.is_file()) {
+            Some(f) if f == dir => "is a file, not a directory".to_string(),
+            Some(f) => format!("{} is a file, not a directory", f.display()),
+            None => return e,
+        };
+        std::io::Error::new(e.kind(), why)
+    })
+}
+
 /// FNV-1a, 64 bits, as 16 hex digits: a fingerprint of the file a run used (not a
 /// cryptographic hash).
 pub fn fnv1a64(text: &str) -> String {

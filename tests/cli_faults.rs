@@ -427,3 +427,36 @@ fn inspect_lists_world_axes_and_planar_pairs() {
     assert!(out.contains("j2 + j3: plane normal"), "{out}");
     assert!(!out.contains("j1 + j2:"), "{out}");
 }
+
+/// `--out` naming a file (or a path under one) says which path is a file, for every command
+/// that takes `--out`.
+#[test]
+fn an_out_that_is_a_file_is_named_as_a_file() {
+    let d = tmp("out_file");
+    let file = d.join("taken");
+    std::fs::write(&file, "").unwrap();
+    let shard = d.join("shard");
+    let sweep = ["sweep", "--vary", "camera.phi=0.4:0.6:2"];
+    let o = iivs()
+        .args(sweep)
+        .args(["--set", "sim.duration=0.1", "--no-figure", "--out"])
+        .arg(&shard)
+        .output()
+        .unwrap();
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    let (f, under) = (file.to_str().unwrap(), file.join("sub"));
+    let under = under.to_str().unwrap();
+    let merge = ["sweep-merge", shard.to_str().unwrap(), "--out"];
+    for (args, says) in [
+        (vec!["simulate", "--no-figures", "--out", f], f.to_string()),
+        ([&sweep[..], &["--out", f]].concat(), f.to_string()),
+        ([&merge[..], &[f]].concat(), f.to_string()),
+        (
+            vec!["simulate", "--no-figures", "--out", under],
+            format!("{under}: {f}"),
+        ),
+    ] {
+        let o = iivs().args(&args).output().unwrap();
+        failed_cleanly(&o, &[&says, "is a file, not a directory"]);
+    }
+}

@@ -14,7 +14,7 @@ pub fn write_figures(
     records: &Records,
     theta_star: Option<Vec<f64>>,
 ) -> Result<Vec<PathBuf>, PlotError> {
-    std::fs::create_dir_all(dir).map_err(|e| PlotError::Draw {
+    crate::files::create_dir(dir).map_err(|e| PlotError::Draw {
         path: dir.to_path_buf(),
         message: e.to_string(),
     })?;

@@ -29,7 +29,7 @@ fn is_run_file(name: &str) -> bool {
 /// (a probe file is written and removed), and cleared of an earlier run's files (so that a
 /// directory never mixes two runs). Returns the names removed. Errors name the path.
 pub fn prepare_run_dir(dir: &Path) -> std::io::Result<Vec<String>> {
-    std::fs::create_dir_all(dir).map_err(|e| at(dir, e))?;
+    crate::files::create_dir(dir).map_err(|e| at(dir, e))?;
     let probe = dir.join(format!(".iivs-probe-{}", std::process::id()));
     std::fs::write(&probe, b"").map_err(|e| at(dir, e))?;
     std::fs::remove_file(&probe).map_err(|e| at(&probe, e))?;
@@ -53,7 +53,7 @@ pub fn write_atomic(
     name: &str,
     write: impl FnOnce(&mut dyn Write) -> std::io::Result<()>,
 ) -> std::io::Result<PathBuf> {
-    std::fs::create_dir_all(dir).map_err(|e| at(dir, e))?;
+    crate::files::create_dir(dir).map_err(|e| at(dir, e))?;
     let path = dir.join(name);
     let tmp = dir.join(format!(".{name}.partial-{}", std::process::id()));
     let result = (|| {
