@@ -189,11 +189,21 @@ fn bad_sweep_specifications_are_refused_before_running() {
             vec!["--vary", "camera.phi=0:1:3", "--threads", "0"],
             "--threads",
         ),
+        (
+            vec!["--vary", "camera.phi=0:1:3", "--samples", "0"],
+            "error: --samples must be at least 1",
+        ),
+        (
+            vec!["--vary", "camera.phi=0:1:4000", "--samples", "4000"],
+            "error: the --vary grid points times --samples make more than",
+        ),
     ] {
         let o = iivs().arg("sweep").args(&args).output().unwrap();
         let err = String::from_utf8_lossy(&o.stderr);
         assert_eq!(o.status.code(), Some(1), "{args:?}");
         assert!(err.contains(want), "{args:?}: {err}");
+        // A message about the whole sweep has no stray "--vary :" prefix.
+        assert!(!err.contains("--vary :"), "{args:?}: {err}");
     }
 }
 

@@ -25,9 +25,10 @@ pub struct Vary {
     pub range: Range,
 }
 
-/// Why a sweep specification was refused.
+/// Why a sweep specification was refused: about one `--vary` (`spec`), or about the sweep as a
+/// whole (`spec` empty; the reason names its flags).
 #[derive(Debug, Clone, thiserror::Error)]
-#[error("--vary {spec}: {reason}")]
+#[error("{}{reason}", vary_prefix(.spec))]
 pub struct SpecError {
     pub spec: String,
     pub reason: String,
@@ -35,6 +36,14 @@ pub struct SpecError {
 
 /// The most runs a sweep may have.
 pub const MAX_RUNS: usize = 10_000_000;
+
+fn vary_prefix(spec: &str) -> String {
+    if spec.is_empty() {
+        String::new()
+    } else {
+        format!("--vary {spec}: ")
+    }
+}
 
 fn err(spec: &str, reason: impl Into<String>) -> SpecError {
     SpecError {
@@ -204,7 +213,10 @@ impl SweepSpec {
             .try_fold(samples, |n, v| n.checked_mul(v.grid_len()));
         match runs {
             Some(n) if n <= MAX_RUNS => Ok(spec),
-            _ => Err(err("", format!("more than {MAX_RUNS} runs"))),
+            _ => Err(err(
+                "",
+                format!("the --vary grid points times --samples make more than {MAX_RUNS} runs"),
+            )),
         }
     }
 
