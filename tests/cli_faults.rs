@@ -460,3 +460,37 @@ fn an_out_that_is_a_file_is_named_as_a_file() {
         failed_cleanly(&o, &[&says, "is a file, not a directory"]);
     }
 }
+
+/// Every integer key takes a float literal with a whole value (1e8, 2.0), and refuses one with
+/// a fraction, a negative one or one beyond the integer's range, naming the key.
+#[test]
+fn integer_keys_take_whole_floats_and_refuse_the_rest() {
+    let six = "scenarios/zebra_zero_section6.toml";
+    let ur5 = "scenarios/ur5_planar.toml";
+    for (scenario, set) in [
+        (six, "sim.max_evaluations=1e8"),
+        (six, "experiment.latency_frames=2.0"),
+        (six, "experiment.controller_substeps=5.0"),
+        (six, "experiment.plant_substeps=1e0"),
+        (six, "experiment.seed=7.0"),
+        (six, "faults.seed=3e3"),
+        (ur5, "robust.rho.grid=41.0"),
+    ] {
+        let o = iivs()
+            .args(["check", scenario, "--set", set])
+            .output()
+            .unwrap();
+        let err = String::from_utf8_lossy(&o.stderr);
+        assert_eq!(o.status.code(), Some(0), "{set}: {err}");
+    }
+    for (set, says) in [
+        ("sim.max_evaluations=1.5", "1.5 is not a whole number"),
+        ("sim.max_evaluations=1e30", "1e30 is more than the largest"),
+        ("sim.max_evaluations=-2.0", "negative"),
+        ("experiment.latency_frames=0.5", "0.5 is not a whole number"),
+    ] {
+        let o = iivs().args(["check", six, "--set", set]).output().unwrap();
+        let key = set.split('=').next().unwrap();
+        failed_cleanly(&o, &[says, key]);
+    }
+}

@@ -83,13 +83,16 @@ pub struct ExperimentSection {
     #[serde(default = "default_visual_period")]
     pub visual_period: f64,
     /// RK4 steps per visual period for the controller's own states.
-    #[serde(default = "default_controller_substeps")]
+    #[serde(
+        default = "default_controller_substeps",
+        deserialize_with = "super::whole::deserialize"
+    )]
     pub controller_substeps: usize,
     /// Period of the joint-velocity loop (s); the paper's 0.52 ms.
     #[serde(default = "default_servo_period")]
     pub servo_period: f64,
     /// RK4 steps of the plant per servo period.
-    #[serde(default = "one_usize")]
+    #[serde(default = "one_usize", deserialize_with = "super::whole::deserialize")]
     pub plant_substeps: usize,
     /// K_v of the proportional velocity loop, per active joint (N m s/rad).
     pub velocity_gain: [f64; 2],
@@ -106,7 +109,7 @@ pub struct ExperimentSection {
     #[serde(default = "default_frame_rate")]
     pub frame_rate: f64,
     /// Frames between capture and delivery to the controller.
-    #[serde(default = "one_usize")]
+    #[serde(default = "one_usize", deserialize_with = "super::whole::deserialize")]
     pub latency_frames: usize,
     /// Resolution of the centroid (px); 0 = exact.
     #[serde(default = "default_quantization")]
@@ -115,7 +118,7 @@ pub struct ExperimentSection {
     #[serde(default)]
     pub noise_std: f64,
     /// Seed of the noise.
-    #[serde(default)]
+    #[serde(default, deserialize_with = "super::whole::deserialize")]
     pub seed: u64,
     /// The controller's Cartesian length unit in metres (1e-3: v in mm/s, theta in mm/px).
     /// The gains Gamma act on v in this unit, so it sets the weight of the adaptation terms.

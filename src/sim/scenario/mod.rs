@@ -10,6 +10,7 @@ pub use experiment::{ExperimentSection, PinholeSection};
 
 mod experiment;
 mod validate;
+mod whole;
 
 /// The embedded default scenario: the paper's Section V (`scenarios/paper_section5.toml`).
 pub const DEFAULT_SCENARIO: &str = include_str!("../../../scenarios/paper_section5.toml");
@@ -533,7 +534,7 @@ pub enum RhoSection {
         k_r: f64,
         #[serde(default = "default_margin")]
         margin: f64,
-        #[serde(default = "default_grid")]
+        #[serde(default = "default_grid", deserialize_with = "whole::deserialize")]
         grid: usize,
     },
     /// (32) with per-link runtime terms of the nominal model (the tightest bound).
@@ -595,7 +596,10 @@ pub struct SimSection {
     #[serde(default)]
     pub camera_period: Option<f64>,
     /// The most closed-loop evaluations a continuous run may spend (it ends "stalled" then).
-    #[serde(default = "default_max_evaluations")]
+    #[serde(
+        default = "default_max_evaluations",
+        deserialize_with = "whole::deserialize"
+    )]
     pub max_evaluations: u64,
     /// Stop as diverged when |e_c| exceeds this (image units). Default: 1000 times the image's
     /// scale at the start, the largest of |y_c(0)|, |y*_c(0)| and |e_c(0)|, so that it means
@@ -658,7 +662,7 @@ pub struct FaultSection {
     /// Times at which the measurement is NaN (a failed centroid).
     #[serde(default)]
     pub nan_frames_at: Vec<f64>,
-    #[serde(default)]
+    #[serde(default, deserialize_with = "whole::deserialize")]
     pub seed: u64,
 }
 
