@@ -319,7 +319,7 @@ fn simulate_animate_writes_the_gif_after_the_figures_and_animate_redraws_it() {
     assert_eq!(o.status.code(), Some(1));
     let text = String::from_utf8_lossy(&o.stdout);
     assert!(
-        text.contains("Singular") && text.contains("animation.gif"),
+        text.contains(": singular at t = ") && text.contains("animation.gif"),
         "{text}"
     );
     assert!(

@@ -194,7 +194,7 @@ fn a_singular_run_exits_1_and_keeps_csv_and_summary() {
     let err = String::from_utf8_lossy(&o.stderr);
     assert_eq!(o.status.code(), Some(1), "{err}");
     assert!(
-        err.contains("Singular") && err.contains("partial results"),
+        err.contains("the run ended singular") && err.contains("partial results"),
         "{err}"
     );
     let s = summary(&d);
@@ -493,4 +493,29 @@ fn integer_keys_take_whole_floats_and_refuse_the_rest() {
         let key = set.split('=').next().unwrap();
         failed_cleanly(&o, &[says, key]);
     }
+}
+
+/// The status words of the messages are summary.json's (`joint_limit`, not `JointLimit`).
+#[test]
+fn messages_name_the_status_as_summary_json_does() {
+    let d = tmp("status_words");
+    let o = iivs()
+        .args([
+            "simulate",
+            "scenarios/zebra_zero_section6.toml",
+            "--no-figures",
+        ])
+        .args(["--set", "robot.position_limits=\"stop\"", "--out"])
+        .arg(&d)
+        .output()
+        .unwrap();
+    let (out, err) = (
+        String::from_utf8_lossy(&o.stdout),
+        String::from_utf8_lossy(&o.stderr),
+    );
+    assert_eq!(o.status.code(), Some(1), "{err}");
+    assert_eq!(summary(&d)["status"], "joint_limit");
+    assert!(out.contains(": joint_limit at t = "), "{out}");
+    assert!(err.contains("the run ended joint_limit: "), "{err}");
+    assert!(!out.contains("JointLimit") && !err.contains("JointLimit"));
 }

@@ -106,7 +106,7 @@ pub fn run(args: Args) -> CliResult {
         Ok(())
     } else {
         Err(format!(
-            "the run ended {:?}: {}; the partial results are in {}",
+            "the run ended {}: {}; the partial results are in {}",
             s.status,
             s.message.as_deref().unwrap_or("no reason given"),
             out.display()
@@ -133,7 +133,7 @@ fn report(s: &sim::Summary) -> Result<String, std::fmt::Error> {
     let mut o = String::new();
     writeln!(
         o,
-        "scenario {}: {:?} at t = {:.3} s ({} rows, {} steps, {:.3} s wall)",
+        "scenario {}: {} at t = {:.3} s ({} rows, {} steps, {:.3} s wall)",
         s.scenario, s.status, s.t_end, s.rows, s.steps, s.wall_seconds
     )?;
     if let Some(m) = &s.message {

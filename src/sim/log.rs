@@ -48,6 +48,26 @@ pub enum Status {
     OutputFailed,
 }
 
+/// The word serde writes for a unit variant: messages print what summary.json says.
+fn serde_word(v: impl Serialize, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+    let word = serde_json::to_value(v).map_err(|_| std::fmt::Error)?;
+    f.write_str(word.as_str().unwrap_or_default())
+}
+
+/// `completed`, `joint_limit`, ...: summary.json's `status`.
+impl std::fmt::Display for Status {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        serde_word(self, f)
+    }
+}
+
+/// `tracked`, `not_tracking`, `failed`: summary.json's `verdict`.
+impl std::fmt::Display for Verdict {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        serde_word(self, f)
+    }
+}
+
 /// Where a singular run stopped.
 #[derive(Clone, Debug, Serialize)]
 pub struct SingularAt {

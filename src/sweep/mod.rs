@@ -203,14 +203,6 @@ fn run_one(
     }
 }
 
-/// The snake_case name serde gives an enum value.
-fn name_of(v: impl Serialize) -> String {
-    serde_json::to_value(v)
-        .ok()
-        .and_then(|v| v.as_str().map(String::from))
-        .unwrap_or_default()
-}
-
 /// The row of a run that started.
 fn summary_row(
     k: usize,
@@ -221,8 +213,8 @@ fn summary_row(
     SweepRow {
         run: k,
         values,
-        status: name_of(s.status),
-        verdict: name_of(s.verdict),
+        status: s.status.to_string(),
+        verdict: s.verdict.to_string(),
         max_ec_last_quarter: s.max_ec_norm_last_quarter,
         rms_ec: s.rms_ec,
         final_ec: s.final_ec_norm,
