@@ -519,3 +519,40 @@ fn messages_name_the_status_as_summary_json_does() {
     assert!(err.contains("the run ended joint_limit: "), "{err}");
     assert!(!out.contains("JointLimit") && !err.contains("JointLimit"));
 }
+
+/// The numbers in `out` that read as a negative zero ("-0.000", "-0").
+fn negative_zeros(out: &str) -> Vec<String> {
+    out.split(|c: char| c.is_whitespace() || "(),[]".contains(c))
+        .filter(|w| {
+            w.parse::<f64>()
+                .is_ok_and(|x| x == 0.0 && w.starts_with('-'))
+        })
+        .map(String::from)
+        .collect()
+}
+
+/// Round-off (a base mass of -1e-9, axes off by 1e-17) and -0.0 print as 0, never "-0.000".
+#[test]
+fn inspect_prints_no_negative_zero() {
+    let d = tmp("negative_zero");
+    let text = std::fs::read_to_string(
+        Path::new(env!("CARGO_MANIFEST_DIR")).join("robots/two_link_planar.urdf"),
+    )
+    .unwrap()
+    .replace(
+        "<link name=\"world\"/>",
+        "<link name=\"world\"><inertial><mass value=\"-1e-9\"/>\
+         <inertia ixx=\"0\" ixy=\"0\" ixz=\"0\" iyy=\"0\" iyz=\"0\" izz=\"0\"/></inertial></link>",
+    );
+    let p = d.join("base_round_off.urdf");
+    std::fs::write(&p, text).unwrap();
+    let o = iivs().arg("inspect").arg(&p).output().unwrap();
+    let out = String::from_utf8_lossy(&o.stdout);
+    assert_eq!(o.status.code(), Some(0));
+    assert!(out.contains("(fixed to the base: 0.0000 kg)"), "{out}");
+    for urdf in ["robots/panda.urdf", "robots/mixed_joints.urdf"] {
+        let o = iivs().args(["inspect", urdf]).output().unwrap();
+        let out = String::from_utf8_lossy(&o.stdout);
+        assert_eq!(negative_zeros(&out), Vec::<String>::new(), "{urdf}: {out}");
+    }
+}

@@ -1,6 +1,7 @@
 use std::fmt::Write as _;
 use std::path::PathBuf;
 
+use iivs::multibody::signless_zero;
 use iivs::task::{PlanarTask, PlanarTaskSpec};
 use iivs::{Data, Model};
 
@@ -31,7 +32,7 @@ fn world_axes(model: &Model, o: &mut String) -> std::fmt::Result {
     }
     writeln!(o, "world axes at the zero pose (q = 0):")?;
     for (i, j) in model.joints.iter().enumerate() {
-        let a = data.o_m_i[i].rot * j.axis().into_inner();
+        let a = (data.o_m_i[i].rot * j.axis().into_inner()).map(|c| signless_zero(c, 3));
         writeln!(
             o,
             "  {i:>2} {:<24} ({:+.3}, {:+.3}, {:+.3})",
@@ -60,6 +61,7 @@ fn planar_pairs(model: &Model, o: &mut String) -> std::fmt::Result {
         writeln!(o, "  none")?;
     }
     for ([a, b], n) in found {
+        let n = n.map(|c| signless_zero(c, 3));
         writeln!(
             o,
             "  {a} + {b}: plane normal ({:+.3}, {:+.3}, {:+.3})",

@@ -9,6 +9,6 @@ mod urdf;
 
 pub use data::Data;
 pub use model::{BodyPart, Frame, Joint, JointKind, JointLimits, Model};
-pub use summary::summary;
+pub use summary::{signless_zero, summary};
 // The URDF parse every reader shares (textures without filename blanked, errors located).
 pub(crate) use urdf::parse_robot;

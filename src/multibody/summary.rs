@@ -18,15 +18,15 @@ pub fn summary(model: &Model) -> String {
     let _ = writeln!(
         s,
         "moving mass {:.4} kg (fixed to the base: {:.4} kg)",
-        model.moving_mass(),
-        model.base_mass
+        signless_zero(model.moving_mass(), 4),
+        signless_zero(model.base_mass, 4)
     );
     let _ = writeln!(s, "joints (depth-first order):");
     for (i, j) in model.joints.iter().enumerate() {
         let parent = j
             .parent
             .map_or("base".to_string(), |p| model.joints[p].name.clone());
-        let a = *j.axis();
+        let a = j.axis().map(|c| signless_zero(c, 3));
         let l = &j.limits;
         let _ = writeln!(
             s,
@@ -54,9 +54,20 @@ pub fn summary(model: &Model) -> String {
     s
 }
 
+/// `x`, or +0 if it rounds to zero at `decimals` places: round-off (-1e-17) and -0.0 print as
+/// "0.000", not "-0.000".
+pub fn signless_zero(x: f64, decimals: i32) -> f64 {
+    if (x * 10f64.powi(decimals)).round() == 0.0 {
+        0.0
+    } else {
+        x
+    }
+}
+
 fn fmt_limit(x: f64) -> String {
     if x.is_finite() {
-        format!("{x}")
+        // Printed in full: only -0.0 is made +0 (x + 0.0), so a limit of -0 reads "0".
+        format!("{}", x + 0.0)
     } else if x > 0.0 {
         "inf".into()
     } else {
