@@ -305,3 +305,21 @@ fn a_texture_without_filename_loads_and_lines_stay_right() {
     let e = err(&bad);
     assert!(e.contains(&format!("link 'l2' (line {line})")), "{e}");
 }
+
+/// A zero effort or velocity limit is a warning whose wording needs no generated article ("a
+/// effort limit").
+#[test]
+fn zero_effort_and_velocity_limits_are_warned_about_in_plain_words() {
+    let text = arm(r#"<axis xyz="0 0 1"/>"#, GOOD_INERTIAL, "revolute").replace(
+        r#"<limit lower="-1" upper="1" effort="1" velocity="1"/></joint>
+</robot>"#,
+        r#"<limit lower="-1" upper="1" effort="0" velocity="0"/></joint>
+</robot>"#,
+    );
+    let m = Model::from_urdf_str(&text).unwrap();
+    for what in ["effort", "velocity"] {
+        let said = format!("joint 'j2': the URDF's {what} limit of 0 is read as no {what} limit");
+        assert!(m.warnings.contains(&said), "{:?}", m.warnings);
+    }
+    assert!(!m.warnings.iter().any(|w| w.contains("a effort")));
+}

@@ -726,7 +726,7 @@ impl<'a> Builder<'a> {
         for (what, v) in [("effort", j.limit.effort), ("velocity", j.limit.velocity)] {
             if v <= 0.0 {
                 self.model.warnings.push(format!(
-                    "joint '{}': a {what} limit of {v} in the URDF is read as no {what} limit",
+                    "joint '{}': the URDF's {what} limit of {v} is read as no {what} limit",
                     j.name
                 ));
             }
