@@ -556,3 +556,40 @@ fn inspect_prints_no_negative_zero() {
         assert_eq!(negative_zeros(&out), Vec::<String>::new(), "{urdf}: {out}");
     }
 }
+
+/// A camera number so large (or small) that K_p^-1 or the image errors would overflow is refused
+/// at validation naming its key; "singular" is kept for a K_p that is singular for its scale.
+#[test]
+fn camera_values_past_their_range_are_refused_by_key_not_called_singular() {
+    let d = tmp("camera_scale");
+    let kp_scenario = d.join("kp.toml");
+    let text = std::fs::read_to_string(
+        Path::new(env!("CARGO_MANIFEST_DIR")).join("scenarios/paper_section5.toml"),
+    )
+    .unwrap()
+    .replace(
+        "phi = 0.5\nh = 0.5\n",
+        "kp = [[1e120, 0.0], [0.0, 1e120]]\n",
+    )
+    .replace("../robots/", "robots/");
+    std::fs::write(&kp_scenario, text).unwrap();
+    let kp = kp_scenario.to_str().unwrap();
+    for (args, key) in [
+        (vec!["check", "--set", "camera.h=1e300"], "camera.h: "),
+        (
+            vec!["check", "--set", "camera.yc0=[1e200, 0]"],
+            "camera.yc0: ",
+        ),
+        (vec!["check", kp], "camera.kp: "),
+    ] {
+        let o = iivs().args(&args).output().unwrap();
+        failed_cleanly(&o, &[key, "1e100", "overflow"]);
+        let err = String::from_utf8_lossy(&o.stderr);
+        assert!(!err.contains("singular"), "{args:?}: {err}");
+    }
+    let o = iivs()
+        .args(["check", "--set", "camera.h=0"])
+        .output()
+        .unwrap();
+    failed_cleanly(&o, &["singular", "det = 0"]);
+}

@@ -35,7 +35,7 @@ pub enum ControlError {
         det: f64,
     },
     /// K_p must be nonsingular for theta^* = vec(-K_p^{-1}) of (6).
-    #[error("K_p is singular (det = {det:e})")]
+    #[error("K_p is singular (det = {det:e}, within 1e-12 |K_p|_F^2 of zero)")]
     SingularKp {
         /// The determinant found (near) zero.
         det: f64,

@@ -248,7 +248,7 @@ pub fn ideal_parameters(
     super::error::finite("lambda", lambda)?;
     positive("bias_scale", bias_scale)?;
     let det = kp.determinant();
-    if det == 0.0 || det.abs() <= 1e-12 * kp.norm_squared() {
+    if crate::vision::singular_for_its_scale(kp) {
         return Err(ControlError::SingularKp { det });
     }
     let kp_inv = Matrix2::new(kp[(1, 1)], -kp[(0, 1)], -kp[(1, 0)], kp[(0, 0)]) / det;

@@ -7,7 +7,7 @@ use thiserror::Error;
 #[derive(Debug, Clone, Copy, PartialEq, Error)]
 pub enum VisionError {
     /// K_p of (1) must be invertible: the ideal parameters theta^* = vec(-K_p^{-1}) of (6) need it.
-    #[error("camera matrix K_p is singular (det = {det:e}); (6) needs K_p^-1")]
+    #[error("camera matrix K_p is singular (det = {det:e}, within 1e-12 |K_p|_F^2 of zero); (6) needs K_p^-1")]
     SingularKp {
         /// The determinant that was found (near) zero.
         det: f64,
@@ -32,6 +32,17 @@ pub struct Camera {
 /// Relative threshold under which det K_p counts as zero.
 const SINGULAR_REL: f64 = 1e-12;
 
+/// Whether |det K_p| <= 1e-12 ||K_p||_F^2 (or det K_p = 0). The ratio is taken of K_p / max|k|
+/// (the same ratio): ||K_p||_F^2 of a large K_p must not overflow and make a regular K_p look
+/// singular.
+pub(crate) fn singular_for_its_scale(kp: &Matrix2<f64>) -> bool {
+    if kp.determinant() == 0.0 {
+        return true;
+    }
+    let unit = kp / kp.amax();
+    unit.determinant().abs() <= SINGULAR_REL * unit.norm_squared()
+}
+
 impl Camera {
     /// A camera with the given K_p and bias y_c0 of (1).
     ///
@@ -45,8 +56,11 @@ impl Camera {
             return Err(VisionError::NonFinite { name: "yc0" });
         }
         let det = kp.determinant();
-        if det.abs() <= SINGULAR_REL * kp.norm_squared() || det == 0.0 {
+        if singular_for_its_scale(&kp) {
             return Err(VisionError::SingularKp { det });
+        }
+        if !det.is_finite() {
+            return Err(VisionError::NonFinite { name: "det(kp)" });
         }
         Ok(Self { kp, yc0 })
     }
@@ -149,6 +163,14 @@ mod tests {
         assert!(matches!(
             Camera::from_matrix(Matrix2::identity(), Vector2::new(f64::NAN, 0.0)),
             Err(VisionError::NonFinite { name: "yc0" })
+        ));
+        // det = 1.44e308 is finite but |K_p|_F^2 = 2.88e308 overflows: K_p is still regular.
+        let big = Matrix2::identity() * 1.2e154;
+        assert!(Camera::from_matrix(big, Vector2::zeros()).is_ok());
+        // det = 1e400 overflows: refused as not finite, not as singular.
+        assert!(matches!(
+            Camera::from_matrix(Matrix2::identity() * 1e200, Vector2::zeros()),
+            Err(VisionError::NonFinite { name: "det(kp)" })
         ));
     }
 

@@ -3,4 +3,5 @@
 
 mod camera;
 
+pub(crate) use camera::singular_for_its_scale;
 pub use camera::{Camera, VisionError};

@@ -5,6 +5,10 @@ use super::{
     ReferenceSection, RhoSection, Scenario, ScenarioError, SmoothingChoice,
 };
 
+/// The magnitudes K_p's largest entry may take, and y_c0's at most: far from both ends of
+/// f64's range, so that K_p^-1, det K_p and squared image errors stay finite and nonzero.
+pub const CAMERA_SCALE: (f64, f64) = (1e-100, 1e100);
+
 impl Scenario {
     /// Range checks that serde cannot express, section by section; each error names the key.
     pub fn validate(&self) -> Result<(), ScenarioError> {
@@ -311,6 +315,47 @@ impl Scenario {
             }
         }
         finite("camera.yc0", &self.camera.yc0)?;
+        self.validate_camera_scale()
+    }
+
+    /// K_p's entries within [`CAMERA_SCALE`] and y_c0's below its upper end: past them K_p^-1,
+    /// det K_p or the squared image errors overflow or underflow, and the camera would be
+    /// called singular for a number that is merely too large.
+    fn validate_camera_scale(&self) -> Result<(), ScenarioError> {
+        let c = &self.camera;
+        let (key, kp, yc0) = match (c.kp, c.h, &c.pinhole) {
+            (Some(kp), _, _) => ("camera.kp", kp.concat(), c.yc0),
+            (None, Some(h), _) => {
+                let (s, co) = c.phi.unwrap_or(0.0).sin_cos();
+                ("camera.h", vec![co, s, -h * s, h * co], c.yc0)
+            }
+            (None, None, Some(p)) => {
+                let (kp, yc0) = p.kp_and_bias();
+                ("camera.pinhole", kp.as_slice().to_vec(), yc0.into())
+            }
+            (None, None, None) => return Ok(()),
+        };
+        let (lo, hi) = CAMERA_SCALE;
+        let scale = kp.iter().fold(0.0_f64, |m, x| m.max(x.abs()));
+        // An all-zero K_p is singular, which the camera says.
+        if scale != 0.0 && !(lo..=hi).contains(&scale) {
+            return Err(invalid(
+                key,
+                format!("K_p's largest entry would be {scale:.3e}, outside the {lo:e} to {hi:e} a camera may have (K_p^-1 and the image errors would overflow)"),
+            ));
+        }
+        let big = yc0.iter().fold(0.0_f64, |m, x| m.max(x.abs()));
+        if big > hi {
+            let key = if key == "camera.pinhole" {
+                key
+            } else {
+                "camera.yc0"
+            };
+            return Err(invalid(
+                key,
+                format!("y_c0's largest entry would be {big:.3e}, more than the {hi:e} a camera may have (the image errors would overflow)"),
+            ));
+        }
         Ok(())
     }
 
