@@ -593,3 +593,56 @@ fn camera_values_past_their_range_are_refused_by_key_not_called_singular() {
         .unwrap();
     failed_cleanly(&o, &["singular", "det = 0"]);
 }
+
+/// An unknown `--link` (or `robot.link`) is the URDF's matter: the message names the URDF and
+/// lists its links, and never blames the samples file.
+#[test]
+fn an_unknown_link_is_named_with_the_urdfs_links() {
+    let d = tmp("unknown_link");
+    let samples = d.join("samples.json");
+    std::fs::write(
+        &samples,
+        r#"{"joints": ["joint1", "joint2"], "q": [[0.1, 0.2]], "v": [[0, 0]], "a": [[0, 0]]}"#,
+    )
+    .unwrap();
+    let two = "robots/two_link_planar.urdf";
+    let ur5 = "robots/ur5.urdf";
+    let s = samples.to_str().unwrap();
+    for (args, urdf, links) in [
+        (
+            vec!["dynamics", two, "--link", "hand", "--samples", s],
+            two,
+            "links: world, base_link, link1, link2, ee",
+        ),
+        (vec!["bench", two, "--link", "hand"], two, "link2, ee"),
+        (
+            vec![
+                "bounds",
+                ur5,
+                "--link",
+                "hand",
+                "--active",
+                "shoulder_lift_joint",
+                "elbow_joint",
+            ],
+            ur5,
+            "tool0",
+        ),
+    ] {
+        let o = iivs().args(&args).output().unwrap();
+        failed_cleanly(&o, &["--link hand", "no link named 'hand'", urdf, links]);
+        assert!(!String::from_utf8_lossy(&o.stderr).contains("samples.json"));
+    }
+    let o = iivs()
+        .args([
+            "simulate",
+            "--set",
+            "robot.link=hand",
+            "--no-figures",
+            "--out",
+        ])
+        .arg(&d)
+        .output()
+        .unwrap();
+    failed_cleanly(&o, &["robot.link", "no link named 'hand'", "link2, ee"]);
+}

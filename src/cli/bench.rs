@@ -47,9 +47,7 @@ pub fn run(args: Args) -> CliResult {
     refuse_bad_counts(&args)?;
     let model = Model::from_urdf_file(&args.urdf)?;
     let frame = match &args.link {
-        Some(name) => model
-            .frame_id(name)
-            .ok_or_else(|| format!("{}: no link named '{name}'", args.urdf.display()))?,
+        Some(name) => super::link_frame(&model, &args.urdf, name)?,
         None => model.default_end_frame(),
     };
     let states = match &args.states {

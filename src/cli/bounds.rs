@@ -41,6 +41,7 @@ pub fn run(args: Args) -> CliResult {
     } else {
         let model = Model::from_urdf_file(&args.input)?;
         let link = args.link.clone().ok_or("with a URDF, give --link")?;
+        super::link_frame(&model, &args.input, &link)?;
         let active = args
             .active
             .clone()

@@ -22,6 +22,10 @@ pub struct Args {
 
 pub fn run(args: Args) -> CliResult {
     let model = Model::from_urdf_file(&args.urdf)?;
+    // Checked before the samples are read: an unknown link is the URDF's matter, not theirs.
+    if let Some(name) = &args.link {
+        super::link_frame(&model, &args.urdf, name)?;
+    }
     let text = iivs::files::read_text_limited(&args.samples, iivs::files::MAX_INPUT_BYTES)
         .map_err(|e| format!("cannot read {}: {e}", args.samples.display()))?;
     let request: SampleRequest = serde_json::from_str(&text)

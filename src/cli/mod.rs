@@ -107,6 +107,18 @@ fn refuse_large_grid(grid: usize) -> CliResult {
     }
 }
 
+/// The frame of `--link NAME` in the model read from `urdf`, or an error that says the URDF has
+/// no such link and lists the links it has.
+fn link_frame(model: &iivs::Model, urdf: &std::path::Path, name: &str) -> Result<usize, String> {
+    model.frame_id(name).ok_or_else(|| {
+        format!(
+            "--link {name}: no link named '{name}' in {} (links: {})",
+            urdf.display(),
+            model.link_names().join(", ")
+        )
+    })
+}
+
 /// The progress bar at fraction `f`, redrawn in place on stderr.
 pub(crate) fn draw_progress(f: f64) {
     draw_progress_with(f, "");

@@ -249,6 +249,11 @@ impl Model {
         self.frames.iter().position(|f| f.name == name)
     }
 
+    /// Every link's name (the frames, in their order).
+    pub fn link_names(&self) -> Vec<&str> {
+        self.frames.iter().map(|f| f.name.as_str()).collect()
+    }
+
     pub fn joint_names(&self) -> Vec<&str> {
         self.joints.iter().map(|j| j.name.as_str()).collect()
     }

@@ -114,7 +114,19 @@ fn models(s: &Scenario) -> Result<(Model, Model, ModelFiles), ScenarioError> {
     Ok((model, plant_model, files))
 }
 
+/// The scenario's link and joints are the URDF's (a refusal lists its names); locked angles
+/// are within their limits.
 fn check_joints(s: &Scenario, model: &Model) -> Result<(), ScenarioError> {
+    if model.frame_id(&s.robot.link).is_none() {
+        return Err(invalid(
+            "robot.link",
+            format!(
+                "no link named '{}' in the URDF (links: {})",
+                s.robot.link,
+                model.link_names().join(", ")
+            ),
+        ));
+    }
     for name in s.robot.locked.keys() {
         let Some(j) = model.joint_id(name) else {
             return Err(invalid(
