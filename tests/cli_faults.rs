@@ -646,3 +646,34 @@ fn an_unknown_link_is_named_with_the_urdfs_links() {
         .unwrap();
     failed_cleanly(&o, &["robot.link", "no link named 'hand'", "link2, ee"]);
 }
+
+/// `bounds --lock` takes a URDF joint and an angle within its position limits, as a scenario's
+/// `robot.locked` does; a refusal names the joint, the value and the limits.
+#[test]
+fn bounds_refuses_a_lock_outside_the_joints_limits() {
+    let task = [
+        "bounds",
+        "robots/ur5.urdf",
+        "--link",
+        "tool0",
+        "--active",
+        "shoulder_lift_joint",
+        "elbow_joint",
+        "--grid",
+        "5",
+        "--lock",
+    ];
+    let lock = |l: &str| iivs().args(task).arg(l).output().unwrap();
+    let o = lock("wrist_1_joint=100");
+    failed_cleanly(
+        &o,
+        &["wrist_1_joint", "100", "[-6.28318530718, 6.28318530718]"],
+    );
+    failed_cleanly(
+        &lock("wrist_9=1"),
+        &["no joint named 'wrist_9'", "wrist_1_joint"],
+    );
+    failed_cleanly(&lock("wrist_1_joint=nan"), &["not a finite number"]);
+    let o = lock("wrist_1_joint=6.2");
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+}

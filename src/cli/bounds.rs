@@ -48,14 +48,8 @@ pub fn run(args: Args) -> CliResult {
             .ok_or("with a URDF, give --active JOINT1 JOINT2")?;
         let mut spec = PlanarTaskSpec::new(&link, [&active[0], &active[1]]);
         for l in &args.locks {
-            let (name, angle) = l
-                .split_once('=')
-                .ok_or_else(|| format!("--lock {l}: expected NAME=ANGLE"))?;
-            let angle: f64 = angle
-                .trim()
-                .parse()
-                .map_err(|_| format!("--lock {l}: '{angle}' is not a number"))?;
-            spec = spec.lock(name.trim(), angle);
+            let (name, angle) = parse_lock(&model, l)?;
+            spec = spec.lock(name, angle);
         }
         PlanarTask::new(&model, &spec)?
     };
@@ -69,4 +63,30 @@ pub fn run(args: Args) -> CliResult {
     let bounds = derive_bounds(&task, &options)?;
     super::emit(&format!("{}\n", serde_json::to_string_pretty(&bounds)?))?;
     Ok(())
+}
+
+/// `--lock NAME=ANGLE`: a joint of the URDF and an angle within its position limits (as a
+/// scenario's `robot.locked` must be).
+fn parse_lock<'a>(model: &Model, l: &'a str) -> Result<(&'a str, f64), String> {
+    let (name, angle) = l
+        .split_once('=')
+        .ok_or_else(|| format!("--lock {l}: expected NAME=ANGLE"))?;
+    let (name, angle) = (name.trim(), angle.trim());
+    let angle: f64 = angle
+        .parse()
+        .ok()
+        .filter(|a: &f64| a.is_finite())
+        .ok_or_else(|| format!("--lock {l}: '{angle}' is not a finite number"))?;
+    let j = model.joint_id(name).ok_or_else(|| {
+        let joints = model.joint_names().join(", ");
+        format!("--lock {l}: no joint named '{name}' in the URDF (joints: {joints})")
+    })?;
+    let lim = model.joints[j].limits;
+    if !(lim.lower..=lim.upper).contains(&angle) {
+        return Err(format!(
+            "--lock {l}: {angle} is outside the limits [{}, {}] of joint '{name}'",
+            lim.lower, lim.upper
+        ));
+    }
+    Ok((name, angle))
 }
