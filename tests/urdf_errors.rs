@@ -323,3 +323,35 @@ fn zero_effort_and_velocity_limits_are_warned_about_in_plain_words() {
     }
     assert!(!m.warnings.iter().any(|w| w.contains("a effort")));
 }
+
+/// A revolute or prismatic joint without `<limit>` loads (as Pinocchio does) unlimited, with a
+/// warning that names it; `<limit>` of zeros is not taken for a missing one.
+#[test]
+fn a_missing_limit_on_a_revolute_or_prismatic_joint_is_a_warning() {
+    let limit = r#"<limit lower="-1" upper="1" effort="1" velocity="1"/></joint>
+</robot>"#;
+    for kind in ["revolute", "prismatic"] {
+        let text =
+            arm(r#"<axis xyz="0 0 1"/>"#, GOOD_INERTIAL, kind).replace(limit, "</joint>\n</robot>");
+        let m = Model::from_urdf_str(&text).unwrap();
+        let l = m.joints[1].limits;
+        assert!(l.lower.is_infinite() && l.upper.is_infinite() && l.effort.is_infinite());
+        let said = format!("joint 'j2' ({kind}) has no <limit>");
+        assert_eq!(m.warnings.len(), 1, "{:?}", m.warnings);
+        assert!(m.warnings[0].starts_with(&said), "{:?}", m.warnings);
+    }
+    let zeros = arm(r#"<axis xyz="0 0 1"/>"#, GOOD_INERTIAL, "revolute").replace(
+        limit,
+        r#"<limit lower="0" upper="0" effort="0" velocity="0"/></joint>
+</robot>"#,
+    );
+    let m = Model::from_urdf_str(&zeros).unwrap();
+    assert!(
+        !m.warnings.iter().any(|w| w.contains("<limit>")),
+        "{:?}",
+        m.warnings
+    );
+    // A continuous joint needs no <limit>.
+    let text = arm("", GOOD_INERTIAL, "continuous").replace(limit, "</joint>\n</robot>");
+    assert!(Model::from_urdf_str(&text).unwrap().warnings.is_empty());
+}

@@ -1,7 +1,7 @@
 //! URDF -> [`Model`]: validation, depth-first joint ordering, merging of fixed joints.
 
 use std::borrow::Cow;
-use std::collections::HashMap;
+use std::collections::{HashMap, HashSet};
 use std::path::Path;
 
 use nalgebra::{Matrix3, SymmetricEigen, Vector3};
@@ -40,10 +40,13 @@ impl Model {
     /// through fixed joints), and a link that breaks it alone inside a physical body is a warning.
     /// Violations within 1e-9 of the inertia's scale (its largest entry, or `m |c|^2` about the
     /// carrying joint's frame if larger) are round-off. `<texture>` elements without `filename`
-    /// (visual only) are ignored.
+    /// (visual only) are ignored. A revolute or prismatic joint without the `<limit>` the URDF
+    /// spec requires loads with no limits and a warning (Pinocchio accepts it too).
     pub fn from_urdf_str(text: &str) -> Result<Model, ModelError> {
         let robot = parse_robot(text)?;
-        Model::from_urdf_robot(&robot)
+        let mut builder = Builder::new(&robot)?;
+        builder.without_limit = joints_without_limit(text);
+        builder.build()
     }
 
     /// Builds the model from an already parsed `urdf_rs::Robot`.
@@ -65,6 +68,46 @@ pub(crate) fn parse_robot(text: &str) -> Result<urdf_rs::Robot, ModelError> {
         Err(_) => "the XML parser failed on this document".to_string(),
     };
     Err(ModelError::Parse(locate_parse_error(text, &reason)))
+}
+
+/// The joints with no `<limit>` element. urdf-rs gives them the zeros of `<limit velocity="0"/>`,
+/// so only the text tells the two apart.
+fn joints_without_limit(text: &str) -> HashSet<String> {
+    use xml::reader::{EventReader, XmlEvent};
+    let mut found = HashSet::new();
+    let mut depth = 0usize;
+    // The joint being read: (name, whether it has a <limit>).
+    let mut joint: Option<(String, bool)> = None;
+    for event in EventReader::new(text.as_bytes()) {
+        match event {
+            Ok(XmlEvent::StartElement {
+                name, attributes, ..
+            }) => {
+                let attr = |k: &str| {
+                    let a = attributes.iter().find(|a| a.name.local_name == k);
+                    a.map(|a| a.value.clone())
+                };
+                let tag = name.local_name.as_str();
+                if depth == 1 && tag == "joint" {
+                    joint = Some((attr("name").unwrap_or_default(), false));
+                } else if let Some(j) = joint.as_mut().filter(|_| depth == 2 && tag == "limit") {
+                    j.1 = true;
+                }
+                depth += 1;
+            }
+            Ok(XmlEvent::EndElement { .. }) => {
+                depth -= 1;
+                if depth == 1 {
+                    if let Some((name, false)) = joint.take() {
+                        found.insert(name);
+                    }
+                }
+            }
+            Ok(_) => {}
+            Err(_) => break,
+        }
+    }
+    found
 }
 
 /// `text` with every `<texture>` of a `<material>` that has no `filename` blanked out: each of
@@ -467,6 +510,9 @@ struct Builder<'a> {
     /// Links of moving bodies whose own inertia breaks the triangle inequality: (carrying joint,
     /// link, defect). Decided once the body is complete (see [`Builder::check_bodies`]).
     triangle_parts: Vec<(usize, String, Defect)>,
+    /// Joints the text gives no `<limit>`: a revolute or prismatic one is warned about, and
+    /// the zeros urdf-rs fills in are not reported as the URDF's limits.
+    without_limit: HashSet<String>,
 }
 
 impl<'a> Builder<'a> {
@@ -546,6 +592,7 @@ impl<'a> Builder<'a> {
             model,
             visited,
             triangle_parts: Vec::new(),
+            without_limit: HashSet::new(),
         })
     }
 
@@ -723,8 +770,16 @@ impl<'a> Builder<'a> {
         };
         let axis = joint_axis(&element, j)?;
         let limits = joint_limits(&element, j, kind)?;
+        let no_limit = self.without_limit.contains(&j.name);
+        if no_limit && kind != JointKind::Continuous {
+            self.model.warnings.push(format!(
+                "joint '{}' ({}) has no <limit>, which the URDF spec requires for revolute and prismatic joints: loaded with no position, effort or velocity limits",
+                j.name,
+                kind.as_str()
+            ));
+        }
         for (what, v) in [("effort", j.limit.effort), ("velocity", j.limit.velocity)] {
-            if v <= 0.0 {
+            if v <= 0.0 && !no_limit {
                 self.model.warnings.push(format!(
                     "joint '{}': the URDF's {what} limit of {v} is read as no {what} limit",
                     j.name
