@@ -677,3 +677,38 @@ fn bounds_refuses_a_lock_outside_the_joints_limits() {
     let o = lock("wrist_1_joint=6.2");
     assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
 }
+
+/// A camera latency of sim.duration or more (no frame would ever reach the controller) is
+/// refused before running, with the numbers; one frame short of it runs.
+#[test]
+fn a_latency_no_frame_outlives_is_refused_with_its_numbers() {
+    let six = "scenarios/zebra_zero_section6.toml";
+    let check = |sets: &[&str]| {
+        let mut c = iivs();
+        c.args(["check", six]);
+        for s in sets {
+            c.args(["--set", s]);
+        }
+        c.output().unwrap()
+    };
+    // 30 frames/s: 60 frames are 2 s.
+    let o = check(&["sim.duration=2", "experiment.latency_frames=60"]);
+    failed_cleanly(
+        &o,
+        &[
+            "experiment.latency_frames: 60",
+            "30 frames/s",
+            "by 2 s",
+            "sim.duration = 2 s",
+        ],
+    );
+    let o = check(&["experiment.frame_rate=0.01"]);
+    failed_cleanly(&o, &["experiment.latency_frames", "by 100 s", "40 s"]);
+    let o = check(&["sim.duration=2", "experiment.latency_frames=59"]);
+    assert_eq!(
+        o.status.code(),
+        Some(0),
+        "{}",
+        String::from_utf8_lossy(&o.stderr)
+    );
+}

@@ -181,6 +181,7 @@ impl ExperimentSection {
             )?;
             non_negative(&format!("experiment.backlash[{i}]"), self.backlash[i])?;
         }
+        self.validate_latency(s.sim.duration)?;
         non_negative("experiment.quantization", self.quantization)?;
         non_negative("experiment.noise_std", self.noise_std)?;
         positive("experiment.cartesian_unit", self.cartesian_unit)?;
@@ -191,6 +192,23 @@ impl ExperimentSection {
             ));
         }
         Ok(())
+    }
+
+    /// Every frame reaches the controller `latency_frames / frame_rate` s after its capture:
+    /// from `sim.duration` on, not even the first one would, and the run would be blind.
+    fn validate_latency(&self, duration: f64) -> Result<(), ScenarioError> {
+        let delay = self.latency_frames as f64 / self.frame_rate;
+        if delay < duration {
+            return Ok(());
+        }
+        Err(invalid(
+            "experiment.latency_frames",
+            format!(
+                "{} at experiment.frame_rate = {} frames/s delays every frame by {delay} s, \
+                 not less than sim.duration = {duration} s: no camera frame would reach the controller",
+                self.latency_frames, self.frame_rate
+            ),
+        ))
     }
 }
 
