@@ -67,6 +67,24 @@ fn assert_matches(task: &PlanarTask) {
         assert_eq!(m, c.m);
         assert!((h - (c.c * qd + c.g)).amax() <= 1e-13 * h.amax().max(1.0));
         assert_eq!(closed.gravity(&q), c.g);
+        // The plant's forward dynamics from them, against ABA on the same model.
+        let tau = Vector2::new(0.7, -0.4) * c.m.amax();
+        let qdd = task
+            .forward_dynamics(&mut closed_ws, &q, &qd, &tau)
+            .unwrap();
+        let mut data = iivs::Data::new(task.model());
+        let aba = iivs::algorithms::aba(
+            task.model(),
+            &mut data,
+            q.as_slice(),
+            qd.as_slice(),
+            tau.as_slice(),
+        )
+        .unwrap();
+        assert!(
+            (qdd - Vector2::new(aba[0], aba[1])).amax() <= 1e-11 * qdd.amax(),
+            "{qdd} {aba}"
+        );
     }
 }
 

@@ -935,7 +935,8 @@ impl PlanarTask {
         Ok(())
     }
 
-    /// The plant: joint accelerations `qdd` of the reduced model under torques `tau` (ABA).
+    /// The plant: joint accelerations `qdd` of the reduced model under torques `tau` (ABA, or
+    /// `M qdd = tau - (C qd + G)` from the closed forms when there are some).
     pub fn forward_dynamics(
         &self,
         ws: &mut TaskWorkspace,
@@ -944,6 +945,9 @@ impl PlanarTask {
         tau: &Vector2<f64>,
     ) -> Result<Vector2<f64>, TaskError> {
         check_finite(&[(q, "q"), (qd, "qd"), (tau, "tau")])?;
+        if self.closed_form.is_some() {
+            return self.forward_dynamics_with_rotor(ws, q, qd, tau, &Matrix2::zeros());
+        }
         let ddq = aba(
             &self.model,
             &mut ws.data,
@@ -955,8 +959,8 @@ impl PlanarTask {
     }
 
     /// The plant with reflected rotor inertia: `qdd` with `(M(q) + rotor) qdd = tau - (C(q, qd) qd
-    /// + G(q))`, from CRBA and RNEA alone (no Jacobian or task-space term is formed, so a
-    /// kinematic singularity of the task is no concern here). A zero `rotor` is
+    /// + G(q))`, from CRBA and RNEA alone or the closed forms (no Jacobian or task-space term is
+    /// formed, so a kinematic singularity of the task is no concern here). A zero `rotor` is
     /// [`PlanarTask::forward_dynamics`].
     pub fn forward_dynamics_with_rotor(
         &self,
@@ -966,14 +970,19 @@ impl PlanarTask {
         tau: &Vector2<f64>,
         rotor: &Matrix2<f64>,
     ) -> Result<Vector2<f64>, TaskError> {
-        if *rotor == Matrix2::zeros() {
+        if *rotor == Matrix2::zeros() && self.closed_form.is_none() {
             return self.forward_dynamics(ws, q, qd, tau);
         }
         check_finite(&[(q, "q"), (qd, "qd"), (tau, "tau")])?;
-        let (m, h) =
-            crba_and_nonlinear_effects(&self.model, &mut ws.data, q.as_slice(), qd.as_slice())?;
-        let m = Matrix2::new(m[(0, 0)], m[(0, 1)], m[(1, 0)], m[(1, 1)]) + rotor;
-        let rhs = tau - Vector2::new(h[0], h[1]);
+        let (m, h) = match &self.closed_form {
+            Some(closed) => closed.dynamics(q, qd),
+            None => {
+                let (model, data) = (&self.model, &mut ws.data);
+                let (m, h) = crba_and_nonlinear_effects(model, data, q.as_slice(), qd.as_slice())?;
+                (Matrix2::from_fn(|r, c| m[(r, c)]), Vector2::new(h[0], h[1]))
+            }
+        };
+        let (m, rhs) = (m + rotor, tau - h);
         m.lu().solve(&rhs).ok_or(TaskError::NonFinite("qdd"))
     }
 
