@@ -354,3 +354,43 @@ fn a_failed_write_leaves_no_file_and_keeps_the_old_one() {
         .collect();
     assert_eq!(names, ["trajectory.csv"], "no temporary left behind");
 }
+
+/// Each `faults.nan_frames_at` time NaNs the first frame due at or after it, and the count is
+/// of the frames NaN'd; t = 0 (the controller's reset view) and times after the last frame are
+/// refused. The frame at t = 0 is never lost, so a blackout over it does not count it.
+#[test]
+fn nan_frame_times_hit_the_frame_at_or_after_them_and_count_what_they_hit() {
+    let nan = |times: &str| {
+        with(
+            &SAMPLED,
+            &["sim.duration=2", &format!("faults.nan_frames_at={times}")],
+        )
+    };
+    // Frames every 0.04 s: 0.02 and 0.04 hit the frame at 0.04, 1.0 the one at 1.0 and 1.019
+    // the one at 1.04: three frames.
+    let o = run_owned(&nan("[0.02, 0.04, 1.0, 1.019]"));
+    assert_eq!(
+        o.summary.status,
+        Status::Completed,
+        "{:?}",
+        o.summary.message
+    );
+    assert_eq!(o.summary.dropped_frames, 3);
+    // The last frame due within 2 s is at 2.0 s.
+    assert_eq!(run_owned(&nan("[2.0]")).summary.dropped_frames, 1);
+    for (times, says) in [
+        ("[0.0]", "t = 0"),
+        ("[-0.5]", "t = 0"),
+        ("[2.01]", "last frame"),
+    ] {
+        let sets = nan(times);
+        let refs: Vec<&str> = sets.iter().map(String::as_str).collect();
+        rejected(&refs, &["faults.nan_frames_at", says]);
+    }
+    // A blackout from t = 0: the frames at 0.04 and 0.08 are lost, the one at 0 is used.
+    let dark = run_owned(&with(
+        &SAMPLED,
+        &["sim.duration=1", "faults.blackouts=[[0.0, 0.1]]"],
+    ));
+    assert_eq!(dark.summary.dropped_frames, 2);
+}

@@ -100,8 +100,9 @@ pub(super) fn run(
 }
 
 /// One tick's reading: encoders always; a frame when one is due and survives the faults
-/// (dropped with `drop_probability`, in a blackout, or NaN); the perfect image-velocity sensor
-/// if the scenario uses it. Returns the reading and whether a due frame was lost.
+/// (dropped with `drop_probability`, in a blackout, or NaN: each time of `nan_frames_at` NaNs
+/// the first frame due at or after it); the perfect image-velocity sensor if the scenario uses
+/// it. The frame at t = 0 is never lost. Returns the reading and whether a due frame was lost.
 fn sampled_measurement(
     s: &Scenario,
     lp: &mut ClosedLoop,
@@ -117,26 +118,37 @@ fn sampled_measurement(
         ..live
     };
     let mut lost = false;
-    if t >= *next_frame as f64 * frame_period - 1e-9 * frame_period {
-        while *next_frame as f64 * frame_period <= t + 1e-9 * frame_period {
+    let eps = 1e-9 * frame_period;
+    if t >= *next_frame as f64 * frame_period - eps {
+        // This tick takes the frames due from `first` on (several when frames are faster than
+        // ticks); a NaN time hits the first frame due at or after it, so one in
+        // ((first - 1) T, (next - 1) T] hits this one.
+        let first = *next_frame;
+        while *next_frame as f64 * frame_period <= t + eps {
             *next_frame += 1;
         }
+        let (from, to) = (
+            (first as f64 - 1.0) * frame_period,
+            (*next_frame as f64 - 1.0) * frame_period,
+        );
         let f = &s.faults;
         let dropped = rng.gen::<f64>() < f.drop_probability
             || f.blackouts.iter().any(|b| t >= b[0] && t < b[1]);
         let nan = f
             .nan_frames_at
             .iter()
-            .any(|&tf| (tf - t).abs() < 0.5 * frame_period);
+            .any(|&tf| tf > from + eps && tf <= to + eps);
         if dropped || nan {
             lost = true;
         } else {
             m.frame = live.frame.map(|fr| Frame { stamp: t, ..fr });
         }
     }
-    // The first reading must carry the view at t = 0 (the controller was reset with it).
+    // The first reading carries the view at t = 0 whatever the faults (the controller was
+    // reset with it), so it is not counted lost.
     if t == 0.0 {
         m.frame = live.frame;
+        lost = false;
     }
     Ok((m, lost))
 }

@@ -659,7 +659,8 @@ pub struct FaultSection {
     /// Blackouts [start, end] (s) during which no frame arrives.
     #[serde(default)]
     pub blackouts: Vec<[f64; 2]>,
-    /// Times at which the measurement is NaN (a failed centroid).
+    /// Times at which the measurement is NaN (a failed centroid): each NaNs the first frame
+    /// due at or after it; times must lie in (0, the last frame due within sim.duration].
     #[serde(default)]
     pub nan_frames_at: Vec<f64>,
     #[serde(default, deserialize_with = "whole::deserialize")]

@@ -447,6 +447,27 @@ impl Scenario {
                 ));
             }
         }
+        self.validate_nan_frames()
+    }
+
+    /// Each time of `faults.nan_frames_at` NaNs the first frame due at or after it (frames are
+    /// due every camera period from t = 0): a time must be after 0 (the frame at t = 0 is the
+    /// view the controller is reset with) and at most the last frame due within the run.
+    fn validate_nan_frames(&self) -> Result<(), ScenarioError> {
+        let period = self.sim.camera_period.unwrap_or(self.sim.control_period);
+        let eps = 1e-9 * period;
+        let last = ((self.sim.duration + eps) / period).floor() * period;
+        for &tf in &self.faults.nan_frames_at {
+            let why = if !tf.is_finite() || tf <= 0.0 {
+                "must be after t = 0: the frame at t = 0 is the view the controller is reset with"
+                    .to_string()
+            } else if tf > last + eps {
+                format!("is after the last frame due within sim.duration (t = {last} s, a frame every {period} s)")
+            } else {
+                continue;
+            };
+            return Err(invalid("faults.nan_frames_at", format!("{tf} s {why}")));
+        }
         Ok(())
     }
 }
