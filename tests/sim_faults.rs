@@ -394,3 +394,43 @@ fn nan_frame_times_hit_the_frame_at_or_after_them_and_count_what_they_hit() {
     ));
     assert_eq!(dark.summary.dropped_frames, 2);
 }
+
+/// A saturation that makes a run leave sliding coordinates is counted (even when it fell
+/// between two output samples), and a sampled run counts the plant's saturation (a joint at its
+/// velocity limit) as a continuous one does; the `saturated` column agrees with the count.
+#[test]
+fn a_saturation_given_as_a_reason_or_met_by_the_plant_is_counted() {
+    let counted = |o: &SimOutcome| {
+        let sat = o.records.column("saturated").unwrap();
+        let rows = sat.iter().filter(|&&x| x == 1.0).count();
+        assert_eq!(o.summary.saturated_samples, rows);
+        rows
+    };
+    // Effort 1000 N m: only the first milliseconds' torque reaches it, between samples.
+    let urdf = low_limit_urdf(1000.0, 1000.0);
+    let o = run(&[
+        &format!("robot.urdf=\"{urdf}\""),
+        "robot.torque_limits=true",
+        "sim.duration=1",
+    ]);
+    let sw = o
+        .summary
+        .coordinate_switch
+        .as_ref()
+        .expect("left sliding coordinates");
+    assert!(sw.reason.contains("saturated"), "{}", sw.reason);
+    assert!(counted(&o) > 0);
+    // Sampled torque control with a 0.05 rad/s velocity limit the arm exceeds.
+    let urdf = low_limit_urdf(100.0, 0.05);
+    let o = run(&[
+        &format!("robot.urdf=\"{urdf}\""),
+        "robot.torque_limits=true",
+        "sim.duration=1",
+        "sim.mode=\"sampled\"",
+        "sim.control_period=0.04",
+        "sim.output_rate=25",
+        "sim.step=0.005",
+        "robust.smoothing=\"implicit\"",
+    ]);
+    assert!(counted(&o) > 0);
+}

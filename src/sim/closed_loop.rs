@@ -581,6 +581,9 @@ pub struct ClosedLoop {
     last_measurement: Option<Measurement>,
     /// Whether the last command was clipped at a limit.
     last_saturated: bool,
+    /// Whether any command since [`ClosedLoop::take_saturated_since`] was last called was:
+    /// the test that leaves sliding coordinates sees every evaluation, so the count must too.
+    saturated_since: bool,
 }
 
 impl ClosedLoop {
@@ -594,7 +597,13 @@ impl ClosedLoop {
             warnings: Vec::new(),
             last_measurement: None,
             last_saturated: false,
+            saturated_since: false,
         }
+    }
+
+    /// Whether a command evaluated since the last call saturated (and clears it).
+    pub fn take_saturated_since(&mut self) -> bool {
+        std::mem::take(&mut self.saturated_since)
     }
 
     /// Whether the controller is the cascade (torques) rather than the kinematic law.
@@ -633,6 +642,7 @@ impl ClosedLoop {
         let dc = ctrl.derivatives(&c, &m)?;
         let saturated = ctrl.diagnostics().saturated;
         self.last_saturated = self.plant.derivatives(x, &command, dx)? || saturated;
+        self.saturated_since |= self.last_saturated;
         dx[CONTROLLER..].copy_from_slice(&dc.to_array());
         self.last_measurement = Some(m);
         Ok(())

@@ -105,7 +105,8 @@ pub struct Summary {
     pub tracking_tolerance: f64,
     /// Rows with an active joint outside its URDF position limits.
     pub joint_limit_rows: usize,
-    /// The fraction of rows (continuous) or controller ticks (sampled) that saturated.
+    /// The fraction of rows (continuous: at the sample or since the previous row) or
+    /// controller ticks (sampled) that saturated.
     pub saturated_fraction: f64,
     /// The true image error |y_c - y*_c| (the camera on the plant), not the measured one.
     /// `max_ec_norm_last_quarter` is over the last quarter of the time simulated (t >= 0.75

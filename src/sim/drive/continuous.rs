@@ -214,7 +214,10 @@ pub(super) fn run(
     let n_out = (s.sim.duration * s.sim.output_rate).round() as usize;
     let mut t = 0.0;
     let record = |lp: &mut ClosedLoop, log: &mut RunLog, t: f64, x: &[f64]| match lp.signals(t, x) {
-        Ok(sig) => {
+        Ok(mut sig) => {
+            // A row counts a saturation at its sample or in the integration since the last row,
+            // where a saturation may also have made the run leave sliding coordinates.
+            sig.saturated |= lp.take_saturated_since();
             log.saturated += sig.saturated as usize;
             log.push_checked(
                 row(t, &sig, np),

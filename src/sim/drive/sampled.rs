@@ -70,14 +70,18 @@ pub(super) fn run(
             };
             check_explicit_step(s, lp, &m.q, &step)?;
         }
-        log.saturated += lp.controller.diagnostics().saturated as usize;
+        // Saturated as a continuous row is: the controller's clip, or the plant's (a torque at
+        // its effort limit, a joint at its velocity limit).
+        let qd = LoopState::from_slice(&x).qd;
+        let plant_saturated = lp.plant.applied(&command, &qd).1;
+        log.saturated += (lp.controller.diagnostics().saturated || plant_saturated) as usize;
         x = LoopState {
             controller: *lp.controller.as_dyn().state(),
             ..LoopState::from_slice(&x)
         }
         .to_array();
         if k % per_row == 0 {
-            match lp.record_signals(&x, &command, false) {
+            match lp.record_signals(&x, &command, plant_saturated) {
                 Ok(sig) => {
                     let limit = lp.plant.position_violation(&sig.q);
                     log.push_checked(row(t, &sig, np), t, &sig, limit)
