@@ -212,6 +212,29 @@ fn a_fixed_rk4_step_past_the_explicit_laws_bound_ends_the_run_as_diverged() {
 }
 
 #[test]
+fn a_sampled_explicit_law_past_its_bound_after_t0_is_named_when_the_run_diverges() {
+    // At 50 us the boundary layer passes the first tick's check (rho = 9e2), then rho grows and
+    // the zero-order hold goes unstable: the run names that beside the non-finite state.
+    let o = run(&[
+        "sim.mode=\"sampled\"",
+        "robust.smoothing=\"boundary_layer\"",
+        "sim.control_period=5e-5",
+        "sim.duration=0.05",
+        "sim.output_rate=1000",
+    ]);
+    let message = o.summary.message.as_deref().unwrap_or_default();
+    assert_eq!(o.summary.status, Status::Diverged, "{message}");
+    for part in ["unstable sampled", "sim.control_period", "implicit"] {
+        assert!(message.contains(part), "{part}: {message}");
+    }
+    assert!(
+        o.summary.t_end > 0.0 && o.summary.t_end < 0.01,
+        "{:?}",
+        o.summary
+    );
+}
+
+#[test]
 fn tracking_recovers_after_a_half_second_camera_blackout() {
     let base = run_owned(&with(&SAMPLED, &["sim.duration=8"]));
     let dark = run_owned(&with(

@@ -7,9 +7,9 @@ use rand::{Rng, SeedableRng};
 
 use super::super::closed_loop::{ClosedLoop, EndStop, LoopError, LoopState, STATE_DIM};
 use super::super::integrate::{rk4_advance, Stats};
-use super::super::log::{row, RunControl, RunLog};
+use super::super::log::{row, RunControl, RunLog, Status};
 use super::super::scenario::{Scenario, ScenarioError};
-use super::stiffness::{check_explicit_step, FixedStep};
+use super::stiffness::{check_explicit_step, unstable_step, FixedStep};
 use crate::control::{Command, Frame, Measurement};
 
 /// The sampled driver: at every tick of `sim.control_period` the sensors are read (a camera
@@ -42,6 +42,13 @@ pub(super) fn run(
     // Frames are counted, not accumulated: a sum of periods drifts off the tick times and
     // would skip a frame now and then.
     let (mut next_frame, mut t) = (0usize, 0.0);
+    let explicit = FixedStep {
+        key: "sim.control_period",
+        value: s.sim.control_period,
+        limit: 2.0,
+        what: "sampled",
+    };
+    let mut past_bound = None;
     for k in 0..=n_ticks {
         t = k as f64 * period;
         let m = match sampled_measurement(s, lp, &x, t, &mut next_frame, frame_period, &mut rng) {
@@ -61,14 +68,14 @@ pub(super) fn run(
                 break;
             }
         };
+        // The explicit laws against the period with this tick's rho: refused at the first tick;
+        // later (rho grows with the error, a thousandfold within milliseconds) a crossing is
+        // noted, and named if the run then diverges. A brief crossing alone is no fault: outside
+        // the boundary layer the law switches, and the bound is that of the layer's linear gain.
         if k == 0 {
-            let step = FixedStep {
-                key: "sim.control_period",
-                value: s.sim.control_period,
-                limit: 2.0,
-                what: "sampled",
-            };
-            check_explicit_step(s, lp, &m.q, &step)?;
+            check_explicit_step(s, lp, &m.q, &explicit)?;
+        } else if past_bound.is_none() {
+            past_bound = unstable_step(s, lp, &m.q, &explicit).map(|why| (t, why));
         }
         // Saturated as a continuous row is: the controller's clip, or the plant's (a torque at
         // its effort limit, a joint at its velocity limit).
@@ -97,6 +104,10 @@ pub(super) fn run(
             log.fail(&e, t);
             break;
         }
+    }
+    if let (Status::Diverged, Some((t_past, why))) = (log.status, past_bound) {
+        let note = format!("; from t = {t_past:.4} s {why}");
+        log.message = Some(log.message.take().unwrap_or_default() + &note);
     }
     log.stats = stats;
     log.t_end = t;

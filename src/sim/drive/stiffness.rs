@@ -5,8 +5,9 @@
 //! fixed-step RK4 of step h only for `h lambda` inside its stability interval (about 2.785 on
 //! the negative real axis). Past either bound the run need not fail loudly: the torque swings
 //! far past the true loop's and the error may stay small. A sampled run is refused at its first
-//! tick; a continuous RK4 run, whose rho can grow a thousandfold after t = 0, ends as diverged
-//! at the first output sample past the bound.
+//! tick (a later crossing is named in the message if the run diverges); a continuous RK4 run,
+//! whose rho can grow a thousandfold after t = 0, ends as diverged at the first output sample
+//! past the bound.
 
 use nalgebra::Vector2;
 
