@@ -172,3 +172,27 @@ fn the_cli_commands_run_on_every_scenario() {
         }
     }
 }
+
+/// Every scenario's run ends at `sim.duration`, its last row there: the Section VI experiment
+/// shortens the servo step that would pass it (its 35 ms visual period does not divide 0.5 s or
+/// 1.01 s, and divides 0.07 s), the other drivers stop on their grids.
+#[test]
+fn every_run_ends_at_its_duration() {
+    for path in scenario_files() {
+        for duration in ["0.5", "1.01", "0.07"] {
+            let set = format!("sim.duration={duration}");
+            let s = Scenario::from_file(&path, &[set]).unwrap();
+            let out = simulate(&s, &RunControl::default()).unwrap();
+            let t = out.records.column("t").unwrap();
+            let d: f64 = duration.parse().unwrap();
+            let what = format!("{} at {duration}", path.display());
+            assert_eq!(out.summary.status, Status::Completed, "{what}");
+            assert!(
+                (out.summary.t_end - d).abs() <= 1e-9,
+                "{what}: {}",
+                out.summary.t_end
+            );
+            assert!((t.last().unwrap() - d).abs() <= 1e-9, "{what}: {t:?}");
+        }
+    }
+}

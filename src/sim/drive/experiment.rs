@@ -100,8 +100,8 @@ pub fn run_experiment(
                 break;
             }
         };
-        let last = k == n_visual;
-        if !clock.visual_period(&mut lp, &mut world, &mut log, t, &qd_cmd, last) || last {
+        let end = s.sim.duration;
+        if !clock.visual_period(&mut lp, &mut world, &mut log, t, &qd_cmd, end) || k == n_visual {
             break;
         }
         log.poll(control, t, s.sim.duration);
@@ -109,7 +109,7 @@ pub fn run_experiment(
             break;
         }
     }
-    // The run reached its last row (the last visual tick writes one row and stops).
+    // The run reached its last row (at sim.duration: the servo tick before it shortened).
     log.t_end = log.tally.last_t().unwrap_or(t);
     log.stats = Stats {
         accepted: clock.ticks,
@@ -148,8 +148,9 @@ impl Clock {
     }
 
     /// The velocity loop and the plant over one visual period from `t` under `qd_cmd`, rows at
-    /// the output rate (the `last` period only writes its row). Returns whether the run goes
-    /// on.
+    /// the output rate, up to `end` (the run's duration: the servo step that would pass it is
+    /// shortened to reach it, and the run's last row is written there). Returns whether the
+    /// run goes on.
     fn visual_period(
         &mut self,
         lp: &mut ClosedLoop,
@@ -157,11 +158,12 @@ impl Clock {
         log: &mut RunLog,
         t: f64,
         qd_cmd: &Vector2<f64>,
-        last: bool,
+        end: f64,
     ) -> bool {
         let mut saturated = lp.controller.diagnostics().saturated;
-        for js in 0..(if last { 1 } else { self.n_servo }) {
-            let ts = t + js as f64 * self.h_servo;
+        let mut ts = t;
+        for js in 0..self.n_servo {
+            let last = ts >= end - 1e-9 * self.h_servo;
             if ts >= self.next_out - 1e-12 || last {
                 self.next_out += self.dt_out;
                 match world.row(lp, ts, qd_cmd, saturated) {
@@ -179,9 +181,10 @@ impl Clock {
                     return false;
                 }
             }
+            let next = (t + (js + 1) as f64 * self.h_servo).min(end);
             let step = world
                 .capture_frames(lp, ts, log)
-                .and_then(|()| world.servo_period(lp, ts, self.h_servo, qd_cmd));
+                .and_then(|()| world.servo_period(lp, ts, next - ts, qd_cmd));
             match step {
                 Ok(sat) => saturated |= sat,
                 Err(err) => {
@@ -190,6 +193,7 @@ impl Clock {
                 }
             }
             self.ticks += 1;
+            ts = next;
         }
         log.saturated += saturated as usize;
         true
