@@ -457,3 +457,24 @@ fn a_saturation_given_as_a_reason_or_met_by_the_plant_is_counted() {
     ]);
     assert!(counted(&o) > 0);
 }
+
+#[test]
+fn camera_faults_outside_the_sampled_mode_are_refused_not_ignored() {
+    // Only the sampled driver loses frames: the continuous mode would run as if fault-free.
+    for fault in [
+        "faults.drop_probability=0.2",
+        "faults.blackouts=[[1.0, 1.5]]",
+        "faults.nan_frames_at=[0.5]",
+    ] {
+        rejected(
+            &[fault],
+            &["faults", "sampled mode only", "continuous mode"],
+        );
+        let sampled = [
+            "sim.mode=\"sampled\"",
+            "robust.smoothing=\"implicit\"",
+            fault,
+        ];
+        assert!(parse(&sampled).is_ok(), "{fault}");
+    }
+}

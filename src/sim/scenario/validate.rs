@@ -436,6 +436,20 @@ impl Scenario {
     /// `[faults]`: a probability and intervals.
     fn validate_faults(&self) -> Result<(), ScenarioError> {
         let f = &self.faults;
+        let any =
+            f.drop_probability != 0.0 || !f.blackouts.is_empty() || !f.nan_frames_at.is_empty();
+        // Only the sampled driver has frames to lose: elsewhere the faults would be ignored.
+        if any && (!self.sim.mode.is_sampled() || self.experiment.is_some()) {
+            let run = if self.experiment.is_some() {
+                "the [experiment] set-up"
+            } else {
+                "the continuous mode"
+            };
+            return Err(invalid(
+                "faults",
+                format!("camera faults apply to the sampled mode only (sim.mode = \"sampled\"), not to {run}, which would ignore them"),
+            ));
+        }
         if !(0.0..=1.0).contains(&f.drop_probability) {
             return Err(invalid("faults.drop_probability", "must lie in [0, 1]"));
         }
