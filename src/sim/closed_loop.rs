@@ -13,7 +13,7 @@ use crate::control::{
     clip, CascadeController, Command, Controller, ControllerError, ControllerState, Diagnostics,
     Ellipse, KinematicController, Measurement, PaperReference, ReferenceSignal, VelocityLoop,
 };
-use crate::task::{ParallelAxes, PlanarTask, TaskError, TaskWorkspace};
+use crate::task::{PlanarTask, TaskError, TaskWorkspace};
 use crate::vision::Camera;
 
 pub const STATE_DIM: usize = 4 + ControllerState::DIM;
@@ -370,13 +370,10 @@ pub struct Plant {
     /// Effort and velocity limits of the active joints (infinite when off).
     pub effort: Vector2<f64>,
     pub velocity_limit: Vector2<f64>,
-    /// (q, qd) at which `m`, `nle` and (without `closed_form`) `ws`'s placements and world
-    /// twists are current: then the acceleration under any torque is one 2 x 2 solve,
+    /// (q, qd) at which `m`, `nle` and (without the task's closed forms) `ws`'s placements and
+    /// world twists are current: then the acceleration under any torque is one 2 x 2 solve,
     /// M qdd = tau - (C qd + G).
     at: Option<[f64; 4]>,
-    /// M, C qd + G and the end point in closed form when the joints turn about parallel axes
-    /// (bit for bit the spatial algorithms' to round-off, at a tenth of their cost).
-    closed_form: Option<ParallelAxes>,
     m: Matrix2<f64>,
     nle: Vector2<f64>,
     /// End stops at the position limits (`robot.position_limits = "end_stop"`).
@@ -398,7 +395,6 @@ impl Plant {
         view_ws.per_body_terms = false;
         view_ws.dynamics_terms = false;
         Self {
-            closed_form: task.closed_form().cloned(),
             task,
             ws,
             view_ws,
@@ -420,7 +416,7 @@ impl Plant {
         q: &Vector2<f64>,
         qd: &Vector2<f64>,
     ) -> Result<(Vector2<f64>, Vector2<f64>), LoopError> {
-        if let Some(closed) = &self.closed_form {
+        if let Some(closed) = self.task.closed_form() {
             crate::task::check_finite(&[(q, "q"), (qd, "qd")])?;
             return Ok(closed.position_velocity(q, qd));
         }
@@ -442,7 +438,7 @@ impl Plant {
             return Ok(());
         }
         crate::task::check_finite(&[(q, "q"), (qd, "qd")])?;
-        if let Some(closed) = &self.closed_form {
+        if let Some(closed) = self.task.closed_form() {
             (self.m, self.nle) = closed.dynamics(q, qd);
             self.at = Some(key);
             return Ok(());

@@ -116,11 +116,12 @@ impl ParallelAxes {
     /// isolate them.
     fn fit(sp: &mut Spatial, e: &Matrix3x2<f64>, origin: &Vector3<f64>) -> Result<Self, TaskError> {
         use std::f64::consts::{FRAC_PI_2 as HALF_PI, PI};
-        let first = sp.at(&Vector2::zeros(), &Vector2::zeros())?;
+        // At rest at q = 0, i.e. (q_1, phi) = (0, 0).
+        let t00 = sp.at(&Vector2::zeros(), &Vector2::zeros())?;
         // Spatial vectors are (linear; angular).
         let axes = (
-            first.o_s.fixed_view::<3, 1>(3, 0),
-            first.o_s.fixed_view::<3, 1>(3, 1),
+            t00.o_s.fixed_view::<3, 1>(3, 0),
+            t00.o_s.fixed_view::<3, 1>(3, 1),
         );
         let sigma = if axes.0.dot(&axes.1) >= 0.0 {
             1.0
@@ -132,7 +133,7 @@ impl ParallelAxes {
             let q = Vector2::new(q1, sigma * (phi - q1));
             sp.at(&q, &Vector2::zeros())
         };
-        let (t00, tpp, t0p) = (at(0.0, 0.0)?, at(PI, PI)?, at(0.0, PI)?);
+        let (tpp, t0p) = (at(PI, PI)?, at(0.0, PI)?);
         let (th0, t0h, thh) = (at(HALF_PI, 0.0)?, at(0.0, HALF_PI)?, at(HALF_PI, HALF_PI)?);
         // M at q_2 = 0, pi, sigma pi/2: A + B, A - B, A + sigma S.
         let a = (t00.m + t0p.m) * 0.5;
@@ -162,7 +163,7 @@ impl ParallelAxes {
             g,
             p,
             y,
-            s0: first.o_s.column(0).into_owned(),
+            s0: t00.o_s.column(0).into_owned(),
             s1: [u0, s_0 - u0, s_half - u0],
         })
     }

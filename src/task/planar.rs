@@ -944,10 +944,10 @@ impl PlanarTask {
         qd: &Vector2<f64>,
         tau: &Vector2<f64>,
     ) -> Result<Vector2<f64>, TaskError> {
-        check_finite(&[(q, "q"), (qd, "qd"), (tau, "tau")])?;
         if self.closed_form.is_some() {
             return self.forward_dynamics_with_rotor(ws, q, qd, tau, &Matrix2::zeros());
         }
+        check_finite(&[(q, "q"), (qd, "qd"), (tau, "tau")])?;
         let ddq = aba(
             &self.model,
             &mut ws.data,

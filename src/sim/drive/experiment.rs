@@ -88,7 +88,7 @@ pub fn run_experiment(
     let mut world = World::new(&lp, e, s, &x0)?;
     let n_visual = (s.sim.duration / e.visual_period).ceil() as usize;
     let mut clock = Clock::new(e, s.sim.output_rate);
-    let mut t = 0.0;
+    let (mut t, end) = (0.0, s.sim.duration);
     for k in 0..=n_visual {
         t = k as f64 * e.visual_period;
         // The visual law on the encoders and the newest delivered frame.
@@ -100,7 +100,6 @@ pub fn run_experiment(
                 break;
             }
         };
-        let end = s.sim.duration;
         if !clock.visual_period(&mut lp, &mut world, &mut log, t, &qd_cmd, end) || k == n_visual {
             break;
         }
