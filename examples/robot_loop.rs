@@ -159,6 +159,10 @@ pub fn run(
             // The adaptation's natural scale: Gamma grows with the square of the image signals
             // (and of the arm's size, which sets both here); measured best near 0.25 r^2.
             gamma: Matrix2::identity() * (0.25 * radius * radius),
+            // The image error's own rate, 2/s: four times the ellipse's 0.5 rad/s. At the
+            // paper's 1/s the smallest arm (the two-link one) lagged by a tenth of the radius
+            // once per lap; at 2/s all four arms stay under 0.05 of it.
+            form: Form::Cascade { lambda: 2.0 },
             theta_hat0: Vector4::new(-1.0, 0.0, 0.0, -1.0),
             ..IiOptions::paper_section_v()
         },
@@ -171,14 +175,6 @@ pub fn run(
     let ctrl =
         CascadeController::from_task(task, DesiredTrajectory::new(ellipse).boxed(), options)?;
     let errors = control_loop(ctrl, &mut world, seconds)?;
-    if let Ok(f) = std::env::var("DUMP_ERR") {
-        let txt: String = errors.iter().map(|(t, e)| format!("{t} {e}\n")).collect();
-        std::fs::write(format!("{f}_{}", urdf.rsplit('/').next().unwrap()), txt).unwrap();
-    }
-    if let Ok(f) = std::env::var("DUMP_ERR") {
-        let txt: String = errors.iter().map(|(t, e)| format!("{t} {e}\n")).collect();
-        std::fs::write(format!("{f}_{}", urdf.rsplit('/').next().unwrap()), txt).unwrap();
-    }
     let last = errors.iter().filter(|(t, _)| *t >= 0.75 * seconds);
     Ok(Outcome {
         status: "completed".into(),
