@@ -712,3 +712,35 @@ fn a_latency_no_frame_outlives_is_refused_with_its_numbers() {
         String::from_utf8_lossy(&o.stderr)
     );
 }
+
+/// A sampled camera period of sim.duration or more (only the frame at t = 0 would arrive) is
+/// refused before running, with the numbers; a period just under it runs.
+#[test]
+fn a_sampled_camera_period_past_the_duration_is_refused() {
+    let check = |period: &str| {
+        iivs()
+            .args(["check", "--set", "sim.mode=\"sampled\""])
+            .args(["--set", "robust.smoothing=\"implicit\""])
+            .args(["--set", "sim.duration=2", "--set"])
+            .arg(format!("sim.camera_period={period}"))
+            .output()
+            .unwrap()
+    };
+    for p in ["2", "5"] {
+        failed_cleanly(
+            &check(p),
+            &[
+                "sim.camera_period",
+                &format!("{p} s is not less than sim.duration = 2 s"),
+                "only the frame at t = 0",
+            ],
+        );
+    }
+    let o = check("1");
+    assert_eq!(
+        o.status.code(),
+        Some(0),
+        "{}",
+        String::from_utf8_lossy(&o.stderr)
+    );
+}

@@ -144,6 +144,15 @@ impl Scenario {
             )?;
             if let Some(p) = sim.camera_period {
                 cap("sim.camera_period", "camera frames", d / p, 1e8)?;
+                if p >= d {
+                    return Err(invalid(
+                        "sim.camera_period",
+                        format!(
+                            "{p} s is not less than sim.duration = {d} s: only the frame at \
+                             t = 0 would arrive, and the servo would run blind after it"
+                        ),
+                    ));
+                }
             }
         }
         if let Some(e) = &self.experiment {
