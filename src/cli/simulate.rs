@@ -4,6 +4,7 @@ use std::path::PathBuf;
 use std::sync::atomic::{AtomicBool, Ordering};
 use std::sync::Arc;
 
+use iivs::sim::seconds::Seconds;
 use iivs::sim::{self, output, RunControl, Scenario};
 
 use super::CliResult;
@@ -133,8 +134,13 @@ fn report(s: &sim::Summary) -> Result<String, std::fmt::Error> {
     let mut o = String::new();
     writeln!(
         o,
-        "scenario {}: {} at t = {:.3} s ({} rows, {} steps, {:.3} s wall)",
-        s.scenario, s.status, s.t_end, s.rows, s.steps, s.wall_seconds
+        "scenario {}: {} at t = {} s ({} rows, {} steps, {:.3} s wall)",
+        s.scenario,
+        s.status,
+        Seconds(s.t_end),
+        s.rows,
+        s.steps,
+        s.wall_seconds
     )?;
     if let Some(m) = &s.message {
         writeln!(o, "  {m}")?;
@@ -145,8 +151,8 @@ fn report(s: &sim::Summary) -> Result<String, std::fmt::Error> {
     if let Some(sw) = &s.coordinate_switch {
         writeln!(
             o,
-            "  {} in joint coordinates from t = {:.3} s ({}): torques inside the boundary layer are less accurate there",
-            s.integrator, sw.t, sw.reason
+            "  {} in joint coordinates from t = {} s ({}): torques inside the boundary layer are less accurate there",
+            s.integrator, Seconds(sw.t), sw.reason
         )?;
     }
     let source = match s.image_velocity.as_str() {

@@ -8,6 +8,7 @@ use std::path::{Path, PathBuf};
 
 use super::build::plant_task;
 use super::output::write_atomic;
+use super::seconds::Seconds;
 use super::{Scenario, ScenarioError};
 use crate::files::{read_text_limited, MAX_INPUT_BYTES};
 use crate::plots::animation::{
@@ -218,9 +219,9 @@ pub fn animate_run(
         .unwrap_or_else(|| "image units".into());
     o.end_note = (run.status != "completed").then(|| {
         format!(
-            "the run ended {} at t = {:.3} s",
+            "the run ended {} at t = {} s",
             run.status.replace('_', " "),
-            run.t_end
+            Seconds(run.t_end)
         )
     });
     check(&run.records, &o).map_err(|e| AnimateError::Bad {

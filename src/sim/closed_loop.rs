@@ -9,6 +9,7 @@
 
 use nalgebra::{Matrix2, Vector2};
 
+use super::seconds::Seconds;
 use crate::control::{
     clip, CascadeController, Command, Controller, ControllerError, ControllerState, Diagnostics,
     Ellipse, KinematicController, Measurement, PaperReference, ReferenceSignal, VelocityLoop,
@@ -203,12 +204,12 @@ pub enum LoopError {
         upper: f64,
     },
     /// Ctrl-C (the run's cancellation flag) during an integration.
-    #[error("interrupted at t = {t:.4} s")]
+    #[error("interrupted at t = {} s", Seconds(*t))]
     Interrupted { t: f64 },
     /// The evaluation budget ran out before the run's end: the integrator's steps became too
     /// small to progress (a tiny sim.max_step, a stiff layer far beyond what the tolerances
     /// resolve).
-    #[error("stalled at t = {t:.4} s: {evaluations} closed-loop evaluations (sim.max_evaluations) were spent before the end")]
+    #[error("stalled at t = {} s: {evaluations} closed-loop evaluations (sim.max_evaluations) were spent before the end", Seconds(*t))]
     Stalled { t: f64, evaluations: u64 },
     /// The command saturated while the loop was integrated in sliding coordinates with
     /// `leave_on_saturation` (a signal to continue in joint coordinates, not a fault).

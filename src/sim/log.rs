@@ -10,6 +10,7 @@ use serde::Serialize;
 use super::closed_loop::{ClosedLoop, LoopError, Signals};
 use super::integrate::Stats;
 use super::scenario::{Scenario, ScenarioError};
+use super::seconds::Seconds;
 use super::tally::Tally;
 use crate::records::Records;
 
@@ -388,7 +389,7 @@ impl<'a> RunLog<'a> {
     /// earlier row).
     fn output_failed(&mut self, t: f64, e: std::io::Error) {
         self.sink = None;
-        let what = format!("t = {t:.4} s: writing the rows failed: {e}");
+        let what = format!("t = {} s: writing the rows failed: {e}", Seconds(t));
         if self.running() {
             self.status = Status::OutputFailed;
             self.message = Some(what);
@@ -416,7 +417,7 @@ impl<'a> RunLog<'a> {
 
     /// Ends the run on a fault at time `t`.
     pub fn fail(&mut self, e: &LoopError, t: f64) {
-        self.message = Some(format!("t = {t:.4} s: {e}"));
+        self.message = Some(format!("t = {} s: {e}", Seconds(t)));
         self.status = match e {
             LoopError::Singular { q, value, .. } => {
                 self.singular = Some(SingularAt {
@@ -459,8 +460,9 @@ impl<'a> RunLog<'a> {
         if !e_c.is_finite() || e_c > limit {
             self.status = Status::Diverged;
             self.message = Some(format!(
-                "t = {t:.4} s: |e_c| = {e_c:.3e} exceeds the divergence limit {limit:.3e} \
-                 (sim.divergence_limit)"
+                "t = {} s: |e_c| = {e_c:.3e} exceeds the divergence limit {limit:.3e} \
+                 (sim.divergence_limit)",
+                Seconds(t)
             ));
         }
     }
@@ -469,7 +471,7 @@ impl<'a> RunLog<'a> {
     pub fn poll(&mut self, control: &RunControl, t: f64, duration: f64) {
         if control.cancel.is_some_and(|c| c.load(Ordering::Relaxed)) && self.running() {
             self.status = Status::Interrupted;
-            self.message = Some(format!("interrupted at t = {t:.3} s"));
+            self.message = Some(format!("interrupted at t = {} s", Seconds(t)));
         }
         if let Some(p) = control.progress {
             if self.last_progress.elapsed().as_millis() >= 100 {

@@ -21,6 +21,7 @@ pub mod output;
 
 pub mod log;
 pub mod scenario;
+pub mod seconds;
 pub mod tally;
 
 pub use crate::records::Records;

@@ -9,6 +9,7 @@ use super::super::closed_loop::{ClosedLoop, EndStop, LoopError, LoopState, STATE
 use super::super::integrate::{rk4_advance, Stats};
 use super::super::log::{row, RunControl, RunLog, Status};
 use super::super::scenario::{Scenario, ScenarioError};
+use super::super::seconds::Seconds;
 use super::stiffness::{check_explicit_step, unstable_step, FixedStep};
 use crate::control::{Command, Frame, Measurement};
 
@@ -106,7 +107,7 @@ pub(super) fn run(
         }
     }
     if let (Status::Diverged, Some((t_past, why))) = (log.status, past_bound) {
-        let note = format!("; from t = {t_past:.4} s {why}");
+        let note = format!("; from t = {} s {why}", Seconds(t_past));
         log.message = Some(log.message.take().unwrap_or_default() + &note);
     }
     log.stats = stats;
