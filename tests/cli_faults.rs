@@ -744,3 +744,40 @@ fn a_sampled_camera_period_past_the_duration_is_refused() {
         String::from_utf8_lossy(&o.stderr)
     );
 }
+
+/// `iivs inspect` on a chain of 60 parallel joints (1770 planar pairs) lists the first 24 and
+/// counts the rest, instead of building 1770 tasks and printing them all.
+#[test]
+fn inspect_lists_a_bounded_number_of_planar_pairs() {
+    let n = 60;
+    let link = |i: usize| {
+        format!(
+            "<link name=\"l{i}\"><inertial><mass value=\"1\"/><origin xyz=\"0.05 0 0\"/>\
+             <inertia ixx=\"0.01\" iyy=\"0.01\" izz=\"0.01\" ixy=\"0\" ixz=\"0\" iyz=\"0\"/>\
+             </inertial></link>"
+        )
+    };
+    let joint = |i: usize| {
+        format!(
+            "<joint name=\"j{i}\" type=\"revolute\"><parent link=\"l{i}\"/>\
+             <child link=\"l{}\"/><origin xyz=\"0.1 0 0\"/><axis xyz=\"0 0 1\"/>\
+             <limit lower=\"-3\" upper=\"3\" effort=\"10\" velocity=\"2\"/></joint>",
+            i + 1
+        )
+    };
+    let body: String = (0..=n).map(link).chain((0..n).map(joint)).collect();
+    let d = tmp("inspect_chain");
+    let p = d.join("chain.urdf");
+    std::fs::write(&p, format!("<robot name=\"chain\">{body}</robot>")).unwrap();
+    let o = iivs().arg("inspect").arg(&p).output().unwrap();
+    let out = String::from_utf8_lossy(&o.stdout);
+    assert_eq!(o.status.code(), Some(0), "{out}");
+    let listed = out.lines().filter(|l| l.contains(": plane normal")).count();
+    assert_eq!(listed, 24, "{out}");
+    assert!(
+        out.contains("j0 + j1: plane normal (+0.000, +0.000, +1.000)"),
+        "{out}"
+    );
+    let more = n * (n - 1) / 2 - 24;
+    assert!(out.contains(&format!("... and {more} more pairs")), "{out}");
+}

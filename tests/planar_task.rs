@@ -1112,3 +1112,50 @@ fn kinematics_kept_per_q_match_a_full_evaluation() {
         assert_eq!((a.det_j, a.sigma_min), (b.det_j, b.sigma_min));
     }
 }
+
+/// `planar_pair_candidates` is exactly the axis and chain part of `PlanarTask::new`: on every
+/// robot in robots/ and several end links, a pair it leaves out is refused by the task for
+/// its axes or its place in the chain, and a pair it keeps is never refused for those reasons
+/// (only, if at all, for the motion over the ranges or the Jacobian's rank).
+#[test]
+fn pair_candidates_are_the_task_axis_conditions() {
+    let mut robots: Vec<_> = std::fs::read_dir(common::repo_path("robots"))
+        .unwrap()
+        .map(|e| e.unwrap().path())
+        .filter(|p| p.extension().is_some_and(|x| x == "urdf"))
+        .collect();
+    robots.sort();
+    let (mut kept, mut left_out) = (0, 0);
+    for path in robots {
+        let m = Model::from_urdf_file(&path).unwrap();
+        for frame in 0..m.frames.len() {
+            let end = m.frames[frame].name.clone();
+            let candidates = iivs::task::planar_pair_candidates(&m, frame, 1e-4);
+            for a in 0..m.nv() {
+                for b in a + 1..m.nv() {
+                    let pair = [m.joints[a].name.as_str(), m.joints[b].name.as_str()];
+                    let r = PlanarTask::new(&m, &PlanarTaskSpec::new(&end, pair));
+                    let axis_or_chain = matches!(
+                        r,
+                        Err(TaskError::AxesNotParallel { .. }
+                            | TaskError::PrismaticNotInPlane { .. }
+                            | TaskError::PrismaticAxesParallel { .. }
+                            | TaskError::NotMovedBy { .. })
+                    );
+                    let listed = candidates.contains(&[a, b]);
+                    assert_eq!(listed, !axis_or_chain, "{}: {end}: {pair:?}: {r:?}", m.name);
+                    if listed {
+                        kept += 1;
+                    } else {
+                        left_out += 1;
+                    }
+                }
+            }
+        }
+    }
+    // Both sides are exercised (128 kept and 718 left out when written).
+    assert!(
+        kept > 50 && left_out > 4 * kept,
+        "{kept} kept, {left_out} left out"
+    );
+}

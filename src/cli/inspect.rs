@@ -2,7 +2,7 @@ use std::fmt::Write as _;
 use std::path::PathBuf;
 
 use iivs::multibody::signless_zero;
-use iivs::task::{PlanarTask, PlanarTaskSpec};
+use iivs::task::{planar_pair_candidates, PlanarTask, PlanarTaskSpec, PlanarTolerances};
 use iivs::{Data, Model};
 
 use super::CliResult;
@@ -42,18 +42,29 @@ fn world_axes(model: &Model, o: &mut String) -> std::fmt::Result {
     Ok(())
 }
 
+/// At most this many planar pairs are listed: a chain of n parallel joints has n (n - 1) / 2,
+/// and each is checked by building its task.
+const MAX_PAIRS_LISTED: usize = 24;
+
 /// The joint pairs that drive the default end link in a plane with the other joints at 0:
-/// the pairs a planar task (and a scenario's `robot.active_joints`) can use.
+/// the pairs a planar task (and a scenario's `robot.active_joints`) can use. Pairs whose axes
+/// cannot span a plane are passed over without building a task; of the others, the first
+/// [`MAX_PAIRS_LISTED`] that make a task are listed and the rest counted.
 fn planar_pairs(model: &Model, o: &mut String) -> std::fmt::Result {
-    let end = &model.frames[model.default_end_frame()].name;
+    let end_frame = model.default_end_frame();
+    let end = &model.frames[end_frame].name;
     let names = model.joint_names();
+    let candidates = planar_pair_candidates(model, end_frame, PlanarTolerances::default().angle);
     let mut found = Vec::new();
-    for a in 0..names.len() {
-        for b in a + 1..names.len() {
-            let spec = PlanarTaskSpec::new(end, [names[a], names[b]]);
-            if let Ok(task) = PlanarTask::new(model, &spec) {
-                found.push((task.active_joints().clone(), task.normal()));
-            }
+    let mut unchecked = 0;
+    for [a, b] in candidates {
+        if found.len() == MAX_PAIRS_LISTED {
+            unchecked += 1;
+            continue;
+        }
+        let spec = PlanarTaskSpec::new(end, [names[a], names[b]]);
+        if let Ok(task) = PlanarTask::new(model, &spec) {
+            found.push((task.active_joints().clone(), task.normal()));
         }
     }
     writeln!(o, "planar pairs for end link '{end}' (other joints at 0):")?;
@@ -66,6 +77,13 @@ fn planar_pairs(model: &Model, o: &mut String) -> std::fmt::Result {
             o,
             "  {a} + {b}: plane normal ({:+.3}, {:+.3}, {:+.3})",
             n.x, n.y, n.z
+        )?;
+    }
+    if unchecked > 0 {
+        writeln!(
+            o,
+            "  ... and {unchecked} more pairs whose axes span a plane, not checked further \
+             (`iivs check` with robot.active_joints checks one)"
         )?;
     }
     Ok(())

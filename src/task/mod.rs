@@ -13,10 +13,12 @@
 #![allow(clippy::neg_cmp_op_on_partial_ord)]
 
 mod ik;
+mod pairs;
 mod parallel_axes;
 mod planar;
 pub mod uncertainty;
 
+pub use pairs::planar_pair_candidates;
 pub use parallel_axes::ParallelAxes;
 pub(crate) use planar::check_finite;
 pub use planar::{

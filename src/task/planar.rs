@@ -2,6 +2,7 @@
 
 use nalgebra::{Matrix2, Matrix3x2, Matrix6, Matrix6x2, Vector2, Vector3, Vector6};
 
+use super::pairs::{axes_plane, line_angle, AxesFault};
 use super::parallel_axes::ParallelAxes;
 use super::TaskError;
 use crate::algorithms::{
@@ -337,13 +338,6 @@ pub(crate) fn singular_values(m: &Matrix2<f64>) -> (f64, f64) {
     let p = (a + d).hypot(c - b);
     let r = (a - d).hypot(b + c);
     (0.5 * (p + r), 0.5 * (p - r).abs())
-}
-
-/// Angle between two lines (directions up to sign), in [0, pi/2].
-fn line_angle(a: &Vector3<f64>, b: &Vector3<f64>) -> f64 {
-    let c = a.cross(b).norm();
-    let d = a.dot(b).abs();
-    c.atan2(d)
 }
 
 /// The active joints of the full model (sorted, root first) and its configuration with every
@@ -1072,46 +1066,26 @@ fn joint_normal(
 ) -> Result<(Vector3<f64>, bool), TaskError> {
     forward_kinematics(model, data, q)?;
     let axis = |i: usize| data.o_m_i[i].rot * model.joints[i].axis().into_inner();
-    let (a0, a1) = (axis(0), axis(1));
     let rot = |i: usize| model.joints[i].kind != JointKind::Prismatic;
-    match (rot(0), rot(1)) {
-        (true, true) => {
-            let angle = line_angle(&a0, &a1);
-            if !(angle <= tol) {
-                return Err(TaskError::AxesNotParallel {
-                    first: names[0].clone(),
-                    second: names[1].clone(),
-                    angle,
-                    q: *q,
-                    tolerance: tol,
-                });
-            }
-            Ok((a0, true))
-        }
-        (r0, r1) if r0 != r1 => {
-            let (n, p, pj) = if r0 { (a0, a1, 1) } else { (a1, a0, 0) };
-            let angle = std::f64::consts::FRAC_PI_2 - line_angle(&n, &p);
-            if !(angle <= tol) {
-                return Err(TaskError::PrismaticNotInPlane {
-                    joint: names[pj].clone(),
-                    angle,
-                    tolerance: tol,
-                });
-            }
-            Ok((n, true))
-        }
-        _ => {
-            let angle = line_angle(&a0, &a1);
-            if !(angle > tol) {
-                return Err(TaskError::PrismaticAxesParallel {
-                    first: names[0].clone(),
-                    second: names[1].clone(),
-                    angle,
-                });
-            }
-            Ok((a0.cross(&a1).normalize(), false))
-        }
-    }
+    axes_plane([axis(0), axis(1)], [rot(0), rot(1)], tol).map_err(|fault| match fault {
+        AxesFault::NotParallel(angle) => TaskError::AxesNotParallel {
+            first: names[0].clone(),
+            second: names[1].clone(),
+            angle,
+            q: *q,
+            tolerance: tol,
+        },
+        AxesFault::PrismaticOutOfPlane { joint, angle } => TaskError::PrismaticNotInPlane {
+            joint: names[joint].clone(),
+            angle,
+            tolerance: tol,
+        },
+        AxesFault::PrismaticParallel(angle) => TaskError::PrismaticAxesParallel {
+            first: names[0].clone(),
+            second: names[1].clone(),
+            angle,
+        },
+    })
 }
 
 /// The default plane for normal `n0` through the point `p` (see [`PlanarTask::new`]).
