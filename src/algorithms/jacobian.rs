@@ -1,8 +1,10 @@
-use nalgebra::Matrix6xX;
+use nalgebra::{Matrix6xX, Vector3};
 
-use super::kinematics::{carrier_twist, collect_support, forward_kinematics, support_kinematics};
+use super::kinematics::{
+    carrier_twist, collect_support, forward_kinematics, support_kinematics, support_placements,
+};
 use crate::error::DynamicsError;
-use crate::multibody::{Data, Model};
+use crate::multibody::{Data, JointKind, Model};
 use crate::spatial::Motion;
 
 /// The frame a Jacobian's columns are expressed in (Pinocchio's meanings).
@@ -54,7 +56,8 @@ fn frame_check(model: &Model, frame: usize) -> Result<(), DynamicsError> {
 
 /// The 6 x nv Jacobian of frame `frame` at `q`, stored in `data.j` (columns of joints that do not
 /// move the frame are zero). Only the joints that move the frame are visited: their placements
-/// and world subspaces `o_s` are updated, the other joints' are left as they were.
+/// are updated (and, for the `World` and `Local` frames, their world subspaces `o_s`), the
+/// other joints' are left as they were.
 pub fn frame_jacobian<'d>(
     model: &Model,
     data: &'d mut Data,
@@ -64,12 +67,29 @@ pub fn frame_jacobian<'d>(
 ) -> Result<&'d Matrix6xX<f64>, DynamicsError> {
     frame_check(model, frame)?;
     let fr = &model.frames[frame];
-    support_kinematics(model, data, q, None, fr.parent_joint)?;
+    if rf != ReferenceFrame::LocalWorldAligned {
+        support_kinematics(model, data, q, None, fr.parent_joint)?;
+    } else {
+        support_placements(model, data, q, fr.parent_joint)?;
+    }
     let o_m_f = super::frame_placement(model, data, frame)?;
     data.o_m_f[frame] = o_m_f;
     data.j.as_mut_slice().fill(0.0);
     for &k in &data.path {
-        let col = express(&data.o_s[k], &o_m_f, rf);
+        let col = match rf {
+            // The column straight from the joint's axis and origin: one cross product, where
+            // the world subspace and its shift to the frame take two.
+            ReferenceFrame::LocalWorldAligned => {
+                let joint = &model.joints[k];
+                let o_m_k = &data.o_m_i[k];
+                let axis = joint.world_axis(o_m_k);
+                match joint.kind {
+                    JointKind::Prismatic => Motion::new(axis, Vector3::zeros()),
+                    _ => Motion::new(axis.cross(&(o_m_f.trans - o_m_k.trans)), axis),
+                }
+            }
+            _ => express(&data.o_s[k], &o_m_f, rf),
+        };
         data.j.column_mut(k).copy_from(&col.to_vector());
     }
     Ok(&data.j)

@@ -130,6 +130,25 @@ pub(crate) fn support_kinematics(
     Ok(())
 }
 
+/// Placements of the joints that move `joint`'s body, and of no other joint; the support is
+/// left in `data.path`.
+#[inline(always)]
+pub(crate) fn support_placements(
+    model: &Model,
+    data: &mut Data,
+    q: &[f64],
+    joint: Option<usize>,
+) -> Result<(), DynamicsError> {
+    check_len(model, "q", q)?;
+    collect_support(model, data, joint);
+    let path = std::mem::take(&mut data.path);
+    for &i in &path {
+        placement_step(model, data, q, i);
+    }
+    data.path = path;
+    Ok(())
+}
+
 /// World placements of every frame from the joint placements of the last forward kinematics.
 pub fn update_frame_placements(model: &Model, data: &mut Data) {
     for (f, frame) in model.frames.iter().enumerate() {

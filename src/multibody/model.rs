@@ -162,16 +162,23 @@ impl Joint {
         }
     }
 
+    /// The joint's unit axis in world coordinates for the joint frame placed at `o_m_i` (a
+    /// column of its rotation when the axis is a coordinate axis).
+    #[inline(always)]
+    pub fn world_axis(&self, o_m_i: &Se3) -> Vector3<f64> {
+        match self.aligned_axis() {
+            Some((k, sign)) => o_m_i.rot.column(k) * sign,
+            None => o_m_i.rot * self.axis.as_ref(),
+        }
+    }
+
     /// The motion subspace in world coordinates (a twist at the world origin) for the joint frame
     /// placed at `o_m_i`: `o_m_i.act_motion(&self.subspace())`, with the structure exploited.
     // Always inlined: with nalgebra 0.35 the compiler otherwise calls it out of line in ABA
     // (measured: aba 8919 -> 8135 instructions per call on UR5).
     #[inline(always)]
     pub fn world_subspace(&self, o_m_i: &Se3) -> Motion {
-        let axis = match self.aligned_axis() {
-            Some((k, sign)) => o_m_i.rot.column(k) * sign,
-            None => o_m_i.rot * self.axis.as_ref(),
-        };
+        let axis = self.world_axis(o_m_i);
         match self.kind {
             JointKind::Prismatic => Motion::new(axis, Vector3::zeros()),
             _ => Motion::new(o_m_i.trans.cross(&axis), axis),
