@@ -9,7 +9,8 @@
 //! ```
 //!
 //! It picks a non-singular start within the joint limits (elbow bent), draws a desired ellipse
-//! in the image around the start point (radii a tenth of the arm's reach), uses rho from bounds
+//! in the image around the start point (radii a tenth of the arm's size in the plane, less when
+//! a short joint range leaves no room), uses rho from bounds
 //! derived from the URDF and the implicit sliding-mode law, and prints one JSON line:
 //! `{"status": ..., "final_ec": ..., "max_ec_last_quarter": ..., "radius": ...}` (image units).
 use iivs::control::*;
@@ -73,20 +74,24 @@ fn range(task: &PlanarTask, i: usize) -> (f64, f64) {
 }
 
 /// A start within the limits, away from them and from singularities (elbow bent): the grid
-/// point with the best conditioned J whose ellipse of `radius_of(q)` stays reachable.
+/// point with the best conditioned J whose ellipse (a tenth of the arm's size) stays
+/// reachable and well conditioned.
 fn pick_start(task: &PlanarTask) -> Result<(Vector2<f64>, f64), Box<dyn std::error::Error>> {
     let mut ws = task.workspace();
     ws.dynamics_terms = false;
     let (r0, r1) = (range(task, 0), range(task, 1));
     let n = 24;
     let at = |r: (f64, f64), k: usize| r.0 + (r.1 - r.0) * (0.15 + 0.7 * k as f64 / n as f64);
-    let mut reach: f64 = 0.0;
+    // The arm's size in the plane: the first joint's reach, and twice the second's (an
+    // ellipse must fit in the annulus the second link sweeps, narrow when it is short).
+    let (mut reach, mut second): (f64, f64) = (0.0, 0.0);
     let mut candidates: Vec<(f64, Vector2<f64>)> = Vec::new();
     for i in 0..=n {
         for j in 0..=n {
             let q = Vector2::new(at(r0, i), at(r1, j));
             if let Ok(st) = task.evaluate_kinematics(&mut ws, &q, &Vector2::zeros()) {
                 reach = reach.max(st.j.column(0).norm());
+                second = second.max(st.j.column(1).norm());
                 candidates.push((st.sigma_min / st.sigma_max, q));
             }
         }
@@ -100,22 +105,37 @@ fn pick_start(task: &PlanarTask) -> Result<(Vector2<f64>, f64), Box<dyn std::err
     candidates.sort_by(|a, b| {
         (digits(b.0).total_cmp(&digits(a.0))).then(off(&a.1).total_cmp(&off(&b.1)))
     });
-    let radius = 0.1 * reach;
-    for (cond, q) in candidates.iter().take(50) {
-        let y0 = task.position(&mut ws, q)?;
-        let ok = (0..12).all(|k| {
-            let a = k as f64 * std::f64::consts::TAU / 12.0;
-            let target = y0 + Vector2::new(a.cos(), 0.75 * a.sin()) * (1.2 * radius);
-            task.inverse_kinematics(&target, q).is_ok_and(|qk| {
-                task.evaluate_kinematics(&mut ws, &qk, &Vector2::zeros())
-                    .is_ok_and(|st| st.sigma_min > 0.5 * cond * st.sigma_max)
-            })
-        });
-        if ok {
-            return Ok((*q, radius));
+    // A tenth of the arm's size, halved (twice at most) when no start has room for it: a
+    // joint with a short range, such as a wrist, sweeps only a thin band.
+    for radius in [1.0, 0.5, 0.25].map(|f| f * 0.1 * reach.min(2.0 * second)) {
+        if let Some(q) = candidates
+            .iter()
+            .find(|(cond, q)| ellipse_fits(task, &mut ws, q, *cond, radius).unwrap_or(false))
+        {
+            return Ok((q.1, radius));
         }
     }
     Err("no start configuration with room for the ellipse".into())
+}
+
+/// Whether every point of the ellipse of `radius` around `q`'s point (with a fifth to spare)
+/// has an inverse kinematics solution within the limits, at least half as well conditioned.
+fn ellipse_fits(
+    task: &PlanarTask,
+    ws: &mut TaskWorkspace,
+    q: &Vector2<f64>,
+    cond: f64,
+    radius: f64,
+) -> Result<bool, TaskError> {
+    let y0 = task.position(ws, q)?;
+    Ok((0..12).all(|k| {
+        let a = k as f64 * std::f64::consts::TAU / 12.0;
+        let target = y0 + Vector2::new(a.cos(), 0.75 * a.sin()) * (1.2 * radius);
+        task.inverse_kinematics(&target, q).is_ok_and(|qk| {
+            task.evaluate_kinematics(ws, &qk, &Vector2::zeros())
+                .is_ok_and(|st| st.sigma_min > 0.5 * cond * st.sigma_max)
+        })
+    }))
 }
 
 /// Sets up the task, the controller and the stand-in world, runs `seconds`, and reports.

@@ -54,3 +54,45 @@ fn robot_loop_tracks_on_four_arms() {
         );
     }
 }
+
+/// An arm whose second joint has a short range (the two-link arm with its elbow limited to
+/// +-0.7 rad, nearly straight) sweeps only a thin band: robot_loop finds no start for the
+/// full-size ellipse, draws a smaller one (a quarter here), and tracks it as well.
+#[test]
+fn robot_loop_shrinks_the_ellipse_for_a_short_joint_range() {
+    let root = env!("CARGO_MANIFEST_DIR");
+    let text = std::fs::read_to_string(format!("{root}/robots/two_link_planar.urdf")).unwrap();
+    let full = "lower=\"-3.141592653589793\" upper=\"3.141592653589793\"";
+    let at = text.rfind(full).expect("joint2's limits");
+    let short = format!(
+        "{}lower=\"-0.7\" upper=\"0.7\"{}",
+        &text[..at],
+        &text[at + full.len()..]
+    );
+    let dir = std::path::PathBuf::from(env!("CARGO_TARGET_TMPDIR")).join("robot_loop");
+    std::fs::create_dir_all(&dir).unwrap();
+    let path = dir.join("short_elbow.urdf");
+    std::fs::write(&path, short).unwrap();
+    let wide = robot_loop::run(
+        &format!("{root}/robots/two_link_planar.urdf"),
+        "ee",
+        ["joint1", "joint2"],
+        &[],
+        30.0,
+    )
+    .unwrap();
+    let o = robot_loop::run(
+        path.to_str().unwrap(),
+        "ee",
+        ["joint1", "joint2"],
+        &[],
+        30.0,
+    )
+    .unwrap();
+    assert_eq!(o.status, "completed");
+    assert!(o.radius < 0.6 * wide.radius, "{o:?} against {wide:?}");
+    assert!(
+        o.max_ec_last_quarter < 0.1 * o.radius && o.final_ec < 0.1 * o.radius,
+        "{o:?}"
+    );
+}
