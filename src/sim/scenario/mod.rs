@@ -92,7 +92,6 @@ pub(crate) fn positive(key: &str, x: f64) -> Result<(), ScenarioError> {
     }
 }
 
-/// `key` must hold a finite number >= 0.
 /// Every number of `xs` finite.
 pub(crate) fn finite(key: &str, xs: &[f64]) -> Result<(), ScenarioError> {
     if xs.iter().all(|x| x.is_finite()) {
@@ -102,6 +101,7 @@ pub(crate) fn finite(key: &str, xs: &[f64]) -> Result<(), ScenarioError> {
     }
 }
 
+/// `key` must hold a finite number >= 0.
 pub(crate) fn non_negative(key: &str, x: f64) -> Result<(), ScenarioError> {
     if x >= 0.0 && x.is_finite() {
         Ok(())
