@@ -143,16 +143,7 @@ impl Scenario {
                 per_row,
             )?;
             if let Some(p) = sim.camera_period {
-                cap("sim.camera_period", "camera frames", d / p, 1e8)?;
-                if p >= d {
-                    return Err(invalid(
-                        "sim.camera_period",
-                        format!(
-                            "{p} s is not less than sim.duration = {d} s: only the frame at \
-                             t = 0 would arrive, and the servo would run blind after it"
-                        ),
-                    ));
-                }
+                camera_period_fits(p, d)?;
             }
         }
         if let Some(e) = &self.experiment {
@@ -495,11 +486,25 @@ impl Scenario {
     }
 }
 
-/// Refuses `n` above `limit`, naming both.
+/// A sampled camera period: at most 1e8 frames, and shorter than the run (else only the frame
+/// at t = 0 arrives).
+fn camera_period_fits(p: f64, duration: f64) -> Result<(), ScenarioError> {
+    cap("sim.camera_period", "camera frames", duration / p, 1e8)?;
+    if p < duration {
+        return Ok(());
+    }
+    let why = "only the frame at t = 0 would arrive, and the servo would run blind after it";
+    Err(invalid(
+        "sim.camera_period",
+        format!("{p} s is not less than sim.duration = {duration} s: {why}"),
+    ))
+}
+
 /// The most rows a run may write (streamed to disk, about 8 GB of CSV); a run that keeps its
 /// rows in memory may hold fewer ([`crate::sim::log::MAX_ROWS_IN_MEMORY`]).
 pub const MAX_ROWS: f64 = 2e7;
 
+/// Refuses `n` above `limit`, naming both.
 fn cap(key: &str, what: &str, n: f64, limit: f64) -> Result<(), ScenarioError> {
     match too_many(what, n, limit) {
         Some(why) => Err(invalid(key, why)),
