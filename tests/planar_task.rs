@@ -13,6 +13,17 @@ use iivs::task::{
 use iivs::{Data, Model};
 use nalgebra::{Matrix2, Vector2, Vector3};
 
+/// Every URDF in robots/, sorted.
+fn robot_urdfs() -> Vec<std::path::PathBuf> {
+    let mut robots: Vec<_> = std::fs::read_dir(common::repo_path("robots"))
+        .unwrap()
+        .map(|e| e.unwrap().path())
+        .filter(|p| p.extension().is_some_and(|x| x == "urdf"))
+        .collect();
+    robots.sort();
+    robots
+}
+
 fn model(name: &str) -> Model {
     Model::from_urdf_file(robot_path(name)).unwrap()
 }
@@ -483,12 +494,7 @@ fn inverse_kinematics_round_trip() {
 #[test]
 fn inverse_kinematics_on_every_planar_pair_of_every_robot() {
     let mut rng = Lcg(18);
-    let mut robots: Vec<_> = std::fs::read_dir(common::repo_path("robots"))
-        .unwrap()
-        .map(|e| e.unwrap().path())
-        .filter(|p| p.extension().is_some_and(|x| x == "urdf"))
-        .collect();
-    robots.sort();
+    let robots = robot_urdfs();
     let mut solved = 0;
     for path in robots {
         let m = Model::from_urdf_file(&path).unwrap();
@@ -1119,12 +1125,7 @@ fn kinematics_kept_per_q_match_a_full_evaluation() {
 /// (only, if at all, for the motion over the ranges or the Jacobian's rank).
 #[test]
 fn pair_candidates_are_the_task_axis_conditions() {
-    let mut robots: Vec<_> = std::fs::read_dir(common::repo_path("robots"))
-        .unwrap()
-        .map(|e| e.unwrap().path())
-        .filter(|p| p.extension().is_some_and(|x| x == "urdf"))
-        .collect();
-    robots.sort();
+    let robots = robot_urdfs();
     let (mut kept, mut left_out) = (0, 0);
     for path in robots {
         let m = Model::from_urdf_file(&path).unwrap();
