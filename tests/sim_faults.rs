@@ -100,6 +100,25 @@ fn bad_scenarios_are_rejected_naming_the_key_and_reason() {
 }
 
 #[test]
+fn non_finite_initial_overrides_and_rho_k_are_refused_at_validation() {
+    // Before: accepted, and the run "diverged" at t = 0 with no row.
+    for key in ["ystar_c", "y_cf", "ystar_cf", "y_m"] {
+        for v in ["[nan, 0.0]", "[0.0, inf]"] {
+            let set = format!("initial.{key}={v}");
+            let e = parse(&[&set]).expect_err(&set);
+            assert!(
+                e.contains(&format!("initial.{key}")) && e.contains("finite"),
+                "{set}: {e}"
+            );
+        }
+    }
+    assert!(parse(&["initial.ystar_c=[0.0, 0.04]"]).is_ok());
+    // The same for rho's k of (70), which was only required to be >= 0.
+    let e = parse(&["robust.rho.k=inf"]).expect_err("k = inf");
+    assert!(e.contains("robust.rho.k") && e.contains("finite"), "{e}");
+}
+
+#[test]
 fn a_locked_joint_outside_its_limits_is_rejected() {
     // The Zebra Zero (built in): J2/J3 active, J1 locked beyond its +-3.14 limit.
     rejected(

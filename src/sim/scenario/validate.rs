@@ -22,6 +22,7 @@ impl Scenario {
         self.validate_camera()?;
         self.validate_reference()?;
         self.validate_robot()?;
+        self.validate_initial()?;
         if let Some(e) = &self.experiment {
             e.validate(self)?;
         }
@@ -238,9 +239,7 @@ impl Scenario {
         match &self.robust.rho {
             RhoSection::Paper70 { m_bar, k } => {
                 positive("robust.rho.m_bar", *m_bar)?;
-                if !(*k >= 0.0) {
-                    return Err(invalid("robust.rho.k", "must be >= 0"));
-                }
+                non_negative("robust.rho.k", *k)?;
             }
             RhoSection::NormBounds {
                 m_max,
@@ -429,6 +428,22 @@ impl Scenario {
         )?;
         for (j, q) in &self.robot.locked {
             finite(&format!("robot.locked.{j}"), &[*q])?;
+        }
+        Ok(())
+    }
+
+    /// `[initial]`: every override finite (a NaN start would only end the run at t = 0).
+    fn validate_initial(&self) -> Result<(), ScenarioError> {
+        let i = &self.initial;
+        for (key, v) in [
+            ("initial.ystar_c", i.ystar_c),
+            ("initial.y_cf", i.y_cf),
+            ("initial.ystar_cf", i.ystar_cf),
+            ("initial.y_m", i.y_m),
+        ] {
+            if let Some(v) = v {
+                finite(key, &v)?;
+            }
         }
         Ok(())
     }
