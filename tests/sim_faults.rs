@@ -184,14 +184,25 @@ fn a_singular_jacobian_stops_the_run_and_keeps_the_rows() {
     assert_eq!(s.status, Status::Singular, "{:?}", s.message);
     let at = s.singular.as_ref().expect("summary.singular is set");
     assert!(at.value < 1e-3 && at.value >= 0.0, "{}", at.value);
-    assert!(at.t > 0.0 && at.t < 20.0 && (at.t - s.t_end).abs() < 1e-12);
     assert!(at.q[1].abs() < 0.1, "stretched out: {:?}", at.q);
     assert_eq!(s.rows, o.records.len());
     assert!(s.rows > 1, "the rows before the singularity are kept");
     let t = o.records.column("t").unwrap();
     assert!(t.iter().all(|&ti| ti <= at.t));
+    // The singular q was met by the integrator after the last row (at 100 rows/s): its time is
+    // reported with it, not the last row's, where the arm was elsewhere.
+    let q2 = o.records.column("q2").unwrap();
+    let last = *q2.last().unwrap();
+    assert!((last - at.q[1]).abs() > 1e-3, "row {last} vs {:?}", at.q);
+    assert!(
+        at.t > s.t_end && at.t < s.t_end + 0.01,
+        "singular at {} s, last row at {} s",
+        at.t,
+        s.t_end
+    );
     let msg = s.message.as_deref().unwrap();
     assert!(msg.contains("singular Jacobian"), "{msg}");
+    assert!(msg.starts_with(&format!("t = {:.4} s: ", at.t)), "{msg}");
 }
 
 #[test]

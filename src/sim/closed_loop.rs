@@ -186,6 +186,9 @@ pub enum LoopError {
         q: [f64; 2],
         value: f64,
         threshold: f64,
+        /// The time of the evaluation that met it, when the driver knows it (see
+        /// [`LoopError::at`]): the time of `q`, which may lie after the last output row.
+        t: Option<f64>,
     },
     #[error("non-finite state")]
     NonFinite,
@@ -233,9 +236,32 @@ impl From<TaskError> for LoopError {
                 q,
                 value,
                 threshold,
+                t: None,
             },
             TaskError::NonFinite(_) => LoopError::NonFinite,
             other => LoopError::Task(other),
+        }
+    }
+}
+
+impl LoopError {
+    /// The error as met by an evaluation at time `t`: a singular configuration keeps the time
+    /// of its `q` (an integrator's evaluation between two output rows), other errors are
+    /// unchanged.
+    pub fn at(self, t: f64) -> Self {
+        match self {
+            LoopError::Singular {
+                q,
+                value,
+                threshold,
+                t: None,
+            } => LoopError::Singular {
+                q,
+                value,
+                threshold,
+                t: Some(t),
+            },
+            other => other,
         }
     }
 }

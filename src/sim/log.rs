@@ -69,7 +69,8 @@ impl std::fmt::Display for Verdict {
     }
 }
 
-/// Where a singular run stopped.
+/// Where a singular run stopped: the configuration `q` that was met, with its time `t` (in
+/// the continuous mode an integrator's evaluation, which may lie after the last output row).
 #[derive(Clone, Debug, Serialize)]
 pub struct SingularAt {
     pub t: f64,
@@ -415,8 +416,14 @@ impl<'a> RunLog<'a> {
         self.status == Status::Completed
     }
 
-    /// Ends the run on a fault at time `t`.
+    /// Ends the run on a fault at time `t` (the last output row's in the continuous mode; a
+    /// singular configuration met by an evaluation after it is reported at that evaluation's
+    /// time, the time of its `q`).
     pub fn fail(&mut self, e: &LoopError, t: f64) {
+        let t = match e {
+            LoopError::Singular { t: Some(at), .. } => *at,
+            _ => t,
+        };
         self.message = Some(format!("t = {} s: {e}", Seconds(t)));
         self.status = match e {
             LoopError::Singular { q, value, .. } => {

@@ -149,11 +149,12 @@ impl Continuous {
         let leave = self.fall_back;
         let mut f = |t: f64, z: &[f64], dz: &mut [f64]| {
             guard.check(t)?;
-            if sliding {
+            let r = if sliding {
                 lp.sliding_derivatives(t, z, dz, leave)
             } else {
                 lp.derivatives(t, z, dz)
-            }
+            };
+            r.map_err(|e| e.at(t))
         };
         self.method.advance_to(t_out, &mut self.z, &mut f)?;
         self.t = t_out;
