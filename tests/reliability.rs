@@ -285,6 +285,16 @@ fn the_output_directory_is_checked_first_and_holds_one_run() {
     std::fs::write(out.join("fig1.png"), "old").unwrap();
     std::fs::write(out.join("animation.gif"), "old").unwrap();
     std::fs::write(out.join(".trajectory.csv.partial-1"), "old").unwrap();
+    // Files that are not a run's are the user's: they stay (fig*.png once matched these).
+    let theirs = [
+        "figure_overview.png",
+        "fig.png",
+        "notes.txt",
+        ".notes.partial-3",
+    ];
+    for name in theirs {
+        std::fs::write(out.join(name), "mine").unwrap();
+    }
     let o = iivs()
         .args([
             "simulate",
@@ -303,7 +313,10 @@ fn the_output_directory_is_checked_first_and_holds_one_run() {
         .map(|e| e.unwrap().file_name().to_string_lossy().into_owned())
         .collect();
     names.sort();
-    assert_eq!(names, ["scenario.toml", "summary.json", "trajectory.csv"]);
+    let mut expected = ["scenario.toml", "summary.json", "trajectory.csv"].to_vec();
+    expected.extend(theirs);
+    expected.sort();
+    assert_eq!(names, expected);
     // A scenario name is a folder name, never a path.
     for bad in ["../../x", "/abs", "a/b", ".hidden", ""] {
         let e = scenario(&[&format!("name=\"{bad}\"")]).unwrap_err();

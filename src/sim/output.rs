@@ -14,20 +14,35 @@ fn at(path: &Path, e: std::io::Error) -> std::io::Error {
     std::io::Error::new(e.kind(), format!("{}: {e}", path.display()))
 }
 
-/// Whether a file name is one a run writes (its data, its scenario, its figures and animation,
-/// their temporary names).
+/// The files a run writes into its directory: its data, its scenario, the figures of either
+/// set-up (Figs. 1-2 or 3-5) and the animation.
+pub const RUN_FILES: [&str; 9] = [
+    "trajectory.csv",
+    "summary.json",
+    "scenario.toml",
+    "fig1.png",
+    "fig2.png",
+    "fig3.png",
+    "fig4.png",
+    "fig5.png",
+    "animation.gif",
+];
+
+/// Whether a file name is one a run writes ([`RUN_FILES`]) or the temporary name of one
+/// (`.NAME.partial-PID`): nothing else in the directory is the run's to remove.
 fn is_run_file(name: &str) -> bool {
-    name == "trajectory.csv"
-        || name == "summary.json"
-        || name == "scenario.toml"
-        || name == "animation.gif"
-        || (name.starts_with("fig") && name.ends_with(".png"))
-        || (name.starts_with('.') && name.contains(".partial-"))
+    let temporary = |f: &&str| {
+        name.strip_prefix('.')
+            .and_then(|n| n.strip_prefix(*f))
+            .is_some_and(|rest| rest.starts_with(".partial-"))
+    };
+    RUN_FILES.contains(&name) || RUN_FILES.iter().any(temporary)
 }
 
 /// Makes `dir` ready for a run before it starts: created if missing, a directory, writable
-/// (a probe file is written and removed), and cleared of an earlier run's files (so that a
-/// directory never mixes two runs). Returns the names removed. Errors name the path.
+/// (a probe file is written and removed), and cleared of an earlier run's files
+/// ([`RUN_FILES`] and their temporary names, so that a directory never mixes two runs; other
+/// files are left alone). Returns the names removed. Errors name the path.
 pub fn prepare_run_dir(dir: &Path) -> std::io::Result<Vec<String>> {
     crate::files::create_dir(dir).map_err(|e| at(dir, e))?;
     let probe = dir.join(format!(".iivs-probe-{}", std::process::id()));
