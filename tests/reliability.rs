@@ -279,6 +279,26 @@ fn the_output_directory_is_checked_first_and_holds_one_run() {
         started.elapsed() < Duration::from_secs(5),
         "it simulated first"
     );
+    // A directory where the run writes one of its files: refused before simulating too (the
+    // rows of a whole run were lost at the end, when trajectory.csv could not be renamed).
+    for name in ["trajectory.csv", "summary.json", "fig2.png"] {
+        let out = dir.join(format!("taken_{name}"));
+        std::fs::create_dir_all(out.join(name)).unwrap();
+        let started = Instant::now();
+        let o = iivs()
+            .args(["simulate", "--set", "sim.duration=20", "--out"])
+            .arg(&out)
+            .output()
+            .unwrap();
+        let err = String::from_utf8_lossy(&o.stderr);
+        assert_eq!(o.status.code(), Some(1), "{err}");
+        assert!(
+            err.contains(&out.join(name).display().to_string()) && err.contains("not a file"),
+            "{err}"
+        );
+        assert!(o.stdout.is_empty(), "it simulated first");
+        assert!(started.elapsed() < Duration::from_secs(5));
+    }
     // An earlier run's figures do not stay beside a new run's data.
     let out = dir.join("run");
     std::fs::create_dir_all(&out).unwrap();

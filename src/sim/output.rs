@@ -39,12 +39,27 @@ fn is_run_file(name: &str) -> bool {
     RUN_FILES.contains(&name) || RUN_FILES.iter().any(temporary)
 }
 
+/// Refuses a directory where one of [`RUN_FILES`] is taken by something that is not a file (a
+/// directory, say): the run would fail on it only after simulating, when it writes there.
+fn check_run_names(dir: &Path) -> std::io::Result<()> {
+    for name in RUN_FILES {
+        let p = dir.join(name);
+        if p.exists() && !p.is_file() {
+            let why = format!("not a file, where the run writes its {name}: move it away");
+            return Err(at(&p, std::io::Error::other(why)));
+        }
+    }
+    Ok(())
+}
+
 /// Makes `dir` ready for a run before it starts: created if missing, a directory, writable
-/// (a probe file is written and removed), and cleared of an earlier run's files
+/// (a probe file is written and removed), none of [`RUN_FILES`] taken by a directory, and
+/// cleared of an earlier run's files
 /// ([`RUN_FILES`] and their temporary names, so that a directory never mixes two runs; other
 /// files are left alone). Returns the names removed. Errors name the path.
 pub fn prepare_run_dir(dir: &Path) -> std::io::Result<Vec<String>> {
     crate::files::create_dir(dir).map_err(|e| at(dir, e))?;
+    check_run_names(dir)?;
     let probe = dir.join(format!(".iivs-probe-{}", std::process::id()));
     std::fs::write(&probe, b"").map_err(|e| at(dir, e))?;
     std::fs::remove_file(&probe).map_err(|e| at(&probe, e))?;
