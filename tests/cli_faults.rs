@@ -292,6 +292,37 @@ fn a_closed_pipe_ends_every_command_quietly() {
     }
 }
 
+/// A stderr that cannot be written (`2>&1 | head -1` once the reader is gone, or a full
+/// device, here /dev/full) loses the messages but not the exit code, nor what goes to stdout:
+/// `eprintln!` panicked there (exit code 101, and `bench` lost its report).
+#[test]
+#[cfg(target_os = "linux")]
+fn an_unwritable_stderr_loses_only_the_messages() {
+    let full = || {
+        std::fs::OpenOptions::new()
+            .write(true)
+            .open("/dev/full")
+            .unwrap()
+    };
+    let root = env!("CARGO_MANIFEST_DIR");
+    let two_link = format!("{root}/robots/two_link_planar.urdf");
+    let refused = iivs()
+        .args(["simulate", "--set", "sim.duration=-1"])
+        .stderr(full())
+        .output()
+        .unwrap();
+    assert_eq!(refused.status.code(), Some(1));
+    assert!(refused.stdout.is_empty());
+    let bench = iivs()
+        .args(["bench", two_link.as_str(), "--iters", "2", "--reps", "1"])
+        .stderr(full())
+        .output()
+        .unwrap();
+    assert_eq!(bench.status.code(), Some(0));
+    let report = String::from_utf8_lossy(&bench.stdout);
+    assert!(report.contains("rnea"), "{report}");
+}
+
 /// Flags that make no sense are refused, not silently reinterpreted.
 #[test]
 fn nonsensical_flags_are_refused_with_their_reason() {

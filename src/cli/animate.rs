@@ -73,7 +73,7 @@ pub(super) fn animate(
     };
     let done = animate_run(dir, opts, if tty { Some(&progress) } else { None });
     if shown.get() {
-        eprintln!();
+        super::note("\n");
     }
     let done = done?;
     let r = &done.report;

@@ -67,8 +67,8 @@ pub fn run(args: Args) -> CliResult {
         args.only.as_deref(),
     )?;
     let cpu = &report.cpu;
-    eprintln!(
-        "iivs bench: CPU {} (SIMD: {}); this binary uses {}",
+    super::note(&format!(
+        "iivs bench: CPU {} (SIMD: {}); this binary uses {}\n",
         if cpu.model.is_empty() {
             "unknown"
         } else {
@@ -76,7 +76,7 @@ pub fn run(args: Args) -> CliResult {
         },
         cpu.simd.join(" "),
         cpu.compiled_for.join(" ")
-    );
+    ));
     super::emit(&format!("{}\n", serde_json::to_string(&report)?))?;
     Ok(())
 }

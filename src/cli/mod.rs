@@ -68,14 +68,14 @@ pub fn run() -> i32 {
         Ok(()) => 0,
         Err(e) => {
             let top = e.to_string();
-            eprintln!("iivs: error: {top}");
+            note(&format!("iivs: error: {top}\n"));
             // A cause already spelled out in the message above is not repeated.
             let mut shown = top;
             let mut source = e.source();
             while let Some(s) = source {
                 let text = s.to_string();
                 if !shown.contains(&text) {
-                    eprintln!("  caused by: {text}");
+                    note(&format!("  caused by: {text}\n"));
                     shown.push_str(&text);
                 }
                 source = s.source();
@@ -94,6 +94,14 @@ pub fn emit(text: &str) -> std::io::Result<()> {
         Err(e) if e.kind() == std::io::ErrorKind::BrokenPipe => Ok(()),
         other => other,
     }
+}
+
+/// Writes `text` to stderr. A stderr that cannot take it (a closed pipe, a full device) loses
+/// the text, nothing else: `eprint!` panics there, which turned exit code 1 into 101 and lost
+/// `iivs bench`'s report.
+pub(crate) fn note(text: &str) {
+    use std::io::Write;
+    let _ = std::io::stderr().lock().write_all(text.as_bytes());
 }
 
 /// The CLI's error type: any library error, with context.
@@ -128,10 +136,10 @@ pub(crate) fn draw_progress(f: f64) {
 pub(crate) fn draw_progress_with(f: f64, detail: &str) {
     let width = 40;
     let n = ((f.clamp(0.0, 1.0)) * width as f64) as usize;
-    eprint!(
+    note(&format!(
         "\r  [{}{}] {:5.1}%{detail}",
         "#".repeat(n),
         " ".repeat(width - n),
         100.0 * f
-    );
+    ));
 }

@@ -70,7 +70,7 @@ pub fn run(args: Args) -> CliResult {
     let outcome = sim::simulate_with(&scenario, &control, rows)?;
     if shown.get() {
         super::draw_progress(1.0);
-        eprintln!();
+        super::note("\n");
     }
     // The data first, the figures last: a figure that cannot be drawn loses no results.
     let csv = stream.finish()?;

@@ -249,7 +249,7 @@ impl Progress {
 
     fn finish(&self) {
         if self.on && self.last.lock().is_ok_and(|l| l.is_some()) {
-            eprintln!();
+            super::note("\n");
         }
     }
 }
