@@ -102,6 +102,58 @@ fn inspect_on_a_bad_urdf_names_the_file_and_the_element() {
     failed_cleanly(&o, &["broken.urdf", "link 'link2'", "mass"]);
 }
 
+/// The states of a samples file are the ones computed at, to the last bit: serde_json's default
+/// float parser was off by one unit in the last place for about one number in ten (here
+/// -1.8996425044239098 read as ...096). A prismatic joint along x puts the link at x = q
+/// exactly, so the reported position is the q that was used.
+#[test]
+fn dynamics_reads_every_state_exactly() {
+    let d = tmp("exact");
+    let urdf = d.join("slider.urdf");
+    std::fs::write(
+        &urdf,
+        r#"<robot name="slider"><link name="base"/><link name="carriage">
+        <inertial><mass value="1"/><inertia ixx="1" iyy="1" izz="1" ixy="0" ixz="0" iyz="0"/></inertial></link>
+        <joint name="x" type="prismatic"><parent link="base"/><child link="carriage"/>
+        <axis xyz="1 0 0"/><limit lower="-10" upper="10" effort="1" velocity="1"/></joint></robot>"#,
+    )
+    .unwrap();
+    let given = [
+        "-1.8996425044239098",
+        "-0.9923823638120373",
+        "0.1",
+        "2.718281828459045",
+    ];
+    let q = given.map(|x| format!("[{x}]")).join(", ");
+    let zeros = vec!["[0]"; given.len()].join(", ");
+    let samples = d.join("samples.json");
+    std::fs::write(
+        &samples,
+        format!(r#"{{"joints": ["x"], "q": [{q}], "v": [{zeros}], "a": [{zeros}]}}"#),
+    )
+    .unwrap();
+    let o = iivs()
+        .arg("dynamics")
+        .arg(&urdf)
+        .arg("--samples")
+        .arg(&samples)
+        .output()
+        .unwrap();
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    let text = String::from_utf8(o.stdout).unwrap();
+    // The first number after each "position": [ , read by the standard library's exact parser.
+    let reported: Vec<f64> = text
+        .split("\"position\": [")
+        .skip(1)
+        .map(|rest| {
+            let first = rest.split(',').next().unwrap();
+            first.trim().parse().unwrap()
+        })
+        .collect();
+    let exact: Vec<f64> = given.iter().map(|x| x.parse().unwrap()).collect();
+    assert_eq!(reported, exact);
+}
+
 #[test]
 fn a_closed_stdout_is_a_quiet_exit() {
     // Enough output (several pipe buffers) that the writer must meet the closed pipe.
