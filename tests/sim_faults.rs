@@ -118,6 +118,37 @@ fn non_finite_initial_overrides_and_rho_k_are_refused_at_validation() {
     assert!(e.contains("robust.rho.k") && e.contains("finite"), "{e}");
 }
 
+/// Settings only the sampled driver reads are refused where they would be ignored.
+#[test]
+fn sampled_mode_settings_are_refused_where_they_would_be_ignored() {
+    // The continuous mode: a camera period there changed nothing (the same run bit for bit).
+    let e = parse(&["sim.camera_period=0.5"]).expect_err("continuous");
+    assert!(
+        e.contains("sim.camera_period") && e.contains("continuous"),
+        "{e}"
+    );
+    let sampled = ["sim.mode=\"sampled\"", "robust.smoothing=\"implicit\""];
+    assert!(parse(&[sampled[0], sampled[1], "sim.camera_period=0.01"]).is_ok());
+    // The experiment has its own periods.
+    let text = std::fs::read_to_string(concat!(
+        env!("CARGO_MANIFEST_DIR"),
+        "/scenarios/zebra_zero_section6.toml"
+    ))
+    .unwrap();
+    let experiment = |sets: &[&str]| {
+        let sets: Vec<String> = sets.iter().map(|s| s.to_string()).collect();
+        Scenario::parse(&text, "section6", &sets).map_err(|e| e.to_string())
+    };
+    assert!(experiment(&[]).is_ok());
+    for (set, key) in [
+        ("sim.mode=\"sampled\"", "sim.mode"),
+        ("sim.camera_period=0.01", "sim.camera_period"),
+    ] {
+        let e = experiment(&[set]).expect_err(set);
+        assert!(e.contains(key) && e.contains("[experiment]"), "{set}: {e}");
+    }
+}
+
 #[test]
 fn a_locked_joint_outside_its_limits_is_rejected() {
     // The Zebra Zero (built in): J2/J3 active, J1 locked beyond its +-3.14 limit.

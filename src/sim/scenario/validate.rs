@@ -26,7 +26,35 @@ impl Scenario {
         if let Some(e) = &self.experiment {
             e.validate(self)?;
         }
+        self.validate_sampled_keys()?;
         self.validate_faults()
+    }
+
+    /// Settings of the sampled driver that another run would ignore: `sim.camera_period` outside
+    /// the sampled mode, `sim.mode = "sampled"` with an `[experiment]` (which has its own
+    /// periods). Refused, as camera faults are, rather than silently without effect.
+    fn validate_sampled_keys(&self) -> Result<(), ScenarioError> {
+        let experiment = self.experiment.is_some();
+        if experiment && self.sim.mode.is_sampled() {
+            return Err(invalid(
+                "sim.mode",
+                "\"sampled\" does not apply to the [experiment] set-up, which runs at its own \
+                 periods (experiment.visual_period, experiment.servo_period, \
+                 experiment.frame_rate) and would ignore it",
+            ));
+        }
+        if self.sim.camera_period.is_some() && (experiment || !self.sim.mode.is_sampled()) {
+            let run = if experiment {
+                "the [experiment] set-up (its camera runs at experiment.frame_rate)"
+            } else {
+                "the continuous mode (its controller sees the camera at every evaluation)"
+            };
+            return Err(invalid(
+                "sim.camera_period",
+                format!("is the frame period of the sampled mode (sim.mode = \"sampled\"), not of {run}, which would ignore it"),
+            ));
+        }
+        Ok(())
     }
 
     /// `[sim]`: durations, rates, tolerances and steps > 0.
