@@ -149,6 +149,42 @@ fn sampled_mode_settings_are_refused_where_they_would_be_ignored() {
     }
 }
 
+/// A torque-driven plant with a massless moving body has no forward dynamics: refused before
+/// the run, naming the URDF key (it ended "diverged: step size ... no step meets the
+/// tolerances" at t = 0). The velocity-controlled arm does not need the masses.
+#[test]
+fn a_massless_plant_body_is_refused_for_torque_control() {
+    let urdf = std::fs::read_to_string(concat!(
+        env!("CARGO_MANIFEST_DIR"),
+        "/robots/two_link_planar.urdf"
+    ))
+    .unwrap();
+    let (start, end) = (urdf.find("<link name=\"link2\">").unwrap(), urdf.len());
+    let link2 = &urdf[start..end];
+    let (a, b) = (
+        link2.find("<inertial>").unwrap(),
+        link2.find("</inertial>").unwrap(),
+    );
+    let massless = format!(
+        "{}{}{}",
+        &urdf[..start],
+        &link2[..a],
+        &link2[b + "</inertial>".len()..]
+    );
+    let dir = std::env::temp_dir().join(format!("iivs_massless_{}", std::process::id()));
+    std::fs::create_dir_all(&dir).unwrap();
+    let path = dir.join("massless.urdf");
+    std::fs::write(&path, massless).unwrap();
+    let set = format!("robot.plant_urdf=\"{}\"", path.display());
+    rejected(
+        &[&set, "sim.duration=1"],
+        &["robot.plant_urdf", "singular", "no mass"],
+    );
+    let kinematic = run(&[&set, "sim.duration=1", "servo.form=\"kinematic\""]);
+    assert_eq!(kinematic.summary.status, Status::Completed);
+    std::fs::remove_dir_all(&dir).unwrap();
+}
+
 #[test]
 fn a_locked_joint_outside_its_limits_is_rejected() {
     // The Zebra Zero (built in): J2/J3 active, J1 locked beyond its +-3.14 limit.

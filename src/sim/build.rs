@@ -478,12 +478,46 @@ impl ClosedLoop {
         Ok(q0)
     }
 
+    /// Refuses a torque-driven plant whose inertia M of the active joints is singular at the
+    /// start (a massless body, say): its forward dynamics are undefined, and the run would only
+    /// end "diverged" on its first step. The velocity-controlled plants (`servo.form =
+    /// "kinematic"`, the experiment with its rotor inertia) are not concerned.
+    fn check_plant_inertia(
+        &mut self,
+        s: &Scenario,
+        q0: &Vector2<f64>,
+    ) -> Result<(), ScenarioError> {
+        if s.experiment.is_some() || s.servo.form == ServoForm::Kinematic {
+            return Ok(());
+        }
+        let key = if s.robot.plant_urdf.is_some() {
+            "robot.plant_urdf"
+        } else {
+            "robot.urdf"
+        };
+        // A start the task cannot evaluate (singular) is refused by the checks that follow.
+        let Ok((lo, hi)) = self.plant.joint_inertia_eigs(q0) else {
+            return Ok(());
+        };
+        if lo > 1e-12 * hi && lo > 0.0 {
+            return Ok(());
+        }
+        Err(invalid(
+            key,
+            format!(
+                "the plant's inertia matrix of {} and {} is singular at the start (eigenvalues {lo:.3e}, {hi:.3e}): a body they move has no mass or inertia (see the URDF's warnings), so the torques cannot move it",
+                s.robot.active_joints[0], s.robot.active_joints[1]
+            ),
+        ))
+    }
+
     /// The initial state of design.md: the controller reset on the first reading (y*_c(0) =
     /// r(0); filters at the steady state of their inputs; y_m(0) = y(0); theta-hat(0)), with
     /// the scenario's `[initial]` overrides.
     pub fn initial_state(&mut self, s: &Scenario) -> Result<[f64; STATE_DIM], ScenarioError> {
         let q0 = self.start_configuration(s)?;
         self.warn_if_near_singular(s, &q0);
+        self.check_plant_inertia(s, &q0)?;
         if s.robot.position_limits == PositionLimits::EndStop {
             self.plant.end_stop = Some(EndStop::new(&self.plant));
         }

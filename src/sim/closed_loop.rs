@@ -522,6 +522,15 @@ impl Plant {
         })
     }
 
+    /// The smallest and largest eigenvalues of the plant's joint-space inertia M of the active
+    /// joints at q.
+    pub fn joint_inertia_eigs(&mut self, q: &Vector2<f64>) -> Result<(f64, f64), LoopError> {
+        let st = self.task.evaluate(&mut self.ws, q, &Vector2::zeros())?;
+        self.at = None;
+        let e = nalgebra::SymmetricEigen::new(st.m).eigenvalues;
+        Ok((e.min(), e.max()))
+    }
+
     /// The smallest eigenvalue of the plant's task inertia H at q (at rest).
     pub fn task_inertia_min_eig(&mut self, q: &Vector2<f64>) -> Result<f64, LoopError> {
         let st = self.task.evaluate(&mut self.ws, q, &Vector2::zeros())?;
