@@ -147,6 +147,25 @@ fn sharded_cli_runs_merge_to_the_unsharded_sweep_and_merge_names_what_is_missing
     let whole = without_wall(&dir.join("whole/sweep.csv"));
     assert_eq!(whole.len(), 7);
     assert_eq!(without_wall(&dir.join("merged/sweep.csv")), whole);
+    // Merging into one of the shards is refused, and leaves that shard as it was.
+    let s1 = std::fs::read_to_string(dir.join("s1/sweep.json")).unwrap();
+    let mut c = iivs();
+    c.args(["sweep-merge", "--no-figure", "--out"])
+        .arg(dir.join("s1/../s1"));
+    for s in ["s1", "s2", "s3", "s4"] {
+        c.arg(dir.join(s));
+    }
+    let o = c.output().unwrap();
+    let err = String::from_utf8_lossy(&o.stderr);
+    assert_eq!(o.status.code(), Some(1), "{err}");
+    assert!(
+        err.contains("is the shard folder") && err.contains("s1"),
+        "{err}"
+    );
+    assert_eq!(
+        std::fs::read_to_string(dir.join("s1/sweep.json")).unwrap(),
+        s1
+    );
     // A missing shard and an unfinished one are named.
     let o = merge(&["s1", "s2", "s4"]);
     let err = String::from_utf8_lossy(&o.stderr);

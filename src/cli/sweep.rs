@@ -193,6 +193,7 @@ fn report(m: &SweepManifest, written: &[PathBuf], cancelled: bool) -> CliResult 
 }
 
 pub fn run_merge(args: MergeArgs) -> CliResult {
+    out_is_no_shard(&args.out, &args.shards)?;
     let (manifest, csv, count) = merge::merge_dirs(&args.shards)?;
     iivs::files::create_dir(&args.out).map_err(|e| format!("{}: {e}", args.out.display()))?;
     let spec = manifest.spec.clone();
@@ -209,6 +210,25 @@ pub fn run_merge(args: MergeArgs) -> CliResult {
     let figure = (!args.no_figure).then_some((rows.as_slice(), title.as_str()));
     let written = write_sweep(&args.out, &manifest, &csv, &spec, figure)?;
     report(&manifest, &written, false)
+}
+
+/// Refuses an `--out` that is one of the shard folders: the merged sweep.json and sweep.csv
+/// would replace that shard's, and the shards could not be merged again.
+fn out_is_no_shard(out: &Path, shards: &[PathBuf]) -> Result<(), String> {
+    let Ok(out_real) = std::fs::canonicalize(out) else {
+        return Ok(()); // not there yet: no shard is there either
+    };
+    match shards
+        .iter()
+        .find(|s| std::fs::canonicalize(s).is_ok_and(|r| r == out_real))
+    {
+        Some(s) => Err(format!(
+            "--out {} is the shard folder {}: the merged files would replace that shard's; give another folder",
+            out.display(),
+            s.display()
+        )),
+        None => Ok(()),
+    }
 }
 
 /// A progress bar with an ETA on a terminal, redrawn at most every 200 ms.
