@@ -656,7 +656,9 @@ pub struct FaultSection {
     /// Probability that a frame is dropped.
     #[serde(default)]
     pub drop_probability: f64,
-    /// Blackouts [start, end] (s) during which no frame arrives.
+    /// Blackouts `[start, end]` (s): the frames due at times t with start <= t < end are lost
+    /// (half-open, so `[0.5, 1.0]` and `[1.0, 1.5]` lose the frame at 1.0 once, and an empty
+    /// `[t, t]` none).
     #[serde(default)]
     pub blackouts: Vec<[f64; 2]>,
     /// Times at which the measurement is NaN (a failed centroid): each NaNs the first frame
