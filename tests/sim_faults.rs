@@ -575,3 +575,33 @@ fn camera_faults_outside_the_sampled_mode_are_refused_not_ignored() {
         assert!(parse(&sampled).is_ok(), "{fault}");
     }
 }
+
+/// A `robot.plant_urdf`'s own load warnings reach the run's warnings, named by its key (only
+/// robot.urdf's did).
+#[test]
+fn a_plant_urdf_s_warnings_are_reported_under_its_key() {
+    let urdf = std::fs::read_to_string(concat!(
+        env!("CARGO_MANIFEST_DIR"),
+        "/robots/two_link_planar.urdf"
+    ))
+    .unwrap();
+    let limit = "<limit lower=\"-3.141592653589793\" upper=\"3.141592653589793\" effort=\"100\" velocity=\"10\"/>";
+    let at = urdf.rfind(limit).unwrap();
+    let unlimited = format!("{}{}", &urdf[..at], &urdf[at + limit.len()..]);
+    let dir = std::env::temp_dir().join(format!("iivs_plant_warn_{}", std::process::id()));
+    std::fs::create_dir_all(&dir).unwrap();
+    let path = dir.join("no_limit.urdf");
+    std::fs::write(&path, unlimited).unwrap();
+    let set = format!("robot.plant_urdf=\"{}\"", path.display());
+    let o = run(&[&set, "sim.duration=0.1"]);
+    assert_eq!(o.summary.status, Status::Completed);
+    let w = &o.summary.warnings;
+    assert!(
+        w.iter().any(|w| w.starts_with("robot.plant_urdf:")
+            && w.contains("'joint2'")
+            && w.contains("no <limit>")),
+        "{w:?}"
+    );
+    assert!(!w.iter().any(|w| w.starts_with("robot.urdf:")), "{w:?}");
+    std::fs::remove_dir_all(&dir).unwrap();
+}

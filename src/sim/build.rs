@@ -437,11 +437,17 @@ impl ClosedLoop {
             controller,
         );
         lp.files = files;
-        lp.warnings = model
+        let mut warnings: Vec<String> = model
             .warnings
             .iter()
             .map(|w| format!("robot.urdf: {w}"))
             .collect();
+        if s.robot.plant_urdf.is_some() {
+            // A URDF of its own: its warnings are not robot.urdf's.
+            let plant = plant_model.warnings.iter();
+            warnings.extend(plant.map(|w| format!("robot.plant_urdf: {w}")));
+        }
+        lp.warnings = warnings;
         Ok(lp)
     }
 
