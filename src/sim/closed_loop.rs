@@ -181,7 +181,7 @@ pub struct Signals {
 /// Why a derivative could not be evaluated.
 #[derive(Debug, Clone, thiserror::Error)]
 pub enum LoopError {
-    #[error("singular Jacobian at q = {q:?}: {value:.3e} below the threshold {threshold:.1e} (robot.singularity_threshold)")]
+    #[error("singular Jacobian at q = {q:?}: {} (robot.singularity_threshold)", crate::task::below(*value, *threshold))]
     Singular {
         q: [f64; 2],
         value: f64,

@@ -25,6 +25,15 @@ pub use planar::{
     PlanarTask, PlanarTaskSpec, PlanarTolerances, SingularityMeasure, TaskPlane, TaskState,
     TaskWorkspace,
 };
+/// "V below the threshold T", with as many digits (three at least) as it takes for V and T to
+/// read differently: 9.9996e-4 against 1e-3 reads "9.9996e-4", not "1.000e-3 below 1.0e-3".
+pub(crate) fn below(value: f64, threshold: f64) -> String {
+    let digits = (3..=16)
+        .find(|&p| format!("{value:.p$e}") != format!("{threshold:.p$e}"))
+        .unwrap_or(16);
+    format!("{value:.digits$e} below the threshold {threshold:.digits$e}")
+}
+
 pub use uncertainty::{
     derive_bounds, BoundsSampling, DerivedBounds, DerivedBoundsOptions, NominalLaw, NormBounds,
     Rho, RhoInputs,
@@ -83,7 +92,7 @@ pub enum TaskError {
     },
     #[error("the Jacobian is singular over the whole sampled range (largest smallest singular value {max_sigma_min:.3e}, threshold {threshold:.1e})")]
     DegenerateJacobian { max_sigma_min: f64, threshold: f64 },
-    #[error("singular Jacobian at q = {q:?}: {measure:?} = {value:.3e} below the threshold {threshold:.1e}")]
+    #[error("singular Jacobian at q = {q:?}: {measure:?} = {}", below(*value, *threshold))]
     Singular {
         q: [f64; 2],
         measure: SingularityMeasure,
@@ -110,4 +119,19 @@ pub enum TaskError {
     },
     #[error(transparent)]
     Dynamics(#[from] DynamicsError),
+}
+
+#[cfg(test)]
+mod tests {
+    #[test]
+    fn below_shows_the_digits_that_tell_value_and_threshold_apart() {
+        assert_eq!(
+            super::below(9.9996e-4, 1e-3),
+            "9.9996e-4 below the threshold 1.0000e-3"
+        );
+        assert_eq!(
+            super::below(4.2e-5, 1e-3),
+            "4.200e-5 below the threshold 1.000e-3"
+        );
+    }
 }
