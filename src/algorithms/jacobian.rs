@@ -67,10 +67,10 @@ pub fn frame_jacobian<'d>(
 ) -> Result<&'d Matrix6xX<f64>, DynamicsError> {
     frame_check(model, frame)?;
     let fr = &model.frames[frame];
-    if rf != ReferenceFrame::LocalWorldAligned {
-        support_kinematics(model, data, q, None, fr.parent_joint)?;
-    } else {
+    if rf == ReferenceFrame::LocalWorldAligned {
         support_placements(model, data, q, fr.parent_joint)?;
+    } else {
+        support_kinematics(model, data, q, None, fr.parent_joint)?;
     }
     let o_m_f = super::frame_placement(model, data, frame)?;
     data.o_m_f[frame] = o_m_f;

@@ -19,6 +19,7 @@ pub(crate) use jacobian::frame_jacobian_time_variation_at_velocities;
 pub use jacobian::{
     compute_joint_jacobians, frame_jacobian, frame_jacobian_time_variation, ReferenceFrame,
 };
+pub(crate) use kinematics::collect_support;
 pub use kinematics::{
     forward_kinematics, forward_kinematics_velocity, frame_placement, update_frame_placements,
 };

@@ -25,6 +25,13 @@ pub use planar::{
     PlanarTask, PlanarTaskSpec, PlanarTolerances, SingularityMeasure, TaskPlane, TaskState,
     TaskWorkspace,
 };
+pub use uncertainty::{
+    derive_bounds, BoundsSampling, DerivedBounds, DerivedBoundsOptions, NominalLaw, NormBounds,
+    Rho, RhoInputs,
+};
+
+use crate::error::DynamicsError;
+
 /// "V below the threshold T", with as many digits (three at least) as it takes for V and T to
 /// read differently: 9.9996e-4 against 1e-3 reads "9.9996e-4", not "1.000e-3 below 1.0e-3".
 pub(crate) fn below(value: f64, threshold: f64) -> String {
@@ -33,13 +40,6 @@ pub(crate) fn below(value: f64, threshold: f64) -> String {
         .unwrap_or(16);
     format!("{value:.digits$e} below the threshold {threshold:.digits$e}")
 }
-
-pub use uncertainty::{
-    derive_bounds, BoundsSampling, DerivedBounds, DerivedBoundsOptions, NominalLaw, NormBounds,
-    Rho, RhoInputs,
-};
-
-use crate::error::DynamicsError;
 
 /// Why a planar task cannot be built or evaluated. Each variant carries the numbers.
 #[derive(Debug, Clone, PartialEq, thiserror::Error)]

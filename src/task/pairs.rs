@@ -3,6 +3,7 @@
 
 use nalgebra::Vector3;
 
+use crate::algorithms::collect_support;
 use crate::algorithms::forward_kinematics;
 use crate::multibody::{Data, JointKind, Model};
 
@@ -71,16 +72,15 @@ pub fn planar_pair_candidates(model: &Model, end_frame: usize, tol: f64) -> Vec<
     if forward_kinematics(model, &mut data, &vec![0.0; model.nv()]).is_err() {
         return Vec::new();
     }
-    let world_axis = |i: usize| data.o_m_i[i].rot * model.joints[i].axis().into_inner();
-    let rotational = |i: usize| model.joints[i].kind != JointKind::Prismatic;
     // The frame's support, base first: a pair must lie on it, in this order.
-    let mut support = Vec::new();
-    let mut j = model.frames.get(end_frame).and_then(|f| f.parent_joint);
-    while let Some(k) = j {
-        support.push(k);
-        j = model.joints[k].parent;
-    }
-    support.reverse();
+    collect_support(
+        model,
+        &mut data,
+        model.frames.get(end_frame).and_then(|f| f.parent_joint),
+    );
+    let support = std::mem::take(&mut data.path);
+    let world_axis = |i: usize| model.joints[i].world_axis(&data.o_m_i[i]);
+    let rotational = |i: usize| model.joints[i].kind != JointKind::Prismatic;
     let mut pairs = Vec::new();
     for (n, &a) in support.iter().enumerate() {
         for &b in &support[n + 1..] {

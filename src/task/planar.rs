@@ -1065,7 +1065,7 @@ fn joint_normal(
     tol: f64,
 ) -> Result<(Vector3<f64>, bool), TaskError> {
     forward_kinematics(model, data, q)?;
-    let axis = |i: usize| data.o_m_i[i].rot * model.joints[i].axis().into_inner();
+    let axis = |i: usize| model.joints[i].world_axis(&data.o_m_i[i]);
     let rot = |i: usize| model.joints[i].kind != JointKind::Prismatic;
     axes_plane([axis(0), axis(1)], [rot(0), rot(1)], tol).map_err(|fault| match fault {
         AxesFault::NotParallel(angle) => TaskError::AxesNotParallel {
