@@ -605,3 +605,30 @@ fn a_plant_urdf_s_warnings_are_reported_under_its_key() {
     assert!(!w.iter().any(|w| w.starts_with("robot.urdf:")), "{w:?}");
     std::fs::remove_dir_all(&dir).unwrap();
 }
+
+/// A `robot.plant_link_scale` on a link that neither active joint moves changes nothing, and
+/// the run says so; a scale on a moving link changes the run and is not warned about.
+#[test]
+fn a_link_scale_that_changes_nothing_is_warned_about() {
+    let short = "sim.duration=0.5";
+    let plain = run(&[short]);
+    let inert = run(&[short, "robot.plant_link_scale.base_link=3"]);
+    let w = &inert.summary.warnings;
+    assert!(
+        w.iter()
+            .any(|w| w.starts_with("robot.plant_link_scale.base_link:")
+                && w.contains("changes nothing")),
+        "{w:?}"
+    );
+    assert_eq!(
+        inert.records.column("ec1").unwrap(),
+        plain.records.column("ec1").unwrap()
+    );
+    let moving = run(&[short, "robot.plant_link_scale.link2=1.5"]);
+    let w = &moving.summary.warnings;
+    assert!(!w.iter().any(|w| w.contains("plant_link_scale")), "{w:?}");
+    assert_ne!(
+        moving.records.column("ec1").unwrap(),
+        plain.records.column("ec1").unwrap()
+    );
+}

@@ -287,3 +287,38 @@ fn a_sweep_draws_its_figure_for_a_grid_and_for_random_draws() {
         assert_eq!(m["complete"], true);
     }
 }
+
+/// More shards than runs (a job array rounded up): the empty shards succeed, say so, and merge
+/// with the others into the whole sweep.
+#[test]
+fn empty_shards_say_so_and_still_merge() {
+    let dir = tmp("empty_shards");
+    let shard = |i: usize| {
+        let out = dir.join(format!("s{i}"));
+        let o = iivs()
+            .args(["sweep", "--vary", "camera.phi=0:0.2:2", "--no-figure"])
+            .args(["--set", "sim.duration=0.2", "--shard", &format!("{i}/3")])
+            .arg("--out")
+            .arg(&out)
+            .output()
+            .unwrap();
+        assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+        String::from_utf8_lossy(&o.stdout).into_owned()
+    };
+    let texts: Vec<String> = (1..=3).map(shard).collect();
+    let empty = texts
+        .iter()
+        .filter(|t| t.contains("no runs fall in this shard"))
+        .count();
+    assert_eq!(empty, 1, "{texts:?}");
+    // No summary has a blank counts line.
+    assert!(texts.iter().all(|t| !t.contains("\n  \n")), "{texts:?}");
+    let o = iivs()
+        .args(["sweep-merge", "--no-figure", "--out"])
+        .arg(dir.join("merged"))
+        .args((1..=3).map(|i| dir.join(format!("s{i}"))))
+        .output()
+        .unwrap();
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    assert_eq!(without_wall(&dir.join("merged/sweep.csv")).len(), 3);
+}

@@ -173,7 +173,13 @@ fn report(m: &SweepManifest, written: &[PathBuf], cancelled: bool) -> CliResult 
         m.runs_per_second
     )?;
     let counts: Vec<String> = m.statuses.iter().map(|(k, v)| format!("{k} {v}")).collect();
-    writeln!(o, "  {}", counts.join(", "))?;
+    if counts.is_empty() {
+        // More shards than runs (a job array rounded up): this one's range is empty, and its
+        // empty files still merge.
+        writeln!(o, "  no runs fall in this shard")?;
+    } else {
+        writeln!(o, "  {}", counts.join(", "))?;
+    }
     for p in written {
         writeln!(o, "  wrote {}", p.display())?;
     }

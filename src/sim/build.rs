@@ -114,6 +114,30 @@ fn models(s: &Scenario) -> Result<(Model, Model, ModelFiles), ScenarioError> {
     Ok((model, plant_model, files))
 }
 
+/// A warning for each `robot.plant_link_scale` link that neither active joint moves (the base,
+/// a link fixed to it, or one moved only by locked joints): its mass enters none of H, D, W of
+/// (25), so its scale changes nothing.
+fn inert_link_scales(s: &Scenario, plant: &Model) -> Vec<String> {
+    let active: Vec<usize> = (s.robot.active_joints.iter())
+        .filter_map(|name| plant.joint_id(name))
+        .collect();
+    let moved = |link: &str| {
+        let carrier = plant
+            .frame_id(link)
+            .and_then(|f| plant.frames[f].parent_joint);
+        carrier.is_some_and(|j| active.iter().any(|&a| plant.supports(a, j)))
+    };
+    (s.robot.plant_link_scale.keys())
+        .filter(|link| !moved(link))
+        .map(|link| {
+            format!(
+                "robot.plant_link_scale.{link}: neither {} nor {} moves this link, so its scale changes nothing",
+                s.robot.active_joints[0], s.robot.active_joints[1]
+            )
+        })
+        .collect()
+}
+
 /// The scenario's link and joints are the URDF's (a refusal lists its names); locked angles
 /// are within their limits.
 fn check_joints(s: &Scenario, model: &Model) -> Result<(), ScenarioError> {
@@ -447,6 +471,7 @@ impl ClosedLoop {
             let plant = plant_model.warnings.iter();
             warnings.extend(plant.map(|w| format!("robot.plant_urdf: {w}")));
         }
+        warnings.extend(inert_link_scales(s, &plant_model));
         lp.warnings = warnings;
         Ok(lp)
     }
