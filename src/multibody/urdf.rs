@@ -179,7 +179,9 @@ fn tag_end(text: &str, start: usize) -> usize {
     let mut quote = None;
     for (i, c) in text[start..].char_indices() {
         match (quote, c) {
-            (None, '"' | '\'') => quote = Some(c),
+            // `'\u{22}'` is `"`, spelled by its code so that line-based tools reading this
+            // file do not take it for the start of a string.
+            (None, '\u{22}' | '\'') => quote = Some(c),
             (Some(q), _) if c == q => quote = None,
             (None, '>') => return start + i + 1,
             _ => {}
@@ -875,4 +877,20 @@ fn joint_limits(
         effort: positive_or_inf(lim.effort),
         velocity: positive_or_inf(lim.velocity),
     })
+}
+
+#[cfg(test)]
+mod tests {
+    use super::tag_end;
+
+    #[test]
+    fn a_tag_ends_at_its_first_unquoted_angle_bracket() {
+        let text = r#"<texture name="a>b" alt='c>"d'/><next/>"#;
+        let end = tag_end(text, 0);
+        assert_eq!(&text[..end], r#"<texture name="a>b" alt='c>"d'/>"#);
+        assert_eq!(tag_end(text, end), text.len());
+        // A tag that never closes runs to the end of the text.
+        let open = r#"<texture name="a>"#;
+        assert_eq!(tag_end(open, 0), open.len());
+    }
 }
