@@ -1,6 +1,7 @@
 //! The control tick (task terms y, J, dJ/dt, H, D, W, rho, the I&I law, the sliding-mode law)
-//! makes no heap allocation: counted by a global allocator wrapping the system one, per thread
-//! (the test harness allocates on its own threads meanwhile).
+//! makes no heap allocation, and `derive_bounds` allocates the same for any number of samples:
+//! counted by a global allocator wrapping the system one, per thread (the test harness
+//! allocates on its own threads meanwhile).
 
 use std::alloc::{GlobalAlloc, Layout, System};
 use std::cell::Cell;
@@ -121,5 +122,34 @@ fn a_control_tick_allocates_nothing() {
             "{rho}: {} heap allocations in 100 ticks",
             after - before
         );
+    }
+}
+
+/// `derive_bounds` samples one configuration at a time: its allocations do not grow with the
+/// number of samples (a collected list of configurations would reallocate as it grows, and
+/// a request of 1e10 samples would exhaust memory instead of only taking time).
+#[test]
+fn deriving_bounds_allocates_the_same_for_any_number_of_samples() {
+    use iivs::task::{derive_bounds, BoundsSampling, DerivedBoundsOptions};
+    use iivs::task::{PlanarTask, PlanarTaskSpec};
+    let model = iivs::Model::from_urdf_file("robots/ur5.urdf").unwrap();
+    let spec = PlanarTaskSpec::new("tool0", ["shoulder_lift_joint", "elbow_joint"]);
+    let task = PlanarTask::new(&model, &spec).unwrap();
+    let allocated = |sampling| {
+        let options = DerivedBoundsOptions {
+            sampling,
+            ..DerivedBoundsOptions::default()
+        };
+        let before = allocations();
+        let bounds = derive_bounds(&task, &options).unwrap();
+        (allocations() - before, bounds.samples)
+    };
+    let grid = |per_joint| BoundsSampling::Grid { per_joint };
+    let random = |samples| BoundsSampling::Random { samples, seed: 3 };
+    for (few, many) in [(grid(4), grid(60)), (random(10), random(5000))] {
+        let (a, n_few) = allocated(few);
+        let (b, n_many) = allocated(many);
+        assert!(matches!((n_few, n_many), (16, 3600) | (10, 5000)));
+        assert_eq!(a, b, "allocations for {n_few} and {n_many} samples");
     }
 }

@@ -284,6 +284,10 @@ impl DerivedBounds {
 ///
 /// `C(q, qd)` is linear in `qd`, so `|C(q, qd)| <= |qd| sqrt(|C(q, e1)|^2 + |C(q, e2)|^2)`
 /// (Cauchy-Schwarz over the two columns): the bound in `qd` is exact, only `q` is sampled.
+///
+/// Each sample costs one evaluation of the task's M, C and G and of the per-link terms; the
+/// samples are made one at a time, so memory does not grow with their number (the time does:
+/// `iivs bounds --grid` and a scenario's `robust.rho.grid` cap the grid at 4e6 points).
 pub fn derive_bounds(
     task: &PlanarTask,
     options: &DerivedBoundsOptions,
@@ -295,11 +299,12 @@ pub fn derive_bounds(
         )));
     }
     let range = sampled_range(task, options.range)?;
-    let configs = sample_configurations(options.sampling, range)?;
     let mut ws = task.workspace();
     let mut ext = Extremes::new();
-    for q in &configs {
-        ext.sample(task, &mut ws, q)?;
+    let mut samples = 0;
+    for q in sample_configurations(options.sampling, range)? {
+        ext.sample(task, &mut ws, &q)?;
+        samples += 1;
     }
     let k = 1.0 + options.margin;
     Ok(DerivedBounds {
@@ -309,7 +314,7 @@ pub fn derive_bounds(
         locked: task.locked_joints().to_vec(),
         range,
         sampling: options.sampling,
-        samples: configs.len(),
+        samples,
         margin: options.margin,
         m_max: ext.m_max * k,
         m_min: ext.m_min / k,
@@ -345,11 +350,12 @@ fn sampled_range(
 }
 
 /// The configurations sampled over `range`: a grid (row by row of the first joint) or seeded
-/// uniform random draws.
+/// uniform random draws, made one at a time, so that memory stays constant however many are
+/// asked for (their number is the caller's time budget; the CLI and the scenario cap it).
 fn sample_configurations(
     sampling: BoundsSampling,
     range: [[f64; 2]; 2],
-) -> Result<Vec<[f64; 2]>, TaskError> {
+) -> Result<Box<dyn Iterator<Item = [f64; 2]>>, TaskError> {
     match sampling {
         BoundsSampling::Grid { per_joint } => {
             if per_joint < 2 {
@@ -357,11 +363,12 @@ fn sample_configurations(
                     "grid needs >= 2 points per joint".into(),
                 ));
             }
-            let at =
-                |k: usize, r: [f64; 2]| r[0] + (r[1] - r[0]) * k as f64 / (per_joint - 1) as f64;
-            Ok((0..per_joint)
-                .flat_map(|a| (0..per_joint).map(move |b| [at(a, range[0]), at(b, range[1])]))
-                .collect())
+            let at = move |k: usize, r: [f64; 2]| {
+                r[0] + (r[1] - r[0]) * k as f64 / (per_joint - 1) as f64
+            };
+            Ok(Box::new((0..per_joint).flat_map(move |a| {
+                (0..per_joint).map(move |b| [at(a, range[0]), at(b, range[1])])
+            })))
         }
         BoundsSampling::Random { samples, seed } => {
             if samples == 0 {
@@ -370,14 +377,12 @@ fn sample_configurations(
                 ));
             }
             let mut rng = rand::rngs::SmallRng::seed_from_u64(seed);
-            Ok((0..samples)
-                .map(|_| {
-                    [
-                        rng.gen_range(range[0][0]..=range[0][1]),
-                        rng.gen_range(range[1][0]..=range[1][1]),
-                    ]
-                })
-                .collect())
+            Ok(Box::new((0..samples).map(move |_| {
+                [
+                    rng.gen_range(range[0][0]..=range[0][1]),
+                    rng.gen_range(range[1][0]..=range[1][1]),
+                ]
+            })))
         }
     }
 }
