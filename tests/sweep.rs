@@ -179,17 +179,21 @@ fn sharded_cli_runs_merge_to_the_unsharded_sweep_and_merge_names_what_is_missing
     assert_eq!(o.status.code(), Some(1));
     assert!(err.contains("s3_failed"), "{err}");
     assert!(err.contains("shards to rerun: 3\n"), "{err}");
+    // Shard 2 as an interrupted task leaves it: its first row only, and complete = false.
     let manifest = dir.join("s2/sweep.json");
-    let text = std::fs::read_to_string(&manifest).unwrap();
-    std::fs::write(
-        &manifest,
-        text.replace("\"complete\": true", "\"complete\": false"),
-    )
-    .unwrap();
+    let mut m: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(&manifest).unwrap()).unwrap();
+    assert_eq!(m["rows"], 2);
+    m["rows"] = 1.into();
+    m["complete"] = false.into();
+    std::fs::write(&manifest, m.to_string()).unwrap();
+    let csv = std::fs::read_to_string(dir.join("s2/sweep.csv")).unwrap();
+    let first_row: Vec<&str> = csv.lines().take(2).collect();
+    std::fs::write(dir.join("s2/sweep.csv"), first_row.join("\n") + "\n").unwrap();
     let o = merge(&["s1", "s2", "s3", "s4"]);
     let err = String::from_utf8_lossy(&o.stderr);
     assert!(
-        err.contains("shard 2") && err.contains("did not finish"),
+        err.contains("shard 2") && err.contains("did not finish: 1 of 2 runs"),
         "{err}"
     );
     assert!(err.contains("shards to rerun: 2\n"), "{err}");
@@ -321,4 +325,95 @@ fn empty_shards_say_so_and_still_merge() {
         .unwrap();
     assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
     assert_eq!(without_wall(&dir.join("merged/sweep.csv")).len(), 3);
+}
+
+/// A shard whose sweep.json or sweep.csv was edited or cut is named, counts as missing (its
+/// number goes into "shards to rerun"), and never aborts the merge: a shard count of 1e18 used
+/// to be allocated as a table of 1e18 entries (an out-of-memory abort).
+#[test]
+fn tampered_shards_are_named_and_rerun_not_merged() {
+    let dir = tmp("tampered_shards");
+    for i in 1..=2 {
+        let o = iivs()
+            .args(["sweep", "--vary", "camera.phi=0:0.3:4", "--no-figure"])
+            .args(["--set", "sim.duration=0.2", "--shard", &format!("{i}/2")])
+            .arg("--out")
+            .arg(dir.join(format!("s{i}")))
+            .output()
+            .unwrap();
+        assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    }
+    let json = dir.join("s2/sweep.json");
+    let csv = dir.join("s2/sweep.csv");
+    let (good_json, good_csv) = (
+        std::fs::read_to_string(&json).unwrap(),
+        std::fs::read_to_string(&csv).unwrap(),
+    );
+    let merge = || {
+        let o = iivs()
+            .args(["sweep-merge", "--no-figure", "--out"])
+            .arg(dir.join("merged"))
+            .args([dir.join("s1"), dir.join("s2")])
+            .output()
+            .unwrap();
+        (
+            o.status.code(),
+            String::from_utf8_lossy(&o.stderr).into_owned(),
+        )
+    };
+    assert_eq!(merge().0, Some(0), "{}", merge().1);
+    let edit = |key: &str, value: serde_json::Value| {
+        let mut m: serde_json::Value = serde_json::from_str(&good_json).unwrap();
+        let (outer, inner) = key
+            .split_once('.')
+            .map_or((key, None), |(a, b)| (a, Some(b)));
+        match inner {
+            Some(k) => m[outer][k] = value,
+            None => m[outer] = value,
+        }
+        std::fs::write(&json, serde_json::to_string(&m).unwrap()).unwrap();
+    };
+    type Tamper<'a> = Box<dyn Fn() + 'a>;
+    let cases: Vec<(Tamper, &str)> = vec![
+        (
+            Box::new(|| edit("shard.count", 1_000_000_000_000_000_000u64.into())),
+            "outside 1 <= I <= N",
+        ),
+        (
+            Box::new(|| edit("shard.index", 0.into())),
+            "outside 1 <= I <= N",
+        ),
+        (
+            Box::new(|| edit("runs", serde_json::json!([3, 1]))),
+            "are not shard 2/2's block",
+        ),
+        (
+            Box::new(|| edit("total_runs", 9.into())),
+            "is not the 4 runs of its spec",
+        ),
+        (
+            Box::new(|| edit("rows", 1.into())),
+            "disagree with its 2 runs",
+        ),
+        (
+            Box::new(|| {
+                let cut: Vec<&str> = good_csv.lines().take(2).collect();
+                std::fs::write(&csv, cut.join("\n") + "\n").unwrap();
+            }),
+            "sweep.csv holds 1 rows, sweep.json says 2",
+        ),
+        (
+            Box::new(|| std::fs::write(&csv, good_csv.replacen("\n2,", "\n0,", 1)).unwrap()),
+            "sweep.csv holds run 0, outside the shard's runs 2..4",
+        ),
+    ];
+    for (tamper, says) in cases {
+        std::fs::write(&json, &good_json).unwrap();
+        std::fs::write(&csv, &good_csv).unwrap();
+        tamper();
+        let (code, err) = merge();
+        assert_eq!(code, Some(1), "{says}: {err}");
+        assert!(err.contains(says) && err.contains("s2"), "{says}: {err}");
+        assert!(err.contains("shards to rerun: 2\n"), "{says}: {err}");
+    }
 }

@@ -7,6 +7,7 @@
 
 use std::path::{Path, PathBuf};
 
+use super::spec::{Shard, MAX_RUNS, MAX_SHARDS};
 use super::SweepManifest;
 
 /// A shard folder's manifest and CSV text.
@@ -76,16 +77,85 @@ pub fn array_ranges(indices: &[usize]) -> String {
     out.join(",")
 }
 
+/// What is inconsistent in a shard's files, judged by themselves: a shard outside
+/// `1 <= I <= N <= MAX_SHARDS`, runs that are not shard I/N's block of the sweep's, more rows
+/// than runs, a `complete` flag that disagrees with the rows, or a CSV whose rows are not the
+/// manifest's (a hand-edited or truncated file).
+fn inconsistency(s: &ShardFiles) -> Option<String> {
+    let m = &s.manifest;
+    let Shard { index, count } = m.shard;
+    let why = if !(1 <= index && index <= count && count <= MAX_SHARDS) {
+        format!("shard {index}/{count} is outside 1 <= I <= N <= {MAX_SHARDS}")
+    } else if m.total_runs > MAX_RUNS || m.spec.runs() != m.total_runs {
+        format!(
+            "total_runs {} is not the {} runs of its spec",
+            m.total_runs,
+            m.spec.runs()
+        )
+    } else if m.runs
+        != [
+            m.shard.runs(m.total_runs).start,
+            m.shard.runs(m.total_runs).end,
+        ]
+    {
+        format!(
+            "runs {:?} are not shard {index}/{count}'s block of {} runs",
+            m.runs, m.total_runs
+        )
+    } else if m.rows > m.runs[1] - m.runs[0] || m.complete != (m.rows == m.runs[1] - m.runs[0]) {
+        format!(
+            "rows {} and complete = {} disagree with its {} runs",
+            m.rows,
+            m.complete,
+            m.runs[1] - m.runs[0]
+        )
+    } else {
+        match super::csv::parse_rows(&s.csv, m.spec.vary.len()) {
+            Err(e) => format!("sweep.csv: {e}"),
+            Ok(rows) if rows.len() != m.rows => format!(
+                "sweep.csv holds {} rows, sweep.json says {}",
+                rows.len(),
+                m.rows
+            ),
+            Ok(rows) => match rows
+                .iter()
+                .find(|r| !(m.runs[0]..m.runs[1]).contains(&r.run))
+            {
+                Some(r) => format!(
+                    "sweep.csv holds run {}, outside the shard's runs {}..{}",
+                    r.run, m.runs[0], m.runs[1]
+                ),
+                None => return None,
+            },
+        }
+    };
+    Some(format!("{}: {why}", s.dir.join("sweep.json").display()))
+}
+
 fn check_and_merge(
     shards: &[ShardFiles],
     mut problems: Vec<String>,
 ) -> Result<(SweepManifest, String), String> {
-    let first = shards.first().ok_or("no shard folders given")?;
+    if shards.is_empty() {
+        return Err("no shard folders given".into());
+    }
+    // A shard whose files contradict themselves counts as missing (rerun it).
+    let mut valid = Vec::new();
+    for s in shards {
+        match inconsistency(s) {
+            Some(why) => problems.push(why),
+            None => valid.push(s),
+        }
+    }
+    let Some(&first) = valid.first() else {
+        problems.push("no shard folder has a consistent sweep.json and sweep.csv".into());
+        return Err(problems.join("\n"));
+    };
     let m0 = &first.manifest;
     let n = m0.shard.count;
     let mut by_index: Vec<Option<&ShardFiles>> = vec![None; n];
     let mut rerun = Vec::new();
-    for s in shards {
+    for &s in &valid {
         let m = &s.manifest;
         if m.spec != m0.spec
             || m.fingerprint != m0.fingerprint
@@ -113,8 +183,10 @@ fn check_and_merge(
     }
     let missing: Vec<usize> = (1..=n).filter(|i| by_index[i - 1].is_none()).collect();
     if !missing.is_empty() {
-        let list: Vec<String> = missing.iter().map(|i| i.to_string()).collect();
-        problems.push(format!("missing shards: {} (of {n})", list.join(", ")));
+        problems.push(format!(
+            "missing shards: {} (of {n})",
+            array_ranges(&missing)
+        ));
     }
     rerun.extend(&missing);
     for s in by_index.iter().flatten() {
@@ -159,7 +231,7 @@ fn check_and_merge(
             *merged.statuses.entry(k.clone()).or_insert(0) += v;
         }
     }
-    merged.shard = super::Shard::whole();
+    merged.shard = Shard::whole();
     merged.runs = [0, m0.total_runs];
     merged.complete = merged.rows == m0.total_runs;
     merged.runs_per_second = merged.rows as f64 / merged.wall_seconds.max(1e-9);

@@ -282,16 +282,20 @@ pub struct Shard {
     pub count: usize,
 }
 
+/// The most shards a sweep can be split into (a Slurm array's size is capped lower by default).
+pub const MAX_SHARDS: usize = 1_000_000;
+
 impl Shard {
-    /// Parses `I/N` with 1 <= I <= N.
+    /// Parses `I/N` with 1 <= I <= N <= [`MAX_SHARDS`].
     pub fn parse(s: &str) -> Result<Self, String> {
-        let bad = || format!("--shard {s}: expected I/N with 1 <= I <= N, e.g. 3/8");
+        let bad =
+            || format!("--shard {s}: expected I/N with 1 <= I <= N <= {MAX_SHARDS}, e.g. 3/8");
         let (i, n) = s.split_once('/').ok_or_else(bad)?;
         let (index, count): (usize, usize) = (
             i.trim().parse().map_err(|_| bad())?,
             n.trim().parse().map_err(|_| bad())?,
         );
-        if index == 0 || index > count {
+        if index == 0 || index > count || count > MAX_SHARDS {
             return Err(bad());
         }
         Ok(Self { index, count })
@@ -393,6 +397,7 @@ mod tests {
             }
         }
         assert!(Shard::parse("0/4").is_err() && Shard::parse("5/4").is_err());
+        assert!(Shard::parse("1/1000001").is_err() && Shard::parse("1/1000000").is_ok());
         assert_eq!(Shard::parse("2/4").unwrap(), Shard { index: 2, count: 4 });
     }
 }
