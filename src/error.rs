@@ -53,6 +53,12 @@ pub enum ModelError {
         field: &'static str,
         value: f64,
     },
+    #[error("{element}: {what} = {value:.3e}, beyond the {MAX_MODEL_SCALE:.0e} the dynamics can take in double precision (products of two such numbers overflow)")]
+    OutOfScale {
+        element: String,
+        what: String,
+        value: f64,
+    },
     #[error("joint '{joint}': lower limit {lower} is above upper limit {upper}")]
     InvertedLimits {
         joint: String,
@@ -60,6 +66,10 @@ pub enum ModelError {
         upper: f64,
     },
 }
+
+/// The largest distance (m) from the base and the largest inertia (kg, kg m^2) a model may hold:
+/// far beyond any robot, and small enough that the algorithms' products of two stay finite.
+pub const MAX_MODEL_SCALE: f64 = 1e100;
 
 /// Bad arguments to an algorithm.
 #[derive(Debug, thiserror::Error, Clone, PartialEq)]

@@ -69,5 +69,5 @@ pub mod vision;
 pub use nalgebra;
 pub use urdf_rs;
 
-pub use error::{DynamicsError, ModelError};
+pub use error::{DynamicsError, ModelError, MAX_MODEL_SCALE};
 pub use multibody::{Data, Model};

@@ -355,3 +355,52 @@ fn a_missing_limit_on_a_revolute_or_prismatic_joint_is_a_warning() {
     let text = arm("", GOOD_INERTIAL, "continuous").replace(limit, "</joint>\n</robot>");
     assert!(Model::from_urdf_str(&text).unwrap().warnings.is_empty());
 }
+
+/// Finite numbers whose products overflow double precision (a centre of mass 1e200 m out, a
+/// mass of 1e308 kg 10 m from its joint, joint offsets of 1e300 m) would give an inertia of
+/// inf or NaN in every algorithm: `iivs bounds` reported m_max = 0 for them. They are refused
+/// naming the link or joint; a heavy but representable arm still loads.
+#[test]
+fn numbers_whose_dynamics_overflow_are_refused_by_name() {
+    let inertial = |mass: &str, x: &str| {
+        format!(
+            r#"<inertial><mass value="{mass}"/><origin xyz="{x} 0 0"/>
+            <inertia ixx="0.01" ixy="0" ixz="0" iyy="0.01" iyz="0" izz="0.01"/></inertial>"#
+        )
+    };
+    for (mass, x) in [("1", "1e200"), ("1e308", "10"), ("1e120", "0")] {
+        let e = err(&arm(
+            r#"<axis xyz="0 0 1"/>"#,
+            &inertial(mass, x),
+            "revolute",
+        ));
+        assert!(
+            e.contains("link 'l2'") && e.contains("1e100"),
+            "mass {mass} at {x}: {e}"
+        );
+    }
+    let far = arm(r#"<axis xyz="0 0 1"/>"#, GOOD_INERTIAL, "revolute")
+        .replace(r#"<origin xyz="0.2 0 0"/>"#, r#"<origin xyz="1e300 0 0"/>"#);
+    let e = err(&far);
+    assert!(e.contains("joint 'j2'") && e.contains("1e100"), "{e}");
+    // A fixed tip beyond the range names its joint too.
+    let tip = arm(r#"<axis xyz="0 0 1"/>"#, GOOD_INERTIAL, "revolute").replace(
+        "</robot>",
+        r#"<link name="tip"/><joint name="jt" type="fixed"><parent link="l2"/><child link="tip"/>
+        <origin xyz="0 -1e200 0"/></joint></robot>"#,
+    );
+    let e = err(&tip);
+    assert!(e.contains("joint 'jt'") && e.contains("1e100"), "{e}");
+    // Heavy, far and still representable: loads, and its mass matrix is the closed form.
+    let heavy = arm(
+        r#"<axis xyz="0 0 1"/>"#,
+        &inertial("1e6", "1e3"),
+        "revolute",
+    );
+    let m = Model::from_urdf_str(&heavy).unwrap();
+    let mut data = iivs::Data::new(&m);
+    let mm = iivs::algorithms::crba(&m, &mut data, &[0.0, 0.0]).unwrap();
+    // M_22 = izz + m x^2 about joint 2.
+    let expected = 0.01 + 1e6 * 1e6;
+    assert!((mm[(1, 1)] - expected).abs() < 1e-12 * expected, "{mm}");
+}

@@ -7,7 +7,7 @@ use std::path::Path;
 use nalgebra::{Matrix3, SymmetricEigen, Vector3};
 
 use super::model::{BodyPart, Frame, Joint, JointKind, JointLimits, Model};
-use crate::error::ModelError;
+use crate::error::{ModelError, MAX_MODEL_SCALE};
 use crate::spatial::{Inertia, Se3};
 
 /// Relative tolerance of the inertia checks (positive semi-definite, triangle inequality); the
@@ -41,7 +41,11 @@ impl Model {
     /// Violations within 1e-9 of the inertia's scale (its largest entry, or `m |c|^2` about the
     /// carrying joint's frame if larger) are round-off. `<texture>` elements without `filename`
     /// (visual only) are ignored. A revolute or prismatic joint without the `<limit>` the URDF
-    /// spec requires loads with no limits and a warning (Pinocchio accepts it too).
+    /// spec requires loads with no limits and a warning (Pinocchio accepts it too). Finite
+    /// numbers whose dynamics would overflow are refused ([`ModelError::OutOfScale`]): a joint or
+    /// frame farther than [`MAX_MODEL_SCALE`] m from the base (offsets on its path, plus the finite
+    /// ranges of prismatic joints), or a moving link whose mass, inertia entries or inertia about
+    /// the base `m (r + |c|)^2` exceed it.
     pub fn from_urdf_str(text: &str) -> Result<Model, ModelError> {
         let robot = parse_robot(text)?;
         let mut builder = Builder::new(&robot)?;
@@ -515,6 +519,9 @@ struct Builder<'a> {
     /// Joints the text gives no `<limit>`: a revolute or prismatic one is warned about, and
     /// the zeros urdf-rs fills in are not reported as the URDF's limits.
     without_limit: HashSet<String>,
+    /// Per moving joint: how far its frame can be from the base (the norms of the offsets on
+    /// its path, plus the finite ranges of the prismatic joints on it), for [`within_scale`].
+    reach: Vec<f64>,
 }
 
 impl<'a> Builder<'a> {
@@ -595,6 +602,7 @@ impl<'a> Builder<'a> {
             visited,
             triangle_parts: Vec::new(),
             without_limit: HashSet::new(),
+            reach: Vec::new(),
         })
     }
 
@@ -656,6 +664,7 @@ impl<'a> Builder<'a> {
         let inertia = link_inertia(l)?.transformed(&x);
         match carrier {
             Some(j) => {
+                within_scale(&format!("link '{}'", l.name), &self.link_scale(j, &inertia))?;
                 if inertia.mass < 0.0 {
                     return Err(ModelError::NegativeMass {
                         link: l.name.clone(),
@@ -751,6 +760,34 @@ impl<'a> Builder<'a> {
         Ok(())
     }
 
+    /// What link inertia `i` (in the frame of joint `j`) can contribute to the dynamics: its
+    /// mass, its rotational inertia, and `m (r + |c|)^2`, its inertia about the base with `r` the
+    /// reach of joint `j`. `(what, value)` of the largest.
+    fn link_scale(&self, j: usize, i: &Inertia) -> (String, f64) {
+        let r = self.reach[j];
+        let name = &self.model.joints[j].name;
+        let c = safe_norm(&i.com);
+        let about_base = i.mass * (r + c).powi(2);
+        let candidates = [
+            ("mass".to_string(), i.mass.abs()),
+            ("largest inertia entry".to_string(), i.inertia.amax()),
+            (
+                format!(
+                    "its inertia about the base m (r + |c|)^2 (mass {} kg, centre of mass {} m \
+                     from joint '{name}', which is up to r = {} m from the base)",
+                    short(i.mass),
+                    short(c),
+                    short(r)
+                ),
+                about_base,
+            ),
+        ];
+        candidates
+            .into_iter()
+            .max_by(|a, b| a.1.total_cmp(&b.1))
+            .expect("three candidates")
+    }
+
     fn has_moving_child(&self, j: usize) -> bool {
         self.model.joints.iter().any(|c| c.parent == Some(j))
     }
@@ -766,12 +803,34 @@ impl<'a> Builder<'a> {
         let j = &self.robot.joints[ji];
         let element = format!("joint '{}'", j.name);
         let origin = x.compose(&pose(&element, &j.origin)?);
+        let reach = carrier.map_or(0.0, |c| self.reach[c]) + safe_norm(&origin.trans);
+        within_scale(
+            &element,
+            &("its distance from the base (m)".to_string(), reach),
+        )?;
         let child = self.link_index[j.child.link.as_str()];
         let Some(kind) = moving_kind(j)? else {
             return Ok((child, carrier, origin));
         };
         let axis = joint_axis(&element, j)?;
         let limits = joint_limits(&element, j, kind)?;
+        // A prismatic joint moves its body by up to its largest finite limit.
+        let travel = [limits.lower, limits.upper]
+            .iter()
+            .filter(|v| v.is_finite())
+            .fold(0.0, |a: f64, v| a.max(v.abs()));
+        let reach = if kind == JointKind::Prismatic {
+            reach + travel
+        } else {
+            reach
+        };
+        within_scale(
+            &element,
+            &(
+                "its distance from the base over its range (m)".to_string(),
+                reach,
+            ),
+        )?;
         let no_limit = self.without_limit.contains(&j.name);
         if no_limit && kind != JointKind::Continuous {
             self.model.warnings.push(format!(
@@ -803,8 +862,40 @@ impl<'a> Builder<'a> {
         self.model.joints.push(joint);
         self.model.inertias.push(Inertia::zero());
         self.model.body_parts.push(Vec::new());
+        self.reach.push(reach);
         Ok((child, Some(index), Se3::identity()))
     }
+}
+
+/// |v| without overflow for components beyond 1e154 (and without underflow for tiny ones).
+fn safe_norm(v: &Vector3<f64>) -> f64 {
+    let big = v.amax();
+    if big > 0.0 && big.is_finite() {
+        big * (v / big).norm()
+    } else {
+        big
+    }
+}
+
+/// A number in a message: plain where that is short, else in exponent form.
+fn short(x: f64) -> String {
+    if x == 0.0 || (1e-3..1e6).contains(&x.abs()) {
+        format!("{x}")
+    } else {
+        format!("{x:e}")
+    }
+}
+
+/// `(what, value)` at most [`MAX_MODEL_SCALE`] (and not NaN), or the error naming `element`.
+fn within_scale(element: &str, (what, value): &(String, f64)) -> Result<(), ModelError> {
+    if *value <= MAX_MODEL_SCALE {
+        return Ok(());
+    }
+    Err(ModelError::OutOfScale {
+        element: element.to_string(),
+        what: what.clone(),
+        value: *value,
+    })
 }
 
 /// The kind of a moving joint; `None` for a fixed joint.
