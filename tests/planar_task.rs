@@ -1160,3 +1160,75 @@ fn pair_candidates_are_the_task_axis_conditions() {
         "{kept} kept, {left_out} left out"
     );
 }
+
+// ---------------------------------------------------------------------------------------------
+// Derived bounds on ranges and models past double precision
+
+/// A revolute-prismatic arm: joint 1 about z, joint 2 along the first link (x), link 2's mass at
+/// the slider. `M_11 = 0.03 + (0.2 + d)^2` (izz of both links 0.01, link 1's 1 kg at 0.1 m),
+/// `M_22 = 1`: the largest eigenvalue over d in [0, 1] is at d = 1, 1.47.
+fn slider(upper: &str) -> Model {
+    let text = format!(
+        r#"<robot name="rp">
+  <link name="base"/>
+  <link name="l1"><inertial><mass value="1"/><origin xyz="0.1 0 0"/>
+    <inertia ixx="0.01" ixy="0" ixz="0" iyy="0.01" iyz="0" izz="0.01"/></inertial></link>
+  <link name="l2"><inertial><mass value="1"/>
+    <inertia ixx="0.01" ixy="0" ixz="0" iyy="0.01" iyz="0" izz="0.01"/></inertial></link>
+  <link name="tip"/>
+  <joint name="j1" type="revolute"><parent link="base"/><child link="l1"/><axis xyz="0 0 1"/>
+    <limit lower="-1" upper="1" effort="1" velocity="1"/></joint>
+  <joint name="j2" type="prismatic"><parent link="l1"/><child link="l2"/><origin xyz="0.2 0 0"/>
+    <axis xyz="1 0 0"/><limit lower="0" upper="{upper}" effort="1" velocity="1"/></joint>
+  <joint name="jt" type="fixed"><parent link="l2"/><child link="tip"/><origin xyz="0.1 0 0"/></joint>
+</robot>"#
+    );
+    Model::from_urdf_str(&text).unwrap()
+}
+
+/// A sampled value that is not finite (here: a body of f64::MAX kg, which only a model built in
+/// code can hold) must fail the derivation, not drop out of the maxima: `NaN > m_max` is false,
+/// and the bounds came out as those of the finite samples, or 0. So must a margin of inf and a
+/// range whose width overflows (which made the grid NaN and random draws panic).
+#[test]
+fn derived_bounds_refuse_what_they_cannot_bound() {
+    let spec = PlanarTaskSpec::new("tip", ["j1", "j2"]);
+    let t = PlanarTask::new(&slider("1"), &spec).unwrap();
+    let b = derive_bounds(&t, &DerivedBoundsOptions::default()).unwrap();
+    assert!(rel(b.m_max, 1.1 * 1.47) < 1e-12, "{}", b.m_max);
+
+    let mut heavy = slider("1");
+    heavy.inertias[1].mass = f64::MAX;
+    let t = PlanarTask::new(&heavy, &spec).unwrap();
+    let e = derive_bounds(&t, &DerivedBoundsOptions::default()).unwrap_err();
+    assert!(e.to_string().contains("not finite"), "{e}");
+
+    let e = derive_bounds(
+        &t,
+        &DerivedBoundsOptions {
+            margin: f64::INFINITY,
+            ..Default::default()
+        },
+    )
+    .unwrap_err();
+    assert!(e.to_string().contains("margin"), "{e}");
+
+    let t = PlanarTask::new(&slider("1"), &spec).unwrap();
+    for sampling in [
+        iivs::task::BoundsSampling::Grid { per_joint: 5 },
+        iivs::task::BoundsSampling::Random {
+            samples: 5,
+            seed: 1,
+        },
+    ] {
+        let options = DerivedBoundsOptions {
+            sampling,
+            range: Some([[-1.0, 1.0], [-1e308, 1e308]]),
+            ..Default::default()
+        };
+        let e = std::panic::catch_unwind(|| derive_bounds(&t, &options))
+            .expect("no panic")
+            .unwrap_err();
+        assert!(e.to_string().contains("range"), "{sampling:?}: {e}");
+    }
+}

@@ -101,12 +101,14 @@ pub enum TaskError {
     },
     #[error("{0} contains a non-finite number")]
     NonFinite(&'static str),
-    #[error("joint '{joint}' has no finite range to sample (limits {lower}..{upper})")]
+    #[error("joint '{joint}' has no finite range to sample (limits {lower}..{upper}, width {})", upper - lower)]
     UnboundedRange {
         joint: String,
         lower: f64,
         upper: f64,
     },
+    #[error("{quantity} is not finite at q = {q:?} (the model's numbers overflow double precision there): no bound can be derived")]
+    NonFiniteSample { quantity: &'static str, q: [f64; 2] },
     #[error("invalid option: {0}")]
     InvalidOption(String),
     #[error(

@@ -312,7 +312,7 @@ pub(crate) fn joint_range(model: &Model, j: usize) -> Result<(f64, f64), TaskErr
         if lo <= hi {
             return Ok((lo, hi));
         }
-    } else if lo.is_finite() && hi.is_finite() {
+    } else if (hi - lo).is_finite() {
         return Ok((lo, hi));
     }
     Err(TaskError::UnboundedRange {

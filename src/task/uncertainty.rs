@@ -292,9 +292,9 @@ pub fn derive_bounds(
     task: &PlanarTask,
     options: &DerivedBoundsOptions,
 ) -> Result<DerivedBounds, TaskError> {
-    if !(options.margin >= 0.0) {
+    if !(options.margin >= 0.0 && options.margin.is_finite()) {
         return Err(TaskError::InvalidOption(format!(
-            "margin {} must be >= 0",
+            "margin {} must be a finite number >= 0",
             options.margin
         )));
     }
@@ -336,9 +336,11 @@ fn sampled_range(
 ) -> Result<[[f64; 2]; 2], TaskError> {
     match given {
         Some(r) => {
-            if !r.iter().flatten().all(|x| x.is_finite()) || r[0][0] > r[0][1] || r[1][0] > r[1][1]
-            {
-                return Err(TaskError::InvalidOption(format!("bad range {r:?}")));
+            // The width finite too: an overflowing one makes the grid NaN and random draws panic.
+            if !r.iter().all(|[lo, hi]| lo <= hi && (hi - lo).is_finite()) {
+                return Err(TaskError::InvalidOption(format!(
+                    "bad range {r:?}: each must be lower <= upper with a finite width"
+                )));
             }
             Ok(r)
         }
@@ -438,34 +440,60 @@ impl Extremes {
                 gs += gb.norm();
             }
             if i == 0 {
-                self.take_mass_and_gravity(st, &q, gs);
+                self.take_mass_and_gravity(st, &q, gs)?;
             }
         }
-        let c = (c_cols[0].powi(2) + c_cols[1].powi(2)).sqrt();
+        let c = c_cols[0].hypot(c_cols[1]);
+        let cs = cs_cols[0].hypot(cs_cols[1]);
+        for (quantity, x) in [("|C(q, .)|", c), ("the per-link sum of |C_b(q, .)|", cs)] {
+            if !x.is_finite() {
+                return Err(TaskError::NonFiniteSample {
+                    quantity,
+                    q: [q[0], q[1]],
+                });
+            }
+        }
         if c > self.c_max {
             self.c_max = c;
             self.argmax_c = [q[0], q[1]];
         }
-        self.cs_max = self
-            .cs_max
-            .max((cs_cols[0].powi(2) + cs_cols[1].powi(2)).sqrt());
+        self.cs_max = self.cs_max.max(cs);
         Ok(())
     }
 
     /// The extremes of `M`'s eigenvalues, `|G|` and the per-link sum `gs = sum_b |G_b|` at `q`.
-    fn take_mass_and_gravity(&mut self, st: &TaskState, q: &Vector2<f64>, gs: f64) {
+    fn take_mass_and_gravity(
+        &mut self,
+        st: &TaskState,
+        q: &Vector2<f64>,
+        gs: f64,
+    ) -> Result<(), TaskError> {
         let m: Matrix2<f64> = st.m;
+        let g = st.g.norm();
+        // A NaN would fail every comparison below and silently drop out of the maxima.
+        for (quantity, finite) in [
+            ("M(q)", m.iter().all(|x| x.is_finite())),
+            ("|G(q)|", g.is_finite()),
+            ("the per-link sum of |G_b(q)|", gs.is_finite()),
+        ] {
+            if !finite {
+                return Err(TaskError::NonFiniteSample {
+                    quantity,
+                    q: [q[0], q[1]],
+                });
+            }
+        }
         let eig = m.symmetric_eigenvalues();
         if eig.max() > self.m_max {
             self.m_max = eig.max();
             self.argmax_m = [q[0], q[1]];
         }
         self.m_min = self.m_min.min(eig.min());
-        let g = st.g.norm();
         if g > self.g_max {
             self.g_max = g;
             self.argmax_g = [q[0], q[1]];
         }
         self.gs_max = self.gs_max.max(gs);
+        Ok(())
     }
 }
