@@ -187,6 +187,57 @@ fn reset_and_update_refuse_what_a_loop_must_not_do() {
     assert!(CascadeController::new(&model, &spec, desired, options).is_err());
 }
 
+/// An update after a long gap (a loop paused for days, a clock in nanoseconds read as
+/// seconds) or with a controller's own rates far above 1 / period would need an unbounded
+/// number of RK4 sub-steps of the controller's states: it returns an error at once instead of
+/// computing for hours (or forever, once the count saturates). The controller is left as it
+/// was and takes the next reading.
+#[test]
+fn an_update_whose_substeps_have_no_bound_is_refused_at_once() {
+    let mut sig = Signals::new();
+    let mut c = controller(Some(1e-3));
+    c.reset(&sig.at(0.0)).unwrap();
+    c.update(&sig.at(1e-3)).unwrap();
+    let before = *c.state();
+    for t in [1e9, 1e300] {
+        let started = std::time::Instant::now();
+        let r = c.update(&sig.at(t));
+        assert!(
+            started.elapsed().as_secs_f64() < 2.0,
+            "t = {t}: {:?}",
+            started.elapsed()
+        );
+        match r {
+            Err(e @ ControllerError::TooManySubsteps { .. }) => {
+                let text = e.to_string();
+                assert!(text.contains("reset"), "{text}");
+            }
+            other => panic!("t = {t}: {other:?}"),
+        }
+        assert_eq!(c.state().to_array(), before.to_array());
+    }
+    // The next reading in time order is taken as if the refused one never came.
+    c.update(&sig.at(2e-3)).unwrap();
+    assert_ne!(c.state().to_array(), before.to_array());
+    // A rate of the controller's own (lambda_f) far above 1 / period: the same, at 1 ms.
+    let (model, spec) = two_link();
+    let desired = DesiredTrajectory::new(PaperReference::paper_section_v()).boxed();
+    let mut options = CascadeOptions {
+        period: Some(1e-3),
+        ..CascadeOptions::paper_section_v()
+    };
+    options.servo.lambda_f = 1e15;
+    let mut fast = CascadeController::new(&model, &spec, desired, options).unwrap();
+    fast.reset(&sig.at(0.0)).unwrap();
+    let started = std::time::Instant::now();
+    let r = fast.update(&sig.at(1e-3));
+    assert!(started.elapsed().as_secs_f64() < 2.0);
+    assert!(
+        matches!(r, Err(ControllerError::TooManySubsteps { .. })),
+        "{r:?}"
+    );
+}
+
 /// The two-link arm's URDF with the whole robot turned by `alpha` about the world z axis (the
 /// plane's normal; no gravity in the plane): the same joint dynamics, every task-plane point
 /// rotated by R(alpha).

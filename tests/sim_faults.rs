@@ -149,6 +149,62 @@ fn sampled_mode_settings_are_refused_where_they_would_be_ignored() {
     }
 }
 
+fn section6(sets: &[&str]) -> Result<Scenario, String> {
+    let text = std::fs::read_to_string(concat!(
+        env!("CARGO_MANIFEST_DIR"),
+        "/scenarios/zebra_zero_section6.toml"
+    ))
+    .unwrap();
+    let sets: Vec<String> = sets.iter().map(|s| s.to_string()).collect();
+    Scenario::parse(&text, "section6", &sets).map_err(|e| e.to_string())
+}
+
+/// The controller integrates its own states over each period in RK4 sub-steps of at most a
+/// quarter of 1 / its fastest rate (lambda_f, lambda, reference.rate, the frames' cutoff): a
+/// rate far above 1 / period made each tick take billions of sub-steps (the run hung inside one
+/// tick, where Ctrl-C is not looked at). Refused before the run, naming the rate's key, the
+/// period's and the count; in the experiment too.
+#[test]
+fn controller_substeps_without_bound_are_refused_before_the_run() {
+    let sampled = ["sim.mode=\"sampled\"", "robust.smoothing=\"implicit\""];
+    for (set, key) in [
+        ("servo.lambda_f=1e12", "servo.lambda_f"),
+        ("reference.rate=1e12", "reference.rate"),
+        ("robust.lambda=1e12", "robust.lambda"),
+    ] {
+        let started = std::time::Instant::now();
+        rejected(
+            &[sampled[0], sampled[1], set],
+            &[key, "sim.control_period", "sub-steps"],
+        );
+        assert!(started.elapsed().as_secs_f64() < 5.0, "{set}");
+    }
+    // Moderately fast rates still run (a few sub-steps a tick).
+    assert!(parse(&[sampled[0], sampled[1], "servo.lambda_f=1e4"]).is_ok());
+    let e = section6(&["servo.lambda_f=1e12"]).expect_err("experiment");
+    assert!(
+        e.contains("servo.lambda_f") && e.contains("experiment.visual_period"),
+        "{e}"
+    );
+    assert!(section6(&[]).is_ok());
+}
+
+/// A period of 0 is a range error of its own key (it was reported as a cost of another:
+/// `experiment.controller_substeps: controller steps = inf`), and a visual period of
+/// `sim.duration` or more leaves the servo one command for the whole run.
+#[test]
+fn experiment_periods_are_checked_before_their_costs() {
+    for key in ["experiment.visual_period", "experiment.servo_period"] {
+        let e = section6(&[&format!("{key}=0")]).expect_err(key);
+        assert!(e.contains(key) && e.contains("> 0"), "{key}: {e}");
+    }
+    let e = section6(&["sim.duration=4", "experiment.visual_period=100"]).expect_err("blind");
+    assert!(
+        e.contains("experiment.visual_period") && e.contains("sim.duration"),
+        "{e}"
+    );
+}
+
 /// A torque-driven plant with a massless moving body has no forward dynamics: refused before
 /// the run, naming the URDF key (it ended "diverged: step size ... no step meets the
 /// tolerances" at t = 0). The velocity-controlled arm does not need the masses.

@@ -140,12 +140,44 @@ pub enum ControllerError {
     /// A measurement held NaN or infinity.
     #[error("non-finite measurement: {0}")]
     NonFinite(&'static str),
+    /// The discrete update from the previous reading to this one would take more than
+    /// [`MAX_UPDATE_SUBSTEPS`] RK4 steps of the controller's states (a gap far longer than the
+    /// loop's period, or a rate of the controller's own far above 1 / period). Nothing changes:
+    /// the next reading is integrated from the previous one.
+    #[error(
+        "the update from t = {previous} to t = {t} needs {substeps:.3e} RK4 sub-steps of the \
+         controller's states (steps of 0.25 / its fastest rate {rate} /s), more than the {} an \
+         update may take: reset() after a pause, or lower the rate",
+        MAX_UPDATE_SUBSTEPS
+    )]
+    TooManySubsteps {
+        /// The new reading's time.
+        t: f64,
+        /// The previous reading's.
+        previous: f64,
+        /// The sub-steps it would take.
+        substeps: f64,
+        /// The fastest of the controller's rates (1/s).
+        rate: f64,
+    },
     /// The nominal H is not positive definite (the implicit law needs its metric).
     #[error("the nominal task inertia H is not positive definite at q = {q:?}")]
     IndefiniteInertia {
         /// Where.
         q: [f64; 2],
     },
+}
+
+/// The most RK4 sub-steps one discrete update takes for the controller's own states (about a
+/// tenth of a second of work): an update that would need more returns
+/// [`ControllerError::TooManySubsteps`] at once.
+pub const MAX_UPDATE_SUBSTEPS: usize = 1_000_000;
+
+/// The RK4 sub-steps a discrete update over `dt` takes for a controller whose fastest rate is
+/// `rate` (steps of at most 0.25 / rate), at least `min`; a float, so that any gap can be
+/// compared with [`MAX_UPDATE_SUBSTEPS`] without overflow.
+pub fn update_substeps(dt: f64, rate: f64, min: usize) -> f64 {
+    (dt * rate / 0.25).ceil().max(min as f64)
 }
 
 /// The interface every controller object offers.
@@ -359,8 +391,17 @@ impl VisualCore {
         }
         let y_held = self.y_c.ok_or(ControllerError::NotReset)?;
         if dt > 0.0 {
-            let n =
-                ((dt * self.fastest_rate(lambda) / 0.25).ceil() as usize).max(self.min_substeps);
+            let rate = self.fastest_rate(lambda);
+            let substeps = update_substeps(dt, rate, self.min_substeps);
+            if !(substeps <= MAX_UPDATE_SUBSTEPS as f64) {
+                return Err(ControllerError::TooManySubsteps {
+                    t: m.t,
+                    previous: prev.t,
+                    substeps,
+                    rate,
+                });
+            }
+            let n = substeps as usize;
             let h = dt / n as f64;
             let mut x = self.x;
             // The reference once per distinct time: a step's midpoint serves two stages, its

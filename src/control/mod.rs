@@ -79,7 +79,10 @@ pub use certificate::{
     b_matrix, condition15_min_eig, condition15_worst_over_grid, eta, stability_certificate,
     BWeights, Certificate, CertificateError, CertificateOptions, CrossTerm, GridWorst,
 };
-pub use controller::{Controller, ControllerError, ControllerState, Desired, Diagnostics};
+pub use controller::{
+    update_substeps, Controller, ControllerError, ControllerState, Desired, Diagnostics,
+    MAX_UPDATE_SUBSTEPS,
+};
 pub use error::ControlError;
 pub use ii_servo::{
     ideal_parameters, Form, IiOptions, IiServo, IiState, Params, Regressor, ServoInput,

@@ -164,6 +164,16 @@ impl ExperimentSection {
                 ),
             ));
         }
+        if self.visual_period >= s.sim.duration {
+            return Err(invalid(
+                "experiment.visual_period",
+                format!(
+                    "{} s is not less than sim.duration = {} s: the visual law would compute one \
+                     command, at t = 0, and hold it for the whole run",
+                    self.visual_period, s.sim.duration
+                ),
+            ));
+        }
         if self.controller_substeps == 0 {
             return Err(invalid("experiment.controller_substeps", "must be >= 1"));
         }

@@ -1,8 +1,8 @@
 //! The range checks of a scenario that serde cannot express; each error names its key.
 
 use super::{
-    finite, grid_too_large, invalid, non_negative, positive, too_many, IntegratorKind, Mode,
-    ReferenceSection, RhoSection, Scenario, ScenarioError, SmoothingChoice,
+    finite, grid_too_large, invalid, non_negative, positive, too_many, ImageVelocityChoice,
+    IntegratorKind, Mode, ReferenceSection, RhoSection, Scenario, ScenarioError, SmoothingChoice,
 };
 
 /// The magnitudes K_p's largest entry may take, and y_c0's at most: far from both ends of
@@ -21,6 +21,7 @@ impl Scenario {
         self.validate_rho()?;
         self.validate_camera()?;
         self.validate_reference()?;
+        self.validate_controller_substeps()?;
         self.validate_robot()?;
         self.validate_initial()?;
         if let Some(e) = &self.experiment {
@@ -176,6 +177,10 @@ impl Scenario {
             }
         }
         if let Some(e) = &self.experiment {
+            // A period of 0 is a range error of its own key, not an infinite cost.
+            positive("experiment.visual_period", e.visual_period)?;
+            positive("experiment.servo_period", e.servo_period)?;
+            positive("experiment.frame_rate", e.frame_rate)?;
             cap(
                 "experiment.frame_rate",
                 "camera frames",
@@ -193,6 +198,61 @@ impl Scenario {
             )?;
         }
         Ok(())
+    }
+
+    /// The controller's discrete update integrates its own states over each period in RK4
+    /// sub-steps of at most 0.25 / its fastest rate (`control::update_substeps`): refused when
+    /// one update would take more than `control::MAX_UPDATE_SUBSTEPS` of them (the run would
+    /// hang inside a tick, where no Ctrl-C is looked at), or the run more than 1e9, naming the
+    /// fastest rate's key and the period's.
+    fn validate_controller_substeps(&self) -> Result<(), ScenarioError> {
+        let (period_key, period, min) = match (&self.experiment, self.sim.mode) {
+            (Some(e), _) => (
+                "experiment.visual_period",
+                e.visual_period,
+                e.controller_substeps,
+            ),
+            (None, Mode::Sampled) => ("sim.control_period", self.sim.control_period, 1),
+            (None, Mode::Continuous) => return Ok(()),
+        };
+        let reference_rate = match self.reference {
+            ReferenceSection::Paper { rate, .. } | ReferenceSection::Ellipse { rate, .. } => rate,
+        };
+        let mut rates = vec![
+            ("servo.lambda_f", self.servo.lambda_f),
+            ("reference.rate", reference_rate),
+        ];
+        if self.servo.form.is_cascade() {
+            rates.push(("robust.lambda", self.robust.lambda));
+        }
+        if self.servo.resolved_image_velocity(self.sim.mode) == ImageVelocityChoice::Frames {
+            rates.push((
+                "servo.image_velocity_cutoff",
+                self.servo.image_velocity_cutoff,
+            ));
+        }
+        let (rate_key, rate) = rates
+            .into_iter()
+            .fold(("", 0.0), |a, b| if b.1 > a.1 { b } else { a });
+        let per_update = crate::control::update_substeps(period, rate, min);
+        let limit = crate::control::MAX_UPDATE_SUBSTEPS as f64;
+        let total = per_update * (self.sim.duration / period).ceil();
+        let why = if per_update > limit {
+            format!(
+                "{rate_key} = {rate} /s with {period_key} = {period} s takes {per_update:.3e} RK4 \
+                 sub-steps of the controller's states per update (steps of 0.25 / {rate_key}), \
+                 more than the {limit:.0e} an update may take"
+            )
+        } else if total > 1e9 {
+            format!(
+                "{rate_key} = {rate} /s with {period_key} = {period} s takes {total:.3e} RK4 \
+                 sub-steps of the controller's states over sim.duration ({per_update} per update), \
+                 more than the 1e9 a run may take"
+            )
+        } else {
+            return Ok(());
+        };
+        Err(invalid(rate_key, why))
     }
 
     /// `[servo]`: lambda_f > 0, finite theta-hat(0) and bias, a nonsingular Gamma.
