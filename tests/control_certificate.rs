@@ -519,3 +519,61 @@ proptest! {
         }
     }
 }
+
+/// Inputs that are finite but whose certificate overflows or underflows double precision
+/// (lambda_f = 1e308 makes alpha subnormal and B's eigenvalues NaN; a Gamma of 1e300 with a
+/// K_p of 1e10 overflows (15)) must not produce a certificate: `NaN <= 0` is false, and
+/// `iivs check` printed "B of (55) positive definite, smallest eigenvalue NaN" with exit code 0.
+/// Whatever is returned as a certificate must be one: every number finite, and B's smallest
+/// eigenvalue, computed here independently, positive.
+#[test]
+fn a_certificate_is_never_made_of_nan() {
+    let kd = Vector2::new(5.0, 5.0);
+    let cases = [
+        (paper_kp(), paper_gamma(), 1e308),
+        (paper_kp(), paper_gamma(), 1e-300),
+        (paper_kp() * 1e10, paper_gamma() * 1e300, 1.0),
+        (paper_kp(), paper_gamma(), 1.0),
+    ];
+    for (kp, gamma, lambda_f) in cases {
+        match stability_certificate(&kp, &gamma, lambda_f, &kd, CertificateOptions::default()) {
+            Ok(c) => {
+                let eig = c.b.symmetric_eigenvalues().min();
+                assert!(
+                    [c.alpha, c.delta, c.gamma, c.min_eig_m, c.min_eig_b]
+                        .iter()
+                        .all(|x| x.is_finite())
+                        && eig > 0.0
+                        && (eig - c.min_eig_b).abs() <= 1e-9 * eig,
+                    "lambda_f {lambda_f}: {c:?}"
+                );
+            }
+            // Refusing is safe; only lambda_f = 1e308 used to pass as a certificate of NaN,
+            // and it must now say why.
+            Err(e) => assert!(
+                lambda_f != 1e308 || e.to_string().contains("not finite"),
+                "lambda_f {lambda_f}, |Gamma| {}: {e}",
+                gamma.amax()
+            ),
+        }
+    }
+    // The paper's parameters still give one.
+    assert!(stability_certificate(
+        &paper_kp(),
+        &paper_gamma(),
+        1.0,
+        &kd,
+        CertificateOptions::default()
+    )
+    .is_ok());
+    // And the grid worst case of (15) does not drop NaN points: a Gamma of 1e300 overflows.
+    let e = condition15_worst_over_grid(&(paper_gamma() * 1e300), (0.0, 1.0), (1e10, 1e11), 3, 3);
+    assert!(
+        e.as_ref()
+            .is_err_and(|e| e.to_string().contains("not finite")),
+        "{e:?}"
+    );
+    // A range whose points overflow when formed as lo + (hi - lo) * i / (n - 1).
+    let w = condition15_worst_over_grid(&paper_gamma(), (0.0, 1e308), (0.5, 0.5), 3, 1).unwrap();
+    assert!(w.phi.is_finite() && w.min_eig.is_finite(), "{w:?}");
+}

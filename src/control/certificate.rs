@@ -79,9 +79,14 @@ pub fn condition15_worst_over_grid(
     }
     let at = |(lo, hi): (f64, f64), i: usize, n: usize| {
         if n == 1 {
-            lo
+            return lo;
+        }
+        // (hi - lo) * i first (the points as they always were), unless that overflows.
+        let step = (hi - lo) * i as f64;
+        if step.is_finite() {
+            lo + step / (n - 1) as f64
         } else {
-            lo + (hi - lo) * i as f64 / (n - 1) as f64
+            lo + (hi - lo) * (i as f64 / (n - 1) as f64)
         }
     };
     let mut worst = GridWorst {
@@ -98,6 +103,12 @@ pub fn condition15_worst_over_grid(
                 crate::vision::VisionError::NonFinite { name } => ControlError::NonFinite { name },
             })?;
             let m = condition15_min_eig(&cam.kp(), gamma);
+            // A NaN would fail the comparison and drop out of the worst case.
+            if !m.is_finite() {
+                return Err(ControlError::NonFinite {
+                    name: "K_p Gamma^T + Gamma K_p^T (its scale overflows double precision)",
+                });
+            }
             if m < worst.min_eig {
                 worst = GridWorst { min_eig: m, phi, h };
             }
@@ -169,6 +180,13 @@ pub enum CertificateError {
         stage: &'static str,
         /// Its smallest eigenvalue.
         min_eig: f64,
+    },
+    /// A number of the construction is NaN or infinite although the inputs are finite: their
+    /// scales overflow or underflow double precision.
+    #[error("{stage} is not finite: the inputs' scales overflow or underflow double precision")]
+    NotFinite {
+        /// Which quantity.
+        stage: &'static str,
     },
     /// A block could not be inverted.
     #[error("{stage} is singular")]
@@ -266,6 +284,7 @@ pub fn stability_certificate(
 ) -> Result<Certificate, CertificateError> {
     let margin = check_certificate_inputs(kp, gamma, lambda_f, k_d, &opts)?;
     let c15 = condition15_min_eig(kp, gamma);
+    finite_stage("the smallest eigenvalue of K_p Gamma^T + Gamma K_p^T", c15)?;
     if c15 <= 0.0 {
         return Err(CertificateError::Condition15 { min_eig: c15 });
     }
@@ -279,6 +298,7 @@ pub fn stability_certificate(
         .ok_or(CertificateError::Singular { stage: "M of (21)" })?;
     // (59): alpha lambda_f > lambda_max{K_p M^{-1} K_p^T}.
     let alpha = margin * max_eig2(&(kp * m_inv * kp.transpose())) / lambda_f;
+    finite_stage("alpha of (59)", alpha)?;
     let b_at = |delta: f64, gamma_v: f64| {
         b_matrix(
             kp,
@@ -294,9 +314,12 @@ pub fn stability_certificate(
         )
     };
     let delta = choose_delta(&b_at(0.0, 0.0)?, lambda_f, margin)?;
+    finite_stage("delta of (61)", delta)?;
     let gamma_v = choose_gamma(&b_at(delta, 0.0)?, k_d, margin)?;
+    finite_stage("gamma of (62)", gamma_v)?;
     let b = b_at(delta, gamma_v)?;
     let min_eig_b = min_eig8(&b);
+    finite_stage("the smallest eigenvalue of B of (55)", min_eig_b)?;
     if min_eig_b <= 0.0 {
         return Err(CertificateError::NotPositiveDefinite {
             stage: "B of (55)",
@@ -311,6 +334,16 @@ pub fn stability_certificate(
         min_eig_b,
         b,
     })
+}
+
+/// `x` finite, or [`CertificateError::NotFinite`] naming `stage`: a NaN would pass every `<= 0`
+/// test of the construction.
+fn finite_stage(stage: &'static str, x: f64) -> Result<(), CertificateError> {
+    if x.is_finite() {
+        Ok(())
+    } else {
+        Err(CertificateError::NotFinite { stage })
+    }
 }
 
 /// The inputs of [`stability_certificate`] checked; returns the margin (> 1).
@@ -346,6 +379,7 @@ fn choose_delta(
 ) -> Result<f64, CertificateError> {
     let a: SMatrix<f64, 4, 4> = b0.fixed_view::<4, 4>(0, 0).into_owned();
     let ea = min_eig4(&a);
+    finite_stage("the smallest eigenvalue of A of (59)", ea)?;
     if ea <= 0.0 {
         return Err(CertificateError::NotPositiveDefinite {
             stage: "A of (59)",
@@ -369,6 +403,7 @@ fn choose_gamma(
 ) -> Result<f64, CertificateError> {
     let b11: SMatrix<f64, 6, 6> = b1.fixed_view::<6, 6>(0, 0).into_owned();
     let e11 = min_eig6(&b11);
+    finite_stage("the smallest eigenvalue of B_11 of (60)", e11)?;
     if e11 <= 0.0 {
         return Err(CertificateError::NotPositiveDefinite {
             stage: "B_11 of (60)",
