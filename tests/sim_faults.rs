@@ -688,3 +688,23 @@ fn a_link_scale_that_changes_nothing_is_warned_about() {
         plain.records.column("ec1").unwrap()
     );
 }
+
+/// Finite `[robust.rho]` numbers that make rho of (32) or the command overflow at the start
+/// (bounds of 1e308, a derived margin of 1e308) are refused before the run, naming
+/// `robust.rho` and the value; they passed validation and the run ended "diverged" at t = 0
+/// with one row. The same scenario with sensible bounds runs.
+#[test]
+fn a_rho_that_overflows_at_the_start_is_refused_naming_the_key() {
+    let base = ["sim.duration=0.1"];
+    for rho in [
+        "robust.rho={form=\"norm_bounds\",m_max=1e308,c_max=1,g_max=1,fraction=1}",
+        "robust.rho={form=\"derived\",fraction=0.2,margin=1e308}",
+    ] {
+        rejected(&[base[0], rho], &["robust.rho", "t = 0", "not finite"]);
+    }
+    let ok = run(&[
+        base[0],
+        "robust.rho={form=\"norm_bounds\",m_max=2,c_max=1,g_max=1,fraction=1}",
+    ]);
+    assert_eq!(ok.summary.status, Status::Completed);
+}

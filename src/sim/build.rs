@@ -590,11 +590,44 @@ impl ClosedLoop {
             c.y_m = Vector2::from(v);
         }
         ctrl.set_state(c);
-        Ok(LoopState {
+        let x0 = LoopState {
             controller: c,
             ..LoopState::from_slice(&x)
         }
-        .to_array())
+        .to_array();
+        self.check_first_command(&x0)?;
+        Ok(x0)
+    }
+
+    /// Refuses a start whose first command is not finite although every input is: finite
+    /// `[robust.rho]` bounds or gains whose rho of (32), force or torque overflow double
+    /// precision. The run would only end "diverged" at t = 0. (An evaluation that fails for
+    /// another reason, a singular start say, is left to the checks that name it.)
+    fn check_first_command(&mut self, x0: &[f64]) -> Result<(), ScenarioError> {
+        let Ok(sig) = self.signals(0.0, x0) else {
+            return Ok(());
+        };
+        if !sig.rho.is_finite() {
+            return Err(invalid(
+                "robust.rho",
+                format!(
+                    "rho of (32) at t = 0 is not finite ({}): the bounds overflow double precision",
+                    sig.rho
+                ),
+            ));
+        }
+        let finite = |v: &Vector2<f64>| v.iter().all(|x| x.is_finite());
+        if !(finite(&sig.force) && finite(&sig.tau) && finite(&sig.v)) {
+            return Err(invalid(
+                "robust",
+                format!(
+                    "the command at t = 0 is not finite (F = [{}, {}], tau = [{}, {}]) with rho = \
+                     {:e}: the gains overflow double precision",
+                    sig.force[0], sig.force[1], sig.tau[0], sig.tau[1], sig.rho
+                ),
+            ));
+        }
+        Ok(())
     }
 
     /// States that never change in this loop (for the integrator's Jacobian): the bias
