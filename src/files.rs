@@ -37,6 +37,44 @@ pub fn create_dir(dir: &Path) -> std::io::Result<()> {
     })
 }
 
+/// An output folder held by this process while a run, a sweep or an animation writes it
+/// ([`lock_dir`]); released when dropped (or when the process ends, however it ends: the
+/// lock is the kernel's, so no stale lock is ever left behind).
+#[derive(Debug)]
+pub struct DirLock {
+    #[cfg(unix)]
+    _dir: std::fs::File,
+}
+
+/// Creates `dir` if missing and takes an exclusive advisory lock on it (flock(2) on the folder
+/// itself, no lock file), so that two `iivs` processes never write one folder at once: a
+/// second run would remove the first's files (its temporary trajectory among them) or mix its
+/// files with the first's. Refused at once, never waited for, with an error naming the folder.
+/// On platforms without flock the folder is not locked.
+pub fn lock_dir(dir: &Path) -> std::io::Result<DirLock> {
+    create_dir(dir)?;
+    #[cfg(unix)]
+    {
+        use std::os::unix::io::AsRawFd;
+        let file = std::fs::File::open(dir)?;
+        // SAFETY: flock on a descriptor this function owns; no memory is passed.
+        if unsafe { libc::flock(file.as_raw_fd(), libc::LOCK_EX | libc::LOCK_NB) } != 0 {
+            let e = std::io::Error::last_os_error();
+            if e.kind() == std::io::ErrorKind::WouldBlock {
+                return Err(std::io::Error::new(
+                    std::io::ErrorKind::WouldBlock,
+                    "in use by another iivs process (simulate, sweep, sweep-merge or animate) \
+                     writing there: wait for it to end or choose another folder",
+                ));
+            }
+            return Err(e);
+        }
+        Ok(DirLock { _dir: file })
+    }
+    #[cfg(not(unix))]
+    Ok(DirLock {})
+}
+
 /// FNV-1a, 64 bits, as 16 hex digits: a fingerprint of the file a run used (not a
 /// cryptographic hash).
 pub fn fnv1a64(text: &str) -> String {

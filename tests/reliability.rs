@@ -260,6 +260,87 @@ fn the_divergence_limit_scales_with_the_image_units() {
     assert_eq!(sum.status, Status::Completed);
 }
 
+/// Two runs into one folder (the same `--out` typed twice, a script started twice): the second
+/// removed the first's files, its temporary trajectory among them, and the first ended on
+/// "trajectory.csv: No such file or directory" after simulating, or the folder mixed the two
+/// runs' files. While a run holds its folder, simulate, animate and sweep into it are refused
+/// at once, naming it; the first run keeps its files.
+#[test]
+fn a_folder_in_use_by_a_run_is_refused_to_a_second_and_the_first_keeps_its_files() {
+    let out = tmp("in_use");
+    let mut first = iivs()
+        .args([
+            "simulate",
+            "--set",
+            "robust.epsilon=1e-10",
+            "--no-figures",
+            "--out",
+        ])
+        .arg(&out)
+        .stdout(std::process::Stdio::null())
+        .stderr(std::process::Stdio::null())
+        .spawn()
+        .unwrap();
+    let partial = out.join(format!(".trajectory.csv.partial-{}", first.id()));
+    let waited = Instant::now();
+    while !partial.exists() {
+        assert!(waited.elapsed() < Duration::from_secs(20), "no run started");
+        std::thread::sleep(Duration::from_millis(20));
+    }
+    let sweep_args = [
+        "sweep",
+        "--vary",
+        "camera.phi=[0.1,0.2]",
+        "--set",
+        "sim.duration=1",
+    ];
+    let simulate_args = ["simulate", "--set", "sim.duration=1", "--no-figures"];
+    for args in [&simulate_args[..], &["animate"][..], &sweep_args[..]] {
+        let started = Instant::now();
+        let mut c = iivs();
+        c.args(args);
+        if args[0] == "animate" {
+            c.arg(&out);
+        } else {
+            c.arg("--out").arg(&out);
+        }
+        let o = c.output().unwrap();
+        let err = String::from_utf8_lossy(&o.stderr);
+        assert_eq!(o.status.code(), Some(1), "{args:?}: {err}");
+        assert!(
+            err.contains(&out.display().to_string()) && err.contains("in use"),
+            "{args:?}: {err}"
+        );
+        assert!(o.stdout.is_empty(), "{args:?}");
+        assert!(started.elapsed() < Duration::from_secs(5), "{args:?}");
+        assert!(partial.exists(), "{args:?} removed the running run's rows");
+    }
+    let kill = Command::new("kill")
+        .args(["-INT", &first.id().to_string()])
+        .status()
+        .unwrap();
+    assert!(kill.success());
+    assert_eq!(first.wait().unwrap().code(), Some(1));
+    let summary = std::fs::read_to_string(out.join("summary.json")).unwrap();
+    assert!(summary.contains("\"status\": \"interrupted\""), "{summary}");
+    let ran = std::fs::read_to_string(out.join("scenario.toml")).unwrap();
+    assert!(ran.contains("epsilon = 0.0000000001"), "{ran}");
+    assert!(out.join("trajectory.csv").exists());
+    // Once the run is over the folder is free again.
+    let o = iivs()
+        .args(simulate_args)
+        .arg("--out")
+        .arg(&out)
+        .output()
+        .unwrap();
+    assert_eq!(
+        o.status.code(),
+        Some(0),
+        "{}",
+        String::from_utf8_lossy(&o.stderr)
+    );
+}
+
 #[test]
 fn the_output_directory_is_checked_first_and_holds_one_run() {
     // A file where the directory should be: refused before simulating, naming the path.

@@ -51,6 +51,12 @@ pub fn run(args: Args) -> CliResult {
         to: args.to,
         ..AnimationOptions::default()
     };
+    // A folder a run is still writing is refused (a missing one is reported by animate_run).
+    let _lock = if args.out_dir.is_dir() {
+        Some(super::lock_out(&args.out_dir)?)
+    } else {
+        None
+    };
     let line = animate(&args.out_dir, &opts)?;
     super::emit(&line)?;
     Ok(())

@@ -143,3 +143,9 @@ pub(crate) fn draw_progress_with(f: f64, detail: &str) {
         100.0 * f
     ));
 }
+
+/// Creates and locks an output folder for this process ([`iivs::files::lock_dir`]); the error
+/// names the folder.
+pub(crate) fn lock_out(dir: &std::path::Path) -> Result<iivs::files::DirLock, String> {
+    iivs::files::lock_dir(dir).map_err(|e| format!("{}: {e}", dir.display()))
+}

@@ -43,6 +43,8 @@ pub fn run(args: Args) -> CliResult {
     let out = args
         .out
         .unwrap_or_else(|| PathBuf::from("out").join(&scenario.name));
+    // Held until the run's last file is written: no other iivs process writes here meanwhile.
+    let _lock = super::lock_out(&out)?;
     // The directory is checked (and an earlier run's files removed) before simulating: a long
     // run never ends on "File exists".
     let removed = output::prepare_run_dir(&out)?;

@@ -103,7 +103,7 @@ pub fn run(args: Args) -> CliResult {
         .out
         .clone()
         .unwrap_or_else(|| PathBuf::from("out").join(format!("sweep_{name}")));
-    iivs::files::create_dir(&out).map_err(|e| format!("{}: {e}", out.display()))?;
+    let _lock = super::lock_out(&out)?;
     let cancel = super::simulate::cancel_on_ctrl_c();
     let bar = Progress::new(std::io::stderr().is_terminal());
     let progress = |done: usize, total: usize| bar.show(done, total);
@@ -201,7 +201,7 @@ fn report(m: &SweepManifest, written: &[PathBuf], cancelled: bool) -> CliResult 
 pub fn run_merge(args: MergeArgs) -> CliResult {
     out_is_no_shard(&args.out, &args.shards)?;
     let (manifest, csv, count) = merge::merge_dirs(&args.shards)?;
-    iivs::files::create_dir(&args.out).map_err(|e| format!("{}: {e}", args.out.display()))?;
+    let _lock = super::lock_out(&args.out)?;
     let spec = manifest.spec.clone();
     let title = format!(
         "sweep: {} runs (merged from {} shards)",
