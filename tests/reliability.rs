@@ -341,6 +341,58 @@ fn a_folder_in_use_by_a_run_is_refused_to_a_second_and_the_first_keeps_its_files
     );
 }
 
+/// A trajectory.csv that cannot be written to the end (a full disk; here a file-size limit,
+/// `ulimit -f`, which fails the same write calls with EFBIG): the run used to end on
+/// "trajectory.csv: an earlier write failed", the cause lost, with no summary.json and the
+/// rows written so far deleted. Now summary.json says "output_failed" with the cause and
+/// where the rows stop, trajectory.csv keeps the complete rows written before the failure (no
+/// partial last line, no temporary file), and the error names the file and the cause.
+#[cfg(target_os = "linux")]
+#[test]
+fn a_trajectory_that_cannot_be_written_leaves_its_complete_rows_and_a_true_summary() {
+    let out = tmp("file_size_limit");
+    // 64 KiB per file (bash counts ulimit -f in KiB): summary.json and scenario.toml fit, the
+    // 20 s of rows (about 1.2 MB) do not. SIGXFSZ ignored, as a full disk sends no signal.
+    let script = format!(
+        "ulimit -f 64 && trap '' XFSZ && exec '{}' simulate --set sim.duration=20 --no-figures --out '{}'",
+        env!("CARGO_BIN_EXE_iivs"),
+        out.display()
+    );
+    let o = Command::new("bash").args(["-c", &script]).output().unwrap();
+    let err = String::from_utf8_lossy(&o.stderr);
+    assert_eq!(o.status.code(), Some(1), "{err}");
+    assert!(
+        err.contains("trajectory.csv") && err.contains("File too large"),
+        "{err}"
+    );
+    let summary = std::fs::read_to_string(out.join("summary.json")).expect("summary.json");
+    let json: serde_json::Value = serde_json::from_str(&summary).unwrap();
+    assert_eq!(json["status"], "output_failed", "{summary}");
+    assert_eq!(json["verdict"], "failed", "{summary}");
+    let message = json["message"].as_str().unwrap();
+    assert!(message.contains("File too large"), "{message}");
+    let text = std::fs::read_to_string(out.join("trajectory.csv")).expect("the rows kept");
+    assert!(text.ends_with('\n'), "a partial last line");
+    let mut lines = text.lines();
+    let width = lines.next().unwrap().split(',').count();
+    let rows: Vec<&str> = lines.collect();
+    assert!(rows.len() > 10 && rows.len() < 2001, "{} rows", rows.len());
+    for r in &rows {
+        assert_eq!(r.split(',').count(), width, "{r}");
+    }
+    let t_last = rows.last().unwrap().split(',').next().unwrap();
+    assert!(
+        message.contains(&format!("t = {t_last}")),
+        "{message} ({t_last})"
+    );
+    let left: Vec<String> = std::fs::read_dir(&out)
+        .unwrap()
+        .map(|e| e.unwrap().file_name().to_string_lossy().into_owned())
+        .filter(|n| n.contains(".partial-"))
+        .collect();
+    assert!(left.is_empty(), "{left:?}");
+}
+
 #[test]
 fn the_output_directory_is_checked_first_and_holds_one_run() {
     // A file where the directory should be: refused before simulating, naming the path.

@@ -69,18 +69,30 @@ pub fn run(args: Args) -> CliResult {
         keep: sim::KeepRows::AtMost(FIGURE_ROWS),
         sink: Some(&mut stream),
     };
-    let outcome = sim::simulate_with(&scenario, &control, rows)?;
+    let mut outcome = sim::simulate_with(&scenario, &control, rows)?;
     if shown.get() {
         super::draw_progress(1.0);
         super::note("\n");
     }
-    // The data first, the figures last: a figure that cannot be drawn loses no results.
-    let csv = stream.finish()?;
-    let mut written = vec![
-        csv,
-        output::write_summary(&out, &outcome.summary)?,
-        output::write_scenario(&out, &scenario, &outcome.summary.model_files)?,
-    ];
+    // The data first, the figures last: a figure that cannot be drawn loses no results. A
+    // trajectory that could not be written whole (a full disk) keeps its complete rows, and
+    // the summary still says how the run ended, with the cause; then no figures are drawn.
+    let csv = stream.finish();
+    if let Err(e) = &csv {
+        record_output_failure(&mut outcome.summary, e);
+    }
+    let failed = csv.as_ref().err().map(|e| e.to_string());
+    let summary = output::write_summary(&out, &outcome.summary);
+    let scenario_file = output::write_scenario(&out, &scenario, &outcome.summary.model_files);
+    if let Some(e) = failed {
+        let also = [summary.err(), scenario_file.err()]
+            .into_iter()
+            .flatten()
+            .map(|e| format!("; {e}"))
+            .collect::<String>();
+        return Err(format!("{e}{also}").into());
+    }
+    let mut written = vec![csv?, summary?, scenario_file?];
     if !args.no_figures {
         written.extend(sim::figures::write_figures(
             &out,
@@ -115,6 +127,27 @@ pub fn run(args: Args) -> CliResult {
             out.display()
         )
         .into())
+    }
+}
+
+/// A trajectory.csv that could not be finished makes the run "output_failed" (its verdict
+/// "failed") with the error, naming the cause and the rows kept; a run that had already ended
+/// otherwise keeps its status, the error appended to its message.
+fn record_output_failure(s: &mut sim::Summary, e: &std::io::Error) {
+    let what = format!("writing the rows failed: {e}");
+    if s.status == sim::Status::Completed {
+        s.status = sim::Status::OutputFailed;
+        s.verdict = sim::Verdict::Failed;
+        s.message = Some(what);
+    } else if s.status == sim::Status::OutputFailed {
+        // The run's message names the first error already; the file's adds the rows kept.
+        let kept = e.to_string();
+        let kept = kept.rsplit_once("; ").map_or("", |(_, k)| k);
+        let before = s.message.take().unwrap_or_default();
+        s.message = Some(format!("{before}; {kept}"));
+    } else {
+        let before = s.message.take().unwrap_or_default();
+        s.message = Some(format!("{before}; then {what}"));
     }
 }
 

@@ -163,6 +163,8 @@ struct BackgroundCsv<W> {
     written: Option<W>,
     batch: Vec<f64>,
     width: usize,
+    /// The first error the writer stopped on (its kind and text), repeated by every later call.
+    failure: Option<(std::io::ErrorKind, String)>,
 }
 
 impl<W: Write + Send + 'static> BackgroundCsv<W> {
@@ -183,6 +185,7 @@ impl<W: Write + Send + 'static> BackgroundCsv<W> {
             written: None,
             batch: Vec::new(),
             width: 0,
+            failure: None,
         })
     }
 
@@ -193,11 +196,11 @@ impl<W: Write + Send + 'static> BackgroundCsv<W> {
 
     fn row(&mut self, row: &[f64]) -> std::io::Result<()> {
         if self.writer.is_none() {
-            return Err(std::io::Error::other(if self.written.is_some() {
-                "a row after the end"
+            return Err(if self.written.is_some() {
+                std::io::Error::other("a row after the end")
             } else {
-                "an earlier write failed"
-            }));
+                self.earlier()
+            });
         }
         if row.len() != self.width {
             // Rows of another width go in a batch of their own.
@@ -223,17 +226,26 @@ impl<W: Write + Send + 'static> BackgroundCsv<W> {
     /// The output, every line written ([`BackgroundCsv::end`] first).
     fn into_inner(mut self) -> std::io::Result<W> {
         self.end()?;
-        self.written
-            .take()
-            .ok_or_else(|| std::io::Error::other("an earlier write failed"))
+        let earlier = self.earlier();
+        self.written.take().ok_or(earlier)
+    }
+
+    /// The error of a call after the writer stopped: the first error again, with its cause
+    /// (a later call must not report "failed" without saying why).
+    fn earlier(&self) -> std::io::Error {
+        match &self.failure {
+            Some((kind, text)) => {
+                std::io::Error::new(*kind, format!("an earlier write failed: {text}"))
+            }
+            None => std::io::Error::other("an earlier write failed"),
+        }
     }
 
     /// Hands a chunk to the thread; if it has stopped, returns its error.
     fn send(&mut self, chunk: Chunk) -> std::io::Result<()> {
-        let w = self
-            .writer
-            .as_ref()
-            .ok_or_else(|| std::io::Error::other("an earlier write failed"))?;
+        let Some(w) = self.writer.as_ref() else {
+            return Err(self.earlier());
+        };
         if w.chunks.send(chunk).is_ok() {
             return Ok(());
         }
@@ -256,14 +268,18 @@ impl<W: Write + Send + 'static> BackgroundCsv<W> {
 
     /// Closes the queue and waits for the thread: the output, or the thread's error.
     fn stop(&mut self) -> std::io::Result<W> {
-        let w = self
-            .writer
-            .take()
-            .ok_or_else(|| std::io::Error::other("an earlier write failed"))?;
+        let Some(w) = self.writer.take() else {
+            return Err(self.earlier());
+        };
         drop(w.chunks);
-        w.thread
+        let result = w
+            .thread
             .join()
-            .unwrap_or_else(|_| Err(std::io::Error::other("the CSV writer thread panicked")))
+            .unwrap_or_else(|_| Err(std::io::Error::other("the CSV writer thread panicked")));
+        if let Err(e) = &result {
+            self.failure.get_or_insert((e.kind(), e.to_string()));
+        }
+        result
     }
 }
 
@@ -333,7 +349,9 @@ impl CsvStream {
     }
 
     /// Writes out every row, flushes them to disk and renames the file to `trajectory.csv`;
-    /// returns its path.
+    /// returns its path. If a write failed (a full disk), the rows that reached the file are
+    /// kept: the file is cut after its last complete line and renamed all the same, and the
+    /// error (naming `trajectory.csv` and the cause) says up to which time the rows go.
     pub fn finish(mut self) -> std::io::Result<PathBuf> {
         let path = self.dir.join("trajectory.csv");
         let rows = self.rows.take();
@@ -343,7 +361,16 @@ impl CsvStream {
             w.into_inner().map_err(|e| e.into_error())?.sync_all()?;
             std::fs::rename(&self.tmp, &path)
         })();
-        result.map(|_| path.clone()).map_err(|e| at(&path, e))
+        result.map(|_| path.clone()).map_err(|e| {
+            let kept = match keep_complete_lines(&self.tmp, &path) {
+                Ok(Some(t)) => {
+                    format!("; trajectory.csv keeps the rows written before it, up to t = {t}")
+                }
+                Ok(None) => "; trajectory.csv keeps no row".to_string(),
+                Err(k) => format!("; the rows written before it are lost too ({k})"),
+            };
+            at(&path, std::io::Error::new(e.kind(), format!("{e}{kept}")))
+        })
     }
 
     fn background(
@@ -353,6 +380,37 @@ impl CsvStream {
             .as_mut()
             .ok_or_else(|| std::io::Error::other("the stream was finished"))
     }
+}
+
+/// After a failed write: cuts the temporary file `tmp` after its last complete line (a row
+/// never ends half written) and renames it to `path`. Returns the first field (the time) of
+/// the last row kept, or None when no row is (the file is then removed).
+fn keep_complete_lines(tmp: &Path, path: &Path) -> std::io::Result<Option<String>> {
+    use std::io::{Read, Seek, SeekFrom};
+    let mut file = std::fs::OpenOptions::new()
+        .read(true)
+        .write(true)
+        .open(tmp)?;
+    let len = file.metadata()?.len();
+    // A row is at most a few kB: the last complete lines lie in the file's last 1 MiB.
+    let from = len.saturating_sub(1 << 20);
+    file.seek(SeekFrom::Start(from))?;
+    let mut tail = Vec::new();
+    file.read_to_end(&mut tail)?;
+    let Some(end) = tail.iter().rposition(|&b| b == b'\n') else {
+        drop(file);
+        std::fs::remove_file(tmp)?;
+        return Ok(None);
+    };
+    file.set_len(from + end as u64 + 1)?;
+    file.sync_all()?;
+    drop(file);
+    let body = &tail[..end];
+    let last = &body[body.iter().rposition(|&b| b == b'\n').map_or(0, |i| i + 1)..];
+    let is_header = from == 0 && last.len() == body.len();
+    let t = String::from_utf8_lossy(last.split(|&b| b == b',').next().unwrap_or(&[])).into_owned();
+    std::fs::rename(tmp, path)?;
+    Ok((!is_header).then_some(t))
 }
 
 impl RowSink for CsvStream {
