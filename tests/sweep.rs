@@ -416,4 +416,71 @@ fn tampered_shards_are_named_and_rerun_not_merged() {
         assert!(err.contains(says) && err.contains("s2"), "{says}: {err}");
         assert!(err.contains("shards to rerun: 2\n"), "{says}: {err}");
     }
+
+/// A sweep's folder is checked before any run, as simulate's is: a directory where sweep.csv,
+/// sweep.json or sweep.png goes was found only after every run, when the results could not be
+/// written ("Is a directory"), and an earlier sweep's sweep.png stayed beside a new sweep's
+/// CSV drawn without a figure. Refused first, naming the path; an earlier sweep's files are
+/// removed (and listed), others left alone. The same for sweep-merge's --out.
+#[test]
+fn a_sweep_folder_is_checked_and_cleared_before_the_runs() {
+    let dir = tmp("folder_checked");
+    let sweep = |out: &Path, more: &[&str]| {
+        iivs()
+            .args([
+                "sweep",
+                "--vary",
+                "camera.phi=[0.1,0.2]",
+                "--set",
+                "sim.duration=1",
+            ])
+            .args(more)
+            .arg("--out")
+            .arg(out)
+            .output()
+            .unwrap()
+    };
+    for name in ["sweep.csv", "sweep.json", "sweep.png"] {
+        let out = dir.join(format!("taken_{name}"));
+        std::fs::create_dir_all(out.join(name)).unwrap();
+        let o = sweep(&out, &[]);
+        let err = String::from_utf8_lossy(&o.stderr);
+        assert_eq!(o.status.code(), Some(1), "{err}");
+        assert!(
+            err.contains(&out.join(name).display().to_string()) && err.contains("not a file"),
+            "{name}: {err}"
+        );
+        assert!(o.stdout.is_empty(), "{name}: it swept first");
+    }
+    // An earlier sweep's figure does not stay beside a sweep that draws none.
+    let out = dir.join("again");
+    assert_eq!(sweep(&out, &[]).status.code(), Some(0));
+    assert!(out.join("sweep.png").exists());
+    std::fs::write(out.join("notes.txt"), "mine").unwrap();
+    let o = sweep(&out, &["--no-figure"]);
+    assert_eq!(o.status.code(), Some(0));
+    let stdout = String::from_utf8_lossy(&o.stdout);
+    assert!(stdout.contains("removed an earlier sweep's"), "{stdout}");
+    let mut names: Vec<String> = std::fs::read_dir(&out)
+        .unwrap()
+        .map(|e| e.unwrap().file_name().to_string_lossy().into_owned())
+        .collect();
+    names.sort();
+    assert_eq!(names, ["notes.txt", "sweep.csv", "sweep.json"]);
+    // sweep-merge's --out: checked before merging, named.
+    let merged = dir.join("merged");
+    std::fs::create_dir_all(merged.join("sweep.json")).unwrap();
+    let o = iivs()
+        .args(["sweep-merge", "--out"])
+        .arg(&merged)
+        .arg(&out)
+        .output()
+        .unwrap();
+    let err = String::from_utf8_lossy(&o.stderr);
+    assert_eq!(o.status.code(), Some(1), "{err}");
+    assert!(
+        err.contains(&merged.join("sweep.json").display().to_string())
+            && err.contains("not a file"),
+        "{err}"
+    );
 }

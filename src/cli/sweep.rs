@@ -104,6 +104,9 @@ pub fn run(args: Args) -> CliResult {
         .clone()
         .unwrap_or_else(|| PathBuf::from("out").join(format!("sweep_{name}")));
     let _lock = super::lock_out(&out)?;
+    // Checked (and an earlier sweep's files removed) before the first run: hours of runs
+    // never end on a folder their results cannot be written to.
+    let removed = output::prepare_dir(&out, &output::SWEEP_FILES)?;
     let cancel = super::simulate::cancel_on_ctrl_c();
     let bar = Progress::new(std::io::stderr().is_terminal());
     let progress = |done: usize, total: usize| bar.show(done, total);
@@ -119,7 +122,12 @@ pub fn run(args: Args) -> CliResult {
     let title = title_of(&name, outcome.rows.len(), &args.sets);
     let figure = (!args.no_figure).then_some((outcome.rows.as_slice(), title.as_str()));
     let written = write_sweep(&out, &manifest, &csv, &spec, figure)?;
-    report(&manifest, &written, cancel.load(Ordering::Relaxed))
+    report(
+        &manifest,
+        &removed,
+        &written,
+        cancel.load(Ordering::Relaxed),
+    )
 }
 
 /// The figure's title: the scenario, the runs and the common overrides (shortened to fit).
@@ -157,7 +165,12 @@ fn write_sweep(
     Ok(written)
 }
 
-fn report(m: &SweepManifest, written: &[PathBuf], cancelled: bool) -> CliResult {
+fn report(
+    m: &SweepManifest,
+    removed: &[String],
+    written: &[PathBuf],
+    cancelled: bool,
+) -> CliResult {
     let mut o = String::new();
     writeln!(
         o,
@@ -179,6 +192,9 @@ fn report(m: &SweepManifest, written: &[PathBuf], cancelled: bool) -> CliResult 
         writeln!(o, "  no runs fall in this shard")?;
     } else {
         writeln!(o, "  {}", counts.join(", "))?;
+    }
+    if !removed.is_empty() {
+        writeln!(o, "  removed an earlier sweep's {}", removed.join(", "))?;
     }
     for p in written {
         writeln!(o, "  wrote {}", p.display())?;
@@ -202,6 +218,7 @@ pub fn run_merge(args: MergeArgs) -> CliResult {
     out_is_no_shard(&args.out, &args.shards)?;
     let (manifest, csv, count) = merge::merge_dirs(&args.shards)?;
     let _lock = super::lock_out(&args.out)?;
+    let removed = output::prepare_dir(&args.out, &output::SWEEP_FILES)?;
     let spec = manifest.spec.clone();
     let title = format!(
         "sweep: {} runs (merged from {} shards)",
@@ -215,7 +232,7 @@ pub fn run_merge(args: MergeArgs) -> CliResult {
     };
     let figure = (!args.no_figure).then_some((rows.as_slice(), title.as_str()));
     let written = write_sweep(&args.out, &manifest, &csv, &spec, figure)?;
-    report(&manifest, &written, false)
+    report(&manifest, &removed, &written, false)
 }
 
 /// Refuses an `--out` that is one of the shard folders: the merged sweep.json and sweep.csv

@@ -28,24 +28,27 @@ pub const RUN_FILES: [&str; 9] = [
     "animation.gif",
 ];
 
-/// Whether a file name is one a run writes ([`RUN_FILES`]) or the temporary name of one
-/// (`.NAME.partial-PID`): nothing else in the directory is the run's to remove.
-fn is_run_file(name: &str) -> bool {
+/// The files a sweep (or sweep-merge) writes into its directory.
+pub const SWEEP_FILES: [&str; 3] = ["sweep.csv", "sweep.json", "sweep.png"];
+
+/// Whether a file name is one of `files` or the temporary name of one (`.NAME.partial-PID`):
+/// nothing else in the directory is the run's to remove.
+fn is_output_file(name: &str, files: &[&str]) -> bool {
     let temporary = |f: &&str| {
         name.strip_prefix('.')
             .and_then(|n| n.strip_prefix(*f))
             .is_some_and(|rest| rest.starts_with(".partial-"))
     };
-    RUN_FILES.contains(&name) || RUN_FILES.iter().any(temporary)
+    files.contains(&name) || files.iter().any(temporary)
 }
 
-/// Refuses a directory where one of [`RUN_FILES`] is taken by something that is not a file (a
-/// directory, say): the run would fail on it only after simulating, when it writes there.
-fn check_run_names(dir: &Path) -> std::io::Result<()> {
-    for name in RUN_FILES {
+/// Refuses a directory where one of `files` is taken by something that is not a file (a
+/// directory, say): the run would fail on it only after its work, when it writes there.
+fn check_names(dir: &Path, files: &[&str]) -> std::io::Result<()> {
+    for name in files {
         let p = dir.join(name);
         if p.exists() && !p.is_file() {
-            let why = format!("not a file, where the run writes its {name}: move it away");
+            let why = format!("not a file, where iivs writes its {name}: move it away");
             return Err(at(&p, std::io::Error::other(why)));
         }
     }
@@ -58,8 +61,13 @@ fn check_run_names(dir: &Path) -> std::io::Result<()> {
 /// ([`RUN_FILES`] and their temporary names, so that a directory never mixes two runs; other
 /// files are left alone). Returns the names removed. Errors name the path.
 pub fn prepare_run_dir(dir: &Path) -> std::io::Result<Vec<String>> {
+    prepare_dir(dir, &RUN_FILES)
+}
+
+/// [`prepare_run_dir`] for the output files `files` (a sweep's [`SWEEP_FILES`], say).
+pub fn prepare_dir(dir: &Path, files: &[&str]) -> std::io::Result<Vec<String>> {
     crate::files::create_dir(dir).map_err(|e| at(dir, e))?;
-    check_run_names(dir)?;
+    check_names(dir, files)?;
     let probe = dir.join(format!(".iivs-probe-{}", std::process::id()));
     std::fs::write(&probe, b"").map_err(|e| at(dir, e))?;
     std::fs::remove_file(&probe).map_err(|e| at(&probe, e))?;
@@ -67,7 +75,7 @@ pub fn prepare_run_dir(dir: &Path) -> std::io::Result<Vec<String>> {
     for entry in std::fs::read_dir(dir).map_err(|e| at(dir, e))? {
         let entry = entry.map_err(|e| at(dir, e))?;
         let name = entry.file_name().to_string_lossy().into_owned();
-        if is_run_file(&name) && entry.path().is_file() {
+        if is_output_file(&name, files) && entry.path().is_file() {
             std::fs::remove_file(entry.path()).map_err(|e| at(&entry.path(), e))?;
             removed.push(name);
         }
