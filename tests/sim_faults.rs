@@ -149,6 +149,27 @@ fn sampled_mode_settings_are_refused_where_they_would_be_ignored() {
     }
 }
 
+/// Finite readings whose law overflows (theta-hat(0) or y_c0 near f64's limit) end the run
+/// "diverged" with the quantity that overflowed; it was reported as "the nominal task inertia
+/// H is not positive definite", a model fault that was not there.
+#[test]
+fn a_law_that_overflows_is_not_blamed_on_the_nominal_inertia() {
+    let sampled = [
+        "sim.mode=\"sampled\"",
+        "robust.smoothing=\"implicit\"",
+        "sim.duration=1",
+    ];
+    for set in ["servo.theta0=[1e300,0,0,1e300]", "camera.yc0=[1e100,0]"] {
+        let o = run(&[sampled[0], sampled[1], sampled[2], set]);
+        assert_eq!(o.summary.status, Status::Diverged, "{set}");
+        let m = o.summary.message.clone().unwrap_or_default();
+        assert!(
+            !m.contains("inertia") && m.contains("not a finite number"),
+            "{set}: {m}"
+        );
+    }
+}
+
 fn section6(sets: &[&str]) -> Result<Scenario, String> {
     let text = std::fs::read_to_string(concat!(
         env!("CARGO_MANIFEST_DIR"),

@@ -315,7 +315,17 @@ impl CascadeController {
         let indefinite = || ControllerError::IndefiniteInertia {
             q: [st.q.x, st.q.y],
         };
+        // Non-finite inputs are the law's overflow, not an indefinite H: said as such.
+        if !rho.is_finite() {
+            return Err(ControllerError::NonFiniteLaw("rho"));
+        }
+        if !f_hat.iter().all(|v| v.is_finite()) {
+            return Err(ControllerError::NonFiniteLaw("nominal force F-hat"));
+        }
         let sigma = a.try_inverse().ok_or_else(indefinite)? * (h * s) / period;
+        if !sigma.iter().all(|v| v.is_finite()) && h.iter().all(|v| v.is_finite()) {
+            return Err(ControllerError::NonFiniteLaw("sliding variable s"));
+        }
         let (s_next, _) = implicit_switching(&a, &sigma, rho).ok_or_else(indefinite)?;
         Ok(f_hat + h * (s_next - s) / period)
     }

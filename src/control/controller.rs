@@ -160,6 +160,10 @@ pub enum ControllerError {
         /// The fastest of the controller's rates (1/s).
         rate: f64,
     },
+    /// A quantity of the law came out NaN or infinite from finite readings (a gain, estimate
+    /// or image scale beyond the range of f64): not a fault of the nominal model.
+    #[error("the law's {0} is not a finite number (a gain, estimate or image scale beyond the range of f64)")]
+    NonFiniteLaw(&'static str),
     /// The nominal H is not positive definite (the implicit law needs its metric).
     #[error("the nominal task inertia H is not positive definite at q = {q:?}")]
     IndefiniteInertia {
