@@ -170,6 +170,24 @@ fn a_law_that_overflows_is_not_blamed_on_the_nominal_inertia() {
     }
 }
 
+/// A start at a singular configuration (smallest singular value of J below
+/// robot.singularity_threshold) is refused before the run, naming robot.q0, as the README's
+/// failure table says; it ran, wrote its files and ended "singular" at t = 0 with no row.
+#[test]
+fn a_singular_start_is_refused_before_the_run() {
+    for q0 in ["[0.19,0]", "[0.19,1e-4]", "[-1.0,-1e-5]"] {
+        let set = format!("robot.q0={q0}");
+        rejected(
+            &[&set],
+            &["robot.q0", "singular", "robot.singularity_threshold"],
+        );
+        let sampled = ["sim.mode=\"sampled\"", "robust.smoothing=\"implicit\""];
+        rejected(&[sampled[0], sampled[1], &set], &["robot.q0", "singular"]);
+    }
+    // Near but above the threshold: run, with the warning (tests/reliability.rs).
+    assert!(parse(&["robot.q0=[0.19,0.05]"]).is_ok());
+}
+
 fn section6(sets: &[&str]) -> Result<Scenario, String> {
     let text = std::fs::read_to_string(concat!(
         env!("CARGO_MANIFEST_DIR"),

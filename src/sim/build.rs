@@ -411,19 +411,43 @@ pub fn cascade_options(
 impl ClosedLoop {
     /// A start whose J is badly conditioned (the elbow nearly straight or folded) runs, but the
     /// summary says so: sigma_min / sigma_max below 0.05.
-    fn warn_if_near_singular(&mut self, s: &Scenario, q0: &Vector2<f64>) {
+    fn warn_if_near_singular(
+        &mut self,
+        s: &Scenario,
+        q0: &Vector2<f64>,
+    ) -> Result<(), ScenarioError> {
         let task = self.nominal_task();
         let mut ws = task.workspace();
         ws.dynamics_terms = false;
-        if let Ok(st) = task.evaluate_kinematics(&mut ws, q0, &Vector2::zeros()) {
-            let ratio = st.sigma_min / st.sigma_max;
-            if ratio < 0.05 {
-                self.warnings.push(format!(
+        match task.evaluate_kinematics(&mut ws, q0, &Vector2::zeros()) {
+            // A singular start (below robot.singularity_threshold) is refused before the run,
+            // which would end "singular" at t = 0 with no row.
+            Err(e @ crate::task::TaskError::Singular { .. }) => {
+                let key = if s.robot.q0.is_some() {
+                    "robot.q0"
+                } else {
+                    "robot.start_point"
+                };
+                return Err(invalid(
+                    key,
+                    format!(
+                        "the start q = [{}, {}] is a singular configuration: {e}; start away from it or lower robot.singularity_threshold",
+                        q0.x, q0.y
+                    ),
+                ));
+            }
+            Err(_) => {}
+            Ok(st) => {
+                let ratio = st.sigma_min / st.sigma_max;
+                if ratio < 0.05 {
+                    self.warnings.push(format!(
                     "robot: the start q = [{:.4}, {:.4}] is near a singularity (sigma_min / sigma_max of J = {ratio:.2e}; {} and {} nearly aligned): expect large commands",
                     q0.x, q0.y, s.robot.active_joints[0], s.robot.active_joints[1]
                 ));
+                }
             }
         }
+        Ok(())
     }
 
     /// Builds every part from a validated scenario; fails before any simulation on a URDF or
@@ -547,7 +571,7 @@ impl ClosedLoop {
     /// the scenario's `[initial]` overrides.
     pub fn initial_state(&mut self, s: &Scenario) -> Result<[f64; STATE_DIM], ScenarioError> {
         let q0 = self.start_configuration(s)?;
-        self.warn_if_near_singular(s, &q0);
+        self.warn_if_near_singular(s, &q0)?;
         self.check_plant_inertia(s, &q0)?;
         if s.robot.position_limits == PositionLimits::EndStop {
             self.plant.end_stop = Some(EndStop::new(&self.plant));
