@@ -400,11 +400,11 @@ fn tampered_shards_are_named_and_rerun_not_merged() {
                 let cut: Vec<&str> = good_csv.lines().take(2).collect();
                 std::fs::write(&csv, cut.join("\n") + "\n").unwrap();
             }),
-            "sweep.csv holds 1 rows, sweep.json says 2",
+            "sweep.csv: holds 1 rows, sweep.json says 2",
         ),
         (
             Box::new(|| std::fs::write(&csv, good_csv.replacen("\n2,", "\n0,", 1)).unwrap()),
-            "sweep.csv holds run 0, outside the shard's runs 2..4",
+            "sweep.csv: holds run 0, outside the shard's runs 2..4",
         ),
     ];
     for (tamper, says) in cases {
@@ -416,6 +416,7 @@ fn tampered_shards_are_named_and_rerun_not_merged() {
         assert!(err.contains(says) && err.contains("s2"), "{says}: {err}");
         assert!(err.contains("shards to rerun: 2\n"), "{says}: {err}");
     }
+}
 
 /// A sweep's folder is checked before any run, as simulate's is: a directory where sweep.csv,
 /// sweep.json or sweep.png goes was found only after every run, when the results could not be
@@ -483,4 +484,61 @@ fn a_sweep_folder_is_checked_and_cleared_before_the_runs() {
             && err.contains("not a file"),
         "{err}"
     );
+}
+
+/// A shard whose sweep.csv does not hold exactly the runs its sweep.json says (a row lost or
+/// doubled by an edit or a copy, or the CSV of another run of that shard beside this JSON):
+/// the merge believed sweep.json alone and wrote a merged sweep.json saying "complete", 5 of 5
+/// runs, beside a CSV with 4. Refused, naming the shard, its CSV and the rerun line.
+#[test]
+fn a_shard_whose_csv_does_not_hold_its_runs_is_not_merged() {
+    let dir = tmp("csv_checked");
+    let shard = |i: usize| {
+        let out = dir.join(format!("s{i}"));
+        let o = iivs()
+            .args([
+                "sweep",
+                "--vary",
+                "camera.phi=0:1:6",
+                "--set",
+                "sim.duration=0.5",
+                "--no-figure",
+                "--shard",
+                &format!("{i}/3"),
+                "--out",
+            ])
+            .arg(&out)
+            .output()
+            .unwrap();
+        assert_eq!(o.status.code(), Some(0));
+        out
+    };
+    let dirs: Vec<PathBuf> = (1..=3).map(shard).collect();
+    let merge = || {
+        iivs()
+            .args(["sweep-merge", "--no-figure", "--out"])
+            .arg(dir.join("merged"))
+            .args(&dirs)
+            .output()
+            .unwrap()
+    };
+    assert_eq!(merge().status.code(), Some(0));
+    let csv = dirs[1].join("sweep.csv");
+    let text = std::fs::read_to_string(&csv).unwrap();
+    let lines: Vec<&str> = text.lines().collect();
+    assert_eq!(lines.len(), 3, "header and two runs");
+    for bad in [
+        format!("{}\n{}\n", lines[0], lines[1]),
+        format!("{}\n{}\n{}\n{}\n", lines[0], lines[1], lines[2], lines[2]),
+        format!("{}\n{}\n{}\n", lines[0], lines[2], lines[1]),
+    ] {
+        std::fs::write(&csv, &bad).unwrap();
+        let o = merge();
+        let err = String::from_utf8_lossy(&o.stderr);
+        assert_eq!(o.status.code(), Some(1), "{bad}: {err}");
+        assert!(
+            err.contains(&csv.display().to_string()) && err.contains("shards to rerun: 2"),
+            "{err}"
+        );
+    }
 }

@@ -84,52 +84,82 @@ pub fn array_ranges(indices: &[usize]) -> String {
 fn inconsistency(s: &ShardFiles) -> Option<String> {
     let m = &s.manifest;
     let Shard { index, count } = m.shard;
-    let why = if !(1 <= index && index <= count && count <= MAX_SHARDS) {
-        format!("shard {index}/{count} is outside 1 <= I <= N <= {MAX_SHARDS}")
+    let (file, why) = if !(1 <= index && index <= count && count <= MAX_SHARDS) {
+        let why = format!("shard {index}/{count} is outside 1 <= I <= N <= {MAX_SHARDS}");
+        ("sweep.json", why)
     } else if m.total_runs > MAX_RUNS || m.spec.runs() != m.total_runs {
-        format!(
+        let why = format!(
             "total_runs {} is not the {} runs of its spec",
             m.total_runs,
             m.spec.runs()
-        )
+        );
+        ("sweep.json", why)
     } else if m.runs
         != [
             m.shard.runs(m.total_runs).start,
             m.shard.runs(m.total_runs).end,
         ]
     {
-        format!(
+        let why = format!(
             "runs {:?} are not shard {index}/{count}'s block of {} runs",
             m.runs, m.total_runs
-        )
+        );
+        ("sweep.json", why)
     } else if m.rows > m.runs[1] - m.runs[0] || m.complete != (m.rows == m.runs[1] - m.runs[0]) {
-        format!(
+        let why = format!(
             "rows {} and complete = {} disagree with its {} runs",
             m.rows,
             m.complete,
             m.runs[1] - m.runs[0]
-        )
+        );
+        ("sweep.json", why)
     } else {
-        match super::csv::parse_rows(&s.csv, m.spec.vary.len()) {
-            Err(e) => format!("sweep.csv: {e}"),
-            Ok(rows) if rows.len() != m.rows => format!(
-                "sweep.csv holds {} rows, sweep.json says {}",
-                rows.len(),
-                m.rows
-            ),
+        let why = match super::csv::parse_rows(&s.csv, m.spec.vary.len()) {
+            Err(e) => e,
+            Ok(rows) if rows.len() != m.rows => {
+                format!("holds {} rows, sweep.json says {}", rows.len(), m.rows)
+            }
             Ok(rows) => match rows
                 .iter()
                 .find(|r| !(m.runs[0]..m.runs[1]).contains(&r.run))
             {
                 Some(r) => format!(
-                    "sweep.csv holds run {}, outside the shard's runs {}..{}",
+                    "holds run {}, outside the shard's runs {}..{}",
                     r.run, m.runs[0], m.runs[1]
                 ),
                 None => return None,
             },
-        }
+        };
+        ("sweep.csv", why)
     };
-    Some(format!("{}: {why}", s.dir.join("sweep.json").display()))
+    Some(format!("{}: {why}", s.dir.join(file).display()))
+}
+
+/// Why a finished shard's sweep.csv is not the one its sweep.json describes: another header,
+/// or rows that are not its runs `runs[0]..runs[1]`, each once, in order (a row lost, doubled or
+/// moved by an edit or a copy, or the CSV of another run of the shard). None if it is.
+fn csv_disagrees(s: &ShardFiles) -> Option<String> {
+    let m = &s.manifest;
+    let records = super::csv::records(&s.csv);
+    let Some((header, rows)) = records.split_first() else {
+        return Some("it is empty".into());
+    };
+    let expected_header = super::csv::records(&super::csv::header(&m.spec));
+    if expected_header.first() != Some(header) {
+        return Some("its header is not this sweep's".into());
+    }
+    let runs: Vec<&str> = rows.iter().map(|r| r[0].as_str()).collect();
+    let expected: Vec<String> = (m.runs[0]..m.runs[1]).map(|r| r.to_string()).collect();
+    if runs.len() != m.rows || runs != expected {
+        let shown: Vec<&str> = runs.iter().take(8).copied().collect();
+        let more = if runs.len() > 8 { ", ..." } else { "" };
+        return Some(format!(
+            "it holds {} rows (runs {}{more})",
+            runs.len(),
+            shown.join(", ")
+        ));
+    }
+    None
 }
 
 fn check_and_merge(
@@ -199,6 +229,15 @@ fn check_and_merge(
                 s.dir.display(),
                 m.rows,
                 m.runs[1] - m.runs[0]
+            ));
+        } else if let Some(why) = csv_disagrees(s) {
+            rerun.push(m.shard.index);
+            problems.push(format!(
+                "shard {}: {}: {why}, not the runs {}..{} its sweep.json says; rerun it",
+                m.shard.index,
+                s.dir.join("sweep.csv").display(),
+                m.runs[0],
+                m.runs[1]
             ));
         }
     }
