@@ -228,6 +228,33 @@ fn controller_substeps_without_bound_are_refused_before_the_run() {
     assert!(section6(&[]).is_ok());
 }
 
+/// The Section VI camera loses every frame whose centroid leaves its image, but the frame the
+/// controller was reset with at t = 0 was taken whatever the camera could see: an end effector
+/// starting outside the image ran blind on a frame no camera gives (and ended "singular" or
+/// "completed"). Refused before the run, naming the image size and the start.
+#[test]
+fn an_experiment_whose_start_is_outside_the_image_is_refused() {
+    for set in [
+        "camera.pinhole.resolution=[1,1]",
+        "camera.pinhole.principal_point=[2000,240]",
+    ] {
+        let s = section6(&["sim.duration=4", "sim.divergence_limit=1e6", set]).unwrap();
+        let e = match simulate(&s, &RunControl::default()) {
+            Ok(o) => panic!("{set}: ran, {}", o.summary.status),
+            Err(e) => e.to_string(),
+        };
+        assert!(
+            e.contains("camera.pinhole") && e.contains("outside") && e.contains("t = 0"),
+            "{set}: {e}"
+        );
+    }
+    let s = section6(&["sim.duration=0.5"]).unwrap();
+    assert_eq!(
+        simulate(&s, &RunControl::default()).unwrap().summary.status,
+        Status::Completed
+    );
+}
+
 /// A period of 0 is a range error of its own key (it was reported as a cost of another:
 /// `experiment.controller_substeps: controller steps = inf`), and a visual period of
 /// `sim.duration` or more leaves the servo one command for the whole run.

@@ -85,6 +85,7 @@ pub fn run_experiment(
     if let super::super::closed_loop::AnyController::Kinematic(c) = &mut lp.controller {
         c.set_update_substeps(e.controller_substeps);
     }
+    check_start_in_view(&mut lp, s, &x0)?;
     let mut world = World::new(&lp, e, s, &x0)?;
     let n_visual = (s.sim.duration / e.visual_period).ceil() as usize;
     let mut clock = Clock::new(e, s.sim.output_rate);
@@ -123,6 +124,38 @@ pub fn run_experiment(
         records: log.records,
         summary,
     })
+}
+
+/// Refuses a start whose end effector the camera cannot see: the controller is reset on the
+/// frame at t = 0, which such a camera has none of, and the run would go blind from the start.
+fn check_start_in_view(lp: &mut ClosedLoop, s: &Scenario, x0: &[f64]) -> Result<(), ScenarioError> {
+    let Some(resolution) = s.camera.pinhole.as_ref().map(|p| p.resolution) else {
+        return Ok(());
+    };
+    let y_c0 = lp
+        .measure(0.0, x0)
+        .ok()
+        .and_then(|m| m.frame)
+        .map(|f| f.y_c);
+    if let Some(yc) = y_c0 {
+        let inside = yc.x >= 0.0
+            && yc.x <= resolution[0] - 1.0
+            && yc.y >= 0.0
+            && yc.y <= resolution[1] - 1.0;
+        if !inside {
+            return Err(invalid(
+                "camera.pinhole",
+                format!(
+                    "the end effector starts at y_c = ({:.1}, {:.1}) px at t = 0, outside the \
+                     {} x {} px image (camera.pinhole.resolution): the camera cannot see it, and \
+                     the controller has no first frame; move the camera (principal_point, \
+                     axis_point) or the start (robot.q0, robot.start_point)",
+                    yc.x, yc.y, resolution[0], resolution[1]
+                ),
+            ));
+        }
+    }
+    Ok(())
 }
 
 /// The servo ticks within a visual period and the output schedule.
