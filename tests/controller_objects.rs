@@ -238,6 +238,37 @@ fn an_update_whose_substeps_have_no_bound_is_refused_at_once() {
     );
 }
 
+/// The discrete update is what a real loop sends to its drives: a command that came out NaN
+/// or infinite (an estimate beyond f64's range overflows the law) is an error, never an
+/// `Ok` with a NaN torque or velocity. For each controller kind.
+#[test]
+fn an_update_never_returns_a_non_finite_command() {
+    let mut sig = Signals::new();
+    let (model, spec) = two_link();
+    let huge = nalgebra::Vector4::new(1e300, 0.0, 0.0, 1e300);
+    let desired = || DesiredTrajectory::new(PaperReference::paper_section_v()).boxed();
+    let mut options = CascadeOptions {
+        period: Some(1e-3),
+        ..CascadeOptions::paper_section_v()
+    };
+    options.servo.theta_hat0 = huge;
+    let mut cascade = CascadeController::new(&model, &spec, desired(), options).unwrap();
+    let kin_options = KinematicOptions::paper_section_vi(huge);
+    let mut kinematic = KinematicController::new(&model, &spec, desired(), kin_options).unwrap();
+    let controllers: [&mut dyn Controller; 2] = [&mut cascade, &mut kinematic];
+    for c in controllers {
+        c.reset(&sig.at(0.0)).unwrap();
+        match c.update(&sig.at(1e-3)) {
+            Ok(cmd) => assert!(
+                cmd.value().iter().all(|v| v.is_finite()),
+                "Ok with {:?}",
+                cmd
+            ),
+            Err(e) => assert!(matches!(e, ControllerError::NonFiniteLaw(_)), "{e}"),
+        }
+    }
+}
+
 /// The two-link arm's URDF with the whole robot turned by `alpha` about the world z axis (the
 /// plane's normal; no gravity in the plane): the same joint dynamics, every task-plane point
 /// rotated by R(alpha).

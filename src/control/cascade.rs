@@ -400,7 +400,7 @@ impl Controller for CascadeController {
     fn update(&mut self, m: &Measurement) -> Result<Command, ControllerError> {
         let y_c = self.core.advance(m, Some(self.lambda()))?;
         let x = self.core.x;
-        self.law_at(&x, m, &y_c, true)
+        super::controller::finite_command(self.law_at(&x, m, &y_c, true)?)
     }
 
     fn state(&self) -> &ControllerState {

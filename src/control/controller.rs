@@ -184,6 +184,17 @@ pub fn update_substeps(dt: f64, rate: f64, min: usize) -> f64 {
     (dt * rate / 0.25).ceil().max(min as f64)
 }
 
+/// A discrete update's command, refused when it is not finite: what a loop sends to its
+/// drives is never NaN or infinite (the continuous form's `output` returns such a command as
+/// it is, for an integrator to reject its step).
+pub(crate) fn finite_command(c: Command) -> Result<Command, ControllerError> {
+    if c.value().iter().all(|v| v.is_finite()) {
+        Ok(c)
+    } else {
+        Err(ControllerError::NonFiniteLaw("command"))
+    }
+}
+
 /// The interface every controller object offers.
 ///
 /// Discrete use (a real loop at a fixed period): [`Controller::reset`] once with the first
@@ -197,7 +208,8 @@ pub trait Controller {
     /// = r(t), filters at the steady state of their inputs, y_m = y(q), theta-hat(0)).
     fn reset(&mut self, m: &Measurement) -> Result<(), ControllerError>;
     /// One tick: advance the state from the previous reading to `m.t`, fold in the new frame,
-    /// return the command to hold until the next tick.
+    /// return the command to hold until the next tick (always finite: a command that came
+    /// out NaN or infinite is [`ControllerError::NonFiniteLaw`]).
     fn update(&mut self, m: &Measurement) -> Result<Command, ControllerError>;
     /// The current state.
     fn state(&self) -> &ControllerState;

@@ -182,7 +182,7 @@ impl Controller for KinematicController {
     fn update(&mut self, m: &Measurement) -> Result<Command, ControllerError> {
         let y_c = self.core.advance(m, None)?;
         let x = self.core.x;
-        self.law_at(&x, m, &y_c)
+        super::controller::finite_command(self.law_at(&x, m, &y_c)?)
     }
 
     fn state(&self) -> &ControllerState {

@@ -85,7 +85,7 @@ impl Controller for VelocityLoop {
 
     fn update(&mut self, m: &Measurement) -> Result<Command, ControllerError> {
         let c = self.inner.update(m)?;
-        self.torques(c, m)
+        super::controller::finite_command(self.torques(c, m)?)
     }
 
     fn state(&self) -> &ControllerState {
