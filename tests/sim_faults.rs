@@ -264,6 +264,14 @@ fn experiment_periods_are_checked_before_their_costs() {
         let e = section6(&[&format!("{key}=0")]).expect_err(key);
         assert!(e.contains(key) && e.contains("> 0"), "{key}: {e}");
     }
+    // Rows are written at servo ticks: a faster output rate gave fewer rows than asked for,
+    // silently (3830 for 2 s at 5000 rows/s), as the sampled mode refuses.
+    let e = section6(&["sim.output_rate=5000"]).expect_err("rows above the servo rate");
+    assert!(
+        e.contains("sim.output_rate") && e.contains("experiment.servo_period"),
+        "{e}"
+    );
+    assert!(section6(&["sim.output_rate=1000"]).is_ok());
     let e = section6(&["sim.duration=4", "experiment.visual_period=100"]).expect_err("blind");
     assert!(
         e.contains("experiment.visual_period") && e.contains("sim.duration"),

@@ -174,6 +174,21 @@ impl ExperimentSection {
                 ),
             ));
         }
+        // Rows are written at servo ticks (the first at or after each output time): more rows
+        // per second than ticks would silently be fewer rows than asked for.
+        let n_servo = (self.visual_period / self.servo_period).round().max(1.0);
+        let tick = self.visual_period / n_servo;
+        if s.sim.output_rate * tick > 1.0 + 1e-9 {
+            return Err(invalid(
+                "sim.output_rate",
+                format!(
+                    "{} rows/s is above the servo loop's {} ticks/s (experiment.servo_period, \
+                     rounded to divide experiment.visual_period): rows are written at its ticks",
+                    s.sim.output_rate,
+                    1.0 / tick
+                ),
+            ));
+        }
         if self.controller_substeps == 0 {
             return Err(invalid("experiment.controller_substeps", "must be >= 1"));
         }
