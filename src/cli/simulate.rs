@@ -81,8 +81,32 @@ pub fn run(args: Args) -> CliResult {
     if let Err(e) = &csv {
         record_output_failure(&mut outcome.summary, e);
     }
-    let failed = csv.as_ref().err().map(|e| e.to_string());
-    let summary = output::write_summary(&out, &outcome.summary);
+    let mut failed = csv.as_ref().err().map(|e| e.to_string());
+    let mut summary = output::write_summary(&out, &outcome.summary);
+    if failed.is_some() {
+        // A full disk (the kept rows fill it): rows are given up from the end, a little more
+        // each time, until the summary that says where they stop fits.
+        let path = out.join("trajectory.csv");
+        for room in [64u64 << 10, 1 << 20, 16 << 20, u64::MAX] {
+            if summary.is_ok() || !path.is_file() {
+                break;
+            }
+            let len = std::fs::metadata(&path).map(|m| m.len()).unwrap_or(0);
+            let Ok(t) = output::cut_rows(&path, len.saturating_sub(room)) else {
+                break;
+            };
+            let kept = match t {
+                Some(t) => format!("up to t = {t}"),
+                None => "none".to_string(),
+            };
+            let note =
+                format!(" (cut to the rows {kept} to make room for summary.json on a full device)");
+            let s = &mut outcome.summary;
+            s.message = s.message.take().map(|m| format!("{m}{note}"));
+            failed = failed.map(|f| format!("{f}{note}"));
+            summary = output::write_summary(&out, s);
+        }
+    }
     let scenario_file = output::write_scenario(&out, &scenario, &outcome.summary.model_files);
     if let Some(e) = failed {
         let also = [summary.err(), scenario_file.err()]

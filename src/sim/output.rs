@@ -392,32 +392,43 @@ impl CsvStream {
 
 /// After a failed write: cuts the temporary file `tmp` after its last complete line (a row
 /// never ends half written) and renames it to `path`. Returns the first field (the time) of
-/// the last row kept, or None when no row is (the file is then removed).
+/// the last row kept, or None when no row is (an empty file is removed).
 fn keep_complete_lines(tmp: &Path, path: &Path) -> std::io::Result<Option<String>> {
+    let t = cut_rows(tmp, u64::MAX)?;
+    if std::fs::metadata(tmp)?.len() == 0 {
+        std::fs::remove_file(tmp)?;
+        return Ok(None);
+    }
+    std::fs::rename(tmp, path)?;
+    Ok(t)
+}
+
+/// Cuts the CSV file at `path` to at most `max_len` bytes, after a complete line; returns the
+/// first field (the time) of the last row kept, or None when only the header (or nothing) is
+/// left. Used to keep the rows of a failed write, and to make room on a full disk for the
+/// summary that says where they stop.
+pub fn cut_rows(path: &Path, max_len: u64) -> std::io::Result<Option<String>> {
     use std::io::{Read, Seek, SeekFrom};
     let mut file = std::fs::OpenOptions::new()
         .read(true)
         .write(true)
-        .open(tmp)?;
-    let len = file.metadata()?.len();
-    // A row is at most a few kB: the last complete lines lie in the file's last 1 MiB.
+        .open(path)?;
+    let len = file.metadata()?.len().min(max_len);
+    // A row is at most a few kB: the last complete lines lie in the last 1 MiB.
     let from = len.saturating_sub(1 << 20);
     file.seek(SeekFrom::Start(from))?;
     let mut tail = Vec::new();
-    file.read_to_end(&mut tail)?;
+    (&mut file).take(len - from).read_to_end(&mut tail)?;
     let Some(end) = tail.iter().rposition(|&b| b == b'\n') else {
-        drop(file);
-        std::fs::remove_file(tmp)?;
+        file.set_len(0)?;
         return Ok(None);
     };
     file.set_len(from + end as u64 + 1)?;
     file.sync_all()?;
-    drop(file);
     let body = &tail[..end];
     let last = &body[body.iter().rposition(|&b| b == b'\n').map_or(0, |i| i + 1)..];
     let is_header = from == 0 && last.len() == body.len();
     let t = String::from_utf8_lossy(last.split(|&b| b == b',').next().unwrap_or(&[])).into_owned();
-    std::fs::rename(tmp, path)?;
     Ok((!is_header).then_some(t))
 }
 
