@@ -159,14 +159,23 @@ fn a_law_that_overflows_is_not_blamed_on_the_nominal_inertia() {
         "robust.smoothing=\"implicit\"",
         "sim.duration=1",
     ];
-    for set in ["servo.theta0=[1e300,0,0,1e300]", "camera.yc0=[1e100,0]"] {
-        let o = run(&[sampled[0], sampled[1], sampled[2], set]);
-        assert_eq!(o.summary.status, Status::Diverged, "{set}");
-        let m = o.summary.message.clone().unwrap_or_default();
-        assert!(
-            !m.contains("inertia") && m.contains("not a finite number"),
-            "{set}: {m}"
+    // Both overflow rho of (32) at the start, so the scenario is refused before the run (the
+    // controller-level NonFiniteLaw is tested in controller_objects); the reason names the
+    // overflow and the inputs it may come from, not the nominal inertia or the bounds alone.
+    for (set, key) in [
+        ("servo.theta0=[1e300,0,0,1e300]", "servo.theta0"),
+        ("camera.yc0=[1e100,0]", "camera.yc0"),
+    ] {
+        rejected(
+            &[sampled[0], sampled[1], sampled[2], set],
+            &["rho of (32) at t = 0 is not finite", key],
         );
+        let s = parse(&[sampled[0], sampled[1], sampled[2], set]).unwrap();
+        let e = simulate(&s, &RunControl::default())
+            .err()
+            .unwrap()
+            .to_string();
+        assert!(!e.contains("inertia"), "{set}: {e}");
     }
 }
 

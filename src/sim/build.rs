@@ -624,8 +624,8 @@ impl ClosedLoop {
     }
 
     /// Refuses a start whose first command is not finite although every input is: finite
-    /// `[robust.rho]` bounds or gains whose rho of (32), force or torque overflow double
-    /// precision. The run would only end "diverged" at t = 0. (An evaluation that fails for
+    /// `[robust.rho]` bounds or gains, a theta-hat(0) or a start image point whose rho of
+    /// (32), force or torque overflow double precision. The run would only end "diverged" at t = 0. (An evaluation that fails for
     /// another reason, a singular start say, is left to the checks that name it.)
     fn check_first_command(&mut self, x0: &[f64]) -> Result<(), ScenarioError> {
         let Ok(sig) = self.signals(0.0, x0) else {
@@ -635,7 +635,9 @@ impl ClosedLoop {
             return Err(invalid(
                 "robust.rho",
                 format!(
-                    "rho of (32) at t = 0 is not finite ({}): the bounds overflow double precision",
+                    "rho of (32) at t = 0 is not finite ({}): a number it is formed from \
+                     overflows double precision (the [robust.rho] bounds and gains, \
+                     servo.theta0, the start's image point camera.yc0)",
                     sig.rho
                 ),
             ));
@@ -646,7 +648,7 @@ impl ClosedLoop {
                 "robust",
                 format!(
                     "the command at t = 0 is not finite (F = [{}, {}], tau = [{}, {}]) with rho = \
-                     {:e}: the gains overflow double precision",
+                     {:e}: a gain or estimate (robust, servo.theta0) overflows double precision",
                     sig.force[0], sig.force[1], sig.tau[0], sig.tau[1], sig.rho
                 ),
             ));
