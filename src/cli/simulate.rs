@@ -1,6 +1,6 @@
 use std::fmt::Write as _;
 use std::io::IsTerminal;
-use std::path::PathBuf;
+use std::path::{Path, PathBuf};
 use std::sync::atomic::{AtomicBool, Ordering};
 use std::sync::Arc;
 
@@ -83,29 +83,8 @@ pub fn run(args: Args) -> CliResult {
     }
     let mut failed = csv.as_ref().err().map(|e| e.to_string());
     let mut summary = output::write_summary(&out, &outcome.summary);
-    if failed.is_some() {
-        // A full disk (the kept rows fill it): rows are given up from the end, a little more
-        // each time, until the summary that says where they stop fits.
-        let path = out.join("trajectory.csv");
-        for room in [64u64 << 10, 1 << 20, 16 << 20, u64::MAX] {
-            if summary.is_ok() || !path.is_file() {
-                break;
-            }
-            let len = std::fs::metadata(&path).map(|m| m.len()).unwrap_or(0);
-            let Ok(t) = output::cut_rows(&path, len.saturating_sub(room)) else {
-                break;
-            };
-            let kept = match t {
-                Some(t) => format!("up to t = {t}"),
-                None => "none".to_string(),
-            };
-            let note =
-                format!(" (cut to the rows {kept} to make room for summary.json on a full device)");
-            let s = &mut outcome.summary;
-            s.message = s.message.take().map(|m| format!("{m}{note}"));
-            failed = failed.map(|f| format!("{f}{note}"));
-            summary = output::write_summary(&out, s);
-        }
+    if let Some(f) = &mut failed {
+        summary = cut_rows_until_summary_fits(&out, &mut outcome.summary, summary, f);
     }
     let scenario_file = output::write_scenario(&out, &scenario, &outcome.summary.model_files);
     if let Some(e) = failed {
@@ -152,6 +131,37 @@ pub fn run(args: Args) -> CliResult {
         )
         .into())
     }
+}
+
+/// On a full disk (the kept rows fill it), rows are given up from the end of trajectory.csv, a
+/// little more each time, until the summary that says where they stop fits; the cut is noted
+/// in the summary's message and in `failed`. Returns the last attempt to write the summary.
+fn cut_rows_until_summary_fits(
+    out: &Path,
+    s: &mut sim::Summary,
+    mut summary: std::io::Result<PathBuf>,
+    failed: &mut String,
+) -> std::io::Result<PathBuf> {
+    let path = out.join("trajectory.csv");
+    for room in [64u64 << 10, 1 << 20, 16 << 20, u64::MAX] {
+        if summary.is_ok() || !path.is_file() {
+            break;
+        }
+        let len = std::fs::metadata(&path).map(|m| m.len()).unwrap_or(0);
+        let Ok(t) = output::cut_rows(&path, len.saturating_sub(room)) else {
+            break;
+        };
+        let kept = match t {
+            Some(t) => format!("up to t = {t}"),
+            None => "none".to_string(),
+        };
+        let note =
+            format!(" (cut to the rows {kept} to make room for summary.json on a full device)");
+        s.message = s.message.take().map(|m| format!("{m}{note}"));
+        failed.push_str(&note);
+        summary = output::write_summary(out, s);
+    }
+    summary
 }
 
 /// A trajectory.csv that could not be finished makes the run "output_failed" (its verdict

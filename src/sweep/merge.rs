@@ -248,12 +248,19 @@ fn check_and_merge(
         }
         return Err(problems.join("\n"));
     }
+    let ordered: Vec<&ShardFiles> = by_index.into_iter().flatten().collect();
+    Ok(concatenate(m0, &ordered))
+}
+
+/// The shards' rows under one header, in shard order, and the manifest of the whole sweep:
+/// `m0`'s, with the rows, wall time and status counts summed.
+fn concatenate(m0: &SweepManifest, ordered: &[&ShardFiles]) -> (SweepManifest, String) {
     let mut csv = String::new();
     let mut merged = m0.clone();
     merged.statuses.clear();
     merged.rows = 0;
     merged.wall_seconds = 0.0;
-    for (i, s) in by_index.iter().flatten().enumerate() {
+    for (i, s) in ordered.iter().enumerate() {
         let mut lines = s.csv.lines();
         let header = lines.next().unwrap_or_default();
         if i == 0 {
@@ -274,7 +281,7 @@ fn check_and_merge(
     merged.runs = [0, m0.total_runs];
     merged.complete = merged.rows == m0.total_runs;
     merged.runs_per_second = merged.rows as f64 / merged.wall_seconds.max(1e-9);
-    Ok((merged, csv))
+    (merged, csv)
 }
 
 #[cfg(test)]
