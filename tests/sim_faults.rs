@@ -791,3 +791,12 @@ fn a_rho_that_overflows_at_the_start_is_refused_naming_the_key() {
     ]);
     assert_eq!(ok.summary.status, Status::Completed);
 }
+
+/// `sim.max_evaluations = 0` is refused naming the key: it was accepted and the run ended
+/// "stalled" at t = 0 with no step taken. One evaluation is a budget, and is honoured.
+#[test]
+fn a_zero_evaluation_budget_is_refused() {
+    rejected(&["sim.max_evaluations=0"], &["sim.max_evaluations", ">= 1"]);
+    let o = run(&["sim.max_evaluations=1", "sim.duration=1"]);
+    assert_eq!(o.summary.status, Status::Stalled);
+}

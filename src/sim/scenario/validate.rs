@@ -69,6 +69,13 @@ impl Scenario {
             positive("sim.step", step)?;
         }
         positive("sim.control_period", self.sim.control_period)?;
+        if self.sim.max_evaluations == 0 {
+            // The run would end "stalled" at t = 0 before its first step.
+            return Err(invalid(
+                "sim.max_evaluations",
+                "must be a whole number >= 1, got 0 (no step could be taken)",
+            ));
+        }
         if let Some(d) = self.sim.divergence_limit {
             positive("sim.divergence_limit", d)?;
         }
