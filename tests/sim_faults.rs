@@ -800,3 +800,34 @@ fn a_zero_evaluation_budget_is_refused() {
     let o = run(&["sim.max_evaluations=1", "sim.duration=1"]);
     assert_eq!(o.summary.status, Status::Stalled);
 }
+
+/// A sampled run's `sim.step` longer than `sim.control_period` is clamped to the period (the
+/// held command changes every tick): the run says so in its warnings, and runs as with the
+/// period for its step; a step within the period is taken silently.
+#[test]
+fn a_sampled_step_longer_than_the_period_is_warned_about() {
+    let base = [
+        "sim.mode=\"sampled\"",
+        "robust.smoothing=\"implicit\"",
+        "sim.duration=0.5",
+        "sim.control_period=0.01",
+    ];
+    let with = |step: &str| {
+        let mut sets = base.to_vec();
+        sets.push(step);
+        run(&sets)
+    };
+    let long = with("sim.step=0.05");
+    let period = with("sim.step=0.01");
+    let short = with("sim.step=0.005");
+    let said = |o: &SimOutcome| {
+        o.summary
+            .warnings
+            .iter()
+            .any(|w| w.starts_with("sim.step:"))
+    };
+    assert!(said(&long), "{:?}", long.summary.warnings);
+    assert!(!said(&period) && !said(&short));
+    assert_eq!(long.summary.final_ec_norm, period.summary.final_ec_norm);
+    assert_ne!(short.summary.final_ec_norm, period.summary.final_ec_norm);
+}

@@ -114,6 +114,22 @@ fn models(s: &Scenario) -> Result<(Model, Model, ModelFiles), ScenarioError> {
     Ok((model, plant_model, files))
 }
 
+/// A warning when the sampled mode's `sim.step` is longer than `sim.control_period`: the plant
+/// is integrated in steps of at most one period (the command changes at every tick), so the
+/// step asked for is not the one taken.
+fn clamped_hold_step(s: &Scenario) -> Option<String> {
+    let step = s
+        .sim
+        .step
+        .filter(|&h| s.sim.mode.is_sampled() && h > s.sim.control_period)?;
+    Some(format!(
+        "sim.step: {step} s is longer than sim.control_period ({} s); the sampled mode integrates \
+         the plant in steps of at most one period, so it takes {} s",
+        s.sim.control_period,
+        s.sim.hold_step()
+    ))
+}
+
 /// A warning for each `robot.plant_link_scale` link that neither active joint moves (the base,
 /// a link fixed to it, or one moved only by locked joints): its mass enters none of H, D, W of
 /// (25), so its scale changes nothing.
@@ -496,6 +512,7 @@ impl ClosedLoop {
             warnings.extend(plant.map(|w| format!("robot.plant_urdf: {w}")));
         }
         warnings.extend(inert_link_scales(s, &plant_model));
+        warnings.extend(clamped_hold_step(s));
         lp.warnings = warnings;
         Ok(lp)
     }
