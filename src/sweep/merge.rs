@@ -114,52 +114,51 @@ fn inconsistency(s: &ShardFiles) -> Option<String> {
         );
         ("sweep.json", why)
     } else {
-        let why = match super::csv::parse_rows(&s.csv, m.spec.vary.len()) {
-            Err(e) => e,
-            Ok(rows) if rows.len() != m.rows => {
-                format!("holds {} rows, sweep.json says {}", rows.len(), m.rows)
-            }
-            Ok(rows) => match rows
-                .iter()
-                .find(|r| !(m.runs[0]..m.runs[1]).contains(&r.run))
-            {
-                Some(r) => format!(
-                    "holds run {}, outside the shard's runs {}..{}",
-                    r.run, m.runs[0], m.runs[1]
-                ),
-                None => return None,
-            },
-        };
-        ("sweep.csv", why)
+        ("sweep.csv", csv_problem(s)?)
     };
     Some(format!("{}: {why}", s.dir.join(file).display()))
 }
 
-/// Why a finished shard's sweep.csv is not the one its sweep.json describes: another header,
-/// or rows that are not its runs `runs[0]..runs[1]`, each once, in order (a row lost, doubled or
-/// moved by an edit or a copy, or the CSV of another run of the shard). None if it is.
-fn csv_disagrees(s: &ShardFiles) -> Option<String> {
+/// Why a shard's sweep.csv is not the one its sweep.json describes: empty, another header,
+/// another row count, or rows that are not runs of its block in increasing order (a sweep
+/// writes them so; a row lost, doubled or moved by an edit or a copy, or the CSV of another run
+/// of the shard). For a finished shard that means exactly its runs `runs[0]..runs[1]`. None if
+/// it is.
+fn csv_problem(s: &ShardFiles) -> Option<String> {
     let m = &s.manifest;
-    let records = super::csv::records(&s.csv);
-    let Some((header, rows)) = records.split_first() else {
-        return Some("it is empty".into());
-    };
-    let expected_header = super::csv::records(&super::csv::header(&m.spec));
-    if expected_header.first() != Some(header) {
-        return Some("its header is not this sweep's".into());
+    let header = super::csv::header(&m.spec);
+    match super::csv::records(&s.csv).first() {
+        None => return Some("it is empty".into()),
+        Some(h) if super::csv::records(&header).first() != Some(h) => {
+            return Some("its header is not this sweep's".into())
+        }
+        Some(_) => {}
     }
-    let runs: Vec<&str> = rows.iter().map(|r| r[0].as_str()).collect();
-    let expected: Vec<String> = (m.runs[0]..m.runs[1]).map(|r| r.to_string()).collect();
-    if runs.len() != m.rows || runs != expected {
-        let shown: Vec<&str> = runs.iter().take(8).copied().collect();
-        let more = if runs.len() > 8 { ", ..." } else { "" };
+    let rows = match super::csv::parse_rows(&s.csv, m.spec.vary.len()) {
+        Err(e) => return Some(e),
+        Ok(rows) => rows,
+    };
+    if rows.len() != m.rows {
         return Some(format!(
-            "it holds {} rows (runs {}{more})",
-            runs.len(),
-            shown.join(", ")
+            "holds {} rows, sweep.json says {}",
+            rows.len(),
+            m.rows
         ));
     }
-    None
+    if let Some(r) = rows
+        .iter()
+        .find(|r| !(m.runs[0]..m.runs[1]).contains(&r.run))
+    {
+        return Some(format!(
+            "holds run {}, outside the shard's runs {}..{}",
+            r.run, m.runs[0], m.runs[1]
+        ));
+    }
+    let out_of_order = rows.windows(2).find(|w| w[0].run >= w[1].run)?;
+    Some(format!(
+        "holds run {} before run {}: not each run once, in increasing order",
+        out_of_order[0].run, out_of_order[1].run
+    ))
 }
 
 fn check_and_merge(
@@ -229,15 +228,6 @@ fn check_and_merge(
                 s.dir.display(),
                 m.rows,
                 m.runs[1] - m.runs[0]
-            ));
-        } else if let Some(why) = csv_disagrees(s) {
-            rerun.push(m.shard.index);
-            problems.push(format!(
-                "shard {}: {}: {why}, not the runs {}..{} its sweep.json says; rerun it",
-                m.shard.index,
-                s.dir.join("sweep.csv").display(),
-                m.runs[0],
-                m.runs[1]
             ));
         }
     }
