@@ -23,6 +23,13 @@ use nalgebra::{Matrix2, SymmetricEigen, Vector2};
 
 /// Solves A s = A sigma - u, u in rho Sgn(s), for symmetric positive definite A and rho >= 0.
 /// Returns (s_next, u). `None` if A is not positive definite or an input is not finite.
+///
+/// Outside the ball (|A sigma| > rho) the solution is s = (A + mu I)^{-1} A sigma, u = mu s,
+/// with the unique mu > 0 where |u| = rho. The root is sought in t = 1/mu, where, in A's
+/// eigenbasis (eigenvalues l_i, b = A sigma with components c_i), u_i = c_i / (1 + l_i t):
+/// phi(t) = 1/|u(t)| - 1/rho is exactly linear for a scalar metric and close to it otherwise
+/// (the secular-equation form of Moré and Sorensen), so a Newton step safeguarded by a bracket
+/// converges in a few iterations whatever the conditioning.
 pub fn implicit_switching(
     a: &Matrix2<f64>,
     sigma: &Vector2<f64>,
@@ -43,53 +50,75 @@ pub fn implicit_switching(
     if nb <= rho {
         return Some((Vector2::zeros(), b));
     }
+    if rho == 0.0 {
+        return Some((sigma.to_owned(), Vector2::zeros()));
+    }
     let eig = SymmetricEigen::new(sym);
-    let (l0, l1) = (eig.eigenvalues[0], eig.eigenvalues[1]);
-    if !(l0 > 0.0 && l1 > 0.0) {
+    let l = eig.eigenvalues;
+    if !(l[0] > 0.0 && l[1] > 0.0) {
         return None;
     }
-    // In A's eigenbasis, h(mu)^2 = sum_i (mu c_i / (l_i + mu))^2 rises from 0 to |b|^2.
     let c = eig.eigenvectors.transpose() * b;
-    let h2 = |mu: f64| {
-        let a0 = mu * c[0] / (l0 + mu);
-        let a1 = mu * c[1] / (l1 + mu);
-        a0 * a0 + a1 * a1
-    };
-    let (lmin, lmax) = (l0.min(l1), l0.max(l1));
-    // |b| mu / (lmax + mu) <= h(mu) <= |b| mu / (lmin + mu): a bracket of the root.
-    let mut lo = rho * lmin / (nb - rho);
-    let mut hi = rho * lmax / (nb - rho);
-    let target = rho * rho;
-    let mut mu = 0.5 * (lo + hi);
-    for _ in 0..200 {
-        let f = h2(mu) - target;
-        if f > 0.0 {
-            hi = mu;
-        } else {
-            lo = mu;
+    let t = switching_root(&l, &c, nb, rho);
+    // u = c_i / (1 + l_i t) in the eigenbasis; s = t u. Scaled onto |u| = rho exactly (the root
+    // is found to a few ulps of rho; the scale removes the rest).
+    let ue = Vector2::new(c[0] / (1.0 + l[0] * t), c[1] / (1.0 + l[1] * t));
+    let u_norm = ue.norm();
+    if !(u_norm > 0.0) || !t.is_finite() {
+        return None;
+    }
+    let u = eig.eigenvectors * (ue * (rho / u_norm));
+    Some((u * t, u))
+}
+
+/// The root t > 0 of |u(t)| = rho, |u(t)|^2 = sum_i (c_i / (1 + l_i t))^2, for |c| = nb > rho.
+fn switching_root(l: &Vector2<f64>, c: &Vector2<f64>, nb: f64, rho: f64) -> f64 {
+    let (lmin, lmax) = (l[0].min(l[1]), l[0].max(l[1]));
+    // nb / (1 + lmax t) <= |u(t)| <= nb / (1 + lmin t): the root lies in [lo, hi].
+    let mut lo = (nb / rho - 1.0) / lmax;
+    let mut hi = (nb / rho - 1.0) / lmin;
+    // Start from the bracket end whose bound is the tighter one near the root: the geometric
+    // mean is within the bracket and good for any conditioning.
+    let mut t = (lo * hi).sqrt();
+    if !(t > lo && t < hi) {
+        t = 0.5 * (lo + hi);
+    }
+    for _ in 0..100 {
+        let (d0, d1) = (1.0 + l[0] * t, 1.0 + l[1] * t);
+        let (u0, u1) = (c[0] / d0, c[1] / d1);
+        let h = (u0 * u0 + u1 * u1).sqrt();
+        if (h - rho).abs() <= 4.0 * f64::EPSILON * rho {
+            return t;
         }
-        // Newton step, kept inside the bracket.
-        let d0 = 2.0 * mu * l0 * c[0] * c[0] / (l0 + mu).powi(3);
-        let d1 = 2.0 * mu * l1 * c[1] * c[1] / (l1 + mu).powi(3);
-        let newton = mu - f / (d0 + d1);
-        mu = if newton > lo && newton < hi {
+        // |u| falls as t grows.
+        if h > rho {
+            lo = t;
+        } else {
+            hi = t;
+        }
+        if hi - lo <= 4.0 * f64::EPSILON * hi {
+            return 0.5 * (lo + hi);
+        }
+        // phi = 1/h - 1/rho; dphi/dt = -h'/h^2, h' = -sum_i l_i u_i^2 / d_i / h.
+        let dh = -(l[0] * u0 * u0 / d0 + l[1] * u1 * u1 / d1) / h;
+        let phi = 1.0 / h - 1.0 / rho;
+        let dphi = -dh / (h * h);
+        let newton = t - phi / dphi;
+        t = if newton >= lo && newton <= hi && newton.is_finite() {
             newton
         } else {
             0.5 * (lo + hi)
         };
-        if hi - lo <= 1e-15 * hi || f.abs() <= 1e-15 * target {
-            break;
-        }
     }
-    let m = sym + Matrix2::identity() * mu;
-    let s = m.try_inverse()? * b;
-    Some((s, s * mu))
+    t
 }
 
 #[cfg(test)]
 mod tests {
     use super::*;
     use approx::assert_relative_eq;
+    use rand::rngs::SmallRng;
+    use rand::{Rng, SeedableRng};
 
     fn check(a: Matrix2<f64>, sigma: Vector2<f64>, rho: f64) {
         let (s, u) = implicit_switching(&a, &sigma, rho).unwrap();
@@ -121,6 +150,103 @@ mod tests {
         check(Matrix2::identity(), Vector2::new(0.3, 0.4), 0.0);
         let (s, _) = implicit_switching(&a, &Vector2::new(0.01, -0.02), 1.0).unwrap();
         assert_eq!(s, Vector2::zeros());
+    }
+
+    /// A random symmetric positive definite metric: eigenvalues 10^U(-3, 3) with a condition
+    /// number up to 1e5, eigenvectors at a uniform angle.
+    fn random_metric(rng: &mut SmallRng) -> Matrix2<f64> {
+        let l0 = 10f64.powf(rng.gen_range(-3.0..3.0));
+        let l1 = l0 * 10f64.powf(rng.gen_range(0.0..5.0));
+        let (sn, cs) = rng.gen_range(0.0..std::f64::consts::PI).sin_cos();
+        let r = Matrix2::new(cs, -sn, sn, cs);
+        let a = r * Matrix2::new(l0, 0.0, 0.0, l1) * r.transpose();
+        (a + a.transpose()) * 0.5 // exactly symmetric, as the solver reads it
+    }
+
+    /// The inclusion itself, not only its residual: outside the ball |u| = rho with u along
+    /// s (u = rho s/|s|) and A s + u = A sigma; inside, s = 0 and u = A sigma.
+    fn assert_inclusion(a: &Matrix2<f64>, sigma: &Vector2<f64>, rho: f64) {
+        let (s, u) = implicit_switching(a, sigma, rho).unwrap();
+        let b = a * sigma;
+        let cond = {
+            let e = a.symmetric_eigenvalues();
+            e.max() / e.min()
+        };
+        assert_relative_eq!(a * s + u, b, epsilon = 1e-13 * cond * b.norm().max(rho));
+        if b.norm() <= rho {
+            assert_eq!(s, Vector2::zeros(), "inside the ball: {a} {sigma} {rho}");
+            assert_eq!(u, b);
+        } else {
+            assert!(s.norm() > 0.0, "outside the ball s != 0: {a} {sigma} {rho}");
+            assert_relative_eq!(u.norm(), rho, max_relative = 1e-13);
+            assert_relative_eq!(u, s * (rho / s.norm()), epsilon = 1e-12 * rho);
+        }
+    }
+
+    #[test]
+    fn random_metrics_satisfy_the_inclusion() {
+        let mut rng = SmallRng::seed_from_u64(0x1d5);
+        for case in 0..100_000 {
+            let a = random_metric(&mut rng);
+            let sigma = Vector2::new(rng.gen_range(-1.0..1.0), rng.gen_range(-1.0..1.0))
+                * 10f64.powf(rng.gen_range(-4.0..4.0));
+            let nb = (a * sigma).norm();
+            // Mostly outside the ball, by factors from 1 + 1e-9 to 1e6, some inside, and some
+            // on its boundary |A sigma| = rho.
+            let rho = match case % 10 {
+                0 => nb * rng.gen_range(1.0..10.0),
+                1 => nb,
+                2 => nb * (1.0 - 1e-12),
+                3 => nb * (1.0 - 1e-9),
+                _ => nb / 10f64.powf(rng.gen_range(0.0..6.0)),
+            };
+            assert_inclusion(&a, &sigma, rho);
+        }
+    }
+
+    /// An independent check on diagonal metrics: mu by plain bisection on |u(mu)| =
+    /// |(mu b_i / (a_i + mu))_i| = rho, with no eigenbasis and no Newton step.
+    #[test]
+    fn diagonal_metrics_match_a_bisection() {
+        let mut rng = SmallRng::seed_from_u64(7);
+        for _ in 0..20_000 {
+            let a = [
+                10f64.powf(rng.gen_range(-3.0..3.0)),
+                10f64.powf(rng.gen_range(-3.0..3.0)),
+            ];
+            let sigma = Vector2::new(rng.gen_range(-2.0..2.0), rng.gen_range(-2.0..2.0));
+            let b = [a[0] * sigma[0], a[1] * sigma[1]];
+            let nb = b[0].hypot(b[1]);
+            let rho = nb / 10f64.powf(rng.gen_range(0.01..4.0));
+            let u_of = |mu: f64| [mu * b[0] / (a[0] + mu), mu * b[1] / (a[1] + mu)];
+            let (mut lo, mut hi) = (0.0, 1.0);
+            while u_of(hi)[0].hypot(u_of(hi)[1]) < rho {
+                hi *= 2.0;
+            }
+            for _ in 0..400 {
+                let mid = 0.5 * (lo + hi);
+                let u = u_of(mid);
+                if u[0].hypot(u[1]) < rho {
+                    lo = mid;
+                } else {
+                    hi = mid;
+                }
+            }
+            let mu = 0.5 * (lo + hi);
+            let expect_s = Vector2::new(b[0] / (a[0] + mu), b[1] / (a[1] + mu));
+            let am = Matrix2::new(a[0], 0.0, 0.0, a[1]);
+            let (s, u) = implicit_switching(&am, &sigma, rho).unwrap();
+            assert_relative_eq!(s, expect_s, epsilon = 1e-10 * expect_s.norm());
+            assert_relative_eq!(u.norm(), rho, max_relative = 1e-13);
+            // Along an axis the solve is the scalar one: s = sigma (1 - rho / (a |sigma|)).
+            let axis = Vector2::new(sigma[0], 0.0);
+            if a[0] * sigma[0].abs() > rho {
+                let (s, _) = implicit_switching(&am, &axis, rho).unwrap();
+                let expect = sigma[0] * (1.0 - rho / (a[0] * sigma[0].abs()));
+                assert_relative_eq!(s[0], expect, max_relative = 1e-12);
+                assert_eq!(s[1], 0.0);
+            }
+        }
     }
 
     #[test]
