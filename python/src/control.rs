@@ -112,7 +112,7 @@ fn gamma(g: &Bound<'_, PyAny>) -> PyResult<Matrix2<f64>> {
     let a = Arg::new(g, "gamma")?;
     match a.shape().as_slice() {
         [2] => {
-            let d = a.data();
+            let d = a.data()?;
             Ok(Matrix2::new(d[0], 0.0, 0.0, d[1]))
         }
         _ => {

@@ -14,7 +14,7 @@ use numpy::{PyArray1, PyArray2, PyArrayDyn};
 use pyo3::prelude::*;
 use pyo3::types::{PyDict, PyList};
 
-use crate::arrays::{array_out, matrix_out, vector_out, Arg};
+use crate::arrays::{self, array_out, matrix_out, vector_out, Arg};
 use crate::errors;
 
 static NEXT_MODEL: AtomicU64 = AtomicU64::new(1);
@@ -549,7 +549,8 @@ pub fn frame_jacobian_time_variation<'py>(
 // ---------------------------------------------------------------------------------------------
 
 /// Runs `f` on every row of the (N, nv) inputs with the GIL released; `f` writes `width` numbers
-/// per row. Rows are copied first, so Python cannot change them while Rust reads.
+/// per row. Rows are copied first, so Python cannot change them while Rust reads. The output's
+/// size is checked against [`arrays::MAX_ARRAY_BYTES`] before anything is copied.
 fn batch<'py, const K: usize>(
     py: Python<'py>,
     model: &PyModel,
@@ -558,26 +559,23 @@ fn batch<'py, const K: usize>(
     f: impl Fn(&Model, &mut Data, [&[f64]; K], &mut [f64]) -> Result<(), DynamicsError> + Send,
 ) -> PyResult<Bound<'py, PyArrayDyn<f64>>> {
     let nv = model.inner.nv();
-    let mut n_rows = None;
-    let mut columns: Vec<Vec<f64>> = Vec::with_capacity(K);
-    for (x, what) in inputs {
-        let (n, data) = Arg::new(x, what)?.rows_of(nv)?;
-        match n_rows {
-            Some(m) if m != n => {
-                return Err(errors::value(format!(
-                    "{what} has {n} rows, the first input has {m}: give one row per state"
-                )))
-            }
-            _ => n_rows = Some(n),
-        }
-        columns.push(data);
-    }
-    let n = n_rows.unwrap_or(0);
+    let args = inputs
+        .iter()
+        .map(|(x, what)| Arg::new(x, what))
+        .collect::<PyResult<Vec<_>>>()?;
+    let n = batch_rows(&args, &inputs, nv)?;
+    let mut shape = vec![n];
+    shape.extend_from_slice(row_shape);
     let width: usize = row_shape.iter().product();
+    let size = arrays::elements(&shape).unwrap_or(usize::MAX);
+    let mut out = arrays::buffer(size, "the batch's output")?;
+    let columns = args
+        .iter()
+        .map(|a| Ok(a.rows_of(nv)?.1))
+        .collect::<PyResult<Vec<_>>>()?;
     let m = model.inner.clone();
     let out = py.detach(move || -> Result<Vec<f64>, String> {
         let mut data = Data::new(&m);
-        let mut out = vec![0.0; n * width];
         for k in 0..n {
             let rows: [&[f64]; K] = std::array::from_fn(|i| &columns[i][k * nv..(k + 1) * nv]);
             f(&m, &mut data, rows, &mut out[k * width..(k + 1) * width])
@@ -586,9 +584,28 @@ fn batch<'py, const K: usize>(
         Ok(out)
     });
     let out = out.map_err(errors::value)?;
-    let mut shape = vec![n];
-    shape.extend_from_slice(row_shape);
     array_out(py, &shape, out)
+}
+
+/// The common number of rows of a batch's (N, nv) inputs (shapes checked, nothing copied).
+fn batch_rows<const K: usize>(
+    args: &[Arg<'_>],
+    inputs: &[(&Bound<'_, PyAny>, &'static str); K],
+    nv: usize,
+) -> PyResult<usize> {
+    let mut n_rows = None;
+    for (a, (_, what)) in args.iter().zip(inputs) {
+        let n = a.rows_shape(nv)?;
+        match n_rows {
+            Some(m) if m != n => {
+                return Err(errors::value(format!(
+                    "{what} has {n} rows, the first input has {m}: give one row per state"
+                )))
+            }
+            _ => n_rows = Some(n),
+        }
+    }
+    Ok(n_rows.unwrap_or(0))
 }
 
 /// Copies a column-major nalgebra matrix into a row-major slice.
