@@ -6,7 +6,7 @@
 #   benches/callgrind.sh --pinocchio ROBOT_URDF [--link NAME]
 #
 # Needs valgrind; runs the release binary in $CARGO_TARGET_DIR (default target/). Only the
-# timing loop (iivs::bench::time_op) is counted; with --reps 1 it makes 2 x iters calls
+# timing loop (the CLI's timing::time_op) is counted; with --reps 1 it makes 2 x iters calls
 # (warm-up and one repetition).
 #
 # --pinocchio counts Pinocchio's operations instead, on the same states: bench.cpp compiled with
@@ -44,7 +44,7 @@ exe="${CARGO_TARGET_DIR:-$repo/target}/release/iivs"
 urdf="$1"; shift
 iters=200
 for op in $ops; do
-  valgrind --tool=callgrind --callgrind-out-file="$out" --toggle-collect='*bench::time_op' \
+  valgrind --tool=callgrind --callgrind-out-file="$out" --toggle-collect='*timing::time_op' \
     "$exe" bench "$urdf" --iters "$iters" --reps 1 --only "$op" "$@" >/dev/null 2>&1
   line="$line $op=$(($(total) / (2 * iters)))"
 done

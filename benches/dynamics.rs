@@ -12,8 +12,13 @@ use std::path::Path;
 
 use criterion::{criterion_group, criterion_main, Criterion};
 use iivs::algorithms::{self, ReferenceFrame};
-use iivs::bench::{read_states, BenchState};
 use iivs::{Data, Model};
+
+// The states reader of `iivs bench` (a module of the CLI, not of the library's API).
+#[allow(dead_code)]
+#[path = "../src/cli/timing.rs"]
+mod timing;
+use timing::{read_states, BenchState};
 
 const ROBOTS: [(&str, &str); 3] = [
     ("ur5", "tool0"),

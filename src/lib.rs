@@ -2,6 +2,8 @@
 //! dynamics.
 //!
 //! Layers, in order; each uses only the ones listed before it:
+//! - [`ode`]: the ODE methods (RODAS4, Rosenbrock 2(3), Dormand-Prince 5(4), RK4) behind one
+//!   [`ode::Integrator`] interface, for the controllers' own states and the simulator alike;
 //! - [`spatial`]: 6-D spatial algebra (SE3, motions, forces, inertias);
 //! - [`multibody`]: the URDF-built [`multibody::Model`] and its scratch [`multibody::Data`];
 //! - [`algorithms`]: kinematics, Jacobians and their derivative, RNEA, CRBA, Coriolis, ABA, and
@@ -49,13 +51,16 @@
 //! `k` crate's chains.
 
 pub mod algorithms;
-pub mod bench;
 pub mod control;
 pub mod error;
 pub mod files;
 #[cfg(feature = "k")]
 pub mod k_chain;
 pub mod multibody;
+// Index loops there read like the methods' formulas; checks are written `!(x > tol)` on
+// purpose (a NaN fails them).
+#[allow(clippy::needless_range_loop, clippy::neg_cmp_op_on_partial_ord)]
+pub mod ode;
 pub mod plots;
 pub mod records;
 pub mod sim;

@@ -1,6 +1,6 @@
 use std::path::PathBuf;
 
-use iivs::bench::{self, BenchOptions};
+use super::timing::{self as bench, BenchOptions};
 use iivs::Model;
 
 use super::CliResult;

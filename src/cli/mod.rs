@@ -9,6 +9,7 @@ mod dynamics;
 mod inspect;
 mod simulate;
 mod sweep;
+mod timing;
 
 use clap::{Parser, Subcommand};
 

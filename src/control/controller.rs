@@ -15,6 +15,7 @@ use super::ii_servo::{IiServo, IiState, Params, ServoInput};
 use super::image_velocity::ImageVelocity;
 use super::measurement::{Command, Measurement};
 use super::reference::{DesiredSample, DesiredTrajectory, ReferenceAt, ReferenceSignal};
+use crate::ode::rk4_step;
 use crate::task::TaskError;
 
 /// The desired trajectory a controller owns: (66) driven by any reference signal.
@@ -66,15 +67,6 @@ impl ControllerState {
     pub const Y_M: usize = 12;
     /// Index of the image-velocity filter in [`ControllerState::to_array`].
     pub const FILTER: usize = 14;
-
-    fn axpy(&self, a: f64, d: &ControllerState) -> ControllerState {
-        let (x, dx) = (self.to_array(), d.to_array());
-        let mut y = [0.0; Self::DIM];
-        for i in 0..Self::DIM {
-            y[i] = x[i] + a * dx[i];
-        }
-        ControllerState::from_slice(&y)
-    }
 }
 
 /// What a controller computed at its last output or update: its view of the loop (measured,
@@ -419,37 +411,28 @@ impl VisualCore {
             }
             let n = substeps as usize;
             let h = dt / n as f64;
-            let mut x = self.x;
+            let mut x = self.x.to_array();
             // The reference once per distinct time: a step's midpoint serves two stages, its
             // end the next step's start (and the next tick's, through `last_reference`) when
             // the two times are equal to the bit, as they are unless rounding splits them.
-            let mut start = match self.last_reference {
+            let mut cached = match self.last_reference {
                 Some(r) if r.t == prev.t => r,
                 _ => self.desired.reference_at(prev.t),
             };
-            for k in 0..n {
-                let t = prev.t + k as f64 * h;
-                if start.t != t {
-                    start = self.desired.reference_at(t);
+            let mut f = |t: f64, x: &[f64], dx: &mut [f64]| -> Result<(), ControllerError> {
+                if cached.t != t {
+                    cached = self.desired.reference_at(t);
                 }
-                let mid = self.desired.reference_at(t + 0.5 * h);
-                let end = self.desired.reference_at(t + h);
-                let f = |r: &ReferenceAt, x: &ControllerState| {
-                    self.derivatives_at(r, x, &y_held, lambda)
-                };
-                let k1 = f(&start, &x);
-                let k2 = f(&mid, &x.axpy(0.5 * h, &k1));
-                let k3 = f(&mid, &x.axpy(0.5 * h, &k2));
-                let k4 = f(&end, &x.axpy(h, &k3));
-                start = end;
-                x = x
-                    .axpy(h / 6.0, &k1)
-                    .axpy(h / 3.0, &k2)
-                    .axpy(h / 3.0, &k3)
-                    .axpy(h / 6.0, &k4);
+                let x = ControllerState::from_slice(x);
+                let d = self.derivatives_at(&cached, &x, &y_held, lambda);
+                dx.copy_from_slice(&d.to_array());
+                Ok(())
+            };
+            for k in 0..n {
+                rk4_step(prev.t + k as f64 * h, &mut x, h, &mut f)?;
             }
-            self.x = x;
-            self.last_reference = Some(start);
+            self.x = ControllerState::from_slice(&x);
+            self.last_reference = Some(cached);
         }
         if let (Some(f), ImageVelocity::Frames { cutoff }) = (m.frame, self.image_velocity) {
             self.frames.push(&f.y_c, f.stamp, cutoff);

@@ -197,7 +197,7 @@ pub enum LoopError {
     #[error("controller: {0}")]
     Controller(ControllerError),
     #[error(transparent)]
-    StepUnderflow(#[from] super::integrate::StepUnderflow),
+    StepUnderflow(#[from] crate::ode::StepUnderflow),
     /// An active joint left the URDF's position range (`robot.position_limits = "stop"`).
     #[error("joint '{joint}' at {q:.4} is outside its limits [{lower}, {upper}]")]
     JointLimit {

@@ -8,10 +8,10 @@ use std::time::Instant;
 use serde::Serialize;
 
 use super::closed_loop::{ClosedLoop, LoopError, Signals};
-use super::integrate::Stats;
 use super::scenario::{Scenario, ScenarioError};
 use super::seconds::Seconds;
 use super::tally::Tally;
+use crate::ode::Stats;
 use crate::records::Records;
 
 /// The state coordinates the integrator works in.

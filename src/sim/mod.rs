@@ -2,8 +2,8 @@
 //! [`scenario`] (parse and validate) -> [`build`] (the runtime parts) -> [`drive`] (the
 //! continuous, sampled and Section VI loops) -> [`log`] (records, status, summary) ->
 //! [`output`], [`figures`] and [`animate`] (a run's folder drawn as an animated GIF).
-//! [`closed_loop`] holds the parts (plant, camera sensor, controller) and [`integrate`] the ODE
-//! methods; neither knows the scenario.
+//! [`closed_loop`] holds the parts (plant, camera sensor, controller); the ODE methods are
+//! [`crate::ode`], below the simulator. Neither knows the scenario.
 
 // Checks are written `!(x > tol)` on purpose: a NaN fails them.
 #![allow(clippy::neg_cmp_op_on_partial_ord)]
@@ -14,9 +14,9 @@ pub mod check;
 pub mod closed_loop;
 pub mod drive;
 pub mod figures;
-// Index loops there read like the methods' formulas.
-#[allow(clippy::needless_range_loop)]
-pub mod integrate;
+/// The ODE methods, now [`crate::ode`] (below the simulator, used by control as well); this
+/// path is kept for callers of `iivs::sim::integrate`.
+pub use crate::ode as integrate;
 pub mod output;
 
 pub mod log;

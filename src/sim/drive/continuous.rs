@@ -14,9 +14,9 @@
 use super::super::log::{row, CoordinateSwitch, Coordinates, RunControl, RunLog};
 
 use super::super::closed_loop::{ClosedLoop, LoopError, LoopState, STATE_DIM};
-use super::super::integrate::{Integrator, IntegratorKind, Method, Stats, Tolerances};
 use super::super::scenario::{CoordinatesChoice, Scenario, SimSection};
 use super::stiffness::{unstable_step, FixedStep, RK4_REAL_STABILITY};
+use crate::ode::{Integrator, IntegratorKind, Method, Stats, Tolerances};
 
 /// The continuous integration of one run.
 pub struct Continuous {

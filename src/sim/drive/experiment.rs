@@ -29,10 +29,10 @@ use nalgebra::{Matrix2, Vector2};
 use rand::{Rng, SeedableRng};
 
 use super::super::closed_loop::{ClosedLoop, LoopError, Signals};
-use super::super::integrate::Stats;
 use super::super::log::{columns, row, summarize, Rows, RunControl, RunLog, SimOutcome};
 use super::super::scenario::{invalid, ExperimentSection, Scenario, ScenarioError};
 use crate::control::{clip, Measurement};
+use crate::ode::{rk4_step, Stats};
 use crate::task::TaskError;
 
 /// The columns of `simulate`'s records followed by the experiment's own: the joint velocity
@@ -376,22 +376,24 @@ impl<'e> World<'e> {
         let (tau_motor, rotor, stop) = (self.tau, self.rotor, lp.plant.end_stop);
         let (task, ws) = (&lp.plant.task, &mut self.plant_ws);
         let mut evaluations = 0;
+        let mut f = |_: f64, xx: &[f64], dx: &mut [f64]| -> Result<(), TaskError> {
+            let q = Vector2::new(xx[0], xx[1]);
+            let qd = Vector2::new(xx[2], xx[3]);
+            let tau = tau_motor;
+            evaluations += 1;
+            let qdd = if let Some(stop) = stop.filter(|e| e.at_a_stop(&q)) {
+                let st = task.evaluate(ws, &q, &qd)?;
+                let (m, r) = (st.m + rotor, tau - st.c * qd - st.g);
+                let free = m.lu().solve(&r).ok_or(TaskError::NonFinite("qdd"))?;
+                stop.acceleration(&m, &r, &q, &qd, free)
+            } else {
+                task.forward_dynamics_with_rotor(ws, &q, &qd, &tau, &rotor)?
+            };
+            dx.copy_from_slice(&[qd.x, qd.y, qdd.x, qdd.y]);
+            Ok(())
+        };
         for j in 0..e.plant_substeps {
-            rk4(&mut xp, ts + j as f64 * hp, hp, |_, xx| {
-                let q = Vector2::new(xx[0], xx[1]);
-                let qd = Vector2::new(xx[2], xx[3]);
-                let tau = tau_motor;
-                evaluations += 1;
-                let qdd = if let Some(stop) = stop.filter(|e| e.at_a_stop(&q)) {
-                    let st = task.evaluate(ws, &q, &qd)?;
-                    let (m, r) = (st.m + rotor, tau - st.c * qd - st.g);
-                    let free = m.lu().solve(&r).ok_or(TaskError::NonFinite("qdd"))?;
-                    stop.acceleration(&m, &r, &q, &qd, free)
-                } else {
-                    task.forward_dynamics_with_rotor(ws, &q, &qd, &tau, &rotor)?
-                };
-                Ok([qd.x, qd.y, qdd.x, qdd.y])
-            })?;
+            rk4_step(ts + j as f64 * hp, &mut xp, hp, &mut f)?;
         }
         self.evaluations += evaluations;
         if !xp.iter().all(|u| u.is_finite()) {
@@ -444,29 +446,6 @@ impl<'e> World<'e> {
         ]);
         Ok((r, sig))
     }
-}
-
-fn rk4<const N: usize>(
-    x: &mut [f64; N],
-    t: f64,
-    h: f64,
-    mut f: impl FnMut(f64, &[f64; N]) -> Result<[f64; N], TaskError>,
-) -> Result<(), TaskError> {
-    let add = |x: &[f64; N], k: &[f64; N], a: f64| {
-        let mut y = *x;
-        for i in 0..N {
-            y[i] += a * k[i];
-        }
-        y
-    };
-    let k1 = f(t, x)?;
-    let k2 = f(t + 0.5 * h, &add(x, &k1, 0.5 * h))?;
-    let k3 = f(t + 0.5 * h, &add(x, &k2, 0.5 * h))?;
-    let k4 = f(t + h, &add(x, &k3, h))?;
-    for i in 0..N {
-        x[i] += h / 6.0 * (k1[i] + 2.0 * k2[i] + 2.0 * k3[i] + k4[i]);
-    }
-    Ok(())
 }
 
 #[cfg(test)]

@@ -6,12 +6,12 @@ use nalgebra::Vector2;
 use rand::{Rng, SeedableRng};
 
 use super::super::closed_loop::{ClosedLoop, EndStop, LoopError, LoopState, STATE_DIM};
-use super::super::integrate::{rk4_advance, Stats};
 use super::super::log::{row, RunControl, RunLog, Status};
 use super::super::scenario::{Scenario, ScenarioError};
 use super::super::seconds::Seconds;
 use super::stiffness::{check_explicit_step, unstable_step, FixedStep};
 use crate::control::{Command, Frame, Measurement};
+use crate::ode::{rk4_advance, Stats};
 
 /// The sampled driver: at every tick of `sim.control_period` the sensors are read (a camera
 /// frame when one is due, subject to the scenario's faults), the controller's discrete update

@@ -5,7 +5,7 @@ use std::path::{Path, PathBuf};
 
 use serde::{Deserialize, Serialize};
 
-pub use super::integrate::IntegratorKind;
+pub use crate::ode::IntegratorKind;
 pub use experiment::{ExperimentSection, PinholeSection};
 
 mod experiment;

@@ -1,8 +1,9 @@
-//! A small ODE library, separate from the systems it integrates (it imports nothing else of
-//! the simulator): RODAS4 (the default for the continuous closed loop, [`rodas4`]), Shampine's
-//! Rosenbrock 2(3) ([`rosenbrock23`]), Dormand-Prince 5(4) with error control ([`dopri5`]) and
-//! classical fixed-step RK4 ([`rk4`]), all behind the [`Integrator`] interface; [`Method`] is
-//! the one place that chooses among them by [`IntegratorKind`].
+//! A small ODE library at the bottom of the crate, separate from the systems it integrates (it
+//! imports nothing else of the crate; control and the simulator both use it): RODAS4 (the
+//! default for the continuous closed loop, [`rodas4`]), Shampine's Rosenbrock 2(3)
+//! ([`rosenbrock23`]), Dormand-Prince 5(4) with error control ([`dopri5`]) and classical RK4
+//! ([`rk4`]: [`rk4_step`] is the crate's one RK4 step), all behind the [`Integrator`]
+//! interface; [`Method`] is the one place that chooses among them by [`IntegratorKind`].
 
 /// The [`Integrator`] interface of a method whose inherent `advance(&mut t, y, t_end, f)`
 /// takes the time from its caller: the time is kept in the method's field `t`.
@@ -43,7 +44,7 @@ pub mod rodas4;
 pub mod rosenbrock23;
 
 pub use dopri5::Dopri5;
-pub use rk4::{rk4_advance, Rk4};
+pub use rk4::{rk4_advance, rk4_step, Rk4};
 pub use rodas4::{Rodas4, StepUnderflow};
 pub use rosenbrock23::Rosenbrock23;
 

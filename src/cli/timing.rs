@@ -1,9 +1,10 @@
-//! Timing of the dynamics algorithms, the library half of `iivs bench`.
+//! Timing of the dynamics algorithms behind `iivs bench` (a harness of the CLI, not part of the
+//! library's API; `benches/dynamics.rs` includes this file for its states reader).
 //!
 //! [`bench()`] times each operation over a fixed set of states cycled through (1000 random states
 //! from a fixed seed, or the rows of a states CSV shared with the Pinocchio benchmark in
 //! `benches/pinocchio/`), after a warm-up, and reports the median time per call over several
-//! repetitions. The CLI only parses arguments and prints the [`BenchReport`].
+//! repetitions. `cli/bench.rs` only parses arguments and prints the [`BenchReport`].
 
 use std::hint::black_box;
 use std::path::Path;
@@ -13,8 +14,8 @@ use rand::rngs::SmallRng;
 use rand::{Rng, SeedableRng};
 use serde::Serialize;
 
-use crate::algorithms::{self, ReferenceFrame};
-use crate::multibody::{Data, Model};
+use iivs::algorithms::{self, ReferenceFrame};
+use iivs::multibody::{Data, Model};
 
 /// One state the benchmark cycles through; every vector has `model.nv()` entries.
 #[derive(Clone, Debug, PartialEq)]
@@ -207,7 +208,7 @@ pub fn random_states(model: &Model, n: usize, seed: u64) -> Vec<BenchState> {
 /// Reads a states CSV: a header `q_<joint>,..., v_<joint>,..., a_<joint>,..., tau_<joint>,...`
 /// (any joint order; columns are matched to the model's joints by name), then one state per row.
 pub fn read_states(model: &Model, path: &Path) -> Result<Vec<BenchState>, String> {
-    let text = crate::files::read_text_limited(path, crate::files::MAX_INPUT_BYTES)
+    let text = iivs::files::read_text_limited(path, iivs::files::MAX_INPUT_BYTES)
         .map_err(|e| format!("cannot read {}: {e}", path.display()))?;
     parse_states(model, &text).map_err(|e| format!("{}: {e}", path.display()))
 }
@@ -311,16 +312,13 @@ fn time_op(
     Some([tenth(per_call[per_call.len() / 2]), tenth(per_call[0])])
 }
 
-/// Times every operation on `model` over `states` (only those named in `only`, if given);
-/// `frame` is the frame of the Jacobians.
-pub fn bench(
+/// The operations named in `only` exist, there are states, and `frame` is one of the model's.
+fn check_inputs(
     model: &Model,
-    urdf: &str,
     frame: usize,
     states: &[BenchState],
-    opts: &BenchOptions,
     only: Option<&[String]>,
-) -> Result<BenchReport, String> {
+) -> Result<(), String> {
     if let Some(name) = only
         .into_iter()
         .flatten()
@@ -336,6 +334,20 @@ pub fn bench(
     if frame >= model.frames.len() {
         return Err(format!("frame index {frame} is out of range"));
     }
+    Ok(())
+}
+
+/// Times every operation on `model` over `states` (only those named in `only`, if given);
+/// `frame` is the frame of the Jacobians.
+pub fn bench(
+    model: &Model,
+    urdf: &str,
+    frame: usize,
+    states: &[BenchState],
+    opts: &BenchOptions,
+    only: Option<&[String]>,
+) -> Result<BenchReport, String> {
+    check_inputs(model, frame, states, only)?;
     let mut data = Data::new(model);
     // Check once that every call succeeds, so the timed loops may ignore the results.
     let s = &states[0];
