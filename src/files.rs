@@ -40,6 +40,7 @@ pub fn create_dir(dir: &Path) -> std::io::Result<()> {
 /// An output folder held by this process while a run, a sweep or an animation writes it
 /// ([`lock_dir`]); released when dropped (or when the process ends, however it ends: the
 /// lock is the kernel's, so no stale lock is ever left behind).
+#[cfg(feature = "scenario")]
 #[derive(Debug)]
 pub struct DirLock {
     #[cfg(unix)]
@@ -51,6 +52,7 @@ pub struct DirLock {
 /// second run would remove the first's files (its temporary trajectory among them) or mix its
 /// files with the first's. Refused at once, never waited for, with an error naming the folder.
 /// On platforms without flock the folder is not locked.
+#[cfg(feature = "scenario")]
 pub fn lock_dir(dir: &Path) -> std::io::Result<DirLock> {
     create_dir(dir)?;
     #[cfg(unix)]

@@ -49,6 +49,14 @@
 //!
 //! With the cargo feature `k`, the module `k_chain` converts a model or a planar task to the
 //! `k` crate's chains.
+//!
+//! # Features
+//!
+//! `default-features = false` is the lean library: [`spatial`], [`multibody`], [`algorithms`], [`ode`],
+//! [`task`], [`vision`] and [`control`], on nalgebra, urdf-rs, serde and thiserror. The rest is
+//! on by default: `scenario` (the [`sim`] module: TOML scenarios, runs, CSV/JSON output),
+//! `figures` (the `plots` module's PNGs), `animation` (the GIF of a run), `sweep` (the `sweep`
+//! module, parallel runs) and `cli` (the `iivs` binary, which needs all of them).
 
 pub mod algorithms;
 pub mod control;
@@ -61,10 +69,13 @@ pub mod multibody;
 // purpose (a NaN fails them).
 #[allow(clippy::needless_range_loop, clippy::neg_cmp_op_on_partial_ord)]
 pub mod ode;
+#[cfg(feature = "figures")]
 pub mod plots;
 pub mod records;
+#[cfg(feature = "scenario")]
 pub mod sim;
 pub mod spatial;
+#[cfg(feature = "sweep")]
 pub mod sweep;
 pub mod task;
 pub mod vision;

@@ -11,4 +11,5 @@ pub use data::Data;
 pub use model::{BodyPart, Frame, Joint, JointKind, JointLimits, Model};
 pub use summary::{signless_zero, summary};
 // The URDF parse every reader shares (textures without filename blanked, errors located).
+#[cfg(feature = "animation")]
 pub(crate) use urdf::parse_robot;

@@ -12,6 +12,7 @@
 //! Column names read: `t`; `ec1, ec2`; `tau1, tau2`; `yc1, yc2`; `ycd1, ycd2`;
 //! `theta1..theta4` (and `theta5, theta6` when present); `v1, v2` or else `vr1, vr2`.
 
+#[cfg(feature = "animation")]
 pub mod animation;
 mod panel;
 

@@ -8,11 +8,13 @@
 // Checks are written `!(x > tol)` on purpose: a NaN fails them.
 #![allow(clippy::neg_cmp_op_on_partial_ord)]
 
+#[cfg(feature = "animation")]
 pub mod animate;
 pub mod build;
 pub mod check;
 pub mod closed_loop;
 pub mod drive;
+#[cfg(feature = "figures")]
 pub mod figures;
 /// The ODE methods, now [`crate::ode`] (below the simulator, used by control as well); this
 /// path is kept for callers of `iivs::sim::integrate`.

@@ -20,6 +20,7 @@ pub mod uncertainty;
 
 pub use pairs::planar_pair_candidates;
 pub use parallel_axes::ParallelAxes;
+#[cfg(feature = "scenario")]
 pub(crate) use planar::check_finite;
 pub use planar::{
     PlanarTask, PlanarTaskSpec, PlanarTolerances, SingularityMeasure, TaskPlane, TaskState,

@@ -1005,6 +1005,7 @@ impl PlanarTask {
     /// at `(q, qd)` (as [`crate::algorithms::crba_and_nonlinear_effects`] leaves them): the
     /// end frame's origin moves at `v + w x p` with `(v, w)` its carrier's world twist, so no
     /// Jacobian is formed. Equal to [`PlanarTask::position_velocity`] to rounding.
+    #[cfg(feature = "scenario")]
     pub(crate) fn position_velocity_at_velocities(
         &self,
         ws: &TaskWorkspace,

@@ -50,7 +50,6 @@
 //! enough; it is provided as written.
 
 use nalgebra::{Matrix2, Vector2};
-use rand::{Rng, SeedableRng};
 use serde::{Deserialize, Serialize};
 
 use super::planar::{singular_values, PlanarTask, TaskState, TaskWorkspace};
@@ -378,14 +377,32 @@ fn sample_configurations(
                     "random sampling needs >= 1 sample".into(),
                 ));
             }
-            let mut rng = rand::rngs::SmallRng::seed_from_u64(seed);
+            let mut rng = SplitMix64(seed);
             Ok(Box::new((0..samples).map(move |_| {
-                [
-                    rng.gen_range(range[0][0]..=range[0][1]),
-                    rng.gen_range(range[1][0]..=range[1][1]),
-                ]
+                [rng.uniform(range[0]), rng.uniform(range[1])]
             })))
         }
+    }
+}
+
+/// SplitMix64 (Steele, Lea and Flood, "Fast splittable pseudorandom number generators",
+/// OOPSLA 2014): a 64-bit counter advanced by the golden-ratio increment and mixed. Enough for
+/// spreading samples over a box, and it keeps the lean library free of a random-number crate.
+struct SplitMix64(u64);
+
+impl SplitMix64 {
+    fn next_u64(&mut self) -> u64 {
+        self.0 = self.0.wrapping_add(0x9e37_79b9_7f4a_7c15);
+        let mut z = self.0;
+        z = (z ^ (z >> 30)).wrapping_mul(0xbf58_476d_1ce4_e5b9);
+        z = (z ^ (z >> 27)).wrapping_mul(0x94d0_49bb_1331_11eb);
+        z ^ (z >> 31)
+    }
+
+    /// Uniform in `[r[0], r[1]]` (53 random bits; the upper end is reached only by rounding).
+    fn uniform(&mut self, r: [f64; 2]) -> f64 {
+        let u = (self.next_u64() >> 11) as f64 / (1u64 << 53) as f64;
+        (r[0] + (r[1] - r[0]) * u).clamp(r[0], r[1])
     }
 }
 
@@ -495,5 +512,31 @@ impl Extremes {
         }
         self.gs_max = self.gs_max.max(gs);
         Ok(())
+    }
+}
+
+#[cfg(test)]
+mod rng_tests {
+    use super::SplitMix64;
+
+    #[test]
+    fn splitmix64_matches_the_published_sequence_and_is_uniform() {
+        // The first outputs for seed 0 of the reference C implementation (Vigna's splitmix64.c).
+        let mut g = SplitMix64(0);
+        assert_eq!(g.next_u64(), 0xe220_a839_7b1d_cdaf);
+        assert_eq!(g.next_u64(), 0x6e78_9e6a_a1b9_65f4);
+        assert_eq!(g.next_u64(), 0x06c4_5d18_8009_454f);
+        // Mean 1/2 and variance 1/12 of U(0, 1) within 4 standard errors over 1e5 draws.
+        let n = 100_000;
+        let mut g = SplitMix64(7);
+        let u: Vec<f64> = (0..n).map(|_| g.uniform([-1.0, 3.0])).collect();
+        assert!(u.iter().all(|x| (-1.0..=3.0).contains(x)));
+        let mean = u.iter().sum::<f64>() / n as f64;
+        let var = u.iter().map(|x| (x - mean).powi(2)).sum::<f64>() / n as f64;
+        assert!(
+            (mean - 1.0).abs() < 4.0 * (16.0 / 12.0 / n as f64).sqrt(),
+            "{mean}"
+        );
+        assert!((var - 16.0 / 12.0).abs() < 0.02, "{var}");
     }
 }
