@@ -53,10 +53,7 @@ fn control_tick(c: &mut Criterion) {
                 k = (k + 1) % states.len();
                 let (x, m) = &states[k];
                 let c = ControllerState::from_slice(&x[CONTROLLER..]);
-                lp.controller
-                    .as_dyn()
-                    .output(black_box(&c), black_box(m))
-                    .unwrap()
+                lp.controller.output(black_box(&c), black_box(m)).unwrap()
             })
         });
         let mut dx = [0.0; STATE_DIM];
@@ -85,7 +82,7 @@ fn control_tick(c: &mut Criterion) {
                     let mut m = states[k].1;
                     m.t = tick as f64 * 1e-3;
                     m.frame = None;
-                    lp.controller.as_dyn().update(black_box(&m)).unwrap()
+                    lp.controller.update(black_box(&m)).unwrap()
                 })
             },
         );

@@ -86,11 +86,8 @@ fn a_control_tick_allocates_nothing() {
         let mut dl = ClosedLoop::new(&sampled).unwrap();
         dl.initial_state(&sampled).unwrap();
         // Warm up (first calls may size lazily-initialised buffers), then count.
-        lp.controller.as_dyn().output(&c, &m).unwrap();
-        dl.controller
-            .as_dyn()
-            .update(&Measurement { t: 1e-3, ..m })
-            .unwrap();
+        lp.controller.output(&c, &m).unwrap();
+        dl.controller.update(&Measurement { t: 1e-3, ..m }).unwrap();
         lp.derivatives(0.0, &x, &mut dx).unwrap();
         lp.sliding_derivatives(0.0, &z, &mut dx, false).unwrap();
         let before = allocations();
@@ -102,14 +99,14 @@ fn a_control_tick_allocates_nothing() {
             xk[3] += 1e-3 * k as f64;
             let m = lp.measure(t, &xk).unwrap();
             let c = ControllerState::from_slice(&xk[CONTROLLER..]);
-            let tau = lp.controller.as_dyn().output(&c, &m).unwrap().value();
+            let tau = lp.controller.output(&c, &m).unwrap().value();
             assert!(tau.iter().all(|v| v.is_finite()));
             let md = Measurement {
                 t: 2e-3 + t,
                 frame: if k % 30 == 0 { m.frame } else { None },
                 ..m
             };
-            let tau = dl.controller.as_dyn().update(&md).unwrap().value();
+            let tau = dl.controller.update(&md).unwrap().value();
             assert!(tau.iter().all(|v| v.is_finite()));
             lp.derivatives(t, &xk, &mut dx).unwrap();
             let z = lp.to_sliding(t, &xk).unwrap();

@@ -4,12 +4,11 @@
 use std::sync::{Mutex, MutexGuard, PoisonError};
 
 use iivs::control::{
-    CascadeController, CascadeOptions, Controller, ControllerState, Desired, DesiredTrajectory,
-    Form, IiOptions, ImageVelocity, KinematicController, KinematicOptions, Measurement,
-    PaperReference, RobustLaw, Smoothing, VelocityLoop,
+    BoxedController, CascadeController, CascadeOptions, Controller, ControllerState, Desired,
+    DesiredTrajectory, Form, IiOptions, ImageVelocity, KinematicController, KinematicOptions,
+    Measurement, PaperReference, RobustLaw, Smoothing, VelocityLoop,
 };
 use iivs::nalgebra::{Matrix2, Vector2, Vector4};
-use iivs::sim::closed_loop::AnyController;
 use iivs::sim::scenario::ReferenceSection;
 use iivs::sim::ClosedLoop;
 use iivs::task::{derive_bounds, DerivedBoundsOptions, NominalLaw, PlanarTask, Rho};
@@ -193,9 +192,11 @@ macro_rules! controller_class {
                 scenario: Option<&Bound<'_, PyAny>>,
                 overrides: Option<&Bound<'_, PyDict>>,
             ) -> PyResult<Self> {
-                match scenario_controller(scenario, overrides)? {
-                    AnyController::$variant(c) => Ok(Self::wrap(c)),
-                    other => Err(use_instead(&other)),
+                let c = scenario_controller(scenario, overrides)?;
+                let kind = use_instead(c.as_any());
+                match c.into_any().downcast::<$inner>() {
+                    Ok(c) => Ok(Self::wrap(c)),
+                    Err(_) => Err(kind),
                 }
             }
 
@@ -537,20 +538,22 @@ controller_class!(PyVelocityLoop, VelocityLoop, VelocityLoop, "torque", {
 });
 
 /// Why a scenario's controller is not the class asked for, naming the class that builds it.
-fn use_instead(c: &AnyController) -> PyErr {
-    let (gives, class) = match c {
-        AnyController::Cascade(_) => (
+fn use_instead(c: &dyn std::any::Any) -> PyErr {
+    let (gives, class) = if c.is::<CascadeController>() {
+        (
             "a cascade form (cascade, calibrated, fixed)",
             "CascadeController",
-        ),
-        AnyController::Kinematic(_) => (
+        )
+    } else if c.is::<KinematicController>() {
+        (
             "joint-velocity commands (kinematic, or ibvs in an [experiment])",
             "KinematicController",
-        ),
-        AnyController::VelocityLoop(_) => (
+        )
+    } else {
+        (
             "a velocity loop on a torque plant (kinematic_pd, or ibvs outside an [experiment])",
             "VelocityLoopController",
-        ),
+        )
     };
     errors::value(format!(
         "the scenario's servo.form is {gives}: use {class}.from_scenario"
@@ -560,7 +563,7 @@ fn use_instead(c: &AnyController) -> PyErr {
 fn scenario_controller(
     scenario: Option<&Bound<'_, PyAny>>,
     overrides: Option<&Bound<'_, PyDict>>,
-) -> PyResult<AnyController> {
+) -> PyResult<BoxedController> {
     let s = load_scenario(scenario, overrides)?;
     let lp = ClosedLoop::new(&s).map_err(errors::scenario)?;
     Ok(lp.controller)

@@ -28,7 +28,8 @@
 use nalgebra::{Matrix2, Vector2};
 
 use super::controller::{
-    Controller, ControllerError, ControllerState, Desired, Diagnostics, VisualCore,
+    Controller, ControllerError, ControllerState, Desired, Diagnostics, SlidingCoordinates,
+    VisualCore,
 };
 use super::error::{positive, ControlError};
 use super::ii_servo::{Form, IiOptions, IiServo, ServoInputRates};
@@ -431,5 +432,65 @@ impl Controller for CascadeController {
 
     fn n_params(&self) -> usize {
         self.core.servo.n_params()
+    }
+
+    fn task(&self) -> &PlanarTask {
+        &self.task
+    }
+
+    fn unused_states(&self) -> [bool; ControllerState::DIM] {
+        self.core.unused_states(Some(self.lambda()))
+    }
+
+    fn visual_servo(&self) -> Option<&IiServo> {
+        Some(&self.core.servo)
+    }
+
+    fn sliding_coordinates(&mut self) -> Option<&mut dyn SlidingCoordinates> {
+        Some(self)
+    }
+
+    fn set_update_substeps(&mut self, n: usize) {
+        CascadeController::set_update_substeps(self, n)
+    }
+
+    fn into_any(self: Box<Self>) -> Box<dyn std::any::Any + Send> {
+        self
+    }
+
+    fn as_any(&self) -> &dyn std::any::Any {
+        self
+    }
+}
+
+/// The cascade's sliding coordinates: s of (28) (see the inherent methods of the same names).
+impl SlidingCoordinates for CascadeController {
+    fn sliding_variable(
+        &mut self,
+        x: &ControllerState,
+        m: &Measurement,
+    ) -> Result<Vector2<f64>, ControllerError> {
+        CascadeController::sliding_variable(self, x, m)
+    }
+
+    fn joint_velocity_for(
+        &mut self,
+        x: &ControllerState,
+        t: f64,
+        q: &Vector2<f64>,
+        y_c: &Vector2<f64>,
+        s: &Vector2<f64>,
+    ) -> Result<Vector2<f64>, ControllerError> {
+        CascadeController::joint_velocity_for(self, x, t, q, y_c, s)
+    }
+
+    fn sliding_rate(
+        &mut self,
+        x: &ControllerState,
+        m: &Measurement,
+        qdd: &Vector2<f64>,
+        y_c_dot: &Vector2<f64>,
+    ) -> Result<Vector2<f64>, ControllerError> {
+        CascadeController::sliding_rate(self, x, m, qdd, y_c_dot)
     }
 }

@@ -16,7 +16,8 @@ use super::image_velocity::ImageVelocity;
 use super::measurement::{Command, Measurement};
 use super::reference::{DesiredSample, DesiredTrajectory, ReferenceAt, ReferenceSignal};
 use crate::ode::rk4_step;
-use crate::task::TaskError;
+use crate::task::{PlanarTask, TaskError};
+use std::any::Any;
 
 /// The desired trajectory a controller owns: (66) driven by any reference signal.
 pub type Desired = DesiredTrajectory<Box<dyn ReferenceSignal + Send>>;
@@ -219,6 +220,66 @@ pub trait Controller {
     fn diagnostics(&self) -> &Diagnostics;
     /// The number of adapted parameters (4, or 6 with bias columns).
     fn n_params(&self) -> usize;
+    /// The nominal planar task the laws are computed on (the model a real robot's controller
+    /// has, never the plant).
+    fn task(&self) -> &PlanarTask;
+    /// The states of [`ControllerState`] this controller neither moves nor reads (their
+    /// derivatives are zero, and no derivative or output depends on them: the bias parameters
+    /// without bias columns, say). An integrator's Jacobian skips their columns. Each
+    /// controller declares its own; the loop knows no kind.
+    fn unused_states(&self) -> [bool; ControllerState::DIM];
+    /// The I&I visual servo of the law, if it has one (for theta^* of a camera in a summary).
+    fn visual_servo(&self) -> Option<&IiServo> {
+        None
+    }
+    /// The sliding coordinates the law offers, if any (the cascade's s of (28)): a capability
+    /// a simulator may use to integrate in them, not a branch of the loop.
+    fn sliding_coordinates(&mut self) -> Option<&mut dyn SlidingCoordinates> {
+        None
+    }
+    /// At least `n` RK4 sub-steps per discrete update for the controller's own states (n >=
+    /// 1; by default the count follows from its rates). Controllers without own states ignore it.
+    fn set_update_substeps(&mut self, _n: usize) {}
+    /// The controller as [`Any`], for callers that need its concrete type (bindings that wrap
+    /// each kind in a class of its own).
+    fn into_any(self: Box<Self>) -> Box<dyn Any + Send>;
+    /// The controller as [`Any`], borrowed.
+    fn as_any(&self) -> &dyn Any;
+}
+
+/// A controller from a factory (the simulator's build): any kind behind the contract.
+pub type BoxedController = Box<dyn Controller + Send>;
+
+/// Coordinates in which the joint velocities are replaced by a sliding variable s (the cascade's
+/// s = J qd + lambda y - v_r of (28)): the change of coordinates both ways and ds/dt, for a
+/// simulator that integrates in them (see `sim::closed_loop::ClosedLoop::to_sliding`).
+pub trait SlidingCoordinates {
+    /// s at controller state `x` and reading `m`.
+    fn sliding_variable(
+        &mut self,
+        x: &ControllerState,
+        m: &Measurement,
+    ) -> Result<Vector2<f64>, ControllerError>;
+    /// The joint velocities for which the sliding variable is `s` at state `x`, time `t`,
+    /// joint angles `q` and image point `y_c` (the inverse of
+    /// [`SlidingCoordinates::sliding_variable`]).
+    fn joint_velocity_for(
+        &mut self,
+        x: &ControllerState,
+        t: f64,
+        q: &Vector2<f64>,
+        y_c: &Vector2<f64>,
+        s: &Vector2<f64>,
+    ) -> Result<Vector2<f64>, ControllerError>;
+    /// ds/dt along a motion with joint accelerations `qdd` and image velocity `y_c_dot`, at
+    /// state `x` and reading `m`.
+    fn sliding_rate(
+        &mut self,
+        x: &ControllerState,
+        m: &Measurement,
+        qdd: &Vector2<f64>,
+        y_c_dot: &Vector2<f64>,
+    ) -> Result<Vector2<f64>, ControllerError>;
 }
 
 /// The part both controllers share: the desired trajectory (66), the I&I servo, the image the
@@ -365,6 +426,26 @@ impl VisualCore {
             y_m,
             y_c_filter,
         }
+    }
+
+    /// The states this core neither moves nor reads: theta-hat's bias parameters without bias
+    /// columns, y_m without a reference model (`lambda` None), the image-velocity filter
+    /// unless [`ImageVelocity::Frames`] feeds it (see [`VisualCore::derivatives`]).
+    pub fn unused_states(&self, lambda: Option<f64>) -> [bool; ControllerState::DIM] {
+        let mut unused = [false; ControllerState::DIM];
+        if self.servo.n_params() == 4 {
+            unused[ControllerState::THETA_BIAS] = true;
+            unused[ControllerState::THETA_BIAS + 1] = true;
+        }
+        if lambda.is_none() {
+            unused[ControllerState::Y_M] = true;
+            unused[ControllerState::Y_M + 1] = true;
+        }
+        if !matches!(self.image_velocity, ImageVelocity::Frames { .. }) {
+            unused[ControllerState::FILTER] = true;
+            unused[ControllerState::FILTER + 1] = true;
+        }
+        unused
     }
 
     /// The fastest rate among the controller's own linear dynamics (for the substeps of the

@@ -214,4 +214,28 @@ impl Controller for KinematicController {
     fn n_params(&self) -> usize {
         self.core.servo.n_params()
     }
+
+    fn task(&self) -> &PlanarTask {
+        &self.task
+    }
+
+    fn unused_states(&self) -> [bool; ControllerState::DIM] {
+        self.core.unused_states(None)
+    }
+
+    fn visual_servo(&self) -> Option<&IiServo> {
+        Some(&self.core.servo)
+    }
+
+    fn set_update_substeps(&mut self, n: usize) {
+        KinematicController::set_update_substeps(self, n)
+    }
+
+    fn into_any(self: Box<Self>) -> Box<dyn std::any::Any + Send> {
+        self
+    }
+
+    fn as_any(&self) -> &dyn std::any::Any {
+        self
+    }
 }

@@ -80,8 +80,8 @@ pub use certificate::{
     BWeights, Certificate, CertificateError, CertificateOptions, CrossTerm, GridWorst,
 };
 pub use controller::{
-    update_substeps, Controller, ControllerError, ControllerState, Desired, Diagnostics,
-    MAX_UPDATE_SUBSTEPS,
+    update_substeps, BoxedController, Controller, ControllerError, ControllerState, Desired,
+    Diagnostics, SlidingCoordinates, MAX_UPDATE_SUBSTEPS,
 };
 pub use error::ControlError;
 pub use ii_servo::{

@@ -116,4 +116,28 @@ impl Controller for VelocityLoop {
     fn n_params(&self) -> usize {
         self.inner.n_params()
     }
+
+    fn task(&self) -> &crate::task::PlanarTask {
+        self.inner.task()
+    }
+
+    fn unused_states(&self) -> [bool; ControllerState::DIM] {
+        self.inner.unused_states()
+    }
+
+    fn visual_servo(&self) -> Option<&super::IiServo> {
+        self.inner.visual_servo()
+    }
+
+    fn set_update_substeps(&mut self, n: usize) {
+        self.inner.set_update_substeps(n)
+    }
+
+    fn into_any(self: Box<Self>) -> Box<dyn std::any::Any + Send> {
+        self
+    }
+
+    fn as_any(&self) -> &dyn std::any::Any {
+        self
+    }
 }

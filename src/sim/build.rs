@@ -6,15 +6,15 @@
 use nalgebra::{Matrix2, Vector2};
 
 use super::closed_loop::{
-    AnyController, CachedReference, CameraSensor, ClosedLoop, EndStop, LoopState, ModelFiles,
-    Plant, Reference, CONTROLLER, STATE_DIM, THETA_BIAS,
+    CachedReference, CameraSensor, ClosedLoop, EndStop, LoopState, ModelFiles, Plant, Reference,
+    CONTROLLER, STATE_DIM,
 };
 use super::scenario::{
     invalid, DesiredStart, ImageVelocityChoice, NominalChoice, PositionLimits, ReferenceSection,
     RhoSection, Scenario, ScenarioError, ServoForm, SmoothingChoice, UrdfSource,
 };
 use crate::control::{
-    condition15_min_eig, CascadeController, CascadeOptions, ControllerState, Desired,
+    condition15_min_eig, BoxedController, CascadeController, CascadeOptions, Desired,
     DesiredTrajectory, Ellipse, Form, IiOptions, IiServo, ImageVelocity, KinematicController,
     KinematicOptions, PaperReference, RobustLaw, Smoothing, VelocityLoop,
 };
@@ -293,7 +293,7 @@ fn scenario_controller(
     nominal: PlanarTask,
     plant: &PlanarTask,
     camera: &Camera,
-) -> Result<AnyController, ScenarioError> {
+) -> Result<BoxedController, ScenarioError> {
     let desired = scenario_desired(s)?;
     let form = s.servo.form;
     let measured = s.servo.desired_start == DesiredStart::Measured;
@@ -310,7 +310,7 @@ fn scenario_controller(
         let mut c = CascadeController::from_task(nominal, desired, options)
             .map_err(|e| model_error("servo", e))?;
         c.start_desired_at_measurement(measured);
-        return Ok(AnyController::Cascade(Box::new(c)));
+        return Ok(Box::new(c));
     }
     let limits = |i: usize| plant.model().joints[i].limits.velocity;
     let unit = s.experiment.as_ref().map_or(1.0, |e| e.cartesian_unit);
@@ -326,9 +326,9 @@ fn scenario_controller(
     if form.has_velocity_loop() && s.experiment.is_none() {
         let l = VelocityLoop::new(c, s.servo.velocity_bandwidth)
             .map_err(|e| model_error("servo.velocity_bandwidth", e))?;
-        Ok(AnyController::VelocityLoop(Box::new(l)))
+        Ok(Box::new(l))
     } else {
-        Ok(AnyController::Kinematic(Box::new(c)))
+        Ok(Box::new(c))
     }
 }
 
@@ -524,12 +524,8 @@ impl ClosedLoop {
             (Some(q), _) => Vector2::from(q),
             (None, Some(p)) => {
                 let seed = Vector2::from(s.robot.ik_seed.unwrap_or([0.3, 1.2]));
-                let nominal = match &self.controller {
-                    AnyController::Cascade(c) => c.task(),
-                    AnyController::Kinematic(c) => c.task(),
-                    AnyController::VelocityLoop(c) => c.inner().task(),
-                };
-                nominal
+                self.controller
+                    .task()
                     .inverse_kinematics(&Vector2::from(p), &seed)
                     .map_err(|e| model_error("robot.start_point", e))?
             }
@@ -609,13 +605,13 @@ impl ClosedLoop {
         let x = LoopState {
             q: q0,
             qd: qd0,
-            controller: *self.controller.as_dyn().state(),
+            controller: *self.controller.state(),
         }
         .to_array();
         let m = self
             .measure(0.0, &x)
             .map_err(|e| model_error("robot.q0", e))?;
-        let ctrl = self.controller.as_dyn();
+        let ctrl = &mut self.controller;
         ctrl.reset(&m).map_err(|e| model_error("robot.q0", e))?;
         let mut c = *ctrl.state();
         if let Some(v) = s.initial.ystar_c {
@@ -673,25 +669,12 @@ impl ClosedLoop {
         Ok(())
     }
 
-    /// States that never change in this loop (for the integrator's Jacobian): the bias
-    /// parameters without bias columns, y_m of the kinematic law, the image-velocity filter
-    /// unless the controller uses it.
-    pub fn frozen_states(&self, s: &Scenario) -> [bool; STATE_DIM] {
+    /// States nothing depends on and that never change in this loop (for the integrator's
+    /// Jacobian): the controller's unused states, as it declares them
+    /// ([`crate::control::Controller::unused_states`]).
+    pub fn frozen_states(&self) -> [bool; STATE_DIM] {
         let mut frozen = [false; STATE_DIM];
-        if self.n_params() == 4 {
-            frozen[THETA_BIAS] = true;
-            frozen[THETA_BIAS + 1] = true;
-        }
-        if !self.is_cascade() {
-            frozen[CONTROLLER + ControllerState::Y_M] = true;
-            frozen[CONTROLLER + ControllerState::Y_M + 1] = true;
-        }
-        let frames = self.is_cascade()
-            && s.servo.resolved_image_velocity(s.sim.mode) == ImageVelocityChoice::Frames;
-        if !frames {
-            frozen[CONTROLLER + ControllerState::FILTER] = true;
-            frozen[CONTROLLER + ControllerState::FILTER + 1] = true;
-        }
+        frozen[CONTROLLER..].copy_from_slice(&self.controller.unused_states());
         frozen
     }
 }

@@ -11,8 +11,8 @@ use nalgebra::{Matrix2, Vector2};
 
 use super::seconds::Seconds;
 use crate::control::{
-    clip, CascadeController, Command, Controller, ControllerError, ControllerState, Diagnostics,
-    Ellipse, KinematicController, Measurement, PaperReference, ReferenceSignal, VelocityLoop,
+    clip, BoxedController, CascadeController, Command, ControllerError, ControllerState, Ellipse,
+    Measurement, PaperReference, ReferenceSignal, SlidingCoordinates,
 };
 use crate::task::{PlanarTask, TaskError, TaskWorkspace};
 use crate::vision::Camera;
@@ -103,52 +103,6 @@ impl ReferenceSignal for CachedReference {
     }
 }
 
-/// Either controller object, as the scenario's `servo.form` chooses.
-#[derive(Debug)]
-pub enum AnyController {
-    Cascade(Box<CascadeController>),
-    Kinematic(Box<KinematicController>),
-    /// A kinematic law through a PD velocity loop (torques).
-    VelocityLoop(Box<VelocityLoop>),
-}
-
-impl AnyController {
-    /// The controller behind its interface.
-    pub fn as_dyn(&mut self) -> &mut dyn Controller {
-        match self {
-            AnyController::Cascade(c) => c.as_mut(),
-            AnyController::Kinematic(c) => c.as_mut(),
-            AnyController::VelocityLoop(c) => c.as_mut(),
-        }
-    }
-
-    /// What the last output or update computed.
-    pub fn diagnostics(&self) -> &Diagnostics {
-        match self {
-            AnyController::Cascade(c) => c.diagnostics(),
-            AnyController::Kinematic(c) => c.diagnostics(),
-            AnyController::VelocityLoop(c) => c.diagnostics(),
-        }
-    }
-
-    /// The number of adapted parameters.
-    pub fn n_params(&self) -> usize {
-        match self {
-            AnyController::Cascade(c) => c.n_params(),
-            AnyController::Kinematic(c) => c.n_params(),
-            AnyController::VelocityLoop(c) => c.n_params(),
-        }
-    }
-
-    fn servo(&self) -> &crate::control::IiServo {
-        match self {
-            AnyController::Cascade(c) => c.servo(),
-            AnyController::Kinematic(c) => c.servo(),
-            AnyController::VelocityLoop(c) => c.inner().servo(),
-        }
-    }
-}
-
 /// Every signal at one instant (what the records and the summary are made of): the truth of
 /// the simulated world beside what the controller measured and computed.
 #[derive(Clone, Copy, Debug, Default)]
@@ -218,6 +172,10 @@ pub enum LoopError {
     /// `leave_on_saturation` (a signal to continue in joint coordinates, not a fault).
     #[error("the command saturated at a torque or velocity limit")]
     SaturatedInSlidingCoordinates,
+    /// Sliding coordinates were asked of a controller that offers none
+    /// ([`crate::control::Controller::sliding_coordinates`]).
+    #[error("the controller offers no sliding coordinates (only the cascade does): integrate in joint coordinates (sim.coordinates = \"joint\")")]
+    NoSlidingCoordinates,
     /// A fixed step past the explicit law's stability bound: the numbers no longer follow the
     /// loop's solution, even where they stay bounded (see `drive::stiffness`).
     #[error("{0}")]
@@ -603,7 +561,8 @@ pub struct ModelFiles {
 pub struct ClosedLoop {
     pub plant: Plant,
     pub sensor: CameraSensor,
-    pub controller: AnyController,
+    /// The controller, any kind behind its contract (made by `build`'s one factory).
+    pub controller: BoxedController,
     /// Where the models came from.
     pub files: ModelFiles,
     /// What the build noticed and a user should know (the URDFs' warnings, a start near a
@@ -620,7 +579,7 @@ pub struct ClosedLoop {
 
 impl ClosedLoop {
     /// The loop of a plant, a camera sensor and a controller.
-    pub fn from_parts(plant: Plant, sensor: CameraSensor, controller: AnyController) -> Self {
+    pub fn from_parts(plant: Plant, sensor: CameraSensor, controller: BoxedController) -> Self {
         ClosedLoop {
             plant,
             sensor,
@@ -638,9 +597,10 @@ impl ClosedLoop {
         std::mem::take(&mut self.saturated_since)
     }
 
-    /// Whether the controller is the cascade (torques) rather than the kinematic law.
+    /// Whether the controller is the cascade (torques) rather than the kinematic law (for the
+    /// summary's cascade-only figures).
     pub fn is_cascade(&self) -> bool {
-        matches!(self.controller, AnyController::Cascade(_))
+        self.controller.as_any().is::<CascadeController>()
     }
 
     /// The sensors' reading at (t, x): encoders, a frame of the true camera on the plant's end
@@ -669,7 +629,7 @@ impl ClosedLoop {
     pub fn derivatives(&mut self, t: f64, x: &[f64], dx: &mut [f64]) -> Result<(), LoopError> {
         let m = self.measure(t, x)?;
         let c = ControllerState::from_slice(&x[CONTROLLER..]);
-        let ctrl = self.controller.as_dyn();
+        let ctrl = &mut self.controller;
         let command = ctrl.output(&c, &m)?;
         let dc = ctrl.derivatives(&c, &m)?;
         let saturated = ctrl.diagnostics().saturated;
@@ -680,17 +640,17 @@ impl ClosedLoop {
         Ok(())
     }
 
-    /// Whether continuous runs integrate in sliding coordinates (the cascade form; see
-    /// [`ClosedLoop::to_sliding`]).
-    pub fn uses_sliding_coordinates(&self) -> bool {
-        self.is_cascade()
+    /// Whether continuous runs can integrate in sliding coordinates (the controller offers
+    /// them, as the cascade does; see [`ClosedLoop::to_sliding`]).
+    pub fn uses_sliding_coordinates(&mut self) -> bool {
+        self.controller.sliding_coordinates().is_some()
     }
 
-    fn cascade(&mut self) -> &mut CascadeController {
-        match &mut self.controller {
-            AnyController::Cascade(c) => c,
-            _ => unreachable!("sliding coordinates are the cascade's"),
-        }
+    /// The controller's sliding coordinates; an error (not a panic) for a controller without.
+    fn sliding(&mut self) -> Result<&mut dyn SlidingCoordinates, LoopError> {
+        self.controller
+            .sliding_coordinates()
+            .ok_or(LoopError::NoSlidingCoordinates)
     }
 
     /// The cascade's integration coordinates: the state with the joint velocities replaced by
@@ -703,7 +663,7 @@ impl ClosedLoop {
     pub fn to_sliding(&mut self, t: f64, x: &[f64]) -> Result<[f64; STATE_DIM], LoopError> {
         let m = self.measure(t, x)?;
         let c = ControllerState::from_slice(&x[CONTROLLER..]);
-        let s = self.cascade().sliding_variable(&c, &m)?;
+        let s = self.sliding()?.sliding_variable(&c, &m)?;
         let mut z = [0.0; STATE_DIM];
         z.copy_from_slice(x);
         put(&mut z, QD, &s);
@@ -719,7 +679,7 @@ impl ClosedLoop {
         let y_c = self.true_image(z)?;
         let c = ControllerState::from_slice(&z[CONTROLLER..]);
         let qd = self
-            .cascade()
+            .sliding()?
             .joint_velocity_for(&c, t, &q, &y_c, &get(z, QD))?;
         let mut x = [0.0; STATE_DIM];
         x.copy_from_slice(z);
@@ -748,7 +708,7 @@ impl ClosedLoop {
         let y_c_dot = self.sensor.camera.project_velocity(&yd);
         let c = ControllerState::from_slice(&x[CONTROLLER..]);
         let qdd = get(dz, QD);
-        let s_dot = self.cascade().sliding_rate(&c, &m, &qdd, &y_c_dot)?;
+        let s_dot = self.sliding()?.sliding_rate(&c, &m, &qdd, &y_c_dot)?;
         put(dz, QD, &s_dot);
         Ok(())
     }
@@ -758,8 +718,7 @@ impl ClosedLoop {
     pub fn signals(&mut self, t: f64, x: &[f64]) -> Result<Signals, LoopError> {
         let m = self.measure(t, x)?;
         let c = ControllerState::from_slice(&x[CONTROLLER..]);
-        let ctrl = self.controller.as_dyn();
-        let command = ctrl.output(&c, &m)?;
+        let command = self.controller.output(&c, &m)?;
         let (_, saturated) = self.plant.applied(&command, &m.qd);
         self.record_signals(x, &command, saturated)
     }
@@ -806,11 +765,7 @@ impl ClosedLoop {
 
     /// The controller's nominal planar task.
     pub fn nominal_task(&self) -> &PlanarTask {
-        match &self.controller {
-            AnyController::Cascade(c) => c.task(),
-            AnyController::Kinematic(c) => c.task(),
-            AnyController::VelocityLoop(c) => c.inner().task(),
-        }
+        self.controller.task()
     }
 
     /// theta^* for this camera (vec(-K_p^-1), extended by the bias ideal with bias columns):
@@ -819,11 +774,11 @@ impl ClosedLoop {
         let cam = &self.sensor.camera;
         let p = self
             .controller
-            .servo()
-            .ideal_parameters(&cam.kp(), &cam.yc0());
+            .visual_servo()
+            .map(|servo| servo.ideal_parameters(&cam.kp(), &cam.yc0()));
         match p {
-            Ok(p) => p.as_slice()[..self.n_params()].to_vec(),
-            Err(_) => cam.theta_star().as_slice().to_vec(),
+            Some(Ok(p)) => p.as_slice()[..self.n_params()].to_vec(),
+            _ => cam.theta_star().as_slice().to_vec(),
         }
     }
 }

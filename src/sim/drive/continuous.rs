@@ -249,7 +249,7 @@ pub(super) fn run(
     check_step(lp, log, 0.0, &x);
     let mut cont = None;
     if log.running() {
-        match Continuous::new(lp, &s.sim, lp.frozen_states(s), 0.0, &x) {
+        match Continuous::new(lp, &s.sim, lp.frozen_states(), 0.0, &x) {
             Ok(c) => cont = Some(c),
             Err(e) => log.fail(&e, 0.0),
         }

@@ -82,9 +82,7 @@ pub fn run_experiment(
     let x0 = lp.initial_state(s)?;
     let np = lp.n_params();
     let mut log = RunLog::new(experiment_columns(np), np, s, wall, rows)?;
-    if let super::super::closed_loop::AnyController::Kinematic(c) = &mut lp.controller {
-        c.set_update_substeps(e.controller_substeps);
-    }
+    lp.controller.set_update_substeps(e.controller_substeps);
     check_start_in_view(&mut lp, s, &x0)?;
     let mut world = World::new(&lp, e, s, &x0)?;
     let n_visual = (s.sim.duration / e.visual_period).ceil() as usize;
@@ -94,7 +92,7 @@ pub fn run_experiment(
         t = k as f64 * e.visual_period;
         // The visual law on the encoders and the newest delivered frame.
         let m = world.reading(t);
-        let qd_cmd = match lp.controller.as_dyn().update(&m) {
+        let qd_cmd = match lp.controller.update(&m) {
             Ok(c) => c.value(),
             Err(err) => {
                 log.fail(&err.into(), t);

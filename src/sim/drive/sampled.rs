@@ -62,7 +62,7 @@ pub(super) fn run(
                 break;
             }
         };
-        let command = match lp.controller.as_dyn().update(&m) {
+        let command = match lp.controller.update(&m) {
             Ok(c) => c,
             Err(e) => {
                 log.fail(&e.into(), t);
@@ -84,7 +84,7 @@ pub(super) fn run(
         let plant_saturated = lp.plant.applied(&command, &qd).1;
         log.saturated += (lp.controller.diagnostics().saturated || plant_saturated) as usize;
         x = LoopState {
-            controller: *lp.controller.as_dyn().state(),
+            controller: *lp.controller.state(),
             ..LoopState::from_slice(&x)
         }
         .to_array();
