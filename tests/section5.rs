@@ -532,14 +532,18 @@ fn reported_figures_converge_under_tighter_tolerances() {
 
 #[test]
 fn sampled_data_cascade_matches_the_continuous_loop() {
-    // The same controller code at a 1 ms period with zero-order hold. rho from the URDF-derived
-    // bounds: with (70)'s M-bar = 20 (rho/epsilon up to 1e8) a 1 ms hold is unstable.
+    // The same controller code at a 1 ms period with zero-order hold. rho from the
+    // URDF-derived bounds: with (70)'s M-bar = 20 (rho/epsilon up to 1e8) a 1 ms hold is
+    // unstable; with these bounds and epsilon = 1e-2, T (rho/epsilon + k_d) / lambda_min(H-hat)
+    // reaches 2.045 at t = 0.052 s (the run stops there, diverged); epsilon = 0.1 keeps it below.
     let rho = "robust.rho={form=\"derived\",fraction=0.2}";
-    let (_, c) = run(DEFAULT_SCENARIO, &[rho, "sim.duration=10"]);
+    let eps = "robust.epsilon=0.1";
+    let (_, c) = run(DEFAULT_SCENARIO, &[rho, eps, "sim.duration=10"]);
     let (r, s) = run(
         DEFAULT_SCENARIO,
         &[
             rho,
+            eps,
             "sim.duration=10",
             "sim.mode=\"sampled\"",
             "sim.control_period=1e-3",

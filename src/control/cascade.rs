@@ -25,7 +25,7 @@
 //! assert!(matches!(cmd, Command::Torque(_)));
 //! ```
 
-use nalgebra::{Matrix2, Vector2};
+use nalgebra::Vector2;
 
 use super::controller::{
     Controller, ControllerError, ControllerState, Desired, Diagnostics, SlidingCoordinates,
@@ -34,7 +34,7 @@ use super::controller::{
 use super::error::{positive, ControlError};
 use super::ii_servo::{Form, IiOptions, IiServo, ServoInputRates};
 use super::image_velocity::{camera_estimate, ImageVelocity};
-use super::implicit::implicit_switching;
+use super::implicit::{implicit_force, ImplicitFailure};
 use super::measurement::{clip, Command, Measurement};
 use super::sliding_mode::{ReferenceModel, RobustLaw, Smoothing};
 use crate::task::{
@@ -301,8 +301,8 @@ impl CascadeController {
         Ok(Command::Torque(tau))
     }
 
-    /// F = F-hat + H-hat (s_next - s) / T with s_next of the implicit inclusion
-    /// (see [`super::implicit`]).
+    /// F = F-hat + alpha H-hat (s_next - s) / T with s_next of the implicit inclusion
+    /// (see [`super::implicit`]; alpha = 1 unless the law says otherwise).
     fn implicit_force(
         &self,
         st: &TaskState,
@@ -311,11 +311,6 @@ impl CascadeController {
         rho: f64,
         period: f64,
     ) -> Result<Vector2<f64>, ControllerError> {
-        let h = st.h;
-        let a = (h + Matrix2::from_diagonal(&self.law.k_d()) * period) / period;
-        let indefinite = || ControllerError::IndefiniteInertia {
-            q: [st.q.x, st.q.y],
-        };
         // Non-finite inputs are the law's overflow, not an indefinite H: said as such.
         if !rho.is_finite() {
             return Err(ControllerError::NonFiniteLaw("rho"));
@@ -323,12 +318,16 @@ impl CascadeController {
         if !f_hat.iter().all(|v| v.is_finite()) {
             return Err(ControllerError::NonFiniteLaw("nominal force F-hat"));
         }
-        let sigma = a.try_inverse().ok_or_else(indefinite)? * (h * s) / period;
-        if !sigma.iter().all(|v| v.is_finite()) && h.iter().all(|v| v.is_finite()) {
-            return Err(ControllerError::NonFiniteLaw("sliding variable s"));
+        let alpha = self.law.implicit_alpha();
+        match implicit_force(&st.h, &self.law.k_d(), s, rho, period, alpha) {
+            Ok(step) => Ok(f_hat + step.force),
+            Err(ImplicitFailure::NonFiniteSigma) => {
+                Err(ControllerError::NonFiniteLaw("sliding variable s"))
+            }
+            Err(ImplicitFailure::IndefiniteMetric) => Err(ControllerError::IndefiniteInertia {
+                q: [st.q.x, st.q.y],
+            }),
         }
-        let (s_next, _) = implicit_switching(&a, &sigma, rho).ok_or_else(indefinite)?;
-        Ok(f_hat + h * (s_next - s) / period)
     }
 
     /// v_r of (46) at state `x`, time `t` and image point `y_c`.

@@ -28,6 +28,14 @@ pub enum ControlError {
         /// The value given.
         value: f64,
     },
+    /// A fraction that must be at most 1 (alpha of the implicit law) was larger.
+    #[error("`{name}` must be <= 1, got {value}")]
+    AboveOne {
+        /// Which parameter.
+        name: &'static str,
+        /// The value given.
+        value: f64,
+    },
     /// Gamma of (13)-(15) must be nonsingular: the laws use Gamma^{-1}.
     #[error("Gamma is singular (det = {det:e}); the adaptive laws (13), (43) need Gamma^-1")]
     SingularGamma {

@@ -14,12 +14,108 @@
 //! It has exactly one solution ([`implicit_switching`]): if |A sigma| <= rho the switching term
 //! brings s to zero within the period (u = A sigma, s_next = 0: no chattering); otherwise
 //! s_next = (A + mu I)^{-1} A sigma with the unique mu > 0 that makes |u| = mu |s_next| = rho.
-//! The applied force is F-hat + H-hat (s_next - s) / T = F-hat - K_D s_next - u. The gain rho
-//! never limits the period: for any T and rho the discrete loop has no chattering and no
-//! instability of its own (the explicit law (69) needs T (rho/epsilon + k_d) / lambda_min(H)
-//! below 2).
+//! The applied force is F-hat + H-hat (s_next - s) / T = F-hat - K_D s_next - u
+//! ([`implicit_force`]).
+//!
+//! # Stability: the condition on H^-1 H-hat, and alpha
+//!
+//! The chattering is gone for any T and rho, but not every instability. Inside the ball
+//! (|A sigma| <= rho, where a tracking loop spends its time) the law is the linear gain
+//! F = F-hat - H-hat s / T. The plant's task dynamics (25), with s of (28) (dy/dt = dy_r/dt + s),
+//! are H ds/dt = F - (H d^2y_r/dt^2 + D dy_r/dt + W) - D s; over one period with the force held,
+//!
+//! ```text
+//! s_next = (I - H^-1 H-hat - T H^-1 D) s + T H^-1 (F-hat - H d^2y_r/dt^2 - D dy_r/dt - W) + O(T^2).
+//! ```
+//!
+//! H^-1 H-hat = H^-1/2 (H^-1/2 H-hat H^-1/2) H^1/2 is similar to a symmetric positive definite
+//! matrix: its eigenvalues r_i are real and positive, and those of the homogeneous map are
+//! 1 - r_i (plus O(T)). The sampled loop is stable only while
+//!
+//! ```text
+//! lambda_max(H^-1 H-hat) < 2,
+//! ```
+//!
+//! whatever T and rho: a shorter period does not help (it removes only the O(T) terms), and a
+//! plant lighter than half the model makes every sample overshoot s = 0 by more than it started
+//! (measured on Section V sampled at 1 ms: plant mass 0.45 of the model chatters at up to 7.8
+//! kN m, 0.25 diverges at t = 3.19 s). With J the task Jacobian, H = J^-T M J^-1 and
+//! H-hat = J^-T M-hat J^-1, so H^-1 H-hat = J M^-1 M-hat J^-1 has the eigenvalues of M^-1 M-hat:
+//! the condition is one on the joint inertias, and [`crate::task::inertia_ratio_bound`] bounds
+//! it from the uncertainty model ((1 - f) M-hat <= M for links scaled by at most the fraction
+//! f: lambda_max <= 1 / (1 - f); m_min I <= M and M-hat <= m-hat_max I: lambda_max <=
+//! m-hat_max / m_min).
+//!
+//! The law's design parameter alpha in (0, 1] ([`super::RobustLaw::with_implicit_alpha`])
+//! trades the dead-beat step for robustness: the law plans with the inertia alpha H-hat (A =
+//! (alpha H-hat + T K_D) / T, sigma = A^-1 (alpha H-hat / T) s, F = F-hat + alpha H-hat (s_next -
+//! s) / T). Inside the ball F = F-hat - alpha H-hat s / T: on the nominal model s_next = (1 -
+//! alpha) s, on the plant the map is I - alpha H^-1 H-hat, stable for
+//!
+//! ```text
+//! alpha lambda_max(H^-1 H-hat) < 2.
+//! ```
+//!
+//! If the ratio's eigenvalues lie in [r_lo, r_hi], alpha = 2 / (r_lo + r_hi) makes the
+//! contraction max_i |1 - alpha r_i| = (r_hi - r_lo) / (r_hi + r_lo) the smallest; for links
+//! scaled within 1 +- f that is alpha = 1 - f^2. Outside the ball |u| = rho along s_next: the
+//! switching part is bounded, as in (31).
+//!
+//! The explicit law (69) is the gain (rho/epsilon + K_D) inside its layer and needs
+//! T (rho/epsilon + k_d) / lambda_min(H-hat) < 2 in addition (rho of (70) makes that number 22
+//! at 1 ms in Section V).
 
 use nalgebra::{Matrix2, SymmetricEigen, Vector2};
+
+/// One sample of the implicit law: the sliding part of the force, F - F-hat = alpha H-hat
+/// (s_next - s) / T, the planned s_next and the switching term u (see the module docs).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct ImplicitStep {
+    /// F - F-hat.
+    pub force: Vector2<f64>,
+    /// The s_next the law plans for (with the inertia alpha H-hat).
+    pub s_next: Vector2<f64>,
+    /// u in rho Sgn(s_next).
+    pub u: Vector2<f64>,
+}
+
+/// Why [`implicit_force`] gave no force.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum ImplicitFailure {
+    /// H-hat + T K_D is not symmetric positive definite (or not finite).
+    IndefiniteMetric,
+    /// sigma = A^-1 (alpha H-hat / T) s is not finite (s or the product overflowed).
+    NonFiniteSigma,
+}
+
+/// The implicit law at one sample: with H_e = alpha H-hat, A = (H_e + T K_D) / T and
+/// sigma = A^-1 H_e s / T, solves A s_next = A sigma - u, u in rho Sgn(s_next)
+/// ([`implicit_switching`]) and returns F - F-hat = H_e (s_next - s) / T = -K_D s_next - u.
+/// alpha = 1 is the dead-beat law; see the module docs for the stability condition
+/// alpha lambda_max(H^-1 H-hat) < 2.
+pub fn implicit_force(
+    h_hat: &Matrix2<f64>,
+    k_d: &Vector2<f64>,
+    s: &Vector2<f64>,
+    rho: f64,
+    period: f64,
+    alpha: f64,
+) -> Result<ImplicitStep, ImplicitFailure> {
+    let h_e = h_hat * alpha;
+    let a = (h_e + Matrix2::from_diagonal(k_d) * period) / period;
+    let a_inv = a.try_inverse().ok_or(ImplicitFailure::IndefiniteMetric)?;
+    let sigma = a_inv * (h_e * s) / period;
+    if !sigma.iter().all(|v| v.is_finite()) && h_e.iter().all(|v| v.is_finite()) {
+        return Err(ImplicitFailure::NonFiniteSigma);
+    }
+    let (s_next, u) =
+        implicit_switching(&a, &sigma, rho).ok_or(ImplicitFailure::IndefiniteMetric)?;
+    Ok(ImplicitStep {
+        force: h_e * (s_next - s) / period,
+        s_next,
+        u,
+    })
+}
 
 /// Solves A s = A sigma - u, u in rho Sgn(s), for symmetric positive definite A and rho >= 0.
 /// Returns (s_next, u). `None` if A is not positive definite or an input is not finite.
@@ -279,5 +375,133 @@ mod tests {
             let solved = implicit_switching(&a, &Vector2::new(1e-3, 2e-3), 10.0);
             assert_eq!(solved.is_some(), definite, "{a}");
         }
+    }
+
+    /// A random symmetric positive definite 2 x 2 with eigenvalues in [lo, hi].
+    fn random_spd(rng: &mut SmallRng, lo: f64, hi: f64) -> Matrix2<f64> {
+        let (l0, l1) = (rng.gen_range(lo..hi), rng.gen_range(lo..hi));
+        let (sn, cs) = rng.gen_range(0.0..std::f64::consts::PI).sin_cos();
+        let r = Matrix2::new(cs, -sn, sn, cs);
+        let a = r * Matrix2::new(l0, 0.0, 0.0, l1) * r.transpose();
+        (a + a.transpose()) * 0.5
+    }
+
+    /// The force is what the module docs say: H_e (s_next - s) / T = -K_D s_next - u with
+    /// H_e = alpha H-hat, u in rho Sgn(s_next) of the inclusion in the metric
+    /// (H_e + T K_D) / T; inside the ball exactly -alpha H-hat s / T.
+    #[test]
+    fn implicit_force_is_the_backward_euler_step_with_alpha() {
+        let mut rng = SmallRng::seed_from_u64(32);
+        for case in 0..2000 {
+            let h = random_spd(&mut rng, 0.1, 5.0);
+            let k_d = Vector2::new(rng.gen_range(0.5..5.0), rng.gen_range(0.5..5.0));
+            let s = Vector2::new(rng.gen_range(-1.0..1.0), rng.gen_range(-1.0..1.0));
+            let (t, alpha) = (
+                10f64.powf(rng.gen_range(-4.0..-1.0)),
+                rng.gen_range(0.05..1.0),
+            );
+            let h_e = h * alpha;
+            // Inside the ball half of the time.
+            let rho = if case % 2 == 0 {
+                1e3 * (h_e * s).norm() / t
+            } else {
+                1e-2 * (h_e * s).norm() / t
+            };
+            let step = implicit_force(&h, &k_d, &s, rho, t, alpha).unwrap();
+            let scale = (h_e * s).norm() / t;
+            assert_relative_eq!(
+                step.force,
+                h_e * (step.s_next - s) / t,
+                epsilon = 1e-9 * scale
+            );
+            assert_relative_eq!(
+                step.force,
+                -k_d.component_mul(&step.s_next) - step.u,
+                epsilon = 1e-9 * scale
+            );
+            if case % 2 == 0 {
+                assert_eq!(step.s_next, Vector2::zeros());
+                assert_relative_eq!(step.force, -h_e * s / t, epsilon = 1e-12 * scale);
+            } else {
+                assert_relative_eq!(step.u.norm(), rho, max_relative = 1e-12);
+                assert_relative_eq!(
+                    step.u,
+                    step.s_next * (rho / step.s_next.norm()),
+                    epsilon = 1e-9 * rho
+                );
+            }
+        }
+        assert_eq!(
+            implicit_force(
+                &Matrix2::new(1.0, 0.0, 0.0, -1.0),
+                &Vector2::new(1.0, 1.0),
+                &Vector2::x(),
+                1.0,
+                1e-3,
+                1.0
+            ),
+            Err(ImplicitFailure::IndefiniteMetric)
+        );
+    }
+
+    /// The stability condition of the module docs, on the plant H ds/dt = F held over each
+    /// period (exact: s_next = s + T H^-1 F): inside the ball the sampled loop is
+    /// s_next = (I - alpha H^-1 H-hat) s, whose growth per sample is max_i |1 - alpha r_i| with
+    /// r_i the roots of det(H-hat - r H) = 0 (computed here from the quadratic, independently of
+    /// the law): it diverges exactly when alpha lambda_max(H^-1 H-hat) > 2, at any period.
+    #[test]
+    fn the_sampled_loop_is_stable_iff_alpha_times_the_inertia_ratio_is_below_two() {
+        let mut rng = SmallRng::seed_from_u64(2);
+        let (mut stable, mut unstable) = (0, 0);
+        for _ in 0..400 {
+            let h = random_spd(&mut rng, 0.05, 2.0);
+            let h_hat = random_spd(&mut rng, 0.05, 2.0);
+            let alpha = rng.gen_range(0.1..1.0);
+            let t = 10f64.powf(rng.gen_range(-4.0..-1.0));
+            let k_d = Vector2::new(2.0, 2.0);
+            // det(H-hat - r H) = det(H) r^2 - (h11 H22 + H11 h22 - 2 h12 H12) r + det(H-hat).
+            let (a2, a0) = (h.determinant(), h_hat.determinant());
+            let a1 = h_hat[(0, 0)] * h[(1, 1)] + h[(0, 0)] * h_hat[(1, 1)]
+                - 2.0 * h_hat[(0, 1)] * h[(0, 1)];
+            let disc = (a1 * a1 - 4.0 * a2 * a0).max(0.0).sqrt();
+            let r = [(a1 - disc) / (2.0 * a2), (a1 + disc) / (2.0 * a2)];
+            let growth = r
+                .iter()
+                .map(|ri| (1.0 - alpha * ri).abs())
+                .fold(0.0, f64::max);
+            if (growth - 1.0).abs() < 0.02 {
+                continue; // too close to the boundary to tell in a few hundred samples
+            }
+            let h_inv = h.try_inverse().unwrap();
+            let mut s =
+                Vector2::new(rng.gen_range(-1.0..1.0), rng.gen_range(-1.0..1.0)).normalize();
+            let n = 300;
+            let mut log_growth = 0.0;
+            for _ in 0..n {
+                // rho far above |A sigma|: the linear regime inside the ball.
+                let step = implicit_force(&h_hat, &k_d, &s, 1e300, t, alpha).unwrap();
+                assert_eq!(step.s_next, Vector2::zeros());
+                let next = s + h_inv * step.force * t;
+                log_growth += (next.norm() / s.norm()).ln();
+                s = next.normalize();
+            }
+            let measured = (log_growth / n as f64).exp();
+            assert_relative_eq!(measured, growth, max_relative = 0.02);
+            let ratio_max = r[1];
+            assert_eq!(
+                measured > 1.0,
+                alpha * ratio_max > 2.0,
+                "alpha {alpha} r {ratio_max}"
+            );
+            if measured > 1.0 {
+                unstable += 1;
+            } else {
+                stable += 1;
+            }
+        }
+        assert!(
+            stable > 50 && unstable > 50,
+            "{stable} stable, {unstable} unstable"
+        );
     }
 }

@@ -89,7 +89,7 @@ pub use ii_servo::{
     ServoInputRates,
 };
 pub use image_velocity::{camera_estimate, ImageVelocity};
-pub use implicit::implicit_switching;
+pub use implicit::{implicit_force, implicit_switching, ImplicitFailure, ImplicitStep};
 pub use kinematic::{KinematicController, KinematicOptions};
 pub use lyapunov::{m_matrix, v19, v19_rate, v50_filter_part};
 pub use measurement::{clip, Command, Frame, Measurement};

@@ -98,6 +98,8 @@ pub struct RobustLaw {
     k_d: Vector2<f64>,
     epsilon: f64,
     smoothing: Smoothing,
+    /// alpha of the implicit law: the fraction of the dead-beat step taken inside the ball.
+    implicit_alpha: f64,
 }
 
 impl RobustLaw {
@@ -113,7 +115,30 @@ impl RobustLaw {
             k_d,
             epsilon: positive("epsilon", epsilon)?,
             smoothing,
+            implicit_alpha: 1.0,
         })
+    }
+
+    /// The same law with the implicit law's fraction alpha in (0, 1] of the dead-beat step (see
+    /// [`super::implicit`], "Stability"): the implicit law plans with the inertia alpha H-hat,
+    /// so inside the ball the nominal model's s_next is (1 - alpha) s, and the sampled loop is
+    /// stable for alpha lambda_max(H^-1 H-hat) < 2 instead of lambda_max(H^-1 H-hat) < 2.
+    /// 1 (the default) is the dead-beat law. The explicit smoothings do not read it.
+    pub fn with_implicit_alpha(mut self, alpha: f64) -> Result<Self, ControlError> {
+        positive("implicit_alpha", alpha)?;
+        if alpha > 1.0 {
+            return Err(ControlError::AboveOne {
+                name: "implicit_alpha",
+                value: alpha,
+            });
+        }
+        self.implicit_alpha = alpha;
+        Ok(self)
+    }
+
+    /// alpha of the implicit law (1: dead-beat).
+    pub fn implicit_alpha(&self) -> f64 {
+        self.implicit_alpha
     }
 
     /// Section V's law: K_D = diag(2, 2), epsilon = 1e-2, boundary layer (69).
@@ -122,6 +147,7 @@ impl RobustLaw {
             k_d: Vector2::new(2.0, 2.0),
             epsilon: 1e-2,
             smoothing: Smoothing::BoundaryLayer,
+            implicit_alpha: 1.0,
         }
     }
 

@@ -291,7 +291,6 @@ pub fn servo_options(s: &Scenario, form: Form) -> IiOptions {
 fn scenario_controller(
     s: &Scenario,
     nominal: PlanarTask,
-    plant: &PlanarTask,
     camera: &Camera,
 ) -> Result<BoxedController, ScenarioError> {
     let desired = scenario_desired(s)?;
@@ -312,7 +311,8 @@ fn scenario_controller(
         c.start_desired_at_measurement(measured);
         return Ok(Box::new(c));
     }
-    let limits = |i: usize| plant.model().joints[i].limits.velocity;
+    // The nominal model's velocity limits: the controller's own datasheet, not the plant's.
+    let limits = |i: usize| nominal.model().joints[i].limits.velocity;
     let unit = s.experiment.as_ref().map_or(1.0, |e| e.cartesian_unit);
     let options = KinematicOptions {
         servo: servo_options(s, Form::Kinematic),
@@ -345,6 +345,7 @@ fn scenario_rho(s: &Scenario, nominal: &PlanarTask, law: NominalLaw) -> Result<R
             g_max,
             fraction,
             k_r,
+            ..
         } => Rho::NormBounds {
             bounds: NormBounds {
                 m_max: *m_max,
@@ -390,6 +391,7 @@ pub fn cascade_options(
         SmoothingChoice::BoundaryLayer => Smoothing::BoundaryLayer,
     };
     let law = RobustLaw::new(Vector2::from(s.robust.k_d), s.robust.epsilon, smoothing)
+        .and_then(|l| l.with_implicit_alpha(s.robust.implicit_alpha))
         .map_err(|e| model_error("robust", e))?;
     let nominal_law = match s.robust.nominal {
         NominalChoice::Model => NominalLaw::Model,
@@ -492,7 +494,7 @@ impl ClosedLoop {
                 format!("fails condition (15) K_p Gamma^T + Gamma K_p^T > 0 for this camera (smallest eigenvalue {c15:.3e}); set servo.allow_condition15_failure = true to run anyway"),
             ));
         }
-        let controller = scenario_controller(s, nominal, &plant, &camera)?;
+        let controller = scenario_controller(s, nominal, &camera)?;
         let velocity = s.servo.form.is_cascade()
             && s.servo.resolved_image_velocity(s.sim.mode) == ImageVelocityChoice::Sensor;
         let mut lp = ClosedLoop::from_parts(

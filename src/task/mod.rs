@@ -27,8 +27,8 @@ pub use planar::{
     TaskWorkspace,
 };
 pub use uncertainty::{
-    derive_bounds, BoundsSampling, DerivedBounds, DerivedBoundsOptions, NominalLaw, NormBounds,
-    Rho, RhoInputs,
+    derive_bounds, inertia_ratio, inertia_ratio_bound, BoundsSampling, DerivedBounds,
+    DerivedBoundsOptions, NominalLaw, NormBounds, Rho, RhoInputs,
 };
 
 use crate::error::DynamicsError;

@@ -190,6 +190,41 @@ impl Rho {
     }
 }
 
+/// An upper bound on lambda_max(H^-1 H-hat) = lambda_max(M^-1 M-hat) (the plant's inertia M,
+/// the nominal M-hat: the quantity the sampled implicit law's stability depends on, see
+/// [`crate::control::implicit`]) from the uncertainty model of the module docs, `None` when
+/// that model bounds nothing:
+///
+/// - links scaled by `k_b` with `|k_b - 1| <= fraction`: `M = sum_b k_b M-hat_b >= (1 - f) M-hat`
+///   in the Loewner order (each `M-hat_b` positive semi-definite), so `M^-1/2 M-hat M^-1/2 <=
+///   I / (1 - f)` and the bound is `1 / (1 - f)` for `f < 1` (none for `f >= 1`: a link may
+///   weigh nothing);
+/// - `m_min I <= M` and `M-hat <= m_hat_max I` (given): `m_hat_max / m_min`.
+///
+/// The smaller of the two applies when both are given.
+pub fn inertia_ratio_bound(fraction: f64, spectral: Option<(f64, f64)>) -> Option<f64> {
+    let scaled = (0.0..1.0)
+        .contains(&fraction)
+        .then(|| 1.0 / (1.0 - fraction));
+    let spectral = spectral
+        .filter(|&(m_hat_max, m_min)| m_min > 0.0 && m_hat_max.is_finite())
+        .map(|(m_hat_max, m_min)| m_hat_max / m_min);
+    match (scaled, spectral) {
+        (Some(a), Some(b)) => Some(a.min(b)),
+        (a, b) => a.or(b),
+    }
+}
+
+/// lambda_max(M^-1 M-hat) for symmetric positive definite `m` (the plant's) and `m_hat`: the
+/// largest generalised eigenvalue, from `L^-1 M-hat L^-T` with `M = L L^T`. `None` if `m` is not
+/// positive definite.
+pub fn inertia_ratio(m: &Matrix2<f64>, m_hat: &Matrix2<f64>) -> Option<f64> {
+    let l_inv = m.cholesky()?.l().try_inverse()?;
+    let w = l_inv * m_hat * l_inv.transpose();
+    let w = (w + w.transpose()) * 0.5;
+    Some(w.symmetric_eigenvalues().max())
+}
+
 /// The true model uncertainty of (32), `|(H^ - H) ydd_r + (D^ - D) yd_r + (W^ - W)|`, from the
 /// nominal state (`None`: `F^ = 0`) and the plant's state at the same `(q, qd)`.
 pub fn model_uncertainty(
@@ -538,5 +573,58 @@ mod rng_tests {
             "{mean}"
         );
         assert!((var - 16.0 / 12.0).abs() < 0.02, "{var}");
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use approx::assert_relative_eq;
+
+    fn random_psd(rng: &mut SplitMix64) -> Matrix2<f64> {
+        let v = Vector2::new(rng.uniform([-1.0, 1.0]), rng.uniform([-1.0, 1.0]));
+        let w = Vector2::new(rng.uniform([-1.0, 1.0]), rng.uniform([-1.0, 1.0]));
+        v * v.transpose() + w * w.transpose() * rng.uniform([0.0, 1.0])
+    }
+
+    /// Links scaled by k_b within 1 +- f: lambda_max(M^-1 M-hat) <= 1 / (1 - f), reached when
+    /// every link is at 1 - f; inertia_ratio against the roots of det(M-hat - r M) = 0.
+    #[test]
+    fn inertia_ratio_is_bounded_by_the_scaled_link_model() {
+        let mut rng = SplitMix64(5);
+        for _ in 0..5000 {
+            let f = rng.uniform([0.0, 0.95]);
+            let parts: Vec<Matrix2<f64>> = (0..3).map(|_| random_psd(&mut rng)).collect();
+            let m_hat: Matrix2<f64> = parts.iter().sum();
+            let m: Matrix2<f64> = parts
+                .iter()
+                .map(|p| p * rng.uniform([1.0 - f, 1.0 + f]))
+                .sum();
+            let r = inertia_ratio(&m, &m_hat).unwrap();
+            let (a2, a0) = (m.determinant(), m_hat.determinant());
+            let a1 = m_hat[(0, 0)] * m[(1, 1)] + m[(0, 0)] * m_hat[(1, 1)]
+                - 2.0 * m_hat[(0, 1)] * m[(0, 1)];
+            let root = (a1 + (a1 * a1 - 4.0 * a2 * a0).max(0.0).sqrt()) / (2.0 * a2);
+            assert_relative_eq!(r, root, max_relative = 1e-7);
+            let bound = inertia_ratio_bound(f, None).unwrap();
+            assert!(r <= bound * (1.0 + 1e-12), "f {f}: {r} > {bound}");
+            let lightest: Matrix2<f64> = parts.iter().map(|p| p * (1.0 - f)).sum();
+            assert_relative_eq!(
+                inertia_ratio(&lightest, &m_hat).unwrap(),
+                bound,
+                max_relative = 1e-9
+            );
+            // The spectral form: lambda_max(M-hat) / lambda_min(M) bounds it too.
+            let (hat_max, m_min) = (
+                m_hat.symmetric_eigenvalues().max(),
+                m.symmetric_eigenvalues().min(),
+            );
+            let spectral = inertia_ratio_bound(1.0, Some((hat_max, m_min))).unwrap();
+            assert!(r <= spectral * (1.0 + 1e-9));
+        }
+        assert_eq!(inertia_ratio_bound(1.0, None), None);
+        assert_eq!(inertia_ratio_bound(0.5, Some((3.0, 1.0))), Some(2.0));
+        assert_eq!(inertia_ratio_bound(0.0, Some((3.0, 1.0))), Some(1.0));
+        assert!(inertia_ratio(&Matrix2::new(1.0, 0.0, 0.0, -1.0), &Matrix2::identity()).is_none());
     }
 }

@@ -235,6 +235,7 @@ pub(super) fn run(
         value: s.sim.rk4_step(),
         limit: RK4_REAL_STABILITY,
         what: "integrated by RK4",
+        nominal: false,
     };
     let fixed_step = s.sim.integrator == IntegratorKind::Rk4;
     // After each recorded sample (whose signals left the controller's rho at that state).

@@ -6,10 +6,9 @@ use nalgebra::Vector2;
 use rand::{Rng, SeedableRng};
 
 use super::super::closed_loop::{ClosedLoop, EndStop, LoopError, LoopState, STATE_DIM};
-use super::super::log::{row, RunControl, RunLog, Status};
+use super::super::log::{row, RunControl, RunLog};
 use super::super::scenario::{Scenario, ScenarioError};
-use super::super::seconds::Seconds;
-use super::stiffness::{check_explicit_step, unstable_step, FixedStep};
+use super::stiffness::{check_explicit_step, check_implicit_law, unstable_step, FixedStep};
 use crate::control::{Command, Frame, Measurement};
 use crate::ode::{rk4_advance, Stats};
 
@@ -48,8 +47,9 @@ pub(super) fn run(
         value: s.sim.control_period,
         limit: 2.0,
         what: "sampled",
+        nominal: true,
     };
-    let mut past_bound = None;
+    check_implicit_law(s, lp, &LoopState::from_slice(&x).q)?;
     for k in 0..=n_ticks {
         t = k as f64 * period;
         let m = match sampled_measurement(s, lp, &x, t, &mut next_frame, frame_period, &mut rng) {
@@ -69,14 +69,14 @@ pub(super) fn run(
                 break;
             }
         };
-        // The explicit laws against the period with this tick's rho: refused at the first tick;
-        // later (rho grows with the error, a thousandfold within milliseconds) a crossing is
-        // noted, and named if the run then diverges. A brief crossing alone is no fault: outside
-        // the boundary layer the law switches, and the bound is that of the layer's linear gain.
+        // The explicit laws against the period with this tick's rho and the nominal H-hat:
+        // refused at the first tick; at a later tick (rho grows with the error, a thousandfold
+        // within milliseconds) the run stops there as diverged, with the number.
         if k == 0 {
             check_explicit_step(s, lp, &m.q, &explicit)?;
-        } else if past_bound.is_none() {
-            past_bound = unstable_step(s, lp, &m.q, &explicit).map(|why| (t, why));
+        } else if let Some(why) = unstable_step(s, lp, &m.q, &explicit) {
+            log.fail(&LoopError::UnstableStep(why), t);
+            break;
         }
         // Saturated as a continuous row is: the controller's clip, or the plant's (a torque at
         // its effort limit, a joint at its velocity limit).
@@ -105,10 +105,6 @@ pub(super) fn run(
             log.fail(&e, t);
             break;
         }
-    }
-    if let (Status::Diverged, Some((t_past, why))) = (log.status, past_bound) {
-        let note = format!("; from t = {} s {why}", Seconds(t_past));
-        log.message = Some(log.message.take().unwrap_or_default() + &note);
     }
     log.stats = stats;
     log.t_end = t;

@@ -492,6 +492,10 @@ pub struct RobustSection {
     pub nominal: NominalChoice,
     #[serde(default)]
     pub rho: RhoSection,
+    /// alpha of the implicit law, in (0, 1]: the fraction of the dead-beat step (1). The sampled
+    /// implicit loop is stable for alpha lambda_max(H^-1 H-hat) < 2 (control::implicit).
+    #[serde(default = "one")]
+    pub implicit_alpha: f64,
 }
 
 impl Default for RobustSection {
@@ -503,6 +507,7 @@ impl Default for RobustSection {
             smoothing: SmoothingChoice::default(),
             nominal: NominalChoice::default(),
             rho: RhoSection::default(),
+            implicit_alpha: 1.0,
         }
     }
 }
@@ -516,9 +521,13 @@ pub enum RhoSection {
         #[serde(default)]
         k: f64,
     },
-    /// (32) from given norm bounds |M| <= m_max, |C| <= c_max |qd|, |G| <= g_max.
+    /// (32) from given norm bounds |M| <= m_max, |C| <= c_max |qd|, |G| <= g_max; `m_min`
+    /// (optional): a lower bound on the smallest eigenvalue of the plant's joint inertia, which
+    /// with m_max bounds lambda_max(H^-1 H-hat) for the implicit law's stability check.
     NormBounds {
         m_max: f64,
+        #[serde(default)]
+        m_min: Option<f64>,
         c_max: f64,
         g_max: f64,
         #[serde(default)]

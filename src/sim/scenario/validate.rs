@@ -287,6 +287,13 @@ impl Scenario {
         positive("robust.epsilon", self.robust.epsilon)?;
         positive("robust.k_d[0]", self.robust.k_d[0])?;
         positive("robust.k_d[1]", self.robust.k_d[1])?;
+        let alpha = self.robust.implicit_alpha;
+        if !(alpha > 0.0 && alpha <= 1.0) {
+            return Err(invalid(
+                "robust.implicit_alpha",
+                format!("must be in (0, 1] (the fraction of the implicit law's dead-beat step), got {alpha}"),
+            ));
+        }
         Ok(())
     }
 
@@ -338,11 +345,15 @@ impl Scenario {
             }
             RhoSection::NormBounds {
                 m_max,
+                m_min,
                 c_max,
                 g_max,
                 fraction,
                 k_r,
             } => {
+                if let Some(m) = m_min {
+                    positive("robust.rho.m_min", *m)?;
+                }
                 for (key, x) in [
                     ("robust.rho.m_max", m_max),
                     ("robust.rho.c_max", c_max),

@@ -1,0 +1,31 @@
+#!/usr/bin/env bash
+# Mutation testing of the law files (issue 32) with cargo-mutants (`cargo install cargo-mutants`).
+# Each mutant rebuilds the crate and runs the control and theory tests only (the unit tests of
+# the library, tests/control_*.rs, tests/theory_closed_loop.rs, tests/section5.rs), not the
+# whole suite. It is CPU-heavy (minutes per mutant on 2 cores; about 90 % of the time is the
+# rebuild): run it on a copy (it mutates the tree it runs in with --in-place) and give it the
+# files you want:
+#
+#   scripts/mutants.sh                              # every law file (hours)
+#   scripts/mutants.sh src/control/implicit.rs      # one file
+#   MUTANTS_ARGS='--re implicit_force' scripts/mutants.sh src/control/implicit.rs
+#
+# Results: mutants.out/{caught,missed,unviable,timeout}.txt and outcomes.json; the table of
+# docs/mutation.md is from them. Return-value mutants that build a Vector2 or Matrix2 with
+# the wrong arity (`Vector2::new()`, `from_iter([0.0])`, ...) never compile; they are excluded
+# so that the run spends its time on the mutants that can.
+set -euo pipefail
+cd "$(dirname "$0")/.."
+if [ "$#" -eq 0 ]; then
+    set -- src/control/sliding_mode.rs src/control/implicit.rs src/control/image_velocity.rs \
+        src/control/cascade.rs src/control/ii_servo.rs src/control/reference.rs \
+        src/task/uncertainty.rs
+fi
+files=()
+for f in "$@"; do files+=(--file "$f"); done
+# shellcheck disable=SC2086
+exec cargo mutants --in-place --no-shuffle --baseline=skip --timeout "${MUTANTS_TIMEOUT:-600}" \
+    --exclude-re 'Vector2::new\(\)|Vector2::from_iter|Vector2::new\(0\.0\)|Vector2::new\(1\.0\)|Vector2::new\(-1\.0\)|Vector2::from\(|Matrix2::new\(\)|Matrix2::from_iter|Matrix2::from\(|Vector4::new\(\)|Vector4::from|Params::from|with Default::default\(\)' \
+    "${files[@]}" ${MUTANTS_ARGS:-} -- \
+    --lib --test control_implicit --test control_cascade --test control_certificate \
+    --test control_kinematic --test controller_objects --test theory_closed_loop --test section5
