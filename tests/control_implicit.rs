@@ -243,7 +243,7 @@ fn the_model_image_velocity_is_the_camera_estimate() {
     let options = CascadeOptions {
         servo,
         period: Some(1e-3),
-        law: *ctrl.law(),
+        law: *ctrl.law().expect("the sliding-mode law"),
         ..CascadeOptions::paper_section_v()
     };
     ctrl = CascadeController::from_task(model, desired, options).unwrap();

@@ -34,12 +34,10 @@ use super::controller::{
 use super::error::{positive, ControlError};
 use super::ii_servo::{Form, IiOptions, IiServo, ServoInputRates};
 use super::image_velocity::{camera_estimate, ImageVelocity};
-use super::implicit::{implicit_force, ImplicitFailure};
+use super::inner_law::{InnerForce, InnerLaw, SlidingModeLaw};
 use super::measurement::{clip, Command, Measurement};
 use super::sliding_mode::{ReferenceModel, RobustLaw, Smoothing};
-use crate::task::{
-    NominalLaw, PlanarTask, PlanarTaskSpec, Rho, RhoInputs, TaskState, TaskWorkspace,
-};
+use crate::task::{NominalLaw, PlanarTask, PlanarTaskSpec, Rho, TaskWorkspace};
 use crate::Model;
 
 /// The parameters of a [`CascadeController`].
@@ -92,9 +90,8 @@ pub struct CascadeController {
     at: Option<[f64; 4]>,
     core: VisualCore,
     reference_model: ReferenceModel,
-    law: RobustLaw,
-    rho: Rho,
-    nominal: NominalLaw,
+    /// The inner law of the cascade (the sliding-mode law of (31) by default).
+    inner: Box<dyn InnerLaw>,
     torque_limit: Vector2<f64>,
     period: Option<f64>,
 }
@@ -111,11 +108,33 @@ impl CascadeController {
         Self::from_task(task, desired, options)
     }
 
-    /// The controller on an existing nominal task.
+    /// The controller on an existing nominal task, with the sliding-mode law of `o` (K_D,
+    /// epsilon, smoothing, rho, F-hat) as its inner law.
     pub fn from_task(
         task: PlanarTask,
         desired: Desired,
         o: CascadeOptions,
+    ) -> Result<Self, ControllerError> {
+        let implicit = o.law.smoothing() == Smoothing::Implicit;
+        if implicit && o.period.is_none() {
+            return Err(ControlError::ImplicitNeedsPeriod.into());
+        }
+        let inner = SlidingModeLaw {
+            law: o.law,
+            rho: o.rho,
+            nominal: o.nominal,
+        };
+        Self::with_inner_law(task, desired, o, Box::new(inner))
+    }
+
+    /// The controller on an existing nominal task with any inner law: the servo, image
+    /// velocity, torque limits and period of `o` are used, its `law`, `rho` and `nominal`
+    /// (the sliding-mode law's) are not.
+    pub fn with_inner_law(
+        task: PlanarTask,
+        desired: Desired,
+        o: CascadeOptions,
+        inner: Box<dyn InnerLaw>,
     ) -> Result<Self, ControllerError> {
         let lambda = match o.servo.form {
             Form::Cascade { lambda } => lambda,
@@ -135,27 +154,20 @@ impl CascadeController {
         if let Some(t) = o.period {
             positive("period", t)?;
         }
-        let implicit = o.law.smoothing() == Smoothing::Implicit;
-        if implicit && o.period.is_none() {
-            return Err(ControlError::ImplicitNeedsPeriod.into());
-        }
         if let ImageVelocity::Frames { cutoff } = o.image_velocity {
             positive("image_velocity cutoff", cutoff)?;
         }
         let mut ws = task.workspace();
-        ws.per_body_terms = matches!(o.rho, Rho::PerBody { .. });
-        // rho of (70) and of the norm bounds read only kinematic terms, F-hat = 0 reads none;
-        // the implicit law needs H-hat.
-        ws.dynamics_terms = ws.per_body_terms || o.nominal == NominalLaw::Model || implicit;
+        let terms = inner.task_terms();
+        ws.per_body_terms = terms.per_body;
+        ws.dynamics_terms = terms.dynamics;
         Ok(Self {
             task,
             ws,
             at: None,
             core: VisualCore::new(servo, desired, o.image_velocity),
             reference_model,
-            law: o.law,
-            rho: o.rho,
-            nominal: o.nominal,
+            inner,
             torque_limit: o.torque_limit,
             period: o.period,
         })
@@ -186,9 +198,10 @@ impl CascadeController {
         &self.core.servo
     }
 
-    /// The robust law.
-    pub fn law(&self) -> &RobustLaw {
-        &self.law
+    /// The robust law (K_D, epsilon, smoothing) of the inner law, if it is the sliding-mode
+    /// law.
+    pub fn law(&self) -> Option<&RobustLaw> {
+        self.inner.robust_law()
     }
 
     /// lambda of (26).
@@ -267,20 +280,8 @@ impl CascadeController {
         let sl = self
             .reference_model
             .sliding(&st.y, &st.yd, &x.y_m, &v_r, &v_r_dot);
-        let rho = self.rho.evaluate(&RhoInputs {
-            state: st,
-            yd_r: sl.yr_dot,
-            ydd_r: sl.yr_ddot,
-        });
-        let f_hat = match self.nominal {
-            NominalLaw::Zero => Vector2::zeros(),
-            NominalLaw::Model => st.h * sl.yr_ddot + st.d * sl.yr_dot + st.w,
-        };
-        let implicit_period = self.period.filter(|_| discrete);
-        let force = match (self.law.smoothing(), implicit_period) {
-            (Smoothing::Implicit, Some(t)) => self.implicit_force(st, &f_hat, &sl.s, rho, t)?,
-            _ => self.law.force(&f_hat, &sl.s, rho),
-        };
+        let period = self.period.filter(|_| discrete);
+        let InnerForce { force, rho } = self.inner.force(st, &sl, period)?;
         let (tau, saturated) = clip(&st.force_to_torque(&force), &self.torque_limit);
         self.core.diag = Diagnostics {
             t: m.t,
@@ -299,35 +300,6 @@ impl CascadeController {
             saturated,
         };
         Ok(Command::Torque(tau))
-    }
-
-    /// F = F-hat + alpha H-hat (s_next - s) / T with s_next of the implicit inclusion
-    /// (see [`super::implicit`]; alpha = 1 unless the law says otherwise).
-    fn implicit_force(
-        &self,
-        st: &TaskState,
-        f_hat: &Vector2<f64>,
-        s: &Vector2<f64>,
-        rho: f64,
-        period: f64,
-    ) -> Result<Vector2<f64>, ControllerError> {
-        // Non-finite inputs are the law's overflow, not an indefinite H: said as such.
-        if !rho.is_finite() {
-            return Err(ControllerError::NonFiniteLaw("rho"));
-        }
-        if !f_hat.iter().all(|v| v.is_finite()) {
-            return Err(ControllerError::NonFiniteLaw("nominal force F-hat"));
-        }
-        let alpha = self.law.implicit_alpha();
-        match implicit_force(&st.h, &self.law.k_d(), s, rho, period, alpha) {
-            Ok(step) => Ok(f_hat + step.force),
-            Err(ImplicitFailure::NonFiniteSigma) => {
-                Err(ControllerError::NonFiniteLaw("sliding variable s"))
-            }
-            Err(ImplicitFailure::IndefiniteMetric) => Err(ControllerError::IndefiniteInertia {
-                q: [st.q.x, st.q.y],
-            }),
-        }
     }
 
     /// v_r of (46) at state `x`, time `t` and image point `y_c`.

@@ -67,6 +67,7 @@ mod error;
 pub mod ii_servo;
 pub mod image_velocity;
 pub mod implicit;
+pub mod inner_law;
 pub mod kinematic;
 pub mod lyapunov;
 pub mod measurement;
@@ -90,6 +91,7 @@ pub use ii_servo::{
 };
 pub use image_velocity::{camera_estimate, ImageVelocity};
 pub use implicit::{implicit_force, implicit_switching, ImplicitFailure, ImplicitStep};
+pub use inner_law::{InnerForce, InnerLaw, SlidingModeLaw, TaskTerms};
 pub use kinematic::{KinematicController, KinematicOptions};
 pub use lyapunov::{m_matrix, v19, v19_rate, v50_filter_part};
 pub use measurement::{clip, Command, Frame, Measurement};
