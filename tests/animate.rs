@@ -387,10 +387,19 @@ fn bad_input_is_refused_with_a_message() {
 fn joints_are_coloured_when_their_command_saturates_or_they_leave_their_limits() {
     // Section VI on the Zebra Zero: camera frames in the first 0.2 s saturate the velocity
     // command, and
-    // the elbow (j3) passes its estimated lower limit of -1.6 rad from t = 5.53 s
-    // (scenarios/zebra_zero_section6.toml: robot.position_limits = "ignore"). Few of those
-    // rows are a frame's own row.
-    let s = scenario("zebra_zero_section6.toml", &["sim.duration=6"]);
+    // on the earlier, larger curve (120 x 90 px about (0.35, 0.50) m, limits ignored) the elbow
+    // (j3) passes its estimated lower limit of -1.6 rad from t = 5.53 s. Few of those rows are a
+    // frame's own row.
+    let s = scenario(
+        "zebra_zero_section6.toml",
+        &[
+            "sim.duration=6",
+            "camera.pinhole.axis_point=[0.35,0.50]",
+            "reference.radii=[60,45]",
+            "robot.start_point=[0.428,0.533]",
+            "robot.position_limits=\"ignore\"",
+        ],
+    );
     let (dir, out) = run_folder("events", &s);
     let a = animate(
         &dir,

@@ -588,6 +588,10 @@ fn messages_name_the_status_as_summary_json_does() {
             "scenarios/zebra_zero_section6.toml",
             "--no-figures",
         ])
+        // The earlier, larger curve, which the elbow cannot follow inside its limits.
+        .args(["--set", "camera.pinhole.axis_point=[0.35,0.50]"])
+        .args(["--set", "reference.radii=[60,45]"])
+        .args(["--set", "robot.start_point=[0.428,0.533]"])
         .args(["--set", "robot.position_limits=\"stop\"", "--out"])
         .arg(&d)
         .output()
