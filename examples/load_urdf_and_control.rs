@@ -33,7 +33,7 @@ pub fn run(duration: f64) -> Result<(f64, f64), Box<dyn std::error::Error>> {
     let q0 = task.inverse_kinematics(&Vector2::new(0.428, 0.533), &Vector2::new(0.5, -1.2))?;
     let mut ctrl = CascadeController::from_task(task, desired, options)?;
     // The world the controller cannot see: a heavier plant and an uncalibrated camera.
-    let plant = PlanarTask::new(&model.clone().with_scaled_links(|_| 1.2), &spec)?;
+    let plant = PlanarTask::new(&model.clone().with_scaled_links(|_| 1.2)?, &spec)?;
     let mut pws = plant.workspace();
     let camera = Camera::from_rotation_and_discrepancy(0.5, 0.5)?;
     let (mut q, mut qd, mut t) = (q0, Vector2::zeros(), 0.0);

@@ -161,7 +161,7 @@ pub fn run(
         Matrix2::new(0.5f64.cos(), 0.5f64.sin(), -0.5f64.sin(), 0.5f64.cos()) * 0.5,
         Vector2::zeros(),
     )?;
-    let plant = PlanarTask::new(&model.with_scaled_links(|_| 1.2), &spec.with_plane(plane))?;
+    let plant = PlanarTask::new(&model.with_scaled_links(|_| 1.2)?, &spec.with_plane(plane))?;
     let mut world = World {
         ws: plant.workspace(),
         plant,

@@ -53,6 +53,8 @@ pub enum ModelError {
         field: &'static str,
         value: f64,
     },
+    #[error("link '{link}': scale factor {factor:e} must be a finite number > 0 (a mass or inertia of zero or below is not physical)")]
+    BadScale { link: String, factor: f64 },
     #[error("{element}: {what} = {value:.3e}, beyond the {MAX_MODEL_SCALE:.0e} the dynamics can take in double precision (products of two such numbers overflow)")]
     OutOfScale {
         element: String,

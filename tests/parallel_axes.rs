@@ -146,7 +146,7 @@ fn the_closed_forms_hold_with_a_moved_plane_and_scaled_links() {
         let mut plane = *task.plane();
         let q0 = Vector2::new(0.4, 1.1);
         plane.origin = task.lift(&task.position(&mut task.workspace(), &q0).unwrap());
-        let heavier = model.with_scaled_links(|_| 1.2);
+        let heavier = model.with_scaled_links(|_| 1.2).unwrap();
         assert_matches(&PlanarTask::new(&heavier, &spec.with_plane(plane)).unwrap());
     }
 }

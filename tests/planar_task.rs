@@ -648,12 +648,15 @@ fn rho_margins(
         .flatten()
         .map(|p| (p.link.clone(), 1.0 + fraction * rng.uniform(-1.0, 1.0)))
         .collect();
-    let plant_full = nominal_full.clone().with_scaled_links(|l| {
-        factors
-            .iter()
-            .find(|(n, _)| n == l)
-            .map_or(1.0, |(_, k)| *k)
-    });
+    let plant_full = nominal_full
+        .clone()
+        .with_scaled_links(|l| {
+            factors
+                .iter()
+                .find(|(n, _)| n == l)
+                .map_or(1.0, |(_, k)| *k)
+        })
+        .unwrap();
     let spec = PlanarTaskSpec::new(end, pair);
     let nominal = PlanarTask::new(&nominal_full, &spec).unwrap();
     let plant = PlanarTask::new(&plant_full, &spec).unwrap();

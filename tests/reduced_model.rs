@@ -177,10 +177,10 @@ fn bad_lock_lists_are_typed_errors() {
 #[test]
 fn scaling_links_by_one_changes_nothing() {
     let full = Model::from_urdf_file(robot_path("zebra_zero")).unwrap();
-    let same = full.clone().with_scaled_links(|_| 1.0);
+    let same = full.clone().with_scaled_links(|_| 1.0).unwrap();
     for (a, b) in full.inertias.iter().zip(&same.inertias) {
         assert!((a.matrix() - b.matrix()).norm() < 1e-12);
     }
-    let doubled = full.clone().with_scaled_links(|_| 2.0);
+    let doubled = full.clone().with_scaled_links(|_| 2.0).unwrap();
     assert!((doubled.moving_mass() - 2.0 * full.moving_mass()).abs() < 1e-9);
 }

@@ -215,7 +215,8 @@ impl PyModel {
     fn with_scaled_links(&self, scale: &Bound<'_, PyAny>) -> PyResult<Self> {
         let model = (*self.inner).clone();
         if let Ok(k) = scale.extract::<f64>() {
-            return Ok(Self::wrap(model.with_scaled_links(|_| k)));
+            let scaled = model.with_scaled_links(|_| k).map_err(errors::value_of)?;
+            return Ok(Self::wrap(scaled));
         }
         let dict = scale
             .cast::<PyDict>()
@@ -230,9 +231,10 @@ impl PyModel {
             }
             factors.insert(link, v.extract::<f64>()?);
         }
-        Ok(Self::wrap(model.with_scaled_links(|l| {
-            factors.get(l).copied().unwrap_or(1.0)
-        })))
+        let scaled = model
+            .with_scaled_links(|l| factors.get(l).copied().unwrap_or(1.0))
+            .map_err(errors::value_of)?;
+        Ok(Self::wrap(scaled))
     }
 
     fn __repr__(&self) -> String {

@@ -104,6 +104,11 @@ pub fn scenario(e: RustScenarioError) -> PyErr {
     }
 }
 
+/// Any error as a `ValueError` carrying its message.
+pub fn value_of(e: impl std::fmt::Display) -> PyErr {
+    PyValueError::new_err(e.to_string())
+}
+
 pub fn value(message: impl Into<String>) -> PyErr {
     PyValueError::new_err(message.into())
 }

@@ -71,7 +71,9 @@ fn sets(overrides: Option<&Bound<'_, PyDict>>) -> PyResult<Vec<String>> {
 }
 
 /// The scenario: None (the embedded Section V scenario), a path (str or os.PathLike) to a TOML
-/// file, or TOML text (a str holding a newline that is not an existing file).
+/// file, or TOML text: a str that is not an existing file and holds a newline, a `=` or a `[`
+/// (which no scenario file name needs) is text, and its TOML errors are `ScenarioError`s (a
+/// one-line text was taken for a path: FileNotFoundError).
 pub fn load_scenario(
     scenario: Option<&Bound<'_, PyAny>>,
     overrides: Option<&Bound<'_, PyDict>>,
@@ -83,7 +85,7 @@ pub fn load_scenario(
     if let Ok(text) = x.cast::<PyString>() {
         let text = text.to_str()?;
         let path = PathBuf::from(text);
-        if text.contains('\n') && !path.is_file() {
+        if text.contains(['\n', '=', '[']) && !path.is_file() {
             return Scenario::parse(text, "scenario text", &sets).map_err(errors::scenario);
         }
         return Scenario::load(Some(&path), &sets).map_err(errors::scenario);

@@ -1,5 +1,6 @@
 use nalgebra::{Matrix3, Unit, Vector3};
 
+use crate::error::ModelError;
 use crate::spatial::{Inertia, Motion, Se3};
 
 /// The kind of a moving joint. Each has one degree of freedom and one angle/position coordinate.
@@ -334,17 +335,49 @@ impl Model {
     /// A copy with each URDF link's mass and rotational inertia (about its centre of mass, which
     /// stays where it is) scaled by `factor(link name)`: all ten inertial parameters of the link
     /// scale together. Joint bodies are recombined from their [`BodyPart`]s.
-    pub fn with_scaled_links(mut self, factor: impl Fn(&str) -> f64) -> Self {
+    ///
+    /// A factor that is not a finite number > 0 is refused ([`ModelError::BadScale`]: 0, a
+    /// negative factor or NaN made M singular or negative definite), and so is a scaled mass or
+    /// rotational inertia beyond [`crate::error::MAX_MODEL_SCALE`], the URDF's own limit
+    /// ([`ModelError::OutOfScale`]).
+    pub fn with_scaled_links(mut self, factor: impl Fn(&str) -> f64) -> Result<Self, ModelError> {
         for (inertia, parts) in self.inertias.iter_mut().zip(self.body_parts.iter_mut()) {
             let mut total = Inertia::zero();
             for part in parts.iter_mut() {
                 let k = factor(&part.link);
+                check_scale(&part.link, k, &part.inertia)?;
                 part.inertia.mass *= k;
                 part.inertia.inertia *= k;
                 total = total.combined(&part.inertia);
             }
             *inertia = total;
         }
-        self
+        Ok(self)
+    }
+}
+
+/// A link's scale factor for [`Model::with_scaled_links`]: finite, > 0, and keeping the link's
+/// mass and rotational inertia within [`crate::error::MAX_MODEL_SCALE`].
+fn check_scale(link: &str, k: f64, inertia: &Inertia) -> Result<(), ModelError> {
+    if !(k.is_finite() && k > 0.0) {
+        return Err(ModelError::BadScale {
+            link: link.to_string(),
+            factor: k,
+        });
+    }
+    let scaled = [
+        ("mass", inertia.mass * k),
+        ("rotational inertia", inertia.inertia.abs().max() * k),
+    ];
+    match scaled
+        .into_iter()
+        .find(|(_, v)| v.is_nan() || *v > crate::error::MAX_MODEL_SCALE)
+    {
+        Some((what, value)) => Err(ModelError::OutOfScale {
+            element: format!("link '{link}' scaled by {k:e}"),
+            what: what.into(),
+            value,
+        }),
+        None => Ok(()),
     }
 }

@@ -109,7 +109,8 @@ fn models(s: &Scenario) -> Result<(Model, Model, ModelFiles), ScenarioError> {
     let scale = s.robot.plant_mass_scale;
     let per_link = s.robot.plant_link_scale.clone();
     let plant_model = plant_model
-        .with_scaled_links(move |link| scale * per_link.get(link).copied().unwrap_or(1.0));
+        .with_scaled_links(move |link| scale * per_link.get(link).copied().unwrap_or(1.0))
+        .map_err(|e| model_error("robot.plant_mass_scale", e))?;
     check_joints(s, &model)?;
     Ok((model, plant_model, files))
 }

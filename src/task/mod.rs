@@ -51,6 +51,9 @@ pub enum TaskError {
     UnknownJoint(String),
     #[error("the two active joints must differ (both are '{0}')")]
     SameJoint(String),
+    /// Active joints given leaf first: q would be read in the other order than the user's.
+    #[error("the active joints must be listed root first (the order of q): ['{}', '{}'], not ['{}', '{}']", .0[1], .0[0], .0[0], .0[1])]
+    ActiveOrder([String; 2]),
     #[error("joint '{0}' is both active and locked")]
     LockedActive(String),
     #[error("joint '{joint}' does not move the end link '{end_link}'")]

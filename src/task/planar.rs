@@ -70,7 +70,8 @@ impl Default for PlanarTolerances {
 pub struct PlanarTaskSpec {
     /// The URDF link whose origin is the controlled point `y`.
     pub end_link: String,
-    /// The two active joints (any order given; the task orders them root first).
+    /// The two active joints, root first (the order of q; leaf first is refused,
+    /// [`TaskError::ActiveOrder`]).
     pub active: [String; 2],
     /// Angles of locked joints; every joint neither active nor listed is locked at 0.
     pub locked: Vec<(String, f64)>,
@@ -340,8 +341,8 @@ pub(crate) fn singular_values(m: &Matrix2<f64>) -> (f64, f64) {
     (0.5 * (p + r), 0.5 * (p - r).abs())
 }
 
-/// The active joints of the full model (sorted, root first) and its configuration with every
-/// locked joint at its angle in `spec.locked` (others at 0).
+/// The active joints of the full model (root first, as they must be given) and its
+/// configuration with every locked joint at its angle in `spec.locked` (others at 0).
 fn select_joints(
     model: &Model,
     spec: &PlanarTaskSpec,
@@ -355,7 +356,10 @@ fn select_joints(
     if active_full[0] == active_full[1] {
         return Err(TaskError::SameJoint(spec.active[0].clone()));
     }
-    active_full.sort_unstable();
+    // Sorting them silently would swap the user's q: refused as the CLI refuses it.
+    if active_full[0] > active_full[1] {
+        return Err(TaskError::ActiveOrder(spec.active.clone()));
+    }
     let mut q_full = vec![0.0; model.nv()];
     for (name, angle) in &spec.locked {
         let j = model

@@ -208,11 +208,14 @@ impl Rig {
     pub fn new(config: Config, perturbation: Perturbation) -> Self {
         let (model, spec) = two_link();
         let scale = config.plant_scale;
-        let plant_model = model.clone().with_scaled_links(move |link| match link {
-            "link1" => scale[0],
-            "link2" => scale[1],
-            _ => 1.0,
-        });
+        let plant_model = model
+            .clone()
+            .with_scaled_links(move |link| match link {
+                "link1" => scale[0],
+                "link2" => scale[1],
+                _ => 1.0,
+            })
+            .unwrap();
         let desired = DesiredTrajectory::new(config.reference);
         let ctrl = CascadeController::new(&model, &spec, desired.boxed(), config.options).unwrap();
         let servo = *ctrl.servo();

@@ -1,0 +1,72 @@
+//! Library calls that accepted what they cannot mean (issue 31, item 10): link scale factors
+//! of 0, below 0, NaN or 1e308 (a negative-definite or singular M), and a planar task's active
+//! joints given leaf first (silently reordered, so the user's q was read swapped; the CLI
+//! refuses the same list).
+
+mod common;
+use common::robot_path;
+
+use iivs::algorithms::crba;
+use iivs::task::{PlanarTask, PlanarTaskSpec, TaskError};
+use iivs::{Data, Model, ModelError};
+
+fn two_link() -> Model {
+    Model::from_urdf_file(robot_path("two_link_planar")).unwrap()
+}
+
+/// The smallest eigenvalue of M(q) of a model.
+fn min_eig(m: &Model, q: &[f64]) -> f64 {
+    let mut d = Data::new(m);
+    let mass = crba(m, &mut d, q).unwrap().clone();
+    mass.symmetric_eigen().eigenvalues.min()
+}
+
+#[test]
+fn link_scale_factors_that_are_not_finite_and_positive_are_refused() {
+    let q = [0.3, 1.1];
+    for k in [0.0, -1.0, -1e-9, f64::NAN, f64::INFINITY] {
+        match two_link().with_scaled_links(|_| k) {
+            Err(ModelError::BadScale { factor, .. }) => {
+                assert!(factor.to_bits() == k.to_bits(), "{factor} for {k}")
+            }
+            other => panic!("factor {k}: {:?}", other.map(|m| min_eig(&m, &q))),
+        }
+    }
+    // Finite but past what the dynamics can take in double precision.
+    let e = two_link().with_scaled_links(|_| 1e308).unwrap_err();
+    assert!(matches!(e, ModelError::OutOfScale { .. }), "{e}");
+    assert!(e.to_string().contains("scaled by 1e308"), "{e}");
+    // One link's factor: named.
+    let e = two_link()
+        .with_scaled_links(|l| if l == "link2" { -2.0 } else { 1.0 })
+        .unwrap_err();
+    assert!(e.to_string().contains("link 'link2'"), "{e}");
+    // A sensible factor scales M exactly and keeps it positive definite.
+    let heavier = two_link().with_scaled_links(|_| 1.2).unwrap();
+    let (mut d1, mut d2) = (Data::new(&heavier), Data::new(&two_link()));
+    let (m1, m2) = (
+        crba(&heavier, &mut d1, &q).unwrap().clone(),
+        crba(&two_link(), &mut d2, &q).unwrap().clone(),
+    );
+    assert!((m1 - m2 * 1.2).norm() < 1e-12);
+    assert!(min_eig(&heavier, &q) > 0.0);
+}
+
+#[test]
+fn active_joints_given_leaf_first_are_refused_not_reordered() {
+    let m = two_link();
+    let e = PlanarTask::new(&m, &PlanarTaskSpec::new("ee", ["joint2", "joint1"])).unwrap_err();
+    assert_eq!(
+        e,
+        TaskError::ActiveOrder(["joint2".into(), "joint1".into()])
+    );
+    assert!(
+        e.to_string().contains("root first") && e.to_string().contains("['joint1', 'joint2']"),
+        "{e}"
+    );
+    let t = PlanarTask::new(&m, &PlanarTaskSpec::new("ee", ["joint1", "joint2"])).unwrap();
+    assert_eq!(
+        t.active_joints(),
+        &["joint1".to_string(), "joint2".to_string()]
+    );
+}
