@@ -85,15 +85,30 @@ record=$(mktemp "$SWEEP_DIR/.sweep.args.XXXXXX") || die "cannot write in $SWEEP_
     printf ' )\n'
 } >"$record" && mv -f "$record" "$SWEEP_DIR/sweep.args"
 
-# An earlier attempt's results never pass for this one: a task that fails leaves no manifest.
-rm -f "$dir/sweep.json" "$dir/sweep.csv" "$dir/sweep.png"
+# An earlier attempt of this shard (cancelled, killed at its time limit, or its node lost)
+# left its finished rows in sweep.csv: --resume keeps them and runs only the runs they lack.
+# Files of another sweep there fail the task, naming them (never merged as this one's).
 task="job ${SLURM_ARRAY_JOB_ID:-?}_${I} on $(hostname)"
 echo "running: $task since $(date -u +%FT%TZ)" >"$dir/task.status"
-trap 'echo "killed (SIGTERM: scancel or time limit): $task at $(date -u +%FT%TZ)" >"$dir/task.status"; exit 143' TERM
+# On SIGTERM (scancel, the time limit) iivs is told too and waited for: it stops its runs and
+# writes sweep.json beside the rows it streamed; exiting at once let Slurm kill it mid-write.
+pid=
+on_term() {
+    echo "killed (SIGTERM: scancel or time limit): $task at $(date -u +%FT%TZ)" >"$dir/task.status"
+    if [[ -n "$pid" ]]; then
+        kill -TERM "$pid" 2>/dev/null
+        wait "$pid"
+    fi
+    cat "$dir/task.log"
+    exit 143
+}
+trap on_term TERM
 
-"$IIVS" sweep "$@" --shard "$I/$N" "${threads[@]}" --out "$dir" >"$dir/task.log" 2>&1 &
-wait $!
+"$IIVS" sweep "$@" --shard "$I/$N" "${threads[@]}" --resume --out "$dir" >"$dir/task.log" 2>&1 &
+pid=$!
+wait "$pid"
 rc=$?
+pid=
 cat "$dir/task.log"
 if ((rc == 0)); then
     echo "finished: $task at $(date -u +%FT%TZ)" >"$dir/task.status"

@@ -14,6 +14,10 @@
 #   2. The same array with task 3 failing once (a wrapper around iivs): Slurm must record it
 #      FAILED, merge must name shard 3 and print the rerun command; that command, run as printed,
 #      reruns task 3 only, and the merge then succeeds with the same CSV.
+#   3. scancel of a running task (task 1 of a 2-task array of longer runs): the shard
+#      keeps the rows it had finished (sweep.csv streamed, the script waits for iivs on
+#      SIGTERM), merge names the runs missing, and the printed rerun runs only those (its log
+#      says how many rows it kept); the merge then equals the unsharded sweep.
 #
 # Where Slurm cannot be started (not root, no apt-get, packages not installable, a daemon that
 # does not come up) it prints one line "slurm test skipped: <why>" and exits 0. Once the node is
@@ -255,4 +259,46 @@ states=$(task_states "$rid")
 "$here/merge" "$T/fail" >"$T/merge_fail2.out" 2>&1 || fail "merge after the rerun: $(cat "$T/merge_fail2.out")"
 same_as_whole "$T/fail/sweep.csv"
 echo "after rerunning task 3 only, the merge equals the unsharded sweep"
+
+# 3. scancel a running task: its finished rows stay, and a rerun runs only the missing ones.
+long_args=(--vary camera.phi=-0.3:0.3:24 --set sim.duration=200)
+"$IIVS" sweep "${long_args[@]}" --no-figure --threads 2 --out "$T/long_whole" >/dev/null ||
+    fail "the unsharded long sweep"
+id=$(submit --array=1-2 "$here/sweep.sbatch" "$T/cancel" 2 "${long_args[@]}" --no-figure)
+jobs_submitted+=("$id")
+csv=$T/cancel/shard_1/sweep.csv
+for _ in $(seq 600); do
+    (($( (cat "$csv" 2>/dev/null || true) | wc -l) >= 4)) && break
+    sleep 0.1
+done
+(($(wc -l <"$csv") >= 4)) || fail "shard 1 of job $id wrote no 3 rows in 60 s"
+scancel "${id}_1" || fail "scancel ${id}_1"
+wait_job "$id"
+grep -q '^killed (SIGTERM' "$T/cancel/shard_1/task.status" ||
+    fail "shard 1's status after scancel: $(cat "$T/cancel/shard_1/task.status")"
+kept=$(($(wc -l <"$csv") - 1))
+((kept >= 3 && kept < 12)) || fail "shard 1 kept $kept rows after scancel (of 12)"
+head -n $((kept + 1)) "$csv" >"$T/cancel_kept.csv"
+if "$here/merge" "$T/cancel" >"$T/merge_cancel.out" 2>&1; then
+    fail "merge passed after scancel: $(cat "$T/merge_cancel.out")"
+fi
+grep -q "did not finish: $kept of 12 runs, missing runs $kept..11" "$T/merge_cancel.out" ||
+    fail "merge did not name shard 1's missing runs: $(cat "$T/merge_cancel.out")"
+rerun=$(grep -A1 '^merge: rerun just those array tasks' "$T/merge_cancel.out" | sed -n '2s/^  //p')
+[[ "$rerun" == *" sbatch --array=1 "* ]] || fail "merge printed no rerun of task 1: $(cat "$T/merge_cancel.out")"
+echo "scancel: shard 1 kept $kept finished rows; rerunning: ${rerun#* && }"
+out=$(env -u IIVS bash -c "$rerun") || fail "the printed rerun command: $out"
+rid=${out##* }
+[[ "$rid" =~ ^[0-9]+$ ]] || fail "the rerun command said '$out'"
+jobs_submitted+=("$rid")
+wait_job "$rid"
+grep -q "kept $kept finished rows" "$T/cancel/shard_1/task.log" ||
+    fail "the rerun of shard 1 did not keep its $kept rows: $(cat "$T/cancel/shard_1/task.log")"
+cmp -s "$T/cancel_kept.csv" <(head -n $((kept + 1)) "$csv") || fail "the rerun changed the kept rows"
+"$here/merge" "$T/cancel" >"$T/merge_cancel2.out" 2>&1 || fail "merge after the rerun: $(cat "$T/merge_cancel2.out")"
+without_wall "$T/long_whole/sweep.csv" >"$T/long_whole.nowall"
+without_wall "$T/cancel/sweep.csv" >"$T/long_merged.nowall"
+diff -q "$T/long_whole.nowall" "$T/long_merged.nowall" >/dev/null ||
+    fail "the merge after scancel and rerun differs from the unsharded sweep"
+echo "after scancel and a rerun of the missing runs only, the merge equals the unsharded sweep"
 echo "slurm test passed ($version) in $(($(date +%s) - started)) s"

@@ -186,13 +186,18 @@ fn record_output_failure(s: &mut sim::Summary, e: &std::io::Error) {
 }
 
 /// A flag the first Ctrl-C (SIGINT), SIGTERM or SIGHUP sets (the run stops and keeps its
-/// results); a second exits at once.
+/// results); a second exits at once. Signals within a second of the first are the same
+/// request (Slurm's SIGTERM reaches both iivs and the batch script that forwards it).
 pub fn cancel_on_ctrl_c() -> Arc<AtomicBool> {
     let cancel = Arc::new(AtomicBool::new(false));
     let c = cancel.clone();
+    let mut first: Option<std::time::Instant> = None;
     let _ = ctrlc::set_handler(move || {
-        if c.swap(true, Ordering::SeqCst) {
-            std::process::exit(130);
+        let again = c.swap(true, Ordering::SeqCst);
+        match first {
+            Some(t) if again && t.elapsed().as_secs_f64() >= 1.0 => std::process::exit(130),
+            Some(_) => {}
+            None => first = Some(std::time::Instant::now()),
         }
     });
     cancel

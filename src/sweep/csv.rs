@@ -163,6 +163,26 @@ pub fn parse_rows(text: &str, n_keys: usize) -> Result<Vec<SweepRow>, String> {
         .collect()
 }
 
+/// The rows of a `sweep.csv` that may have been cut anywhere (a sweep killed while it wrote
+/// a line, a full disk): its header must be `spec`'s and its whole lines rows of it; a last
+/// line without its newline is a row not finished and is left out. Returns the rows and the
+/// length of the text they take (the header and the whole lines).
+pub fn finished_rows(text: &str, spec: &SweepSpec) -> Result<(Vec<SweepRow>, usize), String> {
+    let whole = match text.rfind('\n') {
+        Some(i) => &text[..=i],
+        None => "",
+    };
+    let want = header(spec);
+    match records(whole).first() {
+        None => return Err("it has no header line".into()),
+        Some(h) if records(&want).first() != Some(h) => {
+            return Err(format!("its header is not this sweep's ({want})"))
+        }
+        Some(_) => {}
+    }
+    Ok((parse_rows(whole, spec.vary.len())?, whole.len()))
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;

@@ -1,5 +1,12 @@
 //! Merging the shards of a sweep: every shard 1..N present, finished and of the same sweep,
-//! then their rows concatenated in shard order, which is the unsharded sweep's CSV.
+//! then their rows in run order, which is the unsharded sweep's CSV.
+//!
+//! Nothing in a shard's files is believed that its rows do not bear out: its `sweep.json`
+//! (through the same checks as the command line's spec) must describe its `sweep.csv` field by
+//! field (the rows, the status counts, `complete`), and each row's varied values must be
+//! `spec.values(run)`. A shard that did not finish (stopped, or killed hard: its `sweep.json`
+//! is the one written when it started) is judged by its CSV alone, whose last line may be cut:
+//! the error names the runs it lacks.
 //!
 //! When shards are missing or unfinished, the error ends with a line
 //! `shards to rerun: 3,5-7` (job-array syntax, as for `sbatch --array=`), which
@@ -7,14 +14,22 @@
 
 use std::path::{Path, PathBuf};
 
+use std::collections::BTreeMap;
+
 use super::spec::{Shard, MAX_RUNS, MAX_SHARDS};
-use super::SweepManifest;
+use super::{SweepManifest, SweepRow};
 
 /// A shard folder's manifest and CSV text.
 pub struct ShardFiles {
     pub dir: PathBuf,
     pub manifest: SweepManifest,
     pub csv: String,
+}
+
+/// A shard whose files agree: its manifest and the rows of its CSV (in run order).
+struct Checked<'a> {
+    files: &'a ShardFiles,
+    rows: Vec<SweepRow>,
 }
 
 /// Reads `dir/sweep.json` and `dir/sweep.csv`.
@@ -35,7 +50,7 @@ pub fn read_shard(dir: &Path) -> Result<ShardFiles, String> {
 /// Reads every folder of `dirs` and merges them: a folder without a readable manifest or CSV
 /// is one more problem named in the error (its shard then counts as missing), not the end of
 /// the check.
-pub fn merge_dirs(dirs: &[PathBuf]) -> Result<(SweepManifest, String, usize), String> {
+pub fn merge_dirs(dirs: &[PathBuf]) -> Result<(SweepManifest, Vec<SweepRow>, usize), String> {
     let mut shards = Vec::new();
     let mut problems = Vec::new();
     for d in dirs {
@@ -49,12 +64,13 @@ pub fn merge_dirs(dirs: &[PathBuf]) -> Result<(SweepManifest, String, usize), St
         return Err(problems.join("\n"));
     }
     let n = shards.len();
-    check_and_merge(&shards, problems).map(|(m, csv)| (m, csv, n))
+    check_and_merge(&shards, problems).map(|(m, rows)| (m, rows, n))
 }
 
 /// Checks that `shards` are all the shards of one sweep, each complete, and returns the
-/// merged manifest and CSV. Errors name the missing, failed, duplicated or foreign shards.
-pub fn merge(shards: &[ShardFiles]) -> Result<(SweepManifest, String), String> {
+/// merged manifest and rows (in run order). Errors name the missing, failed, duplicated or
+/// foreign shards.
+pub fn merge(shards: &[ShardFiles]) -> Result<(SweepManifest, Vec<SweepRow>), String> {
     check_and_merge(shards, Vec::new())
 }
 
@@ -79,92 +95,192 @@ pub fn array_ranges(indices: &[usize]) -> String {
 
 /// What is inconsistent in a shard's files, judged by themselves: a shard outside
 /// `1 <= I <= N <= MAX_SHARDS`, runs that are not shard I/N's block of the sweep's, more rows
-/// than runs, a `complete` flag that disagrees with the rows, or a CSV whose rows are not the
-/// manifest's (a hand-edited or truncated file).
-fn inconsistency(s: &ShardFiles) -> Option<String> {
+/// than runs, or a CSV whose rows are not the manifest's ([`csv_problem`]). The shard's rows
+/// when it is consistent.
+fn inconsistency(s: &ShardFiles) -> Result<Vec<SweepRow>, String> {
     let m = &s.manifest;
     let Shard { index, count } = m.shard;
-    let (file, why) = if !(1 <= index && index <= count && count <= MAX_SHARDS) {
+    let at = |file: &str, why: String| format!("{}: {why}", s.dir.join(file).display());
+    if !(1 <= index && index <= count && count <= MAX_SHARDS) {
         let why = format!("shard {index}/{count} is outside 1 <= I <= N <= {MAX_SHARDS}");
-        ("sweep.json", why)
-    } else if m.total_runs > MAX_RUNS || m.spec.runs() != m.total_runs {
+        return Err(at("sweep.json", why));
+    }
+    if m.total_runs > MAX_RUNS || m.spec.runs() != m.total_runs {
         let why = format!(
             "total_runs {} is not the {} runs of its spec",
             m.total_runs,
             m.spec.runs()
         );
-        ("sweep.json", why)
-    } else if m.runs
-        != [
-            m.shard.runs(m.total_runs).start,
-            m.shard.runs(m.total_runs).end,
-        ]
-    {
+        return Err(at("sweep.json", why));
+    }
+    let block = m.shard.runs(m.total_runs);
+    if m.runs != [block.start, block.end] {
         let why = format!(
             "runs {:?} are not shard {index}/{count}'s block of {} runs",
             m.runs, m.total_runs
         );
-        ("sweep.json", why)
-    } else if m.rows > m.runs[1] - m.runs[0] || m.complete != (m.rows == m.runs[1] - m.runs[0]) {
+        return Err(at("sweep.json", why));
+    }
+    if m.complete && m.rows != block.len() {
         let why = format!(
             "rows {} and complete = {} disagree with its {} runs",
             m.rows,
             m.complete,
-            m.runs[1] - m.runs[0]
+            block.len()
         );
-        ("sweep.json", why)
-    } else {
-        ("sweep.csv", csv_problem(s)?)
-    };
-    Some(format!("{}: {why}", s.dir.join(file).display()))
+        return Err(at("sweep.json", why));
+    }
+    csv_problem(s).map_err(|(file, why)| at(file, why))
 }
 
-/// Why a shard's sweep.csv is not the one its sweep.json describes: empty, another header,
-/// another row count, or rows that are not runs of its block in increasing order (a sweep
-/// writes them so; a row lost, doubled or moved by an edit or a copy, or the CSV of another run
-/// of the shard). For a finished shard that means exactly its runs `runs[0]..runs[1]`. None if
-/// it is.
-fn csv_problem(s: &ShardFiles) -> Option<String> {
+/// Why a shard's sweep.csv is not the one its sweep.json describes, naming the file at fault:
+/// no header or another one, a row that is not a run of its block, a run twice, varied values
+/// that are not `spec.values(run)`; for a finished shard also a cut last line, rows out of
+/// order, and a row count or status counts other than sweep.json's. A shard that did not
+/// finish is judged by its CSV alone (its sweep.json may be the one written at its start). Its
+/// rows, in run order, if there is nothing wrong.
+fn csv_problem(s: &ShardFiles) -> Result<Vec<SweepRow>, (&'static str, String)> {
     let m = &s.manifest;
-    let header = super::csv::header(&m.spec);
-    match super::csv::records(&s.csv).first() {
-        None => return Some("it is empty".into()),
-        Some(h) if super::csv::records(&header).first() != Some(h) => {
-            return Some("its header is not this sweep's".into())
-        }
-        Some(_) => {}
+    let csv = |why: String| ("sweep.csv", why);
+    let (mut rows, whole) = super::csv::finished_rows(&s.csv, &m.spec).map_err(|e| match e {
+        e if e.starts_with("it has no header") && s.csv.is_empty() => csv("it is empty".into()),
+        e => csv(e),
+    })?;
+    if m.complete && whole != s.csv.len() {
+        return Err(csv(
+            "its last line is cut (no newline), in a shard that says it finished".into(),
+        ));
     }
-    let rows = match super::csv::parse_rows(&s.csv, m.spec.vary.len()) {
-        Err(e) => return Some(e),
-        Ok(rows) => rows,
-    };
+    let block = m.runs[0]..m.runs[1];
+    if let Some(r) = rows.iter().find(|r| !block.contains(&r.run)) {
+        let why = format!(
+            "holds run {}, outside the shard's runs {}..{}",
+            r.run, block.start, block.end
+        );
+        return Err(csv(why));
+    }
+    if let Some(r) = rows.iter().find(|r| r.values != m.spec.values(r.run)) {
+        let why = format!(
+            "run {}'s varied values [{}] are not the spec's [{}]",
+            r.run,
+            r.values.join(", "),
+            m.spec.values(r.run).join(", ")
+        );
+        return Err(csv(why));
+    }
+    if m.complete {
+        finished_agrees(m, &rows).map_err(csv)?;
+    }
+    rows.sort_by_key(|r| r.run);
+    if let Some(w) = rows.windows(2).find(|w| w[0].run == w[1].run) {
+        return Err(csv(format!("holds run {} twice", w[0].run)));
+    }
+    Ok(rows)
+}
+
+/// A finished shard's rows against its sweep.json: as many, in increasing order, and the same
+/// count of each status.
+fn finished_agrees(m: &SweepManifest, rows: &[SweepRow]) -> Result<(), String> {
     if rows.len() != m.rows {
-        return Some(format!(
+        return Err(format!(
             "holds {} rows, sweep.json says {}",
             rows.len(),
             m.rows
         ));
     }
-    if let Some(r) = rows
-        .iter()
-        .find(|r| !(m.runs[0]..m.runs[1]).contains(&r.run))
-    {
-        return Some(format!(
-            "holds run {}, outside the shard's runs {}..{}",
-            r.run, m.runs[0], m.runs[1]
+    if let Some(w) = rows.windows(2).find(|w| w[0].run >= w[1].run) {
+        return Err(format!(
+            "holds run {} before run {}: not each run once, in increasing order",
+            w[0].run, w[1].run
         ));
     }
-    let out_of_order = rows.windows(2).find(|w| w[0].run >= w[1].run)?;
+    let counted = status_counts(rows);
+    if counted != m.statuses {
+        return Err(format!(
+            "its status counts {} are not sweep.json's {}",
+            counts_text(&counted),
+            counts_text(&m.statuses)
+        ));
+    }
+    Ok(())
+}
+
+/// How many rows have each status.
+pub fn status_counts(rows: &[SweepRow]) -> BTreeMap<String, usize> {
+    let mut out = BTreeMap::new();
+    for r in rows {
+        *out.entry(r.status.clone()).or_insert(0) += 1;
+    }
+    out
+}
+
+fn counts_text(c: &BTreeMap<String, usize>) -> String {
+    let parts: Vec<String> = c.iter().map(|(k, v)| format!("{k} {v}")).collect();
+    format!("({})", parts.join(", "))
+}
+
+/// Why shard `s` is not of the sweep of `first`: what differs (the spec, the shard count, or
+/// the fingerprint, with the first input line that differs: the iivs version or a model
+/// file), or None.
+fn foreign(s: &ShardFiles, first: &ShardFiles) -> Option<String> {
+    let (m, m0) = (&s.manifest, &first.manifest);
+    let what = if m.spec != m0.spec {
+        "its spec (the --vary keys, --samples or --seed) differs".to_string()
+    } else if m.shard.count != m0.shard.count {
+        format!(
+            "its shard count {} differs from {}",
+            m.shard.count, m0.shard.count
+        )
+    } else if m.fingerprint != m0.fingerprint {
+        let line = m.inputs.iter().zip(&m0.inputs).find(|(a, b)| a != b);
+        match line {
+            Some((a, b)) => format!("its inputs differ: {a}, not {b}"),
+            None if m.scenario != m0.scenario || m.sets != m0.sets => {
+                "its scenario or --set overrides differ".into()
+            }
+            None => "its fingerprint (scenario text, overrides, model files, iivs version) differs"
+                .into(),
+        }
+    } else {
+        return None;
+    };
     Some(format!(
-        "holds run {} before run {}: not each run once, in increasing order",
-        out_of_order[0].run, out_of_order[1].run
+        "{} is shard {}/{} of another sweep than {}: {what}",
+        s.dir.display(),
+        m.shard.index,
+        m.shard.count,
+        first.dir.display()
     ))
+}
+
+/// The runs of `block` that `rows` (in run order) lack, as `a..b` ranges (at most 5 shown).
+fn missing_runs(block: std::ops::Range<usize>, rows: &[SweepRow]) -> String {
+    let mut gaps = Vec::new();
+    let mut next = block.start;
+    for r in rows.iter().map(|r| r.run).chain(std::iter::once(block.end)) {
+        if r > next {
+            gaps.push(if r == next + 1 {
+                next.to_string()
+            } else {
+                format!("{next}..{}", r - 1)
+            });
+        }
+        next = r + 1;
+    }
+    let more = gaps.len().saturating_sub(5);
+    gaps.truncate(5);
+    let tail = if more > 0 {
+        format!(" and {more} more ranges")
+    } else {
+        String::new()
+    };
+    format!("{}{tail}", gaps.join(", "))
 }
 
 fn check_and_merge(
     shards: &[ShardFiles],
     mut problems: Vec<String>,
-) -> Result<(SweepManifest, String), String> {
+) -> Result<(SweepManifest, Vec<SweepRow>), String> {
     if shards.is_empty() {
         return Err("no shard folders given".into());
     }
@@ -172,42 +288,30 @@ fn check_and_merge(
     let mut valid = Vec::new();
     for s in shards {
         match inconsistency(s) {
-            Some(why) => problems.push(why),
-            None => valid.push(s),
+            Err(why) => problems.push(why),
+            Ok(rows) => valid.push(Checked { files: s, rows }),
         }
     }
-    let Some(&first) = valid.first() else {
+    let Some(first) = valid.first().map(|c| c.files) else {
         problems.push("no shard folder has a consistent sweep.json and sweep.csv".into());
         return Err(problems.join("\n"));
     };
-    let m0 = &first.manifest;
-    let n = m0.shard.count;
-    let mut by_index: Vec<Option<&ShardFiles>> = vec![None; n];
-    let mut rerun = Vec::new();
-    for &s in &valid {
-        let m = &s.manifest;
-        if m.spec != m0.spec
-            || m.fingerprint != m0.fingerprint
-            || m.shard.count != n
-            || !(1..=n).contains(&m.shard.index)
-        {
-            problems.push(format!(
-                "{} is shard {}/{} of another sweep (spec, scenario or shard count differ from {})",
-                s.dir.display(),
-                m.shard.index,
-                m.shard.count,
-                first.dir.display()
-            ));
+    let n = first.manifest.shard.count;
+    let mut by_index: Vec<Option<&Checked>> = vec![None; n];
+    for c in &valid {
+        let m = &c.files.manifest;
+        if let Some(why) = foreign(c.files, first) {
+            problems.push(why);
             continue;
         }
         match &mut by_index[m.shard.index - 1] {
             Some(other) => problems.push(format!(
                 "shard {} appears twice: {} and {}",
                 m.shard.index,
-                other.dir.display(),
-                s.dir.display()
+                other.files.dir.display(),
+                c.files.dir.display()
             )),
-            slot => *slot = Some(s),
+            slot => *slot = Some(c),
         }
     }
     let missing: Vec<usize> = (1..=n).filter(|i| by_index[i - 1].is_none()).collect();
@@ -217,17 +321,19 @@ fn check_and_merge(
             array_ranges(&missing)
         ));
     }
-    rerun.extend(&missing);
-    for s in by_index.iter().flatten() {
-        let m = &s.manifest;
-        if !m.complete {
+    let mut rerun = missing;
+    for c in by_index.iter().flatten() {
+        let m = &c.files.manifest;
+        let block = m.shard.runs(m.total_runs);
+        if c.rows.len() != block.len() {
             rerun.push(m.shard.index);
             problems.push(format!(
-                "shard {} ({}) did not finish: {} of {} runs; rerun it",
+                "shard {} ({}) did not finish: {} of {} runs, missing runs {}; rerun it (iivs sweep --resume runs only those)",
                 m.shard.index,
-                s.dir.display(),
-                m.rows,
-                m.runs[1] - m.runs[0]
+                c.files.dir.display(),
+                c.rows.len(),
+                block.len(),
+                missing_runs(block, &c.rows)
             ));
         }
     }
@@ -238,40 +344,26 @@ fn check_and_merge(
         }
         return Err(problems.join("\n"));
     }
-    let ordered: Vec<&ShardFiles> = by_index.into_iter().flatten().collect();
-    Ok(concatenate(m0, &ordered))
+    let ordered: Vec<&Checked> = by_index.into_iter().flatten().collect();
+    Ok(concatenate(&first.manifest, &ordered))
 }
 
-/// The shards' rows under one header, in shard order, and the manifest of the whole sweep:
-/// `m0`'s, with the rows, wall time and status counts summed.
-fn concatenate(m0: &SweepManifest, ordered: &[&ShardFiles]) -> (SweepManifest, String) {
-    let mut csv = String::new();
+/// The shards' rows in run order (shard order), and the manifest of the whole sweep: `m0`'s,
+/// with the rows, the status counts (of the rows) and the wall time summed.
+fn concatenate(m0: &SweepManifest, ordered: &[&Checked]) -> (SweepManifest, Vec<SweepRow>) {
     let mut merged = m0.clone();
-    merged.statuses.clear();
-    merged.rows = 0;
-    merged.wall_seconds = 0.0;
-    for (i, s) in ordered.iter().enumerate() {
-        let mut lines = s.csv.lines();
-        let header = lines.next().unwrap_or_default();
-        if i == 0 {
-            csv.push_str(header);
-            csv.push('\n');
-        }
-        for l in lines {
-            csv.push_str(l);
-            csv.push('\n');
-        }
-        merged.rows += s.manifest.rows;
-        merged.wall_seconds += s.manifest.wall_seconds;
-        for (k, v) in &s.manifest.statuses {
-            *merged.statuses.entry(k.clone()).or_insert(0) += v;
-        }
-    }
+    let rows: Vec<SweepRow> = ordered
+        .iter()
+        .flat_map(|c| c.rows.iter().cloned())
+        .collect();
+    merged.wall_seconds = ordered.iter().map(|c| c.files.manifest.wall_seconds).sum();
+    merged.statuses = status_counts(&rows);
+    merged.rows = rows.len();
     merged.shard = Shard::whole();
     merged.runs = [0, m0.total_runs];
     merged.complete = merged.rows == m0.total_runs;
     merged.runs_per_second = merged.rows as f64 / merged.wall_seconds.max(1e-9);
-    (merged, csv)
+    (merged, rows)
 }
 
 #[cfg(test)]

@@ -24,7 +24,6 @@ use std::path::PathBuf;
 use std::sync::atomic::{AtomicBool, AtomicUsize, Ordering};
 use std::time::Instant;
 
-use rayon::prelude::*;
 use serde::{Deserialize, Serialize};
 
 use crate::sim::{self, KeepRows, Rows, RunControl, Scenario};
@@ -75,10 +74,55 @@ impl BaseScenario {
         Ok(s)
     }
 
-    /// The FNV-1a 64 fingerprint of the text and the common overrides (shards of one sweep
-    /// share it).
-    pub fn fingerprint(&self) -> String {
-        crate::files::fnv1a64(&format!("{}{}", self.text, self.sets.join("\n")))
+    /// The FNV-1a 64 fingerprint of every input of the sweep's runs but the spec (which
+    /// `sweep.json` holds whole): the iivs version, the scenario text, the common overrides
+    /// and the [`BaseScenario::inputs`] (the model files' contents). Shards of one sweep share
+    /// it; a shard run against an edited URDF or by another iivs does not.
+    pub fn fingerprint(&self, spec: &SweepSpec) -> String {
+        let mut parts = vec![self.text.clone(), self.sets.join("\n")];
+        parts.extend(self.inputs(spec));
+        crate::files::fnv1a64(&parts.join("\u{1f}"))
+    }
+
+    /// What the runs read besides the scenario text, one line each: the iivs version, then
+    /// each model file as `KEY=PATH FNV-1a-64` (`robot.urdf`, `robot.plant_urdf`, and every
+    /// file a `--vary` list of those keys names), resolved as the runs resolve them (from the
+    /// first of the first 64 runs whose scenario parses, else the base).
+    pub fn inputs(&self, spec: &SweepSpec) -> Vec<String> {
+        let mut out = vec![format!("iivs {}", env!("CARGO_PKG_VERSION"))];
+        let parsed = (0..spec.runs().min(64))
+            .find_map(|k| self.scenario(&spec.sets(k)).ok())
+            .or_else(|| self.scenario(&[]).ok());
+        let Some(s) = parsed else {
+            out.push("models: no run's scenario parses".into());
+            return out;
+        };
+        let mut files: Vec<(&str, String)> = vec![("robot.urdf", s.robot.urdf.clone())];
+        files.extend(s.robot.plant_urdf.clone().map(|p| ("robot.plant_urdf", p)));
+        for v in &spec.vary {
+            let key = match v.key.as_str() {
+                "robot.urdf" => "robot.urdf",
+                "robot.plant_urdf" => "robot.plant_urdf",
+                _ => continue,
+            };
+            if let Range::List(items) = &v.range {
+                let path = |i: &String| toml::from_str::<toml::Value>(&format!("v = {i}")).ok();
+                files.extend(items.iter().filter_map(path).filter_map(|t| {
+                    t.get("v")
+                        .and_then(|x| x.as_str())
+                        .map(|p| (key, p.to_string()))
+                }));
+            }
+        }
+        out.extend(
+            files
+                .into_iter()
+                .map(|(key, p)| match s.read_urdf(key, &p) {
+                    Ok(u) => format!("{key}={} {}", u.origin, u.fnv1a64),
+                    Err(e) => format!("{key}={p} unreadable: {e}"),
+                }),
+        );
+        out
     }
 }
 
@@ -133,27 +177,45 @@ impl SweepRow {
     }
 }
 
-/// Threads, cancellation and progress of [`run_sweep`].
+/// Threads, cancellation, progress and the row sink of [`run_sweep`].
 #[derive(Default)]
 pub struct SweepOptions<'a> {
-    /// Worker threads (default: all cores); no more than the shard's runs and [`MAX_THREADS`]
-    /// are started.
+    /// Worker threads (default: `RAYON_NUM_THREADS`, else all cores); no more than the shard's
+    /// runs and [`MAX_THREADS`] are started.
     pub threads: Option<usize>,
     /// Set it to stop: runs not started are skipped, runs under way stop and are dropped.
     pub cancel: Option<&'a AtomicBool>,
     /// Called after each run with (runs done, runs in the shard).
     pub progress: Option<&'a (dyn Fn(usize, usize) + Sync)>,
+    /// Given every row in run order as soon as the runs before it have finished (`iivs sweep`
+    /// appends it to `sweep.csv`): rows that finish early wait in a reorder buffer of at most
+    /// [`REORDER_ROWS`] runs ahead of the oldest unfinished one (a worker waits before starting
+    /// a run further ahead). An error stops the sweep: no run starts after it, and it is
+    /// returned in [`SweepOutcome::sink_error`].
+    pub sink: Option<RowSink<'a>>,
+    /// Runs (indices of the sweep) not to run: their rows exist already (`iivs sweep
+    /// --resume`). They give no row and count as done for [`SweepOutcome::complete`].
+    pub skip: Option<&'a (dyn Fn(usize) -> bool + Sync)>,
 }
+
+/// Where [`run_sweep`] hands each row (see [`SweepOptions::sink`]).
+pub type RowSink<'a> = &'a (dyn Fn(&SweepRow) -> std::io::Result<()> + Sync);
+
+/// How far ahead of the oldest unfinished run a sweep starts runs (the reorder buffer's bound).
+pub const REORDER_ROWS: usize = 1024;
 
 /// The rows of a sweep (or shard) and whether every run finished.
 #[derive(Clone, Debug)]
 pub struct SweepOutcome {
+    /// The rows handed to the sink (all of them, in run order).
     pub rows: Vec<SweepRow>,
     /// The shard's run count (rows holds fewer when cancelled).
     pub planned: usize,
     pub complete: bool,
     pub wall_seconds: f64,
     pub threads: usize,
+    /// The sink's first error (the sweep stopped there).
+    pub sink_error: Option<String>,
 }
 
 /// Runs one simulation of the sweep; never panics (a panic is a row).
@@ -233,18 +295,58 @@ fn summary_row(
 /// The most worker threads a sweep takes (`iivs sweep --threads` refuses more).
 pub const MAX_THREADS: usize = 1024;
 
-/// The pool's threads: those asked for (at most [`MAX_THREADS`]), else every core, and never
-/// more than the runs; 0 is rayon's default (`RAYON_NUM_THREADS`, else every core).
+/// The worker threads: those asked for (at most [`MAX_THREADS`]), else `RAYON_NUM_THREADS`,
+/// else every core, and never more than the runs.
 fn pool_threads(asked: Option<usize>, runs: usize) -> usize {
-    let cores = std::thread::available_parallelism().map_or(1, |n| n.get());
-    match asked {
-        Some(n) => n.min(MAX_THREADS).min(runs).max(1),
-        None if runs >= cores => 0,
-        None => runs.max(1),
+    let default = || {
+        std::env::var("RAYON_NUM_THREADS")
+            .ok()
+            .and_then(|v| v.parse::<usize>().ok())
+            .filter(|&n| n > 0)
+            .unwrap_or_else(|| std::thread::available_parallelism().map_or(1, |n| n.get()))
+    };
+    asked
+        .unwrap_or_else(default)
+        .min(MAX_THREADS)
+        .min(runs)
+        .max(1)
+}
+
+/// The runs' order of a sweep: which run starts next, which row the sink takes next, and the
+/// rows that finished before their turn (`None`: a run the cancellation cut short).
+struct Order {
+    next_start: usize,
+    next_flush: usize,
+    pending: std::collections::BTreeMap<usize, Option<SweepRow>>,
+    rows: Vec<SweepRow>,
+    skipped: usize,
+    sink_error: Option<String>,
+}
+
+impl Order {
+    /// Hands the rows whose turn has come to the sink (all of them with `all`: the end).
+    fn flush(&mut self, sink: Option<RowSink<'_>>, all: bool) {
+        while let Some(entry) = self.pending.first_entry() {
+            if !all && *entry.key() != self.next_flush {
+                break;
+            }
+            let (k, row) = entry.remove_entry();
+            self.next_flush = k + 1;
+            let Some(row) = row else { continue };
+            if self.sink_error.is_some() {
+                continue;
+            }
+            if let Some(Err(e)) = sink.map(|f| f(&row)) {
+                self.sink_error = Some(e.to_string());
+                continue;
+            }
+            self.rows.push(row);
+        }
     }
 }
 
-/// Runs the shard's runs of `spec` on `base` in parallel; rows in run order.
+/// Runs the shard's runs of `spec` on `base` in parallel; rows in run order, each given to
+/// `opts.sink` as soon as its turn comes (see [`SweepOptions::sink`]).
 pub fn run_sweep(
     base: &BaseScenario,
     spec: &SweepSpec,
@@ -254,51 +356,105 @@ pub fn run_sweep(
     let started = Instant::now();
     let runs = shard.runs(spec.runs());
     let planned = runs.len();
+    let threads = pool_threads(opts.threads, planned);
+    let order = std::sync::Mutex::new(Order {
+        next_start: 0,
+        next_flush: 0,
+        pending: Default::default(),
+        rows: Vec::new(),
+        skipped: 0,
+        sink_error: None,
+    });
+    let turn = std::sync::Condvar::new();
     let done = AtomicUsize::new(0);
-    let stopped = || opts.cancel.is_some_and(|c| c.load(Ordering::Relaxed));
-    let work = || {
-        runs.clone()
-            .into_par_iter()
-            .map(|k| {
-                if stopped() {
-                    return None;
-                }
-                let row = run_one(base, spec, k, opts.cancel);
-                // A run the cancellation cut short did not finish: it is not a result.
-                if stopped() && row.status == "interrupted" {
-                    return None;
-                }
-                let n = done.fetch_add(1, Ordering::Relaxed) + 1;
-                if let Some(p) = opts.progress {
-                    p(n, planned);
-                }
-                Some(row)
-            })
-            .collect::<Vec<_>>()
+    let worker = || {
+        worker(
+            base,
+            spec,
+            runs.start,
+            planned,
+            opts,
+            (&order, &turn),
+            &done,
+        )
     };
-    let pool = rayon::ThreadPoolBuilder::new()
-        .num_threads(pool_threads(opts.threads, planned))
-        .build();
-    let (rows, threads) = match pool {
-        Ok(pool) => (pool.install(work), pool.current_num_threads()),
-        Err(_) => (work(), rayon::current_num_threads()),
-    };
-    let rows: Vec<SweepRow> = rows.into_iter().flatten().collect();
+    std::thread::scope(|scope| {
+        for _ in 0..threads {
+            scope.spawn(worker);
+        }
+    });
+    let mut order = order.into_inner().unwrap_or_else(|p| p.into_inner());
+    order.flush(opts.sink, true);
     SweepOutcome {
-        complete: rows.len() == planned,
-        rows,
+        complete: order.rows.len() + order.skipped == planned && order.sink_error.is_none(),
+        rows: order.rows,
         planned,
         wall_seconds: started.elapsed().as_secs_f64(),
         threads,
+        sink_error: order.sink_error,
+    }
+}
+
+/// One worker of [`run_sweep`]: takes the next run (waiting while it is [`REORDER_ROWS`] ahead
+/// of the oldest unfinished one), runs it, and files its row.
+fn worker(
+    base: &BaseScenario,
+    spec: &SweepSpec,
+    first: usize,
+    planned: usize,
+    opts: &SweepOptions,
+    (order, turn): (&std::sync::Mutex<Order>, &std::sync::Condvar),
+    done: &AtomicUsize,
+) {
+    let stopped = || opts.cancel.is_some_and(|c| c.load(Ordering::Relaxed));
+    loop {
+        let Ok(mut o) = order.lock() else { return };
+        while o.next_start < planned && o.next_start >= o.next_flush + REORDER_ROWS {
+            let Ok(g) = turn.wait(o) else { return };
+            o = g;
+        }
+        if o.next_start >= planned || o.sink_error.is_some() || stopped() {
+            return;
+        }
+        let i = o.next_start;
+        o.next_start += 1;
+        if opts.skip.is_some_and(|skip| skip(first + i)) {
+            o.skipped += 1;
+            o.pending.insert(i, None);
+            o.flush(opts.sink, false);
+            drop(o);
+            turn.notify_all();
+            continue;
+        }
+        drop(o);
+        let row = run_one(base, spec, first + i, opts.cancel);
+        // A run the cancellation cut short did not finish: it is not a result.
+        let row = (!(stopped() && row.status == "interrupted")).then_some(row);
+        if row.is_some() {
+            let n = done.fetch_add(1, Ordering::Relaxed) + 1;
+            if let Some(p) = opts.progress {
+                p(n, planned);
+            }
+        }
+        let Ok(mut o) = order.lock() else { return };
+        o.pending.insert(i, row);
+        o.flush(opts.sink, false);
+        drop(o);
+        turn.notify_all();
     }
 }
 
 /// `sweep.json`: what a sweep (or shard) ran, so shards can be checked and merged.
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 pub struct SweepManifest {
-    /// The scenario file (or "embedded") and the fingerprint of its text and common overrides.
+    /// The scenario file (or "embedded") and the fingerprint of every input of its runs
+    /// ([`BaseScenario::fingerprint`]).
     pub scenario: String,
     pub fingerprint: String,
+    /// What the fingerprint covers besides the scenario text and overrides, for the reader
+    /// ([`BaseScenario::inputs`]: the iivs version and the model files).
+    #[serde(default)]
+    pub inputs: Vec<String>,
     pub sets: Vec<String>,
     pub spec: SweepSpec,
     /// The shard (1/1 for a whole sweep).
@@ -329,7 +485,8 @@ impl SweepManifest {
                 .path
                 .as_ref()
                 .map_or("embedded".into(), |p| p.display().to_string()),
-            fingerprint: base.fingerprint(),
+            fingerprint: base.fingerprint(spec),
+            inputs: base.inputs(spec),
             sets: base.sets.clone(),
             spec: spec.clone(),
             shard,

@@ -59,13 +59,9 @@ impl Vary {
             .split_once('=')
             .ok_or_else(|| err(spec, "expected KEY=RANGE"))?;
         let (key, range) = (key.trim(), range.trim());
-        if key.is_empty() || !key.split('.').all(|p| !p.is_empty()) {
-            return Err(err(
-                spec,
-                "the key is a dotted scenario key such as camera.phi",
-            ));
-        }
+        check_key(key).map_err(|e| err(spec, e))?;
         let range = parse_range(spec, range)?;
+        range.check().map_err(|e| err(spec, e))?;
         Ok(Self {
             key: key.to_string(),
             range,
@@ -87,6 +83,73 @@ impl Vary {
     }
 }
 
+impl Range {
+    /// Checks a range however it was made (parsed from `--vary`, or read from a `sweep.json`):
+    /// finite bounds whose width (and, for loguniform, ratio) is finite too, lo < hi (lo = hi
+    /// for a one-point grid), 1 <= n <= [`MAX_RUNS`], a list that is not empty and whose items
+    /// are TOML values.
+    pub fn check(&self) -> Result<(), String> {
+        let finite = |lo: f64, hi: f64| {
+            if !(lo.is_finite() && hi.is_finite()) {
+                Err("lo and hi must be finite numbers".to_string())
+            } else if !(hi - lo).is_finite() {
+                Err(format!(
+                    "the width hi - lo = {hi:e} - ({lo:e}) overflows f64: narrow the range"
+                ))
+            } else {
+                Ok(())
+            }
+        };
+        match self {
+            Range::Linspace { lo, hi, n } => {
+                finite(*lo, *hi)?;
+                if *n == 0 || (*n == 1 && lo != hi) {
+                    return Err("n of lo:hi:n must be at least 2 (or 1 with lo = hi)".into());
+                }
+                if *n > MAX_RUNS {
+                    return Err(format!("n = {n} is more than {MAX_RUNS} points"));
+                }
+                Ok(())
+            }
+            Range::Uniform { lo, hi } | Range::LogUniform { lo, hi } => {
+                finite(*lo, *hi)?;
+                if lo >= hi {
+                    return Err("needs lo < hi".into());
+                }
+                if matches!(self, Range::LogUniform { .. }) {
+                    if *lo <= 0.0 {
+                        return Err("loguniform needs 0 < lo".into());
+                    }
+                    if !(hi / lo).ln().is_finite() {
+                        return Err(format!("the ratio hi / lo = {hi:e} / {lo:e} overflows f64"));
+                    }
+                }
+                Ok(())
+            }
+            Range::List(items) => {
+                if items.is_empty() {
+                    return Err("the list is empty".into());
+                }
+                match items
+                    .iter()
+                    .find(|v| toml::from_str::<toml::Value>(&format!("v = {v}")).is_err())
+                {
+                    Some(v) => Err(format!("the list item {v:?} is not a TOML value")),
+                    None => Ok(()),
+                }
+            }
+        }
+    }
+}
+
+/// A key as `--vary` and a `sweep.json` must give it: dotted, no empty part.
+fn check_key(key: &str) -> Result<(), String> {
+    if key.is_empty() || !key.split('.').all(|p| !p.is_empty()) {
+        return Err("the key is a dotted scenario key such as camera.phi".into());
+    }
+    Ok(())
+}
+
 fn numbers(spec: &str, args: &str) -> Result<(f64, f64), SpecError> {
     let parts: Vec<&str> = args.split(',').map(str::trim).collect();
     let num = |s: &str| {
@@ -96,14 +159,7 @@ fn numbers(spec: &str, args: &str) -> Result<(f64, f64), SpecError> {
             .ok_or_else(|| err(spec, format!("'{s}' is not a finite number")))
     };
     match parts.as_slice() {
-        [a, b] => {
-            let (a, b) = (num(a)?, num(b)?);
-            if a < b {
-                Ok((a, b))
-            } else {
-                Err(err(spec, "needs lo < hi"))
-            }
-        }
+        [a, b] => Ok((num(a)?, num(b)?)),
         _ => Err(err(spec, "takes two numbers, (lo, hi)")),
     }
 }
@@ -116,9 +172,6 @@ fn parse_range(spec: &str, r: &str) -> Result<Range, SpecError> {
     };
     if let Some(args) = call("loguniform") {
         let (lo, hi) = numbers(spec, args)?;
-        if lo <= 0.0 {
-            return Err(err(spec, "loguniform needs 0 < lo"));
-        }
         return Ok(Range::LogUniform { lo, hi });
     }
     if let Some(args) = call("uniform") {
@@ -129,9 +182,6 @@ fn parse_range(spec: &str, r: &str) -> Result<Range, SpecError> {
         let value: toml::Value = toml::from_str(&format!("v = {r}"))
             .map_err(|e| err(spec, format!("not a TOML list: {e}")))?;
         let items = value["v"].as_array().cloned().unwrap_or_default();
-        if items.is_empty() {
-            return Err(err(spec, "the list is empty"));
-        }
         return Ok(Range::List(items.iter().map(|v| v.to_string()).collect()));
     }
     let parts: Vec<&str> = r.split(':').map(str::trim).collect();
@@ -143,15 +193,6 @@ fn parse_range(spec: &str, r: &str) -> Result<Range, SpecError> {
         let n: usize = n
             .parse()
             .map_err(|_| err(spec, "n of lo:hi:n must be a whole number"))?;
-        if n == 0 || (n == 1 && lo != hi) {
-            return Err(err(
-                spec,
-                "n of lo:hi:n must be at least 2 (or 1 with lo = hi)",
-            ));
-        }
-        if n > MAX_RUNS {
-            return Err(err(spec, format!("n = {n} is more than {MAX_RUNS} points")));
-        }
         return Ok(Range::Linspace { lo, hi, n });
     }
     Err(err(
@@ -160,13 +201,36 @@ fn parse_range(spec: &str, r: &str) -> Result<Range, SpecError> {
     ))
 }
 
-/// A sweep: the keys it varies and how many random samples per grid point.
+/// A sweep: the keys it varies and how many random samples per grid point. Read from a file
+/// (`sweep.json`), it goes through the checks of [`SweepSpec::new`] and [`Range::check`], as
+/// the command line's spec does: a spec that could not be given on the command line is refused.
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(try_from = "UncheckedSpec")]
 pub struct SweepSpec {
     pub vary: Vec<Vary>,
     /// Runs per grid point (the random keys are drawn anew for each).
     pub samples: usize,
     pub seed: u64,
+}
+
+/// A [`SweepSpec`] as a file gives it, before its checks.
+#[derive(Deserialize)]
+struct UncheckedSpec {
+    vary: Vec<Vary>,
+    samples: usize,
+    seed: u64,
+}
+
+impl TryFrom<UncheckedSpec> for SweepSpec {
+    type Error = String;
+    fn try_from(u: UncheckedSpec) -> Result<Self, String> {
+        for v in &u.vary {
+            check_key(&v.key)
+                .and_then(|()| v.range.check())
+                .map_err(|e| format!("vary {}: {e}", v.key))?;
+        }
+        SweepSpec::new(u.vary, u.samples, u.seed).map_err(|e| e.to_string())
+    }
 }
 
 /// splitmix64: a fixed, portable generator (the same numbers on every machine and version).
@@ -345,6 +409,9 @@ mod tests {
             "camera.h=1:2:x",
             "camera.h=[]",
             "camera.h=normal(0,1)",
+            "camera.h=uniform(-1e308,1e308)",
+            "camera.h=-1e308:1e308:3",
+            "camera.h=loguniform(1e-300,1e300)",
         ] {
             assert!(Vary::parse(bad).is_err(), "{bad}");
         }
@@ -399,5 +466,54 @@ mod tests {
         assert!(Shard::parse("0/4").is_err() && Shard::parse("5/4").is_err());
         assert!(Shard::parse("1/1000001").is_err() && Shard::parse("1/1000000").is_ok());
         assert_eq!(Shard::parse("2/4").unwrap(), Shard { index: 2, count: 4 });
+    }
+
+    /// A spec read from a file is checked as the command line's is (issue 31, item 6: a
+    /// sweep.json with "vary": [] made sweep-merge panic).
+    #[test]
+    fn a_spec_read_from_a_file_is_checked_as_one_given_on_the_command_line() {
+        let good = r#"{"vary":[{"key":"camera.h","range":{"uniform":{"lo":0.5,"hi":2.0}}}],"samples":2,"seed":1}"#;
+        let spec: SweepSpec = serde_json::from_str(good).unwrap();
+        assert_eq!(spec.runs(), 2);
+        for (bad, why) in [
+            (r#"{"vary":[],"samples":1,"seed":1}"#, "at least one --vary"),
+            (
+                r#"{"vary":[{"key":"a","range":{"list":[]}}],"samples":1,"seed":1}"#,
+                "empty",
+            ),
+            (
+                r#"{"vary":[{"key":"a","range":{"linspace":{"lo":0,"hi":1,"n":0}}}],"samples":1,"seed":1}"#,
+                "at least 2",
+            ),
+            (
+                r#"{"vary":[{"key":"a","range":{"uniform":{"lo":-1e308,"hi":1e308}}}],"samples":1,"seed":1}"#,
+                "overflows",
+            ),
+            (
+                r#"{"vary":[{"key":"a","range":{"uniform":{"lo":2,"hi":1}}}],"samples":1,"seed":1}"#,
+                "lo < hi",
+            ),
+            (
+                r#"{"vary":[{"key":"","range":{"list":["1"]}}],"samples":1,"seed":1}"#,
+                "dotted",
+            ),
+            (
+                r#"{"vary":[{"key":"a","range":{"list":["= ["]}}],"samples":1,"seed":1}"#,
+                "TOML value",
+            ),
+            (
+                r#"{"vary":[{"key":"a","range":{"list":["1"]}}],"samples":0,"seed":1}"#,
+                "--samples",
+            ),
+            (
+                r#"{"vary":[{"key":"a","range":{"linspace":{"lo":0,"hi":1,"n":10000}}},{"key":"b","range":{"linspace":{"lo":0,"hi":1,"n":10000}}}],"samples":1,"seed":1}"#,
+                "more than",
+            ),
+        ] {
+            let e = serde_json::from_str::<SweepSpec>(bad)
+                .unwrap_err()
+                .to_string();
+            assert!(e.contains(why), "{bad}: {e}");
+        }
     }
 }
