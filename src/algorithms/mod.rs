@@ -9,6 +9,7 @@ mod coriolis;
 mod crba;
 mod jacobian;
 mod kinematics;
+mod regressor;
 mod report;
 mod rnea;
 
@@ -22,6 +23,10 @@ pub use jacobian::{
 pub(crate) use kinematics::collect_support;
 pub use kinematics::{
     forward_kinematics, forward_kinematics_velocity, frame_placement, update_frame_placements,
+};
+pub use regressor::{
+    base_parameters, dynamic_parameters, joint_torque_regressor, slotine_li_regressor,
+    BaseParameters, Regressor, PARAMETER_NAMES, PARAMS_PER_BODY,
 };
 pub use report::{evaluate_samples, SampleError, SampleReport, SampleRequest, SampleResult};
 pub use rnea::{generalized_gravity, nonlinear_effects, rnea};
