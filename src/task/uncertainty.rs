@@ -587,6 +587,17 @@ mod tests {
         v * v.transpose() + w * w.transpose() * rng.uniform([0.0, 1.0])
     }
 
+    /// (70) written out: M-bar / det(J)^2 [ |ydd_r| + (1 + 1 / |det J|) |qd| |yd_r| + k ], at
+    /// numbers whose value is exact in binary (det J = -0.5: 80 (2 + 3 * 12 + 0.5) = 3080): a
+    /// rho halved or doubled, |det J| for det J^2, or a sign-sensitive det J is caught.
+    #[test]
+    fn rho_70_is_the_printed_formula() {
+        assert_eq!(rho_paper70(20.0, 0.5, -0.5, 2.0, 3.0, 4.0), 3080.0);
+        assert_eq!(rho_paper70(20.0, 0.5, 0.5, 2.0, 3.0, 4.0), 3080.0);
+        // det J = 2: 5 (1 + 1.5 * 1 + 0) = 12.5.
+        assert_eq!(rho_paper70(20.0, 0.0, 2.0, 1.0, 1.0, 1.0), 12.5);
+    }
+
     /// Links scaled by k_b within 1 +- f: lambda_max(M^-1 M-hat) <= 1 / (1 - f), reached when
     /// every link is at 1 - f; inertia_ratio against the roots of det(M-hat - r M) = 0.
     #[test]
