@@ -370,6 +370,7 @@ impl Controller for CascadeController {
     }
 
     fn update(&mut self, m: &Measurement) -> Result<Command, ControllerError> {
+        check_gap(self, m)?;
         let y_c = self.core.advance(m, Some(self.lambda()))?;
         let x = self.core.x;
         super::controller::finite_command(self.law_at(&x, m, &y_c, true)?)
@@ -464,4 +465,24 @@ impl SlidingCoordinates for CascadeController {
     ) -> Result<Vector2<f64>, ControllerError> {
         CascadeController::sliding_rate(self, x, m, qdd, y_c_dot)
     }
+}
+
+/// The implicit law steps over its declared period: a gap to the previous reading outside
+/// [T / 2, 2 T] is refused ([`ControllerError::PeriodMismatch`]; a gap of 0 recomputes).
+fn check_gap(c: &CascadeController, m: &Measurement) -> Result<(), ControllerError> {
+    let implicit = c
+        .law()
+        .is_some_and(|l| l.smoothing() == Smoothing::Implicit);
+    let (Some(period), true, Some(prev)) = (c.period, implicit, c.core.previous) else {
+        return Ok(());
+    };
+    let gap = m.t - prev.t;
+    if gap > 0.0 && !(0.5 * period..=2.0 * period).contains(&gap) {
+        return Err(ControllerError::PeriodMismatch {
+            t: m.t,
+            gap,
+            period,
+        });
+    }
+    Ok(())
 }

@@ -133,6 +133,29 @@ pub enum ControllerError {
     /// A measurement held NaN or infinity.
     #[error("non-finite measurement: {0}")]
     NonFinite(&'static str),
+    /// A frame stamped after the reading that carries it (beyond [`STAMP_TOLERANCE`]): a
+    /// camera clock ahead of the loop's, or a stamp in other units. Used, it froze the `frames`
+    /// image-velocity estimate at zero for the rest of the run.
+    #[error("a frame stamped at t = {stamp} reached the controller in the reading of t = {t}: a frame cannot be captured after it is read (a camera clock ahead of the loop's, or a stamp in other units?)")]
+    FrameFromFuture {
+        /// The frame's capture time.
+        stamp: f64,
+        /// The reading's time.
+        t: f64,
+    },
+    /// The implicit law of a cascade steps over its declared period (Section IV-C, the
+    /// implicit form of (31)): updates whose gap is outside [period / 2, 2 period] (a gap of 0
+    /// recomputes and is allowed) are refused. Called every 10 ms with a period of 1 ms it
+    /// diverged, and the error blamed a gain beyond the range of f64.
+    #[error("the update at t = {t} comes {gap} s after the previous one, but the controller's implicit law is declared with period = {period} s (gaps from period / 2 to 2 periods are taken): declare the period the loop runs at")]
+    PeriodMismatch {
+        /// The new reading's time.
+        t: f64,
+        /// Its gap to the previous reading.
+        gap: f64,
+        /// The declared period.
+        period: f64,
+    },
     /// The discrete update from the previous reading to this one would take more than
     /// [`MAX_UPDATE_SUBSTEPS`] RK4 steps of the controller's states (a gap far longer than the
     /// loop's period, or a rate of the controller's own far above 1 / period). Nothing changes:
@@ -523,7 +546,26 @@ impl VisualCore {
     }
 }
 
+/// How far (s, relative to |t| above 1 s) a frame's stamp may lie after its reading's time and
+/// still be taken as that time (rounding in a loop's clocks).
+pub const STAMP_TOLERANCE: f64 = 1e-9;
+
+/// Checks a reading: finite numbers, and no frame stamped after it
+/// ([`ControllerError::FrameFromFuture`]).
 fn check_finite(m: &Measurement) -> Result<(), ControllerError> {
+    check_numbers(m)?;
+    match m.frame {
+        Some(f) if f.stamp > m.t + STAMP_TOLERANCE * m.t.abs().max(1.0) => {
+            Err(ControllerError::FrameFromFuture {
+                stamp: f.stamp,
+                t: m.t,
+            })
+        }
+        _ => Ok(()),
+    }
+}
+
+fn check_numbers(m: &Measurement) -> Result<(), ControllerError> {
     if !m.t.is_finite() {
         return Err(ControllerError::NonFinite("t"));
     }
