@@ -50,15 +50,9 @@ pub fn run(args: Args) -> CliResult {
     let removed = output::prepare_run_dir(&out)?;
     let cancel = cancel_on_ctrl_c();
     // A progress bar on stderr, only on a terminal and only once a run has lasted a second.
-    let tty = std::io::stderr().is_terminal();
-    let started = std::time::Instant::now();
     let shown = std::cell::Cell::new(false);
-    let progress = |f: f64| {
-        if started.elapsed().as_secs_f64() >= 1.0 {
-            shown.set(true);
-            super::draw_progress(f);
-        }
-    };
+    let progress = progress_after_a_second(&shown);
+    let tty = std::io::stderr().is_terminal();
     let control = RunControl {
         progress: if tty { Some(&progress) } else { None },
         cancel: Some(&cancel),
@@ -120,16 +114,33 @@ pub fn run(args: Args) -> CliResult {
     }
     o.push_str(&animation);
     super::emit(&o)?;
+    ended(s, &out)
+}
+
+/// The command's result: success for a completed run, otherwise how it ended and where its
+/// partial results are.
+fn ended(s: &sim::Summary, out: &Path) -> CliResult {
     if s.status == sim::Status::Completed {
-        Ok(())
-    } else {
-        Err(format!(
-            "the run ended {}: {}; the partial results are in {}",
-            s.status,
-            s.message.as_deref().unwrap_or("no reason given"),
-            out.display()
-        )
-        .into())
+        return Ok(());
+    }
+    Err(format!(
+        "the run ended {}: {}; the partial results are in {}",
+        s.status,
+        s.message.as_deref().unwrap_or("no reason given"),
+        out.display()
+    )
+    .into())
+}
+
+/// A progress callback that draws the bar once the run has lasted a second (and says so in
+/// `shown`).
+fn progress_after_a_second(shown: &std::cell::Cell<bool>) -> impl Fn(f64) + '_ {
+    let started = std::time::Instant::now();
+    move |f: f64| {
+        if started.elapsed().as_secs_f64() >= 1.0 {
+            shown.set(true);
+            super::draw_progress(f);
+        }
     }
 }
 
