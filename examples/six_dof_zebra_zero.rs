@@ -3,8 +3,8 @@
 //! proportional joint-velocity loop every 0.52 ms, a pinhole camera 1 m in front at 30 frames/s
 //! with one frame of latency. `cargo run --release --example six_dof_zebra_zero [SECONDS]
 //! [BACKLASH_RAD]` (default 3 s, no backlash); scenarios/zebra_zero_section6.toml is the same.
+use iivs::sim::scenario::{Anchor, GammaField, ReferenceSection, ServoForm};
 use iivs::sim::scenario::{ExperimentSection, PinholeSection};
-use iivs::sim::scenario::{GammaField, ReferenceSection, ServoForm};
 use iivs::sim::{simulate, RunControl, Scenario, Summary};
 
 /// The Section VI set-up for `duration` s with a backlash of `backlash` rad in J2 and J3.
@@ -35,11 +35,13 @@ pub fn setup(duration: f64, backlash: f64) -> Scenario {
         resolution: [640.0, 480.0],
     });
     s.reference = ReferenceSection::Ellipse {
-        centre: [320.0, 240.0],
+        centre: Some([320.0, 240.0]),
         radii: [60.0, 45.0],
         omega: 0.5,
         phase: 0.0,
         rate: 1.0,
+        anchor: Anchor::Image,
+        allow_unreachable: false,
     };
     s.servo.form = ServoForm::Kinematic;
     s.servo.gamma = GammaField::Diagonal([2000.0, 2000.0]); // Gamma^-1 = diag(5e-4, 5e-4)

@@ -208,7 +208,11 @@ fn a_run_that_went_singular_animates_to_where_it_stopped_and_says_so() {
     let s = Scenario::parse(
         iivs::sim::DEFAULT_SCENARIO,
         "test",
-        &["reference.c=0.5".into(), "sim.duration=20".into()],
+        &[
+            "reference.c=0.5".into(),
+            "reference.allow_unreachable=true".into(),
+            "sim.duration=20".into(),
+        ],
     )
     .unwrap();
     let (dir, out) = run_folder("singular", &s);
@@ -309,6 +313,8 @@ fn simulate_animate_writes_the_gif_after_the_figures_and_animate_redraws_it() {
         "simulate",
         "--set",
         "reference.c=0.5",
+        "--set",
+        "reference.allow_unreachable=true",
         "--set",
         "sim.duration=20",
         "--out",

@@ -240,6 +240,7 @@ fn a_singular_run_exits_1_and_keeps_csv_and_summary() {
         .arg(&d)
         // A reference outside the arm's reach.
         .args(["--set", "reference.c=0.5"])
+        .args(["--set", "reference.allow_unreachable=true"])
         .args(["--set", "sim.duration=20"])
         .output()
         .unwrap();

@@ -50,6 +50,9 @@ pub fn zebra_scenario(rho: &str) -> Scenario {
         "robot.active_joints=[\"j2\",\"j3\"]",
         "robot.q0=[0.6,-1.2]",
         "robust.nominal=\"model\"",
+        // Section V's curve, in the Zebra Zero's plane coordinates: out of reach (this test
+        // counts allocations only).
+        "reference.allow_unreachable=true",
         rho,
     ]
     .iter()

@@ -219,12 +219,13 @@ fn a_fixed_target_is_tracked_once_the_error_has_fallen_a_thousandfold() {
 }
 
 #[test]
-fn the_divergence_limit_scales_with_the_image_units() {
+fn the_divergence_limit_scales_with_the_curve_and_the_start_error_not_the_image_origin() {
     use iivs::sim::closed_loop::Signals;
     use iivs::sim::log::RunLog;
     use nalgebra::Vector2;
     // In pixels: the image at (320, 240) px, 10 px off the curve. The default limit is 1000
-    // times the image's scale at the first row (400 px), not a fixed 1000.
+    // times the larger of the curve's extent (Section V's 0.08) and |e_c(0)| = 10 px: 1e4 px,
+    // wherever the image origin is (it was 1000 |y_c(0)|, 4e5 px here).
     let s = scenario(&[]).unwrap();
     let mut log = RunLog::new(
         vec!["t".into()],
@@ -241,12 +242,12 @@ fn the_divergence_limit_scales_with_the_image_units() {
         ..Signals::default()
     };
     log.push(vec![0.0], 0.0, &sig(10.0));
-    log.push(vec![1.0], 1.0, &sig(5e4)); // a fixed limit of 1000 px would stop here
+    log.push(vec![1.0], 1.0, &sig(5e3)); // a fixed limit of 1000 px would stop here
     assert_eq!(log.status, Status::Completed);
-    log.push(vec![2.0], 2.0, &sig(5e5));
+    log.push(vec![2.0], 2.0, &sig(5e4));
     assert_eq!(log.status, Status::Diverged);
     assert!(
-        log.message.as_ref().unwrap().contains("4.000e5"),
+        log.message.as_ref().unwrap().contains("1.000e4"),
         "{:?}",
         log.message
     );

@@ -385,7 +385,11 @@ fn gamma_failing_condition_15_needs_the_explicit_flag() {
 #[test]
 fn a_singular_jacobian_stops_the_run_and_keeps_the_rows() {
     // A reference offset outside the arm's reach (0.41 m) stretches it out to q2 = 0.
-    let o = run(&["reference.c=0.5", "sim.duration=20"]);
+    let o = run(&[
+        "reference.c=0.5",
+        "reference.allow_unreachable=true",
+        "sim.duration=20",
+    ]);
     let s = &o.summary;
     assert_eq!(s.status, Status::Singular, "{:?}", s.message);
     let at = s.singular.as_ref().expect("summary.singular is set");

@@ -68,6 +68,11 @@ pub fn run(args: Args) -> CliResult {
             Some((phi, h, args.grid))
         }
     };
+    // The pre-flight checks of simulate first: a scenario that would be refused is reported
+    // as it would be, before any certificate.
+    for w in iivs::sim::preflight::run(&s)? {
+        super::note(&format!("warning: {w}\n"));
+    }
     let r = check(&s, range)?;
     // Built whole, then written once: a closed pipe ends the command quietly.
     let mut o = String::new();

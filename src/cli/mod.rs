@@ -6,6 +6,7 @@ mod bench;
 mod bounds;
 mod check;
 mod dynamics;
+mod init;
 mod inspect;
 mod simulate;
 mod sweep;
@@ -28,6 +29,10 @@ struct Cli {
 enum Command {
     /// Summarise a URDF: joints in order (kind, axis, limits), links, total mass, warnings.
     Inspect(inspect::Args),
+    /// Write a complete, commented scenario for an arm from its URDF, end link and two active
+    /// joints: a well-conditioned start, valid locks, a reachable curve anchored at the start,
+    /// derived rho, the digital law; one line per choice saying why.
+    Init(init::Args),
     /// Dynamics quantities at given states, as JSON (tau, M, C, g, J, Jdot, placement).
     Dynamics(dynamics::Args),
     /// Run a scenario (default: the paper's Section V) and write trajectory.csv, summary.json,
@@ -56,6 +61,7 @@ pub fn run() -> i32 {
     let cli = Cli::parse();
     let result = match cli.command {
         Command::Inspect(a) => inspect::run(a),
+        Command::Init(a) => init::run(a),
         Command::Dynamics(a) => dynamics::run(a),
         Command::Simulate(a) => simulate::run(a),
         Command::Bench(a) => bench::run(a),

@@ -10,8 +10,8 @@ use super::closed_loop::{
     CONTROLLER, STATE_DIM,
 };
 use super::scenario::{
-    invalid, DesiredStart, ImageVelocityChoice, NominalChoice, PositionLimits, ReferenceSection,
-    RhoSection, Scenario, ScenarioError, ServoForm, SmoothingChoice, UrdfSource,
+    invalid, Anchor, DesiredStart, ImageVelocityChoice, NominalChoice, PositionLimits,
+    ReferenceSection, RhoSection, Scenario, ScenarioError, ServoForm, SmoothingChoice, UrdfSource,
 };
 use crate::control::{
     condition15_min_eig, BoxedController, CascadeController, CascadeOptions, Desired,
@@ -187,6 +187,21 @@ fn check_joints(s: &Scenario, model: &Model) -> Result<(), ScenarioError> {
             ));
         }
     }
+    for joint in &model.joints {
+        let (lim, implicit) = (joint.limits, !s.robot.locked.contains_key(&joint.name));
+        if implicit
+            && !s.robot.active_joints.contains(&joint.name)
+            && !(lim.lower <= 0.0 && 0.0 <= lim.upper)
+        {
+            return Err(invalid(
+                "robot.locked",
+                format!(
+                    "joint '{}' is not listed, so it is locked at 0, outside its limits [{}, {}]: list it in [robot.locked] at an angle inside them",
+                    joint.name, lim.lower, lim.upper
+                ),
+            ));
+        }
+    }
     for name in &s.robot.active_joints {
         if model.joint_id(name).is_none() {
             return Err(invalid(
@@ -239,6 +254,7 @@ pub fn desired_trajectory(section: &ReferenceSection) -> Result<Desired, Scenari
             w_r,
             sigma,
             rate,
+            ..
         } => (
             Reference::Paper(
                 PaperReference::new(*a, *b, *c, *d, *w_r, *sigma)
@@ -252,10 +268,12 @@ pub fn desired_trajectory(section: &ReferenceSection) -> Result<Desired, Scenari
             omega,
             phase,
             rate,
+            anchor,
+            ..
         } => (
             Reference::Ellipse(
                 Ellipse::new(
-                    Vector2::from(*centre),
+                    Vector2::from(absolute_centre(centre, *anchor)?),
                     Vector2::from(*radii),
                     *omega,
                     *phase,
@@ -270,6 +288,18 @@ pub fn desired_trajectory(section: &ReferenceSection) -> Result<Desired, Scenari
             .map_err(|e| model_error("reference.rate", e))?
             .boxed(),
     )
+}
+
+/// An ellipse's centre in image coordinates: anchored at the start, it must have been resolved
+/// first ([`super::anchor::anchored`], which [`ClosedLoop::new`] applies).
+fn absolute_centre(centre: &Option<[f64; 2]>, anchor: Anchor) -> Result<[f64; 2], ScenarioError> {
+    match (centre, anchor) {
+        (Some(c), Anchor::Image) => Ok(*c),
+        _ => Err(invalid(
+            "reference.anchor",
+            "a curve anchored at the start needs the start's image point: build it from a whole scenario (simulate, sweep), not from the [reference] section alone",
+        )),
+    }
 }
 
 /// The I&I options of the scenario's `[servo]` for the given form.
@@ -469,9 +499,25 @@ impl ClosedLoop {
         Ok(())
     }
 
+    /// The pre-flight checks ([`super::preflight`]) on this loop's plant and camera, after the
+    /// start's own checks ([`ClosedLoop::initial_state`]); their warnings join the loop's.
+    pub fn preflight(&mut self, s: &Scenario) -> Result<(), ScenarioError> {
+        let anchored = super::anchor::anchored(s)?;
+        let arm = super::preflight::Arm {
+            plant: &self.plant.task,
+            camera: &self.sensor.camera,
+            effort: self.plant.effort,
+        };
+        let more = super::preflight::check(anchored.as_ref(), &arm)?;
+        self.warnings.extend(more);
+        Ok(())
+    }
+
     /// Builds every part from a validated scenario; fails before any simulation on a URDF or
     /// joint pair that is not planar-projectable, a singular camera, or a Gamma that fails (15).
     pub fn new(s: &Scenario) -> Result<ClosedLoop, ScenarioError> {
+        let anchored = super::anchor::anchored(s)?;
+        let s = anchored.as_ref();
         let (model, plant_model, files) = models(s)?;
         let spec = task_spec(s);
         let nominal = PlanarTask::new(&model, &spec).map_err(|e| model_error("robot", e))?;

@@ -296,8 +296,12 @@ pub struct RunLog<'a> {
     pub t_end: f64,
     /// When the run started (for the wall time).
     pub started: Instant,
-    /// `sim.divergence_limit`, or 1000 times the image's scale once the first row is in.
+    /// `sim.divergence_limit`, or 1000 times the larger of the desired curve's extent and
+    /// |e_c| at the first row, set once the first row is in (never the image coordinates
+    /// themselves: an image origin at the start point would make the limit tiny).
     divergence_limit: Option<f64>,
+    /// The desired curve's extent in the image ([`super::scenario::ReferenceSection::extent`]).
+    curve_extent: f64,
     last_progress: Instant,
     keep: KeepRows,
     /// Under [`KeepRows::AtMost`], every `stride`-th row is kept.
@@ -345,6 +349,7 @@ impl<'a> RunLog<'a> {
             saturated: 0,
             dropped: 0,
             divergence_limit: s.sim.divergence_limit,
+            curve_extent: s.reference.extent(),
             last_progress: Instant::now(),
             keep: rows.keep,
             stride: 1,
@@ -461,7 +466,7 @@ impl<'a> RunLog<'a> {
         }
         let e_c = sig.e_c.norm();
         let limit = *self.divergence_limit.get_or_insert_with(|| {
-            let scale = sig.y_c.norm().max(sig.ystar_c.norm()).max(e_c);
+            let scale = self.curve_extent.max(e_c);
             1e3 * if scale > 0.0 { scale } else { 1.0 }
         });
         if !e_c.is_finite() || e_c > limit {

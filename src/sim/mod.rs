@@ -8,6 +8,7 @@
 // Checks are written `!(x > tol)` on purpose: a NaN fails them.
 #![allow(clippy::neg_cmp_op_on_partial_ord)]
 
+pub mod anchor;
 #[cfg(feature = "animation")]
 pub mod animate;
 pub mod build;
@@ -16,10 +17,12 @@ pub mod closed_loop;
 pub mod drive;
 #[cfg(feature = "figures")]
 pub mod figures;
+pub mod init;
 /// The ODE methods, now [`crate::ode`] (below the simulator, used by control as well); this
 /// path is kept for callers of `iivs::sim::integrate`.
 pub use crate::ode as integrate;
 pub mod output;
+pub mod preflight;
 
 pub mod log;
 pub mod scenario;

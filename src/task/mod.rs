@@ -18,13 +18,13 @@ mod parallel_axes;
 mod planar;
 pub mod uncertainty;
 
-pub use pairs::planar_pair_candidates;
+pub use pairs::{planar_pair_candidates, planar_pair_candidates_at};
 pub use parallel_axes::ParallelAxes;
 #[cfg(feature = "scenario")]
 pub(crate) use planar::check_finite;
 pub use planar::{
-    PlanarTask, PlanarTaskSpec, PlanarTolerances, SingularityMeasure, TaskPlane, TaskState,
-    TaskWorkspace,
+    valid_lock_angle, PlanarTask, PlanarTaskSpec, PlanarTolerances, SingularityMeasure, TaskPlane,
+    TaskState, TaskWorkspace,
 };
 pub use uncertainty::{
     derive_bounds, inertia_ratio, inertia_ratio_bound, BoundsSampling, DerivedBounds,
@@ -56,6 +56,15 @@ pub enum TaskError {
     ActiveOrder([String; 2]),
     #[error("joint '{0}' is both active and locked")]
     LockedActive(String),
+    #[error("joint '{joint}' is locked at {angle}{}, outside its limits [{lower}, {upper}]: lock it inside them", if *listed { "" } else { " (not listed: every joint neither active nor locked is locked at 0)" })]
+    LockedOutsideLimits {
+        joint: String,
+        angle: f64,
+        lower: f64,
+        upper: f64,
+        /// Whether the angle was given (`PlanarTaskSpec::lock`) or is the implicit 0.
+        listed: bool,
+    },
     #[error("joint '{joint}' does not move the end link '{end_link}'")]
     NotMovedBy { joint: String, end_link: String },
     #[error("not planar-projectable: the axes of '{first}' and '{second}' are {angle:.6e} rad from parallel at q = {q:?} (tolerance {tolerance:.1e})")]

@@ -68,8 +68,20 @@ pub(super) fn axes_plane(
 /// the motion over the joints' ranges and the Jacobian's rank. One forward kinematics, then
 /// a few dozen operations per pair.
 pub fn planar_pair_candidates(model: &Model, end_frame: usize, tol: f64) -> Vec<[usize; 2]> {
+    planar_pair_candidates_at(model, end_frame, tol, &vec![0.0; model.nv()])
+}
+
+/// [`planar_pair_candidates`] with the joints at `q` (one angle per joint of the model)
+/// instead of 0: the axes are compared where the arm actually is, e.g. with every joint
+/// within its limits ([`super::valid_lock_angle`]).
+pub fn planar_pair_candidates_at(
+    model: &Model,
+    end_frame: usize,
+    tol: f64,
+    q: &[f64],
+) -> Vec<[usize; 2]> {
     let mut data = Data::new(model);
-    if forward_kinematics(model, &mut data, &vec![0.0; model.nv()]).is_err() {
+    if q.len() != model.nv() || forward_kinematics(model, &mut data, q).is_err() {
         return Vec::new();
     }
     // The frame's support, base first: a pair must lie on it, in this order.

@@ -73,7 +73,9 @@ pub struct PlanarTaskSpec {
     /// The two active joints, root first (the order of q; leaf first is refused,
     /// [`TaskError::ActiveOrder`]).
     pub active: [String; 2],
-    /// Angles of locked joints; every joint neither active nor listed is locked at 0.
+    /// Angles of locked joints; every joint neither active nor listed is locked at 0. Every
+    /// listed angle must lie within the joint's limits ([`TaskError::LockedOutsideLimits`]);
+    /// [`PlanarTaskSpec::with_valid_locks`] lists the others within theirs.
     pub locked: Vec<(String, f64)>,
     /// The task plane; `None`: the default plane (see [`PlanarTask::new`]).
     pub plane: Option<TaskPlane>,
@@ -103,6 +105,19 @@ impl PlanarTaskSpec {
         self
     }
 
+    /// Locks every joint of `model` that is neither active nor listed at
+    /// [`valid_lock_angle`] (0 within its limits, else their middle) instead of the implicit 0.
+    pub fn with_valid_locks(mut self, model: &Model) -> Self {
+        for joint in &model.joints {
+            let listed = self.locked.iter().any(|(n, _)| *n == joint.name);
+            if !listed && !self.active.contains(&joint.name) {
+                self.locked
+                    .push((joint.name.clone(), valid_lock_angle(&joint.limits)));
+            }
+        }
+        self
+    }
+
     pub fn with_plane(mut self, plane: TaskPlane) -> Self {
         self.plane = Some(plane);
         self
@@ -112,6 +127,17 @@ impl PlanarTaskSpec {
         self.singularity_measure = measure;
         self.singularity_threshold = threshold;
         self
+    }
+}
+
+/// The angle a joint is locked at when none is given: 0 when it lies within the joint's limits,
+/// else the middle of them (a joint whose limits exclude 0, such as a wrist with limits
+/// [0.52, 5.76], would be posed where it cannot be).
+pub fn valid_lock_angle(limits: &crate::multibody::JointLimits) -> f64 {
+    if limits.lower <= 0.0 && 0.0 <= limits.upper {
+        0.0
+    } else {
+        0.5 * (limits.lower + limits.upper)
     }
 }
 
@@ -373,7 +399,35 @@ fn select_joints(
         }
         q_full[j] = *angle;
     }
+    check_locks_in_limits(model, spec, &active_full, &q_full)?;
     Ok((active_full, q_full))
+}
+
+/// Every listed lock within its joint's URDF position limits: a lock outside them poses the arm
+/// as it cannot be (a wrist folded through the elbow). The implicit 0 of the joints not listed
+/// is left to the callers that choose it (a scenario refuses it outside the limits,
+/// [`PlanarTaskSpec::with_valid_locks`] avoids it).
+fn check_locks_in_limits(
+    model: &Model,
+    spec: &PlanarTaskSpec,
+    active: &[usize; 2],
+    q_full: &[f64],
+) -> Result<(), TaskError> {
+    for (j, joint) in model.joints.iter().enumerate() {
+        let (q, lim) = (q_full[j], joint.limits);
+        let listed = spec.locked.iter().any(|(n, _)| *n == joint.name);
+        if !listed || active.contains(&j) || (lim.lower <= q && q <= lim.upper) {
+            continue;
+        }
+        return Err(TaskError::LockedOutsideLimits {
+            joint: joint.name.clone(),
+            angle: q,
+            lower: lim.lower,
+            upper: lim.upper,
+            listed,
+        });
+    }
+    Ok(())
 }
 
 /// Both active joints of the reduced model move the end link: it is carried by joint 1, whose

@@ -84,6 +84,7 @@ pub fn run_experiment(
     let mut log = RunLog::new(experiment_columns(np), np, s, wall, rows)?;
     lp.controller.set_update_substeps(e.controller_substeps);
     check_start_in_view(&mut lp, s, &x0)?;
+    lp.preflight(s)?;
     let mut world = World::new(&lp, e, s, &x0)?;
     let n_visual = (s.sim.duration / e.visual_period).ceil() as usize;
     let mut clock = Clock::new(e, s.sim.output_rate);

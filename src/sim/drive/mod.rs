@@ -38,6 +38,7 @@ pub fn simulate_with(
     let wall = Instant::now();
     let mut lp = ClosedLoop::new(s)?;
     let x = lp.initial_state(s)?;
+    lp.preflight(s)?;
     let np = lp.n_params();
     let mut log = RunLog::new(columns(np), np, s, wall, rows)?;
     let cont = if s.sim.mode.is_sampled() {

@@ -217,7 +217,9 @@ pub struct CameraSection {
 #[derive(Clone, Debug, Serialize, Deserialize)]
 #[serde(deny_unknown_fields, tag = "kind", rename_all = "snake_case")]
 pub enum ReferenceSection {
-    /// (67)-(68) through the model (66).
+    /// (67)-(68) through the model (66): r_1 = a sin(w_r t) + c + d sin(1.5 w_r t),
+    /// r_2 = b sin(w_r t + sigma) + c + d sin(1.5 w_r t + sigma). Its point at t = 0 is
+    /// (c, b sin(sigma) + c + d sin(sigma)). Absolute image coordinates only.
     Paper {
         a: f64,
         b: f64,
@@ -227,17 +229,67 @@ pub enum ReferenceSection {
         sigma: f64,
         #[serde(default = "one")]
         rate: f64,
+        #[serde(default, skip_serializing_if = "Anchor::is_image")]
+        anchor: Anchor,
+        /// Run even where the curve leaves the arm's workspace (the pre-flight check refuses
+        /// it otherwise); the run then ends singular or at a joint limit there.
+        #[serde(default, skip_serializing_if = "is_false")]
+        allow_unreachable: bool,
     },
-    /// An ellipse (a circle if the radii are equal) of angular rate omega, through (66).
+    /// An ellipse (a circle if the radii are equal) of angular rate omega, through (66):
+    /// r(t) = centre + [r_x cos(omega t + phase), r_y sin(omega t + phase)], so its point at
+    /// t = 0 is centre + (r_x cos(phase), r_y sin(phase)): centre + (r_x, 0) at phase 0, and
+    /// omega > 0 runs counter-clockwise in image coordinates.
     Ellipse {
-        centre: [f64; 2],
+        /// With `anchor = "image"` (the default) the centre in image coordinates (required).
+        /// With `anchor = "start"` an offset (default [0, 0]): the point at t = 0 is the first
+        /// measured image point y_c(0) plus `centre`.
+        #[serde(default, skip_serializing_if = "Option::is_none")]
+        centre: Option<[f64; 2]>,
         radii: [f64; 2],
         omega: f64,
         #[serde(default)]
         phase: f64,
         #[serde(default = "one")]
         rate: f64,
+        #[serde(default, skip_serializing_if = "Anchor::is_image")]
+        anchor: Anchor,
+        /// Run even where the curve leaves the arm's workspace (the pre-flight check refuses
+        /// it otherwise); the run then ends singular or at a joint limit there.
+        #[serde(default, skip_serializing_if = "is_false")]
+        allow_unreachable: bool,
     },
+}
+
+impl ReferenceSection {
+    /// `reference.allow_unreachable`.
+    pub fn allow_unreachable(&self) -> bool {
+        match self {
+            Self::Paper {
+                allow_unreachable, ..
+            }
+            | Self::Ellipse {
+                allow_unreachable, ..
+            } => *allow_unreachable,
+        }
+    }
+
+    /// `reference.anchor`.
+    pub fn anchor(&self) -> Anchor {
+        match self {
+            Self::Paper { anchor, .. } | Self::Ellipse { anchor, .. } => *anchor,
+        }
+    }
+
+    /// The curve's extent in the image: the largest distance between two of its points, bounded
+    /// above by the sum of its amplitudes (an ellipse: twice its larger radius; (67)-(68): twice
+    /// the larger of |a| + |d| and |b| + |d|, reached when the tones align).
+    pub fn extent(&self) -> f64 {
+        match self {
+            Self::Paper { a, b, d, .. } => 2.0 * (a.abs().max(b.abs()) + d.abs()),
+            Self::Ellipse { radii, .. } => 2.0 * radii[0].abs().max(radii[1].abs()),
+        }
+    }
 }
 
 /// Declares a scenario option: a serde enum in snake_case (serde rejects unknown values with
@@ -260,6 +312,26 @@ macro_rules! choice {
             }
         }
     };
+}
+
+choice! {
+    /// `reference.anchor`: where the desired curve sits in the image.
+    Anchor {
+        /// The curve's constants are absolute image coordinates (the paper's).
+        #[default]
+        Image = "image",
+        /// The curve is moved so that its point at t = 0 is the first measured image point
+        /// y_c(0) (plus `reference.centre`, an offset here): camera, start and lock changes
+        /// move the curve with the start. Ellipses only.
+        Start = "start",
+    } default Image
+}
+
+impl Anchor {
+    /// The default, left out of a written scenario.
+    pub fn is_image(&self) -> bool {
+        *self == Anchor::Image
+    }
 }
 
 choice! {
@@ -610,9 +682,9 @@ pub struct SimSection {
         deserialize_with = "whole::deserialize"
     )]
     pub max_evaluations: u64,
-    /// Stop as diverged when |e_c| exceeds this (image units). Default: 1000 times the image's
-    /// scale at the start, the largest of |y_c(0)|, |y*_c(0)| and |e_c(0)|, so that it means
-    /// the same in metres and in pixels.
+    /// Stop as diverged when |e_c| exceeds this (image units). Default: 1000 times the larger
+    /// of the desired curve's extent and |e_c(0)|, so that it means the same in metres and in
+    /// pixels and does not depend on where the image origin is.
     #[serde(default)]
     pub divergence_limit: Option<f64>,
     /// The verdict's tolerance: a completed run "tracked" if its last-quarter max |e_c| is at
@@ -681,6 +753,10 @@ pub struct FaultSection {
 fn one() -> f64 {
     1.0
 }
+fn is_false(b: &bool) -> bool {
+    !*b
+}
+
 fn yes() -> bool {
     true
 }

@@ -1,7 +1,7 @@
 //! The range checks of a scenario that serde cannot express; each error names its key.
 
 use super::{
-    finite, grid_too_large, invalid, non_negative, positive, too_many, ImageVelocityChoice,
+    finite, grid_too_large, invalid, non_negative, positive, too_many, Anchor, ImageVelocityChoice,
     IntegratorKind, Mode, ReferenceSection, RhoSection, Scenario, ScenarioError, SmoothingChoice,
 };
 
@@ -475,9 +475,17 @@ impl Scenario {
                 w_r,
                 sigma,
                 rate,
+                anchor,
+                ..
             } => {
                 finite("reference", &[*a, *b, *c, *d, *w_r, *sigma])?;
                 positive("reference.rate", *rate)?;
+                if *anchor == Anchor::Start {
+                    return Err(invalid(
+                        "reference.anchor",
+                        "\"start\" is for kind = \"ellipse\": (67)-(68) has one offset c for both coordinates, so it cannot be moved onto a start point",
+                    ));
+                }
             }
             ReferenceSection::Ellipse {
                 centre,
@@ -485,7 +493,19 @@ impl Scenario {
                 omega,
                 phase,
                 rate,
+                anchor,
+                ..
             } => {
+                let centre = match (centre, anchor) {
+                    (Some(c), _) => *c,
+                    (None, Anchor::Start) => [0.0; 2],
+                    (None, Anchor::Image) => {
+                        return Err(invalid(
+                            "reference.centre",
+                            "missing: give the ellipse's centre in image coordinates, or set reference.anchor = \"start\" to start the curve at the first image point",
+                        ))
+                    }
+                };
                 finite(
                     "reference",
                     &[centre[0], centre[1], radii[0], radii[1], *omega, *phase],

@@ -1,0 +1,277 @@
+//! Pre-flight checks: what a scenario asks of the arm, checked before any run (by `iivs
+//! simulate`, `sweep` and `check SCENARIO`, through [`super::ClosedLoop::new`]), so that a run
+//! does not end "singular" or saturated for a reason a look at the numbers would have given.
+//!
+//! - The locked joints, listed or implicitly at 0, within their limits: refused by the task
+//!   itself ([`crate::task::TaskError::LockedOutsideLimits`]).
+//! - The plant's gravity torque G(q_0) of (25)'s joint space at the start within the effort
+//!   limits of the active joints, when `robot.torque_limits` saturates the drives there and
+//!   the plant is torque-driven: refused above the limit, a warning above 80 % of it.
+//! - The desired curve r(t) reachable along one period: each point taken back to the task
+//!   plane through the true camera, y = K_p^-1 (r - y_c0) of (1), and solved by inverse
+//!   kinematics within the joint limits: refused where no solution exists (the curve leaves
+//!   the workspace), a warning with the worst point where J is badly conditioned there.
+//! - |e_c(0)| against the curve's extent: a warning when the start is farther from r(0) than
+//!   the curve is wide.
+
+use nalgebra::{Matrix2, Vector2};
+
+use super::anchor::start_q;
+use super::scenario::{invalid, DesiredStart, ReferenceSection, Scenario, ScenarioError};
+use crate::task::PlanarTask;
+use crate::vision::Camera;
+
+/// Points of the curve checked per period.
+const CURVE_POINTS: usize = 72;
+
+/// Below this sigma_min / sigma_max of J along the curve, a warning (as for the start).
+const ILL_CONDITIONED: f64 = 0.05;
+
+/// What the pre-flight checks are run on: the plant's task, the true camera and the effort
+/// limits the plant saturates at (infinite when `robot.torque_limits` is off).
+pub struct Arm<'a> {
+    pub plant: &'a PlanarTask,
+    pub camera: &'a Camera,
+    pub effort: Vector2<f64>,
+}
+
+/// The checks on a scenario as `iivs check SCENARIO` runs them, without building the
+/// controller: the curve anchored, the plant (its URDF, mass scales applied) and the camera.
+pub fn run(s: &Scenario) -> Result<Vec<String>, ScenarioError> {
+    let s = super::anchor::anchored(s)?;
+    let (key, path) = match &s.robot.plant_urdf {
+        Some(p) => ("robot.plant_urdf", p),
+        None => ("robot.urdf", &s.robot.urdf),
+    };
+    let src = s.read_urdf(key, path)?;
+    let scale = s.robot.plant_mass_scale;
+    let per_link = s.robot.plant_link_scale.clone();
+    let model = crate::Model::from_urdf_str(&src.text)
+        .map_err(|e| invalid(key, format!("{}: {e}", src.origin)))?
+        .with_scaled_links(move |l| scale * per_link.get(l).copied().unwrap_or(1.0))
+        .map_err(|e| invalid("robot.plant_mass_scale", e.to_string()))?;
+    let spec = super::build::task_spec(&s);
+    let plant = PlanarTask::new(&model, &spec).map_err(|e| invalid("robot", e.to_string()))?;
+    let camera = super::build::scenario_camera(&s)?;
+    let limit = |i: usize| plant.model().joints[i].limits.effort;
+    let effort = if s.robot.torque_limits {
+        Vector2::new(limit(0), limit(1))
+    } else {
+        Vector2::repeat(f64::INFINITY)
+    };
+    let arm = Arm {
+        plant: &plant,
+        camera: &camera,
+        effort,
+    };
+    check(&s, &arm)
+}
+
+/// Runs the checks on a scenario whose curve is in absolute image coordinates (anchored
+/// already); returns the warnings, or the refusal naming the key. A start that cannot be
+/// computed or lies outside the limits is left to the checks that name it.
+pub fn check(s: &Scenario, arm: &Arm) -> Result<Vec<String>, ScenarioError> {
+    let Ok(q0) = start_q(s) else {
+        return Ok(Vec::new());
+    };
+    let mut warnings = Vec::new();
+    let torque_driven =
+        s.experiment.is_none() && s.servo.form != super::scenario::ServoForm::Kinematic;
+    if torque_driven {
+        warnings.extend(gravity_at_start(s, arm, &q0)?);
+    }
+    match curve_reachable(s, arm, &q0) {
+        Err(e) if s.reference.allow_unreachable() => {
+            warnings.push(format!("{e} (run anyway: reference.allow_unreachable)"))
+        }
+        other => warnings.extend(other?),
+    }
+    warnings.extend(start_error(s, arm, &q0));
+    Ok(warnings)
+}
+
+fn start_key(s: &Scenario) -> &'static str {
+    if s.robot.q0.is_some() {
+        "robot.q0"
+    } else {
+        "robot.start_point"
+    }
+}
+
+/// G(q_0) of the plant against the effort limits.
+fn gravity_at_start(
+    s: &Scenario,
+    arm: &Arm,
+    q0: &Vector2<f64>,
+) -> Result<Option<String>, ScenarioError> {
+    let Ok(g) = arm.plant.gravity(&mut arm.plant.workspace(), q0) else {
+        return Ok(None);
+    };
+    let (i, ratio) = (0..2)
+        .map(|i| (i, g[i].abs() / arm.effort[i]))
+        .max_by(|a, b| a.1.total_cmp(&b.1))
+        .unwrap_or((0, 0.0));
+    let joint = &s.robot.active_joints[i];
+    let what = format!(
+        "the plant's gravity torque at the start q = [{:.4}, {:.4}] is {:.4} on {joint}, {:.0} % of its effort limit {}",
+        q0.x,
+        q0.y,
+        g[i].abs(),
+        100.0 * ratio,
+        arm.effort[i]
+    );
+    if ratio > 1.0 {
+        return Err(invalid(
+            start_key(s),
+            format!("{what} (robot.torque_limits saturates the drives there): the arm cannot hold the start; start where gravity loads the joint less, or set robot.torque_limits = false"),
+        ));
+    }
+    Ok((ratio > 0.8).then(|| {
+        format!(
+            "{}: {what}: little torque is left to track the curve",
+            start_key(s)
+        )
+    }))
+}
+
+/// The curve's image point at time t (the reference r of (66); anchored already).
+fn curve_point(r: &ReferenceSection, t: f64) -> Option<Vector2<f64>> {
+    match r {
+        ReferenceSection::Paper {
+            a,
+            b,
+            c,
+            d,
+            w_r,
+            sigma,
+            ..
+        } => Some(Vector2::new(
+            a * (w_r * t).sin() + c + d * (1.5 * w_r * t).sin(),
+            b * (w_r * t + sigma).sin() + c + d * (1.5 * w_r * t + sigma).sin(),
+        )),
+        ReferenceSection::Ellipse {
+            centre,
+            radii,
+            omega,
+            phase,
+            ..
+        } => centre.map(|c| {
+            let a = omega * t + phase;
+            Vector2::new(c[0] + radii[0] * a.cos(), c[1] + radii[1] * a.sin())
+        }),
+    }
+}
+
+/// One period of the curve (4 pi / w_r for (67)-(68), whose tones repeat together then).
+fn curve_period(r: &ReferenceSection) -> f64 {
+    let w = match r {
+        ReferenceSection::Paper { w_r, .. } => 0.5 * w_r.abs(),
+        ReferenceSection::Ellipse { omega, .. } => omega.abs(),
+    };
+    if w > 0.0 {
+        std::f64::consts::TAU / w
+    } else {
+        0.0
+    }
+}
+
+/// The task-plane point the true camera shows at image point `yc`: K_p^-1 (yc - y_c0).
+fn to_plane(camera: &Camera, kp_inv: &Matrix2<f64>, yc: &Vector2<f64>) -> Vector2<f64> {
+    kp_inv * (yc - camera.yc0())
+}
+
+/// The diagonal of the box that holds one period of the curve in the task plane.
+fn plane_extent(s: &Scenario, camera: &Camera, kp_inv: &Matrix2<f64>, period: f64) -> f64 {
+    let points = (0..CURVE_POINTS).filter_map(|k| {
+        let t = period * k as f64 / CURVE_POINTS as f64;
+        curve_point(&s.reference, t).map(|yc| to_plane(camera, kp_inv, &yc))
+    });
+    let (lo, hi) = points.fold(
+        (
+            Vector2::repeat(f64::INFINITY),
+            Vector2::repeat(f64::NEG_INFINITY),
+        ),
+        |(lo, hi), y| (lo.inf(&y), hi.sup(&y)),
+    );
+    (hi - lo).norm()
+}
+
+/// Inverse kinematics over one period of the curve, from the start and then from each
+/// solution: a refusal where a point has none within the limits, a warning at the worst
+/// conditioned point below [`ILL_CONDITIONED`].
+fn curve_reachable(
+    s: &Scenario,
+    arm: &Arm,
+    q0: &Vector2<f64>,
+) -> Result<Option<String>, ScenarioError> {
+    let Some(kp_inv) = arm.camera.kp().try_inverse() else {
+        return Ok(None);
+    };
+    let period = curve_period(&s.reference);
+    let mut ws = arm.plant.workspace();
+    ws.dynamics_terms = false;
+    // A point missed by less than half the curve's size in the plane (its bounding box's
+    // diagonal) is at the joint limits, not outside the workspace: a warning (the run meets
+    // the limits there).
+    let near = 0.5 * plane_extent(s, arm.camera, &kp_inv, period);
+    let mut missed: Option<(f64, f64)> = None;
+    let (mut seed, mut worst) = (*q0, (f64::INFINITY, 0.0, Vector2::zeros()));
+    for k in 0..CURVE_POINTS {
+        let t = period * k as f64 / CURVE_POINTS as f64;
+        let Some(yc) = curve_point(&s.reference, t) else {
+            return Ok(None);
+        };
+        let y = to_plane(arm.camera, &kp_inv, &yc);
+        let q = match arm.plant.inverse_kinematics(&y, &seed) {
+            Err(crate::task::TaskError::IkFailed { residual, .. }) if residual <= near => {
+                missed = missed.or(Some((t, residual)));
+                continue;
+            }
+            other => other,
+        };
+        let q = q.map_err(|e| {
+            invalid(
+                "reference",
+                format!("the desired curve leaves the arm's workspace at t = {t:.3} s (image point [{:.4e}, {:.4e}], task-plane point [{:.4e}, {:.4e}]): {e}; make the curve smaller or move it (reference.anchor = \"start\" puts it at the start), or set reference.allow_unreachable = true to run anyway", yc.x, yc.y, y.x, y.y),
+            )
+        })?;
+        let cond = match arm
+            .plant
+            .evaluate_kinematics(&mut ws, &q, &Vector2::zeros())
+        {
+            Ok(st) => st.sigma_min / st.sigma_max,
+            Err(_) => 0.0,
+        };
+        if cond < worst.0 {
+            worst = (cond, t, q);
+        }
+        seed = q;
+    }
+    // A near miss is left to the run (the Section VI experiment's curve touches j3's limit).
+    let _ = missed;
+    let (cond, t, q) = worst;
+    Ok((cond < ILL_CONDITIONED).then(|| {
+        format!(
+            "reference: the desired curve passes near a singularity: at t = {t:.3} s the arm is at q = [{:.4}, {:.4}] with sigma_min / sigma_max of J = {cond:.2e}; expect large commands there",
+            q.x, q.y
+        )
+    }))
+}
+
+/// |e_c(0)| = |y_c(0) - y*_c(0)| against the curve's extent.
+fn start_error(s: &Scenario, arm: &Arm, q0: &Vector2<f64>) -> Option<String> {
+    let y0 = arm.plant.position(&mut arm.plant.workspace(), q0).ok()?;
+    let yc0 = arm.camera.project(&y0);
+    let ystar0 = match (s.initial.ystar_c, s.servo.desired_start) {
+        (Some(v), _) => Vector2::from(v),
+        (None, DesiredStart::Measured) => yc0,
+        (None, DesiredStart::Reference) => curve_point(&s.reference, 0.0)?,
+    };
+    let (e0, extent) = ((yc0 - ystar0).norm(), s.reference.extent());
+    (e0 > extent).then(|| {
+        format!(
+            "reference: |e_c(0)| = {e0:.3e} is {:.1} times the desired curve's extent {extent:.3e}: the start is far from the curve and the first seconds go to reaching it; reference.anchor = \"start\" starts the curve at the first image point, servo.desired_start = \"measured\" starts y*_c there",
+            e0 / extent.max(f64::MIN_POSITIVE)
+        )
+    })
+}

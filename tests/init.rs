@@ -1,0 +1,231 @@
+//! `iivs init` (issue 33): for every robot in robots/ and three URDFs the repository does not
+//! ship (tests/data/heldout, from example-robot-data, meshes stripped), `iivs init` with only
+//! the URDF, the link and two active joints writes a scenario that `iivs simulate` runs to the
+//! verdict "tracked"; the scenario keeps its promises (start and locks within the limits,
+//! gravity within the effort limits, the curve anchored at the start); a camera sweep over an
+//! `init`-made scenario completes every run.
+
+use std::path::{Path, PathBuf};
+
+use iivs::sim::Scenario;
+
+mod common;
+
+fn heldout(name: &str) -> PathBuf {
+    common::repo_path(&format!("tests/data/heldout/{name}.urdf"))
+}
+
+/// `iivs init URDF --link LINK --active A B --out DIR/scenario.toml`; the scenario's path.
+fn init(dir: &Path, urdf: &Path, link: &str, active: [&str; 2]) -> PathBuf {
+    let out = dir.join("scenario.toml");
+    let o = common::iivs()
+        .arg("init")
+        .arg(urdf)
+        .args(["--link", link, "--active", active[0], active[1], "--out"])
+        .arg(&out)
+        .output()
+        .unwrap();
+    let err = String::from_utf8_lossy(&o.stderr);
+    assert!(o.status.success(), "init {}: {err}", urdf.display());
+    assert!(err.contains("init: start q0 = "), "{err}");
+    out
+}
+
+/// The scenario's promises, checked against the URDF's limits read by the library.
+fn check_promises(scenario: &Path) {
+    let s = Scenario::from_file(scenario, &[]).unwrap();
+    let urdf = scenario.parent().unwrap().join(&s.robot.urdf);
+    let model = iivs::Model::from_urdf_file(&urdf).unwrap();
+    // Every non-active joint is listed, within its limits.
+    for j in &model.joints {
+        if s.robot.active_joints.contains(&j.name) {
+            continue;
+        }
+        let q = s.robot.locked[&j.name];
+        assert!(
+            j.limits.lower <= q && q <= j.limits.upper,
+            "{}: {q}",
+            j.name
+        );
+    }
+    let q0 = s.robot.q0.unwrap();
+    for (i, name) in s.robot.active_joints.iter().enumerate() {
+        let lim = model.joints[model.joint_id(name).unwrap()].limits;
+        assert!(lim.lower < q0[i] && q0[i] < lim.upper, "{name}: {}", q0[i]);
+    }
+    let text = std::fs::read_to_string(scenario).unwrap();
+    for key in [
+        "anchor = \"start\"",
+        "smoothing = \"implicit\"",
+        "form = \"per_body\"",
+        "mode = \"sampled\"",
+    ] {
+        assert!(text.contains(key), "{key} missing from\n{text}");
+    }
+}
+
+/// `iivs simulate SCENARIO --no-figures --out DIR/run`; its summary.
+fn simulate(dir: &Path, scenario: &Path) -> serde_json::Value {
+    let run = dir.join("run");
+    let o = common::iivs()
+        .args(["simulate", "--no-figures", "--out"])
+        .arg(&run)
+        .arg(scenario)
+        .output()
+        .unwrap();
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    serde_json::from_str(&std::fs::read_to_string(run.join("summary.json")).unwrap()).unwrap()
+}
+
+fn tracks(name: &str, urdf: &Path, link: &str, active: [&str; 2]) {
+    let dir = common::scratch_dir("init", name);
+    let scenario = init(&dir, urdf, link, active);
+    check_promises(&scenario);
+    let s = simulate(&dir, &scenario);
+    assert_eq!(s["status"], "completed", "{name}: {s}");
+    assert_eq!(s["verdict"], "tracked", "{name}: {s}");
+}
+
+#[test]
+fn init_tracks_the_two_link_arm() {
+    tracks(
+        "two_link",
+        &common::robot_path("two_link_planar"),
+        "ee",
+        ["joint1", "joint2"],
+    );
+}
+
+#[test]
+fn init_tracks_ur5() {
+    let urdf = common::robot_path("ur5");
+    tracks(
+        "ur5",
+        &urdf,
+        "tool0",
+        ["shoulder_lift_joint", "elbow_joint"],
+    );
+}
+
+#[test]
+fn init_tracks_the_zebra_zero() {
+    tracks(
+        "zebra",
+        &common::robot_path("zebra_zero"),
+        "tool",
+        ["j2", "j3"],
+    );
+}
+
+#[test]
+fn init_tracks_panda() {
+    let urdf = common::robot_path("panda");
+    tracks(
+        "panda",
+        &urdf,
+        "panda_hand",
+        ["panda_joint2", "panda_joint4"],
+    );
+}
+
+/// `iivs init` refused, with `reason` on stderr and no file written.
+fn refused(name: &str, urdf: &Path, link: &str, active: [&str; 2], reason: &str) {
+    let dir = common::scratch_dir("init", name);
+    let o = common::iivs()
+        .arg("init")
+        .arg(urdf)
+        .args(["--link", link, "--active", active[0], active[1], "--out"])
+        .arg(dir.join("x.toml"))
+        .output()
+        .unwrap();
+    let err = String::from_utf8_lossy(&o.stderr);
+    assert_eq!(o.status.code(), Some(1), "{err}");
+    assert!(
+        err.starts_with("iivs: error: ") && err.contains(reason),
+        "{err}"
+    );
+    assert!(!dir.join("x.toml").exists());
+}
+
+/// The two robots of robots/ that have no planar pair (`iivs inspect` lists none) are refused
+/// with the reason: the double pendulum's last link has its origin on joint2's axis (J is
+/// singular everywhere), the mixed-joints test arm's axes span no plane.
+#[test]
+fn init_refuses_the_robots_without_a_planar_pair_and_says_why() {
+    let pendulum = common::robot_path("double_pendulum");
+    let singular = "the Jacobian is singular over the whole sampled range";
+    refused(
+        "pendulum",
+        &pendulum,
+        "link2",
+        ["joint1", "joint2"],
+        singular,
+    );
+    let mixed = common::robot_path("mixed_joints");
+    refused(
+        "mixed",
+        &mixed,
+        "tool",
+        ["tilt", "spin"],
+        "not planar-projectable",
+    );
+}
+
+#[test]
+fn init_tracks_the_held_out_kinova_with_its_wrist_locked_inside_its_limits() {
+    let urdf = heldout("kinova");
+    let active = ["j2s6s200_joint_2", "j2s6s200_joint_3"];
+    tracks("kinova", &urdf, "j2s6s200_end_effector", active);
+}
+
+#[test]
+fn init_tracks_the_held_out_baxter_left_arm() {
+    tracks(
+        "baxter",
+        &heldout("baxter"),
+        "left_hand_link",
+        ["left_s1", "left_e1"],
+    );
+}
+
+#[test]
+fn init_tracks_the_held_out_xarm7() {
+    tracks("xarm7", &heldout("xarm7"), "link7", ["joint2", "joint4"]);
+}
+
+#[test]
+fn init_refuses_an_arm_with_no_start_and_says_why() {
+    // The active joints must move the link: joint2 does not move link1 of the two-link arm.
+    let two_link = common::robot_path("two_link_planar");
+    let why = "does not move the end link";
+    refused("not_moved", &two_link, "link1", ["joint1", "joint2"], why);
+    // UR5 with efforts too small for its own weight: no start holds it.
+    let dir = common::scratch_dir("init", "weak");
+    let text = std::fs::read_to_string(common::robot_path("ur5")).unwrap();
+    let weak = dir.join("weak_ur5.urdf");
+    std::fs::write(&weak, text.replace("effort=\"150.0\"", "effort=\"0.1\"")).unwrap();
+    let why = "exceeds half an effort limit";
+    refused(
+        "weak_run",
+        &weak,
+        "tool0",
+        ["shoulder_lift_joint", "elbow_joint"],
+        why,
+    );
+}
+
+#[test]
+fn a_camera_sweep_on_an_init_scenario_completes_every_run() {
+    use iivs::sweep::{run_sweep, BaseScenario, Shard, SweepOptions, SweepSpec, Vary};
+    let dir = common::scratch_dir("init", "sweep");
+    let urdf = common::robot_path("ur5");
+    let scenario = init(&dir, &urdf, "tool0", ["shoulder_lift_joint", "elbow_joint"]);
+    let base = BaseScenario::from_file(&scenario, vec!["sim.duration=4".into()]).unwrap();
+    let vary = ["camera.phi=-0.6:0.6:7", "camera.h=[0.5,1,2]"].map(|v| Vary::parse(v).unwrap());
+    let spec = SweepSpec::new(vary.to_vec(), 1, 0).unwrap();
+    let out = run_sweep(&base, &spec, Shard::whole(), &SweepOptions::default());
+    assert_eq!(out.rows.len(), 21);
+    for r in &out.rows {
+        assert_eq!(r.status, "completed", "{:?}: {}", r.values, r.message);
+    }
+}
