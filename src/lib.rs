@@ -87,3 +87,9 @@ pub use urdf_rs;
 
 pub use error::{DynamicsError, ModelError, MAX_MODEL_SCALE};
 pub use multibody::{Data, Model};
+
+/// The README's Rust snippets, compiled and run as doc tests by `cargo test` (so that they run
+/// as written).
+#[cfg(doctest)]
+#[doc = include_str!("../README.md")]
+pub struct ReadmeDoctests;
