@@ -70,3 +70,41 @@ fn active_joints_given_leaf_first_are_refused_not_reordered() {
         &["joint1".to_string(), "joint2".to_string()]
     );
 }
+
+/// The refusal of `robust.smoothing = "sign"` in the continuous cascade suggested
+/// `sim.mode = "sampled"` and `rk4`, where "sign" diverges (at t = 5 ms, and at the first
+/// step): it names the implicit law of the sampled mode, and that suggestion runs.
+#[test]
+fn the_sign_refusal_suggests_what_runs() {
+    use iivs::sim::{simulate, RunControl, Scenario};
+    let sets = |more: &[&str]| {
+        let mut v = vec![
+            "robust.smoothing=\"sign\"".to_string(),
+            "sim.duration=0.5".into(),
+        ];
+        v.extend(more.iter().map(|s| s.to_string()));
+        v
+    };
+    let e = Scenario::load(None, &sets(&[])).unwrap_err().to_string();
+    assert!(
+        e.contains("\"implicit\"")
+            && e.contains("sim.mode = \"sampled\"")
+            && !e.contains("rk4\" ("),
+        "{e}"
+    );
+    // Sign in the sampled mode diverges, as the message says; the suggestion completes.
+    let sampled = Scenario::load(None, &sets(&["sim.mode=\"sampled\""])).unwrap();
+    let o = simulate(&sampled, &RunControl::default()).unwrap();
+    assert_eq!(o.summary.status.to_string(), "diverged");
+    let implicit = Scenario::load(
+        None,
+        &[
+            "robust.smoothing=\"implicit\"".into(),
+            "sim.mode=\"sampled\"".into(),
+            "sim.duration=0.5".into(),
+        ],
+    )
+    .unwrap();
+    let o = simulate(&implicit, &RunControl::default()).unwrap();
+    assert_eq!(o.summary.status.to_string(), "completed");
+}

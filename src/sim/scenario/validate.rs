@@ -321,14 +321,17 @@ impl Scenario {
             && self.sim.integrator != IntegratorKind::Rk4
         {
             // Measured: no progress past a few milliseconds in a minute, with every adaptive
-            // method and in both coordinates.
+            // method and in both coordinates. Nor is "sign" a way out elsewhere: sampled, it
+            // diverges at t = 5 ms; with rk4, at the first step. The implicit discretisation of
+            // (31) is the sign law that works (sampled mode).
             return Err(invalid(
                 "robust.smoothing",
                 format!(
                     "\"sign\" (the unsmoothed law (31)) makes the continuous loop chatter on s = 0, \
-                     where the error-controlled integrator '{}' cannot make progress; use \
-                     \"boundary_layer\" or \"tanh\", sim.integrator = \"rk4\" (fixed steps of \
-                     sim.step), or sim.mode = \"sampled\"",
+                     where the error-controlled integrator '{}' cannot make progress (and it \
+                     diverges in the sampled mode, in 5 ms, and with rk4); use \
+                     \"boundary_layer\" or \"tanh\", or \"implicit\" (the implicit \
+                     discretisation of the sign law) with sim.mode = \"sampled\"",
                     self.sim.integrator.name()
                 ),
             ));
