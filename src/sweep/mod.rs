@@ -1,5 +1,5 @@
 //! Robustness sweeps: many simulations of one scenario with some keys varied over grids or
-//! random draws ([`spec`]), run in parallel (rayon), one row per run ([`SweepRow`]), written as
+//! random draws ([`spec`]), run in parallel on worker threads of its own, one row per run ([`SweepRow`]), written as
 //! `sweep.csv` with a `sweep.json` that says what was run and whether every run finished.
 //!
 //! A run's values depend on the spec, the seed and its index only, and rows are written in
