@@ -8,6 +8,8 @@
 //! - `sliding_coordinates`: offered by the cascade forms only; a loop asked to integrate in
 //!   them around another kind gets an error naming the cause, not a panic.
 
+mod common;
+
 use iivs::control::ControllerState;
 use iivs::sim::closed_loop::{LoopError, CONTROLLER, STATE_DIM};
 use iivs::sim::{ClosedLoop, Scenario};
@@ -35,13 +37,7 @@ fn lp_of(form: &str, extra: &[&str]) -> (ClosedLoop, Scenario) {
 /// fixed pseudo-random walk.
 fn moved_states(lp: &mut ClosedLoop, s: &Scenario) -> Vec<[f64; STATE_DIM]> {
     let x0 = lp.initial_state(s).unwrap();
-    let mut seed = 0x9e37_79b9_7f4a_7c15u64;
-    let mut next = move || {
-        seed ^= seed << 13;
-        seed ^= seed >> 7;
-        seed ^= seed << 17;
-        (seed >> 11) as f64 / (1u64 << 53) as f64 - 0.5
-    };
+    let mut next = common::centred_noise(0x9e37_79b9_7f4a_7c15u64);
     (0..4)
         .map(|_| {
             let mut x = x0;

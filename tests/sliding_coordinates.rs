@@ -3,6 +3,8 @@
 //! against the loop's own signals and finite differences, on the paper's arm and on the
 //! Zebra Zero (gravity, nominal compensation, derived rho).
 
+mod common;
+
 use std::path::Path;
 
 use iivs::sim::closed_loop::STATE_DIM;
@@ -22,13 +24,7 @@ fn scenario(file: &str) -> Scenario {
 /// terms to show in the comparison below).
 fn states(lp: &mut ClosedLoop, s: &Scenario, t: f64) -> Vec<[f64; STATE_DIM]> {
     let x0 = lp.initial_state(s).unwrap();
-    let mut seed = 0x2545_f491_4f6c_dd1du64;
-    let mut next = move || {
-        seed ^= seed << 13;
-        seed ^= seed >> 7;
-        seed ^= seed << 17;
-        (seed >> 11) as f64 / (1u64 << 53) as f64 - 0.5
-    };
+    let mut next = common::centred_noise(0x2545_f491_4f6c_dd1du64);
     (0..5)
         .map(|_| {
             let mut z = x0;

@@ -4,7 +4,7 @@
 use std::path::{Path, PathBuf};
 
 mod common;
-use common::iivs;
+use common::{csv_without_wall as without_wall, iivs};
 
 use iivs::sweep::{csv, run_sweep, BaseScenario, Shard, SweepOptions, SweepRow, SweepSpec, Vary};
 
@@ -77,19 +77,6 @@ fn the_same_seed_gives_the_same_csv_with_one_and_two_threads_and_shards_concaten
 
 fn tmp(name: &str) -> PathBuf {
     common::scratch_dir("sweep", name)
-}
-
-/// The CSV without its wall_seconds column.
-fn without_wall(path: &Path) -> Vec<Vec<String>> {
-    let text = std::fs::read_to_string(path).unwrap();
-    let recs = csv::records(&text);
-    let col = recs[0].iter().position(|c| c == "wall_seconds").unwrap();
-    recs.into_iter()
-        .map(|mut r| {
-            r.remove(col);
-            r
-        })
-        .collect()
 }
 
 #[test]

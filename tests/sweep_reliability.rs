@@ -9,9 +9,7 @@ use std::process::{Command, Output, Stdio};
 use std::time::{Duration, Instant};
 
 mod common;
-use common::iivs;
-
-use iivs::sweep::csv;
+use common::{csv_without_wall as without_wall, iivs};
 
 fn tmp(name: &str) -> PathBuf {
     common::scratch_dir("sweep_reliability", name)
@@ -19,19 +17,6 @@ fn tmp(name: &str) -> PathBuf {
 
 fn stderr(o: &Output) -> String {
     String::from_utf8_lossy(&o.stderr).into_owned()
-}
-
-/// The CSV's records without the wall_seconds column.
-fn without_wall(path: &Path) -> Vec<Vec<String>> {
-    let text = std::fs::read_to_string(path).unwrap();
-    let recs = csv::records(&text);
-    let col = recs[0].iter().position(|c| c == "wall_seconds").unwrap();
-    recs.into_iter()
-        .map(|mut r| {
-            r.remove(col);
-            r
-        })
-        .collect()
 }
 
 /// Forty runs of 1.5 s of Section V, one thread: long enough to be killed in the middle.

@@ -105,3 +105,28 @@ pub fn scratch_dir(group: &str, name: &str) -> PathBuf {
     std::fs::create_dir_all(&d).unwrap();
     d
 }
+
+/// A sweep CSV's records without its `wall_seconds` column (the one column that differs between
+/// two runs of the same sweep).
+pub fn csv_without_wall(path: &std::path::Path) -> Vec<Vec<String>> {
+    let text = std::fs::read_to_string(path).unwrap();
+    let recs = iivs::sweep::csv::records(&text);
+    let col = recs[0].iter().position(|c| c == "wall_seconds").unwrap();
+    recs.into_iter()
+        .map(|mut r| {
+            r.remove(col);
+            r
+        })
+        .collect()
+}
+
+/// A fixed pseudo-random walk (xorshift64 from `seed`): each call gives a number in [-0.5, 0.5),
+/// so that a check does not depend on a special point and still repeats exactly.
+pub fn centred_noise(mut seed: u64) -> impl FnMut() -> f64 {
+    move || {
+        seed ^= seed << 13;
+        seed ^= seed >> 7;
+        seed ^= seed << 17;
+        (seed >> 11) as f64 / (1u64 << 53) as f64 - 0.5
+    }
+}
