@@ -61,6 +61,8 @@ pub enum ModelError {
         what: String,
         value: f64,
     },
+    #[error("a parameter vector of {got} numbers for a model of {bodies} bodies (10 each: {})", 10 * bodies)]
+    ParameterCount { got: usize, bodies: usize },
     #[error("joint '{joint}': lower limit {lower} is above upper limit {upper}")]
     InvertedLimits {
         joint: String,

@@ -173,7 +173,15 @@ fn the_regressor_is_linear_in_the_parameters_of_a_rebuilt_model() {
 fn unphysical_parameters_and_wrong_lengths_are_refused() {
     let model = Model::from_urdf_file(robot_path("ur5")).unwrap();
     let pi = dynamic_parameters(&model);
-    assert!(model.with_dynamic_parameters(&pi.as_slice()[1..]).is_err());
+    let short = model
+        .with_dynamic_parameters(&pi.as_slice()[1..])
+        .unwrap_err();
+    assert!(
+        short
+            .to_string()
+            .contains("59 numbers for a model of 6 bodies"),
+        "{short}"
+    );
     let bad = |k: usize, x: f64| {
         let mut p = pi.clone();
         p[k] = x;

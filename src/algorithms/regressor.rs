@@ -232,11 +232,10 @@ impl Model {
     pub fn with_dynamic_parameters(&self, pi: &[f64]) -> Result<Model, ModelError> {
         let n = PARAMS_PER_BODY * self.nv();
         if pi.len() != n {
-            return Err(ModelError::Parse(format!(
-                "a parameter vector of {} numbers for a model of {} bodies (10 each: {n})",
-                pi.len(),
-                self.nv()
-            )));
+            return Err(ModelError::ParameterCount {
+                got: pi.len(),
+                bodies: self.nv(),
+            });
         }
         let mut out = self.clone();
         for k in 0..self.nv() {
