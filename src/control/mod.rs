@@ -60,6 +60,7 @@
 // Checks are written `!(x > tol)` on purpose: a NaN fails them.
 #![allow(clippy::neg_cmp_op_on_partial_ord)]
 
+pub mod adaptive_law;
 pub mod cascade;
 pub mod certificate;
 pub mod controller;
