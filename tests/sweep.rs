@@ -529,3 +529,35 @@ fn a_shard_whose_csv_does_not_hold_its_runs_is_not_merged() {
         );
     }
 }
+
+/// Each row records where its run took dy_c/dt from (issue 32: the two-link sweeps of
+/// docs/robustness.md ran on the perfect sensor without a word in their files), as the run's
+/// summary.json does: "auto" resolved by the mode (continuous here: the sensor), a varied
+/// source per run, and the column read back from sweep.csv.
+#[test]
+fn each_row_records_its_image_velocity_source() {
+    let spec = SweepSpec::new(
+        vec![Vary::parse(r#"servo.image_velocity=["auto", "model", "frames", "sensor"]"#).unwrap()],
+        1,
+        1,
+    )
+    .unwrap();
+    let base = BaseScenario::embedded(vec!["sim.duration=0.05".into()]);
+    let out = run_sweep(&base, &spec, Shard::whole(), &SweepOptions::default());
+    let sources: Vec<&str> = out.rows.iter().map(|r| r.image_velocity.as_str()).collect();
+    assert_eq!(
+        sources,
+        ["sensor", "model", "frames", "sensor"],
+        "{:?}",
+        out.rows
+    );
+    assert!(
+        out.rows.iter().all(|r| r.status == "completed"),
+        "{:?}",
+        out.rows
+    );
+    let back = csv::parse_rows(&csv::to_string(&spec, &out.rows), 1).unwrap();
+    let read: Vec<&str> = back.iter().map(|r| r.image_velocity.as_str()).collect();
+    assert_eq!(read, sources);
+    assert!(csv::header(&spec).ends_with(",image_velocity,message"));
+}

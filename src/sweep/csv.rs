@@ -7,7 +7,7 @@ use std::fmt::Write as _;
 use super::{SweepRow, SweepSpec};
 
 /// The figure columns after the varied keys.
-const COLUMNS: [&str; 14] = [
+const COLUMNS: [&str; 15] = [
     "status",
     "verdict",
     "max_ec_last_quarter",
@@ -21,6 +21,7 @@ const COLUMNS: [&str; 14] = [
     "steps",
     "evaluations",
     "wall_seconds",
+    "image_velocity",
     "message",
 ];
 
@@ -57,7 +58,7 @@ pub fn line(r: &SweepRow) -> String {
     }
     let _ = write!(
         o,
-        ",{},{},{},{},{},{},{},{},{},{},{},{},{},{}",
+        ",{},{},{},{},{},{},{},{},{},{},{},{},{},{},{}",
         r.status,
         r.verdict,
         r.max_ec_last_quarter,
@@ -71,6 +72,7 @@ pub fn line(r: &SweepRow) -> String {
         r.steps,
         r.evaluations,
         r.wall_seconds,
+        field(&r.image_velocity),
         field(&r.message)
     );
     o
@@ -157,7 +159,8 @@ pub fn parse_rows(text: &str, n_keys: usize) -> Result<Vec<SweepRow>, String> {
                 steps: c[10].parse().unwrap_or(0),
                 evaluations: c[11].parse().unwrap_or(0),
                 wall_seconds: num(&c[12]),
-                message: c[13].clone(),
+                image_velocity: c[13].clone(),
+                message: c[14].clone(),
             })
         })
         .collect()

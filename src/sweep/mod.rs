@@ -151,6 +151,10 @@ pub struct SweepRow {
     pub steps: u64,
     pub evaluations: u64,
     pub wall_seconds: f64,
+    /// Where the run's controller took dy_c/dt from (`model`, `frames` or `sensor`, the
+    /// scenario's `servo.image_velocity` with "auto" resolved by `sim.mode`; `none` for a form
+    /// without the cascade's law; empty when refused): a sweep's figures depend on it (issue 32).
+    pub image_velocity: String,
     pub message: String,
 }
 
@@ -172,6 +176,7 @@ impl SweepRow {
             steps: 0,
             evaluations: 0,
             wall_seconds: 0.0,
+            image_velocity: String::new(),
             message,
         }
     }
@@ -288,6 +293,7 @@ fn summary_row(
         steps: s.steps,
         evaluations: s.evaluations,
         wall_seconds: s.wall_seconds,
+        image_velocity: s.image_velocity,
         message: s.message.unwrap_or_default(),
     }
 }
