@@ -41,6 +41,33 @@ PY
   printf '| %s | %s | %s | %.1f |\n' "$1" "${2#src/}" "$fails" "$(echo "($SECONDS - $start) / 60" | bc -l)"
   git checkout -q "$2"
 }
+# The mutants of issue 32, point 3.
+run "(59) with K_p^T" src/control/certificate.rs \
+  "let alpha = margin * max_eig2(&(kp * m_inv * kp.transpose())) / lambda_f;" \
+  "let alpha = margin * max_eig2(&(kp.transpose() * m_inv * kp)) / lambda_f;"
+run "the outer solve in a scalar metric" src/control/implicit.rs \
+  "    let eig = SymmetricEigen::new(sym);" \
+  "    let eig = SymmetricEigen::new(Matrix2::identity() * (sym.trace() / 2.0));"
+run "K-hat_p negated in the estimate (cascade)" src/control/cascade.rs \
+  "ImageVelocity::Model => Ok(camera_estimate(&x.ii.theta_hat) * self.ws.state.yd)," \
+  "ImageVelocity::Model => Ok(-camera_estimate(&x.ii.theta_hat) * self.ws.state.yd),"
+run "K-hat_p negated in the estimate (camera_estimate)" src/control/image_velocity.rs \
+  "        return -inv;" "        return inv;"
+run "zero model image velocity" src/control/cascade.rs \
+  "ImageVelocity::Model => Ok(camera_estimate(&x.ii.theta_hat) * self.ws.state.yd)," \
+  "ImageVelocity::Model => Ok(Vector2::zeros() * self.ws.state.yd.x),"
+run "transposed K-hat_p" src/control/cascade.rs \
+  "ImageVelocity::Model => Ok(camera_estimate(&x.ii.theta_hat) * self.ws.state.yd)," \
+  "ImageVelocity::Model => Ok(camera_estimate(&x.ii.theta_hat).transpose() * self.ws.state.yd),"
+run "scalar implicit metric" src/control/implicit.rs \
+  "    let a = (h_e + Matrix2::from_diagonal(k_d) * period) / period;" \
+  "    let a = Matrix2::identity() * ((h_e + Matrix2::from_diagonal(k_d) * period) / period).trace() / 2.0;"
+run "force with A for H-hat/T" src/control/implicit.rs \
+  "        force: h_e * (s_next - s) / period," \
+  "        force: a * (s_next - s),"
+run "rho doubled in the implicit solve" src/control/implicit.rs \
+  "implicit_switching(&a, &sigma, rho).ok_or(ImplicitFailure::IndefiniteMetric)?;" \
+  "implicit_switching(&a, &sigma, 2.0 * rho).ok_or(ImplicitFailure::IndefiniteMetric)?;"
 II=src/control/ii_servo.rs
 OUT_A="let a = x.theta_hat - t.psi_f.tr_mul(&(self.gamma_inv * t.e_cf));"
 OUT_V="t.psi.mul(&a) - t.psi_f.mul(&t.psi_f.tr_mul(&(self.gamma_inv * t.e_c)))"
@@ -70,30 +97,3 @@ run "(69) without -K_D s" $SM "$F69" "f_hat - self.switching(s) * rho - self.k_d
 run "(69) with -2 K_D s" $SM "$F69" "f_hat - self.switching(s) * rho - self.k_d.component_mul(s) * 2.0"
 run "(69) layer without epsilon" $SM "Smoothing::BoundaryLayer => s / (s.norm() + self.epsilon)," "Smoothing::BoundaryLayer => s / (s.norm() + 0.0 * self.epsilon),"
 run "(69) layer with 2 epsilon" $SM "Smoothing::BoundaryLayer => s / (s.norm() + self.epsilon)," "Smoothing::BoundaryLayer => s / (s.norm() + 2.0 * self.epsilon),"
-# The mutants of issue 32, point 3.
-run "(59) with K_p^T" src/control/certificate.rs \
-  "let alpha = margin * max_eig2(&(kp * m_inv * kp.transpose())) / lambda_f;" \
-  "let alpha = margin * max_eig2(&(kp.transpose() * m_inv * kp)) / lambda_f;"
-run "the outer solve in a scalar metric" src/control/implicit.rs \
-  "    let eig = SymmetricEigen::new(sym);" \
-  "    let eig = SymmetricEigen::new(Matrix2::identity() * (sym.trace() / 2.0));"
-run "K-hat_p negated in the estimate (cascade)" src/control/cascade.rs \
-  "ImageVelocity::Model => Ok(camera_estimate(&x.ii.theta_hat) * self.ws.state.yd)," \
-  "ImageVelocity::Model => Ok(-camera_estimate(&x.ii.theta_hat) * self.ws.state.yd),"
-run "K-hat_p negated in the estimate (camera_estimate)" src/control/image_velocity.rs \
-  "        return -inv;" "        return inv;"
-run "zero model image velocity" src/control/cascade.rs \
-  "ImageVelocity::Model => Ok(camera_estimate(&x.ii.theta_hat) * self.ws.state.yd)," \
-  "ImageVelocity::Model => Ok(Vector2::zeros() * self.ws.state.yd.x),"
-run "transposed K-hat_p" src/control/cascade.rs \
-  "ImageVelocity::Model => Ok(camera_estimate(&x.ii.theta_hat) * self.ws.state.yd)," \
-  "ImageVelocity::Model => Ok(camera_estimate(&x.ii.theta_hat).transpose() * self.ws.state.yd),"
-run "scalar implicit metric" src/control/implicit.rs \
-  "    let a = (h_e + Matrix2::from_diagonal(k_d) * period) / period;" \
-  "    let a = Matrix2::identity() * ((h_e + Matrix2::from_diagonal(k_d) * period) / period).trace() / 2.0;"
-run "force with A for H-hat/T" src/control/implicit.rs \
-  "        force: h_e * (s_next - s) / period," \
-  "        force: a * (s_next - s),"
-run "rho doubled in the implicit solve" src/control/implicit.rs \
-  "implicit_switching(&a, &sigma, rho).ok_or(ImplicitFailure::IndefiniteMetric)?;" \
-  "implicit_switching(&a, &sigma, 2.0 * rho).ok_or(ImplicitFailure::IndefiniteMetric)?;"
