@@ -6,13 +6,14 @@
 use nalgebra::{Matrix2, Vector2};
 
 use super::closed_loop::{
-    CachedReference, CameraSensor, ClosedLoop, EndStop, LoopState, ModelFiles, Plant, Reference,
-    CONTROLLER, STATE_DIM,
+    CachedReference, CameraSensor, ClosedLoop, EndStop, LoopState, ModelFiles, Reference,
+    UrdfPlant, CONTROLLER, STATE_DIM,
 };
 use super::scenario::{
     invalid, Anchor, DesiredStart, ImageVelocityChoice, NominalChoice, PositionLimits,
     ReferenceSection, RhoSection, Scenario, ScenarioError, ServoForm, SmoothingChoice, UrdfSource,
 };
+use super::sensor::{stages, FrameClock};
 use crate::control::{
     condition15_min_eig, BoxedController, CascadeController, CascadeOptions, Desired,
     DesiredTrajectory, Ellipse, Form, IiOptions, IiServo, ImageVelocity, KinematicController,
@@ -55,6 +56,55 @@ fn model_error(key: &str, e: impl std::fmt::Display) -> ScenarioError {
         ""
     };
     invalid(key, format!("{text}{hint}"))
+}
+
+/// The scenario's sensor: the true camera with, in the sampled mode, frames every
+/// `sim.camera_period` (the control period by default) through the frame faults (drop-outs,
+/// blackouts, failed centroids of `[faults]`), and in the Section VI experiment frames at
+/// `experiment.frame_rate` with noise, quantisation, the image bounds, `latency_frames` of
+/// latency and the joints' backlash.
+pub fn scenario_sensor(s: &Scenario, camera: Camera, velocity: bool) -> CameraSensor {
+    let sensor = CameraSensor::new(camera, velocity);
+    if let Some(e) = &s.experiment {
+        let frame_period = 1.0 / e.frame_rate;
+        let resolution = s.camera.pinhole.as_ref().map(|p| p.resolution);
+        let clock = FrameClock::Period {
+            period: frame_period,
+            collapse: false,
+        };
+        return sensor
+            .with_clock(clock, e.seed)
+            .with_stage(stages::Noise { std: e.noise_std })
+            .with_stage(stages::Quantisation {
+                step: e.quantization,
+            })
+            .with_stage(stages::ImageBounds {
+                resolution: resolution.unwrap_or([f64::INFINITY; 2]),
+            })
+            .with_stage(stages::Latency {
+                latency: e.latency_frames as f64 * frame_period,
+                jitter: 0.0,
+            })
+            .with_stage(stages::Backlash::new(e.backlash));
+    }
+    if !s.sim.mode.is_sampled() {
+        return sensor;
+    }
+    let f = &s.faults;
+    let clock = FrameClock::Period {
+        period: s.sim.camera_period.unwrap_or(s.sim.control_period),
+        collapse: true,
+    };
+    sensor
+        .with_clock(clock, f.seed)
+        .with_stage(stages::Dropout::new(
+            f.drop_probability,
+            1,
+            f.blackouts.clone(),
+        ))
+        .with_stage(stages::NanFrames {
+            at: f.nan_frames_at.clone(),
+        })
 }
 
 /// The scenario's true camera (K_p given, by (71), or a pinhole).
@@ -503,10 +553,13 @@ impl ClosedLoop {
     /// start's own checks ([`ClosedLoop::initial_state`]); their warnings join the loop's.
     pub fn preflight(&mut self, s: &Scenario) -> Result<(), ScenarioError> {
         let anchored = super::anchor::anchored(s)?;
+        let Some(plant) = self.plant.urdf() else {
+            return Ok(());
+        };
         let arm = super::preflight::Arm {
-            plant: &self.plant.task,
+            plant: &plant.task,
             camera: &self.sensor.camera,
-            effort: self.plant.effort,
+            effort: plant.effort,
         };
         let more = super::preflight::check(anchored.as_ref(), &arm)?;
         self.warnings.extend(more);
@@ -545,8 +598,8 @@ impl ClosedLoop {
         let velocity = s.servo.form.is_cascade()
             && s.servo.resolved_image_velocity(s.sim.mode) == ImageVelocityChoice::Sensor;
         let mut lp = ClosedLoop::from_parts(
-            Plant::new(plant, s.robot.torque_limits),
-            CameraSensor { camera, velocity },
+            UrdfPlant::new(plant, s.robot.torque_limits),
+            scenario_sensor(s, camera, velocity),
             controller,
         );
         lp.files = files;
@@ -580,8 +633,11 @@ impl ClosedLoop {
             }
             _ => return Err(invalid("robot", "give q0 or start_point")),
         };
+        let Some(plant) = self.plant.urdf() else {
+            return Ok(q0);
+        };
         for i in 0..2 {
-            let lim = self.plant.task.model().joints[i].limits;
+            let lim = plant.task.model().joints[i].limits;
             if q0[i] < lim.lower || q0[i] > lim.upper {
                 return Err(invalid(
                     "robot.q0",
@@ -613,7 +669,7 @@ impl ClosedLoop {
             "robot.urdf"
         };
         // A start the task cannot evaluate (singular) is refused by the checks that follow.
-        let Ok((lo, hi)) = self.plant.joint_inertia_eigs(q0) else {
+        let Some(Ok((lo, hi))) = self.plant.urdf_mut().map(|p| p.joint_inertia_eigs(q0)) else {
             return Ok(());
         };
         if lo > 1e-12 * hi && lo > 0.0 {
@@ -635,12 +691,18 @@ impl ClosedLoop {
         let q0 = self.start_configuration(s)?;
         self.warn_if_near_singular(s, &q0)?;
         self.check_plant_inertia(s, &q0)?;
-        if s.robot.position_limits == PositionLimits::EndStop {
-            self.plant.end_stop = Some(EndStop::new(&self.plant));
+        let plant = self.plant.urdf_mut();
+        if let Some(p) = plant.filter(|_| s.robot.position_limits == PositionLimits::EndStop) {
+            p.end_stop = Some(EndStop::new(p));
         }
         let qd0 = Vector2::from(s.robot.qd0);
+        let velocity_limit = self
+            .plant
+            .urdf()
+            .map_or(Vector2::repeat(f64::INFINITY), |p| p.velocity_limit);
+        self.sensor.observe(&q0);
         for i in 0..2 {
-            let l = self.plant.velocity_limit[i];
+            let l = velocity_limit[i];
             if qd0[i].abs() > l {
                 return Err(invalid(
                     "robot.qd0",
@@ -658,7 +720,7 @@ impl ClosedLoop {
         }
         .to_array();
         let m = self
-            .measure(0.0, &x)
+            .live_measure(0.0, &x)
             .map_err(|e| model_error("robot.q0", e))?;
         let ctrl = &mut self.controller;
         ctrl.reset(&m).map_err(|e| model_error("robot.q0", e))?;

@@ -18,6 +18,8 @@ pub mod drive;
 #[cfg(feature = "figures")]
 pub mod figures;
 pub mod init;
+pub mod plant;
+pub mod sensor;
 /// The ODE methods, now [`crate::ode`] (below the simulator, used by control as well); this
 /// path is kept for callers of `iivs::sim::integrate`.
 pub use crate::ode as integrate;
@@ -25,13 +27,14 @@ pub mod output;
 pub mod preflight;
 
 pub mod log;
+mod loop_error;
 pub mod scenario;
 pub mod seconds;
 pub mod tally;
 
 pub use crate::records::Records;
 pub use closed_loop::ClosedLoop;
-pub use drive::{simulate, simulate_with};
+pub use drive::{simulate, simulate_loop, simulate_with};
 pub use log::{
     CoordinateSwitch, Coordinates, KeepRows, RowSink, Rows, RunControl, SimOutcome, Status,
     Summary, Verdict,

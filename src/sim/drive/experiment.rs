@@ -26,7 +26,6 @@
 use std::time::Instant;
 
 use nalgebra::{Matrix2, Vector2};
-use rand::{Rng, SeedableRng};
 
 use super::super::closed_loop::{ClosedLoop, LoopError, Signals};
 use super::super::log::{columns, row, summarize, Rows, RunControl, RunLog, SimOutcome};
@@ -43,25 +42,6 @@ pub fn experiment_columns(n_params: usize) -> Vec<String> {
         c.push(extra.to_string());
     }
     c
-}
-
-/// One captured frame on its way to the controller.
-#[derive(Clone, Copy)]
-struct Frame {
-    available_at: f64,
-    captured_at: f64,
-    y_c: Vector2<f64>,
-}
-
-/// The play operator: the link angle moves only when the motor angle leaves the band around it.
-fn play(link: f64, motor: f64, width: f64) -> f64 {
-    link.clamp(motor - 0.5 * width, motor + 0.5 * width)
-}
-
-fn gaussian(rng: &mut rand::rngs::SmallRng) -> f64 {
-    let u1: f64 = rng.gen::<f64>().max(1e-300);
-    let u2: f64 = rng.gen();
-    (-2.0 * u1.ln()).sqrt() * (std::f64::consts::TAU * u2).cos()
 }
 
 /// Runs a scenario with an `[experiment]` section (see the module docs). Same records, summary
@@ -85,14 +65,14 @@ pub fn run_experiment(
     lp.controller.set_update_substeps(e.controller_substeps);
     check_start_in_view(&mut lp, s, &x0)?;
     lp.preflight(s)?;
-    let mut world = World::new(&lp, e, s, &x0)?;
+    let mut world = World::new(&lp, e, &x0)?;
     let n_visual = (s.sim.duration / e.visual_period).ceil() as usize;
     let mut clock = Clock::new(e, s.sim.output_rate);
     let (mut t, end) = (0.0, s.sim.duration);
     for k in 0..=n_visual {
         t = k as f64 * e.visual_period;
         // The visual law on the encoders and the newest delivered frame.
-        let m = world.reading(t);
+        let m = world.reading(&mut lp, t);
         let qd_cmd = match lp.controller.update(&m) {
             Ok(c) => c.value(),
             Err(err) => {
@@ -132,7 +112,7 @@ fn check_start_in_view(lp: &mut ClosedLoop, s: &Scenario, x0: &[f64]) -> Result<
         return Ok(());
     };
     let y_c0 = lp
-        .measure(0.0, x0)
+        .live_measure(0.0, x0)
         .ok()
         .and_then(|m| m.frame)
         .map(|f| f.y_c);
@@ -200,10 +180,11 @@ impl Clock {
                 match world.row(lp, ts, qd_cmd, saturated) {
                     Ok((r, sig)) => {
                         // Motor side (the encoders) or link side (behind the backlash).
+                        let q_link = lp.sensor.seen_joints(&world.q_m);
                         let limit = lp
                             .plant
                             .position_violation(&world.q_m)
-                            .or_else(|| lp.plant.position_violation(&world.q_link));
+                            .or_else(|| lp.plant.position_violation(&q_link));
                         log.push_checked(r, ts, &sig, limit)
                     }
                     Err(err) => log.fail(&err, ts),
@@ -231,80 +212,52 @@ impl Clock {
     }
 }
 
-/// The simulated robot and camera of the experiment around the controller: motor and link
-/// angles (backlash between them), the velocity loop, and the frames on their way.
+/// The simulated robot of the experiment around the controller: the motor angles (the link
+/// side, behind the backlash, is the sensor's backlash stage), the velocity loop. The camera is
+/// the loop's sensor (frame rate, noise, quantisation, the image bounds, latency: see
+/// `build::scenario_sensor`).
 struct World<'e> {
     e: &'e ExperimentSection,
     q_m: Vector2<f64>,
     qd_m: Vector2<f64>,
-    q_link: Vector2<f64>,
     tau: Vector2<f64>,
     rotor: Matrix2<f64>,
     plant_ws: crate::task::TaskWorkspace,
     nominal_ws: crate::task::TaskWorkspace,
-    queue: std::collections::VecDeque<Frame>,
-    next_frame: usize,
-    /// The newest frame delivered to the controller: (image point, capture time, delivered).
-    latest: Option<(Vector2<f64>, f64)>,
-    rng: rand::rngs::SmallRng,
-    resolution: [f64; 2],
     evaluations: u64,
 }
 
 impl<'e> World<'e> {
-    fn new(
-        lp: &ClosedLoop,
-        e: &'e ExperimentSection,
-        s: &Scenario,
-        x0: &[f64],
-    ) -> Result<Self, ScenarioError> {
+    fn new(lp: &ClosedLoop, e: &'e ExperimentSection, x0: &[f64]) -> Result<Self, ScenarioError> {
         let q = Vector2::new(x0[0], x0[1]);
-        let resolution = s
-            .camera
-            .pinhole
-            .as_ref()
-            .map(|p| p.resolution)
-            .unwrap_or([f64::INFINITY, f64::INFINITY]);
         let mut nominal_ws = lp.nominal_task().workspace();
         nominal_ws.per_body_terms = false;
-        let mut plant_ws = lp.plant.task.workspace();
+        let mut plant_ws = urdf(lp)
+            .map_err(|e| invalid("robot", e.to_string()))?
+            .task
+            .workspace();
         plant_ws.per_body_terms = false;
         Ok(Self {
             e,
             q_m: q,
             qd_m: Vector2::new(x0[2], x0[3]),
-            q_link: q,
             tau: Vector2::zeros(),
             rotor: Matrix2::from_diagonal(&Vector2::from(e.rotor_inertia)),
             plant_ws,
             nominal_ws,
-            queue: Default::default(),
-            next_frame: 0,
-            latest: None,
-            rng: rand::rngs::SmallRng::seed_from_u64(e.seed),
-            resolution,
             evaluations: 0,
         })
     }
 
     /// The controller's reading at a visual tick: the encoders (motor side) and the newest
     /// frame delivered since the last tick, if any.
-    fn reading(&mut self, t: f64) -> Measurement {
-        let mut newest = None;
-        while let Some(f) = self.queue.front() {
-            if f.available_at <= t + 1e-12 {
-                newest = Some(*f);
-                self.queue.pop_front();
-            } else {
-                break;
-            }
+    fn reading(&mut self, lp: &mut ClosedLoop, t: f64) -> Measurement {
+        lp.sensor.deliver(t);
+        let m = Measurement::joints(t, self.q_m, self.qd_m);
+        Measurement {
+            frame: lp.sensor.take_frame(),
+            ..m
         }
-        let mut m = Measurement::joints(t, self.q_m, self.qd_m);
-        if let Some(f) = newest {
-            m = m.with_frame(f.y_c, f.captured_at);
-            self.latest = Some((f.y_c, f.captured_at));
-        }
-        m
     }
 
     /// The true image of the plant's link side.
@@ -312,43 +265,24 @@ impl<'e> World<'e> {
         &mut self,
         lp: &mut ClosedLoop,
     ) -> Result<(Vector2<f64>, Vector2<f64>), LoopError> {
-        let y = lp.plant.task.position(&mut self.plant_ws, &self.q_link)?;
+        let q_link = lp.sensor.seen_joints(&self.q_m);
+        let y = urdf(lp)?.task.position(&mut self.plant_ws, &q_link)?;
         Ok((y, lp.sensor.camera.project(&y)))
     }
 
-    /// Frames captured up to `ts`: noise, quantization, the image bounds, then the queue.
+    /// Frames captured up to `ts`, through the sensor's stages (noise, quantization, the image
+    /// bounds, latency); the lost ones are counted.
     fn capture_frames(
         &mut self,
         lp: &mut ClosedLoop,
         ts: f64,
         log: &mut RunLog,
     ) -> Result<(), LoopError> {
-        let frame_period = 1.0 / self.e.frame_rate;
-        let latency = self.e.latency_frames as f64 * frame_period;
-        while (self.next_frame as f64) * frame_period <= ts + 1e-12 {
-            let tc = self.next_frame as f64 * frame_period;
-            self.next_frame += 1;
-            let (_, mut yc) = self.true_image(lp)?;
-            if self.e.noise_std > 0.0 {
-                yc.x += self.e.noise_std * gaussian(&mut self.rng);
-                yc.y += self.e.noise_std * gaussian(&mut self.rng);
-            }
-            let qz = self.e.quantization;
-            if qz > 0.0 {
-                yc = yc.map(|u| (u / qz).round() * qz);
-            }
-            let r = self.resolution;
-            let inside = yc.x >= 0.0 && yc.x <= r[0] - 1.0 && yc.y >= 0.0 && yc.y <= r[1] - 1.0;
-            if inside && yc.iter().all(|u| u.is_finite()) {
-                self.queue.push_back(Frame {
-                    available_at: tc + latency,
-                    captured_at: tc,
-                    y_c: yc,
-                });
-            } else {
-                log.dropped += 1;
-            }
-        }
+        let q_link = lp.sensor.seen_joints(&self.q_m);
+        let (camera, ws) = (lp.sensor.camera, &mut self.plant_ws);
+        let plant = lp.plant.urdf().ok_or(LoopError::NotUrdfPlant)?;
+        let image = || Ok(camera.project(&plant.task.position(ws, &q_link)?));
+        log.dropped += lp.sensor.capture(ts, image)?;
         Ok(())
     }
 
@@ -367,13 +301,14 @@ impl<'e> World<'e> {
         if e.gravity_compensation {
             self.tau += lp.nominal_task().gravity(&mut self.nominal_ws, &self.q_m)?;
         }
-        let (tau, saturated) = clip(&self.tau, &lp.plant.effort);
+        let (tau, saturated) = clip(&self.tau, &lp.plant.effort_limits());
         self.tau = tau;
         // (M + rotor) qdd = tau - C qd - G over one servo period.
         let mut xp = [self.q_m.x, self.q_m.y, self.qd_m.x, self.qd_m.y];
         let hp = h_servo / e.plant_substeps as f64;
-        let (tau_motor, rotor, stop) = (self.tau, self.rotor, lp.plant.end_stop);
-        let (task, ws) = (&lp.plant.task, &mut self.plant_ws);
+        let plant = urdf(lp)?;
+        let (tau_motor, rotor, stop) = (self.tau, self.rotor, plant.end_stop);
+        let (task, ws) = (&plant.task, &mut self.plant_ws);
         let mut evaluations = 0;
         let mut f = |_: f64, xx: &[f64], dx: &mut [f64]| -> Result<(), TaskError> {
             let q = Vector2::new(xx[0], xx[1]);
@@ -400,10 +335,7 @@ impl<'e> World<'e> {
         }
         self.q_m = Vector2::new(xp[0], xp[1]);
         self.qd_m = Vector2::new(xp[2], xp[3]);
-        let backlash = Vector2::from(e.backlash);
-        for i in 0..2 {
-            self.q_link[i] = play(self.q_link[i], self.q_m[i], backlash[i]);
-        }
+        lp.sensor.observe(&self.q_m);
         Ok(saturated)
     }
 
@@ -418,10 +350,10 @@ impl<'e> World<'e> {
     ) -> Result<(Vec<f64>, Signals), LoopError> {
         let (y, y_c) = self.true_image(lp)?;
         let d = *lp.controller.diagnostics();
-        let st = lp
-            .plant
+        let q_link = lp.sensor.seen_joints(&self.q_m);
+        let st = urdf(lp)?
             .task
-            .evaluate_kinematics(&mut self.plant_ws, &self.q_link, &self.qd_m)?;
+            .evaluate_kinematics(&mut self.plant_ws, &q_link, &self.qd_m)?;
         let sig = Signals {
             y,
             y_c,
@@ -432,13 +364,13 @@ impl<'e> World<'e> {
             tau: self.tau,
             v: d.v,
             theta: d.theta_hat,
-            q: self.q_link,
+            q: q_link,
             qd: self.qd_m,
             det_j: st.det_j,
             saturated,
             ..Signals::default()
         };
-        let y_meas = self.latest.map_or(d.y_c, |(y, _)| y);
+        let y_meas = lp.sensor.held().map_or(d.y_c, |f| f.y_c);
         let mut r = row(t, &sig, lp.n_params());
         r.extend_from_slice(&[
             qd_cmd.x, qd_cmd.y, self.q_m.x, self.q_m.y, y_meas.x, y_meas.y,
@@ -447,15 +379,8 @@ impl<'e> World<'e> {
     }
 }
 
-#[cfg(test)]
-mod tests {
-    use super::*;
-
-    #[test]
-    fn play_operator_holds_inside_the_band() {
-        assert_eq!(play(0.0, 0.004, 0.01), 0.0);
-        assert!((play(0.0, 0.008, 0.01) - 0.003).abs() < 1e-15);
-        assert!((play(0.003, -0.01, 0.01) + 0.005).abs() < 1e-15);
-        assert_eq!(play(0.2, 0.7, 0.0), 0.7);
-    }
+/// The experiment's plant, which is the scenario's URDF plant (the experiment drives its
+/// dynamics with the rotor inertia itself).
+fn urdf(lp: &ClosedLoop) -> Result<&crate::sim::plant::UrdfPlant, LoopError> {
+    lp.plant.urdf().ok_or(LoopError::NotUrdfPlant)
 }

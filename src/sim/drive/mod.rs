@@ -36,7 +36,38 @@ pub fn simulate_with(
         return experiment::run_experiment(s, control, rows);
     }
     let wall = Instant::now();
-    let mut lp = ClosedLoop::new(s)?;
+    let lp = ClosedLoop::new(s)?;
+    run_loop(s, lp, control, rows, wall)
+}
+
+/// Runs a validated scenario's continuous or sampled driver on a loop the caller put together
+/// ([`ClosedLoop::from_parts`]: a plant of their own behind [`super::plant::Plant`], the
+/// library's camera sensor with its stages, a controller), with the scenario's start, run
+/// settings and logging. The checks that need the URDF plant (its limits at the start, the
+/// pre-flight) are skipped for other plants. Not for an `[experiment]` scenario, whose driver
+/// integrates the URDF plant itself.
+pub fn simulate_loop(
+    s: &Scenario,
+    lp: ClosedLoop,
+    control: &RunControl,
+    rows: Rows,
+) -> Result<SimOutcome, ScenarioError> {
+    if s.experiment.is_some() {
+        return Err(super::scenario::invalid(
+            "experiment",
+            "simulate_loop runs the continuous and sampled drivers; an [experiment] scenario              runs on the URDF plant through simulate",
+        ));
+    }
+    run_loop(s, lp, control, rows, Instant::now())
+}
+
+fn run_loop(
+    s: &Scenario,
+    mut lp: ClosedLoop,
+    control: &RunControl,
+    rows: Rows,
+    wall: Instant,
+) -> Result<SimOutcome, ScenarioError> {
     let x = lp.initial_state(s)?;
     lp.preflight(s)?;
     let np = lp.n_params();

@@ -3,13 +3,12 @@
 //! to the scenario's faults.
 
 use nalgebra::Vector2;
-use rand::{Rng, SeedableRng};
 
-use super::super::closed_loop::{ClosedLoop, EndStop, LoopError, LoopState, STATE_DIM};
+use super::super::closed_loop::{ClosedLoop, LoopError, LoopState, STATE_DIM};
 use super::super::log::{row, RunControl, RunLog};
 use super::super::scenario::{Scenario, ScenarioError};
 use super::stiffness::{check_explicit_step, check_implicit_law, unstable_step, FixedStep};
-use crate::control::{Command, Frame, Measurement};
+use crate::control::{Command, Measurement};
 use crate::ode::{rk4_advance, Stats};
 
 /// The sampled driver: at every tick of `sim.control_period` the sensors are read (a camera
@@ -26,22 +25,18 @@ pub(super) fn run(
 ) -> Result<(), ScenarioError> {
     let np = lp.n_params();
     let (period, mut step) = (s.sim.control_period, s.sim.hold_step());
-    if lp.plant.end_stop.is_some() && s.sim.step.is_none() {
+    if let Some(max) = lp.plant.max_rk4_step().filter(|_| s.sim.step.is_none()) {
         // RK4 is stable on the stops' contact (rate 2 lambda) for steps under 2.78 / (2 lambda).
-        step = step.min(EndStop::MAX_RK4_STEP);
+        step = step.min(max);
     }
-    let frame_period = s.sim.camera_period.unwrap_or(period);
     // Whole numbers (checked by the scenario): rows fall on the output grid, ticks on theirs.
     let per_row = (1.0 / (s.sim.output_rate * period)).round().max(1.0) as usize;
     let n_ticks = (s.sim.duration / period).round() as usize;
-    let mut rng = rand::rngs::SmallRng::seed_from_u64(s.faults.seed);
     let mut stats = Stats {
         min_step: f64::INFINITY,
         ..Stats::default()
     };
-    // Frames are counted, not accumulated: a sum of periods drifts off the tick times and
-    // would skip a frame now and then.
-    let (mut next_frame, mut t) = (0usize, 0.0);
+    let mut t = 0.0;
     let explicit = FixedStep {
         key: "sim.control_period",
         value: s.sim.control_period,
@@ -52,7 +47,7 @@ pub(super) fn run(
     check_implicit_law(s, lp, &LoopState::from_slice(&x).q)?;
     for k in 0..=n_ticks {
         t = k as f64 * period;
-        let m = match sampled_measurement(s, lp, &x, t, &mut next_frame, frame_period, &mut rng) {
+        let m = match sampled_measurement(lp, &x, t) {
             Ok((m, lost)) => {
                 log.dropped += lost as usize;
                 m
@@ -111,58 +106,23 @@ pub(super) fn run(
     Ok(())
 }
 
-/// One tick's reading: encoders always; a frame when one is due and survives the faults
-/// (dropped with `drop_probability`, in a blackout, or NaN: each time of `nan_frames_at` NaNs
-/// the first frame due at or after it); the perfect image-velocity sensor if the scenario uses
-/// it. The frame at t = 0 is never lost. Returns the reading and whether a due frame was lost.
+/// One tick's reading: encoders always; a frame when the sensor's chain delivers one (frames
+/// at `sim.camera_period`, lost to the `[faults]` stages: see `build::scenario_sensor`); the
+/// perfect image-velocity sensor if the scenario uses it. The frame at t = 0 is never lost.
+/// Returns the reading and whether a due frame was lost.
 fn sampled_measurement(
-    s: &Scenario,
     lp: &mut ClosedLoop,
     x: &[f64; STATE_DIM],
     t: f64,
-    next_frame: &mut usize,
-    frame_period: f64,
-    rng: &mut rand::rngs::SmallRng,
 ) -> Result<(Measurement, bool), LoopError> {
-    let live = lp.measure(t, x)?;
-    let mut m = Measurement {
-        frame: None,
-        ..live
-    };
-    let mut lost = false;
-    let eps = 1e-9 * frame_period;
-    if t >= *next_frame as f64 * frame_period - eps {
-        // This tick takes the frames due from `first` on (several when frames are faster than
-        // ticks); a NaN time hits the first frame due at or after it, so one in
-        // ((first - 1) T, (next - 1) T] hits this one.
-        let first = *next_frame;
-        while *next_frame as f64 * frame_period <= t + eps {
-            *next_frame += 1;
-        }
-        let (from, to) = (
-            (first as f64 - 1.0) * frame_period,
-            (*next_frame as f64 - 1.0) * frame_period,
-        );
-        let f = &s.faults;
-        let dropped = rng.gen::<f64>() < f.drop_probability
-            || f.blackouts.iter().any(|b| t >= b[0] && t < b[1]);
-        let nan = f
-            .nan_frames_at
-            .iter()
-            .any(|&tf| tf > from + eps && tf <= to + eps);
-        if dropped || nan {
-            lost = true;
-        } else {
-            m.frame = live.frame.map(|fr| Frame { stamp: t, ..fr });
-        }
-    }
+    let (mut m, lost) = lp.sample(t, x)?;
     // The first reading carries the view at t = 0 whatever the faults (the controller was
     // reset with it), so it is not counted lost.
     if t == 0.0 {
-        m.frame = live.frame;
-        lost = false;
+        m.frame = lp.live_measure(t, x)?.frame;
+        return Ok((m, false));
     }
-    Ok((m, lost))
+    Ok((m, lost > 0))
 }
 
 /// The plant over one period with the command held (the controller's state is its own).
@@ -192,8 +152,10 @@ fn hold(
         stats,
         &mut f,
     )?;
+    let q = Vector2::new(xp[0], xp[1]);
+    lp.sensor.observe(&q);
     *x = LoopState {
-        q: Vector2::new(xp[0], xp[1]),
+        q,
         qd: Vector2::new(xp[2], xp[3]),
         ..ls
     }

@@ -59,7 +59,7 @@ fn stiffness_number(
     let h_min = if step.nominal {
         nominal_task_inertia_min_eig(lp, q)?
     } else {
-        lp.plant.task_inertia_min_eig(q).ok()?
+        lp.plant.urdf_mut()?.task_inertia_min_eig(q).ok()?
     };
     let rho = lp.controller.diagnostics().rho;
     let k_d = s.robust.k_d[0].max(s.robust.k_d[1]);
@@ -211,7 +211,7 @@ fn plant_ratio(lp: &mut ClosedLoop, q: &Vector2<f64>) -> Option<f64> {
     let task = lp.nominal_task();
     let mut ws = task.workspace();
     let m_hat = task.evaluate(&mut ws, q, &Vector2::zeros()).ok()?.m;
-    let plant = &lp.plant.task;
+    let plant = &lp.plant.urdf()?.task;
     let mut pws = plant.workspace();
     let m = plant.evaluate(&mut pws, q, &Vector2::zeros()).ok()?.m;
     inertia_ratio(&m, &m_hat)
