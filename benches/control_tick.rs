@@ -6,8 +6,7 @@
 //! model.
 
 use criterion::{black_box, criterion_group, criterion_main, Criterion};
-use iivs::control::ControllerState;
-use iivs::sim::closed_loop::{CONTROLLER, STATE_DIM};
+use iivs::sim::closed_loop::CONTROLLER;
 use iivs::sim::{ClosedLoop, Scenario, DEFAULT_SCENARIO};
 
 fn zebra(rho: &str) -> Scenario {
@@ -38,7 +37,7 @@ fn control_tick(c: &mut Criterion) {
         // per (q, qd), and a tick at a repeated state would time the cache.
         let states: Vec<_> = (0..64)
             .map(|k| {
-                let mut x = x0;
+                let mut x = x0.clone();
                 x[0] += 2e-3 * k as f64;
                 x[1] -= 1e-3 * k as f64;
                 x[2] = 0.01 * k as f64;
@@ -52,11 +51,11 @@ fn control_tick(c: &mut Criterion) {
             b.iter(|| {
                 k = (k + 1) % states.len();
                 let (x, m) = &states[k];
-                let c = ControllerState::from_slice(&x[CONTROLLER..]);
-                lp.controller.output(black_box(&c), black_box(m)).unwrap()
+                let c = &x[CONTROLLER..];
+                lp.controller.output(black_box(c), black_box(m)).unwrap()
             })
         });
-        let mut dx = [0.0; STATE_DIM];
+        let mut dx = vec![0.0; x0.len()];
         c.bench_function(&format!("closed_loop_derivative/zebra_zero/{name}"), |b| {
             b.iter(|| {
                 k = (k + 1) % states.len();

@@ -240,7 +240,13 @@ class _Controller:
     def diagnostics(self) -> dict[str, Any]:
         """What the last update computed (e_c, s, rho, force, command, theta_hat, ...)."""
     state: Vector
-    """The 16 controller states."""
+    """The controller's states (n_states numbers, in the order of state_names)."""
+    @property
+    def n_states(self) -> int:
+        """The number of states the controller declares."""
+    @property
+    def state_names(self) -> list[str]:
+        """The states' names, in the order of state."""
     @property
     def n_params(self) -> int: ...
     @property

@@ -6,7 +6,7 @@
 use std::alloc::{GlobalAlloc, Layout, System};
 use std::cell::Cell;
 
-use iivs::control::{ControllerState, Measurement};
+use iivs::control::Measurement;
 use iivs::sim::closed_loop::CONTROLLER;
 use iivs::sim::{ClosedLoop, Scenario, DEFAULT_SCENARIO};
 
@@ -79,9 +79,9 @@ fn a_control_tick_allocates_nothing() {
         let mut lp = ClosedLoop::new(&s).unwrap();
         let x = lp.initial_state(&s).unwrap();
         let m = lp.measure(0.0, &x).unwrap();
-        let c = ControllerState::from_slice(&x[CONTROLLER..]);
-        let z = lp.to_sliding(0.0, &x).unwrap();
-        let mut dx = [0.0; iivs::sim::closed_loop::STATE_DIM];
+        let c = x[CONTROLLER..].to_vec();
+        let (mut z, mut dx, mut xk) = (x.clone(), x.clone(), x.clone());
+        lp.to_sliding(0.0, &x, &mut z).unwrap();
         // The discrete form with the implicit law, on its own loop.
         let mut sampled = s.clone();
         sampled.sim.mode = iivs::sim::scenario::Mode::Sampled;
@@ -97,12 +97,11 @@ fn a_control_tick_allocates_nothing() {
         for k in 0..100 {
             // A new (q, qd) every tick, so that nothing comes from the loop's caches.
             let t = k as f64 * 1e-3;
-            let mut xk = x;
+            xk.copy_from_slice(&x);
             xk[0] += 1e-3 * k as f64;
             xk[3] += 1e-3 * k as f64;
             let m = lp.measure(t, &xk).unwrap();
-            let c = ControllerState::from_slice(&xk[CONTROLLER..]);
-            let tau = lp.controller.output(&c, &m).unwrap().value();
+            let tau = lp.controller.output(&xk[CONTROLLER..], &m).unwrap().value();
             assert!(tau.iter().all(|v| v.is_finite()));
             let md = Measurement {
                 t: 2e-3 + t,
@@ -112,7 +111,7 @@ fn a_control_tick_allocates_nothing() {
             let tau = dl.controller.update(&md).unwrap().value();
             assert!(tau.iter().all(|v| v.is_finite()));
             lp.derivatives(t, &xk, &mut dx).unwrap();
-            let z = lp.to_sliding(t, &xk).unwrap();
+            lp.to_sliding(t, &xk, &mut z).unwrap();
             lp.sliding_derivatives(t, &z, &mut dx, false).unwrap();
         }
         let after = allocations();

@@ -61,18 +61,18 @@ fn controller(period: Option<f64>) -> CascadeController {
 
 /// The continuous form along the prescribed signals to `t_end` (RK4, 1e-4 s steps): the state
 /// and the output there.
-fn continuous(t_end: f64) -> (ControllerState, Diagnostics) {
+fn continuous(t_end: f64) -> (VisualState, Diagnostics) {
     let mut sig = Signals::new();
     let mut c = controller(None);
     c.reset(&sig.at(0.0)).unwrap();
-    let mut x = c.state().to_array();
+    let mut x: [f64; 16] = c.state().try_into().unwrap();
     let h = 1e-4;
     let n = (t_end / h).round() as usize;
     let mut f = |c: &mut CascadeController, t: f64, x: &[f64; 16]| {
         let m = sig.at(t);
-        c.derivatives(&ControllerState::from_slice(x), &m)
-            .unwrap()
-            .to_array()
+        let mut dx = [0.0; 16];
+        c.derivatives(x, &m, &mut dx).unwrap();
+        dx
     };
     let axpy = |x: &[f64; 16], k: &[f64; 16], a: f64| {
         let mut y = *x;
@@ -89,13 +89,12 @@ fn continuous(t_end: f64) -> (ControllerState, Diagnostics) {
             x[j] += h / 6.0 * (k1[j] + 2.0 * k2[j] + 2.0 * k3[j] + k4[j]);
         }
     }
-    let xs = ControllerState::from_slice(&x);
-    c.output(&xs, &Signals::new().at(t_end)).unwrap();
-    (xs, *c.diagnostics())
+    c.output(&x, &Signals::new().at(t_end)).unwrap();
+    (VisualState::from_slice(&x), *c.diagnostics())
 }
 
 /// The discrete form at `period`, a frame at every tick, to `t_end`.
-fn discrete(period: f64, t_end: f64) -> (ControllerState, Diagnostics) {
+fn discrete(period: f64, t_end: f64) -> (VisualState, Diagnostics) {
     let mut sig = Signals::new();
     let mut c = controller(Some(period));
     c.reset(&sig.at(0.0)).unwrap();
@@ -103,10 +102,10 @@ fn discrete(period: f64, t_end: f64) -> (ControllerState, Diagnostics) {
     for k in 0..=n {
         c.update(&sig.at(k as f64 * period)).unwrap();
     }
-    (*c.state(), *c.diagnostics())
+    (VisualState::from_slice(c.state()), *c.diagnostics())
 }
 
-fn distance(a: &ControllerState, b: &ControllerState) -> f64 {
+fn distance(a: &VisualState, b: &VisualState) -> f64 {
     let (a, b) = (a.to_array(), b.to_array());
     a.iter()
         .zip(&b)
@@ -173,7 +172,7 @@ fn reset_and_update_refuse_what_a_loop_must_not_do() {
     };
     let mut s = CascadeController::new(&model, &spec, desired, options).unwrap();
     s.reset(&sig.at(0.0)).unwrap();
-    let x = *s.state();
+    let x = s.state().to_vec();
     assert!(matches!(
         s.output(&x, &sig.at(0.0)),
         Err(ControllerError::NoImageVelocity)
@@ -198,7 +197,7 @@ fn an_update_whose_substeps_have_no_bound_is_refused_at_once() {
     let mut c = controller(Some(1e-3));
     c.reset(&sig.at(0.0)).unwrap();
     c.update(&sig.at(1e-3)).unwrap();
-    let before = *c.state();
+    let before = c.state().to_vec();
     for t in [1e9, 1e300] {
         let started = std::time::Instant::now();
         let r = c.update(&sig.at(t));
@@ -214,11 +213,11 @@ fn an_update_whose_substeps_have_no_bound_is_refused_at_once() {
             }
             other => panic!("t = {t}: {other:?}"),
         }
-        assert_eq!(c.state().to_array(), before.to_array());
+        assert_eq!(c.state(), &before[..]);
     }
     // The next reading in time order is taken as if the refused one never came.
     c.update(&sig.at(2e-3)).unwrap();
-    assert_ne!(c.state().to_array(), before.to_array());
+    assert_ne!(c.state(), &before[..]);
     // A rate of the controller's own (lambda_f) far above 1 / period: the same, at 1 ms.
     let (model, spec) = two_link();
     let desired = DesiredTrajectory::new(PaperReference::paper_section_v()).boxed();

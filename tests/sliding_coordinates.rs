@@ -7,7 +7,6 @@ mod common;
 
 use std::path::Path;
 
-use iivs::sim::closed_loop::STATE_DIM;
 use iivs::sim::Coordinates;
 use iivs::sim::{simulate, ClosedLoop, RunControl, Scenario};
 
@@ -22,12 +21,12 @@ fn scenario(file: &str) -> Scenario {
 /// fixed pseudo-random walk: the check must not depend on a special point), and s set inside
 /// the boundary layer, where the loop runs (there ds/dt is small enough for every one of its
 /// terms to show in the comparison below).
-fn states(lp: &mut ClosedLoop, s: &Scenario, t: f64) -> Vec<[f64; STATE_DIM]> {
+fn states(lp: &mut ClosedLoop, s: &Scenario, t: f64) -> Vec<Vec<f64>> {
     let x0 = lp.initial_state(s).unwrap();
     let mut next = common::centred_noise(0x2545_f491_4f6c_dd1du64);
     (0..5)
         .map(|_| {
-            let mut z = x0;
+            let mut z = x0.clone();
             for (i, v) in z.iter_mut().enumerate() {
                 // Joint angles by up to 0.05 rad, s within 1e-6, the rest by 1 %.
                 *v += match i {
@@ -36,9 +35,17 @@ fn states(lp: &mut ClosedLoop, s: &Scenario, t: f64) -> Vec<[f64; STATE_DIM]> {
                     _ => 0.02 * v.abs().max(0.01) * next(),
                 };
             }
-            lp.from_sliding(t, &z).unwrap()
+            let mut x = vec![0.0; z.len()];
+            lp.from_sliding(t, &z, &mut x).unwrap();
+            x
         })
         .collect()
+}
+
+fn to_sliding(lp: &mut ClosedLoop, t: f64, x: &[f64]) -> Vec<f64> {
+    let mut z = vec![0.0; x.len()];
+    lp.to_sliding(t, x, &mut z).unwrap();
+    z
 }
 
 fn check(file: &str) {
@@ -47,7 +54,8 @@ fn check(file: &str) {
     assert!(lp.uses_sliding_coordinates());
     let t = 0.7;
     for x in &states(&mut lp, &s, t) {
-        let z = lp.to_sliding(t, x).unwrap();
+        let n = x.len();
+        let z = to_sliding(&mut lp, t, x);
         // The coordinate is the law's sliding variable, and the change of variables inverts.
         let sig = lp.signals(t, x).unwrap();
         for i in 0..2 {
@@ -58,8 +66,9 @@ fn check(file: &str) {
                 &z[2..4]
             );
         }
-        let back = lp.from_sliding(t, &z).unwrap();
-        for i in 0..STATE_DIM {
+        let mut back = vec![0.0; n];
+        lp.from_sliding(t, &z, &mut back).unwrap();
+        for i in 0..n {
             assert!(
                 (back[i] - x[i]).abs() <= 1e-12 * (1.0 + x[i].abs()),
                 "{file}: [{i}]"
@@ -72,11 +81,11 @@ fn check(file: &str) {
             .all(|(i, (a, b))| (2..4).contains(&i) || a == b));
         // dz/dt: the loop's dx/dt outside the s slots, and d/dt s(t, x(t)) in them
         // (central differences along the flow).
-        let mut dz = [0.0; STATE_DIM];
+        let mut dz = vec![0.0; n];
         lp.sliding_derivatives(t, &z, &mut dz, false).unwrap();
-        let mut dx = [0.0; STATE_DIM];
+        let mut dx = vec![0.0; n];
         lp.derivatives(t, x, &mut dx).unwrap();
-        for i in (0..STATE_DIM).filter(|i| !(2..4).contains(i)) {
+        for i in (0..n).filter(|i| !(2..4).contains(i)) {
             assert!(
                 (dz[i] - dx[i]).abs() <= 1e-12 * (1.0 + dx[i].abs()),
                 "{file}: [{i}]"
@@ -84,11 +93,11 @@ fn check(file: &str) {
         }
         let h = 1e-6;
         let along = |lp: &mut ClosedLoop, sign: f64| {
-            let mut xs = *x;
-            for i in 0..STATE_DIM {
+            let mut xs = x.clone();
+            for i in 0..n {
                 xs[i] += sign * h * dx[i];
             }
-            lp.to_sliding(t + sign * h, &xs).unwrap()
+            to_sliding(lp, t + sign * h, &xs)
         };
         let (zp, zm) = (along(&mut lp, 1.0), along(&mut lp, -1.0));
         for i in 2..4 {

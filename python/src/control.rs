@@ -4,9 +4,9 @@
 use std::sync::{Mutex, MutexGuard, PoisonError};
 
 use iivs::control::{
-    BoxedController, CascadeController, CascadeOptions, Controller, ControllerState, Desired,
-    DesiredTrajectory, Form, IiOptions, ImageVelocity, KinematicController, KinematicOptions,
-    Measurement, PaperReference, RobustLaw, Smoothing, VelocityLoop,
+    BoxedController, CascadeController, CascadeOptions, Controller, Desired, DesiredTrajectory,
+    Form, IiOptions, ImageVelocity, KinematicController, KinematicOptions, Measurement,
+    PaperReference, RobustLaw, Smoothing, VelocityLoop,
 };
 use iivs::nalgebra::{Matrix2, Vector2, Vector4};
 use iivs::sim::scenario::ReferenceSection;
@@ -229,19 +229,32 @@ macro_rules! controller_class {
                 diagnostics(py, &**self.get())
             }
 
-            /// The controller's 16 states: [y*_c (2), y_cf (2), y*_cf (2), theta-hat (6),
-            /// y_m (2), image-velocity filter (2)].
+            /// The controller's states, n_states numbers named by state_names (the I&I
+            /// core's 16 first: y*_c (2), y_cf (2), y*_cf (2), theta-hat (6), y_m (2),
+            /// image-velocity filter (2); then an inner law's own).
             #[getter]
             fn state<'py>(&self, py: Python<'py>) -> Bound<'py, PyArray1<f64>> {
-                vector_out(py, &self.get().state().to_array())
+                vector_out(py, self.get().state())
             }
 
             #[setter]
             fn set_state(&mut self, x: &Bound<'_, PyAny>) -> PyResult<()> {
+                let n = self.get().n_states();
                 let a = Arg::new(x, "state")?;
-                let v = a.vector_of(ControllerState::DIM)?;
-                self.get_mut().set_state(ControllerState::from_slice(&v));
-                Ok(())
+                let v = a.vector_of(n)?;
+                self.get_mut().set_state(&v).map_err(errors::controller)
+            }
+
+            /// The number of states the controller declares (the length of state).
+            #[getter]
+            fn n_states(&self) -> usize {
+                self.get().n_states()
+            }
+
+            /// The names of the states, in the order of state.
+            #[getter]
+            fn state_names(&self) -> Vec<String> {
+                self.get().state_names()
             }
 
             /// The number of adapted parameters (4, or 6 with bias columns).

@@ -126,9 +126,12 @@ def test_from_scenario_is_the_constructor_with_the_scenarios_numbers():
     assert step_both(tuned, iivs.CascadeController(task, image_velocity="sensor", k_d=[3, 3])) == 0.0
     assert step_both(tuned, iivs.CascadeController(task, image_velocity="sensor")) > 1e-6
     state = ctrl.state
-    ctrl.state = state + 1.0  # the setter takes the 16 numbers
+    # The state is the declared vector: n_states numbers, one name each.
+    assert ctrl.n_states == 16 and state.shape == (16,)
+    assert len(ctrl.state_names) == 16 and ctrl.state_names[6] == "theta_hat_1"
+    ctrl.state = state + 1.0  # the setter takes the declared number of states
     np.testing.assert_array_equal(ctrl.state, state + 1.0)
-    with pytest.raises(ValueError, match="state has length 3"):
+    with pytest.raises(ValueError, match="state has length 3, expected 16"):
         ctrl.state = [1.0, 2.0, 3.0]
 
 

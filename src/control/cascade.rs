@@ -28,15 +28,15 @@
 use nalgebra::Vector2;
 
 use super::controller::{
-    Controller, ControllerError, ControllerState, Desired, Diagnostics, SlidingCoordinates,
-    VisualCore,
+    check_state_length, Controller, ControllerError, Desired, Diagnostics, SlidingCoordinates,
+    VisualCore, VisualState,
 };
 use super::error::{positive, ControlError};
 use super::ii_servo::{Form, IiOptions, IiServo, ServoInputRates};
 use super::image_velocity::{camera_estimate, ImageVelocity};
 use super::inner_law::{InnerForce, InnerLaw, SlidingModeLaw};
 use super::measurement::{clip, Command, Measurement};
-use super::sliding_mode::{ReferenceModel, RobustLaw, Smoothing};
+use super::sliding_mode::{ReferenceModel, RobustLaw, SlidingVariables, Smoothing};
 use crate::task::{NominalLaw, PlanarTask, PlanarTaskSpec, Rho, TaskWorkspace};
 use crate::Model;
 
@@ -92,8 +92,22 @@ pub struct CascadeController {
     reference_model: ReferenceModel,
     /// The inner law of the cascade (the sliding-mode law of (31) by default).
     inner: Box<dyn InnerLaw>,
+    /// Scratch for the inner law's discrete update (its states' derivatives).
+    inner_scratch: Vec<f64>,
     torque_limit: Vector2<f64>,
     period: Option<f64>,
+}
+
+/// What the cascade's outer loop asks of the inner law at one evaluation: the motion of (28)
+/// and the signals it was formed from.
+struct Motion {
+    sl: SlidingVariables,
+    /// v_r of (46).
+    v_r: Vector2<f64>,
+    /// The image velocity the law used.
+    y_c_dot: Vector2<f64>,
+    /// y^*_c.
+    ystar_c: Vector2<f64>,
 }
 
 impl CascadeController {
@@ -161,13 +175,15 @@ impl CascadeController {
         let terms = inner.task_terms();
         ws.per_body_terms = terms.per_body;
         ws.dynamics_terms = terms.dynamics;
+        let n_inner = inner.n_states();
         Ok(Self {
             task,
             ws,
             at: None,
-            core: VisualCore::new(servo, desired, o.image_velocity),
+            core: VisualCore::new(servo, desired, o.image_velocity, n_inner),
             reference_model,
             inner,
+            inner_scratch: vec![0.0; n_inner],
             torque_limit: o.torque_limit,
             period: o.period,
         })
@@ -243,7 +259,7 @@ impl CascadeController {
     /// The image velocity the law uses.
     fn y_c_dot(
         &self,
-        x: &ControllerState,
+        x: &VisualState,
         m: &Measurement,
         y_c: &Vector2<f64>,
         discrete: bool,
@@ -256,16 +272,15 @@ impl CascadeController {
         }
     }
 
-    /// The laws at state `x`, reading `m` and image point `y_c`: (46), (26), (28), rho, (31)
-    /// with the configured smoothing; in the `discrete` form, the implicit law over the
-    /// sampling period (which the constructor requires with it).
-    fn law_at(
+    /// The outer loop at state `x`, reading `m` and image point `y_c`: (46), (26), (28), with
+    /// the nominal task state evaluated at the reading (`self.ws.state`).
+    fn motion(
         &mut self,
-        x: &ControllerState,
+        x: &VisualState,
         m: &Measurement,
         y_c: &Vector2<f64>,
         discrete: bool,
-    ) -> Result<Command, ControllerError> {
+    ) -> Result<Motion, ControllerError> {
         self.evaluate(&m.q, &m.qd)?;
         let (input, d) = self.core.servo_input(m.t, x, y_c);
         let servo = &self.core.servo;
@@ -280,30 +295,73 @@ impl CascadeController {
         let sl = self
             .reference_model
             .sliding(&st.y, &st.yd, &x.y_m, &v_r, &v_r_dot);
+        Ok(Motion {
+            sl,
+            v_r,
+            y_c_dot,
+            ystar_c: d.y,
+        })
+    }
+
+    /// The laws at state `x` (the whole state vector), reading `m` and image point `y_c`:
+    /// (46), (26), (28), then the inner law's F ((31) with the configured smoothing); in the
+    /// `discrete` form, the implicit law over the sampling period (which the constructor
+    /// requires with it).
+    fn law_at(
+        &mut self,
+        x: &[f64],
+        m: &Measurement,
+        y_c: &Vector2<f64>,
+        discrete: bool,
+    ) -> Result<Command, ControllerError> {
+        let v = VisualState::from_slice(x);
+        let mo = self.motion(&v, m, y_c, discrete)?;
         let period = self.period.filter(|_| discrete);
-        let InnerForce { force, rho } = self.inner.force(st, &sl, period)?;
+        let st = &self.ws.state;
+        let inner_x = &x[VisualState::DIM..];
+        let InnerForce { force, rho } = self.inner.force(inner_x, st, &mo.sl, period)?;
         let (tau, saturated) = clip(&st.force_to_torque(&force), &self.torque_limit);
         self.core.diag = Diagnostics {
             t: m.t,
             y: st.y,
             y_c: *y_c,
-            ystar_c: d.y,
-            e_c: y_c - d.y,
-            v: v_r,
-            y_c_dot,
-            s: sl.s,
+            ystar_c: mo.ystar_c,
+            e_c: y_c - mo.ystar_c,
+            v: mo.v_r,
+            y_c_dot: mo.y_c_dot,
+            s: mo.sl.s,
             rho,
             force,
             command: tau,
-            theta_hat: x.ii.theta_hat,
+            theta_hat: v.ii.theta_hat,
             det_j: st.det_j,
             saturated,
         };
         Ok(Command::Torque(tau))
     }
 
+    /// The discrete law at the reading `m` after the core advanced to it: the inner law's own
+    /// states over the gap `dt` ([`InnerLaw::update`]), then the command.
+    fn discrete_law(
+        &mut self,
+        x: &mut [f64],
+        m: &Measurement,
+        y_c: &Vector2<f64>,
+        dt: f64,
+    ) -> Result<Command, ControllerError> {
+        if !self.inner_scratch.is_empty() && dt > 0.0 {
+            let v = VisualState::from_slice(x);
+            let mo = self.motion(&v, m, y_c, true)?;
+            let inner_x = &mut x[VisualState::DIM..];
+            let scratch = &mut self.inner_scratch;
+            self.inner
+                .update(inner_x, &self.ws.state, &mo.sl, dt, scratch)?;
+        }
+        self.law_at(x, m, y_c, true)
+    }
+
     /// v_r of (46) at state `x`, time `t` and image point `y_c`.
-    fn v_r(&self, x: &ControllerState, t: f64, y_c: &Vector2<f64>) -> Vector2<f64> {
+    fn v_r(&self, x: &VisualState, t: f64, y_c: &Vector2<f64>) -> Vector2<f64> {
         let (input, _) = self.core.servo_input(t, x, y_c);
         self.core.servo.output(&x.ii, &input)
     }
@@ -312,9 +370,10 @@ impl CascadeController {
     /// (y_m cancels from s). For simulators that integrate in sliding coordinates.
     pub fn sliding_variable(
         &mut self,
-        x: &ControllerState,
+        x: &[f64],
         m: &Measurement,
     ) -> Result<Vector2<f64>, ControllerError> {
+        let x = &VisualState::from_slice(x);
         let y_c = self.core.take_frame(m)?;
         self.evaluate_q(&m.q)?;
         let v_r = self.v_r(x, m.t, &y_c);
@@ -327,12 +386,13 @@ impl CascadeController {
     /// [`CascadeController::sliding_variable`]).
     pub fn joint_velocity_for(
         &mut self,
-        x: &ControllerState,
+        x: &[f64],
         t: f64,
         q: &Vector2<f64>,
         y_c: &Vector2<f64>,
         s: &Vector2<f64>,
     ) -> Result<Vector2<f64>, ControllerError> {
+        let x = &VisualState::from_slice(x);
         self.evaluate_q(q)?;
         let v_r = self.v_r(x, t, y_c);
         let st = &self.ws.state;
@@ -344,11 +404,12 @@ impl CascadeController {
     /// coordinates), at state `x` and reading `m`.
     pub fn sliding_rate(
         &mut self,
-        x: &ControllerState,
+        x: &[f64],
         m: &Measurement,
         qdd: &Vector2<f64>,
         y_c_dot: &Vector2<f64>,
     ) -> Result<Vector2<f64>, ControllerError> {
+        let x = &VisualState::from_slice(x);
         let y_c = self.core.take_frame(m)?;
         self.evaluate(&m.q, &m.qd)?;
         let (input, d) = self.core.servo_input(m.t, x, &y_c);
@@ -366,34 +427,62 @@ impl Controller for CascadeController {
     fn reset(&mut self, m: &Measurement) -> Result<(), ControllerError> {
         let y = self.task.position(&mut self.ws, &m.q)?;
         self.at = None;
-        self.core.reset(m, &y)
+        self.core.reset(m, &y)?;
+        self.inner
+            .initial_state(&mut self.core.x[VisualState::DIM..]);
+        Ok(())
     }
 
     fn update(&mut self, m: &Measurement) -> Result<Command, ControllerError> {
         check_gap(self, m)?;
+        let previous = self.core.previous.map(|p| p.t);
         let y_c = self.core.advance(m, Some(self.lambda()))?;
-        let x = self.core.x;
-        super::controller::finite_command(self.law_at(&x, m, &y_c, true)?)
+        let dt = previous.map_or(0.0, |p| m.t - p);
+        // The state leaves the core for the law's borrow and comes back (no allocation).
+        let mut x = std::mem::take(&mut self.core.x);
+        let c = self.discrete_law(&mut x, m, &y_c, dt);
+        self.core.x = x;
+        super::controller::finite_command(c?)
     }
 
-    fn state(&self) -> &ControllerState {
+    fn n_states(&self) -> usize {
+        self.core.x.len()
+    }
+
+    fn state_names(&self) -> Vec<String> {
+        self.core.state_names(self.inner.state_names())
+    }
+
+    fn state(&self) -> &[f64] {
         &self.core.x
     }
 
-    fn set_state(&mut self, x: ControllerState) {
-        self.core.x = x;
+    fn set_state(&mut self, x: &[f64]) -> Result<(), ControllerError> {
+        self.core.set_state(x)
     }
 
     fn derivatives(
         &mut self,
-        x: &ControllerState,
+        x: &[f64],
         m: &Measurement,
-    ) -> Result<ControllerState, ControllerError> {
+        dx: &mut [f64],
+    ) -> Result<(), ControllerError> {
+        check_state_length("state", self.n_states(), x.len())?;
+        check_state_length("derivative", self.n_states(), dx.len())?;
         let y_c = self.core.take_frame(m)?;
-        Ok(self.core.derivatives(m.t, x, &y_c, Some(self.lambda())))
+        let v = VisualState::from_slice(x);
+        let d = self.core.derivatives(m.t, &v, &y_c, Some(self.lambda()));
+        dx[..VisualState::DIM].copy_from_slice(&d.to_array());
+        if x.len() > VisualState::DIM {
+            let mo = self.motion(&v, m, &y_c, false)?;
+            let (xi, dxi) = (&x[VisualState::DIM..], &mut dx[VisualState::DIM..]);
+            self.inner.derivatives(xi, &self.ws.state, &mo.sl, dxi)?;
+        }
+        Ok(())
     }
 
-    fn output(&mut self, x: &ControllerState, m: &Measurement) -> Result<Command, ControllerError> {
+    fn output(&mut self, x: &[f64], m: &Measurement) -> Result<Command, ControllerError> {
+        check_state_length("state", self.n_states(), x.len())?;
         let y_c = self.core.take_frame(m)?;
         self.law_at(x, m, &y_c, false)
     }
@@ -410,8 +499,10 @@ impl Controller for CascadeController {
         &self.task
     }
 
-    fn unused_states(&self) -> [bool; ControllerState::DIM] {
-        self.core.unused_states(Some(self.lambda()))
+    fn unused_states(&self) -> Vec<bool> {
+        let mut unused = self.core.unused_states(Some(self.lambda())).to_vec();
+        unused.extend(self.inner.unused_states());
+        unused
     }
 
     fn visual_servo(&self) -> Option<&IiServo> {
@@ -439,7 +530,7 @@ impl Controller for CascadeController {
 impl SlidingCoordinates for CascadeController {
     fn sliding_variable(
         &mut self,
-        x: &ControllerState,
+        x: &[f64],
         m: &Measurement,
     ) -> Result<Vector2<f64>, ControllerError> {
         CascadeController::sliding_variable(self, x, m)
@@ -447,7 +538,7 @@ impl SlidingCoordinates for CascadeController {
 
     fn joint_velocity_for(
         &mut self,
-        x: &ControllerState,
+        x: &[f64],
         t: f64,
         q: &Vector2<f64>,
         y_c: &Vector2<f64>,
@@ -458,7 +549,7 @@ impl SlidingCoordinates for CascadeController {
 
     fn sliding_rate(
         &mut self,
-        x: &ControllerState,
+        x: &[f64],
         m: &Measurement,
         qdd: &Vector2<f64>,
         y_c_dot: &Vector2<f64>,

@@ -22,11 +22,14 @@ use std::any::Any;
 /// The desired trajectory a controller owns: (66) driven by any reference signal.
 pub type Desired = DesiredTrajectory<Box<dyn ReferenceSignal + Send>>;
 
-/// A controller's continuous state: y^*_c of (66), the I&I state (y_cf of (4), y^*_cf of (11),
-/// theta-hat of (13)/(43)), y_m of (26) (cascade only) and the image-velocity filter of
-/// [`ImageVelocity::Frames`] (constant otherwise).
+/// The continuous state of the I&I visual core both controllers share, the first
+/// [`VisualState::DIM`] numbers of their state vector: y^*_c of (66), the I&I state (y_cf of
+/// (4), y^*_cf of (11), theta-hat of (13)/(43)), y_m of (26) (cascade only) and the
+/// image-velocity filter of [`ImageVelocity::Frames`] (constant otherwise). A controller's
+/// state is a vector of the length it declares ([`Controller::n_states`]); this is the typed
+/// view of its first part.
 #[derive(Debug, Clone, Copy, PartialEq)]
-pub struct ControllerState {
+pub struct VisualState {
     /// y^*_c of (66).
     pub ystar_c: Vector2<f64>,
     /// The I&I filters and theta-hat.
@@ -37,9 +40,29 @@ pub struct ControllerState {
     pub y_c_filter: Vector2<f64>,
 }
 
-impl ControllerState {
+impl VisualState {
     /// Number of scalar states.
     pub const DIM: usize = 16;
+
+    /// The names of the states in [`VisualState::to_array`]'s order (for logs and bindings).
+    pub const NAMES: [&'static str; Self::DIM] = [
+        "ystar_c_x",
+        "ystar_c_y",
+        "y_cf_x",
+        "y_cf_y",
+        "ystar_cf_x",
+        "ystar_cf_y",
+        "theta_hat_1",
+        "theta_hat_2",
+        "theta_hat_3",
+        "theta_hat_4",
+        "theta_hat_5",
+        "theta_hat_6",
+        "y_m_x",
+        "y_m_y",
+        "filter_x",
+        "filter_y",
+    ];
 
     /// [y^*_c; y_cf; y^*_cf; theta-hat (6); y_m; filter], for integrators.
     pub fn to_array(&self) -> [f64; Self::DIM] {
@@ -51,8 +74,8 @@ impl ControllerState {
         x
     }
 
-    /// Inverse of [`ControllerState::to_array`]; `x` holds at least [`ControllerState::DIM`]
-    /// numbers.
+    /// Inverse of [`VisualState::to_array`]; `x` holds at least [`VisualState::DIM`]
+    /// numbers (the rest, a law's own states, are not read).
     pub fn from_slice(x: &[f64]) -> Self {
         Self {
             ystar_c: Vector2::new(x[0], x[1]),
@@ -62,12 +85,30 @@ impl ControllerState {
         }
     }
 
-    /// Index of theta-hat's first bias parameter in [`ControllerState::to_array`].
+    /// Index of theta-hat's first bias parameter in [`VisualState::to_array`].
     pub const THETA_BIAS: usize = 2 + 4 + 4;
-    /// Index of y_m in [`ControllerState::to_array`].
+    /// Index of y_m in [`VisualState::to_array`].
     pub const Y_M: usize = 12;
-    /// Index of the image-velocity filter in [`ControllerState::to_array`].
+    /// Index of the image-velocity filter in [`VisualState::to_array`].
     pub const FILTER: usize = 14;
+}
+
+/// Refuses a state vector whose length is not the declared one
+/// ([`ControllerError::StateLength`]).
+pub fn check_state_length(
+    what: &'static str,
+    expected: usize,
+    got: usize,
+) -> Result<(), ControllerError> {
+    if expected == got {
+        Ok(())
+    } else {
+        Err(ControllerError::StateLength {
+            what,
+            expected,
+            got,
+        })
+    }
 }
 
 /// What a controller computed at its last output or update: its view of the loop (measured,
@@ -180,6 +221,17 @@ pub enum ControllerError {
     /// or image scale beyond the range of f64): not a fault of the nominal model.
     #[error("the law's {0} is not a finite number (a gain, estimate or image scale beyond the range of f64)")]
     NonFiniteLaw(&'static str),
+    /// A state vector (or its derivative) of another length than the controller declares
+    /// ([`Controller::n_states`]).
+    #[error("the controller's {what} has {got} numbers, but it declares {expected} states (see state_names())")]
+    StateLength {
+        /// Which vector (state, derivative, ...).
+        what: &'static str,
+        /// The declared number of states.
+        expected: usize,
+        /// The length given.
+        got: usize,
+    },
     /// The nominal H is not positive definite (the implicit law needs its metric).
     #[error("the nominal task inertia H is not positive definite at q = {q:?}")]
     IndefiniteInertia {
@@ -227,18 +279,28 @@ pub trait Controller {
     /// return the command to hold until the next tick (always finite: a command that came
     /// out NaN or infinite is [`ControllerError::NonFiniteLaw`]).
     fn update(&mut self, m: &Measurement) -> Result<Command, ControllerError>;
-    /// The current state.
-    fn state(&self) -> &ControllerState;
-    /// Replaces the state (initial conditions other than the defaults).
-    fn set_state(&mut self, x: ControllerState);
-    /// dx/dt of the continuous form at state `x` and reading `m`.
+    /// The number of continuous states the controller declares: the length of
+    /// [`Controller::state`], of the `x` and `dx` of [`Controller::derivatives`] and of the
+    /// loop's controller part. Fixed from construction.
+    fn n_states(&self) -> usize;
+    /// The names of the states, in order ([`Controller::n_states`] of them), for logs and
+    /// bindings.
+    fn state_names(&self) -> Vec<String>;
+    /// The current state ([`Controller::n_states`] numbers).
+    fn state(&self) -> &[f64];
+    /// Replaces the state (initial conditions other than the defaults); a vector of another
+    /// length is [`ControllerError::StateLength`] and changes nothing.
+    fn set_state(&mut self, x: &[f64]) -> Result<(), ControllerError>;
+    /// dx/dt of the continuous form at state `x` and reading `m`, into `dx` (both of
+    /// [`Controller::n_states`] numbers; otherwise [`ControllerError::StateLength`]).
     fn derivatives(
         &mut self,
-        x: &ControllerState,
+        x: &[f64],
         m: &Measurement,
-    ) -> Result<ControllerState, ControllerError>;
+        dx: &mut [f64],
+    ) -> Result<(), ControllerError>;
     /// The command of the continuous form at state `x` and reading `m`.
-    fn output(&mut self, x: &ControllerState, m: &Measurement) -> Result<Command, ControllerError>;
+    fn output(&mut self, x: &[f64], m: &Measurement) -> Result<Command, ControllerError>;
     /// What the last `output` or `update` computed.
     fn diagnostics(&self) -> &Diagnostics;
     /// The number of adapted parameters (4, or 6 with bias columns).
@@ -246,11 +308,11 @@ pub trait Controller {
     /// The nominal planar task the laws are computed on (the model a real robot's controller
     /// has, never the plant).
     fn task(&self) -> &PlanarTask;
-    /// The states of [`ControllerState`] this controller neither moves nor reads (their
-    /// derivatives are zero, and no derivative or output depends on them: the bias parameters
-    /// without bias columns, say). An integrator's Jacobian skips their columns. Each
-    /// controller declares its own; the loop knows no kind.
-    fn unused_states(&self) -> [bool; ControllerState::DIM];
+    /// Which of the states this controller neither moves nor reads ([`Controller::n_states`]
+    /// flags: their derivatives are zero, and no derivative or output depends on them: the
+    /// bias parameters without bias columns, say). An integrator's Jacobian skips their
+    /// columns. Each controller declares its own; the loop knows no kind.
+    fn unused_states(&self) -> Vec<bool>;
     /// The I&I visual servo of the law, if it has one (for theta^* of a camera in a summary).
     fn visual_servo(&self) -> Option<&IiServo> {
         None
@@ -280,7 +342,7 @@ pub trait SlidingCoordinates {
     /// s at controller state `x` and reading `m`.
     fn sliding_variable(
         &mut self,
-        x: &ControllerState,
+        x: &[f64],
         m: &Measurement,
     ) -> Result<Vector2<f64>, ControllerError>;
     /// The joint velocities for which the sliding variable is `s` at state `x`, time `t`,
@@ -288,7 +350,7 @@ pub trait SlidingCoordinates {
     /// [`SlidingCoordinates::sliding_variable`]).
     fn joint_velocity_for(
         &mut self,
-        x: &ControllerState,
+        x: &[f64],
         t: f64,
         q: &Vector2<f64>,
         y_c: &Vector2<f64>,
@@ -298,7 +360,7 @@ pub trait SlidingCoordinates {
     /// state `x` and reading `m`.
     fn sliding_rate(
         &mut self,
-        x: &ControllerState,
+        x: &[f64],
         m: &Measurement,
         qdd: &Vector2<f64>,
         y_c_dot: &Vector2<f64>,
@@ -311,7 +373,9 @@ pub(crate) struct VisualCore {
     pub servo: IiServo,
     pub desired: Desired,
     pub image_velocity: ImageVelocity,
-    pub x: ControllerState,
+    /// The controller's whole state: the core's [`VisualState`] first, then `extra` numbers of
+    /// the controller's own (the cascade's inner law's), which the core leaves alone.
+    pub x: Vec<f64>,
     /// The last frame's image point (held between frames).
     pub y_c: Option<Vector2<f64>>,
     /// The previous reading of the discrete form (its input over the period that follows).
@@ -328,13 +392,21 @@ pub(crate) struct VisualCore {
 }
 
 impl VisualCore {
-    pub fn new(servo: IiServo, desired: Desired, image_velocity: ImageVelocity) -> Self {
-        let x = ControllerState {
+    /// The core, with `extra` states of the controller's own after its [`VisualState`].
+    pub fn new(
+        servo: IiServo,
+        desired: Desired,
+        image_velocity: ImageVelocity,
+        extra: usize,
+    ) -> Self {
+        let v = VisualState {
             ystar_c: Vector2::zeros(),
             ii: servo.initial_state(&Vector2::zeros(), &Vector2::zeros()),
             y_m: Vector2::zeros(),
             y_c_filter: Vector2::zeros(),
         };
+        let mut x = vec![0.0; VisualState::DIM + extra];
+        x[..VisualState::DIM].copy_from_slice(&v.to_array());
         Self {
             servo,
             desired,
@@ -348,6 +420,20 @@ impl VisualCore {
             start_at_measurement: false,
             last_reference: None,
         }
+    }
+
+    /// The names of the core's states and then `extra`, for [`Controller::state_names`].
+    pub fn state_names(&self, extra: Vec<String>) -> Vec<String> {
+        let mut names: Vec<String> = VisualState::NAMES.iter().map(|n| n.to_string()).collect();
+        names.extend(extra);
+        names
+    }
+
+    /// Replaces the whole state (see [`Controller::set_state`]).
+    pub fn set_state(&mut self, x: &[f64]) -> Result<(), ControllerError> {
+        check_state_length("state", self.x.len(), x.len())?;
+        self.x.copy_from_slice(x);
+        Ok(())
     }
 
     /// Checks a reading and folds its frame into the held image point; returns the image
@@ -369,12 +455,13 @@ impl VisualCore {
         } else {
             self.desired.initial_state(m.t)
         };
-        self.x = ControllerState {
+        let v = VisualState {
             ystar_c: ystar,
             ii: self.servo.initial_state(&f.y_c, &ystar),
             y_m: *y,
             y_c_filter: f.y_c,
         };
+        self.x[..VisualState::DIM].copy_from_slice(&v.to_array());
         self.y_c = Some(f.y_c);
         self.previous = Some(*m);
         self.last_reference = None;
@@ -389,7 +476,7 @@ impl VisualCore {
     pub fn servo_input(
         &self,
         t: f64,
-        x: &ControllerState,
+        x: &VisualState,
         y_c: &Vector2<f64>,
     ) -> (ServoInput, DesiredSample) {
         self.servo_input_at(&self.desired.reference_at(t), x, y_c)
@@ -399,7 +486,7 @@ impl VisualCore {
     fn servo_input_at(
         &self,
         reference: &ReferenceAt,
-        x: &ControllerState,
+        x: &VisualState,
         y_c: &Vector2<f64>,
     ) -> (ServoInput, DesiredSample) {
         let d = self.desired.sample(reference, &x.ystar_c);
@@ -418,10 +505,10 @@ impl VisualCore {
     pub fn derivatives(
         &self,
         t: f64,
-        x: &ControllerState,
+        x: &VisualState,
         y_c: &Vector2<f64>,
         lambda: Option<f64>,
-    ) -> ControllerState {
+    ) -> VisualState {
         self.derivatives_at(&self.desired.reference_at(t), x, y_c, lambda)
     }
 
@@ -429,10 +516,10 @@ impl VisualCore {
     fn derivatives_at(
         &self,
         reference: &ReferenceAt,
-        x: &ControllerState,
+        x: &VisualState,
         y_c: &Vector2<f64>,
         lambda: Option<f64>,
-    ) -> ControllerState {
+    ) -> VisualState {
         let (input, d) = self.servo_input_at(reference, x, y_c);
         let ii = self.servo.derivatives(&x.ii, &input);
         let y_m = match lambda {
@@ -443,7 +530,7 @@ impl VisualCore {
             ImageVelocity::Frames { cutoff } => (y_c - x.y_c_filter) * cutoff,
             _ => Vector2::zeros(),
         };
-        ControllerState {
+        VisualState {
             ystar_c: d.y_dot,
             ii,
             y_m,
@@ -454,19 +541,19 @@ impl VisualCore {
     /// The states this core neither moves nor reads: theta-hat's bias parameters without bias
     /// columns, y_m without a reference model (`lambda` None), the image-velocity filter
     /// unless [`ImageVelocity::Frames`] feeds it (see [`VisualCore::derivatives`]).
-    pub fn unused_states(&self, lambda: Option<f64>) -> [bool; ControllerState::DIM] {
-        let mut unused = [false; ControllerState::DIM];
+    pub fn unused_states(&self, lambda: Option<f64>) -> [bool; VisualState::DIM] {
+        let mut unused = [false; VisualState::DIM];
         if self.servo.n_params() == 4 {
-            unused[ControllerState::THETA_BIAS] = true;
-            unused[ControllerState::THETA_BIAS + 1] = true;
+            unused[VisualState::THETA_BIAS] = true;
+            unused[VisualState::THETA_BIAS + 1] = true;
         }
         if lambda.is_none() {
-            unused[ControllerState::Y_M] = true;
-            unused[ControllerState::Y_M + 1] = true;
+            unused[VisualState::Y_M] = true;
+            unused[VisualState::Y_M + 1] = true;
         }
         if !matches!(self.image_velocity, ImageVelocity::Frames { .. }) {
-            unused[ControllerState::FILTER] = true;
-            unused[ControllerState::FILTER + 1] = true;
+            unused[VisualState::FILTER] = true;
+            unused[VisualState::FILTER + 1] = true;
         }
         unused
     }
@@ -515,7 +602,8 @@ impl VisualCore {
             }
             let n = substeps as usize;
             let h = dt / n as f64;
-            let mut x = self.x.to_array();
+            let mut x = [0.0; VisualState::DIM];
+            x.copy_from_slice(&self.x[..VisualState::DIM]);
             // The reference once per distinct time: a step's midpoint serves two stages, its
             // end the next step's start (and the next tick's, through `last_reference`) when
             // the two times are equal to the bit, as they are unless rounding splits them.
@@ -527,7 +615,7 @@ impl VisualCore {
                 if cached.t != t {
                     cached = self.desired.reference_at(t);
                 }
-                let x = ControllerState::from_slice(x);
+                let x = VisualState::from_slice(x);
                 let d = self.derivatives_at(&cached, &x, &y_held, lambda);
                 dx.copy_from_slice(&d.to_array());
                 Ok(())
@@ -535,7 +623,7 @@ impl VisualCore {
             for k in 0..n {
                 rk4_step(prev.t + k as f64 * h, &mut x, h, &mut f)?;
             }
-            self.x = ControllerState::from_slice(&x);
+            self.x[..VisualState::DIM].copy_from_slice(&x);
             self.last_reference = Some(cached);
         }
         if let (Some(f), ImageVelocity::Frames { cutoff }) = (m.frame, self.image_velocity) {

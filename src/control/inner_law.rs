@@ -32,17 +32,67 @@ pub struct TaskTerms {
 }
 
 /// The inner law of the cascade (see the module docs).
+///
+/// A law may have continuous states of its own (an adaptive law's parameter estimates): it
+/// declares how many ([`InnerLaw::n_states`]), their names, their value at `reset`, their
+/// derivatives (the continuous form) and their discrete update over a period. The cascade
+/// stacks them after its own states ([`super::VisualState`]) in its state vector, so the
+/// loop integrates them with the rest. The sliding-mode law has none.
 pub trait InnerLaw: Send + std::fmt::Debug {
     /// The terms of the task state the law reads.
     fn task_terms(&self) -> TaskTerms;
-    /// F at nominal task state `st` for the motion `sl` of (28); `period` is the sampling
-    /// period in the discrete update (`None` in the continuous form).
+    /// F at the law's state `x` ([`InnerLaw::n_states`] numbers), nominal task state `st`,
+    /// for the motion `sl` of (28); `period` is the sampling period in the discrete update
+    /// (`None` in the continuous form).
     fn force(
-        &self,
+        &mut self,
+        x: &[f64],
         st: &TaskState,
         sl: &SlidingVariables,
         period: Option<f64>,
     ) -> Result<InnerForce, ControllerError>;
+    /// The number of continuous states of the law's own (0 by default).
+    fn n_states(&self) -> usize {
+        0
+    }
+    /// Their names, in order ([`InnerLaw::n_states`] of them).
+    fn state_names(&self) -> Vec<String> {
+        Vec::new()
+    }
+    /// Their value at the cascade's `reset`, into `x`.
+    fn initial_state(&self, _x: &mut [f64]) {}
+    /// Their derivatives at state `x`, task state `st` and motion `sl`, into `dx`.
+    fn derivatives(
+        &mut self,
+        _x: &[f64],
+        _st: &TaskState,
+        _sl: &SlidingVariables,
+        _dx: &mut [f64],
+    ) -> Result<(), ControllerError> {
+        Ok(())
+    }
+    /// The discrete update over a gap `dt` to a reading whose task state is `st` and motion
+    /// `sl`, before the force of that reading is computed: by default one explicit Euler step
+    /// with the derivatives at the old state and the new reading, x += dt dx/dt (`dx` is
+    /// scratch of the same length).
+    fn update(
+        &mut self,
+        x: &mut [f64],
+        st: &TaskState,
+        sl: &SlidingVariables,
+        dt: f64,
+        dx: &mut [f64],
+    ) -> Result<(), ControllerError> {
+        self.derivatives(x, st, sl, dx)?;
+        for (xi, di) in x.iter_mut().zip(dx.iter()) {
+            *xi += dt * di;
+        }
+        Ok(())
+    }
+    /// Which of its states the law neither moves nor reads (by default none).
+    fn unused_states(&self) -> Vec<bool> {
+        vec![false; self.n_states()]
+    }
     /// The gain K_D of the law's linear part, and its boundary-layer width epsilon, if it has
     /// them (for the stability checks of a sampled loop).
     fn robust_law(&self) -> Option<&RobustLaw> {
@@ -77,7 +127,8 @@ impl InnerLaw for SlidingModeLaw {
     }
 
     fn force(
-        &self,
+        &mut self,
+        _x: &[f64],
         st: &TaskState,
         sl: &SlidingVariables,
         period: Option<f64>,

@@ -5,7 +5,7 @@
 use nalgebra::Vector2;
 
 use super::controller::{
-    Controller, ControllerError, ControllerState, Desired, Diagnostics, VisualCore,
+    check_state_length, Controller, ControllerError, Desired, Diagnostics, VisualCore, VisualState,
 };
 use super::error::{positive, ControlError};
 use super::ii_servo::{Form, IiOptions, IiServo};
@@ -98,7 +98,7 @@ impl KinematicController {
         Ok(Self {
             task,
             ws,
-            core: VisualCore::new(servo, desired, ImageVelocity::Model),
+            core: VisualCore::new(servo, desired, ImageVelocity::Model, 0),
             velocity_limit: o.velocity_limit,
             unit,
             constant_jacobian: o.constant_jacobian,
@@ -138,10 +138,11 @@ impl KinematicController {
 
     fn law_at(
         &mut self,
-        x: &ControllerState,
+        x: &[f64],
         m: &Measurement,
         y_c: &Vector2<f64>,
     ) -> Result<Command, ControllerError> {
+        let x = &VisualState::from_slice(x);
         let (input, d) = self.core.servo_input(m.t, x, y_c);
         let v = self.core.servo.output(&x.ii, &input);
         let st = self.task.evaluate_kinematics(&mut self.ws, &m.q, &m.qd)?;
@@ -181,28 +182,46 @@ impl Controller for KinematicController {
 
     fn update(&mut self, m: &Measurement) -> Result<Command, ControllerError> {
         let y_c = self.core.advance(m, None)?;
-        let x = self.core.x;
-        super::controller::finite_command(self.law_at(&x, m, &y_c)?)
+        let x = std::mem::take(&mut self.core.x);
+        let c = self.law_at(&x, m, &y_c);
+        self.core.x = x;
+        super::controller::finite_command(c?)
     }
 
-    fn state(&self) -> &ControllerState {
+    fn n_states(&self) -> usize {
+        VisualState::DIM
+    }
+
+    fn state_names(&self) -> Vec<String> {
+        self.core.state_names(Vec::new())
+    }
+
+    fn state(&self) -> &[f64] {
         &self.core.x
     }
 
-    fn set_state(&mut self, x: ControllerState) {
-        self.core.x = x;
+    fn set_state(&mut self, x: &[f64]) -> Result<(), ControllerError> {
+        self.core.set_state(x)
     }
 
     fn derivatives(
         &mut self,
-        x: &ControllerState,
+        x: &[f64],
         m: &Measurement,
-    ) -> Result<ControllerState, ControllerError> {
+        dx: &mut [f64],
+    ) -> Result<(), ControllerError> {
+        check_state_length("state", VisualState::DIM, x.len())?;
+        check_state_length("derivative", VisualState::DIM, dx.len())?;
         let y_c = self.core.take_frame(m)?;
-        Ok(self.core.derivatives(m.t, x, &y_c, None))
+        let d = self
+            .core
+            .derivatives(m.t, &VisualState::from_slice(x), &y_c, None);
+        dx.copy_from_slice(&d.to_array());
+        Ok(())
     }
 
-    fn output(&mut self, x: &ControllerState, m: &Measurement) -> Result<Command, ControllerError> {
+    fn output(&mut self, x: &[f64], m: &Measurement) -> Result<Command, ControllerError> {
+        check_state_length("state", VisualState::DIM, x.len())?;
         let y_c = self.core.take_frame(m)?;
         self.law_at(x, m, &y_c)
     }
@@ -219,8 +238,8 @@ impl Controller for KinematicController {
         &self.task
     }
 
-    fn unused_states(&self) -> [bool; ControllerState::DIM] {
-        self.core.unused_states(None)
+    fn unused_states(&self) -> Vec<bool> {
+        self.core.unused_states(None).to_vec()
     }
 
     fn visual_servo(&self) -> Option<&IiServo> {

@@ -82,8 +82,8 @@ pub use certificate::{
     BWeights, Certificate, CertificateError, CertificateOptions, CrossTerm, GridWorst,
 };
 pub use controller::{
-    update_substeps, BoxedController, Controller, ControllerError, ControllerState, Desired,
-    Diagnostics, SlidingCoordinates, MAX_UPDATE_SUBSTEPS,
+    check_state_length, update_substeps, BoxedController, Controller, ControllerError, Desired,
+    Diagnostics, SlidingCoordinates, VisualState, MAX_UPDATE_SUBSTEPS,
 };
 pub use error::ControlError;
 pub use ii_servo::{

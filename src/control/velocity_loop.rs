@@ -5,7 +5,7 @@
 
 use nalgebra::{Matrix2, Vector2};
 
-use super::controller::{Controller, ControllerError, ControllerState, Diagnostics};
+use super::controller::{Controller, ControllerError, Diagnostics};
 use super::error::{positive, ControlError};
 use super::kinematic::KinematicController;
 use super::measurement::{Command, Measurement};
@@ -88,23 +88,32 @@ impl Controller for VelocityLoop {
         super::controller::finite_command(self.torques(c, m)?)
     }
 
-    fn state(&self) -> &ControllerState {
+    fn n_states(&self) -> usize {
+        self.inner.n_states()
+    }
+
+    fn state_names(&self) -> Vec<String> {
+        self.inner.state_names()
+    }
+
+    fn state(&self) -> &[f64] {
         self.inner.state()
     }
 
-    fn set_state(&mut self, x: ControllerState) {
+    fn set_state(&mut self, x: &[f64]) -> Result<(), ControllerError> {
         self.inner.set_state(x)
     }
 
     fn derivatives(
         &mut self,
-        x: &ControllerState,
+        x: &[f64],
         m: &Measurement,
-    ) -> Result<ControllerState, ControllerError> {
-        self.inner.derivatives(x, m)
+        dx: &mut [f64],
+    ) -> Result<(), ControllerError> {
+        self.inner.derivatives(x, m, dx)
     }
 
-    fn output(&mut self, x: &ControllerState, m: &Measurement) -> Result<Command, ControllerError> {
+    fn output(&mut self, x: &[f64], m: &Measurement) -> Result<Command, ControllerError> {
         let c = self.inner.output(x, m)?;
         self.torques(c, m)
     }
@@ -121,7 +130,7 @@ impl Controller for VelocityLoop {
         self.inner.task()
     }
 
-    fn unused_states(&self) -> [bool; ControllerState::DIM] {
+    fn unused_states(&self) -> Vec<bool> {
         self.inner.unused_states()
     }
 

@@ -7,7 +7,7 @@ use nalgebra::{Matrix2, Vector2};
 
 use super::closed_loop::{
     CachedReference, CameraSensor, ClosedLoop, EndStop, LoopState, ModelFiles, Reference,
-    UrdfPlant, CONTROLLER, STATE_DIM,
+    UrdfPlant, CONTROLLER,
 };
 use super::scenario::{
     invalid, Anchor, DesiredStart, ImageVelocityChoice, NominalChoice, PositionLimits,
@@ -17,7 +17,7 @@ use super::sensor::{stages, FrameClock};
 use crate::control::{
     condition15_min_eig, BoxedController, CascadeController, CascadeOptions, Desired,
     DesiredTrajectory, Ellipse, Form, IiOptions, IiServo, ImageVelocity, KinematicController,
-    KinematicOptions, PaperReference, RobustLaw, Smoothing, VelocityLoop,
+    KinematicOptions, PaperReference, RobustLaw, Smoothing, VelocityLoop, VisualState,
 };
 use crate::task::{
     derive_bounds, BoundsSampling, DerivedBoundsOptions, NominalLaw, NormBounds, PlanarTask,
@@ -687,7 +687,7 @@ impl ClosedLoop {
     /// The initial state of design.md: the controller reset on the first reading (y*_c(0) =
     /// r(0); filters at the steady state of their inputs; y_m(0) = y(0); theta-hat(0)), with
     /// the scenario's `[initial]` overrides.
-    pub fn initial_state(&mut self, s: &Scenario) -> Result<[f64; STATE_DIM], ScenarioError> {
+    pub fn initial_state(&mut self, s: &Scenario) -> Result<Vec<f64>, ScenarioError> {
         let q0 = self.start_configuration(s)?;
         self.warn_if_near_singular(s, &q0)?;
         self.check_plant_inertia(s, &q0)?;
@@ -713,38 +713,21 @@ impl ClosedLoop {
                 ));
             }
         }
-        let x = LoopState {
-            q: q0,
-            qd: qd0,
-            controller: *self.controller.state(),
-        }
-        .to_array();
+        let mut x = vec![0.0; self.dim()];
+        LoopState { q: q0, qd: qd0 }.write_to(&mut x);
+        x[CONTROLLER..].copy_from_slice(self.controller.state());
         let m = self
             .live_measure(0.0, &x)
             .map_err(|e| model_error("robot.q0", e))?;
         let ctrl = &mut self.controller;
         ctrl.reset(&m).map_err(|e| model_error("robot.q0", e))?;
-        let mut c = *ctrl.state();
-        if let Some(v) = s.initial.ystar_c {
-            c.ystar_c = Vector2::from(v);
-        }
-        if let Some(v) = s.initial.y_cf {
-            c.ii.y_cf = Vector2::from(v);
-        }
-        if let Some(v) = s.initial.ystar_cf {
-            c.ii.ystar_cf = Vector2::from(v);
-        }
-        if let Some(v) = s.initial.y_m {
-            c.y_m = Vector2::from(v);
-        }
-        ctrl.set_state(c);
-        let x0 = LoopState {
-            controller: c,
-            ..LoopState::from_slice(&x)
-        }
-        .to_array();
-        self.check_first_command(&x0)?;
-        Ok(x0)
+        x[CONTROLLER..].copy_from_slice(ctrl.state());
+        initial_overrides(s, &mut x[CONTROLLER..])?;
+        self.controller
+            .set_state(&x[CONTROLLER..])
+            .map_err(|e| model_error("initial", e))?;
+        self.check_first_command(&x)?;
+        Ok(x)
     }
 
     /// Refuses a start whose first command is not finite although every input is: finite
@@ -783,9 +766,40 @@ impl ClosedLoop {
     /// States nothing depends on and that never change in this loop (for the integrator's
     /// Jacobian): the controller's unused states, as it declares them
     /// ([`crate::control::Controller::unused_states`]).
-    pub fn frozen_states(&self) -> [bool; STATE_DIM] {
-        let mut frozen = [false; STATE_DIM];
-        frozen[CONTROLLER..].copy_from_slice(&self.controller.unused_states());
+    pub fn frozen_states(&self) -> Vec<bool> {
+        let mut frozen = vec![false; CONTROLLER];
+        frozen.extend(self.controller.unused_states());
         frozen
     }
+}
+
+/// The scenario's `[initial]` overrides of the controller's state `c` (its I&I core's y*_c,
+/// y_cf, y*_cf and y_m, the first [`VisualState::DIM`] numbers).
+fn initial_overrides(s: &Scenario, c: &mut [f64]) -> Result<(), ScenarioError> {
+    let i = &s.initial;
+    let any = i.ystar_c.is_some() || i.y_cf.is_some() || i.ystar_cf.is_some() || i.y_m.is_some();
+    if !any {
+        return Ok(());
+    }
+    if c.len() < VisualState::DIM {
+        return Err(invalid(
+            "initial",
+            "the controller has no I&I state to set (y*_c, y_cf, y*_cf, y_m)",
+        ));
+    }
+    let mut v = VisualState::from_slice(c);
+    if let Some(x) = i.ystar_c {
+        v.ystar_c = Vector2::from(x);
+    }
+    if let Some(x) = i.y_cf {
+        v.ii.y_cf = Vector2::from(x);
+    }
+    if let Some(x) = i.ystar_cf {
+        v.ii.ystar_cf = Vector2::from(x);
+    }
+    if let Some(x) = i.y_m {
+        v.y_m = Vector2::from(x);
+    }
+    c[..VisualState::DIM].copy_from_slice(&v.to_array());
+    Ok(())
 }

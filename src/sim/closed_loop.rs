@@ -5,8 +5,10 @@
 //! its chain of stages, and optionally a perfect image-velocity sensor) and a controller object
 //! of [`crate::control`] that sees only [`Measurement`]s.
 //!
-//! State layout (`STATE_DIM` numbers): `q` (2), `qd` (2), then the controller's
-//! [`ControllerState`] (16: y*_c, y_cf, y*_cf, theta-hat (6), y_m, the image-velocity filter).
+//! State layout ([`ClosedLoop::dim`] numbers): `q` (2), `qd` (2), then the controller's
+//! state vector of the length it declares ([`crate::control::Controller::n_states`]). An
+//! integrator may hold the state in a longer array (a fixed capacity): the numbers after
+//! [`ClosedLoop::dim`] are padding, never read, with zero derivatives.
 
 use nalgebra::Vector2;
 
@@ -15,46 +17,38 @@ use super::plant::BoxedPlant;
 pub use super::plant::{EndStop, UrdfPlant};
 pub use super::sensor::CameraSensor;
 use crate::control::{
-    BoxedController, CascadeController, Command, ControllerState, Ellipse, Measurement,
-    PaperReference, ReferenceSignal, SlidingCoordinates,
+    BoxedController, CascadeController, Command, Ellipse, Measurement, PaperReference,
+    ReferenceSignal, SlidingCoordinates,
 };
 use crate::task::PlanarTask;
 
-pub const STATE_DIM: usize = 4 + ControllerState::DIM;
 const Q: usize = 0;
 const QD: usize = 2;
 /// Where the controller's state starts in the loop's state.
 pub const CONTROLLER: usize = 4;
-/// The two bias parameters of theta-hat (constant without bias columns).
-pub const THETA_BIAS: usize = CONTROLLER + ControllerState::THETA_BIAS;
 
-/// The loop's state with names: the plant's joint angles and velocities (the sliding variable s
-/// in place of qd in sliding coordinates) and the controller's state. The integrators see it as
-/// one array ([`LoopState::to_array`]); only this module knows the layout.
+/// The plant's part of the loop's state with names: the joint angles and velocities (the
+/// sliding variable s in place of qd in sliding coordinates). The controller's part follows
+/// at [`CONTROLLER`]; only this module knows the layout.
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct LoopState {
     pub q: Vector2<f64>,
     pub qd: Vector2<f64>,
-    pub controller: ControllerState,
 }
 
 impl LoopState {
-    /// [q; qd; controller].
-    pub fn to_array(&self) -> [f64; STATE_DIM] {
-        let mut x = [0.0; STATE_DIM];
-        put(&mut x, Q, &self.q);
-        put(&mut x, QD, &self.qd);
-        x[CONTROLLER..].copy_from_slice(&self.controller.to_array());
-        x
-    }
-
-    /// Inverse of [`LoopState::to_array`].
+    /// The plant's part of the loop state `x`.
     pub fn from_slice(x: &[f64]) -> Self {
         Self {
             q: get(x, Q),
             qd: get(x, QD),
-            controller: ControllerState::from_slice(&x[CONTROLLER..]),
         }
+    }
+
+    /// Writes q and qd into the loop state `x` (the controller's part is left as it is).
+    pub fn write_to(&self, x: &mut [f64]) {
+        put(x, Q, &self.q);
+        put(x, QD, &self.qd);
     }
 }
 
@@ -164,6 +158,8 @@ pub struct ClosedLoop {
     /// Whether any command since [`ClosedLoop::take_saturated_since`] was last called was:
     /// the test that leaves sliding coordinates sees every evaluation, so the count must too.
     saturated_since: bool,
+    /// The joint-coordinate state of an evaluation in sliding coordinates (sized once).
+    scratch: Vec<f64>,
 }
 
 impl ClosedLoop {
@@ -182,7 +178,18 @@ impl ClosedLoop {
             last_measurement: None,
             last_saturated: false,
             saturated_since: false,
+            scratch: Vec::new(),
         }
+    }
+
+    /// The number of states of the loop: q, qd and the controller's declared states.
+    pub fn dim(&self) -> usize {
+        CONTROLLER + self.controller.n_states()
+    }
+
+    /// The controller's part of the loop state `x` (padding after it excluded).
+    fn controller_part<'a>(&self, x: &'a [f64]) -> &'a [f64] {
+        &x[CONTROLLER..self.dim()]
     }
 
     /// Whether a command evaluated since the last call saturated (and clears it).
@@ -239,16 +246,19 @@ impl ClosedLoop {
     }
 
     /// dx/dt at `(t, x)` in continuous time: the controller sees the live measurement.
+    /// `x` and `dx` hold at least [`ClosedLoop::dim`] numbers; the padding after them gets
+    /// zero derivatives.
     pub fn derivatives(&mut self, t: f64, x: &[f64], dx: &mut [f64]) -> Result<(), LoopError> {
         let m = self.measure(t, x)?;
-        let c = ControllerState::from_slice(&x[CONTROLLER..]);
+        let n = self.dim();
+        let c = &x[CONTROLLER..n];
         let ctrl = &mut self.controller;
-        let command = ctrl.output(&c, &m)?;
-        let dc = ctrl.derivatives(&c, &m)?;
+        let command = ctrl.output(c, &m)?;
+        ctrl.derivatives(c, &m, &mut dx[CONTROLLER..n])?;
         let saturated = ctrl.diagnostics().saturated;
         self.last_saturated = self.plant.derivatives(x, &command, dx)? || saturated;
         self.saturated_since |= self.last_saturated;
-        dx[CONTROLLER..].copy_from_slice(&dc.to_array());
+        dx[n..].fill(0.0);
         self.last_measurement = Some(m);
         Ok(())
     }
@@ -273,31 +283,31 @@ impl ClosedLoop {
     /// epsilon F / rho (1e-7 here against joint velocities of order 1), and the torque is rho /
     /// epsilon times it. A tolerance on qd cannot see an error in s that is the whole torque; a
     /// tolerance on s can, and the error of the slow motion stays measured by q and the filters.
-    pub fn to_sliding(&mut self, t: f64, x: &[f64]) -> Result<[f64; STATE_DIM], LoopError> {
+    /// `z` (as long as `x`) receives the state in sliding coordinates.
+    pub fn to_sliding(&mut self, t: f64, x: &[f64], z: &mut [f64]) -> Result<(), LoopError> {
         let m = self.measure(t, x)?;
-        let c = ControllerState::from_slice(&x[CONTROLLER..]);
-        let s = self.sliding()?.sliding_variable(&c, &m)?;
-        let mut z = [0.0; STATE_DIM];
+        let n = self.dim();
+        let s = self.sliding()?.sliding_variable(&x[CONTROLLER..n], &m)?;
         z.copy_from_slice(x);
-        put(&mut z, QD, &s);
-        Ok(z)
+        put(z, QD, &s);
+        Ok(())
     }
 
-    /// The state from sliding coordinates: qd = J^-1 (s - lambda y + v_r).
-    pub fn from_sliding(&mut self, t: f64, z: &[f64]) -> Result<[f64; STATE_DIM], LoopError> {
+    /// The state from sliding coordinates: qd = J^-1 (s - lambda y + v_r), into `x` (as long
+    /// as `z`).
+    pub fn from_sliding(&mut self, t: f64, z: &[f64], x: &mut [f64]) -> Result<(), LoopError> {
         if !z.iter().all(|v| v.is_finite()) {
             return Err(LoopError::NonFinite);
         }
         let q = get(z, Q);
         let y_c = self.true_image(z)?;
-        let c = ControllerState::from_slice(&z[CONTROLLER..]);
+        let n = self.dim();
         let qd = self
             .sliding()?
-            .joint_velocity_for(&c, t, &q, &y_c, &get(z, QD))?;
-        let mut x = [0.0; STATE_DIM];
+            .joint_velocity_for(&z[CONTROLLER..n], t, &q, &y_c, &get(z, QD))?;
         x.copy_from_slice(z);
-        put(&mut x, QD, &qd);
-        Ok(x)
+        put(x, QD, &qd);
+        Ok(())
     }
 
     /// dz/dt in sliding coordinates: that of the state, with ds/dt = J qdd + dJ/dt qd +
@@ -311,17 +321,36 @@ impl ClosedLoop {
         dz: &mut [f64],
         leave_on_saturation: bool,
     ) -> Result<(), LoopError> {
-        let x = self.from_sliding(t, z)?;
-        self.derivatives(t, &x, dz)?;
+        // The scratch leaves the loop for the borrow and comes back (sized at the first call).
+        let mut x = std::mem::take(&mut self.scratch);
+        x.resize(z.len(), 0.0);
+        let r = self.sliding_derivatives_at(t, z, &mut x, dz, leave_on_saturation);
+        self.scratch = x;
+        r
+    }
+
+    /// [`ClosedLoop::sliding_derivatives`] with `x` the joint-coordinate state's room.
+    fn sliding_derivatives_at(
+        &mut self,
+        t: f64,
+        z: &[f64],
+        x: &mut [f64],
+        dz: &mut [f64],
+        leave_on_saturation: bool,
+    ) -> Result<(), LoopError> {
+        self.from_sliding(t, z, x)?;
+        self.derivatives(t, x, dz)?;
         if leave_on_saturation && self.last_saturated {
             return Err(LoopError::SaturatedInSlidingCoordinates);
         }
-        let m = self.last_measurement.expect("set by derivatives");
+        let m = self.last_measurement.ok_or(LoopError::NonFinite)?;
         let (_, yd) = self.plant.end_effector(&m.q, &m.qd)?;
         let y_c_dot = self.sensor.camera.project_velocity(&yd);
-        let c = ControllerState::from_slice(&x[CONTROLLER..]);
+        let n = self.dim();
         let qdd = get(dz, QD);
-        let s_dot = self.sliding()?.sliding_rate(&c, &m, &qdd, &y_c_dot)?;
+        let s_dot = self
+            .sliding()?
+            .sliding_rate(&x[CONTROLLER..n], &m, &qdd, &y_c_dot)?;
         put(dz, QD, &s_dot);
         Ok(())
     }
@@ -330,8 +359,8 @@ impl ClosedLoop {
     /// output there).
     pub fn signals(&mut self, t: f64, x: &[f64]) -> Result<Signals, LoopError> {
         let m = self.measure(t, x)?;
-        let c = ControllerState::from_slice(&x[CONTROLLER..]);
-        let command = self.controller.output(&c, &m)?;
+        let c = self.controller_part(x);
+        let command = self.controller.output(c, &m)?;
         let (_, saturated) = self.plant.applied(&command, &m.qd);
         self.record_signals(x, &command, saturated)
     }

@@ -53,6 +53,10 @@ pub enum LoopError {
     /// was given a plant of another kind.
     #[error("this driver needs the scenario's URDF plant, not a plant of another kind")]
     NotUrdfPlant,
+    /// The controller declares more states than the continuous loop's largest capacity holds
+    /// (`drive::continuous::CAPACITIES`).
+    #[error("the loop has {n} states (q, qd and the controller's declared states), more than the {max} the continuous driver integrates: use sim.mode = \"sampled\"")]
+    TooManyStates { n: usize, max: usize },
     /// A fixed step past the explicit law's stability bound: the numbers no longer follow the
     /// loop's solution, even where they stay bounded (see `drive::stiffness`).
     #[error("{0}")]

@@ -124,7 +124,7 @@ pub struct Point {
     /// True image point and velocity.
     pub y_c: Vector2<f64>,
     pub y_c_dot: Vector2<f64>,
-    pub ctrl: ControllerState,
+    pub ctrl: VisualState,
     pub s_f: Vector2<f64>,
     pub input: ServoInput,
     pub v_r: Vector2<f64>,
@@ -171,7 +171,7 @@ struct LawOut {
     rho: f64,
     force: Vector2<f64>,
     tau: Vector2<f64>,
-    dc: ControllerState,
+    dc: VisualState,
 }
 
 pub struct Rig {
@@ -285,15 +285,15 @@ impl Rig {
         let y_c = self.camera.project(&st.y);
         let m = Measurement::joints(0.0, q0, Vector2::zeros()).with_frame(y_c, 0.0);
         self.ctrl.reset(&m).unwrap();
-        let mut c = *self.ctrl.state();
+        let mut c = VisualState::from_slice(self.ctrl.state());
         if self.config.on_trajectory {
             c.ystar_c = ystar0;
             c.ii.ystar_cf = ystar0 / self.lambda_f();
-            self.ctrl.set_state(c);
+            self.ctrl.set_state(&c.to_array()).unwrap();
         }
         let qd0 = self
             .ctrl
-            .joint_velocity_for(&c, 0.0, &q0, &y_c, &self.config.s0)
+            .joint_velocity_for(&c.to_array(), 0.0, &q0, &y_c, &self.config.s0)
             .unwrap();
         let mut x = X::zeros();
         x.fixed_rows_mut::<2>(Q).copy_from(&q0);
@@ -359,7 +359,7 @@ impl Rig {
     /// The cascade's composition from the building blocks, with the perturbation applied.
     fn copy(
         &mut self,
-        c: &ControllerState,
+        c: &VisualState,
         input: &ServoInput,
         rates: &ServoInputRates,
         ystar_c_dot: &Vector2<f64>,
@@ -393,7 +393,7 @@ impl Rig {
             rho,
             force,
             tau: st.force_to_torque(&force),
-            dc: ControllerState {
+            dc: VisualState {
                 ystar_c: *ystar_c_dot,
                 ii: dii,
                 y_m: self.reference_model.derivative(&c.y_m, &v_r),
@@ -409,7 +409,7 @@ impl Rig {
             return Err("non-finite state".into());
         }
         let (q, qd) = (get(x, Q), get(x, QD));
-        let c = ControllerState::from_slice(&x.as_slice()[CTRL..CTRL + 16]);
+        let c = VisualState::from_slice(&x.as_slice()[CTRL..CTRL + 16]);
         let s_f = get(x, SF);
         let st = self
             .plant
@@ -433,8 +433,11 @@ impl Rig {
                 let m = Measurement::joints(t, q, qd)
                     .with_frame(y_c, t)
                     .with_image_velocity(y_c_dot);
-                let cmd = self.ctrl.output(&c, &m).map_err(err)?;
-                let dc = self.ctrl.derivatives(&c, &m).map_err(err)?;
+                let ca = c.to_array();
+                let cmd = self.ctrl.output(&ca, &m).map_err(err)?;
+                let mut dca = [0.0; VisualState::DIM];
+                self.ctrl.derivatives(&ca, &m, &mut dca).map_err(err)?;
+                let dc = VisualState::from_slice(&dca);
                 let dg = *self.ctrl.diagnostics();
                 LawOut {
                     v_r: dg.v,

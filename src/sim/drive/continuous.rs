@@ -13,38 +13,53 @@
 
 use super::super::log::{row, CoordinateSwitch, Coordinates, RunControl, RunLog};
 
-use super::super::closed_loop::{ClosedLoop, LoopError, LoopState, STATE_DIM};
+use super::super::closed_loop::{ClosedLoop, LoopError, LoopState};
 use super::super::scenario::{CoordinatesChoice, Scenario, SimSection};
 use super::stiffness::{unstable_step, FixedStep, RK4_REAL_STABILITY};
 use crate::ode::{Integrator, IntegratorKind, Method, Stats, Tolerances};
 
-/// The continuous integration of one run.
-pub struct Continuous {
+/// The capacities the continuous loop is integrated at (the ODE methods are fixed-size): the
+/// loop's state ([`ClosedLoop::dim`] numbers) goes into the smallest that holds it, the rest
+/// padding declared frozen (RODAS4's Jacobian skips it; its derivatives are zero). 20 is the
+/// I&I controllers' 4 + 16 exactly, so their arithmetic is that of a loop of their size; the
+/// larger ones hold laws with states of their own (an adaptive law's estimates). The error
+/// norms of the adaptive methods are RMS over the capacity, so at a padded capacity the
+/// tolerances are looser by sqrt(capacity / dim) than at the loop's own size.
+pub const CAPACITIES: [usize; 3] = [20, 40, 84];
+
+/// The continuous integration of one run, at capacity `N` (see [`CAPACITIES`]).
+pub struct Continuous<const N: usize> {
     kind: IntegratorKind,
     tol: Tolerances,
     rk4_step: f64,
-    frozen: [bool; STATE_DIM],
-    method: Method<STATE_DIM>,
+    frozen: [bool; N],
+    method: Method<N>,
     pub coordinates: Coordinates,
     /// Whether leaving sliding coordinates is allowed ("auto").
     fall_back: bool,
     pub switch: Option<CoordinateSwitch>,
     t: f64,
-    z: [f64; STATE_DIM],
+    z: [f64; N],
     /// Counters of the integrators already discarded.
     done: Stats,
 }
 
-impl Continuous {
+/// Where a continuous run ended up integrating, for the summary.
+pub struct RunCoordinates {
+    pub coordinates: Coordinates,
+    pub switch: Option<CoordinateSwitch>,
+}
+
+impl<const N: usize> Continuous<N> {
     /// Starts at `(t, x)` with the scenario's integrator (`sim.integrator`) in its coordinates
     /// (`sim.coordinates`); sliding coordinates apply to the cascade only. `frozen` marks
     /// states that nothing reads and that never change.
     pub fn new(
         lp: &mut ClosedLoop,
         sim: &SimSection,
-        frozen: [bool; STATE_DIM],
+        frozen: [bool; N],
         t: f64,
-        x: &[f64; STATE_DIM],
+        x: &[f64; N],
     ) -> Result<Self, LoopError> {
         let tol = Tolerances {
             rtol: sim.rtol,
@@ -81,18 +96,13 @@ impl Continuous {
     }
 
     /// A fresh integrator at `(t, x)` in the current coordinates.
-    fn restart(
-        &mut self,
-        lp: &mut ClosedLoop,
-        t: f64,
-        x: &[f64; STATE_DIM],
-    ) -> Result<(), LoopError> {
+    fn restart(&mut self, lp: &mut ClosedLoop, t: f64, x: &[f64; N]) -> Result<(), LoopError> {
         self.done.merge(&self.method.stats());
         self.t = t;
-        self.z = match self.coordinates {
-            Coordinates::Sliding => lp.to_sliding(t, x)?,
-            Coordinates::Joint => *x,
-        };
+        match self.coordinates {
+            Coordinates::Sliding => lp.to_sliding(t, x, &mut self.z)?,
+            Coordinates::Joint => self.z = *x,
+        }
         self.method = Method::new(
             self.kind,
             t,
@@ -128,7 +138,7 @@ impl Continuous {
         &mut self,
         lp: &mut ClosedLoop,
         t: f64,
-        x: &[f64; STATE_DIM],
+        x: &[f64; N],
         reason: String,
     ) -> Result<(), LoopError> {
         self.coordinates = Coordinates::Joint;
@@ -144,7 +154,7 @@ impl Continuous {
         lp: &mut ClosedLoop,
         t_out: f64,
         guard: &mut Guard,
-    ) -> Result<[f64; STATE_DIM], LoopError> {
+    ) -> Result<[f64; N], LoopError> {
         let sliding = self.coordinates == Coordinates::Sliding;
         let leave = self.fall_back;
         let mut f = |t: f64, z: &[f64], dz: &mut [f64]| {
@@ -159,7 +169,9 @@ impl Continuous {
         self.method.advance_to(t_out, &mut self.z, &mut f)?;
         self.t = t_out;
         if sliding {
-            lp.from_sliding(self.t, &self.z)
+            let mut x = [0.0; N];
+            lp.from_sliding(self.t, &self.z, &mut x)?;
+            Ok(x)
         } else {
             Ok(self.z)
         }
@@ -202,34 +214,68 @@ impl<'a> Guard<'a> {
 }
 
 /// The continuous driver: plant and controller integrated together (the cascade in sliding
-/// coordinates, see continuous.rs), rows at `sim.output_rate`.
+/// coordinates, see continuous.rs), rows at `sim.output_rate`; the loop's state `x0` is
+/// integrated at the smallest of the [`CAPACITIES`] that holds it.
 pub(super) fn run(
     s: &Scenario,
     lp: &mut ClosedLoop,
-    mut x: [f64; STATE_DIM],
+    x0: &[f64],
     log: &mut RunLog,
     control: &RunControl,
-) -> Option<Continuous> {
-    let np = lp.n_params();
-    let dt_out = 1.0 / s.sim.output_rate;
-    let n_out = (s.sim.duration * s.sim.output_rate).round() as usize;
-    let mut t = 0.0;
-    let record = |lp: &mut ClosedLoop, log: &mut RunLog, t: f64, x: &[f64]| match lp.signals(t, x) {
+) -> Option<RunCoordinates> {
+    let frozen = lp.frozen_states();
+    match x0.len() {
+        n if n <= CAPACITIES[0] => run_at::<20>(s, lp, x0, &frozen, log, control),
+        n if n <= CAPACITIES[1] => run_at::<40>(s, lp, x0, &frozen, log, control),
+        n if n <= CAPACITIES[2] => run_at::<84>(s, lp, x0, &frozen, log, control),
+        n => {
+            let e = LoopError::TooManyStates {
+                n,
+                max: CAPACITIES[2],
+            };
+            log.fail(&e, 0.0);
+            None
+        }
+    }
+}
+
+/// The row at output sample `(t, x)`.
+fn record_row(lp: &mut ClosedLoop, log: &mut RunLog, t: f64, x: &[f64]) {
+    match lp.signals(t, x) {
         Ok(mut sig) => {
             // A row counts a saturation at its sample or in the integration since the last row,
             // where a saturation may also have made the run leave sliding coordinates.
             sig.saturated |= lp.take_saturated_since();
             log.saturated += sig.saturated as usize;
-            log.push_checked(
-                row(t, &sig, np),
-                t,
-                &sig,
-                lp.plant.position_violation(&sig.q),
-            );
+            let limit = lp.plant.position_violation(&sig.q);
+            log.push_checked(row(t, &sig, lp.n_params()), t, &sig, limit);
         }
         Err(e) => log.fail(&e, t),
-    };
-    record(lp, log, 0.0, &x);
+    }
+}
+
+/// `x` and `frozen` in an array of capacity `N`, the padding frozen.
+fn padded<const N: usize>(x: &[f64], frozen: &[bool]) -> ([f64; N], [bool; N]) {
+    let (mut xa, mut fa) = ([0.0; N], [true; N]);
+    xa[..x.len()].copy_from_slice(x);
+    fa[..frozen.len()].copy_from_slice(frozen);
+    (xa, fa)
+}
+
+/// [`run`] at capacity `N`.
+fn run_at<const N: usize>(
+    s: &Scenario,
+    lp: &mut ClosedLoop,
+    x0: &[f64],
+    frozen: &[bool],
+    log: &mut RunLog,
+    control: &RunControl,
+) -> Option<RunCoordinates> {
+    let (mut x, frozen) = padded::<N>(x0, frozen);
+    let dt_out = 1.0 / s.sim.output_rate;
+    let n_out = (s.sim.duration * s.sim.output_rate).round() as usize;
+    let mut t = 0.0;
+    record_row(lp, log, 0.0, &x);
     let rk4 = FixedStep {
         key: "sim.step",
         value: s.sim.rk4_step(),
@@ -250,7 +296,7 @@ pub(super) fn run(
     check_step(lp, log, 0.0, &x);
     let mut cont = None;
     if log.running() {
-        match Continuous::new(lp, &s.sim, lp.frozen_states(), 0.0, &x) {
+        match Continuous::new(lp, &s.sim, frozen, 0.0, &x) {
             Ok(c) => cont = Some(c),
             Err(e) => log.fail(&e, 0.0),
         }
@@ -276,7 +322,7 @@ pub(super) fn run(
             Ok(xn) => {
                 x = xn;
                 t = t_out;
-                record(lp, log, t, &x);
+                record_row(lp, log, t, &x);
                 check_step(lp, log, t, &x);
             }
             Err(e) => log.fail(&e, t),
@@ -285,5 +331,8 @@ pub(super) fn run(
     }
     log.stats = c.stats();
     log.t_end = t;
-    cont
+    cont.map(|c| RunCoordinates {
+        coordinates: c.coordinates,
+        switch: c.switch,
+    })
 }

@@ -76,7 +76,7 @@ fn run_loop(
         sampled::run(s, &mut lp, x, &mut log, control)?;
         None
     } else {
-        continuous::run(s, &mut lp, x, &mut log, control)
+        continuous::run(s, &mut lp, &x, &mut log, control)
     };
     log.end_rows();
     let mut summary = summarize(s, &lp, &log, 1.0);

@@ -4,7 +4,7 @@
 
 use nalgebra::Vector2;
 
-use super::super::closed_loop::{ClosedLoop, LoopError, LoopState, STATE_DIM};
+use super::super::closed_loop::{ClosedLoop, LoopError, LoopState, CONTROLLER};
 use super::super::log::{row, RunControl, RunLog};
 use super::super::scenario::{Scenario, ScenarioError};
 use super::stiffness::{check_explicit_step, check_implicit_law, unstable_step, FixedStep};
@@ -19,11 +19,10 @@ use crate::ode::{rk4_advance, Stats};
 pub(super) fn run(
     s: &Scenario,
     lp: &mut ClosedLoop,
-    mut x: [f64; STATE_DIM],
+    mut x: Vec<f64>,
     log: &mut RunLog,
     control: &RunControl,
 ) -> Result<(), ScenarioError> {
-    let np = lp.n_params();
     let (period, mut step) = (s.sim.control_period, s.sim.hold_step());
     if let Some(max) = lp.plant.max_rk4_step().filter(|_| s.sim.step.is_none()) {
         // RK4 is stable on the stops' contact (rate 2 lambda) for steps under 2.78 / (2 lambda).
@@ -73,25 +72,7 @@ pub(super) fn run(
             log.fail(&LoopError::UnstableStep(why), t);
             break;
         }
-        // Saturated as a continuous row is: the controller's clip, or the plant's (a torque at
-        // its effort limit, a joint at its velocity limit).
-        let qd = LoopState::from_slice(&x).qd;
-        let plant_saturated = lp.plant.applied(&command, &qd).1;
-        log.saturated += (lp.controller.diagnostics().saturated || plant_saturated) as usize;
-        x = LoopState {
-            controller: *lp.controller.state(),
-            ..LoopState::from_slice(&x)
-        }
-        .to_array();
-        if k % per_row == 0 {
-            match lp.record_signals(&x, &command, plant_saturated) {
-                Ok(sig) => {
-                    let limit = lp.plant.position_violation(&sig.q);
-                    log.push_checked(row(t, &sig, np), t, &sig, limit)
-                }
-                Err(e) => log.fail(&e, t),
-            }
-        }
+        record_tick(lp, log, &mut x, t, &command, k % per_row == 0);
         log.poll(control, t, s.sim.duration);
         if k == n_ticks || !log.running() {
             break;
@@ -106,13 +87,40 @@ pub(super) fn run(
     Ok(())
 }
 
+/// After a tick's update: the saturation count, the controller's state into the loop's `x`,
+/// and the row at `t` when `row_due`.
+fn record_tick(
+    lp: &mut ClosedLoop,
+    log: &mut RunLog,
+    x: &mut [f64],
+    t: f64,
+    command: &Command,
+    row_due: bool,
+) {
+    // Saturated as a continuous row is: the controller's clip, or the plant's (a torque at
+    // its effort limit, a joint at its velocity limit).
+    let qd = LoopState::from_slice(x).qd;
+    let plant_saturated = lp.plant.applied(command, &qd).1;
+    log.saturated += (lp.controller.diagnostics().saturated || plant_saturated) as usize;
+    x[CONTROLLER..].copy_from_slice(lp.controller.state());
+    if row_due {
+        match lp.record_signals(x, command, plant_saturated) {
+            Ok(sig) => {
+                let limit = lp.plant.position_violation(&sig.q);
+                log.push_checked(row(t, &sig, lp.n_params()), t, &sig, limit)
+            }
+            Err(e) => log.fail(&e, t),
+        }
+    }
+}
+
 /// One tick's reading: encoders always; a frame when the sensor's chain delivers one (frames
 /// at `sim.camera_period`, lost to the `[faults]` stages: see `build::scenario_sensor`); the
 /// perfect image-velocity sensor if the scenario uses it. The frame at t = 0 is never lost.
 /// Returns the reading and whether a due frame was lost.
 fn sampled_measurement(
     lp: &mut ClosedLoop,
-    x: &[f64; STATE_DIM],
+    x: &[f64],
     t: f64,
 ) -> Result<(Measurement, bool), LoopError> {
     let (mut m, lost) = lp.sample(t, x)?;
@@ -128,7 +136,7 @@ fn sampled_measurement(
 /// The plant over one period with the command held (the controller's state is its own).
 fn hold(
     lp: &mut ClosedLoop,
-    x: &mut [f64; STATE_DIM],
+    x: &mut [f64],
     t0: f64,
     period: f64,
     step: f64,
@@ -154,11 +162,10 @@ fn hold(
     )?;
     let q = Vector2::new(xp[0], xp[1]);
     lp.sensor.observe(&q);
-    *x = LoopState {
+    LoopState {
         q,
         qd: Vector2::new(xp[2], xp[3]),
-        ..ls
     }
-    .to_array();
+    .write_to(x);
     Ok(())
 }
