@@ -86,6 +86,13 @@ fn a_control_tick_allocates_nothing() {
         let mut sampled = s.clone();
         sampled.sim.mode = iivs::sim::scenario::Mode::Sampled;
         sampled.robust.smoothing = iivs::sim::scenario::SmoothingChoice::Implicit;
+        // Its camera: frames every 3 ticks, 7 ms late, noisy, lost at random in bursts: the
+        // sensor's chain of stages (capture, the stages, the delivery queue) at every tick.
+        sampled.sensor.frame_rate = Some(1.0 / 3e-3);
+        sampled.sensor.latency = Some(7e-3);
+        sampled.sensor.noise_px = Some(0.5);
+        sampled.sensor.dropout_rate = Some(0.2);
+        sampled.sensor.dropout_burst = Some(2);
         let mut dl = ClosedLoop::new(&sampled).unwrap();
         dl.initial_state(&sampled).unwrap();
         // Warm up (first calls may size lazily-initialised buffers), then count.
@@ -110,6 +117,7 @@ fn a_control_tick_allocates_nothing() {
             };
             let tau = dl.controller.update(&md).unwrap().value();
             assert!(tau.iter().all(|v| v.is_finite()));
+            dl.sample(t, &xk).unwrap();
             lp.derivatives(t, &xk, &mut dx).unwrap();
             lp.to_sliding(t, &xk, &mut z).unwrap();
             lp.sliding_derivatives(t, &z, &mut dx, false).unwrap();

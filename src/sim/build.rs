@@ -58,53 +58,72 @@ fn model_error(key: &str, e: impl std::fmt::Display) -> ScenarioError {
     invalid(key, format!("{text}{hint}"))
 }
 
-/// The scenario's sensor: the true camera with, in the sampled mode, frames every
-/// `sim.camera_period` (the control period by default) through the frame faults (drop-outs,
-/// blackouts, failed centroids of `[faults]`), and in the Section VI experiment frames at
-/// `experiment.frame_rate` with noise, quantisation, the image bounds, `latency_frames` of
-/// latency and the joints' backlash.
+/// The scenario's sensor: the true camera and the chain of stages of `[sensor]` (see
+/// [`super::scenario::SensorSection`]), each key falling back on the mode's own: in the sampled
+/// mode frames every `sim.camera_period` (the control period by default) through the `[faults]`
+/// stages; in the Section VI experiment frames at `experiment.frame_rate` with its noise,
+/// quantisation, `latency_frames` and backlash; in the continuous mode, without a
+/// `sensor.frame_rate`, the perfect camera (a frame at every evaluation).
 pub fn scenario_sensor(s: &Scenario, camera: Camera, velocity: bool) -> CameraSensor {
+    let (k, e) = (&s.sensor, s.experiment.as_ref());
     let sensor = CameraSensor::new(camera, velocity);
-    if let Some(e) = &s.experiment {
-        let frame_period = 1.0 / e.frame_rate;
-        let resolution = s.camera.pinhole.as_ref().map(|p| p.resolution);
-        let clock = FrameClock::Period {
-            period: frame_period,
-            collapse: false,
-        };
-        return sensor
-            .with_clock(clock, e.seed)
-            .with_stage(stages::Noise { std: e.noise_std })
-            .with_stage(stages::Quantisation {
-                step: e.quantization,
-            })
-            .with_stage(stages::ImageBounds {
-                resolution: resolution.unwrap_or([f64::INFINITY; 2]),
-            })
-            .with_stage(stages::Latency {
-                latency: e.latency_frames as f64 * frame_period,
-                jitter: 0.0,
-            })
-            .with_stage(stages::Backlash::new(e.backlash));
-    }
-    if !s.sim.mode.is_sampled() {
+    let sampled = s.sim.mode.is_sampled() && e.is_none();
+    let period = k
+        .frame_rate
+        .map(|r| 1.0 / r)
+        .or(e.map(|e| 1.0 / e.frame_rate));
+    let period = period.or(sampled.then(|| s.sim.camera_period.unwrap_or(s.sim.control_period)));
+    let Some(period) = period else {
         return sensor;
-    }
-    let f = &s.faults;
-    let clock = FrameClock::Period {
-        period: s.sim.camera_period.unwrap_or(s.sim.control_period),
-        collapse: true,
     };
-    sensor
-        .with_clock(clock, f.seed)
+    let clock = FrameClock::Period {
+        period,
+        collapse: sampled,
+    };
+    let seed = k.seed.or(e.map(|e| e.seed)).unwrap_or(s.faults.seed);
+    let resolution = s.camera.pinhole.as_ref().map(|p| p.resolution);
+    let resolution = resolution.unwrap_or([f64::INFINITY; 2]);
+    let f = &s.faults;
+    let mut sensor = sensor
+        .with_clock(clock, seed)
+        .with_stage(stages::Noise {
+            std: k.noise_px.or(e.map(|e| e.noise_std)).unwrap_or(0.0),
+        })
+        .with_stage(stages::Quantisation {
+            step: k
+                .quantisation_px
+                .or(e.map(|e| e.quantization))
+                .unwrap_or(0.0),
+        })
+        .with_stage(stages::Outliers {
+            rate: k.outlier_rate.unwrap_or(0.0),
+            resolution,
+            spread: 100.0,
+        })
         .with_stage(stages::Dropout::new(
-            f.drop_probability,
-            1,
+            k.dropout_rate.unwrap_or(f.drop_probability),
+            k.dropout_burst.unwrap_or(1),
             f.blackouts.clone(),
         ))
         .with_stage(stages::NanFrames {
             at: f.nan_frames_at.clone(),
-        })
+        });
+    if e.is_some() || (!k.is_empty() && s.camera.pinhole.is_some()) {
+        // Frames outside the pinhole's image are lost (the sampled mode's camera without
+        // `[sensor]` keeps every frame, as it always has; a camera given by K_p has no image
+        // bounds).
+        sensor = sensor.with_stage(stages::ImageBounds { resolution });
+    }
+    let latency = k.latency.or(e.map(|e| e.latency_frames as f64 * period));
+    sensor = sensor.with_stage(stages::Latency {
+        latency: latency.unwrap_or(0.0),
+        jitter: k.latency_jitter.unwrap_or(0.0),
+    });
+    let backlash = k.backlash.or(e.map(|e| e.backlash)).unwrap_or([0.0; 2]);
+    if backlash != [0.0; 2] {
+        sensor = sensor.with_stage(stages::Backlash::new(backlash));
+    }
+    sensor
 }
 
 /// The scenario's true camera (K_p given, by (71), or a pinhole).

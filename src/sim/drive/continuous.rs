@@ -10,6 +10,12 @@
 //! holds when rho/epsilon is so large (1e14 for a target far out of reach) that no step above
 //! 1e-13 s resolves the layer. Joint coordinates measure the error of qd, which is smooth
 //! through both, so the run continues there from the last output sample.
+//!
+//! With a frame clock in the sensor (`sensor.frame_rate`), the image point reaching the
+//! controller is held between frames and jumps when a frame is delivered: the driver stops at
+//! every capture and delivery time the sensor announces ([`crate::sim::sensor::CameraSensor::
+//! next_event`]), captures and delivers there ([`ClosedLoop::sample`]), and restarts the
+//! integrator at the delivery, so that no step straddles a jump of the controller's input.
 
 use super::super::log::{row, CoordinateSwitch, Coordinates, RunControl, RunLog};
 
@@ -66,7 +72,11 @@ impl<const N: usize> Continuous<N> {
             atol: sim.atol,
             max_step: sim.max_step,
         };
-        let sliding = sim.coordinates != CoordinatesChoice::Joint && lp.uses_sliding_coordinates();
+        // Sliding coordinates invert s of (28) at the state's own image point: with a frame
+        // clock the controller's is a held frame, so joint coordinates.
+        let sliding = sim.coordinates != CoordinatesChoice::Joint
+            && lp.uses_sliding_coordinates()
+            && lp.sensor.is_live();
         let mut c = Continuous {
             kind: sim.integrator,
             tol,
@@ -176,6 +186,47 @@ impl<const N: usize> Continuous<N> {
             Ok(self.z)
         }
     }
+}
+
+/// Integrates to `t_out` through the sensor's frame events before it (and at it): at each, the
+/// frames due are captured and those due delivered; a delivery restarts the integrator there.
+fn advance_through_frames<const N: usize>(
+    c: &mut Continuous<N>,
+    lp: &mut ClosedLoop,
+    t_out: f64,
+    guard: &mut Guard,
+    log: &mut RunLog,
+) -> Result<[f64; N], LoopError> {
+    let tiny = 1e-12 * t_out.abs().max(1.0);
+    while let Some(te) = lp.sensor.next_event(c.t).filter(|&te| te < t_out - tiny) {
+        let xe = c.advance(lp, te, guard)?;
+        frame_event(c, lp, te, &xe, log)?;
+    }
+    let x = c.advance(lp, t_out, guard)?;
+    if lp
+        .sensor
+        .next_event(t_out)
+        .is_some_and(|te| te <= t_out + tiny)
+    {
+        frame_event(c, lp, t_out, &x, log)?;
+    }
+    Ok(x)
+}
+
+/// A frame event at (t, x): capture and deliver; a delivered frame restarts the integration.
+fn frame_event<const N: usize>(
+    c: &mut Continuous<N>,
+    lp: &mut ClosedLoop,
+    t: f64,
+    x: &[f64; N],
+    log: &mut RunLog,
+) -> Result<(), LoopError> {
+    let (m, lost) = lp.sample(t, x)?;
+    log.dropped += lost;
+    if m.frame.is_some() {
+        c.restart(lp, t, x)?;
+    }
+    Ok(())
 }
 
 /// What bounds a continuous run's time: the cancellation flag and a budget of closed-loop
@@ -294,6 +345,12 @@ fn run_at<const N: usize>(
         }
     };
     check_step(lp, log, 0.0, &x);
+    if !lp.sensor.is_live() {
+        // The frame at t = 0 (the controller was reset with the live view).
+        if let Err(e) = lp.sample(0.0, &x) {
+            log.fail(&e, 0.0);
+        }
+    }
     let mut cont = None;
     if log.running() {
         match Continuous::new(lp, &s.sim, frozen, 0.0, &x) {
@@ -308,14 +365,15 @@ fn run_at<const N: usize>(
             break;
         }
         let t_out = k as f64 * dt_out;
-        let mut r = c.advance(lp, t_out, &mut guard);
+        let mut r = advance_through_frames(c, lp, t_out, &mut guard, log);
         if let Err(e) = &r {
             if c.falls_back_on(e) {
-                // Continue from the last output sample in joint coordinates.
+                // Continue from the last output sample in joint coordinates (frames captured
+                // since are kept: they were taken along the failed attempt).
                 let reason = e.to_string();
                 r = c
                     .fall_back(lp, t, &x, reason)
-                    .and_then(|()| c.advance(lp, t_out, &mut guard));
+                    .and_then(|()| advance_through_frames(c, lp, t_out, &mut guard, log));
             }
         }
         match r {

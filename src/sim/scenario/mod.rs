@@ -7,8 +7,10 @@ use serde::{Deserialize, Serialize};
 
 pub use crate::ode::IntegratorKind;
 pub use experiment::{ExperimentSection, PinholeSection};
+pub use sensor::SensorSection;
 
 mod experiment;
+mod sensor;
 mod validate;
 mod whole;
 
@@ -132,6 +134,10 @@ pub struct Scenario {
     pub initial: InitialSection,
     #[serde(default)]
     pub faults: FaultSection,
+    /// The camera effects, in every mode (`[sensor]`: frame rate, latency, drop-outs, noise,
+    /// quantisation, outliers, backlash; see [`SensorSection`]).
+    #[serde(default, skip_serializing_if = "SensorSection::is_empty")]
+    pub sensor: SensorSection,
     /// Section VI: a velocity-controlled robot with a real camera's timing (see
     /// [`crate::sim::drive::experiment`]); when present, `simulate` runs that loop instead of the cascade.
     #[serde(default)]

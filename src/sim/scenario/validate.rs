@@ -28,6 +28,7 @@ impl Scenario {
             e.validate(self)?;
         }
         self.validate_sampled_keys()?;
+        self.sensor.validate(self)?;
         self.validate_faults()
     }
 
@@ -612,7 +613,8 @@ impl Scenario {
     /// due every camera period from t = 0): a time must be after 0 (the frame at t = 0 is the
     /// view the controller is reset with) and at most the last frame due within the run.
     fn validate_nan_frames(&self) -> Result<(), ScenarioError> {
-        let period = self.sim.camera_period.unwrap_or(self.sim.control_period);
+        let period = self.sensor.frame_rate.map(|r| 1.0 / r);
+        let period = period.unwrap_or(self.sim.camera_period.unwrap_or(self.sim.control_period));
         let eps = 1e-9 * period;
         let last = ((self.sim.duration + eps) / period).floor() * period;
         for &tf in &self.faults.nan_frames_at {

@@ -56,3 +56,12 @@ impl<T: TryFrom<u64>> Visitor<'_> for Whole<T> {
         self.visit_u64(v as u64)
     }
 }
+
+/// `deserialize_with` of an optional unsigned integer field (with `#[serde(default)]`).
+pub(super) fn deserialize_option<'de, D, T>(d: D) -> Result<Option<T>, D::Error>
+where
+    D: Deserializer<'de>,
+    T: TryFrom<u64>,
+{
+    deserialize(d).map(Some)
+}

@@ -203,7 +203,10 @@ impl SensorStage for Backlash {
     }
 
     fn seen_joints(&self, q: &Vector2<f64>) -> Vector2<f64> {
-        self.link.unwrap_or(*q)
+        // A joint without play is seen where it is (its link state is the motor's anyway,
+        // and a driver that never calls `observe` must not freeze it).
+        let link = self.link.unwrap_or(*q);
+        Vector2::from_fn(|i, _| if self.width[i] > 0.0 { link[i] } else { q[i] })
     }
 }
 
