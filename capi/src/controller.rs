@@ -188,6 +188,17 @@ impl IivsMeasurement {
 /// `gains` is NULL or writable.
 #[no_mangle]
 pub unsafe extern "C" fn iivs_cascade_gains_default(gains: *mut IivsCascadeGains) -> IivsStatus {
+    let r = guard(|| {
+        // SAFETY: the caller's contract.
+        let out = unsafe { gains.as_mut() }.ok_or(CapiError::Null("gains"))?;
+        *out = paper_section_v();
+        Ok(())
+    });
+    r.map_or_else(|e| e.status(), |()| IivsStatus::Ok)
+}
+
+/// [`CascadeOptions::paper_section_v`] as C gains.
+fn paper_section_v() -> IivsCascadeGains {
     let o = CascadeOptions::paper_section_v();
     let (m_bar, k) = match o.rho {
         Rho::Paper70 { m_bar, k } => (m_bar, k),
@@ -197,15 +208,10 @@ pub unsafe extern "C" fn iivs_cascade_gains_default(gains: *mut IivsCascadeGains
         Form::Cascade { lambda } => lambda,
         _ => 1.0,
     };
-    let g = IivsCascadeGains {
+    let g = o.servo.gamma;
+    IivsCascadeGains {
         lambda,
-        gamma: o
-            .servo
-            .gamma
-            .transpose()
-            .as_slice()
-            .try_into()
-            .unwrap_or([0.0; 4]),
+        gamma: [g[(0, 0)], g[(0, 1)], g[(1, 0)], g[(1, 1)]],
         lambda_f: o.servo.lambda_f,
         theta_hat0: o.servo.theta_hat0.into(),
         k_d: o.law.k_d().into(),
@@ -218,14 +224,6 @@ pub unsafe extern "C" fn iivs_cascade_gains_default(gains: *mut IivsCascadeGains
         nominal: IivsNominalLaw::Zero as u32,
         torque_limit: [f64::INFINITY; 2],
         period: 0.0,
-    };
-    // SAFETY: the caller's contract.
-    match unsafe { gains.as_mut() } {
-        Some(out) => {
-            *out = g;
-            IivsStatus::Ok
-        }
-        None => IivsStatus::NullPointer,
     }
 }
 

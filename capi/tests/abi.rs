@@ -217,6 +217,38 @@ fn the_cascade_from_c_gains_is_the_library_cascade() {
     unsafe { iivs_controller_free(ctrl) };
 }
 
+/// The default gains are the paper's Section V (`CascadeOptions::paper_section_v`).
+#[test]
+fn the_default_gains_are_the_papers_section_v() {
+    let task = ur5_task();
+    let mut g = std::mem::MaybeUninit::<IivsCascadeGains>::uninit();
+    let mut ctrl = null_mut();
+    let mut buf = [0 as c_char; 512];
+    // SAFETY: valid pointers; the gains are filled before use.
+    unsafe {
+        assert_eq!(iivs_cascade_gains_default(g.as_mut_ptr()), IivsStatus::Ok);
+        let g = g.assume_init();
+        let st =
+            iivs_controller_new_cascade(task, &g, &ellipse(), &mut ctrl, buf.as_mut_ptr(), 512);
+        assert_eq!(st, IivsStatus::Ok, "{}", message(&buf));
+        assert_eq!(
+            iivs_cascade_gains_default(null_mut()),
+            IivsStatus::NullPointer
+        );
+        iivs_task_free(task);
+    }
+    let model = iivs::Model::from_urdf_file(UR5).unwrap();
+    let spec = PlanarTaskSpec::new("tool0", ["shoulder_lift_joint", "elbow_joint"]);
+    let task = PlanarTask::new(&model, &spec).unwrap();
+    let e = Ellipse::new(Vector2::zeros(), Vector2::new(0.04, 0.03), 0.5, 0.0).unwrap();
+    let desired = DesiredTrajectory::new(e).boxed();
+    let mut rust =
+        CascadeController::from_task(task, desired, CascadeOptions::paper_section_v()).unwrap();
+    same_commands(ctrl, &mut rust, 500);
+    // SAFETY: live, freed once.
+    unsafe { iivs_controller_free(ctrl) };
+}
+
 #[test]
 fn the_scenario_controller_is_the_one_simulate_builds() {
     let toml = c(DEFAULT_SCENARIO);
