@@ -145,6 +145,7 @@ fn the_default_cascade_is_the_sliding_mode_law_behind_the_trait() {
         law: o.law,
         rho: o.rho,
         nominal: o.nominal,
+        friction: Default::default(),
     };
     let (mut a, mut b) = (cascade(None), cascade(Some(Box::new(inner))));
     a.reset(&reading(0.0)).unwrap();

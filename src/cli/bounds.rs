@@ -32,11 +32,13 @@ pub struct Args {
 pub fn run(args: Args) -> CliResult {
     super::refuse_large_grid(args.grid)?;
     let is_scenario = args.input.extension().is_some_and(|e| e == "toml");
+    let mut friction = None;
     let task = if is_scenario {
         if args.link.is_some() || args.active.is_some() || !args.locks.is_empty() {
             return Err("with a scenario, the task is its [robot] section: --link, --active and --lock apply to a URDF only".into());
         }
         let s = load_scenario(Some(&args.input), &[])?;
+        friction = Some(joint_friction(&s));
         iivs::sim::build::nominal_task(&s)?
     } else {
         let model = Model::from_urdf_file(&args.input)?;
@@ -61,8 +63,29 @@ pub fn run(args: Args) -> CliResult {
         range: None,
     };
     let bounds = derive_bounds(&task, &options)?;
-    super::emit(&format!("{}\n", serde_json::to_string_pretty(&bounds)?))?;
+    let mut out = serde_json::to_value(&bounds)?;
+    if let (Some(f), Some(map)) = (friction, out.as_object_mut()) {
+        map.insert("joint_friction".into(), f);
+    }
+    super::emit(&format!("{}\n", serde_json::to_string_pretty(&out)?))?;
     Ok(())
+}
+
+/// A scenario's joint-friction terms of rho (`robust.rho.viscous`, `robust.rho.coulomb`)
+/// beside the plant's friction (`[plant]`), and whether they bound it (b >= every joint's
+/// viscous coefficient, c >= every joint's Coulomb torque).
+fn joint_friction(s: &iivs::sim::Scenario) -> serde_json::Value {
+    let (viscous, coulomb) = s.robust.rho.friction();
+    let max = |v: [f64; 2]| v[0].max(v[1]);
+    let (pv, pc) = (max(s.plant.viscous), max(s.plant.coulomb));
+    serde_json::json!({
+        "rho_viscous": viscous,
+        "rho_coulomb": coulomb,
+        "plant_viscous_max": pv,
+        "plant_coulomb_max": pc,
+        "covers_plant": viscous >= pv && coulomb >= pc,
+        "term": "|J^-1| (viscous |qd| + sqrt(2) coulomb), added to rho",
+    })
 }
 
 /// `--lock NAME=ANGLE`: a joint of the URDF and an angle within its position limits (as a

@@ -37,7 +37,7 @@ use super::image_velocity::{camera_estimate, ImageVelocity};
 use super::inner_law::{InnerForce, InnerLaw, SlidingModeLaw};
 use super::measurement::{clip, Command, Measurement};
 use super::sliding_mode::{ReferenceModel, RobustLaw, SlidingVariables, Smoothing};
-use crate::task::{NominalLaw, PlanarTask, PlanarTaskSpec, Rho, TaskWorkspace};
+use crate::task::{FrictionBound, NominalLaw, PlanarTask, PlanarTaskSpec, Rho, TaskWorkspace};
 use crate::Model;
 
 /// The parameters of a [`CascadeController`].
@@ -137,6 +137,7 @@ impl CascadeController {
             law: o.law,
             rho: o.rho,
             nominal: o.nominal,
+            friction: FrictionBound::default(),
         };
         Self::with_inner_law(task, desired, o, Box::new(inner))
     }

@@ -10,7 +10,7 @@ use nalgebra::Vector2;
 use super::controller::ControllerError;
 use super::implicit::{implicit_force, ImplicitFailure};
 use super::sliding_mode::{RobustLaw, SlidingVariables, Smoothing};
-use crate::task::{NominalLaw, Rho, RhoInputs, TaskState};
+use crate::task::{FrictionBound, NominalLaw, Rho, RhoInputs, TaskState};
 
 /// What an inner law computed at one evaluation.
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -112,6 +112,8 @@ pub struct SlidingModeLaw {
     pub rho: Rho,
     /// F-hat of (31).
     pub nominal: NominalLaw,
+    /// The joint friction's part of rho (none by default).
+    pub friction: FrictionBound,
 }
 
 impl InnerLaw for SlidingModeLaw {
@@ -137,7 +139,7 @@ impl InnerLaw for SlidingModeLaw {
             state: st,
             yd_r: sl.yr_dot,
             ydd_r: sl.yr_ddot,
-        });
+        }) + self.friction.evaluate(st);
         let f_hat = match self.nominal {
             NominalLaw::Zero => Vector2::zeros(),
             NominalLaw::Model => st.h * sl.yr_ddot + st.d * sl.yr_dot + st.w,

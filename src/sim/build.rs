@@ -9,6 +9,7 @@ use super::closed_loop::{
     CachedReference, CameraSensor, ClosedLoop, EndStop, LoopState, ModelFiles, Reference,
     UrdfPlant, CONTROLLER,
 };
+use super::plant::JointTerms;
 use super::scenario::{
     invalid, Anchor, DesiredStart, ImageVelocityChoice, NominalChoice, PositionLimits,
     ReferenceSection, RhoSection, Scenario, ScenarioError, ServoForm, SmoothingChoice, UrdfSource,
@@ -17,11 +18,12 @@ use super::sensor::{stages, FrameClock};
 use crate::control::{
     condition15_min_eig, BoxedController, CascadeController, CascadeOptions, Desired,
     DesiredTrajectory, Ellipse, Form, IiOptions, IiServo, ImageVelocity, KinematicController,
-    KinematicOptions, PaperReference, RobustLaw, Smoothing, VelocityLoop, VisualState,
+    KinematicOptions, PaperReference, RobustLaw, SlidingModeLaw, Smoothing, VelocityLoop,
+    VisualState,
 };
 use crate::task::{
-    derive_bounds, BoundsSampling, DerivedBoundsOptions, NominalLaw, NormBounds, PlanarTask,
-    PlanarTaskSpec, Rho, SingularityMeasure,
+    derive_bounds, BoundsSampling, DerivedBoundsOptions, FrictionBound, NominalLaw, NormBounds,
+    PlanarTask, PlanarTaskSpec, Rho, SingularityMeasure,
 };
 use crate::vision::Camera;
 use crate::Model;
@@ -406,8 +408,20 @@ fn scenario_controller(
             options.servo.theta_hat0 = nalgebra::Vector4::new(star[0], star[1], star[2], star[3]);
             options.servo.bias_hat0 = Vector2::new(star[4], star[5]);
         }
-        let mut c = CascadeController::from_task(nominal, desired, options)
-            .map_err(|e| model_error("servo", e))?;
+        let (viscous, coulomb) = s.robust.rho.friction();
+        let mut c = if viscous == 0.0 && coulomb == 0.0 {
+            CascadeController::from_task(nominal, desired, options)
+        } else {
+            // rho of (32) with the joint friction's part (robust.rho.viscous, .coulomb).
+            let inner = SlidingModeLaw {
+                law: options.law,
+                rho: options.rho,
+                nominal: options.nominal,
+                friction: FrictionBound { viscous, coulomb },
+            };
+            CascadeController::with_inner_law(nominal, desired, options, Box::new(inner))
+        }
+        .map_err(|e| model_error("servo", e))?;
         c.start_desired_at_measurement(measured);
         return Ok(Box::new(c));
     }
@@ -435,7 +449,7 @@ fn scenario_controller(
 /// rho of the scenario's `[robust.rho]` on the nominal task.
 fn scenario_rho(s: &Scenario, nominal: &PlanarTask, law: NominalLaw) -> Result<Rho, ScenarioError> {
     Ok(match &s.robust.rho {
-        RhoSection::Paper70 { m_bar, k } => Rho::Paper70 {
+        RhoSection::Paper70 { m_bar, k, .. } => Rho::Paper70 {
             m_bar: *m_bar,
             k: *k,
         },
@@ -461,6 +475,7 @@ fn scenario_rho(s: &Scenario, nominal: &PlanarTask, law: NominalLaw) -> Result<R
             k_r,
             margin,
             grid,
+            ..
         } => {
             let options = DerivedBoundsOptions {
                 sampling: BoundsSampling::Grid { per_joint: *grid },
@@ -471,7 +486,7 @@ fn scenario_rho(s: &Scenario, nominal: &PlanarTask, law: NominalLaw) -> Result<R
                 derive_bounds(nominal, &options).map_err(|e| model_error("robust.rho", e))?;
             Rho::derived(&bounds, law, *fraction, *k_r)
         }
-        RhoSection::PerBody { fraction, k_r } => Rho::PerBody {
+        RhoSection::PerBody { fraction, k_r, .. } => Rho::PerBody {
             law,
             fraction: *fraction,
             k_r: *k_r,
@@ -616,11 +631,16 @@ impl ClosedLoop {
         let controller = scenario_controller(s, nominal, &camera)?;
         let velocity = s.servo.form.is_cascade()
             && s.servo.resolved_image_velocity(s.sim.mode) == ImageVelocityChoice::Sensor;
-        let mut lp = ClosedLoop::from_parts(
-            UrdfPlant::new(plant, s.robot.torque_limits),
-            scenario_sensor(s, camera, velocity),
-            controller,
-        );
+        let mut plant = UrdfPlant::new(plant, s.robot.torque_limits);
+        plant.joints = JointTerms {
+            viscous: Vector2::from(s.plant.viscous),
+            coulomb: Vector2::from(s.plant.coulomb),
+            coulomb_velocity: s.plant.coulomb_velocity,
+            armature: Vector2::from(s.plant.armature),
+            ..JointTerms::default()
+        };
+        let mut lp =
+            ClosedLoop::from_parts(plant, scenario_sensor(s, camera, velocity), controller);
         lp.files = files;
         let mut warnings: Vec<String> = model
             .warnings
@@ -692,6 +712,10 @@ impl ClosedLoop {
             return Ok(());
         };
         if lo > 1e-12 * hi && lo > 0.0 {
+            if let Some(p) = self.plant.urdf_mut() {
+                // The friction's RK4 step bound, on half the start's smallest inertia.
+                p.joints.inertia_floor = 0.5 * (lo + p.joints.armature.min());
+            }
             return Ok(());
         }
         Err(invalid(

@@ -159,7 +159,11 @@ impl Plant for UrdfPlant {
     }
 
     fn max_rk4_step(&self) -> Option<f64> {
-        self.end_stop.map(|_| EndStop::MAX_RK4_STEP)
+        let stop = self.end_stop.map(|_| EndStop::MAX_RK4_STEP);
+        match (stop, self.joints.max_rk4_step()) {
+            (Some(a), Some(b)) => Some(a.min(b)),
+            (a, b) => a.or(b),
+        }
     }
 
     fn urdf(&self) -> Option<&UrdfPlant> {
@@ -304,6 +308,71 @@ pub struct UrdfPlant {
     nle: Vector2<f64>,
     /// End stops at the position limits (`robot.position_limits = "end_stop"`).
     pub end_stop: Option<EndStop>,
+    /// Joint friction and rotor armature (`[plant]`; none by default).
+    pub joints: JointTerms,
+}
+
+/// What the plant's active joints have beyond the URDF: viscous friction b and Coulomb
+/// friction c, tau_f = b qd + c tanh(qd / v_c), against the motion, and rotor armature a added
+/// to M.
+///
+/// The Coulomb term is smooth (a regularised sign), not a stick-slip model: the loop's
+/// integrators (Rodas4 with its Jacobian, the error-controlled steps, RK4 between ticks) need a
+/// right-hand side that is continuous in qd. A stick-slip model (Karnopp's: stuck while
+/// |tau| < c at qd = 0) switches there, and each switch is an event the integrators would step
+/// across; the smooth one is exact outside |qd| of a few v_c and lets a joint loaded below c
+/// creep at about v_c atanh(|tau| / c) instead of sticking. Its rate c / v_c bounds the fixed
+/// RK4 step (see [`Plant::max_rk4_step`]).
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct JointTerms {
+    pub viscous: Vector2<f64>,
+    pub coulomb: Vector2<f64>,
+    /// v_c (rad/s) of the smooth Coulomb model.
+    pub coulomb_velocity: f64,
+    pub armature: Vector2<f64>,
+    /// A lower bound on the eigenvalues of M + diag(armature) over the run (set from the
+    /// start), for the RK4 step bound of the friction.
+    pub inertia_floor: f64,
+}
+
+impl Default for JointTerms {
+    fn default() -> Self {
+        Self {
+            viscous: Vector2::zeros(),
+            coulomb: Vector2::zeros(),
+            coulomb_velocity: 0.01,
+            armature: Vector2::zeros(),
+            inertia_floor: f64::INFINITY,
+        }
+    }
+}
+
+impl JointTerms {
+    /// The friction torque b qd + c tanh(qd / v_c) (it opposes the motion: the plant's
+    /// equation is (M + A) qdd = tau - (C qd + G) - tau_f).
+    pub fn friction(&self, qd: &Vector2<f64>) -> Vector2<f64> {
+        Vector2::from_fn(|i, _| {
+            self.viscous[i] * qd[i] + self.coulomb[i] * (qd[i] / self.coulomb_velocity).tanh()
+        })
+    }
+
+    /// Whether there is any friction.
+    pub fn has_friction(&self) -> bool {
+        self.viscous != Vector2::zeros() || self.coulomb != Vector2::zeros()
+    }
+
+    /// The longest RK4 step stable on the friction's fastest rate (b + c / v_c) / m (a quarter
+    /// of RK4's real stability limit 2.78 over it, m the inertia floor).
+    pub fn max_rk4_step(&self) -> Option<f64> {
+        if !self.has_friction() {
+            return None;
+        }
+        let rate = (0..2)
+            .map(|i| self.viscous[i] + self.coulomb[i] / self.coulomb_velocity)
+            .fold(0.0, f64::max);
+        let h = 0.25 * 2.78 * self.inertia_floor / rate;
+        h.is_finite().then_some(h)
+    }
 }
 
 impl UrdfPlant {
@@ -330,6 +399,7 @@ impl UrdfPlant {
             m: Matrix2::identity(),
             nle: Vector2::zeros(),
             end_stop: None,
+            joints: JointTerms::default(),
         }
     }
 
@@ -366,16 +436,23 @@ impl UrdfPlant {
         crate::task::check_finite(&[(q, "q"), (qd, "qd")])?;
         if let Some(closed) = self.task.closed_form() {
             (self.m, self.nle) = closed.dynamics(q, qd);
-            self.at = Some(key);
-            return Ok(());
+        } else {
+            self.at = None;
+            let (model, data) = (self.task.model(), &mut self.ws.data);
+            let (m, h) = crate::algorithms::crba_and_nonlinear_effects(
+                model,
+                data,
+                q.as_slice(),
+                qd.as_slice(),
+            )
+            .map_err(TaskError::from)?;
+            self.m = Matrix2::new(m[(0, 0)], m[(0, 1)], m[(1, 0)], m[(1, 1)]);
+            self.nle = Vector2::new(h[0], h[1]);
         }
-        self.at = None;
-        let (model, data) = (self.task.model(), &mut self.ws.data);
-        let (m, h) =
-            crate::algorithms::crba_and_nonlinear_effects(model, data, q.as_slice(), qd.as_slice())
-                .map_err(TaskError::from)?;
-        self.m = Matrix2::new(m[(0, 0)], m[(0, 1)], m[(1, 0)], m[(1, 1)]);
-        self.nle = Vector2::new(h[0], h[1]);
+        if self.joints.has_friction() || self.joints.armature != Vector2::zeros() {
+            self.m += Matrix2::from_diagonal(&self.joints.armature);
+            self.nle += self.joints.friction(qd);
+        }
         self.at = Some(key);
         Ok(())
     }

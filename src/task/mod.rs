@@ -28,7 +28,7 @@ pub use planar::{
 };
 pub use uncertainty::{
     derive_bounds, inertia_ratio, inertia_ratio_bound, BoundsSampling, DerivedBounds,
-    DerivedBoundsOptions, NominalLaw, NormBounds, Rho, RhoInputs,
+    DerivedBoundsOptions, FrictionBound, NominalLaw, NormBounds, Rho, RhoInputs,
 };
 
 use crate::error::DynamicsError;

@@ -190,6 +190,29 @@ impl Rho {
     }
 }
 
+/// The part of rho that covers the plant's joint friction (`[robust.rho]`'s `viscous` and
+/// `coulomb`), which the rigid-body terms of (32) do not: with |tau_f,i| <= b |qd_i| + c per
+/// active joint, the task-space force it takes is J^-T tau_f, and
+/// |J^-T tau_f| <= |J^-1| |tau_f| <= |J^-1| (b |qd| + sqrt(2) c) (the triangle inequality on
+/// b |qd_i| + c over the two joints). Added to rho in every form.
+#[derive(Clone, Copy, Debug, Default, PartialEq)]
+pub struct FrictionBound {
+    /// b (N m s/rad): |viscous torque_i| <= b |qd_i|.
+    pub viscous: f64,
+    /// c (N m): |Coulomb torque_i| <= c.
+    pub coulomb: f64,
+}
+
+impl FrictionBound {
+    /// |J^-1| (b |qd| + sqrt(2) c) at the task state `st` (0 without friction).
+    pub fn evaluate(&self, st: &TaskState) -> f64 {
+        if self.viscous == 0.0 && self.coulomb == 0.0 {
+            return 0.0;
+        }
+        st.j_inv_norm() * (self.viscous * st.qd.norm() + std::f64::consts::SQRT_2 * self.coulomb)
+    }
+}
+
 /// An upper bound on lambda_max(H^-1 H-hat) = lambda_max(M^-1 M-hat) (the plant's inertia M,
 /// the nominal M-hat: the quantity the sampled implicit law's stability depends on, see
 /// [`crate::control::implicit`]) from the uncertainty model of the module docs, `None` when

@@ -7,9 +7,11 @@ use serde::{Deserialize, Serialize};
 
 pub use crate::ode::IntegratorKind;
 pub use experiment::{ExperimentSection, PinholeSection};
+pub use plant::PlantSection;
 pub use sensor::SensorSection;
 
 mod experiment;
+mod plant;
 mod sensor;
 mod validate;
 mod whole;
@@ -138,6 +140,9 @@ pub struct Scenario {
     /// quantisation, outliers, backlash; see [`SensorSection`]).
     #[serde(default, skip_serializing_if = "SensorSection::is_empty")]
     pub sensor: SensorSection,
+    /// What the simulated plant has beyond its URDF (`[plant]`: joint friction, armature).
+    #[serde(default, skip_serializing_if = "PlantSection::is_empty")]
+    pub plant: PlantSection,
     /// Section VI: a velocity-controlled robot with a real camera's timing (see
     /// [`crate::sim::drive::experiment`]); when present, `simulate` runs that loop instead of the cascade.
     #[serde(default)]
@@ -598,6 +603,12 @@ pub enum RhoSection {
         m_bar: f64,
         #[serde(default)]
         k: f64,
+        /// b of the joint friction's part of rho (N m s/rad; see [`crate::task::FrictionBound`]).
+        #[serde(default)]
+        viscous: f64,
+        /// c of the joint friction's part of rho (N m).
+        #[serde(default)]
+        coulomb: f64,
     },
     /// (32) from given norm bounds |M| <= m_max, |C| <= c_max |qd|, |G| <= g_max; `m_min`
     /// (optional): a lower bound on the smallest eigenvalue of the plant's joint inertia, which
@@ -612,6 +623,12 @@ pub enum RhoSection {
         fraction: f64,
         #[serde(default = "default_kr")]
         k_r: f64,
+        /// b of the joint friction's part of rho (N m s/rad; see [`crate::task::FrictionBound`]).
+        #[serde(default)]
+        viscous: f64,
+        /// c of the joint friction's part of rho (N m).
+        #[serde(default)]
+        coulomb: f64,
     },
     /// (32) with the bounds derived from the nominal URDF by sampling the joints' range.
     Derived {
@@ -623,6 +640,12 @@ pub enum RhoSection {
         margin: f64,
         #[serde(default = "default_grid", deserialize_with = "whole::deserialize")]
         grid: usize,
+        /// b of the joint friction's part of rho (N m s/rad; see [`crate::task::FrictionBound`]).
+        #[serde(default)]
+        viscous: f64,
+        /// c of the joint friction's part of rho (N m).
+        #[serde(default)]
+        coulomb: f64,
     },
     /// (32) with per-link runtime terms of the nominal model (the tightest bound).
     PerBody {
@@ -630,7 +653,33 @@ pub enum RhoSection {
         fraction: f64,
         #[serde(default = "default_kr")]
         k_r: f64,
+        /// b of the joint friction's part of rho (N m s/rad; see [`crate::task::FrictionBound`]).
+        #[serde(default)]
+        viscous: f64,
+        /// c of the joint friction's part of rho (N m).
+        #[serde(default)]
+        coulomb: f64,
     },
+}
+
+impl RhoSection {
+    /// The joint friction's bounds (b, c) of this rho, in any form.
+    pub fn friction(&self) -> (f64, f64) {
+        match *self {
+            RhoSection::Paper70 {
+                viscous, coulomb, ..
+            }
+            | RhoSection::NormBounds {
+                viscous, coulomb, ..
+            }
+            | RhoSection::Derived {
+                viscous, coulomb, ..
+            }
+            | RhoSection::PerBody {
+                viscous, coulomb, ..
+            } => (viscous, coulomb),
+        }
+    }
 }
 
 impl Default for RhoSection {
@@ -638,6 +687,8 @@ impl Default for RhoSection {
         RhoSection::Paper70 {
             m_bar: 20.0,
             k: 0.0,
+            viscous: 0.0,
+            coulomb: 0.0,
         }
     }
 }

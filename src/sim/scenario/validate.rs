@@ -29,6 +29,7 @@ impl Scenario {
         }
         self.validate_sampled_keys()?;
         self.sensor.validate(self)?;
+        self.plant.validate(self)?;
         self.validate_faults()
     }
 
@@ -343,7 +344,7 @@ impl Scenario {
     /// `[robust.rho]`: the bound's constants.
     fn validate_rho(&self) -> Result<(), ScenarioError> {
         match &self.robust.rho {
-            RhoSection::Paper70 { m_bar, k } => {
+            RhoSection::Paper70 { m_bar, k, .. } => {
                 positive("robust.rho.m_bar", *m_bar)?;
                 non_negative("robust.rho.k", *k)?;
             }
@@ -354,6 +355,7 @@ impl Scenario {
                 g_max,
                 fraction,
                 k_r,
+                ..
             } => {
                 if let Some(m) = m_min {
                     positive("robust.rho.m_min", *m)?;
@@ -373,6 +375,7 @@ impl Scenario {
                 k_r,
                 margin,
                 grid,
+                ..
             } => {
                 for (key, x) in [
                     ("robust.rho.fraction", fraction),
@@ -388,13 +391,15 @@ impl Scenario {
                     ));
                 }
             }
-            RhoSection::PerBody { fraction, k_r } => {
+            RhoSection::PerBody { fraction, k_r, .. } => {
                 for (key, x) in [("robust.rho.fraction", fraction), ("robust.rho.k_r", k_r)] {
                     non_negative(key, *x)?;
                 }
             }
         }
-        Ok(())
+        let (viscous, coulomb) = self.robust.rho.friction();
+        non_negative("robust.rho.viscous", viscous)?;
+        non_negative("robust.rho.coulomb", coulomb)
     }
 
     /// `[camera]`: exactly one of kp, (phi, h) of (71), or a pinhole; finite numbers.
