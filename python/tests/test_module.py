@@ -1,13 +1,16 @@
-"""The module's surface: every public name is typed in iivs.pyi (and nothing the stub names
-is missing), and every call documents what it computes."""
+"""The module's surface: every public name is typed in the stubs (package/iivs/__init__.pyi,
+and nothing the stubs name is missing), every call documents what it computes, and `import
+iivs` needs no MuJoCo."""
 
 import ast
 import inspect
+import subprocess
+import sys
 
 import iivs
 from conftest import ROOT
 
-STUB = ROOT / "python" / "iivs.pyi"
+STUB = ROOT / "python" / "package" / "iivs" / "__init__.pyi"
 ALIASES = {"ArrayLike", "Vector", "Matrix", "Frame", "ReferenceFrame", "Scenario", "_Controller"}
 
 
@@ -47,3 +50,12 @@ def test_every_public_object_documents_itself():
     assert list(inspect.signature(iivs.frame_jacobian).parameters) == [
         "model", "data", "q", "frame", "reference_frame"]
     assert "summary" in iivs.simulate.__doc__ and "GIL" in iivs.simulate.__doc__
+
+
+def test_import_iivs_does_not_import_mujoco():
+    """iivs.mujoco (pure Python in the package) is imported on its own: `import iivs` works
+    without the mujoco package."""
+    code = "import sys, iivs; print('mujoco' in sys.modules, 'iivs.mujoco' in sys.modules)"
+    out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True,
+                         check=True).stdout.split()
+    assert out == ["False", "False"]
