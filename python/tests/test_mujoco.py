@@ -7,6 +7,7 @@ Zebra Zero with masses 1.2x, damping 0.5, friction 0.2 N m and armature 0.05.
 CI installs mujoco (.ci/run); elsewhere these tests are skipped without it."""
 
 import os
+import re
 import sys
 
 import numpy as np
@@ -153,3 +154,18 @@ def test_the_loop_on_the_librarys_plant_is_simulate():
     assert summary["status"] == "completed"
     assert figures["final_ec"] == pytest.approx(summary["final_ec_norm"], rel=1e-9, abs=1e-12)
     assert figures["peak_torque"] == pytest.approx(summary["peak_tau"], rel=1e-9)
+
+
+def test_the_docs_loop_runs_as_written(monkeypatch, capsys):
+    """docs/python.md's MuJoCo loop (the UR5 scenario, 50 Hz frames), run as written from the
+    repository root, ends on the ellipse."""
+    text = (ROOT / "docs" / "python.md").read_text()
+    section = text[text.index("## MuJoCo as the plant"):]
+    code = re.search(r"```python\n(.*?)```", section, re.S).group(1)
+    monkeypatch.chdir(ROOT)
+    scope = {}
+    exec(compile(code, "docs/python.md", "exec"), scope)
+    assert scope["plant"].t == pytest.approx(16.0)
+    assert np.abs(scope["e_c"]).max() < 0.003
+    assert float(capsys.readouterr().out) == np.abs(scope["e_c"]).max()
+
