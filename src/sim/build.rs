@@ -86,46 +86,50 @@ pub fn scenario_sensor(s: &Scenario, camera: Camera, velocity: bool) -> CameraSe
     let resolution = s.camera.pinhole.as_ref().map(|p| p.resolution);
     let resolution = resolution.unwrap_or([f64::INFINITY; 2]);
     let f = &s.faults;
-    let mut sensor = sensor
+    let backlash = k.backlash.or(e.map(|e| e.backlash)).unwrap_or([0.0; 2]);
+    let noise = k.noise_px.or(e.map(|e| e.noise_std)).unwrap_or(0.0);
+    let step = k.quantisation_px.or(e.map(|e| e.quantization));
+    let step = step.unwrap_or(0.0);
+    let outliers = k.outlier_rate.unwrap_or(0.0);
+    let drop_rate = k.dropout_rate.unwrap_or(f.drop_probability);
+    let burst = k.dropout_burst.unwrap_or(1);
+    let latency = k.latency.or(e.map(|e| e.latency_frames as f64 * period));
+    let (latency, jitter) = (latency.unwrap_or(0.0), k.latency_jitter.unwrap_or(0.0));
+    // A stage whose effect is off is left out (it would change nothing and draw nothing).
+    sensor
         .with_clock(clock, seed)
-        .with_stage(stages::Noise {
-            std: k.noise_px.or(e.map(|e| e.noise_std)).unwrap_or(0.0),
-        })
-        .with_stage(stages::Quantisation {
-            step: k
-                .quantisation_px
-                .or(e.map(|e| e.quantization))
-                .unwrap_or(0.0),
-        })
-        .with_stage(stages::Outliers {
-            rate: k.outlier_rate.unwrap_or(0.0),
-            resolution,
-            spread: 100.0,
-        })
-        .with_stage(stages::Dropout::new(
-            k.dropout_rate.unwrap_or(f.drop_probability),
-            k.dropout_burst.unwrap_or(1),
-            f.blackouts.clone(),
-        ))
-        .with_stage(stages::NanFrames {
-            at: f.nan_frames_at.clone(),
-        });
-    if e.is_some() || (!k.is_empty() && s.camera.pinhole.is_some()) {
+        .with_stage_if(noise > 0.0, stages::Noise { std: noise })
+        .with_stage_if(step > 0.0, stages::Quantisation { step })
+        .with_stage_if(
+            outliers > 0.0,
+            stages::Outliers {
+                rate: outliers,
+                resolution,
+                spread: 100.0,
+            },
+        )
+        .with_stage_if(
+            drop_rate > 0.0 || !f.blackouts.is_empty(),
+            stages::Dropout::new(drop_rate, burst, f.blackouts.clone()),
+        )
+        .with_stage_if(
+            !f.nan_frames_at.is_empty(),
+            stages::NanFrames {
+                at: f.nan_frames_at.clone(),
+            },
+        )
         // Frames outside the pinhole's image are lost (the sampled mode's camera without
         // `[sensor]` keeps every frame, as it always has; a camera given by K_p has no image
         // bounds).
-        sensor = sensor.with_stage(stages::ImageBounds { resolution });
-    }
-    let latency = k.latency.or(e.map(|e| e.latency_frames as f64 * period));
-    sensor = sensor.with_stage(stages::Latency {
-        latency: latency.unwrap_or(0.0),
-        jitter: k.latency_jitter.unwrap_or(0.0),
-    });
-    let backlash = k.backlash.or(e.map(|e| e.backlash)).unwrap_or([0.0; 2]);
-    if backlash != [0.0; 2] {
-        sensor = sensor.with_stage(stages::Backlash::new(backlash));
-    }
-    sensor
+        .with_stage_if(
+            e.is_some() || (!k.is_empty() && s.camera.pinhole.is_some()),
+            stages::ImageBounds { resolution },
+        )
+        .with_stage_if(
+            latency > 0.0 || jitter > 0.0,
+            stages::Latency { latency, jitter },
+        )
+        .with_stage_if(backlash != [0.0; 2], stages::Backlash::new(backlash))
 }
 
 /// The scenario's true camera (K_p given, by (71), or a pinhole).

@@ -144,6 +144,15 @@ impl CameraSensor {
         self
     }
 
+    /// [`CameraSensor::with_stage`] when `on`.
+    pub fn with_stage_if(self, on: bool, stage: impl SensorStage + 'static) -> Self {
+        if on {
+            self.with_stage(stage)
+        } else {
+            self
+        }
+    }
+
     /// Whether frames are the live truth at every reading (no frame clock, no stage).
     pub fn is_live(&self) -> bool {
         self.clock == FrameClock::EveryReading && self.stages.is_empty()
