@@ -81,6 +81,7 @@ fn a_control_tick_allocates_nothing() {
         let m = lp.measure(0.0, &x).unwrap();
         let c = x[CONTROLLER..].to_vec();
         let (mut z, mut dx, mut xk) = (x.clone(), x.clone(), x.clone());
+        let mut signals = vec![0.0; lp.controller.signals().len()];
         lp.to_sliding(0.0, &x, &mut z).unwrap();
         // The discrete form with the implicit law, on its own loop.
         let mut sampled = s.clone();
@@ -110,6 +111,7 @@ fn a_control_tick_allocates_nothing() {
             let m = lp.measure(t, &xk).unwrap();
             let tau = lp.controller.output(&xk[CONTROLLER..], &m).unwrap().value();
             assert!(tau.iter().all(|v| v.is_finite()));
+            lp.controller.signal_values(&mut signals).unwrap();
             let md = Measurement {
                 t: 2e-3 + t,
                 frame: if k % 30 == 0 { m.frame } else { None },

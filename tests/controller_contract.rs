@@ -8,6 +8,10 @@
 //! - the state vector: `n_states` is the length of `state`, `state_names` (distinct names) and
 //!   `unused_states`, the loop's state is q, qd and those states, and a vector of another
 //!   length is refused by `set_state`, `derivatives` and `output`, naming both lengths;
+//! - the signals: each kind lists them once (distinct names, units), fills their values into a
+//!   slice of that length (another length refused), and the values agree with independent
+//!   quantities: e_c = y_c - y*_c, theta-hat = its states, s = the sliding coordinate, the
+//!   command = the output;
 //! - `sliding_coordinates`: offered by the cascade forms only; a loop asked to integrate in
 //!   them around another kind gets an error naming the cause, not a panic.
 
@@ -177,5 +181,67 @@ fn each_kind_declares_its_state_vector_and_refuses_another_length() {
         moved[0] += 0.25;
         c.set_state(&moved).unwrap();
         assert_eq!(c.state(), &moved[..]);
+    }
+}
+
+#[test]
+fn each_kind_lists_its_signals_and_fills_them_by_name() {
+    for (form, extra) in FORMS {
+        let (mut lp, s) = lp_of(form, extra);
+        let cascade = matches!(form, "cascade" | "calibrated" | "fixed");
+        for (k, x) in moved_states(&mut lp, &s).iter().enumerate() {
+            let t = 0.3 + 0.1 * k as f64;
+            let m = lp.measure(t, x).unwrap();
+            let command = lp.controller.output(&x[CONTROLLER..], &m).unwrap().value();
+            let list = lp.controller.signals();
+            let mut values = vec![f64::NAN; list.len()];
+            lp.controller.signal_values(&mut values).unwrap();
+            let mut longer = vec![0.0; list.len() + 1];
+            match lp.controller.signal_values(&mut longer) {
+                Err(e @ ControllerError::SignalCount { .. }) => {
+                    assert!(
+                        e.to_string().contains(&format!("lists {}", list.len())),
+                        "{e}"
+                    )
+                }
+                other => panic!("{form}: {other:?}"),
+            }
+            let at = |name: &str| {
+                let i = list.iter().position(|s| s.name == name);
+                values[i.unwrap_or_else(|| panic!("{form}: no signal {name}"))]
+            };
+            let names: std::collections::HashSet<_> = list.iter().map(|s| &s.name).collect();
+            assert_eq!(names.len(), list.len(), "{form}: names repeat");
+            assert!(list
+                .iter()
+                .all(|s| !s.unit.is_empty() && !s.description.is_empty()));
+            assert!(values.iter().all(|v| v.is_finite()), "{form}: {values:?}");
+            for axis in ["x", "y"] {
+                let e = at(&format!("y_c_{axis}")) - at(&format!("ystar_c_{axis}"));
+                assert_eq!(at(&format!("e_c_{axis}")), e, "{form}");
+            }
+            // theta-hat as the state holds it (the core's states 6..).
+            let names = lp.controller.state_names();
+            for i in 1..=lp.n_params() {
+                let name = format!("theta_hat_{i}");
+                let j = names.iter().position(|n| *n == name).unwrap();
+                assert_eq!(at(&name), x[CONTROLLER + j], "{form} {name}");
+            }
+            assert_eq!([at("command_1"), at("command_2")], [command.x, command.y]);
+            assert_eq!(list.iter().any(|s| s.name == "s_x"), cascade, "{form}");
+            if cascade {
+                // s as the sliding coordinate computes it, independently of the law.
+                let mut z = vec![0.0; x.len()];
+                lp.to_sliding(t, x, &mut z).unwrap();
+                for (i, axis) in ["x", "y"].iter().enumerate() {
+                    let v = at(&format!("s_{axis}"));
+                    assert!(
+                        (v - z[2 + i]).abs() <= 1e-12 * (1.0 + v.abs()),
+                        "{form}: {v} {z:?}"
+                    );
+                }
+                assert!(at("rho") > 0.0);
+            }
+        }
     }
 }

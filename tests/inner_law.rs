@@ -8,7 +8,7 @@
 
 use iivs::control::{
     CascadeController, CascadeOptions, Command, Controller, DesiredTrajectory, InnerForce,
-    InnerLaw, Measurement, PaperReference, SlidingModeLaw, SlidingVariables, TaskTerms,
+    InnerLaw, Measurement, PaperReference, SignalInfo, SlidingModeLaw, SlidingVariables, TaskTerms,
 };
 use iivs::task::{PlanarTask, PlanarTaskSpec, TaskState};
 use nalgebra::Vector2;
@@ -38,12 +38,14 @@ impl InnerLaw for PdOnS {
     }
 }
 
-/// F = -K s - K_i z with z = integral of s: two states of the law's own, z(0) = `z0`.
+/// F = -K s - K_i z with z = integral of s: two states of the law's own, z(0) = `z0`, and
+/// a signal of its own, |K_i z| at the last force.
 #[derive(Debug)]
 struct PiOnS {
     k: f64,
     k_i: f64,
     z0: [f64; 2],
+    last: f64,
 }
 
 impl InnerLaw for PiOnS {
@@ -58,10 +60,20 @@ impl InnerLaw for PiOnS {
         sl: &SlidingVariables,
         _period: Option<f64>,
     ) -> Result<InnerForce, iivs::control::ControllerError> {
+        let integral = Vector2::new(x[0], x[1]) * self.k_i;
+        self.last = integral.norm();
         Ok(InnerForce {
-            force: -sl.s * self.k - Vector2::new(x[0], x[1]) * self.k_i,
+            force: -sl.s * self.k - integral,
             rho: 0.0,
         })
+    }
+
+    fn signals(&self) -> Vec<SignalInfo> {
+        vec![SignalInfo::new("integral_force", "N", "|K_i z|")]
+    }
+
+    fn signal_values(&self, out: &mut [f64]) {
+        out[0] = self.last;
     }
 
     fn n_states(&self) -> usize {
@@ -161,7 +173,12 @@ fn the_default_cascade_is_the_sliding_mode_law_behind_the_trait() {
 #[test]
 fn a_law_with_states_of_its_own_has_them_stacked_after_the_cascades() {
     let (k, k_i, z0) = (7.5, 3.0, [0.5, -0.25]);
-    let mut c = cascade(Some(Box::new(PiOnS { k, k_i, z0 })));
+    let mut c = cascade(Some(Box::new(PiOnS {
+        k,
+        k_i,
+        z0,
+        last: f64::NAN,
+    })));
     let mut plain = cascade(None);
     assert_eq!(c.n_states(), 18);
     let names = c.state_names();
@@ -202,6 +219,13 @@ fn a_law_with_states_of_its_own_has_them_stacked_after_the_cascades() {
         }
         let f = -d.s * k - after * k_i;
         assert!((d.force - f).norm() <= 1e-12 * (1.0 + f.norm()));
+        // The law's signal, after the cascade's, by name.
+        let list = c.signals();
+        assert_eq!(list.last().unwrap().name, "integral_force");
+        assert_eq!(list.len(), plain.signals().len() + 1);
+        let mut values = vec![0.0; list.len()];
+        c.signal_values(&mut values).unwrap();
+        assert_eq!(*values.last().unwrap(), (after * k_i).norm());
     }
     // Its length is the declared one.
     assert!(c.set_state(&x[..16]).is_err());

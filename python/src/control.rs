@@ -245,6 +245,31 @@ macro_rules! controller_class {
                 self.get_mut().set_state(&v).map_err(errors::controller)
             }
 
+            /// The controller's named signals after the last update: a dict name -> value, in the
+            /// order of signal_info (the I&I core's e_c_x, s_x, rho, force_x, theta_hat_1, ...,
+            /// then an inner law's own).
+            fn signals<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyDict>> {
+                let c = self.get();
+                let list = c.signals();
+                let mut values = vec![0.0; list.len()];
+                c.signal_values(&mut values).map_err(errors::controller)?;
+                let out = PyDict::new(py);
+                for (info, v) in list.iter().zip(values) {
+                    out.set_item(&info.name, v)?;
+                }
+                Ok(out)
+            }
+
+            /// The signals the controller lists: (name, unit, description) each.
+            #[getter]
+            fn signal_info(&self) -> Vec<(String, String, String)> {
+                self.get()
+                    .signals()
+                    .into_iter()
+                    .map(|s| (s.name, s.unit, s.description))
+                    .collect()
+            }
+
             /// The number of states the controller declares (the length of state).
             #[getter]
             fn n_states(&self) -> usize {

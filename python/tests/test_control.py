@@ -135,6 +135,26 @@ def test_from_scenario_is_the_constructor_with_the_scenarios_numbers():
         ctrl.state = [1.0, 2.0, 3.0]
 
 
+def test_signals_are_read_by_name():
+    """The controller's named signals: listed once with units, values after each update, the
+    measured image error e_c = y_c - y*_c among them and theta-hat equal to its states."""
+    ctrl = iivs.CascadeController.from_scenario(overrides={"servo.image_velocity": "model"})
+    names = [n for n, _, _ in ctrl.signal_info]
+    assert len(set(names)) == len(names)
+    assert dict((n, u) for n, u, _ in ctrl.signal_info)["rho"] == "N"
+    m0 = iivs.Measurement(0.0, [0.19, 1.67], [0.0, 0.0], y_c=[0.01, 0.02], stamp=0.0)
+    ctrl.reset(m0)
+    ctrl.update(iivs.Measurement(1e-3, [0.19, 1.67], [0.1, 0.0], y_c=[0.012, 0.018], stamp=1e-3))
+    sig = ctrl.signals()
+    assert list(sig) == names
+    for axis in "xy":
+        assert sig[f"e_c_{axis}"] == pytest.approx(sig[f"y_c_{axis}"] - sig[f"ystar_c_{axis}"], abs=1e-15)
+    state = dict(zip(ctrl.state_names, ctrl.state))
+    for i in range(1, ctrl.n_params + 1):
+        assert sig[f"theta_hat_{i}"] == state[f"theta_hat_{i}"]
+    assert sig["y_c_x"] == 0.012 and sig["rho"] > 0
+
+
 def test_kinematic_controller_commands_joint_velocities():
     model = iivs.Model.from_urdf(urdf("two_link_planar"))
     task = iivs.PlanarTask(model, "ee", ["joint1", "joint2"])

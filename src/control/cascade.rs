@@ -28,14 +28,15 @@
 use nalgebra::Vector2;
 
 use super::controller::{
-    check_state_length, Controller, ControllerError, Desired, Diagnostics, SlidingCoordinates,
-    VisualCore, VisualState,
+    check_signal_count, check_state_length, Controller, ControllerError, Desired, Diagnostics,
+    SignalInfo, SlidingCoordinates, VisualCore, VisualState,
 };
 use super::error::{positive, ControlError};
 use super::ii_servo::{Form, IiOptions, IiServo, ServoInputRates};
 use super::image_velocity::{camera_estimate, ImageVelocity};
 use super::inner_law::{InnerForce, InnerLaw, SlidingModeLaw};
 use super::measurement::{clip, Command, Measurement};
+use super::signals::{diagnostic_count, diagnostic_signals, diagnostic_values};
 use super::sliding_mode::{ReferenceModel, RobustLaw, SlidingVariables, Smoothing};
 use crate::task::{FrictionBound, NominalLaw, PlanarTask, PlanarTaskSpec, Rho, TaskWorkspace};
 use crate::Model;
@@ -94,6 +95,8 @@ pub struct CascadeController {
     inner: Box<dyn InnerLaw>,
     /// Scratch for the inner law's discrete update (its states' derivatives).
     inner_scratch: Vec<f64>,
+    /// The number of the inner law's signals (fixed from construction).
+    n_inner_signals: usize,
     torque_limit: Vector2<f64>,
     period: Option<f64>,
 }
@@ -177,6 +180,7 @@ impl CascadeController {
         ws.per_body_terms = terms.per_body;
         ws.dynamics_terms = terms.dynamics;
         let n_inner = inner.n_states();
+        let n_inner_signals = inner.signals().len();
         Ok(Self {
             task,
             ws,
@@ -185,6 +189,7 @@ impl CascadeController {
             reference_model,
             inner,
             inner_scratch: vec![0.0; n_inner],
+            n_inner_signals,
             torque_limit: o.torque_limit,
             period: o.period,
         })
@@ -490,6 +495,20 @@ impl Controller for CascadeController {
 
     fn diagnostics(&self) -> &Diagnostics {
         &self.core.diag
+    }
+
+    fn signals(&self) -> Vec<SignalInfo> {
+        let mut list = diagnostic_signals(true, self.n_params());
+        list.extend(self.inner.signals());
+        list
+    }
+
+    fn signal_values(&self, out: &mut [f64]) -> Result<(), ControllerError> {
+        let own = diagnostic_count(true, self.n_params());
+        check_signal_count(own + self.n_inner_signals, out.len())?;
+        diagnostic_values(&self.core.diag, true, self.n_params(), out);
+        self.inner.signal_values(&mut out[own..]);
+        Ok(())
     }
 
     fn n_params(&self) -> usize {

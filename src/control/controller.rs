@@ -11,10 +11,11 @@ use nalgebra::{SVector, Vector2};
 use thiserror::Error;
 
 use super::error::ControlError;
-use super::ii_servo::{IiServo, IiState, Params, ServoInput};
+use super::ii_servo::{IiServo, IiState, ServoInput};
 use super::image_velocity::ImageVelocity;
 use super::measurement::{Command, Measurement};
 use super::reference::{DesiredSample, DesiredTrajectory, ReferenceAt, ReferenceSignal};
+pub use super::signals::{Diagnostics, SignalInfo};
 use crate::ode::rk4_step;
 use crate::task::{PlanarTask, TaskError};
 use std::any::Any;
@@ -93,6 +94,16 @@ impl VisualState {
     pub const FILTER: usize = 14;
 }
 
+/// Refuses a slice for signal values whose length is not the signal list's
+/// ([`ControllerError::SignalCount`]).
+pub fn check_signal_count(expected: usize, got: usize) -> Result<(), ControllerError> {
+    if expected == got {
+        Ok(())
+    } else {
+        Err(ControllerError::SignalCount { expected, got })
+    }
+}
+
 /// Refuses a state vector whose length is not the declared one
 /// ([`ControllerError::StateLength`]).
 pub fn check_state_length(
@@ -109,40 +120,6 @@ pub fn check_state_length(
             got,
         })
     }
-}
-
-/// What a controller computed at its last output or update: its view of the loop (measured,
-/// never true, quantities) for logging.
-#[derive(Debug, Clone, Copy, PartialEq, Default)]
-pub struct Diagnostics {
-    /// Time of the evaluation.
-    pub t: f64,
-    /// y of the nominal kinematics at the measured q.
-    pub y: Vector2<f64>,
-    /// The image point the law used (the last frame).
-    pub y_c: Vector2<f64>,
-    /// y^*_c.
-    pub ystar_c: Vector2<f64>,
-    /// The measured image error y_c - y^*_c.
-    pub e_c: Vector2<f64>,
-    /// v_r of (46) (cascade) or v of (24) (kinematic).
-    pub v: Vector2<f64>,
-    /// The image velocity the law used (cascade).
-    pub y_c_dot: Vector2<f64>,
-    /// s of (28) (cascade).
-    pub s: Vector2<f64>,
-    /// rho (cascade).
-    pub rho: f64,
-    /// The Cartesian force F of (31) (cascade).
-    pub force: Vector2<f64>,
-    /// The command sent (torques or joint velocities), after clipping.
-    pub command: Vector2<f64>,
-    /// theta-hat.
-    pub theta_hat: Params,
-    /// det J of the nominal kinematics.
-    pub det_j: f64,
-    /// Whether the command was clipped at a limit.
-    pub saturated: bool,
 }
 
 /// Why a controller could not produce a command.
@@ -232,6 +209,15 @@ pub enum ControllerError {
         /// The length given.
         got: usize,
     },
+    /// A slice for the signal values of another length than the controller's signal list
+    /// ([`Controller::signals`]).
+    #[error("the slice for the controller's signal values has {got} numbers, but it lists {expected} signals (see signals())")]
+    SignalCount {
+        /// The number of signals listed.
+        expected: usize,
+        /// The length given.
+        got: usize,
+    },
     /// The nominal H is not positive definite (the implicit law needs its metric).
     #[error("the nominal task inertia H is not positive definite at q = {q:?}")]
     IndefiniteInertia {
@@ -301,8 +287,17 @@ pub trait Controller {
     ) -> Result<(), ControllerError>;
     /// The command of the continuous form at state `x` and reading `m`.
     fn output(&mut self, x: &[f64], m: &Measurement) -> Result<Command, ControllerError>;
-    /// What the last `output` or `update` computed.
+    /// What the last `output` or `update` computed, typed (the I&I controllers' view; the
+    /// named signals below are the contract's general form).
     fn diagnostics(&self) -> &Diagnostics;
+    /// The signals the controller computes at each `output` or `update`, listed once (name,
+    /// unit, description), in the order of [`Controller::signal_values`]: for logs and
+    /// bindings, which read them by name. A cascade's inner law contributes its own after the
+    /// cascade's.
+    fn signals(&self) -> Vec<SignalInfo>;
+    /// The values of [`Controller::signals`] after the last `output` or `update`, into `out`
+    /// (one number per signal, otherwise [`ControllerError::SignalCount`]). Allocation-free.
+    fn signal_values(&self, out: &mut [f64]) -> Result<(), ControllerError>;
     /// The number of adapted parameters (4, or 6 with bias columns).
     fn n_params(&self) -> usize;
     /// The nominal planar task the laws are computed on (the model a real robot's controller

@@ -9,6 +9,7 @@ use nalgebra::Vector2;
 
 use super::controller::ControllerError;
 use super::implicit::{implicit_force, ImplicitFailure};
+use super::signals::SignalInfo;
 use super::sliding_mode::{RobustLaw, SlidingVariables, Smoothing};
 use crate::task::{FrictionBound, NominalLaw, Rho, RhoInputs, TaskState};
 
@@ -93,6 +94,14 @@ pub trait InnerLaw: Send + std::fmt::Debug {
     fn unused_states(&self) -> Vec<bool> {
         vec![false; self.n_states()]
     }
+    /// Signals of the law's own (an adaptive law's estimates, say), listed after the
+    /// cascade's in [`super::Controller::signals`] (by default none).
+    fn signals(&self) -> Vec<SignalInfo> {
+        Vec::new()
+    }
+    /// Their values at the last `force`, into `out` (one number per signal of
+    /// [`InnerLaw::signals`]; allocation-free).
+    fn signal_values(&self, _out: &mut [f64]) {}
     /// The gain K_D of the law's linear part, and its boundary-layer width epsilon, if it has
     /// them (for the stability checks of a sampled loop).
     fn robust_law(&self) -> Option<&RobustLaw> {

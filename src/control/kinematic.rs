@@ -5,12 +5,14 @@
 use nalgebra::Vector2;
 
 use super::controller::{
-    check_state_length, Controller, ControllerError, Desired, Diagnostics, VisualCore, VisualState,
+    check_signal_count, check_state_length, Controller, ControllerError, Desired, Diagnostics,
+    SignalInfo, VisualCore, VisualState,
 };
 use super::error::{positive, ControlError};
 use super::ii_servo::{Form, IiOptions, IiServo};
 use super::image_velocity::ImageVelocity;
 use super::measurement::{clip, Command, Measurement};
+use super::signals::{diagnostic_count, diagnostic_signals, diagnostic_values};
 use crate::task::{PlanarTask, PlanarTaskSpec, TaskWorkspace};
 use crate::Model;
 
@@ -228,6 +230,16 @@ impl Controller for KinematicController {
 
     fn diagnostics(&self) -> &Diagnostics {
         &self.core.diag
+    }
+
+    fn signals(&self) -> Vec<SignalInfo> {
+        diagnostic_signals(false, self.n_params())
+    }
+
+    fn signal_values(&self, out: &mut [f64]) -> Result<(), ControllerError> {
+        check_signal_count(diagnostic_count(false, self.n_params()), out.len())?;
+        diagnostic_values(&self.core.diag, false, self.n_params(), out);
+        Ok(())
     }
 
     fn n_params(&self) -> usize {

@@ -73,6 +73,7 @@ pub mod kinematic;
 pub mod lyapunov;
 pub mod measurement;
 pub mod reference;
+pub mod signals;
 pub mod sliding_mode;
 pub mod velocity_loop;
 
@@ -82,8 +83,9 @@ pub use certificate::{
     BWeights, Certificate, CertificateError, CertificateOptions, CrossTerm, GridWorst,
 };
 pub use controller::{
-    check_state_length, update_substeps, BoxedController, Controller, ControllerError, Desired,
-    Diagnostics, SlidingCoordinates, VisualState, MAX_UPDATE_SUBSTEPS,
+    check_signal_count, check_state_length, update_substeps, BoxedController, Controller,
+    ControllerError, Desired, Diagnostics, SignalInfo, SlidingCoordinates, VisualState,
+    MAX_UPDATE_SUBSTEPS,
 };
 pub use error::ControlError;
 pub use ii_servo::{

@@ -5,10 +5,11 @@
 
 use nalgebra::{Matrix2, Vector2};
 
-use super::controller::{Controller, ControllerError, Diagnostics};
+use super::controller::{check_signal_count, Controller, ControllerError, Diagnostics, SignalInfo};
 use super::error::{positive, ControlError};
 use super::kinematic::KinematicController;
 use super::measurement::{Command, Measurement};
+use super::signals::{diagnostic_count, diagnostic_signals, diagnostic_values};
 use crate::task::TaskWorkspace;
 
 /// A [`KinematicController`] behind a PD joint-velocity loop (see the module docs).
@@ -120,6 +121,17 @@ impl Controller for VelocityLoop {
 
     fn diagnostics(&self) -> &Diagnostics {
         &self.diag
+    }
+
+    /// The kinematic law's signals, with the loop's torques as the command.
+    fn signals(&self) -> Vec<SignalInfo> {
+        diagnostic_signals(false, self.n_params())
+    }
+
+    fn signal_values(&self, out: &mut [f64]) -> Result<(), ControllerError> {
+        check_signal_count(diagnostic_count(false, self.n_params()), out.len())?;
+        diagnostic_values(&self.diag, false, self.n_params(), out);
+        Ok(())
     }
 
     fn n_params(&self) -> usize {

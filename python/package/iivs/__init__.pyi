@@ -241,6 +241,11 @@ class _Controller:
         """What the last update computed (e_c, s, rho, force, command, theta_hat, ...)."""
     state: Vector
     """The controller's states (n_states numbers, in the order of state_names)."""
+    def signals(self) -> dict[str, float]:
+        """The named signals after the last update (name -> value, in signal_info's order)."""
+    @property
+    def signal_info(self) -> list[tuple[str, str, str]]:
+        """The signals the controller lists: (name, unit, description) each."""
     @property
     def n_states(self) -> int:
         """The number of states the controller declares."""
