@@ -2,7 +2,8 @@
 //! planar task's own H, D, W of (25), and the Lyapunov function
 //! V = 1/2 s^T H s + 1/2 pi-tilde^T Gamma^-1 pi-tilde along a closed inner loop with the outer
 //! loop's v_r given (a plant written here: the true arm's forward dynamics by ABA, heavier than
-//! the law's model): dV/dt = -s^T K_D s, and with the adaptation's sign flipped it is not.
+//! the law's model): dV/dt = -s^T K_D s, and with the adaptation's sign flipped it is not; the
+//! discrete update of the adaptation, sampled at 1 ms and 35 ms, against the continuous loop.
 
 mod common;
 
@@ -112,12 +113,17 @@ fn the_task_regressor_gives_h_d_w_of_25_for_the_nominal_and_a_heavier_arm() {
 
 /// The outer loop's v_r, given: a circle of radius 0.05 about `centre` at 1.5 rad/s, fed to
 /// (26) as v_r = dy_d/dt + lambda y_d (y_m then follows y_d), with dv_r/dt.
-fn v_r(t: f64, centre: &Vector2<f64>, lambda: f64) -> (Vector2<f64>, Vector2<f64>) {
-    let (r, w) = (0.05, 1.5);
-    let (s, c) = (w * t).sin_cos();
-    let y = centre + Vector2::new(r * c, r * s);
-    let yd = Vector2::new(-r * w * s, r * w * c);
-    let ydd = Vector2::new(-r * w * w * c, -r * w * w * s);
+/// With `second` > 0, a circle of that radius at 3.7 rad/s is added (a curve with two
+/// frequencies, persistently exciting for the base parameters).
+fn v_r(t: f64, centre: &Vector2<f64>, lambda: f64, second: f64) -> (Vector2<f64>, Vector2<f64>) {
+    let mut y = *centre;
+    let (mut yd, mut ydd) = (Vector2::zeros(), Vector2::zeros());
+    for (r, w) in [(0.05, 1.5), (second, 3.7)] {
+        let (s, c) = (w * t).sin_cos();
+        y += Vector2::new(r * c, r * s);
+        yd += Vector2::new(-r * w * s, r * w * c);
+        ydd += Vector2::new(-r * w * w * c, -r * w * w * s);
+    }
     (yd + y * lambda, ydd + yd * lambda)
 }
 
@@ -130,6 +136,10 @@ struct Loop {
     reference: ReferenceModel,
     centre: Vector2<f64>,
     sign: f64,
+    /// The sampled loop's force, held between samples (pi-hat then constant).
+    hold: Option<Vector2<f64>>,
+    /// The second circle's radius of [`v_r`].
+    second: f64,
 }
 
 impl Loop {
@@ -137,7 +147,7 @@ impl Loop {
         let (q, qd) = (Vector2::new(x[0], x[1]), Vector2::new(x[2], x[3]));
         let mut ws = self.task.workspace();
         let st = self.task.evaluate(&mut ws, &q, &qd).ok()?.clone();
-        let (v, vd) = v_r(t, &self.centre, self.reference.lambda());
+        let (v, vd) = v_r(t, &self.centre, self.reference.lambda(), self.second);
         let y_m = Vector2::new(x[4], x[5]);
         Some((self.reference.sliding(&st.y, &st.yd, &y_m, &v, &vd), st))
     }
@@ -151,13 +161,20 @@ impl Loop {
         let p = self.law.n_params();
         let mut rate = vec![0.0; p];
         let f = self.law.force_and_rate(&st, &sl, &x[6..], &mut rate).ok()?;
+        let f = match self.hold {
+            Some(held) => {
+                rate.fill(0.0);
+                held
+            }
+            None => f,
+        };
         let tau = st.force_to_torque(&f);
         let mut ws = self.plant.workspace();
         let qdd = self
             .plant
             .forward_dynamics(&mut ws, &st.q, &st.qd, &tau)
             .ok()?;
-        let (v, _) = v_r(t, &self.centre, self.reference.lambda());
+        let (v, _) = v_r(t, &self.centre, self.reference.lambda(), self.second);
         let ym_dot = self.reference.derivative(&Vector2::new(x[4], x[5]), &v);
         let mut dx = vec![x[2], x[3], qdd.x, qdd.y, ym_dot.x, ym_dot.y];
         dx.extend(rate.iter().map(|r| r * self.sign));
@@ -191,9 +208,9 @@ impl Loop {
     }
 }
 
-/// The largest `(dV/dt + s^T K_D s) / (1 + s^T K_D s)` (differences of V over steps of 0.5 ms)
-/// along 3 s of the loop (until it diverges), and the final |s|.
-fn worst_excess(c: &Case, sign: f64, projection: bool, robust: bool) -> (f64, f64) {
+/// The loop on case `c`, its start (off the curve and moving: s(0) != 0) and the plant's base
+/// parameters.
+fn setup(c: &Case, sign: f64, projection: bool, robust: bool) -> (Loop, Vec<f64>, DVector<f64>) {
     let nominal = model(c.robot);
     let task = task_of(&nominal, c);
     let plant = task_of(&plant_of(&nominal), c);
@@ -210,7 +227,6 @@ fn worst_excess(c: &Case, sign: f64, projection: bool, robust: bool) -> (f64, f6
     } else {
         Projection::None
     };
-    let boxed = projection.clone();
     let gains = AdaptiveGains {
         gamma: DVector::repeat(p, 2.0),
         k_d: Vector2::new(8.0, 6.0),
@@ -224,17 +240,27 @@ fn worst_excess(c: &Case, sign: f64, projection: bool, robust: bool) -> (f64, f6
     let mut ws = task.workspace();
     let q0 = Vector2::new(c.q0[0], c.q0[1]);
     let y0 = task.evaluate(&mut ws, &q0, &Vector2::zeros()).unwrap().y;
-    let mut lp = Loop {
+    let lp = Loop {
         task,
         plant,
         law,
         reference: ReferenceModel::new(2.0).unwrap(),
         centre: y0 - Vector2::new(0.05, 0.0),
         sign,
+        hold: None,
+        second: 0.0,
     };
-    // Start off the curve and moving: s(0) != 0.
     let mut x = vec![q0.x, q0.y, 0.3, -0.2, y0.x - 0.02, y0.y + 0.01];
     x.extend(pi0.iter());
+    (lp, x, pi_true)
+}
+
+/// The largest `(dV/dt + s^T K_D s) / (1 + s^T K_D s)` (differences of V over steps of 0.5 ms)
+/// along 3 s of the loop (until it diverges), and the final |s|.
+fn worst_excess(c: &Case, sign: f64, projection: bool, robust: bool) -> (f64, f64) {
+    let (mut lp, mut x, pi_true) = setup(c, sign, projection, robust);
+    let p = pi_true.len();
+    let boxed = lp.law.gains().projection.clone();
     let dt = 5e-4;
     let mut traj = vec![x.clone()];
     for k in 0..6000 {
@@ -324,4 +350,92 @@ fn bad_gains_and_boxes_are_refused_naming_what() {
     let far = Projection::scaled_box(&pi0, 2.0, 3.0, 0.0);
     let e = try_law(gains(DVector::repeat(p, 1.0), far)).unwrap_err();
     assert!(e.to_string().contains("outside"), "{e}");
+}
+
+/// The largest tracking error |y - y_m| over the last 2 s of 8 s of the loop on case `c`: in
+/// the continuous form (`period` None, RK4 steps of 0.5 ms) or sampled at `period` with the
+/// discrete update of the adaptation ([`AdaptiveLaw::discrete_step`], at the new reading,
+/// before its force) and the force held between samples (the plant integrated in steps of at
+/// most 0.5 ms). `None` if the loop diverges.
+fn late_error(c: &Case, period: Option<f64>) -> Option<f64> {
+    let (mut lp, mut x, _) = setup(c, 1.0, false, false);
+    let (duration, late) = (8.0, 6.0);
+    let t_step = period.unwrap_or(5e-4);
+    let n = (t_step / 5e-4).ceil() as usize;
+    let h = t_step / n as f64;
+    let mut worst: f64 = 0.0;
+    let samples = (duration / t_step).round() as usize;
+    for k in 0..samples {
+        let t = k as f64 * t_step;
+        if let Some(p) = period {
+            let (sl, st) = lp.sliding(t, &x)?;
+            let mut rate = vec![0.0; lp.law.n_params()];
+            lp.law.force_and_rate(&st, &sl, &x[6..], &mut rate).ok()?;
+            lp.law.discrete_step(&st, &mut x[6..], &rate, p);
+            lp.hold = Some(lp.law.force_and_rate(&st, &sl, &x[6..], &mut rate).ok()?);
+        }
+        for j in 0..n {
+            x = lp.rk4(t + j as f64 * h, &x, h)?;
+        }
+        if t + t_step >= late {
+            let (sl, _) = lp.sliding(t + t_step, &x)?;
+            worst = worst.max(sl.e.norm());
+        }
+    }
+    Some(worst)
+}
+
+#[test]
+fn the_sampled_adaptation_is_stable_at_1_ms_and_at_35_ms() {
+    for c in &CASES[..2] {
+        let continuous = late_error(c, None).expect("the continuous loop diverged");
+        let at_1ms = late_error(c, Some(1e-3)).expect("the 1 ms loop diverged");
+        let at_35ms = late_error(c, Some(35e-3)).expect("the 35 ms loop diverged");
+        // Measured: 9.67e-3, 9.66e-3, 9.45e-3 (two-link); 7.64e-4, 7.66e-4, 3.17e-3 (Zebra Zero).
+        assert!(
+            at_1ms <= 1.5 * continuous,
+            "{}: {at_1ms:e} vs {continuous:e}",
+            c.robot
+        );
+        assert!(
+            at_35ms <= 5.0 * continuous,
+            "{}: {at_35ms:e} at 35 ms",
+            c.robot
+        );
+    }
+}
+
+#[test]
+fn on_a_persistently_exciting_curve_the_estimates_converge_to_the_plants_base_parameters() {
+    // The two-link arm only: on the Zebra Zero the same curve and Gamma move the estimate
+    // from 0.739 to 0.714 of the plant's in 60 s (measured; its six base parameters include
+    // gravity's, which a small curve in a vertical plane barely excites).
+    for c in &CASES[..1] {
+        let (mut lp, mut x, pi_true) = setup(c, 1.0, false, false);
+        lp.second = 0.02;
+        let pi0: Vec<f64> = x[6..].to_vec();
+        let dt = 1e-3;
+        let distance = |x: &[f64]| {
+            (0..pi_true.len())
+                .map(|i| (x[6 + i] - pi_true[i]).powi(2))
+                .sum::<f64>()
+                .sqrt()
+        };
+        let start = distance(&x);
+        let mut mid = f64::NAN;
+        for k in 0..60_000 {
+            x = lp.rk4(k as f64 * dt, &x, dt).expect("the loop diverged");
+            if k == 29_999 {
+                mid = distance(&x);
+            }
+        }
+        let end = distance(&x);
+        // Measured: 0.497 -> 0.097 at 60 s (two-link); still falling between 30 and 60 s.
+        assert!(
+            end < 0.25 * start && end < 0.9 * mid,
+            "{}: |pi-hat - pi| {start:e} -> {mid:e} -> {end:e}",
+            c.robot
+        );
+        assert!(pi0 != x[6..], "{}: the estimates did not move", c.robot);
+    }
 }

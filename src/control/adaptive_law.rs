@@ -52,6 +52,8 @@
 use nalgebra::{DMatrix, DVector, Vector2};
 use thiserror::Error;
 
+use super::controller::ControllerError;
+use super::inner_law::{InnerForce, InnerLaw, TaskTerms};
 use super::sliding_mode::SlidingVariables;
 use crate::algorithms::{
     base_parameters, dynamic_parameters, slotine_li_regressor, BaseParameters, Regressor,
@@ -357,6 +359,8 @@ pub struct AdaptiveLaw {
     regressor: TaskRegressor,
     gains: AdaptiveGains,
     initial: DVector<f64>,
+    /// The rate's scratch where the caller gives none (p numbers).
+    scratch: Vec<f64>,
 }
 
 impl AdaptiveLaw {
@@ -395,6 +399,7 @@ impl AdaptiveLaw {
             regressor,
             gains,
             initial,
+            scratch: vec![0.0; p],
         })
     }
 
@@ -508,4 +513,75 @@ fn check_positive(what: &'static str, v: &[f64]) -> Result<(), AdaptiveError> {
         }),
         None => Ok(()),
     }
+}
+
+/// The adaptive law as the cascade's inner law: its states are the base-parameter estimates
+/// pi-hat (named `pi_<joint>_<parameter>` after the first parameter of each base column), their
+/// derivatives the adaptation, their discrete update [`AdaptiveLaw::discrete_step`].
+impl InnerLaw for AdaptiveLaw {
+    fn task_terms(&self) -> TaskTerms {
+        // Y_task reads q, qd, J^-1, dJ/dt; the discrete step reads H.
+        TaskTerms {
+            dynamics: true,
+            per_body: false,
+        }
+    }
+
+    fn force(
+        &mut self,
+        x: &[f64],
+        st: &TaskState,
+        sl: &SlidingVariables,
+        _period: Option<f64>,
+    ) -> Result<InnerForce, ControllerError> {
+        let mut rate = std::mem::take(&mut self.scratch);
+        let force = self.force_and_rate(st, sl, x, &mut rate);
+        self.scratch = rate;
+        Ok(InnerForce {
+            force: force.map_err(runtime)?,
+            rho: 0.0,
+        })
+    }
+
+    fn n_states(&self) -> usize {
+        self.n_params()
+    }
+
+    fn state_names(&self) -> Vec<String> {
+        self.regressor.names()
+    }
+
+    fn initial_state(&self, x: &mut [f64]) {
+        x.copy_from_slice(self.initial.as_slice());
+    }
+
+    fn derivatives(
+        &mut self,
+        x: &[f64],
+        st: &TaskState,
+        sl: &SlidingVariables,
+        dx: &mut [f64],
+    ) -> Result<(), ControllerError> {
+        self.force_and_rate(st, sl, x, dx).map_err(runtime)?;
+        Ok(())
+    }
+
+    fn update(
+        &mut self,
+        x: &mut [f64],
+        st: &TaskState,
+        sl: &SlidingVariables,
+        dt: f64,
+        dx: &mut [f64],
+    ) -> Result<(), ControllerError> {
+        self.force_and_rate(st, sl, x, dx).map_err(runtime)?;
+        self.discrete_step(st, x, dx, dt);
+        Ok(())
+    }
+}
+
+/// A regressor failure at run time (a state the nominal model cannot evaluate) as the
+/// controller's error.
+fn runtime(e: DynamicsError) -> ControllerError {
+    ControllerError::Task(TaskError::Dynamics(e))
 }

@@ -11,8 +11,9 @@ use super::closed_loop::{
 };
 use super::plant::JointTerms;
 use super::scenario::{
-    invalid, Anchor, DesiredStart, ImageVelocityChoice, NominalChoice, PositionLimits,
-    ReferenceSection, RhoSection, Scenario, ScenarioError, ServoForm, SmoothingChoice, UrdfSource,
+    invalid, Anchor, DesiredStart, ImageVelocityChoice, InnerLawChoice, NominalChoice,
+    PositionLimits, ReferenceSection, RhoSection, Scenario, ScenarioError, ServoForm,
+    SmoothingChoice, UrdfSource,
 };
 use super::sensor::{stages, FrameClock};
 use crate::control::{
@@ -413,7 +414,10 @@ fn scenario_controller(
             options.servo.bias_hat0 = Vector2::new(star[4], star[5]);
         }
         let (viscous, coulomb) = s.robust.rho.friction();
-        let mut c = if viscous == 0.0 && coulomb == 0.0 {
+        let mut c = if s.robust.law == InnerLawChoice::Adaptive {
+            let law = s.robust.adaptive.law(&nominal, s.robust.k_d)?;
+            CascadeController::with_inner_law(nominal, desired, options, Box::new(law))
+        } else if viscous == 0.0 && coulomb == 0.0 {
             CascadeController::from_task(nominal, desired, options)
         } else {
             // rho of (32) with the joint friction's part (robust.rho.viscous, .coulomb).

@@ -555,6 +555,9 @@ pub enum GammaField {
     Full([[f64; 2]; 2]),
 }
 
+mod adaptive;
+pub use adaptive::{AdaptiveGamma, AdaptiveSection, InnerLawChoice, ProjectionChoice};
+
 #[derive(Clone, Debug, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
 pub struct RobustSection {
@@ -579,6 +582,12 @@ pub struct RobustSection {
     /// implicit loop is stable for alpha lambda_max(H^-1 H-hat) < 2 (control::implicit).
     #[serde(default = "one")]
     pub implicit_alpha: f64,
+    /// The inner law: "sliding_mode" (31) (the default) or "adaptive" (Slotine-Li).
+    #[serde(default, skip_serializing_if = "InnerLawChoice::is_sliding_mode")]
+    pub law: InnerLawChoice,
+    /// The adaptive law's gains (`robust.law = "adaptive"`).
+    #[serde(default, skip_serializing_if = "AdaptiveSection::is_default")]
+    pub adaptive: AdaptiveSection,
 }
 
 impl Default for RobustSection {
@@ -591,6 +600,8 @@ impl Default for RobustSection {
             nominal: NominalChoice::default(),
             rho: RhoSection::default(),
             implicit_alpha: 1.0,
+            law: InnerLawChoice::default(),
+            adaptive: AdaptiveSection::default(),
         }
     }
 }

@@ -296,7 +296,7 @@ impl Scenario {
                 format!("must be in (0, 1] (the fraction of the implicit law's dead-beat step), got {alpha}"),
             ));
         }
-        Ok(())
+        self.robust.adaptive.validate()
     }
 
     /// The law against the mode: the implicit law is discrete, the unsmoothed sign chatters

@@ -1,0 +1,68 @@
+//! The adaptive inner law through the scenario (issue 34, item 3): `robust.law = "adaptive"`
+//! with `[robust.adaptive]` on the Zebra Zero cascade scenario (plant 20 % heavier than the
+//! URDF), continuous and sampled at 1 ms; its estimates are the controller's last states,
+//! named; bad keys are refused naming the key.
+
+use std::path::Path;
+
+use iivs::sim::{simulate, RunControl, Scenario, Status};
+
+fn zebra(sets: &[&str]) -> Scenario {
+    let path = Path::new(env!("CARGO_MANIFEST_DIR")).join("scenarios/zebra_zero_cascade.toml");
+    let mut all: Vec<String> = vec![
+        "sim.duration=12".into(),
+        "robust.law=\"adaptive\"".into(),
+        "robust.adaptive.gamma=0.1".into(),
+    ];
+    all.extend(sets.iter().map(|s| s.to_string()));
+    Scenario::from_file(&path, &all).unwrap()
+}
+
+fn last_quarter(sets: &[&str]) -> f64 {
+    let out = simulate(&zebra(sets), &RunControl::default()).unwrap();
+    let sum = &out.summary;
+    assert_eq!(sum.status, Status::Completed, "{sets:?}: {:?}", sum.message);
+    sum.max_ec_norm_last_quarter
+}
+
+#[test]
+fn the_adaptive_cascade_tracks_continuous_and_sampled_within_one_and_a_half() {
+    let continuous = last_quarter(&[]);
+    let sampled = last_quarter(&["sim.mode=\"sampled\"", "sim.control_period=0.001"]);
+    // The scenario's tolerance is a tenth of the curve's extent (about 1.1e-2).
+    assert!(continuous < 2e-3, "continuous: {continuous:e}");
+    assert!(
+        sampled <= 1.5 * continuous,
+        "sampled at 1 ms: {sampled:e} against continuous {continuous:e}"
+    );
+}
+
+#[test]
+fn bad_adaptive_keys_are_refused_naming_the_key() {
+    let path = Path::new(env!("CARGO_MANIFEST_DIR")).join("scenarios/zebra_zero_cascade.toml");
+    for (set, key) in [
+        ("robust.adaptive.gamma=-1.0", "robust.adaptive.gamma"),
+        ("robust.adaptive.gamma=[1.0, 2.0]", "robust.adaptive.gamma"),
+        (
+            "robust.adaptive.box_scale=[2.0, 3.0]",
+            "robust.adaptive.box_scale",
+        ),
+        ("robust.adaptive.k_r=-0.5", "robust.adaptive.k_r"),
+        ("robust.law=\"learned\"", "law"),
+    ] {
+        let sets = vec![set.to_string(), "robust.law=\"adaptive\"".to_string()];
+        let sets = if key == "law" {
+            vec![set.to_string()]
+        } else {
+            sets
+        };
+        let err = match Scenario::from_file(&path, &sets) {
+            Err(e) => e.to_string(),
+            Ok(s) => match simulate(&s, &RunControl::default()) {
+                Err(e) => e.to_string(),
+                Ok(_) => panic!("{set}: accepted"),
+            },
+        };
+        assert!(err.contains(key), "{set}: {err}");
+    }
+}
