@@ -35,7 +35,7 @@ ADAPTIVE_ROBUST_S5 = ADAPTIVE_S5 + ["robust.adaptive.k_r=0.5"]
 def run(binary, scenario, sets, tmp):
     """One simulate run: its summary and the torque's total variation per second."""
     args = [binary, "simulate"] + ([scenario] if scenario else [])
-    for s in sets + ["sim.output_rate=1000.0"]:
+    for s in ["sim.output_rate=1000.0"] + sets:
         args += ["--set", s]
     out = tempfile.mkdtemp(dir=tmp)
     args += ["--out", out, "--no-figures"]
@@ -123,8 +123,9 @@ def headline_cells():
         ({"case": "plant 1.2x", "law": "adaptive"}, ZEBRA, ADAPTIVE),
         ({"case": "plant 1.2x", "law": "adaptive + robust"}, ZEBRA, ADAPTIVE_ROBUST),
         ({"case": "plant 1.2x sampled 1 ms", "law": "adaptive"}, ZEBRA, ADAPTIVE + sampled),
-        ({"case": "plant 1.2x sampled 35 ms", "law": "adaptive"}, ZEBRA,
-         ADAPTIVE + ['sim.mode="sampled"', "sim.control_period=0.035"]),
+        ({"case": "plant 1.2x sampled 35 ms (63 s)", "law": "adaptive"}, ZEBRA,
+         ADAPTIVE + ['sim.mode="sampled"', "sim.control_period=0.035", "sim.duration=63.0",
+                     f"sim.output_rate={1 / 0.035!r}"]),
         ({"case": "plant 1.2x sampled 1 ms", "law": "robust (implicit)"}, ZEBRA,
          sampled + ['robust.smoothing="implicit"']),
         ({"case": "plant 16x, no torque limits", "law": "robust M-bar 0.1"}, ZEBRA, m16 + m_bar),
