@@ -10,7 +10,9 @@ set -uo pipefail
 cd "$(dirname "$0")/.."
 # It edits the law files in place and restores each with git checkout: run it on a copy
 # (git worktree add), with no uncommitted change to them.
-TESTS=${MUTANTS_TESTS:-"--test law_terms --test control_implicit"}
+# The law tests that run in seconds (the unit tests, the control targets, the term-by-term
+# ones); theory_closed_loop and section5 take minutes each and are left out.
+TESTS=${MUTANTS_TESTS:-"--lib --test law_terms --test control_implicit --test control_cascade --test controller_objects --test control_certificate"}
 ONLY=${MUTANTS_ONLY:-}
 if ! git diff --quiet -- src; then
   echo "src/ has uncommitted changes: run on a clean copy" >&2
@@ -32,11 +34,13 @@ PY
   # shellcheck disable=SC2086
   out=$(cargo test $TESTS --no-fail-fast 2>&1)
   local built=$?
-  fails=$(echo "$out" | grep -E "^test .* FAILED" | sed 's/^test //; s/ \.\.\. FAILED//' | sort -u | tr '\n' ' ')
-  if echo "$out" | grep -q "^error\(\[E[0-9]*\]\)\?:"; then
+  fails=$(echo "$out" | grep -E "^test .* FAILED" | grep -v "^test result" | sed 's/^test //; s/ \.\.\. FAILED//' | sort -u | tr '\n' ' ')
+  if echo "$out" | grep -q "^error\[E[0-9]*\]\|^error: could not compile"; then
     fails="UNVIABLE (does not build)"
   elif [[ -z "$fails" && $built -eq 0 ]]; then
     fails="**none: survived**"
+  elif [[ -z "$fails" ]]; then
+    fails="cargo test exited $built: $(echo "$out" | grep -m1 '^error')"
   fi
   printf '| %s | %s | %s | %.1f |\n' "$1" "${2#src/}" "$fails" "$(echo "($SECONDS - $start) / 60" | bc -l)"
   git checkout -q "$2"

@@ -148,12 +148,17 @@ fn refused(name: &str, urdf: &Path, link: &str, active: [&str; 2], reason: &str)
 }
 
 /// The two robots of robots/ that have no planar pair (`iivs inspect` lists none) are refused
-/// with the reason: the double pendulum's last link has its origin on joint2's axis (J is
-/// singular everywhere), the mixed-joints test arm's axes span no plane.
+/// with the reason, so `init` cannot track on them and says why: the double pendulum's last
+/// link has its origin on joint2's axis (joint2 never moves it: J is singular everywhere, and
+/// the message names the joint), the mixed-joints test arm's axes span no plane (no two of its
+/// revolute axes are parallel).
 #[test]
 fn init_refuses_the_robots_without_a_planar_pair_and_says_why() {
     let pendulum = common::robot_path("double_pendulum");
-    let singular = "the Jacobian is singular over the whole sampled range";
+    let singular = "the Jacobian is singular over the whole sampled range (largest smallest \
+                    singular value 0.000e0, threshold 1.0e-4): joint 'joint2' never moves the \
+                    end link (its column of J stays below the threshold: the link's origin lies \
+                    on its axis)";
     refused(
         "pendulum",
         &pendulum,

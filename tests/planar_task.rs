@@ -509,7 +509,8 @@ fn inverse_kinematics_on_every_planar_pair_of_every_robot() {
             for a in 0..m.nv() {
                 for b in a + 1..m.nv() {
                     let pair = [m.joints[a].name.as_str(), m.joints[b].name.as_str()];
-                    if let Ok(t) = PlanarTask::new(&m, &PlanarTaskSpec::new(end, pair)) {
+                    let spec = PlanarTaskSpec::new(end, pair).with_valid_locks(&m);
+                    if let Ok(t) = PlanarTask::new(&m, &spec) {
                         solved += ik_on_random_targets(&t, &mut rng, 12);
                         pairs.push(format!("{end}: {} + {}", pair[0], pair[1]));
                     }
@@ -970,7 +971,7 @@ fn planar_projectability_verdicts() {
             "panda",
             "panda_hand_tcp",
             ["panda_joint1", "panda_joint2"],
-            vec![],
+            vec![("panda_joint4", -1.5)],
             "AxesNotParallel",
         ),
         (
@@ -984,22 +985,30 @@ fn planar_projectability_verdicts() {
             "panda",
             "panda_hand_tcp",
             ["panda_joint1", "panda_joint3"],
-            vec![],
+            vec![("panda_joint4", -1.5)],
             "DegenerateJacobian",
         ),
         (
             "panda",
             "panda_leftfinger",
             ["panda_joint7", "panda_finger_joint1"],
-            vec![],
+            vec![("panda_joint4", -1.5)],
             "ok",
         ),
         (
             "panda",
             "panda_leftfinger",
             ["panda_joint6", "panda_finger_joint1"],
-            vec![],
+            vec![("panda_joint4", -1.5)],
             "PrismaticNotInPlane",
+        ),
+        // Not listed, panda_joint4 would be locked at 0, outside its limits [-3.07, -0.07].
+        (
+            "panda",
+            "panda_hand_tcp",
+            ["panda_joint1", "panda_joint3"],
+            vec![],
+            "LockedOutsideLimits",
         ),
         ("zebra_zero", "marker", ["j2", "j3"], vec![], "ok"),
         ("zebra_zero", "tool", ["j2", "j3"], vec![], "ok"),
@@ -1138,7 +1147,11 @@ fn pair_candidates_are_the_task_axis_conditions() {
             for a in 0..m.nv() {
                 for b in a + 1..m.nv() {
                     let pair = [m.joints[a].name.as_str(), m.joints[b].name.as_str()];
+                    // The candidates are those at the other joints' 0, as this task's locks.
                     let r = PlanarTask::new(&m, &PlanarTaskSpec::new(&end, pair));
+                    if matches!(r, Err(TaskError::LockedOutsideLimits { listed: false, .. })) {
+                        continue; // a 0 outside a joint's limits: refused before any axis check
+                    }
                     let axis_or_chain = matches!(
                         r,
                         Err(TaskError::AxesNotParallel { .. }

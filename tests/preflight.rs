@@ -156,6 +156,24 @@ fn an_implicit_lock_outside_the_limits_is_refused_naming_the_joint_and_its_limit
         other => panic!("{other}"),
     }
     assert!(e.to_string().contains("[-3.0718, -0.0698]"), "{e}");
+    // Not listed, so at 0: the task refuses it too, as the scenario does (issue 33), saying why.
+    match PlanarTask::new(&model, &spec).unwrap_err() {
+        TaskError::LockedOutsideLimits {
+            joint,
+            angle,
+            listed,
+            ..
+        } => assert_eq!(
+            (joint.as_str(), angle, listed),
+            ("panda_joint4", 0.0, false)
+        ),
+        other => panic!("{other}"),
+    }
+    let e = PlanarTask::new(&model, &spec).unwrap_err().to_string();
+    assert!(
+        e.contains("not listed: every joint neither active nor locked is locked at 0"),
+        "{e}"
+    );
     PlanarTask::new(&model, &spec.clone().lock("panda_joint4", -1.5)).unwrap();
     // with_valid_locks puts it at the middle of its limits.
     let t = PlanarTask::new(&model, &spec.with_valid_locks(&model)).unwrap();

@@ -19,7 +19,10 @@
 
 mod theory_support;
 
-use iivs::control::{b_matrix, BWeights, Certificate, CrossTerm, PaperReference};
+use iivs::control::{
+    b_matrix, BWeights, Certificate, CrossTerm, ImageVelocity, PaperReference, RobustLaw,
+};
+use iivs::task::Rho;
 use nalgebra::{SMatrix, SVector, Vector2};
 use theory_support::*;
 
@@ -382,10 +385,17 @@ struct T1Run {
     failure: Option<Failure>,
     cert: Certificate,
     rig: Rig,
+    /// k_r of (32) the bounds use: the configured one, or for rho of (70) (which has none) the
+    /// margin the run measured, min over the samples of rho - |Delta| ((32) holds with it).
+    k_r: f64,
 }
 
 fn theorem1_run(perturbation: Perturbation, t_end: f64) -> T1Run {
-    let mut rig = Rig::new(theorem1_config(), perturbation);
+    theorem1_run_with(theorem1_config(), perturbation, t_end)
+}
+
+fn theorem1_run_with(config: Config, perturbation: Perturbation, t_end: f64) -> T1Run {
+    let mut rig = Rig::new(config, perturbation);
     let cert = rig.certificate();
     let x0 = rig.initial_state();
     let mut samples = Vec::new();
@@ -422,12 +432,46 @@ fn theorem1_run(perturbation: Perturbation, t_end: f64) -> T1Run {
     if let Err(e) = end {
         failure = Some(e);
     }
+    let k_r = match rig.config.options.rho {
+        Rho::Paper70 { .. } => samples
+            .iter()
+            .map(|x| x.rho_margin)
+            .fold(f64::INFINITY, f64::min),
+        _ => rig.config.k_r(),
+    };
     T1Run {
         samples,
         failure,
         cert,
         rig,
+        k_r,
     }
+}
+
+/// V-bar(t) = V(0) + gamma int_0^t max(r, 0) by the trapezoid rule on the samples, and the
+/// quadrature's error measured by halving: the same integral on every second sample, the
+/// difference carried forward as the largest so far (the tolerance of (1), not a constant).
+fn v_bar_and_error(
+    s: &[T1Sample],
+    gamma: f64,
+    r: impl Fn(&T1Sample) -> f64,
+) -> (Vec<f64>, Vec<f64>) {
+    let mut fine = vec![s[0].v];
+    for k in 1..s.len() {
+        let dt = s[k].t - s[k - 1].t;
+        fine.push(fine[k - 1] + gamma * 0.5 * (r(&s[k]).max(0.0) + r(&s[k - 1]).max(0.0)) * dt);
+    }
+    let (mut coarse, mut err, mut worst) = (s[0].v, vec![0.0], 0.0f64);
+    for k in 1..s.len() {
+        if k % 2 == 0 {
+            let dt = s[k].t - s[k - 2].t;
+            coarse += gamma * 0.5 * (r(&s[k]).max(0.0) + r(&s[k - 2]).max(0.0)) * dt;
+            worst = worst.max((coarse - fine[k]).abs());
+        }
+        // Rounding of V itself: a few ulps of the largest of V(0) and V-bar.
+        err.push(worst + 1e-12 * fine[k].max(s[0].v));
+    }
+    (fine, err)
 }
 
 /// The verdict on Theorem 1's properties for a run, each with its bound derived from theory.
@@ -459,29 +503,21 @@ fn theorem1_verdict(run: &T1Run) -> T1Verdict {
     let rig = &run.rig;
     let cert = &run.cert;
     let s = &run.samples;
-    let (k_r, eps, k_min) = (rig.config.k_r(), rig.epsilon(), rig.k_d().min());
+    let (k_r, eps, k_min) = (run.k_r, rig.epsilon(), rig.k_d().min());
     let gi = rig.gamma_inv();
     let gi_norm = gi.norm(); // Frobenius >= spectral: a safe bound
     let t_end = s.last().unwrap().t;
-    // (1) V(t) <= V-bar(t) = V(0) + gamma int_0^t max(r_p, 0) (trapezoid), then the bounds.
-    let mut v_bar = Vec::with_capacity(s.len());
-    let mut acc = s[0].v;
-    v_bar.push(acc);
-    for k in 1..s.len() {
-        let dt = s[k].t - s[k - 1].t;
-        acc += cert.gamma * 0.5 * (s[k].r_p.max(0.0) + s[k - 1].r_p.max(0.0)) * dt;
-        v_bar.push(acc);
-    }
+    // (1) V(t) <= V-bar(t) = V(0) + gamma int_0^t max(r_p, 0) (trapezoid, within its error
+    // measured by halving), then the bounds.
+    let (v_bar, v_err) = v_bar_and_error(s, cert.gamma, |x| x.r_p);
+    let (v_sharp, v_sharp_err) = v_bar_and_error(s, cert.gamma, |x| x.r_s);
     let mut bounded = run.failure.is_none();
-    let mut acc_s = s[0].v;
     let mut bounded_sharp = run.failure.is_none();
     for k in 1..s.len() {
-        let dt = s[k].t - s[k - 1].t;
-        acc_s += cert.gamma * 0.5 * (s[k].r_s.max(0.0) + s[k - 1].r_s.max(0.0)) * dt;
-        bounded_sharp &= s[k].v <= acc_s * (1.0 + 1e-3);
+        bounded_sharp &= s[k].v <= v_sharp[k] + v_sharp_err[k];
     }
     for (k, x) in s.iter().enumerate() {
-        let vb = v_bar[k] * (1.0 + 1e-3);
+        let vb = v_bar[k] + v_err[k];
         let z_bound = (2.0 * vb / cert.alpha).sqrt();
         let e_bound = (2.0 * vb).sqrt();
         bounded &= x.v <= vb
@@ -607,6 +643,66 @@ fn theorem1_properties_from_theory() {
     assert!(v.ec_rms < 0.25 * v.ec_rms_first_half);
     // The part of the tolerance that no window length removes is linear in epsilon.
     assert!(v.ec_tolerance_epsilon_part <= v.ec_tolerance);
+}
+
+/// Theorem 1 with the paper's own robust law: rho of (70) (M-bar = 20, k = 0, as Section V),
+/// epsilon = 1e-2, and the image velocity from the perfect sensor and from the controller's
+/// estimate K-hat_p J qdot (what the robot scenarios use), on the Theorem 1 trajectory. (70)
+/// bounds no inertia, so (32) is not known in advance: the run measures its margin k_r =
+/// min(rho - |Delta|), which must be positive, and the bounds of (1)-(3) are built with it
+/// (the reaching time, the layers and the e_c tolerance all depend on it).
+#[test]
+fn theorem1_with_rho_of_70_epsilon_1e_2_and_the_model_image_velocity() {
+    let mut results = Vec::new();
+    for image_velocity in [ImageVelocity::Sensor, ImageVelocity::Model] {
+        let mut config = Config::paper();
+        config.on_trajectory = true;
+        config.options.rho = Rho::Paper70 {
+            m_bar: 20.0,
+            k: 0.0,
+        };
+        config.options.law = RobustLaw::paper_section_v();
+        config.options.image_velocity = image_velocity;
+        // s(0) half the layer's width: (70)'s rho grows with |d^2y_r/dt^2|, which an s(0) of
+        // 0.05 makes so large that the layer's rate rho / epsilon needs RK4 steps below 1e-7 s
+        // (the simulator integrates that loop in sliding coordinates; this rig cannot).
+        config.s0 = Vector2::new(5e-3, -4e-3);
+        let run = theorem1_run_with(config, Perturbation::None, 10.0);
+        assert!(
+            run.failure.is_none(),
+            "{image_velocity:?}: {:?}, first sample {:?}",
+            run.failure,
+            run.samples.first()
+        );
+        let v = theorem1_verdict(&run);
+        println!("{image_velocity:?}: k_r measured {:.3e}; {v:#?}", run.k_r);
+        assert!(
+            run.k_r > 0.0,
+            "{image_velocity:?}: (32) fails, margin {}",
+            run.k_r
+        );
+        assert!(
+            v.bounded && v.bounded_sharp,
+            "{image_velocity:?} (1): {v:#?}"
+        );
+        assert!(v.reaching, "{image_velocity:?} (2): {v:#?}");
+        assert!(v.tracking, "{image_velocity:?} (3): {v:#?}");
+        assert!(v.layer_measured <= v.layer_bound);
+        // e_c decreases, but the bounds (70) gives are loose: rho exceeds |Delta| by hundreds
+        // (the measured k_r), so the layer of (2) is eps (rho-bar / k_r - 1), far wider than the
+        // measured one (printed), and (3)'s tolerance is of the curve's size.
+        assert!(v.ec_rms < v.ec_rms_first_half);
+        let direct = run.rig.kp().norm() * v.layer_measured;
+        results.push((image_velocity, v.ec_rms, direct));
+    }
+    // With F-hat = 0, dy_c/dt enters the law only through rho (via d^2y_r/dt^2): the estimate
+    // K-hat_p J qdot and the sensor change rho, and so s inside its layer, and e_c through
+    // K_p s_f of (48) only. The two RMS may differ by at most |K_p| times the larger measured
+    // layer (measured: 3.5e-9 apart, against 4.8e-6).
+    println!("(source, e_c RMS over the second half, |K_p| times the layer): {results:?}");
+    let (sensor, model) = (results[0].1, results[1].1);
+    let tol = results[0].2.max(results[1].2);
+    assert!((sensor - model).abs() <= tol, "{results:?}");
 }
 
 /// Which check catches which wrong law: each perturbed law runs the Lyapunov configuration

@@ -318,13 +318,15 @@ pub struct PyCascade {
 controller_class!(PyCascade, CascadeController, Cascade, "torque", {
     /// CascadeController(task, reference=None, *, period=None, gamma=(8e-3, 1e-2),
     ///     lambda_f=10.0, lambda_=1.0, theta_hat0=(-1.5, 0.001, -0.008, -2.5), k_d=(2.0, 2.0),
-    ///     epsilon=1e-2, smoothing="boundary_layer", rho="paper70", m_bar=20.0, k=0.0,
-    ///     fraction=0.3, k_r=0.1, nominal="zero", image_velocity="model", cutoff=50.0,
-    ///     torque_limit=None)
+    ///     epsilon=1e-2, smoothing="boundary_layer", implicit_alpha=1.0, rho="paper70",
+    ///     m_bar=20.0, k=0.0, fraction=0.3, k_r=0.1, nominal="zero", image_velocity="model",
+    ///     cutoff=50.0, torque_limit=None)
     ///
     /// Defaults are Section V's. `reference`: None (the paper's (67)-(68)) or a dict of a
     /// scenario's [reference] keys. `period`: the sampling period of update() (required by
     /// smoothing="implicit"). `smoothing`: "boundary_layer" (69), "tanh", "sign" or "implicit".
+    /// `implicit_alpha`: the implicit law's fraction alpha in (0, 1] of the dead-beat step (the
+    /// scenario key robust.implicit_alpha; stable for alpha lambda_max(H^-1 H-hat) < 2).
     /// `rho`: "paper70" (70) with m_bar and k, or "derived" (bounds sampled from the task's
     /// URDF model) with fraction and k_r. `nominal`: F-hat of (31), "zero" or "model".
     /// `image_velocity`: "model" (K-hat_p J qdot), "frames" (filtered frame differences at
@@ -332,9 +334,9 @@ controller_class!(PyCascade, CascadeController, Cascade, "torque", {
     #[new]
     #[pyo3(signature = (task, reference=None, *, period=None, gamma=None, lambda_f=10.0,
                         lambda_=1.0, theta_hat0=None, k_d=None, epsilon=1e-2,
-                        smoothing="boundary_layer", rho="paper70", m_bar=20.0, k=0.0,
-                        fraction=0.3, k_r=0.1, nominal="zero", image_velocity="model",
-                        cutoff=50.0, torque_limit=None))]
+                        smoothing="boundary_layer", implicit_alpha=1.0, rho="paper70",
+                        m_bar=20.0, k=0.0, fraction=0.3, k_r=0.1, nominal="zero",
+                        image_velocity="model", cutoff=50.0, torque_limit=None))]
     #[allow(clippy::too_many_arguments)]
     fn new(
         task: &PyPlanarTask,
@@ -347,6 +349,7 @@ controller_class!(PyCascade, CascadeController, Cascade, "torque", {
         k_d: Option<&Bound<'_, PyAny>>,
         epsilon: f64,
         smoothing: &str,
+        implicit_alpha: f64,
         rho: &str,
         m_bar: f64,
         k: f64,
@@ -386,8 +389,9 @@ controller_class!(PyCascade, CascadeController, Cascade, "torque", {
             Some(x) => vec2(x, "k_d")?,
             None => Vector2::new(2.0, 2.0),
         };
-        let law =
-            RobustLaw::new(k_d, epsilon, smoothing).map_err(|e| errors::controller(e.into()))?;
+        let law = RobustLaw::new(k_d, epsilon, smoothing)
+            .and_then(|l| l.with_implicit_alpha(implicit_alpha))
+            .map_err(|e| errors::controller(e.into()))?;
         let nominal = match nominal {
             "zero" => NominalLaw::Zero,
             "model" => NominalLaw::Model,

@@ -269,3 +269,37 @@ def test_controller_errors_are_exceptions():
         iivs.CascadeController(task, {"kind": "spiral"})
     with pytest.raises(ValueError, match="q has length 3"):
         iivs.Measurement(0.0, [1, 2, 3], [0, 0])
+
+
+def test_implicit_alpha_is_the_fraction_of_the_dead_beat_step():
+    """robust.implicit_alpha as a keyword: inside the ball (rho of (70) with a huge M-bar) the
+    implicit law is F = -alpha H-hat s / T, with H-hat the task's own H at the reading."""
+    model = iivs.Model.from_urdf(urdf("two_link_planar"))
+    task = iivs.PlanarTask(model, "ee", ["joint1", "joint2"])
+    cam = iivs.Camera.from_rotation_and_discrepancy(0.5, 0.5)
+    forces = {}
+    for alpha in (1.0, 0.4):
+        ctrl = iivs.CascadeController(task, period=PERIOD, smoothing="implicit",
+                                      implicit_alpha=alpha, m_bar=1e6, image_velocity="sensor")
+        checked = 0
+        for k in range(20):
+            t = PERIOD * k
+            q = np.array([0.19 + 0.3 * t, 1.67 - 0.2 * t])
+            qd = np.array([0.3, -0.2])
+            st = task.evaluate(q, qd)
+            m = iivs.Measurement(t, q, qd, y_c=cam.project(task.position(q)),
+                                 image_velocity=cam.project_velocity(st["yd"]))
+            if k == 0:
+                ctrl.reset(m)
+            ctrl.update(m)
+            d = ctrl.diagnostics()
+            assert np.linalg.norm(st["H"] @ d["s"]) / PERIOD < d["rho"]  # inside the ball
+            np.testing.assert_allclose(d["force"], -alpha * st["H"] @ d["s"] / PERIOD,
+                                       rtol=1e-9, atol=1e-12)
+            checked += 1
+        forces[alpha] = d["force"]
+        assert checked == 20
+    assert np.linalg.norm(forces[1.0] - forces[0.4]) > 0.1 * np.linalg.norm(forces[1.0])
+    for bad in (0.0, -0.5, 1.5, float("nan")):
+        with pytest.raises((ValueError, iivs.ControllerError), match="implicit_alpha"):
+            iivs.CascadeController(task, period=PERIOD, smoothing="implicit", implicit_alpha=bad)

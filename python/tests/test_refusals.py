@@ -1,6 +1,7 @@
 """Calls that accepted what they cannot mean (issue 31, item 10): scale factors of 0, below 0,
 NaN or 1e308; a PlanarTask's active joints given leaf first (q read swapped); and a one-line
-TOML text taken for a file name (FileNotFoundError instead of the TOML error)."""
+TOML text taken for a file name (FileNotFoundError instead of the TOML error); a joint locked at
+0 outside its limits because it was not listed (issue 33)."""
 
 import math
 
@@ -40,3 +41,17 @@ def test_one_line_toml_text_is_parsed_not_taken_for_a_file():
         iivs.simulate("not = [ toml")
     with pytest.raises(FileNotFoundError):
         iivs.simulate("no_such_scenario.toml")
+
+
+def test_a_joint_locked_at_0_outside_its_limits_is_refused_listed_or_not():
+    """Panda's joint4 has limits [-3.0718, -0.0698]: not listed, it would be locked at 0, the arm
+    folded through itself (issue 33: the task refuses it, as scenarios and the CLI do)."""
+    m = iivs.Model.from_urdf(urdf("panda"))
+    with pytest.raises(iivs.TaskError, match=r"panda_joint4.*locked at 0 \(not listed.*\[-3.0718, -0.0698\]"):
+        iivs.PlanarTask(m, "panda_link7", ["panda_joint2", "panda_joint6"])
+    with pytest.raises(iivs.TaskError, match=r"panda_joint4.*locked at 0.5, outside"):
+        iivs.PlanarTask(m, "panda_link7", ["panda_joint2", "panda_joint6"],
+                        locked={"panda_joint4": 0.5})
+    t = iivs.PlanarTask(m, "panda_link7", ["panda_joint2", "panda_joint6"],
+                        locked={"panda_joint4": -1.5})
+    assert t.active_joints == ["panda_joint2", "panda_joint6"]

@@ -8,6 +8,7 @@ mod check;
 mod dynamics;
 mod init;
 mod inspect;
+mod scenario;
 mod simulate;
 mod sweep;
 mod timing;
@@ -54,6 +55,8 @@ enum Command {
     Sweep(sweep::Args),
     /// Check and concatenate the shards of a sweep (`iivs sweep --shard I/N`) in order.
     SweepMerge(sweep::MergeArgs),
+    /// The scenario key reference: every key with its Section V value and meaning (`--keys`).
+    Scenario(scenario::Args),
 }
 
 /// Runs the command line; returns the process exit code. Errors go to stderr, never stdout.
@@ -70,6 +73,7 @@ pub fn run() -> i32 {
         Command::Bounds(a) => bounds::run(a),
         Command::Sweep(a) => sweep::run(a),
         Command::SweepMerge(a) => sweep::run_merge(a),
+        Command::Scenario(a) => scenario::run(a),
     };
     match result {
         Ok(()) => 0,

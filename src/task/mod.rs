@@ -103,8 +103,13 @@ pub enum TaskError {
         distance: f64,
         tolerance: f64,
     },
-    #[error("the Jacobian is singular over the whole sampled range (largest smallest singular value {max_sigma_min:.3e}, threshold {threshold:.1e})")]
-    DegenerateJacobian { max_sigma_min: f64, threshold: f64 },
+    #[error("the Jacobian is singular over the whole sampled range (largest smallest singular value {max_sigma_min:.3e}, threshold {threshold:.1e}){}", still.as_ref().map_or(String::new(), |j| format!(": joint '{j}' never moves the end link (its column of J stays below the threshold: the link's origin lies on its axis), so no pair with it is a planar task")))]
+    DegenerateJacobian {
+        max_sigma_min: f64,
+        threshold: f64,
+        /// The active joint whose column of J stays below the threshold everywhere, if one does.
+        still: Option<String>,
+    },
     #[error("singular Jacobian at q = {q:?}: {measure:?} = {}", below(*value, *threshold))]
     Singular {
         q: [f64; 2],

@@ -74,8 +74,9 @@ pub struct PlanarTaskSpec {
     /// [`TaskError::ActiveOrder`]).
     pub active: [String; 2],
     /// Angles of locked joints; every joint neither active nor listed is locked at 0. Every
-    /// listed angle must lie within the joint's limits ([`TaskError::LockedOutsideLimits`]);
-    /// [`PlanarTaskSpec::with_valid_locks`] lists the others within theirs.
+    /// lock, listed or that implicit 0, must lie within the joint's limits
+    /// ([`TaskError::LockedOutsideLimits`]); [`PlanarTaskSpec::with_valid_locks`] lists the
+    /// others within theirs.
     pub locked: Vec<(String, f64)>,
     /// The task plane; `None`: the default plane (see [`PlanarTask::new`]).
     pub plane: Option<TaskPlane>,
@@ -403,10 +404,10 @@ fn select_joints(
     Ok((active_full, q_full))
 }
 
-/// Every listed lock within its joint's URDF position limits: a lock outside them poses the arm
-/// as it cannot be (a wrist folded through the elbow). The implicit 0 of the joints not listed
-/// is left to the callers that choose it (a scenario refuses it outside the limits,
-/// [`PlanarTaskSpec::with_valid_locks`] avoids it).
+/// Every lock within its joint's URDF position limits, the listed ones and the implicit 0 of
+/// the joints not listed alike: a lock outside them poses the arm as it cannot be (a wrist
+/// folded through the elbow; the CLI refuses both). [`PlanarTaskSpec::with_valid_locks`] lists
+/// a valid angle for every joint not given.
 fn check_locks_in_limits(
     model: &Model,
     spec: &PlanarTaskSpec,
@@ -416,7 +417,7 @@ fn check_locks_in_limits(
     for (j, joint) in model.joints.iter().enumerate() {
         let (q, lim) = (q_full[j], joint.limits);
         let listed = spec.locked.iter().any(|(n, _)| *n == joint.name);
-        if !listed || active.contains(&j) || (lim.lower <= q && q <= lim.upper) {
+        if active.contains(&j) || (lim.lower <= q && q <= lim.upper) {
             continue;
         }
         return Err(TaskError::LockedOutsideLimits {
@@ -477,15 +478,24 @@ fn checked_plane(p: TaskPlane, n0: &Vector3<f64>, angle_tol: f64) -> Result<Task
 
 /// The Jacobian is regular somewhere on the grid: the largest smallest singular value found
 /// exceeds the threshold (as a singular value; at least 1e-12).
-fn check_regular(max_sigma_min: f64, spec: &PlanarTaskSpec) -> Result<(), TaskError> {
+fn check_regular(
+    max_sigma_min: f64,
+    max_column: [f64; 2],
+    spec: &PlanarTaskSpec,
+) -> Result<(), TaskError> {
     let sigma_threshold = match spec.singularity_measure {
         SingularityMeasure::SmallestSingularValue => spec.singularity_threshold,
         SingularityMeasure::Determinant => spec.singularity_threshold.sqrt(),
     };
     if max_sigma_min <= sigma_threshold.max(1e-12) {
+        let threshold = sigma_threshold.max(1e-12);
+        let still = (0..2)
+            .find(|&k| max_column[k] <= threshold)
+            .map(|k| spec.active[k].clone());
         return Err(TaskError::DegenerateJacobian {
             max_sigma_min,
-            threshold: sigma_threshold.max(1e-12),
+            threshold,
+            still,
         });
     }
     Ok(())
@@ -506,11 +516,17 @@ struct GridCheck<'a> {
 
 impl GridCheck<'_> {
     /// Over `tol.samples`^2 points (at least 2 x 2) of `ranges`: the axes stay parallel and the
-    /// end link stays in its plane; returns the largest smallest singular value of `J` met.
-    fn max_sigma_min(&self, data: &mut Data, ranges: [(f64, f64); 2]) -> Result<f64, TaskError> {
+    /// end link stays in its plane; returns the largest smallest singular value of `J` met and
+    /// the largest norm of each of its columns.
+    fn max_sigma_min(
+        &self,
+        data: &mut Data,
+        ranges: [(f64, f64); 2],
+    ) -> Result<(f64, [f64; 2]), TaskError> {
         let (model, tol) = (self.model, &self.tol);
         let ns = tol.samples.max(2);
         let mut max_sigma_min: f64 = 0.0;
+        let mut max_column = [0.0f64; 2];
         let at = |k: usize, (lo, hi): (f64, f64)| lo + (hi - lo) * k as f64 / (ns - 1) as f64;
         for a in 0..ns {
             for b in 0..ns {
@@ -533,11 +549,15 @@ impl GridCheck<'_> {
                         tolerance: tol.distance,
                     });
                 }
-                let (_, smin) = singular_values(&(self.e.transpose() * jl));
+                let j = self.e.transpose() * jl;
+                let (_, smin) = singular_values(&j);
                 max_sigma_min = max_sigma_min.max(smin);
+                for (k, m) in max_column.iter_mut().enumerate() {
+                    *m = m.max(j.column(k).norm());
+                }
             }
         }
-        Ok(max_sigma_min)
+        Ok((max_sigma_min, max_column))
     }
 }
 
@@ -614,8 +634,8 @@ impl PlanarTask {
             e,
             tol,
         };
-        let max_sigma_min = grid.max_sigma_min(&mut data, ranges)?;
-        check_regular(max_sigma_min, spec)?;
+        let (max_sigma_min, max_column) = grid.max_sigma_min(&mut data, ranges)?;
+        check_regular(max_sigma_min, max_column, spec)?;
         let offset = if spec.plane.is_some() {
             normal.dot(&(p_ref - plane.origin))
         } else {

@@ -269,6 +269,7 @@ class CascadeController(_Controller):
         lambda_: float = 1.0, theta_hat0: ArrayLike | None = None, k_d: ArrayLike | None = None,
         epsilon: float = 1e-2,
         smoothing: Literal["boundary_layer", "tanh", "sign", "implicit"] = "boundary_layer",
+        implicit_alpha: float = 1.0,
         rho: Literal["paper70", "derived"] = "paper70", m_bar: float = 20.0, k: float = 0.0,
         fraction: float = 0.3, k_r: float = 0.1, nominal: Literal["zero", "model"] = "zero",
         image_velocity: Literal["model", "frames", "sensor"] = "model", cutoff: float = 50.0,

@@ -11,6 +11,7 @@ pub use plant::PlantSection;
 pub use sensor::SensorSection;
 
 mod experiment;
+pub mod keys;
 mod plant;
 mod sensor;
 mod validate;
