@@ -57,6 +57,11 @@ fn walked_keys() -> BTreeSet<String> {
     ] {
         values.push(serialised(DEFAULT_SCENARIO, &[("robust.rho", rho)]));
     }
+    // Every [sensor] key (each is left out of the serialised form when not given).
+    let sensor = "{frame_rate = 30.0, latency = 0.01, latency_jitter = 0.001, dropout_rate = 0.1, \
+                  dropout_burst = 2, noise_px = 0.1, quantisation_px = 1.0, outlier_rate = 0.01, \
+                  backlash = [0.01, 0.01], seed = 1}";
+    values.push(serialised(DEFAULT_SCENARIO, &[("sensor", sensor)]));
     values
         .iter()
         .flat_map(|v| keys::walk(v).into_iter().map(|(k, _)| k))
@@ -84,6 +89,88 @@ fn every_key_of_the_scenario_structs_is_in_the_reference_and_no_other() {
     );
     assert!(keys::KEYS.iter().all(|(_, m)| m.len() > 3));
     assert!(walked.len() > 100, "{} keys", walked.len());
+}
+
+/// The fields a table of the scenario structs accepts, as serde's refusal of an unknown one
+/// lists them ("unknown field `x`, expected one of `a`, `b`, ..."): every field, whether or
+/// not a serialised scenario holds it (optional keys skipped when unset included).
+fn accepted_fields(text: &str, sets: &[(&str, &str)], table: &str) -> Vec<String> {
+    let probe = if table.is_empty() {
+        "zzz_probe".to_string()
+    } else {
+        format!("{table}.zzz_probe")
+    };
+    let mut all: Vec<String> = sets.iter().map(|(k, v)| format!("{k}={v}")).collect();
+    all.push(format!("{probe}=0"));
+    let e = Scenario::parse(text, "probe", &all)
+        .unwrap_err()
+        .to_string();
+    let at = e.find("expected").unwrap_or_else(|| panic!("{table}: {e}"));
+    let list = e[at..].split("\nin ").next().unwrap();
+    list.split('`')
+        .skip(1)
+        .step_by(2)
+        .map(|f| {
+            if table.is_empty() {
+                f.to_string()
+            } else {
+                format!("{table}.{f}")
+            }
+        })
+        .collect()
+}
+
+/// Every field of every table, probed on a scenario that has the table's variant, is in the
+/// reference; a section not probed here (a new one) fails the test by name.
+#[test]
+fn every_field_the_parser_accepts_is_in_the_reference() {
+    let dir = common::repo_path("scenarios");
+    let ur5 = std::fs::read_to_string(dir.join("ur5_planar.toml")).unwrap();
+    let zebra6 = std::fs::read_to_string(dir.join("zebra_zero_section6.toml")).unwrap();
+    let d = DEFAULT_SCENARIO;
+    let mut probes: Vec<(&str, Vec<(&str, &str)>, &str)> = vec![(d, vec![], "")];
+    for table in [
+        "robot",
+        "camera",
+        "reference",
+        "servo",
+        "robust",
+        "robust.rho",
+        "sim",
+    ] {
+        probes.push((d, vec![], table));
+    }
+    for table in ["initial", "faults", "sensor", "camera.pinhole"] {
+        probes.push((d, vec![], table));
+    }
+    probes.push((&ur5, vec![], "reference"));
+    probes.push((&zebra6, vec![], "experiment"));
+    for form in ["norm_bounds", "derived", "per_body"] {
+        let rho = match form {
+            "norm_bounds" => "{form = \"norm_bounds\", m_max = 1.0, c_max = 1.0, g_max = 1.0}",
+            "derived" => "{form = \"derived\"}",
+            _ => "{form = \"per_body\"}",
+        };
+        probes.push((d, vec![("robust.rho", rho)], "robust.rho"));
+    }
+    let probed_tables: BTreeSet<&str> = probes.iter().map(|(_, _, t)| *t).collect();
+    let listed: BTreeSet<&str> = keys::KEYS.iter().map(|(k, _)| *k).collect();
+    let mut fields = BTreeSet::new();
+    for (text, sets, table) in &probes {
+        fields.extend(accepted_fields(text, sets, table));
+    }
+    let mut missing = Vec::new();
+    for f in &fields {
+        let table = probed_tables.contains(f.as_str());
+        if !table && !listed.contains(f.as_str()) {
+            missing.push(f.clone());
+        }
+    }
+    assert!(
+        missing.is_empty(),
+        "accepted by the parser, missing from keys::KEYS (or a table not probed here): {missing:?}"
+    );
+    assert!(fields.len() > 110, "{} fields", fields.len());
 }
 
 #[test]
