@@ -120,6 +120,9 @@ fn accepted_fields(text: &str, sets: &[(&str, &str)], table: &str) -> Vec<String
         .collect()
 }
 
+/// A probe: scenario text, overrides, the table probed.
+type Probe<'a> = (&'a str, Vec<(&'a str, &'a str)>, &'a str);
+
 /// Every field of every table, probed on a scenario that has the table's variant, is in the
 /// reference; a section not probed here (a new one) fails the test by name.
 #[test]
@@ -128,7 +131,7 @@ fn every_field_the_parser_accepts_is_in_the_reference() {
     let ur5 = std::fs::read_to_string(dir.join("ur5_planar.toml")).unwrap();
     let zebra6 = std::fs::read_to_string(dir.join("zebra_zero_section6.toml")).unwrap();
     let d = DEFAULT_SCENARIO;
-    let mut probes: Vec<(&str, Vec<(&str, &str)>, &str)> = vec![(d, vec![], "")];
+    let mut probes: Vec<Probe> = vec![(d, vec![], "")];
     for table in [
         "robot",
         "camera",
