@@ -62,6 +62,9 @@ fn walked_keys() -> BTreeSet<String> {
                   dropout_burst = 2, noise_px = 0.1, quantisation_px = 1.0, outlier_rate = 0.01, \
                   backlash = [0.01, 0.01], seed = 1}";
     values.push(serialised(DEFAULT_SCENARIO, &[("sensor", sensor)]));
+    let plant = "{viscous = [0.1, 0.1], coulomb = [0.1, 0.1], coulomb_velocity = 0.01, \
+                 armature = [0.01, 0.01]}";
+    values.push(serialised(DEFAULT_SCENARIO, &[("plant", plant)]));
     values
         .iter()
         .flat_map(|v| keys::walk(v).into_iter().map(|(k, _)| k))
@@ -143,7 +146,7 @@ fn every_field_the_parser_accepts_is_in_the_reference() {
     ] {
         probes.push((d, vec![], table));
     }
-    for table in ["initial", "faults", "sensor", "camera.pinhole"] {
+    for table in ["initial", "faults", "plant", "sensor", "camera.pinhole"] {
         probes.push((d, vec![], table));
     }
     probes.push((&ur5, vec![], "reference"));
