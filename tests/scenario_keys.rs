@@ -65,6 +65,13 @@ fn walked_keys() -> BTreeSet<String> {
     let plant = "{viscous = [0.1, 0.1], coulomb = [0.1, 0.1], coulomb_velocity = 0.01, \
                  armature = [0.01, 0.01]}";
     values.push(serialised(DEFAULT_SCENARIO, &[("plant", plant)]));
+    let adaptive = "{gamma = 2.0, projection = \"box\", box_scale = [0.5, 2.0], box_floor = 1e-3, \
+                    k_r = 0.1, epsilon = 1e-2}";
+    let law = [
+        ("robust.law", "\"adaptive\""),
+        ("robust.adaptive", adaptive),
+    ];
+    values.push(serialised(DEFAULT_SCENARIO, &law));
     values
         .iter()
         .flat_map(|v| keys::walk(v).into_iter().map(|(k, _)| k))
@@ -146,7 +153,14 @@ fn every_field_the_parser_accepts_is_in_the_reference() {
     ] {
         probes.push((d, vec![], table));
     }
-    for table in ["initial", "faults", "plant", "sensor", "camera.pinhole"] {
+    for table in [
+        "initial",
+        "faults",
+        "plant",
+        "sensor",
+        "camera.pinhole",
+        "robust.adaptive",
+    ] {
         probes.push((d, vec![], table));
     }
     probes.push((&ur5, vec![], "reference"));
