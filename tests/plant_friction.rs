@@ -8,26 +8,8 @@ use iivs::control::Command;
 use iivs::nalgebra::{Matrix2, Vector2};
 use iivs::sim::{ClosedLoop, Scenario, DEFAULT_SCENARIO};
 
-const M1: f64 = 9.5;
-const L1: f64 = 0.25;
-const ME: f64 = 5.0;
-const I1: f64 = 4.3e-3;
-const IE: f64 = 6.1e-3;
-const LC1: f64 = 0.2;
-const LCE: f64 = 0.14;
-
-/// The paper's M(q) and C(q, qd) qd of Section V (delta_e = 0; a horizontal arm, no gravity).
-fn paper(q: &Vector2<f64>, qd: &Vector2<f64>) -> (Matrix2<f64>, Vector2<f64>) {
-    let a1 = I1 + M1 * LC1 * LC1 + IE + ME * LCE * LCE + ME * L1 * L1;
-    let a2 = IE + ME * LCE * LCE;
-    let a3 = ME * L1 * LCE;
-    let (c2, s2) = (q[1].cos(), q[1].sin());
-    let m12 = a2 + a3 * c2;
-    let m = Matrix2::new(a1 + 2.0 * a3 * c2, m12, m12, a2);
-    let h = a3 * s2;
-    let c = Matrix2::new(-h * qd[1], -h * (qd[0] + qd[1]), h * qd[0], 0.0);
-    (m, c * qd)
-}
+mod common;
+use common::paper_two_link::m_and_cqd as paper;
 
 const B: [f64; 2] = [0.3, 0.1];
 const C: [f64; 2] = [0.5, 0.2];

@@ -12,34 +12,13 @@ use iivs::sim::closed_loop::{ClosedLoop, LoopError};
 use iivs::sim::plant::Plant;
 use iivs::sim::{simulate, simulate_loop, Rows, RunControl, Scenario};
 
-const M1: f64 = 9.5;
-const L1: f64 = 0.25;
-const ME: f64 = 5.0;
-const I1: f64 = 4.3e-3;
-const IE: f64 = 6.1e-3;
-const LC1: f64 = 0.2;
-const LCE: f64 = 0.14;
-const L2: f64 = 0.16;
-const O: [f64; 2] = [-0.2, -0.2];
+mod common;
+use common::paper_two_link::{m_and_cqd, L1, L2, O};
 
 /// The two-link arm of Section V (delta_e = 0), with effort limits of its own.
 struct PaperArm {
     effort: f64,
     evaluations: usize,
-}
-
-impl PaperArm {
-    fn m_and_cqd(q: &Vector2<f64>, qd: &Vector2<f64>) -> (Matrix2<f64>, Vector2<f64>) {
-        let a1 = I1 + M1 * LC1 * LC1 + IE + ME * LCE * LCE + ME * L1 * L1;
-        let a2 = IE + ME * LCE * LCE;
-        let a3 = ME * L1 * LCE;
-        let (c2, s2) = (q[1].cos(), q[1].sin());
-        let m12 = a2 + a3 * c2;
-        let m = Matrix2::new(a1 + 2.0 * a3 * c2, m12, m12, a2);
-        let h = a3 * s2;
-        let c = Matrix2::new(-h * qd[1], -h * (qd[0] + qd[1]), h * qd[0], 0.0);
-        (m, c * qd)
-    }
 }
 
 impl Plant for PaperArm {
@@ -49,7 +28,7 @@ impl Plant for PaperArm {
         let (Command::Torque(tau), saturated) = self.applied(c, &qd) else {
             return Err(LoopError::NonFinite);
         };
-        let (m, cqd) = Self::m_and_cqd(&q, &qd);
+        let (m, cqd) = m_and_cqd(&q, &qd);
         let qdd = m.try_inverse().ok_or(LoopError::NonFinite)? * (tau - cqd);
         dx.copy_from_slice(&[qd.x, qd.y, qdd.x, qdd.y]);
         Ok(saturated)

@@ -2,6 +2,8 @@
 //! and scratch folders.
 #![allow(dead_code)]
 
+pub mod paper_two_link;
+
 use std::path::PathBuf;
 
 use nalgebra::{DMatrix, DVector};
