@@ -3,13 +3,14 @@
 
 use std::sync::{Mutex, MutexGuard, PoisonError};
 
+use iivs::control::adaptive_law::AdaptiveLaw;
 use iivs::control::{
     BoxedController, CascadeController, CascadeOptions, Controller, Desired, DesiredTrajectory,
     Form, IiOptions, ImageVelocity, KinematicController, KinematicOptions, Measurement,
     PaperReference, RobustLaw, Smoothing, VelocityLoop,
 };
 use iivs::nalgebra::{Matrix2, Vector2, Vector4};
-use iivs::sim::scenario::ReferenceSection;
+use iivs::sim::scenario::{AdaptiveSection, ReferenceSection};
 use iivs::sim::ClosedLoop;
 use iivs::task::{derive_bounds, DerivedBoundsOptions, NominalLaw, PlanarTask, Rho};
 use numpy::PyArray1;
@@ -104,6 +105,22 @@ fn desired(reference: Option<&Bound<'_, PyAny>>) -> PyResult<Desired> {
         .try_into()
         .map_err(|e: toml::de::Error| errors::value(format!("reference: {e}")))?;
     iivs::sim::build::desired_trajectory(&section).map_err(errors::scenario)
+}
+
+/// The adaptive inner law on `task` from a dict of [robust.adaptive] keys (None: defaults).
+fn adaptive_law(
+    task: &PlanarTask,
+    adaptive: Option<&Bound<'_, PyAny>>,
+    k_d: Vector2<f64>,
+) -> PyResult<AdaptiveLaw> {
+    let section: AdaptiveSection = match adaptive {
+        Some(a) => toml_value(a)?
+            .try_into()
+            .map_err(|e: toml::de::Error| errors::value(format!("adaptive: {e}")))?,
+        None => AdaptiveSection::default(),
+    };
+    section.validate().map_err(errors::scenario)?;
+    section.law(task, [k_d.x, k_d.y]).map_err(errors::scenario)
 }
 
 /// Gamma: two numbers (a diagonal) or a 2 x 2 array.
@@ -320,7 +337,7 @@ controller_class!(PyCascade, CascadeController, Cascade, "torque", {
     ///     lambda_f=10.0, lambda_=1.0, theta_hat0=(-1.5, 0.001, -0.008, -2.5), k_d=(2.0, 2.0),
     ///     epsilon=1e-2, smoothing="boundary_layer", implicit_alpha=1.0, rho="paper70",
     ///     m_bar=20.0, k=0.0, fraction=0.3, k_r=0.1, nominal="zero", image_velocity="model",
-    ///     cutoff=50.0, torque_limit=None)
+    ///     cutoff=50.0, torque_limit=None, inner="sliding_mode", adaptive=None)
     ///
     /// Defaults are Section V's. `reference`: None (the paper's (67)-(68)) or a dict of a
     /// scenario's [reference] keys. `period`: the sampling period of update() (required by
@@ -331,12 +348,17 @@ controller_class!(PyCascade, CascadeController, Cascade, "torque", {
     /// URDF model) with fraction and k_r. `nominal`: F-hat of (31), "zero" or "model".
     /// `image_velocity`: "model" (K-hat_p J qdot), "frames" (filtered frame differences at
     /// `cutoff` rad/s) or "sensor". `torque_limit`: two numbers (the command is clipped).
+    /// `inner`: the inner law, "sliding_mode" (31) or "adaptive" (Slotine-Li on the task's
+    /// base parameters, with `k_d` and `adaptive`, a dict of a scenario's [robust.adaptive]
+    /// keys: gamma, projection, box_scale, box_floor, k_r, epsilon); the adaptive law's
+    /// estimates are states of the controller, after the cascade's.
     #[new]
     #[pyo3(signature = (task, reference=None, *, period=None, gamma=None, lambda_f=10.0,
                         lambda_=1.0, theta_hat0=None, k_d=None, epsilon=1e-2,
                         smoothing="boundary_layer", implicit_alpha=1.0, rho="paper70",
                         m_bar=20.0, k=0.0, fraction=0.3, k_r=0.1, nominal="zero",
-                        image_velocity="model", cutoff=50.0, torque_limit=None))]
+                        image_velocity="model", cutoff=50.0, torque_limit=None,
+                        inner="sliding_mode", adaptive=None))]
     #[allow(clippy::too_many_arguments)]
     fn new(
         task: &PyPlanarTask,
@@ -359,6 +381,8 @@ controller_class!(PyCascade, CascadeController, Cascade, "torque", {
         image_velocity: &str,
         cutoff: f64,
         torque_limit: Option<&Bound<'_, PyAny>>,
+        inner: &str,
+        adaptive: Option<&Bound<'_, PyAny>>,
     ) -> PyResult<Self> {
         let base = IiOptions::paper_section_v();
         let servo = IiOptions {
@@ -434,8 +458,20 @@ controller_class!(PyCascade, CascadeController, Cascade, "torque", {
             torque_limit: limit(torque_limit, "torque_limit")?,
             period,
         };
-        let c = CascadeController::from_task(task, desired(reference)?, options)
-            .map_err(errors::controller)?;
+        let desired = desired(reference)?;
+        let c = match inner {
+            "sliding_mode" => CascadeController::from_task(task, desired, options),
+            "adaptive" => {
+                let law = adaptive_law(&task, adaptive, k_d)?;
+                CascadeController::with_inner_law(task, desired, options, Box::new(law))
+            }
+            other => {
+                return Err(errors::value(format!(
+                    "unknown inner '{other}' (sliding_mode, adaptive)"
+                )))
+            }
+        }
+        .map_err(errors::controller)?;
         Ok(Self::wrap(Box::new(c)))
     }
 

@@ -303,3 +303,44 @@ def test_implicit_alpha_is_the_fraction_of_the_dead_beat_step():
     for bad in (0.0, -0.5, 1.5, float("nan")):
         with pytest.raises((ValueError, iivs.ControllerError), match="implicit_alpha"):
             iivs.CascadeController(task, period=PERIOD, smoothing="implicit", implicit_alpha=bad)
+
+
+def test_the_adaptive_inner_law_tracks_and_its_estimates_are_states():
+    """inner="adaptive" (Slotine-Li, issue 34) in the same Python loop: with the plant 20 %
+    heavier than the model it tracks, and its estimates (states of the controller, after the
+    cascade's) move; the scenario's robust.law = "adaptive" builds the same controller.
+    K_D = 100: with no switching term the damping carries the transient (K_D = 5 leaves
+    0.32 radius, K_D = 50 0.087, 100 0.073, measured on this loop)."""
+    model = iivs.Model.from_urdf(urdf("two_link_planar"))
+    q0, seconds = [0.4, 1.4], 12.0
+    _, world, radius = make_controller(model, q0)
+    task = iivs.PlanarTask(model, "ee", ["joint1", "joint2"])
+    plain = iivs.CascadeController(task, period=PERIOD)
+    centre = world.image()
+    reference = {"kind": "ellipse", "centre": centre.tolist(), "radii": [radius, 0.75 * radius],
+                 "omega": 0.5, "phase": 0.0}
+    ctrl = iivs.CascadeController(
+        task, reference, period=PERIOD, gamma=np.eye(2) * 0.25 * radius**2,
+        theta_hat0=[-1.0, 0.0, 0.0, -1.0], k_d=[100.0, 100.0], inner="adaptive",
+        adaptive={"gamma": 1.0})
+    # The horizontal two-link arm has four base parameters; they are the only added states.
+    extra = ctrl.n_states - plain.n_states
+    assert extra == 4 and len(ctrl.state) == ctrl.n_states == len(ctrl.state_names)
+    assert ctrl.state_names[: plain.n_states] == plain.state_names
+    x0 = np.array(ctrl.state)[plain.n_states:]
+    e = run_loop(ctrl, world, seconds)
+    last = e[e[:, 0] >= 0.75 * seconds, 1]
+    assert last.max() < 0.1 * radius, (last.max(), radius)
+    moved = np.array(ctrl.state)[plain.n_states:] - x0
+    assert np.all(np.isfinite(moved)) and np.linalg.norm(moved) > 1e-6
+    # The scenario's key builds the same law, and it is not the sliding-mode one.
+    scen = iivs.CascadeController.from_scenario(
+        overrides={"robust.law": "adaptive", "robust.adaptive.gamma": 2.0})
+    same = iivs.CascadeController(scen.task, image_velocity="sensor", inner="adaptive",
+                                  adaptive={"gamma": 2.0})
+    assert step_both(scen, same) == 0.0
+    assert step_both(scen, iivs.CascadeController(scen.task, image_velocity="sensor")) > 1e-6
+    with pytest.raises(ValueError, match="inner"):
+        iivs.CascadeController(task, inner="learned")
+    with pytest.raises((ValueError, iivs.ScenarioError), match="gamma"):
+        iivs.CascadeController(task, inner="adaptive", adaptive={"gamma": -1.0})

@@ -274,7 +274,12 @@ class CascadeController(_Controller):
         fraction: float = 0.3, k_r: float = 0.1, nominal: Literal["zero", "model"] = "zero",
         image_velocity: Literal["model", "frames", "sensor"] = "model", cutoff: float = 50.0,
         torque_limit: ArrayLike | None = None,
-    ) -> None: ...
+        inner: Literal["sliding_mode", "adaptive"] = "sliding_mode",
+        adaptive: Mapping[str, Any] | None = None,
+    ) -> None:
+        """inner="adaptive": the Slotine-Li law on the task's base parameters, with k_d and
+        `adaptive` (a scenario's [robust.adaptive] keys: gamma, projection, box_scale,
+        box_floor, k_r, epsilon); its estimates are states of the controller."""
     @staticmethod
     def from_scenario(
         scenario: Scenario = None, overrides: Mapping[str, Any] | None = None
