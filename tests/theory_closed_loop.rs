@@ -377,6 +377,8 @@ struct T1Sample {
     theta_error: f64,
     z: f64,
     psi_f: f64,
+    /// |s_f| of (37).
+    s_f: f64,
     ystar: f64,
 }
 
@@ -420,6 +422,7 @@ fn theorem1_run_with(config: Config, perturbation: Perturbation, t_end: f64) -> 
                 theta_error: (p.ctrl.ii.theta_hat - r.theta_star).norm(),
                 z: r.z(&p).norm(),
                 psi_f: r.psi_f(&p).norm(),
+                s_f: p.s_f.norm(),
                 ystar: p.input.ystar_c.norm(),
             });
             true
@@ -474,6 +477,30 @@ fn v_bar_and_error(
     (fine, err)
 }
 
+/// sqrt(int |f|^2) over the samples by the trapezoid rule, enlarged by the quadrature's error
+/// measured by halving (the same integral on every second sample), so that it is not below
+/// the exact integral by more than that error.
+fn measured_window_integral(s: &[T1Sample], f: impl Fn(&T1Sample) -> f64) -> f64 {
+    let trapezoid = |stride: usize| {
+        let mut sum = 0.0;
+        let mut k = stride;
+        while k < s.len() {
+            let (a, b) = (f(&s[k - stride]), f(&s[k]));
+            sum += 0.5 * (a * a + b * b) * (s[k].t - s[k - stride].t);
+            k += stride;
+        }
+        // The tail the coarse sum misses when the count is even.
+        let last = s.len() - 1 - (s.len() - 1) % stride;
+        for k in last + 1..s.len() {
+            let (a, b) = (f(&s[k - 1]), f(&s[k]));
+            sum += 0.5 * (a * a + b * b) * (s[k].t - s[k - 1].t);
+        }
+        sum
+    };
+    let (fine, coarse) = (trapezoid(1), trapezoid(2));
+    (fine + (fine - coarse).abs()).sqrt()
+}
+
 /// The verdict on Theorem 1's properties for a run, each with its bound derived from theory.
 #[derive(Debug)]
 struct T1Verdict {
@@ -489,6 +516,11 @@ struct T1Verdict {
     /// (3): RMS of e_c over the second half below the tolerance from (48), (49), the layer
     /// of (2) and the state at the half.
     tracking: bool,
+    /// (3) with the run's own |s_f| on the window: the same inequality with S^2 = int_W
+    /// |s_f|^2 measured instead of bounded by the layer, so the tolerance is what (48)-(49)
+    /// allow this run, not what they allow any run in the layer.
+    tracking_sharp: bool,
+    ec_tolerance_sharp: f64,
     t_reach_bound: f64,
     t_reach: Option<f64>,
     layer_bound: f64,
@@ -579,9 +611,13 @@ fn theorem1_verdict(run: &T1Run) -> T1Verdict {
         s_f_any
     };
     let s_int = width.sqrt() * s_f_bar;
-    let x_int =
-        (g * s_int + (g * g * s_int * s_int + 2.0 * mu * z_half * z_half).sqrt()) / (2.0 * mu);
-    let ec_tolerance = kp_norm * (x_int + s_int) / width.sqrt();
+    let window_tolerance = |s_int: f64| {
+        let x_int =
+            (g * s_int + (g * g * s_int * s_int + 2.0 * mu * z_half * z_half).sqrt()) / (2.0 * mu);
+        kp_norm * (x_int + s_int) / width.sqrt()
+    };
+    let ec_tolerance = window_tolerance(s_int);
+    let ec_tolerance_sharp = window_tolerance(measured_window_integral(&s[k_half..], |x| x.s_f));
     let ec_tolerance_epsilon_part = kp_norm * (g / mu + 1.0) * s_f_bar;
     let rms = |from: f64, to: f64| {
         let v: Vec<f64> = s
@@ -593,11 +629,14 @@ fn theorem1_verdict(run: &T1Run) -> T1Verdict {
     };
     let ec_rms = rms(t_half, t_end);
     let tracking = run.failure.is_none() && ec_rms <= ec_tolerance;
+    let tracking_sharp = run.failure.is_none() && ec_rms <= ec_tolerance_sharp;
     T1Verdict {
         bounded,
         bounded_sharp,
         reaching,
         tracking,
+        tracking_sharp,
+        ec_tolerance_sharp,
         t_reach_bound,
         t_reach,
         layer_bound,
@@ -627,7 +666,7 @@ fn theorem1_properties_from_theory() {
     assert!(s.iter().all(|x| x.rho_margin >= 0.0));
     assert!(v.bounded && v.bounded_sharp, "(1): {v:#?}");
     assert!(v.reaching, "(2): {v:#?}");
-    assert!(v.tracking, "(3): {v:#?}");
+    assert!(v.tracking && v.tracking_sharp, "(3): {v:#?}");
     // The statements have content: s starts outside the layer that (33) brings it into, the
     // reaching time bound is finite and met, and the tolerance on e_c is well below the
     // trajectory's size; e_c decreased to it.
@@ -710,12 +749,19 @@ fn theorem1_with_rho_of_70_epsilon_1e_2_and_the_model_image_velocity() {
 /// the README and the closing note is this test's. (30) and (32) are facts about the
 /// plant and rho, not the laws: no perturbation breaks them.
 ///
-/// | perturbation | (53) sharp | (53) paper | (33) sharp | (48) | (49) | T1 (1) | T1 (1) sharp | T1 (2) | T1 (3) |
-/// |---|---|---|---|---|---|---|---|---|---|
-/// | (43) sign flipped | x | x | | x | x | x | x | x | x |
-/// | (43) with lambda_f for 2 lambda_f | x | x | | x | x | | x | | |
-/// | (41)/(46) without lambda y_c | x | x | | x | x | | | | |
-/// | (69) with +K_D s | x | | x | | | | | | |
+/// | perturbation | (53) sharp | (53) paper | (33) sharp | (48) | (49) | T1 (1) | T1 (1) sharp | T1 (2) | T1 (3) | T1 (3) sharp |
+/// |---|---|---|---|---|---|---|---|---|---|---|
+/// | (43) sign flipped | x | x | | x | x | x | x | x | x | x |
+/// | (43) with lambda_f for 2 lambda_f | x | x | | x | x | | x | | | |
+/// | (41)/(46) without lambda y_c | x | x | | x | x | | | | | |
+/// | (69) with +K_D s | x | | x | | | | | | | |
+///
+/// T1 (3) sharp is (3) with the run's own |s_f| on the window (measured: the correct law's
+/// RMS 4.9e-4 against a tolerance of 1.8e-3, where the layer-bound tolerance is 8.7e-3). The
+/// two wrong servo laws still pass it because they still track (e_c RMS 1.3e-2 and 1.8e-3,
+/// within their own runs' tolerances 1.7e-2 and 7.6e-3): (3) is a statement about tracking,
+/// which a wrong but stable law can satisfy; what they break, (48) and (49), the pointwise
+/// columns catch.
 ///
 /// The analysis perturbations are caught on the unperturbed loop (see
 /// `lyapunov_53_holds_along_the_cascade`): (49) without its cross term, and (53) with a B
@@ -723,23 +769,29 @@ fn theorem1_with_rho_of_70_epsilon_1e_2_and_the_model_image_velocity() {
 #[test]
 fn wrong_laws_fail_the_checks() {
     // Columns: (53) sharp, (53) paper, (33) sharp, (48), (49), T1 (1), T1 (1) sharp, T1 (2),
-    // T1 (3).
-    let expected: [(Perturbation, [bool; 9]); 4] = [
+    // T1 (3), T1 (3) sharp.
+    let expected: [(Perturbation, [bool; 10]); 4] = [
         (
             Perturbation::FlipSign43,
-            [true, true, false, true, true, true, true, true, true],
+            [true, true, false, true, true, true, true, true, true, true],
         ),
         (
             Perturbation::Factor43(1.0),
-            [true, true, false, true, true, false, true, false, false],
+            [
+                true, true, false, true, true, false, true, false, false, false,
+            ],
         ),
         (
             Perturbation::DropLambdaYc41,
-            [true, true, false, true, true, false, false, false, false],
+            [
+                true, true, false, true, true, false, false, false, false, false,
+            ],
         ),
         (
             Perturbation::FlipKd,
-            [true, false, true, false, false, false, false, false, false],
+            [
+                true, false, true, false, false, false, false, false, false, false,
+            ],
         ),
     ];
     let mut table = Vec::new();
@@ -760,14 +812,15 @@ fn wrong_laws_fail_the_checks() {
             !v.bounded_sharp,
             !v.reaching,
             !v.tracking,
+            !v.tracking_sharp,
         ];
         println!(
-            "{p:?}: first failures {:?}; Theorem 1 run stopped: {:?}; e_c RMS {:.2e} (tolerance {:.2e})",
-            r.first_failure, run.failure, v.ec_rms, v.ec_tolerance
+            "{p:?}: first failures {:?}; Theorem 1 run stopped: {:?}; e_c RMS {:.2e} (tolerance {:.2e}, sharp {:.2e})",
+            r.first_failure, run.failure, v.ec_rms, v.ec_tolerance, v.ec_tolerance_sharp
         );
         table.push((p, caught, expect));
     }
-    println!("| perturbation | (53) sharp | (53) paper | (33) sharp | (48) | (49) | T1 (1) | T1 (1) sharp | T1 (2) | T1 (3) |");
+    println!("| perturbation | (53) sharp | (53) paper | (33) sharp | (48) | (49) | T1 (1) | T1 (1) sharp | T1 (2) | T1 (3) | T1 (3) sharp |");
     for (p, caught, _) in &table {
         let cells: Vec<&str> = caught.iter().map(|c| if *c { "x" } else { "" }).collect();
         println!("| {p:?} | {} |", cells.join(" | "));
