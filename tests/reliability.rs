@@ -228,8 +228,7 @@ fn the_divergence_limit_scales_with_the_curve_and_the_start_error_not_the_image_
     // wherever the image origin is (it was 1000 |y_c(0)|, 4e5 px here).
     let s = scenario(&[]).unwrap();
     let mut log = RunLog::new(
-        vec!["t".into()],
-        0,
+        iivs::sim::columns::Layout::fixed(0, false),
         &s,
         Instant::now(),
         iivs::sim::Rows::in_memory(),

@@ -96,6 +96,7 @@ pub fn run(args: Args) -> CliResult {
             &scenario,
             &outcome.records,
             Some(outcome.summary.theta_star.clone()),
+            &outcome.summary.estimates,
         )?);
     }
     let animation = if args.animate {

@@ -54,6 +54,7 @@ use thiserror::Error;
 
 use super::controller::ControllerError;
 use super::inner_law::{InnerForce, InnerLaw, TaskTerms};
+use super::signals::SignalInfo;
 use super::sliding_mode::SlidingVariables;
 use crate::algorithms::{
     base_parameters, dynamic_parameters, slotine_li_regressor, BaseParameters, Regressor,
@@ -361,6 +362,8 @@ pub struct AdaptiveLaw {
     initial: DVector<f64>,
     /// The rate's scratch where the caller gives none (p numbers).
     scratch: Vec<f64>,
+    /// The estimate the last force was computed with (its signals).
+    last_estimate: Vec<f64>,
 }
 
 impl AdaptiveLaw {
@@ -398,6 +401,7 @@ impl AdaptiveLaw {
         Ok(Self {
             regressor,
             gains,
+            last_estimate: initial.as_slice().to_vec(),
             initial,
             scratch: vec![0.0; p],
         })
@@ -537,6 +541,7 @@ impl InnerLaw for AdaptiveLaw {
         let mut rate = std::mem::take(&mut self.scratch);
         let force = self.force_and_rate(st, sl, x, &mut rate);
         self.scratch = rate;
+        self.last_estimate.copy_from_slice(x);
         Ok(InnerForce {
             force: force.map_err(runtime)?,
             rho: 0.0,
@@ -549,6 +554,34 @@ impl InnerLaw for AdaptiveLaw {
 
     fn state_names(&self) -> Vec<String> {
         self.regressor.names()
+    }
+
+    /// The estimates pi-hat, `pi_hat_<joint>_<parameter>` (the run's table has a column for
+    /// each).
+    fn signals(&self) -> Vec<SignalInfo> {
+        self.regressor
+            .names()
+            .iter()
+            .map(|n| {
+                let base = n.strip_prefix("pi_").unwrap_or(n);
+                SignalInfo::new(
+                    format!("pi_hat_{base}"),
+                    "SI (kg, kg m, kg m^2)",
+                    format!("the estimate pi-hat of the base parameter {n} (docs/adaptive.md)"),
+                )
+            })
+            .collect()
+    }
+
+    fn signal_values(&self, out: &mut [f64]) {
+        out.copy_from_slice(&self.last_estimate);
+    }
+
+    /// The plant's base parameters: `plant`'s inertial parameters through the regressor's
+    /// base-parameter map ([`TaskRegressor::base_parameters_of`]).
+    fn signal_truth(&self, plant: &Model) -> Option<Vec<f64>> {
+        let pi = self.regressor.base_parameters_of(plant).ok()?;
+        Some(pi.as_slice().to_vec())
     }
 
     fn initial_state(&self, x: &mut [f64]) {

@@ -511,6 +511,14 @@ impl Controller for CascadeController {
         Ok(())
     }
 
+    fn own_signals(&self) -> usize {
+        self.n_inner_signals
+    }
+
+    fn own_signal_truth(&self, plant: &crate::multibody::Model) -> Option<Vec<f64>> {
+        self.inner.signal_truth(plant)
+    }
+
     fn n_params(&self) -> usize {
         self.core.servo.n_params()
     }

@@ -298,6 +298,19 @@ pub trait Controller {
     /// The values of [`Controller::signals`] after the last `output` or `update`, into `out`
     /// (one number per signal, otherwise [`ControllerError::SignalCount`]). Allocation-free.
     fn signal_values(&self, out: &mut [f64]) -> Result<(), ControllerError>;
+    /// How many of the last signals of [`Controller::signals`] are the law's own, beyond the
+    /// I&I [`Diagnostics`] that every run logs in its fixed columns (a cascade's inner-law
+    /// signals: an adaptive law's estimates); a run's table gets a column for each. By
+    /// default none.
+    fn own_signals(&self) -> usize {
+        0
+    }
+    /// The plant's true values of what those own signals estimate, if they estimate something
+    /// of the plant (an adaptive law's base parameters of `plant`, the plant's reduced task
+    /// model, through the law's base-parameter map), in their order. By default none.
+    fn own_signal_truth(&self, _plant: &crate::multibody::Model) -> Option<Vec<f64>> {
+        None
+    }
     /// The number of adapted parameters (4, or 6 with bias columns).
     fn n_params(&self) -> usize;
     /// The nominal planar task the laws are computed on (the model a real robot's controller

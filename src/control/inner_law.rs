@@ -102,6 +102,11 @@ pub trait InnerLaw: Send + std::fmt::Debug {
     /// Their values at the last `force`, into `out` (one number per signal of
     /// [`InnerLaw::signals`]; allocation-free).
     fn signal_values(&self, _out: &mut [f64]) {}
+    /// The plant's true values of what its signals estimate, if they estimate something of
+    /// the plant (see [`super::Controller::own_signal_truth`]; by default none).
+    fn signal_truth(&self, _plant: &crate::multibody::Model) -> Option<Vec<f64>> {
+        None
+    }
     /// The gain K_D of the law's linear part, and its boundary-layer width epsilon, if it has
     /// them (for the stability checks of a sampled loop).
     fn robust_law(&self) -> Option<&RobustLaw> {

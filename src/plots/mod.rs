@@ -1,16 +1,14 @@
 //! Figures of the paper (Figs. 1-5) and generic time-series plots, drawn as PNG files; and
 //! [`animation`], a run drawn frame by frame as an animated GIF.
 //!
-//! Every function reads a [`Records`] table by column name, writes one PNG and returns
+//! Every function reads a [`Records`] table by the column names its caller gives ([`Series`],
+//! [`PaperColumns`]: this module knows no table's names), writes one PNG and returns
 //! [`PlotError`] naming the file on failure. Bad data never panics: non-finite samples break the
 //! curve, a missing column leaves its axes empty with a red note saying which column is missing.
 //!
 //! Text uses DejaVu Sans compiled into the library (no system fonts are needed); curves are told
 //! apart by colour and by the dash patterns of the paper's captions (`---` dashed, `-` solid,
 //! `- · -` dash-dot, `···` dotted).
-//!
-//! Column names read: `t`; `ec1, ec2`; `tau1, tau2`; `yc1, yc2`; `ycd1, ycd2`;
-//! `theta1..theta4` (and `theta5, theta6` when present); `v1, v2` or else `vr1, vr2`.
 
 #[cfg(feature = "animation")]
 pub mod animation;
@@ -104,21 +102,40 @@ impl FigureOptions {
     }
 }
 
-/// Readable legend text for a column name: `ec1` -> `e_c1`, `tau2` -> `τ2`, `theta3` -> `θ3`,
-/// `ycd1` -> `y*_c1`; others unchanged.
-pub fn pretty_name(name: &str) -> String {
-    let split = name.trim_end_matches(|c: char| c.is_ascii_digit());
-    let idx = &name[split.len()..];
-    match split {
-        "ec" => format!("e_c{idx}"),
-        "tau" => format!("τ{idx}"),
-        "theta" => format!("θ{idx}"),
-        "yc" => format!("y_c{idx}"),
-        "ycd" => format!("y*_c{idx}"),
-        "vr" => format!("v_r{idx}"),
-        "rho" => "ρ".into(),
-        _ => name.to_string(),
+/// A column a figure reads: its name in the caller's table and its legend text.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Series {
+    pub name: String,
+    pub label: String,
+}
+
+impl Series {
+    /// The column `name`, drawn with the legend `label`.
+    pub fn new(name: impl Into<String>, label: impl Into<String>) -> Self {
+        Self {
+            name: name.into(),
+            label: label.into(),
+        }
     }
+}
+
+/// The columns the paper figures read, by their role (the caller's table names them).
+#[derive(Debug, Clone, PartialEq)]
+pub struct PaperColumns {
+    /// Time (s).
+    pub t: Series,
+    /// The image error e_c (Figs. 1, 3).
+    pub error: [Series; 2],
+    /// The joint torques (Fig. 1).
+    pub torque: [Series; 2],
+    /// The image point y_c (Figs. 2, 5).
+    pub image: [Series; 2],
+    /// The desired image point y*_c (Figs. 2, 5).
+    pub desired: [Series; 2],
+    /// The adapted parameters (Figs. 2, 4; entry i goes with `FigureOptions::theta_star[i]`).
+    pub parameters: Vec<Series>,
+    /// The Cartesian command (Fig. 3, drawn when the table has it).
+    pub command: [Series; 2],
 }
 
 const TITLE_H: u32 = 40;
@@ -168,21 +185,28 @@ fn missing_note(names: &[&str]) -> Option<String> {
     }
 }
 
-/// Curves of some columns against `t`, styled in the paper's caption order (dashed, solid,
-/// dash-dot, dotted, ...), with notes for what is missing.
-fn time_panel(r: &Records, cols: &[&str], y_label: String, until: Option<f64>) -> Panel {
-    let mut p = Panel::new("time t (s)", y_label);
-    let t = r.column("t");
+/// Curves of some columns against the time column `t`, styled in the paper's caption order
+/// (dashed, solid, dash-dot, dotted, ...), with notes for what is missing.
+fn time_panel(
+    r: &Records,
+    t: &Series,
+    cols: &[Series],
+    y_label: String,
+    until: Option<f64>,
+) -> Panel {
+    let mut p = Panel::new(format!("time {} (s)", t.label), y_label);
+    let t_name = t.name.as_str();
+    let t = r.column(t_name);
     let mut missing: Vec<&str> = Vec::new();
     if t.is_none() {
-        missing.push("t");
+        missing.push(t_name);
     }
-    for (i, &name) in cols.iter().enumerate() {
-        match (&t, r.column(name)) {
+    for (i, c) in cols.iter().enumerate() {
+        match (&t, r.column(&c.name)) {
             (Some(t), Some(y)) => p
                 .curves
-                .push(Curve::new(pretty_name(name), t.clone(), y).styled(colour(i), Dash::nth(i))),
-            (_, None) => missing.push(name),
+                .push(Curve::new(c.label.clone(), t.clone(), y).styled(colour(i), Dash::nth(i))),
+            (_, None) => missing.push(&c.name),
             _ => {}
         }
     }
@@ -208,20 +232,8 @@ fn time_panel(r: &Records, cols: &[&str], y_label: String, until: Option<f64>) -
     p
 }
 
-/// The `theta*` columns present: theta1..theta4 always asked for, theta5, theta6 if there.
-fn theta_columns(r: &Records) -> Vec<&'static str> {
-    let mut cols = vec!["theta1", "theta2", "theta3", "theta4"];
-    for extra in ["theta5", "theta6"] {
-        if r.has(extra) {
-            cols.push(extra);
-        }
-    }
-    cols
-}
-
-fn theta_panel(r: &Records, opts: &FigureOptions) -> Panel {
-    let cols = theta_columns(r);
-    let mut p = time_panel(r, &cols, "θ".into(), None);
+fn theta_panel(r: &Records, cols: &PaperColumns, opts: &FigureOptions) -> Panel {
+    let mut p = time_panel(r, &cols.t, &cols.parameters, "θ".into(), None);
     if let Some(star) = &opts.theta_star {
         for (i, &v) in star.iter().enumerate() {
             if v.is_finite() {
@@ -236,16 +248,31 @@ fn theta_panel(r: &Records, opts: &FigureOptions) -> Panel {
     p
 }
 
-/// yc2 against yc1 (solid) and ycd2 against ycd1 (dashed).
-fn plane_panel(r: &Records, opts: &FigureOptions) -> Panel {
+/// The image point's second coordinate against its first (solid), and the desired one's
+/// (dashed).
+fn plane_panel(r: &Records, cols: &PaperColumns, opts: &FigureOptions) -> Panel {
     let u = &opts.image_unit;
     let mut p = Panel::new(format!("y_c1 ({u})"), format!("y_c2 ({u})"));
     p.equal_aspect = opts.equal_aspect;
     p.y_down = opts.image_y_down;
     let mut missing = Vec::new();
+    let [d1, d2] = &cols.desired;
+    let [i1, i2] = &cols.image;
     let pairs = [
-        ("ycd1", "ycd2", "y*_c desired", colour(0), Dash::Dashed),
-        ("yc1", "yc2", "y_c measured", colour(1), Dash::Solid),
+        (
+            d1.name.as_str(),
+            d2.name.as_str(),
+            "y*_c desired",
+            colour(0),
+            Dash::Dashed,
+        ),
+        (
+            i1.name.as_str(),
+            i2.name.as_str(),
+            "y_c measured",
+            colour(1),
+            Dash::Solid,
+        ),
     ];
     for (a, b, label, c, d) in pairs {
         match (r.column(a), r.column(b)) {
@@ -279,13 +306,19 @@ fn size(opts: &FigureOptions) -> (u32, u32) {
 
 /// Fig. 1: image errors e_c1 (dashed), e_c2 (solid) over the run (top); torques tau1 (dashed),
 /// tau2 (solid) until `opts.torque_until` (bottom).
-pub fn fig1(records: &Records, path: &Path, opts: &FigureOptions) -> Result<(), PlotError> {
+pub fn fig1(
+    records: &Records,
+    cols: &PaperColumns,
+    path: &Path,
+    opts: &FigureOptions,
+) -> Result<(), PlotError> {
     let u = &opts.image_unit;
-    let top = time_panel(records, &["ec1", "ec2"], format!("e_c ({u})"), None)
+    let top = time_panel(records, &cols.t, &cols.error, format!("e_c ({u})"), None)
         .caption("Image errors e_c = y_c − y*_c");
     let mut bottom = time_panel(
         records,
-        &["tau1", "tau2"],
+        &cols.t,
+        &cols.torque,
         "τ (N m)".into(),
         opts.torque_until,
     );
@@ -293,7 +326,7 @@ pub fn fig1(records: &Records, path: &Path, opts: &FigureOptions) -> Result<(), 
         Some(t) => format!("Joint torques (t ≤ {t} s)"),
         None => "Joint torques".into(),
     });
-    let zoom = torque_zoom(records, &bottom);
+    let zoom = torque_zoom(records, &cols.t.name, &bottom);
     let title = title_or(opts, "Fig. 1. Simulation results: errors and torques");
     render(path, size(opts), &title, |area| {
         let parts = area.split_evenly((2, 1));
@@ -312,8 +345,8 @@ pub fn fig1(records: &Records, path: &Path, opts: &FigureOptions) -> Result<(), 
 /// The torques from 1 s after the start on, when the first second's peak (the descent onto the
 /// boundary layer: 179 N m against 0.07 N m after it in Section V) would flatten the rest of
 /// the curve to a line; `None` when the whole curve is readable on one scale.
-fn torque_zoom(records: &Records, full: &Panel) -> Option<Panel> {
-    let t = records.column("t")?;
+fn torque_zoom(records: &Records, t_name: &str, full: &Panel) -> Option<Panel> {
+    let t = records.column(t_name)?;
     let t0 = t.iter().copied().find(|v| v.is_finite())?;
     let (lo, hi) = match full.x_range {
         Some((_, b)) => (t0 + 1.0, b),
@@ -347,11 +380,16 @@ fn torque_zoom(records: &Records, full: &Panel) -> Option<Panel> {
 }
 
 /// Fig. 2: camera-plane trajectory y_c (solid) and desired y*_c (dashed) (left); adaptive
-/// parameters theta1 (dashed), theta2 (solid), theta3 (dash-dot), theta4 (dotted), plus theta5,
-/// theta6 if present, with `opts.theta_star` as thin reference lines (right).
-pub fn fig2(records: &Records, path: &Path, opts: &FigureOptions) -> Result<(), PlotError> {
-    let left = plane_panel(records, opts).caption("Camera plane trajectories");
-    let right = theta_panel(records, opts).caption("Adaptive parameters");
+/// parameters (dashed, solid, dash-dot, dotted, ...), with `opts.theta_star` as thin reference
+/// lines (right).
+pub fn fig2(
+    records: &Records,
+    cols: &PaperColumns,
+    path: &Path,
+    opts: &FigureOptions,
+) -> Result<(), PlotError> {
+    let left = plane_panel(records, cols, opts).caption("Camera plane trajectories");
+    let right = theta_panel(records, cols, opts).caption("Adaptive parameters");
     let title = title_or(
         opts,
         "Fig. 2. Simulation results: trajectories and parameters",
@@ -364,20 +402,20 @@ pub fn fig2(records: &Records, path: &Path, opts: &FigureOptions) -> Result<(), 
 }
 
 /// Fig. 3: tracking errors e_c1 (dashed), e_c2 (solid) in `opts.image_unit` (top); Cartesian
-/// commands v1 (dashed), v2 (solid) (or vr1, vr2) at the bottom when the table has them.
-pub fn fig3(records: &Records, path: &Path, opts: &FigureOptions) -> Result<(), PlotError> {
+/// commands v1 (dashed), v2 (solid) at the bottom when the table has them.
+pub fn fig3(
+    records: &Records,
+    cols: &PaperColumns,
+    path: &Path,
+    opts: &FigureOptions,
+) -> Result<(), PlotError> {
     let u = &opts.image_unit;
-    let top =
-        time_panel(records, &["ec1", "ec2"], format!("e_c ({u})"), None).caption("Tracking errors");
-    let cmd = if records.has("v1") || records.has("v2") {
-        Some(["v1", "v2"])
-    } else if records.has("vr1") || records.has("vr2") {
-        Some(["vr1", "vr2"])
-    } else {
-        None
-    };
-    let bottom = cmd.map(|cols| {
-        time_panel(records, &cols, format!("v ({})", opts.command_unit), None)
+    let top = time_panel(records, &cols.t, &cols.error, format!("e_c ({u})"), None)
+        .caption("Tracking errors");
+    let has_command = cols.command.iter().any(|c| records.has(&c.name));
+    let bottom = has_command.then(|| {
+        let label = format!("v ({})", opts.command_unit);
+        time_panel(records, &cols.t, &cols.command, label, None)
             .caption("Cartesian control signals")
     });
     let title = title_or(
@@ -394,18 +432,28 @@ pub fn fig3(records: &Records, path: &Path, opts: &FigureOptions) -> Result<(), 
     })
 }
 
-/// Fig. 4: parameters theta1 (dashed), theta2 (solid), theta3 (dash-dot), theta4 (dotted) (plus
-/// theta5, theta6 if present) with optional `opts.theta_star` reference lines.
-pub fn fig4(records: &Records, path: &Path, opts: &FigureOptions) -> Result<(), PlotError> {
-    let p = theta_panel(records, opts);
+/// Fig. 4: the adapted parameters (dashed, solid, dash-dot, dotted, ...) with optional
+/// `opts.theta_star` reference lines.
+pub fn fig4(
+    records: &Records,
+    cols: &PaperColumns,
+    path: &Path,
+    opts: &FigureOptions,
+) -> Result<(), PlotError> {
+    let p = theta_panel(records, cols, opts);
     let title = title_or(opts, "Fig. 4. Experimental results: parameters");
     render(path, size(opts), &title, |area| panel::draw(area, &p))
 }
 
 /// Fig. 5: camera-plane trajectories y_c (solid) and y*_c (dashed) in `opts.image_unit`; set
 /// `opts.image_y_down` for the pixel convention.
-pub fn fig5(records: &Records, path: &Path, opts: &FigureOptions) -> Result<(), PlotError> {
-    let p = plane_panel(records, opts);
+pub fn fig5(
+    records: &Records,
+    cols: &PaperColumns,
+    path: &Path,
+    opts: &FigureOptions,
+) -> Result<(), PlotError> {
+    let p = plane_panel(records, cols, opts);
     let title = title_or(
         opts,
         "Fig. 5. Experimental results: camera plane trajectories",
@@ -413,26 +461,65 @@ pub fn fig5(records: &Records, path: &Path, opts: &FigureOptions) -> Result<(), 
     render(path, size(opts), &title, |area| panel::draw(area, &p))
 }
 
-/// Any columns of one table against `t` on one axis (1000x700 px). Styles follow the paper's
-/// order: dashed, solid, dash-dot, dotted, long dash, dash-dot-dot.
+/// Estimates against the values they estimate: one panel per series (each on its own scale),
+/// its curve against the time column `t` and `truth[i]` (when finite) as a thin line,
+/// in a grid of two columns (`opts.width` x `opts.height`).
+pub fn estimates(
+    records: &Records,
+    t: &Series,
+    series: &[Series],
+    truth: &[f64],
+    path: &Path,
+    opts: &FigureOptions,
+) -> Result<(), PlotError> {
+    let panels: Vec<Panel> = series
+        .iter()
+        .enumerate()
+        .map(|(i, s)| {
+            let mut p = time_panel(records, t, std::slice::from_ref(s), s.label.clone(), None);
+            if let Some(v) = truth.get(i).copied().filter(|v| v.is_finite()) {
+                p.hlines.push(HLine {
+                    y: v,
+                    colour: colour(1),
+                    label: Some("true value".into()),
+                });
+            }
+            p
+        })
+        .collect();
+    let title = title_or(opts, "Estimates and the values they estimate");
+    let rows = panels.len().div_ceil(2).max(1);
+    render(path, size(opts), &title, |area| {
+        let parts = area.split_evenly((rows, 2));
+        for (p, a) in panels.iter().zip(&parts) {
+            panel::draw(a, p)?;
+        }
+        Ok(())
+    })
+}
+
+/// Any columns of one table against its time column `t` on one axis (1000x700 px). Styles
+/// follow the paper's order: dashed, solid, dash-dot, dotted, long dash, dash-dot-dot.
 pub fn time_series(
     records: &Records,
-    columns: &[&str],
+    t: &Series,
+    columns: &[Series],
     path: &Path,
     title: &str,
     y_label: &str,
 ) -> Result<(), PlotError> {
-    let p = time_panel(records, columns, y_label.to_string(), None);
+    let p = time_panel(records, t, columns, y_label.to_string(), None);
     render(path, (DEFAULT_W, DEFAULT_H), title, |area| {
         panel::draw(area, &p)
     })
 }
 
-/// One column of several runs against each run's own `t` (1000x700 px), e.g. with and without
-/// backlash, or the four- against the six-parameter law. `runs` pairs a legend label with a
-/// table; the first run is solid, then dashed, dash-dot, dotted, ...
+/// One column of several runs against each run's own time column `t` (1000x700 px), e.g. with
+/// and without backlash, or the four- against the six-parameter law. `runs` pairs a legend
+/// label with a table; the first run is solid, then dashed, dash-dot, dotted, ...
 pub fn overlay(
     runs: &[(&str, &Records)],
+    t: &str,
     column: &str,
     path: &Path,
     title: &str,
@@ -446,14 +533,14 @@ pub fn overlay(
         Dash::LongDash,
         Dash::DashDotDot,
     ];
-    let mut p = Panel::new("time t (s)", y_label);
+    let mut p = Panel::new(format!("time {t} (s)"), y_label);
     for (i, (label, r)) in runs.iter().enumerate() {
-        match (r.column("t"), r.column(column)) {
-            (Some(t), Some(y)) => p
+        match (r.column(t), r.column(column)) {
+            (Some(tv), Some(y)) => p
                 .curves
-                .push(Curve::new(*label, t, y).styled(colour(i), ORDER[i % ORDER.len()])),
-            (t, y) => {
-                let what: Vec<&str> = [("t", t.is_none()), (column, y.is_none())]
+                .push(Curve::new(*label, tv, y).styled(colour(i), ORDER[i % ORDER.len()])),
+            (tv, y) => {
+                let what: Vec<&str> = [(t, tv.is_none()), (column, y.is_none())]
                     .into_iter()
                     .filter_map(|(n, m)| m.then_some(n))
                     .collect();

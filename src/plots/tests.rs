@@ -35,18 +35,35 @@ fn png_size(path: &Path) -> (u32, u32) {
     (be(16), be(20))
 }
 
+/// The synthetic table's columns in the figures' roles (with `six` parameters or four).
+fn cols(six: bool) -> PaperColumns {
+    let s = |n: &str| Series::new(n, format!("label {n}"));
+    let pair = |a: &str, b: &str| [s(a), s(b)];
+    PaperColumns {
+        t: s("t"),
+        error: pair("e1", "e2"),
+        torque: pair("u1", "u2"),
+        image: pair("p1", "p2"),
+        desired: pair("d1", "d2"),
+        parameters: (1..=if six { 6 } else { 4 })
+            .map(|i| s(&format!("a{i}")))
+            .collect(),
+        command: pair("c1", "c2"),
+    }
+}
+
 /// Sines in every column the figures read, over 0..150 s.
 fn synthetic(n: usize, six: bool) -> Records {
     let mut cols: Vec<String> = [
-        "t", "ec1", "ec2", "tau1", "tau2", "yc1", "yc2", "ycd1", "ycd2", "theta1", "theta2",
-        "theta3", "theta4", "s1", "s2", "rho", "v1", "v2", "q1", "q2",
+        "t", "e1", "e2", "u1", "u2", "p1", "p2", "d1", "d2", "a1", "a2", "a3", "a4", "z1", "z2",
+        "r", "c1", "c2", "j1", "j2",
     ]
     .iter()
     .map(|s| s.to_string())
     .collect();
     if six {
-        cols.push("theta5".into());
-        cols.push("theta6".into());
+        cols.push("a5".into());
+        cols.push("a6".into());
     }
     let mut r = Records {
         columns: cols,
@@ -94,36 +111,46 @@ fn synthetic(n: usize, six: bool) -> Records {
 fn all_figures(r: &Records, dir: &Path, opts: &FigureOptions) -> Vec<PathBuf> {
     std::fs::create_dir_all(dir).unwrap();
     let p = |n: &str| dir.join(n);
-    fig1(r, &p("fig1.png"), opts).unwrap();
-    fig2(r, &p("fig2.png"), opts).unwrap();
+    let c = cols(false);
+    fig1(r, &c, &p("fig1.png"), opts).unwrap();
+    fig2(r, &c, &p("fig2.png"), opts).unwrap();
     let exp = FigureOptions {
         image_y_down: true,
         ..opts.clone()
     };
-    fig3(r, &p("fig3.png"), &exp).unwrap();
-    fig4(r, &p("fig4.png"), &exp).unwrap();
-    fig5(r, &p("fig5.png"), &exp).unwrap();
-    time_series(
+    fig3(r, &c, &p("fig3.png"), &exp).unwrap();
+    fig4(r, &c, &p("fig4.png"), &exp).unwrap();
+    fig5(r, &c, &p("fig5.png"), &exp).unwrap();
+    let z: Vec<Series> = ["z1", "z2", "r"]
+        .iter()
+        .map(|n| Series::new(*n, *n))
+        .collect();
+    time_series(r, &c.t, &z, &p("ts.png"), "Sliding variable", "s").unwrap();
+    estimates(
         r,
-        &["s1", "s2", "rho"],
-        &p("ts.png"),
-        "Sliding variable",
-        "s",
+        &c.t,
+        &c.parameters,
+        &[-1.0, 0.3, f64::NAN],
+        &p("est.png"),
+        opts,
     )
     .unwrap();
     let other = synthetic(300, false);
     overlay(
         &[("run A", r), ("run B", &other)],
-        "ec1",
+        "t",
+        "e1",
         &p("overlay.png"),
         "e_c1 in two runs",
         "e_c1 (px)",
     )
     .unwrap();
-    ["fig1", "fig2", "fig3", "fig4", "fig5", "ts", "overlay"]
-        .iter()
-        .map(|n| p(&format!("{n}.png")))
-        .collect()
+    [
+        "fig1", "fig2", "fig3", "fig4", "fig5", "ts", "est", "overlay",
+    ]
+    .iter()
+    .map(|n| p(&format!("{n}.png")))
+    .collect()
 }
 
 #[test]
@@ -143,7 +170,7 @@ fn every_figure_is_a_png_of_the_requested_size() {
         ..FigureOptions::experiment()
     };
     let f = dir.join("fig3_small.png");
-    fig3(&r, &f, &small).unwrap();
+    fig3(&r, &cols(false), &f, &small).unwrap();
     assert_eq!(png_size(&f), (640, 480));
     clean(&dir);
 }
@@ -152,9 +179,9 @@ fn every_figure_is_a_png_of_the_requested_size() {
 fn six_parameters_and_no_command_columns() {
     let dir = out_dir("six");
     let mut r = synthetic(500, true);
-    // Drop v1, v2: Fig. 3 becomes a single panel.
+    // Drop the commands: Fig. 3 becomes a single panel.
     let keep: Vec<usize> = (0..r.columns.len())
-        .filter(|&j| !r.columns[j].starts_with('v'))
+        .filter(|&j| !r.columns[j].starts_with('c'))
         .collect();
     r.columns = keep.iter().map(|&j| r.columns[j].clone()).collect();
     r.rows = r
@@ -163,8 +190,8 @@ fn six_parameters_and_no_command_columns() {
         .map(|row| keep.iter().map(|&j| row[j]).collect())
         .collect();
     let opts = FigureOptions::experiment();
-    fig3(&r, &dir.join("fig3.png"), &opts).unwrap();
-    fig4(&r, &dir.join("fig4.png"), &opts).unwrap();
+    fig3(&r, &cols(true), &dir.join("fig3.png"), &opts).unwrap();
+    fig4(&r, &cols(true), &dir.join("fig4.png"), &opts).unwrap();
     assert_eq!(png_size(&dir.join("fig3.png")), (1000, 700));
     assert_eq!(png_size(&dir.join("fig4.png")), (1000, 700));
     clean(&dir);
@@ -186,10 +213,10 @@ fn missing_columns_nans_and_empty_tables_still_draw() {
             row[0] = f64::NAN;
         }
     }
-    let j = r.index_of("tau2").unwrap();
-    r.columns[j] = "not_tau2".into();
-    let j = r.index_of("theta3").unwrap();
-    r.columns[j] = "not_theta3".into();
+    let j = r.index_of("u2").unwrap();
+    r.columns[j] = "not_u2".into();
+    let j = r.index_of("a3").unwrap();
+    r.columns[j] = "not_a3".into();
     let opts = FigureOptions::default();
     for f in all_figures(&r, &dir.join("holes"), &opts) {
         assert_eq!(png_size(&f), (1000, 700));
@@ -205,12 +232,12 @@ fn missing_columns_nans_and_empty_tables_still_draw() {
     nan.rows[10].truncate(3);
     all_figures(&nan, &dir.join("nan"), &opts);
     let empty = Records {
-        columns: vec!["t".into(), "ec1".into()],
+        columns: vec!["t".into(), "e1".into()],
         rows: vec![],
     };
     all_figures(&empty, &dir.join("empty"), &opts);
     let no_t = Records {
-        columns: vec!["ec1".into()],
+        columns: vec!["e1".into()],
         rows: vec![vec![1.0], vec![2.0]],
     };
     all_figures(&no_t, &dir.join("no_t"), &opts);
@@ -221,7 +248,7 @@ fn missing_columns_nans_and_empty_tables_still_draw() {
     let mut one = synthetic(2, false);
     one.rows.truncate(1);
     all_figures(&one, &dir.join("one"), &opts);
-    overlay(&[], "ec1", &dir.join("none.png"), "nothing", "e").unwrap();
+    overlay(&[], "t", "e1", &dir.join("none.png"), "nothing", "e").unwrap();
     clean(&dir);
 }
 
@@ -229,7 +256,7 @@ fn missing_columns_nans_and_empty_tables_still_draw() {
 fn errors_name_the_file() {
     let r = synthetic(10, false);
     let bad = Path::new("/nonexistent-dir-iivs/fig1.png");
-    let e = fig1(&r, bad, &FigureOptions::default()).unwrap_err();
+    let e = fig1(&r, &cols(false), bad, &FigureOptions::default()).unwrap_err();
     assert!(
         e.to_string().contains("/nonexistent-dir-iivs/fig1.png"),
         "{e}"
@@ -238,36 +265,28 @@ fn errors_name_the_file() {
         width: 0,
         ..FigureOptions::default()
     };
-    let e = fig2(&r, Path::new("x.png"), &tiny).unwrap_err();
+    let e = fig2(&r, &cols(false), Path::new("x.png"), &tiny).unwrap_err();
     assert!(matches!(e, PlotError::BadSize { .. }));
     assert!(e.to_string().contains("x.png"));
 }
 
 #[test]
-fn pretty_names() {
-    assert_eq!(pretty_name("ec1"), "e_c1");
-    assert_eq!(pretty_name("tau2"), "τ2");
-    assert_eq!(pretty_name("theta4"), "θ4");
-    assert_eq!(pretty_name("ycd2"), "y*_c2");
-    assert_eq!(pretty_name("q1"), "q1");
-}
-
-#[test]
 fn fig1_adds_a_torque_zoom_only_when_a_start_peak_flattens_the_curve() {
     // Smooth torques of one scale: one panel.
+    let c = cols(false);
     let r = synthetic(600, false);
-    let full = time_panel(&r, &["tau1", "tau2"], "τ (N m)".into(), Some(100.0));
-    assert!(torque_zoom(&r, &full).is_none());
+    let full = time_panel(&r, &c.t, &c.torque, "τ (N m)".into(), Some(100.0));
+    assert!(torque_zoom(&r, "t", &full).is_none());
     // The same with a 1000 N m spike in the first sample (Section V's descent onto the layer).
     let mut r = synthetic(600, false);
-    let i = r.index_of("tau1").unwrap();
+    let i = r.index_of("u1").unwrap();
     r.rows[0][i] = 1000.0;
-    let full = time_panel(&r, &["tau1", "tau2"], "τ (N m)".into(), Some(100.0));
-    let z = torque_zoom(&r, &full).expect("a zoom panel");
+    let full = time_panel(&r, &c.t, &c.torque, "τ (N m)".into(), Some(100.0));
+    let z = torque_zoom(&r, "t", &full).expect("a zoom panel");
     assert_eq!(z.x_range, Some((1.0, 100.0)));
     assert_eq!(z.curves.len(), 2);
     let d = out_dir("torque_zoom");
-    fig1(&r, &d.join("fig1.png"), &FigureOptions::default()).unwrap();
+    fig1(&r, &c, &d.join("fig1.png"), &FigureOptions::default()).unwrap();
     assert_eq!(png_size(&d.join("fig1.png")), (1000, 700));
     clean(&d);
 }

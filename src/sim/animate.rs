@@ -7,13 +7,14 @@ use std::io::Read;
 use std::path::{Path, PathBuf};
 
 use super::build::plant_task;
+use super::columns::ANIMATION;
 use super::output::write_atomic;
 use super::seconds::Seconds;
 use super::{Scenario, ScenarioError};
 use crate::files::{read_text_limited, MAX_INPUT_BYTES};
 use crate::plots::animation::{
     check, write_animation, AnimationError, AnimationInput, AnimationOptions, AnimationReport,
-    Skeleton, COLUMNS_READ,
+    Skeleton,
 };
 use crate::records::Records;
 
@@ -63,7 +64,7 @@ pub enum AnimateError {
 
 /// What `iivs animate` reads from a run's folder.
 pub struct RunFolder {
-    /// trajectory.csv's columns that the animation draws ([`COLUMNS_READ`]).
+    /// trajectory.csv's columns that the animation draws ([`ANIMATION`]).
     pub records: Records,
     /// scenario.toml.
     pub scenario: Scenario,
@@ -97,7 +98,7 @@ fn io_error(path: &Path, e: std::io::Error, hint: &'static str) -> AnimateError 
 }
 
 /// trajectory.csv parsed a line at a time, holding only the columns the animation draws
-/// ([`COLUMNS_READ`]; not the file's text, nor the other signals), refusing a file of more than
+/// ([`ANIMATION`]; not the file's text, nor the other signals), refusing a file of more than
 /// [`MAX_TRAJECTORY_BYTES`].
 fn read_trajectory(path: &Path) -> Result<Records, AnimateError> {
     let hint = RUN_FOLDER_HINT;
@@ -115,7 +116,8 @@ fn read_trajectory(path: &Path) -> Result<Records, AnimateError> {
     }
     // The limit again while reading, should the file grow meanwhile.
     let reader = std::io::BufReader::new(file.take(MAX_TRAJECTORY_BYTES));
-    Records::from_csv_reader_keeping(reader, |name| COLUMNS_READ.contains(&name)).map_err(bad)
+    let read = ANIMATION.names();
+    Records::from_csv_reader_keeping(reader, |name| read.contains(&name)).map_err(bad)
 }
 
 /// Reads a run's folder.
@@ -224,7 +226,7 @@ pub fn animate_run(
             Seconds(run.t_end)
         )
     });
-    check(&run.records, &o).map_err(|e| AnimateError::Bad {
+    check(&run.records, &ANIMATION, &o).map_err(|e| AnimateError::Bad {
         path: dir.join("trajectory.csv"),
         message: e.to_string(),
     })?;
@@ -232,6 +234,7 @@ pub fn animate_run(
         task: &task,
         skeleton: &skeleton,
         records: &run.records,
+        columns: &ANIMATION,
     };
     let mut report = None;
     let path = write_atomic(dir, "animation.gif", |w| {

@@ -8,6 +8,7 @@ use std::time::Instant;
 use serde::Serialize;
 
 use super::closed_loop::{ClosedLoop, LoopError, Signals};
+use super::columns::{ExperimentSignals, Layout, RowInput};
 use super::scenario::{Scenario, ScenarioError};
 use super::seconds::Seconds;
 use super::tally::Tally;
@@ -145,6 +146,47 @@ pub struct Summary {
     pub model_files: super::closed_loop::ModelFiles,
     /// What the build noticed (the URDFs' warnings, a start near a singularity).
     pub warnings: Vec<String>,
+    /// The controller's own signals that are columns (an adaptive inner law's estimates
+    /// pi-hat), each with its last value and the plant's true value (the plant's base
+    /// parameters through the law's regressor: see `TaskRegressor::base_parameters_of`).
+    /// Absent when the controller has none.
+    #[serde(skip_serializing_if = "Vec::is_empty")]
+    pub estimates: Vec<Estimate>,
+}
+
+/// One of the controller's own signals at the end of a run, beside the plant's value of what
+/// it estimates.
+#[derive(Clone, Debug, Serialize)]
+pub struct Estimate {
+    /// Its column in trajectory.csv.
+    pub column: String,
+    /// Its value in the last row.
+    pub final_value: f64,
+    /// The plant's true value (none when the plant is not the scenario's URDF plant, or the
+    /// signal estimates nothing of it).
+    pub plant: Option<f64>,
+}
+
+/// The controller's own signals at the end of the run beside the plant's true values.
+fn estimates(lp: &ClosedLoop, log: &RunLog) -> Vec<Estimate> {
+    let own = log.layout.own();
+    if own.is_empty() {
+        return Vec::new();
+    }
+    let truth = lp
+        .plant
+        .urdf()
+        .and_then(|p| lp.controller.own_signal_truth(p.task.model()))
+        .filter(|v| v.len() == own.len());
+    own.iter()
+        .zip(&log.last_own)
+        .enumerate()
+        .map(|(i, (info, &final_value))| Estimate {
+            column: info.name.clone(),
+            final_value,
+            plant: truth.as_ref().map(|v| v[i]),
+        })
+        .collect()
 }
 
 /// The outcome of a run: records and summary, whatever the status.
@@ -206,79 +248,14 @@ pub struct RunControl<'a> {
     pub cancel: Option<&'a AtomicBool>,
 }
 
-/// A row's numbers other than theta-hat's (see [`columns`]).
-const ROW_WIDTH_WITHOUT_THETA: usize = 26;
-
-pub fn columns(n_params: usize) -> Vec<String> {
-    let mut c: Vec<String> = [
-        "t", "y1", "y2", "yc1", "yc2", "ycd1", "ycd2", "ec1", "ec2", "s1", "s2", "rho",
-    ]
-    .iter()
-    .map(|s| s.to_string())
-    .collect();
-    c.extend((1..=n_params).map(|i| format!("theta{i}")));
-    for name in [
-        "tau1",
-        "tau2",
-        "q1",
-        "q2",
-        "qd1",
-        "qd2",
-        "F1",
-        "F2",
-        "v1",
-        "v2",
-        "det_j",
-        "saturated",
-        "ecm1",
-        "ecm2",
-    ] {
-        c.push(name.to_string());
-    }
-    c
-}
-
-pub fn row(t: f64, s: &Signals, n_params: usize) -> Vec<f64> {
-    // One allocation of the row's final size (growing it took three).
-    let mut r = Vec::with_capacity(ROW_WIDTH_WITHOUT_THETA + n_params);
-    r.extend_from_slice(&[
-        t,
-        s.y.x,
-        s.y.y,
-        s.y_c.x,
-        s.y_c.y,
-        s.ystar_c.x,
-        s.ystar_c.y,
-        s.e_c.x,
-        s.e_c.y,
-        s.s.x,
-        s.s.y,
-        s.rho,
-    ]);
-    r.extend_from_slice(&s.theta.as_slice()[..n_params]);
-    r.extend_from_slice(&[
-        s.tau.x,
-        s.tau.y,
-        s.q.x,
-        s.q.y,
-        s.qd.x,
-        s.qd.y,
-        s.force.x,
-        s.force.y,
-        s.v.x,
-        s.v.y,
-        s.det_j,
-        s.saturated as u8 as f64,
-        s.e_c_measured.x,
-        s.e_c_measured.y,
-    ]);
-    r
-}
-
 /// What every driver records: the rows, how the run ended and the counters.
 pub struct RunLog<'a> {
+    /// The run's columns ([`super::columns`]).
+    pub layout: Layout,
     /// The rows kept in memory (see [`KeepRows`]).
     pub records: Records,
+    /// The controller's own signals in the last row ([`Layout::own`]).
+    last_own: Vec<f64>,
     /// The summary's figures over every row.
     pub tally: Tally,
     pub status: Status,
@@ -310,12 +287,11 @@ pub struct RunLog<'a> {
 }
 
 impl<'a> RunLog<'a> {
-    /// An empty log for a run of `s` that started at `started`, its rows going where `rows`
-    /// says. Errors if the sink cannot start, or if [`KeepRows::All`] would hold more than
-    /// [`MAX_ROWS_IN_MEMORY`].
+    /// An empty log of a run of `s` with the columns `layout` that started at `started`, its
+    /// rows going where `rows` says. Errors if the sink cannot start, or if [`KeepRows::All`]
+    /// would hold more than [`MAX_ROWS_IN_MEMORY`].
     pub fn new(
-        columns: Vec<String>,
-        n_params: usize,
+        layout: Layout,
         s: &Scenario,
         started: Instant,
         rows: Rows<'a>,
@@ -332,11 +308,14 @@ impl<'a> RunLog<'a> {
             });
         }
         let mut sink = rows.sink;
+        let columns = layout.names().to_vec();
         if let Some(k) = sink.as_deref_mut() {
             k.begin(&columns).map_err(ScenarioError::Output)?;
         }
         Ok(Self {
-            tally: Tally::new(&columns, n_params, s.robust.epsilon),
+            tally: Tally::new(&columns, layout.n_params(), s.robust.epsilon),
+            last_own: vec![f64::NAN; layout.own().len()],
+            layout,
             stats: Stats::default(),
             joint_limit_rows: 0,
             stop_at_limits: s.robot.position_limits == super::scenario::PositionLimits::Stop,
@@ -362,10 +341,26 @@ impl<'a> RunLog<'a> {
         self.tally.rows()
     }
 
+    /// The row at time `t` of the loop's signals `sig` (and the experiment's `experiment`),
+    /// with `controller`'s own signals, in the log's [`Layout`].
+    pub fn row(
+        &self,
+        t: f64,
+        sig: &Signals,
+        experiment: Option<&ExperimentSignals>,
+        controller: &dyn crate::control::Controller,
+    ) -> Vec<f64> {
+        let input = RowInput { t, sig, experiment };
+        self.layout.row(&input, controller)
+    }
+
     /// Hands a row to the tally and the sink, and keeps it if [`KeepRows`] says so.
     fn take(&mut self, row: Vec<f64>, t: f64) {
         let index = self.tally.rows();
         self.tally.push(&row);
+        if let Some(own) = row.len().checked_sub(self.last_own.len()) {
+            self.last_own.copy_from_slice(&row[own..]);
+        }
         if let Some(k) = self.sink.as_deref_mut() {
             if let Err(e) = k.row(&row) {
                 self.output_failed(t, e);
@@ -583,5 +578,6 @@ pub fn summarize(s: &Scenario, lp: &ClosedLoop, log: &RunLog, theta_unit: f64) -
         image_velocity: image_velocity.into(),
         model_files: lp.files.clone(),
         warnings: lp.warnings.clone(),
+        estimates: estimates(lp, log),
     }
 }

@@ -14,6 +14,7 @@ pub mod animate;
 pub mod build;
 pub mod check;
 pub mod closed_loop;
+pub mod columns;
 pub mod drive;
 #[cfg(feature = "figures")]
 pub mod figures;

@@ -15,8 +15,8 @@ fn at(path: &Path, e: std::io::Error) -> std::io::Error {
 }
 
 /// The files a run writes into its directory: its data, its scenario, the figures of either
-/// set-up (Figs. 1-2 or 3-5) and the animation.
-pub const RUN_FILES: [&str; 9] = [
+/// set-up (Figs. 1-2 or 3-5), an adaptive law's estimates and the animation.
+pub const RUN_FILES: [&str; 10] = [
     "trajectory.csv",
     "summary.json",
     "scenario.toml",
@@ -25,6 +25,7 @@ pub const RUN_FILES: [&str; 9] = [
     "fig3.png",
     "fig4.png",
     "fig5.png",
+    "estimates.png",
     "animation.gif",
 ];
 

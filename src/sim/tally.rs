@@ -4,6 +4,8 @@
 
 use std::collections::VecDeque;
 
+use super::columns::{Column, EC1, EC2, RHO, S1, S2, T, TAU1, TAU2, THETA, YCD1, YCD2};
+
 /// Column positions the figures read (None when a table lacks the column).
 #[derive(Clone, Debug, Default)]
 struct Positions {
@@ -18,17 +20,17 @@ struct Positions {
 
 impl Positions {
     fn new(columns: &[String], n_params: usize) -> Self {
-        let at = |n: &str| columns.iter().position(|c| c == n);
-        let pair = |a: &str, b: &str| at(a).zip(at(b));
+        let at = |c: &Column| c.position(columns);
+        let pair = |a: &Column, b: &Column| at(a).zip(at(b));
         Self {
-            t: at("t").unwrap_or(0),
-            ec: pair("ec1", "ec2"),
-            ycd: pair("ycd1", "ycd2"),
-            s: pair("s1", "s2"),
-            tau: pair("tau1", "tau2"),
-            rho: at("rho"),
+            t: at(&T).unwrap_or(0),
+            ec: pair(&EC1, &EC2),
+            ycd: pair(&YCD1, &YCD2),
+            s: pair(&S1, &S2),
+            tau: pair(&TAU1, &TAU2),
+            rho: at(&RHO),
             theta: (1..=n_params)
-                .filter_map(|i| at(&format!("theta{i}")))
+                .filter_map(|i| THETA.position(columns, i))
                 .collect(),
         }
     }
@@ -221,12 +223,12 @@ mod tests {
     use super::*;
 
     fn cols() -> Vec<String> {
-        [
-            "t", "ec1", "ec2", "s1", "s2", "tau1", "tau2", "rho", "theta1",
-        ]
-        .iter()
-        .map(|s| s.to_string())
-        .collect()
+        let mut c: Vec<String> = [&T, &EC1, &EC2, &S1, &S2, &TAU1, &TAU2, &RHO]
+            .iter()
+            .map(|c| c.name.to_string())
+            .collect();
+        c.push(THETA.name(1));
+        c
     }
 
     /// The running figures equal the ones computed over all rows at once, on rows whose error

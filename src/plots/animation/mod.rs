@@ -10,7 +10,7 @@
 //! that plays it within [`REALTIME_SPAN`] s. The last frame is held [`HOLD_CS`] hundredths of
 //! a second and shows [`AnimationOptions::end_note`] (how a run that stopped early ended).
 //!
-//! Columns read: `t, q1, q2, yc1, yc2, ycd1, ycd2`, and `ec1, ec2`, `saturated` when present.
+//! The columns read are the caller's ([`AnimationColumns`]).
 
 mod arm;
 mod encode;
@@ -19,7 +19,6 @@ mod scene;
 use std::io::Write;
 
 pub use arm::{Bone, JointRole, Skeleton};
-pub use scene::COLUMNS_READ;
 
 use crate::records::Records;
 use crate::task::PlanarTask;
@@ -169,6 +168,34 @@ pub struct AnimationReport {
     pub camera_view: PlaneView,
 }
 
+/// The columns an animation reads, by their role (the caller's table names them).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct AnimationColumns<'a> {
+    /// Time (s), strictly increasing.
+    pub t: &'a str,
+    /// The active joints' angles (rad).
+    pub q: [&'a str; 2],
+    /// The image point y_c.
+    pub image: [&'a str; 2],
+    /// The desired image point y*_c.
+    pub desired: [&'a str; 2],
+    /// The image error (optional: image - desired without it).
+    pub error: [&'a str; 2],
+    /// Whether the command saturated, 0/1 (optional).
+    pub saturated: &'a str,
+}
+
+impl AnimationColumns<'_> {
+    /// Every column read, the seven required first.
+    pub fn names(&self) -> [&str; 10] {
+        let [q1, q2] = self.q;
+        let [y1, y2] = self.image;
+        let [d1, d2] = self.desired;
+        let [e1, e2] = self.error;
+        [self.t, q1, q2, y1, y2, d1, d2, e1, e2, self.saturated]
+    }
+}
+
 /// What is animated: the planar task of the plant (its model posed at the run's `q`), the
 /// URDF's link tree over it and the run's records.
 pub struct AnimationInput<'a> {
@@ -176,16 +203,22 @@ pub struct AnimationInput<'a> {
     pub task: &'a PlanarTask,
     /// The URDF's link tree over the task model's frames.
     pub skeleton: &'a Skeleton,
-    /// The run's rows (see the module's documentation for the columns read).
+    /// The run's rows.
     pub records: &'a Records,
+    /// Which of its columns are read.
+    pub columns: &'a AnimationColumns<'a>,
 }
 
-/// Checks that `records` can be animated with `opts` (the options, the columns, the window)
+/// Checks that `records` can be animated with `opts` (the options, the `columns`, the window)
 /// without drawing anything: the errors [`write_animation`] would stop on before its first
 /// frame, except the drawing's.
-pub fn check(records: &Records, opts: &AnimationOptions) -> Result<usize, AnimationError> {
+pub fn check(
+    records: &Records,
+    columns: &AnimationColumns,
+    opts: &AnimationOptions,
+) -> Result<usize, AnimationError> {
     opts.validate()?;
-    let series = scene::Series::of(records)?;
+    let series = scene::Series::of(records, columns)?;
     Ok(schedule(&series.t, opts)?.len())
 }
 
@@ -203,7 +236,7 @@ pub fn write_animation(
             "the embedded font could not be loaded".into(),
         ));
     }
-    let series = scene::Series::of(input.records)?;
+    let series = scene::Series::of(input.records, input.columns)?;
     let frames = schedule(&series.t, opts)?;
     let mut scene = scene::Scene::new(input, &series, &frames, opts)?;
     let palette = encode::Palette::new(scene::COLOURS);

@@ -7,7 +7,9 @@ use plotters::coord::CoordTranslate;
 use plotters::prelude::*;
 
 use super::arm::{JointRole, Poser};
-use super::{AnimationError, AnimationInput, AnimationOptions, FrameAt, PlaneView};
+use super::{
+    AnimationColumns, AnimationError, AnimationInput, AnimationOptions, FrameAt, PlaneView,
+};
 use crate::plots::panel::{self, Curve, Panel, PixelMap};
 use crate::plots::style::{colour, Dash, PALETTE};
 use crate::plots::text::{Align, Label};
@@ -48,20 +50,6 @@ pub(crate) const COLOURS: &[RGBColor] = &[
     RGBColor(238, 238, 238),
 ];
 
-/// The trajectory columns an animation reads, required first (the others are optional).
-pub const COLUMNS_READ: [&str; 10] = [
-    "t",
-    "q1",
-    "q2",
-    "yc1",
-    "yc2",
-    "ycd1",
-    "ycd2",
-    "ec1",
-    "ec2",
-    "saturated",
-];
-
 /// The columns an animation reads.
 pub(crate) struct Series {
     pub(crate) t: Vec<f64>,
@@ -73,11 +61,11 @@ pub(crate) struct Series {
 }
 
 impl Series {
-    pub(crate) fn of(r: &Records) -> Result<Series, AnimationError> {
-        let missing: Vec<&str> = COLUMNS_READ[..7]
+    pub(crate) fn of(r: &Records, c: &AnimationColumns) -> Result<Series, AnimationError> {
+        let missing: Vec<&str> = c.names()[..7]
             .iter()
             .copied()
-            .filter(|c| !r.has(c))
+            .filter(|n| !r.has(n))
             .collect();
         if !missing.is_empty() {
             return Err(AnimationError::Data(format!(
@@ -86,18 +74,18 @@ impl Series {
             )));
         }
         let col = |n: &str| r.column(n).unwrap_or_default();
-        let (yc, ycd) = ([col("yc1"), col("yc2")], [col("ycd1"), col("ycd2")]);
-        let ec = match (r.column("ec1"), r.column("ec2")) {
+        let (yc, ycd) = (c.image.map(col), c.desired.map(col));
+        let ec = match (r.column(c.error[0]), r.column(c.error[1])) {
             (Some(a), Some(b)) => a.iter().zip(&b).map(|(x, y)| x.hypot(*y)).collect(),
             _ => (0..r.len())
                 .map(|k| (yc[0][k] - ycd[0][k]).hypot(yc[1][k] - ycd[1][k]))
                 .collect(),
         };
         let saturated = r
-            .column("saturated")
+            .column(c.saturated)
             .map(|c| c.iter().map(|v| *v >= 0.5).collect())
             .unwrap_or_else(|| vec![false; r.len()]);
-        let t = col("t");
+        let t = col(c.t);
         if t.windows(2)
             .any(|w| w[1].partial_cmp(&w[0]) != Some(std::cmp::Ordering::Greater))
         {
@@ -107,7 +95,7 @@ impl Series {
         }
         Ok(Series {
             t,
-            q: [col("q1"), col("q2")],
+            q: c.q.map(col),
             yc,
             ycd,
             ec,

@@ -17,7 +17,7 @@
 //! next_event`]), captures and delivers there ([`ClosedLoop::sample`]), and restarts the
 //! integrator at the delivery, so that no step straddles a jump of the controller's input.
 
-use super::super::log::{row, CoordinateSwitch, Coordinates, RunControl, RunLog};
+use super::super::log::{CoordinateSwitch, Coordinates, RunControl, RunLog};
 
 use super::super::closed_loop::{ClosedLoop, LoopError, LoopState};
 use super::super::scenario::{CoordinatesChoice, Scenario, SimSection};
@@ -299,7 +299,8 @@ fn record_row(lp: &mut ClosedLoop, log: &mut RunLog, t: f64, x: &[f64]) {
             sig.saturated |= lp.take_saturated_since();
             log.saturated += sig.saturated as usize;
             let limit = lp.plant.position_violation(&sig.q);
-            log.push_checked(row(t, &sig, lp.n_params()), t, &sig, limit);
+            let row = log.row(t, &sig, None, lp.controller.as_ref());
+            log.push_checked(row, t, &sig, limit);
         }
         Err(e) => log.fail(&e, t),
     }

@@ -28,21 +28,12 @@ use std::time::Instant;
 use nalgebra::{Matrix2, Vector2};
 
 use super::super::closed_loop::{ClosedLoop, LoopError, Signals};
-use super::super::log::{columns, row, summarize, Rows, RunControl, RunLog, SimOutcome};
+use super::super::columns::{ExperimentSignals, Layout};
+use super::super::log::{summarize, Rows, RunControl, RunLog, SimOutcome};
 use super::super::scenario::{invalid, ExperimentSection, Scenario, ScenarioError};
 use crate::control::{clip, Measurement};
 use crate::ode::{rk4_step, Stats};
 use crate::task::TaskError;
-
-/// The columns of `simulate`'s records followed by the experiment's own: the joint velocity
-/// commands, the motor-side angles and the measurement the controller last received.
-pub fn experiment_columns(n_params: usize) -> Vec<String> {
-    let mut c = columns(n_params);
-    for extra in ["qdcmd1", "qdcmd2", "qm1", "qm2", "ycm1", "ycm2"] {
-        c.push(extra.to_string());
-    }
-    c
-}
 
 /// Runs a scenario with an `[experiment]` section (see the module docs). Same records, summary
 /// and statuses as [`super::simulate`]; the visual law is the [`crate::control::KinematicController`]
@@ -60,8 +51,8 @@ pub fn run_experiment(
     e.validate(s)?;
     let mut lp = ClosedLoop::new(s)?;
     let x0 = lp.initial_state(s)?;
-    let np = lp.n_params();
-    let mut log = RunLog::new(experiment_columns(np), np, s, wall, rows)?;
+    // The columns of `simulate`'s records followed by the experiment's own.
+    let mut log = RunLog::new(Layout::new(lp.controller.as_ref(), true), s, wall, rows)?;
     lp.controller.set_update_substeps(e.controller_substeps);
     check_start_in_view(&mut lp, s, &x0)?;
     lp.preflight(s)?;
@@ -177,8 +168,9 @@ impl Clock {
             let last = ts >= end - 1e-9 * self.h_servo;
             if ts >= self.next_out - 1e-12 || last {
                 self.next_out += self.dt_out;
-                match world.row(lp, ts, qd_cmd, saturated) {
-                    Ok((r, sig)) => {
+                match world.row(lp, qd_cmd, saturated) {
+                    Ok((sig, extra)) => {
+                        let r = log.row(ts, &sig, Some(&extra), lp.controller.as_ref());
                         // Motor side (the encoders) or link side (behind the backlash).
                         let q_link = lp.sensor.seen_joints(&world.q_m);
                         let limit = lp
@@ -339,15 +331,14 @@ impl<'e> World<'e> {
         Ok(saturated)
     }
 
-    /// One row: the truth (link-side image) beside the controller's diagnostics, then the
-    /// experiment's own columns. Returns it with its signals.
+    /// One row's signals: the truth (link-side image) beside the controller's diagnostics, and
+    /// the experiment's own.
     fn row(
         &mut self,
         lp: &mut ClosedLoop,
-        t: f64,
         qd_cmd: &Vector2<f64>,
         saturated: bool,
-    ) -> Result<(Vec<f64>, Signals), LoopError> {
+    ) -> Result<(Signals, ExperimentSignals), LoopError> {
         let (y, y_c) = self.true_image(lp)?;
         let d = *lp.controller.diagnostics();
         let q_link = lp.sensor.seen_joints(&self.q_m);
@@ -371,11 +362,12 @@ impl<'e> World<'e> {
             ..Signals::default()
         };
         let y_meas = lp.sensor.held().map_or(d.y_c, |f| f.y_c);
-        let mut r = row(t, &sig, lp.n_params());
-        r.extend_from_slice(&[
-            qd_cmd.x, qd_cmd.y, self.q_m.x, self.q_m.y, y_meas.x, y_meas.y,
-        ]);
-        Ok((r, sig))
+        let extra = ExperimentSignals {
+            qd_cmd: *qd_cmd,
+            q_m: self.q_m,
+            y_c_held: y_meas,
+        };
+        Ok((sig, extra))
     }
 }
 

@@ -8,7 +8,8 @@
 use std::time::Instant;
 
 use super::closed_loop::ClosedLoop;
-use super::log::{columns, summarize, Rows, RunControl, RunLog, SimOutcome};
+use super::columns::Layout;
+use super::log::{summarize, Rows, RunControl, RunLog, SimOutcome};
 use super::scenario::{Scenario, ScenarioError};
 
 pub mod continuous;
@@ -70,8 +71,7 @@ fn run_loop(
 ) -> Result<SimOutcome, ScenarioError> {
     let x = lp.initial_state(s)?;
     lp.preflight(s)?;
-    let np = lp.n_params();
-    let mut log = RunLog::new(columns(np), np, s, wall, rows)?;
+    let mut log = RunLog::new(Layout::new(lp.controller.as_ref(), false), s, wall, rows)?;
     let cont = if s.sim.mode.is_sampled() {
         sampled::run(s, &mut lp, x, &mut log, control)?;
         None

@@ -5,7 +5,7 @@
 use nalgebra::Vector2;
 
 use super::super::closed_loop::{ClosedLoop, LoopError, LoopState, CONTROLLER};
-use super::super::log::{row, RunControl, RunLog};
+use super::super::log::{RunControl, RunLog};
 use super::super::scenario::{Scenario, ScenarioError};
 use super::stiffness::{check_explicit_step, check_implicit_law, unstable_step, FixedStep};
 use crate::control::{Command, Measurement};
@@ -107,7 +107,8 @@ fn record_tick(
         match lp.record_signals(x, command, plant_saturated) {
             Ok(sig) => {
                 let limit = lp.plant.position_violation(&sig.q);
-                log.push_checked(row(t, &sig, lp.n_params()), t, &sig, limit)
+                let row = log.row(t, &sig, None, lp.controller.as_ref());
+                log.push_checked(row, t, &sig, limit)
             }
             Err(e) => log.fail(&e, t),
         }
