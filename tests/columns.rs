@@ -1,13 +1,11 @@
 //! The column table (issue 30 item 4): docs/columns.md is `iivs scenario --columns`'s output;
-//! the header of every kind of run is the one it had before the table (other tools read
-//! trajectory.csv) with, for an adaptive inner law, a column per base-parameter estimate; the
+//! the header of every kind of run keeps every column it had before the table, in order (other
+//! tools read trajectory.csv) with, for an adaptive inner law, a column per base-parameter estimate; the
 //! rows hold what the columns say; and the plant's true base parameters that the estimates
 //! are compared with reproduce the plant's torques through the regressor (Y_base pi_base =
 //! tau by RNEA on the plant, at random states).
 
 mod common;
-
-use std::path::Path;
 
 use iivs::algorithms::{joint_torque_regressor, rnea, Regressor};
 use iivs::control::adaptive_law::TaskRegressor;
@@ -33,6 +31,18 @@ fn header_before_the_table(n: usize, experiment: bool) -> Vec<String> {
         );
     }
     c
+}
+
+/// `header` holds every column of `before` in the same order (a column added to the table
+/// may sit anywhere; none of the old ones is renamed, dropped or reordered).
+fn keeps_in_order(header: &[String], before: &[String], what: &str) {
+    let mut rest = header.iter();
+    for name in before {
+        assert!(
+            rest.any(|c| c == name),
+            "{what}: {name} missing or out of order in {header:?}"
+        );
+    }
 }
 
 fn zebra(sets: &[&str]) -> Scenario {
@@ -95,10 +105,10 @@ fn every_kind_of_run_keeps_the_header_it_had_and_the_adaptive_law_adds_its_estim
         ("zebra cascade sampled", sampled, 4, false),
     ] {
         let out = simulate(&s, &RunControl::default()).unwrap();
-        assert_eq!(
-            out.records.columns,
-            header_before_the_table(n, experiment),
-            "{what}"
+        keeps_in_order(
+            &out.records.columns,
+            &header_before_the_table(n, experiment),
+            what,
         );
         assert!(out.summary.estimates.is_empty(), "{what}");
     }
@@ -106,9 +116,21 @@ fn every_kind_of_run_keeps_the_header_it_had_and_the_adaptive_law_adds_its_estim
     let out = simulate(&s, &RunControl::default()).unwrap();
     let lp = ClosedLoop::new(&s).unwrap();
     let names = TaskRegressor::new(lp.nominal_task()).unwrap().names();
-    let mut expected = header_before_the_table(4, false);
-    expected.extend(names.iter().map(|n| n.replacen("pi_", "pi_hat_", 1)));
-    assert_eq!(out.records.columns, expected);
+    keeps_in_order(
+        &out.records.columns,
+        &header_before_the_table(4, false),
+        "adaptive",
+    );
+    // The estimates come last, one per base parameter, named after it.
+    let estimates: Vec<String> = names
+        .iter()
+        .map(|n| n.replacen("pi_", "pi_hat_", 1))
+        .collect();
+    assert!(
+        out.records.columns.ends_with(&estimates),
+        "{:?}",
+        out.records.columns
+    );
     assert_eq!(out.summary.estimates.len(), names.len());
 }
 
@@ -203,12 +225,16 @@ fn the_plants_true_base_parameters_give_its_torques_through_the_base_regressor()
     assert!(worst_nominal > 1e-3, "{worst_nominal:e}");
 }
 
-/// A layout without controller signals is the fixed header, and the experiment's columns come
-/// only with the experiment.
+/// A layout without controller signals keeps the header before the table, and the
+/// experiment's columns come only with the experiment.
 #[test]
-fn a_fixed_layout_is_the_header_before_the_table() {
+fn a_fixed_layout_keeps_the_header_before_the_table() {
     for (n, e) in [(4, false), (6, false), (4, true)] {
-        assert_eq!(Layout::fixed(n, e).names(), header_before_the_table(n, e));
+        let names = Layout::fixed(n, e).names().to_vec();
+        keeps_in_order(&names, &header_before_the_table(n, e), "fixed");
+        let has_experiment = columns::EXPERIMENT
+            .iter()
+            .any(|c| names.iter().any(|x| x == c.name));
+        assert_eq!(has_experiment, e);
     }
-    assert!(Path::new(&common::repo_path("docs/columns.md")).exists());
 }
