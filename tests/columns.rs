@@ -238,3 +238,29 @@ fn a_fixed_layout_keeps_the_header_before_the_table() {
         assert_eq!(has_experiment, e);
     }
 }
+
+/// `iivs simulate` draws `estimates.png` for an adaptive run (and says so), and a later run of
+/// another law into the same folder removes it with the earlier run's other files.
+#[test]
+fn the_cli_draws_the_estimates_figure_and_a_later_run_removes_it() {
+    let dir = common::scratch_dir("columns", "estimates_figure");
+    let zebra = common::repo_path("scenarios/zebra_zero_cascade.toml");
+    let run = |sets: &[&str]| {
+        let mut cmd = common::iivs();
+        cmd.arg("simulate").arg(&zebra).arg("--out").arg(&dir);
+        for s in ["sim.duration=0.5"].iter().chain(sets) {
+            cmd.args(["--set", s]);
+        }
+        let out = cmd.output().unwrap();
+        assert!(out.status.success(), "{out:?}");
+        String::from_utf8(out.stdout).unwrap()
+    };
+    let said = run(&["robust.law=\"adaptive\""]);
+    let png = dir.join("estimates.png");
+    let bytes = std::fs::read(&png).unwrap();
+    assert_eq!(&bytes[..8], b"\x89PNG\r\n\x1a\n");
+    assert!(said.contains("estimates.png"), "{said}");
+    let said = run(&[]);
+    assert!(!png.exists(), "{said}");
+    assert!(dir.join("fig1.png").exists());
+}
