@@ -72,6 +72,13 @@ fn walked_keys() -> BTreeSet<String> {
         ("robust.adaptive", adaptive),
     ];
     values.push(serialised(DEFAULT_SCENARIO, &law));
+    let frames = [
+        ("sim.mode", "\"sampled\""),
+        ("servo.latency_compensation", "true"),
+        ("servo.frame_gate", "0.1"),
+        ("servo.max_frame_age", "0.2"),
+    ];
+    values.push(serialised(DEFAULT_SCENARIO, &frames));
     values
         .iter()
         .flat_map(|v| keys::walk(v).into_iter().map(|(k, _)| k))

@@ -28,8 +28,8 @@
 use nalgebra::Vector2;
 
 use super::controller::{
-    check_signal_count, check_state_length, Controller, ControllerError, Desired, Diagnostics,
-    SignalInfo, SlidingCoordinates, VisualCore, VisualState,
+    check_reading, check_signal_count, check_state_length, Controller, ControllerError, Desired,
+    Diagnostics, SignalInfo, SlidingCoordinates, VisualCore, VisualState,
 };
 use super::error::{positive, ControlError};
 use super::ii_servo::{Form, IiOptions, IiServo, ServoInputRates};
@@ -38,6 +38,7 @@ use super::inner_law::{InnerForce, InnerLaw, SlidingModeLaw};
 use super::measurement::{clip, Command, Measurement};
 use super::signals::{diagnostic_count, diagnostic_signals, diagnostic_values};
 use super::sliding_mode::{ReferenceModel, RobustLaw, SlidingVariables, Smoothing};
+use super::watchdog::{FrameEvent, FrameGuard, FrameOptions};
 use crate::task::{FrictionBound, NominalLaw, PlanarTask, PlanarTaskSpec, Rho, TaskWorkspace};
 use crate::Model;
 
@@ -55,7 +56,9 @@ pub struct CascadeOptions {
     pub nominal: NominalLaw,
     /// Where dy_c/dt comes from (see [`ImageVelocity`]).
     pub image_velocity: ImageVelocity,
-    /// Torque limits of the two active joints (the command is clipped); infinite for none.
+    /// Torque limits of the two active joints (the command is clipped, and while it is,
+    /// theta-hat, y_m and the inner law's own estimates stand still: anti-windup); infinite for
+    /// none.
     pub torque_limit: Vector2<f64>,
     /// The sampling period of the discrete form (s). Required by [`Smoothing::Implicit`];
     /// otherwise only used when given.
@@ -99,6 +102,8 @@ pub struct CascadeController {
     n_inner_signals: usize,
     torque_limit: Vector2<f64>,
     period: Option<f64>,
+    /// The joint angles the watchdog's hold keeps (those of its engagement).
+    hold_at: Option<Vector2<f64>>,
 }
 
 /// What the cascade's outer loop asks of the inner law at one evaluation: the motion of (28)
@@ -192,6 +197,7 @@ impl CascadeController {
             n_inner_signals,
             torque_limit: o.torque_limit,
             period: o.period,
+            hold_at: None,
         })
     }
 
@@ -342,6 +348,7 @@ impl CascadeController {
             theta_hat: v.ii.theta_hat,
             det_j: st.det_j,
             saturated,
+            ..Diagnostics::default()
         };
         Ok(Command::Torque(tau))
     }
@@ -355,7 +362,8 @@ impl CascadeController {
         y_c: &Vector2<f64>,
         dt: f64,
     ) -> Result<Command, ControllerError> {
-        if !self.inner_scratch.is_empty() && dt > 0.0 {
+        // Anti-windup: a law's own estimates are held over a period whose command was clipped.
+        if !self.inner_scratch.is_empty() && dt > 0.0 && !self.core.saturated_last {
             let v = VisualState::from_slice(x);
             let mo = self.motion(&v, m, y_c, true)?;
             let inner_x = &mut x[VisualState::DIM..];
@@ -364,6 +372,47 @@ impl CascadeController {
                 .update(inner_x, &self.ws.state, &mo.sl, dt, scratch)?;
         }
         self.law_at(x, m, y_c, true)
+    }
+
+    /// The watchdog's safe hold at reading `m`: the nominal gravity with a critically damped
+    /// joint stiffness about the angles q_h of the engagement, tau = G-hat(q) + diag(M-hat(q))
+    /// (w^2 (q_h - q) - 2 w qdot) at w = [`FrameOptions::hold_bandwidth`], clipped at the
+    /// torque limits. The diagnostics keep the servo's last values but for the time, the
+    /// measured image point and error, the command and the flags.
+    fn hold(&mut self, m: &Measurement, y_c: &Vector2<f64>) -> Result<Command, ControllerError> {
+        let kinematic_only = !self.ws.dynamics_terms;
+        self.ws.dynamics_terms = true;
+        self.at = None;
+        let w = self.core.guard.options.hold_bandwidth;
+        let q_h = self.hold_at.unwrap_or(m.q);
+        let r = self.task.evaluate(&mut self.ws, &m.q, &m.qd).map(|st| {
+            let a = (q_h - m.q) * (w * w) - m.qd * (2.0 * w);
+            st.g + Vector2::new(st.m[(0, 0)] * a.x, st.m[(1, 1)] * a.y)
+        });
+        self.ws.dynamics_terms = !kinematic_only;
+        self.at = None;
+        let (tau, saturated) = clip(&r?, &self.torque_limit);
+        let d = &mut self.core.diag;
+        d.t = m.t;
+        d.y_c = *y_c;
+        d.e_c = y_c - d.ystar_c;
+        d.command = tau;
+        d.saturated = saturated;
+        self.core.saturated_last = false;
+        super::controller::finite_command(Command::Torque(tau))
+    }
+
+    /// The frame options of the discrete update (latency compensation, gate, watchdog; see
+    /// [`super::watchdog`]), from the next `reset`.
+    pub fn set_frame_options(&mut self, o: FrameOptions) -> Result<(), ControllerError> {
+        o.check()?;
+        self.core.guard = FrameGuard::new(o);
+        Ok(())
+    }
+
+    /// The frame options (see [`CascadeController::set_frame_options`]).
+    pub fn frame_options(&self) -> FrameOptions {
+        self.core.guard.options
     }
 
     /// v_r of (46) at state `x`, time `t` and image point `y_c`.
@@ -441,13 +490,31 @@ impl Controller for CascadeController {
 
     fn update(&mut self, m: &Measurement) -> Result<Command, ControllerError> {
         check_gap(self, m)?;
+        check_reading(m)?;
         let previous = self.core.previous.map(|p| p.t);
-        let y_c = self.core.advance(m, Some(self.lambda()))?;
-        let dt = previous.map_or(0.0, |p| m.t - p);
+        self.evaluate(&m.q, &m.qd)?;
+        let y = self.ws.state.y;
+        let a = self.core.advance(m, Some(self.lambda()), &y)?;
+        if a.event == FrameEvent::Engaged {
+            self.hold_at = Some(m.q);
+        }
+        if self.core.guard.engaged {
+            let c = self.hold(m, &a.y_c);
+            self.core.guard_diagnostics(m.t);
+            return c;
+        }
+        // After a resumption the inner law's states start from the re-initialised servo (no
+        // gap: the hold is not integrated).
+        let dt = match a.event {
+            FrameEvent::Resumed => 0.0,
+            _ => previous.map_or(0.0, |p| m.t - p),
+        };
         // The state leaves the core for the law's borrow and comes back (no allocation).
         let mut x = std::mem::take(&mut self.core.x);
-        let c = self.discrete_law(&mut x, m, &y_c, dt);
+        let c = self.discrete_law(&mut x, m, &a.y_c, dt);
         self.core.x = x;
+        self.core.saturated_last = self.core.diag.saturated;
+        self.core.guard_diagnostics(m.t);
         super::controller::finite_command(c?)
     }
 
@@ -483,6 +550,15 @@ impl Controller for CascadeController {
             let mo = self.motion(&v, m, &y_c, false)?;
             let (xi, dxi) = (&x[VisualState::DIM..], &mut dx[VisualState::DIM..]);
             self.inner.derivatives(xi, &self.ws.state, &mo.sl, dxi)?;
+        }
+        // Anti-windup: where the command at (x, m) is clipped, theta-hat, y_m and the law's own
+        // estimates stand still.
+        if self.torque_limit.iter().any(|l| l.is_finite()) {
+            self.law_at(x, m, &y_c, false)?;
+            if self.core.diag.saturated {
+                dx[VisualState::THETA..VisualState::FILTER].fill(0.0);
+                dx[VisualState::DIM..].fill(0.0);
+            }
         }
         Ok(())
     }

@@ -12,10 +12,11 @@ use thiserror::Error;
 
 use super::error::ControlError;
 use super::ii_servo::{IiServo, IiState, ServoInput};
-use super::image_velocity::ImageVelocity;
+use super::image_velocity::{camera_estimate, ImageVelocity};
 use super::measurement::{Command, Measurement};
 use super::reference::{DesiredSample, DesiredTrajectory, ReferenceAt, ReferenceSignal};
 pub use super::signals::{Diagnostics, SignalInfo};
+use super::watchdog::{FrameEvent, FrameGuard, FrameOptions};
 use crate::ode::rk4_step;
 use crate::task::{PlanarTask, TaskError};
 use std::any::Any;
@@ -88,6 +89,8 @@ impl VisualState {
 
     /// Index of theta-hat's first bias parameter in [`VisualState::to_array`].
     pub const THETA_BIAS: usize = 2 + 4 + 4;
+    /// Index of theta-hat's first parameter in [`VisualState::to_array`].
+    pub const THETA: usize = 2 + 4;
     /// Index of y_m in [`VisualState::to_array`].
     pub const Y_M: usize = 12;
     /// Index of the image-velocity filter in [`VisualState::to_array`].
@@ -397,6 +400,20 @@ pub(crate) struct VisualCore {
     /// The reference at the end of the last discrete update's integration (the next one starts
     /// there, usually at the same time to the bit).
     last_reference: Option<ReferenceAt>,
+    /// The frames' stamps, latency compensation, gate and watchdog of the discrete update.
+    pub guard: FrameGuard,
+    /// Whether the last discrete command was clipped at a limit: the integration over the
+    /// period that follows holds theta-hat and y_m (anti-windup).
+    pub saturated_last: bool,
+}
+
+/// What the discrete update's first half gives the law: the image point and the frame's event.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub(crate) struct Advanced {
+    /// The image point the law uses (the held frame, predicted to now with compensation).
+    pub y_c: Vector2<f64>,
+    /// What the reading's frame did.
+    pub event: FrameEvent,
 }
 
 impl VisualCore {
@@ -427,6 +444,8 @@ impl VisualCore {
             min_substeps: 1,
             start_at_measurement: false,
             last_reference: None,
+            guard: FrameGuard::new(FrameOptions::default()),
+            saturated_last: false,
         }
     }
 
@@ -477,7 +496,31 @@ impl VisualCore {
         if let ImageVelocity::Frames { cutoff } = self.image_velocity {
             self.frames.push(&f.y_c, f.stamp, cutoff);
         }
+        self.guard.reset(m.t, y, &f);
+        self.saturated_last = false;
         Ok(())
+    }
+
+    /// The watchdog's resumption at reading `m` (time `t`, y(q) = `y`) with image point `y_c`:
+    /// y^*_c = y_c, the I&I filters at the steady state of y_c (theta-hat kept), y_m = y, the
+    /// image-velocity filter at y_c (see `watchdog`).
+    fn resume(&mut self, m: &Measurement, y: &Vector2<f64>, y_c: &Vector2<f64>) {
+        let old = VisualState::from_slice(&self.x);
+        let mut ii = self.servo.initial_state(y_c, y_c);
+        ii.theta_hat = old.ii.theta_hat;
+        let v = VisualState {
+            ystar_c: *y_c,
+            ii,
+            y_m: *y,
+            y_c_filter: *y_c,
+        };
+        self.x[..VisualState::DIM].copy_from_slice(&v.to_array());
+        self.last_reference = None;
+        self.frames = Default::default();
+        if let (Some(f), ImageVelocity::Frames { cutoff }) = (m.frame, self.image_velocity) {
+            self.frames.push(&f.y_c, f.stamp, cutoff);
+        }
+        self.saturated_last = false;
     }
 
     /// The servo's inputs at time `t`, state `x` and image point `y_c`.
@@ -581,12 +624,15 @@ impl VisualCore {
 
     /// The discrete update's first half: integrates the state from the previous reading to
     /// `m.t` with that reading's image point held (RK4, steps of at most 0.25 / the fastest
-    /// rate), then folds in `m`'s frame. Returns the image point for the law.
+    /// rate; theta-hat and y_m held after a clipped command; nothing moves while the watchdog
+    /// holds), then folds in `m`'s frame through the guard, y(q) = `y` being the nominal
+    /// position at `m.q` (see `watchdog`). Returns the image point for the law and the event.
     pub fn advance(
         &mut self,
         m: &Measurement,
         lambda: Option<f64>,
-    ) -> Result<Vector2<f64>, ControllerError> {
+        y: &Vector2<f64>,
+    ) -> Result<Advanced, ControllerError> {
         check_finite(m)?;
         let prev = self.previous.ok_or(ControllerError::NotReset)?;
         let dt = m.t - prev.t;
@@ -597,7 +643,10 @@ impl VisualCore {
             });
         }
         let y_held = self.y_c.ok_or(ControllerError::NotReset)?;
-        if dt > 0.0 {
+        // Anti-windup: theta-hat and y_m held over a period whose command was clipped.
+        let freeze = self.saturated_last;
+        // The watchdog holds every state until a valid frame returns.
+        if dt > 0.0 && !self.guard.engaged {
             let rate = self.fastest_rate(lambda);
             let substeps = update_substeps(dt, rate, self.min_substeps);
             if !(substeps <= MAX_UPDATE_SUBSTEPS as f64) {
@@ -626,6 +675,9 @@ impl VisualCore {
                 let x = VisualState::from_slice(x);
                 let d = self.derivatives_at(&cached, &x, &y_held, lambda);
                 dx.copy_from_slice(&d.to_array());
+                if freeze {
+                    dx[VisualState::THETA..VisualState::FILTER].fill(0.0);
+                }
                 Ok(())
             };
             for k in 0..n {
@@ -634,11 +686,43 @@ impl VisualCore {
             self.x[..VisualState::DIM].copy_from_slice(&x);
             self.last_reference = Some(cached);
         }
-        if let (Some(f), ImageVelocity::Frames { cutoff }) = (m.frame, self.image_velocity) {
-            self.frames.push(&f.y_c, f.stamp, cutoff);
-        }
         self.previous = Some(*m);
-        self.take_frame(m)
+        self.take_guarded(m, y)
+    }
+
+    /// The second half of [`VisualCore::advance`]: `m`'s frame through the guard (y(q) = `y`),
+    /// the image-velocity filter fed with the frames taken, the watchdog's resumption.
+    fn take_guarded(
+        &mut self,
+        m: &Measurement,
+        y: &Vector2<f64>,
+    ) -> Result<Advanced, ControllerError> {
+        let theta = VisualState::from_slice(&self.x).ii.theta_hat;
+        let k_hat = camera_estimate(&theta);
+        let event = self.guard.observe(m.t, y, m.frame, &k_hat);
+        let y_c = self
+            .guard
+            .image_point(y, &k_hat)
+            .ok_or(ControllerError::NotReset)?;
+        match event {
+            FrameEvent::Resumed => self.resume(m, y, &y_c),
+            FrameEvent::Taken => {
+                if let (Some(f), ImageVelocity::Frames { cutoff }) = (m.frame, self.image_velocity)
+                {
+                    self.frames.push(&f.y_c, f.stamp, cutoff);
+                }
+            }
+            _ => {}
+        }
+        self.y_c = Some(y_c);
+        Ok(Advanced { y_c, event })
+    }
+
+    /// The guard's part of the diagnostics after a discrete update at `t`.
+    pub fn guard_diagnostics(&mut self, t: f64) {
+        self.diag.watchdog = self.guard.engaged;
+        self.diag.frame_age = self.guard.frame_age(t);
+        self.diag.outliers = self.guard.outliers;
     }
 }
 
@@ -648,6 +732,11 @@ pub const STAMP_TOLERANCE: f64 = 1e-9;
 
 /// Checks a reading: finite numbers, and no frame stamped after it
 /// ([`ControllerError::FrameFromFuture`]).
+pub(crate) fn check_reading(m: &Measurement) -> Result<(), ControllerError> {
+    check_finite(m)
+}
+
+/// See [`check_reading`].
 fn check_finite(m: &Measurement) -> Result<(), ControllerError> {
     check_numbers(m)?;
     match m.frame {

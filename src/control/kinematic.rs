@@ -13,6 +13,7 @@ use super::ii_servo::{Form, IiOptions, IiServo};
 use super::image_velocity::ImageVelocity;
 use super::measurement::{clip, Command, Measurement};
 use super::signals::{diagnostic_count, diagnostic_signals, diagnostic_values};
+use super::watchdog::{FrameGuard, FrameOptions};
 use crate::task::{PlanarTask, PlanarTaskSpec, TaskWorkspace};
 use crate::Model;
 
@@ -133,6 +134,14 @@ impl KinematicController {
         &self.core.servo
     }
 
+    /// The frame options of the discrete update (latency compensation, gate, watchdog; see
+    /// [`super::watchdog`]; the watchdog's hold is zero joint velocity), from the next `reset`.
+    pub fn set_frame_options(&mut self, o: FrameOptions) -> Result<(), ControllerError> {
+        o.check()?;
+        self.core.guard = FrameGuard::new(o);
+        Ok(())
+    }
+
     /// The Cartesian unit of v (m).
     pub fn cartesian_unit(&self) -> f64 {
         self.unit
@@ -183,10 +192,21 @@ impl Controller for KinematicController {
     }
 
     fn update(&mut self, m: &Measurement) -> Result<Command, ControllerError> {
-        let y_c = self.core.advance(m, None)?;
+        super::controller::check_reading(m)?;
+        let y = self.task.position(&mut self.ws, &m.q)?;
+        let a = self.core.advance(m, None, &y)?;
+        if self.core.guard.engaged {
+            // The watchdog's hold of a velocity-controlled robot: zero joint velocity.
+            let d = &mut self.core.diag;
+            (d.t, d.y_c, d.e_c) = (m.t, a.y_c, a.y_c - d.ystar_c);
+            (d.command, d.saturated) = (Vector2::zeros(), false);
+            self.core.guard_diagnostics(m.t);
+            return Ok(Command::JointVelocity(Vector2::zeros()));
+        }
         let x = std::mem::take(&mut self.core.x);
-        let c = self.law_at(&x, m, &y_c);
+        let c = self.law_at(&x, m, &a.y_c);
         self.core.x = x;
+        self.core.guard_diagnostics(m.t);
         super::controller::finite_command(c?)
     }
 

@@ -76,6 +76,7 @@ pub mod reference;
 pub mod signals;
 pub mod sliding_mode;
 pub mod velocity_loop;
+pub mod watchdog;
 
 pub use cascade::{CascadeController, CascadeOptions};
 pub use certificate::{
@@ -103,3 +104,4 @@ pub use reference::{
 };
 pub use sliding_mode::{ReferenceModel, RobustLaw, SlidingVariables, Smoothing};
 pub use velocity_loop::VelocityLoop;
+pub use watchdog::{FrameEvent, FrameOptions};

@@ -66,6 +66,12 @@ pub struct Diagnostics {
     pub det_j: f64,
     /// Whether the command was clipped at a limit.
     pub saturated: bool,
+    /// Whether the stale-frame watchdog holds the robot ([`super::watchdog`]).
+    pub watchdog: bool,
+    /// The age of the held frame's capture (s; discrete update, 0 in the continuous form).
+    pub frame_age: f64,
+    /// Frames dropped at the gate since the reset.
+    pub outliers: u64,
 }
 
 /// One row of the I&I controllers' signal table.
@@ -225,7 +231,7 @@ const BEFORE_THETA: [Row; 19] = [
 ];
 
 /// The I&I controllers' signals after theta-hat.
-const AFTER_THETA: [Row; 2] = [
+const AFTER_THETA: [Row; 5] = [
     row(
         "det_j",
         "m^2",
@@ -239,6 +245,27 @@ const AFTER_THETA: [Row; 2] = [
         "whether the command was clipped at a limit",
         false,
         |d| d.saturated as u8 as f64,
+    ),
+    row(
+        "watchdog",
+        "0/1",
+        "whether the stale-frame watchdog holds the robot (no valid frame within max_frame_age)",
+        false,
+        |d| d.watchdog as u8 as f64,
+    ),
+    row(
+        "frame_age",
+        "s",
+        "the age of the held frame's capture at the reading (discrete update)",
+        false,
+        |d| d.frame_age,
+    ),
+    row(
+        "outlier_frames",
+        "1",
+        "frames dropped at the frame gate since the reset (discrete update)",
+        false,
+        |d| d.outliers as f64,
     ),
 ];
 

@@ -431,6 +431,8 @@ fn scenario_controller(
         }
         .map_err(|e| model_error("servo", e))?;
         c.start_desired_at_measurement(measured);
+        c.set_frame_options(s.frame_options())
+            .map_err(|e| model_error("servo", e))?;
         return Ok(Box::new(c));
     }
     // The nominal model's velocity limits: the controller's own datasheet, not the plant's.
@@ -445,6 +447,8 @@ fn scenario_controller(
     let mut c = KinematicController::from_task(nominal, desired, options)
         .map_err(|e| model_error("servo", e))?;
     c.start_desired_at_measurement(measured);
+    c.set_frame_options(s.frame_options())
+        .map_err(|e| model_error("servo", e))?;
     if form.has_velocity_loop() && s.experiment.is_none() {
         let l = VelocityLoop::new(c, s.servo.velocity_bandwidth)
             .map_err(|e| model_error("servo.velocity_bandwidth", e))?;

@@ -127,6 +127,10 @@ pub struct Summary {
     pub theta_error: f64,
     pub saturated_samples: usize,
     pub dropped_frames: usize,
+    /// Frames the controller dropped at its gate (`servo.frame_gate`).
+    pub outlier_frames: u64,
+    /// When the stale-frame watchdog held the robot (`servo.max_frame_age`; sampled mode).
+    pub watchdog: Vec<WatchdogEvent>,
     pub singular: Option<SingularAt>,
     pub steps: u64,
     pub rejected_steps: u64,
@@ -187,6 +191,14 @@ fn estimates(lp: &ClosedLoop, log: &RunLog) -> Vec<Estimate> {
             plant: truth.as_ref().map(|v| v[i]),
         })
         .collect()
+}
+
+/// One engagement of the controller's stale-frame watchdog: the tick it engaged at, and the
+/// tick a valid frame resumed the servo at (none if the run ended first).
+#[derive(Clone, Copy, Debug, PartialEq, serde::Serialize)]
+pub struct WatchdogEvent {
+    pub engaged: f64,
+    pub resumed: Option<f64>,
 }
 
 /// The outcome of a run: records and summary, whatever the status.
@@ -263,6 +275,9 @@ pub struct RunLog<'a> {
     pub singular: Option<SingularAt>,
     pub saturated: usize,
     pub dropped: usize,
+    /// The controller's gate drops and watchdog engagements (see [`RunLog::watch`]).
+    pub outliers: u64,
+    pub watchdog: Vec<WatchdogEvent>,
     /// Rows with an active joint outside its URDF position limits.
     pub joint_limit_rows: usize,
     /// `robot.position_limits = "stop"`.
@@ -327,6 +342,8 @@ impl<'a> RunLog<'a> {
             singular: None,
             saturated: 0,
             dropped: 0,
+            outliers: 0,
+            watchdog: Vec::new(),
             divergence_limit: s.sim.divergence_limit,
             curve_extent: s.reference.extent(),
             last_progress: Instant::now(),
@@ -334,6 +351,23 @@ impl<'a> RunLog<'a> {
             stride: 1,
             sink,
         })
+    }
+
+    /// After a discrete update at `t` with the controller's diagnostics `d`: the gate's count,
+    /// and a watchdog event when the watchdog engaged or released.
+    pub fn watch(&mut self, t: f64, d: &crate::control::Diagnostics) {
+        self.outliers = d.outliers;
+        let open = self.watchdog.last().is_some_and(|e| e.resumed.is_none());
+        if d.watchdog && !open {
+            self.watchdog.push(WatchdogEvent {
+                engaged: t,
+                resumed: None,
+            });
+        } else if !d.watchdog && open {
+            if let Some(e) = self.watchdog.last_mut() {
+                e.resumed = Some(t);
+            }
+        }
     }
 
     /// Rows made so far (kept or not).
@@ -557,6 +591,8 @@ pub fn summarize(s: &Scenario, lp: &ClosedLoop, log: &RunLog, theta_unit: f64) -
         theta_error,
         saturated_samples: log.saturated,
         dropped_frames: log.dropped,
+        outlier_frames: log.outliers,
+        watchdog: log.watchdog.clone(),
         singular: log.singular.clone(),
         steps: stats.accepted,
         rejected_steps: stats.rejected,

@@ -38,6 +38,6 @@ pub use closed_loop::ClosedLoop;
 pub use drive::{simulate, simulate_loop, simulate_with};
 pub use log::{
     CoordinateSwitch, Coordinates, KeepRows, RowSink, Rows, RunControl, SimOutcome, Status,
-    Summary, Verdict,
+    Summary, Verdict, WatchdogEvent,
 };
 pub use scenario::{Scenario, ScenarioError, DEFAULT_SCENARIO};

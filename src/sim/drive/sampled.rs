@@ -102,6 +102,7 @@ fn record_tick(
     let qd = LoopState::from_slice(x).qd;
     let plant_saturated = lp.plant.applied(command, &qd).1;
     log.saturated += (lp.controller.diagnostics().saturated || plant_saturated) as usize;
+    log.watch(t, lp.controller.diagnostics());
     x[CONTROLLER..].copy_from_slice(lp.controller.state());
     if row_due {
         match lp.record_signals(x, command, plant_saturated) {

@@ -11,6 +11,7 @@ pub use plant::PlantSection;
 pub use sensor::SensorSection;
 
 mod experiment;
+mod frames;
 pub mod keys;
 mod plant;
 mod sensor;
@@ -480,6 +481,19 @@ pub struct ServoSection {
     /// for a start far from the curve).
     #[serde(default)]
     pub desired_start: DesiredStart,
+    /// Predict the image point from each frame's capture stamp to the present with K-hat_p
+    /// (y(q(t)) - y(q(stamp))) (sampled mode and experiment; `control::watchdog`).
+    #[serde(default, skip_serializing_if = "is_false")]
+    pub latency_compensation: bool,
+    /// A frame farther than this (image units) from the prediction is an outlier, dropped and
+    /// counted (default: no gate).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub frame_gate: Option<f64>,
+    /// The stale-frame watchdog: no valid frame captured within this (s) holds the robot
+    /// (default in the sampled mode: the latency + jitter + max(5 frame periods, 0.1 s); inf
+    /// for none).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub max_frame_age: Option<f64>,
 }
 
 fn default_image_velocity_cutoff() -> f64 {

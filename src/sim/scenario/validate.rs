@@ -29,6 +29,7 @@ impl Scenario {
         }
         self.validate_sampled_keys()?;
         self.sensor.validate(self)?;
+        self.validate_frames()?;
         self.plant.validate(self)?;
         self.validate_faults()
     }

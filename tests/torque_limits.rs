@@ -1,0 +1,140 @@
+//! Torque limits the controller knows (issue 35, item 5): over the robustness runs of the Zebra
+//! Zero cascade (late frames, drop-outs, a blackout held by the watchdog, Coulomb friction,
+//! the adaptive inner law; sampled and continuous), every command that reaches the plant is
+//! within the URDF's effort limits. The plant below sees the controller's command before any
+//! clip of its own, so a command beyond a limit cannot hide behind the plant's saturation.
+
+use std::sync::{Arc, Mutex};
+
+use iivs::control::Command;
+use iivs::nalgebra::Vector2;
+use iivs::sim::closed_loop::LoopError;
+use iivs::sim::plant::{Plant, UrdfPlant};
+use iivs::sim::{simulate_loop, ClosedLoop, Rows, RunControl, Scenario};
+
+mod common;
+
+/// The scenario's plant, recording the largest |tau_i| / limit_i of the commands it is given.
+struct Recording {
+    inner: Box<dyn Plant>,
+    worst: Arc<Mutex<f64>>,
+}
+
+impl Recording {
+    fn record(&self, command: &Command) {
+        let Command::Torque(tau) = command else {
+            panic!("the cascade commands torques")
+        };
+        let limit = self.inner.effort_limits();
+        let r = (tau.x.abs() / limit.x).max(tau.y.abs() / limit.y);
+        let mut w = self.worst.lock().unwrap();
+        *w = w.max(if r.is_nan() { f64::INFINITY } else { r });
+    }
+}
+
+impl Plant for Recording {
+    fn derivatives(
+        &mut self,
+        x: &[f64],
+        command: &Command,
+        dx: &mut [f64],
+    ) -> Result<bool, LoopError> {
+        self.record(command);
+        self.inner.derivatives(x, command, dx)
+    }
+    fn applied(&self, command: &Command, qd: &Vector2<f64>) -> (Command, bool) {
+        self.inner.applied(command, qd)
+    }
+    fn end_effector(
+        &mut self,
+        q: &Vector2<f64>,
+        qd: &Vector2<f64>,
+    ) -> Result<(Vector2<f64>, Vector2<f64>), LoopError> {
+        self.inner.end_effector(q, qd)
+    }
+    fn position_violation(&self, q: &Vector2<f64>) -> Option<LoopError> {
+        self.inner.position_violation(q)
+    }
+    fn effort_limits(&self) -> Vector2<f64> {
+        self.inner.effort_limits()
+    }
+    fn max_rk4_step(&self) -> Option<f64> {
+        self.inner.max_rk4_step()
+    }
+    fn urdf(&self) -> Option<&UrdfPlant> {
+        self.inner.urdf()
+    }
+    fn urdf_mut(&mut self) -> Option<&mut UrdfPlant> {
+        self.inner.urdf_mut()
+    }
+    fn as_any(&self) -> &dyn std::any::Any {
+        self
+    }
+}
+
+/// The Zebra Zero cascade with `sets`: the worst |tau_i| / limit_i its plant was given, and the
+/// summary's saturated fraction.
+fn worst_command(sets: &[&str]) -> (f64, f64) {
+    let text =
+        std::fs::read_to_string(common::repo_path("scenarios/zebra_zero_cascade.toml")).unwrap();
+    let sets: Vec<String> = sets.iter().map(|s| s.to_string()).collect();
+    let s = Scenario::parse(&text, "limits", &sets).unwrap();
+    let lp = ClosedLoop::new(&s).unwrap();
+    let worst = Arc::new(Mutex::new(0.0));
+    let plant = Recording {
+        inner: lp.plant,
+        worst: worst.clone(),
+    };
+    let lp = ClosedLoop::from_parts(plant, lp.sensor, lp.controller);
+    let out = simulate_loop(&s, lp, &RunControl::default(), Rows::in_memory()).unwrap();
+    let w = *worst.lock().unwrap();
+    (w, out.summary.saturated_fraction)
+}
+
+const SAMPLED: [&str; 3] = [
+    "sim.mode=\"sampled\"",
+    "robust.smoothing=\"implicit\"",
+    "sim.duration=10",
+];
+
+#[test]
+fn no_command_beyond_the_effort_limits_reaches_the_plant() {
+    let runs: Vec<Vec<&str>> = vec![
+        // 30 frames/s, 200 ms late: the uncompensated law saturates and fails.
+        vec!["sensor.frame_rate=30", "sensor.latency=0.2"],
+        vec![
+            "sensor.frame_rate=30",
+            "sensor.latency=0.1",
+            "servo.latency_compensation=true",
+        ],
+        vec![
+            "sensor.frame_rate=30",
+            "sensor.dropout_rate=0.5",
+            "sensor.seed=3",
+        ],
+        vec!["sensor.frame_rate=30", "faults.blackouts=[[4.0, 6.0]]"],
+        vec!["plant.coulomb=[5.0, 5.0]"],
+        vec!["plant.coulomb=[3.0, 3.0]", "robust.rho.coulomb=3.0"],
+        vec!["robust.law=\"adaptive\"", "robot.plant_mass_scale=1.5"],
+    ];
+    let mut saturated_somewhere = false;
+    for sets in &runs {
+        let mut all = SAMPLED.to_vec();
+        all.extend_from_slice(sets);
+        let (worst, fraction) = worst_command(&all);
+        assert!(worst <= 1.0, "{sets:?}: a command at {worst} of its limit");
+        saturated_somewhere |= fraction > 0.0 && worst == 1.0;
+    }
+    // The continuous mode (RODAS4 in joint coordinates with the late frames).
+    let (worst, _) = worst_command(&[
+        "sim.duration=5",
+        "sensor.frame_rate=30",
+        "sensor.latency=0.1",
+    ]);
+    assert!(
+        worst <= 1.0,
+        "continuous: a command at {worst} of its limit"
+    );
+    // The clip was exercised: some run commanded its limit exactly.
+    assert!(saturated_somewhere);
+}
