@@ -6,6 +6,10 @@
 //!   [`TaskWorkspace`], without allocating) the in-plane position `y`, the 2 x 2 Jacobian `J`, its
 //!   derivative, and the Cartesian model `H = J^-T M J^-1`, `D = J^-T (C - M J^-1 dJ/dt) J^-1`,
 //!   `W = J^-T G`, with `F = J^-T tau`.
+//! - [`RedundantTask`]: a planar task of k >= 2 active joints about parallel axes (redundant
+//!   for the two-dimensional image task when k > 2), with Khatib's dynamically consistent task
+//!   model `Lambda = (J M^-1 J^T)^-1`, `Jbar = M^-1 J^T Lambda`, the null-space projector
+//!   `N = I - Jbar J` (torques `N^T tau_0`), the task forces `mu`, `p`; for k = 2 it is (25).
 //! - [`uncertainty`]: the bound rho of (31)-(32) in the paper's form (70), from norm bounds, and
 //!   from bounds derived by sampling the URDF model ([`DerivedBounds`]).
 
@@ -16,6 +20,7 @@ mod ik;
 mod pairs;
 mod parallel_axes;
 mod planar;
+mod redundant;
 pub mod uncertainty;
 
 pub use pairs::{planar_pair_candidates, planar_pair_candidates_at};
@@ -26,6 +31,7 @@ pub use planar::{
     valid_lock_angle, PlanarTask, PlanarTaskSpec, PlanarTolerances, SingularityMeasure, TaskPlane,
     TaskState, TaskWorkspace,
 };
+pub use redundant::{RedundantState, RedundantTask, RedundantTaskSpec, RedundantWorkspace};
 pub use uncertainty::{
     derive_bounds, inertia_ratio, inertia_ratio_bound, BoundsSampling, DerivedBounds,
     DerivedBoundsOptions, FrictionBound, NominalLaw, NormBounds, Rho, RhoInputs,
@@ -127,6 +133,39 @@ pub enum TaskError {
     },
     #[error("{quantity} is not finite at q = {q:?} (the model's numbers overflow double precision there): no bound can be derived")]
     NonFiniteSample { quantity: &'static str, q: [f64; 2] },
+    #[error("a planar task of several joints needs at least two active joints, got {}: {:?}", .0.len(), .0)]
+    TooFewActive(Vec<String>),
+    /// Active joints of a k-joint task not listed root first.
+    #[error("the active joints must be listed root first (the order of q), not {0:?}")]
+    ActiveOrderOfMany(Vec<String>),
+    #[error("not planar-projectable: the axes of '{first}' and '{second}' are {angle:.6e} rad from parallel at q = {q:?} (tolerance {tolerance:.1e}); every pair of active joints must turn about parallel axes")]
+    AxesNotParallelOfMany {
+        first: String,
+        second: String,
+        angle: f64,
+        q: Vec<f64>,
+        tolerance: f64,
+    },
+    #[error("not planar-projectable: at q = {q:?} the end effector is {distance:.6e} m out of its plane (tolerance {tolerance:.1e})")]
+    LeavesPlaneOfMany {
+        q: Vec<f64>,
+        distance: f64,
+        tolerance: f64,
+    },
+    #[error("singular Jacobian at q = {q:?}: smallest singular value {}", below(*value, *threshold))]
+    SingularOfMany {
+        q: Vec<f64>,
+        value: f64,
+        threshold: f64,
+    },
+    #[error("{what} has {got} entries, the task has {expected} active joints")]
+    WrongLength {
+        what: &'static str,
+        expected: usize,
+        got: usize,
+    },
+    #[error("the joint-space mass matrix M(q) is not positive definite: M^-1 and the task model (Lambda, Jbar) are undefined")]
+    MassNotPositiveDefinite,
     #[error("invalid option: {0}")]
     InvalidOption(String),
     #[error(

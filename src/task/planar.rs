@@ -400,7 +400,7 @@ fn select_joints(
         }
         q_full[j] = *angle;
     }
-    check_locks_in_limits(model, spec, &active_full, &q_full)?;
+    check_locks_in_limits(model, &spec.locked, &active_full, &q_full)?;
     Ok((active_full, q_full))
 }
 
@@ -408,15 +408,15 @@ fn select_joints(
 /// the joints not listed alike: a lock outside them poses the arm as it cannot be (a wrist
 /// folded through the elbow; the CLI refuses both). [`PlanarTaskSpec::with_valid_locks`] lists
 /// a valid angle for every joint not given.
-fn check_locks_in_limits(
+pub(super) fn check_locks_in_limits(
     model: &Model,
-    spec: &PlanarTaskSpec,
-    active: &[usize; 2],
+    locked: &[(String, f64)],
+    active: &[usize],
     q_full: &[f64],
 ) -> Result<(), TaskError> {
     for (j, joint) in model.joints.iter().enumerate() {
         let (q, lim) = (q_full[j], joint.limits);
-        let listed = spec.locked.iter().any(|(n, _)| *n == joint.name);
+        let listed = locked.iter().any(|(n, _)| *n == joint.name);
         if active.contains(&j) || (lim.lower <= q && q <= lim.upper) {
             continue;
         }
@@ -455,7 +455,11 @@ fn check_moved(
 
 /// A given plane: orthonormal axes, a finite origin and a normal parallel to the joints' normal
 /// `n0` (within `angle_tol`).
-fn checked_plane(p: TaskPlane, n0: &Vector3<f64>, angle_tol: f64) -> Result<TaskPlane, TaskError> {
+pub(super) fn checked_plane(
+    p: TaskPlane,
+    n0: &Vector3<f64>,
+    angle_tol: f64,
+) -> Result<TaskPlane, TaskError> {
     let (n1, n2, dot) = (p.e1.norm(), p.e2.norm(), p.e1.dot(&p.e2));
     let ok = |x: f64| x.is_finite() && x.abs() <= 1e-9;
     let finite_origin = p.origin.iter().all(|x| x.is_finite());
@@ -1168,7 +1172,7 @@ fn joint_normal(
 }
 
 /// The default plane for normal `n0` through the point `p` (see [`PlanarTask::new`]).
-fn default_plane(n0: &Vector3<f64>, p: &Vector3<f64>) -> TaskPlane {
+pub(super) fn default_plane(n0: &Vector3<f64>, p: &Vector3<f64>) -> TaskPlane {
     let n0 = n0.normalize();
     let x = Vector3::x();
     let first = if n0.dot(&x).abs() <= 0.9 {
