@@ -18,7 +18,9 @@
 //! - [`VelocityLoop`]: a kinematic law's set-points through a PD velocity loop on a
 //!   torque-driven robot (the kinematic-only and IBVS baselines);
 //! - [`image_velocity`]: dy_c/dt estimated from what the controller has;
-//! - [`implicit`]: the implicit discretisation of the switching term for the digital loop.
+//! - [`implicit`]: the implicit discretisation of the switching term for the digital loop;
+//! - [`null_space`]: the cascade on a redundant arm (k > 2 joints in the plane): Khatib's task
+//!   model, `tau = J^T F + N^T tau_0` with a null-space [`PostureLaw`].
 //!
 //! The laws themselves ([`IiServo`], [`RobustLaw`], ...) are continuous-time building blocks
 //! with a state, `derivatives` and `output`; the controller objects compose them.
@@ -72,6 +74,7 @@ pub mod inner_law;
 pub mod kinematic;
 pub mod lyapunov;
 pub mod measurement;
+pub mod null_space;
 pub mod reference;
 pub mod signals;
 pub mod sliding_mode;
@@ -99,6 +102,9 @@ pub use inner_law::{InnerForce, InnerLaw, SlidingModeLaw, TaskTerms};
 pub use kinematic::{KinematicController, KinematicOptions};
 pub use lyapunov::{m_matrix, v19, v19_rate, v50_filter_part};
 pub use measurement::{clip, Command, Frame, Measurement};
+pub use null_space::{
+    PostureLaw, RedundantCascade, RedundantDiagnostics, RedundantOptions, RedundantRho,
+};
 pub use reference::{
     DesiredSample, DesiredTrajectory, Ellipse, PaperReference, ReferenceAt, ReferenceSignal,
 };

@@ -1,0 +1,412 @@
+//! The cascade of Section IV on a redundant arm (issue 37): k > 2 joints in the plane, the
+//! image task two-dimensional.
+//!
+//! # The law
+//!
+//! - The I&I servo (41)-(46), the desired trajectory (66), the reference model (26) and the
+//!   sliding variable (28) are unchanged: they live in the image and the task plane, and
+//!   `v_r` is a task velocity whatever the number of joints.
+//! - The sliding-mode law (31)/(69) acts on the task dynamics seen through Khatib's
+//!   dynamically consistent inverse ([`crate::task::RedundantTask`]):
+//!   `F = F^ - K_D s - rho sigma(s)`, with `F^ = 0` or the nominal
+//!   `F^ = Lambda^ ydd_r + mu^ + p^`.
+//! - The joint torques are `tau = J^T F + N^T tau_0` with `N^T = I - J^T Jbar^T` and `tau_0` a
+//!   posture law in the null space ([`PostureLaw`]: joint damping, attraction to a rest
+//!   posture, joint-limit avoidance).
+//!
+//! # What carries over from the paper and what is new
+//!
+//! With the plant's `Jbar` in place of the nominal one, `J^T F + N^T tau_0` gives the end
+//! link `Lambda ydd + mu + p = F` whatever `tau_0`: the task dynamics have the structure of
+//! (25) (`H -> Lambda`, `D yd + W -> mu + p`), the image loop sees (34) and the I&I analysis
+//! of Section IV (Proposition 2, (47)-(62)) applies to it unchanged once `s -> 0`.
+//!
+//! New, and not in the paper's analysis:
+//! - the nominal `N^` is not the plant's: `N^T tau_0` leaks the force
+//!   `d_0 = Jbar^T N^T tau_0 = Lambda J (M^-1 - M^^-1) N^T tau_0` into the task, which rho has
+//!   to cover (below); it vanishes when the plant is the nominal model scaled as a whole;
+//! - `mu` holds the whole joint velocity, `mu = D yd + (Jbar^T C - Lambda dJ/dt) N qd`: the
+//!   null-space motion couples into the task, and the skew-symmetry of `dH/dt - 2D` used after
+//!   (30) is not available for `Lambda`. The bound below therefore covers all of `mu`, and
+//!   `V = s^T Lambda s / 2` decreases outside the boundary layer when also
+//!   `|dLambda/dt| < 2 min(K_D)` (checked along the runs of tests/redundant_cascade.rs, not
+//!   guaranteed);
+//! - the null-space dynamics (the posture) are not the paper's: they are stable for a
+//!   damping `tau_0 = -K_d qd + ...` (the projected joint damping dissipates the null-space
+//!   motion), which the tests measure.
+//!
+//! # rho of (32) for k joints
+//!
+//! With the plant's links the nominal ones scaled by factors `k_b` in `[1 - f, 1 + f]`,
+//! `(1 - f) M^ <= M <= (1 + f) M^` in the Loewner order, hence
+//! `(1 - f) Lambda^ <= Lambda <= (1 + f) Lambda^` and `M^-1 = M^^-1/2 (I + E) M^^-1/2` with
+//! `|E| <= f / (1 - f)`. The rows of `Lambda^1/2 J M^-1/2` are orthonormal, so
+//! `|Jbar^T x| <= |Lambda|^1/2 |M^-1|^1/2 |x|` for the plant and the model alike. With
+//! `S = (|Lambda^| |M^^-1|)^1/2`, `r = |ydd_r - dJ/dt qd|`, `x = |C^ qd| + |G^|` (the plant's
+//! `|C qd + G| <= (1 + f) x` and `|C qd + G - C^ qd - G^| <= f x`: exact for one scale over all
+//! links, not a rigorous per-link bound) and `z = |N^T tau_0|`:
+//!
+//! ```text
+//! F^ = 0:       rho = (1 + f) |Lambda^| r + (1 + f) ((1 + f) / (1 - f))^1/2 S x + l + k_r
+//! F^ nominal:   rho = f |Lambda^| r + (2 f (1 + f) / (1 - f) S + f |Jbar^|) x + l + k_r
+//! l = f (1 + f) / (1 - f) S z   (bounds the leak d_0)
+//! ```
+//!
+//! (the task-space `Lambda ydd_r + mu + p = Lambda (ydd_r - dJ/dt qd) + Jbar^T (C qd + G)`
+//! bounded term by term; for `F^` nominal `Jbar^T - Jbar^^T = (Lambda - Lambda^) J M^-1 +
+//! Lambda^ J (M^-1 - M^^-1)`, each part at most `f / (1 - f) S` times `|x|`). With `f = 0`
+//! and `F^` nominal, rho is `k_r`.
+
+use nalgebra::{DVector, Vector2};
+
+use super::controller::{ControllerError, Desired, VisualCore, VisualState};
+use super::error::{finite, positive, ControlError};
+use super::ii_servo::{Form, IiOptions, IiServo, ServoInputRates};
+use super::image_velocity::{camera_estimate, ImageVelocity};
+use super::sliding_mode::{ReferenceModel, RobustLaw, Smoothing};
+use crate::task::{NominalLaw, RedundantState, RedundantTask, RedundantWorkspace};
+
+/// The null-space posture law `tau_0 = -k_d qd - k_p (q - q_rest) + tau_limits(q)`, with
+/// `tau_limits` a spring of stiffness `limit_gain` pushing each joint back from within
+/// `limit_margin` of its limits (zero farther in).
+#[derive(Debug, Clone, PartialEq)]
+pub struct PostureLaw {
+    rest: DVector<f64>,
+    stiffness: f64,
+    damping: f64,
+    limits: Vec<(f64, f64)>,
+    limit_margin: f64,
+    limit_gain: f64,
+}
+
+impl PostureLaw {
+    /// Attraction to `rest` with stiffness `stiffness` (N m/rad, >= 0) and joint damping
+    /// `damping` (N m s/rad, > 0); no limit avoidance until [`PostureLaw::with_limits`].
+    pub fn new(rest: DVector<f64>, stiffness: f64, damping: f64) -> Result<Self, ControlError> {
+        if !(finite("posture stiffness", stiffness)? >= 0.0) {
+            return Err(ControlError::Negative {
+                name: "posture stiffness",
+                value: stiffness,
+            });
+        }
+        positive("posture damping", damping)?;
+        for &x in rest.iter() {
+            finite("rest posture", x)?;
+        }
+        Ok(Self {
+            rest,
+            stiffness,
+            damping,
+            limits: Vec::new(),
+            limit_margin: 0.0,
+            limit_gain: 0.0,
+        })
+    }
+
+    /// Adds the joint-limit spring: within `margin` (rad, > 0) of a limit of `limits` (one
+    /// `(lower, upper)` per joint) the torque `gain (margin - distance)` pushes the joint away.
+    pub fn with_limits(
+        mut self,
+        limits: Vec<(f64, f64)>,
+        margin: f64,
+        gain: f64,
+    ) -> Result<Self, ControlError> {
+        self.limit_margin = positive("limit margin", margin)?;
+        self.limit_gain = positive("limit gain", gain)?;
+        self.limits = limits;
+        Ok(self)
+    }
+
+    /// The rest posture.
+    pub fn rest(&self) -> &DVector<f64> {
+        &self.rest
+    }
+
+    /// `tau_0(q, qd)`.
+    pub fn torque(&self, q: &DVector<f64>, qd: &DVector<f64>) -> DVector<f64> {
+        let mut tau = -qd * self.damping - (q - &self.rest) * self.stiffness;
+        for (i, &(lo, hi)) in self.limits.iter().enumerate().take(q.len()) {
+            let m = self.limit_margin;
+            let push = (lo + m - q[i]).max(0.0) - (q[i] - (hi - m)).max(0.0);
+            tau[i] += self.limit_gain * push;
+        }
+        tau
+    }
+
+    /// `|q - q_rest|`.
+    pub fn posture_error(&self, q: &DVector<f64>) -> f64 {
+        (q - &self.rest).norm()
+    }
+}
+
+/// The parameters of a [`RedundantCascade`].
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct RedundantOptions {
+    /// The I&I servo; its form must be [`Form::Cascade`] (lambda of (26)).
+    pub servo: IiOptions,
+    /// K_D, epsilon and the smoothing of (31)/(69) (not the implicit law: this controller has
+    /// the continuous form only).
+    pub law: RobustLaw,
+    /// `F^`: zero or the nominal task model's.
+    pub nominal: NominalLaw,
+    /// The fraction `f` (in [0, 1)) the plant's links may differ from the nominal model by.
+    pub fraction: f64,
+    /// `k_r` of (32).
+    pub k_r: f64,
+}
+
+/// What the last [`RedundantCascade::torque`] computed.
+#[derive(Debug, Clone, PartialEq)]
+pub struct RedundantDiagnostics {
+    pub y: Vector2<f64>,
+    pub e_c: Vector2<f64>,
+    pub v_r: Vector2<f64>,
+    pub s: Vector2<f64>,
+    pub rho: f64,
+    pub force: Vector2<f64>,
+    /// `tau_0` and its null-space part `N^T tau_0`.
+    pub tau0: DVector<f64>,
+    pub null_torque: DVector<f64>,
+    pub torque: DVector<f64>,
+    /// The smallest singular value of `J`.
+    pub sigma_min: f64,
+}
+
+/// The cascade on a redundant arm (see the module docs), in continuous form: a simulator
+/// integrates [`RedundantCascade::derivatives`] with the plant and applies
+/// [`RedundantCascade::torque`]. The state is the cascade's [`VisualState`].
+#[derive(Debug)]
+pub struct RedundantCascade {
+    task: RedundantTask,
+    ws: RedundantWorkspace,
+    core: VisualCore,
+    reference_model: ReferenceModel,
+    law: RobustLaw,
+    nominal: NominalLaw,
+    bound: RedundantRho,
+    posture: PostureLaw,
+    diag: RedundantDiagnostics,
+}
+
+/// rho of (32) for k joints (see the module docs): the law `F^`, the fraction `f` and `k_r`.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct RedundantRho {
+    pub nominal: NominalLaw,
+    pub fraction: f64,
+    pub k_r: f64,
+}
+
+impl RedundantCascade {
+    /// The controller on the nominal task `task`, tracking `desired`, with the posture law
+    /// `posture` in the null space.
+    pub fn new(
+        task: RedundantTask,
+        desired: Desired,
+        o: RedundantOptions,
+        posture: PostureLaw,
+    ) -> Result<Self, ControllerError> {
+        let lambda = match o.servo.form {
+            Form::Cascade { lambda } => lambda,
+            Form::Kinematic => return Err(ControlError::WrongForm.into()),
+        };
+        if o.law.smoothing() == Smoothing::Implicit {
+            return Err(ControlError::ImplicitNeedsPeriod.into());
+        }
+        if !(finite("fraction", o.fraction)? >= 0.0 && o.fraction < 1.0) {
+            return Err(ControlError::Negative {
+                name: "fraction (in [0, 1))",
+                value: o.fraction,
+            }
+            .into());
+        }
+        if !(finite("k_r", o.k_r)? >= 0.0) {
+            return Err(ControlError::Negative {
+                name: "k_r",
+                value: o.k_r,
+            }
+            .into());
+        }
+        if posture.rest.len() != task.k() {
+            return Err(ControllerError::Task(crate::task::TaskError::WrongLength {
+                what: "rest posture",
+                expected: task.k(),
+                got: posture.rest.len(),
+            }));
+        }
+        let servo = IiServo::new(o.servo)?;
+        let k = task.k();
+        let diag = RedundantDiagnostics {
+            y: Vector2::zeros(),
+            e_c: Vector2::zeros(),
+            v_r: Vector2::zeros(),
+            s: Vector2::zeros(),
+            rho: 0.0,
+            force: Vector2::zeros(),
+            tau0: DVector::zeros(k),
+            null_torque: DVector::zeros(k),
+            torque: DVector::zeros(k),
+            sigma_min: 0.0,
+        };
+        Ok(Self {
+            ws: task.workspace(),
+            task,
+            core: VisualCore::new(servo, desired, ImageVelocity::Model, 0),
+            reference_model: ReferenceModel::new(lambda)?,
+            law: o.law,
+            nominal: o.nominal,
+            bound: RedundantRho {
+                nominal: o.nominal,
+                fraction: o.fraction,
+                k_r: o.k_r,
+            },
+            posture,
+            diag,
+        })
+    }
+
+    /// The nominal task.
+    pub fn task(&self) -> &RedundantTask {
+        &self.task
+    }
+
+    /// The posture law.
+    pub fn posture(&self) -> &PostureLaw {
+        &self.posture
+    }
+
+    /// What the last [`RedundantCascade::torque`] computed.
+    pub fn diagnostics(&self) -> &RedundantDiagnostics {
+        &self.diag
+    }
+
+    /// The default initial state at time `t` for the first frame's image point `y_c`, the end
+    /// link at `y` (y^*_c = r(t), the filters at their inputs, y_m = y, theta-hat(0)).
+    pub fn initial_state(&self, t: f64, y_c: &Vector2<f64>, y: &Vector2<f64>) -> VisualState {
+        let ystar = self.core.desired.initial_state(t);
+        VisualState {
+            ystar_c: ystar,
+            ii: self.core.servo.initial_state(y_c, &ystar),
+            y_m: *y,
+            y_c_filter: *y_c,
+        }
+    }
+
+    /// dx/dt of the controller's state at time `t`, state `x` and image point `y_c`: (66),
+    /// (4), (11), (43) and (26).
+    pub fn derivatives(&self, t: f64, x: &VisualState, y_c: &Vector2<f64>) -> VisualState {
+        let lambda = self.reference_model.lambda();
+        self.core.derivatives(t, x, y_c, Some(lambda))
+    }
+
+    /// The joint torques `tau = J^T F + N^T tau_0` at time `t`, state `x`, joint reading
+    /// `(q, qd)` and image point `y_c` (see the module docs).
+    pub fn torque(
+        &mut self,
+        t: f64,
+        x: &VisualState,
+        q: &DVector<f64>,
+        qd: &DVector<f64>,
+        y_c: &Vector2<f64>,
+    ) -> Result<&DVector<f64>, ControllerError> {
+        let st = self.task.evaluate(&mut self.ws, q, qd)?;
+        let (input, d) = self.core.servo_input(t, x, y_c);
+        let servo = &self.core.servo;
+        let v_r = servo.output(&x.ii, &input);
+        let rates = ServoInputRates {
+            y_c_dot: camera_estimate(&x.ii.theta_hat) * st.yd,
+            ystar_c_ddot: d.y_ddot,
+        };
+        let v_r_dot = servo.output_rate(&x.ii, &input, &rates);
+        let sl = self
+            .reference_model
+            .sliding(&st.y, &st.yd, &x.y_m, &v_r, &v_r_dot);
+        // With F^ nominal, G^'s null-space part too (J^T p^ holds only its task part).
+        let mut tau0 = self.posture.torque(q, qd);
+        if self.nominal == NominalLaw::Model {
+            tau0 += &st.g;
+        }
+        let null_torque = st.null_space_torque(&tau0);
+        let f_hat = match self.nominal {
+            NominalLaw::Zero => Vector2::zeros(),
+            NominalLaw::Model => st.lambda * sl.yr_ddot + st.mu + st.p,
+        };
+        let rho = self.bound.value(st, &sl.yr_ddot, null_torque.norm());
+        let force = self.law.force(&f_hat, &sl.s, rho);
+        let torque = st.j.tr_mul(&force) + &null_torque;
+        if !torque.iter().all(|v| v.is_finite()) {
+            return Err(ControllerError::NonFiniteLaw("torque"));
+        }
+        self.diag = RedundantDiagnostics {
+            y: st.y,
+            e_c: y_c - d.y,
+            v_r,
+            s: sl.s,
+            rho,
+            force,
+            sigma_min: st.sigma_min,
+            tau0,
+            null_torque,
+            torque,
+        };
+        Ok(&self.diag.torque)
+    }
+}
+
+impl RedundantRho {
+    /// rho of (32) for k joints (see the module docs) at the nominal state `st`, reference
+    /// acceleration `ydd_r` and `|N^T tau_0| = z`.
+    pub fn value(&self, st: &RedundantState, ydd_r: &Vector2<f64>, z: f64) -> f64 {
+        let f = self.fraction;
+        let lambda = spectral_norm_sym(&st.lambda);
+        let r = (ydd_r - &st.jdot * &st.qd).norm();
+        let x = (&st.c * &st.qd).norm() + st.g.norm();
+        let m_inv = st.m_inv.symmetric_eigenvalues().amax();
+        let s = (lambda * m_inv).sqrt();
+        let spread = (1.0 + f) / (1.0 - f);
+        let leak = f * spread * s * z;
+        match self.nominal {
+            NominalLaw::Zero => (1.0 + f) * (lambda * r + spread.sqrt() * s * x) + leak + self.k_r,
+            NominalLaw::Model => {
+                f * lambda * r + (2.0 * f * spread * s + f * st.j_bar_norm()) * x + leak + self.k_r
+            }
+        }
+    }
+}
+
+/// The spectral norm of a symmetric 2 x 2 matrix.
+fn spectral_norm_sym(a: &nalgebra::Matrix2<f64>) -> f64 {
+    a.symmetric_eigenvalues().amax()
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn posture_law_is_damping_attraction_and_limit_springs() {
+        let rest = DVector::from_vec(vec![0.1, -0.2, 0.3]);
+        let law = PostureLaw::new(rest.clone(), 4.0, 2.0).unwrap();
+        let (q, qd) = (
+            DVector::from_vec(vec![0.5, -0.2, 0.0]),
+            DVector::from_vec(vec![1.0, 0.0, -1.0]),
+        );
+        let tau = law.torque(&q, &qd);
+        let expect = DVector::from_vec(vec![-2.0 - 4.0 * 0.4, 0.0, 2.0 + 4.0 * 0.3]);
+        assert!((tau - expect).norm() < 1e-15);
+        assert!((law.posture_error(&q) - 0.5).abs() < 1e-15);
+        // Within 0.2 of the upper limit 0.6 of joint 0: pushed back by 10 (0.2 - 0.1).
+        let limited = law
+            .with_limits(vec![(-1.0, 0.6), (-1.0, 1.0), (-1.0, 1.0)], 0.2, 10.0)
+            .unwrap();
+        let still = DVector::zeros(3);
+        let at = DVector::from_vec(vec![0.5, -0.9, 0.3]);
+        let tau = limited.torque(&at, &still);
+        assert!((tau[0] - (-4.0 * 0.4 - 10.0 * 0.1)).abs() < 1e-12);
+        assert!((tau[1] - (-4.0 * -0.7 + 10.0 * 0.1)).abs() < 1e-12);
+        assert!(tau[2].abs() < 1e-15);
+        assert!(PostureLaw::new(rest.clone(), -1.0, 2.0).is_err());
+        assert!(PostureLaw::new(rest.clone(), 1.0, 0.0).is_err());
+        let law = PostureLaw::new(rest, 1.0, 1.0).unwrap();
+        assert!(law.with_limits(vec![], 0.0, 1.0).is_err());
+    }
+}
