@@ -510,6 +510,11 @@ fn inspect_lists_world_axes_and_planar_pairs() {
     assert!(j3, "{out}");
     assert!(out.contains("j2 + j3: plane normal"), "{out}");
     assert!(!out.contains("j1 + j2:"), "{out}");
+    // The three joints about parallel axes, as one redundant set (issue 37).
+    assert!(
+        out.contains("  j2 + j3 + j5 (3 joints), plane normal (+0.000, -1.000, +0.000)"),
+        "{out}"
+    );
 }
 
 /// `--out` naming a file (or a path under one) says which path is a file, for every command
@@ -868,4 +873,6 @@ fn inspect_lists_a_bounded_number_of_planar_pairs() {
     );
     let more = n * (n - 1) / 2 - 24;
     assert!(out.contains(&format!("... and {more} more pairs")), "{out}");
+    // The 60 parallel joints as one set, named and not built.
+    assert!(out.contains("(60 joints), not checked further"), "{out}");
 }

@@ -20,6 +20,8 @@ use nalgebra::{DVector, Matrix2, Vector2, Vector4};
 
 const K: usize = 3;
 const N: usize = 2 * K + VisualState::DIM;
+/// The state length of the two-joint runs.
+const N2: usize = 4 + VisualState::DIM;
 /// The closed loop is integrated by RODAS4 (the boundary layer makes it stiff), sampled at
 /// this period.
 const STEP: f64 = 1e-2;
@@ -46,10 +48,16 @@ struct Run {
     peak_torque: f64,
 }
 
-fn tasks(case: &Case) -> (RedundantTask, RedundantTask) {
+/// The nominal and plant tasks of `case` with its first `k` joints active (the third locked
+/// at its start angle when k = 2: the same start pose and curve).
+fn tasks(case: &Case, k: usize) -> (RedundantTask, RedundantTask) {
     let model = Model::from_urdf_file(robot_path(case.robot)).unwrap();
     let plant_model = model.clone().with_scaled_links(|_| 1.2).unwrap();
-    let spec = RedundantTaskSpec::new(case.end, &case.active).with_valid_locks(&model);
+    let mut spec = RedundantTaskSpec::new(case.end, &case.active[..k]);
+    if k == 2 {
+        spec = spec.lock(case.active[2], case.q0[2]);
+    }
+    let spec = spec.with_valid_locks(&model);
     let nominal = RedundantTask::new(&model, &spec).unwrap();
     let plant = RedundantTask::new(&plant_model, &spec).unwrap();
     (nominal, plant)
@@ -58,7 +66,8 @@ fn tasks(case: &Case) -> (RedundantTask, RedundantTask) {
 /// The controller for `case`: the ellipse starts at the image of the start posture (its
 /// centre one radius to the left), theta-hat(0) 20 % off the camera's theta^*.
 fn controller(case: &Case, nominal: RedundantTask, camera: &Camera) -> RedundantCascade {
-    let q0 = DVector::from_row_slice(&case.q0);
+    let k = nominal.k();
+    let q0 = DVector::from_row_slice(&case.q0[..k]);
     let y0 = nominal.position(&mut nominal.workspace(), &q0).unwrap();
     let centre = camera.project(&y0) - Vector2::new(RADII[0], 0.0);
     let ellipse = Ellipse::new(centre, Vector2::from(RADII), 0.5, 0.0).unwrap();
@@ -77,7 +86,7 @@ fn controller(case: &Case, nominal: RedundantTask, camera: &Camera) -> Redundant
         fraction: 0.25,
         k_r: 0.1,
     };
-    let limits = (0..K).map(|i| nominal.limits(i)).collect();
+    let limits = (0..k).map(|i| nominal.limits(i)).collect();
     let posture = PostureLaw::new(q0, 10.0, 2.0)
         .unwrap()
         .with_limits(limits, 0.2, 50.0)
@@ -105,14 +114,15 @@ fn rhs(
     s: &[f64],
     ds: &mut [f64],
 ) -> Result<(), LoopError> {
+    let k = (s.len() - VisualState::DIM) / 2;
     let (q, qd) = (
-        DVector::from_row_slice(&s[..K]),
-        DVector::from_row_slice(&s[K..2 * K]),
+        DVector::from_row_slice(&s[..k]),
+        DVector::from_row_slice(&s[k..2 * k]),
     );
     let y = plant
         .position(pws, &q)
         .map_err(|e| LoopError(e.to_string()))?;
-    let x = VisualState::from_slice(&s[2 * K..]);
+    let x = VisualState::from_slice(&s[2 * k..]);
     let y_c = camera.project(&y);
     let tau = ctrl
         .torque(t, &x, &q, &qd, &y_c)
@@ -121,24 +131,26 @@ fn rhs(
     let qdd = plant
         .forward_dynamics(pws, &q, &qd, &tau)
         .map_err(|e| LoopError(e.to_string()))?;
-    ds[..K].copy_from_slice(qd.as_slice());
-    ds[K..2 * K].copy_from_slice(qdd.as_slice());
-    ds[2 * K..].copy_from_slice(&ctrl.derivatives(t, &x, &y_c).to_array());
+    ds[..k].copy_from_slice(qd.as_slice());
+    ds[k..2 * k].copy_from_slice(qdd.as_slice());
+    ds[2 * k..].copy_from_slice(&ctrl.derivatives(t, &x, &y_c).to_array());
     Ok(())
 }
 
-fn run(case: &Case) -> Run {
-    let (nominal, plant) = tasks(case);
+/// The closed loop of `case` with its first `k = (N - 16) / 2` joints.
+fn run<const N: usize>(case: &Case) -> Run {
+    let k = (N - VisualState::DIM) / 2;
+    let (nominal, plant) = tasks(case, k);
     let camera = Camera::from_rotation_and_discrepancy(0.5, 0.5).unwrap();
     let mut ctrl = controller(case, nominal, &camera);
     let mut pws = plant.workspace();
-    let q0 = DVector::from_row_slice(&case.q0);
+    let q0 = DVector::from_row_slice(&case.q0[..k]);
     let y0 = plant.position(&mut pws, &q0).unwrap();
     let x0 = ctrl.initial_state(0.0, &camera.project(&y0), &y0);
     let mut state = [0.0; N];
-    state[..K].copy_from_slice(&case.q0);
-    state[2 * K..].copy_from_slice(&x0.to_array());
-    let limits: Vec<(f64, f64)> = (0..K).map(|i| plant.limits(i)).collect();
+    state[..k].copy_from_slice(&case.q0[..k]);
+    state[2 * k..].copy_from_slice(&x0.to_array());
+    let limits: Vec<(f64, f64)> = (0..k).map(|i| plant.limits(i)).collect();
     let mut m = Run {
         last_quarter_e_c: 0.0,
         worst_limit_margin: f64::INFINITY,
@@ -164,8 +176,8 @@ fn run(case: &Case) -> Run {
         integrator
             .advance_to(t + STEP, &mut state, &mut f)
             .unwrap_or_else(|e| panic!("{}: {}", case.robot, e.0));
-        let q = DVector::from_row_slice(&state[..K]);
-        let qd = DVector::from_row_slice(&state[K..2 * K]);
+        let q = DVector::from_row_slice(&state[..k]);
+        let qd = DVector::from_row_slice(&state[k..2 * k]);
         // The controller's signals at the new state.
         let mut ds = [0.0; N];
         rhs(
@@ -202,21 +214,28 @@ fn run(case: &Case) -> Run {
     m
 }
 
+/// Both runs of `case` (two and three joints) track; the three-joint one also inside the limits
+/// with the posture error bounded and |dLambda/dt| below 2 min K_D. Prints the comparison rows
+/// of docs/robustness.md section 7.
 fn check(case: Case) {
-    let m = run(&case);
-    println!("{}: {m:?}", case.robot);
+    let two = run::<N2>(&case);
+    let m = run::<N>(&case);
+    println!("{}: two joints {two:?}", case.robot);
+    println!("{}: three joints {m:?}", case.robot);
     let tenth = 0.1 * RADII[0].min(RADII[1]);
-    assert!(
-        m.last_quarter_e_c < tenth,
-        "{}: last-quarter |e_c| {:.3e} not below {tenth:.1e}",
-        case.robot,
-        m.last_quarter_e_c
-    );
-    assert!(
-        m.worst_limit_margin > 0.0,
-        "{}: a joint left its limits: {m:?}",
-        case.robot
-    );
+    for (k, r) in [(2, &two), (3, &m)] {
+        assert!(
+            r.last_quarter_e_c < tenth,
+            "{} with {k} joints: last-quarter |e_c| {:.3e} not below {tenth:.1e}",
+            case.robot,
+            r.last_quarter_e_c
+        );
+        assert!(
+            r.worst_limit_margin > 0.0,
+            "{} with {k} joints: a joint left its limits: {r:?}",
+            case.robot
+        );
+    }
     assert!(
         m.max_posture_error < 1.0,
         "{}: posture error {m:?}",

@@ -5,6 +5,7 @@ use iivs::multibody::signless_zero;
 use iivs::nalgebra::Vector2;
 use iivs::task::{
     planar_pair_candidates_at, valid_lock_angle, PlanarTask, PlanarTaskSpec, PlanarTolerances,
+    RedundantTask, RedundantTaskSpec,
 };
 use iivs::vision::Camera;
 use iivs::{Data, Model};
@@ -173,6 +174,78 @@ fn planar_pairs(
             "  ... and {unchecked} more pairs whose axes span a plane, not checked further \
              (`iivs check` with robot.active_joints checks one)"
         )?;
+    }
+    planar_sets(model, end_frame, q_locked, o)
+}
+
+/// Sets of more joints than this are named, not built (each pair's axes are checked over a
+/// grid of the set's ranges).
+const MAX_SET_CHECKED: usize = 6;
+
+/// The sets of three or more revolute joints about parallel axes that drive the end link in a
+/// plane (task::RedundantTask): for each class of mutually parallel joints on the link's path
+/// (within [`PlanarTolerances::angle`], the other joints at `q_locked`), the whole class as one
+/// set, built and checked when it has at most [`MAX_SET_CHECKED`] joints.
+fn planar_sets(
+    model: &Model,
+    end_frame: usize,
+    q_locked: &[f64],
+    o: &mut String,
+) -> std::fmt::Result {
+    let end = &model.frames[end_frame].name;
+    let names = model.joint_names();
+    let tol = PlanarTolerances::default().angle;
+    let rotational = |j: usize| model.joints[j].kind.is_rotational();
+    let pairs: Vec<[usize; 2]> = planar_pair_candidates_at(model, end_frame, tol, q_locked)
+        .into_iter()
+        .filter(|p| rotational(p[0]) && rotational(p[1]))
+        .collect();
+    // Parallel revolute axes are an equivalence: each joint's class is itself and the joints
+    // paired with it.
+    let mut classes: Vec<Vec<usize>> = Vec::new();
+    for &[a, b] in &pairs {
+        match classes.iter_mut().find(|c| c.contains(&a)) {
+            Some(c) if !c.contains(&b) => c.push(b),
+            Some(_) => {}
+            None => classes.push(vec![a, b]),
+        }
+    }
+    classes.retain(|c| c.len() >= 3);
+    if classes.is_empty() {
+        return Ok(());
+    }
+    writeln!(
+        o,
+        "planar revolute sets of three or more joints for end link '{end}' (redundant for the \
+         image task: task::RedundantTask):"
+    )?;
+    for class in classes {
+        let set: Vec<&str> = class.iter().map(|&j| names[j]).collect();
+        let label = set.join(" + ");
+        if set.len() > MAX_SET_CHECKED {
+            writeln!(o, "  {label} ({} joints), not checked further", set.len())?;
+            continue;
+        }
+        let mut spec = RedundantTaskSpec::new(end, &set);
+        for (j, q) in model.joints.iter().zip(q_locked) {
+            if !set.contains(&j.name.as_str()) {
+                spec = spec.lock(&j.name, *q);
+            }
+        }
+        match RedundantTask::new(model, &spec) {
+            Ok(task) => {
+                let n = task.plane().normal().map(|c| signless_zero(c, 3));
+                writeln!(
+                    o,
+                    "  {label} ({} joints), plane normal ({:+.3}, {:+.3}, {:+.3})",
+                    set.len(),
+                    n.x,
+                    n.y,
+                    n.z
+                )?;
+            }
+            Err(e) => writeln!(o, "  {label}: {e}")?,
+        }
     }
     Ok(())
 }

@@ -14,6 +14,9 @@
 //!   posture law in the null space ([`PostureLaw`]: joint damping, attraction to a rest
 //!   posture, joint-limit avoidance).
 //!
+//! [`RedundantKinematic`] is the kinematic law of Section II-A / VI on a redundant
+//! velocity-controlled arm: `qd = J^+_d v + (I - J^+ J) qd_0` with a damped pseudo-inverse.
+//!
 //! # What carries over from the paper and what is new
 //!
 //! With the plant's `Jbar` in place of the nominal one, `J^T F + N^T tau_0` gives the end
@@ -376,6 +379,124 @@ impl RedundantRho {
 /// The spectral norm of a symmetric 2 x 2 matrix.
 fn spectral_norm_sym(a: &nalgebra::Matrix2<f64>) -> f64 {
     a.symmetric_eigenvalues().amax()
+}
+
+/// The kinematic law on a redundant velocity-controlled arm (Section II-A, VI, issue 37 item
+/// 3): the I&I servo's task velocity `v` of (24) mapped to joint velocities by the damped
+/// pseudo-inverse, plus motion in the null space:
+///
+/// ```text
+/// qd = J^+_d v + (I - J^+ J) qd_0,   J^+_d = J^T (J J^T + d^2 I)^-1,   J^+ = J^T (J J^T)^-1
+/// ```
+///
+/// `d` (m/rad) trades accuracy for bounded joint speeds near singular postures (`d = 0` is the
+/// pseudo-inverse); the projector uses the exact `J^+`, so `J (I - J^+ J) = 0` and the null-space
+/// motion `qd_0` (the posture law's [`PostureLaw::torque`] at zero joint velocity, read as a
+/// velocity: gains in 1/s) leaves the end link's velocity alone. For k = 2 and `d = 0` this is
+/// the paper's `qd = J^-1 v`.
+#[derive(Debug)]
+pub struct RedundantKinematic {
+    task: RedundantTask,
+    ws: RedundantWorkspace,
+    core: VisualCore,
+    damping: f64,
+    posture: PostureLaw,
+}
+
+impl RedundantKinematic {
+    /// The law on the nominal task `task`, tracking `desired`, with the servo `servo` (form
+    /// [`Form::Kinematic`]), damping `d` >= 0 and the null-space motion of `posture`.
+    pub fn new(
+        task: RedundantTask,
+        desired: Desired,
+        servo: IiOptions,
+        damping: f64,
+        posture: PostureLaw,
+    ) -> Result<Self, ControllerError> {
+        if servo.form != Form::Kinematic {
+            return Err(ControlError::WrongForm.into());
+        }
+        if !(finite("damping", damping)? >= 0.0) {
+            return Err(ControlError::Negative {
+                name: "damping",
+                value: damping,
+            }
+            .into());
+        }
+        let servo = IiServo::new(servo)?;
+        Ok(Self {
+            ws: task.workspace(),
+            task,
+            core: VisualCore::new(servo, desired, ImageVelocity::Model, 0),
+            damping,
+            posture,
+        })
+    }
+
+    /// The nominal task.
+    pub fn task(&self) -> &RedundantTask {
+        &self.task
+    }
+
+    /// The default initial state at time `t` for the first frame's image point `y_c`.
+    pub fn initial_state(&self, t: f64, y_c: &Vector2<f64>) -> VisualState {
+        let ystar = self.core.desired.initial_state(t);
+        VisualState {
+            ystar_c: ystar,
+            ii: self.core.servo.initial_state(y_c, &ystar),
+            y_m: Vector2::zeros(),
+            y_c_filter: *y_c,
+        }
+    }
+
+    /// dx/dt of the state: (66), (4), (11), (13).
+    pub fn derivatives(&self, t: f64, x: &VisualState, y_c: &Vector2<f64>) -> VisualState {
+        self.core.derivatives(t, x, y_c, None)
+    }
+
+    /// The task velocity `v` of (24) at time `t`, state `x` and image point `y_c`.
+    pub fn task_velocity(&self, t: f64, x: &VisualState, y_c: &Vector2<f64>) -> Vector2<f64> {
+        let (input, _) = self.core.servo_input(t, x, y_c);
+        self.core.servo.output(&x.ii, &input)
+    }
+
+    /// The joint-velocity command `J^+_d v + (I - J^+ J) qd_0` at `q` (see the type's docs).
+    pub fn joint_velocity(
+        &mut self,
+        t: f64,
+        x: &VisualState,
+        q: &DVector<f64>,
+        y_c: &Vector2<f64>,
+    ) -> Result<DVector<f64>, ControllerError> {
+        let v = self.task_velocity(t, x, y_c);
+        let k = self.task.k();
+        let st = self.task.evaluate(&mut self.ws, q, &DVector::zeros(k))?;
+        let qd0 = self.posture.torque(q, &DVector::zeros(k));
+        let (motion, null) = damped_motion(&st.j, self.damping, &v, &qd0)?;
+        let qd = motion + null;
+        if !qd.iter().all(|v| v.is_finite()) {
+            return Err(ControllerError::NonFiniteLaw("joint velocity"));
+        }
+        Ok(qd)
+    }
+}
+
+/// `(J^+_d v, (I - J^+ J) qd_0)` for a 2 x k `J` of rank 2 (see [`RedundantKinematic`]).
+pub fn damped_motion(
+    j: &nalgebra::Matrix2xX<f64>,
+    damping: f64,
+    v: &Vector2<f64>,
+    qd0: &DVector<f64>,
+) -> Result<(DVector<f64>, DVector<f64>), ControllerError> {
+    let jjt: nalgebra::Matrix2<f64> = j * j.transpose();
+    let singular = ControllerError::NonFiniteLaw("(J J^T)^-1");
+    let damped = (jjt + nalgebra::Matrix2::identity() * damping * damping)
+        .try_inverse()
+        .ok_or(singular.clone())?;
+    let exact = jjt.try_inverse().ok_or(singular)?;
+    let motion = j.tr_mul(&(damped * v));
+    let null = qd0 - j.tr_mul(&(exact * (j * qd0)));
+    Ok((motion, null))
 }
 
 #[cfg(test)]

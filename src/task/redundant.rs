@@ -35,7 +35,7 @@ use crate::algorithms::{
 use crate::multibody::{Data, JointKind, Model};
 
 /// At most this many points in the motion check's grid over the k active joints (the samples
-/// per joint are lowered until `samples^k` fits).
+/// per joint are lowered until `samples^k` fits; see `grid_points`).
 const MAX_GRID_POINTS: usize = 4096;
 
 /// What a [`RedundantTask`] is built from.
@@ -311,14 +311,28 @@ fn pair_fault(
 }
 
 /// The points of the motion check: `n^k` points of the box `ranges`, `n` the samples per joint
-/// lowered until the grid has at most [`MAX_GRID_POINTS`].
-fn grid_points(ranges: &[(f64, f64)], samples: usize) -> impl Iterator<Item = Vec<f64>> + '_ {
+/// lowered until the grid has at most [`MAX_GRID_POINTS`]; when even `2^k` has more (k > 12),
+/// [`MAX_GRID_POINTS`] points drawn from a fixed-seed generator in the box instead.
+fn grid_points(ranges: &[(f64, f64)], samples: usize) -> Box<dyn Iterator<Item = Vec<f64>> + '_> {
     let k = ranges.len() as u32;
+    let fits = |n: usize| n.checked_pow(k).is_some_and(|p| p <= MAX_GRID_POINTS);
+    if !fits(2) {
+        let mut seed: u64 = 0x2545_f491_4f6c_dd1d;
+        return Box::new((0..MAX_GRID_POINTS).map(move |_| {
+            ranges
+                .iter()
+                .map(|&(lo, hi)| {
+                    seed = seed.wrapping_mul(6_364_136_223_846_793_005).wrapping_add(1);
+                    lo + (hi - lo) * ((seed >> 11) as f64 / (1u64 << 53) as f64)
+                })
+                .collect()
+        }));
+    }
     let mut n = samples.max(2);
-    while n > 2 && n.pow(k) > MAX_GRID_POINTS {
+    while !fits(n) {
         n -= 1;
     }
-    (0..n.pow(k)).map(move |mut index| {
+    Box::new((0..n.pow(k)).map(move |mut index| {
         ranges
             .iter()
             .map(|&(lo, hi)| {
@@ -327,7 +341,7 @@ fn grid_points(ranges: &[(f64, f64)], samples: usize) -> impl Iterator<Item = Ve
                 lo + (hi - lo) * i as f64 / (n - 1) as f64
             })
             .collect()
-    })
+    }))
 }
 
 /// Smallest and largest singular values of a 2 x k matrix, through the 2 x 2 factor `R^T` of
