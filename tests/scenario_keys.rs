@@ -58,7 +58,7 @@ fn walked_keys() -> BTreeSet<String> {
         values.push(serialised(DEFAULT_SCENARIO, &[("robust.rho", rho)]));
     }
     // Every [sensor] key (each is left out of the serialised form when not given).
-    let sensor = "{frame_rate = 30.0, latency = 0.01, latency_jitter = 0.001, dropout_rate = 0.1, \
+    let sensor = "{frame_rate = 30.0, latency = 0.01, latency_jitter = 0.001, exposure = 0.005, dropout_rate = 0.1, \
                   dropout_burst = 2, noise_px = 0.1, quantisation_px = 1.0, outlier_rate = 0.01, \
                   backlash = [0.01, 0.01], seed = 1}";
     values.push(serialised(DEFAULT_SCENARIO, &[("sensor", sensor)]));

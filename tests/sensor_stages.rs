@@ -289,3 +289,64 @@ fn every_sensor_key_is_checked_naming_it() {
         assert!(e.contains(key), "{sets:?}: '{e}' does not name {key}");
     }
 }
+
+/// `sensor.exposure` (sampled, 25 frames/s, 20 ms exposure): every row holds the centroid of the
+/// true image over the 20 ms before its capture, the mean Simpson's rule gives from the rows at
+/// the capture, 10 ms and 20 ms before it (the driver's trapezoid over 1 ms stops differs from
+/// it by about 1e-3^2 / 12 times the image's acceleration), not the image at the capture.
+#[test]
+fn an_exposure_delivers_the_centroid_of_the_motion_during_it() {
+    let o = run(&[
+        "sim.mode=\"sampled\"",
+        "robust.smoothing=\"implicit\"",
+        "sim.control_period=1e-3",
+        "sim.duration=3",
+        "sensor.frame_rate=25",
+        "sensor.exposure=0.02",
+    ]);
+    assert_eq!(o.summary.status, Status::Completed);
+    let t = col(&o, "t");
+    let mut apart: f64 = 0.0;
+    for i in 1..=2 {
+        let (measured, yc) = measured_and_true(&o, i);
+        for k in 0..t.len() {
+            if t[k] < 0.04 {
+                continue;
+            }
+            let r = 4 * ((t[k] * 25.0 + 1e-9).floor() as usize); // the capture's row
+            let centroid = (yc[r - 2] + 4.0 * yc[r - 1] + yc[r]) / 6.0;
+            assert!(
+                (measured[k] - centroid).abs() < 1e-7,
+                "t = {}: held {} vs the exposure's centroid {}",
+                t[k],
+                measured[k],
+                centroid
+            );
+            apart = apart.max((measured[k] - yc[r]).abs());
+        }
+    }
+    assert!(
+        apart > 1e-4,
+        "the centroid is not the capture's instant: {apart}"
+    );
+    // The continuous driver sees no motion during an exposure, and an exposure longer than a
+    // frame period is no camera's.
+    for (sets, says) in [
+        (
+            vec!["sensor.frame_rate=25", "sensor.exposure=0.01"],
+            "sampled",
+        ),
+        (
+            vec![
+                "sim.mode=\"sampled\"",
+                "sensor.frame_rate=25",
+                "sensor.exposure=0.05",
+            ],
+            "frame period",
+        ),
+        (vec!["sim.mode=\"sampled\"", "sensor.exposure=-1"], ">= 0"),
+    ] {
+        let e = parse_text(DEFAULT_SCENARIO, &sets).unwrap_err();
+        assert!(e.contains("sensor.exposure") && e.contains(says), "{e}");
+    }
+}

@@ -94,11 +94,13 @@ pub fn scenario_sensor(s: &Scenario, camera: Camera, velocity: bool) -> CameraSe
     let outliers = k.outlier_rate.unwrap_or(0.0);
     let drop_rate = k.dropout_rate.unwrap_or(f.drop_probability);
     let burst = k.dropout_burst.unwrap_or(1);
+    let exposure = k.exposure.unwrap_or(0.0);
     let latency = k.latency.or(e.map(|e| e.latency_frames as f64 * period));
     let (latency, jitter) = (latency.unwrap_or(0.0), k.latency_jitter.unwrap_or(0.0));
     // A stage whose effect is off is left out (it would change nothing and draw nothing).
     sensor
         .with_clock(clock, seed)
+        .with_stage_if(exposure > 0.0, stages::Exposure::new(exposure))
         .with_stage_if(noise > 0.0, stages::Noise { std: noise })
         .with_stage_if(step > 0.0, stages::Quantisation { step })
         .with_stage_if(

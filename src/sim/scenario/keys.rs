@@ -132,6 +132,7 @@ pub const KEYS: &[(&str, &str)] = &[
     ("sensor", "The camera effects, in every mode (frame rate, latency, drop-outs, noise, quantisation, outliers, backlash); none given: the mode's camera as it is. Its keys below."),
     ("sensor.frame_rate", "Frames per second (Hz): continuous mode, the image point is held between frames; sampled, frames every 1/frame_rate s."),
     ("sensor.latency", "Fixed delay from a frame's capture to its delivery to the controller (s)."),
+    ("sensor.exposure", "Exposure time (s): a frame's point is the centroid (mean) of the true image's motion over [capture - exposure, capture]; at most a frame period; sampled mode and experiment (default 0: the instant's point)."),
     ("sensor.latency_jitter", "A further delay uniform in [0, latency_jitter] s, drawn per frame."),
     ("sensor.dropout_rate", "Probability that a frame is lost (in [0, 1])."),
     ("sensor.dropout_burst", "Frames lost in a row once a drop-out starts (a whole number >= 1)."),

@@ -23,6 +23,10 @@ pub struct SensorSection {
     /// A further delay uniform in [0, latency_jitter] s, drawn per frame.
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub latency_jitter: Option<f64>,
+    /// Exposure time (s): a frame's point is the centroid of the motion over [capture - exposure,
+    /// capture]. Sampled mode and experiment; at most a frame period.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub exposure: Option<f64>,
     /// Probability that a frame is lost (in [0, 1]).
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub dropout_rate: Option<f64>,
@@ -67,6 +71,7 @@ impl SensorSection {
         [
             ("latency", self.latency.is_some()),
             ("latency_jitter", self.latency_jitter.is_some()),
+            ("exposure", self.exposure.is_some()),
             ("dropout_rate", self.dropout_rate.is_some()),
             ("dropout_burst", self.dropout_burst.is_some()),
             ("noise_px", self.noise_px.is_some()),
@@ -115,12 +120,41 @@ impl SensorSection {
         Ok(())
     }
 
+    /// `exposure`: the sampled mode or the experiment (the continuous driver stops only at the
+    /// frames' events, so no motion during an exposure is seen), at most a frame period.
+    fn validate_exposure(&self, s: &Scenario) -> Result<(), ScenarioError> {
+        let Some(x) = self.exposure.filter(|x| *x > 0.0) else {
+            return Ok(());
+        };
+        if !s.sim.mode.is_sampled() && s.experiment.is_none() {
+            return Err(invalid(
+                "sensor.exposure",
+                "applies to the sampled mode and the [experiment] only: the continuous driver \
+                 stops only at the frames' events and sees no motion during an exposure (set \
+                 sim.mode = \"sampled\")",
+            ));
+        }
+        let period = self
+            .frame_rate
+            .map(|r| 1.0 / r)
+            .or(s.experiment.as_ref().map(|e| 1.0 / e.frame_rate))
+            .unwrap_or(s.sim.camera_period.unwrap_or(s.sim.control_period));
+        if x > period {
+            return Err(invalid(
+                "sensor.exposure",
+                format!("{x} s is longer than the frame period {period} s: a frame's exposure ends before the next begins"),
+            ));
+        }
+        Ok(())
+    }
+
     /// The delays, probabilities and amplitudes.
     fn validate_effects(&self, s: &Scenario) -> Result<(), ScenarioError> {
         let duration = s.sim.duration;
         for (key, v) in [
             ("sensor.latency", self.latency),
             ("sensor.latency_jitter", self.latency_jitter),
+            ("sensor.exposure", self.exposure),
             ("sensor.noise_px", self.noise_px),
             ("sensor.quantisation_px", self.quantisation_px),
         ] {
@@ -164,6 +198,7 @@ impl SensorSection {
 
     /// What applies in which mode.
     fn validate_mode(&self, s: &Scenario) -> Result<(), ScenarioError> {
+        self.validate_exposure(s)?;
         if let Some(b) = self.backlash {
             for (i, w) in b.iter().enumerate() {
                 non_negative(&format!("sensor.backlash[{i}]"), *w)?;

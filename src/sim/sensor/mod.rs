@@ -81,6 +81,16 @@ pub trait SensorStage: Send {
     fn seen_joints(&self, q: &Vector2<f64>) -> Vector2<f64> {
         *q
     }
+
+    /// Whether the stage needs the true image point at every driver stop
+    /// ([`SensorStage::image`]: an exposure integrates the motion); by default not.
+    fn wants_images(&self) -> bool {
+        false
+    }
+
+    /// The true image point at driver stop `t`, at every stop when
+    /// [`SensorStage::wants_images`] (before the frames due then are captured).
+    fn image(&mut self, _t: f64, _y_c: &Vector2<f64>) {}
 }
 
 /// When frames are captured.
@@ -110,6 +120,8 @@ pub struct CameraSensor {
     /// Frames lost on the way (by any stage), and outliers delivered.
     pub lost: usize,
     pub outliers: usize,
+    /// Whether a stage wants the true image at every stop ([`SensorStage::wants_images`]).
+    images: bool,
 }
 
 impl CameraSensor {
@@ -127,6 +139,7 @@ impl CameraSensor {
             fresh: false,
             lost: 0,
             outliers: 0,
+            images: false,
         }
     }
 
@@ -140,6 +153,7 @@ impl CameraSensor {
 
     /// The same sensor with `stage` appended to its chain.
     pub fn with_stage(mut self, stage: impl SensorStage + 'static) -> Self {
+        self.images |= stage.wants_images();
         self.stages.push(Box::new(stage));
         self
     }
@@ -222,10 +236,24 @@ impl CameraSensor {
         // a frame count times its own), or of 1e-12 s for the Section VI camera.
         let eps = if collapse { 1e-9 * period } else { 1e-12 };
         let due = |n: usize| n as f64 * period <= t + eps;
+        // The stages that integrate the motion see the true image at every stop.
+        let mut image = Some(image);
+        let mut seen = None;
+        if self.images {
+            if let Some(f) = image.take() {
+                let y = f()?;
+                self.stages.iter_mut().for_each(|s| s.image(t, &y));
+                seen = Some(y);
+            }
+        }
         if period.is_finite() && !due(self.next_frame) {
             return Ok(0);
         }
-        let y_c = image()?;
+        let y_c = match (seen, image.take()) {
+            (Some(y), _) => y,
+            (None, Some(f)) => f()?,
+            (None, None) => return Ok(0),
+        };
         let mut lost = 0;
         if collapse {
             let first = self.next_frame;

@@ -17,6 +17,95 @@ pub fn gaussian(rng: &mut SmallRng) -> f64 {
     (-2.0 * u1.ln()).sqrt() * (std::f64::consts::TAU * u2).cos()
 }
 
+/// Exposure: a frame's point is the centroid of the image's motion over the exposure, the mean of
+/// the true image over [stamp - time, stamp] (the trapezoid rule over the driver's stops, the
+/// window's start interpolated; a window before the first stop starts there), not the instant's.
+/// The first stage of the chain (noise and the rest act on the exposed centroid).
+#[derive(Clone, Debug)]
+pub struct Exposure {
+    pub time: f64,
+    /// (t, y_c) of the last [`EXPOSURE_TRAIL`] stops, a ring (allocated once).
+    trail: Vec<(f64, Vector2<f64>)>,
+    head: usize,
+    len: usize,
+}
+
+/// The stops an [`Exposure`] keeps (4096: 4 s at a 1 ms control period).
+pub const EXPOSURE_TRAIL: usize = 4096;
+
+impl Exposure {
+    /// An exposure of `time` s.
+    pub fn new(time: f64) -> Self {
+        Self {
+            time,
+            trail: vec![(f64::NEG_INFINITY, Vector2::zeros()); EXPOSURE_TRAIL],
+            head: 0,
+            len: 0,
+        }
+    }
+
+    /// The k-th newest stop (0 = newest).
+    fn newest(&self, k: usize) -> (f64, Vector2<f64>) {
+        let n = self.trail.len();
+        self.trail[(self.head + n - 1 - k) % n]
+    }
+
+    /// The mean of the piecewise-linear image over [a, b] (b at or before the newest stop), or
+    /// the image at b for an empty window; `None` without a stop.
+    pub fn mean(&self, a: f64, b: f64) -> Option<Vector2<f64>> {
+        if self.len == 0 {
+            return None;
+        }
+        let (mut integral, mut covered) = (Vector2::zeros(), 0.0);
+        let mut at_b = self.newest(0).1;
+        for k in 0..self.len.saturating_sub(1) {
+            let ((t1, y1), (t0, y0)) = (self.newest(k), self.newest(k + 1));
+            let y = |t: f64| {
+                if t1 > t0 {
+                    y0 + (y1 - y0) * ((t - t0) / (t1 - t0))
+                } else {
+                    y1
+                }
+            };
+            if t0 <= b && b <= t1 {
+                at_b = y(b);
+            }
+            let (lo, hi) = (t0.max(a), t1.min(b));
+            if hi > lo {
+                integral += (y(lo) + y(hi)) * (0.5 * (hi - lo));
+                covered += hi - lo;
+            }
+            if t0 <= a {
+                break;
+            }
+        }
+        Some(if covered > 0.0 {
+            integral / covered
+        } else {
+            at_b
+        })
+    }
+}
+
+impl SensorStage for Exposure {
+    fn frame(&mut self, c: &mut Capture, _rng: &mut SmallRng) -> bool {
+        if let Some(m) = self.mean(c.stamp - self.time, c.stamp) {
+            c.y_c = m;
+        }
+        true
+    }
+
+    fn wants_images(&self) -> bool {
+        true
+    }
+
+    fn image(&mut self, t: f64, y_c: &Vector2<f64>) {
+        self.trail[self.head] = (t, *y_c);
+        self.head = (self.head + 1) % self.trail.len();
+        self.len = (self.len + 1).min(self.trail.len());
+    }
+}
+
 /// Gaussian pixel noise of standard deviation `std` (px) on each coordinate of the centroid.
 #[derive(Clone, Debug)]
 pub struct Noise {
@@ -221,6 +310,42 @@ mod tests {
         assert!((play(0.0, 0.008, 0.01) - 0.003).abs() < 1e-15);
         assert!((play(0.003, -0.01, 0.01) + 0.005).abs() < 1e-15);
         assert_eq!(play(0.2, 0.7, 0.0), 0.7);
+    }
+
+    /// The exposure's centroid of a linear motion is its midpoint (the trapezoid rule is exact),
+    /// of a quadratic one the mean (1/T) int y within the rule's error; a window before the
+    /// first stop starts there.
+    #[test]
+    fn an_exposure_averages_the_image_over_its_window() {
+        let mut e = Exposure::new(0.02);
+        let y = |t: f64| Vector2::new(3.0 * t + 1.0, -2.0 * t);
+        for k in 0..=100 {
+            let t = k as f64 * 1e-3;
+            e.image(t, &y(t));
+        }
+        let mut c = capture(0.1);
+        assert!(e.frame(&mut c, &mut SmallRng::seed_from_u64(0)));
+        assert!((c.y_c - y(0.09)).norm() < 1e-12, "{}", c.y_c);
+        // A window starting between stops: [0.0755, 0.0955] has its midpoint at 0.0855.
+        let m = e.mean(0.0755, 0.0955).unwrap();
+        assert!((m - y(0.0855)).norm() < 1e-12, "{m}");
+        // Before the first stop: the window [-0.01, 0.01] is taken from 0, midpoint 0.005.
+        assert!((e.mean(-0.01, 0.01).unwrap() - y(0.005)).norm() < 1e-12);
+        // An empty window: the point at its end.
+        assert!((e.mean(0.05, 0.05).unwrap() - y(0.05)).norm() < 1e-12);
+        // Quadratic: the mean of t^2 over [0.08, 0.1] is (0.1^3 - 0.08^3) / (3 0.02), the
+        // trapezoid's error h^2 / 6 = 1.7e-7 for the second derivative 2.
+        let mut q = Exposure::new(0.02);
+        for k in 0..=100 {
+            let t = k as f64 * 1e-3;
+            q.image(t, &Vector2::new(t * t, 0.0));
+        }
+        let exact = (0.1f64.powi(3) - 0.08f64.powi(3)) / 0.06;
+        let got = q.mean(0.08, 0.1).unwrap().x;
+        assert!(
+            (got - exact).abs() < 2e-7 && (got - exact).abs() > 1e-8,
+            "{got} vs {exact}"
+        );
     }
 
     fn capture(t: f64) -> Capture {
