@@ -9,7 +9,7 @@ use super::closed_loop::{
     CachedReference, CameraSensor, ClosedLoop, EndStop, LoopState, ModelFiles, Reference,
     UrdfPlant, CONTROLLER,
 };
-use super::plant::JointTerms;
+use super::plant::{JointTerms, ServoGains, VelocityServo};
 use super::scenario::{
     invalid, Anchor, DesiredStart, ImageVelocityChoice, InnerLawChoice, NominalChoice,
     PositionLimits, ReferenceSection, RhoSection, Scenario, ScenarioError, ServoForm,
@@ -642,6 +642,8 @@ impl ClosedLoop {
                 format!("fails condition (15) K_p Gamma^T + Gamma K_p^T > 0 for this camera (smallest eigenvalue {c15:.3e}); set servo.allow_condition15_failure = true to run anyway"),
             ));
         }
+        // The experiment's velocity loop compensates gravity with the nominal model.
+        let servo_model = s.experiment.as_ref().map(|_| nominal.clone());
         let controller = scenario_controller(s, nominal, &camera)?;
         let velocity = s.servo.form.is_cascade()
             && s.servo.resolved_image_velocity(s.sim.mode) == ImageVelocityChoice::Sensor;
@@ -653,8 +655,19 @@ impl ClosedLoop {
             armature: Vector2::from(s.plant.armature),
             ..JointTerms::default()
         };
-        let mut lp =
-            ClosedLoop::from_parts(plant, scenario_sensor(s, camera, velocity), controller);
+        let sensor = scenario_sensor(s, camera, velocity);
+        let mut lp = match (s.experiment.as_ref(), servo_model) {
+            (Some(e), Some(nominal)) => {
+                let gains = ServoGains {
+                    velocity_gain: e.velocity_gain,
+                    rotor_inertia: e.rotor_inertia,
+                    gravity_compensation: e.gravity_compensation,
+                };
+                let servo = VelocityServo::new(plant, nominal, &gains);
+                ClosedLoop::from_parts(servo, sensor, controller)
+            }
+            _ => ClosedLoop::from_parts(plant, sensor, controller),
+        };
         lp.files = files;
         let mut warnings: Vec<String> = model
             .warnings

@@ -49,9 +49,10 @@ pub enum LoopError {
     /// ([`crate::control::Controller::sliding_coordinates`]).
     #[error("the controller offers no sliding coordinates (only the cascade does): integrate in joint coordinates (sim.coordinates = \"joint\")")]
     NoSlidingCoordinates,
-    /// A driver that integrates the URDF plant's dynamics itself (the Section VI experiment)
-    /// was given a plant of another kind.
-    #[error("this driver needs the scenario's URDF plant, not a plant of another kind")]
+    /// The Section VI experiment's driver was given a plant other than the scenario's URDF
+    /// plant behind its velocity loop ([`super::plant::VelocityServo`], which `build` makes of
+    /// an `[experiment]` scenario).
+    #[error("this driver needs the scenario's URDF plant behind its velocity loop (an [experiment] scenario's plant), not a plant of another kind")]
     NotUrdfPlant,
     /// The controller declares more states than the continuous loop's largest capacity holds
     /// (`drive::continuous::CAPACITIES`).

@@ -55,6 +55,10 @@ use super::loop_error::LoopError;
 use crate::control::{clip, Command};
 use crate::task::{PlanarTask, TaskError, TaskWorkspace};
 
+pub mod servo;
+
+pub use servo::{ServoGains, VelocityServo};
+
 /// The plant's state is x = [q (2); qd (2)]: the active joints' angles and velocities.
 pub const PLANT_DIM: usize = 4;
 
@@ -73,6 +77,14 @@ pub trait Plant: Send {
         command: &Command,
         dx: &mut [f64],
     ) -> Result<bool, LoopError>;
+
+    /// The plant's own discrete part, at a tick of its driver's servo clock: a sampled loop
+    /// inside the plant (a velocity servo's zero-order hold, [`VelocityServo`]) samples the
+    /// state `x` and `command` and holds its output until the next tick. Returns whether that
+    /// output saturated. By default nothing (a plant without a discrete part).
+    fn update(&mut self, _x: &[f64], _command: &Command) -> Result<bool, LoopError> {
+        Ok(false)
+    }
 
     /// The command as the plant applies it (clipped at its limits) and whether it was clipped.
     fn applied(&self, command: &Command, qd: &Vector2<f64>) -> (Command, bool);

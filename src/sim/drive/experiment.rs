@@ -15,8 +15,9 @@
 //! - a proportional joint-velocity loop, every `servo_period` s (the HCTL-1100's mode),
 //!   tau = K_v (qd_cmd - qd) (+ the nominal model's gravity if `gravity_compensation`),
 //!   clipped at the URDF effort limits, drives the plant (the plant URDF's dynamics with a
-//!   reflected rotor inertia on each active joint), integrated by RK4 with `plant_substeps`
-//!   steps per servo period.
+//!   reflected rotor inertia on each active joint): both are the loop's plant, a
+//!   [`VelocityServo`] (its [`crate::sim::plant::Plant::update`] is the servo's tick), integrated
+//!   through the [`Integrator`] interface by RK4 with `plant_substeps` steps per servo period.
 //!
 //! Backlash is a dead band of width `backlash` (rad) between the motor side (what the velocity
 //! loop and the encoders see, and where the dynamics are evaluated) and the link side (what the
@@ -25,15 +26,15 @@
 
 use std::time::Instant;
 
-use nalgebra::{Matrix2, Vector2};
+use nalgebra::Vector2;
 
 use super::super::closed_loop::{ClosedLoop, LoopError, Signals};
 use super::super::columns::{ExperimentSignals, Layout};
 use super::super::log::{summarize, Rows, RunControl, RunLog, SimOutcome};
+use super::super::plant::{VelocityServo, PLANT_DIM};
 use super::super::scenario::{invalid, ExperimentSection, Scenario, ScenarioError};
-use crate::control::{clip, Measurement};
-use crate::ode::{rk4_step, Stats};
-use crate::task::TaskError;
+use crate::control::{Command, Measurement};
+use crate::ode::{Integrator, Rk4, Stats};
 
 /// Runs a scenario with an `[experiment]` section (see the module docs). Same records, summary
 /// and statuses as [`super::simulate`]; the visual law is the [`crate::control::KinematicController`]
@@ -116,10 +117,12 @@ fn check_start_in_view(lp: &mut ClosedLoop, s: &Scenario, x0: &[f64]) -> Result<
             return Err(invalid(
                 "camera.pinhole",
                 format!(
-                    "the end effector starts at y_c = ({:.1}, {:.1}) px at t = 0, outside the \
-                     {} x {} px image (camera.pinhole.resolution): the camera cannot see it, and \
-                     the controller has no first frame; move the camera (principal_point, \
-                     axis_point) or the start (robot.q0, robot.start_point)",
+                    concat!(
+                        "the end effector starts at y_c = ({:.1}, {:.1}) px at t = 0, outside ",
+                        "the {} x {} px image (camera.pinhole.resolution): the camera cannot see ",
+                        "it, and the controller has no first frame; move the camera ",
+                        "(principal_point, axis_point) or the start (robot.q0, robot.start_point)"
+                    ),
                     yc.x, yc.y, resolution[0], resolution[1]
                 ),
             ));
@@ -172,10 +175,10 @@ impl Clock {
                     Ok((sig, extra)) => {
                         let r = log.row(ts, &sig, Some(&extra), lp.controller.as_ref());
                         // Motor side (the encoders) or link side (behind the backlash).
-                        let q_link = lp.sensor.seen_joints(&world.q_m);
+                        let q_link = lp.sensor.seen_joints(&world.q_m());
                         let limit = lp
                             .plant
-                            .position_violation(&world.q_m)
+                            .position_violation(&world.q_m())
                             .or_else(|| lp.plant.position_violation(&q_link));
                         log.push_checked(r, ts, &sig, limit)
                     }
@@ -188,7 +191,7 @@ impl Clock {
             let next = (t + (js + 1) as f64 * self.h_servo).min(end);
             let step = world
                 .capture_frames(lp, ts, log)
-                .and_then(|()| world.servo_period(lp, ts, next - ts, qd_cmd));
+                .and_then(|()| world.servo_period(lp, ts, next, qd_cmd));
             match step {
                 Ok(sat) => saturated |= sat,
                 Err(err) => {
@@ -204,62 +207,53 @@ impl Clock {
     }
 }
 
-/// The simulated robot of the experiment around the controller: the motor angles (the link
-/// side, behind the backlash, is the sensor's backlash stage), the velocity loop. The camera is
-/// the loop's sensor (frame rate, noise, quantisation, the image bounds, latency: see
+/// The simulated robot of the experiment around the controller: the plant's state, the motor
+/// side x = [q_m; qd_m] of the loop's [`VelocityServo`] (its velocity loop and rotor dynamics;
+/// the link side, behind the backlash, is the sensor's backlash stage). The camera is the
+/// loop's sensor (frame rate, noise, quantisation, the image bounds, latency: see
 /// `build::scenario_sensor`).
 struct World<'e> {
     e: &'e ExperimentSection,
-    q_m: Vector2<f64>,
-    qd_m: Vector2<f64>,
-    tau: Vector2<f64>,
-    rotor: Matrix2<f64>,
-    plant_ws: crate::task::TaskWorkspace,
-    nominal_ws: crate::task::TaskWorkspace,
+    x: [f64; PLANT_DIM],
+    /// For the link side's kinematics in the rows (the Jacobian's determinant, J^-T tau).
+    kinematics_ws: crate::task::TaskWorkspace,
     evaluations: u64,
 }
 
 impl<'e> World<'e> {
     fn new(lp: &ClosedLoop, e: &'e ExperimentSection, x0: &[f64]) -> Result<Self, ScenarioError> {
-        let q = Vector2::new(x0[0], x0[1]);
-        let mut nominal_ws = lp.nominal_task().workspace();
-        nominal_ws.per_body_terms = false;
-        let mut plant_ws = urdf(lp)
+        let mut kinematics_ws = servo(lp)
             .map_err(|e| invalid("robot", e.to_string()))?
+            .plant
             .task
             .workspace();
-        plant_ws.per_body_terms = false;
+        kinematics_ws.per_body_terms = false;
         Ok(Self {
             e,
-            q_m: q,
-            qd_m: Vector2::new(x0[2], x0[3]),
-            tau: Vector2::zeros(),
-            rotor: Matrix2::from_diagonal(&Vector2::from(e.rotor_inertia)),
-            plant_ws,
-            nominal_ws,
+            x: [x0[0], x0[1], x0[2], x0[3]],
+            kinematics_ws,
             evaluations: 0,
         })
+    }
+
+    /// The encoders: the motor side's angles and velocities.
+    fn q_m(&self) -> Vector2<f64> {
+        Vector2::new(self.x[0], self.x[1])
+    }
+
+    fn qd_m(&self) -> Vector2<f64> {
+        Vector2::new(self.x[2], self.x[3])
     }
 
     /// The controller's reading at a visual tick: the encoders (motor side) and the newest
     /// frame delivered since the last tick, if any.
     fn reading(&mut self, lp: &mut ClosedLoop, t: f64) -> Measurement {
         lp.sensor.deliver(t);
-        let m = Measurement::joints(t, self.q_m, self.qd_m);
+        let m = Measurement::joints(t, self.q_m(), self.qd_m());
         Measurement {
             frame: lp.sensor.take_frame(),
             ..m
         }
-    }
-
-    /// The true image of the plant's link side.
-    fn true_image(
-        &mut self,
-        lp: &mut ClosedLoop,
-    ) -> Result<(Vector2<f64>, Vector2<f64>), LoopError> {
-        let q_link = lp.sensor.seen_joints(&self.q_m);
-        let y = urdf(lp)?.task.position(&mut self.plant_ws, &q_link)?;
-        Ok((y, lp.sensor.camera.project(&y)))
     }
 
     /// Frames captured up to `ts`, through the sensor's stages (noise, quantization, the image
@@ -270,64 +264,36 @@ impl<'e> World<'e> {
         ts: f64,
         log: &mut RunLog,
     ) -> Result<(), LoopError> {
-        let q_link = lp.sensor.seen_joints(&self.q_m);
-        let (camera, ws) = (lp.sensor.camera, &mut self.plant_ws);
-        let plant = lp.plant.urdf().ok_or(LoopError::NotUrdfPlant)?;
-        let image = || Ok(camera.project(&plant.task.position(ws, &q_link)?));
-        log.dropped += lp.sensor.capture(ts, image)?;
+        let (sensor, plant) = (&mut lp.sensor, &mut lp.plant);
+        let (q_link, camera) = (sensor.seen_joints(&self.q_m()), sensor.camera);
+        let image = || Ok(camera.project(&plant.end_effector_position(&q_link)?));
+        log.dropped += sensor.capture(ts, image)?;
         Ok(())
     }
 
-    /// One period of the proportional velocity loop and the plant under it; returns whether
-    /// the torque saturated.
+    /// One period of the velocity loop from `ts` to `next` (its tick, then the plant under the
+    /// held torque, by RK4 in `plant_substeps` steps through the [`Integrator`] interface);
+    /// returns whether the torque saturated.
     fn servo_period(
         &mut self,
         lp: &mut ClosedLoop,
         ts: f64,
-        h_servo: f64,
+        next: f64,
         qd_cmd: &Vector2<f64>,
     ) -> Result<bool, LoopError> {
-        let e = self.e;
-        // On the encoders, i.e. the motor side.
-        self.tau = Vector2::from(e.velocity_gain).component_mul(&(qd_cmd - self.qd_m));
-        if e.gravity_compensation {
-            self.tau += lp.nominal_task().gravity(&mut self.nominal_ws, &self.q_m)?;
-        }
-        let (tau, saturated) = clip(&self.tau, &lp.plant.effort_limits());
-        self.tau = tau;
-        // (M + rotor) qdd = tau - C qd - G over one servo period.
-        let mut xp = [self.q_m.x, self.q_m.y, self.qd_m.x, self.qd_m.y];
-        let hp = h_servo / e.plant_substeps as f64;
-        let plant = urdf(lp)?;
-        let (tau_motor, rotor, stop) = (self.tau, self.rotor, plant.end_stop);
-        let (task, ws) = (&plant.task, &mut self.plant_ws);
-        let mut evaluations = 0;
-        let mut f = |_: f64, xx: &[f64], dx: &mut [f64]| -> Result<(), TaskError> {
-            let q = Vector2::new(xx[0], xx[1]);
-            let qd = Vector2::new(xx[2], xx[3]);
-            let tau = tau_motor;
-            evaluations += 1;
-            let qdd = if let Some(stop) = stop.filter(|e| e.at_a_stop(&q)) {
-                let st = task.evaluate(ws, &q, &qd)?;
-                let (m, r) = (st.m + rotor, tau - st.c * qd - st.g);
-                let free = m.lu().solve(&r).ok_or(TaskError::NonFinite("qdd"))?;
-                stop.acceleration(&m, &r, &q, &qd, free)
-            } else {
-                task.forward_dynamics_with_rotor(ws, &q, &qd, &tau, &rotor)?
-            };
-            dx.copy_from_slice(&[qd.x, qd.y, qdd.x, qdd.y]);
-            Ok(())
+        let command = Command::JointVelocity(*qd_cmd);
+        let saturated = lp.plant.update(&self.x, &command)?;
+        let mut rk4 = Rk4::new(ts, (next - ts) / self.e.plant_substeps as f64);
+        let plant = &mut lp.plant;
+        let mut f = |_: f64, x: &[f64], dx: &mut [f64]| -> Result<(), LoopError> {
+            plant.derivatives(x, &command, dx).map(|_| ())
         };
-        for j in 0..e.plant_substeps {
-            rk4_step(ts + j as f64 * hp, &mut xp, hp, &mut f)?;
-        }
-        self.evaluations += evaluations;
-        if !xp.iter().all(|u| u.is_finite()) {
+        rk4.advance_to(next, &mut self.x, &mut f)?;
+        self.evaluations += rk4.stats().evaluations;
+        if !self.x.iter().all(|u| u.is_finite()) {
             return Err(LoopError::NonFinite);
         }
-        self.q_m = Vector2::new(xp[0], xp[1]);
-        self.qd_m = Vector2::new(xp[2], xp[3]);
-        lp.sensor.observe(&self.q_m);
+        lp.sensor.observe(&self.q_m());
         Ok(saturated)
     }
 
@@ -339,24 +305,25 @@ impl<'e> World<'e> {
         qd_cmd: &Vector2<f64>,
         saturated: bool,
     ) -> Result<(Signals, ExperimentSignals), LoopError> {
-        let (y, y_c) = self.true_image(lp)?;
+        let (q_m, qd_m) = (self.q_m(), self.qd_m());
+        let (y, y_c) = lp.sensor.true_image(lp.plant.as_mut(), &q_m)?;
         let d = *lp.controller.diagnostics();
-        let q_link = lp.sensor.seen_joints(&self.q_m);
-        let st = urdf(lp)?
-            .task
-            .evaluate_kinematics(&mut self.plant_ws, &q_link, &self.qd_m)?;
+        let q_link = lp.sensor.seen_joints(&q_m);
+        let servo = servo(lp)?;
+        let st = (servo.plant.task).evaluate_kinematics(&mut self.kinematics_ws, &q_link, &qd_m)?;
+        let tau = servo.torque();
         let sig = Signals {
             y,
             y_c,
             ystar_c: d.ystar_c,
             e_c: y_c - d.ystar_c,
             e_c_measured: d.e_c,
-            force: st.torque_to_force(&self.tau),
-            tau: self.tau,
+            force: st.torque_to_force(&tau),
+            tau,
             v: d.v,
             theta: d.theta_hat,
             q: q_link,
-            qd: self.qd_m,
+            qd: qd_m,
             det_j: st.det_j,
             saturated,
             ..Signals::default()
@@ -364,15 +331,15 @@ impl<'e> World<'e> {
         let y_meas = lp.sensor.held().map_or(d.y_c, |f| f.y_c);
         let extra = ExperimentSignals {
             qd_cmd: *qd_cmd,
-            q_m: self.q_m,
+            q_m,
             y_c_held: y_meas,
         };
         Ok((sig, extra))
     }
 }
 
-/// The experiment's plant, which is the scenario's URDF plant (the experiment drives its
-/// dynamics with the rotor inertia itself).
-fn urdf(lp: &ClosedLoop) -> Result<&crate::sim::plant::UrdfPlant, LoopError> {
-    lp.plant.urdf().ok_or(LoopError::NotUrdfPlant)
+/// The experiment's plant: the scenario's URDF plant behind its velocity loop, as `build`
+/// assembles it for an `[experiment]` scenario.
+fn servo(lp: &ClosedLoop) -> Result<&VelocityServo, LoopError> {
+    (lp.plant.as_any().downcast_ref::<VelocityServo>()).ok_or(LoopError::NotUrdfPlant)
 }
