@@ -47,9 +47,9 @@ impl Model {
     /// ranges of prismatic joints), or a moving link whose mass, inertia entries or inertia about
     /// the base `m (r + |c|)^2` exceed it.
     pub fn from_urdf_str(text: &str) -> Result<Model, ModelError> {
-        let robot = parse_robot(text)?;
+        let (robot, without_limit) = parse(text)?;
         let mut builder = Builder::new(&robot)?;
-        builder.without_limit = joints_without_limit(text);
+        builder.without_limit = without_limit;
         builder.build()
     }
 
@@ -62,119 +62,203 @@ impl Model {
 /// Parses with urdf-rs, turning its errors (and panics) into [`ModelError::Parse`] that says
 /// where: the line and the element (`joint 'j2'`, or `<inertia>` when unnamed).
 pub(crate) fn parse_robot(text: &str) -> Result<urdf_rs::Robot, ModelError> {
-    check_outline(text)?;
-    let text = &*without_empty_textures(text);
+    Ok(parse(text)?.0)
+}
+
+/// [`parse_robot`], with the joints that have no `<limit>` element: the document is read once
+/// by the XML reader for what urdf-rs does not give ([`Scan`]), then once by urdf-rs.
+fn parse(text: &str) -> Result<(urdf_rs::Robot, HashSet<String>), ModelError> {
+    let scan = Scan::read(text)?;
+    match &scan.outline {
+        Ok(_) => scan.check_root()?,
+        // Malformed XML: the quick scan of the tags says what it can before the parse fails.
+        Err(_) => check_outline(text)?,
+    }
+    let blanked = scan.without_empty_textures(text);
+    let text = &*blanked;
     // serde-xml-rs can panic on some malformed inputs; a library must not.
     let parsed = std::panic::catch_unwind(|| urdf_rs::read_from_string(text));
     let reason = match parsed {
-        Ok(Ok(robot)) => return Ok(robot),
+        Ok(Ok(robot)) => return Ok((robot, scan.without_limit)),
         Ok(Err(e)) => e.to_string(),
         Err(_) => "the XML parser failed on this document".to_string(),
     };
-    Err(ModelError::Parse(locate_parse_error(text, &reason)))
+    // Offsets into the text urdf-rs read (blanking keeps lines and columns, not bytes).
+    let outline = match blanked {
+        Cow::Owned(_) => Scan::read(text)?.outline,
+        Cow::Borrowed(_) => scan.outline,
+    };
+    Err(ModelError::Parse(locate_parse_error(
+        text, outline, &reason,
+    )))
 }
 
-/// The joints with no `<limit>` element. urdf-rs gives them the zeros of `<limit velocity="0"/>`,
-/// so only the text tells the two apart.
-fn joints_without_limit(text: &str) -> HashSet<String> {
-    use xml::reader::{EventReader, XmlEvent};
-    let mut found = HashSet::new();
-    let mut depth = 0usize;
-    // The joint being read: (name, whether it has a <limit>).
-    let mut joint: Option<(String, bool)> = None;
-    for event in EventReader::new(text.as_bytes()) {
-        match event {
-            Ok(XmlEvent::StartElement {
-                name, attributes, ..
-            }) => {
-                let attr = |k: &str| {
-                    let a = attributes.iter().find(|a| a.name.local_name == k);
-                    a.map(|a| a.value.clone())
-                };
-                let tag = name.local_name.as_str();
-                if depth == 1 && tag == "joint" {
-                    joint = Some((attr("name").unwrap_or_default(), false));
-                } else if let Some(j) = joint.as_mut().filter(|_| depth == 2 && tag == "limit") {
-                    j.1 = true;
-                }
-                depth += 1;
-            }
-            Ok(XmlEvent::EndElement { .. }) => {
-                depth -= 1;
-                if depth == 1 {
-                    if let Some((name, false)) = joint.take() {
-                        found.insert(name);
-                    }
-                }
-            }
-            Ok(_) => {}
-            Err(_) => break,
-        }
-    }
-    found
+/// What urdf-rs does not give, from one pass of the XML reader: the root element, the depth
+/// of nesting (refused past [`MAX_DEPTH`] before urdf-rs, which recurses per level, sees it),
+/// the joints without `<limit>` (urdf-rs gives them the zeros of `<limit velocity="0"/>`, so
+/// only the text tells the two apart), the `<texture>`s to blank
+/// ([`Scan::without_empty_textures`]) and the outline that locates a parse error.
+struct Scan {
+    /// The root element's name (with its prefix) and line.
+    root: Option<(String, u64)>,
+    without_limit: HashSet<String>,
+    /// The byte ranges of the `<texture>`s without `filename` in a `<material>`.
+    blank: Vec<(usize, usize)>,
+    /// The document's outline, or the message that locates its XML syntax error.
+    outline: Result<Outline, String>,
 }
 
-/// `text` with every `<texture>` of a `<material>` that has no `filename` blanked out: each of
-/// its characters but line breaks turned into a space, so that every other element keeps its
-/// line and column for error messages. urdf-rs requires the attribute; urdfdom (hence Pinocchio)
-/// does not, and exported models (iCub, Romeo) write `<texture />`. Materials are visual only,
-/// which iivs does not read, so nothing is lost and nothing is warned about. A document the XML
-/// reader rejects is returned as it is, for the parse to report.
-fn without_empty_textures(text: &str) -> Cow<'_, str> {
-    use xml::reader::{EventReader, XmlEvent};
-    if !text.contains("texture") {
-        return Cow::Borrowed(text);
+/// The state of the pass: the open elements (tag, label) and what is being read.
+#[derive(Default)]
+struct ScanState {
+    open: Vec<(String, String)>,
+    /// The top-level joint being read: (name, whether it has a `<limit>`).
+    joint: Option<(String, bool)>,
+    /// The texture being blanked: (depth, start offset).
+    texture: Option<(usize, usize)>,
+}
+
+impl Scan {
+    /// Reads `text` through once; refuses a nesting deeper than [`MAX_DEPTH`] (with its line).
+    fn read(text: &str) -> Result<Scan, ModelError> {
+        use xml::reader::{EventReader, XmlEvent};
+        let lines = LineStarts::new(text);
+        let mut reader = EventReader::new(text.as_bytes());
+        let mut st = ScanState::default();
+        let mut scan = Scan {
+            root: None,
+            without_limit: HashSet::new(),
+            blank: Vec::new(),
+            outline: Ok(Outline {
+                top: Vec::new(),
+                root_end: text.len(),
+                root_line: 1,
+                all_closed: false,
+            }),
+        };
+        loop {
+            let event = reader.next();
+            // After an event, the reader's position is where that event starts.
+            let pos = xml::common::Position::position(&reader);
+            let at = lines.offset(pos);
+            match event {
+                Ok(XmlEvent::StartElement {
+                    name, attributes, ..
+                }) => scan.start(&mut st, &name, &attributes, (pos.row + 1, at))?,
+                Ok(XmlEvent::EndElement { .. }) => scan.end(&mut st, text, at),
+                Ok(XmlEvent::EndDocument) => break,
+                Ok(_) => {}
+                Err(e) => {
+                    let labels: Vec<String> = st.open.into_iter().map(|o| o.1).collect();
+                    scan.outline = Err(syntax_error(&labels, &e));
+                    scan.blank.clear();
+                    return Ok(scan);
+                }
+            }
+        }
+        if let Ok(outline) = scan.outline.as_mut() {
+            outline.all_closed = st.open.is_empty();
+        }
+        Ok(scan)
     }
-    let lines = LineStarts::new(text);
-    let mut reader = EventReader::new(text.as_bytes());
-    let mut open: Vec<String> = Vec::new();
-    // The texture being blanked: (depth, start offset); and the byte ranges to blank.
-    let mut pending: Option<(usize, usize)> = None;
-    let mut blank: Vec<(usize, usize)> = Vec::new();
-    loop {
-        let event = reader.next();
-        let at = lines.offset(xml::common::Position::position(&reader));
-        match event {
-            Ok(XmlEvent::StartElement {
-                name, attributes, ..
-            }) => {
-                let empty = name.local_name == "texture"
-                    && open.last().is_some_and(|p| p == "material")
-                    && !attributes.iter().any(|a| a.name.local_name == "filename");
-                if empty && pending.is_none() {
-                    pending = Some((open.len(), at));
-                }
-                open.push(name.local_name);
+
+    /// An element's start at `(line, offset)`.
+    fn start(
+        &mut self,
+        st: &mut ScanState,
+        name: &xml::name::OwnedName,
+        attributes: &[xml::attribute::OwnedAttribute],
+        (line, at): (u64, usize),
+    ) -> Result<(), ModelError> {
+        let attr = |k: &str| {
+            let a = attributes.iter().find(|a| a.name.local_name == k);
+            a.map(|a| a.value.as_str())
+        };
+        let (tag, depth) = (name.local_name.as_str(), st.open.len());
+        let label = element_label(tag, attr("name"));
+        if let Ok(outline) = self.outline.as_mut() {
+            if depth == 0 && self.root.is_none() {
+                let full = (name.prefix.as_ref()).map_or(tag.to_string(), |p| format!("{p}:{tag}"));
+                self.root = Some((full, line));
+                outline.root_line = line;
+            } else if depth == 1 {
+                outline.top.push((label.clone(), line, at));
             }
-            Ok(XmlEvent::EndElement { .. }) => {
-                open.pop();
-                if let Some((_, start)) = pending.filter(|&(depth, _)| depth == open.len()) {
-                    // `at` is where this element's end tag (or its self-closing start tag) begins.
-                    blank.push((start, tag_end(text, at)));
-                    pending = None;
-                }
+        }
+        if depth == 1 && tag == "joint" {
+            st.joint = Some((attr("name").unwrap_or_default().to_string(), false));
+        } else if let Some(j) = st.joint.as_mut().filter(|_| depth == 2 && tag == "limit") {
+            j.1 = true;
+        }
+        let empty_texture = tag == "texture"
+            && st.open.last().is_some_and(|p| p.0 == "material")
+            && attr("filename").is_none();
+        if empty_texture && st.texture.is_none() {
+            st.texture = Some((depth, at));
+        }
+        st.open.push((tag.to_string(), label));
+        if st.open.len() > MAX_DEPTH {
+            return Err(ModelError::Parse(format!(
+                "line {line}: elements nest more than {MAX_DEPTH} levels deep"
+            )));
+        }
+        Ok(())
+    }
+
+    /// An element's end (its end tag, or its self-closing start tag) at offset `at`.
+    fn end(&mut self, st: &mut ScanState, text: &str, at: usize) {
+        st.open.pop();
+        let depth = st.open.len();
+        if let Some((_, start)) = st.texture.filter(|&(d, _)| d == depth) {
+            self.blank.push((start, tag_end(text, at)));
+            st.texture = None;
+        }
+        if depth == 1 {
+            if let Some((name, false)) = st.joint.take() {
+                self.without_limit.insert(name);
             }
-            Ok(XmlEvent::EndDocument) => break,
-            Ok(_) => {}
-            Err(_) => return Cow::Borrowed(text),
+        }
+        if depth == 0 {
+            if let Ok(outline) = self.outline.as_mut() {
+                outline.root_end = at;
+            }
         }
     }
-    if blank.is_empty() {
-        return Cow::Borrowed(text);
+
+    /// The root element is `<robot>` (a document without elements is left to the parse).
+    fn check_root(&self) -> Result<(), ModelError> {
+        match &self.root {
+            Some((name, line)) if name != "robot" => Err(ModelError::Parse(format!(
+                "line {line}: the root element is <{name}>, not <robot>"
+            ))),
+            _ => Ok(()),
+        }
     }
-    let mut out = String::with_capacity(text.len());
-    let mut from = 0;
-    for (start, end) in blank {
-        out.push_str(&text[from..start]);
-        out.extend(
-            text[start..end]
-                .chars()
-                .map(|c| if c == '\n' || c == '\r' { c } else { ' ' }),
-        );
-        from = end;
+
+    /// `text` with every `<texture>` of a `<material>` that has no `filename` blanked out: each
+    /// of its characters but line breaks turned into a space, so that every other element keeps
+    /// its line and column for error messages. urdf-rs requires the attribute; urdfdom (hence
+    /// Pinocchio) does not, and exported models (iCub, Romeo) write `<texture />`. Materials are
+    /// visual only, which iivs does not read, so nothing is lost and nothing is warned about. A
+    /// document the XML reader rejects is returned as it is, for the parse to report.
+    fn without_empty_textures<'t>(&self, text: &'t str) -> Cow<'t, str> {
+        if self.blank.is_empty() {
+            return Cow::Borrowed(text);
+        }
+        let mut out = String::with_capacity(text.len());
+        let mut from = 0;
+        for &(start, end) in &self.blank {
+            out.push_str(&text[from..start]);
+            out.extend(
+                text[start..end]
+                    .chars()
+                    .map(|c| if c == '\n' || c == '\r' { c } else { ' ' }),
+            );
+            from = end;
+        }
+        out.push_str(&text[from..]);
+        Cow::Owned(out)
     }
-    out.push_str(&text[from..]);
-    Cow::Owned(out)
 }
 
 /// The offset just past the `>` that closes the tag starting at `start` (quoted attribute values
@@ -227,8 +311,9 @@ impl<'a> LineStarts<'a> {
 /// parser recurses per level, so an adversarial document must not reach it.
 const MAX_DEPTH: usize = 64;
 
-/// Before parsing: the root element is `<robot>`, and elements nest at most [`MAX_DEPTH`]
-/// deep (a quick scan of the tags, skipping comments, CDATA, declarations and instructions).
+/// For a document the XML reader rejects (where [`Scan`] stops at the error): the root element
+/// is `<robot>`, and elements nest at most [`MAX_DEPTH`] deep, by a quick scan of the tags
+/// (skipping comments, CDATA, declarations and instructions) that does not need well-formed XML.
 fn check_outline(text: &str) -> Result<(), ModelError> {
     let (mut depth, mut root, mut rest) = (0usize, None::<(String, usize)>, text);
     let line_of = |rest: &str| text[..text.len() - rest.len()].matches('\n').count() + 1;
@@ -295,8 +380,8 @@ fn element_label(tag: &str, name: Option<&str>) -> String {
 /// column, inside the innermost open element. A well-formed document is re-parsed one top-level
 /// element (link, joint, material, ...) at a time, so that the first element urdf-rs rejects on
 /// its own is named with its line.
-fn locate_parse_error(text: &str, reason: &str) -> String {
-    let outline = match Outline::read(text) {
+fn locate_parse_error(text: &str, outline: Result<Outline, String>, reason: &str) -> String {
+    let outline = match outline {
         Ok(outline) => outline,
         Err(syntax) => return syntax,
     };
@@ -319,57 +404,6 @@ struct Outline {
     root_line: u64,
     /// Whether every element opened was closed.
     all_closed: bool,
-}
-
-impl Outline {
-    /// Reads `text` through; an XML syntax error is returned as the message that locates it.
-    fn read(text: &str) -> Result<Outline, String> {
-        use xml::reader::{EventReader, XmlEvent};
-        // To cut top-level elements out of the text.
-        let lines = LineStarts::new(text);
-        let mut reader = EventReader::new(text.as_bytes());
-        let mut open: Vec<String> = Vec::new();
-        let mut outline = Outline {
-            top: Vec::new(),
-            root_end: text.len(),
-            root_line: 1,
-            all_closed: false,
-        };
-        loop {
-            let event = reader.next();
-            // After an event, the reader's position is where that event starts.
-            let pos = xml::common::Position::position(&reader);
-            match event {
-                Ok(XmlEvent::StartElement {
-                    name, attributes, ..
-                }) => {
-                    let n = attributes
-                        .iter()
-                        .find(|a| a.name.local_name == "name")
-                        .map(|a| a.value.as_str());
-                    let label = element_label(&name.local_name, n);
-                    if open.is_empty() {
-                        outline.root_line = pos.row + 1;
-                    } else if open.len() == 1 {
-                        let start = lines.offset(pos);
-                        outline.top.push((label.clone(), pos.row + 1, start));
-                    }
-                    open.push(label);
-                }
-                Ok(XmlEvent::EndElement { .. }) => {
-                    open.pop();
-                    if open.is_empty() {
-                        outline.root_end = lines.offset(pos);
-                    }
-                }
-                Ok(XmlEvent::EndDocument) => break,
-                Ok(_) => {}
-                Err(e) => return Err(syntax_error(&open, &e)),
-            }
-        }
-        outline.all_closed = open.is_empty();
-        Ok(outline)
-    }
 }
 
 /// An XML syntax error at its line and column, inside the innermost open elements (from the
