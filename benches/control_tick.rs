@@ -7,7 +7,7 @@
 
 use criterion::{black_box, criterion_group, criterion_main, Criterion};
 use iivs::sim::closed_loop::CONTROLLER;
-use iivs::sim::{ClosedLoop, Scenario, DEFAULT_SCENARIO};
+use iivs::sim::{Scenario, DEFAULT_SCENARIO};
 
 fn zebra(rho: &str) -> Scenario {
     let sets: Vec<String> = [
@@ -31,8 +31,9 @@ fn control_tick(c: &mut Criterion) {
         ("per_body", "robust.rho={form=\"per_body\",fraction=0.2}"),
     ] {
         let s = zebra(rho);
-        let mut lp = ClosedLoop::new(&s).unwrap();
-        let x0 = lp.initial_state(&s).unwrap();
+        let plan = iivs::sim::Plan::new(&s).unwrap();
+        let mut lp = plan.closed_loop().unwrap();
+        let x0 = lp.initial_state(&plan).unwrap();
         // 64 states cycled through, each with its own (q, qd): the loop caches its task terms
         // per (q, qd), and a tick at a repeated state would time the cache.
         let states: Vec<_> = (0..64)
@@ -69,8 +70,9 @@ fn control_tick(c: &mut Criterion) {
         s.sim.mode = iivs::sim::scenario::Mode::Sampled;
         s.sim.control_period = 1e-3;
         s.robust.smoothing = iivs::sim::scenario::SmoothingChoice::Implicit;
-        let mut lp = ClosedLoop::new(&s).unwrap();
-        lp.initial_state(&s).unwrap();
+        let plan = iivs::sim::Plan::new(&s).unwrap();
+        let mut lp = plan.closed_loop().unwrap();
+        lp.initial_state(&plan).unwrap();
         let mut tick = 0u64;
         c.bench_function(
             &format!("discrete_update_implicit/zebra_zero/{name}"),

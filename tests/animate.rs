@@ -32,7 +32,7 @@ fn the_recorded_scenario_reads_back_and_reruns_the_same_run() {
         let s = scenario(name, &sets);
         let out = simulate(&s, &RunControl::default()).unwrap();
         let dir = scratch(name);
-        let path = output::write_scenario(&dir, &s, &out.summary.model_files).unwrap();
+        let path = output::write_scenario(&dir, &iivs::sim::Plan::new(&s).unwrap()).unwrap();
         assert_eq!(path, dir.join("scenario.toml"));
         let back = Scenario::from_file(&path, &[]).unwrap_or_else(|e| panic!("{name}: {e}"));
         // The URDF is the file the run read, absolute: the copy needs no scenarios/ beside it.
@@ -58,7 +58,7 @@ fn the_embedded_scenario_records_its_built_in_urdf_by_name() {
     s.sim.duration = 0.2;
     let out = simulate(&s, &RunControl::default()).unwrap();
     let dir = scratch("embedded");
-    let path = output::write_scenario(&dir, &s, &out.summary.model_files).unwrap();
+    let path = output::write_scenario(&dir, &iivs::sim::Plan::new(&s).unwrap()).unwrap();
     let back = Scenario::from_file(&path, &[]).unwrap();
     let files = &out.summary.model_files;
     match files.urdf.strip_prefix("built-in:") {
@@ -83,7 +83,7 @@ fn run_folder(name: &str, s: &Scenario) -> (PathBuf, SimOutcome) {
     let dir = scratch(name);
     output::write_csv(&dir, &out.records).unwrap();
     output::write_summary(&dir, &out.summary).unwrap();
-    output::write_scenario(&dir, s, &out.summary.model_files).unwrap();
+    output::write_scenario(&dir, &iivs::sim::Plan::new(s).unwrap()).unwrap();
     (dir, out)
 }
 

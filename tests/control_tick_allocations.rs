@@ -8,7 +8,7 @@ use std::cell::Cell;
 
 use iivs::control::Measurement;
 use iivs::sim::closed_loop::CONTROLLER;
-use iivs::sim::{ClosedLoop, Scenario, DEFAULT_SCENARIO};
+use iivs::sim::{Scenario, DEFAULT_SCENARIO};
 
 struct Counting;
 
@@ -76,8 +76,9 @@ fn a_control_tick_allocates_nothing() {
         "robust.rho={form=\"derived\",fraction=0.2}",
     ] {
         let s = zebra_scenario(rho);
-        let mut lp = ClosedLoop::new(&s).unwrap();
-        let x = lp.initial_state(&s).unwrap();
+        let plan = iivs::sim::Plan::new(&s).unwrap();
+        let mut lp = plan.closed_loop().unwrap();
+        let x = lp.initial_state(&plan).unwrap();
         let m = lp.measure(0.0, &x).unwrap();
         let c = x[CONTROLLER..].to_vec();
         let (mut z, mut dx, mut xk) = (x.clone(), x.clone(), x.clone());
@@ -94,7 +95,8 @@ fn a_control_tick_allocates_nothing() {
         sampled.sensor.noise_px = Some(0.5);
         sampled.sensor.dropout_rate = Some(0.2);
         sampled.sensor.dropout_burst = Some(2);
-        let mut dl = ClosedLoop::new(&sampled).unwrap();
+        let sampled = iivs::sim::Plan::new(&sampled).unwrap();
+        let mut dl = sampled.closed_loop().unwrap();
         dl.initial_state(&sampled).unwrap();
         // Warm up (first calls may size lazily-initialised buffers), then count.
         lp.controller.output(&c, &m).unwrap();

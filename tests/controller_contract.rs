@@ -19,7 +19,7 @@ mod common;
 
 use iivs::control::ControllerError;
 use iivs::sim::closed_loop::{LoopError, CONTROLLER};
-use iivs::sim::{ClosedLoop, Scenario};
+use iivs::sim::{ClosedLoop, Plan, Scenario};
 
 /// Each `servo.form` of the scenario file, with the cascade's image-velocity choices.
 const FORMS: [(&str, &[&str]); 8] = [
@@ -33,16 +33,17 @@ const FORMS: [(&str, &[&str]); 8] = [
     ("ibvs", &[]),
 ];
 
-fn lp_of(form: &str, extra: &[&str]) -> (ClosedLoop, Scenario) {
+fn lp_of(form: &str, extra: &[&str]) -> (ClosedLoop, Plan) {
     let mut sets = vec![format!("servo.form=\"{form}\"")];
     sets.extend(extra.iter().map(|s| s.to_string()));
     let s = Scenario::load(None, &sets).unwrap_or_else(|e| panic!("{form} {extra:?}: {e}"));
-    (ClosedLoop::new(&s).unwrap(), s)
+    let plan = Plan::new(&s).unwrap();
+    (plan.closed_loop().unwrap(), plan)
 }
 
 /// The start moved off its values (joint angles and velocities, every controller state), in a
 /// fixed pseudo-random walk.
-fn moved_states(lp: &mut ClosedLoop, s: &Scenario) -> Vec<Vec<f64>> {
+fn moved_states(lp: &mut ClosedLoop, s: &Plan) -> Vec<Vec<f64>> {
     let x0 = lp.initial_state(s).unwrap();
     let mut next = common::centred_noise(0x9e37_79b9_7f4a_7c15u64);
     (0..4)

@@ -6,7 +6,7 @@
 
 use iivs::control::Command;
 use iivs::nalgebra::{Matrix2, Vector2};
-use iivs::sim::{ClosedLoop, Scenario, DEFAULT_SCENARIO};
+use iivs::sim::{ClosedLoop, Plan, Scenario, DEFAULT_SCENARIO};
 
 mod common;
 use common::paper_two_link::m_and_cqd as paper;
@@ -28,7 +28,7 @@ fn plant_loop() -> ClosedLoop {
     .map(|s| s.to_string())
     .collect();
     let s = Scenario::parse(DEFAULT_SCENARIO, "friction", &sets).unwrap();
-    ClosedLoop::new(&s).unwrap()
+    Plan::new(&s).unwrap().closed_loop().unwrap()
 }
 
 fn friction(qd: &Vector2<f64>) -> Vector2<f64> {
@@ -142,12 +142,9 @@ fn rho_covers_the_joint_friction_with_its_terms() {
         v.extend(more.iter().map(|s| s.to_string()));
         Scenario::parse(DEFAULT_SCENARIO, "rho", &v).unwrap()
     };
-    let plain = sets(&[]);
-    let covered = sets(&["robust.rho.viscous=0.3", "robust.rho.coulomb=0.5"]);
-    let (mut a, mut b) = (
-        ClosedLoop::new(&plain).unwrap(),
-        ClosedLoop::new(&covered).unwrap(),
-    );
+    let plain = Plan::new(&sets(&[])).unwrap();
+    let covered = Plan::new(&sets(&["robust.rho.viscous=0.3", "robust.rho.coulomb=0.5"])).unwrap();
+    let (mut a, mut b) = (plain.closed_loop().unwrap(), covered.closed_loop().unwrap());
     let (xa, xb) = (
         a.initial_state(&plain).unwrap(),
         b.initial_state(&covered).unwrap(),

@@ -25,9 +25,10 @@ fn ur5(sets: &[&str]) -> Scenario {
 
 /// The loop built, started and pre-flight checked, as `simulate` does before the run.
 fn preflight(s: &Scenario) -> Result<Vec<String>, iivs::sim::ScenarioError> {
-    let mut lp = iivs::sim::ClosedLoop::new(s)?;
-    lp.initial_state(s)?;
-    lp.preflight(s)?;
+    let plan = iivs::sim::Plan::new(s)?;
+    let mut lp = plan.closed_loop()?;
+    lp.initial_state(&plan)?;
+    lp.preflight(&plan);
     Ok(lp.warnings)
 }
 

@@ -226,10 +226,10 @@ fn the_divergence_limit_scales_with_the_curve_and_the_start_error_not_the_image_
     // In pixels: the image at (320, 240) px, 10 px off the curve. The default limit is 1000
     // times the larger of the curve's extent (Section V's 0.08) and |e_c(0)| = 10 px: 1e4 px,
     // wherever the image origin is (it was 1000 |y_c(0)|, 4e5 px here).
-    let s = scenario(&[]).unwrap();
+    let plan = iivs::sim::Plan::new(&scenario(&[]).unwrap()).unwrap();
     let mut log = RunLog::new(
         iivs::sim::columns::Layout::fixed(0, false),
-        &s,
+        &plan,
         Instant::now(),
         iivs::sim::Rows::in_memory(),
     )

@@ -8,7 +8,7 @@ mod common;
 use std::path::Path;
 
 use iivs::sim::Coordinates;
-use iivs::sim::{simulate, ClosedLoop, RunControl, Scenario};
+use iivs::sim::{simulate, ClosedLoop, Plan, RunControl, Scenario};
 
 fn scenario(file: &str) -> Scenario {
     let path = Path::new(env!("CARGO_MANIFEST_DIR"))
@@ -21,7 +21,7 @@ fn scenario(file: &str) -> Scenario {
 /// fixed pseudo-random walk: the check must not depend on a special point), and s set inside
 /// the boundary layer, where the loop runs (there ds/dt is small enough for every one of its
 /// terms to show in the comparison below).
-fn states(lp: &mut ClosedLoop, s: &Scenario, t: f64) -> Vec<Vec<f64>> {
+fn states(lp: &mut ClosedLoop, s: &Plan, t: f64) -> Vec<Vec<f64>> {
     let x0 = lp.initial_state(s).unwrap();
     let mut next = common::centred_noise(0x2545_f491_4f6c_dd1du64);
     (0..5)
@@ -49,8 +49,8 @@ fn to_sliding(lp: &mut ClosedLoop, t: f64, x: &[f64]) -> Vec<f64> {
 }
 
 fn check(file: &str) {
-    let s = scenario(file);
-    let mut lp = ClosedLoop::new(&s).unwrap();
+    let s = Plan::new(&scenario(file)).unwrap();
+    let mut lp = s.closed_loop().unwrap();
     assert!(lp.uses_sliding_coordinates());
     let t = 0.7;
     for x in &states(&mut lp, &s, t) {

@@ -7,10 +7,9 @@
 
 use iivs::control::Command;
 use iivs::nalgebra::{Matrix2, Vector2};
-use iivs::sim::build::scenario_sensor;
 use iivs::sim::closed_loop::{ClosedLoop, LoopError};
 use iivs::sim::plant::Plant;
-use iivs::sim::{simulate, simulate_loop, Rows, RunControl, Scenario};
+use iivs::sim::{simulate, simulate_loop, Plan, Rows, RunControl, Scenario};
 
 mod common;
 use common::paper_two_link::{m_and_cqd, L1, L2, O};
@@ -75,15 +74,15 @@ fn scenario(sets: &[&str]) -> Scenario {
 }
 
 fn user_run(s: &Scenario, effort: f64) -> (iivs::sim::SimOutcome, usize) {
-    let parts = ClosedLoop::new(s).unwrap();
-    let camera = parts.sensor.camera;
-    let sensor = scenario_sensor(s, camera, false);
+    let plan = Plan::new(s).unwrap();
+    let parts = plan.closed_loop().unwrap();
+    let sensor = plan.sensor();
     let plant = PaperArm {
         effort,
         evaluations: 0,
     };
     let lp = ClosedLoop::from_parts(plant, sensor, parts.controller);
-    let out = simulate_loop(s, lp, &RunControl::default(), Rows::in_memory()).unwrap();
+    let out = simulate_loop(&plan, lp, &RunControl::default(), Rows::in_memory()).unwrap();
     (out, 0)
 }
 

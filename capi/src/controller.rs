@@ -15,7 +15,7 @@ use iivs::control::{
 };
 use iivs::nalgebra::{Matrix2, Vector2, Vector4};
 use iivs::sim::scenario::ImageVelocityChoice;
-use iivs::sim::{ClosedLoop, Scenario};
+use iivs::sim::Scenario;
 use iivs::task::{derive_bounds, DerivedBoundsOptions, NominalLaw, PlanarTask, Rho};
 
 use crate::error::{
@@ -364,7 +364,7 @@ pub unsafe extern "C" fn iivs_controller_new_cascade(
     unsafe { construct(f, out, message, message_len) }
 }
 
-/// The controller `ClosedLoop::new` builds for `s`, as a loop calling `update` runs it: a real
+/// The controller `Plan::closed_loop` builds for `s`, as a loop calling `update` runs it: a real
 /// robot's loop is sampled and has no perfect image-velocity sensor, so `servo.image_velocity =
 /// "auto"` resolves as in `sim.mode = "sampled"` (K-hat_p J qdot, "model"), and "sensor" is
 /// refused.
@@ -377,7 +377,7 @@ fn from_scenario(s: &Scenario) -> Result<IivsController, CapiError> {
         }
         _ => {}
     }
-    let lp = ClosedLoop::new(&s)?;
+    let lp = iivs::sim::Plan::new(&s)?.closed_loop()?;
     Ok(IivsController {
         ctrl: lp.controller,
         message: Message::default(),

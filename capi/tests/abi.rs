@@ -12,7 +12,7 @@ use iivs::control::{
     Measurement, RobustLaw, Smoothing,
 };
 use iivs::nalgebra::{Matrix2, Vector2, Vector4};
-use iivs::sim::{ClosedLoop, Scenario, DEFAULT_SCENARIO};
+use iivs::sim::{Scenario, DEFAULT_SCENARIO};
 use iivs::task::{
     derive_bounds, DerivedBoundsOptions, NominalLaw, PlanarTask, PlanarTaskSpec, Rho,
 };
@@ -262,7 +262,11 @@ fn the_scenario_controller_is_the_one_simulate_builds() {
     // real camera's).
     let model = ["servo.image_velocity=\"model\"".to_string()];
     let s = Scenario::parse(DEFAULT_SCENARIO, "test", &model).unwrap();
-    let mut rust = ClosedLoop::new(&s).unwrap().controller;
+    let mut rust = iivs::sim::Plan::new(&s)
+        .unwrap()
+        .closed_loop()
+        .unwrap()
+        .controller;
     same_commands(ctrl, rust.as_mut(), 500);
     // SAFETY: live, freed once.
     unsafe { iivs_controller_free(ctrl) };

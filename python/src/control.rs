@@ -11,7 +11,6 @@ use iivs::control::{
 };
 use iivs::nalgebra::{Matrix2, Vector2, Vector4};
 use iivs::sim::scenario::{AdaptiveSection, ReferenceSection};
-use iivs::sim::ClosedLoop;
 use iivs::task::{derive_bounds, DerivedBoundsOptions, NominalLaw, PlanarTask, Rho};
 use numpy::PyArray1;
 use pyo3::prelude::*;
@@ -643,7 +642,8 @@ fn scenario_controller(
     overrides: Option<&Bound<'_, PyDict>>,
 ) -> PyResult<BoxedController> {
     let s = load_scenario(scenario, overrides)?;
-    let lp = ClosedLoop::new(&s).map_err(errors::scenario)?;
+    let plan = iivs::sim::Plan::new(&s).map_err(errors::scenario)?;
+    let lp = plan.closed_loop().map_err(errors::scenario)?;
     Ok(lp.controller)
 }
 

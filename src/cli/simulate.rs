@@ -63,7 +63,8 @@ pub fn run(args: Args) -> CliResult {
         keep: sim::KeepRows::AtMost(FIGURE_ROWS),
         sink: Some(&mut stream),
     };
-    let mut outcome = sim::simulate_with(&scenario, &control, rows)?;
+    let plan = sim::Plan::new(&scenario)?;
+    let mut outcome = sim::simulate_plan(&plan, &control, rows)?;
     if shown.get() {
         super::draw_progress(1.0);
         super::note("\n");
@@ -80,7 +81,7 @@ pub fn run(args: Args) -> CliResult {
     if let Some(f) = &mut failed {
         summary = cut_rows_until_summary_fits(&out, &mut outcome.summary, summary, f);
     }
-    let scenario_file = output::write_scenario(&out, &scenario, &outcome.summary.model_files);
+    let scenario_file = output::write_scenario(&out, &plan);
     if let Some(e) = failed {
         let also = [summary.err(), scenario_file.err()]
             .into_iter()
@@ -93,7 +94,7 @@ pub fn run(args: Args) -> CliResult {
     if !args.no_figures {
         written.extend(sim::figures::write_figures(
             &out,
-            &scenario,
+            &plan.output,
             &outcome.records,
             Some(outcome.summary.theta_star.clone()),
             &outcome.summary.estimates,

@@ -13,31 +13,17 @@ use std::borrow::Cow;
 
 use nalgebra::Vector2;
 
-use super::build::{nominal_task, plant_task, scenario_camera};
-use super::scenario::{invalid, Anchor, ReferenceSection, Scenario, ScenarioError};
+use super::build::{anchored_reference, nominal_task, plant_task, scenario_camera};
+use super::scenario::{invalid, Anchor, Scenario, ScenarioError};
 
 /// The scenario with its curve in absolute image coordinates: itself when it is already
 /// (`reference.anchor = "image"`), else a copy with the ellipse's centre resolved.
 pub fn anchored(s: &Scenario) -> Result<Cow<'_, Scenario>, ScenarioError> {
-    let ReferenceSection::Ellipse {
-        centre,
-        radii,
-        phase,
-        anchor: Anchor::Start,
-        ..
-    } = &s.reference
-    else {
+    if s.reference.anchor() != Anchor::Start {
         return Ok(Cow::Borrowed(s));
-    };
-    let offset = Vector2::from(centre.unwrap_or([0.0; 2]));
-    let start = start_image_point(s)?;
-    let on_curve = Vector2::new(radii[0] * phase.cos(), radii[1] * phase.sin());
-    let resolved = start + offset - on_curve;
-    let mut out = s.clone();
-    if let ReferenceSection::Ellipse { centre, anchor, .. } = &mut out.reference {
-        *centre = Some([resolved.x, resolved.y]);
-        *anchor = Anchor::Image;
     }
+    let mut out = s.clone();
+    out.reference = anchored_reference(&s.reference, start_image_point(s)?);
     Ok(Cow::Owned(out))
 }
 

@@ -1,31 +1,24 @@
-//! The one place that turns a validated [`Scenario`] into runtime objects: the nominal and
-//! plant models, the camera sensor, the desired trajectory, rho, the controller object, the
-//! assembled [`ClosedLoop`] and its initial state. `iivs simulate`, `iivs check` and
-//! `iivs bounds` all go through it.
+//! The one place that resolves a validated [`Scenario`] into its [`Plan`]
+//! ([`super::plan::Plan::new`] calls [`plan`]): the nominal and plant models (each URDF read
+//! once), the camera, the sensor chain's settings, the controller kind's factory
+//! ([`super::kinds`]), the start, run, log and output settings; and the start of a loop built
+//! from a plan ([`ClosedLoop::initial_state`]). `iivs simulate`, `iivs check` and `iivs bounds`
+//! all go through it.
 
 use nalgebra::{Matrix2, Vector2};
 
-use super::closed_loop::{
-    CachedReference, CameraSensor, ClosedLoop, EndStop, LoopState, ModelFiles, Reference,
-    UrdfPlant, CONTROLLER,
+use super::closed_loop::{ClosedLoop, EndStop, LoopState, ModelFiles, CONTROLLER};
+use super::plan::{
+    Driver, LawChecks, OutputSettings, Plan, PlantSettings, RunSettings, SensorPlan, StartSettings,
+    SummarySettings,
 };
-use super::plant::{JointTerms, ServoGains, VelocityServo};
+use super::plant::JointTerms;
 use super::scenario::{
-    invalid, Anchor, DesiredStart, ImageVelocityChoice, InnerLawChoice, NominalChoice,
-    PositionLimits, ReferenceSection, RhoSection, Scenario, ScenarioError, ServoForm,
-    SmoothingChoice, UrdfSource,
+    invalid, model_error, Anchor, ImageVelocityChoice, InitialSection, PositionLimits,
+    ReferenceSection, Scenario, ScenarioError, ServoForm, SmoothingChoice, UrdfSource,
 };
-use super::sensor::{stages, FrameClock};
-use crate::control::{
-    condition15_min_eig, BoxedController, CascadeController, CascadeOptions, Desired,
-    DesiredTrajectory, Ellipse, Form, IiOptions, IiServo, ImageVelocity, KinematicController,
-    KinematicOptions, PaperReference, RobustLaw, SlidingModeLaw, Smoothing, VelocityLoop,
-    VisualState,
-};
-use crate::task::{
-    derive_bounds, BoundsSampling, DerivedBoundsOptions, FrictionBound, NominalLaw, NormBounds,
-    PlanarTask, PlanarTaskSpec, Rho, SingularityMeasure,
-};
+use crate::control::{condition15_min_eig, Desired, VisualState};
+use crate::task::{PlanarTask, PlanarTaskSpec, SingularityMeasure};
 use crate::vision::Camera;
 use crate::Model;
 
@@ -50,89 +43,54 @@ pub fn task_spec(s: &Scenario) -> PlanarTaskSpec {
     spec
 }
 
-fn model_error(key: &str, e: impl std::fmt::Display) -> ScenarioError {
-    let text = e.to_string();
-    // A planarity refusal says which key relaxes it.
-    let hint = if text.contains("not planar-projectable") {
-        " (relax with robot.planar_angle_tolerance or robot.planar_distance_tolerance)"
-    } else {
-        ""
-    };
-    invalid(key, format!("{text}{hint}"))
-}
-
-/// The scenario's sensor: the true camera and the chain of stages of `[sensor]` (see
-/// [`super::scenario::SensorSection`]), each key falling back on the mode's own: in the sampled
-/// mode frames every `sim.camera_period` (the control period by default) through the `[faults]`
-/// stages; in the Section VI experiment frames at `experiment.frame_rate` with its noise,
-/// quantisation, `latency_frames` and backlash; in the continuous mode, without a
-/// `sensor.frame_rate`, the perfect camera (a frame at every evaluation).
-pub fn scenario_sensor(s: &Scenario, camera: Camera, velocity: bool) -> CameraSensor {
+/// The scenario's sensor chain (see [`super::scenario::SensorSection`]), each key falling back
+/// on the mode's own: in the sampled mode frames every `sim.camera_period` (the control period
+/// by default) through the `[faults]` stages; in the Section VI experiment frames at
+/// `experiment.frame_rate` with its noise, quantisation, `latency_frames` and backlash; in the
+/// continuous mode, without a `sensor.frame_rate`, the perfect camera (a frame at every
+/// evaluation). `velocity`: the perfect image-velocity sensor as well.
+pub fn sensor_plan(s: &Scenario, velocity: bool) -> SensorPlan {
     let (k, e) = (&s.sensor, s.experiment.as_ref());
-    let sensor = CameraSensor::new(camera, velocity);
     let sampled = s.sim.mode.is_sampled() && e.is_none();
     let period = k
         .frame_rate
         .map(|r| 1.0 / r)
         .or(e.map(|e| 1.0 / e.frame_rate));
     let period = period.or(sampled.then(|| s.sim.camera_period.unwrap_or(s.sim.control_period)));
-    let Some(period) = period else {
-        return sensor;
+    let Some(p) = period else {
+        return SensorPlan {
+            velocity,
+            ..SensorPlan::default()
+        };
     };
-    let clock = FrameClock::Period {
+    let resolution = s.camera.pinhole.as_ref().map(|p| p.resolution);
+    let f = &s.faults;
+    let latency = k.latency.or(e.map(|e| e.latency_frames as f64 * p));
+    SensorPlan {
         period,
         collapse: sampled,
-    };
-    let seed = k.seed.or(e.map(|e| e.seed)).unwrap_or(s.faults.seed);
-    let resolution = s.camera.pinhole.as_ref().map(|p| p.resolution);
-    let resolution = resolution.unwrap_or([f64::INFINITY; 2]);
-    let f = &s.faults;
-    let backlash = k.backlash.or(e.map(|e| e.backlash)).unwrap_or([0.0; 2]);
-    let noise = k.noise_px.or(e.map(|e| e.noise_std)).unwrap_or(0.0);
-    let step = k.quantisation_px.or(e.map(|e| e.quantization));
-    let step = step.unwrap_or(0.0);
-    let outliers = k.outlier_rate.unwrap_or(0.0);
-    let drop_rate = k.dropout_rate.unwrap_or(f.drop_probability);
-    let burst = k.dropout_burst.unwrap_or(1);
-    let exposure = k.exposure.unwrap_or(0.0);
-    let latency = k.latency.or(e.map(|e| e.latency_frames as f64 * period));
-    let (latency, jitter) = (latency.unwrap_or(0.0), k.latency_jitter.unwrap_or(0.0));
-    // A stage whose effect is off is left out (it would change nothing and draw nothing).
-    sensor
-        .with_clock(clock, seed)
-        .with_stage_if(exposure > 0.0, stages::Exposure::new(exposure))
-        .with_stage_if(noise > 0.0, stages::Noise { std: noise })
-        .with_stage_if(step > 0.0, stages::Quantisation { step })
-        .with_stage_if(
-            outliers > 0.0,
-            stages::Outliers {
-                rate: outliers,
-                resolution,
-                spread: 100.0,
-            },
-        )
-        .with_stage_if(
-            drop_rate > 0.0 || !f.blackouts.is_empty(),
-            stages::Dropout::new(drop_rate, burst, f.blackouts.clone()),
-        )
-        .with_stage_if(
-            !f.nan_frames_at.is_empty(),
-            stages::NanFrames {
-                at: f.nan_frames_at.clone(),
-            },
-        )
+        seed: k.seed.or(e.map(|e| e.seed)).unwrap_or(f.seed),
+        resolution: resolution.unwrap_or([f64::INFINITY; 2]),
+        noise: k.noise_px.or(e.map(|e| e.noise_std)).unwrap_or(0.0),
+        quantisation: k
+            .quantisation_px
+            .or(e.map(|e| e.quantization))
+            .unwrap_or(0.0),
+        outliers: k.outlier_rate.unwrap_or(0.0),
+        drop_rate: k.dropout_rate.unwrap_or(f.drop_probability),
+        burst: k.dropout_burst.unwrap_or(1),
+        exposure: k.exposure.unwrap_or(0.0),
+        blackouts: f.blackouts.clone(),
+        nan_frames_at: f.nan_frames_at.clone(),
         // Frames outside the pinhole's image are lost (the sampled mode's camera without
         // `[sensor]` keeps every frame, as it always has; a camera given by K_p has no image
         // bounds).
-        .with_stage_if(
-            e.is_some() || (!k.is_empty() && s.camera.pinhole.is_some()),
-            stages::ImageBounds { resolution },
-        )
-        .with_stage_if(
-            latency > 0.0 || jitter > 0.0,
-            stages::Latency { latency, jitter },
-        )
-        .with_stage_if(backlash != [0.0; 2], stages::Backlash::new(backlash))
+        image_bounds: e.is_some() || (!k.is_empty() && s.camera.pinhole.is_some()),
+        latency: latency.unwrap_or(0.0),
+        jitter: k.latency_jitter.unwrap_or(0.0),
+        backlash: k.backlash.or(e.map(|e| e.backlash)).unwrap_or([0.0; 2]),
+        velocity,
+    }
 }
 
 /// The scenario's true camera (K_p given, by (71), or a pinhole).
@@ -315,244 +273,244 @@ pub fn plant_task(s: &Scenario) -> Result<(PlanarTask, UrdfSource), ScenarioErro
     Ok((task, src))
 }
 
-/// The desired trajectory (66) of the scenario's `[reference]`.
-pub fn scenario_desired(s: &Scenario) -> Result<Desired, ScenarioError> {
-    desired_trajectory(&s.reference)
-}
-
 /// The desired trajectory (66) driven by the reference of a `[reference]` section (errors name
 /// the `reference` keys).
 pub fn desired_trajectory(section: &ReferenceSection) -> Result<Desired, ScenarioError> {
-    let (reference, rate) = match section {
-        ReferenceSection::Paper {
-            a,
-            b,
-            c,
-            d,
-            w_r,
-            sigma,
-            rate,
-            ..
-        } => (
-            Reference::Paper(
-                PaperReference::new(*a, *b, *c, *d, *w_r, *sigma)
-                    .map_err(|e| model_error("reference", e))?,
-            ),
-            *rate,
-        ),
-        ReferenceSection::Ellipse {
-            centre,
-            radii,
-            omega,
-            phase,
-            rate,
-            anchor,
-            ..
-        } => (
-            Reference::Ellipse(
-                Ellipse::new(
-                    Vector2::from(absolute_centre(centre, *anchor)?),
-                    Vector2::from(*radii),
-                    *omega,
-                    *phase,
-                )
-                .map_err(|e| model_error("reference", e))?,
-            ),
-            *rate,
-        ),
+    super::kinds::DesiredRecipe::new(section)?.build()
+}
+
+/// Resolves a validated scenario into its plan, and the scenario with its curve anchored at the
+/// start (for the checks [`Plan::new`] runs next). Each URDF is read once.
+pub(crate) fn plan(raw: &Scenario) -> Result<(Plan, Scenario), ScenarioError> {
+    let (model, plant_model, files) = models(raw)?;
+    let spec = task_spec(raw);
+    let nominal = PlanarTask::new(&model, &spec).map_err(|e| model_error("robot", e))?;
+    let plant =
+        PlanarTask::new(&plant_model, &spec).map_err(|e| model_error("robot.plant_urdf", e))?;
+    let start = start_settings(raw);
+    let anchored = anchored(raw, &start, &nominal, &plant)?;
+    let s = &anchored;
+    if nominal.active_joints() != &s.robot.active_joints {
+        // The task orders its joints root first; the scenario's q0 is in the task's order.
+        return Err(invalid(
+            "robot.active_joints",
+            format!("list them root first: {:?}", nominal.active_joints()),
+        ));
+    }
+    let camera = scenario_camera(s)?;
+    check_condition15(s, &camera)?;
+    let controller = super::kinds::controller_factory(s, &nominal, &camera)?;
+    let velocity = s.servo.form.is_cascade()
+        && s.servo.resolved_image_velocity(s.sim.mode) == ImageVelocityChoice::Sensor;
+    let mut warnings: Vec<String> = (model.warnings.iter())
+        .map(|w| format!("robot.urdf: {w}"))
+        .collect();
+    if s.robot.plant_urdf.is_some() {
+        // A URDF of its own: its warnings are not robot.urdf's.
+        let plant = plant_model.warnings.iter();
+        warnings.extend(plant.map(|w| format!("robot.plant_urdf: {w}")));
+    }
+    warnings.extend(inert_link_scales(s, &plant_model));
+    warnings.extend(clamped_hold_step(s));
+    let plan = Plan {
+        name: s.name.clone(),
+        nominal,
+        plant,
+        plant_settings: plant_settings(s),
+        camera,
+        sensor: sensor_plan(s, velocity),
+        controller,
+        start,
+        run: run_settings(s),
+        law: law_checks(s),
+        summary: summary_settings(s),
+        output: output_settings(raw, &files)?,
+        experiment: s.experiment.clone(),
+        files,
+        warnings,
+        preflight: Vec::new(),
     };
-    Ok(
-        DesiredTrajectory::with_rate(CachedReference::new(reference), rate)
-            .map_err(|e| model_error("reference.rate", e))?
-            .boxed(),
-    )
+    Ok((plan, anchored))
 }
 
-/// An ellipse's centre in image coordinates: anchored at the start, it must have been resolved
-/// first ([`super::anchor::anchored`], which [`ClosedLoop::new`] applies).
-fn absolute_centre(centre: &Option<[f64; 2]>, anchor: Anchor) -> Result<[f64; 2], ScenarioError> {
-    match (centre, anchor) {
-        (Some(c), Anchor::Image) => Ok(*c),
-        _ => Err(invalid(
-            "reference.anchor",
-            "a curve anchored at the start needs the start's image point: build it from a whole scenario (simulate, sweep), not from the [reference] section alone",
-        )),
+/// Condition (15) for the true camera, unless the form adapts nothing or the scenario allows
+/// its failure (`servo.allow_condition15_failure`).
+fn check_condition15(s: &Scenario, camera: &Camera) -> Result<(), ScenarioError> {
+    let c15 = condition15_min_eig(&camera.kp(), &s.gamma());
+    if (c15 <= 0.0 || c15.is_nan()) && s.servo.form.adapts() && !s.servo.allow_condition15_failure {
+        return Err(invalid(
+            "servo.gamma",
+            format!("fails condition (15) K_p Gamma^T + Gamma K_p^T > 0 for this camera (smallest eigenvalue {c15:.3e}); set servo.allow_condition15_failure = true to run anyway"),
+        ));
     }
+    Ok(())
 }
 
-/// The I&I options of the scenario's `[servo]` for the given form.
-pub fn servo_options(s: &Scenario, form: Form) -> IiOptions {
-    let t0 = &s.servo.theta0;
-    IiOptions {
-        gamma: s.gamma(),
-        lambda_f: s.servo.lambda_f,
-        form,
-        theta_hat0: nalgebra::Vector4::new(t0[0], t0[1], t0[2], t0[3]),
-        bias_columns: s.servo.bias_columns,
-        bias_hat0: Vector2::from(s.servo.bias0),
-        bias_scale: s.servo.bias_scale,
-        adaptation: s.servo.form.adapts(),
-    }
-}
-
-/// The controller object of `servo.form` on the nominal task. Only the calibrated baseline is
-/// handed something of the truth: theta^* of the true `camera`, as its fixed theta.
-fn scenario_controller(
+/// The scenario with its curve in absolute image coordinates (`reference.anchor = "start"`
+/// resolved on the loaded models: see [`super::anchor`]).
+fn anchored(
     s: &Scenario,
-    nominal: PlanarTask,
-    camera: &Camera,
-) -> Result<BoxedController, ScenarioError> {
-    let desired = scenario_desired(s)?;
-    let form = s.servo.form;
-    let measured = s.servo.desired_start == DesiredStart::Measured;
-    if form.is_cascade() {
-        let mut options = cascade_options(s, &nominal)?;
-        if form == ServoForm::Calibrated {
-            let servo = IiServo::new(options.servo).map_err(|e| model_error("servo", e))?;
-            let star = servo
-                .ideal_parameters(&camera.kp(), &camera.yc0())
-                .map_err(|e| model_error("camera", e))?;
-            options.servo.theta_hat0 = nalgebra::Vector4::new(star[0], star[1], star[2], star[3]);
-            options.servo.bias_hat0 = Vector2::new(star[4], star[5]);
-        }
-        let (viscous, coulomb) = s.robust.rho.friction();
-        let mut c = if s.robust.law == InnerLawChoice::Adaptive {
-            let law = s.robust.adaptive.law(&nominal, s.robust.k_d)?;
-            CascadeController::with_inner_law(nominal, desired, options, Box::new(law))
-        } else if viscous == 0.0 && coulomb == 0.0 {
-            CascadeController::from_task(nominal, desired, options)
-        } else {
-            // rho of (32) with the joint friction's part (robust.rho.viscous, .coulomb).
-            let inner = SlidingModeLaw {
-                law: options.law,
-                rho: options.rho,
-                nominal: options.nominal,
-                friction: FrictionBound { viscous, coulomb },
-            };
-            CascadeController::with_inner_law(nominal, desired, options, Box::new(inner))
-        }
-        .map_err(|e| model_error("servo", e))?;
-        c.start_desired_at_measurement(measured);
-        c.set_frame_options(s.frame_options())
-            .map_err(|e| model_error("servo", e))?;
-        return Ok(Box::new(c));
-    }
-    // The nominal model's velocity limits: the controller's own datasheet, not the plant's.
-    let limits = |i: usize| nominal.model().joints[i].limits.velocity;
-    let unit = s.experiment.as_ref().map_or(1.0, |e| e.cartesian_unit);
-    let options = KinematicOptions {
-        servo: servo_options(s, Form::Kinematic),
-        velocity_limit: Vector2::new(limits(0), limits(1)),
-        cartesian_unit: unit,
-        constant_jacobian: form == ServoForm::Ibvs,
-    };
-    let mut c = KinematicController::from_task(nominal, desired, options)
-        .map_err(|e| model_error("servo", e))?;
-    c.start_desired_at_measurement(measured);
-    c.set_frame_options(s.frame_options())
-        .map_err(|e| model_error("servo", e))?;
-    if form.has_velocity_loop() && s.experiment.is_none() {
-        let l = VelocityLoop::new(c, s.servo.velocity_bandwidth)
-            .map_err(|e| model_error("servo.velocity_bandwidth", e))?;
-        Ok(Box::new(l))
-    } else {
-        Ok(Box::new(c))
-    }
-}
-
-/// rho of the scenario's `[robust.rho]` on the nominal task.
-fn scenario_rho(s: &Scenario, nominal: &PlanarTask, law: NominalLaw) -> Result<Rho, ScenarioError> {
-    Ok(match &s.robust.rho {
-        RhoSection::Paper70 { m_bar, k, .. } => Rho::Paper70 {
-            m_bar: *m_bar,
-            k: *k,
-        },
-        RhoSection::NormBounds {
-            m_max,
-            c_max,
-            g_max,
-            fraction,
-            k_r,
-            ..
-        } => Rho::NormBounds {
-            bounds: NormBounds {
-                m_max: *m_max,
-                c_max: *c_max,
-                g_max: *g_max,
-            },
-            law,
-            fraction: *fraction,
-            k_r: *k_r,
-        },
-        RhoSection::Derived {
-            fraction,
-            k_r,
-            margin,
-            grid,
-            ..
-        } => {
-            let options = DerivedBoundsOptions {
-                sampling: BoundsSampling::Grid { per_joint: *grid },
-                margin: *margin,
-                range: None,
-            };
-            let bounds =
-                derive_bounds(nominal, &options).map_err(|e| model_error("robust.rho", e))?;
-            Rho::derived(&bounds, law, *fraction, *k_r)
-        }
-        RhoSection::PerBody { fraction, k_r, .. } => Rho::PerBody {
-            law,
-            fraction: *fraction,
-            k_r: *k_r,
-        },
-    })
-}
-
-/// The cascade controller's options from the scenario's `[servo]` and `[robust]` sections.
-pub fn cascade_options(
-    s: &Scenario,
+    start: &StartSettings,
     nominal: &PlanarTask,
-) -> Result<CascadeOptions, ScenarioError> {
-    let smoothing = match s.robust.smoothing {
-        SmoothingChoice::Tanh => Smoothing::Tanh,
-        SmoothingChoice::Sign => Smoothing::Sign,
-        SmoothingChoice::Implicit => Smoothing::Implicit,
-        SmoothingChoice::BoundaryLayer => Smoothing::BoundaryLayer,
-    };
-    let law = RobustLaw::new(Vector2::from(s.robust.k_d), s.robust.epsilon, smoothing)
-        .and_then(|l| l.with_implicit_alpha(s.robust.implicit_alpha))
-        .map_err(|e| model_error("robust", e))?;
-    let nominal_law = match s.robust.nominal {
-        NominalChoice::Model => NominalLaw::Model,
-        NominalChoice::Zero => NominalLaw::Zero,
-    };
-    let image_velocity = match s.servo.resolved_image_velocity(s.sim.mode) {
-        ImageVelocityChoice::Sensor => ImageVelocity::Sensor,
-        ImageVelocityChoice::Frames => ImageVelocity::Frames {
-            cutoff: s.servo.image_velocity_cutoff,
+    plant: &PlanarTask,
+) -> Result<Scenario, ScenarioError> {
+    if s.reference.anchor() != Anchor::Start {
+        return Ok(s.clone());
+    }
+    let q0 = start_q(start, nominal)?;
+    let y0 = plant
+        .position(&mut plant.workspace(), &q0)
+        .map_err(|e| invalid("robot.q0", e.to_string()))?;
+    let y_c0 = scenario_camera(s)?.project(&y0);
+    let mut out = s.clone();
+    out.reference = anchored_reference(&s.reference, y_c0);
+    Ok(out)
+}
+
+/// A `[reference]` anchored at the start, in absolute image coordinates given the first image
+/// point `y_c0` (a section anchored in the image is returned as it is).
+pub fn anchored_reference(section: &ReferenceSection, y_c0: Vector2<f64>) -> ReferenceSection {
+    let mut out = section.clone();
+    if let ReferenceSection::Ellipse {
+        centre,
+        radii,
+        phase,
+        anchor: anchor @ Anchor::Start,
+        ..
+    } = &mut out
+    {
+        let offset = Vector2::from(centre.unwrap_or([0.0; 2]));
+        let on_curve = Vector2::new(radii[0] * phase.cos(), radii[1] * phase.sin());
+        let resolved = y_c0 + offset - on_curve;
+        *centre = Some([resolved.x, resolved.y]);
+        *anchor = Anchor::Image;
+    }
+    out
+}
+
+/// The start configuration q_0: `robot.q0`, or `robot.start_point` solved by the nominal
+/// model's inverse kinematics from `robot.ik_seed`.
+fn start_q(start: &StartSettings, nominal: &PlanarTask) -> Result<Vector2<f64>, ScenarioError> {
+    match (start.q0, start.start_point) {
+        (Some(q), _) => Ok(q),
+        (None, Some(p)) => nominal
+            .inverse_kinematics(&p, &start.ik_seed)
+            .map_err(|e| model_error("robot.start_point", e)),
+        _ => Err(invalid("robot", "give q0 or start_point")),
+    }
+}
+
+fn start_settings(s: &Scenario) -> StartSettings {
+    let r = &s.robot;
+    StartSettings {
+        q0: r.q0.map(Vector2::from),
+        start_point: r.start_point.map(Vector2::from),
+        ik_seed: Vector2::from(r.ik_seed.unwrap_or([0.3, 1.2])),
+        qd0: Vector2::from(r.qd0),
+        initial: s.initial.clone(),
+        key: if r.q0.is_some() {
+            "robot.q0"
+        } else {
+            "robot.start_point"
         },
-        ImageVelocityChoice::Model | ImageVelocityChoice::Auto => ImageVelocity::Model,
+    }
+}
+
+fn plant_settings(s: &Scenario) -> PlantSettings {
+    PlantSettings {
+        torque_limits: s.robot.torque_limits,
+        joints: JointTerms {
+            viscous: Vector2::from(s.plant.viscous),
+            coulomb: Vector2::from(s.plant.coulomb),
+            coulomb_velocity: s.plant.coulomb_velocity,
+            armature: Vector2::from(s.plant.armature),
+            ..JointTerms::default()
+        },
+        end_stop: s.robot.position_limits == PositionLimits::EndStop,
+        torque_driven: s.experiment.is_none() && s.servo.form != ServoForm::Kinematic,
+        key: if s.robot.plant_urdf.is_some() {
+            "robot.plant_urdf"
+        } else {
+            "robot.urdf"
+        },
+    }
+}
+
+fn run_settings(s: &Scenario) -> RunSettings {
+    let sim = &s.sim;
+    let driver = match (s.experiment.is_some(), sim.mode.is_sampled()) {
+        (true, _) => Driver::Experiment,
+        (false, true) => Driver::Sampled,
+        (false, false) => Driver::Continuous,
     };
-    let torque_limit = if s.robot.torque_limits {
-        let l = |i: usize| nominal.model().joints[i].limits.effort;
-        Vector2::new(l(0), l(1))
-    } else {
-        Vector2::repeat(f64::INFINITY)
-    };
-    Ok(CascadeOptions {
-        servo: servo_options(
-            s,
-            Form::Cascade {
-                lambda: s.robust.lambda,
-            },
-        ),
-        law,
-        rho: scenario_rho(s, nominal, nominal_law)?,
-        nominal: nominal_law,
-        image_velocity,
-        torque_limit,
-        period: s.sim.mode.is_sampled().then_some(s.sim.control_period),
+    RunSettings {
+        driver,
+        duration: sim.duration,
+        output_rate: sim.output_rate,
+        integrator: sim.integrator,
+        coordinates: sim.coordinates,
+        rtol: sim.rtol,
+        atol: sim.atol,
+        max_step: sim.max_step,
+        step: sim.step,
+        rk4_step: sim.rk4_step(),
+        hold_step: sim.hold_step(),
+        control_period: sim.control_period,
+        max_evaluations: sim.max_evaluations,
+        divergence_limit: sim.divergence_limit,
+        tracking_tolerance: sim.tracking_tolerance,
+    }
+}
+
+fn law_checks(s: &Scenario) -> LawChecks {
+    let explicit = matches!(
+        s.robust.smoothing,
+        SmoothingChoice::BoundaryLayer | SmoothingChoice::Tanh
+    );
+    LawChecks {
+        explicit: explicit && s.servo.form.is_cascade(),
+        smoothing: s.robust.smoothing.name(),
+        k_d_max: s.robust.k_d[0].max(s.robust.k_d[1]),
+        epsilon: s.robust.epsilon,
+        remedy: super::drive::remedy(s.sim.mode.is_sampled()),
+    }
+}
+
+fn summary_settings(s: &Scenario) -> SummarySettings {
+    SummarySettings {
+        epsilon: s.robust.epsilon,
+        stop_at_limits: s.robot.position_limits == PositionLimits::Stop,
+        curve_extent: s.reference.extent(),
+        image_velocity: s.servo.resolved_image_velocity(s.sim.mode).name(),
+        theta_unit: s.experiment.as_ref().map_or(1.0, |e| e.cartesian_unit),
+    }
+}
+
+fn output_settings(s: &Scenario, files: &ModelFiles) -> Result<OutputSettings, ScenarioError> {
+    Ok(OutputSettings {
+        scenario_toml: scenario_text(s, files)?,
+        pixels: s.camera.image_unit.as_deref() == Some("px"),
+        cartesian_unit: s.experiment.as_ref().map(|e| e.cartesian_unit),
     })
+}
+
+/// The text of scenario.toml for `scenario`, whose models came from `files` (see
+/// [`write_scenario`]): made once, when the scenario is validated into its plan.
+fn scenario_text(scenario: &Scenario, files: &ModelFiles) -> Result<String, ScenarioError> {
+    let resolved = |origin: &str| {
+        origin
+            .strip_prefix("built-in:")
+            .unwrap_or(origin)
+            .to_string()
+    };
+    let mut s = scenario.clone();
+    if !files.urdf.is_empty() {
+        s.robot.urdf = resolved(&files.urdf);
+    }
+    if let Some(p) = &files.plant_urdf {
+        s.robot.plant_urdf = Some(resolved(p));
+    }
+    toml::to_string(&s).map_err(|e| super::scenario::invalid("scenario", e.to_string()))
 }
 
 impl ClosedLoop {
@@ -560,148 +518,53 @@ impl ClosedLoop {
     /// summary says so: sigma_min / sigma_max below 0.05.
     fn warn_if_near_singular(
         &mut self,
-        s: &Scenario,
+        plan: &Plan,
         q0: &Vector2<f64>,
     ) -> Result<(), ScenarioError> {
         let task = self.nominal_task();
         let mut ws = task.workspace();
         ws.dynamics_terms = false;
+        let joints = plan.nominal.active_joints();
         match task.evaluate_kinematics(&mut ws, q0, &Vector2::zeros()) {
             // A singular start (below robot.singularity_threshold) is refused before the run,
             // which would end "singular" at t = 0 with no row.
-            Err(e @ crate::task::TaskError::Singular { .. }) => {
-                let key = if s.robot.q0.is_some() {
-                    "robot.q0"
-                } else {
-                    "robot.start_point"
-                };
-                return Err(invalid(
-                    key,
-                    format!(
-                        "the start q = [{}, {}] is a singular configuration: {e}; start away from it or lower robot.singularity_threshold",
-                        q0.x, q0.y
-                    ),
-                ));
-            }
-            Err(_) => {}
+            Err(e @ crate::task::TaskError::Singular { .. }) => Err(invalid(
+                plan.start.key,
+                format!(
+                    "the start q = [{}, {}] is a singular configuration: {e}; start away from it or lower robot.singularity_threshold",
+                    q0.x, q0.y
+                ),
+            )),
+            Err(_) => Ok(()),
             Ok(st) => {
                 let ratio = st.sigma_min / st.sigma_max;
                 if ratio < 0.05 {
                     self.warnings.push(format!(
                     "robot: the start q = [{:.4}, {:.4}] is near a singularity (sigma_min / sigma_max of J = {ratio:.2e}; {} and {} nearly aligned): expect large commands",
-                    q0.x, q0.y, s.robot.active_joints[0], s.robot.active_joints[1]
+                    q0.x, q0.y, joints[0], joints[1]
                 ));
                 }
+                Ok(())
             }
         }
-        Ok(())
     }
 
-    /// The pre-flight checks ([`super::preflight`]) on this loop's plant and camera, after the
-    /// start's own checks ([`ClosedLoop::initial_state`]); their warnings join the loop's.
-    pub fn preflight(&mut self, s: &Scenario) -> Result<(), ScenarioError> {
-        let anchored = super::anchor::anchored(s)?;
-        let Some(plant) = self.plant.urdf() else {
-            return Ok(());
-        };
-        let arm = super::preflight::Arm {
-            plant: &plant.task,
-            camera: &self.sensor.camera,
-            effort: plant.effort,
-        };
-        let more = super::preflight::check(anchored.as_ref(), &arm)?;
-        self.warnings.extend(more);
-        Ok(())
-    }
-
-    /// Builds every part from a validated scenario; fails before any simulation on a URDF or
-    /// joint pair that is not planar-projectable, a singular camera, or a Gamma that fails (15).
-    pub fn new(s: &Scenario) -> Result<ClosedLoop, ScenarioError> {
-        let anchored = super::anchor::anchored(s)?;
-        let s = anchored.as_ref();
-        let (model, plant_model, files) = models(s)?;
-        let spec = task_spec(s);
-        let nominal = PlanarTask::new(&model, &spec).map_err(|e| model_error("robot", e))?;
-        let plant =
-            PlanarTask::new(&plant_model, &spec).map_err(|e| model_error("robot.plant_urdf", e))?;
-        if nominal.active_joints() != &s.robot.active_joints {
-            // The task orders its joints root first; the scenario's q0 is in the task's order.
-            return Err(invalid(
-                "robot.active_joints",
-                format!("list them root first: {:?}", nominal.active_joints()),
-            ));
+    /// The plan's pre-flight warnings ([`super::preflight`], made when it was validated) after
+    /// the start's own ([`ClosedLoop::initial_state`]), on the URDF plant they were made on.
+    pub fn preflight(&mut self, plan: &Plan) {
+        if self.plant.urdf().is_some() {
+            self.warnings.extend(plan.preflight.iter().cloned());
         }
-        let camera = scenario_camera(s)?;
-        let c15 = condition15_min_eig(&camera.kp(), &s.gamma());
-        if (c15 <= 0.0 || c15.is_nan())
-            && s.servo.form.adapts()
-            && !s.servo.allow_condition15_failure
-        {
-            return Err(invalid(
-                "servo.gamma",
-                format!("fails condition (15) K_p Gamma^T + Gamma K_p^T > 0 for this camera (smallest eigenvalue {c15:.3e}); set servo.allow_condition15_failure = true to run anyway"),
-            ));
-        }
-        // The experiment's velocity loop compensates gravity with the nominal model.
-        let servo_model = s.experiment.as_ref().map(|_| nominal.clone());
-        let controller = scenario_controller(s, nominal, &camera)?;
-        let velocity = s.servo.form.is_cascade()
-            && s.servo.resolved_image_velocity(s.sim.mode) == ImageVelocityChoice::Sensor;
-        let mut plant = UrdfPlant::new(plant, s.robot.torque_limits);
-        plant.joints = JointTerms {
-            viscous: Vector2::from(s.plant.viscous),
-            coulomb: Vector2::from(s.plant.coulomb),
-            coulomb_velocity: s.plant.coulomb_velocity,
-            armature: Vector2::from(s.plant.armature),
-            ..JointTerms::default()
-        };
-        let sensor = scenario_sensor(s, camera, velocity);
-        let mut lp = match (s.experiment.as_ref(), servo_model) {
-            (Some(e), Some(nominal)) => {
-                let gains = ServoGains {
-                    velocity_gain: e.velocity_gain,
-                    rotor_inertia: e.rotor_inertia,
-                    gravity_compensation: e.gravity_compensation,
-                };
-                let servo = VelocityServo::new(plant, nominal, &gains);
-                ClosedLoop::from_parts(servo, sensor, controller)
-            }
-            _ => ClosedLoop::from_parts(plant, sensor, controller),
-        };
-        lp.files = files;
-        let mut warnings: Vec<String> = model
-            .warnings
-            .iter()
-            .map(|w| format!("robot.urdf: {w}"))
-            .collect();
-        if s.robot.plant_urdf.is_some() {
-            // A URDF of its own: its warnings are not robot.urdf's.
-            let plant = plant_model.warnings.iter();
-            warnings.extend(plant.map(|w| format!("robot.plant_urdf: {w}")));
-        }
-        warnings.extend(inert_link_scales(s, &plant_model));
-        warnings.extend(clamped_hold_step(s));
-        lp.warnings = warnings;
-        Ok(lp)
     }
 
     /// The start configuration: `robot.q0`, or the nominal model's inverse kinematics of
     /// `robot.start_point`, checked against the plant's joint limits.
-    pub fn start_configuration(&self, s: &Scenario) -> Result<Vector2<f64>, ScenarioError> {
-        let q0 = match (s.robot.q0, s.robot.start_point) {
-            (Some(q), _) => Vector2::from(q),
-            (None, Some(p)) => {
-                let seed = Vector2::from(s.robot.ik_seed.unwrap_or([0.3, 1.2]));
-                self.controller
-                    .task()
-                    .inverse_kinematics(&Vector2::from(p), &seed)
-                    .map_err(|e| model_error("robot.start_point", e))?
-            }
-            _ => return Err(invalid("robot", "give q0 or start_point")),
-        };
+    pub fn start_configuration(&self, plan: &Plan) -> Result<Vector2<f64>, ScenarioError> {
+        let q0 = start_q(&plan.start, &plan.nominal)?;
         let Some(plant) = self.plant.urdf() else {
             return Ok(q0);
         };
+        let joints = plan.nominal.active_joints();
         for i in 0..2 {
             let lim = plant.task.model().joints[i].limits;
             if q0[i] < lim.lower || q0[i] > lim.upper {
@@ -709,7 +572,7 @@ impl ClosedLoop {
                     "robot.q0",
                     format!(
                         "{} = {} is outside the joint's limits [{}, {}]",
-                        s.robot.active_joints[i], q0[i], lim.lower, lim.upper
+                        joints[i], q0[i], lim.lower, lim.upper
                     ),
                 ));
             }
@@ -721,19 +584,11 @@ impl ClosedLoop {
     /// start (a massless body, say): its forward dynamics are undefined, and the run would only
     /// end "diverged" on its first step. The velocity-controlled plants (`servo.form =
     /// "kinematic"`, the experiment with its rotor inertia) are not concerned.
-    fn check_plant_inertia(
-        &mut self,
-        s: &Scenario,
-        q0: &Vector2<f64>,
-    ) -> Result<(), ScenarioError> {
-        if s.experiment.is_some() || s.servo.form == ServoForm::Kinematic {
+    fn check_plant_inertia(&mut self, plan: &Plan, q0: &Vector2<f64>) -> Result<(), ScenarioError> {
+        let settings = &plan.plant_settings;
+        if !settings.torque_driven {
             return Ok(());
         }
-        let key = if s.robot.plant_urdf.is_some() {
-            "robot.plant_urdf"
-        } else {
-            "robot.urdf"
-        };
         // A start the task cannot evaluate (singular) is refused by the checks that follow.
         let Some(Ok((lo, hi))) = self.plant.urdf_mut().map(|p| p.joint_inertia_eigs(q0)) else {
             return Ok(());
@@ -745,32 +600,34 @@ impl ClosedLoop {
             }
             return Ok(());
         }
+        let joints = plan.nominal.active_joints();
         Err(invalid(
-            key,
+            settings.key,
             format!(
                 "the plant's inertia matrix of {} and {} is singular at the start (eigenvalues {lo:.3e}, {hi:.3e}): a body they move has no mass or inertia (see the URDF's warnings), so the torques cannot move it",
-                s.robot.active_joints[0], s.robot.active_joints[1]
+                joints[0], joints[1]
             ),
         ))
     }
 
     /// The initial state of design.md: the controller reset on the first reading (y*_c(0) =
     /// r(0); filters at the steady state of their inputs; y_m(0) = y(0); theta-hat(0)), with
-    /// the scenario's `[initial]` overrides.
-    pub fn initial_state(&mut self, s: &Scenario) -> Result<Vec<f64>, ScenarioError> {
-        let q0 = self.start_configuration(s)?;
-        self.warn_if_near_singular(s, &q0)?;
-        self.check_plant_inertia(s, &q0)?;
+    /// the plan's `[initial]` overrides.
+    pub fn initial_state(&mut self, plan: &Plan) -> Result<Vec<f64>, ScenarioError> {
+        let q0 = self.start_configuration(plan)?;
+        self.warn_if_near_singular(plan, &q0)?;
+        self.check_plant_inertia(plan, &q0)?;
         let plant = self.plant.urdf_mut();
-        if let Some(p) = plant.filter(|_| s.robot.position_limits == PositionLimits::EndStop) {
+        if let Some(p) = plant.filter(|_| plan.plant_settings.end_stop) {
             p.end_stop = Some(EndStop::new(p));
         }
-        let qd0 = Vector2::from(s.robot.qd0);
+        let qd0 = plan.start.qd0;
         let velocity_limit = self
             .plant
             .urdf()
             .map_or(Vector2::repeat(f64::INFINITY), |p| p.velocity_limit);
         self.sensor.observe(&q0);
+        let joints = plan.nominal.active_joints();
         for i in 0..2 {
             let l = velocity_limit[i];
             if qd0[i].abs() > l {
@@ -778,7 +635,7 @@ impl ClosedLoop {
                     "robot.qd0",
                     format!(
                         "{} = {} is above the joint's velocity limit {l}",
-                        s.robot.active_joints[i], qd0[i]
+                        joints[i], qd0[i]
                     ),
                 ));
             }
@@ -792,7 +649,7 @@ impl ClosedLoop {
         let ctrl = &mut self.controller;
         ctrl.reset(&m).map_err(|e| model_error("robot.q0", e))?;
         x[CONTROLLER..].copy_from_slice(ctrl.state());
-        initial_overrides(s, &mut x[CONTROLLER..])?;
+        initial_overrides(&plan.start.initial, &mut x[CONTROLLER..])?;
         self.controller
             .set_state(&x[CONTROLLER..])
             .map_err(|e| model_error("initial", e))?;
@@ -843,10 +700,9 @@ impl ClosedLoop {
     }
 }
 
-/// The scenario's `[initial]` overrides of the controller's state `c` (its I&I core's y*_c,
+/// The `[initial]` overrides of the controller's state `c` (its I&I core's y*_c,
 /// y_cf, y*_cf and y_m, the first [`VisualState::DIM`] numbers).
-fn initial_overrides(s: &Scenario, c: &mut [f64]) -> Result<(), ScenarioError> {
-    let i = &s.initial;
+fn initial_overrides(i: &InitialSection, c: &mut [f64]) -> Result<(), ScenarioError> {
     let any = i.ystar_c.is_some() || i.y_cf.is_some() || i.ystar_cf.is_some() || i.y_m.is_some();
     if !any {
         return Ok(());

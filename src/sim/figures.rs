@@ -6,19 +6,19 @@ use std::path::{Path, PathBuf};
 
 use super::columns::{paper_columns, T, THETA};
 use super::log::Estimate;
-use super::Scenario;
+use super::plan::OutputSettings;
 use crate::plots::{self, FigureOptions, PaperColumns, PlotError, Series};
 use crate::records::Records;
 
 /// A paper figure.
 type Figure = fn(&Records, &PaperColumns, &Path, &FigureOptions) -> Result<(), PlotError>;
 
-/// Draws the scenario's figures into `dir` (created if needed); returns the files written.
-/// `theta_star` draws the ideal parameters as reference lines when the camera is known;
-/// `estimates` (the summary's) adds `estimates.png` when there are any.
+/// Draws the figures of a run (its plan's output settings) into `dir` (created if needed);
+/// returns the files written. `theta_star` draws the ideal parameters as reference lines when
+/// the camera is known; `estimates` (the summary's) adds `estimates.png` when there are any.
 pub fn write_figures(
     dir: &Path,
-    scenario: &Scenario,
+    output: &OutputSettings,
     records: &Records,
     theta_star: Option<Vec<f64>>,
     estimates: &[Estimate],
@@ -27,18 +27,18 @@ pub fn write_figures(
         path: dir.to_path_buf(),
         message: e.to_string(),
     })?;
-    let pixels = scenario.camera.image_unit.as_deref() == Some("px");
+    let pixels = output.pixels;
     let mut opts = if pixels {
         FigureOptions::experiment()
     } else {
         FigureOptions::simulation()
     };
     opts.theta_star = theta_star;
-    if let Some(e) = &scenario.experiment {
-        opts.command_unit = if e.cartesian_unit == 1e-3 {
+    if let Some(unit) = output.cartesian_unit {
+        opts.command_unit = if unit == 1e-3 {
             "mm/s".into()
         } else {
-            format!("{} m/s", e.cartesian_unit)
+            format!("{unit} m/s")
         };
     }
     let n_params = (1..).take_while(|&i| records.has(&THETA.name(i))).count();

@@ -9,7 +9,8 @@ use serde::Serialize;
 
 use super::closed_loop::{ClosedLoop, LoopError, Signals};
 use super::columns::{ExperimentSignals, Layout, RowInput};
-use super::scenario::{Scenario, ScenarioError};
+use super::plan::{Driver, Plan, RunSettings};
+use super::scenario::ScenarioError;
 use super::seconds::Seconds;
 use super::tally::Tally;
 use crate::ode::Stats;
@@ -302,16 +303,17 @@ pub struct RunLog<'a> {
 }
 
 impl<'a> RunLog<'a> {
-    /// An empty log of a run of `s` with the columns `layout` that started at `started`, its
-    /// rows going where `rows` says. Errors if the sink cannot start, or if [`KeepRows::All`]
-    /// would hold more than [`MAX_ROWS_IN_MEMORY`].
+    /// An empty log of a run of `plan` with the columns `layout` that started at `started`,
+    /// its rows going where `rows` says. Errors if the sink cannot start, or if
+    /// [`KeepRows::All`] would hold more than [`MAX_ROWS_IN_MEMORY`].
     pub fn new(
         layout: Layout,
-        s: &Scenario,
+        plan: &Plan,
         started: Instant,
         rows: Rows<'a>,
     ) -> Result<Self, ScenarioError> {
-        let expected = s.sim.duration * s.sim.output_rate;
+        let (run, settings) = (&plan.run, &plan.summary);
+        let expected = run.duration * run.output_rate;
         if rows.keep == KeepRows::All && expected > MAX_ROWS_IN_MEMORY {
             return Err(ScenarioError::Invalid {
                 key: "sim.output_rate".into(),
@@ -328,12 +330,12 @@ impl<'a> RunLog<'a> {
             k.begin(&columns).map_err(ScenarioError::Output)?;
         }
         Ok(Self {
-            tally: Tally::new(&columns, layout.n_params(), s.robust.epsilon),
+            tally: Tally::new(&columns, layout.n_params(), settings.epsilon),
             last_own: vec![f64::NAN; layout.own().len()],
             layout,
             stats: Stats::default(),
             joint_limit_rows: 0,
-            stop_at_limits: s.robot.position_limits == super::scenario::PositionLimits::Stop,
+            stop_at_limits: settings.stop_at_limits,
             t_end: 0.0,
             started,
             records: Records::new(columns),
@@ -344,8 +346,8 @@ impl<'a> RunLog<'a> {
             dropped: 0,
             outliers: 0,
             watchdog: Vec::new(),
-            divergence_limit: s.sim.divergence_limit,
-            curve_extent: s.reference.extent(),
+            divergence_limit: run.divergence_limit,
+            curve_extent: settings.curve_extent,
             last_progress: Instant::now(),
             keep: rows.keep,
             stride: 1,
@@ -524,13 +526,12 @@ impl<'a> RunLog<'a> {
 }
 
 /// The verdict, the tolerance it used and the saturated fraction.
-fn judge(s: &Scenario, log: &RunLog, max_last: f64) -> (Verdict, f64, f64) {
-    let tolerance = s
-        .sim
+fn judge(run: &RunSettings, log: &RunLog, max_last: f64) -> (Verdict, f64, f64) {
+    let tolerance = run
         .tracking_tolerance
         .unwrap_or_else(|| log.tally.default_tolerance());
-    let counted = if s.sim.mode.is_sampled() && s.experiment.is_none() {
-        (s.sim.duration / s.sim.control_period).round() + 1.0
+    let counted = if run.driver == Driver::Sampled {
+        (run.duration / run.control_period).round() + 1.0
     } else {
         log.rows() as f64
     };
@@ -545,12 +546,14 @@ fn judge(s: &Scenario, log: &RunLog, max_last: f64) -> (Verdict, f64, f64) {
     (verdict, tolerance, saturated_fraction)
 }
 
-/// The summary of a run from its log; `theta_unit` divides theta-hat's ideal (the
-/// experiment's commands are in `cartesian_unit`s, e.g. mm/s, so theta-hat is in mm/px).
-pub fn summarize(s: &Scenario, lp: &ClosedLoop, log: &RunLog, theta_unit: f64) -> Summary {
+/// The summary of a run of `plan` from its log; the plan's `theta_unit` divides theta-hat's
+/// ideal (the experiment's commands are in `cartesian_unit`s, e.g. mm/s, so theta-hat is in
+/// mm/px).
+pub fn summarize(plan: &Plan, lp: &ClosedLoop, log: &RunLog) -> Summary {
+    let (run, theta_unit) = (&plan.run, plan.summary.theta_unit);
     let tally = &log.tally;
     let (final_ec, peak_ec, max_last, rms) = tally.error_figures();
-    let (verdict, tolerance, saturated_fraction) = judge(s, log, max_last);
+    let (verdict, tolerance, saturated_fraction) = judge(run, log, max_last);
     let theta_final = tally.final_theta().to_vec();
     let theta_star: Vec<f64> = lp.theta_star().iter().map(|x| x / theta_unit).collect();
     let theta_error = theta_final
@@ -560,20 +563,20 @@ pub fn summarize(s: &Scenario, lp: &ClosedLoop, log: &RunLog, theta_unit: f64) -
         .sum::<f64>()
         .sqrt();
     let image_velocity = if lp.is_cascade() {
-        s.servo.resolved_image_velocity(s.sim.mode).name()
+        plan.summary.image_velocity
     } else {
         "none"
     };
     let stats = &log.stats;
     Summary {
-        scenario: s.name.clone(),
+        scenario: plan.name.clone(),
         status: log.status,
         verdict,
         tracking_tolerance: tolerance,
         saturated_fraction,
         joint_limit_rows: log.joint_limit_rows,
         message: log.message.clone(),
-        duration: s.sim.duration,
+        duration: run.duration,
         t_end: log.t_end,
         rows: log.rows(),
         final_ec_norm: final_ec,
@@ -604,10 +607,10 @@ pub fn summarize(s: &Scenario, lp: &ClosedLoop, log: &RunLog, theta_unit: f64) -
         },
         wall_seconds: log.started.elapsed().as_secs_f64(),
         // The sampled loop and the experiment step the plant with fixed-step RK4 between ticks.
-        integrator: if s.experiment.is_some() || s.sim.mode.is_sampled() {
-            "rk4".into()
+        integrator: if run.driver == Driver::Continuous {
+            run.integrator.name().into()
         } else {
-            s.sim.integrator.name().into()
+            "rk4".into()
         },
         coordinates: None,
         coordinate_switch: None,

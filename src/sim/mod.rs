@@ -1,5 +1,7 @@
 //! The closed-loop simulator, in the order the data goes through it:
-//! [`scenario`] (parse and validate) -> [`build`] (the runtime parts) -> [`drive`] (the
+//! [`scenario`] (the file: parse, defaults, `--set`) -> [`plan`] (validated once and resolved
+//! by [`build`]: models, camera, sensor stages, the controller kind's factory from [`kinds`],
+//! run and output settings; nothing after it reads the scenario) -> [`drive`] (the
 //! continuous, sampled and Section VI loops) -> [`log`] (records, status, summary) ->
 //! [`output`], [`figures`] and [`animate`] (a run's folder drawn as an animated GIF).
 //! [`closed_loop`] holds the parts (plant, camera sensor, controller); the ODE methods are
@@ -19,7 +21,10 @@ pub mod drive;
 #[cfg(feature = "figures")]
 pub mod figures;
 pub mod init;
+pub mod kinds;
+pub mod plan;
 pub mod plant;
+mod resolve;
 pub mod sensor;
 /// The ODE methods, now [`crate::ode`] (below the simulator, used by control as well); this
 /// path is kept for callers of `iivs::sim::integrate`.
@@ -35,9 +40,10 @@ pub mod tally;
 
 pub use crate::records::Records;
 pub use closed_loop::ClosedLoop;
-pub use drive::{simulate, simulate_loop, simulate_with};
+pub use drive::{simulate, simulate_loop, simulate_plan, simulate_with};
 pub use log::{
     CoordinateSwitch, Coordinates, KeepRows, RowSink, Rows, RunControl, SimOutcome, Status,
     Summary, Verdict, WatchdogEvent,
 };
+pub use plan::Plan;
 pub use scenario::{Scenario, ScenarioError, DEFAULT_SCENARIO};

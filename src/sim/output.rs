@@ -4,9 +4,8 @@
 use std::io::Write;
 use std::path::{Path, PathBuf};
 
-use super::closed_loop::ModelFiles;
 use super::log::{RowSink, Summary};
-use super::Scenario;
+use super::plan::Plan;
 use crate::records::Records;
 
 /// An I/O error that names its path.
@@ -465,29 +464,13 @@ pub fn write_summary(dir: &Path, summary: &Summary) -> std::io::Result<PathBuf> 
     })
 }
 
-/// scenario.toml: the scenario as it ran (every `--set` applied), with `robot.urdf` and
-/// `robot.plant_urdf` replaced by the files actually read (`files`: absolute paths, or the bare
-/// name of a built-in URDF), so that the file reads back on its own from the run's directory:
-/// `iivs simulate DIR/scenario.toml` repeats the run and `iivs animate DIR` draws it.
-pub fn write_scenario(
-    dir: &Path,
-    scenario: &Scenario,
-    files: &ModelFiles,
-) -> std::io::Result<PathBuf> {
-    let resolved = |origin: &str| {
-        origin
-            .strip_prefix("built-in:")
-            .unwrap_or(origin)
-            .to_string()
-    };
-    let mut s = scenario.clone();
-    if !files.urdf.is_empty() {
-        s.robot.urdf = resolved(&files.urdf);
-    }
-    if let Some(p) = &files.plant_urdf {
-        s.robot.plant_urdf = Some(resolved(p));
-    }
-    let text = toml::to_string(&s).map_err(std::io::Error::other)?;
+/// scenario.toml: the scenario of `plan` as it ran (every `--set` applied), with `robot.urdf`
+/// and `robot.plant_urdf` replaced by the files actually read (absolute paths, or the bare name
+/// of a built-in URDF), so that the file reads back on its own from the run's directory:
+/// `iivs simulate DIR/scenario.toml` repeats the run and `iivs animate DIR` draws it. The text
+/// is the plan's ([`super::plan::OutputSettings::scenario_toml`]).
+pub fn write_scenario(dir: &Path, plan: &Plan) -> std::io::Result<PathBuf> {
+    let text = &plan.output.scenario_toml;
     write_atomic(dir, "scenario.toml", |w| {
         writeln!(
             w,

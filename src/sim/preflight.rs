@@ -1,5 +1,5 @@
 //! Pre-flight checks: what a scenario asks of the arm, checked before any run (by `iivs
-//! simulate`, `sweep` and `check SCENARIO`, through [`super::ClosedLoop::new`]), so that a run
+//! simulate`, `sweep` and `check SCENARIO`, through [`super::Plan::new`]), so that a run
 //! does not end "singular" or saturated for a reason a look at the numbers would have given.
 //!
 //! - The locked joints, listed or implicitly at 0, within their limits: refused by the task

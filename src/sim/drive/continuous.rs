@@ -20,7 +20,8 @@
 use super::super::log::{CoordinateSwitch, Coordinates, RunControl, RunLog};
 
 use super::super::closed_loop::{ClosedLoop, LoopError, LoopState};
-use super::super::scenario::{CoordinatesChoice, Scenario, SimSection};
+use super::super::plan::{Plan, RunSettings};
+use super::super::scenario::CoordinatesChoice;
 use super::stiffness::{unstable_step, FixedStep, RK4_REAL_STABILITY};
 use crate::ode::{Integrator, IntegratorKind, Method, Stats, Tolerances};
 
@@ -62,7 +63,7 @@ impl<const N: usize> Continuous<N> {
     /// states that nothing reads and that never change.
     pub fn new(
         lp: &mut ClosedLoop,
-        sim: &SimSection,
+        sim: &RunSettings,
         frozen: [bool; N],
         t: f64,
         x: &[f64; N],
@@ -80,9 +81,9 @@ impl<const N: usize> Continuous<N> {
         let mut c = Continuous {
             kind: sim.integrator,
             tol,
-            rk4_step: sim.rk4_step(),
+            rk4_step: sim.rk4_step,
             frozen,
-            method: Method::new(sim.integrator, t, x, tol, 1e-5, sim.rk4_step(), frozen),
+            method: Method::new(sim.integrator, t, x, tol, 1e-5, sim.rk4_step, frozen),
             coordinates: if sliding {
                 Coordinates::Sliding
             } else {
@@ -268,7 +269,7 @@ impl<'a> Guard<'a> {
 /// coordinates, see continuous.rs), rows at `sim.output_rate`; the loop's state `x0` is
 /// integrated at the smallest of the [`CAPACITIES`] that holds it.
 pub(super) fn run(
-    s: &Scenario,
+    plan: &Plan,
     lp: &mut ClosedLoop,
     x0: &[f64],
     log: &mut RunLog,
@@ -276,9 +277,9 @@ pub(super) fn run(
 ) -> Option<RunCoordinates> {
     let frozen = lp.frozen_states();
     match x0.len() {
-        n if n <= CAPACITIES[0] => run_at::<20>(s, lp, x0, &frozen, log, control),
-        n if n <= CAPACITIES[1] => run_at::<40>(s, lp, x0, &frozen, log, control),
-        n if n <= CAPACITIES[2] => run_at::<84>(s, lp, x0, &frozen, log, control),
+        n if n <= CAPACITIES[0] => run_at::<20>(plan, lp, x0, &frozen, log, control),
+        n if n <= CAPACITIES[1] => run_at::<40>(plan, lp, x0, &frozen, log, control),
+        n if n <= CAPACITIES[2] => run_at::<84>(plan, lp, x0, &frozen, log, control),
         n => {
             let e = LoopError::TooManyStates {
                 n,
@@ -316,31 +317,31 @@ fn padded<const N: usize>(x: &[f64], frozen: &[bool]) -> ([f64; N], [bool; N]) {
 
 /// [`run`] at capacity `N`.
 fn run_at<const N: usize>(
-    s: &Scenario,
+    plan: &Plan,
     lp: &mut ClosedLoop,
     x0: &[f64],
     frozen: &[bool],
     log: &mut RunLog,
     control: &RunControl,
 ) -> Option<RunCoordinates> {
-    let (mut x, frozen) = padded::<N>(x0, frozen);
-    let dt_out = 1.0 / s.sim.output_rate;
-    let n_out = (s.sim.duration * s.sim.output_rate).round() as usize;
+    let ((mut x, frozen), run) = (padded::<N>(x0, frozen), &plan.run);
+    let dt_out = 1.0 / run.output_rate;
+    let n_out = (run.duration * run.output_rate).round() as usize;
     let mut t = 0.0;
     record_row(lp, log, 0.0, &x);
     let rk4 = FixedStep {
         key: "sim.step",
-        value: s.sim.rk4_step(),
+        value: run.rk4_step,
         limit: RK4_REAL_STABILITY,
         what: "integrated by RK4",
         nominal: false,
     };
-    let fixed_step = s.sim.integrator == IntegratorKind::Rk4;
+    let fixed_step = run.integrator == IntegratorKind::Rk4;
     // After each recorded sample (whose signals left the controller's rho at that state).
     let check_step = |lp: &mut ClosedLoop, log: &mut RunLog, t: f64, x: &[f64]| {
         if fixed_step && log.running() {
             let q = LoopState::from_slice(x).q;
-            if let Some(why) = unstable_step(s, lp, &q, &rk4) {
+            if let Some(why) = unstable_step(&plan.law, lp, &q, &rk4) {
                 log.fail(&LoopError::UnstableStep(why), t);
             }
         }
@@ -354,13 +355,13 @@ fn run_at<const N: usize>(
     }
     let mut cont = None;
     if log.running() {
-        match Continuous::new(lp, &s.sim, frozen, 0.0, &x) {
+        match Continuous::new(lp, run, frozen, 0.0, &x) {
             Ok(c) => cont = Some(c),
             Err(e) => log.fail(&e, 0.0),
         }
     }
     let c = cont.as_mut()?;
-    let mut guard = Guard::new(control, s.sim.max_evaluations);
+    let mut guard = Guard::new(control, run.max_evaluations);
     for k in 1..=n_out {
         if !log.running() {
             break;
@@ -386,7 +387,7 @@ fn run_at<const N: usize>(
             }
             Err(e) => log.fail(&e, t),
         }
-        log.poll(control, t, s.sim.duration);
+        log.poll(control, t, run.duration);
     }
     log.stats = c.stats();
     log.t_end = t;

@@ -31,36 +31,37 @@ use nalgebra::Vector2;
 use super::super::closed_loop::{ClosedLoop, LoopError, Signals};
 use super::super::columns::{ExperimentSignals, Layout};
 use super::super::log::{summarize, Rows, RunControl, RunLog, SimOutcome};
+use super::super::plan::Plan;
 use super::super::plant::{VelocityServo, PLANT_DIM};
-use super::super::scenario::{invalid, ExperimentSection, Scenario, ScenarioError};
+use super::super::scenario::{invalid, ExperimentSection, ScenarioError};
 use crate::control::{Command, Measurement};
 use crate::ode::{Integrator, Rk4, Stats};
 
-/// Runs a scenario with an `[experiment]` section (see the module docs). Same records, summary
-/// and statuses as [`super::simulate`]; the visual law is the [`crate::control::KinematicController`]
-/// object's discrete update, fed the encoder readings and the frames as they are delivered.
+/// Runs a plan with an `[experiment]` section (see the module docs) whose run started at
+/// `wall`. Same records, summary and statuses as [`super::simulate`]; the visual law is the
+/// [`crate::control::KinematicController`] object's discrete update, fed the encoder readings
+/// and the frames as they are delivered.
 pub fn run_experiment(
-    s: &Scenario,
+    plan: &Plan,
     control: &RunControl,
     rows: Rows,
+    wall: Instant,
 ) -> Result<SimOutcome, ScenarioError> {
-    let wall = Instant::now();
-    let e = s
+    let e = plan
         .experiment
         .as_ref()
         .ok_or_else(|| invalid("experiment", "missing"))?;
-    e.validate(s)?;
-    let mut lp = ClosedLoop::new(s)?;
-    let x0 = lp.initial_state(s)?;
+    let mut lp = plan.closed_loop()?;
+    let x0 = lp.initial_state(plan)?;
     // The columns of `simulate`'s records followed by the experiment's own.
-    let mut log = RunLog::new(Layout::new(lp.controller.as_ref(), true), s, wall, rows)?;
+    let mut log = RunLog::new(Layout::new(lp.controller.as_ref(), true), plan, wall, rows)?;
     lp.controller.set_update_substeps(e.controller_substeps);
-    check_start_in_view(&mut lp, s, &x0)?;
-    lp.preflight(s)?;
+    lp.preflight(plan);
     let mut world = World::new(&lp, e, &x0)?;
-    let n_visual = (s.sim.duration / e.visual_period).ceil() as usize;
-    let mut clock = Clock::new(e, s.sim.output_rate);
-    let (mut t, end) = (0.0, s.sim.duration);
+    let run = &plan.run;
+    let n_visual = (run.duration / e.visual_period).ceil() as usize;
+    let mut clock = Clock::new(e, run.output_rate);
+    let (mut t, end) = (0.0, run.duration);
     for k in 0..=n_visual {
         t = k as f64 * e.visual_period;
         // The visual law on the encoders and the newest delivered frame.
@@ -75,7 +76,7 @@ pub fn run_experiment(
         if !clock.visual_period(&mut lp, &mut world, &mut log, t, &qd_cmd, end) || k == n_visual {
             break;
         }
-        log.poll(control, t, s.sim.duration);
+        log.poll(control, t, run.duration);
         if !log.running() {
             break;
         }
@@ -90,45 +91,11 @@ pub fn run_experiment(
         max_step: clock.h_servo,
     };
     log.end_rows();
-    let summary = summarize(s, &lp, &log, e.cartesian_unit);
+    let summary = summarize(plan, &lp, &log);
     Ok(SimOutcome {
         records: log.records,
         summary,
     })
-}
-
-/// Refuses a start whose end effector the camera cannot see: the controller is reset on the
-/// frame at t = 0, which such a camera has none of, and the run would go blind from the start.
-fn check_start_in_view(lp: &mut ClosedLoop, s: &Scenario, x0: &[f64]) -> Result<(), ScenarioError> {
-    let Some(resolution) = s.camera.pinhole.as_ref().map(|p| p.resolution) else {
-        return Ok(());
-    };
-    let y_c0 = lp
-        .live_measure(0.0, x0)
-        .ok()
-        .and_then(|m| m.frame)
-        .map(|f| f.y_c);
-    if let Some(yc) = y_c0 {
-        let inside = yc.x >= 0.0
-            && yc.x <= resolution[0] - 1.0
-            && yc.y >= 0.0
-            && yc.y <= resolution[1] - 1.0;
-        if !inside {
-            return Err(invalid(
-                "camera.pinhole",
-                format!(
-                    concat!(
-                        "the end effector starts at y_c = ({:.1}, {:.1}) px at t = 0, outside ",
-                        "the {} x {} px image (camera.pinhole.resolution): the camera cannot see ",
-                        "it, and the controller has no first frame; move the camera ",
-                        "(principal_point, axis_point) or the start (robot.q0, robot.start_point)"
-                    ),
-                    yc.x, yc.y, resolution[0], resolution[1]
-                ),
-            ));
-        }
-    }
-    Ok(())
 }
 
 /// The servo ticks within a visual period and the output schedule.
@@ -211,7 +178,7 @@ impl Clock {
 /// side x = [q_m; qd_m] of the loop's [`VelocityServo`] (its velocity loop and rotor dynamics;
 /// the link side, behind the backlash, is the sensor's backlash stage). The camera is the
 /// loop's sensor (frame rate, noise, quantisation, the image bounds, latency: see
-/// `build::scenario_sensor`).
+/// `build::sensor_plan`).
 struct World<'e> {
     e: &'e ExperimentSection,
     x: [f64; PLANT_DIM],

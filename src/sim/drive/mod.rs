@@ -10,14 +10,17 @@ use std::time::Instant;
 use super::closed_loop::ClosedLoop;
 use super::columns::Layout;
 use super::log::{summarize, Rows, RunControl, RunLog, SimOutcome};
+use super::plan::{Driver, Plan};
 use super::scenario::{Scenario, ScenarioError};
 
 pub mod continuous;
 pub mod experiment;
 pub mod sampled;
 mod stiffness;
+pub(crate) use stiffness::{check_implicit_law, remedy};
 
-/// Runs a validated scenario to its end (or to the first fault). Errors are only those that
+/// Validates a scenario into its [`Plan`] and runs it to its end (or to the first fault): a
+/// scenario edited after it was parsed is validated again here. Errors are only those that
 /// prevent starting (bad URDF, joint pair not planar-projectable, an explicit sampled law
 /// unstable at its period, ...); faults during the run end it with a status and keep the
 /// records. Every row is kept in memory (at most [`super::log::MAX_ROWS_IN_MEMORY`]).
@@ -33,53 +36,75 @@ pub fn simulate_with(
     control: &RunControl,
     rows: Rows,
 ) -> Result<SimOutcome, ScenarioError> {
-    if s.experiment.is_some() {
-        return experiment::run_experiment(s, control, rows);
-    }
     let wall = Instant::now();
-    let lp = ClosedLoop::new(s)?;
-    run_loop(s, lp, control, rows, wall)
+    let plan = Plan::new(s)?;
+    run_plan(&plan, control, rows, wall)
 }
 
-/// Runs a validated scenario's continuous or sampled driver on a loop the caller put together
+/// Runs a plan ([`Plan::new`]) on a fresh loop, its rows going where `rows` says: what
+/// [`simulate_with`] does after validating (a plan runs any number of times, the same way).
+pub fn simulate_plan(
+    plan: &Plan,
+    control: &RunControl,
+    rows: Rows,
+) -> Result<SimOutcome, ScenarioError> {
+    run_plan(plan, control, rows, Instant::now())
+}
+
+fn run_plan(
+    plan: &Plan,
+    control: &RunControl,
+    rows: Rows,
+    wall: Instant,
+) -> Result<SimOutcome, ScenarioError> {
+    if plan.run.driver == Driver::Experiment {
+        return experiment::run_experiment(plan, control, rows, wall);
+    }
+    let lp = plan.closed_loop()?;
+    run_loop(plan, lp, control, rows, wall)
+}
+
+/// Runs a plan's continuous or sampled driver on a loop the caller put together
 /// ([`ClosedLoop::from_parts`]: a plant of their own behind [`super::plant::Plant`], the
-/// library's camera sensor with its stages, a controller), with the scenario's start, run
-/// settings and logging. The checks that need the URDF plant (its limits at the start, the
-/// pre-flight) are skipped for other plants. Not for an `[experiment]` scenario, whose driver
-/// integrates the URDF plant itself.
+/// library's camera sensor with its stages ([`Plan::sensor`]), a controller), with the plan's
+/// start, run settings and logging. The checks that need the URDF plant at the start (its
+/// limits, its inertia) are skipped for other plants, and the plan's pre-flight warnings (made
+/// on its URDF plant) are not added. Not for an `[experiment]` plan, whose driver integrates
+/// the URDF plant itself.
 pub fn simulate_loop(
-    s: &Scenario,
+    plan: &Plan,
     lp: ClosedLoop,
     control: &RunControl,
     rows: Rows,
 ) -> Result<SimOutcome, ScenarioError> {
-    if s.experiment.is_some() {
+    if plan.run.driver == Driver::Experiment {
         return Err(super::scenario::invalid(
             "experiment",
-            "simulate_loop runs the continuous and sampled drivers; an [experiment] scenario              runs on the URDF plant through simulate",
+            "simulate_loop runs the continuous and sampled drivers; an [experiment] scenario \
+             runs on the URDF plant through simulate",
         ));
     }
-    run_loop(s, lp, control, rows, Instant::now())
+    run_loop(plan, lp, control, rows, Instant::now())
 }
 
 fn run_loop(
-    s: &Scenario,
+    plan: &Plan,
     mut lp: ClosedLoop,
     control: &RunControl,
     rows: Rows,
     wall: Instant,
 ) -> Result<SimOutcome, ScenarioError> {
-    let x = lp.initial_state(s)?;
-    lp.preflight(s)?;
-    let mut log = RunLog::new(Layout::new(lp.controller.as_ref(), false), s, wall, rows)?;
-    let cont = if s.sim.mode.is_sampled() {
-        sampled::run(s, &mut lp, x, &mut log, control)?;
+    let x = lp.initial_state(plan)?;
+    lp.preflight(plan);
+    let mut log = RunLog::new(Layout::new(lp.controller.as_ref(), false), plan, wall, rows)?;
+    let cont = if plan.run.driver == Driver::Sampled {
+        sampled::run(plan, &mut lp, x, &mut log, control)?;
         None
     } else {
-        continuous::run(s, &mut lp, &x, &mut log, control)
+        continuous::run(plan, &mut lp, &x, &mut log, control)
     };
     log.end_rows();
-    let mut summary = summarize(s, &lp, &log, 1.0);
+    let mut summary = summarize(plan, &lp, &log);
     if let Some(c) = cont {
         summary.coordinates = Some(c.coordinates);
         summary.coordinate_switch = c.switch;

@@ -6,8 +6,9 @@ use nalgebra::Vector2;
 
 use super::super::closed_loop::{ClosedLoop, LoopError, LoopState, CONTROLLER};
 use super::super::log::{RunControl, RunLog};
-use super::super::scenario::{Scenario, ScenarioError};
-use super::stiffness::{check_explicit_step, check_implicit_law, unstable_step, FixedStep};
+use super::super::plan::Plan;
+use super::super::scenario::ScenarioError;
+use super::stiffness::{check_explicit_step, unstable_step, FixedStep};
 use crate::control::{Command, Measurement};
 use crate::ode::{rk4_advance, Stats};
 
@@ -17,20 +18,21 @@ use crate::ode::{rk4_advance, Stats};
 /// (RK4, steps of `sim.step`, by default one per tick). Rows at the first tick at or after each
 /// output sample.
 pub(super) fn run(
-    s: &Scenario,
+    plan: &Plan,
     lp: &mut ClosedLoop,
     mut x: Vec<f64>,
     log: &mut RunLog,
     control: &RunControl,
 ) -> Result<(), ScenarioError> {
-    let (period, mut step) = (s.sim.control_period, s.sim.hold_step());
-    if let Some(max) = lp.plant.max_rk4_step().filter(|_| s.sim.step.is_none()) {
+    let run = &plan.run;
+    let (period, mut step) = (run.control_period, run.hold_step);
+    if let Some(max) = lp.plant.max_rk4_step().filter(|_| run.step.is_none()) {
         // RK4 is stable on the stops' contact (rate 2 lambda) for steps under 2.78 / (2 lambda).
         step = step.min(max);
     }
     // Whole numbers (checked by the scenario): rows fall on the output grid, ticks on theirs.
-    let per_row = (1.0 / (s.sim.output_rate * period)).round().max(1.0) as usize;
-    let n_ticks = (s.sim.duration / period).round() as usize;
+    let per_row = (1.0 / (run.output_rate * period)).round().max(1.0) as usize;
+    let n_ticks = (run.duration / period).round() as usize;
     let mut stats = Stats {
         min_step: f64::INFINITY,
         ..Stats::default()
@@ -38,12 +40,11 @@ pub(super) fn run(
     let mut t = 0.0;
     let explicit = FixedStep {
         key: "sim.control_period",
-        value: s.sim.control_period,
+        value: run.control_period,
         limit: 2.0,
         what: "sampled",
         nominal: true,
     };
-    check_implicit_law(s, lp, &LoopState::from_slice(&x).q)?;
     for k in 0..=n_ticks {
         t = k as f64 * period;
         let m = match sampled_measurement(lp, &x, t) {
@@ -67,13 +68,13 @@ pub(super) fn run(
         // refused at the first tick; at a later tick (rho grows with the error, a thousandfold
         // within milliseconds) the run stops there as diverged, with the number.
         if k == 0 {
-            check_explicit_step(s, lp, &m.q, &explicit)?;
-        } else if let Some(why) = unstable_step(s, lp, &m.q, &explicit) {
+            check_explicit_step(&plan.law, lp, &m.q, &explicit)?;
+        } else if let Some(why) = unstable_step(&plan.law, lp, &m.q, &explicit) {
             log.fail(&LoopError::UnstableStep(why), t);
             break;
         }
         record_tick(lp, log, &mut x, t, &command, k % per_row == 0);
-        log.poll(control, t, s.sim.duration);
+        log.poll(control, t, run.duration);
         if k == n_ticks || !log.running() {
             break;
         }
@@ -117,7 +118,7 @@ fn record_tick(
 }
 
 /// One tick's reading: encoders always; a frame when the sensor's chain delivers one (frames
-/// at `sim.camera_period`, lost to the `[faults]` stages: see `build::scenario_sensor`); the
+/// at `sim.camera_period`, lost to the `[faults]` stages: see `build::sensor_plan`); the
 /// perfect image-velocity sensor if the scenario uses it. The frame at t = 0 is never lost.
 /// Returns the reading and whether a due frame was lost.
 fn sampled_measurement(

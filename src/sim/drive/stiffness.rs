@@ -20,6 +20,7 @@
 use nalgebra::Vector2;
 
 use super::super::closed_loop::ClosedLoop;
+use super::super::plan::LawChecks;
 use super::super::scenario::{invalid, RhoSection, Scenario, ScenarioError, SmoothingChoice};
 use crate::task::{inertia_ratio, inertia_ratio_bound};
 
@@ -44,16 +45,12 @@ pub(super) struct FixedStep {
 /// `step * lambda` at joint angles `q` with the controller's current rho, when the scenario
 /// runs the cascade's explicit law (boundary layer or tanh); `None` otherwise.
 fn stiffness_number(
-    s: &Scenario,
+    law: &LawChecks,
     lp: &mut ClosedLoop,
     q: &Vector2<f64>,
     step: &FixedStep,
 ) -> Option<f64> {
-    let explicit = matches!(
-        s.robust.smoothing,
-        SmoothingChoice::BoundaryLayer | SmoothingChoice::Tanh
-    );
-    if !s.servo.form.is_cascade() || !explicit {
+    if !law.explicit {
         return None;
     }
     let h_min = if step.nominal {
@@ -62,11 +59,9 @@ fn stiffness_number(
         lp.plant.urdf_mut()?.task_inertia_min_eig(q).ok()?
     };
     let rho = lp.controller.diagnostics().rho;
-    let k_d = s.robust.k_d[0].max(s.robust.k_d[1]);
-    Some(step.value * (rho / s.robust.epsilon + k_d) / h_min)
+    Some(step.value * (rho / law.epsilon + law.k_d_max) / h_min)
 }
 
-/// lambda_min(H-hat) of the controller's nominal task at `q` (at rest).
 fn nominal_task_inertia_min_eig(lp: &ClosedLoop, q: &Vector2<f64>) -> Option<f64> {
     let task = lp.nominal_task();
     let mut ws = task.workspace();
@@ -78,44 +73,44 @@ fn nominal_task_inertia_min_eig(lp: &ClosedLoop, q: &Vector2<f64>) -> Option<f64
 /// and the controller's current rho (which moves with the state: it can grow a thousandfold
 /// within the first milliseconds, so a continuous run checks at every output sample).
 pub(super) fn unstable_step(
-    s: &Scenario,
+    law: &LawChecks,
     lp: &mut ClosedLoop,
     q: &Vector2<f64>,
     step: &FixedStep,
 ) -> Option<String> {
-    let number = stiffness_number(s, lp, q, step)?;
+    let number = stiffness_number(law, lp, q, step)?;
     (number >= step.limit).then(|| {
         format!(
             "the explicit law \"{}\" is unstable {} at {} = {} s: \
              step (rho/epsilon + k_d) / lambda_min({}) = {number:.3e} (rho = {:.3e}) must be below \
              {}; use {}, a shorter step, or a larger robust.epsilon",
-            s.robust.smoothing.name(),
+            law.smoothing,
             step.what,
             step.key,
             step.value,
             if step.nominal { "H-hat" } else { "H" },
             lp.controller.diagnostics().rho,
             step.limit,
-            remedy(s),
+            law.remedy,
         )
     })
 }
 
 /// Refuses a sampled cascade whose explicit law is unstable at its period at the first tick.
 pub(super) fn check_explicit_step(
-    s: &Scenario,
+    law: &LawChecks,
     lp: &mut ClosedLoop,
     q0: &Vector2<f64>,
     step: &FixedStep,
 ) -> Result<(), ScenarioError> {
-    match unstable_step(s, lp, q0, step) {
+    match unstable_step(law, lp, q0, step) {
         Some(why) => Err(invalid("robust.smoothing", format!("{why} (at t = 0)"))),
         None => Ok(()),
     }
 }
 
-fn remedy(s: &Scenario) -> &'static str {
-    if s.sim.mode.is_sampled() {
+pub(crate) fn remedy(sampled: bool) -> &'static str {
+    if sampled {
         "robust.smoothing = \"implicit\" (stable at any period while alpha lambda_max(H^-1 H-hat) < 2)"
     } else {
         "sim.integrator = \"rodas4\" (the default, stable on stiff loops)"
@@ -129,13 +124,13 @@ fn remedy(s: &Scenario) -> &'static str {
 /// (robot.plant_mass_scale, plant_link_scale or plant_urdf against the nominal model: the
 /// simulator's truth, which the controller never reads, used only to refuse a run known to
 /// fail); a warning when the bounds state nothing about the plant's inertia (rho of (70)).
-pub(super) fn check_implicit_law(
+pub(crate) fn check_implicit_law(
     s: &Scenario,
     lp: &mut ClosedLoop,
     q0: &Vector2<f64>,
-) -> Result<(), ScenarioError> {
+) -> Result<Vec<String>, ScenarioError> {
     if s.robust.smoothing != SmoothingChoice::Implicit || !s.servo.form.is_cascade() {
-        return Ok(());
+        return Ok(Vec::new());
     }
     let alpha = s.robust.implicit_alpha;
     let stated = stated_ratio_bound(s);
@@ -154,7 +149,7 @@ pub(super) fn check_implicit_law(
         }
     }
     let Some(actual) = plant_ratio(lp, q0) else {
-        return Ok(());
+        return Ok(Vec::new());
     };
     if alpha * actual >= 2.0 {
         return Err(invalid(
@@ -170,8 +165,9 @@ pub(super) fn check_implicit_law(
             ),
         ));
     }
+    let mut warnings = Vec::new();
     if stated.is_none() {
-        lp.warnings.push(format!(
+        warnings.push(format!(
             "robust.smoothing = \"implicit\": the sampled law is stable only for alpha \
              lambda_max(H^-1 H-hat) < 2 (alpha = robust.implicit_alpha = {alpha}); robust.rho = \
              \"{}\" states no bound on the plant's inertia, so that is unchecked for the plant \
@@ -179,7 +175,7 @@ pub(super) fn check_implicit_law(
             rho_form(&s.robust.rho)
         ));
     }
-    Ok(())
+    Ok(warnings)
 }
 
 /// The bound on lambda_max(H^-1 H-hat) that `[robust.rho]` states, and what states it.

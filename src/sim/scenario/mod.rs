@@ -86,6 +86,19 @@ pub(crate) fn invalid(key: &str, reason: impl Into<String>) -> ScenarioError {
     }
 }
 
+/// An error of the models or laws built from the value at `key`; a planarity refusal says
+/// which keys relax it.
+pub(crate) fn model_error(key: &str, e: impl std::fmt::Display) -> ScenarioError {
+    let text = e.to_string();
+    // A planarity refusal says which key relaxes it.
+    let hint = if text.contains("not planar-projectable") {
+        " (relax with robot.planar_angle_tolerance or robot.planar_distance_tolerance)"
+    } else {
+        ""
+    };
+    invalid(key, format!("{text}{hint}"))
+}
+
 /// `key` must hold a finite number > 0.
 pub(crate) fn positive(key: &str, x: f64) -> Result<(), ScenarioError> {
     if x > 0.0 && x.is_finite() {
