@@ -11,7 +11,7 @@ use iivs::algorithms::{joint_torque_regressor, rnea, Regressor};
 use iivs::control::adaptive_law::TaskRegressor;
 use iivs::multibody::Data;
 use iivs::sim::columns::{self, Layout};
-use iivs::sim::{simulate, ClosedLoop, RunControl, Scenario, Status};
+use iivs::sim::{simulate, RunControl, Scenario, Status};
 
 /// trajectory.csv's header as the parallel lists of log.rs wrote it before the table (commit
 /// 4046366), with `n` theta columns.
@@ -114,7 +114,7 @@ fn every_kind_of_run_keeps_the_header_it_had_and_the_adaptive_law_adds_its_estim
     }
     let s = adaptive("sim.duration=0.2");
     let out = simulate(&s, &RunControl::default()).unwrap();
-    let lp = ClosedLoop::new(&s).unwrap();
+    let lp = iivs::sim::Plan::new(&s).unwrap().closed_loop().unwrap();
     let names = TaskRegressor::new(lp.nominal_task()).unwrap().names();
     keeps_in_order(
         &out.records.columns,
@@ -151,7 +151,7 @@ fn rows_hold_what_the_columns_say() {
     let ec2 = col(&columns::EC2);
     let last = r.len() - 1;
     assert_eq!(ec1[last].hypot(ec2[last]), out.summary.final_ec_norm);
-    let lp = ClosedLoop::new(&s).unwrap();
+    let lp = iivs::sim::Plan::new(&s).unwrap().closed_loop().unwrap();
     let nominal = TaskRegressor::new(lp.nominal_task()).unwrap().nominal();
     for (i, e) in out.summary.estimates.iter().enumerate() {
         let v = r.column(&e.column).unwrap();
@@ -182,7 +182,7 @@ fn the_plants_true_base_parameters_give_its_torques_through_the_base_regressor()
         .iter()
         .map(|e| e.plant.unwrap())
         .collect();
-    let lp = ClosedLoop::new(&s).unwrap();
+    let lp = iivs::sim::Plan::new(&s).unwrap().closed_loop().unwrap();
     let nominal = lp.nominal_task().model().clone();
     let plant = lp.plant.urdf().unwrap().task.model().clone();
     let base = TaskRegressor::new(lp.nominal_task())
