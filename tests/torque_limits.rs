@@ -10,7 +10,7 @@ use iivs::control::Command;
 use iivs::nalgebra::Vector2;
 use iivs::sim::closed_loop::LoopError;
 use iivs::sim::plant::{Plant, UrdfPlant};
-use iivs::sim::{simulate_loop, ClosedLoop, Rows, RunControl, Scenario};
+use iivs::sim::{simulate_loop, ClosedLoop, Plan, Rows, RunControl, Scenario};
 
 mod common;
 
@@ -78,8 +78,8 @@ fn worst_command(sets: &[&str]) -> (f64, f64) {
     let text =
         std::fs::read_to_string(common::repo_path("scenarios/zebra_zero_cascade.toml")).unwrap();
     let sets: Vec<String> = sets.iter().map(|s| s.to_string()).collect();
-    let s = Scenario::parse(&text, "limits", &sets).unwrap();
-    let lp = ClosedLoop::new(&s).unwrap();
+    let s = Plan::new(&Scenario::parse(&text, "limits", &sets).unwrap()).unwrap();
+    let lp = s.closed_loop().unwrap();
     let worst = Arc::new(Mutex::new(0.0));
     let plant = Recording {
         inner: lp.plant,
