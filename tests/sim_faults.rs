@@ -835,3 +835,56 @@ fn a_sampled_step_longer_than_the_period_is_warned_about() {
     assert_eq!(long.summary.final_ec_norm, period.summary.final_ec_norm);
     assert_ne!(short.summary.final_ec_norm, period.summary.final_ec_norm);
 }
+
+/// Settings of the cascade's law are refused where no cascade runs (issue 31, class 10): a
+/// kinematic form or the [experiment] set-up has no sliding-mode law and reads no dy_c/dt, so
+/// `servo.image_velocity` (but "auto") and a `robust.smoothing` other than the default would be
+/// ignored; they were accepted without a word.
+#[test]
+fn cascade_settings_are_refused_where_no_cascade_runs() {
+    for form in ["kinematic", "kinematic_pd", "ibvs"] {
+        let f = format!("servo.form=\"{form}\"");
+        assert!(
+            parse(&[&f]).is_ok(),
+            "{form}: the embedded \"auto\" is fine"
+        );
+        for (set, key) in [
+            ("servo.image_velocity=\"frames\"", "servo.image_velocity"),
+            ("servo.image_velocity=\"model\"", "servo.image_velocity"),
+            ("robust.smoothing=\"tanh\"", "robust.smoothing"),
+        ] {
+            let e = parse(&[&f, set]).expect_err(set);
+            assert!(
+                e.starts_with(key) && e.contains("would ignore it") && e.contains(form),
+                "{e}"
+            );
+        }
+    }
+    // The cascade forms read both.
+    for form in ["cascade", "calibrated", "fixed"] {
+        let f = format!("servo.form=\"{form}\"");
+        assert!(parse(&[
+            &f,
+            "servo.image_velocity=\"frames\"",
+            "robust.smoothing=\"tanh\""
+        ])
+        .is_ok());
+    }
+    let text = std::fs::read_to_string(concat!(
+        env!("CARGO_MANIFEST_DIR"),
+        "/scenarios/zebra_zero_section6.toml"
+    ))
+    .unwrap();
+    let experiment = |sets: &[&str]| {
+        let sets: Vec<String> = sets.iter().map(|s| s.to_string()).collect();
+        Scenario::parse(&text, "section6", &sets).map_err(|e| e.to_string())
+    };
+    assert!(experiment(&["servo.image_velocity=\"auto\""]).is_ok());
+    for (set, key) in [
+        ("servo.image_velocity=\"sensor\"", "servo.image_velocity"),
+        ("robust.smoothing=\"sign\"", "robust.smoothing"),
+    ] {
+        let e = experiment(&[set]).expect_err(set);
+        assert!(e.starts_with(key) && e.contains("[experiment]"), "{e}");
+    }
+}

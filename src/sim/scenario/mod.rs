@@ -485,8 +485,10 @@ pub struct ServoSection {
     /// the measured image), "sensor" (the simulator's perfect image-velocity sensor, the
     /// paper's continuous-time idealisation), or "auto" ("sensor" in the continuous mode,
     /// "model" in the sampled mode).
-    #[serde(default)]
-    pub image_velocity: ImageVelocityChoice,
+    /// Not given: "model" (kept apart from a given "model" so that a form without the cascade's
+    /// law can refuse a source it would ignore).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub image_velocity: Option<ImageVelocityChoice>,
     /// Bandwidth (rad/s) of the "frames" estimate.
     #[serde(default = "default_image_velocity_cutoff")]
     pub image_velocity_cutoff: f64,
@@ -521,7 +523,7 @@ impl ServoSection {
     /// The image-velocity source this scenario's controller uses ("auto" resolved by
     /// `sim.mode`).
     pub fn resolved_image_velocity(&self, mode: Mode) -> ImageVelocityChoice {
-        match (self.image_velocity, mode) {
+        match (self.image_velocity.unwrap_or_default(), mode) {
             (ImageVelocityChoice::Auto, Mode::Sampled) => ImageVelocityChoice::Model,
             (ImageVelocityChoice::Auto, Mode::Continuous) => ImageVelocityChoice::Sensor,
             (v, _) => v,

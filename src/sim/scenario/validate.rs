@@ -31,6 +31,7 @@ impl Scenario {
         self.sensor.validate(self)?;
         self.validate_frames()?;
         self.plant.validate(self)?;
+        self.validate_cascade_keys()?;
         self.validate_faults()
     }
 
@@ -56,6 +57,39 @@ impl Scenario {
             return Err(invalid(
                 "sim.camera_period",
                 format!("is the frame period of the sampled mode (sim.mode = \"sampled\"), not of {run}, which would ignore it"),
+            ));
+        }
+        Ok(())
+    }
+
+    /// Settings of the cascade's law that a run without it would ignore (issue 31, class 10):
+    /// with `[experiment]` or a kinematic form (`servo.form` "kinematic", "kinematic_pd",
+    /// "ibvs": joint-velocity set-points, no sliding-mode law and no dy_c/dt), a given
+    /// `servo.image_velocity` other than "auto" and a `robust.smoothing` other than the default
+    /// are refused, as `sim.camera_period` is outside the sampled mode.
+    fn validate_cascade_keys(&self) -> Result<(), ScenarioError> {
+        let run = if self.experiment.is_some() {
+            "the [experiment] set-up (a kinematic law behind a velocity loop)".to_string()
+        } else if self.servo.form.is_kinematic() {
+            let form = serde_json::to_string(&self.servo.form).unwrap_or_default();
+            format!("servo.form = {form} (joint-velocity set-points)")
+        } else {
+            return Ok(());
+        };
+        if let Some(v) = self
+            .servo
+            .image_velocity
+            .filter(|v| *v != ImageVelocityChoice::Auto)
+        {
+            return Err(invalid(
+                "servo.image_velocity",
+                format!("\"{}\" is where the cascade's law takes dy_c/dt from; {run} reads no image velocity and would ignore it", v.name()),
+            ));
+        }
+        if self.robust.smoothing != SmoothingChoice::default() {
+            return Err(invalid(
+                "robust.smoothing",
+                format!("\"{}\" smooths the cascade's sliding-mode law (31); {run} has none and would ignore it", self.robust.smoothing.name()),
             ));
         }
         Ok(())
