@@ -147,25 +147,38 @@ fn refused(name: &str, urdf: &Path, link: &str, active: [&str; 2], reason: &str)
     assert!(!dir.join("x.toml").exists());
 }
 
-/// The two robots of robots/ that have no planar pair (`iivs inspect` lists none) are refused
-/// with the reason, so `init` cannot track on them and says why: the double pendulum's last
-/// link has its origin on joint2's axis (joint2 never moves it: J is singular everywhere, and
-/// the message names the joint), the mixed-joints test arm's axes span no plane (no two of its
-/// revolute axes are parallel).
+/// The double pendulum's last link has its origin on joint2's axis (joint2 never moves it: J
+/// of the origin is singular everywhere), so `init` controls a marker point instead, link2's
+/// centre of mass in its frame (`robot.marker`), says why in the scenario, and the run tracks.
+/// The task built by hand from the same key agrees: y is the marker's world position.
 #[test]
-fn init_refuses_the_robots_without_a_planar_pair_and_says_why() {
-    let pendulum = common::robot_path("double_pendulum");
-    let singular = "the Jacobian is singular over the whole sampled range (largest smallest \
-                    singular value 0.000e0, threshold 1.0e-4): joint 'joint2' never moves the \
-                    end link (its column of J stays below the threshold: the link's origin lies \
-                    on its axis)";
-    refused(
-        "pendulum",
-        &pendulum,
-        "link2",
-        ["joint1", "joint2"],
-        singular,
+fn init_tracks_the_double_pendulum_through_a_marker_off_the_last_axis() {
+    let urdf = common::robot_path("double_pendulum");
+    tracks("pendulum", &urdf, "link2", ["joint1", "joint2"]);
+    let dir = PathBuf::from(env!("CARGO_TARGET_TMPDIR")).join("init/pendulum");
+    let text = std::fs::read_to_string(dir.join("scenario.toml")).unwrap();
+    assert!(
+        text.contains("robot.marker = [") && text.contains("lies on joint2's axis"),
+        "{text}"
     );
+    let s = Scenario::from_file(&dir.join("scenario.toml"), &[]).unwrap();
+    let marker = s.robot.marker.expect("a marker");
+    let model = iivs::Model::from_urdf_file(&urdf).unwrap();
+    // link2's inertial origin of the URDF (link frame = joint2's frame, no rotation).
+    let com = [-0.0050107, 1.9371e-10, 0.10088];
+    for k in 0..3 {
+        assert!((marker[k] - com[k]).abs() < 1e-12, "{marker:?}");
+    }
+    let spec = iivs::task::PlanarTaskSpec::new("link2", ["joint1", "joint2"]).with_marker(marker);
+    let task = iivs::task::PlanarTask::new(&model, &spec).unwrap();
+    assert_eq!(task.marker(), marker);
+}
+
+/// The robot of robots/ that has no planar pair (`iivs inspect` lists none) is refused with
+/// the reason: the mixed-joints test arm's axes span no plane (no two of its revolute axes
+/// are parallel).
+#[test]
+fn init_refuses_the_robot_without_a_planar_pair_and_says_why() {
     let mixed = common::robot_path("mixed_joints");
     refused(
         "mixed",

@@ -385,6 +385,28 @@ fn a_trajectory_that_cannot_be_written_leaves_its_complete_rows_and_a_true_summa
         message.contains(&format!("t = {t_last}")),
         "{message} ({t_last})"
     );
+    // The summary describes the rows on disk (issue 31, class 9), not the 2001 simulated...
+    assert_eq!(json["rows"].as_u64(), Some(rows.len() as u64), "{summary}");
+    assert_eq!(
+        json["t_end"].as_f64(),
+        Some(t_last.parse::<f64>().unwrap()),
+        "{summary}"
+    );
+    // ... and the run stopped at the first failed write (its own status, the time it stopped
+    // first in the message), within the writer's queue of rows (the failing batch and 4 more
+    // queued, then the one being filled: 256 rows each, 0.01 s apart), not at the end.
+    assert!(message.starts_with("t = "), "{message}");
+    let stopped: f64 = message
+        .split("t = ")
+        .nth(1)
+        .and_then(|m| m.split(' ').next())
+        .and_then(|t| t.parse().ok())
+        .unwrap_or_else(|| panic!("{message}"));
+    let t_last: f64 = t_last.parse().unwrap();
+    assert!(
+        stopped >= t_last && stopped <= t_last + 6.0 * 256.0 * 0.01 + 1e-9 && stopped < 20.0,
+        "{message}"
+    );
     let left: Vec<String> = std::fs::read_dir(&out)
         .unwrap()
         .map(|e| e.unwrap().file_name().to_string_lossy().into_owned())
@@ -770,12 +792,10 @@ fn a_failed_write_ends_the_run_with_its_status_and_memory_is_capped() {
         sum.message
     );
     assert_eq!(sink.rows.len(), 100);
-    assert!(
-        sum.rows <= 101 && sum.t_end < 4.0,
-        "{} {}",
-        sum.rows,
-        sum.t_end
-    );
+    // The summary's rows and t_end are those the sink took (issue 31, class 9), not the
+    // row that failed.
+    assert_eq!(sum.rows, 100);
+    assert_eq!(sum.t_end, sink.rows[99][0]);
     // Four million rows fit the CLI's stream, not a run that keeps them all in memory.
     let big = scenario(&["sim.output_rate=20000"]).unwrap();
     let e = simulate(&big, &RunControl::default())
@@ -828,4 +848,152 @@ fn the_cli_streams_long_runs_to_disk_and_draws_figures_from_a_thinned_copy() {
         })
         .collect();
     assert!(leftovers.is_empty());
+}
+
+/// A run's size is checked before it starts against every limit that will apply to it (issue
+/// 31, class 9): trajectory.csv's bound (rows times the row width at 25 bytes a number) above
+/// 1 GiB needs `sim.allow_large_trajectory = true`; with `--animate`, above `iivs animate`'s
+/// 1 GiB read limit it is refused whatever the key, and that limit is named first (it used to simulate to the end, then fail).
+/// Nothing is simulated: no trajectory.csv, no summary.
+#[test]
+fn a_run_too_large_for_its_limits_is_refused_before_it_starts() {
+    // 6e6 rows of 30 numbers: up to 4.5 GB.
+    let big = ["--set", "sim.output_rate=1e5", "--set", "sim.duration=60"];
+    let cases: [(&[&str], &str); 3] = [
+        (&[], "set sim.allow_large_trajectory = true"),
+        (&["--animate"], "that `iivs animate` (--animate) reads"),
+        (
+            &["--animate", "--set", "sim.allow_large_trajectory=true"],
+            "that `iivs animate` (--animate) reads",
+        ),
+    ];
+    for (i, (extra, why)) in cases.into_iter().enumerate() {
+        let out = tmp(&format!("too_large_{i}"));
+        let o = iivs()
+            .arg("simulate")
+            .args(big)
+            .args(extra)
+            .args(["--no-figures", "--out"])
+            .arg(&out)
+            .output()
+            .unwrap();
+        let err = String::from_utf8_lossy(&o.stderr);
+        assert_eq!(o.status.code(), Some(1), "{err}");
+        assert!(
+            err.contains("sim.output_rate") && err.contains("6.000e6 rows") && err.contains(why),
+            "{extra:?}: {err}"
+        );
+        assert!(!out.join("trajectory.csv").exists() && !out.join("summary.json").exists());
+    }
+}
+
+/// The size bound is an upper bound of what a run writes, and not far above it: a Section V
+/// run's trajectory.csv against iivs::sim::preflight::trajectory_bytes.
+#[test]
+fn the_size_bound_holds_the_trajectory_written() {
+    let out = tmp("size_bound");
+    let o = iivs()
+        .args([
+            "simulate",
+            "--set",
+            "sim.duration=5",
+            "--no-figures",
+            "--out",
+        ])
+        .arg(&out)
+        .output()
+        .unwrap();
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    let text = std::fs::read_to_string(out.join("trajectory.csv")).unwrap();
+    let columns: Vec<String> = text
+        .lines()
+        .next()
+        .unwrap()
+        .split(',')
+        .map(String::from)
+        .collect();
+    let s = scenario(&["sim.duration=5"]).unwrap();
+    let plan = iivs::sim::Plan::new(&s).unwrap();
+    let (rows, bound) = iivs::sim::preflight::trajectory_bytes(&plan.run, &columns);
+    assert_eq!(rows as usize, text.lines().count() - 1);
+    let size = text.len() as f64;
+    assert!(
+        size <= bound && bound <= 2.0 * size,
+        "{size} written, bound {bound}"
+    );
+}
+
+/// Ctrl-C is acted on while rho's bounds are derived over a grid (issue 31, class 10: grid 2000,
+/// 4e6 samples, about 10 s, ignored until the grid was done): the command stops with the
+/// samples done, before any run.
+#[test]
+fn a_ctrl_c_stops_the_derivation_of_rho_bounds() {
+    let out = tmp("ctrl_c_grid");
+    let mut child = iivs()
+        .args([
+            "simulate",
+            "--set",
+            "robust.rho={form=\"derived\",fraction=0.2,grid=2000}",
+            "--no-figures",
+            "--out",
+        ])
+        .arg(&out)
+        .stderr(std::process::Stdio::piped())
+        .spawn()
+        .unwrap();
+    std::thread::sleep(Duration::from_millis(1500));
+    let sent = Instant::now();
+    let kill = Command::new("kill")
+        .args(["-INT", &child.id().to_string()])
+        .status()
+        .unwrap();
+    assert!(kill.success());
+    let status = loop {
+        if let Some(s) = child.try_wait().unwrap() {
+            break s;
+        }
+        assert!(
+            sent.elapsed() < Duration::from_secs(5),
+            "still running 5 s after Ctrl-C"
+        );
+        std::thread::sleep(Duration::from_millis(20));
+    };
+    let mut err = String::new();
+    std::io::Read::read_to_string(&mut child.stderr.take().unwrap(), &mut err).unwrap();
+    assert_eq!(status.code(), Some(1), "{err}");
+    let done: usize = err
+        .split("interrupted while deriving the bounds, after ")
+        .nth(1)
+        .and_then(|r| r.split(' ').next())
+        .and_then(|n| n.parse().ok())
+        .unwrap_or_else(|| panic!("{err}"));
+    assert!(
+        done < 4_000_000 && err.contains("of 4000000 samples") && err.contains("robust.rho"),
+        "{err}"
+    );
+    assert!(!out.join("trajectory.csv").exists());
+}
+
+/// The flag of `with_cancel` reaches `derive_bounds` on its thread only while the closure runs.
+#[test]
+fn derive_bounds_stops_on_its_cancel_flag_and_only_inside_with_cancel() {
+    use iivs::task::{
+        derive_bounds, with_cancel, DerivedBoundsOptions, PlanarTask, PlanarTaskSpec, TaskError,
+    };
+    let model = iivs::Model::from_urdf_file(common::robot_path("two_link_planar")).unwrap();
+    let task = PlanarTask::new(&model, &PlanarTaskSpec::new("ee", ["joint1", "joint2"])).unwrap();
+    let options = DerivedBoundsOptions::default();
+    let set = AtomicBool::new(true);
+    match with_cancel(Some(&set), || derive_bounds(&task, &options)) {
+        Err(TaskError::Interrupted {
+            samples: 0,
+            total: 3721,
+        }) => {}
+        other => panic!("{other:?}"),
+    }
+    let clear = AtomicBool::new(false);
+    let inside = with_cancel(Some(&clear), || derive_bounds(&task, &options)).unwrap();
+    assert_eq!(inside.samples, 3721);
+    // After with_cancel, the set flag no longer applies.
+    assert_eq!(derive_bounds(&task, &options).unwrap(), inside);
 }

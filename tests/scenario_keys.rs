@@ -79,6 +79,12 @@ fn walked_keys() -> BTreeSet<String> {
         ("servo.max_frame_age", "0.2"),
     ];
     values.push(serialised(DEFAULT_SCENARIO, &frames));
+    // Keys left out of the serialised form when not set.
+    let optional = [
+        ("robot.marker", "[0.01, 0.0, 0.0]"),
+        ("sim.allow_large_trajectory", "true"),
+    ];
+    values.push(serialised(DEFAULT_SCENARIO, &optional));
     values
         .iter()
         .flat_map(|v| keys::walk(v).into_iter().map(|(k, _)| k))

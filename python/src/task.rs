@@ -11,7 +11,7 @@ use crate::arrays::{matrix_out, vec2, vector_out, Arg};
 use crate::dynamics::PyModel;
 use crate::errors;
 
-/// The planar task of (25): the origin of link `link`, driven in a plane by the two active
+/// The planar task of (25): the origin of link `link` (or the point `marker` in its frame), driven in a plane by the two active
 /// joints, every other joint locked (at its angle in `locked`, else 0). Construction checks that
 /// the arm is planar-projectable (raises iivs.TaskError with the numbers if not).
 #[pyclass(name = "PlanarTask", module = "iivs")]
@@ -36,9 +36,13 @@ fn vec3(x: &Bound<'_, PyAny>, what: &'static str) -> PyResult<Vector3<f64>> {
 #[pymethods]
 impl PyPlanarTask {
     /// PlanarTask(model, link, active_joints, locked=None, plane=None,
-    ///            singularity_threshold=1e-4, singularity_measure="smallest_singular_value")
+    ///            singularity_threshold=1e-4, singularity_measure="smallest_singular_value",
+    ///            marker=None)
     ///
-    /// `active_joints`: two joint names (any order; the task orders them root first).
+    /// `active_joints`: two joint names, root first (the order of q; leaf first raises
+    /// iivs.TaskError, as the CLI refuses it).
+    /// `marker`: the controlled point [x, y, z] in `link`'s frame (m; None: its origin), e.g.
+    /// a point off the last joint's axis when the link's origin lies on it.
     /// `locked`: {joint name: angle} for joints locked away from 0.
     /// `plane`: (origin, e1, e2), world coordinates, e1 and e2 orthonormal; None for the
     /// default plane (y are then the end link's in-plane world coordinates).
@@ -46,7 +50,9 @@ impl PyPlanarTask {
     /// under which evaluate() raises.
     #[new]
     #[pyo3(signature = (model, link, active_joints, locked=None, plane=None,
-                        singularity_threshold=1e-4, singularity_measure="smallest_singular_value"))]
+                        singularity_threshold=1e-4, singularity_measure="smallest_singular_value",
+                        marker=None))]
+    #[allow(clippy::too_many_arguments)]
     fn new(
         model: &PyModel,
         link: &str,
@@ -55,6 +61,7 @@ impl PyPlanarTask {
         plane: Option<(Bound<'_, PyAny>, Bound<'_, PyAny>, Bound<'_, PyAny>)>,
         singularity_threshold: f64,
         singularity_measure: &str,
+        marker: Option<&Bound<'_, PyAny>>,
     ) -> PyResult<Self> {
         let measure = match singularity_measure {
             "smallest_singular_value" => SingularityMeasure::SmallestSingularValue,
@@ -79,6 +86,9 @@ impl PyPlanarTask {
                 e2: vec3(&e2, "plane e2")?,
             });
         }
+        if let Some(m) = marker {
+            spec = spec.with_marker(vec3(m, "marker")?.into());
+        }
         let task = PlanarTask::new(&model.inner, &spec).map_err(errors::task)?;
         Ok(Self::wrap(task))
     }
@@ -99,6 +109,12 @@ impl PyPlanarTask {
     #[getter]
     fn end_link(&self) -> &str {
         self.task.end_link()
+    }
+
+    /// The controlled point [x, y, z] in the end link's frame ([0, 0, 0]: its origin).
+    #[getter]
+    fn marker(&self) -> [f64; 3] {
+        self.task.marker()
     }
 
     /// The reduced two-joint model (locked joints fixed): the plant's joint space.

@@ -58,7 +58,7 @@ pub fn run(args: Args) -> CliResult {
         cancel: Some(&cancel),
     };
     // The rows go to disk as they are made; enough of them stay in memory for the figures.
-    let mut stream = output::CsvStream::create(&out)?;
+    let mut stream = trajectory_stream(&out, args.animate)?;
     let rows = sim::Rows {
         keep: sim::KeepRows::AtMost(FIGURE_ROWS),
         sink: Some(&mut stream),
@@ -75,6 +75,7 @@ pub fn run(args: Args) -> CliResult {
     let csv = stream.finish();
     if let Err(e) = &csv {
         record_output_failure(&mut outcome.summary, e);
+        rows_on_disk(&out, &mut outcome.summary);
     }
     let mut failed = csv.as_ref().err().map(|e| e.to_string());
     let mut summary = output::write_summary(&out, &outcome.summary);
@@ -117,6 +118,20 @@ pub fn run(args: Args) -> CliResult {
     o.push_str(&animation);
     super::emit(&o)?;
     ended(s, &out)
+}
+
+/// trajectory.csv's stream; with `--animate`, limited to what `iivs animate` reads (checked
+/// before the run: a run it could not read is not started).
+fn trajectory_stream(out: &Path, animate: bool) -> std::io::Result<output::CsvStream> {
+    let stream = output::CsvStream::create(out)?;
+    Ok(if animate {
+        stream.with_byte_limit(sim::preflight::ByteLimit {
+            bytes: sim::animate::MAX_TRAJECTORY_BYTES,
+            by: "that `iivs animate` (--animate) reads",
+        })
+    } else {
+        stream
+    })
 }
 
 /// The command's result: success for a completed run, otherwise how it ended and where its
@@ -172,9 +187,19 @@ fn cut_rows_until_summary_fits(
             format!(" (cut to the rows {kept} to make room for summary.json on a full device)");
         s.message = s.message.take().map(|m| format!("{m}{note}"));
         failed.push_str(&note);
+        rows_on_disk(out, s);
         summary = output::write_summary(out, s);
     }
     summary
+}
+
+/// After a failed write: the summary's `rows` and `t_end` say what trajectory.csv holds (the
+/// rows on disk, not the rows simulated; no row: 0 and t = 0).
+fn rows_on_disk(out: &Path, s: &mut sim::Summary) {
+    if let Ok((rows, t)) = output::rows_on_disk(&out.join("trajectory.csv")) {
+        s.rows = rows;
+        s.t_end = t.unwrap_or(0.0);
+    }
 }
 
 /// A trajectory.csv that could not be finished makes the run "output_failed" (its verdict

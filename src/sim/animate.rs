@@ -19,7 +19,7 @@ use crate::plots::animation::{
 use crate::records::Records;
 
 /// The largest trajectory.csv read (a run of 2e6 rows, the most a scenario may ask for).
-const MAX_TRAJECTORY_BYTES: u64 = 1 << 30;
+pub const MAX_TRAJECTORY_BYTES: u64 = 1 << 30;
 
 /// What to check when trajectory.csv or summary.json is missing.
 const RUN_FOLDER_HINT: &str = "is this a run's output folder?";

@@ -34,6 +34,9 @@ pub fn task_spec(s: &Scenario) -> PlanarTaskSpec {
     for (j, q) in &s.robot.locked {
         spec = spec.lock(j, *q);
     }
+    if let Some(m) = s.robot.marker {
+        spec = spec.with_marker(m);
+    }
     if let Some(a) = s.robot.planar_angle_tolerance {
         spec.tolerances.angle = a;
     }
@@ -491,6 +494,7 @@ fn output_settings(s: &Scenario, files: &ModelFiles) -> Result<OutputSettings, S
         scenario_toml: scenario_text(s, files)?,
         pixels: s.camera.image_unit.as_deref() == Some("px"),
         cartesian_unit: s.experiment.as_ref().map(|e| e.cartesian_unit),
+        allow_large_trajectory: s.sim.allow_large_trajectory,
     })
 }
 

@@ -97,7 +97,7 @@ pub fn init_scenario(model: &Model, options: &InitOptions) -> Result<InitScenari
         active: options.active.clone(),
         reason: e.to_string(),
     };
-    let nominal = PlanarTask::new(model, &spec).map_err(task_error)?;
+    let (nominal, spec) = nominal_task(model, spec, &mut choices).map_err(task_error)?;
     let heavier = (model.clone().with_scaled_links(|_| PLANT_MASS_SCALE))
         .map_err(|e| InitError::Model(e.to_string()))?;
     let plant = PlanarTask::new(&heavier, &spec).map_err(task_error)?;
@@ -138,6 +138,46 @@ pub fn init_scenario(model: &Model, options: &InitOptions) -> Result<InitScenari
         q0: [start.q0.x, start.q0.y],
         radius,
     })
+}
+
+/// The nominal task, with a marker point when the end link's origin is degenerate: when the
+/// link's origin lies on the last active joint's axis (that joint never moves it, J is
+/// singular everywhere), the controlled point is the link's centre of mass instead
+/// (`robot.marker`), said in `choices`. Returns the spec the task was built from.
+fn nominal_task(
+    model: &Model,
+    spec: PlanarTaskSpec,
+    choices: &mut Vec<String>,
+) -> Result<(PlanarTask, PlanarTaskSpec), crate::task::TaskError> {
+    let e = match PlanarTask::new(model, &spec) {
+        Ok(task) => return Ok((task, spec)),
+        Err(e) => e,
+    };
+    let still = match &e {
+        crate::task::TaskError::DegenerateJacobian { still: Some(j), .. } => j.clone(),
+        _ => return Err(e),
+    };
+    let Some(com) = centre_of_mass(model, &spec.end_link) else {
+        return Err(e);
+    };
+    let marked = spec.with_marker(com);
+    let task = PlanarTask::new(model, &marked).map_err(|_| e)?;
+    choices.push(format!(
+        "robot.marker = [{:.4}, {:.4}, {:.4}]: the origin of {} lies on {still}'s axis ({still} never moves it, J is singular everywhere), so the controlled point is the link's centre of mass, in its frame",
+        com[0], com[1], com[2], marked.end_link
+    ));
+    Ok((task, marked))
+}
+
+/// The centre of mass of URDF link `link` in its own frame (None for a massless link or one
+/// whose centre is its origin).
+fn centre_of_mass(model: &Model, link: &str) -> Option<[f64; 3]> {
+    let frame = &model.frames[model.frame_id(link)?];
+    let part = model.body_parts[frame.parent_joint?]
+        .iter()
+        .find(|p| p.link == link)?;
+    let com = frame.placement.inverse().act_point(&part.inertia.com);
+    (com.norm() > 1e-9).then(|| com.into())
 }
 
 /// The smaller singular value of K_p: the image radius per plane radius in the worst direction.
@@ -330,6 +370,10 @@ fn write_toml(
         "[robot]\nurdf = {:?}\nlink = {:?}",
         options.urdf_path, options.link
     );
+    let m = task.marker();
+    if m != [0.0; 3] {
+        let _ = writeln!(t, "# The controlled point in {}'s frame: its origin lies on {a1}'s axis (see above).\nmarker = [{:?}, {:?}, {:?}]", options.link, m[0], m[1], m[2]);
+    }
     let _ = writeln!(
         t,
         "# Root first, as the task orders them.\nactive_joints = [{a0:?}, {a1:?}]"

@@ -86,6 +86,9 @@ pub struct SingularAt {
 pub enum Verdict {
     /// Completed, last-quarter max |e_c| within the tolerance, at most half the rows saturated.
     Tracked,
+    /// Completed and tracked as `Tracked` says, but its torque chatters: summary.json's
+    /// `chattering` above [`super::chatter::CHATTER_THRESHOLD`] (see [`super::chatter`]).
+    TrackedChattering,
     /// Completed, but the error or the saturation says it did not track.
     NotTracking,
     /// Did not complete (see `status`).
@@ -112,6 +115,10 @@ pub struct Summary {
     /// The fraction of rows (continuous: at the sample or since the previous row) or
     /// controller ticks (sampled) that saturated.
     pub saturated_fraction: f64,
+    /// mean |tau_k - tau_(k-1)| / max |tau_k| over the controller's ticks (sampled; else over
+    /// the rows): above [`super::chatter::CHATTER_THRESHOLD`] a run that tracked is
+    /// `tracked_chattering` (see [`super::chatter`]). None without two torques.
+    pub chattering: Option<f64>,
     /// The true image error |y_c - y*_c| (the camera on the plant), not the measured one.
     /// `max_ec_norm_last_quarter` is over the last quarter of the time simulated (t >= 0.75
     /// t_end), also for a run that stopped early.
@@ -236,6 +243,11 @@ pub trait RowSink {
     fn end(&mut self) -> std::io::Result<()> {
         Ok(())
     }
+    /// A limit a later step applies to what this sink writes (checked, with the 1 GiB of
+    /// [`super::preflight::check_trajectory_size`], before the run starts). Default: none.
+    fn byte_limit(&self) -> Option<super::preflight::ByteLimit> {
+        None
+    }
 }
 
 /// What happens to a run's rows: how many stay in memory and where they are streamed.
@@ -300,6 +312,15 @@ pub struct RunLog<'a> {
     /// Under [`KeepRows::AtMost`], every `stride`-th row is kept.
     stride: usize,
     sink: Option<&'a mut dyn RowSink>,
+    /// The rows the sink took without an error and the last one's time.
+    on_disk: (usize, f64),
+    /// After the sink failed: `on_disk` then, what the summary's `rows` and `t_end` say (the
+    /// rows on disk, not those simulated).
+    written: Option<(usize, f64)>,
+    /// The chattering figure's sums ([`super::chatter`]): fed per controller tick by the
+    /// sampled driver (`chatter_per_tick`), else per row.
+    pub chatter: super::chatter::Chatter,
+    chatter_per_tick: bool,
 }
 
 impl<'a> RunLog<'a> {
@@ -327,6 +348,8 @@ impl<'a> RunLog<'a> {
         let mut sink = rows.sink;
         let columns = layout.names().to_vec();
         if let Some(k) = sink.as_deref_mut() {
+            let allow = plan.output.allow_large_trajectory;
+            super::preflight::check_trajectory_size(run, allow, &columns, k.byte_limit())?;
             k.begin(&columns).map_err(ScenarioError::Output)?;
         }
         Ok(Self {
@@ -352,6 +375,10 @@ impl<'a> RunLog<'a> {
             keep: rows.keep,
             stride: 1,
             sink,
+            on_disk: (0, 0.0),
+            written: None,
+            chatter: Default::default(),
+            chatter_per_tick: run.driver == Driver::Sampled,
         })
     }
 
@@ -398,8 +425,9 @@ impl<'a> RunLog<'a> {
             self.last_own.copy_from_slice(&row[own..]);
         }
         if let Some(k) = self.sink.as_deref_mut() {
-            if let Err(e) = k.row(&row) {
-                self.output_failed(t, e);
+            match k.row(&row) {
+                Ok(()) => self.on_disk = (index + 1, t),
+                Err(e) => self.output_failed(t, e),
             }
         }
         match self.keep {
@@ -426,6 +454,7 @@ impl<'a> RunLog<'a> {
     /// earlier row).
     fn output_failed(&mut self, t: f64, e: std::io::Error) {
         self.sink = None;
+        self.written = Some(self.on_disk);
         let what = format!("t = {} s: writing the rows failed: {e}", Seconds(t));
         if self.running() {
             self.status = Status::OutputFailed;
@@ -492,6 +521,9 @@ impl<'a> RunLog<'a> {
     /// Appends a row, ending the run if the true image error has diverged.
     pub fn push(&mut self, row: Vec<f64>, t: f64, sig: &Signals) {
         self.take(row, t);
+        if !self.chatter_per_tick {
+            self.chatter.push(&sig.tau);
+        }
         if !self.running() {
             return;
         }
@@ -536,10 +568,18 @@ fn judge(run: &RunSettings, log: &RunLog, max_last: f64) -> (Verdict, f64, f64) 
         log.rows() as f64
     };
     let saturated_fraction = log.saturated as f64 / counted.max(1.0);
+    let chatters = log
+        .chatter
+        .figure()
+        .is_some_and(|c| c > super::chatter::CHATTER_THRESHOLD);
     let verdict = if log.status != Status::Completed {
         Verdict::Failed
     } else if max_last <= tolerance && saturated_fraction <= 0.5 {
-        Verdict::Tracked
+        if chatters {
+            Verdict::TrackedChattering
+        } else {
+            Verdict::Tracked
+        }
     } else {
         Verdict::NotTracking
     };
@@ -574,11 +614,12 @@ pub fn summarize(plan: &Plan, lp: &ClosedLoop, log: &RunLog) -> Summary {
         verdict,
         tracking_tolerance: tolerance,
         saturated_fraction,
+        chattering: log.chatter.figure(),
         joint_limit_rows: log.joint_limit_rows,
         message: log.message.clone(),
         duration: run.duration,
-        t_end: log.t_end,
-        rows: log.rows(),
+        t_end: log.written.map_or(log.t_end, |w| w.1),
+        rows: log.written.map_or(log.rows(), |w| w.0),
         final_ec_norm: final_ec,
         peak_ec_norm: peak_ec,
         max_ec_norm_last_quarter: max_last,

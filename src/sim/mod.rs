@@ -14,6 +14,7 @@ pub mod anchor;
 #[cfg(feature = "animation")]
 pub mod animate;
 pub mod build;
+pub mod chatter;
 pub mod check;
 pub mod closed_loop;
 pub mod columns;

@@ -341,6 +341,8 @@ pub struct CsvStream {
     dir: PathBuf,
     tmp: PathBuf,
     rows: Option<BackgroundCsv<std::io::BufWriter<std::fs::File>>>,
+    /// A later step's limit on the file ([`CsvStream::with_byte_limit`]).
+    limit: Option<super::preflight::ByteLimit>,
 }
 
 impl CsvStream {
@@ -353,7 +355,15 @@ impl CsvStream {
             dir: dir.to_path_buf(),
             rows: Some(rows?),
             tmp,
+            limit: None,
         })
+    }
+
+    /// A limit a later step applies to trajectory.csv (`iivs animate`'s read limit for
+    /// `simulate --animate`): a run whose size bound exceeds it is refused before it starts.
+    pub fn with_byte_limit(mut self, limit: super::preflight::ByteLimit) -> Self {
+        self.limit = Some(limit);
+        self
     }
 
     /// Writes out every row, flushes them to disk and renames the file to `trajectory.csv`;
@@ -444,6 +454,40 @@ impl RowSink for CsvStream {
     fn end(&mut self) -> std::io::Result<()> {
         self.background()?.end()
     }
+
+    fn byte_limit(&self) -> Option<super::preflight::ByteLimit> {
+        self.limit
+    }
+}
+
+/// The rows of the CSV file at `path` (its lines after the header) and the first field (the
+/// time) of the last one; (0, None) for a missing file or one with only its header. Reads the
+/// whole file: for a run's summary after a failed write, which must describe the rows on disk.
+pub fn rows_on_disk(path: &Path) -> std::io::Result<(usize, Option<f64>)> {
+    use std::io::BufRead;
+    let file = match std::fs::File::open(path) {
+        Ok(f) => f,
+        Err(e) if e.kind() == std::io::ErrorKind::NotFound => return Ok((0, None)),
+        Err(e) => return Err(e),
+    };
+    let mut reader = std::io::BufReader::with_capacity(1 << 20, file);
+    let (mut lines, mut last) = (0usize, Vec::new());
+    let mut line = Vec::new();
+    while reader.read_until(b'\n', &mut line)? > 0 {
+        if line.ends_with(b"\n") {
+            lines += 1;
+            std::mem::swap(&mut last, &mut line);
+        }
+        line.clear();
+    }
+    if lines <= 1 {
+        return Ok((0, None));
+    }
+    let t = String::from_utf8_lossy(last.split(|&b| b == b',').next().unwrap_or(&[]))
+        .trim()
+        .parse()
+        .ok();
+    Ok((lines - 1, t))
 }
 
 impl Drop for CsvStream {

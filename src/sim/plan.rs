@@ -101,6 +101,8 @@ pub struct OutputSettings {
     pub pixels: bool,
     /// `experiment.cartesian_unit`, for the command axis of the figures.
     pub cartesian_unit: Option<f64>,
+    /// `sim.allow_large_trajectory`: a trajectory.csv over 1 GiB may be written.
+    pub allow_large_trajectory: bool,
 }
 
 /// The start: `robot.q0` or `robot.start_point` (solved from `robot.ik_seed`), `robot.qd0` and

@@ -17,6 +17,7 @@
 use nalgebra::{Matrix2, Vector2};
 
 use super::anchor::start_q;
+use super::plan::RunSettings;
 use super::scenario::{invalid, DesiredStart, ReferenceSection, Scenario, ScenarioError};
 use crate::task::PlanarTask;
 use crate::vision::Camera;
@@ -274,4 +275,67 @@ fn start_error(s: &Scenario, arm: &Arm, q0: &Vector2<f64>) -> Option<String> {
             e0 / extent.max(f64::MIN_POSITIVE)
         )
     })
+}
+
+/// The most bytes one number of trajectory.csv takes with its separator: ryu's shortest
+/// round trip is at most 24 characters (sign, 17 digits, the point, "e-308").
+pub const MAX_BYTES_PER_VALUE: u64 = 25;
+
+/// The most bytes of trajectory a run writes without `sim.allow_large_trajectory` (1 GiB).
+pub const TRAJECTORY_BYTES_WITHOUT_ASKING: u64 = 1 << 30;
+
+/// A limit a later step applies to the run's trajectory (e.g. `iivs animate`'s read limit),
+/// checked before the run starts ([`check_trajectory_size`]).
+#[derive(Clone, Copy, Debug)]
+pub struct ByteLimit {
+    pub bytes: u64,
+    /// Who applies it, for the message (e.g. "`iivs animate` (--animate) reads").
+    pub by: &'static str,
+}
+
+/// The most bytes trajectory.csv of a run of `s` with `width` numbers a row can take: its
+/// rows (sim.duration * sim.output_rate, and the row at t = 0) times the row width at
+/// [`MAX_BYTES_PER_VALUE`], and the header. An upper bound, so that a run that passes the
+/// check cannot fail the limit after it is done.
+pub fn trajectory_bytes(run: &RunSettings, columns: &[String]) -> (f64, f64) {
+    let rows = (run.duration * run.output_rate).round() + 1.0;
+    let header: usize = columns.iter().map(|c| c.len() + 1).sum();
+    let per_row = (columns.len() as u64 * MAX_BYTES_PER_VALUE) as f64;
+    (rows, rows * per_row + header as f64)
+}
+
+/// Before a run whose rows are streamed to a file (issue 31, class 9): its size bound against
+/// every limit that will apply to it, `limit` (a later step's) and the 1 GiB that needs
+/// `sim.allow_large_trajectory = true`, refused naming `sim.output_rate` with the numbers.
+pub fn check_trajectory_size(
+    run: &RunSettings,
+    allow_large: bool,
+    columns: &[String],
+    limit: Option<ByteLimit>,
+) -> Result<(), ScenarioError> {
+    let (rows, bytes) = trajectory_bytes(run, columns);
+    let size = format!(
+        "trajectory.csv may take up to {:.3} GB ({rows:.3e} rows, sim.duration * sim.output_rate, of {} numbers at most {MAX_BYTES_PER_VALUE} bytes each)",
+        bytes / 1e9,
+        columns.len()
+    );
+    if let Some(l) = limit.filter(|l| bytes > l.bytes as f64) {
+        return Err(invalid(
+            "sim.output_rate",
+            format!(
+                "{size}, more than the {:.3} GB {}: lower sim.output_rate or sim.duration",
+                l.bytes as f64 / 1e9,
+                l.by
+            ),
+        ));
+    }
+    if bytes > TRAJECTORY_BYTES_WITHOUT_ASKING as f64 && !allow_large {
+        return Err(invalid(
+            "sim.output_rate",
+            format!(
+                "{size}, more than 1 GiB: set sim.allow_large_trajectory = true to write it, or lower sim.output_rate or sim.duration"
+            ),
+        ));
+    }
+    Ok(())
 }

@@ -33,7 +33,7 @@ pub use planar::{
 };
 pub use redundant::{RedundantState, RedundantTask, RedundantTaskSpec, RedundantWorkspace};
 pub use uncertainty::{
-    derive_bounds, inertia_ratio, inertia_ratio_bound, BoundsSampling, DerivedBounds,
+    derive_bounds, inertia_ratio, inertia_ratio_bound, with_cancel, BoundsSampling, DerivedBounds,
     DerivedBoundsOptions, FrictionBound, NominalLaw, NormBounds, Rho, RhoInputs,
 };
 
@@ -109,13 +109,16 @@ pub enum TaskError {
         distance: f64,
         tolerance: f64,
     },
-    #[error("the Jacobian is singular over the whole sampled range (largest smallest singular value {max_sigma_min:.3e}, threshold {threshold:.1e}){}", still.as_ref().map_or(String::new(), |j| format!(": joint '{j}' never moves the end link (its column of J stays below the threshold: the link's origin lies on its axis), so no pair with it is a planar task")))]
+    #[error("the Jacobian is singular over the whole sampled range (largest smallest singular value {max_sigma_min:.3e}, threshold {threshold:.1e}){}", still.as_ref().map_or(String::new(), |j| format!(": joint '{j}' never moves the end link (its column of J stays below the threshold: the controlled point, the link's origin or its marker, lies on its axis; robot.marker moves it off), so no pair with it is a planar task")))]
     DegenerateJacobian {
         max_sigma_min: f64,
         threshold: f64,
         /// The active joint whose column of J stays below the threshold everywhere, if one does.
         still: Option<String>,
     },
+    /// [`derive_bounds`] stopped by its cancel flag ([`uncertainty::with_cancel`]; Ctrl-C).
+    #[error("interrupted while deriving the bounds, after {samples} of {total} samples")]
+    Interrupted { samples: usize, total: usize },
     #[error("singular Jacobian at q = {q:?}: {measure:?} = {}", below(*value, *threshold))]
     Singular {
         q: [f64; 2],

@@ -10,9 +10,9 @@ use crate::algorithms::{
     frame_jacobian_time_variation, frame_jacobian_time_variation_at_velocities, frame_placement,
     generalized_gravity, mass_coriolis_gravity, ReferenceFrame,
 };
-use crate::multibody::{Data, JointKind, Model};
-use crate::spatial::Motion;
+use crate::multibody::{Data, Frame, JointKind, Model};
 use crate::spatial::{BodyCoriolis, OriginInertia};
+use crate::spatial::{Motion, Se3};
 
 /// How nearness to a singular Jacobian is measured.
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Default, serde::Serialize, serde::Deserialize)]
@@ -68,8 +68,12 @@ impl Default for PlanarTolerances {
 /// What a [`PlanarTask`] is built from.
 #[derive(Clone, Debug, PartialEq)]
 pub struct PlanarTaskSpec {
-    /// The URDF link whose origin is the controlled point `y`.
+    /// The URDF link that carries the controlled point `y` (its origin, or [`Self::marker`]).
     pub end_link: String,
+    /// The controlled point in the end link's frame (m; default the origin, `[0, 0, 0]`): `y`,
+    /// `J`, `dJ/dt` and so H, D, W of (25) are those of this point. A point off the last
+    /// joint's axis where the link's origin lies on it (the double pendulum's link2).
+    pub marker: Vector3<f64>,
     /// The two active joints, root first (the order of q; leaf first is refused,
     /// [`TaskError::ActiveOrder`]).
     pub active: [String; 2],
@@ -91,6 +95,7 @@ impl PlanarTaskSpec {
     pub fn new(end_link: &str, active: [&str; 2]) -> Self {
         Self {
             end_link: end_link.to_string(),
+            marker: Vector3::zeros(),
             active: [active[0].to_string(), active[1].to_string()],
             locked: Vec::new(),
             plane: None,
@@ -116,6 +121,12 @@ impl PlanarTaskSpec {
                     .push((joint.name.clone(), valid_lock_angle(&joint.limits)));
             }
         }
+        self
+    }
+
+    /// The controlled point at `marker` in the end link's frame (see [`Self::marker`]).
+    pub fn with_marker(mut self, marker: [f64; 3]) -> Self {
+        self.marker = Vector3::from(marker);
         self
     }
 
@@ -311,6 +322,8 @@ pub struct PlanarTask {
     pub(crate) model: Model,
     pub(crate) end_frame: usize,
     pub(crate) end_link: String,
+    /// The controlled point in the end link's frame ([`PlanarTaskSpec::marker`]).
+    pub(crate) marker: Vector3<f64>,
     /// Active joint names, root first (the order of `q`).
     pub(crate) active: [String; 2],
     /// Full-model indices of the active joints, and the full configuration template.
@@ -429,6 +442,35 @@ pub(super) fn check_locks_in_limits(
         });
     }
     Ok(())
+}
+
+/// The controlled point's frame: the end link's, or with a marker `model` with a frame
+/// `LINK+marker` added at `spec.marker` in the end link's frame (on the same joint body), and
+/// the frame's index. That frame's position, Jacobian and its derivative are then the
+/// controlled point's (y, J, dJ/dt of (25)).
+fn marker_frame(model: &Model, spec: &PlanarTaskSpec) -> Result<(Option<Model>, usize), TaskError> {
+    let end_frame = model
+        .frame_id(&spec.end_link)
+        .ok_or_else(|| TaskError::UnknownLink(spec.end_link.clone()))?;
+    let marker = &spec.marker;
+    if !marker.iter().all(|x| x.is_finite()) {
+        return Err(TaskError::InvalidOption(format!(
+            "marker [{}, {}, {}] must be finite (m, in the end link's frame)",
+            marker.x, marker.y, marker.z
+        )));
+    }
+    if *marker == Vector3::zeros() {
+        return Ok((None, end_frame));
+    }
+    let end = &model.frames[end_frame];
+    let frame = Frame {
+        name: format!("{}+marker", end.name),
+        parent_joint: end.parent_joint,
+        placement: end.placement.compose(&Se3::translation(*marker)),
+    };
+    let mut marked = model.clone();
+    marked.frames.push(frame);
+    Ok((Some(marked), model.frames.len()))
 }
 
 /// Both active joints of the reduced model move the end link: it is carried by joint 1, whose
@@ -593,9 +635,8 @@ impl PlanarTask {
     /// coordinates of its projection and [`PlanarTask::plane_offset`] the distance.
     pub fn new(model: &Model, spec: &PlanarTaskSpec) -> Result<PlanarTask, TaskError> {
         // Frames keep their indices in the reduced model.
-        let end_frame = model
-            .frame_id(&spec.end_link)
-            .ok_or_else(|| TaskError::UnknownLink(spec.end_link.clone()))?;
+        let (marked, end_frame) = marker_frame(model, spec)?;
+        let model = marked.as_ref().unwrap_or(model);
         let (active_full, q_full) = select_joints(model, spec)?;
         let locks: Vec<(usize, f64)> = (0..model.nv())
             .filter(|j| !active_full.contains(j))
@@ -655,6 +696,7 @@ impl PlanarTask {
             model: reduced,
             end_frame,
             end_link: spec.end_link.clone(),
+            marker: spec.marker,
             active,
             active_full,
             q_full,
@@ -692,6 +734,11 @@ impl PlanarTask {
 
     pub fn end_link(&self) -> &str {
         &self.end_link
+    }
+
+    /// The controlled point in the end link's frame ([`PlanarTaskSpec::marker`]).
+    pub fn marker(&self) -> [f64; 3] {
+        self.marker.into()
     }
 
     pub fn robot_name(&self) -> &str {

@@ -49,6 +49,9 @@
 //! The paper's own (70) ([`Rho::Paper70`]) is a heuristic with a constant `M-bar` chosen large
 //! enough; it is provided as written.
 
+use std::sync::atomic::{AtomicBool, Ordering};
+use std::sync::Arc;
+
 use nalgebra::{Matrix2, Vector2};
 use serde::{Deserialize, Serialize};
 
@@ -345,6 +348,10 @@ impl DerivedBounds {
 /// Each sample costs one evaluation of the task's M, C and G and of the per-link terms; the
 /// samples are made one at a time, so memory does not grow with their number (the time does:
 /// `iivs bounds --grid` and a scenario's `robust.rho.grid` cap the grid at 4e6 points).
+///
+/// A Ctrl-C is acted on within a row of the grid: the derivation stops with
+/// [`TaskError::Interrupted`] once the flag of [`with_cancel`] (set around a run's build by
+/// [`crate::sim::simulate_with`] from its `RunControl::cancel`) is set.
 pub fn derive_bounds(
     task: &PlanarTask,
     options: &DerivedBoundsOptions,
@@ -359,7 +366,16 @@ pub fn derive_bounds(
     let mut ws = task.workspace();
     let mut ext = Extremes::new();
     let mut samples = 0;
+    let total = match options.sampling {
+        BoundsSampling::Grid { per_joint } => per_joint.saturating_mul(per_joint),
+        BoundsSampling::Random { samples, .. } => samples,
+    };
+    let cancel = CANCEL.with(|c| c.borrow().clone());
     for q in sample_configurations(options.sampling, range)? {
+        // Every 1024 samples (about 3 ms): the flag costs nothing next to a sample.
+        if samples % 1024 == 0 && cancel.as_ref().is_some_and(|c| c.load(Ordering::Relaxed)) {
+            return Err(TaskError::Interrupted { samples, total });
+        }
         ext.sample(task, &mut ws, &q)?;
         samples += 1;
     }
@@ -382,6 +398,45 @@ pub fn derive_bounds(
         argmax_m: ext.argmax_m,
         argmax_c: ext.argmax_c,
         argmax_g: ext.argmax_g,
+    })
+}
+
+std::thread_local! {
+    /// The cancel flag [`derive_bounds`] polls on this thread (see [`with_cancel`]).
+    static CANCEL: std::cell::RefCell<Option<Arc<AtomicBool>>> = const { std::cell::RefCell::new(None) };
+}
+
+/// Runs `f` (a run's build, which may derive bounds over a grid of millions of points) so that
+/// [`derive_bounds`] on this thread stops with [`TaskError::Interrupted`] once `cancel` is set.
+/// The caller's flag is a borrowed one: a watcher thread copies it into a shared flag every
+/// 10 ms while `f` runs (nothing is started without a flag).
+pub fn with_cancel<R>(cancel: Option<&AtomicBool>, f: impl FnOnce() -> R) -> R {
+    let Some(flag) = cancel else {
+        return f();
+    };
+    let shared = Arc::new(AtomicBool::new(flag.load(Ordering::SeqCst)));
+    let done = AtomicBool::new(false);
+    std::thread::scope(|scope| {
+        scope.spawn(|| {
+            while !done.load(Ordering::SeqCst) {
+                if flag.load(Ordering::SeqCst) {
+                    shared.store(true, Ordering::SeqCst);
+                    return;
+                }
+                std::thread::sleep(std::time::Duration::from_millis(10));
+            }
+        });
+        let before = CANCEL.with(|c| c.replace(Some(shared.clone())));
+        // Restored and the watcher stopped even if `f` panics.
+        struct Restore<'a>(Option<Arc<AtomicBool>>, &'a AtomicBool);
+        impl Drop for Restore<'_> {
+            fn drop(&mut self) {
+                CANCEL.with(|c| *c.borrow_mut() = self.0.take());
+                self.1.store(true, Ordering::SeqCst);
+            }
+        }
+        let _restore = Restore(before, &done);
+        f()
     })
 }
 

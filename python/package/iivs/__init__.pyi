@@ -166,10 +166,14 @@ class PlanarTask:
         plane: tuple[ArrayLike, ArrayLike, ArrayLike] | None = None,
         singularity_threshold: float = 1e-4,
         singularity_measure: Literal["smallest_singular_value", "determinant"] = "smallest_singular_value",
+        marker: ArrayLike | None = None,
     ) -> None: ...
     @property
     def active_joints(self) -> list[str]:
         """The active joints in the order of q (root first)."""
+    @property
+    def marker(self) -> list[float]:
+        """The controlled point [x, y, z] in the end link's frame ([0, 0, 0]: its origin)."""
     @property
     def locked_joints(self) -> list[tuple[str, float]]: ...
     @property

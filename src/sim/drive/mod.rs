@@ -37,7 +37,8 @@ pub fn simulate_with(
     rows: Rows,
 ) -> Result<SimOutcome, ScenarioError> {
     let wall = Instant::now();
-    let plan = Plan::new(s)?;
+    // A Ctrl-C during the validation (rho's bounds over a grid of millions of points) stops it.
+    let plan = crate::task::with_cancel(control.cancel, || Plan::new(s))?;
     run_plan(&plan, control, rows, wall)
 }
 

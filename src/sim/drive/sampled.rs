@@ -101,7 +101,10 @@ fn record_tick(
     // Saturated as a continuous row is: the controller's clip, or the plant's (a torque at
     // its effort limit, a joint at its velocity limit).
     let qd = LoopState::from_slice(x).qd;
-    let plant_saturated = lp.plant.applied(command, &qd).1;
+    let (applied, plant_saturated) = lp.plant.applied(command, &qd);
+    if let Command::Torque(tau) = applied {
+        log.chatter.push(&tau);
+    }
     log.saturated += (lp.controller.diagnostics().saturated || plant_saturated) as usize;
     log.watch(t, lp.controller.diagnostics());
     x[CONTROLLER..].copy_from_slice(lp.controller.state());

@@ -172,8 +172,11 @@ pub struct Scenario {
 pub struct RobotSection {
     /// The controller's (nominal) URDF.
     pub urdf: String,
-    /// The controlled link (the marker).
+    /// The controlled link (it carries the marker).
     pub link: String,
+    /// The controlled point in `link`'s frame (m; default [0, 0, 0], the link's origin).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub marker: Option<[f64; 3]>,
     /// The two joints that move the link in the plane.
     pub active_joints: [String; 2],
     /// Angles of the other joints (every joint not listed is locked at 0).
@@ -791,6 +794,10 @@ pub struct SimSection {
     /// least a thousandth of the peak |e_c| (for a fixed target, whose extent is zero).
     #[serde(default)]
     pub tracking_tolerance: Option<f64>,
+    /// Write a trajectory.csv of more than 1 GiB (refused without it, before the run: a typo
+    /// of `output_rate` would otherwise start a file of many GB).
+    #[serde(default, skip_serializing_if = "std::ops::Not::not")]
+    pub allow_large_trajectory: bool,
 }
 
 impl Default for SimSection {
@@ -809,6 +816,7 @@ impl Default for SimSection {
             camera_period: None,
             divergence_limit: None,
             tracking_tolerance: None,
+            allow_large_trajectory: false,
             max_evaluations: default_max_evaluations(),
         }
     }
