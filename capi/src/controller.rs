@@ -370,8 +370,11 @@ pub unsafe extern "C" fn iivs_controller_new_cascade(
 /// refused.
 fn from_scenario(s: &Scenario) -> Result<IivsController, CapiError> {
     let mut s = s.clone();
-    match s.servo.image_velocity {
-        ImageVelocityChoice::Auto => s.servo.image_velocity = ImageVelocityChoice::Model,
+    match s.servo.image_velocity.unwrap_or_default() {
+        // Only the cascade reads dy_c/dt; another form refuses the key set at all.
+        ImageVelocityChoice::Auto if s.servo.form.is_cascade() => {
+            s.servo.image_velocity = Some(ImageVelocityChoice::Model)
+        }
         ImageVelocityChoice::Sensor if s.servo.form.is_cascade() => {
             return Err(CapiError::NeedsSensor)
         }
