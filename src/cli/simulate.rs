@@ -43,12 +43,15 @@ pub fn run(args: Args) -> CliResult {
     let out = args
         .out
         .unwrap_or_else(|| PathBuf::from("out").join(&scenario.name));
+    // Validated before the run folder is touched; a Ctrl-C during the validation (rho's bounds
+    // over a grid of millions of points) stops it.
+    let cancel = cancel_on_ctrl_c();
+    let plan = iivs::task::with_cancel(Some(&cancel), || sim::Plan::new(&scenario))?;
     // Held until the run's last file is written: no other iivs process writes here meanwhile.
     let _lock = super::lock_out(&out)?;
     // The directory is checked (and an earlier run's files removed) before simulating: a long
     // run never ends on "File exists".
     let removed = output::prepare_run_dir(&out)?;
-    let cancel = cancel_on_ctrl_c();
     // A progress bar on stderr, only on a terminal and only once a run has lasted a second.
     let shown = std::cell::Cell::new(false);
     let progress = progress_after_a_second(&shown);
@@ -63,7 +66,6 @@ pub fn run(args: Args) -> CliResult {
         keep: sim::KeepRows::AtMost(FIGURE_ROWS),
         sink: Some(&mut stream),
     };
-    let plan = sim::Plan::new(&scenario)?;
     let mut outcome = sim::simulate_plan(&plan, &control, rows)?;
     if shown.get() {
         super::draw_progress(1.0);
