@@ -104,6 +104,33 @@ pub struct CascadeController {
     period: Option<f64>,
     /// The joint angles the watchdog's hold keeps (those of its engagement).
     hold_at: Option<Vector2<f64>>,
+    /// The last continuous-time law's inputs and whether its command was clipped.
+    clipped_at: ClippedAt,
+}
+
+/// Whether the continuous-time law at (x, m, y_c) clipped its command, kept from its last
+/// evaluation: a loop asks for the output and then the derivatives at the same point, and the
+/// derivatives' anti-windup needs only the flag, not the law a second time. `x` is sized once
+/// (no allocation after the first evaluation).
+#[derive(Debug, Default)]
+struct ClippedAt {
+    x: Vec<f64>,
+    m: Option<Measurement>,
+    y_c: Vector2<f64>,
+    saturated: bool,
+}
+
+impl ClippedAt {
+    fn matches(&self, x: &[f64], m: &Measurement, y_c: &Vector2<f64>) -> Option<bool> {
+        (self.m.as_ref() == Some(m) && self.x.as_slice() == x && self.y_c == *y_c)
+            .then_some(self.saturated)
+    }
+
+    fn store(&mut self, x: &[f64], m: &Measurement, y_c: &Vector2<f64>, saturated: bool) {
+        self.x.clear();
+        self.x.extend_from_slice(x);
+        (self.m, self.y_c, self.saturated) = (Some(*m), *y_c, saturated);
+    }
 }
 
 /// What the cascade's outer loop asks of the inner law at one evaluation: the motion of (28)
@@ -198,6 +225,7 @@ impl CascadeController {
             torque_limit: o.torque_limit,
             period: o.period,
             hold_at: None,
+            clipped_at: ClippedAt::default(),
         })
     }
 
@@ -482,6 +510,7 @@ impl Controller for CascadeController {
     fn reset(&mut self, m: &Measurement) -> Result<(), ControllerError> {
         let y = self.task.position(&mut self.ws, &m.q)?;
         self.at = None;
+        self.clipped_at.m = None;
         self.core.reset(m, &y)?;
         self.inner
             .initial_state(&mut self.core.x[VisualState::DIM..]);
@@ -489,6 +518,9 @@ impl Controller for CascadeController {
     }
 
     fn update(&mut self, m: &Measurement) -> Result<Command, ControllerError> {
+        // A discrete update may change what the law reads besides (x, m) (the held frame, the
+        // image-velocity estimate): the kept flag is stale after it.
+        self.clipped_at.m = None;
         check_gap(self, m)?;
         check_reading(m)?;
         let previous = self.core.previous.map(|p| p.t);
@@ -554,8 +586,14 @@ impl Controller for CascadeController {
         // Anti-windup: where the command at (x, m) is clipped, theta-hat, y_m and the law's own
         // estimates stand still.
         if self.torque_limit.iter().any(|l| l.is_finite()) {
-            self.law_at(x, m, &y_c, false)?;
-            if self.core.diag.saturated {
+            let saturated = match self.clipped_at.matches(x, m, &y_c) {
+                Some(saturated) => saturated,
+                None => {
+                    self.law_at(x, m, &y_c, false)?;
+                    self.core.diag.saturated
+                }
+            };
+            if saturated {
                 dx[VisualState::THETA..VisualState::FILTER].fill(0.0);
                 dx[VisualState::DIM..].fill(0.0);
             }
@@ -566,7 +604,10 @@ impl Controller for CascadeController {
     fn output(&mut self, x: &[f64], m: &Measurement) -> Result<Command, ControllerError> {
         check_state_length("state", self.n_states(), x.len())?;
         let y_c = self.core.take_frame(m)?;
-        self.law_at(x, m, &y_c, false)
+        let command = self.law_at(x, m, &y_c, false)?;
+        let saturated = self.core.diag.saturated;
+        self.clipped_at.store(x, m, &y_c, saturated);
+        Ok(command)
     }
 
     fn diagnostics(&self) -> &Diagnostics {

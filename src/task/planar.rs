@@ -1106,7 +1106,12 @@ impl PlanarTask {
             }
         };
         let (m, rhs) = (m + rotor, tau - h);
-        m.lu().solve(&rhs).ok_or(TaskError::NonFinite("qdd"))
+        // Not `ok_or`: an eagerly built TaskError is dropped at every call (it has drop glue),
+        // a measurable cost at the Section VI servo's rate.
+        match m.lu().solve(&rhs) {
+            Some(qdd) => Ok(qdd),
+            None => Err(TaskError::NonFinite("qdd")),
+        }
     }
 
     /// The task-plane position `y` and velocity `yd = J qd` of the end frame at `(q, qd)`, and

@@ -277,7 +277,7 @@ fn joints_normal(
     // plane, so the normal is the first rotational axis (the first pair's, with none).
     match (0..k).find(|&i| rot(i)) {
         Some(i) => Ok(axis(i)),
-        None => first_pair.ok_or(TaskError::TooFewActive(names.to_vec())),
+        None => first_pair.ok_or_else(|| TaskError::TooFewActive(names.to_vec())),
     }
 }
 

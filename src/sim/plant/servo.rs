@@ -84,7 +84,9 @@ impl VelocityServo {
             Some(stop) => {
                 let st = task.evaluate(ws, q, qd)?;
                 let (m, r) = (st.m + rotor, tau - st.c * qd - st.g);
-                let free = m.lu().solve(&r).ok_or(TaskError::NonFinite("qdd"))?;
+                let Some(free) = m.lu().solve(&r) else {
+                    return Err(TaskError::NonFinite("qdd"));
+                };
                 Ok(stop.acceleration(&m, &r, q, qd, free))
             }
             None => task.forward_dynamics_with_rotor(ws, q, qd, &tau, &rotor),
