@@ -350,3 +350,83 @@ fn an_exposure_delivers_the_centroid_of_the_motion_during_it() {
         assert!(e.contains("sensor.exposure") && e.contains(says), "{e}");
     }
 }
+
+/// Where two summaries differ: numbers beyond 1e-9 relative, anything else at all.
+fn summary_differences(
+    path: &str,
+    ours: &serde_json::Value,
+    theirs: &serde_json::Value,
+) -> Vec<String> {
+    use serde_json::Value;
+    match (ours, theirs) {
+        (Value::Object(a), Value::Object(b)) => {
+            let mut out = Vec::new();
+            for (k, vb) in b {
+                // The wall time, and the model files' paths (those of another checkout).
+                if k == "wall_seconds" || k == "model_files" {
+                    continue;
+                }
+                match a.get(k) {
+                    Some(va) => out.extend(summary_differences(&format!("{path}.{k}"), va, vb)),
+                    None => out.push(format!("{path}.{k}: missing")),
+                }
+            }
+            out
+        }
+        (Value::Array(a), Value::Array(b)) if a.len() == b.len() => a
+            .iter()
+            .zip(b)
+            .enumerate()
+            .flat_map(|(i, (x, y))| summary_differences(&format!("{path}[{i}]"), x, y))
+            .collect(),
+        (Value::Number(a), Value::Number(b)) => {
+            let (x, y) = (a.as_f64().unwrap(), b.as_f64().unwrap());
+            if x == y || (x - y).abs() <= 1e-9 * x.abs().max(y.abs()) {
+                Vec::new()
+            } else {
+                vec![format!("{path}: {x:e} vs committed {y:e}")]
+            }
+        }
+        _ if ours == theirs => Vec::new(),
+        _ => vec![format!("{path}: {ours} vs committed {theirs}")],
+    }
+}
+
+/// The Section VI experiment's committed figures (docs/zebra_section6 and
+/// docs/zebra_section6_backlash, 60 s) from a camera composed of `[sensor]` stages alone: the
+/// `[experiment]`'s camera keys are set to other values (15 frames/s, 3 frames late, noisy,
+/// unquantised, a wider backlash), which the `[sensor]` keys replace with the committed ones
+/// (30 frames/s, 1/30 s late, the centroid on the pixel grid, no noise). Both summaries equal
+/// the committed ones to 1e-9 relative: nothing of the experiment's camera is wired outside
+/// the sensor's stages.
+#[test]
+fn the_section6_figures_are_reproduced_by_the_sensor_stages() {
+    let text = section6();
+    let other_camera = [
+        "sim.duration=60",
+        "experiment.frame_rate=15",
+        "experiment.latency_frames=3",
+        "experiment.noise_std=2.0",
+        "experiment.quantization=0",
+        "experiment.seed=7",
+        "experiment.backlash=[0.05,0.05]",
+        "sensor.frame_rate=30",
+        "sensor.latency=0.0333333333333333333",
+        "sensor.quantisation_px=1",
+        "sensor.noise_px=0",
+        "sensor.seed=1",
+    ];
+    for (folder, backlash) in [
+        ("zebra_section6", "sensor.backlash=[0.0,0.0]"),
+        ("zebra_section6_backlash", "sensor.backlash=[0.03,0.03]"),
+    ] {
+        let mut sets = other_camera.to_vec();
+        sets.push(backlash);
+        let ours = serde_json::to_value(run_text(&text, &sets).summary).unwrap();
+        let path = format!("{}/docs/{folder}/summary.json", env!("CARGO_MANIFEST_DIR"));
+        let committed: serde_json::Value =
+            serde_json::from_str(&std::fs::read_to_string(path).unwrap()).unwrap();
+        let report = summary_differences(folder, &ours, &committed);
+        assert!(report.is_empty(), "{}", report.join("\n"));
+    }
+}

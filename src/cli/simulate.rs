@@ -71,29 +71,7 @@ pub fn run(args: Args) -> CliResult {
         super::draw_progress(1.0);
         super::note("\n");
     }
-    // The data first, the figures last: a figure that cannot be drawn loses no results. A
-    // trajectory that could not be written whole (a full disk) keeps its complete rows, and
-    // the summary still says how the run ended, with the cause; then no figures are drawn.
-    let csv = stream.finish();
-    if let Err(e) = &csv {
-        record_output_failure(&mut outcome.summary, e);
-        rows_on_disk(&out, &mut outcome.summary);
-    }
-    let mut failed = csv.as_ref().err().map(|e| e.to_string());
-    let mut summary = output::write_summary(&out, &outcome.summary);
-    if let Some(f) = &mut failed {
-        summary = cut_rows_until_summary_fits(&out, &mut outcome.summary, summary, f);
-    }
-    let scenario_file = output::write_scenario(&out, &plan);
-    if let Some(e) = failed {
-        let also = [summary.err(), scenario_file.err()]
-            .into_iter()
-            .flatten()
-            .map(|e| format!("; {e}"))
-            .collect::<String>();
-        return Err(format!("{e}{also}").into());
-    }
-    let mut written = vec![csv?, summary?, scenario_file?];
+    let mut written = write_data(&out, &plan, &mut outcome.summary, stream)?;
     if !args.no_figures {
         written.extend(sim::figures::write_figures(
             &out,
@@ -120,6 +98,38 @@ pub fn run(args: Args) -> CliResult {
     o.push_str(&animation);
     super::emit(&o)?;
     ended(s, &out)
+}
+
+/// The data files: trajectory.csv (closed), summary.json and scenario.toml, written before any
+/// figure, so that a figure that cannot be drawn loses no results. A trajectory that could not
+/// be written whole (a full disk) keeps its complete rows, and the summary still says how the
+/// run ended, with the cause; the error then stops the run before any figure is drawn.
+fn write_data(
+    out: &Path,
+    plan: &sim::Plan,
+    s: &mut sim::Summary,
+    stream: output::CsvStream,
+) -> Result<Vec<PathBuf>, Box<dyn std::error::Error>> {
+    let csv = stream.finish();
+    if let Err(e) = &csv {
+        record_output_failure(s, e);
+        rows_on_disk(out, s);
+    }
+    let mut failed = csv.as_ref().err().map(|e| e.to_string());
+    let mut summary = output::write_summary(out, s);
+    if let Some(f) = &mut failed {
+        summary = cut_rows_until_summary_fits(out, s, summary, f);
+    }
+    let scenario_file = output::write_scenario(out, plan);
+    if let Some(e) = failed {
+        let also = [summary.err(), scenario_file.err()]
+            .into_iter()
+            .flatten()
+            .map(|e| format!("; {e}"))
+            .collect::<String>();
+        return Err(format!("{e}{also}").into());
+    }
+    Ok(vec![csv?, summary?, scenario_file?])
 }
 
 /// trajectory.csv's stream; with `--animate`, limited to what `iivs animate` reads (checked

@@ -127,6 +127,24 @@ pub enum IntegratorKind {
 }
 
 impl IntegratorKind {
+    /// Every method, the default first (the key reference lists `sim.integrator` from it).
+    pub const ALL: [IntegratorKind; 4] = [
+        IntegratorKind::Rodas4,
+        IntegratorKind::Rosenbrock23,
+        IntegratorKind::Dopri5,
+        IntegratorKind::Rk4,
+    ];
+
+    /// What it is, for the key reference.
+    pub fn about(&self) -> &'static str {
+        match self {
+            IntegratorKind::Rodas4 => "the default: stiffly accurate Rosenbrock 4(3) with dense output, for the stiff boundary layer",
+            IntegratorKind::Rosenbrock23 => "Rosenbrock 2(3), stepping to every output time",
+            IntegratorKind::Dopri5 => "explicit, error-controlled",
+            IntegratorKind::Rk4 => "fixed step `step`",
+        }
+    }
+
     /// The name in scenario files.
     pub fn name(&self) -> &'static str {
         match self {

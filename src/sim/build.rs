@@ -15,7 +15,7 @@ use super::plan::{
 use super::plant::JointTerms;
 use super::scenario::{
     invalid, model_error, Anchor, ImageVelocityChoice, InitialSection, PositionLimits,
-    ReferenceSection, Scenario, ScenarioError, ServoForm, SmoothingChoice, UrdfSource,
+    ReferenceSection, Scenario, ScenarioError, SmoothingChoice, UrdfSource,
 };
 use crate::control::{condition15_min_eig, Desired, VisualState};
 use crate::task::{PlanarTask, PlanarTaskSpec, SingularityMeasure};
@@ -44,56 +44,6 @@ pub fn task_spec(s: &Scenario) -> PlanarTaskSpec {
         spec.tolerances.distance = d;
     }
     spec
-}
-
-/// The scenario's sensor chain (see [`super::scenario::SensorSection`]), each key falling back
-/// on the mode's own: in the sampled mode frames every `sim.camera_period` (the control period
-/// by default) through the `[faults]` stages; in the Section VI experiment frames at
-/// `experiment.frame_rate` with its noise, quantisation, `latency_frames` and backlash; in the
-/// continuous mode, without a `sensor.frame_rate`, the perfect camera (a frame at every
-/// evaluation). `velocity`: the perfect image-velocity sensor as well.
-pub fn sensor_plan(s: &Scenario, velocity: bool) -> SensorPlan {
-    let (k, e) = (&s.sensor, s.experiment.as_ref());
-    let sampled = s.sim.mode.is_sampled() && e.is_none();
-    let period = k
-        .frame_rate
-        .map(|r| 1.0 / r)
-        .or(e.map(|e| 1.0 / e.frame_rate));
-    let period = period.or(sampled.then(|| s.sim.camera_period.unwrap_or(s.sim.control_period)));
-    let Some(p) = period else {
-        return SensorPlan {
-            velocity,
-            ..SensorPlan::default()
-        };
-    };
-    let resolution = s.camera.pinhole.as_ref().map(|p| p.resolution);
-    let f = &s.faults;
-    let latency = k.latency.or(e.map(|e| e.latency_frames as f64 * p));
-    SensorPlan {
-        period,
-        collapse: sampled,
-        seed: k.seed.or(e.map(|e| e.seed)).unwrap_or(f.seed),
-        resolution: resolution.unwrap_or([f64::INFINITY; 2]),
-        noise: k.noise_px.or(e.map(|e| e.noise_std)).unwrap_or(0.0),
-        quantisation: k
-            .quantisation_px
-            .or(e.map(|e| e.quantization))
-            .unwrap_or(0.0),
-        outliers: k.outlier_rate.unwrap_or(0.0),
-        drop_rate: k.dropout_rate.unwrap_or(f.drop_probability),
-        burst: k.dropout_burst.unwrap_or(1),
-        exposure: k.exposure.unwrap_or(0.0),
-        blackouts: f.blackouts.clone(),
-        nan_frames_at: f.nan_frames_at.clone(),
-        // Frames outside the pinhole's image are lost (the sampled mode's camera without
-        // `[sensor]` keeps every frame, as it always has; a camera given by K_p has no image
-        // bounds).
-        image_bounds: e.is_some() || (!k.is_empty() && s.camera.pinhole.is_some()),
-        latency: latency.unwrap_or(0.0),
-        jitter: k.latency_jitter.unwrap_or(0.0),
-        backlash: k.backlash.or(e.map(|e| e.backlash)).unwrap_or([0.0; 2]),
-        velocity,
-    }
 }
 
 /// The scenario's true camera (K_p given, by (71), or a pinhole).
@@ -321,7 +271,7 @@ pub(crate) fn plan(raw: &Scenario) -> Result<(Plan, Scenario), ScenarioError> {
         plant,
         plant_settings: plant_settings(s),
         camera,
-        sensor: sensor_plan(s, velocity),
+        sensor: SensorPlan::resolve(s, velocity),
         controller,
         start,
         run: run_settings(s),
@@ -430,7 +380,7 @@ fn plant_settings(s: &Scenario) -> PlantSettings {
             ..JointTerms::default()
         },
         end_stop: s.robot.position_limits == PositionLimits::EndStop,
-        torque_driven: s.experiment.is_none() && s.servo.form != ServoForm::Kinematic,
+        torque_driven: s.experiment.is_none() && !s.servo.form.kind().velocity_robot,
         key: if s.robot.plant_urdf.is_some() {
             "robot.plant_urdf"
         } else {

@@ -18,7 +18,7 @@ use super::plant::{JointTerms, ServoGains, VelocityServo};
 use super::scenario::{
     CoordinatesChoice, ExperimentSection, InitialSection, IntegratorKind, ScenarioError,
 };
-use super::sensor::{stages, CameraSensor, FrameClock};
+use super::sensor::CameraSensor;
 use crate::control::BoxedController;
 use crate::task::PlanarTask;
 use crate::vision::Camera;
@@ -130,86 +130,9 @@ pub struct PlantSettings {
     pub key: &'static str,
 }
 
-/// The sensor chain of `[sensor]` (with the sampled mode's and the experiment's defaults), its
-/// numbers resolved: see [`super::build::sensor_plan`].
-#[derive(Clone, Debug, Default)]
-pub struct SensorPlan {
-    /// Frames every `period` s (`None`: the perfect camera, a frame at every evaluation).
-    pub period: Option<f64>,
-    /// The sampled mode's clock (frames due within a tick collapse into one).
-    pub collapse: bool,
-    pub seed: u64,
-    pub resolution: [f64; 2],
-    pub noise: f64,
-    pub quantisation: f64,
-    pub outliers: f64,
-    pub drop_rate: f64,
-    pub burst: usize,
-    /// `sensor.exposure`: a frame's point is the centroid over the exposure (s).
-    pub exposure: f64,
-    pub blackouts: Vec<[f64; 2]>,
-    pub nan_frames_at: Vec<f64>,
-    pub image_bounds: bool,
-    pub latency: f64,
-    pub jitter: f64,
-    pub backlash: [f64; 2],
-    /// The perfect image-velocity sensor (the cascade's `servo.image_velocity = "sensor"`).
-    pub velocity: bool,
-}
-
-impl SensorPlan {
-    /// The chain on the true `camera`, fresh (its stages' random draws and buffers unused). A
-    /// stage whose effect is off is left out (it would change nothing and draw nothing).
-    pub fn build(&self, camera: Camera) -> CameraSensor {
-        let sensor = CameraSensor::new(camera, self.velocity);
-        let Some(period) = self.period else {
-            return sensor;
-        };
-        let clock = FrameClock::Period {
-            period,
-            collapse: self.collapse,
-        };
-        let (resolution, rate) = (self.resolution, self.drop_rate);
-        let (latency, jitter) = (self.latency, self.jitter);
-        sensor
-            .with_clock(clock, self.seed)
-            .with_stage_if(self.exposure > 0.0, stages::Exposure::new(self.exposure))
-            .with_stage_if(self.noise > 0.0, stages::Noise { std: self.noise })
-            .with_stage_if(
-                self.quantisation > 0.0,
-                stages::Quantisation {
-                    step: self.quantisation,
-                },
-            )
-            .with_stage_if(
-                self.outliers > 0.0,
-                stages::Outliers {
-                    rate: self.outliers,
-                    resolution,
-                    spread: 100.0,
-                },
-            )
-            .with_stage_if(
-                rate > 0.0 || !self.blackouts.is_empty(),
-                stages::Dropout::new(rate, self.burst, self.blackouts.clone()),
-            )
-            .with_stage_if(
-                !self.nan_frames_at.is_empty(),
-                stages::NanFrames {
-                    at: self.nan_frames_at.clone(),
-                },
-            )
-            .with_stage_if(self.image_bounds, stages::ImageBounds { resolution })
-            .with_stage_if(
-                latency > 0.0 || jitter > 0.0,
-                stages::Latency { latency, jitter },
-            )
-            .with_stage_if(
-                self.backlash != [0.0; 2],
-                stages::Backlash::new(self.backlash),
-            )
-    }
-}
+/// The sensor chain, resolved from `[sensor]` and the modes' defaults: declared with its keys
+/// (`sim/scenario/sensor.rs`).
+pub use super::scenario::SensorPlan;
 
 /// A validated scenario, resolved: see the module docs.
 pub struct Plan {

@@ -76,8 +76,7 @@ pub fn check(s: &Scenario, arm: &Arm) -> Result<Vec<String>, ScenarioError> {
         return Ok(Vec::new());
     };
     let mut warnings = Vec::new();
-    let torque_driven =
-        s.experiment.is_none() && s.servo.form != super::scenario::ServoForm::Kinematic;
+    let torque_driven = s.experiment.is_none() && !s.servo.form.kind().velocity_robot;
     if torque_driven {
         warnings.extend(gravity_at_start(s, arm, &q0)?);
     }

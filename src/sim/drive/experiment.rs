@@ -178,7 +178,7 @@ impl Clock {
 /// side x = [q_m; qd_m] of the loop's [`VelocityServo`] (its velocity loop and rotor dynamics;
 /// the link side, behind the backlash, is the sensor's backlash stage). The camera is the
 /// loop's sensor (frame rate, noise, quantisation, the image bounds, latency: see
-/// `build::sensor_plan`).
+/// `SensorPlan::resolve`).
 struct World<'e> {
     e: &'e ExperimentSection,
     x: [f64; PLANT_DIM],

@@ -121,7 +121,7 @@ fn record_tick(
 }
 
 /// One tick's reading: encoders always; a frame when the sensor's chain delivers one (frames
-/// at `sim.camera_period`, lost to the `[faults]` stages: see `build::sensor_plan`); the
+/// at `sim.camera_period`, lost to the `[faults]` stages: see `SensorPlan::resolve`); the
 /// perfect image-velocity sensor if the scenario uses it. The frame at t = 0 is never lost.
 /// Returns the reading and whether a due frame was lost.
 fn sampled_measurement(

@@ -3,7 +3,7 @@
 use nalgebra::{Matrix2, Vector2};
 use serde::{Deserialize, Serialize};
 
-use super::{invalid, non_negative, positive, Scenario, ScenarioError, ServoForm};
+use super::{invalid, non_negative, positive, Scenario, ScenarioError};
 
 /// A pinhole camera whose image plane is parallel to the task plane (`[camera.pinhole]`), an
 /// alternative to giving K_p directly. With d the distance from the optical centre to the task
@@ -210,10 +210,18 @@ impl ExperimentSection {
         non_negative("experiment.quantization", self.quantization)?;
         non_negative("experiment.noise_std", self.noise_std)?;
         positive("experiment.cartesian_unit", self.cartesian_unit)?;
-        if !matches!(s.servo.form, ServoForm::Kinematic | ServoForm::Ibvs) {
+        if !s.servo.form.kind().in_experiment {
+            let names: Vec<String> = crate::sim::kinds::KINDS
+                .iter()
+                .filter(|k| k.in_experiment)
+                .map(|k| format!("\"{}\"", k.name))
+                .collect();
             return Err(invalid(
                 "servo.form",
-                "an [experiment] runs the velocity-controlled robot of Section VI: set servo.form = \"kinematic\" (or the \"ibvs\" baseline)",
+                format!(
+                    "an [experiment] runs the velocity-controlled robot of Section VI: set servo.form = {}",
+                    names.join(" or ")
+                ),
             ));
         }
         Ok(())

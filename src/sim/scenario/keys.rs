@@ -12,8 +12,14 @@ use serde_json::Value;
 /// Tables whose keys are the user's names (joint or link names), read as one key each.
 pub const MAPS: [&str; 2] = ["robot.locked", "robot.plant_link_scale"];
 
-/// Every key (dotted, as `--set` and `--vary` take it) and its meaning.
-pub const KEYS: &[(&str, &str)] = &[
+/// Every key (dotted, as `--set` and `--vary` take it) and its meaning, in the reference's
+/// order: the keys up to `[plant]`'s, the `[sensor]` keys (declared with the stages in
+/// `sim/scenario/sensor.rs`, [`super::sensor::KEYS`]), then [`AFTER_SENSOR`].
+pub static KEYS: std::sync::LazyLock<Vec<(&str, &str)>> =
+    std::sync::LazyLock::new(|| [BEFORE_SENSOR, super::sensor::KEYS, AFTER_SENSOR].concat());
+
+/// The keys before `[sensor]`'s, and their meanings.
+const BEFORE_SENSOR: &[(&str, &str)] = &[
     ("name", "The scenario's name (summary.json, figure titles)."),
     ("description", "Free text (default empty)."),
     ("robot.urdf", "The controller's (nominal) URDF: a path (against the scenario's folder, then the working directory) or a built-in name (two_link_planar, zebra_zero)."),
@@ -60,7 +66,7 @@ pub const KEYS: &[(&str, &str)] = &[
     ("reference.radii", "kind = \"ellipse\": (r_x, r_y); r(t) = centre + [r_x cos(omega t + phase), r_y sin(omega t + phase)]."),
     ("reference.omega", "kind = \"ellipse\": angular rate (rad/s); > 0 runs counter-clockwise in image coordinates."),
     ("reference.phase", "kind = \"ellipse\": the phase at t = 0 (rad; default 0: the point centre + (r_x, 0))."),
-    ("servo.form", "\"cascade\" (Section IV, (41)-(46)), \"kinematic\" (Section II-A, (24)), or a baseline: \"calibrated\", \"fixed\", \"kinematic_pd\", \"ibvs\"."),
+    ("servo.form", "The controller kind (default \"cascade\"); the registered kinds (`sim::kinds::KINDS`) are:"),
     ("servo.velocity_bandwidth", "Bandwidth (rad/s) of the PD joint-velocity loop of \"kinematic_pd\" and \"ibvs\" (default 50)."),
     ("servo.gamma", "Gamma of (13)-(15): a diagonal [g1, g2] or a full 2x2 matrix."),
     ("servo.lambda_f", "lambda_f of the filters (4), (5), (11), (12)."),
@@ -105,7 +111,7 @@ pub const KEYS: &[(&str, &str)] = &[
     ("robust.rho.grid", "form = \"derived\": samples per joint axis (default 41)."),
     ("sim.duration", "Simulated time (s)."),
     ("sim.output_rate", "Rows per second in trajectory.csv."),
-    ("sim.integrator", "\"rodas4\" (default), \"rosenbrock23\", \"dopri5\" or \"rk4\" (fixed `step`)."),
+    ("sim.integrator", "The ODE method (default \"rodas4\"):"),
     ("sim.coordinates", "Integration coordinates of the continuous cascade: \"auto\" (default), \"sliding\" (s of (28)) or \"joint\"."),
     ("sim.rtol", "Relative tolerance of the adaptive integrators."),
     ("sim.atol", "Absolute tolerance of the adaptive integrators."),
@@ -131,18 +137,10 @@ pub const KEYS: &[(&str, &str)] = &[
     ("plant.coulomb", "Coulomb friction c per active joint (N m, or N), smooth: c tanh(qd / coulomb_velocity)."),
     ("plant.coulomb_velocity", "v_c of the smooth Coulomb model (rad/s): below it the friction is no longer its full value."),
     ("plant.armature", "Rotor armature (reflected rotor inertia) per active joint (kg m^2), added to M."),
-    ("sensor", "The camera effects, in every mode (frame rate, latency, drop-outs, noise, quantisation, outliers, backlash); none given: the mode's camera as it is. Its keys below."),
-    ("sensor.frame_rate", "Frames per second (Hz): continuous mode, the image point is held between frames; sampled, frames every 1/frame_rate s."),
-    ("sensor.latency", "Fixed delay from a frame's capture to its delivery to the controller (s)."),
-    ("sensor.exposure", "Exposure time (s): a frame's point is the centroid (mean) of the true image's motion over [capture - exposure, capture]; at most a frame period; sampled mode and experiment (default 0: the instant's point)."),
-    ("sensor.latency_jitter", "A further delay uniform in [0, latency_jitter] s, drawn per frame."),
-    ("sensor.dropout_rate", "Probability that a frame is lost (in [0, 1])."),
-    ("sensor.dropout_burst", "Frames lost in a row once a drop-out starts (a whole number >= 1)."),
-    ("sensor.noise_px", "Standard deviation of Gaussian noise on each image coordinate (px)."),
-    ("sensor.quantisation_px", "The image point rounded to a multiple of this (px); 0 = exact."),
-    ("sensor.outlier_rate", "Probability that a frame's point is replaced by a wrong detection (in [0, 1])."),
-    ("sensor.backlash", "Backlash dead band of each active joint (rad, full width): the camera sees the link side. Sampled mode and experiment only."),
-    ("sensor.seed", "Seed of the stages' random draws."),
+];
+
+/// The keys after `[sensor]`'s, and their meanings.
+const AFTER_SENSOR: &[(&str, &str)] = &[
     ("experiment", "Section VI's velocity-controlled robot with a real camera's timing; when present, simulate runs that loop. Its keys below."),
     ("experiment.visual_period", "Period of the visual law (s); the paper's 35 ms."),
     ("experiment.controller_substeps", "RK4 steps of the visual law's ODE per visual period."),
@@ -163,6 +161,15 @@ pub const KEYS: &[(&str, &str)] = &[
 /// The meaning of `key`, if it is one.
 pub fn meaning(key: &str) -> Option<&'static str> {
     KEYS.iter().find(|(k, _)| *k == key).map(|(_, m)| *m)
+}
+
+/// The ODE methods as the reference's `sim.integrator` lists them.
+fn integrators() -> String {
+    let list: Vec<String> = crate::ode::IntegratorKind::ALL
+        .iter()
+        .map(|k| format!("\"{}\" ({})", k.name(), k.about()))
+        .collect();
+    list.join("; ")
 }
 
 /// The keys a serialised scenario holds, dotted, with their values: tables are walked into,
@@ -200,13 +207,19 @@ pub fn reference(default: &Value) -> String {
          set there); defaults that differ are in the meaning. Keys are dotted as `--set` and \
          `--vary` take them.\n\n| key | Section V (`iivs simulate`) | meaning |\n|---|---|---|\n",
     );
-    for (key, meaning) in KEYS {
+    for (key, meaning) in KEYS.iter() {
         let value = values
             .iter()
             .find(|(k, _)| k == key)
             .map(|(_, v)| v)
             .filter(|v| !v.is_null());
         let shown = value.map_or("-".to_string(), |v| format!("`{v}`"));
+        // The kinds are listed from their registration, not here.
+        let meaning = match *key {
+            "servo.form" => format!("{meaning} {}.", crate::sim::kinds::described()),
+            "sim.integrator" => format!("{meaning} {}.", integrators()),
+            _ => meaning.to_string(),
+        };
         o.push_str(&format!(
             "| `{key}` | {shown} | {} |\n",
             meaning.replace('|', "\\|")

@@ -8,7 +8,7 @@ use serde::{Deserialize, Serialize};
 pub use crate::ode::IntegratorKind;
 pub use experiment::{ExperimentSection, PinholeSection};
 pub use plant::PlantSection;
-pub use sensor::SensorSection;
+pub use sensor::{SensorPlan, SensorSection};
 
 mod experiment;
 mod frames;
@@ -458,8 +458,8 @@ impl Mode {
 #[derive(Clone, Debug, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
 pub struct ServoSection {
-    /// "cascade" (Section IV, (41)-(46)) or "kinematic" (Section II-A, (24)), or a baseline:
-    /// "calibrated", "fixed", "kinematic_pd", "ibvs" (see [`ServoForm`]).
+    /// The controller kind by its name ("cascade" by default): one of the kinds registered in
+    /// `sim::kinds::KINDS` (see [`ServoForm`]).
     #[serde(default = "default_form")]
     pub form: ServoForm,
     /// The bandwidth (rad/s) of the PD joint-velocity loop of "kinematic_pd" and "ibvs":
@@ -534,50 +534,12 @@ impl ServoSection {
     }
 }
 
-#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize)]
-#[serde(rename_all = "snake_case")]
-pub enum ServoForm {
-    /// The paper's cascade (41)-(46): I&I servo, sliding-mode torques.
-    Cascade,
-    /// The paper's kinematic law (24) on a velocity-controlled robot.
-    Kinematic,
-    /// Baseline: the cascade with I&I off and theta fixed at the true theta^* (the simulator
-    /// hands it over; the best any calibration could do).
-    Calibrated,
-    /// Baseline: the cascade with I&I off and theta fixed at theta-hat(0) (uncalibrated,
-    /// non-adaptive).
-    Fixed,
-    /// Baseline: the kinematic law (24) through J^-1 into a PD joint-velocity loop on the
-    /// torque-driven plant (a velocity-resolved law that ignores the dynamics).
-    KinematicPd,
-    /// Baseline: classical image-based visual servoing with a constant image Jacobian
-    /// K-hat_p J(q(0)), K-hat_p = -Theta-hat(0)^-1: qdot = (K-hat_p J(q(0)))^-1 (dy*_c/dt -
-    /// lambda_f e_c), through the same velocity loop on the torque-driven plant (directly on a
-    /// velocity-controlled robot in the `[experiment]`).
-    Ibvs,
-}
-
-impl ServoForm {
-    /// Forms built on the cascade controller (torques from the sliding-mode law).
-    pub fn is_cascade(self) -> bool {
-        matches!(self, Self::Cascade | Self::Calibrated | Self::Fixed)
-    }
-
-    /// Forms built on the kinematic controller (joint-velocity set-points).
-    pub fn is_kinematic(self) -> bool {
-        !self.is_cascade()
-    }
-
-    /// Whether theta-hat is adapted.
-    pub fn adapts(self) -> bool {
-        matches!(self, Self::Cascade | Self::Kinematic | Self::KinematicPd)
-    }
-
-    /// Forms whose velocity set-points a PD loop turns into torques (outside the experiment).
-    pub fn has_velocity_loop(self) -> bool {
-        matches!(self, Self::KinematicPd | Self::Ibvs)
-    }
-}
+/// `servo.form`: the controller kind, by its name in the file. Which kinds there are, what
+/// each answers (`is_cascade`, `adapts`, ...), its factory and this type's serde form are
+/// registered in one table, `sim::kinds::KINDS`, which also names each kind as a constant
+/// (`ServoForm::Cascade`, `ServoForm::Kinematic`, ...).
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub struct ServoForm(pub(crate) &'static str);
 
 #[derive(Clone, Copy, Debug, Serialize, Deserialize)]
 #[serde(untagged)]
@@ -746,9 +708,8 @@ pub struct SimSection {
     /// Rows per second in trajectory.csv.
     #[serde(default = "default_output_rate")]
     pub output_rate: f64,
-    /// "rodas4" (the default: stiffly accurate Rosenbrock 4(3) with dense output, for the
-    /// stiff boundary layer), "rosenbrock23" (Rosenbrock 2(3), stepping to every output time),
-    /// "dopri5" (explicit, error-controlled) or "rk4" (fixed step `step`).
+    /// The ODE method: one of [`IntegratorKind::ALL`] ("rodas4" by default; see
+    /// [`IntegratorKind::about`]).
     #[serde(default)]
     pub integrator: IntegratorKind,
     /// Integration coordinates of the continuous cascade: "sliding" (s of (28) in place of the

@@ -1,10 +1,31 @@
 //! The `[sensor]` section: the camera effects, one set of keys for every mode (continuous,
 //! sampled and the Section VI experiment), each a stage of the sensor's chain
-//! ([`crate::sim::sensor`]).
+//! ([`crate::sim::sensor`]). A stage's key, its checks, its resolved value ([`SensorPlan`],
+//! the modes' defaults applied) and its place in the chain ([`SensorPlan::build`]) are all
+//! here; the stage itself is a [`crate::sim::sensor::SensorStage`] in `sim/sensor/stages.rs`.
 
 use serde::{Deserialize, Serialize};
 
+use crate::sim::sensor::{stages, CameraSensor, FrameClock};
+use crate::vision::Camera;
+
 use super::{invalid, non_negative, positive, CoordinatesChoice, Scenario, ScenarioError};
+
+/// The `[sensor]` keys' meanings, for the key reference ([`super::keys::KEYS`]).
+pub const KEYS: &[(&str, &str)] = &[
+    ("sensor", "The camera effects, in every mode (frame rate, latency, drop-outs, noise, quantisation, outliers, backlash); none given: the mode's camera as it is. Its keys below."),
+    ("sensor.frame_rate", "Frames per second (Hz): continuous mode, the image point is held between frames; sampled, frames every 1/frame_rate s."),
+    ("sensor.latency", "Fixed delay from a frame's capture to its delivery to the controller (s)."),
+    ("sensor.exposure", "Exposure time (s): a frame's point is the centroid (mean) of the true image's motion over [capture - exposure, capture]; at most a frame period; sampled mode and experiment (default 0: the instant's point)."),
+    ("sensor.latency_jitter", "A further delay uniform in [0, latency_jitter] s, drawn per frame."),
+    ("sensor.dropout_rate", "Probability that a frame is lost (in [0, 1])."),
+    ("sensor.dropout_burst", "Frames lost in a row once a drop-out starts (a whole number >= 1)."),
+    ("sensor.noise_px", "Standard deviation of Gaussian noise on each image coordinate (px)."),
+    ("sensor.quantisation_px", "The image point rounded to a multiple of this (px); 0 = exact."),
+    ("sensor.outlier_rate", "Probability that a frame's point is replaced by a wrong detection (in [0, 1])."),
+    ("sensor.backlash", "Backlash dead band of each active joint (rad, full width): the camera sees the link side. Sampled mode and experiment only."),
+    ("sensor.seed", "Seed of the stages' random draws."),
+];
 
 /// The camera effects (`[sensor]`); every key is optional, and a key not given leaves the mode's
 /// camera as it is (a perfect camera in the continuous mode, frames every `sim.camera_period`
@@ -245,5 +266,138 @@ impl SensorSection {
             }
         }
         Ok(())
+    }
+}
+
+/// The sensor chain of `[sensor]` (with the sampled mode's and the experiment's defaults), its
+/// numbers resolved ([`SensorPlan::resolve`]); [`SensorPlan::build`] puts the stages in their
+/// order.
+#[derive(Clone, Debug, Default)]
+pub struct SensorPlan {
+    /// Frames every `period` s (`None`: the perfect camera, a frame at every evaluation).
+    pub period: Option<f64>,
+    /// The sampled mode's clock (frames due within a tick collapse into one).
+    pub collapse: bool,
+    pub seed: u64,
+    pub resolution: [f64; 2],
+    pub noise: f64,
+    pub quantisation: f64,
+    pub outliers: f64,
+    pub drop_rate: f64,
+    pub burst: usize,
+    /// `sensor.exposure`: a frame's point is the centroid over the exposure (s).
+    pub exposure: f64,
+    pub blackouts: Vec<[f64; 2]>,
+    pub nan_frames_at: Vec<f64>,
+    pub image_bounds: bool,
+    pub latency: f64,
+    pub jitter: f64,
+    pub backlash: [f64; 2],
+    /// The perfect image-velocity sensor (the cascade's `servo.image_velocity = "sensor"`).
+    pub velocity: bool,
+}
+
+impl SensorPlan {
+    /// The scenario's sensor chain (see [`super::scenario::SensorSection`]), each key falling back
+    /// on the mode's own: in the sampled mode frames every `sim.camera_period` (the control period
+    /// by default) through the `[faults]` stages; in the Section VI experiment frames at
+    /// `experiment.frame_rate` with its noise, quantisation, `latency_frames` and backlash; in the
+    /// continuous mode, without a `sensor.frame_rate`, the perfect camera (a frame at every
+    /// evaluation). `velocity`: the perfect image-velocity sensor as well.
+    pub fn resolve(s: &Scenario, velocity: bool) -> SensorPlan {
+        let (k, e) = (&s.sensor, s.experiment.as_ref());
+        let sampled = s.sim.mode.is_sampled() && e.is_none();
+        let period = k
+            .frame_rate
+            .map(|r| 1.0 / r)
+            .or(e.map(|e| 1.0 / e.frame_rate));
+        let period =
+            period.or(sampled.then(|| s.sim.camera_period.unwrap_or(s.sim.control_period)));
+        let Some(p) = period else {
+            return SensorPlan {
+                velocity,
+                ..SensorPlan::default()
+            };
+        };
+        let resolution = s.camera.pinhole.as_ref().map(|p| p.resolution);
+        let f = &s.faults;
+        let latency = k.latency.or(e.map(|e| e.latency_frames as f64 * p));
+        SensorPlan {
+            period,
+            collapse: sampled,
+            seed: k.seed.or(e.map(|e| e.seed)).unwrap_or(f.seed),
+            resolution: resolution.unwrap_or([f64::INFINITY; 2]),
+            noise: k.noise_px.or(e.map(|e| e.noise_std)).unwrap_or(0.0),
+            quantisation: k
+                .quantisation_px
+                .or(e.map(|e| e.quantization))
+                .unwrap_or(0.0),
+            outliers: k.outlier_rate.unwrap_or(0.0),
+            drop_rate: k.dropout_rate.unwrap_or(f.drop_probability),
+            burst: k.dropout_burst.unwrap_or(1),
+            exposure: k.exposure.unwrap_or(0.0),
+            blackouts: f.blackouts.clone(),
+            nan_frames_at: f.nan_frames_at.clone(),
+            // Frames outside the pinhole's image are lost (the sampled mode's camera without
+            // `[sensor]` keeps every frame, as it always has; a camera given by K_p has no image
+            // bounds).
+            image_bounds: e.is_some() || (!k.is_empty() && s.camera.pinhole.is_some()),
+            latency: latency.unwrap_or(0.0),
+            jitter: k.latency_jitter.unwrap_or(0.0),
+            backlash: k.backlash.or(e.map(|e| e.backlash)).unwrap_or([0.0; 2]),
+            velocity,
+        }
+    }
+
+    /// The chain on the true `camera`, fresh (its stages' random draws and buffers unused). A
+    /// stage whose effect is off is left out (it would change nothing and draw nothing).
+    pub fn build(&self, camera: Camera) -> CameraSensor {
+        let sensor = CameraSensor::new(camera, self.velocity);
+        let Some(period) = self.period else {
+            return sensor;
+        };
+        let clock = FrameClock::Period {
+            period,
+            collapse: self.collapse,
+        };
+        let (resolution, rate) = (self.resolution, self.drop_rate);
+        let (latency, jitter) = (self.latency, self.jitter);
+        sensor
+            .with_clock(clock, self.seed)
+            .with_stage_if(self.exposure > 0.0, stages::Exposure::new(self.exposure))
+            .with_stage_if(self.noise > 0.0, stages::Noise { std: self.noise })
+            .with_stage_if(
+                self.quantisation > 0.0,
+                stages::Quantisation {
+                    step: self.quantisation,
+                },
+            )
+            .with_stage_if(
+                self.outliers > 0.0,
+                stages::Outliers {
+                    rate: self.outliers,
+                    resolution,
+                    spread: 100.0,
+                },
+            )
+            .with_stage_if(
+                rate > 0.0 || !self.blackouts.is_empty(),
+                stages::Dropout::new(rate, self.burst, self.blackouts.clone()),
+            )
+            .with_stage_if(
+                !self.nan_frames_at.is_empty(),
+                stages::NanFrames {
+                    at: self.nan_frames_at.clone(),
+                },
+            )
+            .with_stage_if(self.image_bounds, stages::ImageBounds { resolution })
+            .with_stage_if(
+                latency > 0.0 || jitter > 0.0,
+                stages::Latency { latency, jitter },
+            )
+            .with_stage_if(
+                self.backlash != [0.0; 2],
+                stages::Backlash::new(self.backlash),
+            )
     }
 }

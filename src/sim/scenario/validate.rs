@@ -71,8 +71,8 @@ impl Scenario {
         let run = if self.experiment.is_some() {
             "the [experiment] set-up (a kinematic law behind a velocity loop)".to_string()
         } else if self.servo.form.is_kinematic() {
-            let form = serde_json::to_string(&self.servo.form).unwrap_or_default();
-            format!("servo.form = {form} (joint-velocity set-points)")
+            let form = self.servo.form.name();
+            format!("servo.form = \"{form}\" (joint-velocity set-points)")
         } else {
             return Ok(());
         };
