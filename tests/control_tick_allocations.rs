@@ -1,5 +1,6 @@
-//! The control tick (task terms y, J, dJ/dt, H, D, W, rho, the I&I law, the sliding-mode law)
-//! makes no heap allocation, and `derive_bounds` allocates the same for any number of samples:
+//! The control tick (task terms y, J, dJ/dt, H, D, W, rho, the I&I law, the sliding-mode law or
+//! the adaptive inner law; the cascade's continuous output and its sampled update with the
+//! sensor's chain) makes no heap allocation, and `derive_bounds` allocates the same for any number of samples:
 //! counted by a global allocator wrapping the system one, per thread (the test harness
 //! allocates on its own threads meanwhile).
 
@@ -74,6 +75,9 @@ fn a_control_tick_allocates_nothing() {
         "robust.rho={form=\"paper70\",m_bar=20.0}",
         "robust.rho={form=\"per_body\",fraction=0.2}",
         "robust.rho={form=\"derived\",fraction=0.2}",
+        // The adaptive inner law (Slotine-Li on the base parameters): its own states and
+        // signals stacked after the cascade's.
+        "robust.law=\"adaptive\"",
     ] {
         let s = zebra_scenario(rho);
         let plan = iivs::sim::Plan::new(&s).unwrap();
@@ -98,6 +102,10 @@ fn a_control_tick_allocates_nothing() {
         let sampled = iivs::sim::Plan::new(&sampled).unwrap();
         let mut dl = sampled.closed_loop().unwrap();
         dl.initial_state(&sampled).unwrap();
+        if rho.contains("adaptive") {
+            // The law's own states (its estimates) follow the cascade's 16.
+            assert!(lp.controller.n_states() > 16 && dl.controller.n_states() > 16);
+        }
         // Warm up (first calls may size lazily-initialised buffers), then count.
         lp.controller.output(&c, &m).unwrap();
         dl.controller.update(&Measurement { t: 1e-3, ..m }).unwrap();
