@@ -24,7 +24,7 @@ use crate::task::PlanarTask;
 use crate::vision::Camera;
 
 /// How a plan makes a fresh controller for each run: a controller kind's settings, parsed from
-/// the scenario at validation ([`super::build::controller_factory`]).
+/// the scenario at validation (`sim::kinds::KINDS`, [`crate::sim::kinds::controller_factory`]).
 pub trait ControllerFactory: Send + Sync {
     /// A controller on (its own copy of) the nominal task.
     fn build(&self, nominal: PlanarTask) -> Result<BoxedController, ScenarioError>;

@@ -14,7 +14,7 @@ pub const MAPS: [&str; 2] = ["robot.locked", "robot.plant_link_scale"];
 
 /// Every key (dotted, as `--set` and `--vary` take it) and its meaning, in the reference's
 /// order: the keys up to `[plant]`'s, the `[sensor]` keys (declared with the stages in
-/// `sim/scenario/sensor.rs`, [`super::sensor::KEYS`]), then [`AFTER_SENSOR`].
+/// `sim/scenario/sensor.rs`), then the rest.
 pub static KEYS: std::sync::LazyLock<Vec<(&str, &str)>> =
     std::sync::LazyLock::new(|| [BEFORE_SENSOR, super::sensor::KEYS, AFTER_SENSOR].concat());
 

@@ -298,7 +298,7 @@ pub struct SensorPlan {
 }
 
 impl SensorPlan {
-    /// The scenario's sensor chain (see [`super::scenario::SensorSection`]), each key falling back
+    /// The scenario's sensor chain (see [`SensorSection`]), each key falling back
     /// on the mode's own: in the sampled mode frames every `sim.camera_period` (the control period
     /// by default) through the `[faults]` stages; in the Section VI experiment frames at
     /// `experiment.frame_rate` with its noise, quantisation, `latency_frames` and backlash; in the
