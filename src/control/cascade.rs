@@ -229,6 +229,11 @@ impl CascadeController {
         })
     }
 
+    /// Whether any joint's torque is limited (the law clips, and anti-windup applies).
+    fn limited(&self) -> bool {
+        self.torque_limit.iter().any(|l| l.is_finite())
+    }
+
     /// The nominal planar task the controller computes with.
     pub fn task(&self) -> &PlanarTask {
         &self.task
@@ -585,7 +590,7 @@ impl Controller for CascadeController {
         }
         // Anti-windup: where the command at (x, m) is clipped, theta-hat, y_m and the law's own
         // estimates stand still.
-        if self.torque_limit.iter().any(|l| l.is_finite()) {
+        if self.limited() {
             let saturated = match self.clipped_at.matches(x, m, &y_c) {
                 Some(saturated) => saturated,
                 None => {
@@ -605,8 +610,10 @@ impl Controller for CascadeController {
         check_state_length("state", self.n_states(), x.len())?;
         let y_c = self.core.take_frame(m)?;
         let command = self.law_at(x, m, &y_c, false)?;
-        let saturated = self.core.diag.saturated;
-        self.clipped_at.store(x, m, &y_c, saturated);
+        if self.limited() {
+            let saturated = self.core.diag.saturated;
+            self.clipped_at.store(x, m, &y_c, saturated);
+        }
         Ok(command)
     }
 
