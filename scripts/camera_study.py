@@ -126,7 +126,7 @@ def cell(rs):
     done = [float(r["max_ec_last_quarter"]) for r in rs if r["status"] == "completed"]
     n, ok = len(rs), tracked(rs)
     fails = sorted({r["status"] if r["status"] != "completed" else "nt"
-                    for r in rs if r["verdict"] != "tracked"})
+                    for r in rs if not r["verdict"].startswith("tracked")})
     res = f"{max(done):.2e}" if done else ""
     if ok == n:
         return res
@@ -170,7 +170,8 @@ def grid(rs, row_key, col_key, title):
 
 
 def tracked(rs):
-    return sum(r["verdict"] == "tracked" for r in rs)
+    """Runs whose verdict is tracked (tracked_chattering included)."""
+    return sum(r["verdict"].startswith("tracked") for r in rs)
 
 
 def map_tables(name):

@@ -192,3 +192,58 @@ fn rho_covers_the_joint_friction_with_its_terms() {
         assert!(e.to_string().contains(key), "{set}: {e}");
     }
 }
+
+/// The Zebra Zero cascade (scenarios/zebra_zero_cascade.toml, 20 s) with `sets`.
+fn zebra_cascade(sets: &[&str]) -> iivs::sim::Summary {
+    let mut all = vec!["sim.duration=20".to_string()];
+    all.extend(sets.iter().map(|s| s.to_string()));
+    let file = common::repo_path("scenarios/zebra_zero_cascade.toml");
+    let s = Scenario::load(Some(&file), &all).unwrap();
+    iivs::sim::simulate(&s, &iivs::sim::RunControl::default())
+        .unwrap()
+        .summary
+}
+
+/// Issue 35's done-criterion on friction (the camera study's friction maps, docs/robustness.md
+/// section 8): with Coulomb friction of 3 N m per joint and its bound in rho, the Zebra Zero
+/// cascade tracks; without the bound the boundary-layer law (the scenario's own, continuous)
+/// pays for it in residual (8.2e-3 against 1.3e-3 in the study), and at 4 N m it no longer
+/// tracks, where the bound restores it. The implicit law of the sampled mode answers s within
+/// a period whatever rho is as long as rho covers the force needed: at 3 N m the bound changes
+/// nothing, at 4 N m it is what keeps it tracking.
+#[test]
+fn the_friction_bound_in_rho_keeps_the_zebra_zero_cascade_tracking() {
+    let (tracked, not) = (iivs::sim::Verdict::Tracked, iivs::sim::Verdict::NotTracking);
+    let bounded = zebra_cascade(&["plant.coulomb=[3.0, 3.0]", "robust.rho.coulomb=3.0"]);
+    assert_eq!(bounded.verdict, tracked, "{:?}", bounded.message);
+    let unbounded = zebra_cascade(&["plant.coulomb=[3.0, 3.0]"]);
+    assert!(
+        unbounded.max_ec_norm_last_quarter > 4.0 * bounded.max_ec_norm_last_quarter,
+        "{} vs {}",
+        unbounded.max_ec_norm_last_quarter,
+        bounded.max_ec_norm_last_quarter
+    );
+    let four = ["plant.coulomb=[4.0, 4.0]", "robust.rho.coulomb=4.0"];
+    assert_eq!(zebra_cascade(&four[..1]).verdict, not);
+    assert_eq!(zebra_cascade(&four).verdict, tracked);
+    let sampled = [
+        "sim.mode=\"sampled\"",
+        "robust.smoothing=\"implicit\"",
+        "sensor.frame_rate=30",
+    ];
+    let run = |more: &[&str]| zebra_cascade(&[&sampled[..], more].concat());
+    let (with, without) = (
+        run(&["plant.coulomb=[3.0, 3.0]", "robust.rho.coulomb=3.0"]),
+        run(&["plant.coulomb=[3.0, 3.0]"]),
+    );
+    assert_eq!(with.verdict, tracked);
+    assert_eq!(without.verdict, tracked);
+    assert!(
+        (with.max_ec_norm_last_quarter / without.max_ec_norm_last_quarter - 1.0).abs() < 0.01,
+        "{} vs {}",
+        with.max_ec_norm_last_quarter,
+        without.max_ec_norm_last_quarter
+    );
+    assert_eq!(run(&four[..1]).verdict, not);
+    assert_eq!(run(&four).verdict, tracked);
+}

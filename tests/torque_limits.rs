@@ -23,7 +23,7 @@ struct Recording {
 impl Recording {
     fn record(&self, command: &Command) {
         let Command::Torque(tau) = command else {
-            panic!("the cascade commands torques")
+            panic!("the torque plant is given torques")
         };
         let limit = self.inner.effort_limits();
         let r = (tau.x.abs() / limit.x).max(tau.y.abs() / limit.y);
@@ -75,10 +75,14 @@ impl Plant for Recording {
 /// The Zebra Zero cascade with `sets`: the worst |tau_i| / limit_i its plant was given, and the
 /// summary's saturated fraction.
 fn worst_command(sets: &[&str]) -> (f64, f64) {
-    let text =
-        std::fs::read_to_string(common::repo_path("scenarios/zebra_zero_cascade.toml")).unwrap();
+    worst_command_in("scenarios/zebra_zero_cascade.toml", sets)
+}
+
+/// [`worst_command`] on the scenario file `path`.
+fn worst_command_in(path: &str, sets: &[&str]) -> (f64, f64) {
     let sets: Vec<String> = sets.iter().map(|s| s.to_string()).collect();
-    let s = Plan::new(&Scenario::parse(&text, "limits", &sets).unwrap()).unwrap();
+    let file = common::repo_path(path);
+    let s = Plan::new(&Scenario::load(Some(&file), &sets).unwrap()).unwrap();
     let lp = s.closed_loop().unwrap();
     let worst = Arc::new(Mutex::new(0.0));
     let plant = Recording {
@@ -137,4 +141,65 @@ fn no_command_beyond_the_effort_limits_reaches_the_plant() {
     );
     // The clip was exercised: some run commanded its limit exactly.
     assert!(saturated_somewhere);
+}
+
+/// The same over the camera study's harshest corners (docs/robustness.md section 8,
+/// scripts/camera_study.py: sampled, 30 frames/s) for every form it runs on both of its robots:
+/// the kinematic law and IBVS through their PD velocity loop (which clips its torques at the
+/// nominal URDF's effort limits, as the cascade does), and the cascade on the UR5. Before the
+/// loop clipped, the plant was handed up to 3.3 times a limit (Zebra Zero, IBVS 100 ms late
+/// with half the frames lost) and 2.9 times on the UR5 (kinematic_pd, the same corner).
+#[test]
+fn no_command_of_any_form_beyond_the_effort_limits_reaches_the_plant() {
+    let corners: [&[&str]; 4] = [
+        &[
+            "sensor.latency=0.1",
+            "sensor.dropout_rate=0.5",
+            "sensor.seed=2",
+        ],
+        &[
+            "sensor.latency=0.1",
+            "sensor.noise_px=0.0033",
+            "sensor.seed=1",
+        ],
+        &["plant.coulomb=[5.0, 5.0]"],
+        &["sensor.latency=0.1", "servo.latency_compensation=true"],
+    ];
+    let mut saturated = Vec::new();
+    for path in [
+        "scenarios/zebra_zero_cascade.toml",
+        "scenarios/ur5_planar.toml",
+    ] {
+        for form in ["kinematic_pd", "ibvs", "cascade"] {
+            let form_set = format!("servo.form=\"{form}\"");
+            for corner in corners {
+                let mut sets = vec![
+                    "sim.mode=\"sampled\"",
+                    "sim.duration=10",
+                    "sensor.frame_rate=30",
+                    &form_set,
+                ];
+                if form == "cascade" {
+                    sets.push("robust.smoothing=\"implicit\"");
+                }
+                sets.extend_from_slice(corner);
+                let (worst, fraction) = worst_command_in(path, &sets);
+                assert!(
+                    worst <= 1.0,
+                    "{path} {sets:?}: a command at {worst} of its limit"
+                );
+                if fraction > 0.0 && worst == 1.0 {
+                    saturated.push(format!("{path} {form} {corner:?}"));
+                }
+            }
+        }
+    }
+    // The clip was exercised by the velocity loop: IBVS late on the Zebra Zero commands its
+    // limit exactly.
+    assert!(
+        saturated
+            .iter()
+            .any(|s| s.contains("zebra") && s.contains("ibvs")),
+        "{saturated:?}"
+    );
 }

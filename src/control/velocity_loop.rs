@@ -2,13 +2,16 @@
 //! tracked by a PD velocity loop with the nominal gravity, tau = K_v (qdot_cmd - qdot) +
 //! G-hat(q), K_v = bandwidth * diag(M-hat(q(0))). It ignores the rest of the dynamics (inertia
 //! coupling, Coriolis): the kinematic-only and IBVS baselines a cascade is measured against.
+//! With [`VelocityLoop::with_torque_limit`] the loop clips its torques at the limits (reported
+//! as saturation), so that no command beyond them reaches the plant (issue 35, item 5); the
+//! inner law's adaptation is not frozen by this clip (it is by its own velocity limit).
 
 use nalgebra::{Matrix2, Vector2};
 
 use super::controller::{check_signal_count, Controller, ControllerError, Diagnostics, SignalInfo};
 use super::error::{positive, ControlError};
 use super::kinematic::KinematicController;
-use super::measurement::{Command, Measurement};
+use super::measurement::{clip, Command, Measurement};
 use super::signals::{diagnostic_count, diagnostic_signals, diagnostic_values};
 use crate::task::TaskWorkspace;
 
@@ -20,6 +23,8 @@ pub struct VelocityLoop {
     bandwidth: f64,
     /// K_v, set by `reset` from M-hat at the first reading.
     kv: Option<Matrix2<f64>>,
+    /// |tau_i| at most this (infinite: no limit).
+    torque_limit: Vector2<f64>,
     diag: Diagnostics,
 }
 
@@ -34,8 +39,27 @@ impl VelocityLoop {
             ws,
             bandwidth,
             kv: None,
+            torque_limit: Vector2::repeat(f64::INFINITY),
             diag: Diagnostics::default(),
         })
+    }
+
+    /// The loop with its torques clipped at `limit` (N m per joint, each > 0; infinite for
+    /// none), as the cascade clips its own.
+    pub fn with_torque_limit(mut self, limit: Vector2<f64>) -> Result<Self, ControlError> {
+        if let Some(&value) = limit.iter().find(|l| !(**l > 0.0)) {
+            return Err(ControlError::NotPositive {
+                name: "torque_limit",
+                value,
+            });
+        }
+        self.torque_limit = limit;
+        Ok(self)
+    }
+
+    /// The torque limits of [`VelocityLoop::with_torque_limit`].
+    pub fn torque_limit(&self) -> Vector2<f64> {
+        self.torque_limit
     }
 
     /// The velocity law inside the loop.
@@ -63,10 +87,12 @@ impl VelocityLoop {
         let kv = self.kv.ok_or(ControllerError::NotReset)?;
         let qd_cmd = command.value();
         let st = self.inner.task().evaluate(&mut self.ws, &m.q, &m.qd)?;
-        let tau = kv * (qd_cmd - m.qd) + st.g;
+        let (tau, clipped) = clip(&(kv * (qd_cmd - m.qd) + st.g), &self.torque_limit);
+        let inner = self.inner.diagnostics();
         self.diag = Diagnostics {
             command: tau,
-            ..*self.inner.diagnostics()
+            saturated: inner.saturated || clipped,
+            ..*inner
         };
         Ok(Command::Torque(tau))
     }

@@ -20,6 +20,9 @@ struct KinematicFactory {
     frames: FrameOptions,
     /// The PD velocity loop's bandwidth (`servo.velocity_bandwidth`), when it has one.
     velocity_loop: Option<f64>,
+    /// The loop's torque limits: the nominal URDF's effort limits with `robot.torque_limits`
+    /// (infinite without).
+    torque_limit: Vector2<f64>,
 }
 
 /// The factory of a kinematic kind: `constant_jacobian` for IBVS, `velocity_loop` for the
@@ -42,12 +45,19 @@ pub(super) fn factory(
     };
     let velocity_loop =
         (velocity_loop && s.experiment.is_none()).then_some(s.servo.velocity_bandwidth);
+    let effort = |i: usize| k.nominal.model().joints[i].limits.effort;
+    let torque_limit = if s.robot.torque_limits {
+        Vector2::new(effort(0), effort(1))
+    } else {
+        Vector2::repeat(f64::INFINITY)
+    };
     Ok(Box::new(KinematicFactory {
         options,
         desired: k.desired.clone(),
         measured: k.measured,
         frames: k.frames,
         velocity_loop,
+        torque_limit,
     }))
 }
 
@@ -63,7 +73,9 @@ impl ControllerFactory for KinematicFactory {
             return Ok(Box::new(c));
         };
         let l = VelocityLoop::new(c, bandwidth)
-            .map_err(|e| model_error("servo.velocity_bandwidth", e))?;
+            .map_err(|e| model_error("servo.velocity_bandwidth", e))?
+            .with_torque_limit(self.torque_limit)
+            .map_err(|e| model_error("robot.torque_limits", e))?;
         Ok(Box::new(l))
     }
 }
