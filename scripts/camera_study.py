@@ -208,6 +208,38 @@ def map_tables(name):
     return "\n".join(parts)
 
 
+def pick(rs, **kv):
+    """The rows whose columns (keys with "__" for ".") hold these values."""
+    return [r for r in rs if all(r[k.replace("__", ".")] == v for k, v in kv.items())]
+
+
+def summary():
+    """One row per robot and form: the runs that tracked per map (compensation off / on) and the
+    worst residual at the maps' 100 ms corners."""
+    heads = ["robot, form", "latency map off / on (of 108)", "noise map off / on (of 108)",
+             "100 ms, no drops, off / on", "100 ms, 50 % drops, off / on",
+             "100 ms, 2 px, off / on", "friction map (sampled)"]
+    out = ["| " + " | ".join(heads) + " |", "|" + "---|" * len(heads)]
+    for sc in SCENARIOS:
+        for form in FORMS:
+            lat, noise = read(f"{sc}_{form}_latency"), read(f"{sc}_{form}_noise")
+            fr = read(f"{sc}_{form}_friction")
+            line = [f"{'Zebra Zero' if sc == 'zebra' else 'UR5'}, {form}"]
+            for rs in (lat, noise):
+                line.append(" / ".join(str(tracked(pick(rs, servo__latency_compensation=c)))
+                                       for c in COMPENSATION))
+            corners = [(lat, {"sensor__dropout_rate": "0.0"}),
+                       (lat, {"sensor__dropout_rate": "0.5"}),
+                       (noise, {"sensor__noise_px": repr(NOISE_PX[-1] * PX)})]
+            for rs, kv in corners:
+                line.append(" / ".join(cell(pick(rs, sensor__latency="0.1",
+                                                 servo__latency_compensation=c, **kv))
+                                       for c in COMPENSATION))
+            line.append(f"{tracked(fr)}/{len(fr)}")
+            out.append("| " + " | ".join(line) + " |")
+    return "\n".join(out) + "\n"
+
+
 def tables():
     names = [m[0] for m in maps() if os.path.exists(os.path.join(OUT, m[0], "sweep.csv"))]
     text = ["# The camera and friction study (scripts/camera_study.py)", "",
@@ -217,7 +249,8 @@ def tables():
             "(three sensor seeds in the latency and noise maps), then, when not every run "
             "tracked, how many did and what the others did ('nt': completed, not tracking). "
             "Noise: 1 px = 1/600 image unit.",
-            ""]
+            "", "#### Runs that tracked, and the worst residual at the 100 ms corners", "",
+            summary()]
     text += [map_tables(n) for n in names]
     with open(os.path.join(OUT, "tables.md"), "w") as f:
         f.write("\n".join(text))

@@ -138,7 +138,7 @@ const SWEEP_FIGURES: [(&str, &str); 9] = [
 ];
 
 /// Every `STRIDE`-th run of each committed sweep (and its last) is rerun alone from its
-/// varied keys and compared with its row (all 355 runs take minutes in a debug build).
+/// varied keys and compared with its row (all 413 runs take minutes in a debug build).
 const STRIDE: usize = 6;
 
 fn check_sweep(name: &str, report: &mut Vec<String>) {
@@ -235,6 +235,8 @@ fn the_committed_sweeps_rows_are_reproduced() {
     for name in [
         "adaptation",
         "approach",
+        "camera/zebra_cascade_friction",
+        "camera/zebra_cascade_latencylimit",
         "camera_calibrated",
         "camera_cascade",
         "camera_fixed",
