@@ -32,8 +32,8 @@ FORMS = ["cascade", "kinematic_pd", "ibvs"]
 
 # The image unit of these scenarios' cameras (K_p of (71)) is not a pixel: the study takes the
 # Section VI camera's scale, 600 px per metre in the task plane (f = 6 mm, 10 um pixels, 1 m
-# away), and K_p maps 1 m to 1 image unit on its first axis, so 1 px = 1/600 image unit.
-# sensor.noise_px is in the camera's image unit: the sweep gives it noise_px_values / 600.
+# away), and K_p maps 1 m to 1 image unit on its first axis, so 1 px = 1/600 image unit
+# (sensor.pixel_size; sensor.noise_px is then in px).
 PX = 1.0 / 600.0
 LATENCY = [0.0, 0.02, 0.04, 0.06, 0.08, 0.1]
 DROPOUT = [0.0, 0.1, 0.2, 0.3, 0.4, 0.5]
@@ -65,8 +65,8 @@ def maps():
             out.append((f"{sc}_{form}_latency", path, sets, [
                 f"sensor.latency={toml_list(LATENCY)}",
                 f"sensor.dropout_rate={toml_list(DROPOUT)}", comp, SEEDS]))
-            out.append((f"{sc}_{form}_noise", path, sets, [
-                f"sensor.noise_px={toml_list([n * PX for n in NOISE_PX])}",
+            out.append((f"{sc}_{form}_noise", path, sets + [f"sensor.pixel_size={PX!r}"], [
+                f"sensor.noise_px={toml_list(NOISE_PX)}",
                 f"sensor.latency={toml_list(LATENCY)}", comp, SEEDS]))
             friction = ["plant.coulomb=[" + ",".join(f"[{c!r},{c!r}]" for c in COULOMB) + "]"]
             if form == "cascade":
@@ -138,7 +138,7 @@ def cell(rs):
 def label(key, v):
     x = num(v)
     if key == "sensor.noise_px":
-        return f"{x / PX:.1f} px"
+        return f"{x:.1f} px"
     if key == "sensor.latency":
         return f"{x * 1e3:.0f} ms"
     if key == "sensor.dropout_rate":
@@ -230,7 +230,7 @@ def summary():
                                        for c in COMPENSATION))
             corners = [(lat, {"sensor__dropout_rate": "0.0"}),
                        (lat, {"sensor__dropout_rate": "0.5"}),
-                       (noise, {"sensor__noise_px": repr(NOISE_PX[-1] * PX)})]
+                       (noise, {"sensor__noise_px": repr(NOISE_PX[-1])})]
             for rs, kv in corners:
                 line.append(" / ".join(cell(pick(rs, sensor__latency="0.1",
                                                  servo__latency_compensation=c, **kv))

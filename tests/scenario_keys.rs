@@ -60,7 +60,7 @@ fn walked_keys() -> BTreeSet<String> {
     // Every [sensor] key (each is left out of the serialised form when not given).
     let sensor = "{frame_rate = 30.0, latency = 0.01, latency_jitter = 0.001, exposure = 0.005, dropout_rate = 0.1, \
                   dropout_burst = 2, noise_px = 0.1, quantisation_px = 1.0, outlier_rate = 0.01, \
-                  backlash = [0.01, 0.01], seed = 1}";
+                  backlash = [0.01, 0.01], pixel_size = 1e-3, seed = 1}";
     values.push(serialised(DEFAULT_SCENARIO, &[("sensor", sensor)]));
     let plant = "{viscous = [0.1, 0.1], coulomb = [0.1, 0.1], coulomb_velocity = 0.01, \
                  armature = [0.01, 0.01]}";

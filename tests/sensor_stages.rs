@@ -430,3 +430,51 @@ fn the_section6_figures_are_reproduced_by_the_sensor_stages() {
         assert!(report.is_empty(), "{}", report.join("\n"));
     }
 }
+
+/// `sensor.pixel_size` gives the pixel keys in pixels on a camera whose image unit is not one
+/// (K_p of (71) here): noise and quantisation in px times the pixel size are the same run as
+/// the image-unit values given directly, the frames lie on the grid of the quantisation step in
+/// image units, and the key is refused where it cannot mean anything.
+#[test]
+fn the_pixel_size_turns_the_pixel_keys_into_image_units() {
+    let base = [
+        "sim.mode=\"sampled\"",
+        "robust.smoothing=\"implicit\"",
+        "sim.duration=2",
+        "sensor.frame_rate=50",
+        "sensor.seed=4",
+    ];
+    let with = |more: &[&str]| run(&[&base[..], more].concat());
+    let px = with(&[
+        "sensor.pixel_size=1e-3",
+        "sensor.noise_px=2.0",
+        "sensor.quantisation_px=0.5",
+    ]);
+    let units = with(&["sensor.noise_px=2e-3", "sensor.quantisation_px=5e-4"]);
+    let plain = with(&[]);
+    for i in 1..=2 {
+        let (measured, _) = measured_and_true(&px, i);
+        assert_eq!(measured, measured_and_true(&units, i).0);
+        assert_ne!(measured, measured_and_true(&plain, i).0);
+        // From the first frame after t = 0 (the reading the controller is reset on, at t = 0,
+        // is the true image).
+        let t = col(&px, "t");
+        for m in (0..t.len()).filter(|&k| t[k] >= 0.02).map(|k| measured[k]) {
+            let steps = m / 5e-4;
+            assert!((steps - steps.round()).abs() < 1e-6, "{m} is off the grid");
+        }
+    }
+    for (sets, key) in [
+        (vec!["sensor.pixel_size=0"], "sensor.pixel_size"),
+        (vec!["sensor.pixel_size=nan"], "sensor.pixel_size"),
+    ] {
+        let e = parse_text(DEFAULT_SCENARIO, &[&base[..], &sets].concat()).unwrap_err();
+        assert!(e.contains(key), "{e}");
+    }
+    let e = parse_text(&section6(), &["sensor.pixel_size=2e-3"]).unwrap_err();
+    assert!(
+        e.contains("sensor.pixel_size") && e.contains("pinhole"),
+        "{e}"
+    );
+    assert!(parse_text(&section6(), &["sensor.pixel_size=1"]).is_ok());
+}

@@ -24,8 +24,12 @@ pub const KEYS: &[(&str, &str)] = &[
     ("sensor.quantisation_px", "The image point rounded to a multiple of this (px); 0 = exact."),
     ("sensor.outlier_rate", "Probability that a frame's point is replaced by a wrong detection (in [0, 1])."),
     ("sensor.backlash", "Backlash dead band of each active joint (rad, full width): the camera sees the link side. Sampled mode and experiment only."),
+    ("sensor.pixel_size", "One pixel in the camera's image unit: the unit of noise_px, quantisation_px and the outliers' 100 px spread (default 1, the image unit is the pixel as with camera.pinhole; give it for a camera given by K_p or phi, h)."),
     ("sensor.seed", "Seed of the stages' random draws."),
 ];
+
+/// The outliers' spread about the true point when the image has no bounds (px).
+const OUTLIER_SPREAD_PX: f64 = 100.0;
 
 /// The camera effects (`[sensor]`); every key is optional, and a key not given leaves the mode's
 /// camera as it is (a perfect camera in the continuous mode, frames every `sim.camera_period`
@@ -72,6 +76,11 @@ pub struct SensorSection {
     /// side. Sampled mode and experiment only.
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub backlash: Option<[f64; 2]>,
+    /// The size of one pixel in the camera's image unit: the unit of `noise_px`,
+    /// `quantisation_px` and the outliers' 100 px spread (default 1: the image unit is the
+    /// pixel, as with `[camera.pinhole]`; give it for a camera given by K_p).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub pixel_size: Option<f64>,
     /// Seed of the stages' random draws.
     #[serde(
         default,
@@ -169,8 +178,24 @@ impl SensorSection {
         Ok(())
     }
 
+    /// `pixel_size`: positive, and only for a camera whose image unit is not the pixel already.
+    fn validate_pixel_size(&self, s: &Scenario) -> Result<(), ScenarioError> {
+        let Some(p) = self.pixel_size else {
+            return Ok(());
+        };
+        positive("sensor.pixel_size", p)?;
+        if s.camera.pinhole.is_some() && p != 1.0 {
+            return Err(invalid(
+                "sensor.pixel_size",
+                "is the pixel already with [camera.pinhole], whose image unit is the pixel: leave it out",
+            ));
+        }
+        Ok(())
+    }
+
     /// The delays, probabilities and amplitudes.
     fn validate_effects(&self, s: &Scenario) -> Result<(), ScenarioError> {
+        self.validate_pixel_size(s)?;
         let duration = s.sim.duration;
         for (key, v) in [
             ("sensor.latency", self.latency),
@@ -283,6 +308,8 @@ pub struct SensorPlan {
     pub noise: f64,
     pub quantisation: f64,
     pub outliers: f64,
+    /// The outliers' spread about the true point without image bounds (image units).
+    pub outlier_spread: f64,
     pub drop_rate: f64,
     pub burst: usize,
     /// `sensor.exposure`: a frame's point is the centroid over the exposure (s).
@@ -322,16 +349,18 @@ impl SensorPlan {
         let resolution = s.camera.pinhole.as_ref().map(|p| p.resolution);
         let f = &s.faults;
         let latency = k.latency.or(e.map(|e| e.latency_frames as f64 * p));
+        let px = k.pixel_size.unwrap_or(1.0);
         SensorPlan {
             period,
             collapse: sampled,
             seed: k.seed.or(e.map(|e| e.seed)).unwrap_or(f.seed),
             resolution: resolution.unwrap_or([f64::INFINITY; 2]),
-            noise: k.noise_px.or(e.map(|e| e.noise_std)).unwrap_or(0.0),
-            quantisation: k
-                .quantisation_px
-                .or(e.map(|e| e.quantization))
-                .unwrap_or(0.0),
+            noise: px * k.noise_px.or(e.map(|e| e.noise_std)).unwrap_or(0.0),
+            quantisation: px
+                * k.quantisation_px
+                    .or(e.map(|e| e.quantization))
+                    .unwrap_or(0.0),
+            outlier_spread: px * OUTLIER_SPREAD_PX,
             outliers: k.outlier_rate.unwrap_or(0.0),
             drop_rate: k.dropout_rate.unwrap_or(f.drop_probability),
             burst: k.dropout_burst.unwrap_or(1),
@@ -377,7 +406,7 @@ impl SensorPlan {
                 stages::Outliers {
                     rate: self.outliers,
                     resolution,
-                    spread: 100.0,
+                    spread: self.outlier_spread,
                 },
             )
             .with_stage_if(
