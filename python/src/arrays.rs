@@ -13,7 +13,7 @@
 
 use std::borrow::Cow;
 
-use iivs::nalgebra::{Dim, Matrix, RawStorage, Vector2};
+use iivs::nalgebra::{DVector, Dim, Matrix, RawStorage, Vector2};
 use numpy::ndarray::{Array2, ArrayD, IxDyn};
 use numpy::prelude::*;
 use numpy::{AllowTypeChange, PyArray1, PyArray2, PyArrayDyn, PyArrayLikeDyn, PyUntypedArray};
@@ -206,6 +206,13 @@ pub fn vec2(x: &Bound<'_, PyAny>, what: &'static str) -> PyResult<Vector2<f64>> 
     let a = Arg::new(x, what)?;
     let v = a.vector_of(2)?;
     Ok(Vector2::new(v[0], v[1]))
+}
+
+/// A vector of exactly `n` numbers (q, qd, tau of a k-joint task).
+pub fn dvec(x: &Bound<'_, PyAny>, what: &'static str, n: usize) -> PyResult<DVector<f64>> {
+    let a = Arg::new(x, what)?;
+    let v = a.vector_of(n)?;
+    Ok(DVector::from_row_slice(&v))
 }
 
 pub fn vector_out<'py>(py: Python<'py>, x: &[f64]) -> Bound<'py, PyArray1<f64>> {

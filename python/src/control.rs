@@ -19,7 +19,7 @@ use pyo3::types::PyDict;
 use crate::arrays::{vec2, vector_out, Arg};
 use crate::errors;
 use crate::simulate::{load_scenario, toml_value};
-use crate::task::PyPlanarTask;
+use crate::task::{PyPlanarTask, K_JOINT_CASCADE, K_JOINT_KINEMATIC};
 
 /// One reading of the sensors: time t (s), the two active joints' angles q and velocities qd
 /// (the task's order, root first), and, when a camera frame arrived, its image point y_c and
@@ -424,7 +424,7 @@ controller_class!(PyCascade, CascadeController, Cascade, "torque", {
                 )))
             }
         };
-        let task: PlanarTask = task.task.clone();
+        let task: PlanarTask = task.square("CascadeController", K_JOINT_CASCADE)?.clone();
         let rho = match rho {
             "paper70" => Rho::Paper70 { m_bar, k },
             "derived" => {
@@ -555,8 +555,13 @@ impl KinematicArgs<'_, '_> {
         o.velocity_limit = limit(self.velocity_limit, "velocity_limit")?;
         o.cartesian_unit = self.cartesian_unit;
         o.constant_jacobian = self.constant_jacobian;
-        KinematicController::from_task(task.task.clone(), desired(self.reference)?, o)
-            .map_err(errors::controller)
+        KinematicController::from_task(
+            task.square("KinematicController", K_JOINT_KINEMATIC)?
+                .clone(),
+            desired(self.reference)?,
+            o,
+        )
+        .map_err(errors::controller)
     }
 }
 

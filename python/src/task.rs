@@ -1,29 +1,84 @@
-//! `PlanarTask` (the task space of the paper's (25)) and `Camera` (the uncalibrated camera of (1)).
+//! `PlanarTask` (the task space of the paper's (25), or with three or more active joints the
+//! redundant task of issue 37) and `Camera` (the uncalibrated camera of (1)).
 
-use iivs::nalgebra::{Matrix2, Vector2, Vector3};
-use iivs::task::{PlanarTask, PlanarTaskSpec, SingularityMeasure, TaskPlane, TaskWorkspace};
+use iivs::nalgebra::{DVector, Matrix2, Vector2, Vector3};
+use iivs::task::{
+    PlanarTask, PlanarTaskSpec, RedundantState, RedundantTask, RedundantTaskSpec,
+    RedundantWorkspace, SingularityMeasure, TaskPlane, TaskState, TaskWorkspace,
+};
 use iivs::vision::Camera;
 use numpy::{PyArray1, PyArray2};
 use pyo3::prelude::*;
 use pyo3::types::PyDict;
 
-use crate::arrays::{matrix_out, vec2, vector_out, Arg};
+use crate::arrays::{dvec, matrix_out, vec2, vector_out, Arg};
 use crate::dynamics::PyModel;
 use crate::errors;
 
-/// The planar task of (25): the origin of link `link` (or the point `marker` in its frame), driven in a plane by the two active
-/// joints, every other joint locked (at its angle in `locked`, else 0). Construction checks that
-/// the arm is planar-projectable (raises iivs.TaskError with the numbers if not).
+/// Where the cascade of two joints sends a user whose task has more.
+pub const K_JOINT_CASCADE: &str = "the cascade on k joints is the Rust library's \
+     iivs::control::RedundantCascade (`cargo run --example robot_loop -- URDF --link LINK \
+     --active J1 J2 J3` runs it)";
+
+/// Where the kinematic law of two joints sends a user whose task has more.
+pub const K_JOINT_KINEMATIC: &str = "the kinematic law on k joints is the Rust library's \
+     iivs::control::RedundantKinematic (damped pseudo-inverse and null-space motion)";
+
+/// The two forms of a planar task (one per Python object: the variants' sizes do not matter).
+#[allow(clippy::large_enum_variant)]
+enum Form {
+    /// Two joints, the square Jacobian of (25).
+    Square(PlanarTask, TaskWorkspace),
+    /// k >= 2 joints through Khatib's dynamically consistent inverse.
+    Redundant(RedundantTask, RedundantWorkspace),
+}
+
+/// The planar task of (25): the origin of link `link` (or the point `marker` in its frame),
+/// driven in a plane by two active joints, every other joint locked (at its angle in `locked`,
+/// else 0). With three or more active joints about parallel axes the arm is redundant for the
+/// two-dimensional task, and the task is the redundant one (issue 37): the task model through
+/// Khatib's dynamically consistent inverse (Lambda, Jbar, N). Construction checks that the arm
+/// is planar-projectable (raises iivs.TaskError with the numbers if not).
 #[pyclass(name = "PlanarTask", module = "iivs")]
 pub struct PyPlanarTask {
-    pub task: PlanarTask,
-    ws: TaskWorkspace,
+    form: Form,
 }
 
 impl PyPlanarTask {
     pub fn wrap(task: PlanarTask) -> Self {
         let ws = task.workspace();
-        Self { task, ws }
+        Self {
+            form: Form::Square(task, ws),
+        }
+    }
+
+    pub fn wrap_redundant(task: RedundantTask) -> Self {
+        let ws = task.workspace();
+        Self {
+            form: Form::Redundant(task, ws),
+        }
+    }
+
+    /// The two-joint task `user` drives; a redundant task is refused, naming what runs it
+    /// (`instead`).
+    pub fn square(&self, user: &str, instead: &str) -> PyResult<&PlanarTask> {
+        match &self.form {
+            Form::Square(t, _) => Ok(t),
+            Form::Redundant(t, _) => Err(errors::value(format!(
+                "{user} drives a two-joint task of (25); this task is redundant, with {} active \
+                 joints ({}): {instead}",
+                t.k(),
+                t.active_joints().join(", ")
+            ))),
+        }
+    }
+
+    /// The number of active joints.
+    fn joints(&self) -> usize {
+        match &self.form {
+            Form::Square(..) => 2,
+            Form::Redundant(t, _) => t.k(),
+        }
     }
 }
 
@@ -33,14 +88,141 @@ fn vec3(x: &Bound<'_, PyAny>, what: &'static str) -> PyResult<Vector3<f64>> {
     Ok(Vector3::new(v[0], v[1], v[2]))
 }
 
+/// The locks and the plane of both forms' constructors.
+type Shared = (Vec<(String, f64)>, Option<TaskPlane>);
+
+/// The locks and the plane shared by both forms' constructors.
+fn locks_and_plane(
+    locked: Option<&Bound<'_, PyDict>>,
+    plane: Option<(Bound<'_, PyAny>, Bound<'_, PyAny>, Bound<'_, PyAny>)>,
+) -> PyResult<Shared> {
+    let mut locks = Vec::new();
+    if let Some(locked) = locked {
+        for (k, v) in locked.iter() {
+            locks.push((k.extract::<String>()?, v.extract()?));
+        }
+    }
+    let plane = match plane {
+        Some((o, e1, e2)) => Some(TaskPlane {
+            origin: vec3(&o, "plane origin")?,
+            e1: vec3(&e1, "plane e1")?,
+            e2: vec3(&e2, "plane e2")?,
+        }),
+        None => None,
+    };
+    Ok((locks, plane))
+}
+
+/// The redundant form of any k >= 2 joints (Khatib's task model).
+fn build_redundant(
+    model: &PyModel,
+    link: &str,
+    active_joints: &[String],
+    (locks, plane): Shared,
+    singularity_threshold: f64,
+) -> PyResult<PyPlanarTask> {
+    let names: Vec<&str> = active_joints.iter().map(String::as_str).collect();
+    let mut spec = RedundantTaskSpec::new(link, &names);
+    spec.singularity_threshold = singularity_threshold;
+    for (name, angle) in locks {
+        spec = spec.lock(&name, angle);
+    }
+    if let Some(p) = plane {
+        spec = spec.with_plane(p);
+    }
+    let task = RedundantTask::new(&model.inner, &spec).map_err(errors::task)?;
+    Ok(PyPlanarTask::wrap_redundant(task))
+}
+
+/// The two-joint form of (25).
+fn square_task(
+    model: &PyModel,
+    link: &str,
+    active_joints: [&str; 2],
+    (locks, plane): Shared,
+    singularity: (SingularityMeasure, f64),
+    marker: Option<&Bound<'_, PyAny>>,
+) -> PyResult<PyPlanarTask> {
+    let mut spec =
+        PlanarTaskSpec::new(link, active_joints).with_singularity(singularity.0, singularity.1);
+    for (name, angle) in locks {
+        spec = spec.lock(&name, angle);
+    }
+    if let Some(p) = plane {
+        spec = spec.with_plane(p);
+    }
+    if let Some(m) = marker {
+        spec = spec.with_marker(vec3(m, "marker")?.into());
+    }
+    let task = PlanarTask::new(&model.inner, &spec).map_err(errors::task)?;
+    Ok(PyPlanarTask::wrap(task))
+}
+
+fn measure(name: &str) -> PyResult<SingularityMeasure> {
+    match name {
+        "smallest_singular_value" => Ok(SingularityMeasure::SmallestSingularValue),
+        "determinant" => Ok(SingularityMeasure::Determinant),
+        other => Err(errors::value(format!(
+            "unknown singularity_measure '{other}' (smallest_singular_value, determinant)"
+        ))),
+    }
+}
+
+/// evaluate()'s dict of the two-joint form.
+fn square_dict<'py>(py: Python<'py>, st: &TaskState) -> PyResult<Bound<'py, PyDict>> {
+    let d = PyDict::new(py);
+    d.set_item("y", vector_out(py, st.y.as_slice()))?;
+    d.set_item("yd", vector_out(py, st.yd.as_slice()))?;
+    d.set_item("position", vector_out(py, st.position.as_slice()))?;
+    d.set_item("J", matrix_out(py, &st.j))?;
+    d.set_item("Jdot", matrix_out(py, &st.jdot))?;
+    d.set_item("J_inv", matrix_out(py, &st.j_inv))?;
+    d.set_item("det_J", st.det_j)?;
+    d.set_item("sigma_min", st.sigma_min)?;
+    d.set_item("sigma_max", st.sigma_max)?;
+    d.set_item("M", matrix_out(py, &st.m))?;
+    d.set_item("C", matrix_out(py, &st.c))?;
+    d.set_item("G", vector_out(py, st.g.as_slice()))?;
+    d.set_item("H", matrix_out(py, &st.h))?;
+    d.set_item("D", matrix_out(py, &st.d))?;
+    d.set_item("W", vector_out(py, st.w.as_slice()))?;
+    Ok(d)
+}
+
+/// evaluate()'s dict of the redundant form.
+fn redundant_dict<'py>(py: Python<'py>, st: &RedundantState) -> PyResult<Bound<'py, PyDict>> {
+    let d = PyDict::new(py);
+    d.set_item("y", vector_out(py, st.y.as_slice()))?;
+    d.set_item("yd", vector_out(py, st.yd.as_slice()))?;
+    d.set_item("position", vector_out(py, st.position.as_slice()))?;
+    d.set_item("J", matrix_out(py, &st.j))?;
+    d.set_item("Jdot", matrix_out(py, &st.jdot))?;
+    d.set_item("sigma_min", st.sigma_min)?;
+    d.set_item("sigma_max", st.sigma_max)?;
+    d.set_item("M", matrix_out(py, &st.m))?;
+    d.set_item("M_inv", matrix_out(py, &st.m_inv))?;
+    d.set_item("C", matrix_out(py, &st.c))?;
+    d.set_item("G", vector_out(py, st.g.as_slice()))?;
+    d.set_item("Lambda", matrix_out(py, &st.lambda))?;
+    d.set_item("Jbar", matrix_out(py, &st.j_bar))?;
+    d.set_item("N", matrix_out(py, &st.null))?;
+    d.set_item("mu", vector_out(py, st.mu.as_slice()))?;
+    d.set_item("p", vector_out(py, st.p.as_slice()))?;
+    d.set_item("D", matrix_out(py, &st.d))?;
+    Ok(d)
+}
+
 #[pymethods]
 impl PyPlanarTask {
     /// PlanarTask(model, link, active_joints, locked=None, plane=None,
     ///            singularity_threshold=1e-4, singularity_measure="smallest_singular_value",
     ///            marker=None)
     ///
-    /// `active_joints`: two joint names, root first (the order of q; leaf first raises
-    /// iivs.TaskError, as the CLI refuses it).
+    /// `active_joints`: the joint names, root first (the order of q; leaf first raises
+    /// iivs.TaskError, as the CLI refuses it). Two joints: the task of (25). Three or more
+    /// (every pair's axes parallel): the redundant task, whose evaluate() gives Khatib's model
+    /// (Lambda, Jbar, N, ...); it takes neither a marker nor the "determinant" measure, and has
+    /// no inverse_kinematics.
     /// `marker`: the controlled point [x, y, z] in `link`'s frame (m; None: its origin), e.g.
     /// a point off the last joint's axis when the link's origin lies on it.
     /// `locked`: {joint name: angle} for joints locked away from 0.
@@ -56,77 +238,123 @@ impl PyPlanarTask {
     fn new(
         model: &PyModel,
         link: &str,
-        active_joints: [String; 2],
+        active_joints: Vec<String>,
         locked: Option<&Bound<'_, PyDict>>,
         plane: Option<(Bound<'_, PyAny>, Bound<'_, PyAny>, Bound<'_, PyAny>)>,
         singularity_threshold: f64,
         singularity_measure: &str,
         marker: Option<&Bound<'_, PyAny>>,
     ) -> PyResult<Self> {
-        let measure = match singularity_measure {
-            "smallest_singular_value" => SingularityMeasure::SmallestSingularValue,
-            "determinant" => SingularityMeasure::Determinant,
-            other => {
-                return Err(errors::value(format!(
-                    "unknown singularity_measure '{other}' (smallest_singular_value, determinant)"
-                )))
-            }
-        };
-        let mut spec = PlanarTaskSpec::new(link, [&active_joints[0], &active_joints[1]])
-            .with_singularity(measure, singularity_threshold);
-        if let Some(locked) = locked {
-            for (k, v) in locked.iter() {
-                spec = spec.lock(&k.extract::<String>()?, v.extract()?);
-            }
+        let measure = measure(singularity_measure)?;
+        let shared = locks_and_plane(locked, plane)?;
+        if let [a, b] = active_joints.as_slice() {
+            let singularity = (measure, singularity_threshold);
+            return square_task(model, link, [a, b], shared, singularity, marker);
         }
-        if let Some((o, e1, e2)) = plane {
-            spec = spec.with_plane(TaskPlane {
-                origin: vec3(&o, "plane origin")?,
-                e1: vec3(&e1, "plane e1")?,
-                e2: vec3(&e2, "plane e2")?,
-            });
+        if marker.is_some() {
+            return Err(errors::value(format!(
+                "marker: a task of {} active joints controls the link's origin (the redundant \
+                 task has no marker point)",
+                active_joints.len()
+            )));
         }
-        if let Some(m) = marker {
-            spec = spec.with_marker(vec3(m, "marker")?.into());
+        if measure == SingularityMeasure::Determinant {
+            return Err(errors::value(format!(
+                "singularity_measure 'determinant': J of {} active joints is not square (the \
+                 redundant task uses its smallest singular value)",
+                active_joints.len()
+            )));
         }
-        let task = PlanarTask::new(&model.inner, &spec).map_err(errors::task)?;
-        Ok(Self::wrap(task))
+        build_redundant(model, link, &active_joints, shared, singularity_threshold)
     }
 
-    /// The two active joints, in the order of q (root first).
+    /// PlanarTask.redundant(model, link, active_joints, locked=None, plane=None,
+    ///                      singularity_threshold=1e-4)
+    ///
+    /// The redundant form for any k >= 2 active joints, two included: evaluate() gives
+    /// Khatib's task model (Lambda, Jbar, N, mu, p, D), which for two joints is (25)'s H, J^-1,
+    /// 0, D yd, W, D.
+    #[staticmethod]
+    #[pyo3(signature = (model, link, active_joints, locked=None, plane=None,
+                        singularity_threshold=1e-4))]
+    fn redundant(
+        model: &PyModel,
+        link: &str,
+        active_joints: Vec<String>,
+        locked: Option<&Bound<'_, PyDict>>,
+        plane: Option<(Bound<'_, PyAny>, Bound<'_, PyAny>, Bound<'_, PyAny>)>,
+        singularity_threshold: f64,
+    ) -> PyResult<Self> {
+        let shared = locks_and_plane(locked, plane)?;
+        build_redundant(model, link, &active_joints, shared, singularity_threshold)
+    }
+
+    /// The number of active joints (the length of q).
+    #[getter]
+    fn k(&self) -> usize {
+        self.joints()
+    }
+
+    /// Whether the task is the redundant form (Khatib's model): three or more joints, or
+    /// built by PlanarTask.redundant.
+    #[getter]
+    fn is_redundant(&self) -> bool {
+        matches!(self.form, Form::Redundant(..))
+    }
+
+    /// The active joints, in the order of q (root first).
     #[getter]
     fn active_joints(&self) -> Vec<String> {
-        self.task.active_joints().to_vec()
+        match &self.form {
+            Form::Square(t, _) => t.active_joints().to_vec(),
+            Form::Redundant(t, _) => t.active_joints().to_vec(),
+        }
     }
 
     /// The locked joints and their angles.
     #[getter]
     fn locked_joints(&self) -> Vec<(String, f64)> {
-        self.task.locked_joints().to_vec()
+        match &self.form {
+            Form::Square(t, _) => t.locked_joints().to_vec(),
+            Form::Redundant(t, _) => t.locked_joints().to_vec(),
+        }
     }
 
     /// The controlled link.
     #[getter]
     fn end_link(&self) -> &str {
-        self.task.end_link()
+        match &self.form {
+            Form::Square(t, _) => t.end_link(),
+            Form::Redundant(t, _) => t.end_link(),
+        }
     }
 
-    /// The controlled point [x, y, z] in the end link's frame ([0, 0, 0]: its origin).
+    /// The controlled point [x, y, z] in the end link's frame ([0, 0, 0]: its origin; always
+    /// so for the redundant form).
     #[getter]
     fn marker(&self) -> [f64; 3] {
-        self.task.marker()
+        match &self.form {
+            Form::Square(t, _) => t.marker(),
+            Form::Redundant(..) => [0.0; 3],
+        }
     }
 
-    /// The reduced two-joint model (locked joints fixed): the plant's joint space.
+    /// The reduced model of the active joints (locked joints fixed): the plant's joint space.
     #[getter]
     fn model(&self) -> PyModel {
-        PyModel::wrap(self.task.model().clone())
+        match &self.form {
+            Form::Square(t, _) => PyModel::wrap(t.model().clone()),
+            Form::Redundant(t, _) => PyModel::wrap(t.model().clone()),
+        }
     }
 
     /// The task plane as (origin, e1, e2), world coordinates.
     #[getter]
     fn plane<'py>(&self, py: Python<'py>) -> [Bound<'py, PyArray1<f64>>; 3] {
-        let p = self.task.plane();
+        let p = match &self.form {
+            Form::Square(t, _) => t.plane(),
+            Form::Redundant(t, _) => t.plane(),
+        };
         [
             vector_out(py, p.origin.as_slice()),
             vector_out(py, p.e1.as_slice()),
@@ -136,12 +364,17 @@ impl PyPlanarTask {
 
     /// The sampling range (lower, upper) of active joint i: its limits, cut to one turn.
     fn joint_range(&self, i: usize) -> PyResult<(f64, f64)> {
-        if i > 1 {
+        let k = self.joints();
+        if i >= k {
             return Err(errors::value(format!(
-                "active joint index {i} is not 0 or 1"
+                "active joint index {i} is not below the {k} active joints"
             )));
         }
-        self.task.joint_range(i).map_err(errors::task)
+        match &self.form {
+            Form::Square(t, _) => t.joint_range(i),
+            Form::Redundant(t, _) => t.joint_range(i),
+        }
+        .map_err(errors::task)
     }
 
     /// The full model's configuration: locked joints at their angles, the active ones at q.
@@ -150,8 +383,11 @@ impl PyPlanarTask {
         py: Python<'py>,
         q: &Bound<'py, PyAny>,
     ) -> PyResult<Bound<'py, PyArray1<f64>>> {
-        let q = vec2(q, "q")?;
-        Ok(vector_out(py, &self.task.full_configuration(&q)))
+        let full = match &self.form {
+            Form::Square(t, _) => t.full_configuration(&vec2(q, "q")?),
+            Form::Redundant(t, _) => t.full_configuration(&dvec(q, "q", t.k())?),
+        };
+        Ok(vector_out(py, &full))
     }
 
     /// y(q): the in-plane coordinates of the end link (forward kinematics only).
@@ -160,43 +396,46 @@ impl PyPlanarTask {
         py: Python<'py>,
         q: &Bound<'py, PyAny>,
     ) -> PyResult<Bound<'py, PyArray1<f64>>> {
-        let q = vec2(q, "q")?;
-        let y = self.task.position(&mut self.ws, &q).map_err(errors::task)?;
+        let y = match &mut self.form {
+            Form::Square(t, ws) => t.position(ws, &vec2(q, "q")?),
+            Form::Redundant(t, ws) => t.position(ws, &dvec(q, "q", t.k())?),
+        }
+        .map_err(errors::task)?;
         Ok(vector_out(py, y.as_slice()))
     }
 
-    /// Everything at (q, qd), as a dict of arrays: y, yd (= J qd), J (2 x 2), Jdot (dJ/dt),
-    /// J_inv, det_J, sigma_min, sigma_max, position (3-D, world), the joint-space M, C, G of the
-    /// two active joints, and the Cartesian model of (25): H = J^-T M J^-1,
-    /// D = J^-T (C - M J^-1 dJ/dt) J^-1, W = J^-T G. Raises iivs.TaskError near a singularity.
+    /// Everything at (q, qd), as a dict of arrays (logical order, C-contiguous).
+    ///
+    /// Two joints: y, yd (= J qd), J (2 x 2), Jdot (dJ/dt), J_inv, det_J, sigma_min,
+    /// sigma_max, position (3-D, world), the joint-space M, C, G of the two active joints, and
+    /// the Cartesian model of (25): H = J^-T M J^-1, D = J^-T (C - M J^-1 dJ/dt) J^-1,
+    /// W = J^-T G.
+    ///
+    /// Redundant (k joints): y, yd, position, J (2 x k), Jdot, sigma_min, sigma_max, M, M_inv,
+    /// C (k x k), G (k), and Khatib's model: Lambda = (J M^-1 J^T)^-1 (2 x 2),
+    /// Jbar = M^-1 J^T Lambda (k x 2), N = I - Jbar J (k x k; torques project with N^T),
+    /// mu = Jbar^T C qd - Lambda Jdot qd, p = Jbar^T G, D = Jbar^T (C - M Jbar Jdot) Jbar; under
+    /// tau = J^T F + N^T tau_0 the link obeys Lambda ydd + mu + p = F whatever tau_0.
+    ///
+    /// Raises iivs.TaskError near a singularity.
     fn evaluate<'py>(
         &mut self,
         py: Python<'py>,
         q: &Bound<'py, PyAny>,
         qd: &Bound<'py, PyAny>,
     ) -> PyResult<Bound<'py, PyDict>> {
-        let (q, qd) = (vec2(q, "q")?, vec2(qd, "qd")?);
-        let st = self
-            .task
-            .evaluate(&mut self.ws, &q, &qd)
-            .map_err(errors::task)?;
-        let d = PyDict::new(py);
-        d.set_item("y", vector_out(py, st.y.as_slice()))?;
-        d.set_item("yd", vector_out(py, st.yd.as_slice()))?;
-        d.set_item("position", vector_out(py, st.position.as_slice()))?;
-        d.set_item("J", matrix_out(py, &st.j))?;
-        d.set_item("Jdot", matrix_out(py, &st.jdot))?;
-        d.set_item("J_inv", matrix_out(py, &st.j_inv))?;
-        d.set_item("det_J", st.det_j)?;
-        d.set_item("sigma_min", st.sigma_min)?;
-        d.set_item("sigma_max", st.sigma_max)?;
-        d.set_item("M", matrix_out(py, &st.m))?;
-        d.set_item("C", matrix_out(py, &st.c))?;
-        d.set_item("G", vector_out(py, st.g.as_slice()))?;
-        d.set_item("H", matrix_out(py, &st.h))?;
-        d.set_item("D", matrix_out(py, &st.d))?;
-        d.set_item("W", vector_out(py, st.w.as_slice()))?;
-        Ok(d)
+        match &mut self.form {
+            Form::Square(t, ws) => {
+                let (q, qd) = (vec2(q, "q")?, vec2(qd, "qd")?);
+                let st = t.evaluate(ws, &q, &qd).map_err(errors::task)?;
+                square_dict(py, st)
+            }
+            Form::Redundant(t, ws) => {
+                let (q, qd) = (dvec(q, "q", t.k())?, dvec(qd, "qd", t.k())?);
+                let st = t.evaluate(ws, &q, &qd).map_err(errors::task)?;
+                redundant_dict(py, st)
+            }
+        }
     }
 
     /// The plant: joint accelerations qdd of the reduced model under torques tau (ABA).
@@ -207,31 +446,50 @@ impl PyPlanarTask {
         qd: &Bound<'py, PyAny>,
         tau: &Bound<'py, PyAny>,
     ) -> PyResult<Bound<'py, PyArray1<f64>>> {
-        let (q, qd, tau) = (vec2(q, "q")?, vec2(qd, "qd")?, vec2(tau, "tau")?);
-        let a = self
-            .task
-            .forward_dynamics(&mut self.ws, &q, &qd, &tau)
-            .map_err(errors::task)?;
-        Ok(vector_out(py, a.as_slice()))
+        let a: Vec<f64> = match &mut self.form {
+            Form::Square(t, ws) => {
+                let (q, qd, tau) = (vec2(q, "q")?, vec2(qd, "qd")?, vec2(tau, "tau")?);
+                let a = t.forward_dynamics(ws, &q, &qd, &tau);
+                a.map(|a| a.as_slice().to_vec())
+            }
+            Form::Redundant(t, ws) => {
+                let k = t.k();
+                let (q, qd) = (dvec(q, "q", k)?, dvec(qd, "qd", k)?);
+                let a = t.forward_dynamics(ws, &q, &qd, &dvec(tau, "tau", k)?);
+                a.map(|a| a.as_slice().to_vec())
+            }
+        }
+        .map_err(errors::task)?;
+        Ok(vector_out(py, &a))
     }
 
-    /// tau = J(q)^T F: the joint torques of a Cartesian force F.
+    /// tau = J(q)^T F: the joint torques of a Cartesian force F (the redundant form evaluates
+    /// the task at q, and raises iivs.TaskError near a singularity).
     fn force_to_torque<'py>(
         &mut self,
         py: Python<'py>,
         q: &Bound<'py, PyAny>,
         force: &Bound<'py, PyAny>,
     ) -> PyResult<Bound<'py, PyArray1<f64>>> {
-        let (q, f) = (vec2(q, "q")?, vec2(force, "force")?);
-        let tau = self
-            .task
-            .force_to_torque(&mut self.ws, &q, &f)
-            .map_err(errors::task)?;
-        Ok(vector_out(py, tau.as_slice()))
+        let f = vec2(force, "force")?;
+        let tau: Vec<f64> = match &mut self.form {
+            Form::Square(t, ws) => {
+                let tau = t.force_to_torque(ws, &vec2(q, "q")?, &f);
+                tau.map(|t| t.as_slice().to_vec())
+            }
+            Form::Redundant(t, ws) => {
+                let q = dvec(q, "q", t.k())?;
+                let st = t.evaluate(ws, &q, &DVector::zeros(t.k()));
+                st.map(|st| st.j.tr_mul(&f).as_slice().to_vec())
+            }
+        }
+        .map_err(errors::task)?;
+        Ok(vector_out(py, &tau))
     }
 
     /// Joint angles q within the limits with y(q) = target (to 1e-9 m), by damped Newton from
     /// `seed` and then from a grid of seeds; raises iivs.TaskError if the target is out of reach.
+    /// Two joints only: the redundant form raises iivs.TaskError.
     #[pyo3(signature = (target, seed=None))]
     fn inverse_kinematics<'py>(
         &self,
@@ -239,25 +497,41 @@ impl PyPlanarTask {
         target: &Bound<'py, PyAny>,
         seed: Option<&Bound<'py, PyAny>>,
     ) -> PyResult<Bound<'py, PyArray1<f64>>> {
+        let task = match &self.form {
+            Form::Square(t, _) => t,
+            Form::Redundant(t, _) => {
+                return Err(errors::TaskError::new_err(format!(
+                    "inverse_kinematics: the redundant task of {} joints has none (its solutions \
+                     form a family; IK for k joints is not in iivs yet)",
+                    t.k()
+                )))
+            }
+        };
         let target = vec2(target, "target")?;
         let seed = match seed {
             Some(s) => vec2(s, "seed")?,
             None => Vector2::zeros(),
         };
-        let q = self
-            .task
+        let q = task
             .inverse_kinematics(&target, &seed)
             .map_err(errors::task)?;
         Ok(vector_out(py, q.as_slice()))
     }
 
     fn __repr__(&self) -> String {
-        format!(
-            "iivs.PlanarTask('{}', link='{}', active_joints={:?})",
-            self.task.robot_name(),
-            self.task.end_link(),
-            self.task.active_joints()
-        )
+        match &self.form {
+            Form::Square(t, _) => format!(
+                "iivs.PlanarTask('{}', link='{}', active_joints={:?})",
+                t.robot_name(),
+                t.end_link(),
+                t.active_joints()
+            ),
+            Form::Redundant(t, _) => format!(
+                "iivs.PlanarTask(link='{}', active_joints={:?}, redundant)",
+                t.end_link(),
+                t.active_joints()
+            ),
+        }
     }
 }
 

@@ -512,6 +512,12 @@ impl RedundantTask {
         self.threshold
     }
 
+    /// The sampling range of active joint `i` (its limits, cut to one turn for rotational
+    /// joints), as [`super::PlanarTask::joint_range`].
+    pub fn joint_range(&self, i: usize) -> Result<(f64, f64), TaskError> {
+        joint_range(&self.model, i)
+    }
+
     /// The URDF position limits `(lower, upper)` of active joint `i`.
     pub fn limits(&self, i: usize) -> (f64, f64) {
         let l = &self.model.joints[i].limits;

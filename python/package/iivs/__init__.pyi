@@ -158,7 +158,8 @@ def frame_jacobian_batch(
 
 class PlanarTask:
     """The planar task of the paper's (25): a link driven in a plane by two active joints,
-    the other joints locked."""
+    the other joints locked. With three or more active joints about parallel axes, the
+    redundant task (issue 37): Khatib's task model through the dynamically consistent inverse."""
 
     def __init__(
         self, model: Model, link: str, active_joints: Sequence[str],
@@ -167,7 +168,24 @@ class PlanarTask:
         singularity_threshold: float = 1e-4,
         singularity_measure: Literal["smallest_singular_value", "determinant"] = "smallest_singular_value",
         marker: ArrayLike | None = None,
-    ) -> None: ...
+    ) -> None:
+        """Two joints: the task of (25). Three or more: the redundant task (no marker, no
+        "determinant" measure, no inverse_kinematics)."""
+    @staticmethod
+    def redundant(
+        model: Model, link: str, active_joints: Sequence[str],
+        locked: Mapping[str, float] | None = None,
+        plane: tuple[ArrayLike, ArrayLike, ArrayLike] | None = None,
+        singularity_threshold: float = 1e-4,
+    ) -> PlanarTask:
+        """The redundant form for any k >= 2 joints, two included (then Lambda = H,
+        Jbar = J^-1, N = 0)."""
+    @property
+    def k(self) -> int:
+        """The number of active joints (the length of q)."""
+    @property
+    def is_redundant(self) -> bool:
+        """Whether evaluate() gives Khatib's model (Lambda, Jbar, N) rather than (25)'s."""
     @property
     def active_joints(self) -> list[str]:
         """The active joints in the order of q (root first)."""
@@ -180,7 +198,7 @@ class PlanarTask:
     def end_link(self) -> str: ...
     @property
     def model(self) -> Model:
-        """The reduced two-joint model."""
+        """The reduced model of the active joints."""
     @property
     def plane(self) -> list[Vector]:
         """[origin, e1, e2] of the task plane, world coordinates."""
@@ -190,14 +208,19 @@ class PlanarTask:
     def position(self, q: ArrayLike) -> Vector:
         """y(q), the in-plane coordinates of the link."""
     def evaluate(self, q: ArrayLike, qd: ArrayLike) -> dict[str, Any]:
-        """y, yd, position, J, Jdot, J_inv, det_J, sigma_min, sigma_max, M, C, G and the
-        Cartesian H = J^-T M J^-1, D = J^-T (C - M J^-1 dJ/dt) J^-1, W = J^-T G."""
+        """Two joints: y, yd, position, J, Jdot, J_inv, det_J, sigma_min, sigma_max, M, C, G
+        and the Cartesian H = J^-T M J^-1, D = J^-T (C - M J^-1 dJ/dt) J^-1, W = J^-T G.
+        Redundant (k joints): y, yd, position, J (2 x k), Jdot, sigma_min, sigma_max, M,
+        M_inv, C, G, Lambda = (J M^-1 J^T)^-1, Jbar = M^-1 J^T Lambda (k x 2),
+        N = I - Jbar J (k x k; torques project with N^T), mu = Jbar^T C qd - Lambda Jdot qd,
+        p = Jbar^T G, D = Jbar^T (C - M Jbar Jdot) Jbar."""
     def forward_dynamics(self, q: ArrayLike, qd: ArrayLike, tau: ArrayLike) -> Vector:
         """The plant's joint accelerations under torques tau."""
     def force_to_torque(self, q: ArrayLike, force: ArrayLike) -> Vector:
         """tau = J(q)^T F."""
     def inverse_kinematics(self, target: ArrayLike, seed: ArrayLike | None = None) -> Vector:
-        """q within the limits with y(q) = target to 1e-9 (TaskError if out of reach)."""
+        """q within the limits with y(q) = target to 1e-9 (TaskError if out of reach; two
+        joints only)."""
 
 class Camera:
     """The uncalibrated camera of (1): y_c = K_p y + y_c0."""

@@ -1,0 +1,234 @@
+"""The redundant planar task from Python (issue 37): `PlanarTask(model, link, [j1, j2, j3])`
+with three joints about parallel axes gives Khatib's task model. Checked against routes that do
+not go through the binding's Rust task code: Pinocchio's values committed in
+tests/data/redundant (M, J, Lambda, Jbar, N, mu, p, ABA under a torque), the full model's own
+dynamics calls (crba, frame_jacobian, generalized_gravity, aba), the formulas recomputed in
+NumPy from the same object's J and M, and for two joints (25)'s H, D, W of the square task."""
+
+import json
+
+import numpy as np
+import pytest
+
+import iivs
+from conftest import ROOT, urdf
+
+CASES = {
+    "ur5": ("tool0", ["shoulder_lift_joint", "elbow_joint", "wrist_1_joint"]),
+    "panda": ("panda_hand_tcp", ["panda_joint2", "panda_joint4", "panda_joint6"]),
+    "zebra_zero": ("tool", ["j2", "j3", "j5"]),
+}
+
+
+def reference(robot):
+    with open(ROOT / "tests" / "data" / "redundant" / f"{robot}.json") as f:
+        return json.load(f)
+
+
+def task_of(robot):
+    """The three-joint task of `robot` with the locks and the plane of its reference file."""
+    ref = reference(robot)
+    plane = ref["plane"]
+    task = iivs.PlanarTask(
+        iivs.Model.from_urdf(urdf(robot)), ref["end_link"], ref["active"],
+        locked=dict(ref["locked"]), plane=(plane["origin"], plane["e1"], plane["e2"]),
+    )
+    return task, ref
+
+
+def states(task, rng, n):
+    """n random (q, qd) inside the active joints' ranges, skipping singular ones."""
+    lo, hi = np.array([task.joint_range(i) for i in range(task.k)]).T
+    out = []
+    while len(out) < n:
+        q, qd = rng.uniform(lo, hi), rng.uniform(-2.0, 2.0, task.k)
+        try:
+            task.evaluate(q, qd)
+        except iivs.TaskError:
+            continue
+        out.append((q, qd))
+    return out
+
+
+@pytest.mark.parametrize("robot", CASES)
+def test_three_joints_give_the_redundant_task(robot):
+    link, active = CASES[robot]
+    task = iivs.PlanarTask(iivs.Model.from_urdf(urdf(robot)), link, active)
+    assert task.is_redundant and task.k == 3 and task.active_joints == active
+    assert task.model.nv == 3 and task.marker == [0.0, 0.0, 0.0]
+    lo, hi = task.joint_range(2)
+    q = np.array([0.5 * (a + b) for a, b in (task.joint_range(i) for i in range(3))])
+    st = task.evaluate(q, np.zeros(3))
+    shapes = {"y": (2,), "yd": (2,), "J": (2, 3), "Jdot": (2, 3), "M": (3, 3), "M_inv": (3, 3),
+              "C": (3, 3), "G": (3,), "Lambda": (2, 2), "Jbar": (3, 2), "N": (3, 3), "mu": (2,),
+              "p": (2,), "D": (2, 2)}
+    for key, shape in shapes.items():
+        assert st[key].shape == shape, key
+        assert st[key].dtype == np.float64 and st[key].flags.c_contiguous, key
+    assert lo < hi
+    two = iivs.PlanarTask(iivs.Model.from_urdf(urdf(robot)), link, active[:2])
+    assert not two.is_redundant and two.k == 2
+
+
+@pytest.mark.parametrize("robot", CASES)
+def test_against_pinocchio(robot):
+    """Every quantity at the committed states equals Pinocchio 4.1's (buildReducedModel, crba,
+    computeMinverse, the frame Jacobian and its time variation, the projections in NumPy) to
+    1e-9, and ABA under the committed torque gives its joint and task accelerations."""
+    task, ref = task_of(robot)
+    for s in ref["samples"]:
+        st = task.evaluate(s["q"], s["qd"])
+        for ours, theirs in [("y", "y"), ("J", "J"), ("Jdot", "Jdot"), ("M", "M"),
+                             ("M_inv", "M_inv"), ("C", "C"), ("G", "G"), ("Lambda", "Lambda"),
+                             ("Jbar", "Jbar"), ("N", "N"), ("mu", "mu"), ("p", "p_g")]:
+            np.testing.assert_allclose(st[ours], np.array(s[theirs]), rtol=0, atol=1e-9,
+                                       err_msg=f"{robot} {ours}")
+        np.testing.assert_allclose(st["position"], s["position"], rtol=0, atol=1e-9)
+        qdd = task.forward_dynamics(s["q"], s["qd"], s["tau"])
+        np.testing.assert_allclose(qdd, s["qdd"], rtol=0, atol=1e-9)
+
+
+@pytest.mark.parametrize("robot", CASES)
+def test_against_the_full_model(robot):
+    """M, G and J of the three active joints are the full model's crba, generalized_gravity and
+    frame Jacobian (projected on the plane) at full_configuration(q), rows and columns of the
+    active joints: the locking and the reduction are not in this route."""
+    task, _ = task_of(robot)
+    full = iivs.Model.from_urdf(urdf(robot))
+    data = full.create_data()
+    idx = [full.joint_id(n) for n in task.active_joints]
+    _, e1, e2 = task.plane
+    e = np.stack([e1, e2])
+    for q, qd in states(task, np.random.default_rng(37), 20):
+        st = task.evaluate(q, qd)
+        qf = task.full_configuration(q)
+        np.testing.assert_allclose(qf[idx], q, rtol=0, atol=0)
+        m = iivs.crba(full, data, qf)
+        np.testing.assert_allclose(st["M"], m[np.ix_(idx, idx)], rtol=0, atol=1e-9)
+        g = iivs.generalized_gravity(full, data, qf)
+        np.testing.assert_allclose(st["G"], g[idx], rtol=0, atol=1e-9)
+        j6 = iivs.frame_jacobian(full, data, qf, task.end_link)
+        np.testing.assert_allclose(st["J"], e @ j6[:3, idx], rtol=0, atol=1e-9)
+        np.testing.assert_allclose(st["yd"], st["J"] @ qd, rtol=0, atol=1e-12)
+
+
+@pytest.mark.parametrize("robot", CASES)
+def test_khatib_model_recomputed_in_numpy(robot):
+    """From the object's own J, Jdot, M, C, G: Lambda = (J M^-1 J^T)^-1 (M^-1 by NumPy's
+    inverse, not the object's), Jbar = M^-1 J^T Lambda with J Jbar = I, N = I - Jbar J with
+    J N = 0, N^T J^T = 0 (N^T removes a task force's torque J^T F entirely), N N = N, and
+    M^-1 N^T = N M^-1 (dynamic consistency); mu = Jbar^T C qd - Lambda Jdot qd, p = Jbar^T G."""
+    task, _ = task_of(robot)
+    for q, qd in states(task, np.random.default_rng(7), 20):
+        st = task.evaluate(q, qd)
+        j, m = st["J"], st["M"]
+        m_inv = np.linalg.inv(m)
+        lam = np.linalg.inv(j @ m_inv @ j.T)
+        scale = np.abs(lam).max()
+        np.testing.assert_allclose(st["Lambda"], lam, rtol=0, atol=1e-9 * scale)
+        jbar = m_inv @ j.T @ lam
+        np.testing.assert_allclose(st["Jbar"], jbar, rtol=0, atol=1e-9 * np.abs(jbar).max())
+        np.testing.assert_allclose(j @ st["Jbar"], np.eye(2), rtol=0, atol=1e-9)
+        n = st["N"]
+        np.testing.assert_allclose(n, np.eye(3) - jbar @ j, rtol=0, atol=1e-9)
+        np.testing.assert_allclose(j @ n, np.zeros((2, 3)), rtol=0, atol=1e-9)
+        np.testing.assert_allclose(n.T @ j.T, np.zeros((3, 2)), rtol=0, atol=1e-9)
+        np.testing.assert_allclose(n @ n, n, rtol=0, atol=1e-9)
+        np.testing.assert_allclose(m_inv @ n.T, n @ m_inv, rtol=0, atol=1e-9)
+        mu = jbar.T @ st["C"] @ qd - lam @ st["Jdot"] @ qd
+        np.testing.assert_allclose(st["mu"], mu, rtol=0, atol=1e-9 * max(1.0, np.abs(mu).max()))
+        np.testing.assert_allclose(st["p"], jbar.T @ st["G"], rtol=0, atol=1e-9 * scale)
+
+
+@pytest.mark.parametrize("robot", CASES)
+def test_null_space_torque_leaves_the_task_alone(robot):
+    """Under tau = J^T (mu + p) + N^T tau_0 the plant's task acceleration J qdd + Jdot qd (ABA
+    on the object's reduced model) is zero to 1e-9 for any tau_0, while tau_0 unprojected moves
+    it (the check can fail); and J^T F adds Lambda^-1 F."""
+    task, _ = task_of(robot)
+    rng = np.random.default_rng(11)
+    moved = 0.0
+    for q, qd in states(task, rng, 20):
+        st = task.evaluate(q, qd)
+        j, n = st["J"], st["N"]
+        tau0 = rng.uniform(-30.0, 30.0, 3)
+        base = j.T @ (st["mu"] + st["p"])
+        np.testing.assert_allclose(task.force_to_torque(q, st["mu"] + st["p"]), base,
+                                   rtol=0, atol=1e-12)
+        qdd = task.forward_dynamics(q, qd, base + n.T @ tau0)
+        np.testing.assert_allclose(j @ qdd + st["Jdot"] @ qd, 0.0, rtol=0, atol=1e-9)
+        raw = task.forward_dynamics(q, qd, base + tau0)
+        moved = max(moved, np.abs(j @ raw + st["Jdot"] @ qd).max())
+        f = rng.uniform(-5.0, 5.0, 2)
+        qdd = task.forward_dynamics(q, qd, j.T @ (st["mu"] + st["p"] + f) + n.T @ tau0)
+        np.testing.assert_allclose(j @ qdd + st["Jdot"] @ qd, np.linalg.solve(st["Lambda"], f),
+                                   rtol=0, atol=1e-9)
+    assert moved > 1e-3, "tau_0 alone never moved the task: the check tests nothing"
+
+
+@pytest.mark.parametrize("robot", CASES)
+def test_two_joints_reduce_to_25(robot):
+    """PlanarTask.redundant with two joints is (25): Lambda = H, D = D, p = W, Jbar = J^-1,
+    N = 0, to 1e-12 relative against the square task, at states with cond(J) <= 10."""
+    link, active = CASES[robot]
+    model = iivs.Model.from_urdf(urdf(robot))
+    locked = {active[2]: 0.5 * sum(iivs.PlanarTask(model, link, active).joint_range(2))}
+    square = iivs.PlanarTask(model, link, active[:2], locked=locked)
+    khatib = iivs.PlanarTask.redundant(model, link, active[:2], locked=locked)
+    assert khatib.is_redundant and khatib.k == 2 and not square.is_redundant
+    rng = np.random.default_rng(25)
+    checked = 0
+    for q, qd in states(square, rng, 200):
+        a = square.evaluate(q, qd)
+        if a["sigma_max"] / a["sigma_min"] > 10.0:
+            continue
+        b = khatib.evaluate(q, qd)
+        for ours, theirs in [("Lambda", "H"), ("D", "D"), ("p", "W"), ("Jbar", "J_inv")]:
+            scale = np.abs(a[theirs]).max()
+            np.testing.assert_allclose(b[ours], a[theirs], rtol=0, atol=1e-12 * scale,
+                                       err_msg=f"{robot} {ours}")
+        np.testing.assert_allclose(b["N"], 0.0, rtol=0, atol=1e-12)
+        np.testing.assert_allclose(b["mu"], a["D"] @ a["yd"], rtol=0,
+                                   atol=1e-12 * max(1.0, np.abs(b["mu"]).max()))
+        checked += 1
+    assert checked >= 20, checked
+
+
+def test_inputs_in_any_layout():
+    """q, qd, tau read in logical order whatever their memory (Fortran, strided, reversed)."""
+    task, ref = task_of("ur5")
+    s = ref["samples"][0]
+    q, qd, tau = (np.array(s[k]) for k in ("q", "qd", "tau"))
+    want = task.evaluate(q, qd)
+    wide = np.zeros((3, 2))
+    wide[:, 1] = q
+    for view in (wide[:, 1], q[::-1].copy()[::-1], np.asfortranarray(q.reshape(3, 1))[:, 0]):
+        got = task.evaluate(view, qd)
+        for key in ("Lambda", "Jbar", "N"):
+            np.testing.assert_array_equal(got[key], want[key])
+    np.testing.assert_array_equal(task.forward_dynamics(q[::-1].copy()[::-1], qd, tau),
+                                  task.forward_dynamics(q, qd, tau))
+
+
+def test_refusals_name_what_to_do():
+    model = iivs.Model.from_urdf(urdf("ur5"))
+    link, active = CASES["ur5"]
+    with pytest.raises(iivs.TaskError, match="shoulder_pan_joint"):
+        iivs.PlanarTask(model, link, ["shoulder_pan_joint", "shoulder_lift_joint", "elbow_joint"])
+    with pytest.raises(ValueError, match="marker"):
+        iivs.PlanarTask(model, link, active, marker=[0.0, 0.0, 0.1])
+    with pytest.raises(ValueError, match="determinant"):
+        iivs.PlanarTask(model, link, active, singularity_measure="determinant")
+    with pytest.raises(iivs.TaskError):
+        iivs.PlanarTask(model, link, ["elbow_joint"])
+    task = iivs.PlanarTask(model, link, active)
+    with pytest.raises(iivs.TaskError, match="inverse_kinematics"):
+        task.inverse_kinematics([0.3, 0.2])
+    with pytest.raises(ValueError, match="length 2, expected 3"):
+        task.evaluate([0.1, 0.2], [0.0, 0.0, 0.0])
+    with pytest.raises(ValueError, match="index 3"):
+        task.joint_range(3)
+    with pytest.raises(ValueError, match="RedundantCascade"):
+        iivs.CascadeController(task)
+    with pytest.raises(ValueError, match="RedundantKinematic"):
+        iivs.KinematicController(task)
