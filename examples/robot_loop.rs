@@ -4,9 +4,16 @@
 //! 0.5 rad, scale 0.5, unknown to the controller) stand in for the robot and the camera.
 //!
 //! ```text
-//! cargo run --release --example robot_loop -- URDF --link LINK --active J1 J2 \
+//! cargo run --release --example robot_loop -- URDF --link LINK --active J1 J2 [J3 ...] \
 //!     [--locked NAME=VALUE ...] [--seconds S]
 //! ```
+//!
+//! With three to six active joints about parallel axes (issue 37) the arm is redundant for the
+//! image task and the example runs [`RedundantCascade`] instead (see [`run_redundant`]): the
+//! sliding-mode law on Khatib's task dynamics, a posture law in the null space, the
+//! continuous-time controller integrated with the k-joint plant (no 1 kHz / 30 Hz sampling:
+//! the redundant cascade has no sampled `Controller` form yet). Its JSON line adds `joints`,
+//! `min_limit_margin`, `max_posture_error` (rad), `min_sigma_j` and `peak_torque` (N m).
 //!
 //! It picks a non-singular start within the joint limits (elbow bent), draws a desired ellipse
 //! in the image around the start point (radii a tenth of the arm's size in the plane, less when
@@ -14,10 +21,11 @@
 //! derived from the URDF and the implicit sliding-mode law, and prints one JSON line:
 //! `{"status": ..., "final_ec": ..., "max_ec_last_quarter": ..., "radius": ...}` (image units).
 use iivs::control::*;
+use iivs::ode::{Integrator, Rodas4, StepUnderflow, Tolerances};
 use iivs::task::*;
 use iivs::vision::Camera;
 use iivs::Model;
-use nalgebra::{Matrix2, Vector2, Vector4};
+use nalgebra::{DVector, Matrix2, Vector2, Vector4};
 
 /// What the example measured.
 #[derive(Debug, Clone, PartialEq)]
@@ -232,12 +240,259 @@ fn control_loop(
     Ok(errors)
 }
 
+// ---- Three or more joints (issue 37): the redundant arm ----------------------------------
+
+/// What a k-joint run measured besides the image error.
+#[derive(Debug, Clone, PartialEq)]
+pub struct RedundantMeasures {
+    /// The number of active joints.
+    pub joints: usize,
+    /// The smallest distance of any joint to one of its limits along the run (rad).
+    pub min_limit_margin: f64,
+    /// The largest `|q - q_rest|` along the run (rad; the rest posture is the start).
+    pub max_posture_error: f64,
+    /// The smallest singular value of `J` along the run.
+    pub min_sigma: f64,
+    /// The largest joint torque (N m).
+    pub peak_torque: f64,
+}
+
+/// The sampling range of active joint `i` of a k-joint task, cut to one turn.
+fn redundant_range(task: &RedundantTask, i: usize) -> (f64, f64) {
+    use std::f64::consts::PI;
+    let (lo, hi) = task.joint_range(i).unwrap_or((-PI, PI));
+    (lo.max(-PI), hi.min(PI))
+}
+
+/// The k-joint start: over a grid of the joints' ranges (0.15 to 0.85 of each, at most 4096
+/// points), the best conditioned `J` (ties to nine digits go to the point nearest the ranges'
+/// middle), and the radius a tenth of the first joint's largest reach.
+fn redundant_start(
+    task: &RedundantTask,
+) -> Result<(DVector<f64>, f64), Box<dyn std::error::Error>> {
+    let k = task.k();
+    let ranges: Vec<(f64, f64)> = (0..k).map(|i| redundant_range(task, i)).collect();
+    let n = (2..=9usize)
+        .rev()
+        .find(|n| n.checked_pow(k as u32).is_some_and(|p| p <= 4096))
+        .ok_or("too many active joints for the start search")?;
+    let middle = DVector::from_fn(k, |i, _| 0.5 * (ranges[i].0 + ranges[i].1));
+    let mut ws = task.workspace();
+    let mut reach: f64 = 0.0;
+    let mut best: Option<(f64, f64, DVector<f64>)> = None;
+    for index in 0..n.pow(k as u32) {
+        let q = DVector::from_fn(k, |i, _| {
+            let digit = (index / n.pow(i as u32)) % n;
+            let (lo, hi) = ranges[i];
+            lo + (hi - lo) * (0.15 + 0.7 * digit as f64 / (n - 1) as f64)
+        });
+        let Ok(st) = task.evaluate(&mut ws, &q, &DVector::zeros(k)) else {
+            continue;
+        };
+        reach = reach.max(st.j.column(0).norm());
+        let cond = (st.sigma_min / st.sigma_max * 1e9).round();
+        let off = (&q - &middle).norm();
+        if best
+            .as_ref()
+            .map_or(true, |b| cond > b.0 || (cond == b.0 && off < b.1))
+        {
+            best = Some((cond, off, q));
+        }
+    }
+    let (_, _, q) = best.ok_or("no regular start configuration")?;
+    Ok((q, 0.1 * reach))
+}
+
+/// The closed loop of the k-joint arm: the plant's joints and the controller's state.
+struct RedundantLoop {
+    ctrl: RedundantCascade,
+    plant: RedundantTask,
+    pws: RedundantWorkspace,
+    camera: Camera,
+}
+
+impl RedundantLoop {
+    /// d/dt of `[q, qd, x]` at time `t` (the camera sees the plant's link continuously).
+    fn rhs(&mut self, t: f64, s: &[f64], ds: &mut [f64]) -> Result<(), String> {
+        let k = self.plant.k();
+        let q = DVector::from_row_slice(&s[..k]);
+        let qd = DVector::from_row_slice(&s[k..2 * k]);
+        let y = self
+            .plant
+            .position(&mut self.pws, &q)
+            .map_err(|e| e.to_string())?;
+        let x = VisualState::from_slice(&s[2 * k..]);
+        let y_c = self.camera.project(&y);
+        let tau = self
+            .ctrl
+            .torque(t, &x, &q, &qd, &y_c)
+            .map_err(|e| e.to_string())?
+            .clone();
+        let qdd = self
+            .plant
+            .forward_dynamics(&mut self.pws, &q, &qd, &tau)
+            .map_err(|e| e.to_string())?;
+        ds[..k].copy_from_slice(qd.as_slice());
+        ds[k..2 * k].copy_from_slice(qdd.as_slice());
+        ds[2 * k..].copy_from_slice(&self.ctrl.derivatives(t, &x, &y_c).to_array());
+        Ok(())
+    }
+}
+
+/// A failure of the closed loop, as text.
+struct LoopFailure(String);
+
+impl From<StepUnderflow> for LoopFailure {
+    fn from(u: StepUnderflow) -> Self {
+        LoopFailure(format!("step underflow at t = {}, h = {}", u.t, u.h))
+    }
+}
+
+/// `(t, |e_c|)` at every sample.
+type Trace = Vec<(f64, f64)>;
+
+/// Integrates the k-joint loop from `state` for `seconds` (RODAS4: the boundary layer makes
+/// it stiff), sampled every 10 ms; returns the image error at every sample and the measures.
+fn integrate<const N: usize>(
+    lp: &mut RedundantLoop,
+    mut state: [f64; N],
+    seconds: f64,
+) -> Result<(Trace, RedundantMeasures), Box<dyn std::error::Error>> {
+    let k = lp.plant.k();
+    let limits: Vec<(f64, f64)> = (0..k).map(|i| lp.plant.limits(i)).collect();
+    let mut m = RedundantMeasures {
+        joints: k,
+        min_limit_margin: f64::INFINITY,
+        max_posture_error: 0.0,
+        min_sigma: f64::INFINITY,
+        peak_torque: 0.0,
+    };
+    let tol = Tolerances {
+        rtol: 1e-5,
+        atol: 1e-8,
+        max_step: 0.05,
+    };
+    let mut integrator = Rodas4::new(0.0, state, tol, 1e-4);
+    let (step, n) = (1e-2, (seconds / 1e-2).round() as usize);
+    let mut errors = Vec::with_capacity(n);
+    let mut ds = [0.0; N];
+    for i in 1..=n {
+        let t = i as f64 * step;
+        let mut f = |t: f64, s: &[f64], ds: &mut [f64]| lp.rhs(t, s, ds).map_err(LoopFailure);
+        integrator
+            .advance_to(t, &mut state, &mut f)
+            .map_err(|e: LoopFailure| e.0)?;
+        lp.rhs(t, &state, &mut ds)?; // the controller's signals at the sample
+        let d = lp.ctrl.diagnostics();
+        errors.push((t, d.e_c.norm()));
+        let q = DVector::from_row_slice(&state[..k]);
+        for (j, &(lo, hi)) in limits.iter().enumerate() {
+            m.min_limit_margin = m.min_limit_margin.min(q[j] - lo).min(hi - q[j]);
+        }
+        m.max_posture_error = m.max_posture_error.max(lp.ctrl.posture().posture_error(&q));
+        m.min_sigma = m.min_sigma.min(d.sigma_min);
+        m.peak_torque = m.peak_torque.max(d.torque.amax());
+    }
+    Ok((errors, m))
+}
+
+/// The controller of the k-joint arm on the nominal `task`: the I&I servo as in [`run`], the
+/// sliding-mode law on Khatib's task dynamics with the nominal model and rho of
+/// [`RedundantRho`] (the links within 25 % of the URDF's), and the posture law in the null space
+/// (rest at the start, stiffness 10 N m/rad, damping 2 N m s/rad, springs of 50 N m/rad within
+/// 0.2 rad of each limit).
+fn redundant_controller(
+    task: RedundantTask,
+    q0: &DVector<f64>,
+    ellipse: Ellipse,
+    radius: f64,
+) -> Result<RedundantCascade, Box<dyn std::error::Error>> {
+    let options = RedundantOptions {
+        servo: IiOptions {
+            gamma: Matrix2::identity() * (0.25 * radius * radius),
+            form: Form::Cascade { lambda: 2.0 },
+            theta_hat0: Vector4::new(-1.0, 0.0, 0.0, -1.0),
+            ..IiOptions::paper_section_v()
+        },
+        law: RobustLaw::new(Vector2::new(5.0, 5.0), 1e-2, Smoothing::BoundaryLayer)?,
+        nominal: NominalLaw::Model,
+        fraction: 0.25,
+        k_r: 0.1,
+    };
+    let limits = (0..task.k()).map(|i| task.limits(i)).collect();
+    let posture = PostureLaw::new(q0.clone(), 10.0, 2.0)?.with_limits(limits, 0.2, 50.0)?;
+    let desired = DesiredTrajectory::new(ellipse).boxed();
+    Ok(RedundantCascade::new(task, desired, options, posture)?)
+}
+
+/// [`run`] for three to six active joints about parallel axes (issue 37): the cascade on the
+/// redundant arm, [`RedundantCascade`], with the plant and camera of [`run`]. The controller
+/// is the continuous-time law (it has no sampled `Controller` form yet): its state is
+/// integrated with the plant's, the camera seeing the link at every instant, not at 30 Hz.
+pub fn run_redundant(
+    urdf: &str,
+    link: &str,
+    active: &[&str],
+    locked: &[(String, f64)],
+    seconds: f64,
+) -> Result<(Outcome, RedundantMeasures), Box<dyn std::error::Error>> {
+    let model = Model::from_urdf_file(urdf)?;
+    let mut spec = RedundantTaskSpec::new(link, active);
+    for (name, q) in locked {
+        spec = spec.lock(name, *q);
+    }
+    let task = RedundantTask::new(&model, &spec)?;
+    let (q0, reach_radius) = redundant_start(&task)?;
+    let plant = RedundantTask::new(&model.with_scaled_links(|_| 1.2)?, &spec)?;
+    let camera = Camera::from_matrix(
+        Matrix2::new(0.5f64.cos(), 0.5f64.sin(), -0.5f64.sin(), 0.5f64.cos()) * 0.5,
+        Vector2::zeros(),
+    )?;
+    let mut pws = plant.workspace();
+    let y0 = plant.position(&mut pws, &q0)?;
+    let first = camera.project(&y0);
+    let radius = 0.5 * reach_radius;
+    let ellipse = Ellipse::new(first, Vector2::new(radius, 0.75 * radius), 0.5, 0.0)?;
+    let ctrl = redundant_controller(task, &q0, ellipse, radius)?;
+    let x0 = ctrl.initial_state(0.0, &first, &y0);
+    let mut lp = RedundantLoop {
+        ctrl,
+        plant,
+        pws,
+        camera,
+    };
+    let (errors, m) = match active.len() {
+        3 => integrate(&mut lp, start::<22>(&q0, &x0), seconds)?,
+        4 => integrate(&mut lp, start::<24>(&q0, &x0), seconds)?,
+        5 => integrate(&mut lp, start::<26>(&q0, &x0), seconds)?,
+        6 => integrate(&mut lp, start::<28>(&q0, &x0), seconds)?,
+        k => return Err(format!("{k} active joints: robot_loop runs 2 to 6").into()),
+    };
+    let last = errors.iter().filter(|(t, _)| *t >= 0.75 * seconds);
+    let outcome = Outcome {
+        status: "completed".into(),
+        final_ec: errors.last().map_or(f64::NAN, |e| e.1),
+        max_ec_last_quarter: last.map(|e| e.1).fold(0.0, f64::max),
+        radius,
+    };
+    Ok((outcome, m))
+}
+
+/// The loop's state `[q0, 0, x0]`.
+fn start<const N: usize>(q0: &DVector<f64>, x0: &VisualState) -> [f64; N] {
+    let k = q0.len();
+    let mut s = [0.0; N];
+    s[..k].copy_from_slice(q0.as_slice());
+    s[2 * k..].copy_from_slice(&x0.to_array());
+    s
+}
+
 /// The command line.
 #[allow(dead_code)]
 struct Args {
     urdf: String,
     link: String,
-    active: [String; 2],
+    active: Vec<String>,
     locked: Vec<(String, f64)>,
     seconds: f64,
 }
@@ -245,7 +500,7 @@ struct Args {
 #[allow(dead_code)]
 fn parse() -> Result<Args, String> {
     let usage =
-        "usage: robot_loop URDF --link LINK --active J1 J2 [--locked NAME=VALUE ...] [--seconds S]";
+        "usage: robot_loop URDF --link LINK --active J1 J2 [J3 ...] [--locked NAME=VALUE ...] [--seconds S]";
     let args: Vec<String> = std::env::args().skip(1).collect();
     let (mut urdf, mut link, mut active, mut locked, mut seconds) =
         (None, None, None, Vec::new(), 30.0f64);
@@ -259,8 +514,17 @@ fn parse() -> Result<Args, String> {
         match args[i].as_str() {
             "--link" => link = Some(value(i + 1)?),
             "--active" => {
-                active = Some([value(i + 1)?, value(i + 2)?]);
-                i += 1;
+                // Every value up to the next flag: two joints, or three to six (redundant).
+                let names: Vec<String> = args[i + 1..]
+                    .iter()
+                    .take_while(|a| !a.starts_with("--"))
+                    .cloned()
+                    .collect();
+                if names.len() < 2 {
+                    return Err(format!("--active needs two or more joints; {usage}"));
+                }
+                i += names.len() - 1;
+                active = Some(names);
             }
             "--locked" => {
                 let v = value(i + 1)?;
@@ -298,6 +562,15 @@ fn parse() -> Result<Args, String> {
     }
 }
 
+/// The JSON line of an outcome, with `more` (", key: value" pairs) before its end.
+#[allow(dead_code)]
+fn json(o: &Outcome, more: &str) -> String {
+    format!(
+        "{{\"status\": \"{}\", \"final_ec\": {:e}, \"max_ec_last_quarter\": {:e}, \"radius\": {:e}{more}}}",
+        o.status, o.final_ec, o.max_ec_last_quarter, o.radius
+    )
+}
+
 #[allow(dead_code)]
 fn main() {
     let a = match parse() {
@@ -307,13 +580,18 @@ fn main() {
             std::process::exit(2);
         }
     };
-    let active = [a.active[0].as_str(), a.active[1].as_str()];
-    let line = match run(&a.urdf, &a.link, active, &a.locked, a.seconds) {
-        Ok(o) => format!(
-            "{{\"status\": \"{}\", \"final_ec\": {:e}, \"max_ec_last_quarter\": {:e}, \"radius\": {:e}}}",
-            o.status, o.final_ec, o.max_ec_last_quarter, o.radius
-        ),
-        Err(e) => format!("{{\"status\": \"failed\", \"error\": {:?}}}", e.to_string()),
+    let active: Vec<&str> = a.active.iter().map(String::as_str).collect();
+    let line = match active.as_slice() {
+        [j1, j2] => run(&a.urdf, &a.link, [j1, j2], &a.locked, a.seconds).map(|o| json(&o, "")),
+        _ => run_redundant(&a.urdf, &a.link, &active, &a.locked, a.seconds).map(|(o, m)| {
+            let more = format!(
+                ", \"joints\": {}, \"min_limit_margin\": {:e}, \"max_posture_error\": {:e}, \"min_sigma_j\": {:e}, \"peak_torque\": {:e}",
+                m.joints, m.min_limit_margin, m.max_posture_error, m.min_sigma, m.peak_torque
+            );
+            json(&o, &more)
+        }),
     };
+    let line = line
+        .unwrap_or_else(|e| format!("{{\"status\": \"failed\", \"error\": {:?}}}", e.to_string()));
     println!("{line}");
 }

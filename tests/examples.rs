@@ -96,3 +96,40 @@ fn robot_loop_shrinks_the_ellipse_for_a_short_joint_range() {
         "{o:?}"
     );
 }
+
+/// `robot_loop --active J1 J2 J3` (issue 37): the cascade on the redundant arm
+/// (`RedundantCascade`, the continuous-time law integrated with the library's k-joint plant,
+/// 20 % heavier) tracks its ellipse on the three three-joint arms: last-quarter and final
+/// |e_c| below a tenth of the radius after 30 s, every joint inside its limits throughout, the
+/// null-space posture error below 1 rad.
+#[test]
+fn robot_loop_runs_the_redundant_cascade_on_three_joints() {
+    let root = env!("CARGO_MANIFEST_DIR");
+    for (urdf, link, active) in [
+        (
+            "ur5.urdf",
+            "tool0",
+            ["shoulder_lift_joint", "elbow_joint", "wrist_1_joint"],
+        ),
+        ("zebra_zero.urdf", "tool", ["j2", "j3", "j5"]),
+        (
+            "panda.urdf",
+            "panda_hand_tcp",
+            ["panda_joint2", "panda_joint4", "panda_joint6"],
+        ),
+    ] {
+        let path = format!("{root}/robots/{urdf}");
+        let (o, m) = robot_loop::run_redundant(&path, link, &active, &[], 30.0).unwrap();
+        println!("{urdf}: {o:?} {m:?}");
+        assert_eq!((o.status.as_str(), m.joints), ("completed", 3), "{urdf}");
+        assert!(
+            o.max_ec_last_quarter < 0.1 * o.radius && o.final_ec < 0.1 * o.radius,
+            "{urdf}: {o:?}"
+        );
+        assert!(
+            m.min_limit_margin > 0.0,
+            "{urdf}: a joint left its limits: {m:?}"
+        );
+        assert!(m.max_posture_error < 1.0, "{urdf}: posture error {m:?}");
+    }
+}
