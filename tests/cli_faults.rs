@@ -206,6 +206,15 @@ fn bad_scenario_arguments_fail_before_simulating() {
         ("sim.duration=-1", "sim.duration"),
         ("servo.gama=1", "gama"),
         ("servo.lambda_f", "KEY=VALUE"),
+        // Three joints (issue 37): refused naming what runs them.
+        (
+            r#"robot.active_joints=["joint1", "joint2", "joint3"]"#,
+            "robot.active_joints: 3 joints",
+        ),
+        (
+            r#"robot.active_joints=["joint1"]"#,
+            "a planar task takes two",
+        ),
     ] {
         let o = iivs()
             .args(["simulate", "--no-figures", "--set", set, "--out"])
@@ -218,6 +227,49 @@ fn bad_scenario_arguments_fail_before_simulating() {
             "{set}: nothing simulated"
         );
     }
+}
+
+/// A scenario with three active joints (issue 37) is refused before any run, by `simulate` and
+/// `check`, naming the library API, the example and the Python call that do run them; nothing
+/// is written to the output directory.
+#[test]
+fn three_active_joints_are_refused_naming_what_runs_them() {
+    let d = tmp("three_joints").join("out");
+    let set = r#"robot.active_joints=["shoulder_lift_joint", "elbow_joint", "wrist_1_joint"]"#;
+    let names = [
+        "robot.active_joints: 3 joints",
+        "\"wrist_1_joint\"",
+        "iivs::control::RedundantCascade",
+        "iivs::task::RedundantTask",
+        "--example robot_loop",
+        "--active J1 J2 J3",
+        "iivs.PlanarTask(model, link, [j1, j2, j3])",
+    ];
+    let o = iivs()
+        .args([
+            "simulate",
+            "scenarios/ur5_planar.toml",
+            "--no-figures",
+            "--set",
+            set,
+            "--out",
+        ])
+        .arg(&d)
+        .output()
+        .unwrap();
+    failed_cleanly(&o, &names);
+    assert!(!d.exists(), "the output directory was created");
+    let o = iivs()
+        .args(["check", "scenarios/ur5_planar.toml", "--set", set])
+        .output()
+        .unwrap();
+    failed_cleanly(&o, &names);
+    // The same file with the two joints runs `check` (the refusal is the count, not the file).
+    let o = iivs()
+        .args(["check", "scenarios/ur5_planar.toml"])
+        .output()
+        .unwrap();
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
 }
 
 fn summary(dir: &Path) -> serde_json::Value {

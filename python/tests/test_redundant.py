@@ -232,3 +232,12 @@ def test_refusals_name_what_to_do():
         iivs.CascadeController(task)
     with pytest.raises(ValueError, match="RedundantKinematic"):
         iivs.KinematicController(task)
+
+
+def test_a_scenario_with_three_joints_is_refused_naming_what_runs_them():
+    three = ["shoulder_lift_joint", "elbow_joint", "wrist_1_joint"]
+    scenario = str(ROOT / "scenarios" / "ur5_planar.toml")
+    with pytest.raises(iivs.ScenarioError, match="RedundantCascade.*robot_loop"):
+        iivs.simulate(scenario, {"robot.active_joints": three})
+    with pytest.raises(iivs.ScenarioError, match=r"iivs.PlanarTask\(model, link, \[j1, j2, j3\]\)"):
+        iivs.CascadeController.from_scenario(scenario, {"robot.active_joints": three})

@@ -25,7 +25,7 @@ const BEFORE_SENSOR: &[(&str, &str)] = &[
     ("robot.urdf", "The controller's (nominal) URDF: a path (against the scenario's folder, then the working directory) or a built-in name (two_link_planar, zebra_zero)."),
     ("robot.link", "The controlled link, whose origin (or `robot.marker`) is y."),
     ("robot.marker", "The controlled point y in `robot.link`'s frame (m; default [0, 0, 0], the link's origin): a point off the last joint's axis where the origin lies on it."),
-    ("robot.active_joints", "The two joints that move the link in the plane, root first (the order of q)."),
+    ("robot.active_joints", "The two joints that move the link in the plane, root first (the order of q). Three or more are refused: they run with the library's RedundantTask and RedundantCascade (docs/redundant.md), not in a scenario."),
     ("robot.locked", "{joint = angle} of the other joints; every joint not listed is locked at 0, refused where 0 is outside its limits."),
     ("robot.q0", "Start angles of the active joints (rad); or `start_point`."),
     ("robot.start_point", "Start position in the task plane (m), solved by inverse kinematics from `ik_seed`; instead of `q0`."),

@@ -927,6 +927,7 @@ impl Scenario {
         for set in sets {
             apply_set(&mut value, set)?;
         }
+        check_active_count(&value)?;
         let scenario: Scenario =
             value
                 .try_into()
@@ -1064,6 +1065,40 @@ fn apply_set(doc: &mut toml::Value, set: &str) -> Result<(), ScenarioError> {
             .or_insert_with(|| toml::Value::Table(toml::map::Map::new()));
     }
     Ok(())
+}
+
+/// What runs a task of three or more joints, for the scenarios' refusal of one.
+pub const K_JOINT_APIS: &str = "scenarios and `iivs simulate` run two joints (the simulator's \
+     plant, drivers and columns are two-joint); three or more about parallel axes run with the \
+     library's iivs::task::RedundantTask and iivs::control::RedundantCascade (or \
+     RedundantKinematic): `cargo run --example robot_loop -- URDF --link LINK --active J1 J2 J3` \
+     runs the cascade, and Python's iivs.PlanarTask(model, link, [j1, j2, j3]) gives the task \
+     model (docs/redundant.md)";
+
+/// `robot.active_joints` names exactly two joints: a list of another length is refused here,
+/// before the fields are read, with what to use instead (issue 37: three or more joints run
+/// with the library's redundant task and cascade, not in a scenario).
+fn check_active_count(value: &toml::Value) -> Result<(), ScenarioError> {
+    let names = value
+        .get("robot")
+        .and_then(|r| r.get("active_joints"))
+        .and_then(toml::Value::as_array);
+    let Some(names) = names else {
+        return Ok(());
+    };
+    let shown: Vec<String> = names.iter().map(|n| n.to_string()).collect();
+    let reason = match names.len() {
+        2 => return Ok(()),
+        n if n > 2 => format!("{n} joints [{}]: {K_JOINT_APIS}", shown.join(", ")),
+        n => format!(
+            "names {n} joint(s) [{}]: a planar task takes two",
+            shown.join(", ")
+        ),
+    };
+    Err(ScenarioError::Invalid {
+        key: "robot.active_joints".into(),
+        reason,
+    })
 }
 
 fn parse_value(raw: &str) -> toml::Value {
