@@ -96,7 +96,7 @@ impl PyMeasurement {
 /// The desired trajectory: None for the paper's reference (67)-(68), else a dict with the keys
 /// of a scenario's [reference] table ({"kind": "ellipse", "centre": ..., "radii": ...,
 /// "omega": ..., "phase": ..., "rate": ...} or {"kind": "paper", "a": ..., ...}).
-fn desired(reference: Option<&Bound<'_, PyAny>>) -> PyResult<Desired> {
+pub(crate) fn desired(reference: Option<&Bound<'_, PyAny>>) -> PyResult<Desired> {
     let Some(r) = reference else {
         return Ok(DesiredTrajectory::new(PaperReference::paper_section_v()).boxed());
     };
@@ -123,7 +123,7 @@ fn adaptive_law(
 }
 
 /// Gamma: two numbers (a diagonal) or a 2 x 2 array.
-fn gamma(g: &Bound<'_, PyAny>) -> PyResult<Matrix2<f64>> {
+pub(crate) fn gamma(g: &Bound<'_, PyAny>) -> PyResult<Matrix2<f64>> {
     let a = Arg::new(g, "gamma")?;
     match a.shape().as_slice() {
         [2] => {

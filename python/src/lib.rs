@@ -10,6 +10,7 @@ mod arrays;
 mod control;
 mod dynamics;
 mod errors;
+mod redundant;
 mod simulate;
 mod task;
 
@@ -24,6 +25,7 @@ fn iivs(m: &Bound<'_, PyModule>) -> PyResult<()> {
     dynamics::register(m)?;
     task::register(m)?;
     control::register(m)?;
+    redundant::register(m)?;
     simulate::register(m)?;
     Ok(())
 }

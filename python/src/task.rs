@@ -16,9 +16,9 @@ use crate::dynamics::PyModel;
 use crate::errors;
 
 /// Where the cascade of two joints sends a user whose task has more.
-pub const K_JOINT_CASCADE: &str = "the cascade on k joints is the Rust library's \
-     iivs::control::RedundantCascade (`cargo run --example robot_loop -- URDF --link LINK \
-     --active J1 J2 J3` runs it)";
+pub const K_JOINT_CASCADE: &str = "the cascade on k joints is iivs.RedundantCascade (the \
+     Rust library's iivs::control::RedundantCascade, in continuous form; `cargo run --example \
+     robot_loop -- URDF --link LINK --active J1 J2 J3` runs it)";
 
 /// Where the kinematic law of two joints sends a user whose task has more.
 pub const K_JOINT_KINEMATIC: &str = "the kinematic law on k joints is the Rust library's \
@@ -69,6 +69,17 @@ impl PyPlanarTask {
                  joints ({}): {instead}",
                 t.k(),
                 t.active_joints().join(", ")
+            ))),
+        }
+    }
+
+    /// The redundant task `user` drives; a two-joint task of (25) is refused.
+    pub fn redundant_task(&self, user: &str) -> PyResult<&RedundantTask> {
+        match &self.form {
+            Form::Redundant(t, _) => Ok(t),
+            Form::Square(..) => Err(errors::value(format!(
+                "{user} drives a redundant task: build it with three or more joints, or with \
+                 PlanarTask.redundant(model, link, [j1, j2]) for two"
             ))),
         }
     }

@@ -1,5 +1,5 @@
 """The redundant planar task from Python (issue 37): `PlanarTask(model, link, [j1, j2, j3])`
-with three joints about parallel axes gives Khatib's task model. Checked against routes that do
+with three joints about parallel axes gives Khatib's task model, and `RedundantCascade` drives it. Checked against routes that do
 not go through the binding's Rust task code: Pinocchio's values committed in
 tests/data/redundant (M, J, Lambda, Jbar, N, mu, p, ABA under a torque), the full model's own
 dynamics calls (crba, frame_jacobian, generalized_gravity, aba), the formulas recomputed in
@@ -241,3 +241,96 @@ def test_a_scenario_with_three_joints_is_refused_naming_what_runs_them():
         iivs.simulate(scenario, {"robot.active_joints": three})
     with pytest.raises(iivs.ScenarioError, match=r"iivs.PlanarTask\(model, link, \[j1, j2, j3\]\)"):
         iivs.CascadeController.from_scenario(scenario, {"robot.active_joints": three})
+
+
+def cascade_on(robot, **kw):
+    """A RedundantCascade on the nominal three-joint task of `robot` with its rest posture at
+    the middle of the ranges, the plant the URDF's links 20 % heavier, the camera of (71)."""
+    task, ref = task_of(robot)
+    plane = ref["plane"]
+    heavy = iivs.Model.from_urdf(urdf(robot)).with_scaled_links(1.2)
+    plant = iivs.PlanarTask(heavy, ref["end_link"], ref["active"], locked=dict(ref["locked"]),
+                            plane=(plane["origin"], plane["e1"], plane["e2"]))
+    camera = iivs.Camera.from_rotation_and_discrepancy(0.5, 0.5)
+    return task, plant, camera
+
+
+def test_redundant_cascade_torque_is_its_parts():
+    """torque = J^T F + N^T tau_0 with J, N from the task's own evaluate; with F-hat = 0 the
+    force is the boundary-layer law -rho s / (|s| + epsilon) - K_D s; tau_0 is the posture law
+    -d qd - k (q - rest) (no limit spring in the middle of the ranges)."""
+    task, _, camera = cascade_on("zebra_zero")
+    c = iivs.RedundantCascade(task, nominal="zero", k_d=[4.0, 6.0], epsilon=0.02,
+                              posture_stiffness=3.0, posture_damping=1.5)
+    assert c.n_states == 16 and c.task.k == 3
+    rest = c.rest
+    rng = np.random.default_rng(5)
+    for q, qd in states(task, rng, 10):
+        q = rest + 0.3 * (q - rest) / np.abs(q - rest).max()
+        y = task.position(q)
+        x = c.initial_state(0.0, camera.project(y), y) + rng.uniform(-1e-2, 1e-2, 16)
+        tau = c.torque(0.3, x, q, qd, camera.project(y))
+        d = c.diagnostics()
+        st = task.evaluate(q, qd)
+        np.testing.assert_allclose(d["tau0"], -1.5 * qd - 3.0 * (q - rest), rtol=0, atol=1e-12)
+        np.testing.assert_allclose(d["null_torque"], st["N"].T @ d["tau0"], rtol=0, atol=1e-9)
+        np.testing.assert_allclose(tau, st["J"].T @ d["force"] + d["null_torque"], rtol=0,
+                                   atol=1e-9)
+        s = d["s"]
+        law = -d["rho"] * s / (np.linalg.norm(s) + 0.02) - np.array([4.0, 6.0]) * s
+        np.testing.assert_allclose(d["force"], law, rtol=0, atol=1e-9)
+        assert d["rho"] > 0.0 and np.linalg.norm(s) > 0.0
+
+
+def test_redundant_cascade_tracks_from_python():
+    """The user's loop in Python: the UR5's three joints, the plant 20 % heavier, an ellipse
+    starting at the start posture's image, RK4 at 0.5 ms over 16 s on [q, qd, x] (explicit:
+    the Zebra Zero's light wrist, M's smallest eigenvalue 4e-4, would need a stiff integrator):
+    last-quarter |e_c| below a tenth of the smaller radius, every joint inside its limits."""
+    task, plant, camera = cascade_on("ur5")
+    q0 = np.array([-1.0, 1.5, -0.5])
+    y0 = plant.position(q0)
+    radii = [0.05, 0.03]
+    centre = camera.project(y0) - np.array([radii[0], 0.0])
+    reference = {"kind": "ellipse", "centre": centre.tolist(), "radii": radii, "omega": 0.5}
+    c = iivs.RedundantCascade(task, reference, gamma=[8e-3, 1e-2],
+                              theta_hat0=0.8 * camera.theta_star, rest=q0)
+    k = 3
+
+    def rhs(t, s):
+        q, qd, x = s[:k], s[k:2 * k], s[2 * k:]
+        y_c = camera.project(plant.position(q))
+        tau = c.torque(t, x, q, qd, y_c)
+        return np.concatenate([qd, plant.forward_dynamics(q, qd, tau), c.derivatives(t, x, y_c)])
+
+    s = np.concatenate([q0, np.zeros(k), c.initial_state(0.0, camera.project(y0), y0)])
+    h, duration = 5e-4, 16.0
+    lo = np.array([plant.model.lower_limits]).ravel()
+    hi = np.array([plant.model.upper_limits]).ravel()
+    worst, margin = 0.0, np.inf
+    for n in range(int(round(duration / h))):
+        t = n * h
+        k1 = rhs(t, s)
+        k2 = rhs(t + h / 2, s + h / 2 * k1)
+        k3 = rhs(t + h / 2, s + h / 2 * k2)
+        k4 = rhs(t + h, s + h * k3)
+        s = s + h / 6 * (k1 + 2 * k2 + 2 * k3 + k4)
+        margin = min(margin, np.min(s[:k] - lo), np.min(hi - s[:k]))
+        if t + h >= 0.75 * duration:
+            rhs(t + h, s)
+            worst = max(worst, np.linalg.norm(c.diagnostics()["e_c"]))
+    assert np.all(np.isfinite(s))
+    print(f"last-quarter max |e_c| {worst:.3e}, smallest limit margin {margin:.3f} rad")
+    assert worst < 0.1 * min(radii), worst
+    assert margin > 0.0, margin
+
+
+def test_redundant_cascade_refuses_a_two_joint_task():
+    model = iivs.Model.from_urdf(urdf("two_link_planar"))
+    with pytest.raises(ValueError, match="PlanarTask.redundant"):
+        iivs.RedundantCascade(iivs.PlanarTask(model, "ee", ["joint1", "joint2"]))
+    two = iivs.PlanarTask.redundant(model, "ee", ["joint1", "joint2"])
+    assert iivs.RedundantCascade(two).task.k == 2
+    task, _ = task_of("ur5")
+    with pytest.raises(ValueError, match="implicit"):
+        iivs.RedundantCascade(task, smoothing="implicit")

@@ -348,6 +348,40 @@ class VelocityLoopController(_Controller):
     @property
     def velocity_bandwidth(self) -> float: ...
 
+class RedundantCascade:
+    """The cascade on a redundant arm (issue 37): the I&I servo, the sliding-mode law on
+    Khatib's task dynamics, tau = J^T F + N^T tau_0 with a null-space posture law. Continuous
+    form: integrate the 16 states (initial_state, derivatives) with your plant, apply torque."""
+
+    def __init__(
+        self, task: PlanarTask, reference: Mapping[str, Any] | None = None, *,
+        gamma: ArrayLike | None = None, lambda_f: float = 10.0, lambda_: float = 1.0,
+        theta_hat0: ArrayLike | None = None, k_d: ArrayLike | None = None,
+        epsilon: float = 1e-2, smoothing: Literal["boundary_layer", "tanh"] = "boundary_layer",
+        nominal: Literal["zero", "model"] = "model", fraction: float = 0.25, k_r: float = 0.1,
+        rest: ArrayLike | None = None, posture_stiffness: float = 10.0,
+        posture_damping: float = 2.0, limit_margin: float = 0.2, limit_gain: float = 50.0,
+    ) -> None:
+        """task: a redundant PlanarTask (the nominal model); rest: default the middle of the
+        joints' ranges."""
+    @property
+    def n_states(self) -> int:
+        """16: y*_c, the I&I states, y_m, the image filter."""
+    @property
+    def task(self) -> PlanarTask: ...
+    @property
+    def rest(self) -> Vector:
+        """The posture law's rest posture."""
+    def initial_state(self, t: float, y_c: ArrayLike, y: ArrayLike) -> Vector:
+        """The default state for the first image point y_c, the end link at y."""
+    def derivatives(self, t: float, x: ArrayLike, y_c: ArrayLike) -> Vector:
+        """dx/dt: (66), (4), (11), (43), (26)."""
+    def torque(self, t: float, x: ArrayLike, q: ArrayLike, qd: ArrayLike, y_c: ArrayLike) -> Vector:
+        """tau = J^T F + N^T tau_0 (k torques)."""
+    def diagnostics(self) -> dict[str, Any]:
+        """What the last torque() computed: y, e_c, v_r, s, rho, force, tau0, null_torque,
+        torque, sigma_min."""
+
 def simulate(
     scenario: Scenario = None, overrides: Mapping[str, Any] | None = None
 ) -> tuple[dict[str, Any], dict[str, Vector]]:

@@ -1072,8 +1072,8 @@ pub const K_JOINT_APIS: &str = "scenarios and `iivs simulate` run two joints (th
      plant, drivers and columns are two-joint); three or more about parallel axes run with the \
      library's iivs::task::RedundantTask and iivs::control::RedundantCascade (or \
      RedundantKinematic): `cargo run --example robot_loop -- URDF --link LINK --active J1 J2 J3` \
-     runs the cascade, and Python's iivs.PlanarTask(model, link, [j1, j2, j3]) gives the task \
-     model (docs/redundant.md)";
+     runs the cascade, and in Python iivs.PlanarTask(model, link, [j1, j2, j3]) is the task and \
+     iivs.RedundantCascade its controller (docs/redundant.md)";
 
 /// `robot.active_joints` names exactly two joints: a list of another length is refused here,
 /// before the fields are read, with what to use instead (issue 37: three or more joints run

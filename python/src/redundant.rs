@@ -1,0 +1,282 @@
+//! `RedundantCascade`: the cascade on a redundant arm (issue 37), in its continuous form. Not a
+//! sampled controller object (`reset`/`update` on a two-joint `Measurement`): the caller
+//! integrates the controller's 16 states with its plant, as the Rust
+//! `iivs::control::RedundantCascade` is used.
+
+use std::sync::{Mutex, MutexGuard, PoisonError};
+
+use iivs::control::{
+    Form, IiOptions, PostureLaw, RedundantCascade, RedundantOptions, RobustLaw, Smoothing,
+    VisualState,
+};
+use iivs::nalgebra::{Vector2, Vector4};
+use iivs::task::NominalLaw;
+use numpy::PyArray1;
+use pyo3::prelude::*;
+use pyo3::types::PyDict;
+
+use crate::arrays::{dvec, vec2, vector_out, Arg};
+use crate::control::{desired, gamma};
+use crate::errors;
+use crate::task::PyPlanarTask;
+
+/// The cascade of Section IV on a redundant arm: the I&I servo (41)-(46), the reference model
+/// (26), the sliding-mode law (31)/(69) on Khatib's task dynamics, and the torques
+/// tau = J^T F + N^T tau_0 with tau_0 a null-space posture law (joint damping, attraction to the
+/// rest posture, springs near the joint limits). Continuous form: the caller integrates the
+/// controller's state x (16 numbers, from initial_state, rates from derivatives) with its plant
+/// and applies torque(t, x, q, qd, y_c).
+#[pyclass(name = "RedundantCascade", module = "iivs")]
+pub struct PyRedundantCascade {
+    inner: Mutex<RedundantCascade>,
+}
+
+impl PyRedundantCascade {
+    fn get(&self) -> MutexGuard<'_, RedundantCascade> {
+        self.inner.lock().unwrap_or_else(PoisonError::into_inner)
+    }
+}
+
+/// The posture law's keyword arguments.
+struct Posture<'a, 'py> {
+    rest: Option<&'a Bound<'py, PyAny>>,
+    stiffness: f64,
+    damping: f64,
+    limit_margin: f64,
+    limit_gain: f64,
+}
+
+impl Posture<'_, '_> {
+    /// The law on `task` (rest: given, else the middle of the joints' ranges), with springs
+    /// near the URDF limits.
+    fn build(&self, task: &iivs::task::RedundantTask) -> PyResult<PostureLaw> {
+        let k = task.k();
+        let rest = match self.rest {
+            Some(r) => dvec(r, "rest", k)?,
+            None => {
+                let mut r = iivs::nalgebra::DVector::zeros(k);
+                for i in 0..k {
+                    let (lo, hi) = task.joint_range(i).map_err(errors::task)?;
+                    r[i] = 0.5 * (lo + hi);
+                }
+                r
+            }
+        };
+        let limits = (0..k).map(|i| task.limits(i)).collect();
+        PostureLaw::new(rest, self.stiffness, self.damping)
+            .and_then(|p| p.with_limits(limits, self.limit_margin, self.limit_gain))
+            .map_err(|e| errors::controller(e.into()))
+    }
+}
+
+fn state_of(x: &Bound<'_, PyAny>) -> PyResult<VisualState> {
+    let a = Arg::new(x, "x")?;
+    let v = a.vector_of(VisualState::DIM)?;
+    Ok(VisualState::from_slice(&v))
+}
+
+#[pymethods]
+impl PyRedundantCascade {
+    /// RedundantCascade(task, reference=None, *, gamma=(8e-3, 1e-2), lambda_f=10.0,
+    ///     lambda_=1.0, theta_hat0=(-1.5, 0.001, -0.008, -2.5), k_d=(5.0, 5.0), epsilon=1e-2,
+    ///     smoothing="boundary_layer", nominal="model", fraction=0.25, k_r=0.1, rest=None,
+    ///     posture_stiffness=10.0, posture_damping=2.0, limit_margin=0.2, limit_gain=50.0)
+    ///
+    /// `task`: a redundant PlanarTask (three or more joints, or PlanarTask.redundant), the
+    /// controller's nominal model. `reference` as for CascadeController. `smoothing`:
+    /// "boundary_layer" or "tanh" (not "implicit": the law is continuous). `nominal`: F-hat,
+    /// "model" (Lambda-hat ydd_r + mu-hat + p-hat, and G-hat's null-space part in tau_0) or
+    /// "zero". rho of (32) bounds plants whose links are the URDF's scaled within `fraction`
+    /// (in [0, 1)), plus `k_r`. `rest`: the rest posture (k angles; default the middle of the
+    /// joints' ranges); stiffness N m/rad, damping N m s/rad, springs of `limit_gain` N m/rad
+    /// within `limit_margin` rad of each limit.
+    #[new]
+    #[pyo3(signature = (task, reference=None, *, gamma=None, lambda_f=10.0, lambda_=1.0,
+                        theta_hat0=None, k_d=None, epsilon=1e-2, smoothing="boundary_layer",
+                        nominal="model", fraction=0.25, k_r=0.1, rest=None,
+                        posture_stiffness=10.0, posture_damping=2.0, limit_margin=0.2,
+                        limit_gain=50.0))]
+    #[allow(clippy::too_many_arguments)]
+    fn new(
+        task: &PyPlanarTask,
+        reference: Option<&Bound<'_, PyAny>>,
+        gamma: Option<&Bound<'_, PyAny>>,
+        lambda_f: f64,
+        lambda_: f64,
+        theta_hat0: Option<&Bound<'_, PyAny>>,
+        k_d: Option<&Bound<'_, PyAny>>,
+        epsilon: f64,
+        smoothing: &str,
+        nominal: &str,
+        fraction: f64,
+        k_r: f64,
+        rest: Option<&Bound<'_, PyAny>>,
+        posture_stiffness: f64,
+        posture_damping: f64,
+        limit_margin: f64,
+        limit_gain: f64,
+    ) -> PyResult<Self> {
+        let task = task.redundant_task("RedundantCascade")?.clone();
+        let base = IiOptions::paper_section_v();
+        let servo = IiOptions {
+            gamma: match gamma {
+                Some(g) => self::gamma(g)?,
+                None => base.gamma,
+            },
+            lambda_f,
+            form: Form::Cascade { lambda: lambda_ },
+            theta_hat0: match theta_hat0 {
+                Some(t) => {
+                    let v = Arg::new(t, "theta_hat0")?;
+                    let v = v.vector_of(4)?;
+                    Vector4::new(v[0], v[1], v[2], v[3])
+                }
+                None => base.theta_hat0,
+            },
+            ..base
+        };
+        let smoothing = match smoothing {
+            "boundary_layer" => Smoothing::BoundaryLayer,
+            "tanh" => Smoothing::Tanh,
+            other => {
+                return Err(errors::value(format!(
+                    "unknown smoothing '{other}' (boundary_layer, tanh)"
+                )))
+            }
+        };
+        let nominal = match nominal {
+            "zero" => NominalLaw::Zero,
+            "model" => NominalLaw::Model,
+            other => {
+                return Err(errors::value(format!(
+                    "unknown nominal '{other}' (zero, model)"
+                )))
+            }
+        };
+        let k_d = match k_d {
+            Some(x) => vec2(x, "k_d")?,
+            None => Vector2::new(5.0, 5.0),
+        };
+        let law =
+            RobustLaw::new(k_d, epsilon, smoothing).map_err(|e| errors::controller(e.into()))?;
+        let options = RedundantOptions {
+            servo,
+            law,
+            nominal,
+            fraction,
+            k_r,
+        };
+        let posture = Posture {
+            rest,
+            stiffness: posture_stiffness,
+            damping: posture_damping,
+            limit_margin,
+            limit_gain,
+        }
+        .build(&task)?;
+        let c = RedundantCascade::new(task, desired(reference)?, options, posture)
+            .map_err(errors::controller)?;
+        Ok(Self {
+            inner: Mutex::new(c),
+        })
+    }
+
+    /// The number of the controller's states (16: y*_c, the I&I states, y_m, the image filter).
+    #[getter]
+    fn n_states(&self) -> usize {
+        VisualState::DIM
+    }
+
+    /// The nominal task (a copy).
+    #[getter]
+    fn task(&self) -> PyPlanarTask {
+        PyPlanarTask::wrap_redundant(self.get().task().clone())
+    }
+
+    /// The rest posture of the null-space law.
+    #[getter]
+    fn rest<'py>(&self, py: Python<'py>) -> Bound<'py, PyArray1<f64>> {
+        vector_out(py, self.get().posture().rest().as_slice())
+    }
+
+    /// The default state at time t for the first image point y_c, the end link at y
+    /// (y*_c = r(t), the filters at their inputs, y_m = y, theta-hat(0)).
+    fn initial_state<'py>(
+        &self,
+        py: Python<'py>,
+        t: f64,
+        y_c: &Bound<'py, PyAny>,
+        y: &Bound<'py, PyAny>,
+    ) -> PyResult<Bound<'py, PyArray1<f64>>> {
+        let x = self
+            .get()
+            .initial_state(t, &vec2(y_c, "y_c")?, &vec2(y, "y")?);
+        Ok(vector_out(py, &x.to_array()))
+    }
+
+    /// dx/dt at time t, state x and image point y_c: (66), (4), (11), (43) and (26).
+    fn derivatives<'py>(
+        &self,
+        py: Python<'py>,
+        t: f64,
+        x: &Bound<'py, PyAny>,
+        y_c: &Bound<'py, PyAny>,
+    ) -> PyResult<Bound<'py, PyArray1<f64>>> {
+        let dx = self.get().derivatives(t, &state_of(x)?, &vec2(y_c, "y_c")?);
+        Ok(vector_out(py, &dx.to_array()))
+    }
+
+    /// The joint torques tau = J^T F + N^T tau_0 at time t, state x, joint reading (q, qd) and
+    /// image point y_c (raises iivs.ControllerError near a singularity of the nominal task).
+    fn torque<'py>(
+        &mut self,
+        py: Python<'py>,
+        t: f64,
+        x: &Bound<'py, PyAny>,
+        q: &Bound<'py, PyAny>,
+        qd: &Bound<'py, PyAny>,
+        y_c: &Bound<'py, PyAny>,
+    ) -> PyResult<Bound<'py, PyArray1<f64>>> {
+        let c = self.inner.get_mut().unwrap_or_else(PoisonError::into_inner);
+        let k = c.task().k();
+        let (q, qd) = (dvec(q, "q", k)?, dvec(qd, "qd", k)?);
+        let (x, y_c) = (state_of(x)?, vec2(y_c, "y_c")?);
+        let tau = c.torque(t, &x, &q, &qd, &y_c).map_err(errors::controller)?;
+        Ok(vector_out(py, tau.as_slice()))
+    }
+
+    /// What the last torque() computed: y, e_c, v_r, s, rho, force (F), tau0, null_torque
+    /// (N^T tau_0), torque, sigma_min (of J).
+    fn diagnostics<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyDict>> {
+        let c = self.get();
+        let d = c.diagnostics();
+        let out = PyDict::new(py);
+        for (key, v) in [
+            ("y", d.y),
+            ("e_c", d.e_c),
+            ("v_r", d.v_r),
+            ("s", d.s),
+            ("force", d.force),
+        ] {
+            out.set_item(key, vector_out(py, v.as_slice()))?;
+        }
+        out.set_item("tau0", vector_out(py, d.tau0.as_slice()))?;
+        out.set_item("null_torque", vector_out(py, d.null_torque.as_slice()))?;
+        out.set_item("torque", vector_out(py, d.torque.as_slice()))?;
+        out.set_item("rho", d.rho)?;
+        out.set_item("sigma_min", d.sigma_min)?;
+        Ok(out)
+    }
+
+    fn __repr__(&self) -> String {
+        format!(
+            "iivs.RedundantCascade(active_joints={:?})",
+            self.get().task().active_joints()
+        )
+    }
+}
+
+pub fn register(m: &Bound<'_, PyModule>) -> PyResult<()> {
+    m.add_class::<PyRedundantCascade>()?;
+    Ok(())
+}
