@@ -12,4 +12,5 @@ pub use model::{BodyPart, Frame, Joint, JointKind, JointLimits, Model};
 pub use summary::{signless_zero, summary};
 // The URDF parse every reader shares (textures without filename blanked, errors located).
 #[cfg(feature = "animation")]
+#[cfg(feature = "animation")]
 pub(crate) use urdf::parse_robot;

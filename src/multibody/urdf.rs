@@ -60,7 +60,9 @@ impl Model {
 }
 
 /// Parses with urdf-rs, turning its errors (and panics) into [`ModelError::Parse`] that says
-/// where: the line and the element (`joint 'j2'`, or `<inertia>` when unnamed).
+/// where: the line and the element (`joint 'j2'`, or `<inertia>` when unnamed). Used by the
+/// animation only (it draws the URDF's geometry, which the model does not keep).
+#[cfg(feature = "animation")]
 pub(crate) fn parse_robot(text: &str) -> Result<urdf_rs::Robot, ModelError> {
     Ok(parse(text)?.0)
 }
