@@ -63,10 +63,11 @@ def scenario(robot, seconds, frame_rate):
     path = str(ROOT / "scenarios" / f"{spec['scenario']}.toml")
     overrides = {**sampled(seconds, frame_rate), **spec.get("overrides", {})}
     if robot == "two_link":
-        task = iivs.CascadeController.from_scenario(path, overrides).task
-        # Centre - (r_x, 0): y*_c(0) is the start's image point (the ellipse's phase is 0).
-        centre = CAMERA.project(task.position(spec["q0"])) - np.array([0.05, 0.0])
-        overrides["reference.centre"] = centre.tolist()
+        # The UR5 scenario's ellipse, moved to the two-link arm's start: its phase-0 point is
+        # the first measured image point (the UR5's curve is out of this arm's reach, which
+        # the pre-flight check refuses).
+        overrides["reference.anchor"] = "start"
+        overrides["reference.centre"] = [0.0, 0.0]  # an offset from the start, when anchored
     return path, overrides
 
 
