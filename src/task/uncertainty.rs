@@ -409,7 +409,8 @@ std::thread_local! {
 /// Runs `f` (a run's build, which may derive bounds over a grid of millions of points) so that
 /// [`derive_bounds`] on this thread stops with [`TaskError::Interrupted`] once `cancel` is set.
 /// The caller's flag is a borrowed one: a watcher thread copies it into a shared flag every
-/// 10 ms while `f` runs (nothing is started without a flag).
+/// 10 ms while `f` runs (nothing is started without a flag), and is woken when `f` returns, so
+/// a short `f` (a sweep's run) waits for no poll.
 pub fn with_cancel<R>(cancel: Option<&AtomicBool>, f: impl FnOnce() -> R) -> R {
     let Some(flag) = cancel else {
         return f();
@@ -417,25 +418,26 @@ pub fn with_cancel<R>(cancel: Option<&AtomicBool>, f: impl FnOnce() -> R) -> R {
     let shared = Arc::new(AtomicBool::new(flag.load(Ordering::SeqCst)));
     let done = AtomicBool::new(false);
     std::thread::scope(|scope| {
-        scope.spawn(|| {
+        let watcher = scope.spawn(|| {
             while !done.load(Ordering::SeqCst) {
                 if flag.load(Ordering::SeqCst) {
                     shared.store(true, Ordering::SeqCst);
                     return;
                 }
-                std::thread::sleep(std::time::Duration::from_millis(10));
+                std::thread::park_timeout(std::time::Duration::from_millis(10));
             }
         });
         let before = CANCEL.with(|c| c.replace(Some(shared.clone())));
-        // Restored and the watcher stopped even if `f` panics.
-        struct Restore<'a>(Option<Arc<AtomicBool>>, &'a AtomicBool);
+        // Restored and the watcher stopped (woken at once) even if `f` panics.
+        struct Restore<'a>(Option<Arc<AtomicBool>>, &'a AtomicBool, std::thread::Thread);
         impl Drop for Restore<'_> {
             fn drop(&mut self) {
                 CANCEL.with(|c| *c.borrow_mut() = self.0.take());
                 self.1.store(true, Ordering::SeqCst);
+                self.2.unpark();
             }
         }
-        let _restore = Restore(before, &done);
+        let _restore = Restore(before, &done, watcher.thread().clone());
         f()
     })
 }
