@@ -396,3 +396,32 @@ fn control_does_not_import_the_simulator() {
     }
     assert!(checked >= 8, "{checked} files");
 }
+
+/// The cascade's sliding coordinates at a lambda other than 1 (every scenario's is 1, where a
+/// law that forgot lambda in them could not be told apart: cargo-mutants' `lambda() -> 1.0`
+/// survived): the sliding variable it offers, s = J qd + lambda y - v_r of (28), is the one its
+/// law computed (the diagnostics' s, from the reference model of (26)), and the joint velocity
+/// it maps s back to is the reading's.
+#[test]
+fn the_sliding_coordinates_are_the_laws_at_a_lambda_other_than_one() {
+    let (model, spec) = two_link();
+    let desired = DesiredTrajectory::new(PaperReference::paper_section_v()).boxed();
+    let mut options = CascadeOptions::paper_section_v();
+    options.servo.form = Form::Cascade { lambda: 2.5 };
+    let mut c = CascadeController::new(&model, &spec, desired, options).unwrap();
+    let mut signals = Signals::new();
+    c.reset(&signals.at(0.0)).unwrap();
+    let x = c.state().to_vec();
+    let m = signals.at(0.3);
+    c.output(&x, &m).unwrap();
+    let s_law = c.diagnostics().s;
+    let y_c = m.frame.unwrap().y_c;
+    let sc = c.sliding_coordinates().unwrap();
+    let s = sc.sliding_variable(&x, &m).unwrap();
+    assert!(
+        (s - s_law).norm() <= 1e-12 * (1.0 + s_law.norm()),
+        "offered s {s:?}, the law's {s_law:?}"
+    );
+    let qd = sc.joint_velocity_for(&x, m.t, &m.q, &y_c, &s).unwrap();
+    assert!((qd - m.qd).norm() <= 1e-12, "{qd:?} against {:?}", m.qd);
+}
