@@ -17,8 +17,6 @@ use std::path::Path;
 use iivs::sim::{simulate, simulate_with, KeepRows, Rows, RunControl, Scenario};
 use serde_json::Value;
 
-const RTOL: f64 = 1e-9;
-
 /// The runs of scripts/regenerate_docs.sh: docs folder, scenario file, `--set`s.
 const DOCS_RUNS: [(&str, Option<&str>, &[&str]); 7] = [
     ("section5", None, &[]),
@@ -58,52 +56,6 @@ const DOCS_RUNS: [(&str, Option<&str>, &[&str]); 7] = [
     ),
 ];
 
-/// Where `ours` and `committed` differ (numbers beyond [`RTOL`], anything else at all), as
-/// "path: ours vs committed" lines; keys named in `skip` are not compared.
-fn differences(path: &str, ours: &Value, committed: &Value, skip: &[&str], out: &mut Vec<String>) {
-    match (ours, committed) {
-        (Value::Object(a), Value::Object(b)) => {
-            for (k, vb) in b {
-                if skip.contains(&k.as_str()) {
-                    continue;
-                }
-                match a.get(k) {
-                    Some(va) => differences(&format!("{path}.{k}"), va, vb, skip, out),
-                    None => out.push(format!("{path}.{k}: missing (committed {vb})")),
-                }
-            }
-            for k in a.keys().filter(|k| !b.contains_key(*k)) {
-                out.push(format!("{path}.{k}: not in the committed summary"));
-            }
-        }
-        (Value::Array(a), Value::Array(b)) if a.len() == b.len() => {
-            for (i, (va, vb)) in a.iter().zip(b).enumerate() {
-                differences(&format!("{path}[{i}]"), va, vb, skip, out);
-            }
-        }
-        (Value::Number(a), Value::Number(b)) => {
-            let (x, y) = (a.as_f64().unwrap(), b.as_f64().unwrap());
-            if !numbers_agree(x, y) {
-                out.push(format!("{path}: {x:e} vs committed {y:e}"));
-            }
-        }
-        (Value::String(a), Value::String(b)) if same_file(a, b) => {}
-        _ if ours == committed => {}
-        _ => out.push(format!("{path}: {ours} vs committed {committed}")),
-    }
-}
-
-/// Two absolute paths to the same file of two checkouts (the summary's model file is named
-/// with the checkout's path; its content is compared by the FNV-1a hash beside it).
-fn same_file(a: &str, b: &str) -> bool {
-    let (pa, pb) = (Path::new(a), Path::new(b));
-    pa.is_absolute() && pb.is_absolute() && pa.file_name() == pb.file_name()
-}
-
-fn numbers_agree(x: f64, y: f64) -> bool {
-    x == y || (x - y).abs() <= RTOL * x.abs().max(y.abs())
-}
-
 fn sets(s: &[&str]) -> Vec<String> {
     s.iter().map(|x| x.to_string()).collect()
 }
@@ -119,7 +71,7 @@ fn every_committed_summary_is_reproduced() {
             std::fs::read_to_string(common::repo_path(&format!("docs/{folder}/summary.json")))
                 .unwrap();
         let committed: Value = serde_json::from_str(&text).unwrap();
-        differences(folder, &ours, &committed, &["wall_seconds"], &mut report);
+        common::summary_differences(folder, &ours, &committed, &["wall_seconds"], &mut report);
     }
     assert!(report.is_empty(), "{}", report.join("\n"));
 }
@@ -194,7 +146,7 @@ fn check_sweep(name: &str, report: &mut Vec<String>) {
             let cell = cell(column);
             let ours = &summary[field];
             let agree = match (ours.as_f64(), cell.parse::<f64>()) {
-                (Some(x), Ok(y)) => numbers_agree(x, y),
+                (Some(x), Ok(y)) => common::numbers_agree(x, y),
                 _ => ours.as_str() == Some(cell.as_str()),
             };
             if !agree {

@@ -4,6 +4,8 @@
 //! `[faults]` and `[experiment]` ones give the same runs; every key is checked with a message
 //! naming it.
 
+mod common;
+
 use iivs::sim::{simulate, RunControl, Scenario, SimOutcome, Status, DEFAULT_SCENARIO};
 
 fn parse_text(text: &str, sets: &[&str]) -> Result<Scenario, String> {
@@ -351,47 +353,6 @@ fn an_exposure_delivers_the_centroid_of_the_motion_during_it() {
     }
 }
 
-/// Where two summaries differ: numbers beyond 1e-9 relative, anything else at all.
-fn summary_differences(
-    path: &str,
-    ours: &serde_json::Value,
-    theirs: &serde_json::Value,
-) -> Vec<String> {
-    use serde_json::Value;
-    match (ours, theirs) {
-        (Value::Object(a), Value::Object(b)) => {
-            let mut out = Vec::new();
-            for (k, vb) in b {
-                // The wall time, and the model files' paths (those of another checkout).
-                if k == "wall_seconds" || k == "model_files" {
-                    continue;
-                }
-                match a.get(k) {
-                    Some(va) => out.extend(summary_differences(&format!("{path}.{k}"), va, vb)),
-                    None => out.push(format!("{path}.{k}: missing")),
-                }
-            }
-            out
-        }
-        (Value::Array(a), Value::Array(b)) if a.len() == b.len() => a
-            .iter()
-            .zip(b)
-            .enumerate()
-            .flat_map(|(i, (x, y))| summary_differences(&format!("{path}[{i}]"), x, y))
-            .collect(),
-        (Value::Number(a), Value::Number(b)) => {
-            let (x, y) = (a.as_f64().unwrap(), b.as_f64().unwrap());
-            if x == y || (x - y).abs() <= 1e-9 * x.abs().max(y.abs()) {
-                Vec::new()
-            } else {
-                vec![format!("{path}: {x:e} vs committed {y:e}")]
-            }
-        }
-        _ if ours == theirs => Vec::new(),
-        _ => vec![format!("{path}: {ours} vs committed {theirs}")],
-    }
-}
-
 /// The Section VI experiment's committed figures (docs/zebra_section6 and
 /// docs/zebra_section6_backlash, 60 s) from a camera composed of `[sensor]` stages alone: the
 /// `[experiment]`'s camera keys are set to other values (15 frames/s, 3 frames late, noisy,
@@ -426,7 +387,10 @@ fn the_section6_figures_are_reproduced_by_the_sensor_stages() {
         let path = format!("{}/docs/{folder}/summary.json", env!("CARGO_MANIFEST_DIR"));
         let committed: serde_json::Value =
             serde_json::from_str(&std::fs::read_to_string(path).unwrap()).unwrap();
-        let report = summary_differences(folder, &ours, &committed);
+        let mut report = Vec::new();
+        // The model files are another checkout's paths.
+        let skip = ["wall_seconds", "model_files"];
+        common::summary_differences(folder, &ours, &committed, &skip, &mut report);
         assert!(report.is_empty(), "{}", report.join("\n"));
     }
 }

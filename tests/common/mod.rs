@@ -4,7 +4,7 @@
 
 pub mod paper_two_link;
 
-use std::path::PathBuf;
+use std::path::{Path, PathBuf};
 
 use nalgebra::{DMatrix, DVector};
 use serde_json::Value;
@@ -131,4 +131,62 @@ pub fn centred_noise(mut seed: u64) -> impl FnMut() -> f64 {
         seed ^= seed << 17;
         (seed >> 11) as f64 / (1u64 << 53) as f64 - 0.5
     }
+}
+
+/// The relative tolerance of [`summary_differences`]: where the arithmetic is the same, a
+/// committed figure is reproduced to rounding.
+pub const SUMMARY_RTOL: f64 = 1e-9;
+
+/// Where the run summary `ours` and a committed one differ (numbers beyond [`SUMMARY_RTOL`]
+/// relative, anything else at all), as "path: ours vs committed" lines appended to `out`; keys
+/// named in `skip` are not compared.
+pub fn summary_differences(
+    path: &str,
+    ours: &Value,
+    committed: &Value,
+    skip: &[&str],
+    out: &mut Vec<String>,
+) {
+    match (ours, committed) {
+        (Value::Object(a), Value::Object(b)) => {
+            for (k, vb) in b {
+                if skip.contains(&k.as_str()) {
+                    continue;
+                }
+                match a.get(k) {
+                    Some(va) => summary_differences(&format!("{path}.{k}"), va, vb, skip, out),
+                    None => out.push(format!("{path}.{k}: missing (committed {vb})")),
+                }
+            }
+            for k in a.keys().filter(|k| !b.contains_key(*k)) {
+                out.push(format!("{path}.{k}: not in the committed summary"));
+            }
+        }
+        (Value::Array(a), Value::Array(b)) if a.len() == b.len() => {
+            for (i, (va, vb)) in a.iter().zip(b).enumerate() {
+                summary_differences(&format!("{path}[{i}]"), va, vb, skip, out);
+            }
+        }
+        (Value::Number(a), Value::Number(b)) => {
+            let (x, y) = (a.as_f64().unwrap(), b.as_f64().unwrap());
+            if !numbers_agree(x, y) {
+                out.push(format!("{path}: {x:e} vs committed {y:e}"));
+            }
+        }
+        (Value::String(a), Value::String(b)) if same_file(a, b) => {}
+        _ if ours == committed => {}
+        _ => out.push(format!("{path}: {ours} vs committed {committed}")),
+    }
+}
+
+/// Two absolute paths to the same file of two checkouts (the summary's model file is named
+/// with the checkout's path; its content is compared by the FNV-1a hash beside it).
+fn same_file(a: &str, b: &str) -> bool {
+    let (pa, pb) = (Path::new(a), Path::new(b));
+    pa.is_absolute() && pb.is_absolute() && pa.file_name() == pb.file_name()
+}
+
+/// Two numbers equal, or within [`SUMMARY_RTOL`] of each other relative to the larger.
+pub fn numbers_agree(x: f64, y: f64) -> bool {
+    x == y || (x - y).abs() <= SUMMARY_RTOL * x.abs().max(y.abs())
 }
