@@ -47,21 +47,9 @@ fn a_missing_urdf_path_is_an_error_naming_it_never_a_built_in_substitute() {
     assert_eq!(sum.model_files.urdf_fnv1a64, iivs::files::fnv1a64(&text));
 }
 
-#[test]
-fn the_first_ctrl_c_ends_a_stiff_run_within_a_second_with_its_rows() {
-    // epsilon = 1e-10 makes rho/epsilon about 1e13: the integrator crawls. One SIGINT ends it.
-    let out = tmp("ctrl_c");
-    let mut child = iivs()
-        .args([
-            "simulate",
-            "--set",
-            "robust.epsilon=1e-10",
-            "--no-figures",
-            "--out",
-        ])
-        .arg(&out)
-        .spawn()
-        .unwrap();
+/// Sends SIGINT to `child` 1.5 s after it started and waits for it (at most 5 s, or the test
+/// fails): its exit status and the moment the signal was sent.
+fn ctrl_c_after_1_5_s(child: &mut std::process::Child) -> (std::process::ExitStatus, Instant) {
     std::thread::sleep(Duration::from_millis(1500));
     let sent = Instant::now();
     let kill = Command::new("kill")
@@ -79,6 +67,25 @@ fn the_first_ctrl_c_ends_a_stiff_run_within_a_second_with_its_rows() {
         );
         std::thread::sleep(Duration::from_millis(20));
     };
+    (status, sent)
+}
+
+#[test]
+fn the_first_ctrl_c_ends_a_stiff_run_within_a_second_with_its_rows() {
+    // epsilon = 1e-10 makes rho/epsilon about 1e13: the integrator crawls. One SIGINT ends it.
+    let out = tmp("ctrl_c");
+    let mut child = iivs()
+        .args([
+            "simulate",
+            "--set",
+            "robust.epsilon=1e-10",
+            "--no-figures",
+            "--out",
+        ])
+        .arg(&out)
+        .spawn()
+        .unwrap();
+    let (status, sent) = ctrl_c_after_1_5_s(&mut child);
     assert!(
         sent.elapsed() < Duration::from_secs(2),
         "{:?}",
@@ -941,23 +948,7 @@ fn a_ctrl_c_stops_the_derivation_of_rho_bounds() {
         .stderr(std::process::Stdio::piped())
         .spawn()
         .unwrap();
-    std::thread::sleep(Duration::from_millis(1500));
-    let sent = Instant::now();
-    let kill = Command::new("kill")
-        .args(["-INT", &child.id().to_string()])
-        .status()
-        .unwrap();
-    assert!(kill.success());
-    let status = loop {
-        if let Some(s) = child.try_wait().unwrap() {
-            break s;
-        }
-        assert!(
-            sent.elapsed() < Duration::from_secs(5),
-            "still running 5 s after Ctrl-C"
-        );
-        std::thread::sleep(Duration::from_millis(20));
-    };
+    let (status, _) = ctrl_c_after_1_5_s(&mut child);
     let mut err = String::new();
     std::io::Read::read_to_string(&mut child.stderr.take().unwrap(), &mut err).unwrap();
     assert_eq!(status.code(), Some(1), "{err}");
