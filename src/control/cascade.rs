@@ -135,6 +135,7 @@ impl ClippedAt {
 
 /// What the cascade's outer loop asks of the inner law at one evaluation: the motion of (28)
 /// and the signals it was formed from.
+#[derive(Default)]
 struct Motion {
     sl: SlidingVariables,
     /// v_r of (46).
@@ -318,14 +319,16 @@ impl CascadeController {
     }
 
     /// The outer loop at state `x`, reading `m` and image point `y_c`: (46), (26), (28), with
-    /// the nominal task state evaluated at the reading (`self.ws.state`).
+    /// the nominal task state evaluated at the reading (`self.ws.state`), written to `out` (a
+    /// returned `Result<Motion>` was copied twice on its way out, at every evaluation).
     fn motion(
         &mut self,
         x: &VisualState,
         m: &Measurement,
         y_c: &Vector2<f64>,
         discrete: bool,
-    ) -> Result<Motion, ControllerError> {
+        out: &mut Motion,
+    ) -> Result<(), ControllerError> {
         self.evaluate(&m.q, &m.qd)?;
         let (input, d) = self.core.servo_input(m.t, x, y_c);
         let servo = &self.core.servo;
@@ -340,12 +343,13 @@ impl CascadeController {
         let sl = self
             .reference_model
             .sliding(&st.y, &st.yd, &x.y_m, &v_r, &v_r_dot);
-        Ok(Motion {
+        *out = Motion {
             sl,
             v_r,
             y_c_dot,
             ystar_c: d.y,
-        })
+        };
+        Ok(())
     }
 
     /// The laws at state `x` (the whole state vector), reading `m` and image point `y_c`:
@@ -360,29 +364,19 @@ impl CascadeController {
         discrete: bool,
     ) -> Result<Command, ControllerError> {
         let v = VisualState::from_slice(x);
-        let mo = self.motion(&v, m, y_c, discrete)?;
+        let mut mo = Motion::default();
+        self.motion(&v, m, y_c, discrete, &mut mo)?;
         let period = self.period.filter(|_| discrete);
         let st = &self.ws.state;
         let inner_x = &x[VisualState::DIM..];
         let InnerForce { force, rho } = self.inner.force(inner_x, st, &mo.sl, period)?;
         let (tau, saturated) = clip(&st.force_to_torque(&force), &self.torque_limit);
-        self.core.diag = Diagnostics {
-            t: m.t,
-            y: st.y,
-            y_c: *y_c,
-            ystar_c: mo.ystar_c,
-            e_c: y_c - mo.ystar_c,
-            v: mo.v_r,
-            y_c_dot: mo.y_c_dot,
-            s: mo.sl.s,
-            rho,
-            force,
-            command: tau,
-            theta_hat: v.ii.theta_hat,
-            det_j: st.det_j,
-            saturated,
-            ..Diagnostics::default()
-        };
+        // Field by field: the law runs several times a step, and a whole new struct is a copy.
+        let d = &mut self.core.diag;
+        (d.t, d.y, d.y_c, d.ystar_c, d.e_c) = (m.t, st.y, *y_c, mo.ystar_c, y_c - mo.ystar_c);
+        (d.v, d.y_c_dot, d.s, d.rho, d.force) = (mo.v_r, mo.y_c_dot, mo.sl.s, rho, force);
+        (d.command, d.theta_hat, d.det_j, d.saturated) = (tau, v.ii.theta_hat, st.det_j, saturated);
+        (d.watchdog, d.frame_age, d.outliers) = (false, 0.0, 0);
         Ok(Command::Torque(tau))
     }
 
@@ -398,7 +392,8 @@ impl CascadeController {
         // Anti-windup: a law's own estimates are held over a period whose command was clipped.
         if !self.inner_scratch.is_empty() && dt > 0.0 && !self.core.saturated_last {
             let v = VisualState::from_slice(x);
-            let mo = self.motion(&v, m, y_c, true)?;
+            let mut mo = Motion::default();
+            self.motion(&v, m, y_c, true, &mut mo)?;
             let inner_x = &mut x[VisualState::DIM..];
             let scratch = &mut self.inner_scratch;
             self.inner
@@ -584,7 +579,8 @@ impl Controller for CascadeController {
         let d = self.core.derivatives(m.t, &v, &y_c, Some(self.lambda()));
         dx[..VisualState::DIM].copy_from_slice(&d.to_array());
         if x.len() > VisualState::DIM {
-            let mo = self.motion(&v, m, &y_c, false)?;
+            let mut mo = Motion::default();
+            self.motion(&v, m, &y_c, false, &mut mo)?;
             let (xi, dxi) = (&x[VisualState::DIM..], &mut dx[VisualState::DIM..]);
             self.inner.derivatives(xi, &self.ws.state, &mo.sl, dxi)?;
         }

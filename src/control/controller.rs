@@ -7,11 +7,11 @@
 //! the planar task and gains; none takes a camera, a K_p or a plant, so nothing a real robot
 //! would not give can reach the laws.
 
-use nalgebra::{SVector, Vector2};
+use nalgebra::Vector2;
 use thiserror::Error;
 
 use super::error::ControlError;
-use super::ii_servo::{IiServo, IiState, ServoInput};
+use super::ii_servo::{IiServo, IiState, Params, ServoInput};
 use super::image_velocity::{camera_estimate, ImageVelocity};
 use super::measurement::{Command, Measurement};
 use super::reference::{DesiredSample, DesiredTrajectory, ReferenceAt, ReferenceSignal};
@@ -79,11 +79,18 @@ impl VisualState {
     /// Inverse of [`VisualState::to_array`]; `x` holds at least [`VisualState::DIM`]
     /// numbers (the rest, a law's own states, are not read).
     pub fn from_slice(x: &[f64]) -> Self {
+        // One length check up front; the fixed-size view needs no further bounds checks.
+        let x: &[f64; Self::DIM] = x[..Self::DIM].try_into().expect("a slice of DIM numbers");
+        let v2 = |i: usize| Vector2::new(x[i], x[i + 1]);
         Self {
-            ystar_c: Vector2::new(x[0], x[1]),
-            ii: IiState::from_vector(&SVector::<f64, 10>::from_column_slice(&x[2..12])),
-            y_m: Vector2::new(x[12], x[13]),
-            y_c_filter: Vector2::new(x[14], x[15]),
+            ystar_c: v2(0),
+            ii: IiState {
+                y_cf: v2(2),
+                ystar_cf: v2(4),
+                theta_hat: Params::new(x[6], x[7], x[8], x[9], x[10], x[11]),
+            },
+            y_m: v2(12),
+            y_c_filter: v2(14),
         }
     }
 
@@ -627,13 +634,14 @@ impl VisualCore {
     /// rate; theta-hat and y_m held after a clipped command; nothing moves while the watchdog
     /// holds), then folds in `m`'s frame through the guard, y(q) = `y` being the nominal
     /// position at `m.q` (see `watchdog`). Returns the image point for the law and the event.
+    /// `m` has passed [`check_reading`]: the laws check it before they evaluate their task at
+    /// it, and a second check here was a cost at every tick.
     pub fn advance(
         &mut self,
         m: &Measurement,
         lambda: Option<f64>,
         y: &Vector2<f64>,
     ) -> Result<Advanced, ControllerError> {
-        check_finite(m)?;
         let prev = self.previous.ok_or(ControllerError::NotReset)?;
         let dt = m.t - prev.t;
         if !(dt >= 0.0) {
@@ -697,8 +705,12 @@ impl VisualCore {
         m: &Measurement,
         y: &Vector2<f64>,
     ) -> Result<Advanced, ControllerError> {
-        let theta = VisualState::from_slice(&self.x).ii.theta_hat;
-        let k_hat = camera_estimate(&theta);
+        // K-hat of theta-hat only where the guard reads it (zeros stand in, unread, otherwise).
+        let k_hat = if self.guard.needs_camera_estimate() {
+            camera_estimate(&VisualState::from_slice(&self.x).ii.theta_hat)
+        } else {
+            nalgebra::Matrix2::zeros()
+        };
         let event = self.guard.observe(m.t, y, m.frame, &k_hat);
         let y_c = self
             .guard
@@ -751,6 +763,16 @@ fn check_finite(m: &Measurement) -> Result<(), ControllerError> {
 }
 
 fn check_numbers(m: &Measurement) -> Result<(), ControllerError> {
+    // Fast path (the controller checks each reading several times a step): x * 0 is zero for
+    // every finite x and NaN for an infinity or a NaN, so the sum is zero iff all are finite.
+    let (f, v) = (m.frame, m.image_velocity.unwrap_or_default());
+    let (y_c, stamp) = f.map_or((Vector2::zeros(), 0.0), |f| (f.y_c, f.stamp));
+    let all = [
+        m.t, m.q.x, m.q.y, m.qd.x, m.qd.y, y_c.x, y_c.y, stamp, v.x, v.y,
+    ];
+    if all.iter().fold(0.0, |acc, x| acc + x * 0.0) == 0.0 {
+        return Ok(());
+    }
     if !m.t.is_finite() {
         return Err(ControllerError::NonFinite("t"));
     }

@@ -13,7 +13,7 @@ pub struct ReferenceModel {
 }
 
 /// The quantities of (28) at one instant.
-#[derive(Debug, Clone, Copy, PartialEq)]
+#[derive(Debug, Clone, Copy, PartialEq, Default)]
 pub struct SlidingVariables {
     /// e = y - y_m.
     pub e: Vector2<f64>,

@@ -213,6 +213,12 @@ impl FrameGuard {
         })
     }
 
+    /// Whether [`FrameGuard::observe`] and [`FrameGuard::image_point`] read their camera
+    /// estimate (a gate or latency compensation); without, a caller need not form it.
+    pub fn needs_camera_estimate(&self) -> bool {
+        self.options.needs_history()
+    }
+
     /// The age (s) of the held frame's capture at `t`.
     pub fn frame_age(&self, t: f64) -> f64 {
         self.held.map_or(f64::INFINITY, |h| t - h.stamp)
@@ -235,9 +241,10 @@ impl FrameGuard {
             // defaults every frame is taken, as the paper's loop takes it).
             let newer =
                 !self.options.needs_history() || self.held.map_or(true, |h| f.stamp > h.stamp);
-            let predicted = self.held.map(|h| h.y_c + k_hat * (y_at - h.y_at_stamp));
+            let gated = !self.engaged && self.options.gate.is_finite();
+            let predicted = || self.held.map(|h| h.y_c + k_hat * (y_at - h.y_at_stamp));
             let outlier =
-                !self.engaged && predicted.is_some_and(|p| (f.y_c - p).norm() > self.options.gate);
+                gated && predicted().is_some_and(|p| (f.y_c - p).norm() > self.options.gate);
             if outlier {
                 self.outliers += 1;
                 event = FrameEvent::Outlier;

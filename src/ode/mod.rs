@@ -310,6 +310,11 @@ impl<const N: usize> Lu<N> {
             for i in k + 1..N {
                 let l = a[i][k] / a[k][k];
                 a[i][k] = l;
+                // The loops' Jacobians are sparse: a zero multiplier changes nothing in its row
+                // (but for the sign of a zero entry) and its update is skipped.
+                if l == 0.0 {
+                    continue;
+                }
                 for j in k + 1..N {
                     a[i][j] -= l * a[k][j];
                 }

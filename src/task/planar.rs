@@ -365,10 +365,44 @@ pub(crate) fn joint_range(model: &Model, j: usize) -> Result<(f64, f64), TaskErr
 
 /// Every named vector finite, or the name of the first that is not.
 pub(crate) fn check_finite(named: &[(&Vector2<f64>, &'static str)]) -> Result<(), TaskError> {
+    // Fast path, branch-free (the plants call this at every stage of every step): x * 0 is
+    // zero for every finite x and NaN otherwise.
+    let probe = named
+        .iter()
+        .fold(0.0, |acc, (x, _)| acc + x.x * 0.0 + x.y * 0.0);
+    if probe == 0.0 {
+        return Ok(());
+    }
     match named.iter().find(|(x, _)| !x.iter().all(|v| v.is_finite())) {
         Some((_, what)) => Err(TaskError::NonFinite(what)),
         None => Ok(()),
     }
+}
+
+/// x with `m x = b` for a 2 x 2 `m`: the partial-pivoting LU that nalgebra's
+/// `m.lu().solve(b)` performs, in its order of operations (the same bits, checked by a test
+/// on random and singular matrices) without its generic machinery, which cost a plant's
+/// forward dynamics about a quarter of its time. `None` where that LU has a zero pivot.
+pub(crate) fn solve_2x2(m: &Matrix2<f64>, b: &Vector2<f64>) -> Option<Vector2<f64>> {
+    let (mut a00, mut a01, mut a10, mut a11) = (m[(0, 0)], m[(0, 1)], m[(1, 0)], m[(1, 1)]);
+    let (mut b0, mut b1) = (b.x, b.y);
+    // The first largest |entry| of the column pivots (a strict comparison, as nalgebra's).
+    if a10.abs() > a00.abs() {
+        (a00, a10, a01, a11, b0, b1) = (a10, a00, a11, a01, b1, b0);
+    }
+    if a00 == 0.0 {
+        return None;
+    }
+    // Multiplier by the reciprocal, then the elimination and the two triangular solves.
+    let l = a10 * (1.0 / a00);
+    let u11 = a11 - a01 * l;
+    let y1 = b1 - b0 * l;
+    if u11 == 0.0 {
+        return None;
+    }
+    let x1 = y1 / u11;
+    let x0 = (b0 - x1 * a01) / a00;
+    Some(Vector2::new(x0, x1))
 }
 
 /// Spectral norm and smallest singular value of a 2 x 2 matrix, in the closed form
@@ -1108,7 +1142,7 @@ impl PlanarTask {
         let (m, rhs) = (m + rotor, tau - h);
         // Not `ok_or`: an eagerly built TaskError is dropped at every call (it has drop glue),
         // a measurable cost at the Section VI servo's rate.
-        match m.lu().solve(&rhs) {
+        match solve_2x2(&m, &rhs) {
             Some(qdd) => Ok(qdd),
             None => Err(TaskError::NonFinite("qdd")),
         }
@@ -1254,6 +1288,46 @@ pub(super) fn default_plane(n0: &Vector3<f64>, p: &Vector3<f64>) -> TaskPlane {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    /// The hand-written 2 x 2 solve gives nalgebra's LU solve to the bit: random matrices over
+    /// twelve decades (both pivot orders), signed zeros, singular and non-finite ones.
+    #[test]
+    fn solve_2x2_is_nalgebras_lu_solve_to_the_bit() {
+        let mut state = 0x9e37_79b9_7f4a_7c15_u64;
+        let mut uniform = move || {
+            state ^= state << 13;
+            state ^= state >> 7;
+            state ^= state << 17;
+            (state >> 11) as f64 / (1u64 << 53) as f64
+        };
+        let mut entry = || (uniform() - 0.5) * 10f64.powf(12.0 * uniform() - 6.0);
+        let mut cases: Vec<(Matrix2<f64>, Vector2<f64>)> = (0..100_000)
+            .map(|_| {
+                let m = Matrix2::new(entry(), entry(), entry(), entry());
+                (m, Vector2::new(entry(), entry()))
+            })
+            .collect();
+        let b = Vector2::new(0.3, -1.7);
+        for m in [
+            Matrix2::new(2.0, 1.0, -2.0, 3.0),
+            Matrix2::new(0.0, 1.0, 2.0, 3.0),
+            Matrix2::new(-0.0, 1.0, 0.0, 3.0),
+            Matrix2::new(0.0, 0.0, 0.0, 0.0),
+            Matrix2::new(1.0, 2.0, 2.0, 4.0),
+            Matrix2::new(1.0, 2.0, 0.0, 0.0),
+            Matrix2::new(f64::NAN, 1.0, 1.0, 1.0),
+            Matrix2::new(f64::INFINITY, 1.0, 1.0, 1.0),
+            Matrix2::new(1.0, 1.0, f64::NAN, 1.0),
+        ] {
+            cases.push((m, b));
+        }
+        // Bits, but for a NaN's payload (which the two orders of operations need not share).
+        let bit = |x: f64| if x.is_nan() { u64::MAX } else { x.to_bits() };
+        let bits = |v: Option<Vector2<f64>>| v.map(|v| (bit(v.x), bit(v.y)));
+        for (m, b) in cases {
+            assert_eq!(bits(solve_2x2(&m, &b)), bits(m.lu().solve(&b)), "{m} {b}");
+        }
+    }
 
     #[test]
     fn the_sensor_view_from_the_dynamics_matches_the_jacobian() {

@@ -103,9 +103,10 @@ impl Plant for VelocityServo {
         _command: &Command,
         dx: &mut [f64],
     ) -> Result<bool, LoopError> {
+        let (x, dx): (&[f64; 4], &mut [f64; 4]) = (slice4(x), slice4_mut(dx));
         let (q, qd) = (Vector2::new(x[0], x[1]), Vector2::new(x[2], x[3]));
         let qdd = self.acceleration(&q, &qd)?;
-        dx[..4].copy_from_slice(&[qd.x, qd.y, qdd.x, qdd.y]);
+        *dx = [qd.x, qd.y, qdd.x, qdd.y];
         Ok(false)
     }
 
@@ -168,6 +169,16 @@ impl Plant for VelocityServo {
     fn as_any(&self) -> &dyn Any {
         self
     }
+}
+
+/// The state's four numbers [q; qd] (one bounds check for the four reads).
+fn slice4(x: &[f64]) -> &[f64; 4] {
+    x[..4].try_into().expect("a state of four numbers")
+}
+
+/// [`slice4`] for the derivative.
+fn slice4_mut(x: &mut [f64]) -> &mut [f64; 4] {
+    (&mut x[..4]).try_into().expect("a state of four numbers")
 }
 
 #[cfg(test)]

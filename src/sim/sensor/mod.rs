@@ -282,11 +282,17 @@ impl CameraSensor {
             }
         }
         self.outliers += c.outlier as usize;
-        // Kept in delivery order (a jitter may deliver a later capture first).
-        let at = self
-            .queue
-            .partition_point(|q| q.available_at <= c.available_at);
-        self.queue.insert(at, c);
+        // Kept in delivery order (a jitter may deliver a later capture first); without jitter
+        // the capture goes last, the common case, and needs no search.
+        match self.queue.back() {
+            Some(last) if last.available_at > c.available_at => {
+                let at = self
+                    .queue
+                    .partition_point(|q| q.available_at <= c.available_at);
+                self.queue.insert(at, c);
+            }
+            _ => self.queue.push_back(c),
+        }
         true
     }
 
