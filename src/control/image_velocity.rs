@@ -130,4 +130,55 @@ mod tests {
         f.push(&Vector2::new(1e3, 1e3), 199.0 / 30.0, 20.0);
         assert_eq!(f.estimate(), before);
     }
+
+    /// Below the conditioning floor the estimate is the damped least-squares inverse of its
+    /// rustdoc, computed here independently (nalgebra's general inverse of Theta^T Theta +
+    /// mu^2 I): on a Theta-hat whose |det| lies between 1e-3 |Theta|_F^2 and 1e-3 / |Theta|_F^2,
+    /// so that the floor's scaling with the norm decides the branch, and on one of rank one.
+    #[test]
+    fn camera_estimate_is_the_damped_inverse_below_the_floor() {
+        let damped = |th: &Matrix2<f64>| {
+            let mu = CONDITION_FLOOR * th.norm();
+            let a = th.transpose() * th + Matrix2::identity() * (mu * mu);
+            -(a.try_inverse().unwrap() * th.transpose())
+        };
+        // |Theta|_F^2 = 40.08, det = 0.02: 1e-3 / 40.08 = 2.5e-5 < 0.02 < 1e-3 * 40.08 = 0.04.
+        let near = Matrix2::new(2.0, 4.0, 2.0, 4.01);
+        let rank_one = Matrix2::new(1.0, 2.0, 2.0, 4.0);
+        for th in [near, rank_one] {
+            let theta = Params::from([th[(0, 0)], th[(0, 1)], th[(1, 0)], th[(1, 1)], 0.0, 0.0]);
+            let k = camera_estimate(&theta);
+            assert_relative_eq!(k, damped(&th), max_relative = 1e-12);
+            // Far from the exact inverse, which the damping exists to avoid.
+            if let Some(inv) = th.try_inverse() {
+                assert!((k + inv).norm() > 0.5 * inv.norm(), "{k} {inv}");
+            }
+        }
+        // Above the floor: the exact inverse, -Theta^-1.
+        let well = Matrix2::new(2.0, 4.0, 2.0, 4.5);
+        let theta = Params::from([2.0, 4.0, 2.0, 4.5, 0.0, 0.0]);
+        assert_relative_eq!(
+            camera_estimate(&theta),
+            -well.try_inverse().unwrap(),
+            max_relative = 1e-12
+        );
+    }
+
+    /// The filter's gain is the exact first-order one, 1 - exp(-cutoff dt): from rest, a ramp's
+    /// second frame gives its slope times that gain, the third the next step of the same
+    /// recursion (an independent value for each).
+    #[test]
+    fn frame_differences_take_the_exact_first_order_gain() {
+        let (v, cutoff, dt) = (Vector2::new(3.0, -1.5), 7.0, 0.04);
+        let mut f = FrameDifferences::default();
+        f.push(&Vector2::zeros(), 1.0, cutoff);
+        assert_eq!(f.estimate(), Vector2::zeros());
+        f.push(&(v * dt), 1.0 + dt, cutoff);
+        let g = 1.0 - (-cutoff * dt).exp();
+        assert_relative_eq!(f.estimate(), v * g, max_relative = 1e-12);
+        // Uneven spacing: a gap of 2 dt has its own gain.
+        f.push(&(v * (3.0 * dt)), 1.0 + 3.0 * dt, cutoff);
+        let g2 = 1.0 - (-cutoff * 2.0 * dt).exp();
+        assert_relative_eq!(f.estimate(), v * g + (v - v * g) * g2, max_relative = 1e-12);
+    }
 }
