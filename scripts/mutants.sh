@@ -1,8 +1,8 @@
 #!/usr/bin/env bash
 # Mutation testing of the law files (issue 32) with cargo-mutants (`cargo install cargo-mutants`).
 # Each mutant rebuilds the crate and runs the control and theory tests only (the unit tests of
-# the library, tests/control_*.rs, tests/theory_closed_loop.rs, tests/section5.rs), not the
-# whole suite. It is CPU-heavy (minutes per mutant on 2 cores; about 90 % of the time is the
+# the library, tests/control_*.rs, controller_objects, theory_closed_loop, section5 and
+# law_terms), not the whole suite. It is CPU-heavy (minutes per mutant on 2 cores; about 90 % of the time is the
 # rebuild): run it on a copy (it mutates the tree it runs in with --in-place) and give it the
 # files you want:
 #
@@ -23,9 +23,15 @@ if [ "$#" -eq 0 ]; then
 fi
 files=()
 for f in "$@"; do files+=(--file "$f"); done
+# The test targets go to every cargo call (-C), the build's too: after `--` they reached only
+# `cargo test`, and each mutant's `cargo test --no-run` rebuilt all ~50 test binaries.
+targets=()
+for t in --lib --test=control_implicit --test=control_cascade --test=control_certificate \
+    --test=control_kinematic --test=controller_objects --test=theory_closed_loop \
+    --test=section5 --test=law_terms; do
+    targets+=(-C "$t")
+done
 # shellcheck disable=SC2086
 exec cargo mutants --in-place --no-shuffle --baseline=skip --timeout "${MUTANTS_TIMEOUT:-600}" \
     --exclude-re 'Vector2::new\(\)|Vector2::from_iter|Vector2::new\(0\.0\)|Vector2::new\(1\.0\)|Vector2::new\(-1\.0\)|Vector2::from\(|Matrix2::new\(\)|Matrix2::from_iter|Matrix2::from\(|Vector4::new\(\)|Vector4::from|Params::from|with Default::default\(\)' \
-    "${files[@]}" ${MUTANTS_ARGS:-} -- \
-    --lib --test control_implicit --test control_cascade --test control_certificate \
-    --test control_kinematic --test controller_objects --test theory_closed_loop --test section5
+    "${files[@]}" "${targets[@]}" ${MUTANTS_ARGS:-}
