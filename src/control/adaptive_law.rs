@@ -1,4 +1,4 @@
-//! The Slotine-Li adaptive inner law in task space (the paper's reference [24]; issue 34):
+//! The Slotine-Li adaptive inner law in task space (the paper's reference \[24\]; issue 34):
 //! instead of the robust law (31), whose switching gain rho of (32)/(70) must bound what is
 //! not known of the arm's dynamics, the cascade's inner loop estimates the dynamic parameters
 //! online.
@@ -132,7 +132,7 @@ pub struct TaskRegressor {
 
 impl TaskRegressor {
     /// The regressor of `task`'s reduced model, with its base parameters found from
-    /// [`BASE_SAMPLES`] quasi-random states `(q, qd, qdd)` over the active joints' ranges.
+    /// `BASE_SAMPLES` quasi-random states `(q, qd, qdd)` over the active joints' ranges.
     pub fn new(task: &PlanarTask) -> Result<Self, AdaptiveError> {
         let model = task.model().clone();
         let (mut data, mut reg) = (Data::new(&model), Regressor::new(&model));

@@ -90,7 +90,7 @@ impl FrameOptions {
     }
 }
 
-/// What a reading's frame did (see [`FrameGuard::observe`]).
+/// What a reading's frame did (see `FrameGuard::observe`).
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
 pub enum FrameEvent {
     /// No frame, and the watchdog's state did not change.

@@ -1,5 +1,5 @@
 //! The one place that resolves a validated [`Scenario`] into its [`Plan`]
-//! ([`super::plan::Plan::new`] calls [`plan`]): the nominal and plant models (each URDF read
+//! ([`super::plan::Plan::new`] calls `plan`): the nominal and plant models (each URDF read
 //! once), the camera, the sensor chain's settings, the controller kind's factory
 //! ([`super::kinds`]), the start, run, log and output settings; and the start of a loop built
 //! from a plan ([`ClosedLoop::initial_state`]). `iivs simulate`, `iivs check` and `iivs bounds`

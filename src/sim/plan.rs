@@ -1,8 +1,8 @@
-//! The resolved plan of a run: a [`Scenario`] (the file: serde, defaults, `--set`) validated
+//! The resolved plan of a run: a [`Scenario`](super::scenario::Scenario) (the file: serde, defaults, `--set`) validated
 //! once into everything a run needs, so that nothing after validation reads the scenario.
 //!
 //! [`Plan::new`] (in `resolve.rs`) is the one validation path, in this order: the file's range checks
-//! ([`Scenario::validate`], with its `[experiment]`, `[sensor]` and `[plant]` sections'); the
+//! ([`Scenario::validate`](super::scenario::Scenario::validate), with its `[experiment]`, `[sensor]` and `[plant]` sections'); the
 //! models (each URDF read once, its link and joints checked); the camera; the curve anchored
 //! at the start; condition (15); the controller kind's factory (its keys parsed, rho resolved);
 //! the sensor stages; then a trial start on the assembled loop (the start's checks, the

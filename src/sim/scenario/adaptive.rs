@@ -54,7 +54,7 @@ pub struct AdaptiveSection {
     #[serde(default)]
     pub projection: ProjectionChoice,
     /// The box holds every plant whose bodies are the URDF's scaled by a factor in
-    /// [box_scale[0], box_scale[1]] (each base parameter between those multiples of its
+    /// \[box_scale\[0\], box_scale\[1\]\] (each base parameter between those multiples of its
     /// nominal value), widened by `box_floor` on each side. Must contain 1 (the start).
     #[serde(default = "default_box_scale")]
     pub box_scale: [f64; 2],

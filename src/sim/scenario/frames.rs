@@ -23,7 +23,7 @@ impl Scenario {
     }
 
     /// The default `servo.max_frame_age` (s): in the sampled mode, the latency and its jitter
-    /// (`[sensor]`) plus five frame periods, at least [`MIN_DEFAULT_FRAME_AGE`] beyond the
+    /// (`[sensor]`) plus five frame periods, at least `MIN_DEFAULT_FRAME_AGE` beyond the
     /// latency; elsewhere none (the experiment's watchdog only when given).
     pub fn default_max_frame_age(&self) -> f64 {
         if self.sim.mode != Mode::Sampled || self.experiment.is_some() {
