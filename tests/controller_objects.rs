@@ -425,3 +425,56 @@ fn the_sliding_coordinates_are_the_laws_at_a_lambda_other_than_one() {
     let qd = sc.joint_velocity_for(&x, m.t, &m.q, &y_c, &s).unwrap();
     assert!((qd - m.qd).norm() <= 1e-12, "{qd:?} against {:?}", m.qd);
 }
+
+/// The continuous form's anti-windup: where the command at (x, m) is clipped at a torque limit,
+/// theta-hat and y_m stand still (their rates are exactly zero) and the rest of the state moves
+/// as without a limit; where the limit is not reached, every rate is the unlimited law's. Both
+/// with and without the output evaluated first at the same point (the controller keeps whether
+/// its last output was clipped; cargo-mutants' "clipped: always" and "clipped: never" for that
+/// memo survived every law test).
+#[test]
+fn the_continuous_anti_windup_holds_the_estimates_exactly_where_the_command_is_clipped() {
+    let limited = |limit: f64| {
+        let (model, spec) = two_link();
+        let desired = DesiredTrajectory::new(PaperReference::paper_section_v()).boxed();
+        let options = CascadeOptions {
+            torque_limit: Vector2::repeat(limit),
+            ..CascadeOptions::paper_section_v()
+        };
+        CascadeController::new(&model, &spec, desired, options).unwrap()
+    };
+    let mut signals = Signals::new();
+    let (m0, m) = (signals.at(0.0), signals.at(0.3));
+    let rates = |c: &mut CascadeController, output_first: bool| {
+        c.reset(&m0).unwrap();
+        let x = c.state().to_vec();
+        if output_first {
+            c.output(&x, &m).unwrap();
+        }
+        let mut dx = vec![0.0; x.len()];
+        c.derivatives(&x, &m, &mut dx).unwrap();
+        dx
+    };
+    let mut free = controller(None);
+    let free_rates = rates(&mut free, true);
+    let held = VisualState::THETA..VisualState::FILTER;
+    assert!(
+        free_rates[held.clone()].iter().any(|r| r.abs() > 1e-6),
+        "{free_rates:?}"
+    );
+    let tau = free.diagnostics().command.amax();
+    for output_first in [false, true] {
+        let above = rates(&mut limited(2.0 * tau), output_first);
+        assert_eq!(
+            above, free_rates,
+            "limit above the command, output first: {output_first}"
+        );
+        let clipped = rates(&mut limited(0.5 * tau), output_first);
+        assert!(
+            clipped[held.clone()].iter().all(|r| *r == 0.0),
+            "{clipped:?}"
+        );
+        assert_eq!(clipped[..held.start], free_rates[..held.start]);
+        assert_eq!(clipped[held.end..], free_rates[held.end..]);
+    }
+}
