@@ -477,4 +477,47 @@ fn the_continuous_anti_windup_holds_the_estimates_exactly_where_the_command_is_c
         assert_eq!(clipped[..held.start], free_rates[..held.start]);
         assert_eq!(clipped[held.end..], free_rates[held.end..]);
     }
+    // The kept flag belongs to its point alone: after a clipped output at (x, m0), the rates at
+    // another reading whose command is not clipped are the unlimited law's: at m (another
+    // frame) and at readings with m0's frame and other joint velocities (the same image point).
+    let mut f = controller(None);
+    f.reset(&m0).unwrap();
+    let x = f.state().to_vec();
+    let command_at = |f: &mut CascadeController, m: &Measurement| {
+        f.output(&x, m).unwrap();
+        f.diagnostics().command.amax()
+    };
+    let y_c0 = m0.frame.unwrap().y_c;
+    let mut others = vec![m];
+    for k in 0..24 {
+        let qd = m0.qd * (1.0 - k as f64 / 8.0);
+        others.push(Measurement::joints(0.0, m0.q, qd).with_frame(y_c0, 0.0));
+    }
+    let peak = command_at(&mut f, &m0);
+    let mut checked = [false; 2];
+    for o in &others {
+        let below = command_at(&mut f, o);
+        if below >= 0.99 * peak {
+            continue;
+        }
+        let mut expected = vec![0.0; x.len()];
+        f.derivatives(&x, o, &mut expected).unwrap();
+        // A limit between the two commands: m0's clipped, o's not.
+        let mut c = limited(0.5 * (below + peak));
+        c.reset(&m0).unwrap();
+        c.output(&x, &m0).unwrap();
+        assert!(c.diagnostics().saturated);
+        let mut dx = vec![0.0; x.len()];
+        c.derivatives(&x, o, &mut dx).unwrap();
+        assert_eq!(
+            dx, expected,
+            "rates at {o:?} after a clipped output at {m0:?}"
+        );
+        checked[(o.frame == m0.frame) as usize] = true;
+    }
+    assert_eq!(
+        checked,
+        [true, true],
+        "no unclipped reading of each kind to compare with"
+    );
 }
