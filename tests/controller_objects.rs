@@ -483,41 +483,51 @@ fn the_continuous_anti_windup_holds_the_estimates_exactly_where_the_command_is_c
     let mut f = controller(None);
     f.reset(&m0).unwrap();
     let x = f.state().to_vec();
-    let command_at = |f: &mut CascadeController, m: &Measurement| {
-        f.output(&x, m).unwrap();
+    let command_at = |f: &mut CascadeController, x: &[f64], m: &Measurement| {
+        f.output(x, m).unwrap();
         f.diagnostics().command.amax()
     };
+    // (state, reading) pairs: another frame; m0's frame with other joint velocities; m0 itself
+    // at states with other theta-hat (y_m would not do: it cancels from s).
     let y_c0 = m0.frame.unwrap().y_c;
-    let mut others = vec![m];
+    let mut others = vec![(x.clone(), m)];
     for k in 0..24 {
         let qd = m0.qd * (1.0 - k as f64 / 8.0);
-        others.push(Measurement::joints(0.0, m0.q, qd).with_frame(y_c0, 0.0));
+        let o = Measurement::joints(0.0, m0.q, qd).with_frame(y_c0, 0.0);
+        let mut x2 = x.clone();
+        x2[VisualState::THETA + k % 4] *= 1.0 + 0.1 * (k / 4 + 1) as f64;
+        others.extend([(x.clone(), o), (x2, m0)]);
     }
-    let peak = command_at(&mut f, &m0);
-    let mut checked = [false; 2];
-    for o in &others {
-        let below = command_at(&mut f, o);
+    let peak = command_at(&mut f, &x, &m0);
+    let mut checked = [false; 3];
+    for (x2, o) in &others {
+        let below = command_at(&mut f, x2, o);
         if below >= 0.99 * peak {
             continue;
         }
         let mut expected = vec![0.0; x.len()];
-        f.derivatives(&x, o, &mut expected).unwrap();
+        f.derivatives(x2, o, &mut expected).unwrap();
         // A limit between the two commands: m0's clipped, o's not.
         let mut c = limited(0.5 * (below + peak));
         c.reset(&m0).unwrap();
         c.output(&x, &m0).unwrap();
         assert!(c.diagnostics().saturated);
         let mut dx = vec![0.0; x.len()];
-        c.derivatives(&x, o, &mut dx).unwrap();
+        c.derivatives(x2, o, &mut dx).unwrap();
         assert_eq!(
             dx, expected,
             "rates at {o:?} after a clipped output at {m0:?}"
         );
-        checked[(o.frame == m0.frame) as usize] = true;
+        let kind = if o == &m0 {
+            2
+        } else {
+            (o.frame == m0.frame) as usize
+        };
+        checked[kind] = true;
     }
     assert_eq!(
         checked,
-        [true, true],
+        [true, true, true],
         "no unclipped reading of each kind to compare with"
     );
 }
