@@ -531,3 +531,25 @@ fn the_continuous_anti_windup_holds_the_estimates_exactly_where_the_command_is_c
         "no unclipped reading of each kind to compare with"
     );
 }
+
+/// A torque limit must be positive: zero (which would clip every command to nothing), negative
+/// and NaN are refused naming the option; a positive or infinite one is taken.
+#[test]
+fn a_torque_limit_that_is_not_positive_is_refused() {
+    let build = |limit: f64| {
+        let (model, spec) = two_link();
+        let desired = DesiredTrajectory::new(PaperReference::paper_section_v()).boxed();
+        let options = CascadeOptions {
+            torque_limit: Vector2::new(50.0, limit),
+            ..CascadeOptions::paper_section_v()
+        };
+        CascadeController::new(&model, &spec, desired, options)
+    };
+    for bad in [0.0, -0.0, -1.0, f64::NAN] {
+        let e = build(bad).expect_err("refused").to_string();
+        assert!(e.contains("torque_limit"), "{bad}: {e}");
+    }
+    for good in [1e-6, 50.0, f64::INFINITY] {
+        assert!(build(good).is_ok(), "{good}");
+    }
+}
