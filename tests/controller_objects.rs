@@ -553,3 +553,54 @@ fn a_torque_limit_that_is_not_positive_is_refused() {
         assert!(build(good).is_ok(), "{good}");
     }
 }
+
+/// The discrete form's options reach its update: `set_update_substeps(n)` integrates the
+/// controller's own states over a tick in at least n RK4 steps (the state after a 50 ms tick
+/// moves from the default count's towards the converged one, 2000 steps against 4000 agreeing
+/// to 1e-10), `start_desired_at_measurement` starts y^*_c at the first frame (e_c(0) = 0, and
+/// the state's y^*_c is that frame's point), and `period` reports what was set.
+#[test]
+fn the_discrete_forms_options_reach_its_update() {
+    let period = 0.05;
+    let mut signals = Signals::new();
+    let (m0, m1) = (signals.at(0.0), signals.at(period));
+    let after_one_tick = |n: Option<usize>| {
+        let mut c = controller(Some(period));
+        if let Some(n) = n {
+            c.set_update_substeps(n);
+        }
+        c.reset(&m0).unwrap();
+        c.update(&m0).unwrap();
+        c.update(&m1).unwrap();
+        VisualState::from_slice(c.state())
+    };
+    let (default, fine, finer) = (
+        after_one_tick(None),
+        after_one_tick(Some(2000)),
+        after_one_tick(Some(4000)),
+    );
+    assert!(
+        distance(&fine, &finer) < 1e-10,
+        "{}",
+        distance(&fine, &finer)
+    );
+    assert!(
+        distance(&default, &fine) > 1e3 * distance(&fine, &finer),
+        "{}",
+        distance(&default, &fine)
+    );
+
+    let mut c = controller(Some(1e-3));
+    assert_eq!(c.period(), Some(1e-3));
+    assert_eq!(controller(None).period(), None);
+    c.start_desired_at_measurement(true);
+    c.reset(&m0).unwrap();
+    let y_c0 = m0.frame.unwrap().y_c;
+    assert_eq!(VisualState::from_slice(c.state()).ystar_c, y_c0);
+    c.update(&m0).unwrap();
+    assert_eq!(c.diagnostics().e_c, Vector2::zeros());
+    // Without it, y^*_c(0) is the curve's r(0), away from the first frame.
+    let mut plain = controller(Some(1e-3));
+    plain.reset(&m0).unwrap();
+    assert!((VisualState::from_slice(plain.state()).ystar_c - y_c0).norm() > 1e-3);
+}
