@@ -66,3 +66,40 @@ fn bad_adaptive_keys_are_refused_naming_the_key() {
         assert!(err.contains(key), "{set}: {err}");
     }
 }
+
+/// The sampled form adapts as the continuous one does: over 12 s the estimates move from their
+/// start (read from a 10 ms run, one output row) by the same amount and in the same
+/// direction in both forms (the discrete update's adaptation, `InnerLaw::update` between
+/// ticks: cargo-mutants found no test that failed with it switched off).
+#[test]
+fn the_sampled_adaptive_law_moves_its_estimates_as_the_continuous_one() {
+    let estimates = |sets: &[&str]| -> Vec<f64> {
+        let out = simulate(&zebra(sets), &RunControl::default()).unwrap();
+        assert_eq!(out.summary.status, Status::Completed, "{sets:?}");
+        out.summary
+            .estimates
+            .iter()
+            .map(|e| e.final_value)
+            .collect()
+    };
+    let sampled = ["sim.mode=\"sampled\"", "sim.control_period=0.001"];
+    let start = estimates(&["sim.duration=0.01"]);
+    let continuous = estimates(&[]);
+    let discrete = estimates(&sampled);
+    assert!(!start.is_empty() && start.len() == discrete.len());
+    let distance = |a: &[f64], b: &[f64]| -> f64 {
+        a.iter()
+            .zip(b)
+            .map(|(x, y)| (x - y).powi(2))
+            .sum::<f64>()
+            .sqrt()
+    };
+    let moved = distance(&continuous, &start);
+    assert!(moved > 1e-3, "the continuous estimates moved {moved:e}");
+    let apart = distance(&discrete, &continuous);
+    // Measured: moved 0.263, the two forms 9.8e-4 apart (0.4 % of it).
+    assert!(
+        apart < 0.02 * moved,
+        "sampled {discrete:?} against continuous {continuous:?} (moved {moved:e} from {start:?})"
+    );
+}
