@@ -2,9 +2,9 @@
 # Mutation testing of the law files (issue 32) with cargo-mutants (`cargo install cargo-mutants`).
 # Each mutant rebuilds the crate and runs the control and theory tests only (the unit tests of
 # the library, tests/control_*.rs, controller_objects, theory_closed_loop, section5, law_terms
-# and the adaptive inner law's adaptive_law and adaptive_scenario), not the whole suite. It is CPU-heavy (minutes per mutant on 2 cores; about 90 % of the time is the
-# rebuild): run it on a copy (it mutates the tree it runs in with --in-place) and give it the
-# files you want:
+# and the adaptive inner law's adaptive_law and adaptive_scenario), not the whole suite. It
+# is CPU-heavy (15-80 s per mutant on 2 cores, most of it the rebuild): run it on a copy (it
+# mutates the tree it runs in with --in-place) and give it the files you want:
 #
 #   scripts/mutants.sh                              # every law file (hours)
 #   scripts/mutants.sh src/control/implicit.rs      # one file
