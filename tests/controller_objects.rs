@@ -604,3 +604,38 @@ fn the_discrete_forms_options_reach_its_update() {
     plain.reset(&m0).unwrap();
     assert!((VisualState::from_slice(plain.state()).ystar_c - y_c0).norm() > 1e-3);
 }
+
+/// The continuous law's diagnostics are its signals at (x, m): e_c = y_c - y^*_c with y^*_c the
+/// state's, and with the frames estimate of the image velocity, dy_c/dt = cutoff (y_c - the
+/// filter's state) of its rustdoc (a state whose filter lags the frame).
+#[test]
+fn the_continuous_laws_image_error_and_frames_velocity_are_their_formulas() {
+    let cutoff = 15.0;
+    let (model, spec) = two_link();
+    let desired = DesiredTrajectory::new(PaperReference::paper_section_v()).boxed();
+    let options = CascadeOptions {
+        image_velocity: ImageVelocity::Frames { cutoff },
+        ..CascadeOptions::paper_section_v()
+    };
+    let mut c = CascadeController::new(&model, &spec, desired, options).unwrap();
+    let mut signals = Signals::new();
+    c.reset(&signals.at(0.0)).unwrap();
+    let mut x = c.state().to_vec();
+    x[VisualState::FILTER] -= 0.01;
+    x[VisualState::FILTER + 1] += 0.02;
+    let m = signals.at(0.2);
+    c.output(&x, &m).unwrap();
+    let (d, v, y_c) = (
+        *c.diagnostics(),
+        VisualState::from_slice(&x),
+        m.frame.unwrap().y_c,
+    );
+    assert_eq!(d.y_c, y_c);
+    assert!((d.e_c - (y_c - v.ystar_c)).norm() <= 1e-15, "{:?}", d.e_c);
+    let expected = (y_c - v.y_c_filter) * cutoff;
+    assert!(
+        (d.y_c_dot - expected).norm() <= 1e-12 * expected.norm(),
+        "{:?}",
+        d.y_c_dot
+    );
+}
