@@ -3,7 +3,8 @@
 
 use std::path::{Path, PathBuf};
 
-use iivs::sim::{simulate, RunControl, Scenario, Status};
+use iivs::sim::scenario::AnyScenario;
+use iivs::sim::{simulate, simulate_redundant, RedundantPlan, Rows, RunControl, Scenario, Status};
 
 fn scenario_files() -> Vec<PathBuf> {
     let dir = Path::new(env!("CARGO_MANIFEST_DIR")).join("scenarios");
@@ -14,6 +15,48 @@ fn scenario_files() -> Vec<PathBuf> {
         .collect();
     files.sort();
     files
+}
+
+/// What the tests below read of a run of either path.
+struct AnyRun {
+    status: Status,
+    message: Option<String>,
+    verdict: iivs::sim::Verdict,
+    t_end: f64,
+    records: iivs::sim::Records,
+}
+
+/// Runs the scenario at `path` with `sets` on its path: two joints through `simulate`, three or
+/// more through the k-joint plan (issue 37).
+fn run_any(path: &Path, sets: &[String]) -> AnyRun {
+    let what = path.display();
+    match AnyScenario::load(Some(path), sets).unwrap_or_else(|e| panic!("{what}: {e}")) {
+        AnyScenario::Planar(s) => {
+            let out =
+                simulate(&s, &RunControl::default()).unwrap_or_else(|e| panic!("{what}: {e}"));
+            let sum = out.summary;
+            AnyRun {
+                status: sum.status,
+                message: sum.message,
+                verdict: sum.verdict,
+                t_end: sum.t_end,
+                records: out.records,
+            }
+        }
+        AnyScenario::Redundant(r) => {
+            let plan = RedundantPlan::new(&r).unwrap_or_else(|e| panic!("{what}: {e}"));
+            let out = simulate_redundant(&plan, &RunControl::default(), Rows::in_memory())
+                .unwrap_or_else(|e| panic!("{what}: {e}"));
+            let sum = out.summary;
+            AnyRun {
+                status: sum.status,
+                message: sum.message,
+                verdict: sum.verdict,
+                t_end: sum.t_end,
+                records: out.records,
+            }
+        }
+    }
 }
 
 fn load(name: &str, sets: &[&str]) -> Scenario {
@@ -31,11 +74,8 @@ fn every_scenario_runs_bounded_with_decreasing_error() {
     for path in files {
         // 5 s: long enough for the transient of a start on the desired curve (the error first
         // grows while theta-hat(0) is off, then falls), short enough for CI.
-        let s = Scenario::from_file(&path, &["sim.duration=5".into()])
-            .unwrap_or_else(|e| panic!("{}: {e}", path.display()));
-        let out = simulate(&s, &RunControl::default())
-            .unwrap_or_else(|e| panic!("{}: {e}", path.display()));
-        let sum = &out.summary;
+        let out = run_any(&path, &["sim.duration=5".into()]);
+        let sum = &out;
         assert_eq!(
             sum.status,
             Status::Completed,
@@ -181,17 +221,12 @@ fn every_run_ends_at_its_duration() {
     for path in scenario_files() {
         for duration in ["0.5", "1.01", "0.07"] {
             let set = format!("sim.duration={duration}");
-            let s = Scenario::from_file(&path, &[set]).unwrap();
-            let out = simulate(&s, &RunControl::default()).unwrap();
+            let out = run_any(&path, &[set]);
             let t = out.records.column("t").unwrap();
             let d: f64 = duration.parse().unwrap();
             let what = format!("{} at {duration}", path.display());
-            assert_eq!(out.summary.status, Status::Completed, "{what}");
-            assert!(
-                (out.summary.t_end - d).abs() <= 1e-9,
-                "{what}: {}",
-                out.summary.t_end
-            );
+            assert_eq!(out.status, Status::Completed, "{what}");
+            assert!((out.t_end - d).abs() <= 1e-9, "{what}: {}", out.t_end);
             assert!((t.last().unwrap() - d).abs() <= 1e-9, "{what}: {t:?}");
         }
     }

@@ -206,10 +206,10 @@ fn bad_scenario_arguments_fail_before_simulating() {
         ("sim.duration=-1", "sim.duration"),
         ("servo.gama=1", "gama"),
         ("servo.lambda_f", "KEY=VALUE"),
-        // Three joints (issue 37): refused naming what runs them.
+        // Three joints (issue 37) run on the k-joint path, which wants a start per joint.
         (
             r#"robot.active_joints=["joint1", "joint2", "joint3"]"#,
-            "robot.active_joints: 3 joints",
+            "robot.q0: 2 values for the 3 robot.active_joints",
         ),
         (
             r#"robot.active_joints=["joint1"]"#,
@@ -229,22 +229,14 @@ fn bad_scenario_arguments_fail_before_simulating() {
     }
 }
 
-/// A scenario with three active joints (issue 37) is refused before any run, by `simulate` and
-/// `check`, naming the library API, the example and the Python call that do run them; nothing
-/// is written to the output directory.
+/// A scenario with three active joints (issue 37): `simulate` runs it on the k-joint path
+/// (docs/redundant.md, "In a scenario"), so a two-joint file given a third joint is refused there
+/// for its two-joint start, before the output directory is made; `check` (two joints only)
+/// refuses any k-joint scenario naming what runs it.
 #[test]
 fn three_active_joints_are_refused_naming_what_runs_them() {
     let d = tmp("three_joints").join("out");
     let set = r#"robot.active_joints=["shoulder_lift_joint", "elbow_joint", "wrist_1_joint"]"#;
-    let names = [
-        "robot.active_joints: 3 joints",
-        "\"wrist_1_joint\"",
-        "iivs::control::RedundantCascade",
-        "iivs::task::RedundantTask",
-        "--example robot_loop",
-        "--active J1 J2 J3",
-        "iivs.PlanarTask(model, link, [j1, j2, j3])",
-    ];
     let o = iivs()
         .args([
             "simulate",
@@ -257,10 +249,25 @@ fn three_active_joints_are_refused_naming_what_runs_them() {
         .arg(&d)
         .output()
         .unwrap();
-    failed_cleanly(&o, &names);
+    failed_cleanly(&o, &["robot.q0: 2 values for the 3 robot.active_joints"]);
     assert!(!d.exists(), "the output directory was created");
+    let names = [
+        "robot.active_joints: 3 joints",
+        "\"wrist_1_joint\"",
+        "`iivs simulate` runs three to six joints",
+        "iivs::control::RedundantCascade",
+        "iivs::task::RedundantTask",
+        "--example robot_loop",
+        "--active J1 J2 J3",
+        "iivs.PlanarTask(model, link, [j1, j2, j3])",
+    ];
     let o = iivs()
         .args(["check", "scenarios/ur5_planar.toml", "--set", set])
+        .output()
+        .unwrap();
+    failed_cleanly(&o, &names);
+    let o = iivs()
+        .args(["check", "scenarios/ur5_three_joint.toml"])
         .output()
         .unwrap();
     failed_cleanly(&o, &names);

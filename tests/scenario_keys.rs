@@ -8,6 +8,7 @@ mod common;
 use std::collections::BTreeSet;
 
 use iivs::sim::scenario::keys;
+use iivs::sim::scenario::{AnyScenario, PostureSection, RedundantScenario};
 use iivs::sim::{Scenario, DEFAULT_SCENARIO};
 
 /// A scenario's TOML text with `sets` (dotted key, TOML value) applied, deserialised without the
@@ -28,6 +29,20 @@ fn serialised(text: &str, sets: &[(&str, &str)]) -> serde_json::Value {
     serde_json::to_value(&s).unwrap()
 }
 
+/// The keys of a k-joint scenario: its shared sections and `[posture]`, every posture key
+/// present.
+fn redundant_keys(r: &RedundantScenario) -> serde_json::Value {
+    let mut v = serde_json::to_value(&r.common).unwrap();
+    let posture = PostureSection {
+        rest: Some(r.q0.clone()),
+        ..r.posture.clone()
+    };
+    v.as_object_mut()
+        .unwrap()
+        .insert("posture".into(), serde_json::to_value(posture).unwrap());
+    v
+}
+
 fn walked_keys() -> BTreeSet<String> {
     let mut texts = vec![DEFAULT_SCENARIO.to_string()];
     let dir = common::repo_path("scenarios");
@@ -36,14 +51,21 @@ fn walked_keys() -> BTreeSet<String> {
         .map(|e| e.unwrap().path())
         .collect();
     files.sort();
+    let mut values: Vec<serde_json::Value> = Vec::new();
     for f in files
         .iter()
         .filter(|f| f.extension().is_some_and(|e| e == "toml"))
     {
-        texts.push(std::fs::read_to_string(f).unwrap());
+        let text = std::fs::read_to_string(f).unwrap();
+        match AnyScenario::parse(&text, "walk", &[]).unwrap() {
+            // Three or more joints (issue 37): the shared sections and `[posture]` (its rest
+            // given, so that the walk sees the key).
+            AnyScenario::Redundant(r) => values.push(redundant_keys(&r)),
+            AnyScenario::Planar(_) => texts.push(text),
+        }
     }
     let ur5 = std::fs::read_to_string(dir.join("ur5_planar.toml")).unwrap();
-    let mut values: Vec<serde_json::Value> = texts.iter().map(|t| serialised(t, &[])).collect();
+    values.extend(texts.iter().map(|t| serialised(t, &[])));
     let anchored = [
         ("reference.anchor", "\"start\""),
         ("reference.allow_unreachable", "true"),
@@ -186,12 +208,29 @@ fn every_field_the_parser_accepts_is_in_the_reference() {
         };
         probes.push((d, vec![("robust.rho", rho)], "robust.rho"));
     }
+    // `[posture]` (three or more joints), probed on the k-joint scenario.
+    let three = std::fs::read_to_string(dir.join("ur5_three_joint.toml")).unwrap();
+    let e = iivs::sim::scenario::RedundantScenario::parse(
+        &three,
+        "probe",
+        &["posture.zzz_probe=0".into()],
+    )
+    .unwrap_err()
+    .to_string();
+    let at = e.find("expected").unwrap_or_else(|| panic!("posture: {e}"));
+    let posture: Vec<String> = (e[at..].split("\nin ").next().unwrap().split('`'))
+        .skip(1)
+        .step_by(2)
+        .map(|f| format!("posture.{f}"))
+        .collect();
+    assert_eq!(posture.len(), 5, "{posture:?}");
     let probed_tables: BTreeSet<&str> = probes.iter().map(|(_, _, t)| *t).collect();
     let listed: BTreeSet<&str> = keys::KEYS.iter().map(|(k, _)| *k).collect();
     let mut fields = BTreeSet::new();
     for (text, sets, table) in &probes {
         fields.extend(accepted_fields(text, sets, table));
     }
+    fields.extend(posture);
     let mut missing = Vec::new();
     for f in &fields {
         let table = probed_tables.contains(f.as_str());

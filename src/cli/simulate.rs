@@ -4,8 +4,11 @@ use std::path::{Path, PathBuf};
 use std::sync::atomic::{AtomicBool, Ordering};
 use std::sync::Arc;
 
+use iivs::sim::drive::redundant::write_redundant_data;
+use iivs::sim::scenario::{AnyScenario, RedundantScenario};
 use iivs::sim::seconds::Seconds;
 use iivs::sim::{self, output, RunControl, Scenario};
+use iivs::sim::{simulate_redundant, RedundantPlan, RedundantSummary};
 
 use super::CliResult;
 
@@ -39,7 +42,11 @@ pub fn load_scenario(
 const FIGURE_ROWS: usize = 100_000;
 
 pub fn run(args: Args) -> CliResult {
-    let scenario = load_scenario(args.scenario.as_ref(), &args.sets)?;
+    let any = AnyScenario::load(args.scenario.as_deref(), &args.sets)?;
+    let scenario = match any {
+        AnyScenario::Planar(s) => *s,
+        AnyScenario::Redundant(r) => return run_redundant(args, &r),
+    };
     let out = args
         .out
         .unwrap_or_else(|| PathBuf::from("out").join(&scenario.name));
@@ -98,6 +105,107 @@ pub fn run(args: Args) -> CliResult {
     o.push_str(&animation);
     super::emit(&o)?;
     ended(s, &out)
+}
+
+/// `iivs simulate` of a scenario of three or more active joints ([`iivs::sim::redundant`]):
+/// validated before the run folder is touched, the rows streamed to trajectory.csv, then
+/// summary.json and scenario.toml; no figures (the plotting code is two-joint: said so) and
+/// no `--animate` (refused before the run).
+fn run_redundant(args: Args, r: &RedundantScenario) -> CliResult {
+    if args.animate {
+        return Err(
+            "--animate: the animation draws two joints; a run of three or more active \
+                    joints has none (docs/redundant.md, \"In a scenario\")"
+                .into(),
+        );
+    }
+    let out = args
+        .out
+        .unwrap_or_else(|| PathBuf::from("out").join(&r.common.name));
+    let cancel = cancel_on_ctrl_c();
+    let plan = iivs::task::with_cancel(Some(&cancel), || RedundantPlan::new(r))?;
+    let _lock = super::lock_out(&out)?;
+    let removed = output::prepare_run_dir(&out)?;
+    let shown = std::cell::Cell::new(false);
+    let progress = progress_after_a_second(&shown);
+    let tty = std::io::stderr().is_terminal();
+    let control = RunControl {
+        progress: if tty { Some(&progress) } else { None },
+        cancel: Some(&cancel),
+    };
+    let mut stream = trajectory_stream(&out, false)?;
+    let rows = sim::Rows {
+        keep: sim::KeepRows::None,
+        sink: Some(&mut stream),
+    };
+    let mut outcome = simulate_redundant(&plan, &control, rows)?;
+    if shown.get() {
+        super::draw_progress(1.0);
+        super::note("\n");
+    }
+    let s = &mut outcome.summary;
+    let written = write_redundant_data(&out, &plan, s, stream.finish())?;
+    let mut o = redundant_report(s)?;
+    if !removed.is_empty() {
+        writeln!(o, "  removed an earlier run's {}", removed.join(", "))?;
+    }
+    for p in written {
+        writeln!(o, "  wrote {}", p.display())?;
+    }
+    if !args.no_figures {
+        writeln!(o, "  figures: not drawn (the plotting code is two-joint)")?;
+    }
+    super::emit(&o)?;
+    if s.status == sim::Status::Completed {
+        return Ok(());
+    }
+    let why = s.message.as_deref().unwrap_or("no reason given");
+    Err(format!(
+        "the run ended {}: {why}; the partial results are in {}",
+        s.status,
+        out.display()
+    )
+    .into())
+}
+
+/// A k-joint run's summary in a few lines.
+fn redundant_report(s: &RedundantSummary) -> Result<String, std::fmt::Error> {
+    let mut o = String::new();
+    writeln!(
+        o,
+        "scenario {} ({} joints: {}): {} at t = {} s ({} rows, {} steps, {:.3} s wall)",
+        s.scenario,
+        s.active_joints.len(),
+        s.active_joints.join(", "),
+        s.status,
+        Seconds(s.t_end),
+        s.rows,
+        s.steps,
+        s.wall_seconds
+    )?;
+    if let Some(m) = &s.message {
+        writeln!(o, "  {m}")?;
+    }
+    for w in &s.warnings {
+        writeln!(o, "  warning: {w}")?;
+    }
+    writeln!(
+        o,
+        "  true |e_c|: final {:.3e}, peak {:.3e}, max over the last quarter {:.3e}, RMS {:.3e}; verdict {}",
+        s.final_ec_norm, s.peak_ec_norm, s.max_ec_norm_last_quarter, s.rms_ec, s.verdict
+    )?;
+    writeln!(
+        o,
+        "  peak |tau| {:.3} N m; smallest distance to a limit {:.3} rad, largest posture error {:.3} rad, smallest sigma(J) {:.3e}",
+        s.peak_tau, s.min_limit_margin, s.max_posture_error, s.min_sigma_j
+    )?;
+    writeln!(
+        o,
+        "  theta-hat {:?} (theta* {:?})",
+        round4(&s.theta_final),
+        round4(&s.theta_star)
+    )?;
+    Ok(o)
 }
 
 /// The data files: trajectory.csv (closed), summary.json and scenario.toml, written before any

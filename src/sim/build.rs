@@ -67,6 +67,14 @@ pub fn scenario_camera(s: &Scenario) -> Result<Camera, ScenarioError> {
 /// The nominal and plant models of a scenario (the plant's URDF, mass scales applied), and
 /// which files they came from.
 fn models(s: &Scenario) -> Result<(Model, Model, ModelFiles), ScenarioError> {
+    let (model, plant_model, files) = read_models(s)?;
+    check_joints(s, &model)?;
+    Ok((model, plant_model, files))
+}
+
+/// [`models`] without the check of the scenario's joints against the URDF (the k-joint path,
+/// [`super::redundant`], checks its own k joints).
+pub(crate) fn read_models(s: &Scenario) -> Result<(Model, Model, ModelFiles), ScenarioError> {
     let urdf = s.read_urdf("robot.urdf", &s.robot.urdf)?;
     let model = Model::from_urdf_str(&urdf.text)
         .map_err(|e| model_error("robot.urdf", format!("{}: {e}", urdf.origin)))?;
@@ -100,7 +108,6 @@ fn models(s: &Scenario) -> Result<(Model, Model, ModelFiles), ScenarioError> {
     let plant_model = plant_model
         .with_scaled_links(move |link| scale * per_link.get(link).copied().unwrap_or(1.0))
         .map_err(|e| model_error("robot.plant_mass_scale", e))?;
-    check_joints(s, &model)?;
     Ok((model, plant_model, files))
 }
 
@@ -389,7 +396,7 @@ fn plant_settings(s: &Scenario) -> PlantSettings {
     }
 }
 
-fn run_settings(s: &Scenario) -> RunSettings {
+pub(crate) fn run_settings(s: &Scenario) -> RunSettings {
     let sim = &s.sim;
     let driver = match (s.experiment.is_some(), sim.mode.is_sampled()) {
         (true, _) => Driver::Experiment,
@@ -656,7 +663,7 @@ impl ClosedLoop {
 
 /// The `[initial]` overrides of the controller's state `c` (its I&I core's y*_c,
 /// y_cf, y*_cf and y_m, the first [`VisualState::DIM`] numbers).
-fn initial_overrides(i: &InitialSection, c: &mut [f64]) -> Result<(), ScenarioError> {
+pub(crate) fn initial_overrides(i: &InitialSection, c: &mut [f64]) -> Result<(), ScenarioError> {
     let any = i.ystar_c.is_some() || i.y_cf.is_some() || i.ystar_cf.is_some() || i.y_m.is_some();
     if !any {
         return Ok(());

@@ -356,6 +356,92 @@ pub const THETA: Family = Family {
                   5, 6: the bias columns')",
 };
 
+/// A column of a run of three or more joints only ([`crate::sim::redundant`]): its values come
+/// from the k-joint driver (`sim::drive::redundant`), not from the two-joint [`Signals`].
+#[derive(Debug)]
+pub struct KColumn {
+    pub name: &'static str,
+    pub unit: &'static str,
+    pub description: &'static str,
+}
+
+impl KColumn {
+    /// Its position among `names` (a table's header).
+    pub fn position(&self, names: &[String]) -> Option<usize> {
+        names.iter().position(|c| c == self.name)
+    }
+}
+
+/// A k-joint run's torque of joint i: `tau1` ... `tauk` (the two-joint `tau1`, `tau2` extended).
+pub const JOINT_TAU: Family = Family {
+    prefix: "tau",
+    unit: "N m",
+    label: "τ",
+    description: "the torque applied to active joint i, tau = J^T F + N^T tau_0 (clipped at the \
+                  URDF effort limit with robot.torque_limits)",
+};
+
+/// A k-joint run's angle of joint i: `q1` ... `qk`.
+pub const JOINT_Q: Family = Family {
+    prefix: "q",
+    unit: "rad",
+    label: "q",
+    description: "the angle of active joint i (in robot.active_joints' order)",
+};
+
+/// A k-joint run's velocity of joint i: `qd1` ... `qdk`.
+pub const JOINT_QD: Family = Family {
+    prefix: "qd",
+    unit: "rad/s",
+    label: "qd",
+    description: "the velocity of active joint i",
+};
+
+/// The smallest singular value of the 2 x k task Jacobian.
+pub const SIGMA_MIN_J: KColumn = KColumn {
+    name: "sigma_min_j",
+    unit: "m/rad",
+    description: "the smallest singular value of the nominal J (2 x k) at the plant's q (the \
+                  run stops singular below robot.singularity_threshold)",
+};
+
+/// The posture error of the null-space law.
+pub const POSTURE_ERROR: KColumn = KColumn {
+    name: "posture_error",
+    unit: "rad",
+    description: "|q - q_rest|, the null-space posture law's error (posture.rest, default the \
+                  start)",
+};
+
+/// The null-space part of the torque.
+pub const NULL_TORQUE: KColumn = KColumn {
+    name: "null_torque",
+    unit: "N m",
+    description: "|N^T tau_0|, the null-space part of the torque (the posture law, and with \
+                  robust.nominal = \"model\" the nominal gravity's null-space part)",
+};
+
+/// A k-joint run's two-joint columns after the joints' (their meaning unchanged).
+pub const REDUNDANT_AFTER_JOINTS: [&Column; 5] = [&F1, &F2, &V1, &V2, &SATURATED];
+
+/// A k-joint run's own columns, last.
+pub const REDUNDANT_OWN: [&KColumn; 3] = [&SIGMA_MIN_J, &POSTURE_ERROR, &NULL_TORQUE];
+
+/// The header of a run of `k` joints with `n_params` theta-hat entries: [`BEFORE_THETA`],
+/// theta-hat's, [`JOINT_TAU`], [`JOINT_Q`], [`JOINT_QD`] (each 1 to k),
+/// [`REDUNDANT_AFTER_JOINTS`], [`REDUNDANT_OWN`]. Two-joint columns that have no meaning
+/// for k joints (`det_j`, the measured `ecm1`, `ecm2`) are left out.
+pub fn redundant_names(k: usize, n_params: usize) -> Vec<String> {
+    let mut names: Vec<String> = BEFORE_THETA.iter().map(|c| c.name.to_string()).collect();
+    names.extend((1..=n_params).map(|i| THETA.name(i)));
+    for family in [&JOINT_TAU, &JOINT_Q, &JOINT_QD] {
+        names.extend((1..=k).map(|i| family.name(i)));
+    }
+    names.extend(REDUNDANT_AFTER_JOINTS.iter().map(|c| c.name.to_string()));
+    names.extend(REDUNDANT_OWN.iter().map(|c| c.name.to_string()));
+    names
+}
+
 /// The columns of one run: the fixed ones, theta-hat's `n_params`, the experiment's and the
 /// controller's own signals; the header and every row come from it.
 #[derive(Clone, Debug)]
@@ -484,6 +570,7 @@ pub fn reference() -> String {
     for c in EXPERIMENT {
         table_row(&mut out, c.name, c.unit, c.description);
     }
+    redundant_reference(&mut out);
     out.push_str(
         "\nThe controller's own signals follow (`Controller::own_signals`): with \
          `robust.law = \"adaptive\"`, the adaptive inner law's base-parameter estimates pi-hat \
@@ -495,6 +582,29 @@ pub fn reference() -> String {
          `estimates.png` draws them.\n",
     );
     out
+}
+
+/// docs/columns.md's section on a run of three or more joints.
+fn redundant_reference(out: &mut String) {
+    out.push_str(
+        "\nA run of three or more active joints (docs/redundant.md, \"In a scenario\") has, in \
+         order: every run's first columns (`t` ... `rho`), theta-hat's, then per joint i = 1 \
+         ... k:\n\n| column | unit | meaning |\n|---|---|---|\n",
+    );
+    for f in [&JOINT_TAU, &JOINT_Q, &JOINT_QD] {
+        table_row(out, &format!("{}<i>", f.prefix), f.unit, f.description);
+    }
+    out.push_str("\nthen:\n\n| column | unit | meaning |\n|---|---|---|\n");
+    for c in REDUNDANT_AFTER_JOINTS {
+        table_row(out, c.name, c.unit, c.description);
+    }
+    for c in REDUNDANT_OWN {
+        table_row(out, c.name, c.unit, c.description);
+    }
+    out.push_str(
+        "\n(`det_j`, `ecm1` and `ecm2` are not in it: J is 2 x k, and the camera is the plain \
+         one, so the measured error is the true one.)\n",
+    );
 }
 
 /// A column as the figures read it.

@@ -25,6 +25,7 @@ pub mod init;
 pub mod kinds;
 pub mod plan;
 pub mod plant;
+pub mod redundant;
 mod resolve;
 pub mod sensor;
 /// The ODE methods, now [`crate::ode`] (below the simulator, used by control as well); this
@@ -41,10 +42,12 @@ pub mod tally;
 
 pub use crate::records::Records;
 pub use closed_loop::ClosedLoop;
+pub use drive::redundant::{simulate_redundant, RedundantOutcome, RedundantSummary};
 pub use drive::{simulate, simulate_loop, simulate_plan, simulate_with};
 pub use log::{
     CoordinateSwitch, Coordinates, KeepRows, RowSink, Rows, RunControl, SimOutcome, Status,
     Summary, Verdict, WatchdogEvent,
 };
 pub use plan::Plan;
+pub use redundant::RedundantPlan;
 pub use scenario::{Scenario, ScenarioError, DEFAULT_SCENARIO};

@@ -15,6 +15,7 @@ use super::scenario::{Scenario, ScenarioError};
 
 pub mod continuous;
 pub mod experiment;
+pub mod redundant;
 pub mod sampled;
 mod stiffness;
 pub(crate) use stiffness::{check_implicit_law, remedy};

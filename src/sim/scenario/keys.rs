@@ -25,12 +25,12 @@ const BEFORE_SENSOR: &[(&str, &str)] = &[
     ("robot.urdf", "The controller's (nominal) URDF: a path (against the scenario's folder, then the working directory) or a built-in name (two_link_planar, zebra_zero)."),
     ("robot.link", "The controlled link, whose origin (or `robot.marker`) is y."),
     ("robot.marker", "The controlled point y in `robot.link`'s frame (m; default [0, 0, 0], the link's origin): a point off the last joint's axis where the origin lies on it."),
-    ("robot.active_joints", "The two joints that move the link in the plane, root first (the order of q). Three or more are refused: they run with the library's RedundantTask and RedundantCascade (docs/redundant.md), not in a scenario."),
+    ("robot.active_joints", "The joints that move the link in the plane, root first (the order of q): two, or three to six about parallel axes, which `iivs simulate` runs on the k-joint path (the redundant cascade in the continuous mode; `[posture]`, k-sized `q0` and `qd0`; what it does not run is refused naming the key: docs/redundant.md, \"In a scenario\"). `iivs check`, `sweep`, Python and the C API take two."),
     ("robot.locked", "{joint = angle} of the other joints; every joint not listed is locked at 0, refused where 0 is outside its limits."),
-    ("robot.q0", "Start angles of the active joints (rad); or `start_point`."),
-    ("robot.start_point", "Start position in the task plane (m), solved by inverse kinematics from `ik_seed`; instead of `q0`."),
+    ("robot.q0", "Start angles of the active joints (rad), one per joint; or `start_point` (two joints only: required with three or more)."),
+    ("robot.start_point", "Start position in the task plane (m), solved by inverse kinematics from `ik_seed`; instead of `q0` (two joints only)."),
     ("robot.ik_seed", "The inverse kinematics' first guess for `start_point` (rad)."),
-    ("robot.qd0", "Start joint velocities (rad/s; default 0)."),
+    ("robot.qd0", "Start joint velocities (rad/s, one per joint; default 0)."),
     ("robot.plant_urdf", "The plant's URDF (default: the nominal one), so the plant can differ from the model."),
     ("robot.plant_mass_scale", "Factor on every moving body's mass and inertia in the plant (default 1)."),
     ("robot.plant_link_scale", "{link = factor} on the plant's masses and inertias, after the uniform one."),
@@ -156,6 +156,11 @@ const AFTER_SENSOR: &[(&str, &str)] = &[
     ("experiment.noise_std", "Standard deviation of Gaussian noise on the centroid (px), before quantization."),
     ("experiment.seed", "Seed of the noise."),
     ("experiment.cartesian_unit", "The controller's Cartesian length unit in metres (1e-3: v in mm/s, theta in mm/px)."),
+    ("posture.rest", "Three or more active joints only: the null-space posture law's rest posture (rad, one per joint; default `robot.q0`)."),
+    ("posture.stiffness", "Three or more active joints only: the posture law's attraction to the rest posture (N m/rad, >= 0; default 10)."),
+    ("posture.damping", "Three or more active joints only: the posture law's joint damping (N m s/rad, > 0; default 2)."),
+    ("posture.limit_margin", "Three or more active joints only: within this distance of a URDF limit (rad, > 0; default 0.2) a spring pushes the joint back."),
+    ("posture.limit_gain", "Three or more active joints only: that spring's stiffness (N m/rad, > 0; default 50)."),
 ];
 
 /// The meaning of `key`, if it is one.

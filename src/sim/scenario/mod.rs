@@ -8,12 +8,14 @@ use serde::{Deserialize, Serialize};
 pub use crate::ode::IntegratorKind;
 pub use experiment::{ExperimentSection, PinholeSection};
 pub use plant::PlantSection;
+pub use redundant::{AnyScenario, PostureSection, RedundantScenario};
 pub use sensor::{SensorPlan, SensorSection};
 
 mod experiment;
 mod frames;
 pub mod keys;
 mod plant;
+pub mod redundant;
 mod sensor;
 mod validate;
 mod whole;
@@ -1067,17 +1069,21 @@ fn apply_set(doc: &mut toml::Value, set: &str) -> Result<(), ScenarioError> {
     Ok(())
 }
 
-/// What runs a task of three or more joints, for the scenarios' refusal of one.
-pub const K_JOINT_APIS: &str = "scenarios and `iivs simulate` run two joints (the simulator's \
-     plant, drivers and columns are two-joint); three or more about parallel axes run with the \
-     library's iivs::task::RedundantTask and iivs::control::RedundantCascade (or \
-     RedundantKinematic): `cargo run --example robot_loop -- URDF --link LINK --active J1 J2 J3` \
-     runs the cascade, and in Python iivs.PlanarTask(model, link, [j1, j2, j3]) is the task and \
+/// What runs a task of three or more joints, for the refusal of one by [`Scenario::parse`]
+/// (the two-joint scenario that `iivs check`, `iivs sweep`, Python's `simulate` and
+/// `from_scenario` and the C API read).
+pub const K_JOINT_APIS: &str = "this reads two-joint scenarios (the simulator's plant, drivers \
+     and columns are two-joint); `iivs simulate` runs three to six joints about parallel axes \
+     (the cascade in the continuous mode: docs/redundant.md, \"In a scenario\"; in Rust \
+     iivs::sim::redundant with iivs::sim::scenario::AnyScenario), and otherwise the library's \
+     iivs::task::RedundantTask and iivs::control::RedundantCascade (or RedundantKinematic) run \
+     them: `cargo run --example robot_loop -- URDF --link LINK --active J1 J2 J3` runs the \
+     cascade, and in Python iivs.PlanarTask(model, link, [j1, j2, j3]) is the task and \
      iivs.RedundantCascade its controller (docs/redundant.md)";
 
 /// `robot.active_joints` names exactly two joints: a list of another length is refused here,
-/// before the fields are read, with what to use instead (issue 37: three or more joints run
-/// with the library's redundant task and cascade, not in a scenario).
+/// before the fields are read, with what to use instead (issue 37: three or more joints are
+/// a [`redundant::RedundantScenario`], which `iivs simulate` reads through [`AnyScenario`]).
 fn check_active_count(value: &toml::Value) -> Result<(), ScenarioError> {
     let names = value
         .get("robot")
@@ -1088,6 +1094,13 @@ fn check_active_count(value: &toml::Value) -> Result<(), ScenarioError> {
     };
     let shown: Vec<String> = names.iter().map(|n| n.to_string()).collect();
     let reason = match names.len() {
+        2 if value.get("posture").is_some() => {
+            return Err(invalid(
+                "posture",
+                "is the null-space posture law of three or more robot.active_joints; a \
+                 two-joint task has no null space",
+            ))
+        }
         2 => return Ok(()),
         n if n > 2 => format!("{n} joints [{}]: {K_JOINT_APIS}", shown.join(", ")),
         n => format!(

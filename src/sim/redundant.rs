@@ -1,0 +1,370 @@
+//! The simulator's path for three or more active joints (issue 37): a
+//! [`RedundantScenario`] resolved into a [`RedundantPlan`], run by
+//! [`super::drive::redundant::simulate_redundant`] (also `iivs::sim::simulate_redundant`). The two-joint simulator (plant models, sensor stages, the
+//! sampled and Section VI drivers, the `Controller` objects) is not used: this path is the
+//! library's [`RedundantTask`] plant and [`RedundantCascade`] controller integrated together,
+//! as `examples/robot_loop.rs` (`run_redundant`) does by hand.
+//!
+//! # What runs
+//!
+//! - The plant: the scenario's plant URDF (`robot.plant_urdf`, default `robot.urdf`) with
+//!   `robot.plant_mass_scale` and `robot.plant_link_scale` applied as the two-joint path does,
+//!   reduced to the k active joints ([`RedundantTask`], locked joints at `robot.locked` or 0),
+//!   its rigid-body dynamics by ABA. With `robot.torque_limits` the torques are clipped at the
+//!   URDF effort limits before they reach it (the `tau<i>` columns are the torques applied).
+//! - The camera: `[camera]` (K_p by (71), a matrix or a pinhole), seeing the plant's link at
+//!   every instant (no frame rate, latency or noise: `[sensor]` is refused).
+//! - The controller: [`RedundantCascade`] on the nominal URDF's task: the I&I servo of
+//!   `[servo]`, the sliding-mode law of `[robust]` (`k_d`, `epsilon`, `smoothing`, `nominal`,
+//!   `lambda`), rho by [`crate::control::RedundantRho`] with the `fraction` and `k_r` of
+//!   `robust.rho.form = "per_body"` (the other forms are bounds on the 2 x 2 model (25) and are
+//!   refused; derived bounds are not extended to k joints), and the posture law of
+//!   `[posture]` in the null space.
+//! - The start: `robot.q0` (k angles, required: no inverse kinematics for k joints) and
+//!   `robot.qd0` (default 0); the controller's state as in the two-joint path: y*_c(0) = r(0),
+//!   the filters at their inputs' steady state, y_m(0) = y(q0) of the nominal model (what the
+//!   controller can compute), theta-hat(0) = `servo.theta0`, each overridden by `[initial]`.
+//!   `reference.anchor = "start"` anchors the curve at the plant's first image point.
+//! - The integration: `sim.integrator` through [`crate::ode::Method`] over the state
+//!   `[q, qd, x]` (`2 k + 16` numbers) in joint coordinates (the two-joint path's sliding
+//!   coordinates are not offered: `sim.coordinates = "sliding"` is refused), with `sim.rtol`,
+//!   `sim.atol`, `sim.max_step` (`sim.step` for "rk4"), rows at `sim.output_rate`.
+//! - The ends, as in the two-joint path: "singular" when the nominal `J`'s smallest singular
+//!   value falls below `robot.singularity_threshold`, "joint_limit" when a joint leaves its
+//!   URDF range (`robot.position_limits = "stop"`; "ignore" only counts the rows),
+//!   "diverged" beyond `sim.divergence_limit` (default 1000 times the larger of the curve's
+//!   extent and |e_c(0)|), "stalled" after `sim.max_evaluations`, "interrupted" on Ctrl-C.
+//!
+//! Design choices (where the issue leaves them open): the k-joint columns extend the
+//! two-joint names (`q1` ... `qk`, `qd1` ... `qdk`, `tau1` ... `tauk`, so that a reader of
+//! `q1` works on both); `sigma_min_j` takes the place of `det_j` (J is 2 x k); the summary
+//! keeps the two-joint figures' names where they mean the same and adds the k-joint ones; the
+//! figures are not drawn (the plotting code is two-joint; `iivs simulate` says so).
+
+use nalgebra::{DVector, Vector2};
+
+use super::build::{anchored_reference, read_models, run_settings, scenario_camera};
+use super::closed_loop::ModelFiles;
+use super::kinds::{servo_options, DesiredRecipe};
+use super::plan::RunSettings;
+use super::scenario::{
+    invalid, model_error, Anchor, InitialSection, NominalChoice, PositionLimits, RedundantScenario,
+    RhoSection, Scenario, ScenarioError, SmoothingChoice,
+};
+use crate::control::{
+    condition15_min_eig, Form, IiServo, PostureLaw, RedundantCascade, RedundantOptions, RobustLaw,
+    Smoothing,
+};
+use crate::task::{NominalLaw, RedundantTask, RedundantTaskSpec};
+use crate::vision::Camera;
+use crate::Model;
+
+/// A validated k-joint scenario, resolved: everything a run needs (see the module docs).
+#[derive(Debug)]
+pub struct RedundantPlan {
+    pub name: String,
+    /// The controller's task (the nominal URDF).
+    pub nominal: RedundantTask,
+    /// The plant's task (the plant URDF, mass scales applied).
+    pub plant: RedundantTask,
+    pub camera: Camera,
+    /// The desired trajectory (66) of `[reference]`, anchored.
+    pub desired: DesiredRecipe,
+    /// The desired curve's extent in the image (for the default divergence limit and
+    /// tracking tolerance).
+    pub curve_extent: f64,
+    pub options: RedundantOptions,
+    pub posture: PostureLaw,
+    pub q0: DVector<f64>,
+    pub qd0: DVector<f64>,
+    pub initial: InitialSection,
+    /// The URDF effort limits (infinite without `robot.torque_limits`).
+    pub torque_limit: DVector<f64>,
+    /// The URDF position limits of the active joints.
+    pub limits: Vec<(f64, f64)>,
+    /// `robot.position_limits = "stop"`.
+    pub stop_at_limits: bool,
+    pub run: RunSettings,
+    /// `sim.allow_large_trajectory`.
+    pub allow_large_trajectory: bool,
+    /// theta^* of the true camera (the summary's `theta_star`), `n_params` entries.
+    pub theta_star: Vec<f64>,
+    pub n_params: usize,
+    pub files: ModelFiles,
+    pub warnings: Vec<String>,
+    /// scenario.toml's text: the scenario as it ran, the URDFs as read.
+    pub scenario_toml: String,
+}
+
+impl RedundantPlan {
+    /// Resolves a validated k-joint scenario; errors name the key.
+    pub fn new(r: &RedundantScenario) -> Result<RedundantPlan, ScenarioError> {
+        let s = &r.common;
+        let (model, plant_model, files) = read_models(s)?;
+        check_names(r, &model)?;
+        let spec = task_spec(r);
+        let nominal = RedundantTask::new(&model, &spec).map_err(|e| model_error("robot", e))?;
+        let plant = RedundantTask::new(&plant_model, &spec)
+            .map_err(|e| model_error("robot.plant_urdf", e))?;
+        if nominal.active_joints() != r.active_joints.as_slice() {
+            return Err(invalid(
+                "robot.active_joints",
+                format!("list them root first: {:?}", nominal.active_joints()),
+            ));
+        }
+        let k = r.k();
+        let limits: Vec<(f64, f64)> = (0..k).map(|i| nominal.limits(i)).collect();
+        let q0 = DVector::from_column_slice(&r.q0);
+        check_start(r, &limits, &q0)?;
+        let camera = scenario_camera(s)?;
+        check_condition15(s, &camera)?;
+        let section = match s.reference.anchor() {
+            Anchor::Start => {
+                let y0 = (plant.position(&mut plant.workspace(), &q0))
+                    .map_err(|e| invalid("robot.q0", e.to_string()))?;
+                anchored_reference(&s.reference, camera.project(&y0))
+            }
+            Anchor::Image => s.reference.clone(),
+        };
+        let desired = DesiredRecipe::new(&section)?;
+        let options = options(s)?;
+        let posture = posture_law(r, &limits)?;
+        // The controller is built once here, so that what it refuses is refused before a run.
+        RedundantCascade::new(nominal.clone(), desired.build()?, options, posture.clone())
+            .map_err(|e| model_error("servo", e))?;
+        let n_params = if s.servo.bias_columns { 6 } else { 4 };
+        let theta_star = theta_star(options, &camera, n_params)?;
+        let effort = |i: usize| nominal.model().joints[i].limits.effort;
+        let torque_limit = DVector::from_fn(k, |i, _| {
+            if s.robot.torque_limits {
+                effort(i)
+            } else {
+                f64::INFINITY
+            }
+        });
+        let warnings = warnings(s, &model, &plant_model);
+        Ok(RedundantPlan {
+            name: s.name.clone(),
+            nominal,
+            plant,
+            camera,
+            desired,
+            curve_extent: section.extent(),
+            options,
+            posture,
+            q0,
+            qd0: DVector::from_column_slice(&r.qd0),
+            initial: s.initial.clone(),
+            torque_limit,
+            limits,
+            stop_at_limits: s.robot.position_limits == PositionLimits::Stop,
+            run: run_settings(s),
+            allow_large_trajectory: s.sim.allow_large_trajectory,
+            theta_star,
+            n_params,
+            scenario_toml: scenario_toml(r, &files)?,
+            files,
+            warnings,
+        })
+    }
+
+    /// The number of active joints.
+    pub fn k(&self) -> usize {
+        self.nominal.k()
+    }
+
+    /// A fresh controller.
+    pub fn controller(&self) -> Result<RedundantCascade, ScenarioError> {
+        RedundantCascade::new(
+            self.nominal.clone(),
+            self.desired.build()?,
+            self.options,
+            self.posture.clone(),
+        )
+        .map_err(|e| model_error("servo", e))
+    }
+}
+
+/// The task of the k joints (the planarity tolerances and the singularity threshold of
+/// `[robot]`).
+fn task_spec(r: &RedundantScenario) -> RedundantTaskSpec {
+    let s = &r.common;
+    let names: Vec<&str> = r.active_joints.iter().map(String::as_str).collect();
+    let mut spec = RedundantTaskSpec::new(&s.robot.link, &names);
+    for (j, q) in &s.robot.locked {
+        spec = spec.lock(j, *q);
+    }
+    spec.singularity_threshold = s.robot.singularity_threshold;
+    if let Some(a) = s.robot.planar_angle_tolerance {
+        spec.tolerances.angle = a;
+    }
+    if let Some(d) = s.robot.planar_distance_tolerance {
+        spec.tolerances.distance = d;
+    }
+    spec
+}
+
+/// The link, the active and the locked joints are the URDF's (a refusal lists its names).
+fn check_names(r: &RedundantScenario, model: &Model) -> Result<(), ScenarioError> {
+    let s = &r.common;
+    if model.frame_id(&s.robot.link).is_none() {
+        return Err(invalid(
+            "robot.link",
+            format!(
+                "no link named '{}' in the URDF (links: {})",
+                s.robot.link,
+                model.link_names().join(", ")
+            ),
+        ));
+    }
+    for name in &r.active_joints {
+        if model.joint_id(name).is_none() {
+            return Err(invalid(
+                "robot.active_joints",
+                format!(
+                    "no joint named '{name}' in the URDF (joints: {})",
+                    model.joint_names().join(", ")
+                ),
+            ));
+        }
+    }
+    for name in s.robot.locked.keys() {
+        if model.joint_id(name).is_none() {
+            return Err(invalid(
+                &format!("robot.locked.{name}"),
+                "no such joint in the URDF",
+            ));
+        }
+    }
+    Ok(())
+}
+
+/// `robot.q0` inside the URDF limits when the run stops at them (it would end at t = 0).
+fn check_start(
+    r: &RedundantScenario,
+    limits: &[(f64, f64)],
+    q0: &DVector<f64>,
+) -> Result<(), ScenarioError> {
+    if r.common.robot.position_limits != PositionLimits::Stop {
+        return Ok(());
+    }
+    for (i, &(lo, hi)) in limits.iter().enumerate() {
+        if !(lo <= q0[i] && q0[i] <= hi) {
+            return Err(invalid(
+                "robot.q0",
+                format!(
+                    "joint {} ('{}') starts at {} rad, outside its limits [{lo}, {hi}] (robot.position_limits = \"stop\" would end the run at t = 0)",
+                    i + 1,
+                    r.active_joints[i],
+                    q0[i]
+                ),
+            ));
+        }
+    }
+    Ok(())
+}
+
+/// Condition (15) for the true camera, unless `servo.allow_condition15_failure`.
+fn check_condition15(s: &Scenario, camera: &Camera) -> Result<(), ScenarioError> {
+    let c15 = condition15_min_eig(&camera.kp(), &s.gamma());
+    if (c15 <= 0.0 || c15.is_nan()) && !s.servo.allow_condition15_failure {
+        return Err(invalid(
+            "servo.gamma",
+            format!("fails condition (15) K_p Gamma^T + Gamma K_p^T > 0 for this camera (smallest eigenvalue {c15:.3e}); set servo.allow_condition15_failure = true to run anyway"),
+        ));
+    }
+    Ok(())
+}
+
+/// The redundant cascade's options from `[servo]` and `[robust]` (rho: "per_body"'s
+/// fraction and k_r, the only form a k-joint scenario takes).
+fn options(s: &Scenario) -> Result<RedundantOptions, ScenarioError> {
+    let smoothing = match s.robust.smoothing {
+        SmoothingChoice::Tanh => Smoothing::Tanh,
+        SmoothingChoice::Sign => Smoothing::Sign,
+        SmoothingChoice::Implicit => Smoothing::Implicit,
+        SmoothingChoice::BoundaryLayer => Smoothing::BoundaryLayer,
+    };
+    let law = RobustLaw::new(Vector2::from(s.robust.k_d), s.robust.epsilon, smoothing)
+        .map_err(|e| model_error("robust", e))?;
+    let nominal = match s.robust.nominal {
+        NominalChoice::Model => NominalLaw::Model,
+        NominalChoice::Zero => NominalLaw::Zero,
+    };
+    let RhoSection::PerBody { fraction, k_r, .. } = s.robust.rho else {
+        return Err(invalid(
+            "robust.rho.form",
+            "must be \"per_body\" for k joints",
+        ));
+    };
+    if !(0.0..1.0).contains(&fraction) {
+        return Err(invalid(
+            "robust.rho.fraction",
+            format!("must lie in [0, 1) for k joints (the plant's links within that fraction of the model's), got {fraction}"),
+        ));
+    }
+    let lambda = s.robust.lambda;
+    Ok(RedundantOptions {
+        servo: servo_options(s, Form::Cascade { lambda }),
+        law,
+        nominal,
+        fraction,
+        k_r,
+    })
+}
+
+/// The posture law of `[posture]`, its limit springs at the URDF limits.
+fn posture_law(r: &RedundantScenario, limits: &[(f64, f64)]) -> Result<PostureLaw, ScenarioError> {
+    let p = &r.posture;
+    let rest = DVector::from_column_slice(p.rest.as_deref().unwrap_or(&r.q0));
+    PostureLaw::new(rest, p.stiffness, p.damping)
+        .and_then(|l| l.with_limits(limits.to_vec(), p.limit_margin, p.limit_gain))
+        .map_err(|e| model_error("posture", e))
+}
+
+/// theta^* of the true camera, its first `n` entries.
+fn theta_star(o: RedundantOptions, camera: &Camera, n: usize) -> Result<Vec<f64>, ScenarioError> {
+    let servo = IiServo::new(o.servo).map_err(|e| model_error("servo", e))?;
+    let star = servo
+        .ideal_parameters(&camera.kp(), &camera.yc0())
+        .map_err(|e| model_error("camera", e))?;
+    Ok(star.iter().take(n).copied().collect())
+}
+
+/// The URDFs' warnings, and what a key given has no effect on here.
+fn warnings(s: &Scenario, model: &Model, plant: &Model) -> Vec<String> {
+    let mut w: Vec<String> = (model.warnings.iter())
+        .map(|w| format!("robot.urdf: {w}"))
+        .collect();
+    if s.robot.plant_urdf.is_some() {
+        w.extend(
+            plant
+                .warnings
+                .iter()
+                .map(|x| format!("robot.plant_urdf: {x}")),
+        );
+    }
+    if s.reference.allow_unreachable() {
+        w.push(
+            "reference.allow_unreachable: the k-joint run has no pre-flight reachability check \
+             to allow past (a curve out of reach ends the run singular or at a joint limit)"
+                .into(),
+        );
+    }
+    w
+}
+
+/// scenario.toml: the scenario as it ran, `robot.urdf` and `robot.plant_urdf` replaced by the
+/// files read (absolute paths, or the bare name of a built-in URDF).
+fn scenario_toml(r: &RedundantScenario, files: &ModelFiles) -> Result<String, ScenarioError> {
+    let mut value: toml::Value =
+        toml::from_str(&r.text).map_err(|e| invalid("scenario", e.to_string()))?;
+    let bare = |p: &str| p.strip_prefix("built-in:").unwrap_or(p).to_string();
+    if let Some(robot) = value.get_mut("robot").and_then(toml::Value::as_table_mut) {
+        robot.insert("urdf".into(), bare(&files.urdf).into());
+        if let Some(p) = &files.plant_urdf {
+            robot.insert("plant_urdf".into(), bare(p).into());
+        }
+    }
+    toml::to_string(&value).map_err(|e| invalid("scenario", e.to_string()))
+}
