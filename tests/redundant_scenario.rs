@@ -1,0 +1,469 @@
+//! Scenarios of three or more active joints (issue 37, the simulator's path): the shipped
+//! scenarios/ur5_three_joint.toml tracks with the plant 20 % heavier, its joints inside the URDF
+//! limits and its posture bounded; the rows are a hand integration of `RedundantCascade` with the
+//! library's parts (as examples/robot_loop.rs writes it) to 1e-9; the same file with two of the
+//! joints runs the two-joint path; everything the k-joint path does not run is refused naming
+//! its key; and `iivs simulate` writes the k-joint columns and summary.
+
+mod common;
+
+use std::path::{Path, PathBuf};
+
+use iivs::control::{
+    DesiredTrajectory, Ellipse, Form, IiOptions, PostureLaw, RedundantCascade, RedundantOptions,
+    RobustLaw, Smoothing, VisualState,
+};
+use iivs::ode::{Integrator, Rodas4, StepUnderflow, Tolerances};
+use iivs::sim::scenario::{AnyScenario, RedundantScenario};
+use iivs::sim::Records;
+use iivs::sim::{simulate, simulate_redundant, RedundantPlan, Rows, RunControl, Status, Verdict};
+use iivs::task::{NominalLaw, RedundantTask, RedundantTaskSpec};
+use iivs::vision::Camera;
+use iivs::Model;
+use nalgebra::{DVector, Matrix2, Vector2, Vector4};
+
+const FILE: &str = "scenarios/ur5_three_joint.toml";
+const JOINTS: [&str; 3] = ["shoulder_lift_joint", "elbow_joint", "wrist_1_joint"];
+
+fn path() -> PathBuf {
+    common::repo_path(FILE)
+}
+
+fn scenario(sets: &[&str]) -> RedundantScenario {
+    let sets: Vec<String> = sets.iter().map(|s| s.to_string()).collect();
+    RedundantScenario::from_file(&path(), &sets).unwrap()
+}
+
+fn run(sets: &[&str]) -> iivs::sim::RedundantOutcome {
+    let plan = RedundantPlan::new(&scenario(sets)).unwrap();
+    simulate_redundant(&plan, &RunControl::default(), Rows::in_memory()).unwrap()
+}
+
+fn column(r: &Records, name: &str) -> Vec<f64> {
+    r.column(name).unwrap_or_else(|| panic!("no column {name}"))
+}
+
+/// The URDF's position limits of the three joints, read from the full model.
+fn urdf_limits() -> Vec<(f64, f64)> {
+    let model = Model::from_urdf_file(common::robot_path("ur5")).unwrap();
+    JOINTS
+        .iter()
+        .map(|n| {
+            let l = model.joints[model.joint_id(n).unwrap()].limits;
+            (l.lower, l.upper)
+        })
+        .collect()
+}
+
+#[test]
+fn the_three_joint_ur5_tracks_with_a_heavier_plant_inside_its_limits() {
+    let s = scenario(&[]);
+    assert_eq!(
+        s.common.robot.plant_mass_scale, 1.2,
+        "the plant is 20 % heavier"
+    );
+    assert_eq!(s.active_joints, JOINTS);
+    let out = run(&[]);
+    let sum = &out.summary;
+    assert_eq!(sum.status, Status::Completed, "{:?}", sum.message);
+    assert_eq!(sum.verdict, Verdict::Tracked);
+    let r = &out.records;
+    let t = column(r, "t");
+    assert!((t.last().unwrap() - 30.0).abs() < 1e-12 && r.len() == 3001);
+    // |e_c| from the rows, against a tenth of the smaller radius (0.03).
+    let (e1, e2) = (column(r, "ec1"), column(r, "ec2"));
+    let e: Vec<f64> = e1.iter().zip(&e2).map(|(a, b)| a.hypot(*b)).collect();
+    let last = (t.iter().zip(&e))
+        .filter(|(t, _)| **t >= 0.75 * 30.0)
+        .map(|(_, e)| *e)
+        .fold(0.0, f64::max);
+    assert!(last < 0.1 * 0.03, "last-quarter max |e_c| {last:.3e}");
+    assert!((sum.max_ec_norm_last_quarter - last).abs() <= 1e-15);
+    // Every joint inside its URDF limits on every row, with the summary's margin.
+    let mut margin = f64::INFINITY;
+    for (i, (lo, hi)) in urdf_limits().into_iter().enumerate() {
+        for q in column(r, &format!("q{}", i + 1)) {
+            assert!(lo < q && q < hi, "joint {i}: {q} outside [{lo}, {hi}]");
+            margin = margin.min(q - lo).min(hi - q);
+        }
+    }
+    assert!((sum.min_limit_margin - margin).abs() <= 1e-12);
+    // The posture error: recomputed from the joint columns (rest = q0), bounded.
+    let q0 = [-1.0, 1.5, -0.5];
+    let posture = column(r, "posture_error");
+    for (n, p) in posture.iter().enumerate() {
+        let d: f64 = (0..3)
+            .map(|i| (r.rows[n][r.index_of(&format!("q{}", i + 1)).unwrap()] - q0[i]).powi(2))
+            .sum();
+        assert!(
+            (d.sqrt() - p).abs() <= 1e-12,
+            "row {n}: {p} vs {}",
+            d.sqrt()
+        );
+        assert!(*p < 1.0, "posture error {p} at row {n}");
+    }
+    // The rows are what their headers say: e_c = y_c - y*_c, and the summary's peak torque.
+    for (n, row) in r.rows.iter().enumerate() {
+        assert_eq!(row.len(), r.columns.len());
+        let at = |c: &str| row[r.index_of(c).unwrap()];
+        assert!(
+            (at("ec1") - (at("yc1") - at("ycd1"))).abs() <= 1e-15,
+            "row {n}"
+        );
+        assert!(
+            (at("ec2") - (at("yc2") - at("ycd2"))).abs() <= 1e-15,
+            "row {n}"
+        );
+    }
+    let peak = (1..=3)
+        .flat_map(|i| column(r, &format!("tau{i}")))
+        .fold(0.0, |a: f64, b| a.max(b.abs()));
+    assert_eq!(sum.peak_tau, peak);
+    assert!(sum.min_sigma_j > 0.1 && sum.min_sigma_j.is_finite());
+    println!(
+        "ur5_three_joint: last-quarter max |e_c| {last:.3e}, final {:.3e}, limit margin {margin:.3} rad, max posture error {:.3} rad, min sigma(J) {:.3}, peak |tau| {peak:.1} N m",
+        sum.final_ec_norm, sum.max_posture_error, sum.min_sigma_j
+    );
+}
+
+/// A failure of the hand-written loop.
+struct Failure(String);
+
+impl From<StepUnderflow> for Failure {
+    fn from(u: StepUnderflow) -> Self {
+        Failure(format!("underflow at {}", u.t))
+    }
+}
+
+/// The controller of scenarios/ur5_three_joint.toml written with the library's parts (not the
+/// simulator's): its numbers copied from the file.
+fn hand_controller(nominal: RedundantTask, centre: Vector2<f64>) -> RedundantCascade {
+    let ellipse = Ellipse::new(centre, Vector2::new(0.05, 0.03), 0.5, 0.0).unwrap();
+    let desired = DesiredTrajectory::with_rate(ellipse, 1.0).unwrap().boxed();
+    let servo = IiOptions {
+        gamma: Matrix2::new(8e-3, 0.0, 0.0, 1e-2),
+        lambda_f: 10.0,
+        form: Form::Cascade { lambda: 1.0 },
+        theta_hat0: Vector4::new(-1.0, 0.8, -0.4, -2.0),
+        bias_columns: false,
+        bias_hat0: Vector2::zeros(),
+        bias_scale: 1.0,
+        adaptation: true,
+    };
+    let options = RedundantOptions {
+        servo,
+        law: RobustLaw::new(Vector2::new(5.0, 5.0), 1e-2, Smoothing::BoundaryLayer).unwrap(),
+        nominal: NominalLaw::Model,
+        fraction: 0.25,
+        k_r: 0.1,
+    };
+    let q0 = DVector::from_row_slice(&[-1.0, 1.5, -0.5]);
+    let limits = (0..3).map(|i| nominal.limits(i)).collect();
+    let posture = PostureLaw::new(q0, 10.0, 2.0)
+        .unwrap()
+        .with_limits(limits, 0.2, 50.0)
+        .unwrap();
+    RedundantCascade::new(nominal, desired, options, posture).unwrap()
+}
+
+/// |e_c| at t = 0, 0.01, ..., `seconds` of a hand integration of the scenario's loop (RODAS4,
+/// rtol 1e-5, atol 1e-8, steps up to 50 ms, first step 1e-5), the torques unclipped.
+fn hand_integration(seconds: f64) -> Vec<f64> {
+    let model = Model::from_urdf_file(common::robot_path("ur5")).unwrap();
+    let mut spec = RedundantTaskSpec::new("tool0", &JOINTS);
+    spec.singularity_threshold = 1e-3;
+    let nominal = RedundantTask::new(&model, &spec).unwrap();
+    let heavier = model.with_scaled_links(|_| 1.2).unwrap();
+    let plant = RedundantTask::new(&heavier, &spec).unwrap();
+    let camera = Camera::from_rotation_and_discrepancy(0.5, 0.5).unwrap();
+    let q0 = DVector::from_row_slice(&[-1.0, 1.5, -0.5]);
+    let mut pws = plant.workspace();
+    let y0 = plant.position(&mut pws, &q0).unwrap();
+    let y_c0 = camera.project(&y0);
+    let mut ctrl = hand_controller(nominal, y_c0 - Vector2::new(0.05, 0.0));
+    let x0 = ctrl.initial_state(0.0, &y_c0, &y0);
+    let mut state = [0.0; 22];
+    state[..3].copy_from_slice(q0.as_slice());
+    state[6..].copy_from_slice(&x0.to_array());
+    let mut rhs = |t: f64, s: &[f64], ds: &mut [f64]| -> Result<(), Failure> {
+        let (q, qd) = (
+            DVector::from_row_slice(&s[..3]),
+            DVector::from_row_slice(&s[3..6]),
+        );
+        let y_c = camera.project(&plant.position(&mut pws, &q).unwrap());
+        let x = VisualState::from_slice(&s[6..]);
+        let tau = ctrl.torque(t, &x, &q, &qd, &y_c).unwrap().clone();
+        let qdd = plant.forward_dynamics(&mut pws, &q, &qd, &tau).unwrap();
+        ds[..3].copy_from_slice(qd.as_slice());
+        ds[3..6].copy_from_slice(qdd.as_slice());
+        ds[6..].copy_from_slice(&ctrl.derivatives(t, &x, &y_c).to_array());
+        Ok(())
+    };
+    let tol = Tolerances {
+        rtol: 1e-5,
+        atol: 1e-8,
+        max_step: 0.05,
+    };
+    let mut integrator = Rodas4::new(0.0, state, tol, 1e-5);
+    let n = (seconds * 100.0).round() as usize;
+    let mut errors = Vec::new();
+    let mut ds = [0.0; 22];
+    for i in 0..=n {
+        let t = if i == n { seconds } else { i as f64 / 100.0 };
+        if i > 0 {
+            (integrator.advance_to(t, &mut state, &mut rhs))
+                .unwrap_or_else(|e: Failure| panic!("{}", e.0));
+        }
+        let _ = rhs(t, &state, &mut ds);
+        // e_c = y_c - y*_c, y*_c the desired trajectory's state.
+        let y = plant
+            .position(
+                &mut plant.workspace(),
+                &DVector::from_row_slice(&state[..3]),
+            )
+            .unwrap();
+        let ystar = Vector2::new(state[6], state[7]);
+        errors.push((camera.project(&y) - ystar).norm());
+    }
+    errors
+}
+
+/// The simulator's rows against the loop written by hand from the library's parts: the plan
+/// resolves the file's keys into the same task, camera, curve, law and posture, and the driver
+/// integrates the same ODE (the same method, tolerances and output times).
+#[test]
+fn the_rows_are_a_hand_integration_of_the_redundant_cascade() {
+    let out = run(&["sim.duration=10", "robot.torque_limits=false"]);
+    assert_eq!(out.summary.status, Status::Completed);
+    let r = &out.records;
+    let (e1, e2) = (column(r, "ec1"), column(r, "ec2"));
+    let hand = hand_integration(10.0);
+    assert_eq!(hand.len(), r.len());
+    let mut worst: f64 = 0.0;
+    for (n, h) in hand.iter().enumerate() {
+        worst = worst.max((e1[n].hypot(e2[n]) - h).abs());
+    }
+    println!("rows against the hand integration: largest |e_c| difference {worst:.3e}");
+    assert!(worst <= 1e-9, "largest difference {worst:.3e}");
+    // The check can fail: a heavier plant than the file's moves the error.
+    let other = run(&[
+        "sim.duration=10",
+        "robot.torque_limits=false",
+        "robot.plant_mass_scale=1.1",
+    ]);
+    let (o1, o2) = (column(&other.records, "ec1"), column(&other.records, "ec2"));
+    let moved = (hand.iter().enumerate())
+        .map(|(n, h)| (o1[n].hypot(o2[n]) - h).abs())
+        .fold(0.0, f64::max);
+    assert!(
+        moved > 1e-6,
+        "plant_mass_scale changed nothing ({moved:.3e})"
+    );
+}
+
+/// The file without its `[posture]` table, for two joints.
+fn two_joint_text() -> String {
+    let text = std::fs::read_to_string(path()).unwrap();
+    let at = text.find("\n[posture]\n").unwrap();
+    let end = text[at..].find("\n[sim]\n").unwrap() + at;
+    format!("{}{}", &text[..at], &text[end..])
+}
+
+#[test]
+fn the_same_scenario_with_two_joints_runs_the_two_joint_path() {
+    let sets: Vec<String> = [
+        r#"robot.active_joints=["shoulder_lift_joint", "elbow_joint"]"#,
+        "robot.q0=[-1.0, 1.5]",
+        "robot.locked.wrist_1_joint=-0.5",
+        "sim.duration=10",
+    ]
+    .iter()
+    .map(|s| s.to_string())
+    .collect();
+    let origin = path().display().to_string();
+    let any = AnyScenario::parse(&two_joint_text(), &origin, &sets).unwrap();
+    let AnyScenario::Planar(mut s) = any else {
+        panic!("two joints went to the k-joint path")
+    };
+    s.origin = Some(path());
+    let out = simulate(&s, &RunControl::default()).unwrap();
+    assert_eq!(
+        out.summary.status,
+        Status::Completed,
+        "{:?}",
+        out.summary.message
+    );
+    println!(
+        "two joints (10 s): last-quarter max |e_c| {:.3e}, verdict {}",
+        out.summary.max_ec_norm_last_quarter, out.summary.verdict
+    );
+    // The two-joint table: det_j and ecm1 are its columns, q3 is not.
+    assert!(out.records.has("det_j") && out.records.has("ecm1") && !out.records.has("q3"));
+    // `[posture]` belongs to three or more joints: refused by key for two.
+    let e = AnyScenario::parse(&std::fs::read_to_string(path()).unwrap(), &origin, &sets)
+        .unwrap_err()
+        .to_string();
+    assert!(e.starts_with("posture: "), "{e}");
+}
+
+#[test]
+fn what_the_k_joint_path_does_not_run_is_refused_by_key() {
+    let runs = "three or more robot.active_joints run the cascade";
+    let experiment = "experiment={velocity_gain=[10.0, 10.0], frame_rate=30.0}";
+    let cases: &[(&str, &str, bool)] = &[
+        (experiment, "experiment: ", true),
+        ("sim.mode=\"sampled\"", "sim.mode: ", true),
+        ("sensor.frame_rate=30.0", "sensor: ", true),
+        ("plant.viscous=[0.1, 0.1]", "plant: ", true),
+        ("faults.drop_probability=0.1", "faults: ", true),
+        ("servo.form=\"kinematic\"", "servo.form: ", true),
+        ("robust.law=\"adaptive\"", "robust.law: ", true),
+        ("robust.rho={form=\"derived\"}", "robust.rho.form: ", true),
+        (
+            "robust.rho={form=\"paper70\", m_bar=20.0}",
+            "robust.rho.form: ",
+            true,
+        ),
+        ("robust.rho.viscous=0.1", "robust.rho.viscous: ", true),
+        (
+            "servo.image_velocity=\"sensor\"",
+            "servo.image_velocity: ",
+            true,
+        ),
+        (
+            "servo.desired_start=\"measured\"",
+            "servo.desired_start: ",
+            true,
+        ),
+        ("robust.implicit_alpha=0.5", "robust.implicit_alpha: ", true),
+        ("robot.marker=[0.01, 0.0, 0.0]", "robot.marker: ", true),
+        (
+            "robot.position_limits=\"end_stop\"",
+            "robot.position_limits: ",
+            true,
+        ),
+        ("sim.coordinates=\"sliding\"", "sim.coordinates: ", true),
+        ("robot.start_point=[0.5, 0.1]", "robot.start_point: ", false),
+        (
+            "robot.q0=[-1.0, 1.5]",
+            "robot.q0: 2 values for the 3",
+            false,
+        ),
+        ("robot.qd0=[0.0]", "robot.qd0: 1 values for the 3", false),
+        ("posture.damping=0.0", "posture.damping: ", false),
+        ("posture.rest=[0.0, 0.0]", "posture.rest: 2 values", false),
+        ("posture.spring=1.0", "unknown field `spring`", false),
+        ("servo.lambda_f=0", "servo.lambda_f: ", false),
+    ];
+    for (set, key, names_runs) in cases {
+        let e = RedundantScenario::from_file(&path(), &[set.to_string()])
+            .map(|_| ())
+            .unwrap_err()
+            .to_string();
+        assert!(e.contains(key), "{set}: {e}");
+        assert!(
+            e.starts_with(key) || key.starts_with("unknown"),
+            "{set}: {e}"
+        );
+        assert_eq!(e.contains(runs), *names_runs, "{set}: {e}");
+    }
+    // The joints against the URDF and each other, when the plan is resolved.
+    let seven = r#"robot.active_joints=["a", "b", "c", "d", "e", "f", "g"]"#;
+    let plan_cases: &[(&str, &str, &str)] = &[
+        (
+            r#"robot.active_joints=["shoulder_lift_joint", "elbow_joint", "wrist_9_joint"]"#,
+            "",
+            "robot.active_joints: no joint named 'wrist_9_joint'",
+        ),
+        (
+            r#"robot.active_joints=["elbow_joint", "shoulder_lift_joint", "wrist_1_joint"]"#,
+            "",
+            "robot: the active joints must be listed root first",
+        ),
+        (
+            r#"robot.active_joints=["shoulder_pan_joint", "shoulder_lift_joint", "elbow_joint"]"#,
+            "",
+            "robot",
+        ),
+        (
+            "robot.q0=[-1.0, 1.5, 9.0]",
+            "",
+            "robot.q0: joint 3 ('wrist_1_joint') starts at 9",
+        ),
+        (
+            "servo.gamma=[-8e-3, -1e-2]",
+            "",
+            "servo.gamma: fails condition (15)",
+        ),
+        (seven, "", "robot.active_joints: 7 joints"),
+    ];
+    for (set, _, key) in plan_cases {
+        let e = RedundantScenario::from_file(&path(), &[set.to_string()])
+            .and_then(|r| RedundantPlan::new(&r).map(|_| ()))
+            .unwrap_err()
+            .to_string();
+        assert!(e.starts_with(key), "{set}: {e}");
+    }
+}
+
+fn iivs(args: &[&str], out: &Path) -> std::process::Output {
+    std::process::Command::new(env!("CARGO_BIN_EXE_iivs"))
+        .args(args)
+        .arg("--out")
+        .arg(out)
+        .current_dir(env!("CARGO_MANIFEST_DIR"))
+        .output()
+        .unwrap()
+}
+
+#[test]
+fn iivs_simulate_writes_the_k_joint_columns_and_summary() {
+    let out = Path::new(env!("CARGO_TARGET_TMPDIR")).join("redundant_scenario_cli");
+    let _ = std::fs::remove_dir_all(&out);
+    let o = iivs(&["simulate", FILE, "--set", "sim.duration=2"], &out);
+    let stdout = String::from_utf8_lossy(&o.stdout);
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    assert!(
+        stdout.contains("figures: not drawn (the plotting code is two-joint)"),
+        "{stdout}"
+    );
+    let csv = std::fs::read_to_string(out.join("trajectory.csv")).unwrap();
+    let r = Records::from_csv(&csv).unwrap();
+    assert_eq!(r.columns, iivs::sim::columns::redundant_names(3, 4));
+    for c in [
+        "q3",
+        "qd3",
+        "tau3",
+        "sigma_min_j",
+        "posture_error",
+        "null_torque",
+    ] {
+        assert!(r.has(c), "{c}");
+    }
+    assert_eq!(r.len(), 201);
+    let summary: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(out.join("summary.json")).unwrap()).unwrap();
+    assert_eq!(summary["status"], "completed");
+    assert_eq!(summary["active_joints"].as_array().unwrap().len(), 3);
+    assert_eq!(summary["rows"], 201);
+    let last = r.rows.last().unwrap();
+    let e = last[r.index_of("ec1").unwrap()].hypot(last[r.index_of("ec2").unwrap()]);
+    assert_eq!(summary["final_ec_norm"].as_f64().unwrap(), e);
+    // scenario.toml reads back as the same k-joint scenario, URDF resolved.
+    let back = RedundantScenario::from_file(&out.join("scenario.toml"), &[]).unwrap();
+    assert_eq!(back.active_joints, JOINTS);
+    assert!(Path::new(&back.common.robot.urdf).is_absolute());
+    // A refusal writes nothing; --animate is refused before the run.
+    let refused = Path::new(env!("CARGO_TARGET_TMPDIR")).join("redundant_scenario_refused");
+    let _ = std::fs::remove_dir_all(&refused);
+    let o = iivs(
+        &["simulate", FILE, "--set", "sim.mode=\"sampled\""],
+        &refused,
+    );
+    assert_eq!(o.status.code(), Some(1));
+    assert!(String::from_utf8_lossy(&o.stderr).contains("sim.mode: "));
+    assert!(!refused.exists());
+    let o = iivs(&["simulate", FILE, "--animate"], &refused);
+    assert!(String::from_utf8_lossy(&o.stderr).contains("--animate"));
+    assert!(!refused.exists());
+}
