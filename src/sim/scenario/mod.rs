@@ -179,7 +179,8 @@ pub struct RobotSection {
     /// The controlled point in `link`'s frame (m; default [0, 0, 0], the link's origin).
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub marker: Option<[f64; 3]>,
-    /// The two joints that move the link in the plane.
+    /// The two joints that move the link in the plane. (Three to six are a
+    /// [`redundant::RedundantScenario`], whose own fields hold them.)
     pub active_joints: [String; 2],
     /// Angles of the other joints (every joint not listed is locked at 0).
     #[serde(default)]
