@@ -118,7 +118,7 @@ fn the_three_joint_ur5_tracks_with_a_heavier_plant_inside_its_limits() {
     let peak = (1..=3)
         .flat_map(|i| column(r, &format!("tau{i}")))
         .fold(0.0, |a: f64, b| a.max(b.abs()));
-    assert_eq!(sum.peak_tau, peak);
+    assert_eq!(sum.peak_tau, Some(peak));
     assert!(sum.min_sigma_j > 0.1 && sum.min_sigma_j.is_finite());
     println!(
         "ur5_three_joint: last-quarter max |e_c| {last:.3e}, final {:.3e}, limit margin {margin:.3} rad, max posture error {:.3} rad, min sigma(J) {:.3}, peak |tau| {peak:.1} N m",
@@ -316,7 +316,7 @@ fn what_the_k_joint_path_does_not_run_is_refused_by_key() {
         ("sensor.frame_rate=30.0", "sensor: ", true),
         ("plant.viscous=[0.1, 0.1]", "plant: ", true),
         ("faults.drop_probability=0.1", "faults: ", true),
-        ("servo.form=\"kinematic\"", "servo.form: ", true),
+        ("servo.form=\"kinematic_pd\"", "servo.form: ", true),
         ("robust.law=\"adaptive\"", "robust.law: ", true),
         ("robust.rho={form=\"derived\"}", "robust.rho.form: ", true),
         (
@@ -404,6 +404,78 @@ fn what_the_k_joint_path_does_not_run_is_refused_by_key() {
             .to_string();
         assert!(e.starts_with(key), "{set}: {e}");
     }
+}
+
+/// The kinematic form (`servo.form = "kinematic"`): `RedundantKinematic` on an ideal
+/// velocity-controlled arm. It tracks inside the limits, and every row's commanded joint
+/// velocity moves the link at the damped pseudo-inverse's task velocity
+/// `J J^T (J J^T + d^2 I)^-1 v` (the null-space motion adds nothing to it), J from a task built
+/// here.
+#[test]
+fn the_kinematic_form_runs_redundant_kinematic_on_a_velocity_controlled_arm() {
+    let sets = [
+        "servo.form=\"kinematic\"",
+        "servo.gamma=8e-3",
+        "posture.stiffness=1.0",
+        "posture.limit_gain=5.0",
+        "posture.pinv_damping=0.01",
+    ];
+    let out = run(&sets);
+    let sum = &out.summary;
+    assert_eq!(sum.status, Status::Completed, "{:?}", sum.message);
+    assert_eq!((sum.form.as_str(), sum.peak_tau), ("kinematic", None));
+    assert!(
+        sum.max_ec_norm_last_quarter < 0.1 * 0.03,
+        "{:.3e}",
+        sum.max_ec_norm_last_quarter
+    );
+    let r = &out.records;
+    assert_eq!(
+        r.columns,
+        iivs::sim::columns::redundant_kinematic_names(3, 4)
+    );
+    for (i, (lo, hi)) in urdf_limits().into_iter().enumerate() {
+        assert!(column(r, &format!("q{}", i + 1))
+            .iter()
+            .all(|q| lo < *q && *q < hi));
+    }
+    let model = Model::from_urdf_file(common::robot_path("ur5")).unwrap();
+    let task = RedundantTask::new(&model, &RedundantTaskSpec::new("tool0", &JOINTS)).unwrap();
+    let mut ws = task.workspace();
+    let mut worst: f64 = 0.0;
+    for row in r.rows.iter().step_by(10) {
+        let at = |c: &str| row[r.index_of(c).unwrap()];
+        let q = DVector::from_fn(3, |i, _| at(&format!("q{}", i + 1)));
+        let qd = DVector::from_fn(3, |i, _| at(&format!("qd{}", i + 1)));
+        let v = Vector2::new(at("v1"), at("v2"));
+        let st = task.evaluate(&mut ws, &q, &DVector::zeros(3)).unwrap();
+        let jjt = &st.j * st.j.transpose();
+        let expected = jjt * (jjt + Matrix2::identity() * 1e-4).try_inverse().unwrap() * v;
+        worst = worst.max((&st.j * &qd - expected).norm() / v.norm().max(1e-12));
+        assert!((at("sigma_min_j") - st.sigma_min).abs() <= 1e-12);
+    }
+    println!(
+        "kinematic: last-quarter max |e_c| {:.3e}, J qd against J J+_d v: largest relative difference {worst:.3e}",
+        sum.max_ec_norm_last_quarter
+    );
+    assert!(worst <= 1e-9, "{worst:.3e}");
+    // Keys of one form refused with the other.
+    let e = RedundantScenario::from_file(&path(), &["posture.pinv_damping=0.01".into()])
+        .unwrap_err()
+        .to_string();
+    assert!(e.starts_with("posture.pinv_damping: "), "{e}");
+    let mut kin: Vec<String> = sets.iter().map(|s| s.to_string()).collect();
+    kin.push("robot.qd0=[0.1, 0.0, 0.0]".into());
+    let e = RedundantScenario::from_file(&path(), &kin)
+        .unwrap_err()
+        .to_string();
+    assert!(e.starts_with("robot.qd0: "), "{e}");
+    kin.pop();
+    kin.push("servo.form=\"ibvs\"".into());
+    let e = RedundantScenario::from_file(&path(), &kin)
+        .unwrap_err()
+        .to_string();
+    assert!(e.starts_with("servo.form: "), "{e}");
 }
 
 fn iivs(args: &[&str], out: &Path) -> std::process::Output {

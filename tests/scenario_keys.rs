@@ -30,11 +30,12 @@ fn serialised(text: &str, sets: &[(&str, &str)]) -> serde_json::Value {
 }
 
 /// The keys of a k-joint scenario: its shared sections and `[posture]`, every posture key
-/// present.
+/// present (`pinv_damping` is the kinematic form's).
 fn redundant_keys(r: &RedundantScenario) -> serde_json::Value {
     let mut v = serde_json::to_value(&r.common).unwrap();
     let posture = PostureSection {
         rest: Some(r.q0.clone()),
+        pinv_damping: Some(0.01),
         ..r.posture.clone()
     };
     v.as_object_mut()
@@ -223,7 +224,7 @@ fn every_field_the_parser_accepts_is_in_the_reference() {
         .step_by(2)
         .map(|f| format!("posture.{f}"))
         .collect();
-    assert_eq!(posture.len(), 5, "{posture:?}");
+    assert_eq!(posture.len(), 6, "{posture:?}");
     let probed_tables: BTreeSet<&str> = probes.iter().map(|(_, _, t)| *t).collect();
     let listed: BTreeSet<&str> = keys::KEYS.iter().map(|(k, _)| *k).collect();
     let mut fields = BTreeSet::new();

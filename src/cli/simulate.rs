@@ -194,10 +194,18 @@ fn redundant_report(s: &RedundantSummary) -> Result<String, std::fmt::Error> {
         "  true |e_c|: final {:.3e}, peak {:.3e}, max over the last quarter {:.3e}, RMS {:.3e}; verdict {}",
         s.final_ec_norm, s.peak_ec_norm, s.max_ec_norm_last_quarter, s.rms_ec, s.verdict
     )?;
+    if let Some(tau) = s.peak_tau {
+        writeln!(o, "  peak |tau| {tau:.3} N m")?;
+    } else {
+        writeln!(
+            o,
+            "  the kinematic law on a velocity-controlled arm (no torques)"
+        )?;
+    }
     writeln!(
         o,
-        "  peak |tau| {:.3} N m; smallest distance to a limit {:.3} rad, largest posture error {:.3} rad, smallest sigma(J) {:.3e}",
-        s.peak_tau, s.min_limit_margin, s.max_posture_error, s.min_sigma_j
+        "  smallest distance to a limit {:.3} rad, largest posture error {:.3} rad, smallest sigma(J) {:.3e}",
+        s.min_limit_margin, s.max_posture_error, s.min_sigma_j
     )?;
     writeln!(
         o,

@@ -427,6 +427,29 @@ pub const REDUNDANT_AFTER_JOINTS: [&Column; 5] = [&F1, &F2, &V1, &V2, &SATURATED
 /// A k-joint run's own columns, last.
 pub const REDUNDANT_OWN: [&KColumn; 3] = [&SIGMA_MIN_J, &POSTURE_ERROR, &NULL_TORQUE];
 
+/// The header of a k-joint run of the kinematic law (`servo.form = "kinematic"`, an ideal
+/// velocity-controlled arm whose `qd<i>` is the command): `t` ... `ec2`, theta-hat's,
+/// [`JOINT_Q`], [`JOINT_QD`], `v1`, `v2` (v of (24)), [`SIGMA_MIN_J`], [`POSTURE_ERROR`]. The
+/// cascade's `s1`, `s2`, `rho`, torques, forces, `saturated` and `null_torque` are left out:
+/// the law has none.
+pub fn redundant_kinematic_names(k: usize, n_params: usize) -> Vec<String> {
+    let mut names: Vec<String> = BEFORE_THETA[..9]
+        .iter()
+        .map(|c| c.name.to_string())
+        .collect();
+    names.extend((1..=n_params).map(|i| THETA.name(i)));
+    for family in [&JOINT_Q, &JOINT_QD] {
+        names.extend((1..=k).map(|i| family.name(i)));
+    }
+    names.extend([&V1, &V2].iter().map(|c| c.name.to_string()));
+    names.extend(
+        [&SIGMA_MIN_J, &POSTURE_ERROR]
+            .iter()
+            .map(|c| c.name.to_string()),
+    );
+    names
+}
+
 /// The header of a run of `k` joints with `n_params` theta-hat entries: [`BEFORE_THETA`],
 /// theta-hat's, [`JOINT_TAU`], [`JOINT_Q`], [`JOINT_QD`] (each 1 to k),
 /// [`REDUNDANT_AFTER_JOINTS`], [`REDUNDANT_OWN`]. Two-joint columns that have no meaning
@@ -603,7 +626,10 @@ fn redundant_reference(out: &mut String) {
     }
     out.push_str(
         "\n(`det_j`, `ecm1` and `ecm2` are not in it: J is 2 x k, and the camera is the plain \
-         one, so the measured error is the true one.)\n",
+         one, so the measured error is the true one.) With `servo.form = \"kinematic\"` (an \
+         ideal velocity-controlled arm, `qd<i>` the command it follows) the columns are `t` \
+         ... `ec2`, theta-hat's, `q<i>`, `qd<i>`, `v1`, `v2` (v of (24)), `sigma_min_j`, \
+         `posture_error`: the law has no s, rho, torque or force.\n",
     );
 }
 

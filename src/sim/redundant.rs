@@ -20,6 +20,12 @@
 //!   `robust.rho.form = "per_body"` (the other forms are bounds on the 2 x 2 model (25) and are
 //!   refused; derived bounds are not extended to k joints), and the posture law of
 //!   `[posture]` in the null space.
+//! - `servo.form = "kinematic"`: [`RedundantKinematic`] instead, `qd = J^+_d v + (I - J^+ J)
+//!   qd_0` with the damping `posture.pinv_damping` (default 0.01 m/rad) and the posture law at
+//!   zero velocity as the null-space motion (its gains read as 1/s), on an ideal
+//!   velocity-controlled arm: the plant's joints follow the command exactly (the state is
+//!   `[q, x]`; no torques, so `[robust]` and `robot.torque_limits` have no effect, as in the
+//!   two-joint kinematic form).
 //! - The start: `robot.q0` (k angles, required: no inverse kinematics for k joints) and
 //!   `robot.qd0` (default 0); the controller's state as in the two-joint path: y*_c(0) = r(0),
 //!   the filters at their inputs' steady state, y_m(0) = y(q0) of the nominal model (what the
@@ -52,12 +58,43 @@ use super::scenario::{
     RhoSection, Scenario, ScenarioError, SmoothingChoice,
 };
 use crate::control::{
-    condition15_min_eig, Form, IiServo, PostureLaw, RedundantCascade, RedundantOptions, RobustLaw,
-    Smoothing,
+    condition15_min_eig, Form, IiOptions, IiServo, PostureLaw, RedundantCascade,
+    RedundantKinematic, RedundantOptions, RobustLaw, Smoothing,
 };
 use crate::task::{NominalLaw, RedundantTask, RedundantTaskSpec};
 use crate::vision::Camera;
 use crate::Model;
+
+/// `posture.pinv_damping`'s default: the kinematic law's damping d of the pseudo-inverse
+/// (m/rad), as tests/redundant_kinematic.rs runs it.
+pub const DEFAULT_PINV_DAMPING: f64 = 0.01;
+
+/// The law of a k-joint run.
+#[derive(Clone, Copy, Debug)]
+pub enum RedundantLaw {
+    /// `servo.form = "cascade"`: [`RedundantCascade`] on a torque-driven plant.
+    Cascade(RedundantOptions),
+    /// `servo.form = "kinematic"`: [`RedundantKinematic`] on an ideal velocity-controlled arm
+    /// (qd = the command), `damping` the pseudo-inverse's d.
+    Kinematic { servo: IiOptions, damping: f64 },
+}
+
+impl RedundantLaw {
+    /// The I&I servo's options.
+    pub fn servo(&self) -> IiOptions {
+        match self {
+            RedundantLaw::Cascade(o) => o.servo,
+            RedundantLaw::Kinematic { servo, .. } => *servo,
+        }
+    }
+}
+
+/// A fresh controller of a k-joint run.
+#[derive(Debug)]
+pub enum RedundantController {
+    Cascade(Box<RedundantCascade>),
+    Kinematic(Box<RedundantKinematic>),
+}
 
 /// A validated k-joint scenario, resolved: everything a run needs (see the module docs).
 #[derive(Debug)]
@@ -73,7 +110,8 @@ pub struct RedundantPlan {
     /// The desired curve's extent in the image (for the default divergence limit and
     /// tracking tolerance).
     pub curve_extent: f64,
-    pub options: RedundantOptions,
+    /// The law: the cascade's options, or the kinematic law's servo and damping.
+    pub law: RedundantLaw,
     pub posture: PostureLaw,
     pub q0: DVector<f64>,
     pub qd0: DVector<f64>,
@@ -127,13 +165,18 @@ impl RedundantPlan {
             Anchor::Image => s.reference.clone(),
         };
         let desired = DesiredRecipe::new(&section)?;
-        let options = options(s)?;
+        let law = if s.servo.form.is_kinematic() {
+            let damping = r.posture.pinv_damping.unwrap_or(DEFAULT_PINV_DAMPING);
+            RedundantLaw::Kinematic {
+                servo: servo_options(s, Form::Kinematic),
+                damping,
+            }
+        } else {
+            RedundantLaw::Cascade(options(s)?)
+        };
         let posture = posture_law(r, &limits)?;
-        // The controller is built once here, so that what it refuses is refused before a run.
-        RedundantCascade::new(nominal.clone(), desired.build()?, options, posture.clone())
-            .map_err(|e| model_error("servo", e))?;
         let n_params = if s.servo.bias_columns { 6 } else { 4 };
-        let theta_star = theta_star(options, &camera, n_params)?;
+        let theta_star = theta_star(law.servo(), &camera, n_params)?;
         let effort = |i: usize| nominal.model().joints[i].limits.effort;
         let torque_limit = DVector::from_fn(k, |i, _| {
             if s.robot.torque_limits {
@@ -143,14 +186,14 @@ impl RedundantPlan {
             }
         });
         let warnings = warnings(s, &model, &plant_model);
-        Ok(RedundantPlan {
+        let plan = RedundantPlan {
             name: s.name.clone(),
             nominal,
             plant,
             camera,
             desired,
             curve_extent: section.extent(),
-            options,
+            law,
             posture,
             q0,
             qd0: DVector::from_column_slice(&r.qd0),
@@ -165,7 +208,10 @@ impl RedundantPlan {
             scenario_toml: scenario_toml(r, &files)?,
             files,
             warnings,
-        })
+        };
+        // The controller is built once here, so that what it refuses is refused before a run.
+        plan.controller()?;
+        Ok(plan)
     }
 
     /// The number of active joints.
@@ -174,14 +220,23 @@ impl RedundantPlan {
     }
 
     /// A fresh controller.
-    pub fn controller(&self) -> Result<RedundantCascade, ScenarioError> {
-        RedundantCascade::new(
-            self.nominal.clone(),
-            self.desired.build()?,
-            self.options,
-            self.posture.clone(),
-        )
+    pub fn controller(&self) -> Result<RedundantController, ScenarioError> {
+        let (task, posture) = (self.nominal.clone(), self.posture.clone());
+        let desired = self.desired.build()?;
+        match self.law {
+            RedundantLaw::Cascade(o) => RedundantCascade::new(task, desired, o, posture)
+                .map(|c| RedundantController::Cascade(Box::new(c))),
+            RedundantLaw::Kinematic { servo, damping } => {
+                RedundantKinematic::new(task, desired, servo, damping, posture)
+                    .map(|l| RedundantController::Kinematic(Box::new(l)))
+            }
+        }
         .map_err(|e| model_error("servo", e))
+    }
+
+    /// Whether the law is the kinematic one (an ideal velocity-controlled arm).
+    pub fn is_kinematic(&self) -> bool {
+        matches!(self.law, RedundantLaw::Kinematic { .. })
     }
 }
 
@@ -323,8 +378,8 @@ fn posture_law(r: &RedundantScenario, limits: &[(f64, f64)]) -> Result<PostureLa
 }
 
 /// theta^* of the true camera, its first `n` entries.
-fn theta_star(o: RedundantOptions, camera: &Camera, n: usize) -> Result<Vec<f64>, ScenarioError> {
-    let servo = IiServo::new(o.servo).map_err(|e| model_error("servo", e))?;
+fn theta_star(o: IiOptions, camera: &Camera, n: usize) -> Result<Vec<f64>, ScenarioError> {
+    let servo = IiServo::new(o).map_err(|e| model_error("servo", e))?;
     let star = servo
         .ideal_parameters(&camera.kp(), &camera.yc0())
         .map_err(|e| model_error("camera", e))?;

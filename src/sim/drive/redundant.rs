@@ -14,13 +14,15 @@ use std::time::Instant;
 use nalgebra::DVector;
 use serde::Serialize;
 
-use crate::control::{ControllerError, RedundantCascade, VisualState};
+use nalgebra::Vector2;
+
+use crate::control::{ControllerError, VisualState};
 use crate::ode::{Integrator, Method, StepUnderflow, Tolerances};
 use crate::records::Records;
 use crate::sim::closed_loop::ModelFiles;
 use crate::sim::columns;
 use crate::sim::log::{KeepRows, RowSink, Rows, RunControl, Status, Verdict, MAX_ROWS_IN_MEMORY};
-use crate::sim::redundant::RedundantPlan;
+use crate::sim::redundant::{RedundantController, RedundantLaw, RedundantPlan};
 use crate::sim::scenario::{invalid, ScenarioError};
 use crate::sim::seconds::Seconds;
 use crate::sim::tally::Tally;
@@ -31,6 +33,8 @@ use crate::task::{RedundantWorkspace, TaskError};
 #[derive(Clone, Debug, Serialize)]
 pub struct RedundantSummary {
     pub scenario: String,
+    /// `servo.form`: "cascade" (torques) or "kinematic" (an ideal velocity-controlled arm).
+    pub form: String,
     pub status: Status,
     pub message: Option<String>,
     pub duration: f64,
@@ -47,8 +51,8 @@ pub struct RedundantSummary {
     pub peak_ec_norm: f64,
     pub max_ec_norm_last_quarter: f64,
     pub rms_ec: f64,
-    /// The largest |tau_i| over every joint and row (N m).
-    pub peak_tau: f64,
+    /// The largest |tau_i| over every joint and row (N m; none for the kinematic law).
+    pub peak_tau: Option<f64>,
     pub peak_rho: f64,
     pub boundary_layer_entry: Option<f64>,
     pub theta_final: Vec<f64>,
@@ -62,9 +66,9 @@ pub struct RedundantSummary {
     pub min_step: f64,
     pub wall_seconds: f64,
     pub integrator: String,
-    /// Always "joint": the k-joint run integrates (q, qd).
+    /// Always "joint": the k-joint run integrates the joint coordinates.
     pub coordinates: String,
-    /// Always "model": the redundant cascade's dy_c/dt is K-hat_p J qdot.
+    /// "model" for the cascade (its dy_c/dt is K-hat_p J qdot), "none" for the kinematic law.
     pub image_velocity: String,
     pub model_files: ModelFiles,
     pub warnings: Vec<String>,
@@ -104,14 +108,18 @@ pub fn simulate_redundant(
     rows: Rows,
 ) -> Result<RedundantOutcome, ScenarioError> {
     let wall = Instant::now();
-    match plan.k() {
-        3 => run::<22>(plan, control, rows, wall),
-        4 => run::<24>(plan, control, rows, wall),
-        5 => run::<26>(plan, control, rows, wall),
-        6 => run::<28>(plan, control, rows, wall),
-        k => Err(invalid(
+    // The state's size: x_offset (2 k, or k for the kinematic law) + 16.
+    match x_offset(plan) + VisualState::DIM {
+        19 => run::<19>(plan, control, rows, wall),
+        20 => run::<20>(plan, control, rows, wall),
+        21 => run::<21>(plan, control, rows, wall),
+        22 => run::<22>(plan, control, rows, wall),
+        24 => run::<24>(plan, control, rows, wall),
+        26 => run::<26>(plan, control, rows, wall),
+        28 => run::<28>(plan, control, rows, wall),
+        _ => Err(invalid(
             "robot.active_joints",
-            format!("{k} joints: the k-joint driver runs 3 to 6"),
+            format!("{} joints: the k-joint driver runs 3 to 6", plan.k()),
         )),
     }
 }
@@ -133,51 +141,78 @@ impl From<StepUnderflow> for Halt {
 /// The closed loop: the controller, the plant's workspace and what the last evaluation saw.
 struct KLoop<'p> {
     plan: &'p RedundantPlan,
-    ctrl: RedundantCascade,
+    ctrl: RedundantController,
     pws: RedundantWorkspace,
+    /// The nominal task's workspace (the kinematic rows' sigma(J)).
+    nws: RedundantWorkspace,
     evaluations: u64,
     /// The plant's link and its true image at the last evaluation.
-    y: nalgebra::Vector2<f64>,
-    y_c: nalgebra::Vector2<f64>,
-    /// The torques applied at the last evaluation (clipped at the effort limits).
+    y: Vector2<f64>,
+    y_c: Vector2<f64>,
+    /// The cascade: the torques applied at the last evaluation (clipped at the effort
+    /// limits); the kinematic law: the joint-velocity command the arm follows.
     applied: DVector<f64>,
+    /// The kinematic law's task velocity v of (24) at the last evaluation.
+    v: Vector2<f64>,
     /// A torque was clipped at an evaluation since the last row.
     clipped: bool,
 }
 
+/// A controller's refusal at time `t` as a stop: singular, or a failure.
+fn controller_halt(t: f64, e: ControllerError) -> Halt {
+    match e {
+        ControllerError::Task(TaskError::SingularOfMany { q, value, .. }) => {
+            Halt::Singular(SingularOfMany { t, q, value })
+        }
+        e => Halt::Failed(format!("t = {} s: {e}", Seconds(t))),
+    }
+}
+
 impl KLoop<'_> {
-    /// d/dt of `[q, qd, x]` at time `t`.
+    /// Where the controller's state starts in the loop's: after `[q, qd]` (the cascade) or
+    /// after `q` (the kinematic law: qd is the command).
+    fn x_offset(&self) -> usize {
+        x_offset(self.plan)
+    }
+
+    /// d/dt of `[q, qd, x]` (the cascade) or `[q, x]` (the kinematic law) at time `t`.
     fn rhs(&mut self, t: f64, s: &[f64], ds: &mut [f64]) -> Result<(), Halt> {
         self.evaluations += 1;
         if self.evaluations > self.plan.run.max_evaluations {
             return Err(Halt::Stalled);
         }
-        let k = self.plan.k();
+        let (k, xo) = (self.plan.k(), self.x_offset());
         let q = DVector::from_column_slice(&s[..k]);
-        let qd = DVector::from_column_slice(&s[k..2 * k]);
         let fail = |e: &dyn std::fmt::Display| Halt::Failed(format!("t = {} s: {e}", Seconds(t)));
         self.y = (self.plan.plant.position(&mut self.pws, &q)).map_err(|e| fail(&e))?;
         self.y_c = self.plan.camera.project(&self.y);
-        let x = VisualState::from_slice(&s[2 * k..]);
-        let tau = match self.ctrl.torque(t, &x, &q, &qd, &self.y_c) {
-            Ok(tau) => tau,
-            Err(ControllerError::Task(TaskError::SingularOfMany { q, value, .. })) => {
-                return Err(Halt::Singular(SingularOfMany { t, q, value }))
+        let x = VisualState::from_slice(&s[xo..]);
+        let dx = match &mut self.ctrl {
+            RedundantController::Cascade(c) => {
+                let qd = DVector::from_column_slice(&s[k..2 * k]);
+                let tau =
+                    (c.torque(t, &x, &q, &qd, &self.y_c)).map_err(|e| controller_halt(t, e))?;
+                for i in 0..k {
+                    let limit = self.plan.torque_limit[i];
+                    self.applied[i] = tau[i].clamp(-limit, limit);
+                    self.clipped |= self.applied[i] != tau[i];
+                }
+                let qdd = (self.plan.plant)
+                    .forward_dynamics(&mut self.pws, &q, &qd, &self.applied)
+                    .map_err(|e| fail(&e))?;
+                ds[..k].copy_from_slice(qd.as_slice());
+                ds[k..2 * k].copy_from_slice(qdd.as_slice());
+                c.derivatives(t, &x, &self.y_c)
             }
-            Err(e) => return Err(fail(&e)),
+            RedundantController::Kinematic(l) => {
+                self.applied =
+                    (l.joint_velocity(t, &x, &q, &self.y_c)).map_err(|e| controller_halt(t, e))?;
+                self.v = l.task_velocity(t, &x, &self.y_c);
+                ds[..k].copy_from_slice(self.applied.as_slice());
+                l.derivatives(t, &x, &self.y_c)
+            }
         };
-        for i in 0..k {
-            let limit = self.plan.torque_limit[i];
-            self.applied[i] = tau[i].clamp(-limit, limit);
-            self.clipped |= self.applied[i] != tau[i];
-        }
-        let qdd = (self.plan.plant)
-            .forward_dynamics(&mut self.pws, &q, &qd, &self.applied)
-            .map_err(|e| fail(&e))?;
-        ds[..k].copy_from_slice(qd.as_slice());
-        ds[k..2 * k].copy_from_slice(qdd.as_slice());
-        let dx = self.ctrl.derivatives(t, &x, &self.y_c).to_array();
-        ds[2 * k..].copy_from_slice(&dx);
+        ds[xo..].copy_from_slice(&dx.to_array());
         if !ds.iter().all(|v| v.is_finite()) {
             return Err(fail(&"the closed loop's derivative is not finite"));
         }
@@ -185,11 +220,37 @@ impl KLoop<'_> {
     }
 
     /// The row at time `t` and state `s` (after an evaluation there), in the columns of
-    /// [`columns::redundant_names`].
-    fn row(&self, t: f64, s: &[f64], n_params: usize) -> Vec<f64> {
+    /// [`columns::redundant_names`] (the cascade) or [`columns::redundant_kinematic_names`].
+    fn row(&mut self, t: f64, s: &[f64], n_params: usize) -> Result<Vec<f64>, Halt> {
         let k = self.plan.k();
-        let d = self.ctrl.diagnostics();
-        let x = VisualState::from_slice(&s[2 * k..]);
+        let x = VisualState::from_slice(&s[self.x_offset()..]);
+        let q = DVector::from_column_slice(&s[..k]);
+        let posture = self.plan.posture.posture_error(&q);
+        let RedundantController::Cascade(c) = &self.ctrl else {
+            // The kinematic law: e_c against the desired trajectory's state y*_c.
+            let e_c = self.y_c - x.ystar_c;
+            let (y, y_c) = (self.y, self.y_c);
+            let mut r = vec![
+                t,
+                y.x,
+                y.y,
+                y_c.x,
+                y_c.y,
+                x.ystar_c.x,
+                x.ystar_c.y,
+                e_c.x,
+                e_c.y,
+            ];
+            r.extend_from_slice(&x.ii.theta_hat.as_slice()[..n_params]);
+            r.extend_from_slice(&s[..k]);
+            r.extend(self.applied.iter());
+            let zero = DVector::zeros(k);
+            let st = (self.plan.nominal.evaluate(&mut self.nws, &q, &zero))
+                .map_err(|e| controller_halt(t, e.into()))?;
+            r.extend([self.v.x, self.v.y, st.sigma_min, posture]);
+            return Ok(r);
+        };
+        let d = c.diagnostics();
         let ycd = self.y_c - d.e_c;
         let mut r = vec![t, self.y.x, self.y.y, self.y_c.x, self.y_c.y, ycd.x, ycd.y];
         r.extend([d.e_c.x, d.e_c.y, d.s.x, d.s.y, d.rho]);
@@ -198,13 +259,17 @@ impl KLoop<'_> {
         r.extend_from_slice(&s[..2 * k]);
         r.extend([d.force.x, d.force.y, d.v_r.x, d.v_r.y]);
         r.push(if self.clipped { 1.0 } else { 0.0 });
-        let q = DVector::from_column_slice(&s[..k]);
-        r.extend([
-            d.sigma_min,
-            self.ctrl.posture().posture_error(&q),
-            d.null_torque.norm(),
-        ]);
-        r
+        r.extend([d.sigma_min, posture, d.null_torque.norm()]);
+        Ok(r)
+    }
+}
+
+/// [`KLoop::x_offset`] of a plan.
+fn x_offset(plan: &RedundantPlan) -> usize {
+    if plan.is_kinematic() {
+        plan.k()
+    } else {
+        2 * plan.k()
     }
 }
 
@@ -232,7 +297,11 @@ struct KLog<'a> {
 
 impl<'a> KLog<'a> {
     fn new(plan: &RedundantPlan, rows: Rows<'a>) -> Result<Self, ScenarioError> {
-        let names = columns::redundant_names(plan.k(), plan.n_params);
+        let names = if plan.is_kinematic() {
+            columns::redundant_kinematic_names(plan.k(), plan.n_params)
+        } else {
+            columns::redundant_names(plan.k(), plan.n_params)
+        };
         let run = &plan.run;
         let expected = run.duration * run.output_rate;
         if rows.keep == KeepRows::All && expected > MAX_ROWS_IN_MEMORY {
@@ -248,7 +317,7 @@ impl<'a> KLog<'a> {
             k.begin(&names).map_err(ScenarioError::Output)?;
         }
         Ok(KLog {
-            tally: Tally::new(&names, plan.n_params, plan.options.law.epsilon()),
+            tally: Tally::new(&names, plan.n_params, epsilon(plan)),
             records: Records::new(names.clone()),
             names,
             keep: rows.keep,
@@ -263,7 +332,12 @@ impl<'a> KLog<'a> {
             min_limit_margin: f64::INFINITY,
             max_posture_error: 0.0,
             min_sigma_j: f64::INFINITY,
-            peak_tau: vec![0.0; plan.k()],
+            // The kinematic law has no torques.
+            peak_tau: if plan.is_kinematic() {
+                Vec::new()
+            } else {
+                vec![0.0; plan.k()]
+            },
             divergence_limit: run.divergence_limit,
             t_end: 0.0,
         })
@@ -323,8 +397,9 @@ impl<'a> KLog<'a> {
         let at = |name: &str| self.names.iter().position(|c| c == name);
         let get = |name: &str| at(name).map_or(f64::NAN, |i| row[i]);
         for i in 0..plan.k() {
-            let tau = get(&columns::JOINT_TAU.name(i + 1)).abs();
-            self.peak_tau[i] = nan_max(self.peak_tau[i], tau);
+            if let Some(p) = columns::JOINT_TAU.position(&self.names, i + 1) {
+                self.peak_tau[i] = nan_max(self.peak_tau[i], row[p].abs());
+            }
             let q = get(&columns::JOINT_Q.name(i + 1));
             let (lo, hi) = plan.limits[i];
             self.min_limit_margin = self.min_limit_margin.min(q - lo).min(hi - q);
@@ -370,6 +445,14 @@ impl<'a> KLog<'a> {
     }
 }
 
+/// The boundary layer's epsilon (the kinematic law has none: no s columns).
+fn epsilon(plan: &RedundantPlan) -> f64 {
+    match plan.law {
+        RedundantLaw::Cascade(o) => o.law.epsilon(),
+        RedundantLaw::Kinematic { .. } => 0.0,
+    }
+}
+
 /// max that keeps a NaN.
 fn nan_max(a: f64, b: f64) -> f64 {
     if a.is_nan() || b.is_nan() {
@@ -379,10 +462,10 @@ fn nan_max(a: f64, b: f64) -> f64 {
     }
 }
 
-/// The state `[q0, qd0, x0]` and the loop, the controller's state from its defaults and
-/// `[initial]`.
+/// The loop's start state (`[q0, qd0, x0]`, or `[q0, x0]` for the kinematic law) and the loop,
+/// the controller's state from its defaults and `[initial]`.
 fn start<const N: usize>(plan: &RedundantPlan) -> Result<([f64; N], KLoop<'_>), ScenarioError> {
-    let k = plan.k();
+    let (k, xo) = (plan.k(), x_offset(plan));
     let ctrl = plan.controller()?;
     let mut pws = plan.plant.workspace();
     let y_plant = (plan.plant.position(&mut pws, &plan.q0))
@@ -392,20 +475,27 @@ fn start<const N: usize>(plan: &RedundantPlan) -> Result<([f64; N], KLoop<'_>), 
         .nominal
         .position(&mut plan.nominal.workspace(), &plan.q0))
     .map_err(|e| invalid("robot.q0", e.to_string()))?;
-    let x0 = ctrl.initial_state(0.0, &y_c, &y_nominal);
+    let x0 = match &ctrl {
+        RedundantController::Cascade(c) => c.initial_state(0.0, &y_c, &y_nominal),
+        RedundantController::Kinematic(l) => l.initial_state(0.0, &y_c),
+    };
     let mut state = [0.0; N];
     state[..k].copy_from_slice(plan.q0.as_slice());
-    state[k..2 * k].copy_from_slice(plan.qd0.as_slice());
-    state[2 * k..].copy_from_slice(&x0.to_array());
-    crate::sim::build::initial_overrides(&plan.initial, &mut state[2 * k..])?;
+    if xo == 2 * k {
+        state[k..2 * k].copy_from_slice(plan.qd0.as_slice());
+    }
+    state[xo..].copy_from_slice(&x0.to_array());
+    crate::sim::build::initial_overrides(&plan.initial, &mut state[xo..])?;
     let lp = KLoop {
         plan,
         ctrl,
         pws,
+        nws: plan.nominal.workspace(),
         evaluations: 0,
         y: y_plant,
         y_c,
         applied: DVector::zeros(k),
+        v: Vector2::zeros(),
         clipped: false,
     };
     Ok((state, lp))
@@ -435,7 +525,6 @@ fn run<const N: usize>(
         [false; N],
     );
     let n = (run.duration * run.output_rate).round() as usize;
-    let mut ds = [0.0; N];
     let mut last_progress = Instant::now();
     for i in 0..=n {
         let t = if i == n {
@@ -443,35 +532,15 @@ fn run<const N: usize>(
         } else {
             i as f64 / run.output_rate
         };
-        if i > 0 {
-            let mut f = |t: f64, s: &[f64], ds: &mut [f64]| lp.rhs(t, s, ds);
-            if let Err(h) = method.advance_to(t, &mut state, &mut f) {
+        match sample(&mut lp, &mut method, &mut state, t, i == 0) {
+            Ok(row) => log.take(plan, row, t),
+            Err(h) => {
                 halted(&mut log, h, t);
                 break;
             }
         }
-        if let Err(h) = lp.rhs(t, &state, &mut ds) {
-            halted(&mut log, h, t);
-            break;
-        }
-        log.take(plan, lp.row(t, &state, plan.n_params), t);
         lp.clipped = false;
-        if control
-            .cancel
-            .is_some_and(|c| c.load(std::sync::atomic::Ordering::Relaxed))
-        {
-            log.end(
-                Status::Interrupted,
-                format!("interrupted at t = {} s", Seconds(t)),
-            );
-        }
-        if let Some(p) = control
-            .progress
-            .filter(|_| last_progress.elapsed().as_secs_f64() > 0.1)
-        {
-            p(t / run.duration);
-            last_progress = Instant::now();
-        }
+        poll(control, &mut log, t / run.duration, &mut last_progress);
         if !log.running() {
             break;
         }
@@ -488,6 +557,45 @@ fn run<const N: usize>(
         records: log.records,
         summary,
     })
+}
+
+/// Advances the loop to the output time `t` (but for the first row) and makes its row, the
+/// loop evaluated once more there (a row's signals are those of the accepted state).
+fn sample<const N: usize>(
+    lp: &mut KLoop,
+    method: &mut Method<N>,
+    state: &mut [f64; N],
+    t: f64,
+    first: bool,
+) -> Result<Vec<f64>, Halt> {
+    if !first {
+        let mut f = |t: f64, s: &[f64], ds: &mut [f64]| lp.rhs(t, s, ds);
+        method.advance_to(t, state, &mut f)?;
+    }
+    let mut ds = [0.0; N];
+    lp.rhs(t, state, &mut ds)?;
+    lp.row(t, state, lp.plan.n_params)
+}
+
+/// Ctrl-C and the progress callback (at most every 0.1 s) after a row, `done` the fraction.
+fn poll(control: &RunControl, log: &mut KLog, done: f64, last: &mut Instant) {
+    if control
+        .cancel
+        .is_some_and(|c| c.load(std::sync::atomic::Ordering::Relaxed))
+    {
+        let t = log.t_end;
+        log.end(
+            Status::Interrupted,
+            format!("interrupted at t = {} s", Seconds(t)),
+        );
+    }
+    if let Some(p) = control
+        .progress
+        .filter(|_| last.elapsed().as_secs_f64() > 0.1)
+    {
+        p(done);
+        *last = Instant::now();
+    }
 }
 
 /// A stop inside the integration, in the log.
@@ -542,6 +650,12 @@ fn summarize(
         .sqrt();
     RedundantSummary {
         scenario: plan.name.clone(),
+        form: if plan.is_kinematic() {
+            "kinematic"
+        } else {
+            "cascade"
+        }
+        .into(),
         status: log.status,
         message: log.message.clone(),
         duration: plan.run.duration,
@@ -555,7 +669,7 @@ fn summarize(
         peak_ec_norm: peak_ec,
         max_ec_norm_last_quarter: max_last,
         rms_ec: rms,
-        peak_tau: log.peak_tau.iter().copied().fold(0.0, nan_max),
+        peak_tau: (!plan.is_kinematic()).then(|| log.peak_tau.iter().copied().fold(0.0, nan_max)),
         peak_rho: tally.peak_rho(),
         boundary_layer_entry: tally.boundary_layer_entry(),
         theta_final,
@@ -574,7 +688,7 @@ fn summarize(
         wall_seconds: wall.elapsed().as_secs_f64(),
         integrator: plan.run.integrator.name().into(),
         coordinates: "joint".into(),
-        image_velocity: "model".into(),
+        image_velocity: if plan.is_kinematic() { "none" } else { "model" }.into(),
         model_files: plan.files.clone(),
         warnings: plan.warnings.clone(),
         active_joints: plan.nominal.active_joints().to_vec(),

@@ -25,7 +25,7 @@ const BEFORE_SENSOR: &[(&str, &str)] = &[
     ("robot.urdf", "The controller's (nominal) URDF: a path (against the scenario's folder, then the working directory) or a built-in name (two_link_planar, zebra_zero)."),
     ("robot.link", "The controlled link, whose origin (or `robot.marker`) is y."),
     ("robot.marker", "The controlled point y in `robot.link`'s frame (m; default [0, 0, 0], the link's origin): a point off the last joint's axis where the origin lies on it."),
-    ("robot.active_joints", "The joints that move the link in the plane, root first (the order of q): two, or three to six about parallel axes, which `iivs simulate` runs on the k-joint path (the redundant cascade in the continuous mode; `[posture]`, k-sized `q0` and `qd0`; what it does not run is refused naming the key: docs/redundant.md, \"In a scenario\"). `iivs check`, `sweep`, Python and the C API take two."),
+    ("robot.active_joints", "The joints that move the link in the plane, root first (the order of q): two, or three to six about parallel axes, which `iivs simulate` runs on the k-joint path (the redundant cascade, or the kinematic law on a velocity-controlled arm, in the continuous mode; `[posture]`, k-sized `q0` and `qd0`; what it does not run is refused naming the key: docs/redundant.md, \"In a scenario\"). `iivs check`, `sweep`, Python and the C API take two."),
     ("robot.locked", "{joint = angle} of the other joints; every joint not listed is locked at 0, refused where 0 is outside its limits."),
     ("robot.q0", "Start angles of the active joints (rad), one per joint; or `start_point` (two joints only: required with three or more)."),
     ("robot.start_point", "Start position in the task plane (m), solved by inverse kinematics from `ik_seed`; instead of `q0` (two joints only)."),
@@ -161,6 +161,7 @@ const AFTER_SENSOR: &[(&str, &str)] = &[
     ("posture.damping", "Three or more active joints only: the posture law's joint damping (N m s/rad, > 0; default 2)."),
     ("posture.limit_margin", "Three or more active joints only: within this distance of a URDF limit (rad, > 0; default 0.2) a spring pushes the joint back."),
     ("posture.limit_gain", "Three or more active joints only: that spring's stiffness (N m/rad, > 0; default 50)."),
+    ("posture.pinv_damping", "Three or more active joints with `servo.form = \"kinematic\"` only: the damping d of the pseudo-inverse J^T (J J^T + d^2 I)^-1 (m/rad, >= 0; default 0.01). The posture law's attraction and limit springs at zero velocity are then the null-space motion, read as velocities (gains in 1/s; `posture.damping` unused)."),
 ];
 
 /// The meaning of `key`, if it is one.

@@ -1,6 +1,8 @@
 //! Scenarios of three or more active joints (issue 37): `robot.active_joints` with k >= 3
 //! names about parallel axes, run by [`crate::sim::redundant`] (the cascade on Khatib's task
-//! dynamics, [`crate::control::RedundantCascade`], in the continuous mode).
+//! dynamics, [`crate::control::RedundantCascade`], or the kinematic law
+//! [`crate::control::RedundantKinematic`] on an ideal velocity-controlled arm, in the
+//! continuous mode).
 //!
 //! A k-joint scenario is the same file as a two-joint one: the sections both paths read
 //! (`[camera]`, `[reference]`, `[servo]`, `[robust]`, `[sim]`, `[initial]`, the rest of
@@ -18,10 +20,12 @@
 //!
 //! What the k-joint path does not run is refused here, naming the key and what runs
 //! ([`refuse_unsupported`]): `[experiment]`, `sim.mode = "sampled"`, `[sensor]`, `[plant]`,
-//! `[faults]`, a `servo.form` other than "cascade", `robust.law = "adaptive"`, a
-//! `[robust.rho]` other than "per_body" (and its friction terms), `servo.image_velocity`
-//! other than "model", `servo.desired_start = "measured"`, `robot.marker`,
-//! `robot.position_limits = "end_stop"`, `sim.coordinates = "sliding"`.
+//! `[faults]`, a `servo.form` other than "cascade" and "kinematic"; with "cascade",
+//! `robust.law = "adaptive"`, a `[robust.rho]` other than "per_body" (and its friction terms),
+//! `servo.image_velocity` other than "model", `servo.desired_start = "measured"`,
+//! `robust.implicit_alpha`; `robot.marker`, `robot.position_limits = "end_stop"`,
+//! `sim.coordinates = "sliding"`; `posture.pinv_damping` outside the kinematic form and a
+//! nonzero `robot.qd0` in it (the velocity-controlled arm's qd is the command).
 //!
 //! The [`Scenario`] held in [`RedundantScenario::common`] is the file with the k-sized keys
 //! replaced by two-joint placeholders (the first two joint names, the first two start
@@ -43,7 +47,8 @@ pub const MAX_REDUNDANT_JOINTS: usize = 6;
 
 /// What a k-joint scenario runs, for the refusals of what it does not.
 pub const REDUNDANT_RUNS: &str = "three or more robot.active_joints run the cascade \
-     (servo.form = \"cascade\", robust.law = \"sliding_mode\", robust.rho.form = \"per_body\") in \
+     (servo.form = \"cascade\", robust.law = \"sliding_mode\", robust.rho.form = \"per_body\") or \
+     the kinematic law (servo.form = \"kinematic\", an ideal velocity-controlled arm) in \
      the continuous mode (sim.mode = \"continuous\") with the plain camera, no [sensor], [plant], \
      [faults] or [experiment] (docs/redundant.md, \"In a scenario\")";
 
@@ -67,6 +72,10 @@ pub struct PostureSection {
     /// The limit spring's stiffness (N m/rad, > 0; default 50).
     #[serde(default = "default_limit_gain")]
     pub limit_gain: f64,
+    /// `servo.form = "kinematic"` only: the damping d of the pseudo-inverse
+    /// `J^T (J J^T + d^2 I)^-1` (m/rad, >= 0; default 0.01).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub pinv_damping: Option<f64>,
 }
 
 fn default_stiffness() -> f64 {
@@ -90,6 +99,7 @@ impl Default for PostureSection {
             damping: default_damping(),
             limit_margin: default_limit_margin(),
             limit_gain: default_limit_gain(),
+            pinv_damping: None,
         }
     }
 }
@@ -248,6 +258,12 @@ impl RedundantScenario {
             text,
         };
         r.validate_posture()?;
+        if r.common.servo.form.is_kinematic() && r.qd0.iter().any(|v| *v != 0.0) {
+            return Err(invalid(
+                "robot.qd0",
+                "the kinematic law drives an ideal velocity-controlled arm, whose qd is the command: it starts from the command, not from robot.qd0",
+            ));
+        }
         Ok(r)
     }
 
@@ -258,6 +274,15 @@ impl RedundantScenario {
         positive("posture.damping", p.damping)?;
         positive("posture.limit_margin", p.limit_margin)?;
         positive("posture.limit_gain", p.limit_gain)?;
+        if let Some(d) = p.pinv_damping {
+            non_negative("posture.pinv_damping", d)?;
+            if !self.common.servo.form.is_kinematic() {
+                return Err(invalid(
+                    "posture.pinv_damping",
+                    "is the kinematic law's (servo.form = \"kinematic\"); the cascade maps its force through J^T and would ignore it",
+                ));
+            }
+        }
         if let Some(rest) = &p.rest {
             sized("posture.rest", rest.len(), self.k())?;
             finite("posture.rest", rest)?;
@@ -392,14 +417,18 @@ pub(crate) fn refuse_unsupported(s: &Scenario) -> Result<(), ScenarioError> {
             "camera faults are the sampled mode's, a two-joint run's",
         );
     }
-    if s.servo.form != ServoForm::Cascade {
+    if s.servo.form != ServoForm::Cascade && s.servo.form != ServoForm::Kinematic {
         let form = s.servo.form.name();
         return refuse(
             "servo.form",
-            &format!("\"{form}\" is a two-joint controller"),
+            &format!(
+                "\"{form}\" is a two-joint controller (k joints run \"cascade\" and \"kinematic\")"
+            ),
         );
     }
-    refuse_law_keys(s)?;
+    if s.servo.form == ServoForm::Cascade {
+        refuse_law_keys(s)?;
+    }
     refuse_robot_keys(s)
 }
 
