@@ -539,3 +539,60 @@ fn iivs_simulate_writes_the_k_joint_columns_and_summary() {
     assert!(String::from_utf8_lossy(&o.stderr).contains("--animate"));
     assert!(!refused.exists());
 }
+
+/// How a k-joint run ends, as the two-joint runs do: its status, with a message, its rows kept.
+#[test]
+fn a_k_joint_run_ends_singular_diverged_stalled_or_interrupted_with_its_rows() {
+    // J's smallest singular value is 0.2938 at the start (0.302 at most over the joints'
+    // range, so the task is built): a threshold of 0.295 stops the run there.
+    let out = run(&["robot.singularity_threshold=0.295"]);
+    assert_eq!(
+        out.summary.status,
+        Status::Singular,
+        "{:?}",
+        out.summary.message
+    );
+    let at = out.summary.singular.as_ref().unwrap();
+    assert!(
+        at.value < 0.5 && at.value > 0.28 && at.q.len() == 3,
+        "{at:?}"
+    );
+    assert_eq!(out.summary.verdict, Verdict::Failed);
+    // |e_c| passes 1e-3 in the first second (its peak is 4.5e-3).
+    let out = run(&["sim.divergence_limit=1e-3"]);
+    assert_eq!(
+        out.summary.status,
+        Status::Diverged,
+        "{:?}",
+        out.summary.message
+    );
+    let e = column(&out.records, "ec1")
+        .iter()
+        .zip(column(&out.records, "ec2"))
+        .map(|(a, b)| a.hypot(b))
+        .collect::<Vec<f64>>();
+    assert!(*e.last().unwrap() > 1e-3 && e[..e.len() - 1].iter().all(|x| *x <= 1e-3));
+    // The budget ends the run within the step that spends it (RODAS4's finite-difference
+    // Jacobian, one evaluation per state, finishes its columns).
+    let out = run(&["sim.max_evaluations=200"]);
+    assert_eq!(
+        out.summary.status,
+        Status::Stalled,
+        "{:?}",
+        out.summary.message
+    );
+    let n = out.summary.evaluations;
+    assert!(
+        n > 200 && n <= 200 + 23 && out.summary.t_end < 30.0,
+        "{n} evaluations"
+    );
+    let cancel = std::sync::atomic::AtomicBool::new(true);
+    let control = RunControl {
+        progress: None,
+        cancel: Some(&cancel),
+    };
+    let plan = RedundantPlan::new(&scenario(&[])).unwrap();
+    let out = simulate_redundant(&plan, &control, Rows::in_memory()).unwrap();
+    assert_eq!(out.summary.status, Status::Interrupted);
+    assert_eq!((out.records.len(), out.summary.rows), (1, 1));
+}
