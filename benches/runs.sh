@@ -39,6 +39,7 @@ args() {
     s6) echo "simulate scenarios/zebra_zero_section6.toml --no-figures" ;;
     zc) echo "simulate scenarios/zebra_zero_cascade.toml --no-figures" ;;
     sweep) echo "sweep --vary camera.phi=uniform(-1.5,1.5) --vary camera.h=uniform(0.2,2.0) --samples 100 --seed 3 --set sim.duration=20 --no-figure" ;;
+    sweep1) echo "sweep --vary camera.phi=uniform(-1.5,1.5) --vary camera.h=uniform(0.2,2.0) --samples 100 --seed 3 --set sim.duration=20 --no-figure --threads 1" ;;
     *) echo "unknown case $1" >&2; exit 2 ;;
   esac
 }

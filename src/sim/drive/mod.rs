@@ -11,7 +11,7 @@ use super::closed_loop::ClosedLoop;
 use super::columns::Layout;
 use super::log::{summarize, Rows, RunControl, RunLog, SimOutcome};
 use super::plan::{Driver, Plan};
-use super::scenario::{Scenario, ScenarioError};
+use super::scenario::{RhoSection, Scenario, ScenarioError};
 
 pub mod continuous;
 pub mod experiment;
@@ -39,7 +39,13 @@ pub fn simulate_with(
 ) -> Result<SimOutcome, ScenarioError> {
     let wall = Instant::now();
     // A Ctrl-C during the validation (rho's bounds over a grid of millions of points) stops it.
-    let plan = crate::task::with_cancel(control.cancel, || Plan::new(s))?;
+    // Only that derivation takes long enough to need the watcher thread: a sweep's hundreds of
+    // short builds start none (each started and joined one).
+    let plan = if matches!(s.robust.rho, RhoSection::Derived { .. }) {
+        crate::task::with_cancel(control.cancel, || Plan::new(s))?
+    } else {
+        Plan::new(s)?
+    };
     run_plan(&plan, control, rows, wall)
 }
 
