@@ -639,3 +639,48 @@ fn the_continuous_laws_image_error_and_frames_velocity_are_their_formulas() {
         d.y_c_dot
     );
 }
+
+/// The stale-frame watchdog's hold, against its rustdoc's formula computed here from the
+/// nominal model: once no frame came for longer than `max_frame_age`, the command is
+/// tau = G-hat(q) + diag(M-hat(q)) (w^2 (q_h - q) - 2 w qdot) with q_h the joint angles at the
+/// engagement, clipped at the torque limit; the controller reports the hold in its diagnostics.
+#[test]
+fn the_watchdogs_hold_is_nominal_gravity_and_a_critically_damped_joint_stiffness() {
+    let period = 1e-3;
+    let (model, spec) = two_link();
+    let task = PlanarTask::new(&model, &spec).unwrap();
+    let mut ws = task.workspace();
+    let mut c = controller(Some(period));
+    let w = 20.0;
+    let mut o = c.frame_options();
+    (o.max_frame_age, o.hold_bandwidth) = (0.004, w);
+    c.set_frame_options(o).unwrap();
+    let mut signals = Signals::new();
+    c.reset(&signals.at(0.0)).unwrap();
+    c.update(&signals.at(0.0)).unwrap();
+    let mut q_h = None;
+    let mut held = 0;
+    for k in 1..=30 {
+        let m = signals.at(k as f64 * period);
+        let m = Measurement::joints(m.t, m.q, m.qd);
+        let tau = c.update(&m).unwrap().value();
+        if !c.diagnostics().watchdog {
+            assert!(
+                q_h.is_none(),
+                "the hold let go at t = {} without a frame",
+                m.t
+            );
+            continue;
+        }
+        let q_h = *q_h.get_or_insert(m.q);
+        let st = task.evaluate(&mut ws, &m.q, &m.qd).unwrap();
+        let a = (q_h - m.q) * (w * w) - m.qd * (2.0 * w);
+        let expected = st.g + Vector2::new(st.m[(0, 0)] * a.x, st.m[(1, 1)] * a.y);
+        assert!(
+            (tau - expected).norm() <= 1e-9 * (1.0 + expected.norm()),
+            "{tau:?} {expected:?}"
+        );
+        held += 1;
+    }
+    assert!(held >= 20, "held at {held} ticks of 30");
+}
