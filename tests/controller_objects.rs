@@ -684,3 +684,47 @@ fn the_watchdogs_hold_is_nominal_gravity_and_a_critically_damped_joint_stiffness
     }
     assert!(held >= 20, "held at {held} ticks of 30");
 }
+
+/// The sliding coordinates' rate ds/dt (what a simulator integrates in their place) is the
+/// derivative of the offered s along a motion, at lambda = 2.5 (at 1 a law that dropped or
+/// misplaced lambda in it could not be told apart): the central difference of
+/// s(x(t), m(t)) over t +- 1e-5, with the controller's state moved along its own derivatives
+/// and the prescribed joint motion and its true image, against `sliding_rate` at t.
+#[test]
+fn the_sliding_rate_is_the_derivative_of_the_sliding_variable() {
+    let (model, spec) = two_link();
+    let desired = DesiredTrajectory::new(PaperReference::paper_section_v()).boxed();
+    let mut options = CascadeOptions::paper_section_v();
+    options.servo.form = Form::Cascade { lambda: 2.5 };
+    let mut c = CascadeController::new(&model, &spec, desired, options).unwrap();
+    let mut signals = Signals::new();
+    c.reset(&signals.at(0.0)).unwrap();
+    let x = c.state().to_vec();
+    let t = 0.3;
+    let m = signals.at(t);
+    let mut dx = vec![0.0; x.len()];
+    c.derivatives(&x, &m, &mut dx).unwrap();
+    let s_at = |c: &mut CascadeController, signals: &mut Signals, dt: f64| {
+        let xs: Vec<f64> = x.iter().zip(&dx).map(|(x, d)| x + dt * d).collect();
+        let m = signals.at(t + dt);
+        c.sliding_coordinates()
+            .unwrap()
+            .sliding_variable(&xs, &m)
+            .unwrap()
+    };
+    let h = 1e-5;
+    let fd = (s_at(&mut c, &mut signals, h) - s_at(&mut c, &mut signals, -h)) / (2.0 * h);
+    // The prescribed motion's acceleration and its true image velocity (Signals::at).
+    let qdd = Vector2::new(-0.2 * (2.0 * t).sin(), -0.27 * (3.0 * t).cos());
+    let st = signals.task.evaluate(&mut signals.ws, &m.q, &m.qd).unwrap();
+    let y_c_dot = signals.camera.project_velocity(&(st.j * m.qd));
+    let rate = c
+        .sliding_coordinates()
+        .unwrap()
+        .sliding_rate(&x, &m, &qdd, &y_c_dot)
+        .unwrap();
+    assert!(
+        (rate - fd).norm() <= 1e-6 * (1.0 + fd.norm()),
+        "ds/dt {rate:?}, difference {fd:?}"
+    );
+}
