@@ -728,3 +728,37 @@ fn the_sliding_rate_is_the_derivative_of_the_sliding_variable() {
         "ds/dt {rate:?}, difference {fd:?}"
     );
 }
+
+/// The cascade's declared state and signals are what it computes with: its state names are
+/// VisualState's, `set_state` replaces the state (and refuses another length), its signals
+/// are listed once with their values by name equal to the diagnostics', `own_signals` counts
+/// none for the sliding-mode law, and a slice of another length is refused.
+#[test]
+fn the_cascades_declared_state_and_signals_are_the_ones_it_computes_with() {
+    let mut c = controller(None);
+    let mut signals = Signals::new();
+    c.reset(&signals.at(0.0)).unwrap();
+    let names = c.state_names();
+    assert_eq!(names, VisualState::NAMES.map(String::from).to_vec());
+    let mut x = c.state().to_vec();
+    x[VisualState::THETA] += 0.25;
+    c.set_state(&x).unwrap();
+    assert_eq!(c.state(), &x[..]);
+    assert!(c.set_state(&x[..10]).is_err());
+    let m = signals.at(0.1);
+    c.output(&x, &m).unwrap();
+    let d = *c.diagnostics();
+    let list = c.signals();
+    assert!(list.len() >= 20, "{} signals", list.len());
+    let mut values = vec![f64::NAN; list.len()];
+    c.signal_values(&mut values).unwrap();
+    let value = |name: &str| values[list.iter().position(|s| s.name == name).unwrap()];
+    assert_eq!(value("e_c_x"), d.e_c.x);
+    assert_eq!(value("e_c_y"), d.e_c.y);
+    assert_eq!(value("s_x"), d.s.x);
+    assert_eq!(value("rho"), d.rho);
+    assert_eq!(value("ystar_c_y"), d.ystar_c.y);
+    assert!(values.iter().all(|v| v.is_finite()), "{values:?}");
+    assert_eq!(c.own_signals(), 0);
+    assert!(c.signal_values(&mut vec![0.0; list.len() + 1]).is_err());
+}
