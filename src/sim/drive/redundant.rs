@@ -1,7 +1,8 @@
 //! The driver of a run of three or more active joints ([`crate::sim::redundant`]): the
-//! plant's k joints and the [`RedundantCascade`]'s [`VisualState`] integrated together in
-//! continuous time by `sim.integrator` ([`Method`], the [`Integrator`] interface the
-//! continuous two-joint driver uses), the camera seeing the plant's link at every evaluation,
+//! plant's k joints and the [`VisualState`] of the
+//! [`RedundantCascade`](crate::control::RedundantCascade) integrated together in continuous
+//! time by `sim.integrator` ([`Method`], the [`Integrator`] interface the continuous two-joint
+//! driver uses), the camera seeing the plant's link at every evaluation,
 //! rows at `sim.output_rate` in the columns of [`columns::redundant_names`].
 //!
 //! The state is `[q (k), qd (k), x (16)]`, sized at compile time for k = 3 to 6. At each

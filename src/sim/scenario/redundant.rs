@@ -19,7 +19,7 @@
 //!   scenarios only.
 //!
 //! What the k-joint path does not run is refused here, naming the key and what runs
-//! ([`refuse_unsupported`]): `[experiment]`, `sim.mode = "sampled"`, `[sensor]`, `[plant]`,
+//! (`refuse_unsupported`): `[experiment]`, `sim.mode = "sampled"`, `[sensor]`, `[plant]`,
 //! `[faults]`, a `servo.form` other than "cascade" and "kinematic"; with "cascade",
 //! `robust.law = "adaptive"`, a `[robust.rho]` other than "per_body" (and its friction terms),
 //! `servo.image_velocity` other than "model", `servo.desired_start = "measured"`,
