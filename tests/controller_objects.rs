@@ -762,3 +762,42 @@ fn the_cascades_declared_state_and_signals_are_the_ones_it_computes_with() {
     assert_eq!(c.own_signals(), 0);
     assert!(c.signal_values(&mut vec![0.0; list.len() + 1]).is_err());
 }
+
+/// The discrete form's frames estimate of the image velocity is the low-passed difference of
+/// consecutive frames over their stamps, est += (raw - est)(1 - exp(-cutoff dt)), computed here
+/// from the frames the controller was given (the continuous form's filter state is another
+/// estimate; a law that used it at a tick would be caught).
+#[test]
+fn the_discrete_frames_estimate_is_the_filtered_frame_difference() {
+    let (cutoff, period) = (12.0, 0.01);
+    let (model, spec) = two_link();
+    let desired = DesiredTrajectory::new(PaperReference::paper_section_v()).boxed();
+    let options = CascadeOptions {
+        image_velocity: ImageVelocity::Frames { cutoff },
+        period: Some(period),
+        ..CascadeOptions::paper_section_v()
+    };
+    let mut c = CascadeController::new(&model, &spec, desired, options).unwrap();
+    let mut signals = Signals::new();
+    let m0 = signals.at(0.0);
+    c.reset(&m0).unwrap();
+    let (mut last, mut est) = (m0.frame.unwrap(), Vector2::zeros());
+    c.update(&m0).unwrap();
+    for k in 1..=40 {
+        let m = signals.at(k as f64 * period);
+        c.update(&m).unwrap();
+        let f = m.frame.unwrap();
+        let dt = f.stamp - last.stamp;
+        est += ((f.y_c - last.y_c) / dt - est) * (1.0 - (-cutoff * dt).exp());
+        last = f;
+        let got = c.diagnostics().y_c_dot;
+        assert!(
+            (got - est).norm() <= 1e-12 * (1.0 + est.norm()),
+            "tick {k}: {got:?} against {est:?}"
+        );
+    }
+    assert!(
+        est.norm() > 1e-3,
+        "the image moved too little to tell: {est:?}"
+    );
+}
