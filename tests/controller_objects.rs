@@ -680,6 +680,8 @@ fn the_watchdogs_hold_is_nominal_gravity_and_a_critically_damped_joint_stiffness
             (tau - expected).norm() <= 1e-9 * (1.0 + expected.norm()),
             "{tau:?} {expected:?}"
         );
+        let d = c.diagnostics();
+        assert_eq!((d.command, d.e_c), (tau, d.y_c - d.ystar_c));
         held += 1;
     }
     assert!(held >= 20, "held at {held} ticks of 30");
