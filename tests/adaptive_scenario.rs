@@ -73,14 +73,16 @@ fn bad_adaptive_keys_are_refused_naming_the_key() {
 /// ticks: cargo-mutants found no test that failed with it switched off).
 #[test]
 fn the_sampled_adaptive_law_moves_its_estimates_as_the_continuous_one() {
-    let estimates = |sets: &[&str]| -> Vec<f64> {
+    let mut plant = Vec::new();
+    let mut estimates = |sets: &[&str]| -> Vec<f64> {
         let out = simulate(&zebra(sets), &RunControl::default()).unwrap();
         assert_eq!(out.summary.status, Status::Completed, "{sets:?}");
-        out.summary
-            .estimates
+        let e = &out.summary.estimates;
+        plant = e
             .iter()
-            .map(|e| e.final_value)
-            .collect()
+            .map(|e| e.plant.expect("the plant's value"))
+            .collect();
+        e.iter().map(|e| e.final_value).collect()
     };
     let sampled = ["sim.mode=\"sampled\"", "sim.control_period=0.001"];
     let start = estimates(&["sim.duration=0.01"]);
@@ -96,6 +98,13 @@ fn the_sampled_adaptive_law_moves_its_estimates_as_the_continuous_one() {
     };
     let moved = distance(&continuous, &start);
     assert!(moved > 1e-3, "the continuous estimates moved {moved:e}");
+    // The plant's true base parameters (the summary's `plant`, from the law's map): the
+    // estimates end nearer them than they started (the scenario's plant is 20 % heavier).
+    assert_eq!(plant.len(), start.len());
+    assert!(
+        distance(&continuous, &plant) < distance(&start, &plant),
+        "{plant:?}"
+    );
     let apart = distance(&discrete, &continuous);
     // Measured: moved 0.263, the two forms 9.8e-4 apart (0.4 % of it).
     assert!(
