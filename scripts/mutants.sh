@@ -1,10 +1,10 @@
 #!/usr/bin/env bash
 # Mutation testing of the law files (issue 32) with cargo-mutants (`cargo install cargo-mutants`).
 # Each mutant rebuilds the crate and runs the control and theory tests only (the unit tests of
-# the library, tests/control_*.rs, controller_objects, theory_closed_loop, section5, law_terms
-# and the adaptive inner law's adaptive_law and adaptive_scenario), not the whole suite. It
-# is CPU-heavy (15-80 s per mutant on 2 cores, most of it the rebuild): run it on a copy (it
-# mutates the tree it runs in with --in-place) and give it the files you want:
+# the library, tests/control_*.rs, controller_objects, controller_frames, theory_closed_loop,
+# section5, law_terms and the adaptive law's adaptive_law and adaptive_scenario), not the
+# whole suite. It is CPU-heavy (15-80 s per mutant on 2 cores, most of it the rebuild): run it
+# on a copy (it mutates the tree it runs in with --in-place) and give it the files you want:
 #
 #   scripts/mutants.sh                              # every law file (hours)
 #   scripts/mutants.sh src/control/implicit.rs      # one file
@@ -28,7 +28,8 @@ for f in "$@"; do files+=(--file "$f"); done
 targets=()
 for t in --lib --test=control_implicit --test=control_cascade --test=control_certificate \
     --test=control_kinematic --test=controller_objects --test=theory_closed_loop \
-    --test=section5 --test=law_terms --test=adaptive_law --test=adaptive_scenario; do
+    --test=section5 --test=law_terms --test=adaptive_law --test=adaptive_scenario \
+    --test=controller_frames; do
     targets+=(-C "$t")
 done
 # shellcheck disable=SC2086
