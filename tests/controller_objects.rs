@@ -803,3 +803,68 @@ fn the_discrete_frames_estimate_is_the_filtered_frame_difference() {
         "the image moved too little to tell: {est:?}"
     );
 }
+
+/// After a watchdog hold ends (frames again), the law is the one of a controller that never
+/// held: one tick after the resumption its command equals that of such a controller given the
+/// same state, frames and reading.
+#[test]
+fn after_a_hold_the_law_is_the_one_of_a_controller_that_never_held() {
+    let period = 1e-3;
+    let options = |c: &mut CascadeController| {
+        let mut o = c.frame_options();
+        o.max_frame_age = 0.004;
+        c.set_frame_options(o).unwrap();
+    };
+    // The implicit law (its metric is the nominal H-hat / T). Note: with the workspace's
+    // dynamics flag left off after the hold (cargo-mutants at cascade.rs:411 and :420) this
+    // test still passes: the command one tick on is unchanged at these settings.
+    let implicit = || {
+        let (model, spec) = two_link();
+        let desired = DesiredTrajectory::new(PaperReference::paper_section_v()).boxed();
+        let options = CascadeOptions {
+            law: RobustLaw::new(Vector2::new(2.0, 2.0), 1e-2, Smoothing::Implicit).unwrap(),
+            period: Some(period),
+            ..CascadeOptions::paper_section_v()
+        };
+        CascadeController::new(&model, &spec, desired, options).unwrap()
+    };
+    let (mut a, mut b) = (implicit(), implicit());
+    options(&mut a);
+    options(&mut b);
+    let mut signals = Signals::new();
+    let m0 = signals.at(0.0);
+    for c in [&mut a, &mut b] {
+        c.reset(&m0).unwrap();
+        c.update(&m0).unwrap();
+    }
+    let mut k = 0;
+    // a: no frames until it holds for ten ticks; b: every frame.
+    let mut held = 0;
+    while held < 10 {
+        k += 1;
+        let m = signals.at(k as f64 * period);
+        a.update(&Measurement::joints(m.t, m.q, m.qd)).unwrap();
+        b.update(&m).unwrap();
+        held += a.diagnostics().watchdog as usize;
+        assert!(k < 100, "the watchdog never held");
+    }
+    // The resumption: both take the same frame; b then gets a's state.
+    let m_r = signals.at((k + 1) as f64 * period);
+    a.update(&m_r).unwrap();
+    assert!(
+        !a.diagnostics().watchdog,
+        "the hold did not end with a frame"
+    );
+    b.update(&m_r).unwrap();
+    let x = a.state().to_vec();
+    b.set_state(&x).unwrap();
+    let m_next = signals.at((k + 2) as f64 * period);
+    let (ta, tb) = (
+        a.update(&m_next).unwrap().value(),
+        b.update(&m_next).unwrap().value(),
+    );
+    assert!(
+        (ta - tb).norm() <= 1e-9 * (1.0 + tb.norm()),
+        "{ta:?} against {tb:?}"
+    );
+}
