@@ -151,19 +151,24 @@ fn inert_link_scales(s: &Scenario, plant: &Model) -> Vec<String> {
         .collect()
 }
 
-/// The scenario's link and joints are the URDF's (a refusal lists its names); locked angles
-/// are within their limits.
-fn check_joints(s: &Scenario, model: &Model) -> Result<(), ScenarioError> {
-    if model.frame_id(&s.robot.link).is_none() {
+/// `robot.link` is a link of the URDF (a refusal lists its links).
+pub(crate) fn check_link(link: &str, model: &Model) -> Result<(), ScenarioError> {
+    if model.frame_id(link).is_none() {
         return Err(invalid(
             "robot.link",
             format!(
-                "no link named '{}' in the URDF (links: {})",
-                s.robot.link,
+                "no link named '{link}' in the URDF (links: {})",
                 model.link_names().join(", ")
             ),
         ));
     }
+    Ok(())
+}
+
+/// The scenario's link and joints are the URDF's (a refusal lists its names); locked angles
+/// are within their limits.
+fn check_joints(s: &Scenario, model: &Model) -> Result<(), ScenarioError> {
+    check_link(&s.robot.link, model)?;
     for name in s.robot.locked.keys() {
         let Some(j) = model.joint_id(name) else {
             return Err(invalid(

@@ -49,19 +49,19 @@
 
 use nalgebra::{DVector, Vector2};
 
-use super::build::{anchored_reference, read_models, run_settings, scenario_camera};
+use super::build::{anchored_reference, check_link, read_models, run_settings, scenario_camera};
 use super::closed_loop::ModelFiles;
-use super::kinds::{servo_options, DesiredRecipe};
+use super::kinds::{nominal_law, servo_options, smoothing, DesiredRecipe};
 use super::plan::RunSettings;
 use super::scenario::{
-    invalid, model_error, Anchor, InitialSection, NominalChoice, PositionLimits, RedundantScenario,
-    RhoSection, Scenario, ScenarioError, SmoothingChoice,
+    invalid, model_error, Anchor, InitialSection, PositionLimits, RedundantScenario, RhoSection,
+    Scenario, ScenarioError,
 };
 use crate::control::{
     condition15_min_eig, Form, IiOptions, IiServo, PostureLaw, RedundantCascade,
-    RedundantKinematic, RedundantOptions, RobustLaw, Smoothing,
+    RedundantKinematic, RedundantOptions, RobustLaw,
 };
-use crate::task::{NominalLaw, RedundantTask, RedundantTaskSpec};
+use crate::task::{RedundantTask, RedundantTaskSpec};
 use crate::vision::Camera;
 use crate::Model;
 
@@ -262,16 +262,7 @@ fn task_spec(r: &RedundantScenario) -> RedundantTaskSpec {
 /// The link, the active and the locked joints are the URDF's (a refusal lists its names).
 fn check_names(r: &RedundantScenario, model: &Model) -> Result<(), ScenarioError> {
     let s = &r.common;
-    if model.frame_id(&s.robot.link).is_none() {
-        return Err(invalid(
-            "robot.link",
-            format!(
-                "no link named '{}' in the URDF (links: {})",
-                s.robot.link,
-                model.link_names().join(", ")
-            ),
-        ));
-    }
+    check_link(&s.robot.link, model)?;
     for name in &r.active_joints {
         if model.joint_id(name).is_none() {
             return Err(invalid(
@@ -334,18 +325,13 @@ fn check_condition15(s: &Scenario, camera: &Camera) -> Result<(), ScenarioError>
 /// The redundant cascade's options from `[servo]` and `[robust]` (rho: "per_body"'s
 /// fraction and k_r, the only form a k-joint scenario takes).
 fn options(s: &Scenario) -> Result<RedundantOptions, ScenarioError> {
-    let smoothing = match s.robust.smoothing {
-        SmoothingChoice::Tanh => Smoothing::Tanh,
-        SmoothingChoice::Sign => Smoothing::Sign,
-        SmoothingChoice::Implicit => Smoothing::Implicit,
-        SmoothingChoice::BoundaryLayer => Smoothing::BoundaryLayer,
-    };
-    let law = RobustLaw::new(Vector2::from(s.robust.k_d), s.robust.epsilon, smoothing)
-        .map_err(|e| model_error("robust", e))?;
-    let nominal = match s.robust.nominal {
-        NominalChoice::Model => NominalLaw::Model,
-        NominalChoice::Zero => NominalLaw::Zero,
-    };
+    let law = RobustLaw::new(
+        Vector2::from(s.robust.k_d),
+        s.robust.epsilon,
+        smoothing(s.robust.smoothing),
+    )
+    .map_err(|e| model_error("robust", e))?;
+    let nominal = nominal_law(s.robust.nominal);
     let RhoSection::PerBody { fraction, k_r, .. } = s.robust.rho else {
         return Err(invalid(
             "robust.rho.form",

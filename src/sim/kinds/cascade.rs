@@ -3,15 +3,14 @@
 
 use nalgebra::Vector2;
 
-use super::{servo_options, DesiredRecipe, KindInput};
+use super::{nominal_law, servo_options, smoothing, DesiredRecipe, KindInput};
 use crate::control::{
     BoxedController, CascadeController, CascadeOptions, Form, FrameOptions, IiServo, ImageVelocity,
-    InnerLaw, RobustLaw, SlidingModeLaw, Smoothing,
+    InnerLaw, RobustLaw, SlidingModeLaw,
 };
 use crate::sim::plan::ControllerFactory;
 use crate::sim::scenario::{
-    model_error, ImageVelocityChoice, InnerLawChoice, NominalChoice, RhoSection, Scenario,
-    ScenarioError, SmoothingChoice,
+    model_error, ImageVelocityChoice, InnerLawChoice, RhoSection, Scenario, ScenarioError,
 };
 use crate::task::{
     derive_bounds, BoundsSampling, DerivedBoundsOptions, FrictionBound, NominalLaw, NormBounds,
@@ -144,19 +143,14 @@ fn scenario_rho(s: &Scenario, nominal: &PlanarTask, law: NominalLaw) -> Result<R
 
 /// The cascade controller's options from the scenario's `[servo]` and `[robust]` sections.
 fn cascade_options(s: &Scenario, nominal: &PlanarTask) -> Result<CascadeOptions, ScenarioError> {
-    let smoothing = match s.robust.smoothing {
-        SmoothingChoice::Tanh => Smoothing::Tanh,
-        SmoothingChoice::Sign => Smoothing::Sign,
-        SmoothingChoice::Implicit => Smoothing::Implicit,
-        SmoothingChoice::BoundaryLayer => Smoothing::BoundaryLayer,
-    };
-    let law = RobustLaw::new(Vector2::from(s.robust.k_d), s.robust.epsilon, smoothing)
-        .and_then(|l| l.with_implicit_alpha(s.robust.implicit_alpha))
-        .map_err(|e| model_error("robust", e))?;
-    let nominal_law = match s.robust.nominal {
-        NominalChoice::Model => NominalLaw::Model,
-        NominalChoice::Zero => NominalLaw::Zero,
-    };
+    let law = RobustLaw::new(
+        Vector2::from(s.robust.k_d),
+        s.robust.epsilon,
+        smoothing(s.robust.smoothing),
+    )
+    .and_then(|l| l.with_implicit_alpha(s.robust.implicit_alpha))
+    .map_err(|e| model_error("robust", e))?;
+    let nominal_law = nominal_law(s.robust.nominal);
     let image_velocity = match s.servo.resolved_image_velocity(s.sim.mode) {
         ImageVelocityChoice::Sensor => ImageVelocity::Sensor,
         ImageVelocityChoice::Frames => ImageVelocity::Frames {

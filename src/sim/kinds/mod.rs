@@ -18,12 +18,12 @@ use crate::sim::closed_loop::{CachedReference, Reference};
 use crate::sim::plan::ControllerFactory;
 use nalgebra::Vector2;
 
-use crate::control::{Ellipse, Form, IiOptions, PaperReference};
+use crate::control::{Ellipse, Form, IiOptions, PaperReference, Smoothing};
 use crate::sim::scenario::{
-    invalid, model_error, Anchor, DesiredStart, ReferenceSection, Scenario, ScenarioError,
-    ServoForm,
+    invalid, model_error, Anchor, DesiredStart, NominalChoice, ReferenceSection, Scenario,
+    ScenarioError, ServoForm, SmoothingChoice,
 };
-use crate::task::PlanarTask;
+use crate::task::{NominalLaw, PlanarTask};
 use crate::vision::Camera;
 
 mod cascade;
@@ -250,6 +250,24 @@ pub fn controller_factory(
         frames: s.frame_options(),
     };
     (s.servo.form.kind().factory)(&k)
+}
+
+/// The smoothing of the robust law that `robust.smoothing` names.
+pub fn smoothing(choice: SmoothingChoice) -> Smoothing {
+    match choice {
+        SmoothingChoice::Tanh => Smoothing::Tanh,
+        SmoothingChoice::Sign => Smoothing::Sign,
+        SmoothingChoice::Implicit => Smoothing::Implicit,
+        SmoothingChoice::BoundaryLayer => Smoothing::BoundaryLayer,
+    }
+}
+
+/// The nominal force law that `robust.nominal` names.
+pub fn nominal_law(choice: NominalChoice) -> NominalLaw {
+    match choice {
+        NominalChoice::Model => NominalLaw::Model,
+        NominalChoice::Zero => NominalLaw::Zero,
+    }
 }
 
 /// The I&I options of the scenario's `[servo]` for the given form.
