@@ -67,6 +67,18 @@ fn assert_matches(task: &PlanarTask) {
         assert_eq!(m, c.m);
         assert!((h - (c.c * qd + c.g)).amax() <= 1e-13 * h.amax().max(1.0));
         assert_eq!(closed.gravity(&q), c.g);
+        let k = closed.kinematics(&q, &qd);
+        assert_eq!((k.position, k.y, k.yd), (c.position, c.y, c.yd));
+        assert_eq!((k.j, k.jdot), (c.j, c.jdot));
+        // The kinematics-only evaluation: the same kinematic terms as the full one.
+        let mut kin_ws = task.workspace();
+        kin_ws.per_body_terms = false;
+        let kin = task.evaluate_kinematics(&mut kin_ws, &q, &qd).unwrap();
+        assert_eq!((kin.y, kin.yd, kin.j, kin.jdot), (c.y, c.yd, c.j, c.jdot));
+        assert_eq!(
+            (kin.j_inv, kin.det_j, kin.sigma_min),
+            (c.j_inv, c.det_j, c.sigma_min)
+        );
         // The plant's forward dynamics from them, against ABA on the same model.
         let tau = Vector2::new(0.7, -0.4) * c.m.amax();
         let qdd = task

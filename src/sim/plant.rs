@@ -318,10 +318,21 @@ pub struct UrdfPlant {
     at: Option<[f64; 4]>,
     m: Matrix2<f64>,
     nle: Vector2<f64>,
+    /// The bits of the (q, qd) of the last [`UrdfPlant::end_effector`] and its result: one
+    /// evaluation of the loop reads y and its rate at one state several times (the camera, the
+    /// sliding coordinates' rate, the true image), and y is a pure function of the state.
+    end_effector_at: Option<[u64; 4]>,
+    end_effector_memo: (Vector2<f64>, Vector2<f64>),
     /// End stops at the position limits (`robot.position_limits = "end_stop"`).
     pub end_stop: Option<EndStop>,
     /// Joint friction and rotor armature (`[plant]`; none by default).
     pub joints: JointTerms,
+}
+
+/// The bits of (q, qd): a memo key that tells -0.0 from 0.0 (a NaN is never stored: the
+/// finiteness checks fail first).
+fn state_bits(q: &Vector2<f64>, qd: &Vector2<f64>) -> [u64; 4] {
+    [q.x, q.y, qd.x, qd.y].map(f64::to_bits)
 }
 
 /// What the plant's active joints have beyond the URDF: viscous friction b and Coulomb
@@ -410,6 +421,8 @@ impl UrdfPlant {
             at: None,
             m: Matrix2::identity(),
             nle: Vector2::zeros(),
+            end_effector_at: None,
+            end_effector_memo: (Vector2::zeros(), Vector2::zeros()),
             end_stop: None,
             joints: JointTerms::default(),
         }
@@ -424,18 +437,31 @@ impl UrdfPlant {
         q: &Vector2<f64>,
         qd: &Vector2<f64>,
     ) -> Result<(Vector2<f64>, Vector2<f64>), LoopError> {
-        if let Some(closed) = self.task.closed_form() {
-            crate::task::check_finite(&[(q, "q"), (qd, "qd")])?;
-            return Ok(closed.position_velocity(q, qd));
+        let key = state_bits(q, qd);
+        if self.end_effector_at == Some(key) {
+            return Ok(self.end_effector_memo);
         }
-        self.update_dynamics(q, qd)?;
-        Ok(self.task.position_velocity_at_velocities(&self.ws)?)
+        let found = if let Some(closed) = self.task.closed_form() {
+            crate::task::check_finite(&[(q, "q"), (qd, "qd")])?;
+            closed.position_velocity(q, qd)
+        } else {
+            self.update_dynamics(q, qd)?;
+            self.task.position_velocity_at_velocities(&self.ws)?
+        };
+        (self.end_effector_at, self.end_effector_memo) = (Some(key), found);
+        Ok(found)
     }
 
     /// The end effector's position in the task plane at q alone (a forward kinematics, the
-    /// dynamics left as they are).
+    /// dynamics left as they are). With the task's closed form, the y of the last
+    /// [`UrdfPlant::end_effector`] when it was at this q (the same function of q, so the same
+    /// bits; the general path's y comes from the dynamics' placements and is not reused).
     pub fn end_effector_position(&mut self, q: &Vector2<f64>) -> Result<Vector2<f64>, LoopError> {
-        Ok(self.task.position(&mut self.view_ws, q)?)
+        let closed = self.task.closed_form().is_some();
+        match self.end_effector_at {
+            Some(k) if closed && k[..2] == state_bits(q, q)[..2] => Ok(self.end_effector_memo.0),
+            _ => Ok(self.task.position(&mut self.view_ws, q)?),
+        }
     }
 
     /// M and C qd + G at (q, qd), and the placements and world twists in `ws`, unless they are
@@ -587,10 +613,79 @@ const QD: usize = 2;
 mod tests {
     use super::*;
 
+    fn bits(v: &Vector2<f64>) -> [u64; 2] {
+        [v.x.to_bits(), v.y.to_bits()]
+    }
+
     fn stop() -> EndStop {
         EndStop {
             lower: Vector2::new(-1.0, -2.0),
             upper: Vector2::new(1.0, 2.0),
+        }
+    }
+
+    /// The plant's memo of its end effector never gives a stale answer: along a sequence of
+    /// states that revisit a q with another qd, a state with -0.0 for 0.0 and one state twice,
+    /// each answer has the bits of a fresh plant's, with the task's closed form (two-link arm)
+    /// and on the spatial path (a prismatic second joint gets no closed form).
+    #[test]
+    fn the_end_effector_memo_answers_as_a_fresh_plant() {
+        let two_link = include_str!("../../robots/two_link_planar.urdf");
+        let prismatic = two_link.replacen(
+            r#"<joint name="joint2" type="revolute">
+    <parent link="link1"/>
+    <child link="link2"/>
+    <origin xyz="0.25 0 0" rpy="0 0 0"/>
+    <axis xyz="0 0 1"/>"#,
+            r#"<joint name="joint2" type="prismatic">
+    <parent link="link1"/>
+    <child link="link2"/>
+    <origin xyz="0.25 0 0" rpy="0 0 0"/>
+    <axis xyz="1 0 0"/>"#,
+            1,
+        );
+        assert_ne!(
+            prismatic, two_link,
+            "the URDF's second joint is named as expected"
+        );
+        let states = [
+            ([0.3, -0.2], [0.5, 1.0]),
+            ([0.3, -0.2], [-0.4, 2.0]),
+            ([0.0, 0.1], [0.0, 0.0]),
+            ([-0.0, 0.1], [0.0, -0.0]),
+            ([0.7, 0.4], [1.5, -1.0]),
+            ([0.7, 0.4], [1.5, -1.0]),
+        ];
+        for (urdf, closed) in [(two_link, true), (prismatic.as_str(), false)] {
+            let model = crate::Model::from_urdf_str(urdf).unwrap();
+            let spec = crate::task::PlanarTaskSpec::new("ee", ["joint1", "joint2"]);
+            let task = PlanarTask::new(&model, &spec).unwrap();
+            assert_eq!(task.closed_form().is_some(), closed);
+            let mut plant = UrdfPlant::new(task.clone(), false);
+            for (q, qd) in states {
+                let (q, qd) = (Vector2::from(q), Vector2::from(qd));
+                let mut fresh = UrdfPlant::new(task.clone(), false);
+                let (y, yd) = plant.end_effector(&q, &qd).unwrap();
+                let (y0, yd0) = fresh.end_effector(&q, &qd).unwrap();
+                assert_eq!((bits(&y), bits(&yd)), (bits(&y0), bits(&yd0)));
+                let alone = fresh.end_effector_position(&q).unwrap();
+                assert_eq!(
+                    bits(&plant.end_effector_position(&q).unwrap()),
+                    bits(&alone)
+                );
+                // Another velocity at the same q: the same position, another rate.
+                let (y2, yd2) = plant
+                    .end_effector(&q, &(qd * 2.0 + Vector2::repeat(0.1)))
+                    .unwrap();
+                assert_eq!(bits(&y2), bits(&y0));
+                assert_ne!(bits(&yd2), bits(&yd0));
+            }
+            let nan = Vector2::new(f64::NAN, 0.0);
+            assert!(plant.end_effector(&nan, &nan).is_err());
+            assert!(
+                plant.end_effector(&nan, &nan).is_err(),
+                "a refused state is not kept"
+            );
         }
     }
 

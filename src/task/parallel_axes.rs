@@ -64,6 +64,17 @@ pub struct ClosedTerms {
     pub o_sdot: Matrix6x2<f64>,
 }
 
+/// What [`ParallelAxes::kinematics`] gives at `(q, qd)`: the kinematic part of
+/// [`ClosedTerms`].
+#[derive(Clone, Debug, PartialEq)]
+pub struct ClosedKinematics {
+    pub position: Vector3<f64>,
+    pub y: Vector2<f64>,
+    pub yd: Vector2<f64>,
+    pub j: Matrix2<f64>,
+    pub jdot: Matrix2<f64>,
+}
+
 /// How far (relative to each quantity's scale) the closed forms may be from the spatial
 /// algorithms at the check configurations: round-off, three orders of magnitude over.
 const FIT_TOLERANCE: f64 = 1e-12;
@@ -272,18 +283,33 @@ impl ParallelAxes {
         Matrix2::from_columns(&[plane.first_rate + second, second * self.sigma])
     }
 
-    /// Every term at `(q, qd)`.
-    pub fn terms(&self, q: &Vector2<f64>, qd: &Vector2<f64>) -> ClosedTerms {
-        let t = self.angles(q);
-        let sigma = self.sigma;
-        let phi_rate = qd.x + sigma * qd.y;
-        let plane = self.in_plane(&t);
+    /// The kinematic terms at `(q, qd)` alone: `p`, `y`, `J qd`, `J` and its rate.
+    pub fn kinematics(&self, q: &Vector2<f64>, qd: &Vector2<f64>) -> ClosedKinematics {
+        self.kinematics_at(&self.angles(q), qd)
+    }
+
+    fn kinematics_at(&self, t: &Angles, qd: &Vector2<f64>) -> ClosedKinematics {
+        let phi_rate = qd.x + self.sigma * qd.y;
+        let plane = self.in_plane(t);
         let j = self.jacobian(&plane);
         // The second derivatives of u cos x + v sin x are minus the terms themselves.
         let second_acc = -plane.second * phi_rate;
-        let jdot = Matrix2::from_columns(&[-plane.first * qd.x + second_acc, second_acc * sigma]);
+        let jdot =
+            Matrix2::from_columns(&[-plane.first * qd.x + second_acc, second_acc * self.sigma]);
         let [p0, pa, pb, pc, pd] = &self.p;
-        let position = p0 + pa * t.c1 + pb * t.s1 + pc * t.cphi + pd * t.sphi;
+        ClosedKinematics {
+            position: p0 + pa * t.c1 + pb * t.s1 + pc * t.cphi + pd * t.sphi,
+            y: plane.y,
+            yd: j * qd,
+            j,
+            jdot,
+        }
+    }
+
+    /// Every term at `(q, qd)`.
+    pub fn terms(&self, q: &Vector2<f64>, qd: &Vector2<f64>) -> ClosedTerms {
+        let t = self.angles(q);
+        let k = self.kinematics_at(&t, qd);
         let (m, dm) = self.mass_and_rate(&t);
         let half = 0.5 * dm[(0, 0)];
         let c = Matrix2::new(
@@ -296,11 +322,11 @@ impl ParallelAxes {
         let o_s = Matrix6x2::from_columns(&[self.s0, u0 + u * t.c1 + v * t.s1]);
         let o_sdot = Matrix6x2::from_columns(&[Vector6::zeros(), (v * t.c1 - u * t.s1) * qd.x]);
         ClosedTerms {
-            position,
-            y: plane.y,
-            yd: j * qd,
-            j,
-            jdot,
+            position: k.position,
+            y: k.y,
+            yd: k.yd,
+            j: k.j,
+            jdot: k.jdot,
             m,
             c,
             g: self.gravity_at(&t),

@@ -1034,16 +1034,19 @@ impl PlanarTask {
         qd: &Vector2<f64>,
         dynamics: bool,
     ) {
-        let t = closed.terms(q, qd);
         ws.kinematics_at = None;
         let st = &mut ws.state;
-        (st.q, st.qd, st.position, st.y, st.yd) = (*q, *qd, t.position, t.y, t.yd);
-        (st.j, st.jdot) = (t.j, t.jdot);
-        st.set_jacobian_measures();
+        (st.q, st.qd) = (*q, *qd);
         if dynamics {
+            let t = closed.terms(q, qd);
+            (st.position, st.y, st.yd, st.j, st.jdot) = (t.position, t.y, t.yd, t.j, t.jdot);
             (st.m, st.c, st.g, st.o_s, st.o_sdot) = (t.m, t.c, t.g, t.o_s, t.o_sdot);
             st.a_gravity = Motion::new(-self.model.gravity, Vector3::zeros()).to_vector();
+        } else {
+            let t = closed.kinematics(q, qd);
+            (st.position, st.y, st.yd, st.j, st.jdot) = (t.position, t.y, t.yd, t.j, t.jdot);
         }
+        st.set_jacobian_measures();
     }
 
     /// `M`, `C`, `G` and the per-link terms at `(q, qd)` (no Jacobian needed). With
