@@ -24,7 +24,7 @@ const GRID: usize = 5;
 const ITERATIONS: usize = 100;
 
 /// A joint's search interval: its limits, or a turn either side of the seed where unbounded.
-fn interval(lo: f64, hi: f64, seed: f64, rotational: bool) -> (f64, f64) {
+pub(super) fn interval(lo: f64, hi: f64, seed: f64, rotational: bool) -> (f64, f64) {
     let reach = if rotational {
         std::f64::consts::PI
     } else {

@@ -21,6 +21,7 @@ mod pairs;
 mod parallel_axes;
 mod planar;
 mod redundant;
+mod redundant_ik;
 pub mod uncertainty;
 
 pub use pairs::{planar_pair_candidates, planar_pair_candidates_at};

@@ -569,7 +569,10 @@ impl RedundantTask {
     }
 
     /// `q` and `qd` of k finite numbers each.
-    fn check_state(&self, named: &[(&DVector<f64>, &'static str)]) -> Result<(), TaskError> {
+    pub(super) fn check_state(
+        &self,
+        named: &[(&DVector<f64>, &'static str)],
+    ) -> Result<(), TaskError> {
         for (x, what) in named {
             if x.len() != self.k() {
                 return Err(TaskError::WrongLength {
@@ -583,6 +586,19 @@ impl RedundantTask {
             }
         }
         Ok(())
+    }
+
+    /// The in-plane position `y(q)` and the 2 x k Jacobian at `q` (for the inverse
+    /// kinematics; `q` is checked by the caller).
+    pub(super) fn position_and_jacobian(
+        &self,
+        data: &mut Data,
+        q: &DVector<f64>,
+    ) -> Result<(Vector2<f64>, Matrix2xX<f64>), TaskError> {
+        let lwa = ReferenceFrame::LocalWorldAligned;
+        let jac = frame_jacobian(&self.model, data, q.as_slice(), self.end_frame, lwa)?;
+        let j = self.e.tr_mul(&jac.fixed_rows::<3>(0).columns(0, self.k()));
+        Ok((self.project(&data.o_m_f[self.end_frame].trans), j))
     }
 
     /// The in-plane position `y(q)` alone.
