@@ -1,7 +1,7 @@
 //! Library calls that accepted what they cannot mean (issue 31, item 10): link scale factors
 //! of 0, below 0, NaN or 1e308 (a negative-definite or singular M), and a planar task's active
 //! joints given leaf first (silently reordered, so the user's q was read swapped; the CLI
-//! refuses the same list).
+//! refuses the same list); a scenario's IK seed that nothing reads or that is not finite.
 
 mod common;
 use common::robot_path;
@@ -107,4 +107,26 @@ fn the_sign_refusal_suggests_what_runs() {
     .unwrap();
     let o = simulate(&implicit, &RunControl::default()).unwrap();
     assert_eq!(o.summary.status.to_string(), "completed");
+}
+
+/// `robot.ik_seed` seeds the inverse kinematics of `robot.start_point`: beside `robot.q0` it
+/// would be read by nothing, and a seed that is not finite cannot seed anything.
+#[test]
+fn an_ik_seed_beside_q0_or_not_finite_is_refused() {
+    use iivs::sim::{Scenario, DEFAULT_SCENARIO};
+    let parse = |text: &str, set: &str| {
+        Scenario::parse(text, "test", &[set.to_string()])
+            .map(|_| ())
+            .unwrap_err()
+            .to_string()
+    };
+    let e = parse(DEFAULT_SCENARIO, "robot.ik_seed=[0.5, 1.4]");
+    assert!(
+        e.starts_with("robot.ik_seed: seeds the inverse kinematics"),
+        "{e}"
+    );
+    let with_point = DEFAULT_SCENARIO.replace("q0 = [0.19, 1.67]", "start_point = [0.3, 0.2]");
+    assert!(Scenario::parse(&with_point, "test", &["robot.ik_seed=[0.5, 1.4]".into()]).is_ok());
+    let e = parse(&with_point, "robot.ik_seed=[0.5, nan]");
+    assert!(e.starts_with("robot.ik_seed: "), "{e}");
 }

@@ -343,7 +343,16 @@ fn what_the_k_joint_path_does_not_run_is_refused_by_key() {
             true,
         ),
         ("sim.coordinates=\"sliding\"", "sim.coordinates: ", true),
-        ("robot.start_point=[0.5, 0.1]", "robot.start_point: ", false),
+        (
+            "robot.start_point=[0.5, 0.1]",
+            "robot: give q0 or start_point, not both",
+            false,
+        ),
+        (
+            "robot.ik_seed=[-1.0, 1.5, -0.5]",
+            "robot.ik_seed: seeds the inverse kinematics",
+            false,
+        ),
         (
             "robot.q0=[-1.0, 1.5]",
             "robot.q0: 2 values for the 3",
@@ -404,6 +413,106 @@ fn what_the_k_joint_path_does_not_run_is_refused_by_key() {
             .to_string();
         assert!(e.starts_with(key), "{set}: {e}");
     }
+}
+
+/// The file with `robot.start_point` (and `extra` lines) in place of `robot.q0`, read as if it
+/// were the shipped file.
+fn with_start_point(
+    point: Vector2<f64>,
+    extra: &str,
+    sets: &[&str],
+) -> Result<RedundantScenario, String> {
+    let text = std::fs::read_to_string(path()).unwrap();
+    let q0 = "q0 = [-1.0, 1.5, -0.5]";
+    assert!(text.contains(q0), "the shipped file's start");
+    let start = format!("start_point = [{:?}, {:?}]\n{extra}", point.x, point.y);
+    let origin = path().display().to_string();
+    let sets: Vec<String> = sets.iter().map(|s| s.to_string()).collect();
+    let mut r = RedundantScenario::parse(&text.replace(q0, &start), &origin, &sets)
+        .map_err(|e| e.to_string())?;
+    r.common.origin = Some(path());
+    Ok(r)
+}
+
+/// `robot.start_point` with three joints: the nominal model's inverse kinematics puts the link
+/// at the point (the plant's first row there: the plant is heavier, not longer), within the
+/// limits, at the solution nearest `robot.ik_seed` (no null-space part of q0 - seed left),
+/// by default nearest `posture.rest`; the run tracks as the file's own start does. A point out
+/// of reach, a seed of the wrong length and no start at all are refused by key.
+#[test]
+fn a_start_point_is_solved_nearest_the_seed_and_runs() {
+    let shipped = RedundantPlan::new(&scenario(&[])).unwrap();
+    let nominal = &shipped.nominal;
+    let point = nominal
+        .position(&mut nominal.workspace(), &shipped.q0)
+        .unwrap()
+        + Vector2::new(0.03, -0.02);
+    let seed = DVector::from_vec(vec![-0.9, 1.4, -0.3]);
+    let r = with_start_point(point, "ik_seed = [-0.9, 1.4, -0.3]", &[]).unwrap();
+    let plan = RedundantPlan::new(&r).unwrap();
+    let q0 = &plan.q0;
+    let y0 = nominal.position(&mut nominal.workspace(), q0).unwrap();
+    assert!((y0 - point).norm() <= 1e-9, "{y0} against {point}");
+    for (i, (lo, hi)) in urdf_limits().into_iter().enumerate() {
+        assert!(lo <= q0[i] && q0[i] <= hi, "joint {i}: {}", q0[i]);
+    }
+    let j = nominal
+        .evaluate(&mut nominal.workspace(), q0, &DVector::zeros(3))
+        .unwrap()
+        .j
+        .clone();
+    let away = q0 - &seed;
+    let null = &away - j.transpose() * ((&j * j.transpose()).try_inverse().unwrap() * (&j * &away));
+    assert!(
+        null.norm() <= 1e-6 * away.norm(),
+        "null-space part {:e}",
+        null.norm()
+    );
+    // The rest posture defaults to the solved start.
+    assert_eq!(plan.posture.rest(), q0);
+    let out = simulate_redundant(&plan, &RunControl::default(), Rows::in_memory()).unwrap();
+    assert_eq!(
+        out.summary.status,
+        Status::Completed,
+        "{:?}",
+        out.summary.message
+    );
+    assert_eq!(out.summary.verdict, Verdict::Tracked);
+    let first = [column(&out.records, "y1")[0], column(&out.records, "y2")[0]];
+    assert!((Vector2::from(first) - point).norm() <= 1e-9, "{first:?}");
+
+    // Without a seed: posture.rest's (the same solution as from the same ik_seed), else the
+    // middle of the limits.
+    let r = with_start_point(point, "", &["posture.rest=[-0.9, 1.4, -0.3]"]).unwrap();
+    assert_eq!(&RedundantPlan::new(&r).unwrap().q0, q0);
+    let by_default = RedundantPlan::new(&with_start_point(point, "", &[]).unwrap())
+        .unwrap()
+        .q0;
+    let y = nominal
+        .position(&mut nominal.workspace(), &by_default)
+        .unwrap();
+    assert!((y - point).norm() <= 1e-9);
+
+    let refused = |extra: &str, p: Vector2<f64>| {
+        with_start_point(p, extra, &[])
+            .and_then(|r| {
+                RedundantPlan::new(&r)
+                    .map(|_| ())
+                    .map_err(|e| e.to_string())
+            })
+            .unwrap_err()
+    };
+    let e = refused("", Vector2::new(5.0, 5.0));
+    assert!(e.starts_with("robot.start_point: "), "{e}");
+    let e = refused("ik_seed = [0.1, 0.2]", point);
+    assert!(e.starts_with("robot.ik_seed: 2 values for the 3"), "{e}");
+    let e = refused("ik_seed = [0.1, nan, 0.2]", point);
+    assert!(e.starts_with("robot.ik_seed: "), "{e}");
+    let text = std::fs::read_to_string(path()).unwrap();
+    let origin = path().display().to_string();
+    let none = RedundantScenario::parse(&text.replace("q0 = [-1.0, 1.5, -0.5]", ""), &origin, &[]);
+    let e = none.map(|_| ()).unwrap_err().to_string();
+    assert!(e.starts_with("robot.q0: a start is needed"), "{e}");
 }
 
 /// The kinematic form (`servo.form = "kinematic"`): `RedundantKinematic` on an ideal

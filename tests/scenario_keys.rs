@@ -34,7 +34,7 @@ fn serialised(text: &str, sets: &[(&str, &str)]) -> serde_json::Value {
 fn redundant_keys(r: &RedundantScenario) -> serde_json::Value {
     let mut v = serde_json::to_value(&r.common).unwrap();
     let posture = PostureSection {
-        rest: Some(r.q0.clone()),
+        rest: r.q0.clone(),
         pinv_damping: Some(0.01),
         ..r.posture.clone()
     };

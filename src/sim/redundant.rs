@@ -26,7 +26,8 @@
 //!   velocity-controlled arm: the plant's joints follow the command exactly (the state is
 //!   `[q, x]`; no torques, so `[robust]` and `robot.torque_limits` have no effect, as in the
 //!   two-joint kinematic form).
-//! - The start: `robot.q0` (k angles, required: no inverse kinematics for k joints) and
+//! - The start: `robot.q0` (k angles) or `robot.start_point` solved by the nominal model's
+//!   inverse kinematics nearest `robot.ik_seed` ([`RedundantTask::inverse_kinematics`]), and
 //!   `robot.qd0` (default 0); the controller's state as in the two-joint path: y*_c(0) = r(0),
 //!   the filters at their inputs' steady state, y_m(0) = y(q0) of the nominal model (what the
 //!   controller can compute), theta-hat(0) = `servo.theta0`, each overridden by `[initial]`.
@@ -152,7 +153,7 @@ impl RedundantPlan {
         }
         let k = r.k();
         let limits: Vec<(f64, f64)> = (0..k).map(|i| nominal.limits(i)).collect();
-        let q0 = DVector::from_column_slice(&r.q0);
+        let q0 = start_angles(r, &nominal)?;
         check_start(r, &limits, &q0)?;
         let camera = scenario_camera(s)?;
         check_condition15(s, &camera)?;
@@ -174,7 +175,7 @@ impl RedundantPlan {
         } else {
             RedundantLaw::Cascade(options(s)?)
         };
-        let posture = posture_law(r, &limits)?;
+        let posture = posture_law(r, &limits, &q0)?;
         let n_params = if s.servo.bias_columns { 6 } else { 4 };
         let theta_star = theta_star(law.servo(), &camera, n_params)?;
         let effort = |i: usize| nominal.model().joints[i].limits.effort;
@@ -285,6 +286,38 @@ fn check_names(r: &RedundantScenario, model: &Model) -> Result<(), ScenarioError
     Ok(())
 }
 
+/// The start angles: `robot.q0`, or `robot.start_point` solved by the nominal model's inverse
+/// kinematics (what the controller knows of the arm, as in the two-joint path) from
+/// `robot.ik_seed`, by default `posture.rest` or else the middle of each joint's limits (0 for
+/// a joint without them).
+fn start_angles(
+    r: &RedundantScenario,
+    nominal: &RedundantTask,
+) -> Result<DVector<f64>, ScenarioError> {
+    if let Some(q0) = &r.q0 {
+        return Ok(DVector::from_column_slice(q0));
+    }
+    let point = r.common.robot.start_point.ok_or_else(|| {
+        invalid(
+            "robot.q0",
+            "a start is needed: robot.q0 or robot.start_point",
+        )
+    })?;
+    let seed = match (&r.ik_seed, &r.posture.rest) {
+        (Some(seed), _) | (None, Some(seed)) => DVector::from_column_slice(seed),
+        (None, None) => DVector::from_fn(r.k(), |i, _| {
+            let (lo, hi) = nominal.limits(i);
+            match (lo.is_finite(), hi.is_finite()) {
+                (true, true) => 0.5 * (lo + hi),
+                _ => 0.0f64.max(lo).min(hi),
+            }
+        }),
+    };
+    nominal
+        .inverse_kinematics(&Vector2::from(point), &seed)
+        .map_err(|e| invalid("robot.start_point", e.to_string()))
+}
+
 /// `robot.q0` inside the URDF limits when the run stops at them (it would end at t = 0).
 fn check_start(
     r: &RedundantScenario,
@@ -354,10 +387,18 @@ fn options(s: &Scenario) -> Result<RedundantOptions, ScenarioError> {
     })
 }
 
-/// The posture law of `[posture]`, its limit springs at the URDF limits.
-fn posture_law(r: &RedundantScenario, limits: &[(f64, f64)]) -> Result<PostureLaw, ScenarioError> {
+/// The posture law of `[posture]`, its limit springs at the URDF limits, its rest posture by
+/// default the start `q0`.
+fn posture_law(
+    r: &RedundantScenario,
+    limits: &[(f64, f64)],
+    q0: &DVector<f64>,
+) -> Result<PostureLaw, ScenarioError> {
     let p = &r.posture;
-    let rest = DVector::from_column_slice(p.rest.as_deref().unwrap_or(&r.q0));
+    let rest = p
+        .rest
+        .as_deref()
+        .map_or(q0.clone(), DVector::from_column_slice);
     PostureLaw::new(rest, p.stiffness, p.damping)
         .and_then(|l| l.with_limits(limits.to_vec(), p.limit_margin, p.limit_gain))
         .map_err(|e| model_error("posture", e))

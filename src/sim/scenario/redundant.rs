@@ -11,9 +11,9 @@
 //! keys sized by the number of joints are taken out first and read here:
 //!
 //! - `robot.active_joints`: 3 to [`MAX_REDUNDANT_JOINTS`] names, root first;
-//! - `robot.q0`: k start angles (required: the start is not solved by inverse kinematics,
-//!   which iivs has for two joints only, so `robot.start_point` and `robot.ik_seed` are
-//!   refused);
+//! - `robot.q0`: k start angles, or instead `robot.start_point` (two numbers, left in
+//!   `[robot]` for the two-joint validation) solved when the plan is resolved from
+//!   `robot.ik_seed` (k angles);
 //! - `robot.qd0`: k start velocities (default 0);
 //! - `[posture]`: the null-space posture law ([`PostureSection`]), a table of k-joint
 //!   scenarios only.
@@ -112,8 +112,13 @@ pub struct RedundantScenario {
     pub common: Scenario,
     /// `robot.active_joints`: the k names, root first.
     pub active_joints: Vec<String>,
-    /// `robot.q0`: k start angles (rad).
-    pub q0: Vec<f64>,
+    /// `robot.q0`: k start angles (rad); `None` when the start is `robot.start_point` (in
+    /// [`RedundantScenario::common`]), solved by the k-joint inverse kinematics from
+    /// [`RedundantScenario::ik_seed`] when the plan is resolved.
+    pub q0: Option<Vec<f64>>,
+    /// `robot.ik_seed`: k angles, the inverse kinematics' seed for `robot.start_point`
+    /// (default: `posture.rest`, else the middle of each joint's limits).
+    pub ik_seed: Option<Vec<f64>>,
     /// `robot.qd0`: k start velocities (rad/s).
     pub qd0: Vec<f64>,
     /// `[posture]`.
@@ -239,7 +244,12 @@ impl RedundantScenario {
             .get_mut("robot")
             .and_then(toml::Value::as_table_mut)
             .ok_or_else(|| invalid("robot", "a k-joint scenario needs its [robot] table"))?;
-        let (active, q0, qd0) = take_sized_keys(robot)?;
+        let SizedKeys {
+            active,
+            q0,
+            ik_seed,
+            qd0,
+        } = take_sized_keys(robot)?;
         let common: Scenario =
             value
                 .try_into()
@@ -253,6 +263,7 @@ impl RedundantScenario {
             common,
             active_joints: active,
             q0,
+            ik_seed,
             qd0,
             posture,
             text,
@@ -313,11 +324,18 @@ fn take_posture(value: &mut toml::Value, origin: &str) -> Result<PostureSection,
     }
 }
 
-/// The k-sized keys: the joints' names, the start angles and velocities.
-type SizedKeys = (Vec<String>, Vec<f64>, Vec<f64>);
+/// The k-sized keys of `[robot]`.
+struct SizedKeys {
+    active: Vec<String>,
+    q0: Option<Vec<f64>>,
+    ik_seed: Option<Vec<f64>>,
+    qd0: Vec<f64>,
+}
 
-/// `robot.active_joints`, `robot.q0` and `robot.qd0` taken out of `[robot]`, two-joint
-/// placeholders put in their place (see the module docs).
+/// `robot.active_joints`, `robot.q0`, `robot.ik_seed` and `robot.qd0` taken out of `[robot]`,
+/// two-joint placeholders put in their place (see the module docs). `robot.start_point` (two
+/// numbers whatever k) stays for the two-joint validation, which checks that exactly one of it
+/// and `robot.q0` is given.
 fn take_sized_keys(
     robot: &mut toml::map::Map<String, toml::Value>,
 ) -> Result<SizedKeys, ScenarioError> {
@@ -336,31 +354,41 @@ fn take_sized_keys(
             format!("{k} joints: scenarios run 2 to {MAX_REDUNDANT_JOINTS} active joints"),
         ));
     }
-    for start in ["start_point", "ik_seed"] {
-        if robot.contains_key(start) {
-            return Err(invalid(
-                &format!("robot.{start}"),
-                format!("a start solved by inverse kinematics is for two joints (iivs has no IK for {k}); give robot.q0 with {k} angles"),
-            ));
-        }
-    }
-    let q0 = numbers(robot.get("q0"), "robot.q0")?.ok_or_else(|| {
-        invalid(
+    let q0 = numbers(robot.get("q0"), "robot.q0")?;
+    if let Some(q0) = &q0 {
+        sized("robot.q0", q0.len(), k)?;
+    } else if !robot.contains_key("start_point") {
+        return Err(invalid(
             "robot.q0",
-            format!("a start is needed: {k} angles (rad) for the {k} robot.active_joints"),
-        )
-    })?;
-    sized("robot.q0", q0.len(), k)?;
+            format!("a start is needed: {k} angles (rad) for the {k} robot.active_joints, or robot.start_point (a point of the task plane, solved by inverse kinematics)"),
+        ));
+    }
+    let ik_seed = numbers(robot.remove("ik_seed").as_ref(), "robot.ik_seed")?;
+    if let Some(seed) = &ik_seed {
+        sized("robot.ik_seed", seed.len(), k)?;
+        finite("robot.ik_seed", seed)?;
+        // A placeholder: the two-joint validation refuses a seed beside robot.q0.
+        robot.insert("ik_seed".into(), pair_of(seed));
+    }
     let qd0 = numbers(robot.get("qd0"), "robot.qd0")?.unwrap_or_else(|| vec![0.0; k]);
     sized("robot.qd0", qd0.len(), k)?;
     let pair = |v: &[String]| toml::Value::Array(v[..2].iter().cloned().map(Into::into).collect());
     robot.insert("active_joints".into(), pair(&active));
-    robot.insert(
-        "q0".into(),
-        toml::Value::Array(vec![q0[0].into(), q0[1].into()]),
-    );
+    if let Some(q0) = &q0 {
+        robot.insert("q0".into(), pair_of(q0));
+    }
     robot.remove("qd0");
-    Ok((active, q0, qd0))
+    Ok(SizedKeys {
+        active,
+        q0,
+        ik_seed,
+        qd0,
+    })
+}
+
+/// The first two of k numbers, a two-joint placeholder.
+fn pair_of(x: &[f64]) -> toml::Value {
+    toml::Value::Array(vec![x[0].into(), x[1].into()])
 }
 
 /// A list of numbers at `key` (integers taken as numbers), if given.

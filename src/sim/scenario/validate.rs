@@ -573,6 +573,15 @@ impl Scenario {
                 ))
             }
         }
+        if let Some(seed) = self.robot.ik_seed {
+            finite("robot.ik_seed", &seed)?;
+            if self.robot.q0.is_some() {
+                return Err(invalid(
+                    "robot.ik_seed",
+                    "seeds the inverse kinematics of robot.start_point; the start here is robot.q0",
+                ));
+            }
+        }
         finite("robot.qd0", &self.robot.qd0)?;
         for (key, t) in [
             (
