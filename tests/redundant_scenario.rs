@@ -587,6 +587,19 @@ fn the_kinematic_form_runs_redundant_kinematic_on_a_velocity_controlled_arm() {
     assert!(e.starts_with("servo.form: "), "{e}");
 }
 
+/// Width and height from a PNG file's header.
+fn png_size(path: &Path) -> (u32, u32) {
+    let b = std::fs::read(path).unwrap_or_else(|e| panic!("{}: {e}", path.display()));
+    assert_eq!(
+        &b[..8],
+        b"\x89PNG\r\n\x1a\n",
+        "{} is not a PNG",
+        path.display()
+    );
+    let be = |i: usize| u32::from_be_bytes([b[i], b[i + 1], b[i + 2], b[i + 3]]);
+    (be(16), be(20))
+}
+
 fn iivs(args: &[&str], out: &Path) -> std::process::Output {
     std::process::Command::new(env!("CARGO_BIN_EXE_iivs"))
         .args(args)
@@ -604,10 +617,19 @@ fn iivs_simulate_writes_the_k_joint_columns_and_summary() {
     let o = iivs(&["simulate", FILE, "--set", "sim.duration=2"], &out);
     let stdout = String::from_utf8_lossy(&o.stdout);
     assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
-    assert!(
-        stdout.contains("figures: not drawn (the plotting code is two-joint)"),
-        "{stdout}"
-    );
+    // The figures: Fig. 1 with the three torques, Fig. 2, joints.png (three angles, the
+    // posture error and sigma_min(J): three rows of two panels), named by the summary.
+    for (name, size) in [
+        ("fig1.png", (1000, 700)),
+        ("fig2.png", (1000, 700)),
+        ("joints.png", (1000, 850)),
+    ] {
+        assert!(
+            stdout.contains(&format!("wrote {}", out.join(name).display())),
+            "{stdout}"
+        );
+        assert_eq!(png_size(&out.join(name)), size, "{name}");
+    }
     let csv = std::fs::read_to_string(out.join("trajectory.csv")).unwrap();
     let r = Records::from_csv(&csv).unwrap();
     assert_eq!(r.columns, iivs::sim::columns::redundant_names(3, 4));
@@ -627,6 +649,7 @@ fn iivs_simulate_writes_the_k_joint_columns_and_summary() {
     assert_eq!(summary["status"], "completed");
     assert_eq!(summary["active_joints"].as_array().unwrap().len(), 3);
     assert_eq!(summary["rows"], 201);
+    assert_eq!(summary["figures"], "fig1.png, fig2.png, joints.png");
     let last = r.rows.last().unwrap();
     let e = last[r.index_of("ec1").unwrap()].hypot(last[r.index_of("ec2").unwrap()]);
     assert_eq!(summary["final_ec_norm"].as_f64().unwrap(), e);
@@ -634,6 +657,18 @@ fn iivs_simulate_writes_the_k_joint_columns_and_summary() {
     let back = RedundantScenario::from_file(&out.join("scenario.toml"), &[]).unwrap();
     assert_eq!(back.active_joints, JOINTS);
     assert!(Path::new(&back.common.robot.urdf).is_absolute());
+    // --no-figures: none, and the summary says why.
+    let bare = Path::new(env!("CARGO_TARGET_TMPDIR")).join("redundant_scenario_no_figures");
+    let _ = std::fs::remove_dir_all(&bare);
+    let o = iivs(
+        &["simulate", FILE, "--set", "sim.duration=1", "--no-figures"],
+        &bare,
+    );
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    assert!(!bare.join("fig1.png").exists() && !bare.join("joints.png").exists());
+    let summary: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(bare.join("summary.json")).unwrap()).unwrap();
+    assert_eq!(summary["figures"], "not drawn (--no-figures)");
     // A refusal writes nothing; --animate is refused before the run.
     let refused = Path::new(env!("CARGO_TARGET_TMPDIR")).join("redundant_scenario_refused");
     let _ = std::fs::remove_dir_all(&refused);

@@ -108,9 +108,10 @@ pub fn run(args: Args) -> CliResult {
 }
 
 /// `iivs simulate` of a scenario of three or more active joints ([`iivs::sim::redundant`]):
-/// validated before the run folder is touched, the rows streamed to trajectory.csv, then
-/// summary.json and scenario.toml; no figures (the plotting code is two-joint: said so) and
-/// no `--animate` (refused before the run).
+/// validated before the run folder is touched, the rows streamed to trajectory.csv, the
+/// figures (Figs. 1-2 with every joint, joints.png), then summary.json (naming the figures)
+/// and scenario.toml, written whether or not the figures could be drawn; no `--animate` (the
+/// animation draws two joints: refused before the run).
 fn run_redundant(args: Args, r: &RedundantScenario) -> CliResult {
     if args.animate {
         return Err(
@@ -135,7 +136,7 @@ fn run_redundant(args: Args, r: &RedundantScenario) -> CliResult {
     };
     let mut stream = trajectory_stream(&out, false)?;
     let rows = sim::Rows {
-        keep: sim::KeepRows::None,
+        keep: sim::KeepRows::AtMost(FIGURE_ROWS),
         sink: Some(&mut stream),
     };
     let mut outcome = simulate_redundant(&plan, &control, rows)?;
@@ -143,17 +144,23 @@ fn run_redundant(args: Args, r: &RedundantScenario) -> CliResult {
         super::draw_progress(1.0);
         super::note("\n");
     }
+    let figures = (!args.no_figures)
+        .then(|| sim::figures::write_redundant_figures(&out, &plan, &outcome.records));
     let s = &mut outcome.summary;
-    let written = write_redundant_data(&out, &plan, s, stream.finish())?;
+    s.figures = match &figures {
+        None => "not drawn (--no-figures)".into(),
+        Some(Ok(files)) => file_names(files),
+        Some(Err(e)) => format!("not drawn: {e}"),
+    };
+    let mut written = write_redundant_data(&out, &plan, s, stream.finish())?;
+    let figures = figures.transpose()?;
+    written.extend(figures.into_iter().flatten());
     let mut o = redundant_report(s)?;
     if !removed.is_empty() {
         writeln!(o, "  removed an earlier run's {}", removed.join(", "))?;
     }
     for p in written {
         writeln!(o, "  wrote {}", p.display())?;
-    }
-    if !args.no_figures {
-        writeln!(o, "  figures: not drawn (the plotting code is two-joint)")?;
     }
     super::emit(&o)?;
     if s.status == sim::Status::Completed {
@@ -166,6 +173,12 @@ fn run_redundant(args: Args, r: &RedundantScenario) -> CliResult {
         out.display()
     )
     .into())
+}
+
+/// The files' names, comma separated.
+fn file_names(files: &[PathBuf]) -> String {
+    let name = |p: &PathBuf| p.file_name().map(|n| n.to_string_lossy().into_owned());
+    files.iter().filter_map(name).collect::<Vec<_>>().join(", ")
 }
 
 /// A k-joint run's summary in a few lines.

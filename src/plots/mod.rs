@@ -126,8 +126,8 @@ pub struct PaperColumns {
     pub t: Series,
     /// The image error e_c (Figs. 1, 3).
     pub error: [Series; 2],
-    /// The joint torques (Fig. 1).
-    pub torque: [Series; 2],
+    /// The joint torques (Fig. 1): one per active joint.
+    pub torque: Vec<Series>,
     /// The image point y_c (Figs. 2, 5).
     pub image: [Series; 2],
     /// The desired image point y*_c (Figs. 2, 5).
@@ -488,6 +488,54 @@ pub fn estimates(
         })
         .collect();
     let title = title_or(opts, "Estimates and the values they estimate");
+    let rows = panels.len().div_ceil(2).max(1);
+    render(path, size(opts), &title, |area| {
+        let parts = area.split_evenly((rows, 2));
+        for (p, a) in panels.iter().zip(&parts) {
+            panel::draw(a, p)?;
+        }
+        Ok(())
+    })
+}
+
+/// The joints of a run: one panel per angle column `q[i]` with its position limits
+/// `limits[i]` as thin lines (where finite), then one panel per `extra` column (a k-joint
+/// run's posture error and the Jacobian's smallest singular value), in a grid of two columns
+/// (`opts.width` x `opts.height`).
+pub fn joints(
+    records: &Records,
+    t: &Series,
+    q: &[Series],
+    limits: &[(f64, f64)],
+    extra: &[Series],
+    path: &Path,
+    opts: &FigureOptions,
+) -> Result<(), PlotError> {
+    let mut panels: Vec<Panel> = Vec::with_capacity(q.len() + extra.len());
+    for (i, s) in q.iter().enumerate() {
+        let mut p = time_panel(records, t, std::slice::from_ref(s), s.label.clone(), None);
+        let (lo, hi) = limits.get(i).copied().unwrap_or((f64::NAN, f64::NAN));
+        for (j, y) in [lo, hi].into_iter().enumerate() {
+            if y.is_finite() {
+                p.hlines.push(HLine {
+                    y,
+                    colour: colour(1),
+                    label: (j == 0).then(|| "limits".to_string()),
+                });
+            }
+        }
+        panels.push(p.caption(format!("{} and its limits", s.label)));
+    }
+    for s in extra {
+        panels.push(time_panel(
+            records,
+            t,
+            std::slice::from_ref(s),
+            s.label.clone(),
+            None,
+        ));
+    }
+    let title = title_or(opts, "Joints: angles within their limits");
     let rows = panels.len().div_ceil(2).max(1);
     render(path, size(opts), &title, |area| {
         let parts = area.split_evenly((rows, 2));

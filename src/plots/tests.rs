@@ -42,7 +42,7 @@ fn cols(six: bool) -> PaperColumns {
     PaperColumns {
         t: s("t"),
         error: pair("e1", "e2"),
-        torque: pair("u1", "u2"),
+        torque: pair("u1", "u2").to_vec(),
         image: pair("p1", "p2"),
         desired: pair("d1", "d2"),
         parameters: (1..=if six { 6 } else { 4 })
@@ -135,6 +135,13 @@ fn all_figures(r: &Records, dir: &Path, opts: &FigureOptions) -> Vec<PathBuf> {
         opts,
     )
     .unwrap();
+    let q: Vec<Series> = ["j1", "j2", "absent"]
+        .iter()
+        .map(|n| Series::new(*n, *n))
+        .collect();
+    let limits = [(-2.0, 2.0), (f64::NEG_INFINITY, 1.5)];
+    let extra = [Series::new("r", "r")];
+    joints(r, &c.t, &q, &limits, &extra, &p("joints.png"), opts).unwrap();
     let other = synthetic(300, false);
     overlay(
         &[("run A", r), ("run B", &other)],
@@ -146,7 +153,7 @@ fn all_figures(r: &Records, dir: &Path, opts: &FigureOptions) -> Vec<PathBuf> {
     )
     .unwrap();
     [
-        "fig1", "fig2", "fig3", "fig4", "fig5", "ts", "est", "overlay",
+        "fig1", "fig2", "fig3", "fig4", "fig5", "ts", "est", "joints", "overlay",
     ]
     .iter()
     .map(|n| p(&format!("{n}.png")))

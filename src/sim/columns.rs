@@ -647,7 +647,7 @@ pub fn paper_columns(n_params: usize) -> crate::plots::PaperColumns {
     crate::plots::PaperColumns {
         t: series(&T),
         error: [series(&EC1), series(&EC2)],
-        torque: [series(&TAU1), series(&TAU2)],
+        torque: vec![series(&TAU1), series(&TAU2)],
         image: [series(&YC1), series(&YC2)],
         desired: [series(&YCD1), series(&YCD2)],
         parameters: (1..=n_params.max(4)).map(theta).collect(),

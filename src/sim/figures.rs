@@ -1,12 +1,16 @@
 //! The figures of a run: the paper's Figs. 1-2 (Section V) or Figs. 3-5 (Section VI, pixels),
 //! and, for a controller with estimates of the plant (an adaptive inner law's pi-hat),
-//! `estimates.png`: each estimate against the plant's true value.
+//! `estimates.png`: each estimate against the plant's true value. A run of three or more
+//! joints ([`write_redundant_figures`]) draws Fig. 1 with every joint's torque (the kinematic
+//! law: the image errors and its command v), Fig. 2, and `joints.png`: each joint's angle
+//! within its limits, the posture error and the Jacobian's smallest singular value.
 
 use std::path::{Path, PathBuf};
 
-use super::columns::{paper_columns, T, THETA};
+use super::columns::{paper_columns, JOINT_Q, JOINT_TAU, POSTURE_ERROR, SIGMA_MIN_J, T, THETA};
 use super::log::Estimate;
 use super::plan::OutputSettings;
+use super::redundant::{RedundantLaw, RedundantPlan};
 use crate::plots::{self, FigureOptions, PaperColumns, PlotError, Series};
 use crate::records::Records;
 
@@ -87,4 +91,71 @@ fn estimates_figure(
     let t = Series::new(T.name, T.label);
     plots::estimates(records, &t, &series, &truth, &path, &opts)?;
     Ok(path)
+}
+
+/// Draws a k-joint run's figures into `dir` (created if needed): `fig1.png` (the image errors
+/// and every joint's torque; for the kinematic law, the image errors and the command v of
+/// (24)), `fig2.png` (the image plane and theta-hat against theta^*) and `joints.png`; returns
+/// the files written.
+pub fn write_redundant_figures(
+    dir: &Path,
+    plan: &RedundantPlan,
+    records: &Records,
+) -> Result<Vec<PathBuf>, PlotError> {
+    crate::files::create_dir(dir).map_err(|e| PlotError::Draw {
+        path: dir.to_path_buf(),
+        message: e.to_string(),
+    })?;
+    let k = plan.k();
+    let names = plan.nominal.active_joints();
+    let mut cols = paper_columns(plan.n_params);
+    cols.torque = (1..=k)
+        .map(|i| joint_series(&JOINT_TAU, i, names))
+        .collect();
+    let mut opts = FigureOptions::simulation();
+    opts.theta_star = Some(plan.theta_star.clone());
+    let (fig1, fig2, joints) = (
+        dir.join("fig1.png"),
+        dir.join("fig2.png"),
+        dir.join("joints.png"),
+    );
+    if let RedundantLaw::Kinematic { .. } = plan.law {
+        let title = "Fig. 1 (kinematic law): image errors and the command v of (24)";
+        let o = FigureOptions {
+            title: Some(title.into()),
+            command_unit: "m/s".into(),
+            ..opts.clone()
+        };
+        plots::fig3(records, &cols, &fig1, &o)?;
+    } else {
+        plots::fig1(records, &cols, &fig1, &opts)?;
+    }
+    plots::fig2(records, &cols, &fig2, &opts)?;
+    let unit = |i: usize| match plan.nominal.model().joints[i - 1].kind.is_rotational() {
+        true => "rad",
+        false => "m",
+    };
+    let q: Vec<Series> = (1..=k)
+        .map(|i| {
+            let s = joint_series(&JOINT_Q, i, names);
+            Series::new(s.name, format!("{} ({})", s.label, unit(i)))
+        })
+        .collect();
+    let extra = [
+        Series::new(POSTURE_ERROR.name, "|q − q_rest| (rad)"),
+        Series::new(SIGMA_MIN_J.name, "σ_min(J) (m/rad)"),
+    ];
+    let o = FigureOptions {
+        height: (250 * (k + extra.len()).div_ceil(2) as u32 + 100).min(4000),
+        ..FigureOptions::simulation()
+    };
+    let t = Series::new(T.name, T.label);
+    plots::joints(records, &t, &q, &plan.limits, &extra, &joints, &o)?;
+    Ok(vec![fig1, fig2, joints])
+}
+
+/// Column `i` of a per-joint family, its legend naming the joint.
+fn joint_series(family: &super::columns::Family, i: usize, names: &[String]) -> Series {
+    let joint = names.get(i - 1).map_or("", String::as_str);
+    Series::new(family.name(i), format!("{} {joint}", family.label(i)))
 }

@@ -45,8 +45,9 @@
 //! Design choices (where the issue leaves them open): the k-joint columns extend the
 //! two-joint names (`q1` ... `qk`, `qd1` ... `qdk`, `tau1` ... `tauk`, so that a reader of
 //! `q1` works on both); `sigma_min_j` takes the place of `det_j` (J is 2 x k); the summary
-//! keeps the two-joint figures' names where they mean the same and adds the k-joint ones; the
-//! figures are not drawn (the plotting code is two-joint; `iivs simulate` says so).
+//! keeps the two-joint figures' names where they mean the same and adds the k-joint ones;
+//! `iivs simulate` draws Figs. 1-2 with every joint and joints.png
+//! (`sim::figures::write_redundant_figures`).
 
 use nalgebra::{DVector, Vector2};
 

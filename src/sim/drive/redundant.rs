@@ -83,7 +83,8 @@ pub struct RedundantSummary {
     pub min_sigma_j: f64,
     /// The largest |tau_i| of each joint (N m).
     pub peak_tau_per_joint: Vec<f64>,
-    /// The figures' state: the plotting code is two-joint, so a k-joint run draws none.
+    /// The figures: "not drawn" from the library's run; `iivs simulate` names the files it
+    /// drew (`sim::figures::write_redundant_figures`), or says why there are none.
     pub figures: String,
 }
 
@@ -697,7 +698,7 @@ fn summarize(
         max_posture_error: log.max_posture_error,
         min_sigma_j: log.min_sigma_j,
         peak_tau_per_joint: log.peak_tau.clone(),
-        figures: "not drawn: the plotting code is two-joint".into(),
+        figures: "not drawn".into(),
     }
 }
 
