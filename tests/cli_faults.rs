@@ -254,7 +254,7 @@ fn three_active_joints_are_refused_naming_what_runs_them() {
     let names = [
         "robot.active_joints: 3 joints",
         "\"wrist_1_joint\"",
-        "`iivs simulate` runs three to six joints",
+        "`iivs simulate` and `iivs sweep` run three to six joints",
         "iivs::control::RedundantCascade",
         "iivs::task::RedundantTask",
         "--example robot_loop",

@@ -561,3 +561,70 @@ fn each_row_records_its_image_velocity_source() {
     assert_eq!(read, sources);
     assert!(csv::header(&spec).ends_with(",image_velocity,message"));
 }
+
+/// A sweep of a three-joint scenario (issue 37): each row is the k-joint run's summary (the
+/// same run made alone gives the same figures, bit for bit), with condition (15) checked and
+/// no certificate (its inputs are the two-joint model's); varying `robot.active_joints` between
+/// three and two joints runs each on its path, and the two-joint run of a file with a
+/// `[posture]` table is a refused row naming the key; the sweep is the same on one thread and
+/// on two.
+#[test]
+fn a_k_joint_sweep_rows_are_its_runs_summaries() {
+    use iivs::sim::scenario::RedundantScenario;
+    use iivs::sim::{simulate_redundant, RedundantPlan, Rows, RunControl};
+    let path = common::repo_path("scenarios/ur5_three_joint.toml");
+    let base = BaseScenario::from_file(&path, vec!["sim.duration=3".into()]).unwrap();
+    let spec = SweepSpec::new(
+        vec![
+            Vary::parse("camera.phi=[0.2, -0.4]").unwrap(),
+            Vary::parse(
+                r#"robot.active_joints=[["shoulder_lift_joint", "elbow_joint", "wrist_1_joint"], ["shoulder_lift_joint", "elbow_joint"]]"#,
+            )
+            .unwrap(),
+        ],
+        1,
+        7,
+    )
+    .unwrap();
+    let run = |threads| {
+        let opts = SweepOptions {
+            threads: Some(threads),
+            ..SweepOptions::default()
+        };
+        run_sweep(&base, &spec, Shard::whole(), &opts)
+    };
+    let (one, two) = (run(1), run(2));
+    assert!(one.complete && two.complete);
+    assert_eq!(csv_text(&spec, &one.rows), csv_text(&spec, &two.rows));
+    assert_eq!(one.rows.len(), 4);
+    for row in &one.rows {
+        let three = row.values[1].contains("wrist_1_joint");
+        if !three {
+            assert_eq!(row.status, "refused", "{row:?}");
+            assert!(row.message.starts_with("posture: "), "{}", row.message);
+            continue;
+        }
+        assert_eq!(row.status, "completed", "{row:?}");
+        assert_eq!((row.condition15, row.certificate), (Some(true), None));
+        assert_eq!(row.image_velocity, "model");
+        let sets = [
+            "sim.duration=3".to_string(),
+            format!("camera.phi={}", row.values[0]),
+        ];
+        let r = RedundantScenario::from_file(&path, &sets).unwrap();
+        let plan = RedundantPlan::new(&r).unwrap();
+        let alone = simulate_redundant(&plan, &RunControl::default(), Rows::in_memory())
+            .unwrap()
+            .summary;
+        assert_eq!(row.max_ec_last_quarter, alone.max_ec_norm_last_quarter);
+        assert_eq!(row.final_ec, alone.final_ec_norm);
+        assert_eq!(row.rms_ec, alone.rms_ec);
+        assert_eq!(row.peak_tau, alone.peak_tau.unwrap());
+        assert_eq!(row.theta_error, alone.theta_error);
+        assert_eq!(
+            (row.steps, row.evaluations),
+            (alone.steps, alone.evaluations)
+        );
+        assert_eq!(row.verdict, alone.verdict.to_string());
+    }
+}

@@ -83,7 +83,7 @@ fn prepare(args: &Args) -> Result<(BaseScenario, SweepSpec, Shard), Box<dyn std:
         .collect::<Result<Vec<_>, _>>()?;
     let spec = SweepSpec::new(vary, args.samples, args.seed)?;
     if let Err(e @ (ScenarioError::Toml { .. } | ScenarioError::SetKey { .. })) =
-        base.scenario(&spec.sets(0))
+        base.any_scenario(&spec.sets(0))
     {
         return Err(format!("the first run's scenario: {e}").into());
     }
@@ -109,7 +109,11 @@ fn prepare(args: &Args) -> Result<(BaseScenario, SweepSpec, Shard), Box<dyn std:
 /// parses, else the base text's `name` key, else "scenario".
 fn sweep_name(base: &BaseScenario, spec: &SweepSpec) -> String {
     (0..spec.runs().min(64))
-        .find_map(|k| base.scenario(&spec.sets(k)).ok().map(|s| s.name))
+        .find_map(|k| {
+            base.any_scenario(&spec.sets(k))
+                .ok()
+                .map(|s| s.name().to_string())
+        })
         .or_else(|| {
             let doc: toml::Value = toml::from_str(&base.text).ok()?;
             doc.get("name")?.as_str().map(str::to_string)

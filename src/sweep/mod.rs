@@ -26,6 +26,8 @@ use std::time::Instant;
 
 use serde::{Deserialize, Serialize};
 
+use crate::control::certificate::condition15_min_eig;
+use crate::sim::scenario::{AnyScenario, RedundantScenario};
 use crate::sim::{self, KeepRows, Rows, RunControl, Scenario};
 pub use spec::{Range, Shard, SpecError, SweepSpec, Vary};
 
@@ -59,8 +61,29 @@ impl BaseScenario {
         })
     }
 
-    /// The scenario of one run: the common overrides, then the run's own.
+    /// The two-joint scenario of one run: the common overrides, then the run's own (a run
+    /// of three or more joints is refused: see [`BaseScenario::any_scenario`]).
     pub fn scenario(&self, run_sets: &[String]) -> Result<Scenario, sim::ScenarioError> {
+        let (origin, sets) = self.origin_and_sets(run_sets);
+        let mut s = Scenario::parse(&self.text, &origin, &sets)?;
+        s.origin = self.path.clone();
+        Ok(s)
+    }
+
+    /// The scenario of one run, of either path: two joints, or three or more (a run's
+    /// `robot.active_joints` may be varied between the two).
+    pub fn any_scenario(&self, run_sets: &[String]) -> Result<AnyScenario, sim::ScenarioError> {
+        let (origin, sets) = self.origin_and_sets(run_sets);
+        let mut any = AnyScenario::parse(&self.text, &origin, &sets)?;
+        match &mut any {
+            AnyScenario::Planar(s) => s.origin = self.path.clone(),
+            AnyScenario::Redundant(r) => r.common.origin = self.path.clone(),
+        }
+        Ok(any)
+    }
+
+    /// Where the text came from, and every override of a run.
+    fn origin_and_sets(&self, run_sets: &[String]) -> (String, Vec<String>) {
         let mut sets = self.sets.clone();
         sets.extend_from_slice(run_sets);
         let origin = self
@@ -69,9 +92,7 @@ impl BaseScenario {
             .map_or("embedded default scenario".into(), |p| {
                 p.display().to_string()
             });
-        let mut s = Scenario::parse(&self.text, &origin, &sets)?;
-        s.origin = self.path.clone();
-        Ok(s)
+        (origin, sets)
     }
 
     /// The FNV-1a 64 fingerprint of every input of the sweep's runs but the spec (which
@@ -90,9 +111,14 @@ impl BaseScenario {
     /// first of the first 64 runs whose scenario parses, else the base).
     pub fn inputs(&self, spec: &SweepSpec) -> Vec<String> {
         let mut out = vec![format!("iivs {}", env!("CARGO_PKG_VERSION"))];
+        let common = |a: AnyScenario| match a {
+            AnyScenario::Planar(s) => *s,
+            AnyScenario::Redundant(r) => r.common,
+        };
         let parsed = (0..spec.runs().min(64))
-            .find_map(|k| self.scenario(&spec.sets(k)).ok())
-            .or_else(|| self.scenario(&[]).ok());
+            .find_map(|k| self.any_scenario(&spec.sets(k)).ok())
+            .or_else(|| self.any_scenario(&[]).ok())
+            .map(common);
         let Some(s) = parsed else {
             out.push("models: no run's scenario parses".into());
             return out;
@@ -232,9 +258,13 @@ fn run_one(
 ) -> SweepRow {
     let values = spec.values(k);
     let result = catch_unwind(AssertUnwindSafe(|| {
-        let s = base
-            .scenario(&spec.sets(k))
+        let any = base
+            .any_scenario(&spec.sets(k))
             .map_err(|e| Box::new((e, None)))?;
+        let s = match any {
+            AnyScenario::Planar(s) => *s,
+            AnyScenario::Redundant(r) => return Ok(Ran::Redundant(run_redundant(&r, cancel))),
+        };
         let check = sim::check::check(&s, None).ok();
         let control = RunControl {
             progress: None,
@@ -245,12 +275,14 @@ fn run_one(
             sink: None,
         };
         match sim::simulate_with(&s, &control, rows) {
-            Ok(o) => Ok((o.summary, check)),
+            Ok(o) => Ok(Ran::Planar(Box::new(o.summary), check)),
             Err(e) => Err(Box::new((e, check))),
         }
     }));
     match result {
-        Ok(Ok((s, check))) => summary_row(k, values, s, check),
+        Ok(Ok(Ran::Planar(s, check))) => summary_row(k, values, *s, check),
+        Ok(Ok(Ran::Redundant(Ok((s, c15))))) => redundant_row(k, values, *s, c15),
+        Ok(Ok(Ran::Redundant(Err(e)))) => SweepRow::refused(k, values, "refused", e.to_string()),
         Ok(Err(boxed)) => {
             let (e, check) = *boxed;
             SweepRow {
@@ -267,6 +299,62 @@ fn run_one(
                 .unwrap_or_default();
             SweepRow::refused(k, values, "panicked", format!("the run panicked: {what}"))
         }
+    }
+}
+
+/// A run that started or was refused when its plan was resolved: a two-joint one with its
+/// check, or a k-joint one with whether condition (15) holds.
+enum Ran {
+    Planar(Box<sim::Summary>, Option<sim::check::CheckReport>),
+    Redundant(Result<(Box<sim::RedundantSummary>, bool), sim::ScenarioError>),
+}
+
+/// A run of three or more joints ([`sim::redundant`]): its summary and condition (15) for its
+/// camera and gains (the certificate's inputs are the two-joint model's: none).
+fn run_redundant(
+    r: &RedundantScenario,
+    cancel: Option<&AtomicBool>,
+) -> Result<(Box<sim::RedundantSummary>, bool), sim::ScenarioError> {
+    let plan = sim::RedundantPlan::new(r)?;
+    let c15 = condition15_min_eig(&plan.camera.kp(), &r.common.gamma()) > 0.0;
+    let control = RunControl {
+        progress: None,
+        cancel,
+    };
+    let rows = Rows {
+        keep: KeepRows::None,
+        sink: None,
+    };
+    let o = sim::simulate_redundant(&plan, &control, rows)?;
+    Ok((Box::new(o.summary), c15))
+}
+
+/// The row of a k-joint run: the two-joint row's figures of the same meaning (`peak_tau` NaN
+/// for the kinematic law, which has no torques; `certificate` none).
+fn redundant_row(
+    k: usize,
+    values: Vec<String>,
+    s: sim::RedundantSummary,
+    condition15: bool,
+) -> SweepRow {
+    SweepRow {
+        run: k,
+        values,
+        status: s.status.to_string(),
+        verdict: s.verdict.to_string(),
+        max_ec_last_quarter: s.max_ec_norm_last_quarter,
+        rms_ec: s.rms_ec,
+        final_ec: s.final_ec_norm,
+        peak_tau: s.peak_tau.unwrap_or(f64::NAN),
+        theta_error: s.theta_error,
+        saturated_fraction: s.saturated_fraction,
+        condition15: Some(condition15),
+        certificate: None,
+        steps: s.steps,
+        evaluations: s.evaluations,
+        wall_seconds: s.wall_seconds,
+        image_velocity: s.image_velocity,
+        message: s.message.unwrap_or_default(),
     }
 }
 
