@@ -506,3 +506,62 @@ fn animate_accepts_every_urdf_that_simulate_accepts() {
     assert!(run.join("animation.gif").exists());
     std::fs::remove_dir_all(&dir).unwrap();
 }
+
+/// A run of three joints (issue 37: every active joint drawn): `iivs simulate --animate` of the
+/// UR5's three-joint scenario writes the GIF after its figures, and on the frames drawn the end
+/// link's marker sits where the run recorded the plant's end point y (the forward kinematics
+/// of all three angles: with the wrist's angle left out it would be centimetres off); `iivs
+/// animate` redraws it from the folder.
+#[test]
+fn a_three_joint_run_animates_with_every_joint_posed() {
+    let dir = scratch("three_joint");
+    let d = dir.to_str().unwrap();
+    let o = iivs(&[
+        "simulate",
+        "scenarios/ur5_three_joint.toml",
+        "--set",
+        "sim.duration=3",
+        "--out",
+        d,
+        "--animate",
+    ]);
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    let text = String::from_utf8_lossy(&o.stdout);
+    let (fig, anim) = (
+        text.find("joints.png").unwrap(),
+        text.find("animation.gif").unwrap(),
+    );
+    assert!(
+        fig < anim && text.contains("61 frames, 960x480 px"),
+        "{text}"
+    );
+    let o = iivs(&["animate", d, "--size", "640x320"]);
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    let a = animate(
+        &dir,
+        &AnimationOptions {
+            width: 640,
+            height: 320,
+            ..Default::default()
+        },
+    );
+    let csv = std::fs::read_to_string(dir.join("trajectory.csv")).unwrap();
+    let rec = iivs::records::Records::from_csv(&csv).unwrap();
+    let col = |n: &str| rec.column(n).unwrap();
+    let (y1, y2) = (col("y1"), col("y2"));
+    let d = decode(&a.path);
+    let v = a.report.arm_view;
+    let mut seen = Vec::new();
+    for k in [0, 30, 60] {
+        let row = a.report.rows[k];
+        let want = v.pixel([y1[row], y2[row]]);
+        let (got, n) = centroid(&d, k, END_MARKER, (0, 320));
+        assert!(n > 30, "frame {k}: {n} pixels of the end marker");
+        let miss = (got.0 - want.0).hypot(got.1 - want.1);
+        assert!(miss < 1.5, "frame {k}: marker at {got:?}, y at {want:?}");
+        seen.push(got);
+    }
+    let moved = (seen[0].0 - seen[2].0).hypot(seen[0].1 - seen[2].1);
+    assert!(moved > 3.0, "the marker moved {moved} px in 3 s");
+    std::fs::remove_dir_all(&dir).unwrap();
+}

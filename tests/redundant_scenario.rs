@@ -669,7 +669,7 @@ fn iivs_simulate_writes_the_k_joint_columns_and_summary() {
     let summary: serde_json::Value =
         serde_json::from_str(&std::fs::read_to_string(bare.join("summary.json")).unwrap()).unwrap();
     assert_eq!(summary["figures"], "not drawn (--no-figures)");
-    // A refusal writes nothing; --animate is refused before the run.
+    // A refusal writes nothing.
     let refused = Path::new(env!("CARGO_TARGET_TMPDIR")).join("redundant_scenario_refused");
     let _ = std::fs::remove_dir_all(&refused);
     let o = iivs(
@@ -679,8 +679,18 @@ fn iivs_simulate_writes_the_k_joint_columns_and_summary() {
     assert_eq!(o.status.code(), Some(1));
     assert!(String::from_utf8_lossy(&o.stderr).contains("sim.mode: "));
     assert!(!refused.exists());
-    let o = iivs(&["simulate", FILE, "--animate"], &refused);
-    assert!(String::from_utf8_lossy(&o.stderr).contains("--animate"));
+    // --animate with a refused scenario: refused before the run, nothing written either.
+    let o = iivs(
+        &[
+            "simulate",
+            FILE,
+            "--set",
+            "sim.mode=\"sampled\"",
+            "--animate",
+        ],
+        &refused,
+    );
+    assert_eq!(o.status.code(), Some(1));
     assert!(!refused.exists());
 }
 

@@ -110,16 +110,9 @@ pub fn run(args: Args) -> CliResult {
 /// `iivs simulate` of a scenario of three or more active joints ([`iivs::sim::redundant`]):
 /// validated before the run folder is touched, the rows streamed to trajectory.csv, the
 /// figures (Figs. 1-2 with every joint, joints.png), then summary.json (naming the figures)
-/// and scenario.toml, written whether or not the figures could be drawn; no `--animate` (the
-/// animation draws two joints: refused before the run).
+/// and scenario.toml, written whether or not the figures could be drawn; with `--animate`,
+/// animation.gif (every active joint drawn) after them.
 fn run_redundant(args: Args, r: &RedundantScenario) -> CliResult {
-    if args.animate {
-        return Err(
-            "--animate: the animation draws two joints; a run of three or more active \
-                    joints has none (docs/redundant.md, \"In a scenario\")"
-                .into(),
-        );
-    }
     let out = args
         .out
         .unwrap_or_else(|| PathBuf::from("out").join(&r.common.name));
@@ -134,7 +127,7 @@ fn run_redundant(args: Args, r: &RedundantScenario) -> CliResult {
         progress: if tty { Some(&progress) } else { None },
         cancel: Some(&cancel),
     };
-    let mut stream = trajectory_stream(&out, false)?;
+    let mut stream = trajectory_stream(&out, args.animate)?;
     let rows = sim::Rows {
         keep: sim::KeepRows::AtMost(FIGURE_ROWS),
         sink: Some(&mut stream),
@@ -155,6 +148,11 @@ fn run_redundant(args: Args, r: &RedundantScenario) -> CliResult {
     let mut written = write_redundant_data(&out, &plan, s, stream.finish())?;
     let figures = figures.transpose()?;
     written.extend(figures.into_iter().flatten());
+    let animation = if args.animate {
+        super::animate::animate(&out, &iivs::plots::animation::AnimationOptions::default())?
+    } else {
+        String::new()
+    };
     let mut o = redundant_report(s)?;
     if !removed.is_empty() {
         writeln!(o, "  removed an earlier run's {}", removed.join(", "))?;
@@ -162,6 +160,7 @@ fn run_redundant(args: Args, r: &RedundantScenario) -> CliResult {
     for p in written {
         writeln!(o, "  wrote {}", p.display())?;
     }
+    o.push_str(&animation);
     super::emit(&o)?;
     if s.status == sim::Status::Completed {
         return Ok(());

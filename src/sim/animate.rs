@@ -1,14 +1,18 @@
 //! `iivs animate`: a finished run's folder (`trajectory.csv`, `summary.json` and the
-//! `scenario.toml` it ran) drawn as `animation.gif` by [`crate::plots::animation`]. A run that
-//! stopped early (singular, diverged, interrupted, ...) is drawn up to its last row, with how
-//! it ended on the last frame.
+//! `scenario.toml` it ran) drawn as `animation.gif` by [`crate::plots::animation`], for a run
+//! of two joints or of three or more (every active joint drawn: its angles are the columns
+//! `q1` ... `qk`). A run that stopped early (singular, diverged, interrupted, ...) is drawn up
+//! to its last row, with how it ended on the last frame.
 
 use std::io::Read;
 use std::path::{Path, PathBuf};
 
 use super::build::plant_task;
-use super::columns::ANIMATION;
+use super::columns::{ANIMATION, JOINT_Q};
 use super::output::write_atomic;
+use super::redundant::redundant_plant_task;
+use super::scenario::AnyScenario;
+use super::scenario::UrdfSource;
 use super::seconds::Seconds;
 use super::{Scenario, ScenarioError};
 use crate::files::{read_text_limited, MAX_INPUT_BYTES};
@@ -17,6 +21,7 @@ use crate::plots::animation::{
     Skeleton,
 };
 use crate::records::Records;
+use crate::task::PlanarArm;
 
 /// The largest trajectory.csv read (a run of 2e6 rows, the most a scenario may ask for).
 pub const MAX_TRAJECTORY_BYTES: u64 = 1 << 30;
@@ -64,10 +69,11 @@ pub enum AnimateError {
 
 /// What `iivs animate` reads from a run's folder.
 pub struct RunFolder {
-    /// trajectory.csv's columns that the animation draws ([`ANIMATION`]).
+    /// trajectory.csv's columns that the animation draws ([`ANIMATION`], with `q1` ... `qk`
+    /// for k joints).
     pub records: Records,
-    /// scenario.toml.
-    pub scenario: Scenario,
+    /// scenario.toml (of either path).
+    pub scenario: AnyScenario,
     /// The summary's `scenario` (the scenario's name).
     pub name: String,
     /// The summary's `status` ("completed", "singular", ...).
@@ -98,7 +104,8 @@ fn io_error(path: &Path, e: std::io::Error, hint: &'static str) -> AnimateError 
 }
 
 /// trajectory.csv parsed a line at a time, holding only the columns the animation draws
-/// ([`ANIMATION`]; not the file's text, nor the other signals), refusing a file of more than
+/// ([`ANIMATION`]'s and every joint angle `q<i>`: the scenario, read after, says how many
+/// joints; not the file's text, nor the other signals), refusing a file of more than
 /// [`MAX_TRAJECTORY_BYTES`].
 fn read_trajectory(path: &Path) -> Result<Records, AnimateError> {
     let hint = RUN_FOLDER_HINT;
@@ -117,7 +124,33 @@ fn read_trajectory(path: &Path) -> Result<Records, AnimateError> {
     // The limit again while reading, should the file grow meanwhile.
     let reader = std::io::BufReader::new(file.take(MAX_TRAJECTORY_BYTES));
     let read = ANIMATION.names();
-    Records::from_csv_reader_keeping(reader, |name| read.contains(&name)).map_err(bad)
+    let angle = |name: &str| {
+        let digits = name.strip_prefix(JOINT_Q.prefix);
+        digits.is_some_and(|d| !d.is_empty() && d.bytes().all(|b| b.is_ascii_digit()))
+    };
+    Records::from_csv_reader_keeping(reader, |name| read.contains(&name) || angle(name))
+        .map_err(bad)
+}
+
+/// The active joints' angle columns of a run of `k` joints: `q1` ... `qk`.
+fn angle_columns(k: usize) -> Vec<String> {
+    (1..=k).map(|i| JOINT_Q.name(i)).collect()
+}
+
+/// The number of active joints of a scenario.
+fn joints(s: &AnyScenario) -> usize {
+    match s {
+        AnyScenario::Planar(_) => 2,
+        AnyScenario::Redundant(r) => r.k(),
+    }
+}
+
+/// The two-joint sections of a scenario of either path.
+fn common(s: &AnyScenario) -> &Scenario {
+    match s {
+        AnyScenario::Planar(s) => s,
+        AnyScenario::Redundant(r) => &r.common,
+    }
 }
 
 /// Reads a run's folder.
@@ -142,7 +175,7 @@ pub fn read_run(dir: &Path) -> Result<RunFolder, AnimateError> {
         "written by `iivs simulate` since it records the scenario: run it again",
     )?;
     let scenario =
-        Scenario::from_file(&scen_path, &[]).map_err(|source| AnimateError::Scenario {
+        AnyScenario::load(Some(&scen_path), &[]).map_err(|source| AnimateError::Scenario {
             path: scen_path.clone(),
             source,
         })?;
@@ -155,7 +188,7 @@ pub fn read_run(dir: &Path) -> Result<RunFolder, AnimateError> {
     };
     Ok(RunFolder {
         records,
-        name: field("scenario").unwrap_or_else(|| scenario.name.clone()),
+        name: field("scenario").unwrap_or_else(|| scenario.name().to_string()),
         t_end: v.get("t_end").and_then(|x| x.as_f64()).unwrap_or(f64::NAN),
         message: field("message"),
         urdf_fnv1a64: print("plant_urdf_fnv1a64").or_else(|| print("urdf_fnv1a64")),
@@ -187,10 +220,11 @@ pub fn animate_run(
     opts.validate()?;
     let run = read_run(dir)?;
     let scen_path = dir.join("scenario.toml");
-    let (task, urdf) = plant_task(&run.scenario).map_err(|source| AnimateError::Scenario {
+    let (task, urdf) = arm_of(&run.scenario).map_err(|source| AnimateError::Scenario {
         path: scen_path.clone(),
         source,
     })?;
+    let task = task.as_ref();
     let mut warnings = Vec::new();
     if run
         .urdf_fnv1a64
@@ -207,14 +241,13 @@ pub fn animate_run(
         path: PathBuf::from(&urdf.origin),
         message: e.to_string(),
     })?;
-    let skeleton = Skeleton::from_urdf(&robot, &task).map_err(|message| AnimateError::Bad {
+    let skeleton = Skeleton::from_urdf(&robot, task).map_err(|message| AnimateError::Bad {
         path: PathBuf::from(&urdf.origin),
         message,
     })?;
     let mut o = opts.clone();
     o.title = run.name.clone();
-    o.image_unit = run
-        .scenario
+    o.image_unit = common(&run.scenario)
         .camera
         .image_unit
         .clone()
@@ -226,15 +259,18 @@ pub fn animate_run(
             Seconds(run.t_end)
         )
     });
-    check(&run.records, &ANIMATION, &o).map_err(|e| AnimateError::Bad {
+    let angles = angle_columns(joints(&run.scenario));
+    let q: Vec<&str> = angles.iter().map(String::as_str).collect();
+    let columns = crate::plots::animation::AnimationColumns { q: &q, ..ANIMATION };
+    check(&run.records, &columns, &o).map_err(|e| AnimateError::Bad {
         path: dir.join("trajectory.csv"),
         message: e.to_string(),
     })?;
     let input = AnimationInput {
-        task: &task,
+        task,
         skeleton: &skeleton,
         records: &run.records,
-        columns: &ANIMATION,
+        columns: &columns,
     };
     let mut report = None;
     let path = write_atomic(dir, "animation.gif", |w| {
@@ -248,5 +284,19 @@ pub fn animate_run(
         report,
         warnings,
         end_note: o.end_note,
+    })
+}
+
+/// The plant's planar task of a run's scenario (two joints or k) and its URDF.
+fn arm_of(s: &AnyScenario) -> Result<(Box<dyn PlanarArm>, UrdfSource), ScenarioError> {
+    Ok(match s {
+        AnyScenario::Planar(s) => {
+            let (task, urdf) = plant_task(s)?;
+            (Box::new(task), urdf)
+        }
+        AnyScenario::Redundant(r) => {
+            let (task, urdf) = redundant_plant_task(r)?;
+            (Box::new(task), urdf)
+        }
     })
 }

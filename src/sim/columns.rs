@@ -660,7 +660,7 @@ pub fn paper_columns(n_params: usize) -> crate::plots::PaperColumns {
 pub const ANIMATION: crate::plots::animation::AnimationColumns<'static> =
     crate::plots::animation::AnimationColumns {
         t: T.name,
-        q: [Q1.name, Q2.name],
+        q: &[Q1.name, Q2.name],
         image: [YC1.name, YC2.name],
         desired: [YCD1.name, YCD2.name],
         error: [EC1.name, EC2.name],

@@ -244,6 +244,25 @@ impl RedundantPlan {
 
 /// The task of the k joints (the planarity tolerances and the singularity threshold of
 /// `[robot]`).
+/// The plant's k-joint task of a scenario (the plant URDF, or the URDF, as read) and its URDF
+/// source, for drawing the arm (`iivs animate`): as [`super::build::plant_task`] for two
+/// joints.
+pub fn redundant_plant_task(
+    r: &RedundantScenario,
+) -> Result<(RedundantTask, super::scenario::UrdfSource), ScenarioError> {
+    let s = &r.common;
+    let (key, path) = match &s.robot.plant_urdf {
+        Some(p) => ("robot.plant_urdf", p),
+        None => ("robot.urdf", &s.robot.urdf),
+    };
+    let src = s.read_urdf(key, path)?;
+    let model = Model::from_urdf_str(&src.text)
+        .map_err(|e| model_error(key, format!("{}: {e}", src.origin)))?;
+    check_names(r, &model)?;
+    let task = RedundantTask::new(&model, &task_spec(r)).map_err(|e| model_error("robot", e))?;
+    Ok((task, src))
+}
+
 fn task_spec(r: &RedundantScenario) -> RedundantTaskSpec {
     let s = &r.common;
     let names: Vec<&str> = r.active_joints.iter().map(String::as_str).collect();

@@ -16,6 +16,7 @@
 // Checks are written `!(x <= tol)` on purpose: a NaN fails them.
 #![allow(clippy::neg_cmp_op_on_partial_ord)]
 
+mod arm;
 mod ik;
 mod pairs;
 mod parallel_axes;
@@ -24,6 +25,7 @@ mod redundant;
 mod redundant_ik;
 pub mod uncertainty;
 
+pub use arm::PlanarArm;
 pub use pairs::{planar_pair_candidates, planar_pair_candidates_at};
 pub use parallel_axes::ParallelAxes;
 #[cfg(feature = "scenario")]

@@ -4,7 +4,7 @@
 use nalgebra::Vector2;
 
 use crate::algorithms::{forward_kinematics, frame_placement};
-use crate::task::PlanarTask;
+use crate::task::PlanarArm;
 use crate::Data;
 
 /// What a URDF joint is in the drawing.
@@ -34,8 +34,8 @@ pub struct Bone {
     pub mount: bool,
 }
 
-/// The link tree of a URDF, over the frames of a [`PlanarTask`]'s model (which keeps every
-/// link as a frame, with its index).
+/// The link tree of a URDF, over the frames of a planar task's model (which keeps every link
+/// as a frame, with its index).
 #[derive(Clone, Debug, PartialEq)]
 pub struct Skeleton {
     /// One per URDF joint, in file order.
@@ -52,8 +52,8 @@ pub struct Skeleton {
 impl Skeleton {
     /// The skeleton of `robot` (the URDF the task's model was built from). Fails naming a link
     /// the task's model does not have (a URDF that is not the task's).
-    pub fn from_urdf(robot: &urdf_rs::Robot, task: &PlanarTask) -> Result<Skeleton, String> {
-        let model = task.model();
+    pub fn from_urdf(robot: &urdf_rs::Robot, task: &dyn PlanarArm) -> Result<Skeleton, String> {
+        let model = task.arm_model();
         let frame = |link: &str| {
             model
                 .frame_id(link)
@@ -61,7 +61,7 @@ impl Skeleton {
         };
         let mut bones = Vec::with_capacity(robot.joints.len());
         for j in &robot.joints {
-            let role = match task.active_joints().iter().position(|a| *a == j.name) {
+            let role = match task.arm_joints().iter().position(|a| *a == j.name) {
                 Some(i) => JointRole::Active(i),
                 None if matches!(j.joint_type, urdf_rs::JointType::Fixed) => JointRole::Fixed,
                 None => JointRole::Locked,
@@ -99,45 +99,45 @@ impl Skeleton {
             bones,
             root,
             base,
-            end: frame(task.end_link())?,
+            end: frame(task.arm_end_link())?,
         })
     }
 }
 
 /// Poses an arm: every frame's position in the task plane at given active joint angles.
 pub(crate) struct Poser<'a> {
-    task: &'a PlanarTask,
+    task: &'a dyn PlanarArm,
     data: Data,
 }
 
 impl<'a> Poser<'a> {
-    pub(crate) fn new(task: &'a PlanarTask) -> Self {
+    pub(crate) fn new(task: &'a dyn PlanarArm) -> Self {
         Self {
             task,
-            data: Data::new(task.model()),
+            data: Data::new(task.arm_model()),
         }
     }
 
-    /// In-plane positions of every frame of the task's model at `q` (active joints, root
-    /// first); `None` for a non-finite `q`.
-    pub(crate) fn pose(&mut self, q: [f64; 2]) -> Option<Vec<Vector2<f64>>> {
-        if !q.iter().all(|v| v.is_finite()) {
+    /// In-plane positions of every frame of the task's model at `q` (the active joints, root
+    /// first); `None` for a `q` that is not finite or not one angle per joint.
+    pub(crate) fn pose(&mut self, q: &[f64]) -> Option<Vec<Vector2<f64>>> {
+        let model = self.task.arm_model();
+        if q.len() != self.task.arm_joints().len() || !q.iter().all(|v| v.is_finite()) {
             return None;
         }
-        let model = self.task.model();
-        forward_kinematics(model, &mut self.data, &q).ok()?;
+        forward_kinematics(model, &mut self.data, q).ok()?;
         (0..model.frames.len())
             .map(|f| {
                 frame_placement(model, &self.data, f)
                     .ok()
-                    .map(|p| self.task.project(&p.trans))
+                    .map(|p| self.task.arm_project(&p.trans))
             })
             .collect()
     }
 
     /// Whether active joint `i` at angle `q` lies outside its URDF position limits.
     pub(crate) fn outside_limits(&self, i: usize, q: f64) -> bool {
-        let lim = self.task.model().joints[i].limits;
+        let lim = self.task.arm_model().joints[i].limits;
         q < lim.lower || q > lim.upper
     }
 }
@@ -145,7 +145,7 @@ impl<'a> Poser<'a> {
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::task::PlanarTaskSpec;
+    use crate::task::{PlanarTask, PlanarTaskSpec};
 
     fn two_link() -> (String, PlanarTask) {
         let urdf = concat!(env!("CARGO_MANIFEST_DIR"), "/robots/two_link_planar.urdf");
@@ -171,11 +171,12 @@ mod tests {
         assert_eq!((sk.root, sk.end), (frame("world"), frame("ee")));
         // L1 = 0.25, L2 = 0.16 from the base at (-0.2, -0.2).
         let (q1, q2) = (0.3, 1.2);
-        let pose = Poser::new(&task).pose([q1, q2]).unwrap();
+        let pose = Poser::new(&task).pose(&[q1, q2]).unwrap();
         let elbow = Vector2::new(-0.2 + 0.25 * q1.cos(), -0.2 + 0.25 * q1.sin());
         let ee = elbow + 0.16 * Vector2::new((q1 + q2).cos(), (q1 + q2).sin());
         assert!((pose[frame("link2")] - elbow).norm() < 1e-12);
         assert!((pose[frame("ee")] - ee).norm() < 1e-12);
-        assert!(Poser::new(&task).pose([f64::NAN, 0.0]).is_none());
+        assert!(Poser::new(&task).pose(&[f64::NAN, 0.0]).is_none());
+        assert!(Poser::new(&task).pose(&[0.1, 0.2, 0.3]).is_none());
     }
 }

@@ -1,7 +1,7 @@
 //! An animated GIF of a run: on the left the arm in its task plane (every link of the URDF
-//! posed by forward kinematics, locked joints at their angles, active joints from the run's
-//! `q1, q2`; joints coloured when the command saturated or a joint left its limits) with the
-//! path of the end effector so far; on the right the camera image with the desired curve, the
+//! posed by forward kinematics, locked joints at their angles, the active joints, two or more,
+//! from the run's `q1` ... `qk`; joints coloured when the command saturated or a joint left its
+//! limits) with the path of the end effector so far; on the right the camera image with the desired curve, the
 //! measured point and its recent trail; the time, the playback speed and |e_c| in the header.
 //!
 //! Frames are drawn on the figures' bitmap with their panels, font and colours, mapped to one
@@ -21,7 +21,7 @@ use std::io::Write;
 pub use arm::{Bone, JointRole, Skeleton};
 
 use crate::records::Records;
-use crate::task::PlanarTask;
+use crate::task::PlanarArm;
 
 /// Simulated seconds played at 1x at the start, and the longest the rest lasts by default.
 pub const REALTIME_SPAN: f64 = 20.0;
@@ -173,8 +173,8 @@ pub struct AnimationReport {
 pub struct AnimationColumns<'a> {
     /// Time (s), strictly increasing.
     pub t: &'a str,
-    /// The active joints' angles (rad).
-    pub q: [&'a str; 2],
+    /// The active joints' angles (rad), one column per joint, root first.
+    pub q: &'a [&'a str],
     /// The image point y_c.
     pub image: [&'a str; 2],
     /// The desired image point y*_c.
@@ -186,21 +186,27 @@ pub struct AnimationColumns<'a> {
 }
 
 impl AnimationColumns<'_> {
-    /// Every column read, the seven required first.
-    pub fn names(&self) -> [&str; 10] {
-        let [q1, q2] = self.q;
-        let [y1, y2] = self.image;
-        let [d1, d2] = self.desired;
-        let [e1, e2] = self.error;
-        [self.t, q1, q2, y1, y2, d1, d2, e1, e2, self.saturated]
+    /// Every column read, the [`AnimationColumns::required`] ones first.
+    pub fn names(&self) -> Vec<&str> {
+        let mut names = vec![self.t];
+        names.extend_from_slice(self.q);
+        names.extend(self.image.iter().chain(&self.desired).chain(&self.error));
+        names.push(self.saturated);
+        names
+    }
+
+    /// How many of [`AnimationColumns::names`] are required: t, the angles, the image point
+    /// and the desired one.
+    pub fn required(&self) -> usize {
+        5 + self.q.len()
     }
 }
 
 /// What is animated: the planar task of the plant (its model posed at the run's `q`), the
 /// URDF's link tree over it and the run's records.
 pub struct AnimationInput<'a> {
-    /// The plant's planar task: its model is posed, its plane projects.
-    pub task: &'a PlanarTask,
+    /// The plant's planar task (two joints or k): its model is posed, its plane projects.
+    pub task: &'a dyn PlanarArm,
     /// The URDF's link tree over the task model's frames.
     pub skeleton: &'a Skeleton,
     /// The run's rows.

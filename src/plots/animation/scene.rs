@@ -53,7 +53,8 @@ pub(crate) const COLOURS: &[RGBColor] = &[
 /// The columns an animation reads.
 pub(crate) struct Series {
     pub(crate) t: Vec<f64>,
-    q: [Vec<f64>; 2],
+    /// One column per active joint.
+    q: Vec<Vec<f64>>,
     yc: [Vec<f64>; 2],
     ycd: [Vec<f64>; 2],
     ec: Vec<f64>,
@@ -62,7 +63,7 @@ pub(crate) struct Series {
 
 impl Series {
     pub(crate) fn of(r: &Records, c: &AnimationColumns) -> Result<Series, AnimationError> {
-        let missing: Vec<&str> = c.names()[..7]
+        let missing: Vec<&str> = c.names()[..c.required()]
             .iter()
             .copied()
             .filter(|n| !r.has(n))
@@ -95,7 +96,7 @@ impl Series {
         }
         Ok(Series {
             t,
-            q: c.q.map(col),
+            q: c.q.iter().map(|n| col(n)).collect(),
             yc,
             ycd,
             ec,
@@ -103,8 +104,8 @@ impl Series {
         })
     }
 
-    fn q(&self, row: usize) -> [f64; 2] {
-        [self.q[0][row], self.q[1][row]]
+    fn q(&self, row: usize) -> Vec<f64> {
+        self.q.iter().map(|c| c[row]).collect()
     }
 }
 
@@ -136,11 +137,11 @@ impl<'a> Scene<'a> {
         let (first, last) = (frames[0].row, frames[frames.len() - 1].row);
         let end = input.skeleton.end;
         let ee: Vec<Option<Vector2<f64>>> = (first..=last)
-            .map(|r| poser.pose(series.q(r)).map(|p| p[end]))
+            .map(|r| poser.pose(&series.q(r)).map(|p| p[end]))
             .collect();
         let mut reach: Vec<(f64, f64)> = ee.iter().flatten().map(|p| (p.x, p.y)).collect();
         for f in frames {
-            if let Some(pose) = poser.pose(series.q(f.row)) {
+            if let Some(pose) = poser.pose(&series.q(f.row)) {
                 reach.extend(pose.iter().map(|p| (p.x, p.y)));
             }
         }
@@ -197,12 +198,12 @@ impl<'a> Scene<'a> {
         }
         self.frame.copy_from_slice(&self.canvas);
         let trail_from = self.frames[k.saturating_sub(TRAIL_FRAMES)].row;
-        let pose = self.poser.pose(self.series.q(f.row));
+        let pose = self.poser.pose(&self.series.q(f.row));
         let root = BitMapBackend::with_buffer(&mut self.frame, size).into_drawing_area();
         if let Some(pose) = pose {
             let since = k.checked_sub(1).map_or(f.row, |j| self.frames[j].row + 1);
             let events = joint_events(&self.poser, self.series, since.min(f.row)..=f.row);
-            draw_arm(&root, &self.arm, self.input, &pose, events)?;
+            draw_arm(&root, &self.arm, self.input, &pose, &events)?;
         }
         draw_camera(&root, &self.cam, self.series, (trail_from, f.row))?;
         draw_header(&root, self.opts, self.series, f, last)?;
@@ -242,7 +243,7 @@ fn background(
     let parts = body.split_evenly((1, 2));
     let none = || (Vec::new(), Vec::new());
     let mut arm = Panel::new("y1 (m)", "y2 (m)")
-        .caption(format!("{} in the task plane", input.task.robot_name()));
+        .caption(format!("{} in the task plane", input.task.arm_name()));
     arm.equal_aspect = true;
     arm.include = padded(reach);
     let window = first..=last;
@@ -292,8 +293,9 @@ fn outside_limits(
 ) -> bool {
     let poser = Poser::new(input.task);
     rows.into_iter().any(|k| {
-        let q = s.q(k);
-        poser.outside_limits(0, q[0]) || poser.outside_limits(1, q[1])
+        s.q.iter()
+            .enumerate()
+            .any(|(i, c)| poser.outside_limits(i, c[k]))
     })
 }
 
@@ -342,12 +344,14 @@ fn joint_events(
     poser: &Poser<'_>,
     s: &Series,
     rows: std::ops::RangeInclusive<usize>,
-) -> [(bool, bool); 2] {
+) -> Vec<(bool, bool)> {
     let saturated = s.saturated[rows.clone()].contains(&true);
-    [0, 1].map(|i| {
-        let outside = rows.clone().any(|k| poser.outside_limits(i, s.q[i][k]));
-        (saturated, outside)
-    })
+    (0..s.q.len())
+        .map(|i| {
+            let outside = rows.clone().any(|k| poser.outside_limits(i, s.q[i][k]));
+            (saturated, outside)
+        })
+        .collect()
 }
 
 /// Links as segments, joints as circles (coloured by `events`), the base and the end marker.
@@ -356,7 +360,7 @@ fn draw_arm(
     map: &PixelMap,
     input: &AnimationInput<'_>,
     pose: &[Vector2<f64>],
-    events: [(bool, bool); 2],
+    events: &[(bool, bool)],
 ) -> Result<(), String> {
     let px = |f: usize| map.translate(&(pose[f].x, pose[f].y));
     let err = |e: plotters::drawing::DrawingAreaErrorKind<_>| e.to_string();
