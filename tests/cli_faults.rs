@@ -229,10 +229,11 @@ fn bad_scenario_arguments_fail_before_simulating() {
     }
 }
 
-/// A scenario with three active joints (issue 37): `simulate` runs it on the k-joint path
-/// (docs/redundant.md, "In a scenario"), so a two-joint file given a third joint is refused there
-/// for its two-joint start, before the output directory is made; `check` (two joints only)
-/// refuses any k-joint scenario naming what runs it.
+/// A scenario with three active joints (issue 37): `simulate` and `check` run it on the k-joint
+/// path (docs/redundant.md, "In a scenario"), so a two-joint file given a third joint is refused
+/// there for its two-joint start, before the output directory is made; the two-joint
+/// `Scenario::parse` (what Python's `simulate` and the C API read) refuses any k-joint
+/// scenario naming what runs it.
 #[test]
 fn three_active_joints_are_refused_naming_what_runs_them() {
     let d = tmp("three_joints").join("out");
@@ -254,7 +255,7 @@ fn three_active_joints_are_refused_naming_what_runs_them() {
     let names = [
         "robot.active_joints: 3 joints",
         "\"wrist_1_joint\"",
-        "`iivs simulate` and `iivs sweep` run three to six joints",
+        "`iivs simulate`, `sweep` and `check` run three to six joints",
         "iivs::control::RedundantCascade",
         "iivs::task::RedundantTask",
         "--example robot_loop",
@@ -265,13 +266,27 @@ fn three_active_joints_are_refused_naming_what_runs_them() {
         .args(["check", "scenarios/ur5_planar.toml", "--set", set])
         .output()
         .unwrap();
-    failed_cleanly(&o, &names);
+    failed_cleanly(&o, &["robot.q0: 2 values for the 3 robot.active_joints"]);
+    let text = std::fs::read_to_string("scenarios/ur5_three_joint.toml").unwrap();
+    let e = iivs::sim::Scenario::parse(&text, "ur5_three_joint", &[])
+        .unwrap_err()
+        .to_string();
+    for w in names {
+        assert!(e.contains(w), "'{e}' does not mention '{w}'");
+    }
     let o = iivs()
         .args(["check", "scenarios/ur5_three_joint.toml"])
         .output()
         .unwrap();
-    failed_cleanly(&o, &names);
-    // The same file with the two joints runs `check` (the refusal is the count, not the file).
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    let out = String::from_utf8_lossy(&o.stdout);
+    assert!(
+        out.contains("3 joints [shoulder_lift_joint, elbow_joint, wrist_1_joint]: start q0 = [-1.0000, 1.5000, -0.5000]")
+            && out.contains("condition (15) K_p Gamma^T + Gamma K_p^T > 0: holds")
+            && out.contains("certificate (59)-(62): alpha = "),
+        "{out}"
+    );
+    // The same file with the two joints runs `check` too.
     let o = iivs()
         .args(["check", "scenarios/ur5_planar.toml"])
         .output()

@@ -515,6 +515,66 @@ fn a_start_point_is_solved_nearest_the_seed_and_runs() {
     assert!(e.starts_with("robot.q0: a start is needed"), "{e}");
 }
 
+/// The pre-flight checks of a k-joint plan (as the two-joint ones): the plant's gravity at the
+/// start above an effort limit is refused naming the start (not for the velocity-controlled
+/// kinematic form), above 80 % a warning; a curve that leaves the workspace is refused naming
+/// `reference` (a warning with `reference.allow_unreachable`); a start far from the curve is a
+/// warning; the shipped file passes them without a warning.
+#[test]
+fn a_k_joint_plan_is_checked_before_the_run() {
+    let plan = |sets: &[&str]| {
+        let sets: Vec<String> = sets.iter().map(|s| s.to_string()).collect();
+        RedundantScenario::from_file(&path(), &sets)
+            .and_then(|r| RedundantPlan::new(&r))
+            .map_err(|e| e.to_string())
+    };
+    assert_eq!(plan(&[]).unwrap().warnings, Vec::<String>::new());
+    let e = plan(&["robot.plant_mass_scale=5"]).unwrap_err();
+    assert!(
+        e.starts_with("robot.q0: the plant's gravity torque at the start")
+            && e.contains("on shoulder_lift_joint")
+            && e.contains("effort limit 150"),
+        "{e}"
+    );
+    let kinematic = [
+        "robot.plant_mass_scale=5",
+        "servo.form=\"kinematic\"",
+        "servo.gamma=8e-3",
+    ];
+    assert!(
+        plan(&kinematic).is_ok(),
+        "a velocity-controlled arm holds itself"
+    );
+    let w = plan(&["robot.plant_mass_scale=3.5"]).unwrap().warnings;
+    assert!(
+        w.iter()
+            .any(|w| w.starts_with("robot.q0: the plant's gravity torque")
+                && w.contains("little torque is left")),
+        "{w:?}"
+    );
+    let e = plan(&["reference.radii=[2.0, 2.0]"]).unwrap_err();
+    assert!(
+        e.starts_with("reference: the desired curve leaves the arm's workspace at t = "),
+        "{e}"
+    );
+    let w = plan(&[
+        "reference.radii=[2.0, 2.0]",
+        "reference.allow_unreachable=true",
+    ])
+    .unwrap()
+    .warnings;
+    assert!(
+        w.iter()
+            .any(|w| w.ends_with("(run anyway: reference.allow_unreachable)")),
+        "{w:?}"
+    );
+    let w = plan(&["initial.ystar_c=[0.9, 0.9]"]).unwrap().warnings;
+    assert!(
+        w.iter().any(|w| w.starts_with("reference: |e_c(0)| = ")),
+        "{w:?}"
+    );
+}
+
 /// The kinematic form (`servo.form = "kinematic"`): `RedundantKinematic` on an ideal
 /// velocity-controlled arm. It tracks inside the limits, and every row's commanded joint
 /// velocity moves the link at the damped pseudo-inverse's task velocity

@@ -563,8 +563,8 @@ fn each_row_records_its_image_velocity_source() {
 }
 
 /// A sweep of a three-joint scenario (issue 37): each row is the k-joint run's summary (the
-/// same run made alone gives the same figures, bit for bit), with condition (15) checked and
-/// no certificate (its inputs are the two-joint model's); varying `robot.active_joints` between
+/// same run made alone gives the same figures, bit for bit), with condition (15) and the
+/// certificate of (59)-(62) checked; varying `robot.active_joints` between
 /// three and two joints runs each on its path, and the two-joint run of a file with a
 /// `[posture]` table is a refused row naming the key; the sweep is the same on one thread and
 /// on two.
@@ -605,7 +605,7 @@ fn a_k_joint_sweep_rows_are_its_runs_summaries() {
             continue;
         }
         assert_eq!(row.status, "completed", "{row:?}");
-        assert_eq!((row.condition15, row.certificate), (Some(true), None));
+        assert_eq!((row.condition15, row.certificate), (Some(true), Some(true)));
         assert_eq!(row.image_velocity, "model");
         let sets = [
             "sim.duration=3".to_string(),

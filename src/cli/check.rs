@@ -2,8 +2,9 @@ use std::fmt::Write as _;
 use std::path::PathBuf;
 
 use iivs::sim::check::check;
+use iivs::sim::scenario::AnyScenario;
+use iivs::sim::{RedundantPlan, Scenario};
 
-use super::simulate::load_scenario;
 use super::CliResult;
 
 #[derive(clap::Args)]
@@ -51,9 +52,38 @@ fn refuse_bad_flags(args: &Args) -> CliResult {
     Ok(())
 }
 
+/// What the pre-flight checks leave: the scenario's two-joint sections, the warnings, and for
+/// k joints a line on the resolved start.
+type Checked<'a> = (&'a Scenario, Vec<String>, Option<String>);
+
+/// The pre-flight checks of `iivs simulate` on a scenario of either path (a scenario that
+/// would be refused is refused here as it would be, before any certificate).
+fn preflight(any: &AnyScenario) -> Result<Checked<'_>, Box<dyn std::error::Error>> {
+    Ok(match any {
+        AnyScenario::Planar(s) => (s, iivs::sim::preflight::run(s)?, None),
+        AnyScenario::Redundant(r) => {
+            let plan = RedundantPlan::new(r)?;
+            let q0: Vec<String> = plan.q0.iter().map(|v| format!("{v:.4}")).collect();
+            let start = format!(
+                "  {} joints [{}]: start q0 = [{}]{}",
+                r.k(),
+                r.active_joints.join(", "),
+                q0.join(", "),
+                if r.q0.is_none() {
+                    " (robot.start_point solved nearest robot.ik_seed)"
+                } else {
+                    ""
+                }
+            );
+            (&r.common, plan.warnings.clone(), Some(start))
+        }
+    })
+}
+
 pub fn run(args: Args) -> CliResult {
     refuse_bad_flags(&args)?;
-    let s = load_scenario(args.scenario.as_ref(), &args.sets)?;
+    let any = AnyScenario::load(args.scenario.as_deref(), &args.sets)?;
+    let (s, warnings, start) = preflight(&any)?;
     let range = match (&args.phi, &args.h) {
         (None, None) => None,
         (phi, h) => {
@@ -68,12 +98,10 @@ pub fn run(args: Args) -> CliResult {
             Some((phi, h, args.grid))
         }
     };
-    // The pre-flight checks of simulate first: a scenario that would be refused is reported
-    // as it would be, before any certificate.
-    for w in iivs::sim::preflight::run(&s)? {
+    for w in warnings {
         super::note(&format!("warning: {w}\n"));
     }
-    let r = check(&s, range)?;
+    let r = check(s, range)?;
     // Built whole, then written once: a closed pipe ends the command quietly.
     let mut o = String::new();
     if args.json {
@@ -84,6 +112,9 @@ pub fn run(args: Args) -> CliResult {
             "scenario {}: K_p = {:?}, Gamma = {:?}",
             r.scenario, r.kp, r.gamma
         )?;
+        if let Some(line) = &start {
+            writeln!(o, "{line}")?;
+        }
         writeln!(
             o,
             "  condition (15) K_p Gamma^T + Gamma K_p^T > 0: {} (smallest eigenvalue {:.4e})",

@@ -26,6 +26,7 @@ pub mod kinds;
 pub mod plan;
 pub mod plant;
 pub mod redundant;
+mod redundant_preflight;
 mod resolve;
 pub mod sensor;
 /// The ODE methods, now [`crate::ode`] (below the simulator, used by control as well); this

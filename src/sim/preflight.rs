@@ -23,10 +23,10 @@ use crate::task::PlanarTask;
 use crate::vision::Camera;
 
 /// Points of the curve checked per period.
-const CURVE_POINTS: usize = 72;
+pub(super) const CURVE_POINTS: usize = 72;
 
 /// Below this sigma_min / sigma_max of J along the curve, a warning (as for the start).
-const ILL_CONDITIONED: f64 = 0.05;
+pub(super) const ILL_CONDITIONED: f64 = 0.05;
 
 /// What the pre-flight checks are run on: the plant's task, the true camera and the effort
 /// limits the plant saturates at (infinite when `robot.torque_limits` is off).
@@ -135,7 +135,7 @@ fn gravity_at_start(
 }
 
 /// The curve's image point at time t (the reference r of (66); anchored already).
-fn curve_point(r: &ReferenceSection, t: f64) -> Option<Vector2<f64>> {
+pub(super) fn curve_point(r: &ReferenceSection, t: f64) -> Option<Vector2<f64>> {
     match r {
         ReferenceSection::Paper {
             a,
@@ -163,7 +163,7 @@ fn curve_point(r: &ReferenceSection, t: f64) -> Option<Vector2<f64>> {
 }
 
 /// One period of the curve (4 pi / w_r for (67)-(68), whose tones repeat together then).
-fn curve_period(r: &ReferenceSection) -> f64 {
+pub(super) fn curve_period(r: &ReferenceSection) -> f64 {
     let w = match r {
         ReferenceSection::Paper { w_r, .. } => 0.5 * w_r.abs(),
         ReferenceSection::Ellipse { omega, .. } => omega.abs(),
@@ -176,7 +176,7 @@ fn curve_period(r: &ReferenceSection) -> f64 {
 }
 
 /// The task-plane point the true camera shows at image point `yc`: K_p^-1 (yc - y_c0).
-fn to_plane(camera: &Camera, kp_inv: &Matrix2<f64>, yc: &Vector2<f64>) -> Vector2<f64> {
+pub(super) fn to_plane(camera: &Camera, kp_inv: &Matrix2<f64>, yc: &Vector2<f64>) -> Vector2<f64> {
     kp_inv * (yc - camera.yc0())
 }
 

@@ -158,36 +158,21 @@ impl RedundantPlan {
         check_start(r, &limits, &q0)?;
         let camera = scenario_camera(s)?;
         check_condition15(s, &camera)?;
-        let section = match s.reference.anchor() {
-            Anchor::Start => {
-                let y0 = (plant.position(&mut plant.workspace(), &q0))
-                    .map_err(|e| invalid("robot.q0", e.to_string()))?;
-                anchored_reference(&s.reference, camera.project(&y0))
-            }
-            Anchor::Image => s.reference.clone(),
-        };
+        let section = anchored_section(s, &plant, &camera, &q0)?;
         let desired = DesiredRecipe::new(&section)?;
-        let law = if s.servo.form.is_kinematic() {
-            let damping = r.posture.pinv_damping.unwrap_or(DEFAULT_PINV_DAMPING);
-            RedundantLaw::Kinematic {
-                servo: servo_options(s, Form::Kinematic),
-                damping,
-            }
-        } else {
-            RedundantLaw::Cascade(options(s)?)
-        };
+        let law = law_of(r)?;
         let posture = posture_law(r, &limits, &q0)?;
         let n_params = if s.servo.bias_columns { 6 } else { 4 };
         let theta_star = theta_star(law.servo(), &camera, n_params)?;
-        let effort = |i: usize| nominal.model().joints[i].limits.effort;
-        let torque_limit = DVector::from_fn(k, |i, _| {
-            if s.robot.torque_limits {
-                effort(i)
-            } else {
-                f64::INFINITY
-            }
-        });
-        let warnings = warnings(s, &model, &plant_model);
+        let torque_limit = torque_limits(s, &nominal);
+        let mut warnings = warnings(s, &model, &plant_model);
+        let arm = super::redundant_preflight::KArm {
+            plant: &plant,
+            camera: &camera,
+            effort: (!s.servo.form.is_kinematic()).then_some(&torque_limit),
+            joints: nominal.active_joints(),
+        };
+        warnings.extend(super::redundant_preflight::check(s, &section, &arm, &q0)?);
         let plan = RedundantPlan {
             name: s.name.clone(),
             nominal,
@@ -244,6 +229,49 @@ impl RedundantPlan {
 
 /// The task of the k joints (the planarity tolerances and the singularity threshold of
 /// `[robot]`).
+/// `[reference]` anchored: at the plant's first image point with `reference.anchor = "start"`.
+fn anchored_section(
+    s: &Scenario,
+    plant: &RedundantTask,
+    camera: &Camera,
+    q0: &DVector<f64>,
+) -> Result<super::scenario::ReferenceSection, ScenarioError> {
+    Ok(match s.reference.anchor() {
+        Anchor::Start => {
+            let y0 = (plant.position(&mut plant.workspace(), q0))
+                .map_err(|e| invalid("robot.q0", e.to_string()))?;
+            anchored_reference(&s.reference, camera.project(&y0))
+        }
+        Anchor::Image => s.reference.clone(),
+    })
+}
+
+/// The law of `servo.form`: the cascade's options, or the kinematic law's.
+fn law_of(r: &RedundantScenario) -> Result<RedundantLaw, ScenarioError> {
+    let s = &r.common;
+    Ok(if s.servo.form.is_kinematic() {
+        let damping = r.posture.pinv_damping.unwrap_or(DEFAULT_PINV_DAMPING);
+        RedundantLaw::Kinematic {
+            servo: servo_options(s, Form::Kinematic),
+            damping,
+        }
+    } else {
+        RedundantLaw::Cascade(options(s)?)
+    })
+}
+
+/// The URDF effort limits of the active joints with `robot.torque_limits`, else infinite.
+fn torque_limits(s: &Scenario, nominal: &RedundantTask) -> DVector<f64> {
+    let effort = |i: usize| nominal.model().joints[i].limits.effort;
+    DVector::from_fn(nominal.k(), |i, _| {
+        if s.robot.torque_limits {
+            effort(i)
+        } else {
+            f64::INFINITY
+        }
+    })
+}
+
 /// The plant's k-joint task of a scenario (the plant URDF, or the URDF, as read) and its URDF
 /// source, for drawing the arm (`iivs animate`): as [`super::build::plant_task`] for two
 /// joints.
@@ -444,13 +472,6 @@ fn warnings(s: &Scenario, model: &Model, plant: &Model) -> Vec<String> {
                 .warnings
                 .iter()
                 .map(|x| format!("robot.plant_urdf: {x}")),
-        );
-    }
-    if s.reference.allow_unreachable() {
-        w.push(
-            "reference.allow_unreachable: the k-joint run has no pre-flight reachability check \
-             to allow past (a curve out of reach ends the run singular or at a joint limit)"
-                .into(),
         );
     }
     w

@@ -26,7 +26,6 @@ use std::time::Instant;
 
 use serde::{Deserialize, Serialize};
 
-use crate::control::certificate::condition15_min_eig;
 use crate::sim::scenario::{AnyScenario, RedundantScenario};
 use crate::sim::{self, KeepRows, Rows, RunControl, Scenario};
 pub use spec::{Range, Shard, SpecError, SweepSpec, Vary};
@@ -281,7 +280,7 @@ fn run_one(
     }));
     match result {
         Ok(Ok(Ran::Planar(s, check))) => summary_row(k, values, *s, check),
-        Ok(Ok(Ran::Redundant(Ok((s, c15))))) => redundant_row(k, values, *s, c15),
+        Ok(Ok(Ran::Redundant(Ok((s, check))))) => redundant_row(k, values, *s, check),
         Ok(Ok(Ran::Redundant(Err(e)))) => SweepRow::refused(k, values, "refused", e.to_string()),
         Ok(Err(boxed)) => {
             let (e, check) = *boxed;
@@ -302,21 +301,23 @@ fn run_one(
     }
 }
 
-/// A run that started or was refused when its plan was resolved: a two-joint one with its
-/// check, or a k-joint one with whether condition (15) holds.
+/// A k-joint run's summary and its check (condition (15) and the certificate of (59)-(62),
+/// which the image loop's analysis gives once s = 0, whatever the number of joints).
+type RedundantRan = (Box<sim::RedundantSummary>, Option<sim::check::CheckReport>);
+
+/// A run that started or was refused when its plan was resolved, with its check.
 enum Ran {
     Planar(Box<sim::Summary>, Option<sim::check::CheckReport>),
-    Redundant(Result<(Box<sim::RedundantSummary>, bool), sim::ScenarioError>),
+    Redundant(Result<RedundantRan, sim::ScenarioError>),
 }
 
-/// A run of three or more joints ([`sim::redundant`]): its summary and condition (15) for its
-/// camera and gains (the certificate's inputs are the two-joint model's: none).
+/// A run of three or more joints ([`sim::redundant`]): its summary and its check.
 fn run_redundant(
     r: &RedundantScenario,
     cancel: Option<&AtomicBool>,
-) -> Result<(Box<sim::RedundantSummary>, bool), sim::ScenarioError> {
+) -> Result<RedundantRan, sim::ScenarioError> {
     let plan = sim::RedundantPlan::new(r)?;
-    let c15 = condition15_min_eig(&plan.camera.kp(), &r.common.gamma()) > 0.0;
+    let check = sim::check::check(&r.common, None).ok();
     let control = RunControl {
         progress: None,
         cancel,
@@ -326,16 +327,16 @@ fn run_redundant(
         sink: None,
     };
     let o = sim::simulate_redundant(&plan, &control, rows)?;
-    Ok((Box::new(o.summary), c15))
+    Ok((Box::new(o.summary), check))
 }
 
 /// The row of a k-joint run: the two-joint row's figures of the same meaning (`peak_tau` NaN
-/// for the kinematic law, which has no torques; `certificate` none).
+/// for the kinematic law, which has no torques).
 fn redundant_row(
     k: usize,
     values: Vec<String>,
     s: sim::RedundantSummary,
-    condition15: bool,
+    check: Option<sim::check::CheckReport>,
 ) -> SweepRow {
     SweepRow {
         run: k,
@@ -348,8 +349,8 @@ fn redundant_row(
         peak_tau: s.peak_tau.unwrap_or(f64::NAN),
         theta_error: s.theta_error,
         saturated_fraction: s.saturated_fraction,
-        condition15: Some(condition15),
-        certificate: None,
+        condition15: check.as_ref().map(|c| c.condition15_holds),
+        certificate: check.as_ref().map(|c| c.failure.is_none()),
         steps: s.steps,
         evaluations: s.evaluations,
         wall_seconds: s.wall_seconds,
