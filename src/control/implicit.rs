@@ -155,7 +155,7 @@ pub fn implicit_switching(
         return None;
     }
     let c = eig.eigenvectors.transpose() * b;
-    let t = switching_root(&l, &c, nb, rho);
+    let (t, _) = switching_root(&l, &c, nb, rho);
     // u = c_i / (1 + l_i t) in the eigenbasis; s = t u. Scaled onto |u| = rho exactly (the root
     // is found to a few ulps of rho; the scale removes the rest).
     let ue = Vector2::new(c[0] / (1.0 + l[0] * t), c[1] / (1.0 + l[1] * t));
@@ -167,8 +167,9 @@ pub fn implicit_switching(
     Some((u * t, u))
 }
 
-/// The root t > 0 of |u(t)| = rho, |u(t)|^2 = sum_i (c_i / (1 + l_i t))^2, for |c| = nb > rho.
-fn switching_root(l: &Vector2<f64>, c: &Vector2<f64>, nb: f64, rho: f64) -> f64 {
+/// The root t > 0 of |u(t)| = rho, |u(t)|^2 = sum_i (c_i / (1 + l_i t))^2, for |c| = nb > rho,
+/// and the iterations it took (its tests hold the count to the few the module docs promise).
+fn switching_root(l: &Vector2<f64>, c: &Vector2<f64>, nb: f64, rho: f64) -> (f64, usize) {
     let (lmin, lmax) = (l[0].min(l[1]), l[0].max(l[1]));
     // nb / (1 + lmax t) <= |u(t)| <= nb / (1 + lmin t): the root lies in [lo, hi].
     let mut lo = (nb / rho - 1.0) / lmax;
@@ -179,12 +180,12 @@ fn switching_root(l: &Vector2<f64>, c: &Vector2<f64>, nb: f64, rho: f64) -> f64 
     if !(t > lo && t < hi) {
         t = 0.5 * (lo + hi);
     }
-    for _ in 0..100 {
+    for iteration in 1..=ROOT_ITERATIONS {
         let (d0, d1) = (1.0 + l[0] * t, 1.0 + l[1] * t);
         let (u0, u1) = (c[0] / d0, c[1] / d1);
         let h = (u0 * u0 + u1 * u1).sqrt();
         if (h - rho).abs() <= 4.0 * f64::EPSILON * rho {
-            return t;
+            return (t, iteration);
         }
         // |u| falls as t grows.
         if h > rho {
@@ -193,7 +194,7 @@ fn switching_root(l: &Vector2<f64>, c: &Vector2<f64>, nb: f64, rho: f64) -> f64 
             hi = t;
         }
         if hi - lo <= 4.0 * f64::EPSILON * hi {
-            return 0.5 * (lo + hi);
+            return (0.5 * (lo + hi), iteration);
         }
         // phi = 1/h - 1/rho; dphi/dt = -h'/h^2, h' = -sum_i l_i u_i^2 / d_i / h.
         let dh = -(l[0] * u0 * u0 / d0 + l[1] * u1 * u1 / d1) / h;
@@ -206,8 +207,12 @@ fn switching_root(l: &Vector2<f64>, c: &Vector2<f64>, nb: f64, rho: f64) -> f64 
             0.5 * (lo + hi)
         };
     }
-    t
+    (t, ROOT_ITERATIONS)
 }
+
+/// The most iterations of [`switching_root`] (bisection alone halves the bracket to rounding
+/// in about 60).
+const ROOT_ITERATIONS: usize = 100;
 
 #[cfg(test)]
 mod tests {
@@ -300,6 +305,43 @@ mod tests {
         }
     }
 
+    /// The root search converges in a few iterations whatever the conditioning (the module
+    /// docs' claim): over 1e5 random eigenvalue pairs with condition numbers up to 1e5 and
+    /// |c| / rho from 1 + 1e-9 to 1e6, |u(t)| = rho to 1e-13 and no search takes more than
+    /// `MAX` iterations, `MEAN` on average (the measured 15 and 3.81, with a margin); a
+    /// search that falls back to bisection takes 40 or more.
+    #[test]
+    fn the_root_search_takes_a_few_newton_steps() {
+        const MAX: usize = 20;
+        const MEAN: f64 = 4.2;
+        let mut rng = SmallRng::seed_from_u64(0x2007);
+        let (mut worst, mut total) = (0, 0usize);
+        let n = 100_000;
+        for _ in 0..n {
+            let l0 = 10f64.powf(rng.gen_range(-3.0..3.0));
+            let l = Vector2::new(l0, l0 * 10f64.powf(rng.gen_range(0.0..5.0)));
+            let l = if rng.gen_bool(0.5) {
+                l
+            } else {
+                Vector2::new(l.y, l.x)
+            };
+            let c = Vector2::new(rng.gen_range(-1.0..1.0), rng.gen_range(-1.0..1.0));
+            let nb = c.norm();
+            let rho = nb / (1.0 + 1e-9 + 10f64.powf(rng.gen_range(-9.0..6.0)));
+            let (t, iterations) = switching_root(&l, &c, nb, rho);
+            let h = (c[0] / (1.0 + l[0] * t)).hypot(c[1] / (1.0 + l[1] * t));
+            assert_relative_eq!(h, rho, max_relative = 1e-13);
+            worst = worst.max(iterations);
+            total += iterations;
+        }
+        let mean = total as f64 / n as f64;
+        eprintln!("root search: at most {worst} iterations, {mean:.2} on average");
+        assert!(
+            worst <= MAX && mean <= MEAN,
+            "{worst} at most, {mean} on average"
+        );
+    }
+
     /// An independent check on diagonal metrics: mu by plain bisection on |u(mu)| =
     /// |(mu b_i / (a_i + mu))_i| = rho, with no eigenbasis and no Newton step.
     #[test]
@@ -359,6 +401,18 @@ mod tests {
             implicit_switching(&Matrix2::new(1.0, 0.0, 0.0, -1.0), &Vector2::x(), 1.0).is_none()
         );
         assert!(implicit_switching(&Matrix2::identity(), &Vector2::x(), f64::NAN).is_none());
+        // Each input checked on its own: a negative or infinite rho, a non-finite metric entry
+        // or sigma, every other input fine (outside the ball, and inside it).
+        let (a, x) = (Matrix2::new(2.0, 0.5, 0.5, 1.0), Vector2::new(0.3, -0.2));
+        for rho in [0.1, 10.0] {
+            assert!(implicit_switching(&a, &x, rho).is_some());
+            assert!(implicit_switching(&a, &x, -rho).is_none(), "rho = {}", -rho);
+            let bad_a = Matrix2::new(2.0, f64::INFINITY, 0.5, 1.0);
+            assert!(implicit_switching(&bad_a, &x, rho).is_none());
+            let bad_x = Vector2::new(0.3, f64::NAN);
+            assert!(implicit_switching(&a, &bad_x, rho).is_none());
+        }
+        assert!(implicit_switching(&a, &x, f64::INFINITY).is_none());
         // Refused inside the ball too (where no root is sought), definite of the wrong sign and
         // semi-definite included.
         for a in [
