@@ -232,8 +232,8 @@ impl PyPlanarTask {
     /// `active_joints`: the joint names, root first (the order of q; leaf first raises
     /// iivs.TaskError, as the CLI refuses it). Two joints: the task of (25). Three or more
     /// (every pair's axes parallel): the redundant task, whose evaluate() gives Khatib's model
-    /// (Lambda, Jbar, N, ...); it takes neither a marker nor the "determinant" measure, and has
-    /// no inverse_kinematics.
+    /// (Lambda, Jbar, N, ...); it takes neither a marker nor the "determinant" measure, and its
+    /// inverse_kinematics returns the solution nearest the seed.
     /// `marker`: the controlled point [x, y, z] in `link`'s frame (m; None: its origin), e.g.
     /// a point off the last joint's axis when the link's origin lies on it.
     /// `locked`: {joint name: angle} for joints locked away from 0.
@@ -499,8 +499,9 @@ impl PyPlanarTask {
     }
 
     /// Joint angles q within the limits with y(q) = target (to 1e-9 m), by damped Newton from
-    /// `seed` and then from a grid of seeds; raises iivs.TaskError if the target is out of reach.
-    /// Two joints only: the redundant form raises iivs.TaskError.
+    /// `seed` (default zeros, clamped into the limits) and then from a grid of seeds; raises
+    /// iivs.TaskError if the target is out of reach. With three or more joints the solutions
+    /// form a family: the one locally nearest the seed (k angles) is returned.
     #[pyo3(signature = (target, seed=None))]
     fn inverse_kinematics<'py>(
         &self,
@@ -511,11 +512,13 @@ impl PyPlanarTask {
         let task = match &self.form {
             Form::Square(t, _) => t,
             Form::Redundant(t, _) => {
-                return Err(errors::TaskError::new_err(format!(
-                    "inverse_kinematics: the redundant task of {} joints has none (its solutions \
-                     form a family; IK for k joints is not in iivs yet)",
-                    t.k()
-                )))
+                let target = vec2(target, "target")?;
+                let seed = match seed {
+                    Some(s) => dvec(s, "seed", t.k())?,
+                    None => DVector::zeros(t.k()),
+                };
+                let q = t.inverse_kinematics(&target, &seed).map_err(errors::task)?;
+                return Ok(vector_out(py, q.as_slice()));
             }
         };
         let target = vec2(target, "target")?;

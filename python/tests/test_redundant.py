@@ -222,8 +222,10 @@ def test_refusals_name_what_to_do():
     with pytest.raises(iivs.TaskError):
         iivs.PlanarTask(model, link, ["elbow_joint"])
     task = iivs.PlanarTask(model, link, active)
-    with pytest.raises(iivs.TaskError, match="inverse_kinematics"):
-        task.inverse_kinematics([0.3, 0.2])
+    with pytest.raises(iivs.TaskError, match="out of reach"):
+        task.inverse_kinematics([10.0, 10.0])
+    with pytest.raises(ValueError, match="length 2, expected 3"):
+        task.inverse_kinematics([0.3, 0.2], [0.1, 0.2])
     with pytest.raises(ValueError, match="length 2, expected 3"):
         task.evaluate([0.1, 0.2], [0.0, 0.0, 0.0])
     with pytest.raises(ValueError, match="index 3"):
@@ -334,3 +336,28 @@ def test_redundant_cascade_refuses_a_two_joint_task():
     task, _ = task_of("ur5")
     with pytest.raises(ValueError, match="implicit"):
         iivs.RedundantCascade(task, smoothing="implicit")
+
+
+def test_inverse_kinematics_of_three_joints_is_nearest_the_seed():
+    # The target made from a configuration; the seed 0.05 rad from it: the solution reaches
+    # the target to 1e-9 m within the limits, no farther from the seed than that configuration,
+    # with no null-space part of q - seed left (the first-order condition of the nearest one).
+    model = iivs.Model.from_urdf(urdf("ur5"))
+    link, active = CASES["ur5"]
+    task = iivs.PlanarTask(model, link, active)
+    rng = np.random.default_rng(37)
+    for _ in range(10):
+        q_true = np.array([-1.0, 1.5, -0.5]) + rng.uniform(-0.3, 0.3, 3)
+        target = task.position(q_true)
+        seed = q_true + rng.uniform(-0.05, 0.05, 3)
+        q = task.inverse_kinematics(target, seed)
+        assert q.shape == (3,)
+        assert np.linalg.norm(task.position(q) - target) <= 1e-9
+        assert np.linalg.norm(q - seed) <= np.linalg.norm(q_true - seed) + 1e-9
+        j = task.evaluate(q, np.zeros(3))["J"]
+        away = q - seed
+        null = away - j.T @ np.linalg.solve(j @ j.T, j @ away)
+        assert np.linalg.norm(null) <= 1e-6 * np.linalg.norm(away)
+        for i in range(3):
+            lo, hi = task.joint_range(i)
+            assert lo - 1e-12 <= q[i] <= hi + 1e-12
