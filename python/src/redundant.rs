@@ -1,13 +1,14 @@
-//! `RedundantCascade`: the cascade on a redundant arm (issue 37), in its continuous form. Not a
-//! sampled controller object (`reset`/`update` on a two-joint `Measurement`): the caller
+//! `RedundantCascade`: the cascade on a redundant arm (issue 37), and `RedundantKinematic`, the
+//! kinematic law on a redundant velocity-controlled arm, in their continuous forms. Not
+//! sampled controller objects (`reset`/`update` on a two-joint `Measurement`): the caller
 //! integrates the controller's 16 states with its plant, as the Rust
-//! `iivs::control::RedundantCascade` is used.
+//! `iivs::control::RedundantCascade` and `RedundantKinematic` are used.
 
 use std::sync::{Mutex, MutexGuard, PoisonError};
 
 use iivs::control::{
-    Form, IiOptions, PostureLaw, RedundantCascade, RedundantOptions, RobustLaw, Smoothing,
-    VisualState,
+    Form, IiOptions, PostureLaw, RedundantCascade, RedundantKinematic, RedundantOptions, RobustLaw,
+    Smoothing, VisualState,
 };
 use iivs::nalgebra::{Vector2, Vector4};
 use iivs::task::NominalLaw;
@@ -276,7 +277,164 @@ impl PyRedundantCascade {
     }
 }
 
+/// The kinematic law on a redundant velocity-controlled arm: the I&I servo's task velocity v
+/// of (24) mapped to joint velocities by the damped pseudo-inverse, plus null-space motion,
+/// qd = J^T (J J^T + d^2 I)^-1 v + (I - J^+ J) qd_0, with qd_0 the posture law at zero velocity
+/// (its gains read as 1/s). Continuous form: the caller integrates the state x (16 numbers,
+/// from initial_state, rates from derivatives) and commands joint_velocity(t, x, q, y_c).
+#[pyclass(name = "RedundantKinematic", module = "iivs")]
+pub struct PyRedundantKinematic {
+    inner: Mutex<RedundantKinematic>,
+}
+
+impl PyRedundantKinematic {
+    fn get(&self) -> MutexGuard<'_, RedundantKinematic> {
+        self.inner.lock().unwrap_or_else(PoisonError::into_inner)
+    }
+}
+
+#[pymethods]
+impl PyRedundantKinematic {
+    /// RedundantKinematic(task, reference=None, *, gamma=(8e-3, 1e-2), lambda_f=10.0,
+    ///     theta_hat0=(-1.5, 0.001, -0.008, -2.5), damping=0.01, rest=None,
+    ///     posture_stiffness=1.0, limit_margin=0.2, limit_gain=5.0)
+    ///
+    /// `task`: a redundant PlanarTask (three or more joints, or PlanarTask.redundant), the
+    /// controller's nominal model. `reference` as for CascadeController. `damping`: d of the
+    /// damped pseudo-inverse (m/rad, >= 0; 0 is the pseudo-inverse). `rest`: the posture the
+    /// null-space motion draws towards (k angles; default the middle of the joints' ranges),
+    /// at `posture_stiffness` 1/s, with springs of `limit_gain` 1/s within `limit_margin` rad
+    /// of each limit.
+    #[new]
+    #[pyo3(signature = (task, reference=None, *, gamma=None, lambda_f=10.0, theta_hat0=None,
+                        damping=0.01, rest=None, posture_stiffness=1.0, limit_margin=0.2,
+                        limit_gain=5.0))]
+    #[allow(clippy::too_many_arguments)]
+    fn new(
+        task: &PyPlanarTask,
+        reference: Option<&Bound<'_, PyAny>>,
+        gamma: Option<&Bound<'_, PyAny>>,
+        lambda_f: f64,
+        theta_hat0: Option<&Bound<'_, PyAny>>,
+        damping: f64,
+        rest: Option<&Bound<'_, PyAny>>,
+        posture_stiffness: f64,
+        limit_margin: f64,
+        limit_gain: f64,
+    ) -> PyResult<Self> {
+        let task = task.redundant_task("RedundantKinematic")?.clone();
+        let base = IiOptions::paper_section_v();
+        let servo = IiOptions {
+            gamma: match gamma {
+                Some(g) => self::gamma(g)?,
+                None => base.gamma,
+            },
+            lambda_f,
+            form: Form::Kinematic,
+            theta_hat0: match theta_hat0 {
+                Some(t) => {
+                    let a = Arg::new(t, "theta_hat0")?;
+                    let v = a.vector_of(4)?;
+                    Vector4::new(v[0], v[1], v[2], v[3])
+                }
+                None => base.theta_hat0,
+            },
+            ..base
+        };
+        // The posture law at zero velocity is the null-space motion: no damping term acts.
+        let posture = Posture {
+            rest,
+            stiffness: posture_stiffness,
+            damping: 1.0,
+            limit_margin,
+            limit_gain,
+        }
+        .build(&task)?;
+        let law = RedundantKinematic::new(task, desired(reference)?, servo, damping, posture)
+            .map_err(errors::controller)?;
+        Ok(Self {
+            inner: Mutex::new(law),
+        })
+    }
+
+    /// The number of the controller's states (16).
+    #[getter]
+    fn n_states(&self) -> usize {
+        VisualState::DIM
+    }
+
+    /// The nominal task (a copy).
+    #[getter]
+    fn task(&self) -> PyPlanarTask {
+        PyPlanarTask::wrap_redundant(self.get().task().clone())
+    }
+
+    /// The default state at time t for the first image point y_c.
+    fn initial_state<'py>(
+        &self,
+        py: Python<'py>,
+        t: f64,
+        y_c: &Bound<'py, PyAny>,
+    ) -> PyResult<Bound<'py, PyArray1<f64>>> {
+        let x = self.get().initial_state(t, &vec2(y_c, "y_c")?);
+        Ok(vector_out(py, &x.to_array()))
+    }
+
+    /// dx/dt at time t, state x and image point y_c: (66), (4), (11), (13).
+    fn derivatives<'py>(
+        &self,
+        py: Python<'py>,
+        t: f64,
+        x: &Bound<'py, PyAny>,
+        y_c: &Bound<'py, PyAny>,
+    ) -> PyResult<Bound<'py, PyArray1<f64>>> {
+        let dx = self.get().derivatives(t, &state_of(x)?, &vec2(y_c, "y_c")?);
+        Ok(vector_out(py, &dx.to_array()))
+    }
+
+    /// The task velocity v of (24) at time t, state x and image point y_c.
+    fn task_velocity<'py>(
+        &self,
+        py: Python<'py>,
+        t: f64,
+        x: &Bound<'py, PyAny>,
+        y_c: &Bound<'py, PyAny>,
+    ) -> PyResult<Bound<'py, PyArray1<f64>>> {
+        let v = self
+            .get()
+            .task_velocity(t, &state_of(x)?, &vec2(y_c, "y_c")?);
+        Ok(vector_out(py, v.as_slice()))
+    }
+
+    /// The joint-velocity command at time t, state x, joint angles q and image point y_c
+    /// (raises iivs.ControllerError where J J^T is singular).
+    fn joint_velocity<'py>(
+        &mut self,
+        py: Python<'py>,
+        t: f64,
+        x: &Bound<'py, PyAny>,
+        q: &Bound<'py, PyAny>,
+        y_c: &Bound<'py, PyAny>,
+    ) -> PyResult<Bound<'py, PyArray1<f64>>> {
+        let c = self.inner.get_mut().unwrap_or_else(PoisonError::into_inner);
+        let q = dvec(q, "q", c.task().k())?;
+        let (x, y_c) = (state_of(x)?, vec2(y_c, "y_c")?);
+        let qd = c
+            .joint_velocity(t, &x, &q, &y_c)
+            .map_err(errors::controller)?;
+        Ok(vector_out(py, qd.as_slice()))
+    }
+
+    fn __repr__(&self) -> String {
+        format!(
+            "iivs.RedundantKinematic(active_joints={:?})",
+            self.get().task().active_joints()
+        )
+    }
+}
+
 pub fn register(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_class::<PyRedundantCascade>()?;
+    m.add_class::<PyRedundantKinematic>()?;
     Ok(())
 }

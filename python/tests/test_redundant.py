@@ -361,3 +361,62 @@ def test_inverse_kinematics_of_three_joints_is_nearest_the_seed():
         for i in range(3):
             lo, hi = task.joint_range(i)
             assert lo - 1e-12 <= q[i] <= hi + 1e-12
+
+
+def test_redundant_kinematic_tracks_on_a_velocity_controlled_arm():
+    """RedundantKinematic from Python on the UR5's three joints: the joints follow the
+    command (an ideal velocity-controlled arm), RK4 at 5 ms over 20 s on [q, x]; the link
+    moves at the damped pseudo-inverse's task velocity J J^T (J J^T + d^2 I)^-1 v (the
+    null-space motion adds nothing to it), the last-quarter |e_c| is below a tenth of the
+    smaller radius and every joint stays inside its limits."""
+    task, plant, camera = cascade_on("ur5")
+    q0 = np.array([-1.0, 1.5, -0.5])
+    y0 = plant.position(q0)
+    radii = [0.05, 0.03]
+    centre = camera.project(y0) - np.array([radii[0], 0.0])
+    reference = {"kind": "ellipse", "centre": centre.tolist(), "radii": radii, "omega": 0.5}
+    d = 0.01
+    c = iivs.RedundantKinematic(task, reference, gamma=[8e-3, 8e-3],
+                                theta_hat0=0.8 * camera.theta_star, damping=d, rest=q0)
+    assert c.n_states == 16 and c.task.k == 3
+    k = 3
+
+    def rhs(t, s):
+        q, x = s[:k], s[k:]
+        y_c = camera.project(plant.position(q))
+        return np.concatenate([c.joint_velocity(t, x, q, y_c), c.derivatives(t, x, y_c)])
+
+    s = np.concatenate([q0, c.initial_state(0.0, camera.project(y0))])
+    h, duration = 5e-3, 20.0
+    lo = np.array([plant.model.lower_limits]).ravel()
+    hi = np.array([plant.model.upper_limits]).ravel()
+    worst, margin = 0.0, np.inf
+    for n in range(int(round(duration / h))):
+        t = n * h
+        if n % 100 == 0:
+            q, x = s[:k], s[k:]
+            y_c = camera.project(plant.position(q))
+            v = c.task_velocity(t, x, y_c)
+            j = task.evaluate(q, np.zeros(k))["J"]
+            jjt = j @ j.T
+            want = jjt @ np.linalg.solve(jjt + d * d * np.eye(2), v)
+            got = j @ c.joint_velocity(t, x, q, y_c)
+            np.testing.assert_allclose(got, want, rtol=1e-12, atol=1e-15 * np.abs(v).max())
+        k1 = rhs(t, s)
+        k2 = rhs(t + h / 2, s + h / 2 * k1)
+        k3 = rhs(t + h / 2, s + h / 2 * k2)
+        k4 = rhs(t + h, s + h * k3)
+        s = s + h / 6 * (k1 + 2 * k2 + 2 * k3 + k4)
+        margin = min(margin, np.min(s[:k] - lo), np.min(hi - s[:k]))
+        if t + h >= 0.75 * duration:
+            e_c = camera.project(plant.position(s[:k])) - s[k:k + 2]
+            worst = max(worst, np.linalg.norm(e_c))
+    assert np.all(np.isfinite(s))
+    print(f"kinematic: last-quarter max |e_c| {worst:.3e}, smallest limit margin {margin:.3f} rad")
+    assert worst < 0.1 * min(radii), worst
+    assert margin > 0.0, margin
+    with pytest.raises(ValueError, match="PlanarTask.redundant"):
+        model = iivs.Model.from_urdf(urdf("two_link_planar"))
+        iivs.RedundantKinematic(iivs.PlanarTask(model, "ee", ["joint1", "joint2"]))
+    with pytest.raises(iivs.ControllerError):
+        iivs.RedundantKinematic(task, damping=-1.0)

@@ -170,7 +170,7 @@ class PlanarTask:
         marker: ArrayLike | None = None,
     ) -> None:
         """Two joints: the task of (25). Three or more: the redundant task (no marker, no
-        "determinant" measure, no inverse_kinematics)."""
+        "determinant" measure)."""
     @staticmethod
     def redundant(
         model: Model, link: str, active_joints: Sequence[str],
@@ -219,8 +219,8 @@ class PlanarTask:
     def force_to_torque(self, q: ArrayLike, force: ArrayLike) -> Vector:
         """tau = J(q)^T F."""
     def inverse_kinematics(self, target: ArrayLike, seed: ArrayLike | None = None) -> Vector:
-        """q within the limits with y(q) = target to 1e-9 (TaskError if out of reach; two
-        joints only)."""
+        """q within the limits with y(q) = target to 1e-9 (TaskError if out of reach); with
+        three or more joints the solution nearest the seed (k angles, default zeros)."""
 
 class Camera:
     """The uncalibrated camera of (1): y_c = K_p y + y_c0."""
@@ -381,6 +381,35 @@ class RedundantCascade:
     def diagnostics(self) -> dict[str, Any]:
         """What the last torque() computed: y, e_c, v_r, s, rho, force, tau0, null_torque,
         torque, sigma_min."""
+
+class RedundantKinematic:
+    """The kinematic law on a redundant velocity-controlled arm (issue 37): the I&I servo's
+    task velocity v of (24) through the damped pseudo-inverse, plus null-space motion towards
+    a rest posture, qd = J^T (J J^T + d^2 I)^-1 v + (I - J^+ J) qd_0. Continuous form:
+    integrate the 16 states (initial_state, derivatives), command joint_velocity."""
+
+    def __init__(
+        self, task: PlanarTask, reference: Mapping[str, Any] | None = None, *,
+        gamma: ArrayLike | None = None, lambda_f: float = 10.0,
+        theta_hat0: ArrayLike | None = None, damping: float = 0.01,
+        rest: ArrayLike | None = None, posture_stiffness: float = 1.0,
+        limit_margin: float = 0.2, limit_gain: float = 5.0,
+    ) -> None:
+        """task: a redundant PlanarTask (the nominal model); damping: d (m/rad, >= 0); rest:
+        default the middle of the joints' ranges; the posture gains in 1/s."""
+    @property
+    def n_states(self) -> int:
+        """16: y*_c, the I&I states, y_m, the image filter."""
+    @property
+    def task(self) -> PlanarTask: ...
+    def initial_state(self, t: float, y_c: ArrayLike) -> Vector:
+        """The default state for the first image point y_c."""
+    def derivatives(self, t: float, x: ArrayLike, y_c: ArrayLike) -> Vector:
+        """dx/dt: (66), (4), (11), (13)."""
+    def task_velocity(self, t: float, x: ArrayLike, y_c: ArrayLike) -> Vector:
+        """v of (24)."""
+    def joint_velocity(self, t: float, x: ArrayLike, q: ArrayLike, y_c: ArrayLike) -> Vector:
+        """The joint-velocity command (k numbers)."""
 
 def simulate(
     scenario: Scenario = None, overrides: Mapping[str, Any] | None = None
