@@ -247,3 +247,103 @@ fn a_camera_sweep_on_an_init_scenario_completes_every_run() {
         assert_eq!(r.status, "completed", "{:?}: {}", r.values, r.message);
     }
 }
+
+/// `iivs init` with three or more active joints (issue 37): a k-joint scenario (the redundant
+/// cascade, its posture law, the continuous mode) whose start lies inside every joint's limits,
+/// and which `iivs simulate` runs to the end, tracked, every joint inside its limits.
+fn k_joint_tracks(name: &str, urdf: &Path, link: &str, active: &[&str]) {
+    let dir = common::scratch_dir("init", name);
+    let scenario = dir.join("scenario.toml");
+    let o = common::iivs()
+        .arg("init")
+        .arg(urdf)
+        .args(["--link", link, "--active"])
+        .args(active)
+        .arg("--out")
+        .arg(&scenario)
+        .output()
+        .unwrap();
+    let err = String::from_utf8_lossy(&o.stderr);
+    assert!(o.status.success(), "init {name}: {err}");
+    let r = iivs::sim::scenario::RedundantScenario::from_file(&scenario, &[]).unwrap();
+    assert_eq!(r.active_joints, active);
+    let model = iivs::Model::from_urdf_file(urdf).unwrap();
+    let q0 = r.q0.clone().expect("init writes robot.q0");
+    for (name, q) in active.iter().zip(&q0) {
+        let lim = model.joints[model.joint_id(name).unwrap()].limits;
+        assert!(lim.lower < *q && *q < lim.upper, "{name}: {q}");
+    }
+    let text = std::fs::read_to_string(&scenario).unwrap();
+    for key in ["anchor = \"start\"", "form = \"per_body\"", "[posture]"] {
+        assert!(text.contains(key), "{key} missing from\n{text}");
+    }
+    let s = simulate(&dir, &scenario);
+    assert_eq!(s["status"], "completed", "{name}: {s}");
+    assert_eq!(s["verdict"], "tracked", "{name}: {s}");
+    assert!(s["min_limit_margin"].as_f64().unwrap() > 0.0, "{name}: {s}");
+}
+
+#[test]
+fn init_tracks_ur5_and_panda_with_three_joints() {
+    let ur5 = ["shoulder_lift_joint", "elbow_joint", "wrist_1_joint"];
+    k_joint_tracks("ur5_three", &common::robot_path("ur5"), "tool0", &ur5);
+    let panda = ["panda_joint2", "panda_joint4", "panda_joint6"];
+    k_joint_tracks(
+        "panda_three",
+        &common::robot_path("panda"),
+        "panda_hand_tcp",
+        &panda,
+    );
+}
+
+#[test]
+fn init_tracks_the_held_out_xarm7_with_three_and_four_joints() {
+    let xarm = heldout("xarm7");
+    k_joint_tracks(
+        "xarm7_three",
+        &xarm,
+        "link7",
+        &["joint2", "joint4", "joint6"],
+    );
+    let four = ["joint1", "joint3", "joint5", "joint7"];
+    k_joint_tracks("xarm7_four", &xarm, "link7", &four);
+}
+
+#[test]
+fn init_refuses_k_joint_arms_that_cannot_run_and_says_why() {
+    // Efforts too small for the arm's weight: no start holds it.
+    let dir = common::scratch_dir("init", "weak_three");
+    let text = std::fs::read_to_string(common::robot_path("ur5")).unwrap();
+    let weak = dir.join("weak_ur5.urdf");
+    std::fs::write(&weak, text.replace("effort=\"150.0\"", "effort=\"0.1\"")).unwrap();
+    let run = |urdf: &Path, active: &[&str]| {
+        common::iivs()
+            .arg("init")
+            .arg(urdf)
+            .args(["--link", "tool0", "--active"])
+            .args(active)
+            .output()
+            .unwrap()
+    };
+    let three = ["shoulder_lift_joint", "elbow_joint", "wrist_1_joint"];
+    let o = run(&weak, &three);
+    let err = String::from_utf8_lossy(&o.stderr);
+    assert!(
+        !o.status.success() && err.contains("exceeds half an effort limit"),
+        "{err}"
+    );
+    // Axes not parallel: refused by the task, naming the pair.
+    let ur5 = common::robot_path("ur5");
+    let o = run(
+        &ur5,
+        &["shoulder_pan_joint", "shoulder_lift_joint", "elbow_joint"],
+    );
+    let err = String::from_utf8_lossy(&o.stderr);
+    assert!(
+        !o.status.success() && err.contains("shoulder_pan_joint"),
+        "{err}"
+    );
+    // Seven joints: more than a scenario runs (clap refuses more than six values).
+    let seven = ["a", "b", "c", "d", "e", "f", "g"];
+    assert!(!run(&ur5, &seven).status.success());
+}

@@ -12,8 +12,9 @@ pub struct Args {
     /// The end link the camera sees (the marker).
     #[arg(long)]
     link: String,
-    /// The two joints that move it in a plane.
-    #[arg(long, num_args = 2, value_names = ["J1", "J2"])]
+    /// The joints that move it in a plane, root first: two, or three to six about parallel
+    /// axes (a k-joint scenario: the redundant cascade with a null-space posture law).
+    #[arg(long, num_args = 2..=6, value_names = ["J1", "J2"])]
     active: Vec<String>,
     /// A locked joint's angle, NAME=VALUE (repeatable); the others are chosen: 0 within their
     /// limits, else the middle of them.
@@ -91,7 +92,7 @@ pub fn run(args: Args) -> CliResult {
     let options = InitOptions {
         urdf_path: urdf_path(&args.urdf, args.out.as_deref())?,
         link: args.link,
-        active: [args.active[0].clone(), args.active[1].clone()],
+        active: args.active.clone(),
         locked,
         camera: (args.camera[0], args.camera[1]),
     };

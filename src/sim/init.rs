@@ -1,5 +1,6 @@
 //! `iivs init`: a complete, commented scenario for an arm the repository does not know, written
-//! from its URDF, the end link and two active joints, that runs and tracks as written.
+//! from its URDF, the end link and two active joints, that runs and tracks as written (three to
+//! six joints: a k-joint scenario, written by the module `init_redundant`).
 //!
 //! Every choice is derived, and the scenario says why in a comment beside it:
 //! - locked joints: the angle given, else 0 when it lies within the joint's limits, else the
@@ -23,54 +24,13 @@ use std::fmt::Write as _;
 
 use nalgebra::{Matrix2, Vector2};
 
+use super::init_common::{camera_scale, choose_locks, PLANT_MASS_SCALE};
+pub use super::init_common::{InitError, InitOptions, InitScenario};
 use crate::control::condition15_min_eig;
-use crate::task::{valid_lock_angle, PlanarTask, PlanarTaskSpec, TaskWorkspace};
+use crate::task::{PlanarTask, PlanarTaskSpec, TaskWorkspace};
 use crate::vision::Camera;
 use crate::Model;
 
-/// What `iivs init` is given.
-#[derive(Clone, Debug)]
-pub struct InitOptions {
-    /// The URDF as the scenario will name it (`robot.urdf`, relative to the scenario's folder
-    /// or absolute).
-    pub urdf_path: String,
-    pub link: String,
-    pub active: [String; 2],
-    /// Locked joints given (the others are chosen).
-    pub locked: Vec<(String, f64)>,
-    /// K_p of (71): rotation phi (rad) and discrepancy h.
-    pub camera: (f64, f64),
-}
-
-/// Why no scenario can be written.
-#[derive(Debug, thiserror::Error)]
-pub enum InitError {
-    #[error("the URDF: {0}")]
-    Model(String),
-    #[error("the planar task of {active:?} moving '{link}': {reason}")]
-    Task {
-        link: String,
-        active: [String; 2],
-        reason: String,
-    },
-    #[error("the camera phi = {phi}, h = {h}: {reason}")]
-    Camera { phi: f64, h: f64, reason: String },
-    #[error("no start for {active:?}: {reason}")]
-    NoStart { active: [String; 2], reason: String },
-}
-
-/// The scenario written, and the choices made (one line each, also in its comments).
-#[derive(Clone, Debug)]
-pub struct InitScenario {
-    pub toml: String,
-    pub choices: Vec<String>,
-    pub q0: [f64; 2],
-    /// The ellipse's radius r in the image.
-    pub radius: f64,
-}
-
-/// The plant's mass scale the scenario writes (the controller's URDF is the nominal model).
-const PLANT_MASS_SCALE: f64 = 1.2;
 /// Start candidates per joint.
 const GRID: usize = 24;
 
@@ -83,6 +43,13 @@ struct Start {
 
 /// Writes the scenario for `model` (parsed from `options.urdf_path`).
 pub fn init_scenario(model: &Model, options: &InitOptions) -> Result<InitScenario, InitError> {
+    match options.active.len() {
+        2 => {}
+        3..=super::scenario::redundant::MAX_REDUNDANT_JOINTS => {
+            return super::init_redundant::init_redundant(model, options)
+        }
+        n => return Err(InitError::JointCount(n)),
+    }
     let mut choices = Vec::new();
     let locks = choose_locks(model, options, &mut choices)?;
     let mut spec = PlanarTaskSpec::new(
@@ -118,7 +85,7 @@ pub fn init_scenario(model: &Model, options: &InitOptions) -> Result<InitScenari
     }
     let start =
         pick_start(&nominal, &plant, &mut choices).map_err(|reason| InitError::NoStart {
-            active: nominal.active_joints().clone(),
+            active: nominal.active_joints().to_vec(),
             reason,
         })?;
     let radius = radius_scale * start.plane_radius;
@@ -135,7 +102,7 @@ pub fn init_scenario(model: &Model, options: &InitOptions) -> Result<InitScenari
     Ok(InitScenario {
         toml,
         choices,
-        q0: [start.q0.x, start.q0.y],
+        q0: vec![start.q0.x, start.q0.y],
         radius,
     })
 }
@@ -178,48 +145,6 @@ fn centre_of_mass(model: &Model, link: &str) -> Option<[f64; 3]> {
         .find(|p| p.link == link)?;
     let com = frame.placement.inverse().act_point(&part.inertia.com);
     (com.norm() > 1e-9).then(|| com.into())
-}
-
-/// The smaller singular value of K_p: the image radius per plane radius in the worst direction.
-fn camera_scale(kp: &Matrix2<f64>) -> f64 {
-    kp.singular_values().min()
-}
-
-/// The angle of every joint neither active nor given: 0 within the limits, else the middle.
-fn choose_locks(
-    model: &Model,
-    options: &InitOptions,
-    choices: &mut Vec<String>,
-) -> Result<Vec<(String, f64)>, InitError> {
-    for name in options
-        .active
-        .iter()
-        .chain(options.locked.iter().map(|l| &l.0))
-    {
-        if model.joint_id(name).is_none() {
-            return Err(InitError::Model(format!(
-                "no joint named '{name}' (joints: {})",
-                model.joint_names().join(", ")
-            )));
-        }
-    }
-    let mut locks = options.locked.clone();
-    for joint in &model.joints {
-        let given = locks.iter().any(|(n, _)| *n == joint.name);
-        if given || options.active.contains(&joint.name) {
-            continue;
-        }
-        let lim = joint.limits;
-        let angle = valid_lock_angle(&lim);
-        if angle != 0.0 {
-            choices.push(format!(
-                "{} locked at {angle:.4}: 0 is outside its limits [{}, {}], so the middle of them",
-                joint.name, lim.lower, lim.upper
-            ));
-        }
-        locks.push((joint.name.clone(), angle));
-    }
-    Ok(locks)
 }
 
 /// The joint range searched: the limits, cut to one turn.

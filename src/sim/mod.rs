@@ -22,6 +22,8 @@ pub mod drive;
 #[cfg(feature = "figures")]
 pub mod figures;
 pub mod init;
+mod init_common;
+mod init_redundant;
 pub mod kinds;
 pub mod plan;
 pub mod plant;
