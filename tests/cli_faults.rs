@@ -232,7 +232,7 @@ fn bad_scenario_arguments_fail_before_simulating() {
 /// A scenario with three active joints (issue 37): `simulate` and `check` run it on the k-joint
 /// path (docs/redundant.md, "In a scenario"), so a two-joint file given a third joint is refused
 /// there for its two-joint start, before the output directory is made; the two-joint
-/// `Scenario::parse` (what Python's `simulate` and the C API read) refuses any k-joint
+/// `Scenario::parse` (what Python's `from_scenario` and the C API read) refuses any k-joint
 /// scenario naming what runs it.
 #[test]
 fn three_active_joints_are_refused_naming_what_runs_them() {
@@ -255,7 +255,7 @@ fn three_active_joints_are_refused_naming_what_runs_them() {
     let names = [
         "robot.active_joints: 3 joints",
         "\"wrist_1_joint\"",
-        "`iivs simulate`, `sweep` and `check` run three to six joints",
+        "`iivs simulate`, `sweep`, `check` and Python's iivs.simulate run three to six joints",
         "iivs::control::RedundantCascade",
         "iivs::task::RedundantTask",
         "--example robot_loop",

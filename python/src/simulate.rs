@@ -4,6 +4,7 @@
 use std::path::PathBuf;
 use std::sync::atomic::{AtomicBool, Ordering};
 
+use iivs::sim::scenario::AnyScenario;
 use iivs::sim::{self, RunControl, Scenario};
 use numpy::PyArray1;
 use pyo3::exceptions::PyKeyboardInterrupt;
@@ -96,6 +97,50 @@ pub fn load_scenario(
     Scenario::load(Some(&path), &sets).map_err(errors::scenario)
 }
 
+/// [`load_scenario`] of either path: two joints, or three or more (a k-joint scenario).
+fn load_any_scenario(
+    scenario: Option<&Bound<'_, PyAny>>,
+    overrides: Option<&Bound<'_, PyDict>>,
+) -> PyResult<AnyScenario> {
+    let sets = sets(overrides)?;
+    let Some(x) = scenario else {
+        return AnyScenario::load(None, &sets).map_err(errors::scenario);
+    };
+    if let Ok(text) = x.cast::<PyString>() {
+        let text = text.to_str()?;
+        let path = PathBuf::from(text);
+        if text.contains(['\n', '=', '[']) && !path.is_file() {
+            return AnyScenario::parse(text, "scenario text", &sets).map_err(errors::scenario);
+        }
+        return AnyScenario::load(Some(&path), &sets).map_err(errors::scenario);
+    }
+    let path: PathBuf = x.extract().map_err(|_| {
+        errors::value("scenario must be None, a path (str or os.PathLike) or TOML text")
+    })?;
+    AnyScenario::load(Some(&path), &sets).map_err(errors::scenario)
+}
+
+/// A run's summary (serialised) and its records, of either path.
+type Ran = (
+    serde_json::Result<serde_json::Value>,
+    iivs::records::Records,
+);
+
+/// Runs `any` under `control`.
+fn run_any(any: &AnyScenario, control: &RunControl) -> Result<Ran, sim::ScenarioError> {
+    match any {
+        AnyScenario::Planar(s) => {
+            let o = sim::simulate(s, control)?;
+            Ok((serde_json::to_value(&o.summary), o.records))
+        }
+        AnyScenario::Redundant(r) => {
+            let plan = sim::RedundantPlan::new(r)?;
+            let o = sim::simulate_redundant(&plan, control, sim::Rows::in_memory())?;
+            Ok((serde_json::to_value(&o.summary), o.records))
+        }
+    }
+}
+
 /// A serde_json value as a Python object (the summary).
 fn json_to_py<'py>(py: Python<'py>, v: &serde_json::Value) -> PyResult<Bound<'py, PyAny>> {
     use serde_json::Value;
@@ -128,7 +173,8 @@ fn json_to_py<'py>(py: Python<'py>, v: &serde_json::Value) -> PyResult<Bound<'py
 /// simulate(scenario=None, overrides=None) -> (summary, trajectory)
 ///
 /// Runs a scenario as `iivs simulate` does, without writing files: `scenario` is None (the
-/// paper's Section V), a path to a TOML file, or TOML text; `overrides` is a dict of the CLI's
+/// paper's Section V), a path to a TOML file, or TOML text, of two joints or of three or more
+/// (the k-joint path: its summary and its columns, q1 ... qk); `overrides` is a dict of the CLI's
 /// `--set` keys with Python values ({"sim.duration": 5.0, "robot.q0": [0.19, 1.67]}).
 ///
 /// Returns the summary.json fields as a dict and the trajectory.csv columns as a dict of NumPy
@@ -143,7 +189,7 @@ pub fn simulate<'py>(
     scenario: Option<&Bound<'py, PyAny>>,
     overrides: Option<&Bound<'py, PyDict>>,
 ) -> PyResult<(Bound<'py, PyAny>, Bound<'py, PyDict>)> {
-    let s = load_scenario(scenario, overrides)?;
+    let s = load_any_scenario(scenario, overrides)?;
     let interrupted = AtomicBool::new(false);
     let outcome = py.detach(|| {
         // Every 100 ms of a run the progress hook looks for a pending Ctrl-C.
@@ -156,18 +202,17 @@ pub fn simulate<'py>(
             progress: Some(&progress),
             cancel: Some(&interrupted),
         };
-        sim::simulate(&s, &control)
+        run_any(&s, &control)
     });
     if interrupted.load(Ordering::SeqCst) {
         return Err(PyKeyboardInterrupt::new_err("simulate() interrupted"));
     }
-    let outcome = outcome.map_err(errors::scenario)?;
-    let summary = serde_json::to_value(&outcome.summary)
-        .map_err(|e| errors::value(format!("summary: {e}")))?;
+    let (summary, records) = outcome.map_err(errors::scenario)?;
+    let summary = summary.map_err(|e| errors::value(format!("summary: {e}")))?;
     let summary = json_to_py(py, &summary)?;
     let trajectory = PyDict::new(py);
-    for name in &outcome.records.columns {
-        let col = outcome.records.column(name).unwrap_or_default();
+    for name in &records.columns {
+        let col = records.column(name).unwrap_or_default();
         trajectory.set_item(name, PyArray1::from_vec(py, col))?;
     }
     Ok((summary, trajectory))

@@ -236,13 +236,25 @@ def test_refusals_name_what_to_do():
         iivs.KinematicController(task)
 
 
-def test_a_scenario_with_three_joints_is_refused_naming_what_runs_them():
+def test_a_scenario_with_three_joints_runs_and_from_scenario_names_what_runs_it():
+    # simulate() takes a k-joint scenario as `iivs simulate` does: the same summary and rows
+    # as the CLI's run (k-joint columns q1 ... q3, tau1 ... tau3); a two-joint file given a third
+    # joint is refused for its two-joint start; from_scenario() (a two-joint controller) names
+    # what runs three joints.
+    scenario = str(ROOT / "scenarios" / "ur5_three_joint.toml")
+    summary, rows = iivs.simulate(scenario, {"sim.duration": 2.0})
+    assert summary["status"] == "completed" and len(summary["active_joints"]) == 3
+    assert summary["rows"] == len(rows["t"]) == 201
+    for c in ("q3", "tau3", "sigma_min_j", "posture_error"):
+        assert c in rows, c
+    last = len(rows["t"]) - 1
+    assert summary["final_ec_norm"] == np.hypot(rows["ec1"][last], rows["ec2"][last])
     three = ["shoulder_lift_joint", "elbow_joint", "wrist_1_joint"]
-    scenario = str(ROOT / "scenarios" / "ur5_planar.toml")
-    with pytest.raises(iivs.ScenarioError, match="RedundantCascade.*robot_loop"):
-        iivs.simulate(scenario, {"robot.active_joints": three})
+    planar = str(ROOT / "scenarios" / "ur5_planar.toml")
+    with pytest.raises(iivs.ScenarioError, match="robot.q0: 2 values for the 3"):
+        iivs.simulate(planar, {"robot.active_joints": three})
     with pytest.raises(iivs.ScenarioError, match=r"iivs.PlanarTask\(model, link, \[j1, j2, j3\]\)"):
-        iivs.CascadeController.from_scenario(scenario, {"robot.active_joints": three})
+        iivs.CascadeController.from_scenario(planar, {"robot.active_joints": three})
 
 
 def cascade_on(robot, **kw):

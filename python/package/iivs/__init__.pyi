@@ -415,5 +415,6 @@ def simulate(
     scenario: Scenario = None, overrides: Mapping[str, Any] | None = None
 ) -> tuple[dict[str, Any], dict[str, Vector]]:
     """Runs a scenario as `iivs simulate` does: (summary.json fields, trajectory.csv columns).
-    scenario: None (Section V), a TOML file path, or TOML text; overrides: the CLI's --set
+    scenario: None (Section V), a TOML file path, or TOML text, of two joints or of three or
+    more (the k-joint path's summary and columns); overrides: the CLI's --set
     keys with Python values. GIL released while it runs."""

@@ -1071,9 +1071,9 @@ fn apply_set(doc: &mut toml::Value, set: &str) -> Result<(), ScenarioError> {
 }
 
 /// What runs a task of three or more joints, for the refusal of one by [`Scenario::parse`]
-/// (the two-joint scenario that Python's `simulate` and `from_scenario` and the C API read).
+/// (the two-joint scenario that Python's `from_scenario` and the C API read).
 pub const K_JOINT_APIS: &str = "this reads two-joint scenarios (the simulator's plant, drivers \
-     and columns are two-joint); `iivs simulate`, `sweep` and `check` run three to six joints about parallel axes \
+     and columns are two-joint); `iivs simulate`, `sweep`, `check` and Python's iivs.simulate run three to six joints about parallel axes \
      (the cascade in the continuous mode: docs/redundant.md, \"In a scenario\"; in Rust \
      iivs::sim::redundant with iivs::sim::scenario::AnyScenario), and otherwise the library's \
      iivs::task::RedundantTask and iivs::control::RedundantCascade (or RedundantKinematic) run \
