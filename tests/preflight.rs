@@ -212,6 +212,36 @@ fn a_curve_that_leaves_the_workspace_is_refused_with_where() {
     assert!(e.contains("leaves the arm's workspace at t = "), "{e}");
 }
 
+/// A curve that grazes a joint limit (missed within it by less than half its size) runs, and
+/// says so: the Section VI scenario's earlier, larger curve passes the elbow's estimated limit
+/// (the animation test's run); `reference.allow_unreachable` says it is meant, and the shipped
+/// curve is inside the limits.
+#[test]
+fn a_curve_that_grazes_a_joint_limit_is_warned_about() {
+    let s6 = |sets: &[&str]| {
+        let sets: Vec<String> = sets.iter().map(|x| x.to_string()).collect();
+        let path = common::repo_path("scenarios/zebra_zero_section6.toml");
+        Scenario::from_file(&path, &sets).unwrap()
+    };
+    let larger = [
+        "camera.pinhole.axis_point=[0.35,0.50]",
+        "reference.radii=[60,45]",
+        "robot.start_point=[0.428,0.533]",
+        "robot.position_limits=\"ignore\"",
+    ];
+    let grazes = |w: &[String]| {
+        w.iter().any(|w| {
+            w.starts_with("reference: the desired curve passes outside the joint limits at t = ")
+        })
+    };
+    let w = warnings(&s6(&larger));
+    assert!(grazes(&w), "{w:?}");
+    let mut meant = larger.to_vec();
+    meant.push("reference.allow_unreachable=true");
+    assert!(!grazes(&warnings(&s6(&meant))));
+    assert!(!grazes(&warnings(&s6(&[]))));
+}
+
 #[test]
 fn a_start_far_from_the_curve_is_warned_about_and_an_anchored_one_is_not() {
     // The curve 0.1 across, its centre moved 0.5 away: |e_c(0)| is about five times its size.

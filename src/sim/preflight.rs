@@ -10,7 +10,9 @@
 //! - The desired curve r(t) reachable along one period: each point taken back to the task
 //!   plane through the true camera, y = K_p^-1 (r - y_c0) of (1), and solved by inverse
 //!   kinematics within the joint limits: refused where no solution exists (the curve leaves
-//!   the workspace), a warning with the worst point where J is badly conditioned there.
+//!   the workspace), a warning where a point is missed by less than half the curve's size
+//!   (the curve grazes a joint limit; none with `reference.allow_unreachable`), a warning with
+//!   the worst point where J is badly conditioned there.
 //! - |e_c(0)| against the curve's extent: a warning when the start is farther from r(0) than
 //!   the curve is wide.
 
@@ -197,15 +199,16 @@ fn plane_extent(s: &Scenario, camera: &Camera, kp_inv: &Matrix2<f64>, period: f6
 }
 
 /// Inverse kinematics over one period of the curve, from the start and then from each
-/// solution: a refusal where a point has none within the limits, a warning at the worst
-/// conditioned point below [`ILL_CONDITIONED`].
+/// solution: a refusal where a point has none within the limits, a warning where one is
+/// missed by less than half the curve's size (the run meets the limits there), a warning at
+/// the worst conditioned point below [`ILL_CONDITIONED`].
 fn curve_reachable(
     s: &Scenario,
     arm: &Arm,
     q0: &Vector2<f64>,
-) -> Result<Option<String>, ScenarioError> {
+) -> Result<Vec<String>, ScenarioError> {
     let Some(kp_inv) = arm.camera.kp().try_inverse() else {
-        return Ok(None);
+        return Ok(Vec::new());
     };
     let period = curve_period(&s.reference);
     let mut ws = arm.plant.workspace();
@@ -219,7 +222,7 @@ fn curve_reachable(
     for k in 0..CURVE_POINTS {
         let t = period * k as f64 / CURVE_POINTS as f64;
         let Some(yc) = curve_point(&s.reference, t) else {
-            return Ok(None);
+            return Ok(Vec::new());
         };
         let y = to_plane(arm.camera, &kp_inv, &yc);
         let q = match arm.plant.inverse_kinematics(&y, &seed) {
@@ -247,15 +250,24 @@ fn curve_reachable(
         }
         seed = q;
     }
-    // A near miss is left to the run (the Section VI experiment's curve touches j3's limit).
-    let _ = missed;
+    // A near miss is left to the run, said (a curve that grazes a joint limit).
+    let mut warnings: Vec<String> = missed
+        .map(|(t, residual)| {
+            format!(
+                "reference: the desired curve passes outside the joint limits at t = {t:.3} s (missed by {residual:.3e} m within them): the run meets the limits there; make the curve smaller or move it, or set reference.allow_unreachable = true to say it is meant"
+            )
+        })
+        .filter(|_| !s.reference.allow_unreachable())
+        .into_iter()
+        .collect();
     let (cond, t, q) = worst;
-    Ok((cond < ILL_CONDITIONED).then(|| {
+    warnings.extend((cond < ILL_CONDITIONED).then(|| {
         format!(
             "reference: the desired curve passes near a singularity: at t = {t:.3} s the arm is at q = [{:.4}, {:.4}] with sigma_min / sigma_max of J = {cond:.2e}; expect large commands there",
             q.x, q.y
         )
-    }))
+    }));
+    Ok(warnings)
 }
 
 /// |e_c(0)| = |y_c(0) - y*_c(0)| against the curve's extent.
