@@ -11,9 +11,9 @@
 //!   follows the posture the run would take): refused where a point has no solution (unless
 //!   `reference.allow_unreachable`, then a warning), a warning at the worst-conditioned point
 //!   below sigma_min / sigma_max = 0.05. Unlike the two-joint check, which leaves a point
-//!   missed by less than half the curve's size to the run (a curve that touches a limit), any
-//!   miss is refused: with k joints the solver searches the whole limit box, and that
-//!   tolerance grew with the curve (a curve 10 m across passed it);
+//!   missed by less than half the curve's size to the run with a warning (a curve that grazes
+//!   a limit), any miss is refused: with k joints the solver searches the whole limit box, and
+//!   that tolerance grows with the curve;
 //! - |e_c(0)| against the curve's extent: a warning when the start is farther from y*_c(0) than
 //!   the curve is wide.
 
