@@ -267,6 +267,15 @@ mod tests {
         assert_relative_eq!(r, Vector2::new(r1, r2), epsilon = 1e-15);
         check_derivatives(&p);
         assert!(PaperReference::new(0.0, 0.0, 0.0, 0.0, f64::NAN, 0.0).is_err());
+        // Every parameter its own value, the offset c included (Section V's is 0, where a
+        // dropped or negated c changes nothing: cargo-mutants let `+ c -> - c` through).
+        let (a, b, c, d, w, sigma) = (0.03, 0.05, 0.2, 0.01, 0.7, 0.4);
+        let p = PaperReference::new(a, b, c, d, w, sigma).unwrap();
+        let (r, _, _) = p.eval(t);
+        let r1 = a * (w * t).sin() + c + d * (1.5 * w * t).sin();
+        let r2 = b * (w * t + sigma).sin() + c + d * (1.5 * w * t + sigma).sin();
+        assert_relative_eq!(r, Vector2::new(r1, r2), epsilon = 1e-15);
+        check_derivatives(&p);
     }
 
     #[test]
