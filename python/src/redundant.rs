@@ -70,6 +70,34 @@ impl Posture<'_, '_> {
     }
 }
 
+/// The I&I servo's options of both redundant laws: Section V's, with the given Gamma (default
+/// Section V's), lambda_f, form and theta-hat(0) (default Section V's).
+fn servo_options(
+    gamma: Option<&Bound<'_, PyAny>>,
+    lambda_f: f64,
+    form: Form,
+    theta_hat0: Option<&Bound<'_, PyAny>>,
+) -> PyResult<IiOptions> {
+    let base = IiOptions::paper_section_v();
+    Ok(IiOptions {
+        gamma: match gamma {
+            Some(g) => self::gamma(g)?,
+            None => base.gamma,
+        },
+        lambda_f,
+        form,
+        theta_hat0: match theta_hat0 {
+            Some(t) => {
+                let a = Arg::new(t, "theta_hat0")?;
+                let v = a.vector_of(4)?;
+                Vector4::new(v[0], v[1], v[2], v[3])
+            }
+            None => base.theta_hat0,
+        },
+        ..base
+    })
+}
+
 fn state_of(x: &Bound<'_, PyAny>) -> PyResult<VisualState> {
     let a = Arg::new(x, "x")?;
     let v = a.vector_of(VisualState::DIM)?;
@@ -118,24 +146,12 @@ impl PyRedundantCascade {
         limit_gain: f64,
     ) -> PyResult<Self> {
         let task = task.redundant_task("RedundantCascade")?.clone();
-        let base = IiOptions::paper_section_v();
-        let servo = IiOptions {
-            gamma: match gamma {
-                Some(g) => self::gamma(g)?,
-                None => base.gamma,
-            },
+        let servo = servo_options(
+            gamma,
             lambda_f,
-            form: Form::Cascade { lambda: lambda_ },
-            theta_hat0: match theta_hat0 {
-                Some(t) => {
-                    let v = Arg::new(t, "theta_hat0")?;
-                    let v = v.vector_of(4)?;
-                    Vector4::new(v[0], v[1], v[2], v[3])
-                }
-                None => base.theta_hat0,
-            },
-            ..base
-        };
+            Form::Cascade { lambda: lambda_ },
+            theta_hat0,
+        )?;
         let smoothing = match smoothing {
             "boundary_layer" => Smoothing::BoundaryLayer,
             "tanh" => Smoothing::Tanh,
@@ -323,24 +339,7 @@ impl PyRedundantKinematic {
         limit_gain: f64,
     ) -> PyResult<Self> {
         let task = task.redundant_task("RedundantKinematic")?.clone();
-        let base = IiOptions::paper_section_v();
-        let servo = IiOptions {
-            gamma: match gamma {
-                Some(g) => self::gamma(g)?,
-                None => base.gamma,
-            },
-            lambda_f,
-            form: Form::Kinematic,
-            theta_hat0: match theta_hat0 {
-                Some(t) => {
-                    let a = Arg::new(t, "theta_hat0")?;
-                    let v = a.vector_of(4)?;
-                    Vector4::new(v[0], v[1], v[2], v[3])
-                }
-                None => base.theta_hat0,
-            },
-            ..base
-        };
+        let servo = servo_options(gamma, lambda_f, Form::Kinematic, theta_hat0)?;
         // The posture law at zero velocity is the null-space motion: no damping term acts.
         let posture = Posture {
             rest,

@@ -24,7 +24,7 @@ use std::fmt::Write as _;
 
 use nalgebra::{Matrix2, Vector2};
 
-use super::init_common::{camera_scale, choose_locks, PLANT_MASS_SCALE};
+use super::init_common::{camera_scale, choose_locks, write_shared_sections, PLANT_MASS_SCALE};
 pub use super::init_common::{InitError, InitOptions, InitScenario};
 use crate::control::condition15_min_eig;
 use crate::task::{PlanarTask, PlanarTaskSpec, TaskWorkspace};
@@ -304,18 +304,7 @@ fn write_toml(
         "# Root first, as the task orders them.\nactive_joints = [{a0:?}, {a1:?}]"
     );
     let _ = writeln!(t, "q0 = [{:?}, {:?}]", start.q0.x, start.q0.y);
-    let _ = writeln!(t, "# The plant: every moving link 20 % heavier than the controller's URDF.\nplant_mass_scale = {PLANT_MASS_SCALE:?}\ntorque_limits = true");
-    let _ = writeln!(t, "[robot.locked]\n# Every joint neither active nor listed would be locked at 0: all are listed.");
-    for (n, q) in locks {
-        let _ = writeln!(t, "{n:?} = {q:?}");
-    }
-    let (phi, h) = options.camera;
-    let _ = writeln!(t, "\n[camera]\n# K_p of (71): rotation phi, discrepancy h; unknown to the controller.\nphi = {phi:?}\nh = {h:?}\nyc0 = [0.0, 0.0]");
-    let _ = writeln!(t, "\n[reference]\n# An ellipse whose point at t = 0 (phase 0: centre + (r_x, 0)) is the first image point,\n# so camera, start and lock changes move it with the start.");
-    let _ = writeln!(t, "kind = \"ellipse\"\nanchor = \"start\"\nradii = [{radius:?}, {:?}]\nomega = 0.5\nrate = 1.0", 0.75 * radius);
-    let _ = writeln!(t, "\n[servo]\nform = \"cascade\"\n# Gamma = 4 r^2 I: the adaptation's scale grows with the square of the image signals.");
-    let _ = writeln!(t, "gamma = {:?}\nlambda_f = 10.0\n# K-hat_p(0) = I: the camera is not known.\ntheta0 = [-1.0, 0.0, 0.0, -1.0]", 4.0 * radius * radius);
-    let _ = writeln!(t, "\n[robust]\n# The image error's rate 2/s, four times the ellipse's 0.5 rad/s.\nlambda = 2.0\nk_d = [5.0, 5.0]\nepsilon = 1e-2");
+    write_shared_sections(&mut t, options, locks, radius);
     let _ = writeln!(t, "# The implicit discretisation of the sign of (31): stable at any period (the digital law).\nsmoothing = \"implicit\"\n# F-hat from the nominal URDF (gravity compensation).\nnominal = \"model\"");
     let _ = writeln!(t, "[robust.rho]\n# (32) with the nominal URDF's per-link terms at the current state (the tightest bound;\n# bounds over the whole range saturate heavy arms' drives); the plant may differ from the\n# model by 25 % (it is 20 % heavier).\nform = \"per_body\"\nfraction = 0.25\nk_r = 0.1");
     let _ = writeln!(t, "\n[sim]\nduration = 60.0\noutput_rate = 100.0\n# The controller's discrete update at 1 kHz, zero-order hold, camera frames at 30 Hz.\nmode = \"sampled\"\ncontrol_period = 1e-3\ncamera_period = {:?}", 1.0 / 30.0);

@@ -2,6 +2,8 @@
 //! the options, the errors, the scenario written, the locked joints' angles and the camera's
 //! scale.
 
+use std::fmt::Write as _;
+
 use nalgebra::Matrix2;
 
 use crate::task::valid_lock_angle;
@@ -96,4 +98,27 @@ pub(super) fn choose_locks(
         locks.push((joint.name.clone(), angle));
     }
     Ok(locks)
+}
+
+/// The scenario's sections both kinds of init write alike, after `robot.q0`: the plant's mass
+/// scale and torque limits, the locked joints, the camera, the curve of image radius `radius`,
+/// the servo and the robust law's gains.
+pub(super) fn write_shared_sections(
+    t: &mut String,
+    options: &InitOptions,
+    locks: &[(String, f64)],
+    radius: f64,
+) {
+    let _ = writeln!(t, "# The plant: every moving link 20 % heavier than the controller's URDF.\nplant_mass_scale = {PLANT_MASS_SCALE:?}\ntorque_limits = true");
+    let _ = writeln!(t, "[robot.locked]\n# Every joint neither active nor listed would be locked at 0: all are listed.");
+    for (n, q) in locks {
+        let _ = writeln!(t, "{n:?} = {q:?}");
+    }
+    let (phi, h) = options.camera;
+    let _ = writeln!(t, "\n[camera]\n# K_p of (71): rotation phi, discrepancy h; unknown to the controller.\nphi = {phi:?}\nh = {h:?}\nyc0 = [0.0, 0.0]");
+    let _ = writeln!(t, "\n[reference]\n# An ellipse whose point at t = 0 (phase 0: centre + (r_x, 0)) is the first image point,\n# so camera, start and lock changes move it with the start.");
+    let _ = writeln!(t, "kind = \"ellipse\"\nanchor = \"start\"\nradii = [{radius:?}, {:?}]\nomega = 0.5\nrate = 1.0", 0.75 * radius);
+    let _ = writeln!(t, "\n[servo]\nform = \"cascade\"\n# Gamma = 4 r^2 I: the adaptation's scale grows with the square of the image signals.");
+    let _ = writeln!(t, "gamma = {:?}\nlambda_f = 10.0\n# K-hat_p(0) = I: the camera is not known.\ntheta0 = [-1.0, 0.0, 0.0, -1.0]", 4.0 * radius * radius);
+    let _ = writeln!(t, "\n[robust]\n# The image error's rate 2/s, four times the ellipse's 0.5 rad/s.\nlambda = 2.0\nk_d = [5.0, 5.0]\nepsilon = 1e-2");
 }

@@ -23,7 +23,8 @@ use std::fmt::Write as _;
 use nalgebra::{DVector, Matrix2, Vector2};
 
 use super::init_common::{
-    camera_scale, choose_locks, InitError, InitOptions, InitScenario, PLANT_MASS_SCALE,
+    camera_scale, choose_locks, write_shared_sections, InitError, InitOptions, InitScenario,
+    PLANT_MASS_SCALE,
 };
 use crate::control::condition15_min_eig;
 use crate::task::{RedundantTask, RedundantTaskSpec, RedundantWorkspace};
@@ -279,18 +280,7 @@ fn write_toml(
     let quoted: Vec<String> = joints.iter().map(|j| format!("{j:?}")).collect();
     let _ = writeln!(t, "# Root first, as the task orders them: {} joints, redundant for the image task.\nactive_joints = [{}]", joints.len(), quoted.join(", "));
     let _ = writeln!(t, "q0 = {}", list(start.q0.as_slice()));
-    let _ = writeln!(t, "# The plant: every moving link 20 % heavier than the controller's URDF.\nplant_mass_scale = {PLANT_MASS_SCALE:?}\ntorque_limits = true");
-    let _ = writeln!(t, "[robot.locked]\n# Every joint neither active nor listed would be locked at 0: all are listed.");
-    for (n, q) in locks {
-        let _ = writeln!(t, "{n:?} = {q:?}");
-    }
-    let (phi, h) = options.camera;
-    let _ = writeln!(t, "\n[camera]\n# K_p of (71): rotation phi, discrepancy h; unknown to the controller.\nphi = {phi:?}\nh = {h:?}\nyc0 = [0.0, 0.0]");
-    let _ = writeln!(t, "\n[reference]\n# An ellipse whose point at t = 0 (phase 0: centre + (r_x, 0)) is the first image point.");
-    let _ = writeln!(t, "kind = \"ellipse\"\nanchor = \"start\"\nradii = [{radius:?}, {:?}]\nomega = 0.5\nrate = 1.0", 0.75 * radius);
-    let _ = writeln!(t, "\n[servo]\nform = \"cascade\"\n# Gamma = 4 r^2 I: the adaptation's scale grows with the square of the image signals.");
-    let _ = writeln!(t, "gamma = {:?}\nlambda_f = 10.0\n# K-hat_p(0) = I: the camera is not known.\ntheta0 = [-1.0, 0.0, 0.0, -1.0]", 4.0 * radius * radius);
-    let _ = writeln!(t, "\n[robust]\n# The image error's rate 2/s, four times the ellipse's 0.5 rad/s.\nlambda = 2.0\nk_d = [5.0, 5.0]\nepsilon = 1e-2");
+    write_shared_sections(&mut t, options, locks, radius);
     let _ = writeln!(t, "# The boundary layer of (69): the k-joint path runs the continuous mode.\nsmoothing = \"boundary_layer\"\n# F-hat from the nominal URDF: Lambda-hat ydd_r + mu-hat + p-hat (and G-hat's null-space part).\nnominal = \"model\"");
     let _ = writeln!(t, "[robust.rho]\n# RedundantRho: rho of (32) for k joints from bounds on Lambda, the plant's links within\n# 25 % of the model's (it is 20 % heavier).\nform = \"per_body\"\nfraction = 0.25\nk_r = 0.1");
     let _ = writeln!(t, "\n[posture]\n# The null-space posture law: attraction to the start posture, joint damping, springs\n# within 0.2 rad of each URDF limit.\nstiffness = 10.0\ndamping = 2.0\nlimit_margin = 0.2\nlimit_gain = 50.0");

@@ -92,7 +92,8 @@ pub fn check(s: &Scenario, arm: &Arm) -> Result<Vec<String>, ScenarioError> {
     Ok(warnings)
 }
 
-fn start_key(s: &Scenario) -> &'static str {
+/// The key that names the start: `robot.q0`, or `robot.start_point` when the start is solved.
+pub(super) fn start_key(s: &Scenario) -> &'static str {
     if s.robot.q0.is_some() {
         "robot.q0"
     } else {
@@ -122,6 +123,16 @@ fn gravity_at_start(
         100.0 * ratio,
         arm.effort[i]
     );
+    judge_gravity(s, what, ratio)
+}
+
+/// The start's gravity load `ratio` (the largest |G_i| / effort_i), described by `what`: refused
+/// above 1, a warning above 0.8 (two joints or k).
+pub(super) fn judge_gravity(
+    s: &Scenario,
+    what: String,
+    ratio: f64,
+) -> Result<Option<String>, ScenarioError> {
     if ratio > 1.0 {
         return Err(invalid(
             start_key(s),

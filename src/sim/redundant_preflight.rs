@@ -19,7 +19,9 @@
 
 use nalgebra::{DVector, Vector2};
 
-use super::preflight::{curve_period, curve_point, to_plane, CURVE_POINTS, ILL_CONDITIONED};
+use super::preflight::{
+    curve_period, curve_point, judge_gravity, to_plane, CURVE_POINTS, ILL_CONDITIONED,
+};
 use super::scenario::{invalid, DesiredStart, ReferenceSection, Scenario, ScenarioError};
 use crate::task::{RedundantTask, TaskError};
 use crate::vision::Camera;
@@ -37,7 +39,7 @@ pub(crate) struct KArm<'a> {
 }
 
 /// The checks on a k-joint scenario whose curve `reference` is anchored already; the warnings,
-/// or the refusal naming the key (`start_key`: `robot.q0` or `robot.start_point`).
+/// or the refusal naming the key (`robot.q0` or `robot.start_point`).
 pub(crate) fn check(
     s: &Scenario,
     reference: &ReferenceSection,
@@ -56,14 +58,6 @@ pub(crate) fn check(
     }
     warnings.extend(start_error(s, reference, arm, q0));
     Ok(warnings)
-}
-
-fn start_key(s: &Scenario) -> &'static str {
-    if s.robot.start_point.is_some() {
-        "robot.start_point"
-    } else {
-        "robot.q0"
-    }
 }
 
 fn shown(q: &DVector<f64>) -> String {
@@ -94,18 +88,7 @@ fn gravity_at_start(
         100.0 * ratio,
         effort[i]
     );
-    if ratio > 1.0 {
-        return Err(invalid(
-            start_key(s),
-            format!("{what} (robot.torque_limits saturates the drives there): the arm cannot hold the start; start where gravity loads the joint less, or set robot.torque_limits = false"),
-        ));
-    }
-    Ok((ratio > 0.8).then(|| {
-        format!(
-            "{}: {what}: little torque is left to track the curve",
-            start_key(s)
-        )
-    }))
+    judge_gravity(s, what, ratio)
 }
 
 /// The k-joint inverse kinematics over one period of the curve (see the module docs).
