@@ -418,6 +418,7 @@ fn redundant_controller(
         nominal: NominalLaw::Model,
         fraction: 0.25,
         k_r: 0.1,
+        terms: RhoTerms::Runtime,
     };
     let limits = (0..task.k()).map(|i| task.limits(i)).collect();
     let posture = PostureLaw::new(q0.clone(), 10.0, 2.0)?.with_limits(limits, 0.2, 50.0)?;

@@ -1239,7 +1239,7 @@ fn derived_bounds_refuse_what_they_cannot_bound() {
     ] {
         let options = DerivedBoundsOptions {
             sampling,
-            range: Some([[-1.0, 1.0], [-1e308, 1e308]]),
+            range: Some(vec![[-1.0, 1.0], [-1e308, 1e308]]),
             ..Default::default()
         };
         let e = std::panic::catch_unwind(|| derive_bounds(&t, &options))

@@ -9,11 +9,14 @@ mod common;
 
 use common::*;
 use iivs::control::{
-    DesiredTrajectory, Ellipse, Form, IiOptions, PostureLaw, RedundantCascade, RedundantOptions,
-    RedundantRho, RobustLaw, Smoothing, VisualState,
+    DesiredTrajectory, Ellipse, Form, IiOptions, PostureLaw, RedundantBounds, RedundantCascade,
+    RedundantOptions, RedundantRho, RhoTerms, RobustLaw, Smoothing, VisualState,
 };
 use iivs::ode::{Integrator, Rodas4, StepUnderflow, Tolerances};
-use iivs::task::{NominalLaw, RedundantTask, RedundantTaskSpec, RedundantWorkspace};
+use iivs::task::{
+    derive_redundant_bounds, BoundsSampling, DerivedBoundsOptions, NominalLaw, RedundantTask,
+    RedundantTaskSpec, RedundantWorkspace,
+};
 use iivs::vision::Camera;
 use iivs::Model;
 use nalgebra::{DVector, Matrix2, Vector2, Vector4};
@@ -85,6 +88,7 @@ fn controller(case: &Case, nominal: RedundantTask, camera: &Camera) -> Redundant
         nominal: NominalLaw::Model,
         fraction: 0.25,
         k_r: 0.1,
+        terms: RhoTerms::Runtime,
     };
     let limits = (0..k).map(|i| nominal.limits(i)).collect();
     let posture = PostureLaw::new(q0, 10.0, 2.0)
@@ -279,10 +283,14 @@ fn zebra_zero_three_joint_cascade_tracks_with_a_heavier_plant() {
     });
 }
 
-/// rho of control::null_space bounds the task-space uncertainty it is meant to cover, for a
-/// plant whose links are all the nominal ones scaled by 0.8 or 1.2 (fraction 0.25): with
-/// `tau = J^T F + N^^T tau_0`, the plant's `Lambda ydd + mu + p = F + d_0`, so the law must
-/// dominate `Delta = Lambda ydd_r + mu + p - F^ - d_0` (plant terms, `d_0 = Jbar^T N^^T tau_0`).
+/// rho of control::null_space bounds the task-space uncertainty it is meant to cover, for
+/// plants whose links are all the nominal ones scaled by 0.8 or 1.2, and for plants whose links
+/// are each scaled by its own factor, 0.75 or 1.25 (the ends of the fraction 0.25), drawn at
+/// random: with `tau = J^T F + N^^T tau_0`, the plant's `Lambda ydd + mu + p = F + d_0`, so the
+/// law must dominate `Delta = Lambda ydd_r + mu + p - F^ - d_0` (plant terms,
+/// `d_0 = Jbar^T N^^T tau_0`). Both sources of rho's magnitudes: the nominal model at each
+/// state, and norm bounds derived over the joints' range, which give the larger rho wherever
+/// they hold.
 #[test]
 fn rho_bounds_the_task_space_uncertainty_of_a_scaled_plant() {
     let cases = [
@@ -303,50 +311,106 @@ fn rho_bounds_the_task_space_uncertainty_of_a_scaled_plant() {
         let model = Model::from_urdf_file(robot_path(robot)).unwrap();
         let spec = RedundantTaskSpec::new(end, &active).with_valid_locks(&model);
         let nominal = RedundantTask::new(&model, &spec).unwrap();
-        for scale in [0.8, 1.2] {
-            let plant_model = model.clone().with_scaled_links(|_| scale).unwrap();
-            let plant = RedundantTask::new(&plant_model, &spec).unwrap();
-            let (mut nw, mut pw) = (nominal.workspace(), plant.workspace());
-            let mut worst: f64 = 0.0;
-            for _ in 0..100 {
-                let q = DVector::from_fn(K, |i, _| {
-                    let (lo, hi) = nominal.limits(i);
-                    rng.uniform(lo.max(-3.0), hi.min(3.0))
-                });
-                let qd = DVector::from_vec(rng.vec(K, -2.0, 2.0));
-                let Ok(n) = nominal.evaluate(&mut nw, &q, &qd) else {
-                    continue;
-                };
-                let n = n.clone();
-                let p = plant.evaluate(&mut pw, &q, &qd).unwrap();
-                let ydd_r = Vector2::new(rng.uniform(-1.0, 1.0), rng.uniform(-1.0, 1.0));
-                let null = n.null_space_torque(&DVector::from_vec(rng.vec(K, -30.0, 30.0)));
-                let d0 = p.j_bar.transpose() * &null;
-                let plant_side = p.lambda * ydd_r + p.mu + p.p;
-                for law in [NominalLaw::Zero, NominalLaw::Model] {
-                    let f_hat = match law {
-                        NominalLaw::Zero => Vector2::zeros(),
-                        NominalLaw::Model => n.lambda * ydd_r + n.mu + n.p,
-                    };
-                    let delta = (plant_side - f_hat - d0).norm();
-                    let bound = RedundantRho {
-                        nominal: law,
-                        fraction: 0.25,
-                        k_r: 0.0,
-                    };
-                    let rho = bound.value(&n, &ydd_r, null.norm());
-                    assert!(
-                        delta <= rho,
-                        "{robot} x{scale} {law:?}: |Delta| {delta:.4e} > rho {rho:.4e}"
-                    );
-                    worst = worst.max(delta / rho);
+        let options = DerivedBoundsOptions {
+            sampling: BoundsSampling::Random {
+                samples: 3000,
+                seed: 7,
+            },
+            margin: 0.2,
+            range: None,
+        };
+        let derived = derive_redundant_bounds(&nominal, &options).unwrap();
+        let bounds = RhoTerms::Bounds(RedundantBounds::derived(&derived));
+        let links: Vec<String> = model
+            .body_parts
+            .iter()
+            .flatten()
+            .map(|p| p.link.clone())
+            .collect();
+        let mut plants: Vec<(String, Vec<f64>)> = vec![
+            ("x0.8".into(), vec![0.8; links.len()]),
+            ("x1.2".into(), vec![1.2; links.len()]),
+        ];
+        for n in 0..8 {
+            let f = links.iter().map(|_| {
+                if rng.uniform(0.0, 1.0) < 0.5 {
+                    0.75
+                } else {
+                    1.25
                 }
-            }
-            println!("{robot} x{scale}: largest |Delta| / rho {worst:.3}");
+            });
+            plants.push((format!("per-link {n}"), f.collect()));
+        }
+        for (label, factors) in &plants {
+            let plant_model = model
+                .clone()
+                .with_scaled_links(|l| factors[links.iter().position(|x| x == l).unwrap()])
+                .unwrap();
+            let plant = RedundantTask::new(&plant_model, &spec).unwrap();
+            let worst = worst_rho_ratio(&nominal, &plant, bounds, &mut rng, robot, label);
+            println!("{robot} {label}: largest |Delta| / rho {worst:.3}");
             assert!(
                 worst > 1e-3,
                 "{robot}: the bound was never approached: the test tests nothing"
             );
         }
     }
+}
+
+/// The largest `|Delta| / rho` of the runtime rho over 40 random states (asserting
+/// `|Delta| <= rho` for both laws and both sources of magnitudes, the bounds' rho at least
+/// the runtime one).
+fn worst_rho_ratio(
+    nominal: &RedundantTask,
+    plant: &RedundantTask,
+    bounds: RhoTerms,
+    rng: &mut Lcg,
+    robot: &str,
+    label: &str,
+) -> f64 {
+    let (mut nw, mut pw) = (nominal.workspace(), plant.workspace());
+    let mut worst: f64 = 0.0;
+    for _ in 0..40 {
+        let q = DVector::from_fn(K, |i, _| {
+            let (lo, hi) = nominal.limits(i);
+            rng.uniform(lo.max(-3.0), hi.min(3.0))
+        });
+        let qd = DVector::from_vec(rng.vec(K, -2.0, 2.0));
+        let Ok(n) = nominal.evaluate(&mut nw, &q, &qd) else {
+            continue;
+        };
+        let n = n.clone();
+        let p = plant.evaluate(&mut pw, &q, &qd).unwrap();
+        let ydd_r = Vector2::new(rng.uniform(-1.0, 1.0), rng.uniform(-1.0, 1.0));
+        let null = n.null_space_torque(&DVector::from_vec(rng.vec(K, -30.0, 30.0)));
+        let d0 = p.j_bar.transpose() * &null;
+        let plant_side = p.lambda * ydd_r + p.mu + p.p;
+        for law in [NominalLaw::Zero, NominalLaw::Model] {
+            let f_hat = match law {
+                NominalLaw::Zero => Vector2::zeros(),
+                NominalLaw::Model => n.lambda * ydd_r + n.mu + n.p,
+            };
+            let delta = (plant_side - f_hat - d0).norm();
+            let rho = |terms| {
+                let bound = RedundantRho {
+                    nominal: law,
+                    fraction: 0.25,
+                    k_r: 0.0,
+                    terms,
+                };
+                bound.value(&n, &ydd_r, null.norm())
+            };
+            let (runtime, bounded) = (rho(RhoTerms::Runtime), rho(bounds));
+            assert!(
+                delta <= runtime,
+                "{robot} {label} {law:?}: |Delta| {delta:.4e} > rho {runtime:.4e}"
+            );
+            assert!(
+                bounded >= runtime * (1.0 - 1e-12),
+                "{robot} {law:?}: the bounds' rho {bounded:.4e} below the runtime one {runtime:.4e}"
+            );
+            worst = worst.max(delta / runtime);
+        }
+    }
+    worst
 }

@@ -11,7 +11,7 @@ use std::path::{Path, PathBuf};
 
 use iivs::control::{
     DesiredTrajectory, Ellipse, Form, IiOptions, PostureLaw, RedundantCascade, RedundantOptions,
-    RobustLaw, Smoothing, VisualState,
+    RhoTerms, RobustLaw, Smoothing, VisualState,
 };
 use iivs::ode::{Integrator, Rodas4, StepUnderflow, Tolerances};
 use iivs::sim::scenario::{AnyScenario, RedundantScenario};
@@ -156,6 +156,7 @@ fn hand_controller(nominal: RedundantTask, centre: Vector2<f64>) -> RedundantCas
         nominal: NominalLaw::Model,
         fraction: 0.25,
         k_r: 0.1,
+        terms: RhoTerms::Runtime,
     };
     let q0 = DVector::from_row_slice(&[-1.0, 1.5, -0.5]);
     let limits = (0..3).map(|i| nominal.limits(i)).collect();
@@ -318,7 +319,6 @@ fn what_the_k_joint_path_does_not_run_is_refused_by_key() {
         ("faults.drop_probability=0.1", "faults: ", true),
         ("servo.form=\"kinematic_pd\"", "servo.form: ", true),
         ("robust.law=\"adaptive\"", "robust.law: ", true),
-        ("robust.rho={form=\"derived\"}", "robust.rho.form: ", true),
         (
             "robust.rho={form=\"paper70\", m_bar=20.0}",
             "robust.rho.form: ",
@@ -405,6 +405,21 @@ fn what_the_k_joint_path_does_not_run_is_refused_by_key() {
             "servo.gamma: fails condition (15)",
         ),
         (seven, "", "robot.active_joints: 7 joints"),
+        (
+            "robust.rho={form=\"norm_bounds\", m_max=5.0, c_max=1.0, g_max=10.0}",
+            "",
+            "robust.rho.m_min: is needed for k joints",
+        ),
+        (
+            "robust.rho={form=\"norm_bounds\", m_max=5.0, m_min=6.0, c_max=1.0, g_max=10.0}",
+            "",
+            "robust.rho: ",
+        ),
+        (
+            "robust.rho={form=\"derived\", grid=200}",
+            "",
+            "robust.rho.grid: 200 per joint over 3 joints",
+        ),
     ];
     for (set, _, key) in plan_cases {
         let e = RedundantScenario::from_file(&path(), &[set.to_string()])
@@ -809,4 +824,116 @@ fn a_k_joint_run_ends_singular_diverged_stalled_or_interrupted_with_its_rows() {
     let out = simulate_redundant(&plan, &control, Rows::in_memory()).unwrap();
     assert_eq!(out.summary.status, Status::Interrupted);
     assert_eq!((out.records.len(), out.summary.rows), (1, 1));
+}
+
+/// rho for k joints from norm bounds: `robust.rho.form = "derived"` derives them over the
+/// active joints' range (a grid of `robust.rho.grid` points per joint) and `"norm_bounds"`
+/// takes them given (`m_min` required); both run the shipped file to completion, tracking,
+/// with a larger rho than the per-link runtime form (the bounds hold over the whole range,
+/// the runtime terms at the state) at the first row (the same state in every run), and the
+/// given form (whose c_max, g_max bound the per-link sums) no smaller than the derived one.
+#[test]
+fn a_k_joint_run_takes_rho_from_derived_or_given_norm_bounds() {
+    let base = "sim.duration=10";
+    let per_body = run(&[base]);
+    let derived_set = "robust.rho={form=\"derived\", fraction=0.25, k_r=0.1, grid=15}";
+    let derived = run(&[base, derived_set]);
+    let task = iivs::sim::redundant::redundant_nominal_task(&scenario(&[])).unwrap();
+    let options = iivs::task::DerivedBoundsOptions {
+        sampling: iivs::task::BoundsSampling::Grid { per_joint: 15 },
+        margin: 0.1,
+        range: None,
+    };
+    let b = iivs::task::derive_redundant_bounds(&task, &options).unwrap();
+    // The given form reads c_max and g_max as bounds on the per-link sums: give those.
+    let given_set = format!(
+        "robust.rho={{form=\"norm_bounds\", fraction=0.25, k_r=0.1, m_max={:e}, m_min={:e}, c_max={:e}, g_max={:e}}}",
+        b.m_max, b.m_min, b.c_sum_max, b.g_sum_max
+    );
+    let given = run(&[base, &given_set]);
+    for (name, out) in [
+        ("per_body", &per_body),
+        ("derived", &derived),
+        ("norm_bounds", &given),
+    ] {
+        let sum = &out.summary;
+        assert_eq!(sum.status, Status::Completed, "{name}: {:?}", sum.message);
+        assert_eq!(sum.verdict, Verdict::Tracked, "{name}");
+        println!(
+            "{name}: last-quarter max |e_c| {:.3e}, peak rho {:.3e}, peak |tau| {:.1} N m",
+            sum.max_ec_norm_last_quarter,
+            sum.peak_rho,
+            sum.peak_tau.unwrap_or(f64::NAN)
+        );
+    }
+    let rho = |out: &iivs::sim::RedundantOutcome| column(&out.records, "rho");
+    let first = |out| rho(out)[0];
+    assert!(first(&per_body) > 0.0);
+    assert!(
+        first(&derived) > first(&per_body),
+        "{} vs {}",
+        first(&derived),
+        first(&per_body)
+    );
+    assert!(first(&given) >= first(&derived));
+    assert!(derived.summary.peak_rho > per_body.summary.peak_rho);
+}
+
+/// `iivs bounds` of a k-joint scenario and of a URDF with three `--active` joints: the bounds
+/// `derive_redundant_bounds` gives on the same grid, in the two-joint output's keys (the
+/// active joints and each argmax k long); a grid over k joints beyond 4e6 points is refused
+/// naming the flag.
+#[test]
+fn iivs_bounds_derives_k_joint_bounds() {
+    let bin = env!("CARGO_BIN_EXE_iivs");
+    let root = env!("CARGO_MANIFEST_DIR");
+    let task = iivs::sim::redundant::redundant_nominal_task(&scenario(&[])).unwrap();
+    let options = iivs::task::DerivedBoundsOptions {
+        sampling: iivs::task::BoundsSampling::Grid { per_joint: 9 },
+        margin: 0.1,
+        range: None,
+    };
+    let want = serde_json::to_value(iivs::task::derive_redundant_bounds(&task, &options).unwrap())
+        .unwrap();
+    let ur5 = format!("{root}/robots/ur5.urdf");
+    let from_urdf = [
+        "bounds", &ur5, "--link", "tool0", "--active", JOINTS[0], JOINTS[1], JOINTS[2], "--grid",
+        "9",
+    ];
+    let file = path().display().to_string();
+    for args in [vec!["bounds", &file, "--grid", "9"], from_urdf.to_vec()] {
+        let o = std::process::Command::new(bin)
+            .args(&args)
+            .output()
+            .unwrap();
+        assert!(
+            o.status.success(),
+            "{args:?}: {}",
+            String::from_utf8_lossy(&o.stderr)
+        );
+        let got: serde_json::Value = serde_json::from_slice(&o.stdout).unwrap();
+        assert_eq!(got["samples"], 729, "{args:?}");
+        assert_eq!(got["argmax_m"].as_array().unwrap().len(), 3);
+        for key in [
+            "active",
+            "range",
+            "m_max",
+            "m_min",
+            "c_max",
+            "g_max",
+            "c_sum_max",
+            "g_sum_max",
+        ] {
+            assert_eq!(got[key], want[key], "{args:?}: {key}");
+        }
+    }
+    let o = std::process::Command::new(bin)
+        .args([&from_urdf[..8], &["--grid", "200"]].concat())
+        .output()
+        .unwrap();
+    let err = String::from_utf8_lossy(&o.stderr);
+    assert!(
+        !o.status.success() && err.contains("--grid 200 over 3 joints") && err.contains("4e6"),
+        "{err}"
+    );
 }

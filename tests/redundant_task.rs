@@ -7,8 +7,8 @@ mod common;
 
 use common::*;
 use iivs::task::{
-    PlanarTask, PlanarTaskSpec, RedundantState, RedundantTask, RedundantTaskSpec, TaskError,
-    TaskPlane,
+    derive_bounds, derive_redundant_bounds, BoundsSampling, DerivedBoundsOptions, PlanarTask,
+    PlanarTaskSpec, RedundantState, RedundantTask, RedundantTaskSpec, TaskError, TaskPlane,
 };
 use iivs::Model;
 use nalgebra::{DMatrix, DVector, Vector2, Vector3};
@@ -326,4 +326,187 @@ fn k_joint_tasks_are_refused_with_the_reason() {
         matches!(never, Err(TaskError::DegenerateJacobian { .. })),
         "{never:?}"
     );
+}
+
+/// Each URDF link's share of M, C, G (`RedundantState::links`, the per-link rho's terms): the
+/// shares sum to the model's M, C, G and bias torque C qd + G, and each is that link's own: the
+/// plant with one link twice as heavy (all ten parameters) has M, C, G larger by exactly that
+/// link's share, at random states of the three three-joint tasks.
+#[test]
+fn link_shares_sum_to_the_dynamics_and_are_each_links_own() {
+    let mut rng = Lcg(0x0037_0b0d);
+    let cases = [
+        (
+            "ur5",
+            "tool0",
+            ["shoulder_lift_joint", "elbow_joint", "wrist_1_joint"],
+        ),
+        (
+            "panda",
+            "panda_hand_tcp",
+            ["panda_joint2", "panda_joint4", "panda_joint6"],
+        ),
+        ("zebra_zero", "tool", ["j2", "j3", "j5"]),
+    ];
+    for (robot, end, active) in cases {
+        let model = Model::from_urdf_file(robot_path(robot)).unwrap();
+        let spec = RedundantTaskSpec::new(end, &active).with_valid_locks(&model);
+        let task = RedundantTask::new(&model, &spec).unwrap();
+        let mut ws = task.workspace();
+        let names: Vec<String> = ws
+            .state
+            .links
+            .links
+            .iter()
+            .map(|l| l.link.clone())
+            .collect();
+        assert!(names.len() >= 3, "{robot}: links {names:?}");
+        for _ in 0..10 {
+            let (q, qd) = random_state(&task, &mut rng);
+            let Ok(st) = task.evaluate(&mut ws, &q, &qd) else {
+                continue;
+            };
+            let st = st.clone();
+            let k = task.k();
+            let (mut m, mut c, mut g) = (
+                DMatrix::zeros(k, k),
+                DMatrix::zeros(k, k),
+                DVector::zeros(k),
+            );
+            let mut bias = DVector::zeros(k);
+            for b in 0..st.links.len() {
+                let (mb, cb, gb) = st.links.matrices(b);
+                assert!(
+                    (&cb * &qd + &gb - st.links.bias_torque(b, &qd)).norm()
+                        <= 1e-12 * gb.norm().max(1.0),
+                    "{robot}: link {b}'s bias torque is not C_b qd + G_b"
+                );
+                m += mb;
+                c += cb;
+                g += gb;
+                bias += st.links.bias_torque(b, &qd);
+            }
+            assert!(deviation(&m, &st.m) < 1e-12, "{robot}: sum of M_b");
+            assert!(deviation(&c, &st.c) < 1e-12, "{robot}: sum of C_b");
+            assert!(
+                deviation(&dm(&g), &dm(&st.g)) < 1e-12,
+                "{robot}: sum of G_b"
+            );
+            let cg = &st.c * &qd + &st.g;
+            assert!(
+                deviation(&dm(&bias), &dm(&cg)) < 1e-12,
+                "{robot}: sum of bias"
+            );
+            // One link at a time, twice as heavy: the dynamics grow by its share.
+            for (b, name) in names.iter().enumerate() {
+                let heavier = model
+                    .clone()
+                    .with_scaled_links(|l| if l == name { 2.0 } else { 1.0 })
+                    .unwrap();
+                let plant = RedundantTask::new(&heavier, &spec).unwrap();
+                let mut pw = plant.workspace();
+                let p = plant.evaluate(&mut pw, &q, &qd).unwrap();
+                let (mb, cb, gb) = st.links.matrices(b);
+                assert!(
+                    deviation(&(&p.m - &st.m), &mb) < 1e-10,
+                    "{robot} {name}: M_b"
+                );
+                assert!(
+                    deviation(&(&p.c - &st.c), &cb) < 1e-10,
+                    "{robot} {name}: C_b"
+                );
+                assert!(
+                    deviation(&dm(&(&p.g - &st.g)), &dm(&gb)) < 1e-10,
+                    "{robot} {name}: G_b"
+                );
+            }
+        }
+    }
+}
+
+/// The derived bounds for k joints (`derive_redundant_bounds`): with two joints they are the
+/// two-joint derivation's (its own per-link terms, `TaskState::body_matrices`) on the same
+/// grid to 1e-12; with three, every norm at 400 random configurations between the grid's
+/// points is within the bounds (margin 0.1 over a grid of 25 per joint).
+#[test]
+fn derived_bounds_for_k_joints_agree_with_two_and_hold_between_samples() {
+    let grid = DerivedBoundsOptions {
+        sampling: BoundsSampling::Grid { per_joint: 25 },
+        margin: 0.1,
+        range: None,
+    };
+    for (robot, end, pair) in [
+        ("ur5", "tool0", ["shoulder_lift_joint", "elbow_joint"]),
+        ("zebra_zero", "tool", ["j2", "j3"]),
+    ] {
+        let model = Model::from_urdf_file(robot_path(robot)).unwrap();
+        let planar = PlanarTask::new(
+            &model,
+            &PlanarTaskSpec::new(end, pair).with_valid_locks(&model),
+        )
+        .unwrap();
+        let spec = RedundantTaskSpec::new(end, &pair).with_valid_locks(&model);
+        let task = RedundantTask::new(&model, &spec).unwrap();
+        let (two, k) = (
+            derive_bounds(&planar, &grid).unwrap(),
+            derive_redundant_bounds(&task, &grid).unwrap(),
+        );
+        assert_eq!(
+            (two.samples, &two.range, &two.active),
+            (k.samples, &k.range, &k.active)
+        );
+        for (what, a, b) in [
+            ("m_max", two.m_max, k.m_max),
+            ("m_min", two.m_min, k.m_min),
+            ("c_max", two.c_max, k.c_max),
+            ("g_max", two.g_max, k.g_max),
+            ("c_sum_max", two.c_sum_max, k.c_sum_max),
+            ("g_sum_max", two.g_sum_max, k.g_sum_max),
+        ] {
+            assert!(
+                (a - b).abs() <= 1e-12 * a.abs().max(1.0),
+                "{robot} {what}: {a} vs {b}"
+            );
+        }
+    }
+    let mut rng = Lcg(0x0b0d);
+    for (robot, task) in three_joint_tasks() {
+        let b = derive_redundant_bounds(&task, &grid).unwrap();
+        assert_eq!(b.samples, 25usize.pow(3));
+        assert!(b.m_min > 0.0 && b.m_min <= b.m_max && b.c_sum_max >= b.c_max * 0.999);
+        let mut ws = task.workspace();
+        for _ in 0..400 {
+            let q = DVector::from_fn(3, |i, _| rng.uniform(b.range[i][0], b.range[i][1]));
+            let qd = DVector::from_vec(rng.vec(3, -2.0, 2.0));
+            let Ok(st) = task.evaluate(&mut ws, &q, &qd) else {
+                continue;
+            };
+            let eig = st.m.clone().symmetric_eigenvalues();
+            let sum_c: f64 = (0..st.links.len())
+                .map(|l| st.links.matrices(l).1.singular_values().max())
+                .sum();
+            let sum_g: f64 = (0..st.links.len())
+                .map(|l| st.links.matrices(l).2.norm())
+                .sum();
+            let c = st.c.clone().singular_values().max();
+            let qn = qd.norm();
+            for (what, x, bound) in [
+                ("lambda_max(M)", eig.max(), b.m_max),
+                ("1 / lambda_min(M)", 1.0 / eig.min(), 1.0 / b.m_min),
+                ("|C(q, qd)| / |qd|", c / qn, b.c_max),
+                ("|G|", st.g.norm(), b.g_max),
+                (
+                    "sum_b |C_b| / |qd| (Frobenius)",
+                    sum_c / qn,
+                    b.c_sum_max * 3f64.sqrt(),
+                ),
+                ("sum_b |G_b|", sum_g, b.g_sum_max),
+            ] {
+                assert!(
+                    x <= bound,
+                    "{robot} {what}: {x:.4e} above the bound {bound:.4e} at q = {q}"
+                );
+            }
+        }
+    }
 }

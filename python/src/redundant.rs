@@ -7,8 +7,8 @@
 use std::sync::{Mutex, MutexGuard, PoisonError};
 
 use iivs::control::{
-    Form, IiOptions, PostureLaw, RedundantCascade, RedundantKinematic, RedundantOptions, RobustLaw,
-    Smoothing, VisualState,
+    Form, IiOptions, PostureLaw, RedundantCascade, RedundantKinematic, RedundantOptions, RhoTerms,
+    RobustLaw, Smoothing, VisualState,
 };
 use iivs::nalgebra::{Vector2, Vector4};
 use iivs::task::NominalLaw;
@@ -182,6 +182,7 @@ impl PyRedundantCascade {
             nominal,
             fraction,
             k_r,
+            terms: RhoTerms::Runtime,
         };
         let posture = Posture {
             rest,

@@ -7,7 +7,7 @@ use std::sync::Arc;
 use iivs::sim::drive::redundant::write_redundant_data;
 use iivs::sim::scenario::{AnyScenario, RedundantScenario};
 use iivs::sim::seconds::Seconds;
-use iivs::sim::{self, output, RunControl, Scenario};
+use iivs::sim::{self, output, RunControl};
 use iivs::sim::{simulate_redundant, RedundantPlan, RedundantSummary};
 
 use super::CliResult;
@@ -28,13 +28,6 @@ pub struct Args {
     /// Also draw animation.gif (as `iivs animate OUT` with its defaults), after the figures.
     #[arg(long)]
     animate: bool,
-}
-
-pub fn load_scenario(
-    path: Option<&PathBuf>,
-    sets: &[String],
-) -> Result<Scenario, sim::ScenarioError> {
-    Scenario::load(path.map(PathBuf::as_path), sets)
 }
 
 /// The most rows the figures are drawn from (evenly spaced over the run); far more than a

@@ -103,8 +103,8 @@ pub use kinematic::{KinematicController, KinematicOptions};
 pub use lyapunov::{m_matrix, v19, v19_rate, v50_filter_part};
 pub use measurement::{clip, Command, Frame, Measurement};
 pub use null_space::{
-    damped_motion, PostureLaw, RedundantCascade, RedundantDiagnostics, RedundantKinematic,
-    RedundantOptions, RedundantRho,
+    damped_motion, PostureLaw, RedundantBounds, RedundantCascade, RedundantDiagnostics,
+    RedundantKinematic, RedundantOptions, RedundantRho, RhoTerms,
 };
 pub use reference::{
     DesiredSample, DesiredTrajectory, Ellipse, PaperReference, ReferenceAt, ReferenceSignal,

@@ -40,25 +40,37 @@
 //!
 //! # rho of (32) for k joints
 //!
-//! With the plant's links the nominal ones scaled by factors `k_b` in `[1 - f, 1 + f]`,
-//! `(1 - f) M^ <= M <= (1 + f) M^` in the Loewner order, hence
-//! `(1 - f) Lambda^ <= Lambda <= (1 + f) Lambda^` and `M^-1 = M^^-1/2 (I + E) M^^-1/2` with
-//! `|E| <= f / (1 - f)`. The rows of `Lambda^1/2 J M^-1/2` are orthonormal, so
-//! `|Jbar^T x| <= |Lambda|^1/2 |M^-1|^1/2 |x|` for the plant and the model alike. With
-//! `S = (|Lambda^| |M^^-1|)^1/2`, `r = |ydd_r - dJ/dt qd|`, `x = |C^ qd| + |G^|` (the plant's
-//! `|C qd + G| <= (1 + f) x` and `|C qd + G - C^ qd - G^| <= f x`: exact for one scale over all
-//! links, not a rigorous per-link bound) and `z = |N^T tau_0|`:
+//! With the plant's links the nominal ones scaled by factors `k_b` in `[1 - f, 1 + f]`, each
+//! its own (all ten inertial parameters of a link together),
+//! `(1 - f) M^ <= M <= (1 + f) M^` in the Loewner order (each link's share `M^_b` is positive
+//! semi-definite), hence `(1 - f) Lambda^ <= Lambda <= (1 + f) Lambda^` and
+//! `M^-1 = M^^-1/2 (I + E) M^^-1/2` with `|E| <= f / (1 - f)`. The rows of
+//! `Lambda^1/2 J M^-1/2` are orthonormal, so `|Jbar^T x| <= |Lambda|^1/2 |M^-1|^1/2 |x|` for the
+//! plant and the model alike. The plant's bias torque is `x = C qd + G = sum_b k_b x^_b` over
+//! the links' shares `x^_b = C^_b qd + G^_b` ([`crate::task::LinkTerms`]), so
+//! `|x| <= X = |x^| + f sum_b |x^_b|` and `|x - x^| <= f sum_b |x^_b|`. With
+//! `S = (|Lambda^| |M^^-1|)^1/2`, `r = |ydd_r - dJ/dt qd|` and `z = |N^T tau_0|`:
 //!
 //! ```text
-//! F^ = 0:       rho = (1 + f) |Lambda^| r + (1 + f) ((1 + f) / (1 - f))^1/2 S x + l + k_r
-//! F^ nominal:   rho = f |Lambda^| r + (2 f (1 + f) / (1 - f) S + f |Jbar^|) x + l + k_r
+//! F^ = 0:       rho = (1 + f) |Lambda^| r + ((1 + f) / (1 - f))^1/2 S X + l + k_r
+//! F^ nominal:   rho = f |Lambda^| r + 2 f / (1 - f) S X + f |Jbar^| sum_b |x^_b| + l + k_r
 //! l = f (1 + f) / (1 - f) S z   (bounds the leak d_0)
 //! ```
 //!
-//! (the task-space `Lambda ydd_r + mu + p = Lambda (ydd_r - dJ/dt qd) + Jbar^T (C qd + G)`
-//! bounded term by term; for `F^` nominal `Jbar^T - Jbar^^T = (Lambda - Lambda^) J M^-1 +
-//! Lambda^ J (M^-1 - M^^-1)`, each part at most `f / (1 - f) S` times `|x|`). With `f = 0`
-//! and `F^` nominal, rho is `k_r`.
+//! (the task-space `Lambda ydd_r + mu + p = Lambda (ydd_r - dJ/dt qd) + Jbar^T x` bounded term
+//! by term; for `F^` nominal `Jbar^T x - Jbar^^T x^ = (Jbar^T - Jbar^^T) x + Jbar^^T (x - x^)`
+//! and `Jbar^T - Jbar^^T = (Lambda - Lambda^) J M^-1 + Lambda^ J (M^-1 - M^^-1)`, each part at
+//! most `f / (1 - f) S`). With `f = 0` and `F^` nominal, rho is `k_r`.
+//!
+//! That is [`RhoTerms::Runtime`], from the nominal model at each state. [`RhoTerms::Bounds`]
+//! takes norm bounds of the nominal joint-space model over the working range instead
+//! ([`RedundantBounds`], given or derived by [`crate::task::derive_redundant_bounds`]) with the
+//! kinematics, which are known: `M^ <= m_max I` gives `J M^^-1 J^T >= J J^T / m_max`, so
+//! `|Lambda^| <= m_max / sigma_min(J)^2`; `|M^^-1| <= 1 / m_min`, so
+//! `S <= (m_max / m_min)^1/2 / sigma_min(J)`, which bounds `|Jbar^|` too; `|x^| <= c |qd|^2 + g`
+//! and `sum_b |x^_b| <= c_sum |qd|^2 + g_sum`. (For two joints this is the counterpart of
+//! [`crate::task::Rho::NormBounds`], whose `|J^-1|` and joint-space reference it does not use:
+//! the k-joint form has no `J^-1`.)
 
 use nalgebra::{DVector, Vector2};
 
@@ -67,7 +79,7 @@ use super::error::{finite, positive, ControlError};
 use super::ii_servo::{Form, IiOptions, IiServo, ServoInputRates};
 use super::image_velocity::{camera_estimate, ImageVelocity};
 use super::sliding_mode::{ReferenceModel, RobustLaw, Smoothing};
-use crate::task::{NominalLaw, RedundantState, RedundantTask, RedundantWorkspace};
+use crate::task::{DerivedBounds, NominalLaw, RedundantState, RedundantTask, RedundantWorkspace};
 
 /// The null-space posture law `tau_0 = -k_d qd - k_p (q - q_rest) + tau_limits(q)`, with
 /// `tau_limits` a spring of stiffness `limit_gain` pushing each joint back from within
@@ -156,6 +168,8 @@ pub struct RedundantOptions {
     pub fraction: f64,
     /// `k_r` of (32).
     pub k_r: f64,
+    /// Where rho's nominal magnitudes come from: the model at each state or norm bounds.
+    pub terms: RhoTerms,
 }
 
 /// What the last [`RedundantCascade::torque`] computed.
@@ -191,12 +205,89 @@ pub struct RedundantCascade {
     diag: RedundantDiagnostics,
 }
 
-/// rho of (32) for k joints (see the module docs): the law `F^`, the fraction `f` and `k_r`.
+/// rho of (32) for k joints (see the module docs): the law `F^`, the fraction `f`, `k_r` and
+/// where the nominal model's magnitudes come from.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct RedundantRho {
     pub nominal: NominalLaw,
     pub fraction: f64,
     pub k_r: f64,
+    pub terms: RhoTerms,
+}
+
+/// Where [`RedundantRho`] takes the nominal model's magnitudes from (see the module docs).
+#[derive(Debug, Clone, Copy, PartialEq, Default)]
+pub enum RhoTerms {
+    /// The nominal model's own at each state, link by link (the tightest).
+    #[default]
+    Runtime,
+    /// Norm bounds of the nominal joint-space model over the working range, with the
+    /// kinematics at each state.
+    Bounds(RedundantBounds),
+}
+
+/// Norm bounds of a k-joint task's nominal joint-space model over its working range:
+/// `m_min I <= M^(q) <= m_max I`, `|C^(q, qd)| <= c_max |qd|`, `|G^(q)| <= g_max`, and the
+/// per-link sums `sum_b |C^_b(q, qd)| <= c_sum_max |qd|`, `sum_b |G^_b(q)| <= g_sum_max`.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct RedundantBounds {
+    pub m_max: f64,
+    pub m_min: f64,
+    pub c_max: f64,
+    pub g_max: f64,
+    pub c_sum_max: f64,
+    pub g_sum_max: f64,
+}
+
+impl RedundantBounds {
+    /// The bounds [`crate::task::derive_redundant_bounds`] found (margin included).
+    pub fn derived(b: &DerivedBounds) -> Self {
+        Self {
+            m_max: b.m_max,
+            m_min: b.m_min,
+            c_max: b.c_max,
+            g_max: b.g_max,
+            c_sum_max: b.c_sum_max,
+            g_sum_max: b.g_sum_max,
+        }
+    }
+
+    /// Given bounds, `c_max` and `g_max` read as bounds on the per-link sums (which bound the
+    /// plain norms too), as [`crate::task::Rho::NormBounds`] reads them. Each must be finite and
+    /// positive (`m_min`, `m_max` > 0, `c_max`, `g_max` >= 0, `m_min <= m_max`).
+    pub fn given(m_max: f64, m_min: f64, c_max: f64, g_max: f64) -> Result<Self, ControlError> {
+        positive("m_max", m_max)?;
+        positive("m_min", m_min)?;
+        for (name, v) in [("c_max", c_max), ("g_max", g_max)] {
+            if !(finite(name, v)? >= 0.0) {
+                return Err(ControlError::Negative { name, value: v });
+            }
+        }
+        if m_min > m_max {
+            return Err(ControlError::Negative {
+                name: "m_max - m_min",
+                value: m_max - m_min,
+            });
+        }
+        Ok(Self {
+            m_max,
+            m_min,
+            c_max,
+            g_max,
+            c_sum_max: c_max,
+            g_sum_max: g_max,
+        })
+    }
+}
+
+/// The nominal model's magnitudes rho needs at one state (see the module docs).
+struct Magnitudes {
+    /// `|Lambda^|`, `S`, `|Jbar^|`, `|x^|` and `sum_b |x^_b|` (or their bounds).
+    lambda: f64,
+    s: f64,
+    j_bar: f64,
+    x: f64,
+    x_sum: f64,
 }
 
 impl RedundantCascade {
@@ -261,6 +352,7 @@ impl RedundantCascade {
                 nominal: o.nominal,
                 fraction: o.fraction,
                 k_r: o.k_r,
+                terms: o.terms,
             },
             posture,
             diag,
@@ -360,17 +452,52 @@ impl RedundantRho {
     /// acceleration `ydd_r` and `|N^T tau_0| = z`.
     pub fn value(&self, st: &RedundantState, ydd_r: &Vector2<f64>, z: f64) -> f64 {
         let f = self.fraction;
-        let lambda = spectral_norm_sym(&st.lambda);
         let r = (ydd_r - &st.jdot * &st.qd).norm();
-        let x = (&st.c * &st.qd).norm() + st.g.norm();
-        let m_inv = st.m_inv.symmetric_eigenvalues().amax();
-        let s = (lambda * m_inv).sqrt();
+        let m = self.magnitudes(st);
         let spread = (1.0 + f) / (1.0 - f);
-        let leak = f * spread * s * z;
+        let x_plant = m.x + f * m.x_sum;
+        let leak = f * spread * m.s * z;
         match self.nominal {
-            NominalLaw::Zero => (1.0 + f) * (lambda * r + spread.sqrt() * s * x) + leak + self.k_r,
+            NominalLaw::Zero => {
+                (1.0 + f) * m.lambda * r + spread.sqrt() * m.s * x_plant + leak + self.k_r
+            }
             NominalLaw::Model => {
-                f * lambda * r + (2.0 * f * spread * s + f * st.j_bar_norm()) * x + leak + self.k_r
+                f * m.lambda * r
+                    + 2.0 * f / (1.0 - f) * m.s * x_plant
+                    + f * m.j_bar * m.x_sum
+                    + leak
+                    + self.k_r
+            }
+        }
+    }
+
+    fn magnitudes(&self, st: &RedundantState) -> Magnitudes {
+        match self.terms {
+            RhoTerms::Runtime => {
+                let lambda = spectral_norm_sym(&st.lambda);
+                let m_inv = st.m_inv.symmetric_eigenvalues().amax();
+                let links = &st.links;
+                Magnitudes {
+                    lambda,
+                    s: (lambda * m_inv).sqrt(),
+                    j_bar: st.j_bar_norm(),
+                    x: (&st.c * &st.qd + &st.g).norm(),
+                    x_sum: (0..links.len())
+                        .map(|b| links.bias_torque(b, &st.qd).norm())
+                        .sum(),
+                }
+            }
+            RhoTerms::Bounds(b) => {
+                let lambda = b.m_max / (st.sigma_min * st.sigma_min);
+                let s = (lambda / b.m_min).sqrt();
+                let qd2 = st.qd.norm_squared();
+                Magnitudes {
+                    lambda,
+                    s,
+                    j_bar: s,
+                    x: b.c_max * qd2 + b.g_max,
+                    x_sum: b.c_sum_max * qd2 + b.g_sum_max,
+                }
             }
         }
     }

@@ -295,24 +295,45 @@ mod tests {
                 epsilon = 1e-12
             );
         }
+        // The phase where the printed form puts it: r(t) = c + (a cos(w t + phase), b sin(w t
+        // + phase)) (a phase of the other sign is on the curve too).
+        let (t, phase): (f64, f64) = (1.7, 0.3);
+        let want = Vector2::new(
+            320.0 + 80.0 * (0.4 * t + phase).cos(),
+            240.0 + 40.0 * (0.4 * t + phase).sin(),
+        );
+        assert_relative_eq!(e.eval(t).0, want, epsilon = 1e-12);
         // Derivatives do not depend on the centre; a small one keeps the differences exact.
         let small = Ellipse::new(Vector2::new(3.2, 2.4), e.radii / 100.0, 0.4, 0.3).unwrap();
         check_derivatives(&small);
     }
 
+    /// (66) with the paper's rate 1 and with rate k = 2.5 (dy^*_c/dt = k (r - y^*_c)): the
+    /// sample's rate is k (r - y), `derivative` agrees, and d^2y^*_c/dt^2 is the central
+    /// difference of dy^*_c/dt along the flow (a rate of 1 could not tell `* k` from `/ k`).
     #[test]
     fn desired_trajectory_66_second_derivative_is_exact() {
-        let traj = DesiredTrajectory::new(PaperReference::paper_section_v());
-        let y = Vector2::new(0.01, -0.02);
-        let t = 1.3;
-        let s = traj.eval(t, &y);
-        assert_relative_eq!(s.y_dot, traj.reference().eval(t).0 - y, epsilon = 1e-15);
-        // d/dt of y_dot along the flow: central difference in (t, y).
-        let h = 1e-6;
-        let yp = y + s.y_dot * h;
-        let ym = y - s.y_dot * h;
-        let fd = (traj.derivative(t + h, &yp) - traj.derivative(t - h, &ym)) / (2.0 * h);
-        assert_relative_eq!(fd, s.y_ddot, epsilon = 1e-9);
+        for rate in [1.0, 2.5] {
+            let traj =
+                DesiredTrajectory::with_rate(PaperReference::paper_section_v(), rate).unwrap();
+            assert_eq!(traj.rate(), rate);
+            let y = Vector2::new(0.01, -0.02);
+            let t = 1.3;
+            let s = traj.eval(t, &y);
+            let want = (traj.reference().eval(t).0 - y) * rate;
+            assert_relative_eq!(s.y_dot, want, epsilon = 1e-15);
+            assert_relative_eq!(traj.derivative(t, &y), want, epsilon = 1e-15);
+            // d/dt of y_dot along the flow: central difference in (t, y).
+            let h = 1e-6;
+            let yp = y + s.y_dot * h;
+            let ym = y - s.y_dot * h;
+            let fd = (traj.derivative(t + h, &yp) - traj.derivative(t - h, &ym)) / (2.0 * h);
+            assert_relative_eq!(fd, s.y_ddot, epsilon = 1e-8);
+        }
+        assert_eq!(
+            DesiredTrajectory::new(PaperReference::paper_section_v()).rate(),
+            1.0
+        );
         assert!(DesiredTrajectory::with_rate(PaperReference::paper_section_v(), 0.0).is_err());
     }
 }

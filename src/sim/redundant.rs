@@ -17,9 +17,10 @@
 //! - The controller: [`RedundantCascade`] on the nominal URDF's task: the I&I servo of
 //!   `[servo]`, the sliding-mode law of `[robust]` (`k_d`, `epsilon`, `smoothing`, `nominal`,
 //!   `lambda`), rho by [`crate::control::RedundantRho`] with the `fraction` and `k_r` of
-//!   `robust.rho.form = "per_body"` (the other forms are bounds on the 2 x 2 model (25) and are
-//!   refused; derived bounds are not extended to k joints), and the posture law of
-//!   `[posture]` in the null space.
+//!   `robust.rho`, its nominal magnitudes from the model at each state (`form = "per_body"`),
+//!   from given norm bounds (`"norm_bounds"`, with `m_min`) or from bounds derived over the
+//!   active joints' range (`"derived"`, `grid^k` points); "paper70" (written with det J of
+//!   the 2 x 2 model) is refused. The posture law of `[posture]` acts in the null space.
 //! - `servo.form = "kinematic"`: [`RedundantKinematic`] instead, `qd = J^+_d v + (I - J^+ J)
 //!   qd_0` with the damping `posture.pinv_damping` (default 0.01 m/rad) and the posture law at
 //!   zero velocity as the null-space motion (its gains read as 1/s), on an ideal
@@ -56,14 +57,17 @@ use super::closed_loop::ModelFiles;
 use super::kinds::{nominal_law, servo_options, smoothing, DesiredRecipe};
 use super::plan::RunSettings;
 use super::scenario::{
-    invalid, model_error, Anchor, InitialSection, PositionLimits, RedundantScenario, RhoSection,
-    Scenario, ScenarioError,
+    invalid, model_error, too_many, Anchor, InitialSection, PositionLimits, RedundantScenario,
+    RhoSection, Scenario, ScenarioError, MAX_GRID_POINTS,
 };
 use crate::control::{
-    condition15_min_eig, Form, IiOptions, IiServo, PostureLaw, RedundantCascade,
-    RedundantKinematic, RedundantOptions, RobustLaw,
+    condition15_min_eig, Form, IiOptions, IiServo, PostureLaw, RedundantBounds, RedundantCascade,
+    RedundantKinematic, RedundantOptions, RhoTerms, RobustLaw,
 };
-use crate::task::{RedundantTask, RedundantTaskSpec};
+use crate::task::{
+    derive_redundant_bounds, sample_count, BoundsSampling, DerivedBoundsOptions, RedundantTask,
+    RedundantTaskSpec,
+};
 use crate::vision::Camera;
 use crate::Model;
 
@@ -160,7 +164,7 @@ impl RedundantPlan {
         check_condition15(s, &camera)?;
         let section = anchored_section(s, &plant, &camera, &q0)?;
         let desired = DesiredRecipe::new(&section)?;
-        let law = law_of(r)?;
+        let law = law_of(r, &nominal)?;
         let posture = posture_law(r, &limits, &q0)?;
         let n_params = if s.servo.bias_columns { 6 } else { 4 };
         let theta_star = theta_star(law.servo(), &camera, n_params)?;
@@ -247,7 +251,7 @@ fn anchored_section(
 }
 
 /// The law of `servo.form`: the cascade's options, or the kinematic law's.
-fn law_of(r: &RedundantScenario) -> Result<RedundantLaw, ScenarioError> {
+fn law_of(r: &RedundantScenario, nominal: &RedundantTask) -> Result<RedundantLaw, ScenarioError> {
     let s = &r.common;
     Ok(if s.servo.form.is_kinematic() {
         let damping = r.posture.pinv_damping.unwrap_or(DEFAULT_PINV_DAMPING);
@@ -256,7 +260,7 @@ fn law_of(r: &RedundantScenario) -> Result<RedundantLaw, ScenarioError> {
             damping,
         }
     } else {
-        RedundantLaw::Cascade(options(s)?)
+        RedundantLaw::Cascade(options(s, nominal)?)
     })
 }
 
@@ -270,6 +274,14 @@ fn torque_limits(s: &Scenario, nominal: &RedundantTask) -> DVector<f64> {
             f64::INFINITY
         }
     })
+}
+
+/// The controller's k-joint task of a scenario (`robot.urdf`, its locks and plane), as the
+/// run builds it: what `iivs bounds` derives the bounds of.
+pub fn redundant_nominal_task(r: &RedundantScenario) -> Result<RedundantTask, ScenarioError> {
+    let (model, _, _) = read_models(&r.common)?;
+    check_names(r, &model)?;
+    RedundantTask::new(&model, &task_spec(r)).map_err(|e| model_error("robot", e))
 }
 
 /// The plant's k-joint task of a scenario (the plant URDF, or the URDF, as read) and its URDF
@@ -403,22 +415,18 @@ fn check_condition15(s: &Scenario, camera: &Camera) -> Result<(), ScenarioError>
     Ok(())
 }
 
-/// The redundant cascade's options from `[servo]` and `[robust]` (rho: "per_body"'s
-/// fraction and k_r, the only form a k-joint scenario takes).
-fn options(s: &Scenario) -> Result<RedundantOptions, ScenarioError> {
+/// The redundant cascade's options from `[servo]` and `[robust]`: rho is `RedundantRho` with
+/// the form's fraction and k_r, its nominal magnitudes from the model at each state
+/// ("per_body"), from given norm bounds ("norm_bounds", `m_min` required) or from bounds
+/// derived over the joints' range ("derived", a grid of `robust.rho.grid` points per joint).
+fn options(s: &Scenario, nominal: &RedundantTask) -> Result<RedundantOptions, ScenarioError> {
     let law = RobustLaw::new(
         Vector2::from(s.robust.k_d),
         s.robust.epsilon,
         smoothing(s.robust.smoothing),
     )
     .map_err(|e| model_error("robust", e))?;
-    let nominal = nominal_law(s.robust.nominal);
-    let RhoSection::PerBody { fraction, k_r, .. } = s.robust.rho else {
-        return Err(invalid(
-            "robust.rho.form",
-            "must be \"per_body\" for k joints",
-        ));
-    };
+    let (fraction, k_r, terms) = rho_terms(&s.robust.rho, nominal)?;
     if !(0.0..1.0).contains(&fraction) {
         return Err(invalid(
             "robust.rho.fraction",
@@ -429,9 +437,73 @@ fn options(s: &Scenario) -> Result<RedundantOptions, ScenarioError> {
     Ok(RedundantOptions {
         servo: servo_options(s, Form::Cascade { lambda }),
         law,
-        nominal,
+        nominal: nominal_law(s.robust.nominal),
         fraction,
         k_r,
+        terms,
+    })
+}
+
+/// `[robust.rho]`'s fraction, k_r and the source of RedundantRho's nominal magnitudes.
+fn rho_terms(
+    rho: &RhoSection,
+    nominal: &RedundantTask,
+) -> Result<(f64, f64, RhoTerms), ScenarioError> {
+    Ok(match *rho {
+        RhoSection::PerBody { fraction, k_r, .. } => (fraction, k_r, RhoTerms::Runtime),
+        RhoSection::NormBounds {
+            m_max,
+            m_min,
+            c_max,
+            g_max,
+            fraction,
+            k_r,
+            ..
+        } => {
+            let m_min = m_min.ok_or_else(|| {
+                invalid(
+                    "robust.rho.m_min",
+                    "is needed for k joints: |M^-1| <= 1 / m_min bounds the dynamically consistent inverse Jbar",
+                )
+            })?;
+            let bounds = RedundantBounds::given(m_max, m_min, c_max, g_max)
+                .map_err(|e| model_error("robust.rho", e))?;
+            (fraction, k_r, RhoTerms::Bounds(bounds))
+        }
+        RhoSection::Derived {
+            fraction,
+            k_r,
+            margin,
+            grid,
+            ..
+        } => {
+            let sampling = BoundsSampling::Grid { per_joint: grid };
+            let points = sample_count(sampling, nominal.k()) as f64;
+            if let Some(why) = too_many("grid points", points, MAX_GRID_POINTS) {
+                return Err(invalid(
+                    "robust.rho.grid",
+                    format!("{grid} per joint over {} joints: {why}", nominal.k()),
+                ));
+            }
+            let options = DerivedBoundsOptions {
+                sampling,
+                margin,
+                range: None,
+            };
+            let derived = derive_redundant_bounds(nominal, &options)
+                .map_err(|e| model_error("robust.rho", e))?;
+            (
+                fraction,
+                k_r,
+                RhoTerms::Bounds(RedundantBounds::derived(&derived)),
+            )
+        }
+        RhoSection::Paper70 { .. } => {
+            return Err(invalid(
+                "robust.rho.form",
+                "\"paper70\" is a two-joint form",
+            ))
+        }
     })
 }
 

@@ -17,15 +17,21 @@
 #![allow(clippy::neg_cmp_op_on_partial_ord)]
 
 mod arm;
+mod derived_bounds;
 mod ik;
 mod pairs;
 mod parallel_axes;
 mod planar;
 mod redundant;
 mod redundant_ik;
+mod redundant_links;
 pub mod uncertainty;
 
 pub use arm::PlanarArm;
+pub use derived_bounds::{
+    derive_bounds, derive_redundant_bounds, sample_count, with_cancel, BoundsSampling,
+    DerivedBounds, DerivedBoundsOptions,
+};
 pub use pairs::{planar_pair_candidates, planar_pair_candidates_at};
 pub use parallel_axes::ParallelAxes;
 #[cfg(feature = "scenario")]
@@ -35,9 +41,9 @@ pub use planar::{
     TaskState, TaskWorkspace,
 };
 pub use redundant::{RedundantState, RedundantTask, RedundantTaskSpec, RedundantWorkspace};
+pub use redundant_links::{LinkTerm, LinkTerms};
 pub use uncertainty::{
-    derive_bounds, inertia_ratio, inertia_ratio_bound, with_cancel, BoundsSampling, DerivedBounds,
-    DerivedBoundsOptions, FrictionBound, NominalLaw, NormBounds, Rho, RhoInputs,
+    inertia_ratio, inertia_ratio_bound, FrictionBound, NominalLaw, NormBounds, Rho, RhoInputs,
 };
 
 use crate::error::DynamicsError;
@@ -119,7 +125,7 @@ pub enum TaskError {
         /// The active joint whose column of J stays below the threshold everywhere, if one does.
         still: Option<String>,
     },
-    /// [`derive_bounds`] stopped by its cancel flag ([`uncertainty::with_cancel`]; Ctrl-C).
+    /// [`derive_bounds`] stopped by its cancel flag ([`derived_bounds::with_cancel`]; Ctrl-C).
     #[error("interrupted while deriving the bounds, after {samples} of {total} samples")]
     Interrupted { samples: usize, total: usize },
     #[error("singular Jacobian at q = {q:?}: {measure:?} = {}", below(*value, *threshold))]
@@ -138,7 +144,7 @@ pub enum TaskError {
         upper: f64,
     },
     #[error("{quantity} is not finite at q = {q:?} (the model's numbers overflow double precision there): no bound can be derived")]
-    NonFiniteSample { quantity: &'static str, q: [f64; 2] },
+    NonFiniteSample { quantity: &'static str, q: Vec<f64> },
     #[error("a planar task of several joints needs at least two active joints, got {}: {:?}", .0.len(), .0)]
     TooFewActive(Vec<String>),
     /// Active joints of a k-joint task not listed root first.

@@ -27,6 +27,7 @@ use super::pairs::{axes_plane, line_angle, AxesFault};
 use super::planar::{
     check_locks_in_limits, checked_plane, default_plane, joint_range, singular_values,
 };
+use super::redundant_links::LinkTerms;
 use super::{PlanarTolerances, TaskError, TaskPlane};
 use crate::algorithms::{
     aba, forward_kinematics, frame_jacobian, frame_jacobian_time_variation_at_velocities,
@@ -126,6 +127,8 @@ pub struct RedundantState {
     /// `D = Jbar^T (C - M Jbar dJ/dt) Jbar`: (25)'s `D` for k = 2; for k > 2,
     /// `mu = D yd + (Jbar^T C - Lambda dJ/dt) N qd`.
     pub d: Matrix2<f64>,
+    /// Each URDF link's share of `M`, `C`, `G` at this state (the per-link rho of (32)).
+    pub links: LinkTerms,
 }
 
 impl RedundantState {
@@ -564,6 +567,7 @@ impl RedundantTask {
                 mu: Vector2::zeros(),
                 p: Vector2::zeros(),
                 d: Matrix2::zeros(),
+                links: LinkTerms::new(&self.model),
             },
         }
     }
@@ -623,15 +627,12 @@ impl RedundantTask {
         q: &DVector<f64>,
         qd: &DVector<f64>,
     ) -> Result<&'w RedundantState, TaskError> {
-        self.check_state(&[(q, "q"), (qd, "qd")])?;
+        self.joint_dynamics(ws, q, qd)?;
         let k = self.k();
         let (model, data) = (&self.model, &mut ws.data);
-        mass_coriolis_gravity(model, data, q.as_slice(), qd.as_slice())?;
         let lwa = ReferenceFrame::LocalWorldAligned;
         frame_jacobian_time_variation_at_velocities(model, data, self.end_frame, lwa)?;
         let st = &mut ws.state;
-        st.q.copy_from(q);
-        st.qd.copy_from(qd);
         st.position = data.o_m_f[self.end_frame].trans;
         st.y = self.project(&st.position);
         st.j = self.e.tr_mul(&data.j.fixed_rows::<3>(0).columns(0, k));
@@ -645,10 +646,29 @@ impl RedundantTask {
                 threshold: self.threshold,
             });
         }
+        task_model(st)
+    }
+
+    /// The joint-space part of [`RedundantTask::evaluate`]: `q`, `qd`, `M`, `C`, `G` and the
+    /// per-link terms in `ws.state` (the task quantities are left as they were), whatever `J`'s
+    /// rank (the derived bounds sample the whole range).
+    pub(super) fn joint_dynamics(
+        &self,
+        ws: &mut RedundantWorkspace,
+        q: &DVector<f64>,
+        qd: &DVector<f64>,
+    ) -> Result<(), TaskError> {
+        self.check_state(&[(q, "q"), (qd, "qd")])?;
+        let (model, data) = (&self.model, &mut ws.data);
+        mass_coriolis_gravity(model, data, q.as_slice(), qd.as_slice())?;
+        let st = &mut ws.state;
+        st.q.copy_from(q);
+        st.qd.copy_from(qd);
         st.m.copy_from(&data.m);
         st.c.copy_from(&data.c);
         st.g.copy_from(&data.g);
-        task_model(st)
+        st.links.update(model, data);
+        Ok(())
     }
 
     /// The plant: joint accelerations of the reduced model under torques `tau` (ABA).

@@ -47,7 +47,7 @@ pub const MAX_REDUNDANT_JOINTS: usize = 6;
 
 /// What a k-joint scenario runs, for the refusals of what it does not.
 pub const REDUNDANT_RUNS: &str = "three or more robot.active_joints run the cascade \
-     (servo.form = \"cascade\", robust.law = \"sliding_mode\", robust.rho.form = \"per_body\") or \
+     (servo.form = \"cascade\", robust.law = \"sliding_mode\", robust.rho.form = \"per_body\", \"norm_bounds\" or \"derived\") or \
      the kinematic law (servo.form = \"kinematic\", an ideal velocity-controlled arm) in \
      the continuous mode (sim.mode = \"continuous\") with the plain camera, no [sensor], [plant], \
      [faults] or [experiment] (docs/redundant.md, \"In a scenario\")";
@@ -476,28 +476,18 @@ fn refuse_law_keys(s: &Scenario) -> Result<(), ScenarioError> {
             format!("\"{}\" is a two-joint inner law", s.robust.law.name()),
         );
     }
-    match &s.robust.rho {
-        RhoSection::PerBody {
-            viscous, coulomb, ..
-        } => {
-            if *viscous != 0.0 || *coulomb != 0.0 {
-                return refuse(
-                    "robust.rho.viscous",
-                    "the joint friction's part of rho is a two-joint run's (the k-joint plant has no friction)".into(),
-                );
-            }
-        }
-        other => {
-            let form = match other {
-                RhoSection::Paper70 { .. } => "paper70",
-                RhoSection::NormBounds { .. } => "norm_bounds",
-                _ => "derived",
-            };
-            return refuse(
-                "robust.rho.form",
-                format!("\"{form}\": bounds of the 2 x 2 model (25); for k joints rho is RedundantRho, the runtime bound on Lambda of \"per_body\" (its fraction and k_r), and derived bounds are not extended to k joints"),
-            );
-        }
+    if let RhoSection::Paper70 { .. } = s.robust.rho {
+        return refuse(
+            "robust.rho.form",
+            "\"paper70\": (70) is written with det J of the 2 x 2 model (25); for k joints use \"per_body\", \"norm_bounds\" or \"derived\" (RedundantRho)".into(),
+        );
+    }
+    let (viscous, coulomb) = s.robust.rho.friction();
+    if viscous != 0.0 || coulomb != 0.0 {
+        return refuse(
+            "robust.rho.viscous",
+            "the joint friction's part of rho is a two-joint run's (the k-joint plant has no friction)".into(),
+        );
     }
     if let Some(v) = s
         .servo
