@@ -10,9 +10,9 @@
 //!
 //! With three to six active joints about parallel axes (issue 37) the arm is redundant for the
 //! image task and the example runs [`RedundantCascade`] instead (see [`run_redundant`]): the
-//! sliding-mode law on Khatib's task dynamics, a posture law in the null space, the
-//! continuous-time controller integrated with the k-joint plant (no 1 kHz / 30 Hz sampling:
-//! the redundant cascade has no sampled `Controller` form yet). Its JSON line adds `joints`,
+//! sliding-mode law on Khatib's task dynamics (the implicit law on Lambda-hat), a posture law
+//! in the null space, in its sampled form: the same 1 kHz loop with 30 Hz frames, one
+//! `RedundantCascade::update` per tick. Its JSON line adds `joints`,
 //! `min_limit_margin`, `max_posture_error` (rad), `min_sigma_j` and `peak_torque` (N m).
 //!
 //! It picks a non-singular start within the joint limits (elbow bent), draws a desired ellipse
@@ -21,7 +21,6 @@
 //! derived from the URDF and the implicit sliding-mode law, and prints one JSON line:
 //! `{"status": ..., "final_ec": ..., "max_ec_last_quarter": ..., "radius": ...}` (image units).
 use iivs::control::*;
-use iivs::ode::{Integrator, Rodas4, StepUnderflow, Tolerances};
 use iivs::task::*;
 use iivs::vision::Camera;
 use iivs::Model;
@@ -303,63 +302,58 @@ fn redundant_start(
     Ok((q, 0.1 * reach))
 }
 
-/// The closed loop of the k-joint arm: the plant's joints and the controller's state.
-struct RedundantLoop {
-    ctrl: RedundantCascade,
+/// The stand-in for the real k-joint robot: the plant's dynamics and the camera.
+struct RedundantWorld {
     plant: RedundantTask,
-    pws: RedundantWorkspace,
+    ws: RedundantWorkspace,
     camera: Camera,
+    q: DVector<f64>,
+    qd: DVector<f64>,
 }
 
-impl RedundantLoop {
-    /// d/dt of `[q, qd, x]` at time `t` (the camera sees the plant's link continuously).
-    fn rhs(&mut self, t: f64, s: &[f64], ds: &mut [f64]) -> Result<(), String> {
-        let k = self.plant.k();
-        let q = DVector::from_row_slice(&s[..k]);
-        let qd = DVector::from_row_slice(&s[k..2 * k]);
-        let y = self
-            .plant
-            .position(&mut self.pws, &q)
-            .map_err(|e| e.to_string())?;
-        let x = VisualState::from_slice(&s[2 * k..]);
-        let y_c = self.camera.project(&y);
-        let tau = self
-            .ctrl
-            .torque(t, &x, &q, &qd, &y_c)
-            .map_err(|e| e.to_string())?
-            .clone();
-        let qdd = self
-            .plant
-            .forward_dynamics(&mut self.pws, &q, &qd, &tau)
-            .map_err(|e| e.to_string())?;
-        ds[..k].copy_from_slice(qd.as_slice());
-        ds[k..2 * k].copy_from_slice(qdd.as_slice());
-        ds[2 * k..].copy_from_slice(&self.ctrl.derivatives(t, &x, &y_c).to_array());
+impl RedundantWorld {
+    fn image(&mut self) -> Result<Vector2<f64>, TaskError> {
+        Ok(self
+            .camera
+            .project(&self.plant.position(&mut self.ws, &self.q)?))
+    }
+
+    /// One period with the torques held (RK4, four substeps).
+    fn step(&mut self, tau: &DVector<f64>, period: f64) -> Result<(), TaskError> {
+        let h = period / 4.0;
+        for _ in 0..4 {
+            let (q, qd) = (self.q.clone(), self.qd.clone());
+            let mut f = |q: &DVector<f64>, qd: &DVector<f64>| {
+                self.plant.forward_dynamics(&mut self.ws, q, qd, tau)
+            };
+            let a1 = f(&q, &qd)?;
+            let v2 = &qd + &a1 * (h / 2.0);
+            let a2 = f(&(&q + &qd * (h / 2.0)), &v2)?;
+            let v3 = &qd + &a2 * (h / 2.0);
+            let a3 = f(&(&q + &v2 * (h / 2.0)), &v3)?;
+            let v4 = &qd + &a3 * h;
+            let a4 = f(&(&q + &v3 * h), &v4)?;
+            self.q += (&qd + &v2 * 2.0 + &v3 * 2.0 + &v4) * (h / 6.0);
+            self.qd += (a1 + a2 * 2.0 + a3 * 2.0 + a4) * (h / 6.0);
+        }
         Ok(())
     }
 }
 
-/// A failure of the closed loop, as text.
-struct LoopFailure(String);
-
-impl From<StepUnderflow> for LoopFailure {
-    fn from(u: StepUnderflow) -> Self {
-        LoopFailure(format!("step underflow at t = {}, h = {}", u.t, u.h))
-    }
-}
-
-/// `(t, |e_c|)` at every sample.
+/// `(t, |e_c|)` at every tick.
 type Trace = Vec<(f64, f64)>;
 
-/// Integrates the k-joint loop from `state` for `seconds` (RODAS4: the boundary layer makes
-/// it stiff), sampled every 10 ms; returns the image error at every sample and the measures.
-fn integrate<const N: usize>(
-    lp: &mut RedundantLoop,
-    mut state: [f64; N],
+/// The user's part for k joints, as [`control_loop`] for two: 1 kHz encoders, 30 Hz frames, one
+/// `update` of the sampled form per tick, the torques held until the next. Returns the image
+/// error at every tick and the measures.
+fn redundant_control_loop(
+    world: &mut RedundantWorld,
+    ctrl: &mut RedundantCascade,
     seconds: f64,
 ) -> Result<(Trace, RedundantMeasures), Box<dyn std::error::Error>> {
-    let k = lp.plant.k();
-    let limits: Vec<(f64, f64)> = (0..k).map(|i| lp.plant.limits(i)).collect();
+    let (period, frame_period) = (1e-3, 1.0 / 30.0);
+    let k = world.plant.k();
+    let limits: Vec<(f64, f64)> = (0..k).map(|i| world.plant.limits(i)).collect();
     let mut m = RedundantMeasures {
         joints: k,
         min_limit_margin: f64::INFINITY,
@@ -367,31 +361,29 @@ fn integrate<const N: usize>(
         min_sigma: f64::INFINITY,
         peak_torque: 0.0,
     };
-    let tol = Tolerances {
-        rtol: 1e-5,
-        atol: 1e-8,
-        max_step: 0.05,
-    };
-    let mut integrator = Rodas4::new(0.0, state, tol, 1e-4);
-    let (step, n) = (1e-2, (seconds / 1e-2).round() as usize);
-    let mut errors = Vec::with_capacity(n);
-    let mut ds = [0.0; N];
-    for i in 1..=n {
-        let t = i as f64 * step;
-        let mut f = |t: f64, s: &[f64], ds: &mut [f64]| lp.rhs(t, s, ds).map_err(LoopFailure);
-        integrator
-            .advance_to(t, &mut state, &mut f)
-            .map_err(|e: LoopFailure| e.0)?;
-        lp.rhs(t, &state, &mut ds)?; // the controller's signals at the sample
-        let d = lp.ctrl.diagnostics();
-        errors.push((t, d.e_c.norm()));
-        let q = DVector::from_row_slice(&state[..k]);
-        for (j, &(lo, hi)) in limits.iter().enumerate() {
-            m.min_limit_margin = m.min_limit_margin.min(q[j] - lo).min(hi - q[j]);
+    let first = world.image()?;
+    ctrl.reset(0.0, &world.q, &first)?;
+    let ticks = (seconds / period).round() as usize;
+    let mut errors = Vec::with_capacity(ticks + 1);
+    let mut next_frame = 0.0;
+    for n in 0..=ticks {
+        let t = n as f64 * period;
+        let y_c = world.image()?;
+        let frame = (t >= next_frame - 1e-9).then_some(&y_c); // a new camera frame
+        if frame.is_some() {
+            next_frame += frame_period;
         }
-        m.max_posture_error = m.max_posture_error.max(lp.ctrl.posture().posture_error(&q));
-        m.min_sigma = m.min_sigma.min(d.sigma_min);
-        m.peak_torque = m.peak_torque.max(d.torque.amax());
+        let tau = ctrl.update(t, &world.q, &world.qd, frame)?.clone();
+        errors.push((t, (y_c - ctrl.sampled_state().ystar_c).norm()));
+        for (j, &(lo, hi)) in limits.iter().enumerate() {
+            m.min_limit_margin = m.min_limit_margin.min(world.q[j] - lo).min(hi - world.q[j]);
+        }
+        m.max_posture_error = m
+            .max_posture_error
+            .max(ctrl.posture().posture_error(&world.q));
+        m.min_sigma = m.min_sigma.min(ctrl.diagnostics().sigma_min);
+        m.peak_torque = m.peak_torque.max(tau.amax());
+        world.step(&tau, period)?;
     }
     Ok((errors, m))
 }
@@ -414,11 +406,15 @@ fn redundant_controller(
             theta_hat0: Vector4::new(-1.0, 0.0, 0.0, -1.0),
             ..IiOptions::paper_section_v()
         },
-        law: RobustLaw::new(Vector2::new(5.0, 5.0), 1e-2, Smoothing::BoundaryLayer)?,
+        // The implicit law over the 1 ms period, planning with 1 - f^2 of Lambda-hat: stable
+        // for links within 1 +- f of the URDF's (control::null_space).
+        law: RobustLaw::new(Vector2::new(5.0, 5.0), 1e-2, Smoothing::Implicit)?
+            .with_implicit_alpha(1.0 - 0.25 * 0.25)?,
         nominal: NominalLaw::Model,
         fraction: 0.25,
         k_r: 0.1,
         terms: RhoTerms::Runtime,
+        period: Some(1e-3),
     };
     let limits = (0..task.k()).map(|i| task.limits(i)).collect();
     let posture = PostureLaw::new(q0.clone(), 10.0, 2.0)?.with_limits(limits, 0.2, 50.0)?;
@@ -427,9 +423,8 @@ fn redundant_controller(
 }
 
 /// [`run`] for three to six active joints about parallel axes (issue 37): the cascade on the
-/// redundant arm, [`RedundantCascade`], with the plant and camera of [`run`]. The controller
-/// is the continuous-time law (it has no sampled `Controller` form yet): its state is
-/// integrated with the plant's, the camera seeing the link at every instant, not at 30 Hz.
+/// redundant arm, [`RedundantCascade`], in its sampled form (the implicit law on Lambda-hat)
+/// with the plant and camera of [`run`], the same 1 kHz loop and 30 Hz frames.
 pub fn run_redundant(
     urdf: &str,
     link: &str,
@@ -437,6 +432,9 @@ pub fn run_redundant(
     locked: &[(String, f64)],
     seconds: f64,
 ) -> Result<(Outcome, RedundantMeasures), Box<dyn std::error::Error>> {
+    if !(3..=6).contains(&active.len()) {
+        return Err(format!("{} active joints: robot_loop runs 2 to 6", active.len()).into());
+    }
     let model = Model::from_urdf_file(urdf)?;
     let mut spec = RedundantTaskSpec::new(link, active);
     for (name, q) in locked {
@@ -449,26 +447,19 @@ pub fn run_redundant(
         Matrix2::new(0.5f64.cos(), 0.5f64.sin(), -0.5f64.sin(), 0.5f64.cos()) * 0.5,
         Vector2::zeros(),
     )?;
-    let mut pws = plant.workspace();
-    let y0 = plant.position(&mut pws, &q0)?;
-    let first = camera.project(&y0);
+    let k = q0.len();
+    let mut world = RedundantWorld {
+        ws: plant.workspace(),
+        plant,
+        camera,
+        q: q0.clone(),
+        qd: DVector::zeros(k),
+    };
+    let first = world.image()?;
     let radius = 0.5 * reach_radius;
     let ellipse = Ellipse::new(first, Vector2::new(radius, 0.75 * radius), 0.5, 0.0)?;
-    let ctrl = redundant_controller(task, &q0, ellipse, radius)?;
-    let x0 = ctrl.initial_state(0.0, &first, &y0);
-    let mut lp = RedundantLoop {
-        ctrl,
-        plant,
-        pws,
-        camera,
-    };
-    let (errors, m) = match active.len() {
-        3 => integrate(&mut lp, start::<22>(&q0, &x0), seconds)?,
-        4 => integrate(&mut lp, start::<24>(&q0, &x0), seconds)?,
-        5 => integrate(&mut lp, start::<26>(&q0, &x0), seconds)?,
-        6 => integrate(&mut lp, start::<28>(&q0, &x0), seconds)?,
-        k => return Err(format!("{k} active joints: robot_loop runs 2 to 6").into()),
-    };
+    let mut ctrl = redundant_controller(task, &q0, ellipse, radius)?;
+    let (errors, m) = redundant_control_loop(&mut world, &mut ctrl, seconds)?;
     let last = errors.iter().filter(|(t, _)| *t >= 0.75 * seconds);
     let outcome = Outcome {
         status: "completed".into(),
@@ -477,15 +468,6 @@ pub fn run_redundant(
         radius,
     };
     Ok((outcome, m))
-}
-
-/// The loop's state `[q0, 0, x0]`.
-fn start<const N: usize>(q0: &DVector<f64>, x0: &VisualState) -> [f64; N] {
-    let k = q0.len();
-    let mut s = [0.0; N];
-    s[..k].copy_from_slice(q0.as_slice());
-    s[2 * k..].copy_from_slice(&x0.to_array());
-    s
 }
 
 /// The command line.

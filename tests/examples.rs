@@ -98,8 +98,8 @@ fn robot_loop_shrinks_the_ellipse_for_a_short_joint_range() {
 }
 
 /// `robot_loop --active J1 J2 J3` (issue 37): the cascade on the redundant arm
-/// (`RedundantCascade`, the continuous-time law integrated with the library's k-joint plant,
-/// 20 % heavier) tracks its ellipse on the three three-joint arms: last-quarter and final
+/// (`RedundantCascade` in its sampled form: 1 kHz torques, 30 Hz frames, the implicit law on
+/// Lambda-hat, the library's k-joint plant 20 % heavier) tracks its ellipse on the three three-joint arms: last-quarter and final
 /// |e_c| below a tenth of the radius after 30 s, every joint inside its limits throughout, the
 /// null-space posture error below 1 rad.
 #[test]

@@ -69,6 +69,18 @@ fn tasks(case: &Case, k: usize) -> (RedundantTask, RedundantTask) {
 /// The controller for `case`: the ellipse starts at the image of the start posture (its
 /// centre one radius to the left), theta-hat(0) 20 % off the camera's theta^*.
 fn controller(case: &Case, nominal: RedundantTask, camera: &Camera) -> RedundantCascade {
+    let law = RobustLaw::new(Vector2::repeat(K_D), 1e-2, Smoothing::BoundaryLayer).unwrap();
+    controller_with(case, nominal, camera, law, None)
+}
+
+/// [`controller`] with the sliding-mode law `law` and the sampled form's period.
+fn controller_with(
+    case: &Case,
+    nominal: RedundantTask,
+    camera: &Camera,
+    law: RobustLaw,
+    period: Option<f64>,
+) -> RedundantCascade {
     let k = nominal.k();
     let q0 = DVector::from_row_slice(&case.q0[..k]);
     let y0 = nominal.position(&mut nominal.workspace(), &q0).unwrap();
@@ -84,11 +96,12 @@ fn controller(case: &Case, nominal: RedundantTask, camera: &Camera) -> Redundant
     };
     let options = RedundantOptions {
         servo,
-        law: RobustLaw::new(Vector2::repeat(K_D), 1e-2, Smoothing::BoundaryLayer).unwrap(),
+        law,
         nominal: NominalLaw::Model,
         fraction: 0.25,
         k_r: 0.1,
         terms: RhoTerms::Runtime,
+        period,
     };
     let limits = (0..k).map(|i| nominal.limits(i)).collect();
     let posture = PostureLaw::new(q0, 10.0, 2.0)
@@ -413,4 +426,195 @@ fn worst_rho_ratio(
         }
     }
     worst
+}
+
+/// One period of the plant under a held torque: RK4 in `substeps` steps of (q, qd).
+fn plant_step(
+    plant: &RedundantTask,
+    pws: &mut RedundantWorkspace,
+    q: &mut DVector<f64>,
+    qd: &mut DVector<f64>,
+    tau: &DVector<f64>,
+    period: f64,
+    substeps: usize,
+) {
+    let h = period / substeps as f64;
+    let mut acc =
+        |q: &DVector<f64>, qd: &DVector<f64>| plant.forward_dynamics(pws, q, qd, tau).unwrap();
+    for _ in 0..substeps {
+        let (k1q, k1v) = (qd.clone(), acc(q, qd));
+        let (q2, v2) = (&*q + &k1q * (h / 2.0), &*qd + &k1v * (h / 2.0));
+        let (k2q, k2v) = (v2.clone(), acc(&q2, &v2));
+        let (q3, v3) = (&*q + &k2q * (h / 2.0), &*qd + &k2v * (h / 2.0));
+        let (k3q, k3v) = (v3.clone(), acc(&q3, &v3));
+        let (q4, v4) = (&*q + &k3q * h, &*qd + &k3v * h);
+        let (k4q, k4v) = (v4.clone(), acc(&q4, &v4));
+        *q += (k1q + k2q * 2.0 + k3q * 2.0 + k4q) * (h / 6.0);
+        *qd += (k1v + k2v * 2.0 + k3v * 2.0 + k4v) * (h / 6.0);
+    }
+}
+
+/// The sampled form of the three-joint cascade, as a robot's loop runs it: joint readings and
+/// torques at 1 kHz, camera frames every `frame_every` ticks, the plant (links 20 % heavier)
+/// integrated between ticks under the held torques, the sliding-mode law `law`. Returns the
+/// last-quarter max |e_c| (from the true image and the desired trajectory the controller
+/// holds), the smallest distance to a joint limit and the peak |tau| after the first second
+/// (the first samples bring s to the layer in a step or two, at a large torque).
+fn sampled_run(case: &Case, law: RobustLaw, frame_every: usize, duration: f64) -> (f64, f64, f64) {
+    let (nominal, plant) = tasks(case, K);
+    let camera = Camera::from_rotation_and_discrepancy(0.5, 0.5).unwrap();
+    let period = 1e-3;
+    let mut ctrl = controller_with(case, nominal, &camera, law, Some(period));
+    let mut pws = plant.workspace();
+    let (mut q, mut qd) = (DVector::from_row_slice(&case.q0), DVector::zeros(K));
+    let image = |pws: &mut RedundantWorkspace, q: &DVector<f64>| {
+        camera.project(&plant.position(pws, q).unwrap())
+    };
+    let y_c0 = image(&mut pws, &q);
+    ctrl.reset(0.0, &q, &y_c0).unwrap();
+    let (mut last_quarter, mut margin, mut peak): (f64, f64, f64) = (0.0, f64::INFINITY, 0.0);
+    let ticks = (duration / period).round() as usize;
+    for n in 0..=ticks {
+        let t = n as f64 * period;
+        let y_c = image(&mut pws, &q);
+        let frame = (n % frame_every == 0).then_some(&y_c);
+        let tau = ctrl
+            .update(t, &q, &qd, frame)
+            .unwrap_or_else(|e| panic!("{} at t = {t}: {e}", case.robot))
+            .clone();
+        if t >= 1.0 {
+            peak = peak.max(tau.amax());
+        }
+        for i in 0..K {
+            let (lo, hi) = plant.limits(i);
+            margin = margin.min(q[i] - lo).min(hi - q[i]);
+        }
+        if t >= 0.75 * duration {
+            let e_c = (y_c - ctrl.sampled_state().ystar_c).norm();
+            last_quarter = last_quarter.max(e_c);
+        }
+        plant_step(&plant, &mut pws, &mut q, &mut qd, &tau, period, 4);
+    }
+    (last_quarter, margin, peak)
+}
+
+/// The sampled form (`RedundantCascade::reset` / `update`), 1 kHz torques: with the boundary
+/// layer and a frame every tick it is the continuous run's loop sampled on the UR5 (residual
+/// within 5 % of the continuous run's), and the implicit law on Lambda-hat (alpha = 1 - f^2)
+/// tracks on the UR5, the Panda and the Zebra Zero three-joint tasks with 30 Hz frames, every
+/// joint inside its limits, its peak torque after the first second at most 1.5 times the
+/// continuous run's over the whole run (no chattering). (The sampled boundary layer chatters on
+/// the Panda's light wrist: printed, not asserted.)
+#[test]
+fn the_sampled_form_tracks_at_1_khz_with_30_hz_frames() {
+    let cases = [
+        Case {
+            robot: "ur5",
+            end: "tool0",
+            active: ["shoulder_lift_joint", "elbow_joint", "wrist_1_joint"],
+            q0: [-1.0, 1.5, -0.5],
+        },
+        Case {
+            robot: "panda",
+            end: "panda_hand_tcp",
+            active: ["panda_joint2", "panda_joint4", "panda_joint6"],
+            q0: [0.3, -1.8, 1.5],
+        },
+        Case {
+            robot: "zebra_zero",
+            end: "tool",
+            active: ["j2", "j3", "j5"],
+            q0: [0.8, -0.9, 0.3],
+        },
+    ];
+    let tenth = 0.1 * RADII[0].min(RADII[1]);
+    let layer = RobustLaw::new(Vector2::repeat(K_D), 1e-2, Smoothing::BoundaryLayer).unwrap();
+    let implicit = RobustLaw::new(Vector2::repeat(K_D), 1e-2, Smoothing::Implicit)
+        .unwrap()
+        .with_implicit_alpha(1.0 - 0.25 * 0.25)
+        .unwrap();
+    for case in cases {
+        let continuous = run::<N>(&case);
+        // The boundary layer sampled at 1 kHz diverges within milliseconds on the Zebra
+        // Zero's light wrist (its gain rho / epsilon over Lambda's smallest eigenvalue).
+        let layer_every_tick = if case.robot == "zebra_zero" {
+            (f64::NAN, f64::NAN, f64::NAN)
+        } else {
+            sampled_run(&case, layer, 1, DURATION)
+        };
+        let implicit_30 = sampled_run(&case, implicit, 33, DURATION);
+        println!(
+            "{}: continuous last-quarter |e_c| {:.3e}, peak |tau| {:.1}; sampled boundary layer, frames every tick {layer_every_tick:?}; implicit, 30 Hz frames {implicit_30:?}",
+            case.robot, continuous.last_quarter_e_c, continuous.peak_torque
+        );
+        let (e_c, margin, peak) = implicit_30;
+        assert!(e_c < tenth, "{}: last-quarter |e_c| {e_c:.3e}", case.robot);
+        assert!(margin > 0.0, "{}: a joint left its limits", case.robot);
+        assert!(
+            peak < 1.5 * continuous.peak_torque,
+            "{}: peak |tau| {peak:.1}",
+            case.robot
+        );
+        if case.robot == "ur5" {
+            let ratio = layer_every_tick.0 / continuous.last_quarter_e_c;
+            assert!(
+                (ratio - 1.0).abs() < 0.05,
+                "sampled / continuous {ratio:.4}"
+            );
+        }
+    }
+}
+
+/// The sampled form's refusals: the implicit law without a period at construction, through the
+/// continuous form's `torque`, and over a gap outside [T / 2, 2 T]; an update before `reset`.
+#[test]
+fn the_sampled_forms_refusals_name_the_cause() {
+    let case = Case {
+        robot: "ur5",
+        end: "tool0",
+        active: ["shoulder_lift_joint", "elbow_joint", "wrist_1_joint"],
+        q0: [-1.0, 1.5, -0.5],
+    };
+    let (nominal, _) = tasks(&case, K);
+    let camera = Camera::from_rotation_and_discrepancy(0.5, 0.5).unwrap();
+    let implicit = RobustLaw::new(Vector2::repeat(K_D), 1e-2, Smoothing::Implicit).unwrap();
+    let build = |period| {
+        let servo = IiOptions {
+            form: Form::Cascade { lambda: 1.0 },
+            ..IiOptions::paper_section_v()
+        };
+        let desired = DesiredTrajectory::new(
+            Ellipse::new(Vector2::zeros(), Vector2::from(RADII), 0.5, 0.0).unwrap(),
+        )
+        .boxed();
+        let options = RedundantOptions {
+            servo,
+            law: implicit,
+            nominal: NominalLaw::Model,
+            fraction: 0.25,
+            k_r: 0.1,
+            terms: RhoTerms::Runtime,
+            period,
+        };
+        let posture = PostureLaw::new(DVector::from_row_slice(&case.q0), 10.0, 2.0).unwrap();
+        RedundantCascade::new(nominal.clone(), desired, options, posture)
+    };
+    let e = build(None).unwrap_err().to_string();
+    assert!(e.contains("needs the sampling period"), "{e}");
+    assert!(build(Some(-1e-3)).is_err());
+    let mut c = build(Some(1e-3)).unwrap();
+    let (q, qd) = (DVector::from_row_slice(&case.q0), DVector::zeros(K));
+    let y_c = camera.project(&nominal.position(&mut nominal.workspace(), &q).unwrap());
+    let e = c.update(0.0, &q, &qd, Some(&y_c)).unwrap_err().to_string();
+    assert!(e.contains("reset"), "update before reset: {e}");
+    c.reset(0.0, &q, &y_c).unwrap();
+    let x = c.sampled_state();
+    let e = c.torque(0.0, &x, &q, &qd, &y_c).unwrap_err().to_string();
+    assert!(e.contains("sampled form"), "{e}");
+    assert!(c.update(1e-3, &q, &qd, None).is_ok());
+    let e = c
+        .update(1e-3 + 5e-3, &q, &qd, None)
+        .unwrap_err()
+        .to_string();
+    assert!(e.contains("period"), "a 5 ms gap at T = 1 ms: {e}");
 }

@@ -157,6 +157,7 @@ fn hand_controller(nominal: RedundantTask, centre: Vector2<f64>) -> RedundantCas
         fraction: 0.25,
         k_r: 0.1,
         terms: RhoTerms::Runtime,
+        period: None,
     };
     let q0 = DVector::from_row_slice(&[-1.0, 1.5, -0.5]);
     let limits = (0..3).map(|i| nominal.limits(i)).collect();

@@ -183,6 +183,7 @@ impl PyRedundantCascade {
             fraction,
             k_r,
             terms: RhoTerms::Runtime,
+            period: None,
         };
         let posture = Posture {
             rest,

@@ -58,6 +58,9 @@ pub enum ControlError {
     /// The implicit sliding-mode law is a discrete-time law: it needs the sampling period.
     #[error("the implicit sliding-mode law needs the sampling period (options.period)")]
     ImplicitNeedsPeriod,
+    /// The implicit law is a sampled one: a continuous form's torque has no period to step.
+    #[error("the implicit sliding-mode law runs in the sampled form (update), not the continuous form's torque")]
+    ImplicitIsSampled,
     /// A grid was requested with fewer than one point in a direction.
     #[error("grid `{name}` needs at least one point")]
     EmptyGrid {

@@ -504,6 +504,50 @@ impl IiServo {
 mod tests {
     use super::*;
 
+    /// Section V's values as the paper prints them: Gamma = diag(8e-3, 1e-2), lambda_f = 10,
+    /// lambda = 1, theta(0) = [-1.5, 0.001, -0.008, -2.5] (a sign of theta(0) lost moves the
+    /// committed run by less than its tests' tolerances).
+    #[test]
+    fn section_v_options_are_the_papers() {
+        let o = IiOptions::paper_section_v();
+        assert_eq!(o.gamma, Matrix2::new(8e-3, 0.0, 0.0, 1e-2));
+        assert_eq!(o.lambda_f, 10.0);
+        assert_eq!(o.form, Form::Cascade { lambda: 1.0 });
+        assert_eq!(o.theta_hat0, Vector4::new(-1.5, 0.001, -0.008, -2.5));
+        assert!(o.adaptation && !o.bias_columns && o.bias_hat0 == Vector2::zeros());
+        assert_eq!(o.bias_scale, 1.0);
+    }
+
+    /// The servo reports the options it was built with (the simulator's summaries and the
+    /// bindings read them back), at values other than the defaults.
+    #[test]
+    fn the_servo_reports_its_options() {
+        for (adaptation, bias, lambda, kappa) in [(false, true, 2.5, 0.3), (true, false, 0.7, 4.0)]
+        {
+            let o = IiOptions {
+                gamma: Matrix2::new(2.0, 0.5, 0.0, 4.0),
+                lambda_f: 3.0,
+                form: Form::Cascade { lambda },
+                adaptation,
+                bias_columns: bias,
+                bias_scale: kappa,
+                ..IiOptions::paper_section_v()
+            };
+            let servo = IiServo::new(o).unwrap();
+            assert_eq!(servo.adapts(), adaptation);
+            assert_eq!(servo.bias_columns(), bias);
+            assert_eq!(servo.lambda(), lambda);
+            assert_eq!(servo.bias_scale(), kappa);
+            assert_eq!(servo.lambda_f(), 3.0);
+            assert_eq!(servo.gamma_inv(), Matrix2::new(0.5, -0.0625, 0.0, 0.25));
+        }
+        let kinematic = IiOptions {
+            form: Form::Kinematic,
+            ..IiOptions::paper_section_v()
+        };
+        assert_eq!(IiServo::new(kinematic).unwrap().lambda(), 0.0);
+    }
+
     #[test]
     fn sparse_products_match_the_matrix() {
         // Assorted magnitudes and signs, zeros included (the bias entry off).

@@ -14,6 +14,12 @@
 //!   posture law in the null space ([`PostureLaw`]: joint damping, attraction to a rest
 //!   posture, joint-limit avoidance).
 //!
+//! Two forms: the continuous one ([`RedundantCascade::derivatives`] and
+//! [`RedundantCascade::torque`], integrated with the plant by a simulator) and the sampled one
+//! ([`RedundantCascade::reset`] and [`RedundantCascade::update`]: a robot's loop, one call per
+//! tick, frames when they come), which also runs the implicit law of [`super::implicit`] on
+//! `Lambda-hat` (stable for `alpha lambda_max(Lambda^-1 Lambda-hat) < 2`).
+//!
 //! [`RedundantKinematic`] is the kinematic law of Section II-A / VI on a redundant
 //! velocity-controlled arm: `qd = J^+_d v + (I - J^+ J) qd_0` with a damped pseudo-inverse.
 //!
@@ -74,10 +80,12 @@
 
 use nalgebra::{DVector, Vector2};
 
-use super::controller::{ControllerError, Desired, VisualCore, VisualState};
+use super::controller::{check_reading, ControllerError, Desired, VisualCore, VisualState};
 use super::error::{finite, positive, ControlError};
 use super::ii_servo::{Form, IiOptions, IiServo, ServoInputRates};
 use super::image_velocity::{camera_estimate, ImageVelocity};
+use super::implicit::{implicit_force, ImplicitFailure};
+use super::measurement::Measurement;
 use super::sliding_mode::{ReferenceModel, RobustLaw, Smoothing};
 use crate::task::{DerivedBounds, NominalLaw, RedundantState, RedundantTask, RedundantWorkspace};
 
@@ -159,8 +167,8 @@ impl PostureLaw {
 pub struct RedundantOptions {
     /// The I&I servo; its form must be [`Form::Cascade`] (lambda of (26)).
     pub servo: IiOptions,
-    /// K_D, epsilon and the smoothing of (31)/(69) (not the implicit law: this controller has
-    /// the continuous form only).
+    /// K_D, epsilon and the smoothing of (31)/(69) (the implicit law in the sampled form only,
+    /// with `period`).
     pub law: RobustLaw,
     /// `F^`: zero or the nominal task model's.
     pub nominal: NominalLaw,
@@ -170,6 +178,9 @@ pub struct RedundantOptions {
     pub k_r: f64,
     /// Where rho's nominal magnitudes come from: the model at each state or norm bounds.
     pub terms: RhoTerms,
+    /// The sampled form's period T (s): required by [`Smoothing::Implicit`], which only the
+    /// sampled form ([`RedundantCascade::update`]) runs.
+    pub period: Option<f64>,
 }
 
 /// What the last [`RedundantCascade::torque`] computed.
@@ -203,6 +214,8 @@ pub struct RedundantCascade {
     bound: RedundantRho,
     posture: PostureLaw,
     diag: RedundantDiagnostics,
+    /// The sampled form's period (the implicit law's T).
+    period: Option<f64>,
 }
 
 /// rho of (32) for k joints (see the module docs): the law `F^`, the fraction `f`, `k_r` and
@@ -303,8 +316,11 @@ impl RedundantCascade {
             Form::Cascade { lambda } => lambda,
             Form::Kinematic => return Err(ControlError::WrongForm.into()),
         };
-        if o.law.smoothing() == Smoothing::Implicit {
+        if o.law.smoothing() == Smoothing::Implicit && o.period.is_none() {
             return Err(ControlError::ImplicitNeedsPeriod.into());
+        }
+        if let Some(t) = o.period {
+            positive("period", t)?;
         }
         if !(finite("fraction", o.fraction)? >= 0.0 && o.fraction < 1.0) {
             return Err(ControlError::Negative {
@@ -356,6 +372,7 @@ impl RedundantCascade {
             },
             posture,
             diag,
+            period: o.period,
         })
     }
 
@@ -393,9 +410,82 @@ impl RedundantCascade {
         self.core.derivatives(t, x, y_c, Some(lambda))
     }
 
+    /// The sampled form's first reading (a robot's loop: joint readings every tick, camera
+    /// frames when they come): the state set to [`RedundantCascade::initial_state`] for the
+    /// first frame's image point `y_c` at time `t`, the end link at the nominal `y(q)`.
+    pub fn reset(
+        &mut self,
+        t: f64,
+        q: &DVector<f64>,
+        y_c: &Vector2<f64>,
+    ) -> Result<(), ControllerError> {
+        let y = self.task.position(&mut self.ws, q)?;
+        self.core.reset(&reading(t, Some(y_c)), &y)
+    }
+
+    /// One tick of the sampled form: the state integrated from the previous reading to `t`
+    /// with that period's image point held (RK4, steps of at most 0.25 / the fastest of the
+    /// controller's rates, as the two-joint discrete update), the new frame `frame` (if one
+    /// came) taken, and the torques of [`RedundantCascade::torque`] at `t`, to hold until the
+    /// next tick. The sliding-mode law is the continuous one (boundary layer or tanh) sampled:
+    /// the implicit law is the two-joint controller's. [`RedundantCascade::reset`] first.
+    pub fn update(
+        &mut self,
+        t: f64,
+        q: &DVector<f64>,
+        qd: &DVector<f64>,
+        frame: Option<&Vector2<f64>>,
+    ) -> Result<&DVector<f64>, ControllerError> {
+        let m = reading(t, frame);
+        check_reading(&m)?;
+        self.check_gap(t)?;
+        let y = self.task.position(&mut self.ws, q)?;
+        let lambda = self.reference_model.lambda();
+        let y_c = self.core.advance(&m, Some(lambda), &y)?.y_c;
+        let x = VisualState::from_slice(&self.core.x);
+        self.law_torque(t, &x, q, qd, &y_c)
+    }
+
+    /// The implicit law steps over its declared period: a gap to the previous reading outside
+    /// [T / 2, 2 T] is refused ([`ControllerError::PeriodMismatch`]; a gap of 0 recomputes), as
+    /// in the two-joint controller.
+    fn check_gap(&self, t: f64) -> Result<(), ControllerError> {
+        let implicit = self.law.smoothing() == Smoothing::Implicit;
+        let (Some(period), true, Some(prev)) = (self.period, implicit, self.core.previous) else {
+            return Ok(());
+        };
+        let gap = t - prev.t;
+        if gap > 0.0 && !(0.5 * period..=2.0 * period).contains(&gap) {
+            return Err(ControllerError::PeriodMismatch { t, gap, period });
+        }
+        Ok(())
+    }
+
+    /// The sampled form's state (after [`RedundantCascade::update`]).
+    pub fn sampled_state(&self) -> VisualState {
+        VisualState::from_slice(&self.core.x)
+    }
+
     /// The joint torques `tau = J^T F + N^T tau_0` at time `t`, state `x`, joint reading
-    /// `(q, qd)` and image point `y_c` (see the module docs).
+    /// `(q, qd)` and image point `y_c` (see the module docs): the continuous form. The
+    /// implicit law is the sampled form's ([`RedundantCascade::update`]) and is refused here
+    /// ([`ControlError::ImplicitIsSampled`]).
     pub fn torque(
+        &mut self,
+        t: f64,
+        x: &VisualState,
+        q: &DVector<f64>,
+        qd: &DVector<f64>,
+        y_c: &Vector2<f64>,
+    ) -> Result<&DVector<f64>, ControllerError> {
+        if self.law.smoothing() == Smoothing::Implicit {
+            return Err(ControlError::ImplicitIsSampled.into());
+        }
+        self.law_torque(t, x, q, qd, y_c)
+    }
+
+    /// [`RedundantCascade::torque`] of either form: the implicit law over `self.period`.
+    fn law_torque(
         &mut self,
         t: f64,
         x: &VisualState,
@@ -426,7 +516,12 @@ impl RedundantCascade {
             NominalLaw::Model => st.lambda * sl.yr_ddot + st.mu + st.p,
         };
         let rho = self.bound.value(st, &sl.yr_ddot, null_torque.norm());
-        let force = self.law.force(&f_hat, &sl.s, rho);
+        let force = match (self.law.smoothing(), self.period) {
+            (Smoothing::Implicit, Some(period)) => {
+                implicit_task_force(&self.law, &st.lambda, &f_hat, &sl.s, rho, period)?
+            }
+            _ => self.law.force(&f_hat, &sl.s, rho),
+        };
         let torque = st.j.tr_mul(&force) + &null_torque;
         if !torque.iter().all(|v| v.is_finite()) {
             return Err(ControllerError::NonFiniteLaw("torque"));
@@ -444,6 +539,47 @@ impl RedundantCascade {
             torque,
         };
         Ok(&self.diag.torque)
+    }
+}
+
+/// The implicit law of (31) on the task dynamics seen through Lambda (see
+/// [`super::implicit`], with H-hat -> Lambda-hat): `F = F-hat + alpha Lambda-hat (s_next - s)
+/// / T`. Inside the ball the loop's map is `I - alpha Lambda^-1 Lambda-hat`, stable for
+/// `alpha lambda_max(Lambda^-1 Lambda-hat) < 2`; with the plant's links within `1 +- f` of the
+/// model's, `(1 - f) Lambda-hat <= Lambda` bounds it by `alpha / (1 - f)`.
+fn implicit_task_force(
+    law: &RobustLaw,
+    lambda_hat: &nalgebra::Matrix2<f64>,
+    f_hat: &Vector2<f64>,
+    s: &Vector2<f64>,
+    rho: f64,
+    period: f64,
+) -> Result<Vector2<f64>, ControllerError> {
+    if !rho.is_finite() {
+        return Err(ControllerError::NonFiniteLaw("rho"));
+    }
+    if !f_hat.iter().all(|v| v.is_finite()) {
+        return Err(ControllerError::NonFiniteLaw("nominal force F-hat"));
+    }
+    let alpha = law.implicit_alpha();
+    match implicit_force(lambda_hat, &law.k_d(), s, rho, period, alpha) {
+        Ok(step) => Ok(f_hat + step.force),
+        Err(ImplicitFailure::NonFiniteSigma) => {
+            Err(ControllerError::NonFiniteLaw("sliding variable s"))
+        }
+        Err(ImplicitFailure::IndefiniteMetric) => Err(ControllerError::NonFiniteLaw(
+            "Lambda-hat + T K_D (not positive definite)",
+        )),
+    }
+}
+
+/// The reading the visual core takes in the sampled form: the time and the frame (the core
+/// reads no joint of a two-joint reading; the k joints go to the law).
+fn reading(t: f64, frame: Option<&Vector2<f64>>) -> Measurement {
+    let m = Measurement::joints(t, Vector2::zeros(), Vector2::zeros());
+    match frame {
+        Some(y_c) => m.with_frame(*y_c, t),
+        None => m,
     }
 }
 

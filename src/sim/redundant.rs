@@ -441,6 +441,7 @@ fn options(s: &Scenario, nominal: &RedundantTask) -> Result<RedundantOptions, Sc
         fraction,
         k_r,
         terms,
+        period: None,
     })
 }
 
