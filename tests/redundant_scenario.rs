@@ -314,7 +314,6 @@ fn what_the_k_joint_path_does_not_run_is_refused_by_key() {
     let experiment = "experiment={velocity_gain=[10.0, 10.0], frame_rate=30.0}";
     let cases: &[(&str, &str, bool)] = &[
         (experiment, "experiment: ", true),
-        ("sim.mode=\"sampled\"", "sim.mode: ", true),
         ("sensor.frame_rate=30.0", "sensor: ", true),
         ("plant.viscous=[0.1, 0.1]", "plant: ", true),
         ("faults.drop_probability=0.1", "faults: ", true),
@@ -749,11 +748,11 @@ fn iivs_simulate_writes_the_k_joint_columns_and_summary() {
     let refused = Path::new(env!("CARGO_TARGET_TMPDIR")).join("redundant_scenario_refused");
     let _ = std::fs::remove_dir_all(&refused);
     let o = iivs(
-        &["simulate", FILE, "--set", "sim.mode=\"sampled\""],
+        &["simulate", FILE, "--set", "plant.viscous=[0.1, 0.1]"],
         &refused,
     );
     assert_eq!(o.status.code(), Some(1));
-    assert!(String::from_utf8_lossy(&o.stderr).contains("sim.mode: "));
+    assert!(String::from_utf8_lossy(&o.stderr).contains("plant: "));
     assert!(!refused.exists());
     // --animate with a refused scenario: refused before the run, nothing written either.
     let o = iivs(
@@ -761,7 +760,7 @@ fn iivs_simulate_writes_the_k_joint_columns_and_summary() {
             "simulate",
             FILE,
             "--set",
-            "sim.mode=\"sampled\"",
+            "plant.viscous=[0.1, 0.1]",
             "--animate",
         ],
         &refused,
@@ -937,4 +936,163 @@ fn iivs_bounds_derives_k_joint_bounds() {
         !o.status.success() && err.contains("--grid 200 over 3 joints") && err.contains("4e6"),
         "{err}"
     );
+}
+
+/// `sim.mode = "sampled"` for k joints: the redundant cascade's sampled form at
+/// `sim.control_period` (1 ms), frames every `sim.camera_period` (33 ms), the implicit law on
+/// Lambda-hat (alpha = 0.9375) or the boundary layer sampled, the plant integrated between
+/// ticks under the held torques. Tracks inside the limits; its rows are a hand-written loop of
+/// the library's parts (`RedundantCascade::reset` / `update`, RK4 one step a tick, the effort
+/// clip) to 1e-12; the kinematic form, a camera period that is not a whole number of ticks and
+/// `robust.implicit_alpha` in the continuous mode are refused by key.
+#[test]
+fn a_k_joint_run_samples_the_cascade() {
+    let sets = [
+        "sim.mode=\"sampled\"",
+        "robust.smoothing=\"implicit\"",
+        "robust.implicit_alpha=0.9375",
+        "sim.camera_period=0.033",
+    ];
+    let out = run(&sets);
+    let sum = &out.summary;
+    assert_eq!(sum.status, Status::Completed, "{:?}", sum.message);
+    assert_eq!(sum.verdict, Verdict::Tracked);
+    assert!(
+        sum.max_ec_norm_last_quarter < 0.1 * 0.03,
+        "{}",
+        sum.max_ec_norm_last_quarter
+    );
+    assert!(sum.min_limit_margin > 0.0);
+    println!(
+        "sampled, implicit, 30 Hz frames: last-quarter max |e_c| {:.3e}, peak |tau| {:.1} N m",
+        sum.max_ec_norm_last_quarter,
+        sum.peak_tau.unwrap_or(f64::NAN)
+    );
+    // The same loop by hand over the first 2 s.
+    let plan = RedundantPlan::new(&scenario(&sets)).unwrap();
+    let iivs::sim::redundant::RedundantController::Cascade(mut c) = plan.controller().unwrap()
+    else {
+        panic!("the cascade")
+    };
+    let (k, period) = (3, 1e-3);
+    let (mut q, mut qd) = (plan.q0.clone(), plan.qd0.clone());
+    let mut pws = plan.plant.workspace();
+    let (t_rows, e1) = (column(&out.records, "t"), column(&out.records, "ec1"));
+    let mut compared = 0;
+    for n in 0..=2000 {
+        let t = n as f64 * period;
+        let y_c = plan
+            .camera
+            .project(&plan.plant.position(&mut pws, &q).unwrap());
+        if n == 0 {
+            c.reset(0.0, &q, &y_c).unwrap();
+        }
+        let frame = (n % 33 == 0).then_some(&y_c);
+        let tau = c.update(t, &q, &qd, frame).unwrap().clone();
+        let tau = DVector::from_fn(k, |i, _| {
+            tau[i].clamp(-plan.torque_limit[i], plan.torque_limit[i])
+        });
+        if let Some(row) = t_rows.iter().position(|&tr| (tr - t).abs() < 1e-12) {
+            let e = y_c.x - c.sampled_state().ystar_c.x;
+            assert!((e - e1[row]).abs() <= 1e-12, "t = {t}: {e} vs {}", e1[row]);
+            compared += 1;
+        }
+        // RK4, one step of the period.
+        let mut acc = |q: &DVector<f64>, v: &DVector<f64>| {
+            plan.plant.forward_dynamics(&mut pws, q, v, &tau).unwrap()
+        };
+        let (q0, v0) = (q.clone(), qd.clone());
+        let a1 = acc(&q0, &v0);
+        let v2 = &v0 + &a1 * (period / 2.0);
+        let a2 = acc(&(&q0 + &v0 * (period / 2.0)), &v2);
+        let v3 = &v0 + &a2 * (period / 2.0);
+        let a3 = acc(&(&q0 + &v2 * (period / 2.0)), &v3);
+        let v4 = &v0 + &a3 * period;
+        let a4 = acc(&(&q0 + &v3 * period), &v4);
+        q += (&v0 + &v2 * 2.0 + &v3 * 2.0 + &v4) * (period / 6.0);
+        qd += (a1 + a2 * 2.0 + a3 * 2.0 + a4) * (period / 6.0);
+    }
+    assert!(compared >= 200, "{compared} rows compared");
+    // The boundary layer sampled runs too (the UR5's heavy links take it at 1 ms).
+    let layer = run(&["sim.mode=\"sampled\"", "sim.duration=10"]);
+    assert_eq!(
+        layer.summary.status,
+        Status::Completed,
+        "{:?}",
+        layer.summary.message
+    );
+    // Refusals.
+    for (extra, key) in [
+        (
+            vec![
+                "sim.mode=\"sampled\"",
+                "servo.form=\"kinematic\"",
+                "servo.gamma=8e-3",
+            ],
+            "sim.mode: ",
+        ),
+        (vec!["robust.implicit_alpha=0.9"], "robust.implicit_alpha: "),
+    ] {
+        let e = RedundantScenario::from_file(
+            &path(),
+            &extra.iter().map(|s| s.to_string()).collect::<Vec<_>>(),
+        )
+        .map(|_| ())
+        .unwrap_err()
+        .to_string();
+        assert!(e.starts_with(key), "{extra:?}: {e}");
+    }
+    // The implicit law's stability, alpha lambda_max(Lambda^-1 Lambda-hat) < 2: from the
+    // stated fraction (1 / (1 - f)), and from the simulated plant at the start.
+    for (extra, key) in [
+        ("robust.rho.fraction=0.6", "robust.implicit_alpha: "),
+        ("robot.plant_mass_scale=0.4", "robot.plant_mass_scale: "),
+    ] {
+        let sets: Vec<String> = [
+            "sim.mode=\"sampled\"",
+            "robust.smoothing=\"implicit\"",
+            extra,
+        ]
+        .iter()
+        .map(|s| s.to_string())
+        .collect();
+        let e = RedundantScenario::from_file(&path(), &sets)
+            .and_then(|r| RedundantPlan::new(&r).map(|_| ()))
+            .unwrap_err()
+            .to_string();
+        assert!(
+            e.starts_with(key) && e.contains("below 0.8000"),
+            "{extra}: {e}"
+        );
+    }
+    // Within the bound (alpha 0.75 for a plant 0.4 of the model, fraction 0.6) it runs.
+    let light = run(&[
+        "sim.mode=\"sampled\"",
+        "robust.smoothing=\"implicit\"",
+        "robot.plant_mass_scale=0.4",
+        "robust.rho.fraction=0.6",
+        "robust.implicit_alpha=0.75",
+        "sim.duration=10",
+    ]);
+    assert_eq!(
+        light.summary.status,
+        Status::Completed,
+        "{:?}",
+        light.summary.message
+    );
+    let e = RedundantScenario::from_file(
+        &path(),
+        &[
+            "sim.mode=\"sampled\"".into(),
+            "sim.camera_period=0.0333".into(),
+        ],
+    )
+    .and_then(|r| {
+        RedundantPlan::new(&r).and_then(|p| {
+            simulate_redundant(&p, &RunControl::default(), Rows::in_memory()).map(|_| ())
+        })
+    })
+    .unwrap_err()
+    .to_string();
+    assert!(e.starts_with("sim.camera_period: "), "{e}");
 }

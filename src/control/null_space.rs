@@ -466,6 +466,12 @@ impl RedundantCascade {
         VisualState::from_slice(&self.core.x)
     }
 
+    /// Replaces the sampled form's state (initial conditions other than
+    /// [`RedundantCascade::reset`]'s defaults: call it after `reset`).
+    pub fn set_sampled_state(&mut self, x: &VisualState) {
+        self.core.x.copy_from_slice(&x.to_array());
+    }
+
     /// The joint torques `tau = J^T F + N^T tau_0` at time `t`, state `x`, joint reading
     /// `(q, qd)` and image point `y_c` (see the module docs): the continuous form. The
     /// implicit law is the sampled form's ([`RedundantCascade::update`]) and is refused here

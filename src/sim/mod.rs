@@ -45,7 +45,8 @@ pub mod tally;
 
 pub use crate::records::Records;
 pub use closed_loop::ClosedLoop;
-pub use drive::redundant::{simulate_redundant, RedundantOutcome, RedundantSummary};
+pub use drive::redundant::{RedundantOutcome, RedundantSummary};
+pub use drive::simulate_redundant;
 pub use drive::{simulate, simulate_loop, simulate_plan, simulate_with};
 pub use log::{
     CoordinateSwitch, Coordinates, KeepRows, RowSink, Rows, RunControl, SimOutcome, Status,

@@ -57,8 +57,8 @@ use super::closed_loop::ModelFiles;
 use super::kinds::{nominal_law, servo_options, smoothing, DesiredRecipe};
 use super::plan::RunSettings;
 use super::scenario::{
-    invalid, model_error, too_many, Anchor, InitialSection, PositionLimits, RedundantScenario,
-    RhoSection, Scenario, ScenarioError, MAX_GRID_POINTS,
+    invalid, model_error, too_many, Anchor, InitialSection, Mode, PositionLimits,
+    RedundantScenario, RhoSection, Scenario, ScenarioError, MAX_GRID_POINTS,
 };
 use crate::control::{
     condition15_min_eig, Form, IiOptions, IiServo, PostureLaw, RedundantBounds, RedundantCascade,
@@ -106,6 +106,10 @@ pub enum RedundantController {
 #[derive(Debug)]
 pub struct RedundantPlan {
     pub name: String,
+    /// `sim.mode = "sampled"`: the cascade's sampled form at `run.control_period`, frames
+    /// every `camera_period` (default every tick).
+    pub sampled: bool,
+    pub camera_period: Option<f64>,
     /// The controller's task (the nominal URDF).
     pub nominal: RedundantTask,
     /// The plant's task (the plant URDF, mass scales applied).
@@ -165,6 +169,10 @@ impl RedundantPlan {
         let section = anchored_section(s, &plant, &camera, &q0)?;
         let desired = DesiredRecipe::new(&section)?;
         let law = law_of(r, &nominal)?;
+        if s.sim.mode == Mode::Sampled {
+            camera_stride(s.sim.camera_period, s.sim.control_period)?;
+            check_implicit_law(s, &law, &nominal, &plant, &q0)?;
+        }
         let posture = posture_law(r, &limits, &q0)?;
         let n_params = if s.servo.bias_columns { 6 } else { 4 };
         let theta_star = theta_star(law.servo(), &camera, n_params)?;
@@ -179,6 +187,8 @@ impl RedundantPlan {
         warnings.extend(super::redundant_preflight::check(s, &section, &arm, &q0)?);
         let plan = RedundantPlan {
             name: s.name.clone(),
+            sampled: s.sim.mode == Mode::Sampled,
+            camera_period: s.sim.camera_period,
             nominal,
             plant,
             camera,
@@ -425,6 +435,7 @@ fn options(s: &Scenario, nominal: &RedundantTask) -> Result<RedundantOptions, Sc
         s.robust.epsilon,
         smoothing(s.robust.smoothing),
     )
+    .and_then(|l| l.with_implicit_alpha(s.robust.implicit_alpha))
     .map_err(|e| model_error("robust", e))?;
     let (fraction, k_r, terms) = rho_terms(&s.robust.rho, nominal)?;
     if !(0.0..1.0).contains(&fraction) {
@@ -441,7 +452,7 @@ fn options(s: &Scenario, nominal: &RedundantTask) -> Result<RedundantOptions, Sc
         fraction,
         k_r,
         terms,
-        period: None,
+        period: (s.sim.mode == Mode::Sampled).then_some(s.sim.control_period),
     })
 }
 
@@ -563,4 +574,77 @@ fn scenario_toml(r: &RedundantScenario, files: &ModelFiles) -> Result<String, Sc
         }
     }
     toml::to_string(&value).map_err(|e| invalid("scenario", e.to_string()))
+}
+
+/// Ticks between camera frames of the sampled mode: `sim.camera_period` over
+/// `sim.control_period`, a whole number (1 without a camera period); checked when the plan is
+/// resolved.
+pub(crate) fn camera_stride(camera: Option<f64>, control: f64) -> Result<usize, ScenarioError> {
+    let Some(camera) = camera else {
+        return Ok(1);
+    };
+    let ratio = camera / control;
+    let n = ratio.round();
+    if !(n >= 1.0 && (ratio - n).abs() <= 1e-9 * n) {
+        return Err(invalid(
+            "sim.camera_period",
+            format!("{camera} s must be a whole number of sim.control_period ({control} s)"),
+        ));
+    }
+    Ok(n as usize)
+}
+
+/// The sampled implicit law on Lambda-hat is stable only for
+/// `alpha lambda_max(Lambda^-1 Lambda-hat) < 2` (`control::null_space`): refused when the
+/// scenario's uncertainty allows more (links within `1 +- robust.rho.fraction` of the model's:
+/// the ratio is at most `1 / (1 - f)`), or when the simulated plant has more at the start.
+fn check_implicit_law(
+    s: &Scenario,
+    law: &RedundantLaw,
+    nominal: &RedundantTask,
+    plant: &RedundantTask,
+    q0: &DVector<f64>,
+) -> Result<(), ScenarioError> {
+    let RedundantLaw::Cascade(o) = law else {
+        return Ok(());
+    };
+    if o.law.smoothing() != crate::control::Smoothing::Implicit {
+        return Ok(());
+    }
+    let alpha = o.law.implicit_alpha();
+    let refuse = |key: &str, r: f64, from: String| {
+        Err(invalid(
+            key,
+            format!(
+                "the sampled implicit law is stable only for alpha lambda_max(Lambda^-1 \
+                 Lambda-hat) < 2, and {from} gives lambda_max up to {r:.4}: alpha = {alpha} \
+                 gives {:.4}; set robust.implicit_alpha below {:.4}",
+                alpha * r,
+                2.0 / r
+            ),
+        ))
+    };
+    if let Some(r) = crate::task::inertia_ratio_bound(o.fraction, None) {
+        if alpha * r >= 2.0 {
+            let from = format!("robust.rho.fraction = {}", o.fraction);
+            return refuse("robust.implicit_alpha", r, from);
+        }
+    }
+    let zero = DVector::zeros(q0.len());
+    let at = |task: &RedundantTask| {
+        task.evaluate(&mut task.workspace(), q0, &zero)
+            .map(|st| st.lambda)
+            .map_err(|e| invalid("robot.q0", e.to_string()))
+    };
+    let ratio = crate::task::inertia_ratio(&at(plant)?, &at(nominal)?);
+    match ratio {
+        Some(r) if alpha * r >= 2.0 => {
+            let from = format!(
+                "the simulated plant at the start (robot.plant_mass_scale = {})",
+                s.robot.plant_mass_scale
+            );
+            refuse("robot.plant_mass_scale", r, from)
+        }
+        _ => Ok(()),
+    }
 }

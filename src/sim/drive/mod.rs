@@ -11,11 +11,15 @@ use super::closed_loop::ClosedLoop;
 use super::columns::Layout;
 use super::log::{summarize, Rows, RunControl, RunLog, SimOutcome};
 use super::plan::{Driver, Plan};
-use super::scenario::{RhoSection, Scenario, ScenarioError};
+use super::redundant::RedundantPlan;
+use super::scenario::{invalid, RhoSection, Scenario, ScenarioError};
+use crate::control::VisualState;
+use redundant::RedundantOutcome;
 
 pub mod continuous;
 pub mod experiment;
 pub mod redundant;
+mod redundant_sampled;
 pub mod sampled;
 mod stiffness;
 pub(crate) use stiffness::{check_implicit_law, remedy};
@@ -121,4 +125,40 @@ fn run_loop(
         records: log.records,
         summary,
     })
+}
+
+/// Runs a k-joint plan to its end (or its first fault), its rows going where `rows` says.
+/// Errors are only those that prevent starting.
+pub fn simulate_redundant(
+    plan: &RedundantPlan,
+    control: &RunControl,
+    rows: Rows,
+) -> Result<RedundantOutcome, ScenarioError> {
+    let wall = Instant::now();
+    // The state's size: x_offset (2 k, or k for the kinematic law) + 16.
+    if plan.sampled {
+        return match redundant::x_offset(plan) + VisualState::DIM {
+            22 => redundant_sampled::run::<22>(plan, control, rows, wall),
+            24 => redundant_sampled::run::<24>(plan, control, rows, wall),
+            26 => redundant_sampled::run::<26>(plan, control, rows, wall),
+            28 => redundant_sampled::run::<28>(plan, control, rows, wall),
+            _ => Err(invalid(
+                "robot.active_joints",
+                format!("{} joints: the k-joint driver runs 3 to 6", plan.k()),
+            )),
+        };
+    }
+    match redundant::x_offset(plan) + VisualState::DIM {
+        19 => redundant::run::<19>(plan, control, rows, wall),
+        20 => redundant::run::<20>(plan, control, rows, wall),
+        21 => redundant::run::<21>(plan, control, rows, wall),
+        22 => redundant::run::<22>(plan, control, rows, wall),
+        24 => redundant::run::<24>(plan, control, rows, wall),
+        26 => redundant::run::<26>(plan, control, rows, wall),
+        28 => redundant::run::<28>(plan, control, rows, wall),
+        _ => Err(invalid(
+            "robot.active_joints",
+            format!("{} joints: the k-joint driver runs 3 to 6", plan.k()),
+        )),
+    }
 }

@@ -102,32 +102,8 @@ pub struct RedundantOutcome {
     pub summary: RedundantSummary,
 }
 
-/// Runs a k-joint plan to its end (or its first fault), its rows going where `rows` says.
-/// Errors are only those that prevent starting.
-pub fn simulate_redundant(
-    plan: &RedundantPlan,
-    control: &RunControl,
-    rows: Rows,
-) -> Result<RedundantOutcome, ScenarioError> {
-    let wall = Instant::now();
-    // The state's size: x_offset (2 k, or k for the kinematic law) + 16.
-    match x_offset(plan) + VisualState::DIM {
-        19 => run::<19>(plan, control, rows, wall),
-        20 => run::<20>(plan, control, rows, wall),
-        21 => run::<21>(plan, control, rows, wall),
-        22 => run::<22>(plan, control, rows, wall),
-        24 => run::<24>(plan, control, rows, wall),
-        26 => run::<26>(plan, control, rows, wall),
-        28 => run::<28>(plan, control, rows, wall),
-        _ => Err(invalid(
-            "robot.active_joints",
-            format!("{} joints: the k-joint driver runs 3 to 6", plan.k()),
-        )),
-    }
-}
-
 /// Why the loop stopped inside an evaluation.
-enum Halt {
+pub(super) enum Halt {
     Singular(SingularOfMany),
     Failed(String),
     Stalled,
@@ -141,27 +117,27 @@ impl From<StepUnderflow> for Halt {
 }
 
 /// The closed loop: the controller, the plant's workspace and what the last evaluation saw.
-struct KLoop<'p> {
-    plan: &'p RedundantPlan,
-    ctrl: RedundantController,
-    pws: RedundantWorkspace,
+pub(super) struct KLoop<'p> {
+    pub(super) plan: &'p RedundantPlan,
+    pub(super) ctrl: RedundantController,
+    pub(super) pws: RedundantWorkspace,
     /// The nominal task's workspace (the kinematic rows' sigma(J)).
-    nws: RedundantWorkspace,
-    evaluations: u64,
+    pub(super) nws: RedundantWorkspace,
+    pub(super) evaluations: u64,
     /// The plant's link and its true image at the last evaluation.
-    y: Vector2<f64>,
-    y_c: Vector2<f64>,
+    pub(super) y: Vector2<f64>,
+    pub(super) y_c: Vector2<f64>,
     /// The cascade: the torques applied at the last evaluation (clipped at the effort
     /// limits); the kinematic law: the joint-velocity command the arm follows.
-    applied: DVector<f64>,
+    pub(super) applied: DVector<f64>,
     /// The kinematic law's task velocity v of (24) at the last evaluation.
-    v: Vector2<f64>,
+    pub(super) v: Vector2<f64>,
     /// A torque was clipped at an evaluation since the last row.
-    clipped: bool,
+    pub(super) clipped: bool,
 }
 
 /// A controller's refusal at time `t` as a stop: singular, or a failure.
-fn controller_halt(t: f64, e: ControllerError) -> Halt {
+pub(super) fn controller_halt(t: f64, e: ControllerError) -> Halt {
     match e {
         ControllerError::Task(TaskError::SingularOfMany { q, value, .. }) => {
             Halt::Singular(SingularOfMany { t, q, value })
@@ -223,7 +199,7 @@ impl KLoop<'_> {
 
     /// The row at time `t` and state `s` (after an evaluation there), in the columns of
     /// [`columns::redundant_names`] (the cascade) or [`columns::redundant_kinematic_names`].
-    fn row(&mut self, t: f64, s: &[f64], n_params: usize) -> Result<Vec<f64>, Halt> {
+    pub(super) fn row(&mut self, t: f64, s: &[f64], n_params: usize) -> Result<Vec<f64>, Halt> {
         let k = self.plan.k();
         let x = VisualState::from_slice(&s[self.x_offset()..]);
         let q = DVector::from_column_slice(&s[..k]);
@@ -253,9 +229,12 @@ impl KLoop<'_> {
             return Ok(r);
         };
         let d = c.diagnostics();
-        let ycd = self.y_c - d.e_c;
+        // The true image against y*_c (the law's own e_c is of the frame it holds: the same in
+        // the continuous form, older between frames in the sampled one).
+        let e_c = self.y_c - x.ystar_c;
+        let ycd = self.y_c - e_c;
         let mut r = vec![t, self.y.x, self.y.y, self.y_c.x, self.y_c.y, ycd.x, ycd.y];
-        r.extend([d.e_c.x, d.e_c.y, d.s.x, d.s.y, d.rho]);
+        r.extend([e_c.x, e_c.y, d.s.x, d.s.y, d.rho]);
         r.extend_from_slice(&x.ii.theta_hat.as_slice()[..n_params]);
         r.extend(self.applied.iter());
         r.extend_from_slice(&s[..2 * k]);
@@ -267,7 +246,7 @@ impl KLoop<'_> {
 }
 
 /// [`KLoop::x_offset`] of a plan.
-fn x_offset(plan: &RedundantPlan) -> usize {
+pub(super) fn x_offset(plan: &RedundantPlan) -> usize {
     if plan.is_kinematic() {
         plan.k()
     } else {
@@ -276,9 +255,9 @@ fn x_offset(plan: &RedundantPlan) -> usize {
 }
 
 /// The run's log: rows, how it ended, the running figures.
-struct KLog<'a> {
+pub(super) struct KLog<'a> {
     names: Vec<String>,
-    records: Records,
+    pub(super) records: Records,
     tally: Tally,
     keep: KeepRows,
     stride: usize,
@@ -298,7 +277,7 @@ struct KLog<'a> {
 }
 
 impl<'a> KLog<'a> {
-    fn new(plan: &RedundantPlan, rows: Rows<'a>) -> Result<Self, ScenarioError> {
+    pub(super) fn new(plan: &RedundantPlan, rows: Rows<'a>) -> Result<Self, ScenarioError> {
         let names = if plan.is_kinematic() {
             columns::redundant_kinematic_names(plan.k(), plan.n_params)
         } else {
@@ -345,7 +324,7 @@ impl<'a> KLog<'a> {
         })
     }
 
-    fn running(&self) -> bool {
+    pub(super) fn running(&self) -> bool {
         self.status == Status::Completed
     }
 
@@ -358,7 +337,7 @@ impl<'a> KLog<'a> {
 
     /// Takes the row at `t` of the plan's `k` joints: the figures, the sink, the records, then
     /// the checks that end a run at a row (joint limits, divergence, non-finite values).
-    fn take(&mut self, plan: &RedundantPlan, row: Vec<f64>, t: f64) {
+    pub(super) fn take(&mut self, plan: &RedundantPlan, row: Vec<f64>, t: f64) {
         self.tally.push(&row);
         self.rows += 1;
         self.t_end = t;
@@ -466,7 +445,9 @@ fn nan_max(a: f64, b: f64) -> f64 {
 
 /// The loop's start state (`[q0, qd0, x0]`, or `[q0, x0]` for the kinematic law) and the loop,
 /// the controller's state from its defaults and `[initial]`.
-fn start<const N: usize>(plan: &RedundantPlan) -> Result<([f64; N], KLoop<'_>), ScenarioError> {
+pub(super) fn start<const N: usize>(
+    plan: &RedundantPlan,
+) -> Result<([f64; N], KLoop<'_>), ScenarioError> {
     let (k, xo) = (plan.k(), x_offset(plan));
     let ctrl = plan.controller()?;
     let mut pws = plan.plant.workspace();
@@ -503,7 +484,7 @@ fn start<const N: usize>(plan: &RedundantPlan) -> Result<([f64; N], KLoop<'_>), 
     Ok((state, lp))
 }
 
-fn run<const N: usize>(
+pub(super) fn run<const N: usize>(
     plan: &RedundantPlan,
     control: &RunControl,
     rows: Rows,
@@ -580,7 +561,7 @@ fn sample<const N: usize>(
 }
 
 /// Ctrl-C and the progress callback (at most every 0.1 s) after a row, `done` the fraction.
-fn poll(control: &RunControl, log: &mut KLog, done: f64, last: &mut Instant) {
+pub(super) fn poll(control: &RunControl, log: &mut KLog, done: f64, last: &mut Instant) {
     if control
         .cancel
         .is_some_and(|c| c.load(std::sync::atomic::Ordering::Relaxed))
@@ -601,7 +582,7 @@ fn poll(control: &RunControl, log: &mut KLog, done: f64, last: &mut Instant) {
 }
 
 /// A stop inside the integration, in the log.
-fn halted(log: &mut KLog, h: Halt, t: f64) {
+pub(super) fn halted(log: &mut KLog, h: Halt, t: f64) {
     match h {
         Halt::Singular(at) => {
             let what = format!(
@@ -624,7 +605,7 @@ fn halted(log: &mut KLog, h: Halt, t: f64) {
     }
 }
 
-fn summarize(
+pub(super) fn summarize(
     plan: &RedundantPlan,
     log: &KLog,
     stats: crate::ode::Stats,

@@ -19,11 +19,12 @@
 //!   scenarios only.
 //!
 //! What the k-joint path does not run is refused here, naming the key and what runs
-//! (`refuse_unsupported`): `[experiment]`, `sim.mode = "sampled"`, `[sensor]`, `[plant]`,
+//! (`refuse_unsupported`): `[experiment]`, `sim.mode = "sampled"` for the kinematic form, `[sensor]`, `[plant]`,
 //! `[faults]`, a `servo.form` other than "cascade" and "kinematic"; with "cascade",
-//! `robust.law = "adaptive"`, a `[robust.rho]` other than "per_body" (and its friction terms),
+//! `robust.law = "adaptive"`, `robust.rho.form = "paper70"` and rho's friction terms,
 //! `servo.image_velocity` other than "model", `servo.desired_start = "measured"`,
-//! `robust.implicit_alpha`; `robot.marker`, `robot.position_limits = "end_stop"`,
+//! `robust.implicit_alpha` outside the sampled mode; the sampled mode for the kinematic
+//! form; `robot.marker`, `robot.position_limits = "end_stop"`,
 //! `sim.coordinates = "sliding"`; `posture.pinv_damping` outside the kinematic form and a
 //! nonzero `robot.qd0` in it (the velocity-controlled arm's qd is the command).
 //!
@@ -49,8 +50,8 @@ pub const MAX_REDUNDANT_JOINTS: usize = 6;
 pub const REDUNDANT_RUNS: &str = "three or more robot.active_joints run the cascade \
      (servo.form = \"cascade\", robust.law = \"sliding_mode\", robust.rho.form = \"per_body\", \"norm_bounds\" or \"derived\") or \
      the kinematic law (servo.form = \"kinematic\", an ideal velocity-controlled arm) in \
-     the continuous mode (sim.mode = \"continuous\") with the plain camera, no [sensor], [plant], \
-     [faults] or [experiment] (docs/redundant.md, \"In a scenario\")";
+     the continuous mode (the cascade also sampled, sim.mode = \"sampled\") with the plain \
+     camera, no [sensor], [plant], [faults] or [experiment] (docs/redundant.md, \"In a scenario\")";
 
 /// `[posture]`: the null-space posture law `tau_0 = -damping qd - stiffness (q - rest) +
 /// limit springs` of [`crate::control::PostureLaw`] (k-joint scenarios only).
@@ -424,10 +425,10 @@ pub(crate) fn refuse_unsupported(s: &Scenario) -> Result<(), ScenarioError> {
     if s.experiment.is_some() {
         return refuse("experiment", "the Section VI set-up is a two-joint run");
     }
-    if s.sim.mode == Mode::Sampled {
+    if s.sim.mode == Mode::Sampled && s.servo.form != ServoForm::Cascade {
         return refuse(
             "sim.mode",
-            "\"sampled\": the redundant cascade has the continuous form only (no sampled controller for three or more joints)",
+            "\"sampled\" runs the redundant cascade's sampled form; the kinematic law on three or more joints has the continuous form only",
         );
     }
     if !s.sensor.is_empty() {
@@ -505,10 +506,10 @@ fn refuse_law_keys(s: &Scenario) -> Result<(), ScenarioError> {
             "\"measured\" is a two-joint run's (the k-joint run starts y*_c at r(0), or at initial.ystar_c)".into(),
         );
     }
-    if s.robust.implicit_alpha != 1.0 {
+    if s.robust.implicit_alpha != 1.0 && s.sim.mode != Mode::Sampled {
         return refuse(
             "robust.implicit_alpha",
-            "is the implicit law's, which is sampled (two joints)".into(),
+            "is the implicit law's, which runs in the sampled mode (sim.mode = \"sampled\")".into(),
         );
     }
     Ok(())

@@ -1,0 +1,171 @@
+//! The sampled driver of a k-joint run (`sim.mode = "sampled"`, the cascade): at every tick of
+//! `sim.control_period` the joints are read and, every `sim.camera_period` (default every
+//! tick), the camera's frame; the sampled form of the redundant cascade
+//! ([`crate::control::RedundantCascade::update`]) returns the torques, clipped at the effort
+//! limits with `robot.torque_limits`; the plant alone is integrated over the period with them
+//! held (RK4, steps of `sim.step`, by default one per tick, as the two-joint sampled driver).
+//! Rows at the first tick at or after each output sample, in the continuous k-joint columns.
+
+use std::time::Instant;
+
+use nalgebra::DVector;
+
+use super::redundant::{halted, poll, start, summarize, Halt, KLog, KLoop, RedundantOutcome};
+use crate::control::VisualState;
+use crate::ode::Stats;
+use crate::sim::log::{Rows, RunControl};
+use crate::sim::redundant::{RedundantController, RedundantPlan};
+use crate::sim::scenario::ScenarioError;
+use crate::sim::seconds::Seconds;
+
+/// Runs the plan's sampled loop (the cascade's; see the module docs).
+pub(super) fn run<const N: usize>(
+    plan: &RedundantPlan,
+    control: &RunControl,
+    rows: Rows,
+    wall: Instant,
+) -> Result<RedundantOutcome, ScenarioError> {
+    let (state, mut lp) = start::<N>(plan)?;
+    let mut log = KLog::new(plan, rows)?;
+    let run = &plan.run;
+    let k = plan.k();
+    let period = run.control_period;
+    let frame_every = frame_stride(plan)?;
+    let per_row = (1.0 / (run.output_rate * period)).round().max(1.0) as usize;
+    let n_ticks = (run.duration / period).round() as usize;
+    let (mut q, mut qd) = (
+        DVector::from_column_slice(&state[..k]),
+        DVector::from_column_slice(&state[k..2 * k]),
+    );
+    let substeps = ((period / run.hold_step).round() as usize).max(1);
+    let mut stats = Stats {
+        min_step: period / substeps as f64,
+        ..Stats::default()
+    };
+    let mut last_progress = Instant::now();
+    for n in 0..=n_ticks {
+        let t = n as f64 * period;
+        let frame_due = n % frame_every == 0;
+        match tick(&mut lp, &state[2 * k..], t, &q, &qd, n == 0, frame_due) {
+            Ok(()) => {}
+            Err(h) => {
+                halted(&mut log, h, t);
+                break;
+            }
+        }
+        if n % per_row == 0 || n == n_ticks {
+            let RedundantController::Cascade(c) = &lp.ctrl else {
+                unreachable!("the sampled mode runs the cascade only")
+            };
+            let s: Vec<f64> = q
+                .iter()
+                .chain(qd.iter())
+                .copied()
+                .chain(c.sampled_state().to_array())
+                .collect();
+            match lp.row(t, &s, plan.n_params) {
+                Ok(row) => log.take(plan, row, t),
+                Err(h) => {
+                    halted(&mut log, h, t);
+                    break;
+                }
+            }
+            lp.clipped = false;
+        }
+        poll(control, &mut log, t / run.duration, &mut last_progress);
+        if n == n_ticks || !log.running() {
+            break;
+        }
+        if let Err(h) = hold(&mut lp, &mut q, &mut qd, period, substeps, &mut stats) {
+            halted(&mut log, h, t);
+            break;
+        }
+    }
+    Ok(RedundantOutcome {
+        summary: summarize(plan, &log, stats, lp.evaluations, wall),
+        records: log.records,
+    })
+}
+
+/// Ticks between camera frames: `sim.camera_period` over `sim.control_period`, a whole number
+/// (1 without a camera period).
+fn frame_stride(plan: &RedundantPlan) -> Result<usize, ScenarioError> {
+    crate::sim::redundant::camera_stride(plan.camera_period, plan.run.control_period)
+}
+
+/// One tick: the plant's link seen by the camera (a frame when `frame_due`), the controller's
+/// reset (the first tick) and update, the torques clipped at the effort limits into
+/// `lp.applied`.
+fn tick(
+    lp: &mut KLoop,
+    x0: &[f64],
+    t: f64,
+    q: &DVector<f64>,
+    qd: &DVector<f64>,
+    first: bool,
+    frame_due: bool,
+) -> Result<(), Halt> {
+    let fail = |e: &dyn std::fmt::Display| Halt::Failed(format!("t = {} s: {e}", Seconds(t)));
+    lp.y = (lp.plan.plant.position(&mut lp.pws, q)).map_err(|e| fail(&e))?;
+    lp.y_c = lp.plan.camera.project(&lp.y);
+    let RedundantController::Cascade(c) = &mut lp.ctrl else {
+        return Err(fail(&"the sampled mode runs the cascade only"));
+    };
+    if first {
+        c.reset(t, q, &lp.y_c).map_err(|e| fail(&e))?;
+        // `[initial]` overrides, as the continuous driver's start state has them.
+        c.set_sampled_state(&VisualState::from_slice(x0));
+    }
+    let frame = frame_due.then_some(&lp.y_c);
+    let tau = c
+        .update(t, q, qd, frame)
+        .map_err(|e| super::redundant::controller_halt(t, e))?;
+    for i in 0..q.len() {
+        let limit = lp.plan.torque_limit[i];
+        lp.applied[i] = tau[i].clamp(-limit, limit);
+        lp.clipped |= lp.applied[i] != tau[i];
+    }
+    Ok(())
+}
+
+/// The plant alone over one period with `lp.applied` held: RK4 in `substeps` steps.
+fn hold(
+    lp: &mut KLoop,
+    q: &mut DVector<f64>,
+    qd: &mut DVector<f64>,
+    period: f64,
+    substeps: usize,
+    stats: &mut Stats,
+) -> Result<(), Halt> {
+    let h = period / substeps as f64;
+    let plant = &lp.plan.plant;
+    let (pws, tau) = (&mut lp.pws, &lp.applied);
+    let mut evaluations = 0;
+    let mut acc = |q: &DVector<f64>, v: &DVector<f64>| {
+        evaluations += 1;
+        plant
+            .forward_dynamics(pws, q, v, tau)
+            .map_err(|e| Halt::Failed(e.to_string()))
+    };
+    for _ in 0..substeps {
+        let (q0, v0) = (q.clone(), qd.clone());
+        let a1 = acc(&q0, &v0)?;
+        let v2 = &v0 + &a1 * (h / 2.0);
+        let a2 = acc(&(&q0 + &v0 * (h / 2.0)), &v2)?;
+        let v3 = &v0 + &a2 * (h / 2.0);
+        let a3 = acc(&(&q0 + &v2 * (h / 2.0)), &v3)?;
+        let v4 = &v0 + &a3 * h;
+        let a4 = acc(&(&q0 + &v3 * h), &v4)?;
+        *q += (&v0 + &v2 * 2.0 + &v3 * 2.0 + &v4) * (h / 6.0);
+        *qd += (a1 + a2 * 2.0 + a3 * 2.0 + a4) * (h / 6.0);
+        stats.accepted += 1;
+    }
+    lp.evaluations += evaluations;
+    if lp.evaluations > lp.plan.run.max_evaluations {
+        return Err(Halt::Stalled);
+    }
+    if !(q.iter().chain(qd.iter()).all(|v| v.is_finite())) {
+        return Err(Halt::Failed("the plant's state is not finite".into()));
+    }
+    Ok(())
+}
