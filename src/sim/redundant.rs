@@ -1,9 +1,11 @@
 //! The simulator's path for three or more active joints (issue 37): a
 //! [`RedundantScenario`] resolved into a [`RedundantPlan`], run by
-//! [`super::drive::redundant::simulate_redundant`] (also `iivs::sim::simulate_redundant`). The two-joint simulator (plant models, sensor stages, the
-//! sampled and Section VI drivers, the `Controller` objects) is not used: this path is the
-//! library's [`RedundantTask`] plant and [`RedundantCascade`] controller integrated together,
-//! as `examples/robot_loop.rs` (`run_redundant`) does by hand.
+//! [`super::drive::simulate_redundant`] (also `iivs::sim::simulate_redundant`). The two-joint
+//! simulator (plant models, sensor stages, the Section VI driver, the `Controller` objects) is
+//! not used: this path is the library's [`RedundantTask`] plant and [`RedundantCascade`]
+//! controller, integrated together (the continuous mode) or the controller's sampled form at
+//! `sim.control_period` with the plant integrated between ticks (`sim.mode = "sampled"`), as
+//! `examples/robot_loop.rs` (`run_redundant`) does by hand.
 //!
 //! # What runs
 //!
