@@ -109,11 +109,13 @@ impl PyRedundantCascade {
     /// RedundantCascade(task, reference=None, *, gamma=(8e-3, 1e-2), lambda_f=10.0,
     ///     lambda_=1.0, theta_hat0=(-1.5, 0.001, -0.008, -2.5), k_d=(5.0, 5.0), epsilon=1e-2,
     ///     smoothing="boundary_layer", nominal="model", fraction=0.25, k_r=0.1, rest=None,
-    ///     posture_stiffness=10.0, posture_damping=2.0, limit_margin=0.2, limit_gain=50.0)
+    ///     posture_stiffness=10.0, posture_damping=2.0, limit_margin=0.2, limit_gain=50.0,
+    ///     period=None, implicit_alpha=1.0)
     ///
     /// `task`: a redundant PlanarTask (three or more joints, or PlanarTask.redundant), the
     /// controller's nominal model. `reference` as for CascadeController. `smoothing`:
-    /// "boundary_layer" or "tanh" (not "implicit": the law is continuous). `nominal`: F-hat,
+    /// "boundary_layer", "tanh" or "implicit" (the sampled form's only, with `period` in s and
+    /// `implicit_alpha` in (0, 1]: the implicit law on Lambda-hat). `nominal`: F-hat,
     /// "model" (Lambda-hat ydd_r + mu-hat + p-hat, and G-hat's null-space part in tau_0) or
     /// "zero". rho of (32) bounds plants whose links are the URDF's scaled within `fraction`
     /// (in [0, 1)), plus `k_r`. `rest`: the rest posture (k angles; default the middle of the
@@ -124,7 +126,7 @@ impl PyRedundantCascade {
                         theta_hat0=None, k_d=None, epsilon=1e-2, smoothing="boundary_layer",
                         nominal="model", fraction=0.25, k_r=0.1, rest=None,
                         posture_stiffness=10.0, posture_damping=2.0, limit_margin=0.2,
-                        limit_gain=50.0))]
+                        limit_gain=50.0, period=None, implicit_alpha=1.0))]
     #[allow(clippy::too_many_arguments)]
     fn new(
         task: &PyPlanarTask,
@@ -144,6 +146,8 @@ impl PyRedundantCascade {
         posture_damping: f64,
         limit_margin: f64,
         limit_gain: f64,
+        period: Option<f64>,
+        implicit_alpha: f64,
     ) -> PyResult<Self> {
         let task = task.redundant_task("RedundantCascade")?.clone();
         let servo = servo_options(
@@ -155,9 +159,10 @@ impl PyRedundantCascade {
         let smoothing = match smoothing {
             "boundary_layer" => Smoothing::BoundaryLayer,
             "tanh" => Smoothing::Tanh,
+            "implicit" => Smoothing::Implicit,
             other => {
                 return Err(errors::value(format!(
-                    "unknown smoothing '{other}' (boundary_layer, tanh)"
+                    "unknown smoothing '{other}' (boundary_layer, tanh, implicit)"
                 )))
             }
         };
@@ -174,8 +179,9 @@ impl PyRedundantCascade {
             Some(x) => vec2(x, "k_d")?,
             None => Vector2::new(5.0, 5.0),
         };
-        let law =
-            RobustLaw::new(k_d, epsilon, smoothing).map_err(|e| errors::controller(e.into()))?;
+        let law = RobustLaw::new(k_d, epsilon, smoothing)
+            .and_then(|l| l.with_implicit_alpha(implicit_alpha))
+            .map_err(|e| errors::controller(e.into()))?;
         let options = RedundantOptions {
             servo,
             law,
@@ -183,7 +189,7 @@ impl PyRedundantCascade {
             fraction,
             k_r,
             terms: RhoTerms::Runtime,
-            period: None,
+            period,
         };
         let posture = Posture {
             rest,
@@ -262,6 +268,43 @@ impl PyRedundantCascade {
         let (x, y_c) = (state_of(x)?, vec2(y_c, "y_c")?);
         let tau = c.torque(t, &x, &q, &qd, &y_c).map_err(errors::controller)?;
         Ok(vector_out(py, tau.as_slice()))
+    }
+
+    /// The sampled form's first reading (a robot's loop, one update() per tick): the state
+    /// set to its defaults for the first frame's image point y_c at time t, the end link at the
+    /// nominal y(q).
+    fn reset(&mut self, t: f64, q: &Bound<'_, PyAny>, y_c: &Bound<'_, PyAny>) -> PyResult<()> {
+        let c = self.inner.get_mut().unwrap_or_else(PoisonError::into_inner);
+        let q = dvec(q, "q", c.task().k())?;
+        c.reset(t, &q, &vec2(y_c, "y_c")?)
+            .map_err(errors::controller)
+    }
+
+    /// One tick of the sampled form: the state integrated from the previous reading to t with
+    /// that period's image point held, the frame y_c taken if one came (None otherwise), and
+    /// the k torques to hold until the next tick (the implicit law over `period`).
+    #[pyo3(signature = (t, q, qd, y_c=None))]
+    fn update<'py>(
+        &mut self,
+        py: Python<'py>,
+        t: f64,
+        q: &Bound<'py, PyAny>,
+        qd: &Bound<'py, PyAny>,
+        y_c: Option<&Bound<'py, PyAny>>,
+    ) -> PyResult<Bound<'py, PyArray1<f64>>> {
+        let c = self.inner.get_mut().unwrap_or_else(PoisonError::into_inner);
+        let k = c.task().k();
+        let (q, qd) = (dvec(q, "q", k)?, dvec(qd, "qd", k)?);
+        let frame = y_c.map(|v| vec2(v, "y_c")).transpose()?;
+        let tau = c
+            .update(t, &q, &qd, frame.as_ref())
+            .map_err(errors::controller)?;
+        Ok(vector_out(py, tau.as_slice()))
+    }
+
+    /// The sampled form's 16 states (after update()).
+    fn state<'py>(&self, py: Python<'py>) -> Bound<'py, PyArray1<f64>> {
+        vector_out(py, &self.get().sampled_state().to_array())
     }
 
     /// What the last torque() computed: y, e_c, v_r, s, rho, force (F), tau0, null_torque

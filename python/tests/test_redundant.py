@@ -339,6 +339,57 @@ def test_redundant_cascade_tracks_from_python():
     assert margin > 0.0, margin
 
 
+def test_redundant_cascade_sampled_form_tracks_a_zebra_zero_at_1_khz_with_30_hz_frames():
+    """The robot's loop in Python, as a real robot runs it: joint readings and torques at
+    1 kHz, a camera frame every 33 ticks, reset() once, update() once a tick, the implicit law
+    on Lambda-hat (alpha = 1 - f^2); the plant (links 20 % heavier) integrated between ticks
+    under the held torques by RK4 in four steps. The Zebra Zero's light wrist, which the
+    continuous law in an explicit RK4 loop cannot take (above), tracks: last-quarter |e_c|
+    below a tenth of the smaller radius, every joint inside its limits. Its refusals: the
+    implicit law without a period, or through torque()."""
+    task, plant, camera = cascade_on("zebra_zero")
+    q0 = np.array([0.8, -0.9, 0.3])
+    y0 = plant.position(q0)
+    radii = [0.05, 0.03]
+    centre = camera.project(y0) - np.array([radii[0], 0.0])
+    reference = {"kind": "ellipse", "centre": centre.tolist(), "radii": radii, "omega": 0.5}
+    kw = dict(gamma=[8e-3, 1e-2], theta_hat0=0.8 * camera.theta_star, rest=q0,
+              smoothing="implicit", implicit_alpha=1.0 - 0.25 ** 2)
+    with pytest.raises(iivs.ControllerError, match="period"):
+        iivs.RedundantCascade(task, reference, **kw)
+    period = 1e-3
+    c = iivs.RedundantCascade(task, reference, period=period, **kw)
+    k, q, qd = 3, q0.copy(), np.zeros(3)
+    c.reset(0.0, q, camera.project(y0))
+    with pytest.raises(iivs.ControllerError, match="sampled form"):
+        c.torque(0.0, c.state(), q, qd, camera.project(y0))
+    lo = np.array([plant.model.lower_limits]).ravel()
+    hi = np.array([plant.model.upper_limits]).ravel()
+    duration, worst, margin = 30.0, 0.0, np.inf
+    h = period / 4
+    for n in range(int(round(duration / period)) + 1):
+        t = n * period
+        y_c = camera.project(plant.position(q))
+        tau = c.update(t, q, qd, y_c if n % 33 == 0 else None)
+        if t >= 0.75 * duration:
+            worst = max(worst, np.linalg.norm(y_c - c.state()[:2]))
+        margin = min(margin, np.min(q - lo), np.min(hi - q))
+        for _ in range(4):
+            a1 = plant.forward_dynamics(q, qd, tau)
+            v2 = qd + h / 2 * a1
+            a2 = plant.forward_dynamics(q + h / 2 * qd, v2, tau)
+            v3 = qd + h / 2 * a2
+            a3 = plant.forward_dynamics(q + h / 2 * v2, v3, tau)
+            v4 = qd + h * a3
+            a4 = plant.forward_dynamics(q + h * v3, v4, tau)
+            q = q + h / 6 * (qd + 2 * v2 + 2 * v3 + v4)
+            qd = qd + h / 6 * (a1 + 2 * a2 + 2 * a3 + a4)
+    assert np.all(np.isfinite(q)) and np.all(np.isfinite(qd))
+    print(f"sampled, 30 Hz frames: last-quarter max |e_c| {worst:.3e}, limit margin {margin:.3f}")
+    assert worst < 0.1 * min(radii), worst
+    assert margin > 0.0, margin
+
+
 def test_redundant_cascade_refuses_a_two_joint_task():
     model = iivs.Model.from_urdf(urdf("two_link_planar"))
     with pytest.raises(ValueError, match="PlanarTask.redundant"):
@@ -347,6 +398,8 @@ def test_redundant_cascade_refuses_a_two_joint_task():
     assert iivs.RedundantCascade(two).task.k == 2
     task, _ = task_of("ur5")
     with pytest.raises(ValueError, match="implicit"):
+        iivs.RedundantCascade(task, smoothing="sign")
+    with pytest.raises(iivs.ControllerError, match="period"):
         iivs.RedundantCascade(task, smoothing="implicit")
 
 

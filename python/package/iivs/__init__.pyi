@@ -351,19 +351,22 @@ class VelocityLoopController(_Controller):
 class RedundantCascade:
     """The cascade on a redundant arm (issue 37): the I&I servo, the sliding-mode law on
     Khatib's task dynamics, tau = J^T F + N^T tau_0 with a null-space posture law. Continuous
-    form: integrate the 16 states (initial_state, derivatives) with your plant, apply torque."""
+    form: integrate the 16 states (initial_state, derivatives) with your plant, apply torque.
+    Sampled form: reset once, then update once a tick (the implicit law with period)."""
 
     def __init__(
         self, task: PlanarTask, reference: Mapping[str, Any] | None = None, *,
         gamma: ArrayLike | None = None, lambda_f: float = 10.0, lambda_: float = 1.0,
         theta_hat0: ArrayLike | None = None, k_d: ArrayLike | None = None,
-        epsilon: float = 1e-2, smoothing: Literal["boundary_layer", "tanh"] = "boundary_layer",
+        epsilon: float = 1e-2,
+        smoothing: Literal["boundary_layer", "tanh", "implicit"] = "boundary_layer",
         nominal: Literal["zero", "model"] = "model", fraction: float = 0.25, k_r: float = 0.1,
         rest: ArrayLike | None = None, posture_stiffness: float = 10.0,
         posture_damping: float = 2.0, limit_margin: float = 0.2, limit_gain: float = 50.0,
+        period: float | None = None, implicit_alpha: float = 1.0,
     ) -> None:
         """task: a redundant PlanarTask (the nominal model); rest: default the middle of the
-        joints' ranges."""
+        joints' ranges; period (s): the sampled form's, required by smoothing="implicit"."""
     @property
     def n_states(self) -> int:
         """16: y*_c, the I&I states, y_m, the image filter."""
@@ -378,9 +381,15 @@ class RedundantCascade:
         """dx/dt: (66), (4), (11), (43), (26)."""
     def torque(self, t: float, x: ArrayLike, q: ArrayLike, qd: ArrayLike, y_c: ArrayLike) -> Vector:
         """tau = J^T F + N^T tau_0 (k torques)."""
+    def reset(self, t: float, q: ArrayLike, y_c: ArrayLike) -> None:
+        """The sampled form's first reading: the default state for the first frame y_c."""
+    def update(self, t: float, q: ArrayLike, qd: ArrayLike, y_c: ArrayLike | None = None) -> Vector:
+        """One tick: the state advanced to t, the frame y_c if one came, the k torques."""
+    def state(self) -> Vector:
+        """The sampled form's 16 states."""
     def diagnostics(self) -> dict[str, Any]:
-        """What the last torque() computed: y, e_c, v_r, s, rho, force, tau0, null_torque,
-        torque, sigma_min."""
+        """What the last torque() or update() computed: y, e_c, v_r, s, rho, force, tau0,
+        null_torque, torque, sigma_min."""
 
 class RedundantKinematic:
     """The kinematic law on a redundant velocity-controlled arm (issue 37): the I&I servo's
