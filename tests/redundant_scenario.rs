@@ -1021,6 +1021,18 @@ fn a_k_joint_run_samples_the_cascade() {
         "{:?}",
         layer.summary.message
     );
+    // ... with the warning that its number T (rho/epsilon + k_d) / lambda_min(Lambda-hat) is
+    // 7.9 at t = 0, above the 2 of the linearised layer; the implicit run has none.
+    let says = |w: &[String]| {
+        w.iter()
+            .any(|w| w.contains("lambda_min(Lambda-hat) = 7.874"))
+    };
+    assert!(
+        says(&layer.summary.warnings),
+        "{:?}",
+        layer.summary.warnings
+    );
+    assert!(!says(&out.summary.warnings), "{:?}", out.summary.warnings);
     // Refusals.
     for (extra, key) in [
         (

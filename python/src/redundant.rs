@@ -307,8 +307,8 @@ impl PyRedundantCascade {
         vector_out(py, &self.get().sampled_state().to_array())
     }
 
-    /// What the last torque() computed: y, e_c, v_r, s, rho, force (F), tau0, null_torque
-    /// (N^T tau_0), torque, sigma_min (of J).
+    /// What the last torque() or update() computed: y, e_c, v_r, s, rho, force (F), tau0,
+    /// null_torque (N^T tau_0), torque, sigma_min (of J), lambda_min (of Lambda-hat).
     fn diagnostics<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyDict>> {
         let c = self.get();
         let d = c.diagnostics();
@@ -327,6 +327,7 @@ impl PyRedundantCascade {
         out.set_item("torque", vector_out(py, d.torque.as_slice()))?;
         out.set_item("rho", d.rho)?;
         out.set_item("sigma_min", d.sigma_min)?;
+        out.set_item("lambda_min", d.lambda_min)?;
         Ok(out)
     }
 

@@ -198,6 +198,9 @@ pub struct RedundantDiagnostics {
     pub torque: DVector<f64>,
     /// The smallest singular value of `J`.
     pub sigma_min: f64,
+    /// The smallest eigenvalue of the nominal `Lambda-hat` (the sampled explicit law's
+    /// stability number `T (rho / epsilon + k_d) / lambda_min(Lambda-hat)` reads it).
+    pub lambda_min: f64,
 }
 
 /// The cascade on a redundant arm (see the module docs), in continuous form: a simulator
@@ -356,6 +359,7 @@ impl RedundantCascade {
             null_torque: DVector::zeros(k),
             torque: DVector::zeros(k),
             sigma_min: 0.0,
+            lambda_min: 0.0,
         };
         Ok(Self {
             ws: task.workspace(),
@@ -540,6 +544,7 @@ impl RedundantCascade {
             rho,
             force,
             sigma_min: st.sigma_min,
+            lambda_min: st.lambda.symmetric_eigenvalues().min(),
             tau0,
             null_torque,
             torque,

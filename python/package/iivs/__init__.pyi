@@ -389,7 +389,7 @@ class RedundantCascade:
         """The sampled form's 16 states."""
     def diagnostics(self) -> dict[str, Any]:
         """What the last torque() or update() computed: y, e_c, v_r, s, rho, force, tau0,
-        null_torque, torque, sigma_min."""
+        null_torque, torque, sigma_min, lambda_min (of Lambda-hat)."""
 
 class RedundantKinematic:
     """The kinematic law on a redundant velocity-controlled arm (issue 37): the I&I servo's

@@ -274,6 +274,8 @@ pub(super) struct KLog<'a> {
     peak_tau: Vec<f64>,
     divergence_limit: Option<f64>,
     t_end: f64,
+    /// Warnings the run found (beside the plan's).
+    pub(super) warnings: Vec<String>,
 }
 
 impl<'a> KLog<'a> {
@@ -321,6 +323,7 @@ impl<'a> KLog<'a> {
             },
             divergence_limit: run.divergence_limit,
             t_end: 0.0,
+            warnings: Vec::new(),
         })
     }
 
@@ -673,7 +676,7 @@ pub(super) fn summarize(
         coordinates: "joint".into(),
         image_velocity: if plan.is_kinematic() { "none" } else { "model" }.into(),
         model_files: plan.files.clone(),
-        warnings: plan.warnings.clone(),
+        warnings: plan.warnings.iter().chain(&log.warnings).cloned().collect(),
         active_joints: plan.nominal.active_joints().to_vec(),
         min_limit_margin: log.min_limit_margin,
         max_posture_error: log.max_posture_error,

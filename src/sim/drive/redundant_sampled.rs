@@ -11,7 +11,7 @@ use std::time::Instant;
 use nalgebra::DVector;
 
 use super::redundant::{halted, poll, start, summarize, Halt, KLog, KLoop, RedundantOutcome};
-use crate::control::VisualState;
+use crate::control::{Smoothing, VisualState};
 use crate::ode::Stats;
 use crate::sim::log::{Rows, RunControl};
 use crate::sim::redundant::{RedundantController, RedundantPlan};
@@ -53,6 +53,9 @@ pub(super) fn run<const N: usize>(
                 break;
             }
         }
+        if n == 0 {
+            log.warnings.extend(explicit_law_warning(plan, &lp));
+        }
         if n % per_row == 0 || n == n_ticks {
             let RedundantController::Cascade(c) = &lp.ctrl else {
                 unreachable!("the sampled mode runs the cascade only")
@@ -93,6 +96,35 @@ fn frame_stride(plan: &RedundantPlan) -> Result<usize, ScenarioError> {
     crate::sim::redundant::camera_stride(plan.camera_period, plan.run.control_period)
 }
 
+/// The explicit sampled law (boundary layer or tanh) against its period at the first tick:
+/// inside the layer it is the gain `rho / epsilon + k_d` over Lambda, stable for about
+/// `T (rho / epsilon + k_d) / lambda_min(Lambda-hat) < 2`. A warning above (a run outside the
+/// layer may still track: the UR5's shipped file at 1 ms has 7.9 and tracks), naming the
+/// implicit law, which has no such bound.
+fn explicit_law_warning(plan: &RedundantPlan, lp: &KLoop) -> Option<String> {
+    let (RedundantController::Cascade(c), crate::sim::redundant::RedundantLaw::Cascade(o)) =
+        (&lp.ctrl, &plan.law)
+    else {
+        return None;
+    };
+    let law = o.law;
+    if !matches!(law.smoothing(), Smoothing::BoundaryLayer | Smoothing::Tanh) {
+        return None;
+    }
+    let d = c.diagnostics();
+    let k_d = law.k_d().max();
+    let number = plan.run.control_period * (d.rho / law.epsilon() + k_d) / d.lambda_min;
+    (number >= 2.0).then(|| {
+        format!(
+            "sim.control_period: the sampled explicit law's number T (rho/epsilon + k_d) / \
+             lambda_min(Lambda-hat) = {number:.3} at t = 0 (rho = {:.3e}) is not below 2: \
+             inside its layer the loop overshoots s = 0 at every tick and may chatter or \
+             diverge; robust.smoothing = \"implicit\" has no such bound",
+            d.rho
+        )
+    })
+}
+
 /// One tick: the plant's link seen by the camera (a frame when `frame_due`), the controller's
 /// reset (the first tick) and update, the torques clipped at the effort limits into
 /// `lp.applied`.
@@ -120,6 +152,8 @@ fn tick(
     let tau = c
         .update(t, q, qd, frame)
         .map_err(|e| super::redundant::controller_halt(t, e))?;
+
+    let tau = tau.clone();
     for i in 0..q.len() {
         let limit = lp.plan.torque_limit[i];
         lp.applied[i] = tau[i].clamp(-limit, limit);
