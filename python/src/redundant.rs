@@ -11,6 +11,8 @@ use iivs::control::{
     RobustLaw, Smoothing, VisualState,
 };
 use iivs::nalgebra::{Vector2, Vector4};
+use iivs::sim::redundant::{RedundantController, RedundantPlan};
+use iivs::sim::scenario::AnyScenario;
 use iivs::task::NominalLaw;
 use numpy::PyArray1;
 use pyo3::prelude::*;
@@ -204,6 +206,26 @@ impl PyRedundantCascade {
         Ok(Self {
             inner: Mutex::new(c),
         })
+    }
+
+    /// The controller exactly as `simulate(scenario, overrides)` builds it for a scenario of
+    /// three to six joints with servo.form = "cascade" (its nominal task, gains, rho, posture
+    /// law, desired trajectory, and with sim.mode = "sampled" its period); a two-joint or
+    /// kinematic scenario raises ValueError naming the class that runs it. Not yet reset.
+    #[staticmethod]
+    #[pyo3(signature = (scenario=None, overrides=None))]
+    fn from_scenario(
+        scenario: Option<&Bound<'_, PyAny>>,
+        overrides: Option<&Bound<'_, PyDict>>,
+    ) -> PyResult<Self> {
+        match scenario_controller(scenario, overrides)? {
+            RedundantController::Cascade(c) => Ok(Self {
+                inner: Mutex::new(*c),
+            }),
+            RedundantController::Kinematic(_) => Err(errors::value(
+                "the scenario's servo.form is \"kinematic\": use RedundantKinematic.from_scenario",
+            )),
+        }
     }
 
     /// The number of the controller's states (16: y*_c, the I&I states, y_m, the image filter).
@@ -402,6 +424,25 @@ impl PyRedundantKinematic {
         })
     }
 
+    /// The law exactly as `simulate(scenario, overrides)` builds it for a scenario of three to
+    /// six joints with servo.form = "kinematic"; a two-joint or cascade scenario raises
+    /// ValueError naming the class that runs it.
+    #[staticmethod]
+    #[pyo3(signature = (scenario=None, overrides=None))]
+    fn from_scenario(
+        scenario: Option<&Bound<'_, PyAny>>,
+        overrides: Option<&Bound<'_, PyDict>>,
+    ) -> PyResult<Self> {
+        match scenario_controller(scenario, overrides)? {
+            RedundantController::Kinematic(l) => Ok(Self {
+                inner: Mutex::new(*l),
+            }),
+            RedundantController::Cascade(_) => Err(errors::value(
+                "the scenario's servo.form is \"cascade\": use RedundantCascade.from_scenario",
+            )),
+        }
+    }
+
     /// The number of the controller's states (16).
     #[getter]
     fn n_states(&self) -> usize {
@@ -482,4 +523,22 @@ pub fn register(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_class::<PyRedundantCascade>()?;
     m.add_class::<PyRedundantKinematic>()?;
     Ok(())
+}
+
+/// The controller of a k-joint scenario (a two-joint one is refused naming
+/// CascadeController.from_scenario).
+fn scenario_controller(
+    scenario: Option<&Bound<'_, PyAny>>,
+    overrides: Option<&Bound<'_, PyDict>>,
+) -> PyResult<RedundantController> {
+    match crate::simulate::load_any_scenario(scenario, overrides)? {
+        AnyScenario::Planar(_) => Err(errors::value(
+            "the scenario has two robot.active_joints: use CascadeController.from_scenario \
+             (or KinematicController / VelocityLoop for its servo.form)",
+        )),
+        AnyScenario::Redundant(r) => {
+            let plan = RedundantPlan::new(&r).map_err(errors::scenario)?;
+            plan.controller().map_err(errors::scenario)
+        }
+    }
 }

@@ -98,7 +98,7 @@ pub fn load_scenario(
 }
 
 /// [`load_scenario`] of either path: two joints, or three or more (a k-joint scenario).
-fn load_any_scenario(
+pub(crate) fn load_any_scenario(
     scenario: Option<&Bound<'_, PyAny>>,
     overrides: Option<&Bound<'_, PyDict>>,
 ) -> PyResult<AnyScenario> {

@@ -257,6 +257,43 @@ def test_a_scenario_with_three_joints_runs_and_from_scenario_names_what_runs_it(
         iivs.CascadeController.from_scenario(planar, {"robot.active_joints": three})
 
 
+def test_redundant_controllers_from_a_k_joint_scenario():
+    """RedundantCascade.from_scenario / RedundantKinematic.from_scenario build the controller
+    of a k-joint scenario as simulate() does: its nominal task's joints and rest posture (the
+    file's start), its sampled period with sim.mode = "sampled" (the implicit law runs in
+    update() without a period given, and torque() refuses it), and the first torques equal the
+    first row of simulate()'s run (the continuous form at the start state). A two-joint
+    scenario, or the other servo.form, raises ValueError naming the class that runs it."""
+    scenario = str(ROOT / "scenarios" / "ur5_three_joint.toml")
+    three = ["shoulder_lift_joint", "elbow_joint", "wrist_1_joint"]
+    c = iivs.RedundantCascade.from_scenario(scenario)
+    assert c.task.active_joints == three
+    np.testing.assert_array_equal(c.rest, [-1.0, 1.5, -0.5])
+    summary, rows = iivs.simulate(scenario, {"sim.duration": 0.1})
+    q0 = np.array([rows[f"q{i}"][0] for i in (1, 2, 3)])
+    y_c0 = np.array([rows["yc1"][0], rows["yc2"][0]])
+    y0 = c.task.position(q0)
+    x0 = c.initial_state(0.0, y_c0, y0)
+    tau = c.torque(0.0, x0, q0, np.zeros(3), y_c0)
+    np.testing.assert_allclose(tau, [rows[f"tau{i}"][0] for i in (1, 2, 3)], rtol=1e-12)
+    sampled = {"sim.mode": "sampled", "robust.smoothing": "implicit",
+               "robust.implicit_alpha": 0.9375}
+    s = iivs.RedundantCascade.from_scenario(scenario, sampled)
+    s.reset(0.0, q0, y_c0)
+    assert np.all(np.isfinite(s.update(1e-3, q0, np.zeros(3), y_c0)))
+    with pytest.raises(iivs.ControllerError, match="sampled form"):
+        s.torque(0.0, x0, q0, np.zeros(3), y_c0)
+    kinematic = {"servo.form": "kinematic", "servo.gamma": 8e-3}
+    k = iivs.RedundantKinematic.from_scenario(scenario, kinematic)
+    assert k.task.active_joints == three
+    with pytest.raises(ValueError, match="RedundantKinematic.from_scenario"):
+        iivs.RedundantCascade.from_scenario(scenario, kinematic)
+    with pytest.raises(ValueError, match="RedundantCascade.from_scenario"):
+        iivs.RedundantKinematic.from_scenario(scenario)
+    with pytest.raises(ValueError, match="CascadeController.from_scenario"):
+        iivs.RedundantCascade.from_scenario(str(ROOT / "scenarios" / "ur5_planar.toml"))
+
+
 def cascade_on(robot, **kw):
     """A RedundantCascade on the nominal three-joint task of `robot` with its rest posture at
     the middle of the ranges, the plant the URDF's links 20 % heavier, the camera of (71)."""

@@ -367,6 +367,11 @@ class RedundantCascade:
     ) -> None:
         """task: a redundant PlanarTask (the nominal model); rest: default the middle of the
         joints' ranges; period (s): the sampled form's, required by smoothing="implicit"."""
+    @staticmethod
+    def from_scenario(
+        scenario: Scenario = None, overrides: Mapping[str, Any] | None = None
+    ) -> RedundantCascade:
+        """The controller of a k-joint scenario (servo.form "cascade"), as simulate builds it."""
     @property
     def n_states(self) -> int:
         """16: y*_c, the I&I states, y_m, the image filter."""
@@ -406,6 +411,11 @@ class RedundantKinematic:
     ) -> None:
         """task: a redundant PlanarTask (the nominal model); damping: d (m/rad, >= 0); rest:
         default the middle of the joints' ranges; the posture gains in 1/s."""
+    @staticmethod
+    def from_scenario(
+        scenario: Scenario = None, overrides: Mapping[str, Any] | None = None
+    ) -> RedundantKinematic:
+        """The law of a k-joint scenario (servo.form "kinematic"), as simulate builds it."""
     @property
     def n_states(self) -> int:
         """16: y*_c, the I&I states, y_m, the image filter."""

@@ -1074,12 +1074,13 @@ fn apply_set(doc: &mut toml::Value, set: &str) -> Result<(), ScenarioError> {
 /// (the two-joint scenario that Python's `from_scenario` and the C API read).
 pub const K_JOINT_APIS: &str = "this reads two-joint scenarios (the simulator's plant, drivers \
      and columns are two-joint); `iivs simulate`, `sweep`, `check` and Python's iivs.simulate run three to six joints about parallel axes \
-     (the cascade in the continuous mode: docs/redundant.md, \"In a scenario\"; in Rust \
+     (the cascade in the continuous or sampled mode: docs/redundant.md, \"In a scenario\"; in Rust \
      iivs::sim::redundant with iivs::sim::scenario::AnyScenario), and otherwise the library's \
      iivs::task::RedundantTask and iivs::control::RedundantCascade (or RedundantKinematic) run \
      them: `cargo run --example robot_loop -- URDF --link LINK --active J1 J2 J3` runs the \
      cascade, and in Python iivs.PlanarTask(model, link, [j1, j2, j3]) is the task and \
-     iivs.RedundantCascade its controller (docs/redundant.md)";
+     iivs.RedundantCascade its controller (iivs.RedundantCascade.from_scenario builds a k-joint \
+     scenario's; docs/redundant.md)";
 
 /// `robot.active_joints` names exactly two joints: a list of another length is refused here,
 /// before the fields are read, with what to use instead (issue 37: three or more joints are
