@@ -250,8 +250,20 @@ fn a_camera_sweep_on_an_init_scenario_completes_every_run() {
 
 /// `iivs init` with three or more active joints (issue 37): a k-joint scenario (the redundant
 /// cascade, its posture law, the continuous mode) whose start lies inside every joint's limits,
-/// and which `iivs simulate` runs to the end, tracked, every joint inside its limits.
+/// and which `iivs simulate` runs to the end, tracked, every joint inside its limits; and so
+/// does the same scenario sampled (1 kHz, 30 Hz frames, the implicit law on Lambda-hat).
 fn k_joint_tracks(name: &str, urdf: &Path, link: &str, active: &[&str]) {
+    k_joint_tracks_sampled_with(name, urdf, link, active, &[])
+}
+
+/// [`k_joint_tracks`] with `extra` settings for the sampled run.
+fn k_joint_tracks_sampled_with(
+    name: &str,
+    urdf: &Path,
+    link: &str,
+    active: &[&str],
+    extra: &[&str],
+) {
     let dir = common::scratch_dir("init", name);
     let scenario = dir.join("scenario.toml");
     let o = common::iivs()
@@ -281,6 +293,34 @@ fn k_joint_tracks(name: &str, urdf: &Path, link: &str, active: &[&str]) {
     assert_eq!(s["status"], "completed", "{name}: {s}");
     assert_eq!(s["verdict"], "tracked", "{name}: {s}");
     assert!(s["min_limit_margin"].as_f64().unwrap() > 0.0, "{name}: {s}");
+    // The same scenario as a robot runs it: sampled at 1 kHz, 30 Hz frames, the implicit law.
+    let sampled = [
+        "sim.mode=\"sampled\"",
+        "robust.smoothing=\"implicit\"",
+        "robust.implicit_alpha=0.9375",
+        "sim.camera_period=0.033",
+    ];
+    let run = dir.join("run_sampled");
+    let mut cmd = common::iivs();
+    cmd.args(["simulate", "--no-figures", "--out"])
+        .arg(&run)
+        .arg(&scenario);
+    for set in sampled.iter().chain(extra) {
+        cmd.args(["--set", set]);
+    }
+    let o = cmd.output().unwrap();
+    let out = String::from_utf8_lossy(&o.stdout);
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    assert!(!out.contains("warning: posture.damping"), "{out}");
+    let s: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(run.join("summary.json")).unwrap()).unwrap();
+    println!("{name} sampled: {}", s["max_ec_norm_last_quarter"]);
+    assert_eq!(s["status"], "completed", "{name} sampled: {s}");
+    assert_eq!(s["verdict"], "tracked", "{name} sampled: {s}");
+    assert!(
+        s["min_limit_margin"].as_f64().unwrap() > 0.0,
+        "{name} sampled: {s}"
+    );
 }
 
 #[test]
@@ -305,8 +345,41 @@ fn init_tracks_the_held_out_xarm7_with_three_and_four_joints() {
         "link7",
         &["joint2", "joint4", "joint6"],
     );
+    // Four joints: joint7's light wrist makes the sampled posture damping of init's 2 N m s/rad
+    // overshoot at 1 ms (T k_d / lambda_min of the null-space inertia 14.3): the run is warned
+    // and leaves joint7's limits; with the damping the warning names it tracks.
     let four = ["joint1", "joint3", "joint5", "joint7"];
-    k_joint_tracks("xarm7_four", &xarm, "link7", &four);
+    k_joint_tracks_sampled_with(
+        "xarm7_four",
+        &xarm,
+        "link7",
+        &four,
+        &["posture.damping=0.1"],
+    );
+    let scenario = Path::new(env!("CARGO_TARGET_TMPDIR")).join("init/xarm7_four/scenario.toml");
+    let o = common::iivs()
+        .args(["simulate", "--no-figures", "--out"])
+        .arg(common::scratch_dir("init", "xarm7_four_undamped"))
+        .arg(&scenario)
+        .args([
+            "--set",
+            "sim.mode=\"sampled\"",
+            "--set",
+            "robust.smoothing=\"implicit\"",
+        ])
+        .output()
+        .unwrap();
+    // The report (stdout) carries the warning, the error (stderr) how the run ended.
+    let out = String::from_utf8_lossy(&o.stdout);
+    let err = String::from_utf8_lossy(&o.stderr);
+    assert!(
+        out.contains("warning: posture.damping") && out.contains(") = 14.3"),
+        "{out}"
+    );
+    assert!(
+        err.contains("joint7") && err.contains("outside its limits"),
+        "{err}"
+    );
 }
 
 #[test]

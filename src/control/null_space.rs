@@ -145,6 +145,11 @@ impl PostureLaw {
         &self.rest
     }
 
+    /// The joint damping `k_d` (N m s/rad).
+    pub fn damping(&self) -> f64 {
+        self.damping
+    }
+
     /// `tau_0(q, qd)`.
     pub fn torque(&self, q: &DVector<f64>, qd: &DVector<f64>) -> DVector<f64> {
         let mut tau = -qd * self.damping - (q - &self.rest) * self.stiffness;

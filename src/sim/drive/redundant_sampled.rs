@@ -8,7 +8,7 @@
 
 use std::time::Instant;
 
-use nalgebra::DVector;
+use nalgebra::{DMatrix, DVector};
 
 use super::redundant::{halted, poll, start, summarize, Halt, KLog, KLoop, RedundantOutcome};
 use crate::control::{Smoothing, VisualState};
@@ -55,6 +55,7 @@ pub(super) fn run<const N: usize>(
         }
         if n == 0 {
             log.warnings.extend(explicit_law_warning(plan, &lp));
+            log.warnings.extend(posture_damping_warning(plan, &q));
         }
         if n % per_row == 0 || n == n_ticks {
             let RedundantController::Cascade(c) = &lp.ctrl else {
@@ -121,6 +122,36 @@ fn explicit_law_warning(plan: &RedundantPlan, lp: &KLoop) -> Option<String> {
              inside its layer the loop overshoots s = 0 at every tick and may chatter or \
              diverge; robust.smoothing = \"implicit\" has no such bound",
             d.rho
+        )
+    })
+}
+
+/// The posture law's joint damping is explicit in the sampled form too. In the null space the
+/// damping torque `N^T (-k_d qd)` moves the joints through the null-space inverse inertia
+/// `M^-1 N^T = M^-1 - M^-1 J^T Lambda J M^-1` (symmetric, of rank k - 2), so the sampled damping
+/// overshoots for `T k_d lambda_max(M-hat^-1 N-hat^T)` of 2 or more. A warning at the start
+/// (the xArm7's joint1 + 3 + 5 + 7 at 1 ms: its light last wrist leaves the limits).
+fn posture_damping_warning(plan: &RedundantPlan, q0: &DVector<f64>) -> Option<String> {
+    let k = plan.k();
+    let mut ws = plan.nominal.workspace();
+    let st = plan
+        .nominal
+        .evaluate(&mut ws, q0, &DVector::zeros(k))
+        .ok()?;
+    let mj = &st.m_inv * st.j.transpose();
+    let null_inverse: DMatrix<f64> = &st.m_inv - &mj * st.lambda * mj.transpose();
+    let symmetric = (&null_inverse + null_inverse.transpose()) * 0.5;
+    let rate_per_damping = symmetric.symmetric_eigenvalues().max();
+    let damping = plan.posture.damping();
+    let number = plan.run.control_period * damping * rate_per_damping;
+    (number >= 2.0).then(|| {
+        format!(
+            "posture.damping: the sampled posture damping's number T k_d lambda_max(M-hat^-1 \
+             N-hat^T) = {number:.3} at the start (k_d = {damping}, lambda_max = \
+             {rate_per_damping:.3e} per kg m^2) is not below 2: the null-space motion overshoots \
+             at every tick and may leave the joint limits; lower posture.damping below {:.3e} \
+             or sim.control_period",
+            2.0 / (plan.run.control_period * rate_per_damping)
         )
     })
 }
