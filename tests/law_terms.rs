@@ -418,3 +418,146 @@ fn alpha_of_59_is_the_printed_bound_with_k_p_and_not_its_transpose() {
     assert!(certified >= 15, "{certified} certificates");
     assert!(apart >= 8, "only {apart} cases tell K_p from K_p^T");
 }
+
+/// rho of (32) in its runtime forms (`task::Rho`, task/uncertainty.rs's module docs), on the
+/// UR5's shoulder-lift and elbow task at a state where every term is nonzero: form 2,
+/// `s |J^-1| (m |a| + c |qd| |w| + g) + k_r` with `s = 1 + f` (F-hat = 0) or `f` (F-hat
+/// nominal); form 3's combination of the derived bounds; and the per-link form,
+/// `|J^-T (M a + C w + G)| + f sum_b |J^-T (M_b a + C_b w + G_b)| + k_r` (or without the first
+/// term), here from the links' matrices (`TaskState::body_matrices`) where the code sums
+/// `body_torque`; and the joint friction's part. Each term moves rho by more than a thousand
+/// times the tolerance.
+#[test]
+fn rho_forms_are_their_formulas() {
+    use iivs::task::{
+        BoundsSampling, DerivedBounds, NominalLaw, NormBounds, PlanarTask, PlanarTaskSpec, Rho,
+        RhoInputs,
+    };
+    let urdf = concat!(env!("CARGO_MANIFEST_DIR"), "/robots/ur5.urdf");
+    let model = iivs::Model::from_urdf_file(urdf).unwrap();
+    let spec = PlanarTaskSpec::new("tool0", ["shoulder_lift_joint", "elbow_joint"])
+        .with_valid_locks(&model);
+    let task = PlanarTask::new(&model, &spec).unwrap();
+    let mut ws = task.workspace();
+    let (q, qd) = (Vector2::new(-1.0, 1.5), Vector2::new(0.7, -0.5));
+    let st = task.evaluate(&mut ws, &q, &qd).unwrap().clone();
+    let (yd_r, ydd_r) = (Vector2::new(0.3, -0.2), Vector2::new(-0.6, 0.9));
+    let inputs = RhoInputs {
+        state: &st,
+        yd_r,
+        ydd_r,
+    };
+    // The joint-space reference of the module docs, written out.
+    let w = st.j_inv * yd_r;
+    let a = st.j_inv * (ydd_r - st.jdot * w);
+    let j_inv = 1.0 / st.sigma_min;
+    let close = |got: f64, want: f64, what: &str| {
+        assert!(
+            (got - want).abs() <= TOL * want.abs(),
+            "{what}: {got} against {want}"
+        );
+    };
+    // Form 2.
+    let (m, c, g, f, k_r) = (7.0, 3.0, 11.0, 0.5, 0.25);
+    let terms = [m * a.norm(), c * qd.norm() * w.norm(), g];
+    for (law, scale) in [(NominalLaw::Zero, 1.0 + f), (NominalLaw::Model, f)] {
+        let rho = Rho::NormBounds {
+            bounds: NormBounds {
+                m_max: m,
+                c_max: c,
+                g_max: g,
+            },
+            law,
+            fraction: f,
+            k_r,
+        }
+        .evaluate(&inputs);
+        let want = scale * j_inv * terms.iter().sum::<f64>() + k_r;
+        close(rho, want, "form 2");
+        for t in terms {
+            assert!(scale * j_inv * t > 1e3 * TOL * want, "a term out of reach");
+        }
+    }
+    // Form 3: the derived bounds combined for the law.
+    let derived = DerivedBounds {
+        robot: "r".into(),
+        end_link: "e".into(),
+        active: vec!["a".into(), "b".into()],
+        locked: vec![],
+        range: vec![[0.0, 1.0]; 2],
+        sampling: BoundsSampling::Grid { per_joint: 2 },
+        samples: 4,
+        margin: 0.0,
+        m_max: 7.0,
+        m_min: 1.0,
+        c_max: 1.0,
+        g_max: 3.0,
+        c_sum_max: 2.0,
+        g_sum_max: 5.0,
+        argmax_m: vec![0.0; 2],
+        argmax_c: vec![0.0; 2],
+        argmax_g: vec![0.0; 2],
+    };
+    let bounds_of = |law| match Rho::derived(&derived, law, f, k_r) {
+        Rho::NormBounds { bounds, .. } => bounds,
+        other => panic!("{other:?}"),
+    };
+    let zero = bounds_of(NominalLaw::Zero);
+    close(
+        zero.c_max,
+        (1.0 + f * 2.0) / (1.0 + f),
+        "form 3 c, F-hat = 0",
+    );
+    close(
+        zero.g_max,
+        (3.0 + f * 5.0) / (1.0 + f),
+        "form 3 g, F-hat = 0",
+    );
+    assert_eq!(
+        (
+            zero.m_max,
+            bounds_of(NominalLaw::Model).c_max,
+            bounds_of(NominalLaw::Model).g_max
+        ),
+        (7.0, 2.0, 5.0)
+    );
+    // The per-link form, from the links' matrices.
+    assert!(
+        st.g.norm() > 1.0 && st.bodies.len() >= 2,
+        "gravity and links in reach"
+    );
+    let sum: f64 = st
+        .bodies
+        .iter()
+        .map(|b| {
+            let (mb, cb, gb) = st.body_matrices(b);
+            st.j_inv.tr_mul(&(mb * a + cb * w + gb)).norm()
+        })
+        .sum();
+    let base = st.j_inv.tr_mul(&(st.m * a + st.c * w + st.g)).norm();
+    let without_g = st.j_inv.tr_mul(&(st.m * a + st.c * w - st.g)).norm();
+    assert!(
+        (base - without_g).abs() > 1e3 * TOL * base,
+        "G out of reach"
+    );
+    for (law, want) in [
+        (NominalLaw::Zero, base + f * sum + k_r),
+        (NominalLaw::Model, f * sum + k_r),
+    ] {
+        let rho = Rho::PerBody {
+            law,
+            fraction: f,
+            k_r,
+        }
+        .evaluate(&inputs);
+        close(rho, want, "per-link form");
+    }
+    // The joint friction's part: |J^-1| (b |qd| + sqrt(2) c).
+    let friction = iivs::task::FrictionBound {
+        viscous: 0.4,
+        coulomb: 1.5,
+    };
+    let want = j_inv * (0.4 * qd.norm() + 2f64.sqrt() * 1.5);
+    close(friction.evaluate(&st), want, "friction");
+    assert_eq!(iivs::task::FrictionBound::default().evaluate(&st), 0.0);
+}
