@@ -181,22 +181,39 @@ impl SlidingModeLaw {
         rho: f64,
         period: f64,
     ) -> Result<Vector2<f64>, ControllerError> {
-        // Non-finite inputs are the law's overflow, not an indefinite H: said as such.
-        if !rho.is_finite() {
-            return Err(ControllerError::NonFiniteLaw("rho"));
+        let indefinite = || ControllerError::IndefiniteInertia {
+            q: [st.q.x, st.q.y],
+        };
+        implicit_law_force(&self.law, &st.h, f_hat, s, rho, period, indefinite)
+    }
+}
+
+/// `F = F-hat + alpha H-hat (s_next - s) / T` of the implicit inclusion for the law `law` on the
+/// task inertia `h_hat` (H-hat of (25), or Lambda-hat of a redundant task), with the law's
+/// errors: non-finite inputs as the law's overflow, an indefinite `h_hat + T K_D` as
+/// `indefinite()`.
+pub(crate) fn implicit_law_force(
+    law: &RobustLaw,
+    h_hat: &nalgebra::Matrix2<f64>,
+    f_hat: &Vector2<f64>,
+    s: &Vector2<f64>,
+    rho: f64,
+    period: f64,
+    indefinite: impl FnOnce() -> ControllerError,
+) -> Result<Vector2<f64>, ControllerError> {
+    // Non-finite inputs are the law's overflow, not an indefinite H: said as such.
+    if !rho.is_finite() {
+        return Err(ControllerError::NonFiniteLaw("rho"));
+    }
+    if !f_hat.iter().all(|v| v.is_finite()) {
+        return Err(ControllerError::NonFiniteLaw("nominal force F-hat"));
+    }
+    let alpha = law.implicit_alpha();
+    match implicit_force(h_hat, &law.k_d(), s, rho, period, alpha) {
+        Ok(step) => Ok(f_hat + step.force),
+        Err(ImplicitFailure::NonFiniteSigma) => {
+            Err(ControllerError::NonFiniteLaw("sliding variable s"))
         }
-        if !f_hat.iter().all(|v| v.is_finite()) {
-            return Err(ControllerError::NonFiniteLaw("nominal force F-hat"));
-        }
-        let alpha = self.law.implicit_alpha();
-        match implicit_force(&st.h, &self.law.k_d(), s, rho, period, alpha) {
-            Ok(step) => Ok(f_hat + step.force),
-            Err(ImplicitFailure::NonFiniteSigma) => {
-                Err(ControllerError::NonFiniteLaw("sliding variable s"))
-            }
-            Err(ImplicitFailure::IndefiniteMetric) => Err(ControllerError::IndefiniteInertia {
-                q: [st.q.x, st.q.y],
-            }),
-        }
+        Err(ImplicitFailure::IndefiniteMetric) => Err(indefinite()),
     }
 }

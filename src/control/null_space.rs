@@ -84,7 +84,7 @@ use super::controller::{check_reading, ControllerError, Desired, VisualCore, Vis
 use super::error::{finite, positive, ControlError};
 use super::ii_servo::{Form, IiOptions, IiServo, ServoInputRates};
 use super::image_velocity::{camera_estimate, ImageVelocity};
-use super::implicit::{implicit_force, ImplicitFailure};
+use super::inner_law::implicit_law_force;
 use super::measurement::Measurement;
 use super::sliding_mode::{ReferenceModel, RobustLaw, Smoothing};
 use crate::task::{DerivedBounds, NominalLaw, RedundantState, RedundantTask, RedundantWorkspace};
@@ -532,8 +532,15 @@ impl RedundantCascade {
         };
         let rho = self.bound.value(st, &sl.yr_ddot, null_torque.norm());
         let force = match (self.law.smoothing(), self.period) {
+            // The implicit law with H-hat -> Lambda-hat: inside the ball the loop's map is
+            // I - alpha Lambda^-1 Lambda-hat, stable for alpha lambda_max(Lambda^-1
+            // Lambda-hat) < 2, which (1 - f) Lambda-hat <= Lambda bounds by alpha / (1 - f).
             (Smoothing::Implicit, Some(period)) => {
-                implicit_task_force(&self.law, &st.lambda, &f_hat, &sl.s, rho, period)?
+                let indefinite =
+                    || ControllerError::NonFiniteLaw("Lambda-hat + T K_D (not positive definite)");
+                implicit_law_force(
+                    &self.law, &st.lambda, &f_hat, &sl.s, rho, period, indefinite,
+                )?
             }
             _ => self.law.force(&f_hat, &sl.s, rho),
         };
@@ -555,37 +562,6 @@ impl RedundantCascade {
             torque,
         };
         Ok(&self.diag.torque)
-    }
-}
-
-/// The implicit law of (31) on the task dynamics seen through Lambda (see
-/// [`super::implicit`], with H-hat -> Lambda-hat): `F = F-hat + alpha Lambda-hat (s_next - s)
-/// / T`. Inside the ball the loop's map is `I - alpha Lambda^-1 Lambda-hat`, stable for
-/// `alpha lambda_max(Lambda^-1 Lambda-hat) < 2`; with the plant's links within `1 +- f` of the
-/// model's, `(1 - f) Lambda-hat <= Lambda` bounds it by `alpha / (1 - f)`.
-fn implicit_task_force(
-    law: &RobustLaw,
-    lambda_hat: &nalgebra::Matrix2<f64>,
-    f_hat: &Vector2<f64>,
-    s: &Vector2<f64>,
-    rho: f64,
-    period: f64,
-) -> Result<Vector2<f64>, ControllerError> {
-    if !rho.is_finite() {
-        return Err(ControllerError::NonFiniteLaw("rho"));
-    }
-    if !f_hat.iter().all(|v| v.is_finite()) {
-        return Err(ControllerError::NonFiniteLaw("nominal force F-hat"));
-    }
-    let alpha = law.implicit_alpha();
-    match implicit_force(lambda_hat, &law.k_d(), s, rho, period, alpha) {
-        Ok(step) => Ok(f_hat + step.force),
-        Err(ImplicitFailure::NonFiniteSigma) => {
-            Err(ControllerError::NonFiniteLaw("sliding variable s"))
-        }
-        Err(ImplicitFailure::IndefiniteMetric) => Err(ControllerError::NonFiniteLaw(
-            "Lambda-hat + T K_D (not positive definite)",
-        )),
     }
 }
 
