@@ -560,4 +560,10 @@ fn rho_forms_are_their_formulas() {
     let want = j_inv * (0.4 * qd.norm() + 2f64.sqrt() * 1.5);
     close(friction.evaluate(&st), want, "friction");
     assert_eq!(iivs::task::FrictionBound::default().evaluate(&st), 0.0);
+    // Each part alone: the shortcut for a joint without friction takes neither away.
+    for (viscous, coulomb) in [(0.4, 0.0), (0.0, 1.5)] {
+        let one = iivs::task::FrictionBound { viscous, coulomb };
+        let want = j_inv * (viscous * qd.norm() + 2f64.sqrt() * coulomb);
+        close(one.evaluate(&st), want, "friction, one part");
+    }
 }
