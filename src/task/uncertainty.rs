@@ -335,6 +335,34 @@ mod tests {
         assert_eq!(inertia_ratio_bound(1.0, None), None);
         assert_eq!(inertia_ratio_bound(0.5, Some((3.0, 1.0))), Some(2.0));
         assert_eq!(inertia_ratio_bound(0.0, Some((3.0, 1.0))), Some(1.0));
+        assert_eq!(inertia_ratio_bound(1.0, Some((3.0, 2.0))), Some(1.5));
+    }
+
+    /// A spectral form that bounds nothing (m_min not positive, M-hat's bound not finite) is
+    /// ignored, not taken as an infinite or negative ratio; a fraction outside [0, 1) gives
+    /// none.
+    #[test]
+    fn inertia_ratio_bound_ignores_the_forms_that_bound_nothing() {
+        for spectral in [
+            (3.0, 0.0),
+            (3.0, -1.0),
+            (f64::INFINITY, 2.0),
+            (3.0, f64::NAN),
+        ] {
+            assert_eq!(
+                inertia_ratio_bound(1.0, Some(spectral)),
+                None,
+                "{spectral:?}"
+            );
+            assert_eq!(
+                inertia_ratio_bound(0.5, Some(spectral)),
+                Some(2.0),
+                "{spectral:?}"
+            );
+        }
+        for fraction in [1.0, 1.5, -0.1, f64::NAN] {
+            assert_eq!(inertia_ratio_bound(fraction, None), None, "{fraction}");
+        }
         assert!(inertia_ratio(&Matrix2::new(1.0, 0.0, 0.0, -1.0), &Matrix2::identity()).is_none());
     }
 }
