@@ -510,3 +510,100 @@ fn derived_bounds_for_k_joints_agree_with_two_and_hold_between_samples() {
         }
     }
 }
+
+/// The norms of one configuration written out from `RedundantTask::evaluate` at `qd = e_i`
+/// (each column of C(q, .)): lambda_max(M), lambda_min(M), |G|, sum_l |G_l|, and
+/// (sum_i |C(q, e_i)|^2)^1/2 and (sum_i (sum_l |C_l(q, e_i)|)^2)^1/2 (spectral norms), the
+/// Cauchy-Schwarz bounds on |C(q, qd)| / |qd| and its per-link sum.
+fn sample_norms(task: &RedundantTask, q: &DVector<f64>) -> [f64; 6] {
+    let k = q.len();
+    let mut ws = task.workspace();
+    let (mut out, mut c2, mut cs2) = ([0.0; 6], 0.0, 0.0);
+    for i in 0..k {
+        let st = task.evaluate(
+            &mut ws,
+            q,
+            &DVector::from_fn(k, |r, _| (r == i) as u8 as f64),
+        );
+        let st = st.unwrap();
+        c2 += st.c.clone().singular_values().max().powi(2);
+        let links = 0..st.links.len();
+        let cs: f64 = links
+            .clone()
+            .map(|l| st.links.matrices(l).1.singular_values().max())
+            .sum();
+        cs2 += cs * cs;
+        if i == 0 {
+            let eig = st.m.clone().symmetric_eigenvalues();
+            let g_sum = links.map(|l| st.links.matrices(l).2.norm()).sum();
+            out = [eig.max(), eig.min(), st.g.norm(), g_sum, 0.0, 0.0];
+        }
+    }
+    out[4] = c2.sqrt();
+    out[5] = cs2.sqrt();
+    out
+}
+
+/// The derived bounds are the extremes of the norms at the grid's points (ends included, the
+/// last joint fastest), each written out by `sample_norms`, then widened by the margin
+/// (maxima times 1 + margin, lambda_min divided by it), with the argmax at its point: to 1e-12,
+/// for two and three joints, at margins 0 and 0.25.
+#[test]
+fn derived_bounds_are_the_extremes_of_their_samples() {
+    let range = [[-1.1, 0.4], [0.3, 2.0], [-0.8, 0.9]];
+    let mut tasks = three_joint_tasks();
+    let model = Model::from_urdf_file(robot_path("ur5")).unwrap();
+    let pair = ["shoulder_lift_joint", "elbow_joint"];
+    let spec = RedundantTaskSpec::new("tool0", &pair).with_valid_locks(&model);
+    tasks.push((
+        "ur5 (two joints)",
+        RedundantTask::new(&model, &spec).unwrap(),
+    ));
+    for (robot, task) in &tasks {
+        let k = task.k();
+        let n = 4usize;
+        let mut ext = [0.0, f64::INFINITY, 0.0, 0.0, 0.0, 0.0];
+        let mut argmax = [vec![], vec![], vec![]];
+        for index in 0..n.pow(k as u32) {
+            let q = DVector::from_fn(k, |j, _| {
+                let step = (index / n.pow((k - 1 - j) as u32)) % n;
+                range[j][0] + (range[j][1] - range[j][0]) * step as f64 / (n - 1) as f64
+            });
+            let x = sample_norms(task, &q);
+            for (slot, (at, value)) in [(0, x[0]), (2, x[2]), (4, x[4])].into_iter().enumerate() {
+                if value > ext[at] {
+                    argmax[slot] = q.as_slice().to_vec();
+                }
+            }
+            ext[1] = ext[1].min(x[1]);
+            for i in [0, 2, 3, 4, 5] {
+                ext[i] = ext[i].max(x[i]);
+            }
+        }
+        for margin in [0.0, 0.25] {
+            let options = DerivedBoundsOptions {
+                sampling: BoundsSampling::Grid { per_joint: n },
+                margin,
+                range: Some(range[..k].to_vec()),
+            };
+            let b = derive_redundant_bounds(task, &options).unwrap();
+            assert_eq!((b.samples, &b.range[..]), (n.pow(k as u32), &range[..k]));
+            let w = 1.0 + margin;
+            for (what, got, want) in [
+                ("m_max", b.m_max, ext[0] * w),
+                ("m_min", b.m_min, ext[1] / w),
+                ("g_max", b.g_max, ext[2] * w),
+                ("g_sum_max", b.g_sum_max, ext[3] * w),
+                ("c_max", b.c_max, ext[4] * w),
+                ("c_sum_max", b.c_sum_max, ext[5] * w),
+            ] {
+                assert!(
+                    (got - want).abs() <= 1e-12 * want.abs().max(1.0),
+                    "{robot} margin {margin} {what}: {got} vs {want}"
+                );
+            }
+            let got = [&b.argmax_m, &b.argmax_g, &b.argmax_c];
+            assert_eq!(got, [&argmax[0], &argmax[1], &argmax[2]], "{robot}");
+        }
+    }
+}
