@@ -10,7 +10,7 @@ use std::path::Path;
 
 use iivs::control::*;
 use iivs::sim::{simulate, RunControl, Scenario, DEFAULT_SCENARIO};
-use iivs::task::{PlanarTask, PlanarTaskSpec};
+use iivs::task::{NominalLaw, PlanarTask, PlanarTaskSpec};
 use iivs::vision::Camera;
 use nalgebra::Vector2;
 
@@ -805,8 +805,13 @@ fn the_discrete_frames_estimate_is_the_filtered_frame_difference() {
 }
 
 /// After a watchdog hold ends (frames again), the law is the one of a controller that never
-/// held: one tick after the resumption its command equals that of such a controller given the
-/// same state, frames and reading.
+/// held: at every tick of the 50 after the resumption its command equals that of such a
+/// controller given the same state at the resumption, frames and readings. Two laws: the
+/// implicit one (its metric the nominal H-hat / T) and the boundary layer with the nominal
+/// model's F-hat = H-hat ydd_r + D-hat yd_r + W-hat, whose command moves with H-hat and D-hat
+/// at every reading: a hold that left the workspace's dynamics flag off would freeze them at
+/// the hold's last reading (cargo-mutants at cascade.rs:411 and :420, which the implicit law
+/// alone let through: outside its ball the command does not read H-hat).
 #[test]
 fn after_a_hold_the_law_is_the_one_of_a_controller_that_never_held() {
     let period = 1e-3;
@@ -815,56 +820,62 @@ fn after_a_hold_the_law_is_the_one_of_a_controller_that_never_held() {
         o.max_frame_age = 0.004;
         c.set_frame_options(o).unwrap();
     };
-    // The implicit law (its metric is the nominal H-hat / T). Note: with the workspace's
-    // dynamics flag left off after the hold (cargo-mutants at cascade.rs:411 and :420) this
-    // test still passes: the command one tick on is unchanged at these settings.
-    let implicit = || {
+    let make = |smoothing: Smoothing, nominal: NominalLaw| {
         let (model, spec) = two_link();
         let desired = DesiredTrajectory::new(PaperReference::paper_section_v()).boxed();
         let options = CascadeOptions {
-            law: RobustLaw::new(Vector2::new(2.0, 2.0), 1e-2, Smoothing::Implicit).unwrap(),
+            law: RobustLaw::new(Vector2::new(2.0, 2.0), 1e-2, smoothing).unwrap(),
+            nominal,
             period: Some(period),
             ..CascadeOptions::paper_section_v()
         };
         CascadeController::new(&model, &spec, desired, options).unwrap()
     };
-    let (mut a, mut b) = (implicit(), implicit());
-    options(&mut a);
-    options(&mut b);
-    let mut signals = Signals::new();
-    let m0 = signals.at(0.0);
-    for c in [&mut a, &mut b] {
-        c.reset(&m0).unwrap();
-        c.update(&m0).unwrap();
+    // Holds of an even and an odd number of ticks (a flag inverted at each hold tick would
+    // come back after an even number).
+    for (smoothing, nominal, hold_ticks) in [
+        (Smoothing::Implicit, NominalLaw::Zero, 10),
+        (Smoothing::BoundaryLayer, NominalLaw::Model, 10),
+        (Smoothing::BoundaryLayer, NominalLaw::Model, 11),
+    ] {
+        let (mut a, mut b) = (make(smoothing, nominal), make(smoothing, nominal));
+        options(&mut a);
+        options(&mut b);
+        let mut signals = Signals::new();
+        let m0 = signals.at(0.0);
+        for c in [&mut a, &mut b] {
+            c.reset(&m0).unwrap();
+            c.update(&m0).unwrap();
+        }
+        let mut k = 0;
+        // a: no frames until it holds for `hold_ticks` ticks; b: every frame.
+        let mut held = 0;
+        while held < hold_ticks {
+            k += 1;
+            let m = signals.at(k as f64 * period);
+            a.update(&Measurement::joints(m.t, m.q, m.qd)).unwrap();
+            b.update(&m).unwrap();
+            held += a.diagnostics().watchdog as usize;
+            assert!(k < 100, "the watchdog never held");
+        }
+        // The resumption: both take the same frame; b then gets a's state.
+        let m_r = signals.at((k + 1) as f64 * period);
+        a.update(&m_r).unwrap();
+        assert!(
+            !a.diagnostics().watchdog,
+            "the hold did not end with a frame"
+        );
+        b.update(&m_r).unwrap();
+        let x = a.state().to_vec();
+        b.set_state(&x).unwrap();
+        for j in 2..=50 {
+            let m = signals.at((k + j) as f64 * period);
+            let (ta, tb) = (a.update(&m).unwrap().value(), b.update(&m).unwrap().value());
+            assert!(
+                (ta - tb).norm() <= 1e-9 * (1.0 + tb.norm()),
+                "{smoothing:?}, {nominal:?}, {hold_ticks} held, tick {j} after the resumption: \
+                 {ta:?} against {tb:?}"
+            );
+        }
     }
-    let mut k = 0;
-    // a: no frames until it holds for ten ticks; b: every frame.
-    let mut held = 0;
-    while held < 10 {
-        k += 1;
-        let m = signals.at(k as f64 * period);
-        a.update(&Measurement::joints(m.t, m.q, m.qd)).unwrap();
-        b.update(&m).unwrap();
-        held += a.diagnostics().watchdog as usize;
-        assert!(k < 100, "the watchdog never held");
-    }
-    // The resumption: both take the same frame; b then gets a's state.
-    let m_r = signals.at((k + 1) as f64 * period);
-    a.update(&m_r).unwrap();
-    assert!(
-        !a.diagnostics().watchdog,
-        "the hold did not end with a frame"
-    );
-    b.update(&m_r).unwrap();
-    let x = a.state().to_vec();
-    b.set_state(&x).unwrap();
-    let m_next = signals.at((k + 2) as f64 * period);
-    let (ta, tb) = (
-        a.update(&m_next).unwrap().value(),
-        b.update(&m_next).unwrap().value(),
-    );
-    assert!(
-        (ta - tb).norm() <= 1e-9 * (1.0 + tb.norm()),
-        "{ta:?} against {tb:?}"
-    );
 }
