@@ -342,6 +342,27 @@ mod tests {
         );
     }
 
+    /// Far outside the ball (|A sigma| / rho from 1e6 to 1e30, the root t up to 1e33) the
+    /// search still ends on |u| = rho, before its iteration cap: a bracket test that fired on
+    /// a narrow ratio rather than a narrow width would return the bracket's midpoint there.
+    #[test]
+    fn the_root_search_holds_far_outside_the_ball() {
+        let mut rng = SmallRng::seed_from_u64(0x2612);
+        let mut worst = 0;
+        for _ in 0..100_000 {
+            let l0 = 10f64.powf(rng.gen_range(-3.0..3.0));
+            let l = Vector2::new(l0, l0 * 10f64.powf(rng.gen_range(0.0..5.0)));
+            let c = Vector2::new(rng.gen_range(-1.0..1.0), rng.gen_range(-1.0..1.0));
+            let nb = c.norm();
+            let rho = nb / 10f64.powf(rng.gen_range(6.0..30.0));
+            let (t, iterations) = switching_root(&l, &c, nb, rho);
+            let h = (c[0] / (1.0 + l[0] * t)).hypot(c[1] / (1.0 + l[1] * t));
+            assert_relative_eq!(h, rho, max_relative = 1e-13);
+            worst = worst.max(iterations);
+        }
+        assert!(worst < ROOT_ITERATIONS, "{worst} iterations");
+    }
+
     /// An independent check on diagonal metrics: mu by plain bisection on |u(mu)| =
     /// |(mu b_i / (a_i + mu))_i| = rho, with no eigenbasis and no Newton step.
     #[test]
