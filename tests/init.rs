@@ -356,19 +356,7 @@ fn init_tracks_the_held_out_xarm7_with_three_and_four_joints() {
         &four,
         &["posture.damping=0.1"],
     );
-    let scenario = Path::new(env!("CARGO_TARGET_TMPDIR")).join("init/xarm7_four/scenario.toml");
-    let o = common::iivs()
-        .args(["simulate", "--no-figures", "--out"])
-        .arg(common::scratch_dir("init", "xarm7_four_undamped"))
-        .arg(&scenario)
-        .args([
-            "--set",
-            "sim.mode=\"sampled\"",
-            "--set",
-            "robust.smoothing=\"implicit\"",
-        ])
-        .output()
-        .unwrap();
+    let o = rerun_sampled("xarm7_four", "xarm7_four_undamped", &[]);
     // The report (stdout) carries the warning, the error (stderr) how the run ended.
     let out = String::from_utf8_lossy(&o.stdout);
     let err = String::from_utf8_lossy(&o.stderr);
@@ -378,6 +366,52 @@ fn init_tracks_the_held_out_xarm7_with_three_and_four_joints() {
     );
     assert!(
         err.contains("joint7") && err.contains("outside its limits"),
+        "{err}"
+    );
+}
+
+/// The scenario `iivs init` wrote for `name` (in [`k_joint_tracks_sampled_with`]) run again
+/// into the scratch folder `out`, sampled with the implicit law and the `extra` settings.
+fn rerun_sampled(name: &str, out: &str, extra: &[&str]) -> std::process::Output {
+    let dir = Path::new(env!("CARGO_TARGET_TMPDIR"))
+        .join("init")
+        .join(name);
+    let mut cmd = common::iivs();
+    cmd.args(["simulate", "--no-figures", "--out"])
+        .arg(common::scratch_dir("init", out))
+        .arg(dir.join("scenario.toml"))
+        .args([
+            "--set",
+            "sim.mode=\"sampled\"",
+            "--set",
+            "robust.smoothing=\"implicit\"",
+        ]);
+    for set in extra {
+        cmd.args(["--set", set]);
+    }
+    cmd.output().unwrap()
+}
+
+/// The Zebra Zero's j2 + j3 + j5 (its light wrist j5): sampled at 1 kHz with 30 Hz frames
+/// taken at face value between frames, the held frame drives j5 out of its limits at 0.1 s;
+/// with `servo.latency_compensation` (the held frame carried by the joints' motion,
+/// K-hat_p (y(q(t)) - y(q(stamp)))) the same run tracks.
+#[test]
+fn init_zebra_zero_three_joints_tracks_30_hz_frames_with_latency_compensation() {
+    let zebra = common::robot_path("zebra_zero");
+    let active = ["j2", "j3", "j5"];
+    k_joint_tracks_sampled_with(
+        "zebra_three",
+        &zebra,
+        "tool",
+        &active,
+        &["servo.latency_compensation=true"],
+    );
+    let extra = ["robust.implicit_alpha=0.9375", "sim.camera_period=0.033"];
+    let o = rerun_sampled("zebra_three", "zebra_three_face_value", &extra);
+    let err = String::from_utf8_lossy(&o.stderr);
+    assert!(
+        err.contains("'j5'") && err.contains("outside its limits"),
         "{err}"
     );
 }

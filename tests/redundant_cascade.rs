@@ -9,8 +9,9 @@ mod common;
 
 use common::*;
 use iivs::control::{
-    DesiredTrajectory, Ellipse, Form, IiOptions, PostureLaw, RedundantBounds, RedundantCascade,
-    RedundantOptions, RedundantRho, RhoTerms, RobustLaw, Smoothing, VisualState,
+    camera_estimate, DesiredTrajectory, Ellipse, Form, Frame, FrameOptions, IiOptions, PostureLaw,
+    RedundantBounds, RedundantCascade, RedundantOptions, RedundantRho, RhoTerms, RobustLaw,
+    Smoothing, VisualState,
 };
 use iivs::ode::{Integrator, Rodas4, StepUnderflow, Tolerances};
 use iivs::task::{
@@ -31,6 +32,14 @@ const STEP: f64 = 1e-2;
 const DURATION: f64 = 30.0;
 const RADII: [f64; 2] = [0.05, 0.03];
 const K_D: f64 = 5.0;
+
+/// The UR5's shoulder-lift, elbow and wrist-1 joints from (-1, 1.5, -0.5).
+const UR5: Case = Case {
+    robot: "ur5",
+    end: "tool0",
+    active: ["shoulder_lift_joint", "elbow_joint", "wrist_1_joint"],
+    q0: [-1.0, 1.5, -0.5],
+};
 
 struct Case {
     robot: &'static str,
@@ -569,12 +578,7 @@ fn the_sampled_form_tracks_at_1_khz_with_30_hz_frames() {
 /// continuous form's `torque`, and over a gap outside [T / 2, 2 T]; an update before `reset`.
 #[test]
 fn the_sampled_forms_refusals_name_the_cause() {
-    let case = Case {
-        robot: "ur5",
-        end: "tool0",
-        active: ["shoulder_lift_joint", "elbow_joint", "wrist_1_joint"],
-        q0: [-1.0, 1.5, -0.5],
-    };
+    let case = UR5;
     let (nominal, _) = tasks(&case, K);
     let camera = Camera::from_rotation_and_discrepancy(0.5, 0.5).unwrap();
     let implicit = RobustLaw::new(Vector2::repeat(K_D), 1e-2, Smoothing::Implicit).unwrap();
@@ -617,4 +621,102 @@ fn the_sampled_forms_refusals_name_the_cause() {
         .unwrap_err()
         .to_string();
     assert!(e.contains("period"), "a 5 ms gap at T = 1 ms: {e}");
+}
+
+/// The sampled form's frames (`set_frame_options`), on the UR5's three joints at 1 kHz with
+/// the plant 20 % heavier:
+/// - latency compensation: at a tick without a frame the law's image point is the held
+///   frame's carried by K-hat_p (y(q(t)) - y(q(stamp))), K-hat_p = -Theta-hat^-1 from the
+///   controller's theta-hat and y the nominal task position;
+/// - the gate: a frame 0.05 away from the prediction is dropped and counted;
+/// - the watchdog (no frame for 25 ms): the torques are G-hat(q) + diag(M-hat(q)) (w^2 (q_h -
+///   q) - 2 w qdot) about the angles of the engagement, written out from the nominal model,
+///   and the states stand still; the next frame resumes the servo from it (y*_c = y_c).
+#[test]
+fn the_sampled_forms_frames_are_compensated_gated_and_watched() {
+    let case = UR5;
+    let (nominal, plant) = tasks(&case, K);
+    let camera = Camera::from_rotation_and_discrepancy(0.5, 0.5).unwrap();
+    let (period, w) = (1e-3, 10.0);
+    let law = RobustLaw::new(Vector2::repeat(K_D), 1e-2, Smoothing::Implicit)
+        .unwrap()
+        .with_implicit_alpha(0.9375)
+        .unwrap();
+    let mut c = controller_with(&case, nominal.clone(), &camera, law, Some(period));
+    assert_eq!(c.frame_options(), FrameOptions::default());
+    let options = FrameOptions {
+        latency_compensation: true,
+        gate: 0.02,
+        max_frame_age: 0.025,
+        hold_bandwidth: w,
+    };
+    assert!(c
+        .set_frame_options(FrameOptions {
+            gate: -1.0,
+            ..options
+        })
+        .is_err());
+    c.set_frame_options(options).unwrap();
+    assert_eq!(c.frame_options(), options);
+    let (mut pws, mut nws) = (plant.workspace(), nominal.workspace());
+    let (mut q, mut qd) = (DVector::from_row_slice(&case.q0), DVector::zeros(K));
+    let image = |pws: &mut RedundantWorkspace, q: &DVector<f64>| {
+        camera.project(&plant.position(pws, q).unwrap())
+    };
+    c.reset(0.0, &q, &image(&mut pws, &q)).unwrap();
+    let (mut held, mut q_at_stamp) = (image(&mut pws, &q), q.clone());
+    let (mut q_h, mut x_held, mut engaged_at) = (None, None, None);
+    for n in 0..=400usize {
+        let t = n as f64 * period;
+        let y_c = image(&mut pws, &q);
+        // Frames every 10 ticks, but none from 0.2 s to 0.25 s; an outlier at 0.1 s.
+        let due = n % 10 == 0 && !(200..250).contains(&n);
+        let frame = due.then(|| Frame {
+            y_c: if n == 100 {
+                y_c + Vector2::new(0.05, 0.0)
+            } else {
+                y_c
+            },
+            stamp: t,
+        });
+        let tau = c.update_stamped(t, &q, &qd, frame).unwrap().clone();
+        let d = c.diagnostics().clone();
+        if n == 100 {
+            assert_eq!(d.outliers, 1, "the outlier at 0.1 s");
+        } else if due && n > 0 {
+            (held, q_at_stamp) = (y_c, q.clone());
+        }
+        if !due && !d.watchdog && n > 0 {
+            // The law's image point, y*_c + e_c, against the prediction written out.
+            let y = |q: &DVector<f64>| nominal.position(&mut nominal.workspace(), q).unwrap();
+            let theta = c.sampled_state().ii.theta_hat;
+            let want = held + camera_estimate(&theta) * (y(&q) - y(&q_at_stamp));
+            let got = c.sampled_state().ystar_c + d.e_c;
+            assert!((got - want).norm() < 1e-12, "t = {t}: {got} against {want}");
+        }
+        if d.watchdog {
+            let q_h = q_h.get_or_insert_with(|| q.clone());
+            engaged_at.get_or_insert(t);
+            let st = nominal.evaluate(&mut nws, &q, &qd).unwrap();
+            let want = DVector::from_fn(K, |i, _| {
+                st.g[i] + st.m[(i, i)] * (w * w * (q_h[i] - q[i]) - 2.0 * w * qd[i])
+            });
+            assert!(
+                (&tau - &want).amax() < 1e-9,
+                "t = {t}: the hold {tau} against {want}"
+            );
+            let x = c.sampled_state().to_array();
+            assert!(
+                *x_held.get_or_insert(x) == x,
+                "t = {t}: the states moved in the hold"
+            );
+        } else if n == 250 {
+            assert!(q_h.is_some(), "the watchdog never held");
+            assert_eq!(c.sampled_state().ystar_c, y_c, "resumed from the frame");
+        }
+        plant_step(&plant, &mut pws, &mut q, &mut qd, &tau, period, 4);
+    }
+    // Engaged once the newest frame (0.19 s) is older than 25 ms.
+    let t_engaged = engaged_at.expect("the watchdog never held");
+    assert!((t_engaged - 0.215).abs() < 1.5e-3, "engaged at {t_engaged}");
 }

@@ -18,7 +18,11 @@
 //! [`RedundantCascade::torque`], integrated with the plant by a simulator) and the sampled one
 //! ([`RedundantCascade::reset`] and [`RedundantCascade::update`]: a robot's loop, one call per
 //! tick, frames when they come), which also runs the implicit law of [`super::implicit`] on
-//! `Lambda-hat` (stable for `alpha lambda_max(Lambda^-1 Lambda-hat) < 2`).
+//! `Lambda-hat` (stable for `alpha lambda_max(Lambda^-1 Lambda-hat) < 2`) and treats its
+//! frames as the two-joint controller's discrete update does ([`super::watchdog`]: each frame's
+//! capture stamp, latency compensation, which also carries the held frame between frames
+//! with the joints' motion, the frame gate and the stale-frame watchdog with its safe hold;
+//! [`RedundantCascade::set_frame_options`]).
 //!
 //! [`RedundantKinematic`] is the kinematic law of Section II-A / VI on a redundant
 //! velocity-controlled arm: `qd = J^+_d v + (I - J^+ J) qd_0` with a damped pseudo-inverse.
@@ -85,8 +89,9 @@ use super::error::{finite, positive, ControlError};
 use super::ii_servo::{Form, IiOptions, IiServo, ServoInputRates};
 use super::image_velocity::{camera_estimate, ImageVelocity};
 use super::inner_law::implicit_law_force;
-use super::measurement::Measurement;
+use super::measurement::{Frame, Measurement};
 use super::sliding_mode::{ReferenceModel, RobustLaw, Smoothing};
+use super::watchdog::{FrameEvent, FrameGuard, FrameOptions};
 use crate::task::{DerivedBounds, NominalLaw, RedundantState, RedundantTask, RedundantWorkspace};
 
 /// The null-space posture law `tau_0 = -k_d qd - k_p (q - q_rest) + tau_limits(q)`, with
@@ -206,6 +211,12 @@ pub struct RedundantDiagnostics {
     /// The smallest eigenvalue of the nominal `Lambda-hat` (the sampled explicit law's
     /// stability number `T (rho / epsilon + k_d) / lambda_min(Lambda-hat)` reads it).
     pub lambda_min: f64,
+    /// The sampled form's frames ([`RedundantCascade::set_frame_options`]): whether the
+    /// stale-frame watchdog holds the arm, the frames dropped at the gate since the reset, and
+    /// the age (s) of the newest valid frame's capture (infinite before the first).
+    pub watchdog: bool,
+    pub outliers: u64,
+    pub frame_age: f64,
 }
 
 /// The cascade on a redundant arm (see the module docs), in continuous form: a simulator
@@ -224,6 +235,8 @@ pub struct RedundantCascade {
     diag: RedundantDiagnostics,
     /// The sampled form's period (the implicit law's T).
     period: Option<f64>,
+    /// The joint angles at which the watchdog engaged (its hold's set point).
+    hold_at: Option<DVector<f64>>,
 }
 
 /// rho of (32) for k joints (see the module docs): the law `F^`, the fraction `f`, `k_r` and
@@ -365,6 +378,9 @@ impl RedundantCascade {
             torque: DVector::zeros(k),
             sigma_min: 0.0,
             lambda_min: 0.0,
+            watchdog: false,
+            outliers: 0,
+            frame_age: f64::INFINITY,
         };
         Ok(Self {
             ws: task.workspace(),
@@ -382,7 +398,27 @@ impl RedundantCascade {
             posture,
             diag,
             period: o.period,
+            hold_at: None,
         })
+    }
+
+    /// How the sampled form treats its frames, as the two-joint controller's discrete update
+    /// ([`super::watchdog`]): latency compensation (the image point predicted from the frame's
+    /// capture stamp to the tick, and the held frame carried between frames, by
+    /// `K-hat_p (y(q(t)) - y(q(stamp)))` with the nominal task position `y(q)`), the frame gate
+    /// and the stale-frame watchdog, whose hold is `tau = G-hat(q) + diag(M-hat(q)) (w^2 (q_h -
+    /// q) - 2 w qdot)` about the angles `q_h` of the engagement. From the next
+    /// [`RedundantCascade::reset`]; the default is the paper's (every frame at face value).
+    pub fn set_frame_options(&mut self, o: FrameOptions) -> Result<(), ControllerError> {
+        o.check()?;
+        self.core.guard = FrameGuard::new(o);
+        self.hold_at = None;
+        Ok(())
+    }
+
+    /// The frame options (see [`RedundantCascade::set_frame_options`]).
+    pub fn frame_options(&self) -> FrameOptions {
+        self.core.guard.options
     }
 
     /// The nominal task.
@@ -429,7 +465,20 @@ impl RedundantCascade {
         y_c: &Vector2<f64>,
     ) -> Result<(), ControllerError> {
         let y = self.task.position(&mut self.ws, q)?;
-        self.core.reset(&reading(t, Some(y_c)), &y)
+        self.hold_at = None;
+        self.core.reset(
+            &reading(
+                t,
+                Some(Frame {
+                    y_c: *y_c,
+                    stamp: t,
+                }),
+            ),
+            &y,
+        )?;
+        self.core.guard_diagnostics(t);
+        self.copy_frame_diagnostics();
+        Ok(())
     }
 
     /// One tick of the sampled form: the state integrated from the previous reading to `t`
@@ -445,14 +494,77 @@ impl RedundantCascade {
         qd: &DVector<f64>,
         frame: Option<&Vector2<f64>>,
     ) -> Result<&DVector<f64>, ControllerError> {
+        let frame = frame.map(|y_c| Frame {
+            y_c: *y_c,
+            stamp: t,
+        });
+        self.update_stamped(t, q, qd, frame)
+    }
+
+    /// [`RedundantCascade::update`] with the frame's capture stamp (at or before `t`: a camera
+    /// delivers late), which latency compensation and the watchdog read
+    /// ([`RedundantCascade::set_frame_options`]). While the watchdog holds, the torques are its
+    /// hold's and the controller's states stand still; the first valid frame after resumes
+    /// the servo re-initialised from it.
+    pub fn update_stamped(
+        &mut self,
+        t: f64,
+        q: &DVector<f64>,
+        qd: &DVector<f64>,
+        frame: Option<Frame>,
+    ) -> Result<&DVector<f64>, ControllerError> {
         let m = reading(t, frame);
         check_reading(&m)?;
         self.check_gap(t)?;
         let y = self.task.position(&mut self.ws, q)?;
         let lambda = self.reference_model.lambda();
-        let y_c = self.core.advance(&m, Some(lambda), &y)?.y_c;
-        let x = VisualState::from_slice(&self.core.x);
-        self.law_torque(t, &x, q, qd, &y_c)
+        let a = self.core.advance(&m, Some(lambda), &y)?;
+        if a.event == FrameEvent::Engaged {
+            self.hold_at = Some(q.clone());
+        }
+        self.core.guard_diagnostics(t);
+        if self.core.guard.engaged {
+            self.hold(q, qd, &a.y_c)?;
+        } else {
+            let x = VisualState::from_slice(&self.core.x);
+            self.law_torque(t, &x, q, qd, &a.y_c)?;
+        }
+        self.copy_frame_diagnostics();
+        Ok(&self.diag.torque)
+    }
+
+    /// The watchdog's safe hold at `(q, qd)` (see [`RedundantCascade::set_frame_options`]):
+    /// the diagnostics keep the servo's last values but for the image error, the torques and
+    /// the frame flags.
+    fn hold(
+        &mut self,
+        q: &DVector<f64>,
+        qd: &DVector<f64>,
+        y_c: &Vector2<f64>,
+    ) -> Result<(), ControllerError> {
+        let w = self.core.guard.options.hold_bandwidth;
+        let q_h = self.hold_at.as_ref().unwrap_or(q);
+        let st = self.task.evaluate(&mut self.ws, q, qd)?;
+        let torque = DVector::from_fn(q.len(), |i, _| {
+            st.g[i] + st.m[(i, i)] * (w * w * (q_h[i] - q[i]) - 2.0 * w * qd[i])
+        });
+        if !torque.iter().all(|v| v.is_finite()) {
+            return Err(ControllerError::NonFiniteLaw("hold torque"));
+        }
+        let ystar_c = VisualState::from_slice(&self.core.x).ystar_c;
+        let d = &mut self.diag;
+        d.e_c = y_c - ystar_c;
+        d.tau0.fill(0.0);
+        d.null_torque.fill(0.0);
+        d.torque = torque;
+        Ok(())
+    }
+
+    /// The frame flags the visual core keeps into the k-joint diagnostics.
+    fn copy_frame_diagnostics(&mut self) {
+        let core = &self.core.diag;
+        (self.diag.watchdog, self.diag.outliers, self.diag.frame_age) =
+            (core.watchdog, core.outliers, core.frame_age);
     }
 
     /// The implicit law steps over its declared period: a gap to the previous reading outside
@@ -560,6 +672,9 @@ impl RedundantCascade {
             tau0,
             null_torque,
             torque,
+            watchdog: self.core.diag.watchdog,
+            outliers: self.core.diag.outliers,
+            frame_age: self.core.diag.frame_age,
         };
         Ok(&self.diag.torque)
     }
@@ -567,10 +682,10 @@ impl RedundantCascade {
 
 /// The reading the visual core takes in the sampled form: the time and the frame (the core
 /// reads no joint of a two-joint reading; the k joints go to the law).
-fn reading(t: f64, frame: Option<&Vector2<f64>>) -> Measurement {
+fn reading(t: f64, frame: Option<Frame>) -> Measurement {
     let m = Measurement::joints(t, Vector2::zeros(), Vector2::zeros());
     match frame {
-        Some(y_c) => m.with_frame(*y_c, t),
+        Some(f) => m.with_frame(f.y_c, f.stamp),
         None => m,
     }
 }

@@ -209,6 +209,34 @@ pub struct WatchdogEvent {
     pub resumed: Option<f64>,
 }
 
+/// The controller's gate drops and watchdog engagements over a run (the two-joint and the
+/// k-joint sampled drivers').
+#[derive(Clone, Debug, Default, PartialEq)]
+pub struct FrameWatch {
+    /// Frames dropped at the gate since the reset (the controller's count).
+    pub outliers: u64,
+    pub watchdog: Vec<WatchdogEvent>,
+}
+
+impl FrameWatch {
+    /// After a discrete update at `t` whose controller reports `watchdog` (holding) and
+    /// `outliers` (its gate's count): a watchdog event when the watchdog engaged or released.
+    pub fn watch(&mut self, t: f64, watchdog: bool, outliers: u64) {
+        self.outliers = outliers;
+        let open = self.watchdog.last().is_some_and(|e| e.resumed.is_none());
+        if watchdog && !open {
+            self.watchdog.push(WatchdogEvent {
+                engaged: t,
+                resumed: None,
+            });
+        } else if !watchdog && open {
+            if let Some(e) = self.watchdog.last_mut() {
+                e.resumed = Some(t);
+            }
+        }
+    }
+}
+
 /// The outcome of a run: records and summary, whatever the status.
 pub struct SimOutcome {
     pub records: Records,
@@ -289,8 +317,7 @@ pub struct RunLog<'a> {
     pub saturated: usize,
     pub dropped: usize,
     /// The controller's gate drops and watchdog engagements (see [`RunLog::watch`]).
-    pub outliers: u64,
-    pub watchdog: Vec<WatchdogEvent>,
+    pub frames: FrameWatch,
     /// Rows with an active joint outside its URDF position limits.
     pub joint_limit_rows: usize,
     /// `robot.position_limits = "stop"`.
@@ -367,8 +394,7 @@ impl<'a> RunLog<'a> {
             singular: None,
             saturated: 0,
             dropped: 0,
-            outliers: 0,
-            watchdog: Vec::new(),
+            frames: FrameWatch::default(),
             divergence_limit: run.divergence_limit,
             curve_extent: settings.curve_extent,
             last_progress: Instant::now(),
@@ -385,18 +411,7 @@ impl<'a> RunLog<'a> {
     /// After a discrete update at `t` with the controller's diagnostics `d`: the gate's count,
     /// and a watchdog event when the watchdog engaged or released.
     pub fn watch(&mut self, t: f64, d: &crate::control::Diagnostics) {
-        self.outliers = d.outliers;
-        let open = self.watchdog.last().is_some_and(|e| e.resumed.is_none());
-        if d.watchdog && !open {
-            self.watchdog.push(WatchdogEvent {
-                engaged: t,
-                resumed: None,
-            });
-        } else if !d.watchdog && open {
-            if let Some(e) = self.watchdog.last_mut() {
-                e.resumed = Some(t);
-            }
-        }
+        self.frames.watch(t, d.watchdog, d.outliers);
     }
 
     /// Rows made so far (kept or not).
@@ -635,8 +650,8 @@ pub fn summarize(plan: &Plan, lp: &ClosedLoop, log: &RunLog) -> Summary {
         theta_error,
         saturated_samples: log.saturated,
         dropped_frames: log.dropped,
-        outlier_frames: log.outliers,
-        watchdog: log.watchdog.clone(),
+        outlier_frames: log.frames.outliers,
+        watchdog: log.frames.watchdog.clone(),
         singular: log.singular.clone(),
         steps: stats.accepted,
         rejected_steps: stats.rejected,

@@ -63,8 +63,8 @@ use super::scenario::{
     RedundantScenario, RhoSection, Scenario, ScenarioError, MAX_GRID_POINTS,
 };
 use crate::control::{
-    condition15_min_eig, Form, IiOptions, IiServo, PostureLaw, RedundantBounds, RedundantCascade,
-    RedundantKinematic, RedundantOptions, RhoTerms, RobustLaw,
+    condition15_min_eig, Form, FrameOptions, IiOptions, IiServo, PostureLaw, RedundantBounds,
+    RedundantCascade, RedundantKinematic, RedundantOptions, RhoTerms, RobustLaw,
 };
 use crate::task::{
     derive_redundant_bounds, sample_count, BoundsSampling, DerivedBoundsOptions, RedundantTask,
@@ -112,6 +112,9 @@ pub struct RedundantPlan {
     /// every `camera_period` (default every tick).
     pub sampled: bool,
     pub camera_period: Option<f64>,
+    /// The sampled form's frame handling (`servo.latency_compensation`, `servo.frame_gate`,
+    /// `servo.max_frame_age`: [`crate::control::RedundantCascade::set_frame_options`]).
+    pub frames: FrameOptions,
     /// The controller's task (the nominal URDF).
     pub nominal: RedundantTask,
     /// The plant's task (the plant URDF, mass scales applied).
@@ -191,6 +194,7 @@ impl RedundantPlan {
             name: s.name.clone(),
             sampled: s.sim.mode == Mode::Sampled,
             camera_period: s.sim.camera_period,
+            frames: s.frame_options(),
             nominal,
             plant,
             camera,
@@ -227,8 +231,12 @@ impl RedundantPlan {
         let (task, posture) = (self.nominal.clone(), self.posture.clone());
         let desired = self.desired.build()?;
         match self.law {
-            RedundantLaw::Cascade(o) => RedundantCascade::new(task, desired, o, posture)
-                .map(|c| RedundantController::Cascade(Box::new(c))),
+            RedundantLaw::Cascade(o) => {
+                RedundantCascade::new(task, desired, o, posture).and_then(|mut c| {
+                    c.set_frame_options(self.frames)?;
+                    Ok(RedundantController::Cascade(Box::new(c)))
+                })
+            }
             RedundantLaw::Kinematic { servo, damping } => {
                 RedundantKinematic::new(task, desired, servo, damping, posture)
                     .map(|l| RedundantController::Kinematic(Box::new(l)))

@@ -22,7 +22,10 @@ use crate::ode::{Integrator, Method, StepUnderflow, Tolerances};
 use crate::records::Records;
 use crate::sim::closed_loop::ModelFiles;
 use crate::sim::columns;
-use crate::sim::log::{KeepRows, RowSink, Rows, RunControl, Status, Verdict, MAX_ROWS_IN_MEMORY};
+use crate::sim::log::{
+    FrameWatch, KeepRows, RowSink, Rows, RunControl, Status, Verdict, WatchdogEvent,
+    MAX_ROWS_IN_MEMORY,
+};
 use crate::sim::redundant::{RedundantController, RedundantLaw, RedundantPlan};
 use crate::sim::scenario::{invalid, ScenarioError};
 use crate::sim::seconds::Seconds;
@@ -83,6 +86,11 @@ pub struct RedundantSummary {
     pub min_sigma_j: f64,
     /// The largest |tau_i| of each joint (N m).
     pub peak_tau_per_joint: Vec<f64>,
+    /// The sampled form's frames dropped at its gate (`servo.frame_gate`) and its stale-frame
+    /// watchdog's engagements (`servo.max_frame_age`), as in a two-joint summary (0 and none
+    /// in the continuous mode).
+    pub outlier_frames: u64,
+    pub watchdog: Vec<WatchdogEvent>,
     /// The figures: "not drawn" from the library's run; `iivs simulate` names the files it
     /// drew (`sim::figures::write_redundant_figures`), or says why there are none.
     pub figures: String,
@@ -276,6 +284,8 @@ pub(super) struct KLog<'a> {
     t_end: f64,
     /// Warnings the run found (beside the plan's).
     pub(super) warnings: Vec<String>,
+    /// The sampled form's gate drops and watchdog engagements.
+    pub(super) frames: FrameWatch,
 }
 
 impl<'a> KLog<'a> {
@@ -324,6 +334,7 @@ impl<'a> KLog<'a> {
             divergence_limit: run.divergence_limit,
             t_end: 0.0,
             warnings: Vec::new(),
+            frames: FrameWatch::default(),
         })
     }
 
@@ -682,6 +693,8 @@ pub(super) fn summarize(
         max_posture_error: log.max_posture_error,
         min_sigma_j: log.min_sigma_j,
         peak_tau_per_joint: log.peak_tau.clone(),
+        outlier_frames: log.frames.outliers,
+        watchdog: log.frames.watchdog.clone(),
         figures: "not drawn".into(),
     }
 }

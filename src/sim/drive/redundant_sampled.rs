@@ -47,7 +47,7 @@ pub(super) fn run<const N: usize>(
         let t = n as f64 * period;
         let frame_due = n % frame_every == 0;
         match tick(&mut lp, &state[2 * k..], t, &q, &qd, n == 0, frame_due) {
-            Ok(()) => {}
+            Ok((watchdog, outliers)) => log.frames.watch(t, watchdog, outliers),
             Err(h) => {
                 halted(&mut log, h, t);
                 break;
@@ -158,7 +158,7 @@ fn posture_damping_warning(plan: &RedundantPlan, q0: &DVector<f64>) -> Option<St
 
 /// One tick: the plant's link seen by the camera (a frame when `frame_due`), the controller's
 /// reset (the first tick) and update, the torques clipped at the effort limits into
-/// `lp.applied`.
+/// `lp.applied`. Returns the controller's watchdog flag and gate count.
 fn tick(
     lp: &mut KLoop,
     x0: &[f64],
@@ -167,7 +167,7 @@ fn tick(
     qd: &DVector<f64>,
     first: bool,
     frame_due: bool,
-) -> Result<(), Halt> {
+) -> Result<(bool, u64), Halt> {
     let fail = |e: &dyn std::fmt::Display| Halt::Failed(format!("t = {} s: {e}", Seconds(t)));
     lp.y = (lp.plan.plant.position(&mut lp.pws, q)).map_err(|e| fail(&e))?;
     lp.y_c = lp.plan.camera.project(&lp.y);
@@ -190,7 +190,8 @@ fn tick(
         lp.applied[i] = tau[i].clamp(-limit, limit);
         lp.clipped |= lp.applied[i] != tau[i];
     }
-    Ok(())
+    let d = c.diagnostics();
+    Ok((d.watchdog, d.outliers))
 }
 
 /// The plant alone over one period with `lp.applied` held: RK4 in `substeps` steps.
