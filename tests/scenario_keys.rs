@@ -270,3 +270,83 @@ fn docs_keys_md_is_the_commands_output() {
         "{ours}"
     );
 }
+
+/// A key given, not at its default, that the run does not read is a warning naming it and what
+/// reads it (`Scenario::inert_keys`, in the plan's warnings); the same key where the run reads
+/// it, or at its default (a run's own scenario.toml writes every key), is none.
+#[test]
+fn keys_the_run_does_not_read_are_warned_of() {
+    let parse = |sets: &[&str]| {
+        let sets: Vec<String> = sets.iter().map(|s| s.to_string()).collect();
+        Scenario::parse(DEFAULT_SCENARIO, "embedded", &sets).unwrap()
+    };
+    let sampled = ["sim.mode=\"sampled\"", "robust.smoothing=\"implicit\""];
+    // (the key's setting, what makes the key act, what reads it).
+    let cases: [(&str, &[&str], &str); 7] = [
+        (
+            "servo.velocity_bandwidth=7.0",
+            &["servo.form=\"kinematic_pd\""],
+            "kinematic_pd",
+        ),
+        (
+            "servo.bias_scale=2.0",
+            &["servo.bias_columns=true"],
+            "bias_columns",
+        ),
+        (
+            "servo.image_velocity_cutoff=5.0",
+            &["servo.image_velocity=\"frames\""],
+            "\"frames\"",
+        ),
+        (
+            "robust.implicit_alpha=0.5",
+            &sampled,
+            "robust.smoothing = \"implicit\"",
+        ),
+        (
+            "robust.adaptive.gamma=2.0",
+            &["robust.law=\"adaptive\""],
+            "robust.law = \"adaptive\"",
+        ),
+        (
+            "sim.control_period=0.002",
+            &["sim.mode=\"sampled\""],
+            "sim.mode = \"sampled\"",
+        ),
+        ("sim.step=0.0005", &["sim.integrator=\"rk4\""], "\"rk4\""),
+    ];
+    assert!(parse(&[]).inert_keys().is_empty());
+    for (set, acting, reader) in cases {
+        let key = set.split('=').next().unwrap();
+        let w = parse(&[set]).inert_keys();
+        // The warning names the key (a table's, for robust.adaptive's entries).
+        let named = w.first().and_then(|w| w.split(':').next()).unwrap_or("");
+        assert!(
+            w.len() == 1 && key.starts_with(named) && !named.is_empty() && w[0].contains(reader),
+            "{set}: {w:?}"
+        );
+        let mut read: Vec<&str> = acting.to_vec();
+        read.push(set);
+        assert!(
+            parse(&read).inert_keys().is_empty(),
+            "{set} with {acting:?}"
+        );
+    }
+    // At its default the key is no warning, given or not.
+    let defaults = parse(&["sim.control_period=0.001", "robust.implicit_alpha=1.0"]);
+    assert!(defaults.inert_keys().is_empty());
+    // A k-joint scenario's too.
+    let text =
+        std::fs::read_to_string(common::repo_path("scenarios/ur5_three_joint.toml")).unwrap();
+    let r = RedundantScenario::parse(
+        &text,
+        "ur5_three_joint",
+        &["sim.control_period=0.002".into()],
+    )
+    .unwrap();
+    let w = r.common.inert_keys();
+    assert!(
+        w.len() == 1 && w[0].starts_with("sim.control_period"),
+        "{w:?}"
+    );
+}

@@ -277,6 +277,7 @@ pub(crate) fn plan(raw: &Scenario) -> Result<(Plan, Scenario), ScenarioError> {
     }
     warnings.extend(inert_link_scales(s, &plant_model));
     warnings.extend(clamped_hold_step(s));
+    warnings.extend(s.inert_keys());
     let plan = Plan {
         name: s.name.clone(),
         nominal,

@@ -568,6 +568,7 @@ fn warnings(s: &Scenario, model: &Model, plant: &Model) -> Vec<String> {
                 .map(|x| format!("robot.plant_urdf: {x}")),
         );
     }
+    w.extend(s.inert_keys());
     w
 }
 

@@ -13,6 +13,7 @@ pub use sensor::{SensorPlan, SensorSection};
 
 mod experiment;
 mod frames;
+mod inert;
 pub mod keys;
 mod plant;
 pub mod redundant;
@@ -167,6 +168,10 @@ pub struct Scenario {
     /// Where the scenario came from (its directory resolves relative paths); not a TOML key.
     #[serde(skip)]
     pub origin: Option<PathBuf>,
+    /// The dotted keys the TOML gave (after `--set`), for [`Scenario::inert_keys`]; not a
+    /// TOML key.
+    #[serde(skip)]
+    pub(crate) given: std::collections::BTreeSet<String>,
 }
 
 #[derive(Clone, Debug, Serialize, Deserialize)]
@@ -931,7 +936,8 @@ impl Scenario {
             apply_set(&mut value, set)?;
         }
         check_active_count(&value)?;
-        let scenario: Scenario =
+        let given = inert::given_keys(&value);
+        let mut scenario: Scenario =
             value
                 .try_into()
                 .map_err(|e: toml::de::Error| ScenarioError::Toml {
@@ -942,6 +948,7 @@ impl Scenario {
                     },
                     message: e.to_string(),
                 })?;
+        scenario.given = given;
         scenario.validate()?;
         Ok(scenario)
     }

@@ -251,13 +251,15 @@ impl RedundantScenario {
             ik_seed,
             qd0,
         } = take_sized_keys(robot)?;
-        let common: Scenario =
+        let given = super::inert::given_keys(&value);
+        let mut common: Scenario =
             value
                 .try_into()
                 .map_err(|e: toml::de::Error| ScenarioError::Toml {
                     origin: origin.to_string(),
                     message: e.to_string(),
                 })?;
+        common.given = given;
         refuse_unsupported(&common)?;
         common.validate()?;
         let r = RedundantScenario {
