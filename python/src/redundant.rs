@@ -7,8 +7,8 @@
 use std::sync::{Mutex, MutexGuard, PoisonError};
 
 use iivs::control::{
-    Form, IiOptions, PostureLaw, RedundantCascade, RedundantKinematic, RedundantOptions, RhoTerms,
-    RobustLaw, Smoothing, VisualState,
+    Form, Frame, FrameOptions, IiOptions, PostureLaw, RedundantCascade, RedundantKinematic,
+    RedundantOptions, RhoTerms, RobustLaw, Smoothing, VisualState,
 };
 use iivs::nalgebra::{Vector2, Vector4};
 use iivs::sim::redundant::{RedundantController, RedundantPlan};
@@ -304,8 +304,10 @@ impl PyRedundantCascade {
 
     /// One tick of the sampled form: the state integrated from the previous reading to t with
     /// that period's image point held, the frame y_c taken if one came (None otherwise), and
-    /// the k torques to hold until the next tick (the implicit law over `period`).
-    #[pyo3(signature = (t, q, qd, y_c=None))]
+    /// the k torques to hold until the next tick (the implicit law over `period`). `stamp`:
+    /// the frame's capture time (default t; earlier for a camera's latency), which latency
+    /// compensation and the watchdog read (set_frame_options).
+    #[pyo3(signature = (t, q, qd, y_c=None, stamp=None))]
     fn update<'py>(
         &mut self,
         py: Python<'py>,
@@ -313,15 +315,64 @@ impl PyRedundantCascade {
         q: &Bound<'py, PyAny>,
         qd: &Bound<'py, PyAny>,
         y_c: Option<&Bound<'py, PyAny>>,
+        stamp: Option<f64>,
     ) -> PyResult<Bound<'py, PyArray1<f64>>> {
         let c = self.inner.get_mut().unwrap_or_else(PoisonError::into_inner);
         let k = c.task().k();
         let (q, qd) = (dvec(q, "q", k)?, dvec(qd, "qd", k)?);
-        let frame = y_c.map(|v| vec2(v, "y_c")).transpose()?;
+        let frame = match (y_c, stamp) {
+            (Some(v), _) => Some(Frame {
+                y_c: vec2(v, "y_c")?,
+                stamp: stamp.unwrap_or(t),
+            }),
+            (None, Some(_)) => {
+                return Err(pyo3::exceptions::PyValueError::new_err(
+                    "stamp is the frame's: give y_c with it",
+                ))
+            }
+            (None, None) => None,
+        };
         let tau = c
-            .update(t, &q, &qd, frame.as_ref())
+            .update_stamped(t, &q, &qd, frame)
             .map_err(errors::controller)?;
         Ok(vector_out(py, tau.as_slice()))
+    }
+
+    /// How the sampled form treats its frames (from the next reset()): latency_compensation
+    /// (the image point predicted from the frame's stamp to the tick with K-hat_p (y(q(t)) -
+    /// y(q(stamp))), which also carries the held frame between frames), gate (a frame
+    /// farther than this from the prediction is dropped and counted), max_frame_age (s: with
+    /// no valid frame captured within it the arm is held, tau = G-hat(q) + diag(M-hat(q))
+    /// (w^2 (q_h - q) - 2 w qdot), w = hold_bandwidth, until a frame returns). The defaults
+    /// are the paper's: every frame at face value.
+    #[pyo3(signature = (*, latency_compensation=false, gate=f64::INFINITY,
+        max_frame_age=f64::INFINITY, hold_bandwidth=10.0))]
+    fn set_frame_options(
+        &mut self,
+        latency_compensation: bool,
+        gate: f64,
+        max_frame_age: f64,
+        hold_bandwidth: f64,
+    ) -> PyResult<()> {
+        let c = self.inner.get_mut().unwrap_or_else(PoisonError::into_inner);
+        c.set_frame_options(FrameOptions {
+            latency_compensation,
+            gate,
+            max_frame_age,
+            hold_bandwidth,
+        })
+        .map_err(errors::controller)
+    }
+
+    /// The frame options (set_frame_options) as a dict.
+    fn frame_options<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyDict>> {
+        let o = self.get().frame_options();
+        let out = PyDict::new(py);
+        out.set_item("latency_compensation", o.latency_compensation)?;
+        out.set_item("gate", o.gate)?;
+        out.set_item("max_frame_age", o.max_frame_age)?;
+        out.set_item("hold_bandwidth", o.hold_bandwidth)?;
+        Ok(out)
     }
 
     /// The sampled form's 16 states (after update()).
@@ -330,7 +381,8 @@ impl PyRedundantCascade {
     }
 
     /// What the last torque() or update() computed: y, e_c, v_r, s, rho, force (F), tau0,
-    /// null_torque (N^T tau_0), torque, sigma_min (of J), lambda_min (of Lambda-hat).
+    /// null_torque (N^T tau_0), torque, sigma_min (of J), lambda_min (of Lambda-hat), and the
+    /// sampled form's frames: watchdog (holding), outliers (dropped at the gate), frame_age (s).
     fn diagnostics<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyDict>> {
         let c = self.get();
         let d = c.diagnostics();
@@ -350,6 +402,9 @@ impl PyRedundantCascade {
         out.set_item("rho", d.rho)?;
         out.set_item("sigma_min", d.sigma_min)?;
         out.set_item("lambda_min", d.lambda_min)?;
+        out.set_item("watchdog", d.watchdog)?;
+        out.set_item("outliers", d.outliers)?;
+        out.set_item("frame_age", d.frame_age)?;
         Ok(out)
     }
 

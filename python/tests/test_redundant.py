@@ -427,6 +427,48 @@ def test_redundant_cascade_sampled_form_tracks_a_zebra_zero_at_1_khz_with_30_hz_
     assert margin > 0.0, margin
 
 
+def test_redundant_cascade_sampled_frames_watchdog_and_stamps():
+    """set_frame_options: the watchdog holds the arm once no frame came for max_frame_age
+    (diagnostics' watchdog, the hold's torques G-hat(q) + diag(M-hat(q)) (w^2 (q_h - q) -
+    2 w qdot) from the task's own evaluate at the engagement's q_h = q), the next frame
+    resumes; a frame off the prediction beyond the gate is dropped and counted; a stamp
+    without a frame, a gate that is not positive, are refused."""
+    task, plant, camera = cascade_on("zebra_zero")
+    q0 = np.array([0.8, -0.9, 0.3])
+    y0 = plant.position(q0)
+    reference = {"kind": "ellipse", "centre": (camera.project(y0) - [0.05, 0.0]).tolist(),
+                 "radii": [0.05, 0.03], "omega": 0.5}
+    c = iivs.RedundantCascade(task, reference, theta_hat0=0.8 * camera.theta_star, rest=q0,
+                              smoothing="implicit", implicit_alpha=0.9375, period=1e-3)
+    assert c.frame_options()["max_frame_age"] == np.inf
+    with pytest.raises(iivs.ControllerError):
+        c.set_frame_options(gate=-1.0)
+    c.set_frame_options(latency_compensation=True, gate=0.02, max_frame_age=0.01,
+                        hold_bandwidth=10.0)
+    assert c.frame_options() == {"latency_compensation": True, "gate": 0.02,
+                                 "max_frame_age": 0.01, "hold_bandwidth": 10.0}
+    q, qd = q0.copy(), np.zeros(3)
+    c.reset(0.0, q, camera.project(y0))
+    with pytest.raises(ValueError, match="stamp"):
+        c.update(1e-3, q, qd, None, stamp=0.0)
+    y_c = camera.project(plant.position(q))
+    c.update(1e-3, q, qd, y_c + [0.05, 0.0], stamp=5e-4)
+    assert c.diagnostics()["outliers"] == 1
+    held = None
+    for n in range(2, 20):
+        tau = c.update(n * 1e-3, q, qd)
+        d = c.diagnostics()
+        if d["watchdog"]:
+            held = tau
+            break
+    assert held is not None and n * 1e-3 > 0.01, n
+    st = task.evaluate(q, qd)
+    hold = st["G"] + np.diag(st["M"]) * (100.0 * (q - q) - 20.0 * qd)
+    np.testing.assert_allclose(held, hold, rtol=1e-12, atol=1e-12)
+    c.update((n + 1) * 1e-3, q, qd, y_c)
+    assert not c.diagnostics()["watchdog"]
+
+
 def test_redundant_cascade_refuses_a_two_joint_task():
     model = iivs.Model.from_urdf(urdf("two_link_planar"))
     with pytest.raises(ValueError, match="PlanarTask.redundant"):

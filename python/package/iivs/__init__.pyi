@@ -388,8 +388,15 @@ class RedundantCascade:
         """tau = J^T F + N^T tau_0 (k torques)."""
     def reset(self, t: float, q: ArrayLike, y_c: ArrayLike) -> None:
         """The sampled form's first reading: the default state for the first frame y_c."""
-    def update(self, t: float, q: ArrayLike, qd: ArrayLike, y_c: ArrayLike | None = None) -> Vector:
-        """One tick: the state advanced to t, the frame y_c if one came, the k torques."""
+    def update(self, t: float, q: ArrayLike, qd: ArrayLike, y_c: ArrayLike | None = None,
+               stamp: float | None = None) -> Vector:
+        """One tick: the state advanced to t, the frame y_c (captured at stamp, default t) if
+        one came, the k torques."""
+    def set_frame_options(self, *, latency_compensation: bool = False, gate: float = ...,
+                          max_frame_age: float = ..., hold_bandwidth: float = 10.0) -> None:
+        """Latency compensation, the frame gate and the stale-frame watchdog of the sampled form."""
+    def frame_options(self) -> dict[str, Any]:
+        """The frame options as a dict."""
     def state(self) -> Vector:
         """The sampled form's 16 states."""
     def diagnostics(self) -> dict[str, Any]:
