@@ -720,3 +720,68 @@ fn the_sampled_forms_frames_are_compensated_gated_and_watched() {
     let t_engaged = engaged_at.expect("the watchdog never held");
     assert!((t_engaged - 0.215).abs() < 1.5e-3, "engaged at {t_engaged}");
 }
+
+/// The sampled form's torque limits (`set_torque_limits`): the torques are clipped at them,
+/// `saturated` says so, and over a period that follows a clipped command theta-hat and y_m
+/// stand still (anti-windup, as the two-joint discrete update) while the other states move;
+/// after an unclipped one they move (the limits lifted at 0.1 s). Limits of the wrong length or
+/// not positive are refused.
+#[test]
+fn the_sampled_forms_torque_limits_clip_and_hold_the_estimates() {
+    let case = UR5;
+    let (nominal, plant) = tasks(&case, K);
+    let camera = Camera::from_rotation_and_discrepancy(0.5, 0.5).unwrap();
+    let law = RobustLaw::new(Vector2::repeat(K_D), 1e-2, Smoothing::Implicit)
+        .unwrap()
+        .with_implicit_alpha(0.9375)
+        .unwrap();
+    let mut c = controller_with(&case, nominal, &camera, law, Some(1e-3));
+    assert!(c.torque_limits().iter().all(|l| l.is_infinite()));
+    assert!(c.set_torque_limits(&DVector::repeat(2, 10.0)).is_err());
+    assert!(c
+        .set_torque_limits(&DVector::from_vec(vec![10.0, 0.0, 10.0]))
+        .is_err());
+    assert!(c
+        .set_torque_limits(&DVector::from_vec(vec![10.0, f64::NAN, 10.0]))
+        .is_err());
+    // The shoulder's limit below the arm's gravity torque there: clipped at every tick.
+    let limits = DVector::from_vec(vec![5.0, 1e3, 1e3]);
+    c.set_torque_limits(&limits).unwrap();
+    let mut pws = plant.workspace();
+    let (mut q, mut qd) = (DVector::from_row_slice(&case.q0), DVector::zeros(K));
+    let image = |pws: &mut RedundantWorkspace, q: &DVector<f64>| {
+        camera.project(&plant.position(pws, q).unwrap())
+    };
+    c.reset(0.0, &q, &image(&mut pws, &q)).unwrap();
+    let (mut held, mut moved) = (0, 0);
+    let mut before = c.sampled_state();
+    let mut clipped = false;
+    for n in 0..200usize {
+        let t = n as f64 * 1e-3;
+        if n == 100 {
+            c.set_torque_limits(&DVector::repeat(K, f64::INFINITY))
+                .unwrap();
+        }
+        let y_c = image(&mut pws, &q);
+        let tau = c.update(t, &q, &qd, Some(&y_c)).unwrap().clone();
+        let x = c.sampled_state();
+        if n > 0 {
+            let still = x.ii.theta_hat == before.ii.theta_hat && x.y_m == before.y_m;
+            assert_eq!(
+                still, clipped,
+                "t = {t}: the estimates after a clipped period {clipped}"
+            );
+            assert!(x.ystar_c != before.ystar_c, "t = {t}: y*_c stood still");
+            (held, moved) = (held + still as usize, moved + !still as usize);
+        }
+        clipped = c.diagnostics().saturated;
+        assert_eq!(clipped, n < 100 && tau[0].abs() == 5.0, "t = {t}: {tau}");
+        assert!(
+            n >= 100 || (0..K).all(|i| tau[i].abs() <= limits[i]),
+            "t = {t}: {tau}"
+        );
+        before = x;
+        plant_step(&plant, &mut pws, &mut q, &mut qd, &tau, 1e-3, 4);
+    }
+    assert!(held == 100 && moved == 99, "held {held}, moved {moved}");
+}

@@ -364,6 +364,15 @@ impl PyRedundantCascade {
         .map_err(errors::controller)
     }
 
+    /// The sampled form's torque limits (N m, k of them, each > 0; inf for none, the default):
+    /// update() clips its torques at them and holds theta-hat and y_m over a period whose
+    /// command was clipped (anti-windup). torque() is not clipped.
+    fn set_torque_limits(&mut self, limits: &Bound<'_, PyAny>) -> PyResult<()> {
+        let c = self.inner.get_mut().unwrap_or_else(PoisonError::into_inner);
+        let limits = dvec(limits, "limits", c.task().k())?;
+        c.set_torque_limits(&limits).map_err(errors::controller)
+    }
+
     /// The frame options (set_frame_options) as a dict.
     fn frame_options<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyDict>> {
         let o = self.get().frame_options();
@@ -382,7 +391,8 @@ impl PyRedundantCascade {
 
     /// What the last torque() or update() computed: y, e_c, v_r, s, rho, force (F), tau0,
     /// null_torque (N^T tau_0), torque, sigma_min (of J), lambda_min (of Lambda-hat), and the
-    /// sampled form's frames: watchdog (holding), outliers (dropped at the gate), frame_age (s).
+    /// sampled form's frames: watchdog (holding), outliers (dropped at the gate), frame_age (s),
+    /// and saturated (its torques clipped at set_torque_limits).
     fn diagnostics<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyDict>> {
         let c = self.get();
         let d = c.diagnostics();
@@ -405,6 +415,7 @@ impl PyRedundantCascade {
         out.set_item("watchdog", d.watchdog)?;
         out.set_item("outliers", d.outliers)?;
         out.set_item("frame_age", d.frame_age)?;
+        out.set_item("saturated", d.saturated)?;
         Ok(out)
     }
 

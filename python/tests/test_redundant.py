@@ -467,6 +467,12 @@ def test_redundant_cascade_sampled_frames_watchdog_and_stamps():
     np.testing.assert_allclose(held, hold, rtol=1e-12, atol=1e-12)
     c.update((n + 1) * 1e-3, q, qd, y_c)
     assert not c.diagnostics()["watchdog"]
+    # Torque limits: the command clipped, saturated said.
+    with pytest.raises(iivs.ControllerError):
+        c.set_torque_limits([1.0, 0.0, 1.0])
+    c.set_torque_limits([0.5, 0.5, 0.5])
+    tau = c.update((n + 2) * 1e-3, q, qd, y_c)
+    assert np.all(np.abs(tau) <= 0.5) and c.diagnostics()["saturated"]
 
 
 def test_redundant_cascade_refuses_a_two_joint_task():

@@ -217,6 +217,9 @@ pub struct RedundantDiagnostics {
     pub watchdog: bool,
     pub outliers: u64,
     pub frame_age: f64,
+    /// Whether the sampled form's torques were clipped at
+    /// [`RedundantCascade::set_torque_limits`] (`torque` is the clipped command).
+    pub saturated: bool,
 }
 
 /// The cascade on a redundant arm (see the module docs), in continuous form: a simulator
@@ -237,6 +240,8 @@ pub struct RedundantCascade {
     period: Option<f64>,
     /// The joint angles at which the watchdog engaged (its hold's set point).
     hold_at: Option<DVector<f64>>,
+    /// The sampled form's torque limits (N m, k of them; infinite: none).
+    torque_limit: DVector<f64>,
 }
 
 /// rho of (32) for k joints (see the module docs): the law `F^`, the fraction `f`, `k_r` and
@@ -381,6 +386,7 @@ impl RedundantCascade {
             watchdog: false,
             outliers: 0,
             frame_age: f64::INFINITY,
+            saturated: false,
         };
         Ok(Self {
             ws: task.workspace(),
@@ -399,7 +405,37 @@ impl RedundantCascade {
             diag,
             period: o.period,
             hold_at: None,
+            torque_limit: DVector::repeat(k, f64::INFINITY),
         })
+    }
+
+    /// The sampled form's torque limits (N m, one per joint, each > 0; infinite for none, the
+    /// default): [`RedundantCascade::update`] clips its torques at them and, as the two-joint
+    /// discrete update, holds theta-hat and y_m over a period whose command was clipped
+    /// (anti-windup: the servo does not adapt to a motion the arm could not make). The
+    /// continuous form's [`RedundantCascade::torque`] is not clipped (its simulator clips).
+    pub fn set_torque_limits(&mut self, limits: &DVector<f64>) -> Result<(), ControllerError> {
+        if limits.len() != self.task.k() {
+            return Err(ControllerError::Task(crate::task::TaskError::WrongLength {
+                what: "torque limits",
+                expected: self.task.k(),
+                got: limits.len(),
+            }));
+        }
+        if let Some(&value) = limits.iter().find(|l| !(**l > 0.0)) {
+            return Err(ControlError::NotPositive {
+                name: "torque_limit",
+                value,
+            }
+            .into());
+        }
+        self.torque_limit = limits.clone();
+        Ok(())
+    }
+
+    /// The sampled form's torque limits (see [`RedundantCascade::set_torque_limits`]).
+    pub fn torque_limits(&self) -> &DVector<f64> {
+        &self.torque_limit
     }
 
     /// How the sampled form treats its frames, as the two-joint controller's discrete update
@@ -523,13 +559,23 @@ impl RedundantCascade {
             self.hold_at = Some(q.clone());
         }
         self.core.guard_diagnostics(t);
-        if self.core.guard.engaged {
+        let holding = self.core.guard.engaged;
+        if holding {
             self.hold(q, qd, &a.y_c)?;
         } else {
             let x = VisualState::from_slice(&self.core.x);
             self.law_torque(t, &x, q, qd, &a.y_c)?;
         }
         self.copy_frame_diagnostics();
+        let mut saturated = false;
+        for (tau, limit) in self.diag.torque.iter_mut().zip(self.torque_limit.iter()) {
+            let clipped = tau.clamp(-limit, *limit);
+            saturated |= clipped != *tau;
+            *tau = clipped;
+        }
+        self.diag.saturated = saturated;
+        // Anti-windup over the next period (the hold's clip holds nothing: no state moves).
+        self.core.saturated_last = saturated && !holding;
         Ok(&self.diag.torque)
     }
 
@@ -675,6 +721,7 @@ impl RedundantCascade {
             watchdog: self.core.diag.watchdog,
             outliers: self.core.diag.outliers,
             frame_age: self.core.diag.frame_age,
+            saturated: false,
         };
         Ok(&self.diag.torque)
     }

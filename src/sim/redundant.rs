@@ -234,6 +234,8 @@ impl RedundantPlan {
             RedundantLaw::Cascade(o) => {
                 RedundantCascade::new(task, desired, o, posture).and_then(|mut c| {
                     c.set_frame_options(self.frames)?;
+                    // The sampled form's clip and anti-windup (the driver clips at them too).
+                    c.set_torque_limits(&self.torque_limit)?;
                     Ok(RedundantController::Cascade(Box::new(c)))
                 })
             }

@@ -397,6 +397,8 @@ class RedundantCascade:
         """Latency compensation, the frame gate and the stale-frame watchdog of the sampled form."""
     def frame_options(self) -> dict[str, Any]:
         """The frame options as a dict."""
+    def set_torque_limits(self, limits: ArrayLike) -> None:
+        """The sampled form's torque limits: update() clips at them, with anti-windup."""
     def state(self) -> Vector:
         """The sampled form's 16 states."""
     def diagnostics(self) -> dict[str, Any]:
