@@ -1108,3 +1108,71 @@ fn a_k_joint_run_samples_the_cascade() {
     .to_string();
     assert!(e.starts_with("sim.camera_period: "), "{e}");
 }
+
+/// A k-joint sampled run takes `[sensor]` and `[faults]` as a two-joint one (the camera's chain
+/// of `sim::sensor`): a 2 s blackout drops every frame in it (the camera at every 1 ms tick),
+/// the watchdog engages once the newest frame is 0.1 s old (the sampled default) and a frame
+/// resumes the servo at the blackout's end, after which the run tracks; 50 ms of latency at
+/// 30 Hz costs tracking that `servo.latency_compensation` wins back; `sensor.backlash` (a
+/// two-joint stage) is refused, and the stages outside the sampled mode.
+#[test]
+fn a_k_joint_sampled_run_takes_the_camera_stages_and_faults() {
+    let sampled = [
+        "sim.mode=\"sampled\"",
+        "robust.smoothing=\"implicit\"",
+        "robust.implicit_alpha=0.9375",
+        "sim.duration=15",
+    ];
+    let with = |more: &[&str]| {
+        let sets: Vec<&str> = sampled.iter().chain(more).copied().collect();
+        run(&sets).summary
+    };
+    let plain = with(&[]);
+    assert_eq!((plain.dropped_frames, plain.watchdog.len()), (0, 0));
+    let dark = with(&["faults.blackouts=[[5.0, 7.0]]"]);
+    assert_eq!(dark.status, Status::Completed, "{:?}", dark.message);
+    assert!(
+        (1999..=2001).contains(&dark.dropped_frames),
+        "{}",
+        dark.dropped_frames
+    );
+    let w = &dark.watchdog;
+    assert!(
+        w.len() == 1 && (w[0].engaged - 5.099).abs() < 1.5e-3,
+        "{w:?}"
+    );
+    assert!(
+        w[0].resumed.is_some_and(|r| (r - 7.0).abs() < 1.5e-3),
+        "{w:?}"
+    );
+    assert!(
+        dark.max_ec_norm_last_quarter < 2.0 * plain.max_ec_norm_last_quarter,
+        "{} against {}",
+        dark.max_ec_norm_last_quarter,
+        plain.max_ec_norm_last_quarter
+    );
+    let late = ["sensor.frame_rate=30.0", "sensor.latency=0.05"];
+    let (raw, compensated) = (
+        with(&late),
+        with(&[late[0], late[1], "servo.latency_compensation=true"]),
+    );
+    println!(
+        "50 ms latency at 30 Hz: last-quarter max |e_c| {:.3e}, compensated {:.3e} (no stage {:.3e})",
+        raw.max_ec_norm_last_quarter,
+        compensated.max_ec_norm_last_quarter,
+        plain.max_ec_norm_last_quarter
+    );
+    assert!(raw.max_ec_norm_last_quarter > plain.max_ec_norm_last_quarter * 1.5);
+    assert!(compensated.max_ec_norm_last_quarter < 0.75 * raw.max_ec_norm_last_quarter);
+    let refused = |more: &[&str]| {
+        let sets: Vec<String> = more.iter().map(|s| s.to_string()).collect();
+        RedundantScenario::from_file(&path(), &sets)
+            .and_then(|r| RedundantPlan::new(&r).map(|_| ()))
+            .unwrap_err()
+            .to_string()
+    };
+    let e = refused(&[sampled[0], sampled[1], "sensor.backlash=[0.01, 0.01]"]);
+    assert!(e.starts_with("sensor.backlash: "), "{e}");
+    let e = refused(&["sensor.frame_rate=30.0"]);
+    assert!(e.starts_with("sensor: ") && e.contains("sampled"), "{e}");
+}

@@ -60,7 +60,7 @@ use super::kinds::{nominal_law, servo_options, smoothing, DesiredRecipe};
 use super::plan::RunSettings;
 use super::scenario::{
     invalid, model_error, too_many, Anchor, InitialSection, Mode, PositionLimits,
-    RedundantScenario, RhoSection, Scenario, ScenarioError, MAX_GRID_POINTS,
+    RedundantScenario, RhoSection, Scenario, ScenarioError, SensorPlan, MAX_GRID_POINTS,
 };
 use crate::control::{
     condition15_min_eig, Form, FrameOptions, IiOptions, IiServo, PostureLaw, RedundantBounds,
@@ -115,6 +115,9 @@ pub struct RedundantPlan {
     /// The sampled form's frame handling (`servo.latency_compensation`, `servo.frame_gate`,
     /// `servo.max_frame_age`: [`crate::control::RedundantCascade::set_frame_options`]).
     pub frames: FrameOptions,
+    /// The sampled mode's camera: its frame clock (`sim.camera_period` or `sensor.frame_rate`)
+    /// and the stages of `[sensor]` and `[faults]`, as a two-joint sampled run's.
+    pub sensor: SensorPlan,
     /// The controller's task (the nominal URDF).
     pub nominal: RedundantTask,
     /// The plant's task (the plant URDF, mass scales applied).
@@ -195,6 +198,7 @@ impl RedundantPlan {
             sampled: s.sim.mode == Mode::Sampled,
             camera_period: s.sim.camera_period,
             frames: s.frame_options(),
+            sensor: SensorPlan::resolve(s, false),
             nominal,
             plant,
             camera,

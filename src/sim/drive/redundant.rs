@@ -86,6 +86,9 @@ pub struct RedundantSummary {
     pub min_sigma_j: f64,
     /// The largest |tau_i| of each joint (N m).
     pub peak_tau_per_joint: Vec<f64>,
+    /// Frames the sampled mode's camera lost on the way (`[sensor]` dropout, `[faults]`, the
+    /// pinhole's image bounds), as in a two-joint summary.
+    pub dropped_frames: usize,
     /// The sampled form's frames dropped at its gate (`servo.frame_gate`) and its stale-frame
     /// watchdog's engagements (`servo.max_frame_age`), as in a two-joint summary (0 and none
     /// in the continuous mode).
@@ -286,6 +289,8 @@ pub(super) struct KLog<'a> {
     pub(super) warnings: Vec<String>,
     /// The sampled form's gate drops and watchdog engagements.
     pub(super) frames: FrameWatch,
+    /// Frames the sampled mode's camera chain lost (`[sensor]`, `[faults]`).
+    pub(super) dropped: usize,
 }
 
 impl<'a> KLog<'a> {
@@ -335,6 +340,7 @@ impl<'a> KLog<'a> {
             t_end: 0.0,
             warnings: Vec::new(),
             frames: FrameWatch::default(),
+            dropped: 0,
         })
     }
 
@@ -693,6 +699,7 @@ pub(super) fn summarize(
         max_posture_error: log.max_posture_error,
         min_sigma_j: log.min_sigma_j,
         peak_tau_per_joint: log.peak_tau.clone(),
+        dropped_frames: log.dropped,
         outlier_frames: log.frames.outliers,
         watchdog: log.frames.watchdog.clone(),
         figures: "not drawn".into(),

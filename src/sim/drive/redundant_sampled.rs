@@ -1,6 +1,10 @@
 //! The sampled driver of a k-joint run (`sim.mode = "sampled"`, the cascade): at every tick of
-//! `sim.control_period` the joints are read and, every `sim.camera_period` (default every
-//! tick), the camera's frame; the sampled form of the redundant cascade
+//! `sim.control_period` the joints are read and the camera's frames delivered by then (a
+//! capture every `sim.camera_period`, default every tick, or at `sensor.frame_rate`, through
+//! the stages of `[sensor]` and `[faults]` as in a two-joint sampled run: latency, exposure,
+//! noise, quantisation, outliers, dropout, blackouts, NaN frames, the pinhole's image bounds;
+//! the frame at t = 0 is the live view, as the two-joint driver's); the sampled form of the
+//! redundant cascade
 //! ([`crate::control::RedundantCascade::update`]) returns the torques, clipped at the effort
 //! limits with `robot.torque_limits`; the plant alone is integrated over the period with them
 //! held (RK4, steps of `sim.step`, by default one per tick, as the two-joint sampled driver).
@@ -11,12 +15,13 @@ use std::time::Instant;
 use nalgebra::{DMatrix, DVector};
 
 use super::redundant::{halted, poll, start, summarize, Halt, KLog, KLoop, RedundantOutcome};
-use crate::control::{Smoothing, VisualState};
+use crate::control::{Frame, Smoothing, VisualState};
 use crate::ode::Stats;
 use crate::sim::log::{Rows, RunControl};
 use crate::sim::redundant::{RedundantController, RedundantPlan};
 use crate::sim::scenario::ScenarioError;
 use crate::sim::seconds::Seconds;
+use crate::sim::sensor::CameraSensor;
 
 /// Runs the plan's sampled loop (the cascade's; see the module docs).
 pub(super) fn run<const N: usize>(
@@ -30,7 +35,7 @@ pub(super) fn run<const N: usize>(
     let run = &plan.run;
     let k = plan.k();
     let period = run.control_period;
-    let frame_every = frame_stride(plan)?;
+    let mut sensor = plan.sensor.build(plan.camera);
     let per_row = (1.0 / (run.output_rate * period)).round().max(1.0) as usize;
     let n_ticks = (run.duration / period).round() as usize;
     let (mut q, mut qd) = (
@@ -45,9 +50,11 @@ pub(super) fn run<const N: usize>(
     let mut last_progress = Instant::now();
     for n in 0..=n_ticks {
         let t = n as f64 * period;
-        let frame_due = n % frame_every == 0;
-        match tick(&mut lp, &state[2 * k..], t, &q, &qd, n == 0, frame_due) {
-            Ok((watchdog, outliers)) => log.frames.watch(t, watchdog, outliers),
+        match tick(&mut lp, &mut sensor, &state[2 * k..], t, &q, &qd, n == 0) {
+            Ok((watchdog, outliers, lost)) => {
+                log.frames.watch(t, watchdog, outliers);
+                log.dropped += lost;
+            }
             Err(h) => {
                 halted(&mut log, h, t);
                 break;
@@ -89,12 +96,6 @@ pub(super) fn run<const N: usize>(
         summary: summarize(plan, &log, stats, lp.evaluations, wall),
         records: log.records,
     })
-}
-
-/// Ticks between camera frames: `sim.camera_period` over `sim.control_period`, a whole number
-/// (1 without a camera period).
-fn frame_stride(plan: &RedundantPlan) -> Result<usize, ScenarioError> {
-    crate::sim::redundant::camera_stride(plan.camera_period, plan.run.control_period)
 }
 
 /// The explicit sampled law (boundary layer or tanh) against its period at the first tick:
@@ -156,18 +157,19 @@ fn posture_damping_warning(plan: &RedundantPlan, q0: &DVector<f64>) -> Option<St
     })
 }
 
-/// One tick: the plant's link seen by the camera (a frame when `frame_due`), the controller's
-/// reset (the first tick) and update, the torques clipped at the effort limits into
-/// `lp.applied`. Returns the controller's watchdog flag and gate count.
+/// One tick: the plant's link seen by the camera and the frames the sensor's chain delivers by
+/// `t`, the controller's reset (the first tick, with the live view) and update, the torques
+/// clipped at the effort limits into `lp.applied`. Returns the controller's watchdog flag and
+/// gate count, and the frames the chain lost at this tick.
 fn tick(
     lp: &mut KLoop,
+    sensor: &mut CameraSensor,
     x0: &[f64],
     t: f64,
     q: &DVector<f64>,
     qd: &DVector<f64>,
     first: bool,
-    frame_due: bool,
-) -> Result<(bool, u64), Halt> {
+) -> Result<(bool, u64, usize), Halt> {
     let fail = |e: &dyn std::fmt::Display| Halt::Failed(format!("t = {} s: {e}", Seconds(t)));
     lp.y = (lp.plan.plant.position(&mut lp.pws, q)).map_err(|e| fail(&e))?;
     lp.y_c = lp.plan.camera.project(&lp.y);
@@ -179,9 +181,18 @@ fn tick(
         // `[initial]` overrides, as the continuous driver's start state has them.
         c.set_sampled_state(&VisualState::from_slice(x0));
     }
-    let frame = frame_due.then_some(&lp.y_c);
+    let y_c = lp.y_c;
+    let lost = sensor.capture(t, || Ok(y_c)).map_err(|e| fail(&e))?;
+    sensor.deliver(t);
+    let delivered = sensor.take_frame();
+    // The first reading carries the view at t = 0 whatever the chain (the reset's).
+    let frame = if first {
+        Some(Frame { y_c, stamp: t })
+    } else {
+        delivered
+    };
     let tau = c
-        .update(t, q, qd, frame)
+        .update_stamped(t, q, qd, frame)
         .map_err(|e| super::redundant::controller_halt(t, e))?;
 
     let tau = tau.clone();
@@ -191,7 +202,7 @@ fn tick(
         lp.clipped |= lp.applied[i] != tau[i];
     }
     let d = c.diagnostics();
-    Ok((d.watchdog, d.outliers))
+    Ok((d.watchdog, d.outliers, if first { 0 } else { lost }))
 }
 
 /// The plant alone over one period with `lp.applied` held: RK4 in `substeps` steps.

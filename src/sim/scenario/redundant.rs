@@ -19,8 +19,9 @@
 //!   scenarios only.
 //!
 //! What the k-joint path does not run is refused here, naming the key and what runs
-//! (`refuse_unsupported`): `[experiment]`, `sim.mode = "sampled"` for the kinematic form, `[sensor]`, `[plant]`,
-//! `[faults]`, a `servo.form` other than "cascade" and "kinematic"; with "cascade",
+//! (`refuse_unsupported`): `[experiment]`, `sim.mode = "sampled"` for the kinematic form,
+//! `[sensor]` and `[faults]` outside the sampled mode, `sensor.backlash`, `[plant]`, a
+//! `servo.form` other than "cascade" and "kinematic"; with "cascade",
 //! `robust.law = "adaptive"`, `robust.rho.form = "paper70"` and rho's friction terms,
 //! `servo.image_velocity` other than "model", `servo.desired_start = "measured"`,
 //! `robust.implicit_alpha` outside the sampled mode; the sampled mode for the kinematic
@@ -50,8 +51,8 @@ pub const MAX_REDUNDANT_JOINTS: usize = 6;
 pub const REDUNDANT_RUNS: &str = "three or more robot.active_joints run the cascade \
      (servo.form = \"cascade\", robust.law = \"sliding_mode\", robust.rho.form = \"per_body\", \"norm_bounds\" or \"derived\") or \
      the kinematic law (servo.form = \"kinematic\", an ideal velocity-controlled arm) in \
-     the continuous mode (the cascade also sampled, sim.mode = \"sampled\") with the plain \
-     camera, no [sensor], [plant], [faults] or [experiment] (docs/redundant.md, \"In a scenario\")";
+     the continuous mode with the plain camera (the cascade also sampled, sim.mode = \"sampled\", \
+     with [sensor] and [faults]), no [plant] or [experiment] (docs/redundant.md, \"In a scenario\")";
 
 /// `[posture]`: the null-space posture law `tau_0 = -damping qd - stiffness (q - rest) +
 /// limit springs` of [`crate::control::PostureLaw`] (k-joint scenarios only).
@@ -433,8 +434,15 @@ pub(crate) fn refuse_unsupported(s: &Scenario) -> Result<(), ScenarioError> {
             "\"sampled\" runs the redundant cascade's sampled form; the kinematic law on three or more joints has the continuous form only",
         );
     }
-    if !s.sensor.is_empty() {
-        return refuse("sensor", "the camera's stages are two-joint runs' (the k-joint camera sees the link at every instant, exactly)");
+    let sampled = s.sim.mode == Mode::Sampled;
+    if !s.sensor.is_empty() && !sampled {
+        return refuse("sensor", "the camera's stages run in the k-joint sampled mode (sim.mode = \"sampled\"); the continuous k-joint camera sees the link at every instant, exactly");
+    }
+    if s.sensor.backlash.is_some() {
+        return refuse(
+            "sensor.backlash",
+            "the camera's view through two joints' backlash is a two-joint stage",
+        );
     }
     if !s.plant.is_empty() {
         return refuse(
@@ -442,10 +450,10 @@ pub(crate) fn refuse_unsupported(s: &Scenario) -> Result<(), ScenarioError> {
             "joint friction and armature are two-joint runs' (the k-joint plant is the URDF's rigid-body dynamics)",
         );
     }
-    if faults_given(&s.faults) {
+    if faults_given(&s.faults) && !sampled {
         return refuse(
             "faults",
-            "camera faults are the sampled mode's, a two-joint run's",
+            "camera faults are the sampled mode's (sim.mode = \"sampled\")",
         );
     }
     if s.servo.form != ServoForm::Cascade && s.servo.form != ServoForm::Kinematic {
