@@ -6,8 +6,8 @@ use std::sync::{Mutex, MutexGuard, PoisonError};
 use iivs::control::adaptive_law::AdaptiveLaw;
 use iivs::control::{
     BoxedController, CascadeController, CascadeOptions, Controller, Desired, DesiredTrajectory,
-    Form, IiOptions, ImageVelocity, KinematicController, KinematicOptions, Measurement,
-    PaperReference, RobustLaw, Smoothing, VelocityLoop,
+    Form, FrameOptions, IiOptions, ImageVelocity, KinematicController, KinematicOptions,
+    Measurement, PaperReference, RobustLaw, Smoothing, VelocityLoop,
 };
 use iivs::nalgebra::{Matrix2, Vector2, Vector4};
 use iivs::sim::scenario::{AdaptiveSection, ReferenceSection};
@@ -96,6 +96,32 @@ impl PyMeasurement {
 /// The desired trajectory: None for the paper's reference (67)-(68), else a dict with the keys
 /// of a scenario's [reference] table ({"kind": "ellipse", "centre": ..., "radii": ...,
 /// "omega": ..., "phase": ..., "rate": ...} or {"kind": "paper", "a": ..., ...}).
+/// The frame options of `set_frame_options`'s keywords (every controller's discrete update:
+/// `iivs::control::watchdog`): latency compensation, the gate, the watchdog and its hold.
+pub(crate) fn frame_options(
+    latency_compensation: bool,
+    gate: f64,
+    max_frame_age: f64,
+    hold_bandwidth: f64,
+) -> FrameOptions {
+    FrameOptions {
+        latency_compensation,
+        gate,
+        max_frame_age,
+        hold_bandwidth,
+    }
+}
+
+/// `frame_options()`: the options as a dict of `set_frame_options`'s keywords.
+pub(crate) fn frame_options_dict(py: Python<'_>, o: FrameOptions) -> PyResult<Bound<'_, PyDict>> {
+    let out = PyDict::new(py);
+    out.set_item("latency_compensation", o.latency_compensation)?;
+    out.set_item("gate", o.gate)?;
+    out.set_item("max_frame_age", o.max_frame_age)?;
+    out.set_item("hold_bandwidth", o.hold_bandwidth)?;
+    Ok(out)
+}
+
 pub(crate) fn desired(reference: Option<&Bound<'_, PyAny>>) -> PyResult<Desired> {
     let Some(r) = reference else {
         return Ok(DesiredTrajectory::new(PaperReference::paper_section_v()).boxed());
@@ -174,6 +200,9 @@ fn diagnostics<'py>(py: Python<'py>, c: &dyn Controller) -> PyResult<Bound<'py, 
     )?;
     out.set_item("det_J", d.det_j)?;
     out.set_item("saturated", d.saturated)?;
+    out.set_item("watchdog", d.watchdog)?;
+    out.set_item("outliers", d.outliers)?;
+    out.set_item("frame_age", d.frame_age)?;
     Ok(out)
 }
 
@@ -198,6 +227,32 @@ macro_rules! controller_class {
         #[pymethods]
         impl $ty {
             $($extra)*
+
+            /// How update() treats its frames (iivs::control::watchdog): latency_compensation (the
+            /// frame predicted from its stamp to the reading with K-hat_p (y(q(t)) - y(q(stamp)))),
+            /// gate (a frame farther than this from the prediction is dropped and counted),
+            /// max_frame_age (s: with no valid frame captured within it the arm is held until a frame
+            /// returns), hold_bandwidth (the hold's w, rad/s). The defaults are the paper's: every frame
+            /// at face value. From the next reset().
+            #[pyo3(signature = (*, latency_compensation=false, gate=f64::INFINITY,
+                max_frame_age=f64::INFINITY, hold_bandwidth=10.0))]
+            fn set_frame_options(
+                &mut self,
+                latency_compensation: bool,
+                gate: f64,
+                max_frame_age: f64,
+                hold_bandwidth: f64,
+            ) -> PyResult<()> {
+                let o = frame_options(latency_compensation, gate, max_frame_age, hold_bandwidth);
+                self.get_mut()
+                    .set_frame_options(o)
+                    .map_err(errors::controller)
+            }
+
+            /// The frame options (set_frame_options) as a dict.
+            fn frame_options<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyDict>> {
+                frame_options_dict(py, self.get().frame_options())
+            }
 
             /// The controller exactly as `simulate(scenario, overrides)` builds it, for a
             /// scenario whose servo.form this class runs (otherwise a ValueError names the class

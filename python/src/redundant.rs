@@ -7,8 +7,8 @@
 use std::sync::{Mutex, MutexGuard, PoisonError};
 
 use iivs::control::{
-    Form, Frame, FrameOptions, IiOptions, PostureLaw, RedundantCascade, RedundantKinematic,
-    RedundantOptions, RhoTerms, RobustLaw, Smoothing, VisualState,
+    Form, Frame, IiOptions, PostureLaw, RedundantCascade, RedundantKinematic, RedundantOptions,
+    RhoTerms, RobustLaw, Smoothing, VisualState,
 };
 use iivs::nalgebra::{Vector2, Vector4};
 use iivs::sim::redundant::{RedundantController, RedundantPlan};
@@ -19,7 +19,7 @@ use pyo3::prelude::*;
 use pyo3::types::PyDict;
 
 use crate::arrays::{dvec, vec2, vector_out, Arg};
-use crate::control::{desired, gamma};
+use crate::control::{desired, frame_options, frame_options_dict, gamma};
 use crate::errors;
 use crate::task::PyPlanarTask;
 
@@ -355,13 +355,8 @@ impl PyRedundantCascade {
         hold_bandwidth: f64,
     ) -> PyResult<()> {
         let c = self.inner.get_mut().unwrap_or_else(PoisonError::into_inner);
-        c.set_frame_options(FrameOptions {
-            latency_compensation,
-            gate,
-            max_frame_age,
-            hold_bandwidth,
-        })
-        .map_err(errors::controller)
+        let o = frame_options(latency_compensation, gate, max_frame_age, hold_bandwidth);
+        c.set_frame_options(o).map_err(errors::controller)
     }
 
     /// The sampled form's torque limits (N m, k of them, each > 0; inf for none, the default):
@@ -375,13 +370,7 @@ impl PyRedundantCascade {
 
     /// The frame options (set_frame_options) as a dict.
     fn frame_options<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyDict>> {
-        let o = self.get().frame_options();
-        let out = PyDict::new(py);
-        out.set_item("latency_compensation", o.latency_compensation)?;
-        out.set_item("gate", o.gate)?;
-        out.set_item("max_frame_age", o.max_frame_age)?;
-        out.set_item("hold_bandwidth", o.hold_bandwidth)?;
-        Ok(out)
+        frame_options_dict(py, self.get().frame_options())
     }
 
     /// The sampled form's 16 states (after update()).

@@ -344,3 +344,36 @@ def test_the_adaptive_inner_law_tracks_and_its_estimates_are_states():
         iivs.CascadeController(task, inner="learned")
     with pytest.raises((ValueError, iivs.ScenarioError), match="gamma"):
         iivs.CascadeController(task, inner="adaptive", adaptive={"gamma": -1.0})
+
+
+def test_frame_options_hold_the_arm_without_frames_and_resume():
+    """set_frame_options on the two-joint controllers (CascadeController, KinematicController,
+    VelocityLoopController):
+    with no frame captured within max_frame_age the watchdog holds (diagnostics' watchdog; the
+    kinematic law's hold is zero joint velocity), a frame resumes; a gate that is not positive
+    is refused; frame_options() reads them back."""
+    model = iivs.Model.from_urdf(urdf("two_link_planar"))
+    task = iivs.PlanarTask(model, "ee", ["joint1", "joint2"])
+    q, qd = [0.19, 1.67], [0.0, 0.0]
+    controllers = [iivs.CascadeController(task, period=1e-3), iivs.KinematicController(task),
+                   iivs.VelocityLoopController.from_scenario(overrides={"servo.form": "kinematic_pd"})]
+    for ctrl in controllers:
+        assert ctrl.frame_options()["max_frame_age"] == math.inf
+        with pytest.raises(iivs.ControllerError):
+            ctrl.set_frame_options(gate=0.0)
+        ctrl.set_frame_options(latency_compensation=True, max_frame_age=0.01)
+        assert ctrl.frame_options() == {"latency_compensation": True, "gate": math.inf,
+                                        "max_frame_age": 0.01, "hold_bandwidth": 10.0}
+        y_c = [0.01, 0.02]
+        ctrl.reset(iivs.Measurement(0.0, q, qd, y_c=y_c))
+        held_at = None
+        for n in range(1, 30):
+            command = ctrl.update(iivs.Measurement(n * 1e-3, q, qd))
+            if ctrl.diagnostics()["watchdog"]:
+                held_at = n * 1e-3
+                break
+        assert held_at is not None and 0.01 < held_at <= 0.012, held_at
+        if isinstance(ctrl, iivs.KinematicController):
+            assert np.all(command == 0.0)
+        ctrl.update(iivs.Measurement(held_at + 1e-3, q, qd, y_c=y_c))
+        assert not ctrl.diagnostics()["watchdog"]

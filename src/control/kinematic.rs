@@ -142,6 +142,11 @@ impl KinematicController {
         Ok(())
     }
 
+    /// The frame options (see [`KinematicController::set_frame_options`]).
+    pub fn frame_options(&self) -> FrameOptions {
+        self.core.guard.options
+    }
+
     /// The Cartesian unit of v (m).
     pub fn cartesian_unit(&self) -> f64 {
         self.unit

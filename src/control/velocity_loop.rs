@@ -13,6 +13,7 @@ use super::error::{positive, ControlError};
 use super::kinematic::KinematicController;
 use super::measurement::{clip, Command, Measurement};
 use super::signals::{diagnostic_count, diagnostic_signals, diagnostic_values};
+use super::watchdog::FrameOptions;
 use crate::task::TaskWorkspace;
 
 /// A [`KinematicController`] behind a PD joint-velocity loop (see the module docs).
@@ -80,6 +81,17 @@ impl VelocityLoop {
     /// See [`KinematicController::set_update_substeps`].
     pub fn set_update_substeps(&mut self, n: usize) {
         self.inner.set_update_substeps(n);
+    }
+
+    /// The inner law's frame options ([`KinematicController::set_frame_options`]): the
+    /// watchdog's hold is its zero joint velocity, which the loop tracks.
+    pub fn set_frame_options(&mut self, o: FrameOptions) -> Result<(), ControllerError> {
+        self.inner.set_frame_options(o)
+    }
+
+    /// The inner law's frame options.
+    pub fn frame_options(&self) -> FrameOptions {
+        self.inner.frame_options()
     }
 
     /// The torques that track the inner law's joint-velocity command at reading `m`.

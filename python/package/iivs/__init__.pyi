@@ -260,6 +260,11 @@ class Measurement:
     def stamp(self) -> float | None: ...
 
 class _Controller:
+    def set_frame_options(self, *, latency_compensation: bool = False, gate: float = ...,
+                          max_frame_age: float = ..., hold_bandwidth: float = 10.0) -> None:
+        """Latency compensation, the frame gate and the stale-frame watchdog of update()."""
+    def frame_options(self) -> dict[str, Any]:
+        """The frame options as a dict."""
     def reset(self, measurement: Measurement) -> None:
         """Default state for this first reading (which must carry a frame)."""
     def update(self, measurement: Measurement) -> Vector:
@@ -315,6 +320,7 @@ class CascadeController(_Controller):
     @property
     def period(self) -> float | None: ...
 
+
 class KinematicController(_Controller):
     """The kinematic I&I law (Sections II-A, VI): joint velocity set-points."""
 
@@ -328,6 +334,7 @@ class KinematicController(_Controller):
     def from_scenario(
         scenario: Scenario = None, overrides: Mapping[str, Any] | None = None
     ) -> KinematicController: ...
+
 
 class VelocityLoopController(_Controller):
     """A kinematic law on a torque-driven robot: KinematicController's joint-velocity
