@@ -38,7 +38,7 @@ use super::inner_law::{InnerForce, InnerLaw, SlidingModeLaw};
 use super::measurement::{clip, Command, Measurement};
 use super::signals::{diagnostic_count, diagnostic_signals, diagnostic_values};
 use super::sliding_mode::{ReferenceModel, RobustLaw, SlidingVariables, Smoothing};
-use super::watchdog::{FrameEvent, FrameGuard, FrameOptions};
+use super::watchdog::{hold_torque, FrameEvent, FrameGuard, FrameOptions};
 use crate::task::{FrictionBound, NominalLaw, PlanarTask, PlanarTaskSpec, Rho, TaskWorkspace};
 use crate::Model;
 
@@ -414,8 +414,7 @@ impl CascadeController {
         let w = self.core.guard.options.hold_bandwidth;
         let q_h = self.hold_at.unwrap_or(m.q);
         let r = self.task.evaluate(&mut self.ws, &m.q, &m.qd).map(|st| {
-            let a = (q_h - m.q) * (w * w) - m.qd * (2.0 * w);
-            st.g + Vector2::new(st.m[(0, 0)] * a.x, st.m[(1, 1)] * a.y)
+            Vector2::from_fn(|i, _| hold_torque(st.g[i], st.m[(i, i)], q_h[i], m.q[i], m.qd[i], w))
         });
         self.ws.dynamics_terms = !kinematic_only;
         self.at = None;

@@ -91,7 +91,7 @@ use super::image_velocity::{camera_estimate, ImageVelocity};
 use super::inner_law::implicit_law_force;
 use super::measurement::{Frame, Measurement};
 use super::sliding_mode::{ReferenceModel, RobustLaw, Smoothing};
-use super::watchdog::{FrameEvent, FrameGuard, FrameOptions};
+use super::watchdog::{hold_torque, FrameEvent, FrameGuard, FrameOptions};
 use crate::task::{DerivedBounds, NominalLaw, RedundantState, RedundantTask, RedundantWorkspace};
 
 /// The null-space posture law `tau_0 = -k_d qd - k_p (q - q_rest) + tau_limits(q)`, with
@@ -592,7 +592,7 @@ impl RedundantCascade {
         let q_h = self.hold_at.as_ref().unwrap_or(q);
         let st = self.task.evaluate(&mut self.ws, q, qd)?;
         let torque = DVector::from_fn(q.len(), |i, _| {
-            st.g[i] + st.m[(i, i)] * (w * w * (q_h[i] - q[i]) - 2.0 * w * qd[i])
+            hold_torque(st.g[i], st.m[(i, i)], q_h[i], q[i], qd[i], w)
         });
         if !torque.iter().all(|v| v.is_finite()) {
             return Err(ControllerError::NonFiniteLaw("hold torque"));

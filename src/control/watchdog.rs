@@ -105,6 +105,14 @@ pub enum FrameEvent {
     Resumed,
 }
 
+/// One joint's torque of the watchdog's hold ([`FrameOptions::hold_bandwidth`] `w`): the
+/// nominal gravity torque `g` with a critically damped stiffness on the joint's own nominal
+/// inertia `m_ii` about the angle `q_h` of the engagement, `g + m_ii (w^2 (q_h - q) - 2 w qdot)`
+/// (the two-joint and the redundant cascades').
+pub(crate) fn hold_torque(g: f64, m_ii: f64, q_h: f64, q: f64, qd: f64, w: f64) -> f64 {
+    g + m_ii * ((q_h - q) * (w * w) - qd * (2.0 * w))
+}
+
 /// The most past readings the guard keeps (y(q) at each, for the prediction to a stamp): 4096,
 /// 4 s at a 1 ms period. A stamp older than the oldest is predicted from the oldest.
 pub const HISTORY: usize = 4096;

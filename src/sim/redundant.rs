@@ -109,9 +109,8 @@ pub enum RedundantController {
 pub struct RedundantPlan {
     pub name: String,
     /// `sim.mode = "sampled"`: the cascade's sampled form at `run.control_period`, frames
-    /// every `camera_period` (default every tick).
+    /// from `sensor` (every `sim.camera_period`, default every tick).
     pub sampled: bool,
-    pub camera_period: Option<f64>,
     /// The sampled form's frame handling (`servo.latency_compensation`, `servo.frame_gate`,
     /// `servo.max_frame_age`: [`crate::control::RedundantCascade::set_frame_options`]).
     pub frames: FrameOptions,
@@ -178,7 +177,7 @@ impl RedundantPlan {
         let desired = DesiredRecipe::new(&section)?;
         let law = law_of(r, &nominal)?;
         if s.sim.mode == Mode::Sampled {
-            camera_stride(s.sim.camera_period, s.sim.control_period)?;
+            check_camera_period(s.sim.camera_period, s.sim.control_period)?;
             check_implicit_law(s, &law, &nominal, &plant, &q0)?;
         }
         let posture = posture_law(r, &limits, &q0)?;
@@ -196,7 +195,6 @@ impl RedundantPlan {
         let plan = RedundantPlan {
             name: s.name.clone(),
             sampled: s.sim.mode == Mode::Sampled,
-            camera_period: s.sim.camera_period,
             frames: s.frame_options(),
             sensor: SensorPlan::resolve(s, false),
             nominal,
@@ -593,12 +591,11 @@ fn scenario_toml(r: &RedundantScenario, files: &ModelFiles) -> Result<String, Sc
     toml::to_string(&value).map_err(|e| invalid("scenario", e.to_string()))
 }
 
-/// Ticks between camera frames of the sampled mode: `sim.camera_period` over
-/// `sim.control_period`, a whole number (1 without a camera period); checked when the plan is
-/// resolved.
-pub(crate) fn camera_stride(camera: Option<f64>, control: f64) -> Result<usize, ScenarioError> {
+/// The sampled mode's `sim.camera_period` is a whole number of `sim.control_period`s; checked
+/// when the plan is resolved.
+fn check_camera_period(camera: Option<f64>, control: f64) -> Result<(), ScenarioError> {
     let Some(camera) = camera else {
-        return Ok(1);
+        return Ok(());
     };
     let ratio = camera / control;
     let n = ratio.round();
@@ -608,7 +605,7 @@ pub(crate) fn camera_stride(camera: Option<f64>, control: f64) -> Result<usize, 
             format!("{camera} s must be a whole number of sim.control_period ({control} s)"),
         ));
     }
-    Ok(n as usize)
+    Ok(())
 }
 
 /// The sampled implicit law on Lambda-hat is stable only for
